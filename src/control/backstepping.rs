@@ -1,0 +1,153 @@
+//! Backstepping outer loop (method.md §2).
+//!
+//! With `e = (q − q_d, q̇ − q̇_d)`, synthetic acceleration
+//! `a = q̈_d − K_d (q̇ − q̇_d) − K_p (q − q_d)`, feedback law `Ψ = M(q) a + c(q, q̇) + g(q)`,
+//! synthetic control `ζ = τ = Rᵀ Φ` and control error `w = ζ − Ψ`, the error dynamics are
+//! `ė = A e + B w`, `A = [[0, I], [−K_p, −K_d]]`, `B = [[0], [M⁻¹]]`.
+//! The Lyapunov function `V = eᵀ P e + wᵀ Λ w` with `AᵀP + PA = −Q` has
+//! `V̇ = −eᵀQe + 2wᵀ(BᵀPe + Λ(ζ̇ − Ψ̇))`; the required torque rate
+//! `ζ̇_req = Ψ̇ − Λ⁻¹(Γ w + BᵀPe)` makes `V̇ = −eᵀQe − 2wᵀΓw < 0`.
+//!
+//! `Ψ̇` is the exact total derivative along the actual motion (`q̇`, `q̈ = M⁻¹(τ − c − g)`,
+//! `ȧ = q⃛_d − K_d(q̈ − q̈_d) − K_p(q̇ − q̇_d)`), by dual numbers through Newton–Euler.
+
+use super::{ControllerSettings, ReferenceSample};
+use crate::math::{solve_lyapunov, DMat, DVec};
+use crate::model::{Dynamics, Model};
+
+/// The controller with its gains and the Lyapunov matrix `P`.
+#[derive(Clone, Debug)]
+pub struct Backstepping {
+    /// `K_p` diagonal (1/s²).
+    pub kp: DVec,
+    /// `K_d` diagonal (1/s).
+    pub kd: DVec,
+    /// `Q` (2n × 2n).
+    pub q: DMat,
+    /// `P` solving `AᵀP + PA = −Q` (2n × 2n).
+    pub p: DMat,
+    /// `Λ` diagonal.
+    pub lambda: DVec,
+    /// `Γ` diagonal.
+    pub gamma: DVec,
+}
+
+/// Everything the controller computes at one state.
+#[derive(Clone, Debug)]
+pub struct ControlOutput {
+    /// Tracking error `e = (q − q_d, q̇ − q̇_d)` (rad, rad/s).
+    pub e: DVec,
+    /// Actual joint acceleration `q̈ = M⁻¹(τ − c − g)` (rad/s²).
+    pub qdd: DVec,
+    /// Feedback law `Ψ` (N·m).
+    pub psi: DVec,
+    /// `Ψ̇` (N·m/s).
+    pub psi_rate: DVec,
+    /// Control error `w = ζ − Ψ` (N·m).
+    pub w: DVec,
+    /// `BᵀPe = M⁻¹ (P e)_{n..2n}`.
+    pub bt_p_e: DVec,
+    /// Required torque rate `ζ̇_req` (N·m/s).
+    pub zeta_rate_req: DVec,
+    /// Lyapunov function `V`.
+    pub v: f64,
+    /// Design derivative `−eᵀQe − 2wᵀΓw`.
+    pub v_rate_design: f64,
+}
+
+impl Backstepping {
+    /// Build from settings for `n` joints. Errors name the offending field.
+    pub fn new(s: &ControllerSettings, n: usize) -> std::result::Result<Self, (String, String)> {
+        let get = |name: &str, v: &super::PerJoint| -> std::result::Result<DVec, (String, String)> {
+            let x =
+                v.expand(n).ok_or_else(|| (format!("controller.{name}"), format!("needs one value or {n} values")))?;
+            if let Some(i) = x.iter().position(|g| !(g.is_finite() && *g > 0.0)) {
+                return Err((
+                    format!("controller.{name}[{i}]"),
+                    format!("gains must be positive and finite, got {}", x[i]),
+                ));
+            }
+            Ok(DVec::from_vec(x))
+        };
+        let kp = get("kp", &s.kp)?;
+        let kd = get("kd", &s.kd)?;
+        let qp = get("q_position", &s.q_position)?;
+        let qv = get("q_velocity", &s.q_velocity)?;
+        let lambda = get("lambda", &s.lambda)?;
+        let gamma = get("gamma", &s.gamma)?;
+        let mut a = DMat::zeros(2 * n, 2 * n);
+        let mut q = DMat::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = 1.0;
+            a[(n + i, i)] = -kp[i];
+            a[(n + i, n + i)] = -kd[i];
+            q[(i, i)] = qp[i];
+            q[(n + i, n + i)] = qv[i];
+        }
+        let p = solve_lyapunov(&a, &q)
+            .ok_or_else(|| ("controller".to_string(), "the Lyapunov equation has no solution".to_string()))?;
+        Ok(Backstepping { kp, kd, q, p, lambda, gamma })
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.kp.len()
+    }
+
+    /// Closed-loop matrix `A = [[0, I], [−K_p, −K_d]]`.
+    pub fn a_matrix(&self) -> DMat {
+        let n = self.dof();
+        let mut a = DMat::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = 1.0;
+            a[(n + i, i)] = -self.kp[i];
+            a[(n + i, n + i)] = -self.kd[i];
+        }
+        a
+    }
+
+    /// Evaluate the outer loop at state `(q, q̇)` with muscle torque `tau = RᵀΦ` and the
+    /// model's dynamics `dynm` at that state.
+    pub fn evaluate(
+        &self,
+        model: &Model,
+        q: &[f64],
+        qd: &[f64],
+        tau: &DVec,
+        dynm: &Dynamics,
+        r: &ReferenceSample,
+    ) -> ControlOutput {
+        let n = self.dof();
+        let chol = dynm.mass_matrix.clone().cholesky().expect("M(q) is positive definite for a validated model");
+        let qdd = chol.solve(&(tau - &dynm.coriolis - &dynm.gravity));
+        let mut e = DVec::zeros(2 * n);
+        let mut a = vec![0.0; n];
+        let mut a_rate = vec![0.0; n];
+        for i in 0..n {
+            let ep = q[i] - r.q[i];
+            let ev = qd[i] - r.qd[i];
+            e[i] = ep;
+            e[n + i] = ev;
+            a[i] = r.qdd[i] - self.kd[i] * ev - self.kp[i] * ep;
+            a_rate[i] = r.qddd[i] - self.kd[i] * (qdd[i] - r.qdd[i]) - self.kp[i] * ev;
+        }
+        let (psi, psi_rate) = model.inverse_dynamics_with_rate(q, qd, qdd.as_slice(), &a, &a_rate);
+        let w = tau - &psi;
+        let pe = &self.p * &e;
+        let bt_p_e = chol.solve(&pe.rows(n, n).into_owned());
+        let zeta_rate_req =
+            DVec::from_iterator(n, (0..n).map(|i| psi_rate[i] - (self.gamma[i] * w[i] + bt_p_e[i]) / self.lambda[i]));
+        let v = e.dot(&pe) + (0..n).map(|i| self.lambda[i] * w[i] * w[i]).sum::<f64>();
+        let v_rate_design = -e.dot(&(&self.q * &e)) - 2.0 * (0..n).map(|i| self.gamma[i] * w[i] * w[i]).sum::<f64>();
+        ControlOutput { e, qdd, psi, psi_rate, w, bt_p_e, zeta_rate_req, v, v_rate_design }
+    }
+
+    /// The actual `V̇ = −eᵀQe + 2wᵀ(BᵀPe + Λ(ζ̇ − Ψ̇))` for the torque rate `zeta_rate`
+    /// actually delivered by the muscles.
+    pub fn v_rate_actual(&self, out: &ControlOutput, zeta_rate: &DVec) -> f64 {
+        let n = self.dof();
+        let s: f64 =
+            (0..n).map(|i| out.w[i] * (out.bt_p_e[i] + self.lambda[i] * (zeta_rate[i] - out.psi_rate[i]))).sum();
+        -out.e.dot(&(&self.q * &out.e)) + 2.0 * s
+    }
+}

@@ -1,0 +1,338 @@
+//! Reference trajectories `q_d(t)` with three derivatives (the backstepping law needs the
+//! jerk `q⃛_d` inside `Ψ̇`).
+//!
+//! * `step`: constant target (the paper's experiment); all derivatives zero.
+//! * `minimum_jerk`: quintic `q_d = q₀ + (q₁ − q₀)(10s³ − 15s⁴ + 6s⁵)`, `s = (t − t₀)/T`,
+//!   clamped to the end points outside `[t₀, t₀ + T]` (then holds).
+//! * `table`: samples `(t, q…)` from a CSV file, interpolated by a natural cubic spline per
+//!   joint (C² in position; the jerk is piecewise constant); held constant outside the table.
+
+use crate::error::{Result, SinewError};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The reference as written in the problem file. Angles in degrees where the key says so.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReferenceSpec {
+    /// Constant target.
+    Step {
+        /// Target joint angles (deg).
+        target_deg: Vec<f64>,
+    },
+    /// Quintic minimum-jerk move from `from_deg` to `to_deg`, then hold.
+    MinimumJerk {
+        /// Start posture (deg).
+        from_deg: Vec<f64>,
+        /// End posture (deg).
+        to_deg: Vec<f64>,
+        /// Start time of the move (s).
+        #[serde(default)]
+        start_s: f64,
+        /// Duration of the move (s, > 0).
+        duration_s: f64,
+    },
+    /// Tabulated trajectory from a CSV file: a header line, then rows `t, q_1, …, q_n`
+    /// (t in s; angles in rad, or in deg when a column name ends in `_deg`). The path is
+    /// relative to the problem file.
+    Table {
+        /// CSV file.
+        file: PathBuf,
+    },
+}
+
+/// `q_d` and its first three time derivatives at one instant (rad, rad/s, rad/s², rad/s³).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceSample {
+    /// Position (rad).
+    pub q: Vec<f64>,
+    /// Velocity (rad/s).
+    pub qd: Vec<f64>,
+    /// Acceleration (rad/s²).
+    pub qdd: Vec<f64>,
+    /// Jerk (rad/s³).
+    pub qddd: Vec<f64>,
+}
+
+/// Natural cubic spline through `(t_k, y_k)`: second derivatives `m_k` at the knots.
+#[derive(Clone, Debug, PartialEq)]
+struct Spline {
+    t: Vec<f64>,
+    y: Vec<f64>,
+    m: Vec<f64>,
+}
+
+impl Spline {
+    fn new(t: Vec<f64>, y: Vec<f64>) -> Self {
+        let n = t.len();
+        let mut m = vec![0.0; n];
+        if n > 2 {
+            // Tridiagonal system for interior second derivatives (Thomas algorithm).
+            let mut sub = vec![0.0; n];
+            let mut diag = vec![0.0; n];
+            let mut sup = vec![0.0; n];
+            let mut rhs = vec![0.0; n];
+            for i in 1..n - 1 {
+                let h0 = t[i] - t[i - 1];
+                let h1 = t[i + 1] - t[i];
+                sub[i] = h0 / 6.0;
+                diag[i] = (h0 + h1) / 3.0;
+                sup[i] = h1 / 6.0;
+                rhs[i] = (y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0;
+            }
+            for i in 2..n - 1 {
+                let w = sub[i] / diag[i - 1];
+                diag[i] -= w * sup[i - 1];
+                rhs[i] -= w * rhs[i - 1];
+            }
+            for i in (1..n - 1).rev() {
+                let next = if i + 1 < n - 1 { m[i + 1] } else { 0.0 };
+                m[i] = (rhs[i] - sup[i] * next) / diag[i];
+            }
+        }
+        Spline { t, y, m }
+    }
+
+    /// Value and three derivatives at `x`; constant outside the knots.
+    fn eval(&self, x: f64) -> [f64; 4] {
+        let n = self.t.len();
+        if n == 1 || x <= self.t[0] {
+            return [self.y[0], 0.0, 0.0, 0.0];
+        }
+        if x >= self.t[n - 1] {
+            return [self.y[n - 1], 0.0, 0.0, 0.0];
+        }
+        let k = match self.t.partition_point(|&tk| tk <= x) {
+            0 => 0,
+            p => (p - 1).min(n - 2),
+        };
+        let h = self.t[k + 1] - self.t[k];
+        let (a, b) = ((self.t[k + 1] - x) / h, (x - self.t[k]) / h);
+        let (m0, m1, y0, y1) = (self.m[k], self.m[k + 1], self.y[k], self.y[k + 1]);
+        let val = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
+        let d1 = (y1 - y0) / h - (3.0 * a * a - 1.0) * h * m0 / 6.0 + (3.0 * b * b - 1.0) * h * m1 / 6.0;
+        let d2 = a * m0 + b * m1;
+        let d3 = (m1 - m0) / h;
+        [val, d1, d2, d3]
+    }
+}
+
+/// An evaluable reference trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reference {
+    /// Constant target (rad).
+    Step(Vec<f64>),
+    /// Quintic minimum-jerk move (rad, s).
+    MinimumJerk {
+        /// Start posture (rad).
+        from: Vec<f64>,
+        /// End posture (rad).
+        to: Vec<f64>,
+        /// Start time (s).
+        start: f64,
+        /// Duration (s).
+        duration: f64,
+    },
+    /// Spline through tabulated samples, one spline per joint.
+    Table(Vec<SplineJoint>),
+}
+
+/// One joint's tabulated spline (opaque).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplineJoint(Spline);
+
+impl Reference {
+    /// Build from the file form; `problem_path` resolves a table's relative path and names
+    /// the file in errors; `n` is the number of joints.
+    pub fn from_spec(spec: &ReferenceSpec, n: usize, problem_path: &Path) -> Result<Self> {
+        let bad = |field: &str, reason: String| SinewError::Invalid {
+            path: problem_path.to_path_buf(),
+            field: format!("reference.{field}"),
+            reason,
+        };
+        let check = |field: &str, v: &[f64]| -> Result<Vec<f64>> {
+            if v.len() != n {
+                return Err(bad(field, format!("has {} values, the model has {n} joints", v.len())));
+            }
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err(bad(&format!("{field}[{i}]"), "must be a finite number".into()));
+            }
+            Ok(v.iter().map(|x| x.to_radians()).collect())
+        };
+        match spec {
+            ReferenceSpec::Step { target_deg } => Ok(Reference::Step(check("target_deg", target_deg)?)),
+            ReferenceSpec::MinimumJerk { from_deg, to_deg, start_s, duration_s } => {
+                if !(duration_s.is_finite() && *duration_s > 0.0) {
+                    return Err(bad("duration_s", format!("must be positive and finite, got {duration_s}")));
+                }
+                if !start_s.is_finite() {
+                    return Err(bad("start_s", "must be finite".into()));
+                }
+                Ok(Reference::MinimumJerk {
+                    from: check("from_deg", from_deg)?,
+                    to: check("to_deg", to_deg)?,
+                    start: *start_s,
+                    duration: *duration_s,
+                })
+            }
+            ReferenceSpec::Table { file } => {
+                let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
+                Self::from_csv(&path, n)
+            }
+        }
+    }
+
+    fn from_csv(path: &Path, n: usize) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| SinewError::Io {
+            path: path.to_path_buf(),
+            action: "read",
+            source,
+        })?;
+        let bad = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
+        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
+        let header: Vec<String> = lines
+            .next()
+            .ok_or_else(|| bad("header".into(), "the file is empty".into()))?
+            .split(',')
+            .map(|s| s.trim().to_string())
+            .collect();
+        if header.len() != n + 1 {
+            return Err(bad(
+                "header".into(),
+                format!("needs 1 time column and {n} joint columns, found {} columns", header.len()),
+            ));
+        }
+        let scale: Vec<f64> =
+            header[1..].iter().map(|h| if h.ends_with("_deg") { 1f64.to_radians() } else { 1.0 }).collect();
+        let mut t = Vec::new();
+        let mut cols = vec![Vec::new(); n];
+        for (row, line) in lines.enumerate() {
+            let vals: Vec<&str> = line.split(',').map(str::trim).collect();
+            if vals.len() != n + 1 {
+                return Err(bad(format!("row {}", row + 1), format!("has {} values, expected {}", vals.len(), n + 1)));
+            }
+            let mut parsed = Vec::with_capacity(n + 1);
+            for (c, v) in vals.iter().enumerate() {
+                let x: f64 = v.parse().map_err(|_| {
+                    bad(format!("row {} column {}", row + 1, header[c]), format!("`{v}` is not a number"))
+                })?;
+                if !x.is_finite() {
+                    return Err(bad(format!("row {} column {}", row + 1, header[c]), "must be finite".into()));
+                }
+                parsed.push(x);
+            }
+            if let Some(&last) = t.last() {
+                if parsed[0] <= last {
+                    return Err(bad(
+                        format!("row {} column {}", row + 1, header[0]),
+                        "times must increase strictly".into(),
+                    ));
+                }
+            }
+            t.push(parsed[0]);
+            for j in 0..n {
+                cols[j].push(parsed[j + 1] * scale[j]);
+            }
+        }
+        if t.len() < 2 {
+            return Err(bad("rows".into(), "needs at least two samples".into()));
+        }
+        Ok(Reference::Table(cols.into_iter().map(|y| SplineJoint(Spline::new(t.clone(), y))).collect()))
+    }
+
+    /// The posture the reference ends at (rad): the "target" for settling criteria and for
+    /// random initial postures.
+    pub fn target(&self) -> Vec<f64> {
+        match self {
+            Reference::Step(q) => q.clone(),
+            Reference::MinimumJerk { to, .. } => to.clone(),
+            Reference::Table(s) => s.iter().map(|sp| *sp.0.y.last().unwrap_or(&0.0)).collect(),
+        }
+    }
+
+    /// `q_d(t)` and three derivatives.
+    pub fn sample(&self, t: f64) -> ReferenceSample {
+        match self {
+            Reference::Step(q) => {
+                let z = vec![0.0; q.len()];
+                ReferenceSample { q: q.clone(), qd: z.clone(), qdd: z.clone(), qddd: z }
+            }
+            Reference::MinimumJerk { from, to, start, duration } => {
+                let s = ((t - start) / duration).clamp(0.0, 1.0);
+                let inside = t > *start && t < start + duration;
+                let (p, v, a, j) = if inside {
+                    let (s2, s3) = (s * s, s * s * s);
+                    (
+                        10.0 * s3 - 15.0 * s3 * s + 6.0 * s3 * s2,
+                        (30.0 * s2 - 60.0 * s3 + 30.0 * s2 * s2) / duration,
+                        (60.0 * s - 180.0 * s2 + 120.0 * s3) / (duration * duration),
+                        (60.0 - 360.0 * s + 360.0 * s2) / (duration * duration * duration),
+                    )
+                } else {
+                    (s, 0.0, 0.0, 0.0)
+                };
+                let d: Vec<f64> = from.iter().zip(to).map(|(a, b)| b - a).collect();
+                ReferenceSample {
+                    q: from.iter().zip(&d).map(|(f, dd)| f + dd * p).collect(),
+                    qd: d.iter().map(|dd| dd * v).collect(),
+                    qdd: d.iter().map(|dd| dd * a).collect(),
+                    qddd: d.iter().map(|dd| dd * j).collect(),
+                }
+            }
+            Reference::Table(s) => {
+                let e: Vec<[f64; 4]> = s.iter().map(|sp| sp.0.eval(t)).collect();
+                ReferenceSample {
+                    q: e.iter().map(|x| x[0]).collect(),
+                    qd: e.iter().map(|x| x[1]).collect(),
+                    qdd: e.iter().map(|x| x[2]).collect(),
+                    qddd: e.iter().map(|x| x[3]).collect(),
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fd_check(r: &Reference, t: f64) {
+        let h = 1e-5;
+        let (a, b, c) = (r.sample(t - h), r.sample(t), r.sample(t + h));
+        for j in 0..b.q.len() {
+            let d1 = (c.q[j] - a.q[j]) / (2.0 * h);
+            let d2 = (c.qd[j] - a.qd[j]) / (2.0 * h);
+            let d3 = (c.qdd[j] - a.qdd[j]) / (2.0 * h);
+            assert!((d1 - b.qd[j]).abs() < 1e-6, "velocity {d1} vs {}", b.qd[j]);
+            assert!((d2 - b.qdd[j]).abs() < 1e-5, "acceleration {d2} vs {}", b.qdd[j]);
+            assert!((d3 - b.qddd[j]).abs() < 1e-4, "jerk {d3} vs {}", b.qddd[j]);
+        }
+    }
+
+    #[test]
+    fn minimum_jerk_derivatives_match_finite_differences_and_end_points() {
+        let r = Reference::MinimumJerk { from: vec![0.1, 0.2], to: vec![0.5, -0.3], start: 0.2, duration: 1.0 };
+        for t in [0.3, 0.5, 0.77, 1.1] {
+            fd_check(&r, t);
+        }
+        assert_eq!(r.sample(0.0).q, vec![0.1, 0.2]);
+        let end = r.sample(5.0);
+        assert!((end.q[0] - 0.5).abs() < 1e-15 && (end.q[1] + 0.3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn spline_interpolates_knots_and_has_consistent_derivatives() {
+        let t: Vec<f64> = (0..11).map(|k| k as f64 * 0.1).collect();
+        let y: Vec<f64> = t.iter().map(|x| (2.0 * x).sin()).collect();
+        let s = Spline::new(t.clone(), y.clone());
+        for (tk, yk) in t.iter().zip(&y) {
+            assert!((s.eval(*tk)[0] - yk).abs() < 1e-12);
+        }
+        let r = Reference::Table(vec![SplineJoint(s)]);
+        for x in [0.15, 0.42, 0.83] {
+            fd_check(&r, x);
+        }
+        // Close to the function it samples.
+        assert!((r.sample(0.45).q[0] - 0.9f64.sin()).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,118 @@
+//! The figures a person looks at after a run: joint tracking, the Lyapunov function, and
+//! per-muscle rates, forces and activations (muscles in pairs, as in the paper's figures).
+
+use crate::plot::{line_panels, LineStyle, Panel, PlotError, Series};
+use crate::sim::Trace;
+use std::path::{Path, PathBuf};
+
+/// Muscles per panel in the muscle figures (the paper shows them in pairs).
+const MUSCLES_PER_PANEL: usize = 2;
+/// Columns of the muscle-figure grid.
+const GRID_COLUMNS: usize = 2;
+/// Largest number of points drawn per line (traces are decimated for plotting only).
+const MAX_POINTS: usize = 2000;
+
+fn stride(len: usize) -> usize {
+    len.div_ceil(MAX_POINTS).max(1)
+}
+
+fn series(trace: &Trace, label: String, style: LineStyle, f: impl Fn(&crate::sim::StepRecord) -> f64) -> Series {
+    let k = stride(trace.steps.len());
+    let mut pts: Vec<(f64, f64)> = trace.steps.iter().step_by(k).map(|r| (r.t, f(r))).collect();
+    if let Some(last) = trace.steps.last() {
+        if pts.last().map(|p| p.0) != Some(last.t) {
+            pts.push((last.t, f(last)));
+        }
+    }
+    Series { label, points: pts, style }
+}
+
+/// A muscle quantity over time, one line per (run, muscle), grouped in panels of muscle pairs.
+/// `runs` pairs a label (e.g. the resolver) with its trace; a single run gets plain labels.
+pub fn muscle_figure(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    runs: &[(&str, &Trace)],
+    f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
+) -> Result<(), PlotError> {
+    let names = &runs[0].1.muscle_names;
+    let panels: Vec<Panel> = names
+        .chunks(MUSCLES_PER_PANEL)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut ss = Vec::new();
+            for (k, name) in chunk.iter().enumerate() {
+                let i = c * MUSCLES_PER_PANEL + k;
+                for (ri, (label, tr)) in runs.iter().enumerate() {
+                    let l = if runs.len() == 1 { name.clone() } else { format!("{name} ({label})") };
+                    let style = if ri == 0 { LineStyle::Solid } else { LineStyle::Dashed };
+                    ss.push(series(tr, l, style, move |r| f(r, i)));
+                }
+            }
+            Panel { title: chunk.join(" and "), y_label: y_label.to_string(), series: ss, log_y: false }
+        })
+        .collect();
+    line_panels(path, title, "time (s)", &panels, GRID_COLUMNS)
+}
+
+/// Write the standard figures of one run into `dir`; returns the files written.
+pub fn run_figures(dir: &Path, problem: &str, resolver: &str, trace: &Trace) -> Result<Vec<PathBuf>, PlotError> {
+    let mut out = Vec::new();
+    let tag = format!("{problem}, {resolver}");
+    // Tracking.
+    let panels: Vec<Panel> = trace
+        .joint_names
+        .iter()
+        .enumerate()
+        .map(|(j, name)| Panel {
+            title: name.clone(),
+            y_label: "angle (deg)".into(),
+            series: vec![
+                series(trace, "q".into(), LineStyle::Solid, |r| r.q[j].to_degrees()),
+                series(trace, "q desired".into(), LineStyle::Dashed, |r| r.q_ref[j].to_degrees()),
+            ],
+            log_y: false,
+        })
+        .collect();
+    let p = dir.join("tracking.png");
+    line_panels(&p, &format!("Position tracking ({tag})"), "time (s)", &panels, 1)?;
+    out.push(p);
+    // Lyapunov.
+    let panels = vec![
+        Panel {
+            title: "Lyapunov function V".into(),
+            y_label: "V".into(),
+            series: vec![series(trace, "V".into(), LineStyle::Solid, |r| r.v)],
+            log_y: true,
+        },
+        Panel {
+            title: "dV/dt".into(),
+            y_label: "dV/dt (1/s)".into(),
+            series: vec![
+                series(trace, "actual".into(), LineStyle::Solid, |r| r.v_rate_actual),
+                series(trace, "design".into(), LineStyle::Dashed, |r| r.v_rate_design),
+            ],
+            log_y: false,
+        },
+    ];
+    let p = dir.join("lyapunov.png");
+    line_panels(&p, &format!("Lyapunov function and its derivative ({tag})"), "time (s)", &panels, 1)?;
+    out.push(p);
+    let runs = [(resolver, trace)];
+    for (file, title, unit, f) in [
+        (
+            "rates.png",
+            "CE shortening rates u (the paper's 'activations')",
+            "u (m/s)",
+            (|r: &crate::sim::StepRecord, i: usize| r.u[i]) as fn(&crate::sim::StepRecord, usize) -> f64,
+        ),
+        ("forces.png", "Muscle forces", "force (N)", |r, i| r.phi[i]),
+        ("activations.png", "Estimated neural activations a", "activation", |r, i| r.activation[i]),
+    ] {
+        let p = dir.join(file);
+        muscle_figure(&p, &format!("{title} ({tag})"), unit, &runs, f)?;
+        out.push(p);
+    }
+    Ok(out)
+}

@@ -1,0 +1,258 @@
+//! The `sinew` command-line tool. See `sinew --help` and the README.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+use sinew::math::DVec;
+use sinew::output::{ensure_dir, write_atomic, write_json};
+use sinew::report::{summarise, RunSummary};
+use sinew::sim::{simulate, SimOptions};
+use sinew::{Problem, ResolverKind};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "sinew",
+    version,
+    about = "Backstepping control of muscle-driven musculoskeletal models, with redundancy resolution by pseudoinverse or QP"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Load and check a problem file; print a short summary.
+    Validate {
+        /// Problem file (JSON).
+        problem: PathBuf,
+    },
+    /// Model quantities at one state: M, c, g, muscle lengths and moment arms.
+    Inspect {
+        /// Problem file (JSON).
+        problem: PathBuf,
+        /// Joint angles (rad), comma separated.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, required = true)]
+        q: Vec<f64>,
+        /// Joint velocities (rad/s), comma separated; default 0.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        qd: Option<Vec<f64>>,
+        /// Read --q in degrees and --qd in deg/s instead.
+        #[arg(long)]
+        deg: bool,
+        /// Print one JSON object (the interface other tools read).
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run one closed-loop simulation; write trajectory.csv, summary.json and plots.
+    Simulate {
+        /// Problem file (JSON).
+        problem: PathBuf,
+        /// Resolver (default: the problem file's).
+        #[arg(long)]
+        resolver: Option<ResolverKind>,
+        /// Seed of the random initial posture.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Duration (s).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Step (s).
+        #[arg(long)]
+        dt: Option<f64>,
+        /// Output folder (default out/<problem>-<resolver>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+}
+
+fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>> {
+    if v.len() != n {
+        bail!("--{name}: got {} values, the model has {n} joints", v.len());
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        bail!("--{name}: value {} ({}) is not a finite number", i + 1, v[i]);
+    }
+    Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
+}
+
+fn rows(m: &sinew::math::DMat) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<()> {
+    let p = Problem::from_file(problem)?;
+    let n = p.model.dof();
+    let q = vector_arg("q", q, n, deg)?;
+    let qd = match qd {
+        Some(v) => vector_arg("qd", v, n, deg)?,
+        None => vec![0.0; n],
+    };
+    let d = p.model.dynamics(&q, &qd);
+    let k = p.model.muscle_kinematics(&q, &qd);
+    let muscles: Vec<serde_json::Value> = p
+        .model
+        .muscles
+        .iter()
+        .enumerate()
+        .map(|(i, mu)| {
+            serde_json::json!({
+                "name": mu.name,
+                "length": k.length[i],
+                "length_rate": k.length_rate[i],
+                "moment_arms": k.moment_arms.row(i).iter().copied().collect::<Vec<f64>>(),
+                "moment_arm_rates": k.moment_arm_rate.row(i).iter().copied().collect::<Vec<f64>>(),
+            })
+        })
+        .collect();
+    if json {
+        let v = serde_json::json!({
+            "q": q, "qd": qd,
+            "mass_matrix": rows(&d.mass_matrix),
+            "coriolis": d.coriolis.as_slice(),
+            "gravity": d.gravity.as_slice(),
+            "total_mass": p.model.chain.total_mass(),
+            "kinetic_energy": p.model.chain.kinetic_energy(&q, &qd),
+            "potential_energy": p.model.chain.potential_energy(&q),
+            "muscles": muscles,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let names: Vec<&str> = p.model.chain.joints.iter().map(|j| j.name.as_str()).collect();
+    println!(
+        "{} at q = {:?} deg, q̇ = {:?} rad/s",
+        p.name,
+        q.iter().map(|x| round(x.to_degrees(), 4)).collect::<Vec<_>>(),
+        qd
+    );
+    println!("joints: {}", names.join(", "));
+    println!("mass matrix M(q) (kg·m²):");
+    for r in rows(&d.mass_matrix) {
+        println!("  {}", r.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" "));
+    }
+    println!("coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()));
+    println!("gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()));
+    println!("total mass: {:.5} kg", p.model.chain.total_mass());
+    println!("{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)");
+    for (i, mu) in p.model.muscles.iter().enumerate() {
+        let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
+        println!("{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "));
+    }
+    Ok(())
+}
+
+fn round(x: f64, d: i32) -> f64 {
+    let s = 10f64.powi(d);
+    (x * s).round() / s
+}
+
+fn fmt_vec(v: &[f64]) -> String {
+    v.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" ")
+}
+
+fn validate(problem: &Path) -> Result<()> {
+    let p = Problem::from_file(problem)?;
+    let m = &p.model;
+    println!("{}: ok", problem.display());
+    println!("  name: {}", p.name);
+    println!(
+        "  degrees of freedom: {} ({})",
+        m.dof(),
+        m.chain.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
+    );
+    println!(
+        "  bodies: {} ({})",
+        m.chain.bodies.len(),
+        m.chain.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+    );
+    println!(
+        "  muscles: {} ({})",
+        m.n_muscles(),
+        m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
+    );
+    println!("  total mass: {:.5} kg", m.chain.total_mass());
+    println!(
+        "  reference target: {:?} deg",
+        p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
+    );
+    Ok(())
+}
+
+/// Print the one-screen summary of a run.
+fn print_summary(s: &RunSummary) {
+    let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
+    println!(
+        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.2} s",
+        s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
+        s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s
+    );
+    println!(
+        "{:<18} {:>10} {:>10} {:>11} {:>10} {:>10}",
+        "muscle", "force (N)", "F/F_max", "activation", "act share", "effort"
+    );
+    for m in &s.muscles {
+        println!(
+            "{:<18} {:>10.2} {:>10.4} {:>11.4} {:>10.3} {:>10.3}",
+            m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
+        );
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn simulate_cmd(
+    problem: &Path,
+    resolver: Option<ResolverKind>,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    out: Option<PathBuf>,
+    no_plots: bool,
+) -> Result<()> {
+    let p = Problem::from_file(problem)?;
+    let mut o = SimOptions::from_problem(&p);
+    o.resolver = resolver.unwrap_or(o.resolver);
+    o.seed = seed.unwrap_or(o.seed);
+    o.t_end_s = t_end.unwrap_or(o.t_end_s);
+    o.dt_s = dt.unwrap_or(o.dt_s);
+    o.progress = true;
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", p.name, o.resolver)));
+    let run = simulate(&p, &o)?;
+    let summary = summarise(&p, &run);
+    ensure_dir(&dir)?;
+    let mut csv = Vec::new();
+    run.trace.write_csv(&mut csv).context("formatting trajectory.csv")?;
+    write_atomic(&dir.join("trajectory.csv"), &csv)?;
+    write_json(&dir.join("summary.json"), &summary)?;
+    print_summary(&summary);
+    if !no_plots {
+        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &run.trace)?;
+        println!("wrote {} and {} figures to {}", "trajectory.csv, summary.json", files.len(), dir.display());
+    } else {
+        println!("wrote trajectory.csv, summary.json to {}", dir.display());
+    }
+    let _ = DVec::zeros(0);
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Validate { problem } => validate(&problem),
+        Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
+        Command::Simulate { problem, resolver, seed, t_end, dt, out, no_plots } => {
+            simulate_cmd(&problem, resolver, seed, t_end, dt, out, no_plots)
+        }
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! The JSON problem-file schema (serde types only). Unknown fields are errors everywhere.
+//! [`super::Problem::from_file`] converts these into validated model and settings types.
+//! The README's "Problem format" section documents every field with its unit.
+
+use crate::control::{ControllerSettings, ReferenceSpec};
+use crate::model::ParallelElement;
+use crate::resolver::ResolverSettings;
+use crate::sim::{InitialPosture, SimulationSettings};
+use serde::{Deserialize, Serialize};
+
+/// A whole problem file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProblemFile {
+    /// Short name, used in output folder names.
+    pub name: String,
+    /// Free text (sources of the data).
+    #[serde(default)]
+    pub description: String,
+    /// Gravitational acceleration in the world frame (m/s²).
+    pub gravity: [f64; 3],
+    /// Revolute joints in chain order.
+    pub joints: Vec<JointSpec>,
+    /// Rigid bodies, each fixed to one joint frame.
+    pub bodies: Vec<BodySpec>,
+    /// Curve constants shared by all muscles (each may be overridden per muscle).
+    #[serde(default)]
+    pub muscle_defaults: MuscleDefaults,
+    /// The muscles.
+    pub muscles: Vec<MuscleSpec>,
+    /// Backstepping gains.
+    #[serde(default)]
+    pub controller: ControllerSettings,
+    /// Desired motion.
+    pub reference: ReferenceSpec,
+    /// Initial posture (the model starts at rest).
+    #[serde(default)]
+    pub initial_state: InitialPosture,
+    /// Redundancy resolution.
+    #[serde(default)]
+    pub resolver: ResolverSettings,
+    /// Integration settings.
+    #[serde(default)]
+    pub simulation: SimulationSettings,
+}
+
+/// One revolute joint.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointSpec {
+    /// Unique name.
+    pub name: String,
+    /// Frame origin in the parent frame at q = 0 (m); the parent of the first joint is ground.
+    pub origin: [f64; 3],
+    /// Rotation axis in the parent frame (normalised on load; must be non-zero).
+    pub axis: [f64; 3],
+}
+
+/// Inertia tensor entries about the COM, body frame (kg·m²); products are tensor entries
+/// (OpenSim convention): `I = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InertiaSpec {
+    /// kg·m².
+    pub ixx: f64,
+    /// kg·m².
+    pub iyy: f64,
+    /// kg·m².
+    pub izz: f64,
+    /// kg·m².
+    #[serde(default)]
+    pub ixy: f64,
+    /// kg·m².
+    #[serde(default)]
+    pub ixz: f64,
+    /// kg·m².
+    #[serde(default)]
+    pub iyz: f64,
+}
+
+/// A rigid body.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// Unique name (not `ground`).
+    pub name: String,
+    /// Name of the joint whose frame carries the body.
+    pub joint: String,
+    /// Body-frame origin in the joint frame (m); axes parallel to the joint frame.
+    #[serde(default)]
+    pub origin: [f64; 3],
+    /// Mass (kg, > 0).
+    pub mass: f64,
+    /// Centre of mass in the body frame (m).
+    pub com: [f64; 3],
+    /// Inertia about the COM (kg·m², positive definite).
+    pub inertia: InertiaSpec,
+}
+
+/// Curve constants applied to every muscle unless the muscle overrides them.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MuscleDefaults {
+    /// Series-element strain at F_max (dimensionless, default 0.04).
+    pub strain_at_f_max: f64,
+    /// Gaussian force–length width in units of L_opt (default 0.56).
+    pub force_length_width: f64,
+    /// Force–velocity constant A (default 0.25).
+    pub fv_shape_a: f64,
+    /// Eccentric plateau g_max (default 1.5).
+    pub fv_g_max: f64,
+    /// Maximum shortening velocity in L_opt per second (default 10).
+    pub v_max_per_l_opt: f64,
+    /// Parallel element for every muscle (default: none, as in the authors' model).
+    pub parallel_element: Option<ParallelElement>,
+}
+
+impl Default for MuscleDefaults {
+    fn default() -> Self {
+        use crate::model::muscle::*;
+        MuscleDefaults {
+            strain_at_f_max: DEFAULT_STRAIN_AT_F_MAX,
+            force_length_width: DEFAULT_FORCE_LENGTH_WIDTH,
+            fv_shape_a: DEFAULT_FV_SHAPE_A,
+            fv_g_max: DEFAULT_FV_G_MAX,
+            v_max_per_l_opt: DEFAULT_V_MAX_PER_L_OPT,
+            parallel_element: None,
+        }
+    }
+}
+
+/// A path point fixed to ground or to a named body.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathPointSpec {
+    /// `ground` or a body name.
+    pub body: String,
+    /// Coordinates in that body's frame (world frame for ground) (m).
+    pub point: [f64; 3],
+}
+
+/// Constant-moment-arm geometry `L = length_at_zero − Σ_j moment_arms[j] q_j`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConstantArmsSpec {
+    /// Muscle–tendon length at q = 0 (m).
+    pub length_at_zero: f64,
+    /// One moment arm per joint (m).
+    pub moment_arms: Vec<f64>,
+}
+
+/// One muscle. Exactly one of `path` and `constant_moment_arms` must be given.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleSpec {
+    /// Unique name.
+    pub name: String,
+    /// Maximum isometric force (N).
+    pub f_max: f64,
+    /// Optimal fibre length (m).
+    pub l_opt: f64,
+    /// Tendon slack length (m).
+    pub l_slack: f64,
+    /// Maximum shortening velocity (m/s); default `v_max_per_l_opt · l_opt`.
+    #[serde(default)]
+    pub v_max: Option<f64>,
+    /// Pennation angle (deg); informational, the model ignores it (force along the line).
+    #[serde(default)]
+    pub pennation_deg: Option<f64>,
+    /// Override of the series-element strain at F_max.
+    #[serde(default)]
+    pub strain_at_f_max: Option<f64>,
+    /// Override of the parallel element (`null` keeps the default).
+    #[serde(default)]
+    pub parallel_element: Option<ParallelElement>,
+    /// Polyline path (two or more points).
+    #[serde(default)]
+    pub path: Option<Vec<PathPointSpec>>,
+    /// Constant moment arms.
+    #[serde(default)]
+    pub constant_moment_arms: Option<ConstantArmsSpec>,
+}

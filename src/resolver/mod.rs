@@ -1,0 +1,173 @@
+//! The inner layer: redundancy resolution (method.md §3).
+//!
+//! Differentiating `ζ = R(q)ᵀ Φ(S)` gives `ζ̇ = T + B_S (dL/dt + u)` with `T = Ṙᵀ Φ` and
+//! `B_S = Rᵀ diag(Φ′(S))` (n × m). Setting `ζ̇ = ζ̇_req` leaves `n` equations in `m > n`
+//! unknowns:
+//!
+//! `B_S u = b`, `b = ζ̇_req − T − B_S dL/dt`.
+//!
+//! Every [`Resolver`] turns one such [`InnerProblem`] into a [`Resolution`]: the rates `u`
+//! plus diagnostics. Trouble (rank loss, infeasible bounds, solver failure) is a
+//! [`ResolveStatus`], never a panic.
+
+pub mod bounds;
+pub mod pinv;
+pub mod qp;
+
+pub use bounds::{rate_bounds, MuscleLimits};
+pub use pinv::{Pinv, PinvSettings};
+pub use qp::{QpResolver, QpSettings};
+
+use crate::math::{DMat, DVec};
+use crate::model::Model;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Which resolver to use (chosen by data, never by a string matched in several places).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ResolverKind {
+    /// Least squares / least norm by the (weighted) pseudoinverse: the paper's baseline.
+    #[default]
+    Pinv,
+    /// Quadratic programme with physiological bounds, solved by clarabel.
+    Qp,
+}
+
+impl ResolverKind {
+    /// All kinds, in comparison order.
+    pub const ALL: [ResolverKind; 2] = [ResolverKind::Pinv, ResolverKind::Qp];
+
+    /// Short name (`pinv`, `qp`), as on the command line and in outputs.
+    pub fn name(self) -> &'static str {
+        match self {
+            ResolverKind::Pinv => "pinv",
+            ResolverKind::Qp => "qp",
+        }
+    }
+}
+
+impl std::fmt::Display for ResolverKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ResolverKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        ResolverKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown resolver `{s}` (expected one of: pinv, qp)"))
+    }
+}
+
+/// Resolver section of the problem file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResolverSettings {
+    /// Default resolver for `simulate` (overridable by `--resolver`).
+    pub kind: ResolverKind,
+    /// Per-muscle weights `w_i > 0` in `½ uᵀ W u` ("avoid this muscle"); missing muscles 1.
+    pub weights: BTreeMap<String, f64>,
+    /// Per-muscle recruitment terms `c_i ≥ 0` in `− cᵀ u` ("recruit this muscle", m/s ·
+    /// weight units); QP only; missing muscles 0.
+    pub recruitment: BTreeMap<String, f64>,
+    /// Pseudoinverse settings.
+    pub pinv: PinvSettings,
+    /// Physiological limits (QP bounds, initial-force cap, violation counts).
+    pub limits: MuscleLimits,
+    /// QP settings.
+    pub qp: QpSettings,
+}
+
+impl Default for ResolverSettings {
+    fn default() -> Self {
+        ResolverSettings {
+            kind: ResolverKind::Pinv,
+            weights: BTreeMap::new(),
+            recruitment: BTreeMap::new(),
+            pinv: PinvSettings::default(),
+            limits: MuscleLimits::default(),
+            qp: QpSettings::default(),
+        }
+    }
+}
+
+/// Per-muscle state the bounds need, at one evaluation.
+#[derive(Clone, Debug)]
+pub struct MuscleState {
+    /// Tendon length `S` (m).
+    pub s: DVec,
+    /// Force `Φ(S)` (N).
+    pub phi: DVec,
+    /// `Φ′(S)` (N/m).
+    pub phi_slope: DVec,
+    /// Contractile length `L_CE = L − S` (m).
+    pub l_ce: DVec,
+    /// `dL/dt` (m/s).
+    pub length_rate: DVec,
+}
+
+/// One inner-layer problem `B_S u = b` with the data the bounds need.
+#[derive(Clone, Debug)]
+pub struct InnerProblem<'a> {
+    /// The model (Hill parameters).
+    pub model: &'a Model,
+    /// `B_S = Rᵀ diag(Φ′)` (n × m, N).
+    pub b_s: &'a DMat,
+    /// Right-hand side `b` (N·m/s).
+    pub b: &'a DVec,
+    /// Muscle state.
+    pub muscles: &'a MuscleState,
+    /// Per-muscle weights `w > 0`.
+    pub weights: &'a DVec,
+    /// Per-muscle recruitment `c ≥ 0`.
+    pub recruitment: &'a DVec,
+    /// Physiological limits (per muscle).
+    pub limits: &'a [MuscleLimits],
+    /// Look-ahead horizon `h` of the tension window (s).
+    pub lookahead_s: f64,
+}
+
+/// How an evaluation went.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ResolveStatus {
+    /// `B_S u = b` met (to tolerance) within all bounds.
+    Solved,
+    /// The equality could not be met (rank loss or bounds): best achievable `u` returned.
+    Saturated,
+    /// The solver failed; `u` is the fallback named in the message.
+    Failed(String),
+}
+
+/// The rates and diagnostics of one evaluation.
+#[derive(Clone, Debug)]
+pub struct Resolution {
+    /// CE shortening rates `u` (m/s).
+    pub u: DVec,
+    /// Outcome.
+    pub status: ResolveStatus,
+    /// `‖B_S u − b‖₂` (N·m/s).
+    pub residual: f64,
+    /// Solver iterations (0 for direct methods).
+    pub iterations: usize,
+}
+
+/// A redundancy resolver: interchangeable back ends for the inner layer.
+pub trait Resolver: Send {
+    /// Which kind this is.
+    fn kind(&self) -> ResolverKind;
+    /// Solve one inner problem.
+    fn resolve(&mut self, p: &InnerProblem) -> Resolution;
+}
+
+/// Build the resolver of the given kind.
+pub fn make_resolver(kind: ResolverKind, settings: &ResolverSettings) -> Box<dyn Resolver> {
+    match kind {
+        ResolverKind::Pinv => Box::new(Pinv::new(settings.pinv.clone())),
+        ResolverKind::Qp => Box::new(QpResolver::new(settings.qp.clone())),
+    }
+}

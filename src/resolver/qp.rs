@@ -1,0 +1,89 @@
+//! QP resolver: minimise `½ uᵀ W u − cᵀ u` subject to `B_S u = b` and the physiological box
+//! `lo ≤ u ≤ hi` of [`super::bounds`], rebuilt at every evaluation.
+//!
+//! With `W = I`, `c = 0` and no bound active the solution equals the pseudoinverse one; with
+//! `W ≠ I` it equals the weighted least-norm one (tested). When the equality cannot be met
+//! inside the box the back end returns the best achievable `u` of the elastic problem and
+//! the evaluation is flagged [`ResolveStatus::Saturated`] with its residual.
+
+use super::{rate_bounds, InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
+use crate::math::DVec;
+use crate::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
+use serde::{Deserialize, Serialize};
+
+/// QP back end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum QpBackend {
+    /// The interior-point solver clarabel (reference).
+    #[default]
+    Clarabel,
+}
+
+/// QP resolver settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct QpSettings {
+    /// Which back end solves the QP.
+    pub backend: QpBackend,
+    /// Solver tolerances and elastic penalty.
+    pub solver: crate::qp::QpSettings,
+}
+
+/// The QP resolver.
+pub struct QpResolver {
+    settings: QpSettings,
+    clarabel: ClarabelQp,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl QpResolver {
+    /// New resolver.
+    pub fn new(settings: QpSettings) -> Self {
+        QpResolver { settings, clarabel: ClarabelQp::default(), lo: Vec::new(), hi: Vec::new() }
+    }
+
+    /// The box bounds of the last evaluation (m/s).
+    pub fn last_bounds(&self) -> (&[f64], &[f64]) {
+        (&self.lo, &self.hi)
+    }
+}
+
+impl Resolver for QpResolver {
+    fn kind(&self) -> ResolverKind {
+        ResolverKind::Qp
+    }
+
+    fn resolve(&mut self, p: &InnerProblem) -> Resolution {
+        let m = p.b_s.ncols();
+        self.lo.clear();
+        self.hi.clear();
+        for (i, mu) in p.model.muscles.iter().enumerate() {
+            let st = p.muscles;
+            let bx =
+                rate_bounds(&mu.hill, &p.limits[i], st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i], p.lookahead_s);
+            self.lo.push(bx.lo);
+            self.hi.push(bx.hi);
+        }
+        let qp = BoxEqQp {
+            w: p.weights.as_slice(),
+            c: p.recruitment.as_slice(),
+            b_mat: p.b_s,
+            b: p.b.as_slice(),
+            lo: &self.lo,
+            hi: &self.hi,
+        };
+        let sol: QpSolution = match self.settings.backend {
+            QpBackend::Clarabel => self.clarabel.solve(&qp, &self.settings.solver),
+        };
+        let status = match sol.status {
+            QpStatus::Solved => ResolveStatus::Solved,
+            QpStatus::Saturated => ResolveStatus::Saturated,
+            QpStatus::Failed { reason } => ResolveStatus::Failed(reason),
+        };
+        let u = if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) { sol.u } else { DVec::zeros(m) };
+        let residual = (p.b_s * &u - p.b).norm();
+        Resolution { u, status, residual, iterations: sol.iterations }
+    }
+}
