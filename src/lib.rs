@@ -52,3 +52,8 @@ pub use error::{Result, SinewError};
 pub use model::Model;
 pub use problem::Problem;
 pub use resolver::ResolverKind;
+
+/// The README's code blocks, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;

@@ -2,7 +2,6 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use sinew::math::DVec;
 use sinew::output::{ensure_dir, write_atomic, write_json};
 use sinew::report::{summarise, RunSummary};
 use sinew::sim::{simulate, SimOptions};
@@ -231,11 +230,10 @@ fn simulate_cmd(
     print_summary(&summary);
     if !no_plots {
         let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &run.trace)?;
-        println!("wrote {} and {} figures to {}", "trajectory.csv, summary.json", files.len(), dir.display());
+        println!("wrote trajectory.csv, summary.json and {} figures to {}", files.len(), dir.display());
     } else {
         println!("wrote trajectory.csv, summary.json to {}", dir.display());
     }
-    let _ = DVec::zeros(0);
     Ok(())
 }
 

@@ -1,108 +1,427 @@
-//! Placeholder clarabel back end (hard equality, then elastic).
-use super::*;
+//! Reference back end built on the interior-point solver
+//! [Clarabel](https://crates.io/crates/clarabel) 0.11.
+//!
+//! Clarabel solves `min ½ xᵀPx + qᵀx  s.t.  A x + s = h,  s ∈ K`.
+//!
+//! **Hard problem** (`x = u`): `P = W`, `q = −c` and the rows of `A` are
+//!
+//! ```text
+//!   B u + s = b            s ∈ {0}ⁿ          (equalities)
+//!   e_iᵀ u + s = lo_i      s ∈ {0}           (variables with lo_i == hi_i)
+//!   e_iᵀ u + s = hi_i      s ≥ 0             (finite upper bounds)
+//!  −e_iᵀ u + s = −lo_i     s ≥ 0             (finite lower bounds)
+//! ```
+//!
+//! Infinite bounds produce no row. **Elastic problem** (`x = (u, σ)`, σ ∈ ℝⁿ):
+//! `P = diag(W, ρ I)`, `q = (−c, 0)` and the equality rows become
+//! `B u + σ = b`, so the objective is `½uᵀWu − cᵀu + ½ρ‖b − Bu‖²`; this problem
+//! is feasible whenever the box is non-empty.
+//!
+//! Strategy: solve the hard problem; accept it (`Solved`) if Clarabel reports
+//! `Solved`/`AlmostSolved` **and** `‖B u − b‖₂ ≤ τ` (see
+//! [`QpSettings::feas_threshold`]). Otherwise (e.g. `PrimalInfeasible`, or any
+//! other non-solved status) solve the elastic problem and return `Saturated`.
+//! If the elastic solve is not `Solved`/`AlmostSolved` the result is
+//! `Failed { reason }` with `u` = Clarabel's last elastic iterate (clipped to
+//! the box), or zeros if Clarabel could not even be set up.
+//!
+//! **Polishing** (on by default, [`ClarabelQp::polish`]). The elastic
+//! objective is dominated by `½ρ‖Bu − b‖²`, so Clarabel's relative gap
+//! tolerance leaves `u` accurate only to ~1e-5..1e-3 there. Each accepted
+//! interior-point answer is therefore polished as OSQP does: the active set is
+//! read from Clarabel's slack/dual pairs (`z_j > s_j`), the KKT system on that
+//! set is solved exactly with nalgebra (independently of
+//! [`ActiveSetQp`](crate::qp::active_set::ActiveSetQp)); violated bounds /
+//! wrong-signed multipliers update the set (primal-dual active-set rounds, at
+//! most `2m + 2`), and the result is used only once it is box feasible, has
+//! correctly signed bound multipliers and (hard problem) `‖Bu − b‖ ≤ τ`.
+//!
+//! Otherwise `u` is Clarabel's iterate clipped to `[lo, hi]` (interior-point
+//! iterates can sit ~1e-10 outside); `residual`/`objective` are evaluated at
+//! the returned `u`.
+
+#![allow(clippy::needless_range_loop)] // index-based assembly mirrors the row layout
+
+use crate::qp::boxqp::{BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::*;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT, ZeroConeT,
+};
+use nalgebra::{DMatrix, DVector};
 
-/// clarabel back end.
-#[derive(Default)]
-pub struct ClarabelQp;
+/// Clarabel-based back end (stateless apart from its tolerances).
+#[derive(Clone, Debug)]
+pub struct ClarabelQp {
+    /// Clarabel `tol_gap_abs` and `tol_gap_rel`. Default `1e-10`.
+    pub tol_gap: f64,
+    /// Clarabel `tol_feas`. Default `1e-10`.
+    pub tol_feas: f64,
+    /// Polish the interior-point answer by an exact KKT solve on the active set
+    /// identified from Clarabel's slacks/duals (see the module docs). Default `true`.
+    pub polish: bool,
+}
 
-fn solve_once(p: &BoxEqQp, rho: Option<f64>, s: &QpSettings) -> (Vec<f64>, SolverStatus, usize) {
-    let m = p.w.len();
-    let n = p.b.len();
-    let nv = if rho.is_some() { m + n } else { m };
-    let mut pdiag: Vec<f64> = p.w.to_vec();
-    if let Some(r) = rho {
-        pdiag.extend(std::iter::repeat_n(r, n));
+impl Default for ClarabelQp {
+    fn default() -> Self {
+        ClarabelQp { tol_gap: 1e-10, tol_feas: 1e-10, polish: true }
     }
-    let pm = CscMatrix::new(nv, nv, (0..=nv).collect(), (0..nv).collect(), pdiag);
-    let mut q: Vec<f64> = p.c.iter().map(|x| -x).collect();
-    q.resize(nv, 0.0);
-    // Rows: n equalities, then finite bounds.
-    let mut rows: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nv];
-    let mut rhs = Vec::new();
-    for i in 0..n {
-        for j in 0..m {
-            let v = p.b_mat[(i, j)];
-            if v != 0.0 {
-                rows[j].push((i, v));
+}
+
+/// Outcome of one Clarabel run.
+struct Run {
+    x: Vec<f64>,
+    s: Vec<f64>,
+    z: Vec<f64>,
+    status: SolverStatus,
+    iterations: usize,
+}
+
+/// Which bound of each variable Clarabel considers active (`z_j > s_j` on its row).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Act {
+    Free,
+    Lower,
+    Upper,
+}
+
+impl ClarabelQp {
+    /// Creates the back end with default (tight, `1e-10`) tolerances.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Builds and solves the hard (`rho = None`) or elastic (`rho = Some(ρ)`) problem.
+    fn run(&self, p: &BoxEqQp, s: &QpSettings, rho: Option<f64>) -> Result<Run, String> {
+        let m = p.m();
+        let n = p.n();
+        let nx = if rho.is_some() { m + n } else { m };
+
+        // Row layout: [equalities n][fixed nf][upper nu][lower nl].
+        let fixed: Vec<bool> = (0..m).map(|i| p.lo[i] == p.hi[i]).collect();
+        let nf = fixed.iter().filter(|&&f| f).count();
+        let nu = (0..m).filter(|&i| !fixed[i] && p.hi[i].is_finite()).count();
+        let nl = (0..m).filter(|&i| !fixed[i] && p.lo[i].is_finite()).count();
+        let nrows = n + nf + nu + nl;
+
+        let mut h = vec![0.0; nrows];
+        h[..n].copy_from_slice(p.b);
+        let (mut fr, mut ur, mut lr) = (n, n + nf, n + nf + nu);
+        let mut colptr = Vec::with_capacity(nx + 1);
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        colptr.push(0);
+        for i in 0..m {
+            for r in 0..n {
+                let v = p.b_mat[(r, i)];
+                if v != 0.0 {
+                    rowval.push(r);
+                    nzval.push(v);
+                }
             }
+            if fixed[i] {
+                rowval.push(fr);
+                nzval.push(1.0);
+                h[fr] = p.lo[i];
+                fr += 1;
+            } else {
+                if p.hi[i].is_finite() {
+                    rowval.push(ur);
+                    nzval.push(1.0);
+                    h[ur] = p.hi[i];
+                    ur += 1;
+                }
+                if p.lo[i].is_finite() {
+                    rowval.push(lr);
+                    nzval.push(-1.0);
+                    h[lr] = -p.lo[i];
+                    lr += 1;
+                }
+            }
+            colptr.push(rowval.len());
         }
         if rho.is_some() {
-            rows[m + i].push((i, 1.0));
+            for r in 0..n {
+                rowval.push(r);
+                nzval.push(1.0);
+                colptr.push(rowval.len());
+            }
         }
-        rhs.push(p.b[i]);
+        let a = CscMatrix::new(nrows, nx, colptr, rowval, nzval);
+
+        // P: diagonal (hence upper triangular).
+        let mut pdiag: Vec<f64> = p.w.to_vec();
+        if let Some(r) = rho {
+            pdiag.extend(std::iter::repeat_n(r, n));
+        }
+        let pm = CscMatrix::new(nx, nx, (0..=nx).collect(), (0..nx).collect(), pdiag);
+        let mut q: Vec<f64> = p.c.iter().map(|x| -x).collect();
+        q.resize(nx, 0.0);
+
+        let mut cones: Vec<SupportedConeT<f64>> = Vec::with_capacity(2);
+        if n + nf > 0 {
+            cones.push(ZeroConeT(n + nf));
+        }
+        if nu + nl > 0 {
+            cones.push(NonnegativeConeT(nu + nl));
+        }
+
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(s.max_iter.min(u32::MAX as usize) as u32)
+            .tol_gap_abs(self.tol_gap)
+            .tol_gap_rel(self.tol_gap)
+            .tol_feas(self.tol_feas)
+            .build()
+            .map_err(|e| format!("clarabel settings: {e:?}"))?;
+        let mut solver =
+            DefaultSolver::new(&pm, &q, &a, &h, &cones, settings).map_err(|e| format!("clarabel setup: {e:?}"))?;
+        solver.solve();
+        let sol = &solver.solution;
+        Ok(Run {
+            x: sol.x.clone(),
+            s: sol.s.clone(),
+            z: sol.z.clone(),
+            status: sol.status,
+            iterations: sol.iterations as usize,
+        })
     }
-    let mut r = n;
-    for j in 0..m {
-        if p.hi[j].is_finite() {
-            rows[j].push((r, 1.0));
-            rhs.push(p.hi[j]);
-            r += 1;
+
+    /// Active set from Clarabel's slacks/duals: a finite bound row `j` is active
+    /// when `z_j > s_j` (strict complementarity picks the larger of the pair);
+    /// fixed variables count as `Lower`. Row layout as in [`Self::run`].
+    fn active_set(p: &BoxEqQp, run: &Run) -> Vec<Act> {
+        let (m, n) = (p.m(), p.n());
+        let fixed: Vec<bool> = (0..m).map(|i| p.lo[i] == p.hi[i]).collect();
+        let nf = fixed.iter().filter(|&&f| f).count();
+        let nu = (0..m).filter(|&i| !fixed[i] && p.hi[i].is_finite()).count();
+        let (mut ur, mut lr) = (n + nf, n + nf + nu);
+        let mut act = vec![Act::Free; m];
+        let on = |j: usize| run.z.get(j).copied().unwrap_or(0.0) > run.s.get(j).copied().unwrap_or(1.0);
+        for i in 0..m {
+            if fixed[i] {
+                act[i] = Act::Lower;
+                continue;
+            }
+            if p.hi[i].is_finite() {
+                if on(ur) {
+                    act[i] = Act::Upper;
+                }
+                ur += 1;
+            }
+            if p.lo[i].is_finite() {
+                if on(lr) {
+                    act[i] = Act::Lower;
+                }
+                lr += 1;
+            }
+        }
+        act
+    }
+
+    /// Exact re-solve on Clarabel's active set (nalgebra dense linear algebra),
+    /// accepted only if it is box feasible and sign-correct (tolerance
+    /// `opt_tol`), and for the hard problem equality feasible (`≤ τ`).
+    ///
+    /// Hard (`rho = None`): solve `[W_F −B_Fᵀ; B_F 0] (u_F, λ) = (c_F, b − B_X u_X)`
+    /// by SVD (rank-deficient `B` allowed), `μ = W u − c − Bᵀλ`.
+    /// Elastic: solve `(W_F + ρB_FᵀB_F) u_F = c_F + ρB_Fᵀ(b − B_X u_X)` by
+    /// Cholesky, `μ = W u − c + ρBᵀ(Bu − b)`. Bound multipliers must satisfy
+    /// `μ ≥ 0` at lower and `μ ≤ 0` at upper bounds.
+    ///
+    /// Returns `Ok(u)` when accepted, `Err(true)` when `act` was corrected
+    /// (violated bounds added, wrong-signed multipliers freed — a primal-dual
+    /// active-set update) and another round may help, `Err(false)` otherwise.
+    fn polish_round(p: &BoxEqQp, s: &QpSettings, act: &mut [Act], rho: Option<f64>) -> Result<DVector<f64>, bool> {
+        let (m, n) = (p.m(), p.n());
+        let bm = p.b_mat;
+        let free: Vec<usize> = (0..m).filter(|&i| act[i] == Act::Free).collect();
+        let k = free.len();
+        let mut u = DVector::from_fn(m, |i, _| match act[i] {
+            Act::Lower => p.lo[i],
+            Act::Upper => p.hi[i],
+            Act::Free => 0.0,
+        });
+        // r0 = b − B_X u_X
+        let r0 = DVector::from_fn(n, |r, _| p.b[r] - (0..m).map(|i| bm[(r, i)] * u[i]).sum::<f64>());
+        let lam = match rho {
+            None => {
+                let dim = k + n;
+                let mut kkt = DMatrix::zeros(dim, dim);
+                let mut rhs = DVector::zeros(dim);
+                for (a, &i) in free.iter().enumerate() {
+                    kkt[(a, a)] = p.w[i];
+                    rhs[a] = p.c[i];
+                    for r in 0..n {
+                        kkt[(a, k + r)] = -bm[(r, i)];
+                        kkt[(k + r, a)] = bm[(r, i)];
+                    }
+                }
+                for r in 0..n {
+                    rhs[k + r] = r0[r];
+                }
+                let svd = kkt.svd(true, true);
+                let smax = svd.singular_values.iter().fold(0.0f64, |x, &y| x.max(y));
+                let sol = svd.solve(&rhs, 1e-13 * smax).map_err(|_| false)?;
+                for (a, &i) in free.iter().enumerate() {
+                    u[i] = sol[a];
+                }
+                Some(sol.rows(k, n).clone_owned())
+            }
+            Some(rho) => {
+                if k > 0 {
+                    let h = DMatrix::from_fn(k, k, |a, c| {
+                        let (i, j) = (free[a], free[c]);
+                        let v = rho * (0..n).map(|r| bm[(r, i)] * bm[(r, j)]).sum::<f64>();
+                        if a == c {
+                            v + p.w[i]
+                        } else {
+                            v
+                        }
+                    });
+                    let rhs = DVector::from_fn(k, |a, _| {
+                        let i = free[a];
+                        p.c[i] + rho * (0..n).map(|r| bm[(r, i)] * r0[r]).sum::<f64>()
+                    });
+                    let sol = h.cholesky().ok_or(false)?.solve(&rhs);
+                    for (a, &i) in free.iter().enumerate() {
+                        u[i] = sol[a];
+                    }
+                }
+                None
+            }
+        };
+        let mut changed = false;
+        for &i in &free {
+            let (lo, hi) = (p.lo[i], p.hi[i]);
+            if !u[i].is_finite() {
+                return Err(false);
+            }
+            if u[i] < lo - s.opt_tol * (1.0 + lo.abs()) {
+                act[i] = Act::Lower;
+                changed = true;
+            } else if u[i] > hi + s.opt_tol * (1.0 + hi.abs()) {
+                act[i] = Act::Upper;
+                changed = true;
+            }
+            u[i] = u[i].max(lo).min(hi);
+        }
+        let res = bm * &u - DVector::from_column_slice(p.b);
+        if rho.is_none() && res.norm() > s.feas_threshold(p) && !changed {
+            return Err(false);
+        }
+        let mut mu = DVector::from_fn(m, |i, _| p.w[i] * u[i] - p.c[i]);
+        match (&lam, rho) {
+            (Some(l), _) => mu -= bm.transpose() * l,
+            (None, Some(rho)) => mu += bm.transpose() * &res * rho,
+            _ => {}
+        }
+        // Tolerance: opt_tol relative to ‖c‖∞ + ‖Wu‖∞, plus (elastic) the rounding
+        // level of ρBᵀ(Bu − b): 1e-12 · ρ ‖B‖_F (‖B‖_F ‖u‖ + ‖b‖).
+        let mut scale = 1.0 + p.c.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        for i in 0..m {
+            scale = scale.max(1.0 + (p.w[i] * u[i]).abs());
+        }
+        let mut tol = s.opt_tol * scale;
+        if let Some(rho) = rho {
+            let bf = bm.norm();
+            let bn = p.b.iter().map(|x| x * x).sum::<f64>().sqrt();
+            tol += 1e-12 * rho * bf * (bf * u.norm() + bn);
+        }
+        for i in 0..m {
+            if p.lo[i] == p.hi[i] {
+                continue;
+            }
+            let bad = match act[i] {
+                Act::Lower => mu[i] < -tol,
+                Act::Upper => mu[i] > tol,
+                Act::Free => false,
+            };
+            if bad {
+                act[i] = Act::Free;
+                changed = true;
+            }
+        }
+        if changed {
+            Err(true)
+        } else {
+            Ok(u)
         }
     }
-    for j in 0..m {
-        if p.lo[j].is_finite() {
-            rows[j].push((r, -1.0));
-            rhs.push(-p.lo[j]);
-            r += 1;
+
+    /// Clipped Clarabel iterate, replaced by the polished one when that is accepted.
+    fn extract(&self, p: &BoxEqQp, s: &QpSettings, run: &Run, rho: Option<f64>) -> DVector<f64> {
+        if self.polish {
+            let mut act = Self::active_set(p, run);
+            for _ in 0..2 * p.m() + 2 {
+                match Self::polish_round(p, s, &mut act, rho) {
+                    Ok(u) => return u,
+                    Err(true) => continue,
+                    Err(false) => break,
+                }
+            }
         }
+        Self::clip(p, &run.x)
     }
-    let mut colptr = vec![0];
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    for col in &rows {
-        for &(i, v) in col {
-            rowval.push(i);
-            nzval.push(v);
-        }
-        colptr.push(rowval.len());
+
+    /// Takes the first `m` entries of `x`, clipped to the box (NaN → 0).
+    fn clip(p: &BoxEqQp, x: &[f64]) -> DVector<f64> {
+        DVector::from_fn(p.m(), |i, _| {
+            let v = x.get(i).copied().unwrap_or(0.0);
+            let v = if v.is_finite() { v } else { 0.0 };
+            v.max(p.lo[i]).min(p.hi[i])
+        })
     }
-    let a = CscMatrix::new(r, nv, colptr, rowval, nzval);
-    let cones = [ZeroConeT(n), NonnegativeConeT(r - n)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .max_iter(s.max_iter as u32)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .build()
-        .expect("valid settings");
-    match DefaultSolver::new(&pm, &q, &a, &rhs, &cones, settings) {
-        Ok(mut solver) => {
-            solver.solve();
-            let x = solver.solution.x.clone();
-            (x, solver.solution.status, solver.solution.iterations as usize)
-        }
-        Err(_) => (vec![0.0; nv], SolverStatus::Unsolved, 0),
-    }
+}
+
+fn is_ok(st: SolverStatus) -> bool {
+    matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved)
 }
 
 impl BoxEqQpSolver for ClarabelQp {
     fn solve(&mut self, p: &BoxEqQp, s: &QpSettings) -> QpSolution {
-        let m = p.w.len();
-        let finish = |x: &[f64], status: QpStatus, iters: usize| {
-            let u = DVec::from_column_slice(&x[..m]);
-            let residual = (p.b_mat * &u - DVec::from_column_slice(p.b)).norm();
-            let objective =
-                0.5 * (0..m).map(|i| p.w[i] * u[i] * u[i]).sum::<f64>() - (0..m).map(|i| p.c[i] * u[i]).sum::<f64>();
-            QpSolution { u, status, residual, objective, iterations: iters }
-        };
-        let (x, st, it) = solve_once(p, None, s);
-        let bnorm = p.b.iter().map(|x| x * x).sum::<f64>().sqrt().max(1.0);
-        if matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-            let sol = finish(&x, QpStatus::Solved, it);
-            if sol.residual <= s.feas_tol * bnorm * 1e2 {
-                return sol;
-            }
+        if let Err(e) = p.validate() {
+            return QpSolution::failed(p, DVector::zeros(p.m()), e, 0);
         }
-        let bf2: f64 = p.b_mat.norm_squared().max(1e-300);
-        let wmax = p.w.iter().cloned().fold(0.0, f64::max);
-        let rho = s.penalty.unwrap_or(1e6 * wmax / bf2 * bf2.max(1.0));
-        let (x2, st2, it2) = solve_once(p, Some(rho), s);
-        match st2 {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => finish(&x2, QpStatus::Saturated, it + it2),
-            other => finish(&x2, QpStatus::Failed { reason: format!("clarabel: {other:?}") }, it + it2),
+        let tau = s.feas_threshold(p);
+        let mut iters = 0;
+        match self.run(p, s, None) {
+            Ok(run) => {
+                iters += run.iterations;
+                if is_ok(run.status) {
+                    let u = self.extract(p, s, &run, None);
+                    let res = p.residual(u.as_slice());
+                    if res <= tau {
+                        return QpSolution {
+                            objective: p.objective(u.as_slice()),
+                            u,
+                            status: QpStatus::Solved,
+                            residual: res,
+                            iterations: iters,
+                        };
+                    }
+                }
+            }
+            Err(e) => return QpSolution::failed(p, DVector::zeros(p.m()), e, 0),
+        }
+        let rho = s.penalty_for(p);
+        match self.run(p, s, Some(rho)) {
+            Ok(run) => {
+                iters += run.iterations;
+                if is_ok(run.status) {
+                    let u = self.extract(p, s, &run, Some(rho));
+                    QpSolution {
+                        residual: p.residual(u.as_slice()),
+                        objective: p.objective(u.as_slice()),
+                        u,
+                        status: QpStatus::Saturated,
+                        iterations: iters,
+                    }
+                } else {
+                    let u = Self::clip(p, &run.x);
+                    QpSolution::failed(p, u, format!("clarabel elastic: {:?}", run.status), iters)
+                }
+            }
+            Err(e) => QpSolution::failed(p, DVector::zeros(p.m()), e, iters),
         }
     }
 }

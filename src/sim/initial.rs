@@ -103,7 +103,6 @@ pub fn static_optimisation(model: &Model, q: &[f64], limits: &[MuscleLimits], co
     let lo: Vec<f64> = (0..m).map(|j| limits[j].force_min_frac).collect();
     let mut phi = DVec::zeros(m);
     let mut solver = ClarabelQp::default();
-    let mut x = DVec::zeros(m);
     for _pass in 0..CAP_PASSES {
         let hi: Vec<f64> = (0..m)
             .map(|j| {
@@ -142,10 +141,8 @@ pub fn static_optimisation(model: &Model, q: &[f64], limits: &[MuscleLimits], co
                 return Err(SinewError::Infeasible { context: format!("{context}: static optimisation"), reason })
             }
         }
-        x = sol.u;
-        phi = x.component_mul(&f_max);
+        phi = sol.u.component_mul(&f_max);
     }
-    let _ = x;
     Ok(phi)
 }
 
