@@ -34,6 +34,7 @@
 //! assert!(run.trace.steps.len() > 10);
 //! ```
 
+pub mod compare;
 pub mod control;
 pub mod error;
 pub mod figures;

@@ -51,22 +51,55 @@ enum Command {
         /// Resolver (default: the problem file's).
         #[arg(long)]
         resolver: Option<ResolverKind>,
-        /// Seed of the random initial posture.
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Duration (s).
-        #[arg(long)]
-        t_end: Option<f64>,
-        /// Step (s).
-        #[arg(long)]
-        dt: Option<f64>,
-        /// Output folder (default out/<problem>-<resolver>/).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Skip the PNG figures.
-        #[arg(long)]
-        no_plots: bool,
+        #[command(flatten)]
+        run: RunArgs,
     },
+    /// Run each resolver on the same problem and seed; print a side-by-side table and write
+    /// compare.json plus comparison figures.
+    Compare {
+        /// Problem file (JSON).
+        problem: PathBuf,
+        /// Resolvers, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "pinv,qp")]
+        resolvers: Vec<ResolverKind>,
+        #[command(flatten)]
+        run: RunArgs,
+    },
+}
+
+/// Flags shared by the commands that simulate; each overrides the problem file's setting.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// Seed of the random initial posture.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Duration (s).
+    #[arg(long)]
+    t_end: Option<f64>,
+    /// Step (s).
+    #[arg(long)]
+    dt: Option<f64>,
+    /// Output folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Skip the PNG figures.
+    #[arg(long)]
+    no_plots: bool,
+}
+
+impl RunArgs {
+    fn options(&self, p: &Problem) -> SimOptions {
+        let mut o = SimOptions::from_problem(p);
+        o.seed = self.seed.unwrap_or(o.seed);
+        o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
+        o.dt_s = self.dt.unwrap_or(o.dt_s);
+        o.progress = true;
+        o
+    }
+
+    fn out_dir(&self, default: String) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| PathBuf::from("out").join(default))
+    }
 }
 
 fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>> {
@@ -202,24 +235,32 @@ fn print_summary(s: &RunSummary) {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn simulate_cmd(
-    problem: &Path,
-    resolver: Option<ResolverKind>,
-    seed: Option<u64>,
-    t_end: Option<f64>,
-    dt: Option<f64>,
-    out: Option<PathBuf>,
-    no_plots: bool,
-) -> Result<()> {
+fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs) -> Result<()> {
     let p = Problem::from_file(problem)?;
-    let mut o = SimOptions::from_problem(&p);
+    if resolvers.is_empty() {
+        bail!("--resolvers: name at least one resolver");
+    }
+    let o = args.options(&p);
+    let dir = args.out_dir(format!("{}-compare", p.name));
+    let runs = sinew::compare::compare(&p, resolvers, &o)?;
+    print!("{}", sinew::compare::table(&runs.comparison));
+    if args.no_plots {
+        ensure_dir(&dir)?;
+        write_json(&dir.join("compare.json"), &runs.comparison)?;
+        println!("wrote compare.json to {}", dir.display());
+    } else {
+        let files = sinew::compare::write_outputs(&dir, &runs)?;
+        println!("wrote compare.json and {} figures to {}", files.len() - 1, dir.display());
+    }
+    Ok(())
+}
+
+fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs) -> Result<()> {
+    let p = Problem::from_file(problem)?;
+    let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
-    o.seed = seed.unwrap_or(o.seed);
-    o.t_end_s = t_end.unwrap_or(o.t_end_s);
-    o.dt_s = dt.unwrap_or(o.dt_s);
-    o.progress = true;
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-{}", p.name, o.resolver)));
+    let no_plots = args.no_plots;
+    let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
     let run = simulate(&p, &o)?;
     let summary = summarise(&p, &run);
     ensure_dir(&dir)?;
@@ -242,9 +283,8 @@ fn main() -> ExitCode {
     let r = match cli.command {
         Command::Validate { problem } => validate(&problem),
         Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
-        Command::Simulate { problem, resolver, seed, t_end, dt, out, no_plots } => {
-            simulate_cmd(&problem, resolver, seed, t_end, dt, out, no_plots)
-        }
+        Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run),
+        Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

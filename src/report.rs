@@ -96,6 +96,8 @@ pub struct MuscleSummary {
     pub final_activation_share: f64,
     /// Force from static optimisation at the final posture (N), for comparison.
     pub static_opt_force_n: Option<f64>,
+    /// The same divided by `F_max`.
+    pub static_opt_force_frac: Option<f64>,
 }
 
 /// How the load is spread across muscles.
@@ -307,6 +309,7 @@ pub fn summarise(p: &Problem, run: &Simulation) -> RunSummary {
                 effort_share: effort_sh[i],
                 final_activation_share: act_sh[i],
                 static_opt_force_n: so.as_ref().map(|f| f[i]),
+                static_opt_force_frac: so.as_ref().map(|f| f[i] / mu.hill.f_max),
             }
         })
         .collect();

@@ -104,3 +104,79 @@ fn validate_reports_summary_and_rejects_bad_files() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("missing.json: cannot read"));
 }
+
+#[test]
+fn simulate_writes_the_interface_files() {
+    let dir = tmp_dir("simulate");
+    let path = problem_path("shoulder.json");
+    let out = sinew(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--resolver",
+        "pinv",
+        "--seed",
+        "3",
+        "--t-end",
+        "0.3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["resolver"], "pinv");
+    assert_eq!(s["seed"], 3);
+    assert!((s["t_end"].as_f64().unwrap() - 0.3).abs() < 1e-9 && s["dt"].as_f64() == Some(0.001));
+    for key in ["rms_error_deg", "final_error_deg", "settling_time_s"] {
+        assert!(s["tracking"].get(key).is_some(), "tracking.{key}");
+    }
+    for key in ["v0", "v_end", "frac_vdot_positive"] {
+        assert!(s["lyapunov"][key].is_number(), "lyapunov.{key}");
+    }
+    for key in ["evaluations", "mean_solve_us", "max_solve_us", "saturated"] {
+        assert!(s["resolver_stats"][key].is_number(), "resolver_stats.{key}");
+    }
+    assert_eq!(s["resolver_stats"]["evaluations"], 4 * 300 + 1);
+    let m = &s["muscles"][0];
+    for key in
+        ["name", "peak_rate", "rms_rate", "final_force_n", "final_activation", "effort_share", "final_activation_share"]
+    {
+        assert!(m.get(key).is_some(), "muscles[0].{key}");
+    }
+    assert!(s["wall_time_s"].is_number());
+    let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(header.contains(&"t_s") && header.contains(&"force_SUPSP_n") && header.contains(&"Vdot_actual"));
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 301);
+    assert!(rows.iter().all(|r| r.split(',').count() == header.len()));
+    for png in ["tracking.png", "lyapunov.png", "rates.png", "forces.png", "activations.png"] {
+        let bytes = std::fs::read(dir.join(png)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000, "{png}");
+    }
+}
+
+#[test]
+fn compare_writes_both_runs() {
+    let dir = tmp_dir("compare");
+    let path = problem_path("shoulder.json");
+    let out =
+        sinew(&["compare", path.to_str().unwrap(), "--seed", "0", "--t-end", "0.2", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("pinv") && table.contains("qp") && table.contains("SUPSP"), "{table}");
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap()).unwrap();
+    assert_eq!(c["problem"], "shoulder");
+    let runs = c["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    assert_eq!(runs[0]["resolver"], "pinv");
+    assert_eq!(runs[1]["resolver"], "qp");
+    for png in ["compare_activations.png", "compare_effort_share.png"] {
+        assert!(std::fs::read(dir.join(png)).unwrap().starts_with(b"\x89PNG"), "{png}");
+    }
+    let bad = sinew(&["compare", path.to_str().unwrap(), "--resolvers", "pinv,lsq"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown resolver `lsq`"));
+}

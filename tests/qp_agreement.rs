@@ -264,11 +264,11 @@ fn random_agreement_active_set_vs_clarabel() {
         }
         if a.status != c.status || du > 1e-6 || df > 1e-6 {
             mismatches.push(format!(
-                "case {case} (n={n},m={m}): AS {} vs CL {} du={du:e} df={df:e} resAS={:e} resCL={:e}",
+                "case {case} (n={n},m={m}): AS {} vs CL {} du={du:e} df={df:e} resAS={:e} resCL={:e} objAS={:e} objCL={:e} kktAS={:e} kktCL={:e}",
                 status_name(&a.status),
                 status_name(&c.status),
                 a.residual,
-                c.residual
+                c.residual, a.objective, c.objective, kkt_violation(&p, &a.u), kkt_violation(&p, &c.u)
             ));
         } else {
             max_du = max_du.max(du);

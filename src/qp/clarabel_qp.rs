@@ -245,27 +245,32 @@ impl ClarabelQp {
         let r0 = DVector::from_fn(n, |r, _| p.b[r] - (0..m).map(|i| bm[(r, i)] * u[i]).sum::<f64>());
         let lam = match rho {
             None => {
-                let dim = k + n;
-                let mut kkt = DMatrix::zeros(dim, dim);
-                let mut rhs = DVector::zeros(dim);
-                for (a, &i) in free.iter().enumerate() {
-                    kkt[(a, a)] = p.w[i];
-                    rhs[a] = p.c[i];
-                    for r in 0..n {
-                        kkt[(a, k + r)] = -bm[(r, i)];
-                        kkt[(k + r, a)] = bm[(r, i)];
+                // Free variables: min ½u_FᵀW_F u_F − c_Fᵀu_F s.t. B_F u_F = r0. With
+                // y = W_F^{1/2} u_F, A = B_F W_F^{-1/2}, y0 = W_F^{-1/2} c_F the minimiser is
+                // y = y0 + A⁺(r0 − A y0) and λ = (AAᵀ)⁺(r0 − A y0), both from one SVD of A
+                // (conditioned like B itself, unlike the full KKT matrix when B ≫ W).
+                let sw: Vec<f64> = free.iter().map(|&i| p.w[i].sqrt()).collect();
+                let mut lam = DVector::zeros(n);
+                if k > 0 {
+                    let a = DMatrix::from_fn(n, k, |r, c| bm[(r, free[c])] / sw[c]);
+                    let y0 = DVector::from_fn(k, |c, _| p.c[free[c]] / sw[c]);
+                    let rhs = &r0 - &a * &y0;
+                    let svd = a.svd(true, false);
+                    let smax = svd.singular_values.iter().fold(0.0f64, |x, &y| x.max(y));
+                    let cut = 1e-13 * smax;
+                    let dy = svd.solve(&rhs, cut).map_err(|_| false)?;
+                    for (c, &i) in free.iter().enumerate() {
+                        u[i] = (y0[c] + dy[c]) / sw[c];
+                    }
+                    let uu = svd.u.as_ref().ok_or(false)?;
+                    for (j, &sigma) in svd.singular_values.iter().enumerate() {
+                        if sigma > cut {
+                            let col = uu.column(j);
+                            lam += col * (col.dot(&rhs) / (sigma * sigma));
+                        }
                     }
                 }
-                for r in 0..n {
-                    rhs[k + r] = r0[r];
-                }
-                let svd = kkt.svd(true, true);
-                let smax = svd.singular_values.iter().fold(0.0f64, |x, &y| x.max(y));
-                let sol = svd.solve(&rhs, 1e-13 * smax).map_err(|_| false)?;
-                for (a, &i) in free.iter().enumerate() {
-                    u[i] = sol[a];
-                }
-                Some(sol.rows(k, n).clone_owned())
+                Some(lam)
             }
             Some(rho) => {
                 if k > 0 {

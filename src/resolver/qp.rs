@@ -8,7 +8,7 @@
 
 use super::{rate_bounds, InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
 use crate::math::DVec;
-use crate::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
+use crate::qp::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
 use serde::{Deserialize, Serialize};
 
 /// QP back end.
@@ -18,6 +18,9 @@ pub enum QpBackend {
     /// The interior-point solver clarabel (reference).
     #[default]
     Clarabel,
+    /// sinew's own dense active-set method, warm-started from the previous evaluation;
+    /// falls back to clarabel whenever it reports failure.
+    ActiveSet,
 }
 
 /// QP resolver settings.
@@ -34,6 +37,9 @@ pub struct QpSettings {
 pub struct QpResolver {
     settings: QpSettings,
     clarabel: ClarabelQp,
+    active_set: ActiveSetQp,
+    /// Evaluations where the active-set back end failed and clarabel answered instead.
+    pub fallbacks: usize,
     lo: Vec<f64>,
     hi: Vec<f64>,
 }
@@ -41,7 +47,14 @@ pub struct QpResolver {
 impl QpResolver {
     /// New resolver.
     pub fn new(settings: QpSettings) -> Self {
-        QpResolver { settings, clarabel: ClarabelQp::default(), lo: Vec::new(), hi: Vec::new() }
+        QpResolver {
+            settings,
+            clarabel: ClarabelQp::default(),
+            active_set: ActiveSetQp::default(),
+            fallbacks: 0,
+            lo: Vec::new(),
+            hi: Vec::new(),
+        }
     }
 
     /// The box bounds of the last evaluation (m/s).
@@ -76,6 +89,16 @@ impl Resolver for QpResolver {
         };
         let sol: QpSolution = match self.settings.backend {
             QpBackend::Clarabel => self.clarabel.solve(&qp, &self.settings.solver),
+            QpBackend::ActiveSet => {
+                let fast = self.active_set.solve(&qp, &self.settings.solver);
+                if matches!(fast.status, QpStatus::Failed { .. }) {
+                    self.fallbacks += 1;
+                    self.active_set.reset();
+                    self.clarabel.solve(&qp, &self.settings.solver)
+                } else {
+                    fast
+                }
+            }
         };
         let status = match sol.status {
             QpStatus::Solved => ResolveStatus::Solved,

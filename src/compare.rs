@@ -1,0 +1,189 @@
+//! The comparison harness (method.md §6): the same problem and seed run once per resolver,
+//! reported side by side. The CLI's `compare`, the `compare_solvers` example and the tests
+//! all use this one implementation.
+
+use crate::error::Result;
+use crate::figures::muscle_figure;
+use crate::plot::{grouped_bars, PlotError};
+use crate::problem::Problem;
+use crate::report::{summarise, RunSummary};
+use crate::resolver::ResolverKind;
+use crate::sim::{simulate, SimOptions, Simulation};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// `compare.json`: the problem and one summary per resolver.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Comparison {
+    /// Problem name.
+    pub problem: String,
+    /// One summary per resolver, in the order requested.
+    pub runs: Vec<RunSummary>,
+}
+
+/// A comparison with the full traces (for plots).
+pub struct ComparisonRuns {
+    /// The summaries.
+    pub comparison: Comparison,
+    /// The runs, in the same order.
+    pub sims: Vec<Simulation>,
+}
+
+/// Run every resolver in `kinds` on `p` with the options `base` (its `resolver` is replaced).
+pub fn compare(p: &Problem, kinds: &[ResolverKind], base: &SimOptions) -> Result<ComparisonRuns> {
+    let mut runs = Vec::new();
+    let mut sims = Vec::new();
+    for &k in kinds {
+        let mut o = base.clone();
+        o.resolver = k;
+        let sim = simulate(p, &o)?;
+        runs.push(summarise(p, &sim));
+        sims.push(sim);
+    }
+    Ok(ComparisonRuns { comparison: Comparison { problem: p.name.clone(), runs }, sims })
+}
+
+fn opt(x: Option<f64>, prec: usize) -> String {
+    x.map_or("never".into(), |v| format!("{v:.prec$}"))
+}
+
+/// The side-by-side table: one column per resolver for the run-level metrics, then per
+/// muscle one column per resolver for each distribution metric.
+pub fn table(c: &Comparison) -> String {
+    let mut s = String::new();
+    let names: Vec<&str> = c.runs.iter().map(|r| r.resolver.as_str()).collect();
+    let r0 = &c.runs[0];
+    let _ = writeln!(
+        s,
+        "sinew comparison: problem `{}`, seed {}, {} s at dt = {} s, start {:?} deg → target {:?} deg\n",
+        c.problem,
+        r0.seed,
+        r0.t_end,
+        r0.dt,
+        r0.initial_q_deg.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>(),
+        r0.target_q_deg
+    );
+    let w = 14;
+    let mut row = |label: &str, vals: Vec<String>| {
+        let _ = write!(s, "{label:<44}");
+        for v in vals {
+            let _ = write!(s, "{v:>w$}");
+        }
+        let _ = writeln!(s);
+    };
+    row("", names.iter().map(|n| n.to_string()).collect());
+    let all = |f: &dyn Fn(&RunSummary) -> String| -> Vec<String> { c.runs.iter().map(f).collect() };
+    row("TRACKING  RMS error (deg)", all(&|r| format!("{:.4}", r.tracking.rms_error_deg)));
+    row("          final error (deg)", all(&|r| format!("{:.5}", r.tracking.final_error_deg)));
+    row("          settling time, all joints < 1° (s)", all(&|r| opt(r.tracking.settling_time_s, 3)));
+    row("LYAPUNOV  V(0)", all(&|r| format!("{:.4e}", r.lyapunov.v0)));
+    row("          V(T)", all(&|r| format!("{:.4e}", r.lyapunov.v_end)));
+    row("          fraction of time with dV/dt > 0", all(&|r| format!("{:.4}", r.lyapunov.frac_vdot_positive)));
+    row("          max |zeta_dot - zeta_dot_req| (N·m/s)", all(&|r| format!("{:.3e}", r.lyapunov.max_zeta_rate_error)));
+    row("RESOLVER  evaluations", all(&|r| r.resolver_stats.evaluations.to_string()));
+    row("          mean solve time (µs)", all(&|r| format!("{:.2}", r.resolver_stats.mean_solve_us)));
+    row("          max solve time (µs)", all(&|r| format!("{:.1}", r.resolver_stats.max_solve_us)));
+    row("          mean iterations", all(&|r| format!("{:.2}", r.resolver_stats.mean_iterations)));
+    row("          saturated evaluations", all(&|r| r.resolver_stats.saturated.to_string()));
+    row("          failed evaluations", all(&|r| r.resolver_stats.failed.to_string()));
+    let frac = |k: usize, r: &RunSummary| format!("{:.1} %", 100.0 * k as f64 / r.violations.steps.max(1) as f64);
+    row("LIMITS    time with some a > a_max", all(&|r| frac(r.violations.steps_activation_above_max, r)));
+    row("          time with some a < a_min", all(&|r| frac(r.violations.steps_activation_below_min, r)));
+    row("          time with some force < F_min", all(&|r| frac(r.violations.steps_force_below_min, r)));
+    row("          time with some force > F_max", all(&|r| frac(r.violations.steps_force_above_max, r)));
+    row(
+        "SPREAD    activation-share entropy (1 = even)",
+        all(&|r| format!("{:.3}", r.distribution.activation_share_entropy)),
+    );
+    row("          activation-share Gini (0 = even)", all(&|r| format!("{:.3}", r.distribution.activation_share_gini)));
+    row("          effort-share entropy", all(&|r| format!("{:.3}", r.distribution.effort_share_entropy)));
+    row("          ‖(F − F_static-opt)/F_max‖ at T", all(&|r| opt(r.distribution.force_distance_from_static_opt, 4)));
+    row("WALL TIME (s)", all(&|r| format!("{:.3}", r.wall_time_s)));
+    let _ = writeln!(s);
+    // Per-muscle block.
+    type Metric = (&'static str, fn(&crate::report::MuscleSummary) -> f64, usize);
+    let metrics: [Metric; 6] = [
+        ("final activation", |m| m.final_activation, 3),
+        ("peak activation", |m| m.peak_activation, 3),
+        ("final F/F_max", |m| m.final_force_frac, 3),
+        ("activation share", |m| m.final_activation_share, 3),
+        ("effort share", |m| m.effort_share, 3),
+        ("peak |u| (mm/s)", |m| 1e3 * m.peak_rate, 2),
+    ];
+    let cw = 7;
+    let group = metrics.iter().map(|(l, _, _)| l.chars().count()).max().unwrap_or(0).max(cw * names.len()) + 3;
+    let cell = |text: String| format!("{text:>group$}");
+    let _ = write!(s, "{:<10}", "muscle");
+    for (label, _, _) in &metrics {
+        s.push_str(&cell(label.to_string()));
+    }
+    let _ = writeln!(s, "{:>12}", "SO F/F_max");
+    let _ = write!(s, "{:<10}", "");
+    let heads: String = names.iter().map(|n| format!("{n:>cw$}")).collect();
+    for _ in &metrics {
+        s.push_str(&cell(heads.clone()));
+    }
+    let _ = writeln!(s);
+    for (i, m0) in r0.muscles.iter().enumerate() {
+        let _ = write!(s, "{:<10}", m0.name);
+        for (_, f, prec) in &metrics {
+            let vals: String = c.runs.iter().map(|r| format!("{:>cw$.prec$}", f(&r.muscles[i]))).collect();
+            s.push_str(&cell(vals));
+        }
+        let so_frac = m0.static_opt_force_frac.map_or("-".into(), |v| format!("{v:.3}"));
+        let _ = writeln!(s, "{so_frac:>12}");
+    }
+    let _ = writeln!(
+        s,
+        "\nShares are per muscle / sum over muscles: effort share = ∫|u|dt, activation share = a(T). \
+         SO = static optimisation (min Σ(F/F_max)²) at the final posture."
+    );
+    s
+}
+
+/// Write `compare.json` and the comparison figures into `dir`; returns the files written.
+pub fn write_outputs(dir: &Path, runs: &ComparisonRuns) -> Result<Vec<PathBuf>> {
+    crate::output::ensure_dir(dir)?;
+    let json = dir.join("compare.json");
+    crate::output::write_json(&json, &runs.comparison)?;
+    let mut files = vec![json];
+    let plot_err = |e: PlotError| crate::SinewError::Io {
+        path: e.path.clone(),
+        action: "plot",
+        source: std::io::Error::other(e.reason),
+    };
+    let labelled: Vec<(&str, &crate::sim::Trace)> =
+        runs.comparison.runs.iter().zip(&runs.sims).map(|(r, s)| (r.resolver.as_str(), &s.trace)).collect();
+    let p = dir.join("compare_activations.png");
+    muscle_figure(
+        &p,
+        &format!("Estimated activations per muscle, {} (solid: first resolver)", runs.comparison.problem),
+        "activation",
+        &labelled,
+        |r, i| r.activation[i],
+    )
+    .map_err(plot_err)?;
+    files.push(p);
+    let p = dir.join("compare_forces.png");
+    muscle_figure(&p, &format!("Muscle forces, {}", runs.comparison.problem), "force (N)", &labelled, |r, i| r.phi[i])
+        .map_err(plot_err)?;
+    files.push(p);
+    let cats: Vec<String> = runs.comparison.runs[0].muscles.iter().map(|m| m.name.clone()).collect();
+    for (file, title, f) in [
+        (
+            "compare_effort_share.png",
+            "Effort share ∫|u|dt per muscle",
+            (|m: &crate::report::MuscleSummary| m.effort_share) as fn(&crate::report::MuscleSummary) -> f64,
+        ),
+        ("compare_activation_share.png", "Final activation share per muscle", |m| m.final_activation_share),
+    ] {
+        let members: Vec<(String, Vec<f64>)> =
+            runs.comparison.runs.iter().map(|r| (r.resolver.clone(), r.muscles.iter().map(f).collect())).collect();
+        let p = dir.join(file);
+        grouped_bars(&p, &format!("{title} ({})", runs.comparison.problem), "share", &cats, &members)
+            .map_err(plot_err)?;
+        files.push(p);
+    }
+    Ok(files)
+}
