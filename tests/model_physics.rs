@@ -34,6 +34,8 @@ fn mass_matrix_is_symmetric_positive_definite() {
                 a
             };
             assert!((&raw - raw.transpose()).norm() < 1e-12 * raw.norm(), "{name}: M not symmetric");
+            // Two independent algorithms: composite rigid body (M) and Newton–Euler columns.
+            assert!((&m - &raw).norm() < 1e-12 * raw.norm(), "{name}: CRBA ≠ Newton–Euler columns");
             let eig = m.clone().symmetric_eigenvalues();
             assert!(eig.min() > 0.0, "{name}: M not positive definite at {q:?}: {eig}");
         }

@@ -12,8 +12,8 @@
 //! `ȧ = q⃛_d − K_d(q̈ − q̈_d) − K_p(q̇ − q̇_d)`), by dual numbers through Newton–Euler.
 
 use super::{ControllerSettings, ReferenceSample};
-use crate::math::{solve_lyapunov, DMat, DVec};
-use crate::model::{Dynamics, Model};
+use crate::math::{cholesky_into, cholesky_solve_in_place, solve_lyapunov, DMat, DVec};
+use crate::model::{Model, Workspace};
 
 /// The controller with its gains and the Lyapunov matrix `P`.
 #[derive(Clone, Debug)]
@@ -35,6 +35,14 @@ pub struct Backstepping {
 /// Everything the controller computes at one state.
 #[derive(Clone, Debug)]
 pub struct ControlOutput {
+    /// Cholesky factor of `M(q)` (scratch).
+    pub chol: DMat,
+    /// `P e` (scratch).
+    pub pe: DVec,
+    /// Synthetic acceleration `a` (rad/s²).
+    pub a: DVec,
+    /// `ȧ` (rad/s³).
+    pub a_rate: DVec,
     /// Tracking error `e = (q − q_d, q̇ − q̇_d)` (rad, rad/s).
     pub e: DVec,
     /// Actual joint acceleration `q̈ = M⁻¹(τ − c − g)` (rad/s²).
@@ -53,6 +61,27 @@ pub struct ControlOutput {
     pub v: f64,
     /// Design derivative `−eᵀQe − 2wᵀΓw`.
     pub v_rate_design: f64,
+}
+
+impl ControlOutput {
+    /// Zeroed output for `n` joints.
+    pub fn zeros(n: usize) -> Self {
+        ControlOutput {
+            chol: DMat::zeros(n, n),
+            pe: DVec::zeros(2 * n),
+            a: DVec::zeros(n),
+            a_rate: DVec::zeros(n),
+            e: DVec::zeros(2 * n),
+            qdd: DVec::zeros(n),
+            psi: DVec::zeros(n),
+            psi_rate: DVec::zeros(n),
+            w: DVec::zeros(n),
+            bt_p_e: DVec::zeros(n),
+            zeta_rate_req: DVec::zeros(n),
+            v: 0.0,
+            v_rate_design: 0.0,
+        }
+    }
 }
 
 impl Backstepping {
@@ -106,40 +135,55 @@ impl Backstepping {
         a
     }
 
-    /// Evaluate the outer loop at state `(q, q̇)` with muscle torque `tau = RᵀΦ` and the
-    /// model's dynamics `dynm` at that state.
-    pub fn evaluate(
+    /// Evaluate the outer loop at state `(q, q̇)` with muscle torque `tau = RᵀΦ`, using the
+    /// model quantities of the last [`Model::evaluate_into`] in `ws` (`M`, `c + g` and the
+    /// dual frames). Writes into `out` without allocating.
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate_into(
         &self,
         model: &Model,
+        ws: &mut Workspace,
         q: &[f64],
         qd: &[f64],
         tau: &DVec,
-        dynm: &Dynamics,
         r: &ReferenceSample,
-    ) -> ControlOutput {
+        out: &mut ControlOutput,
+    ) {
         let n = self.dof();
-        let chol = dynm.mass_matrix.clone().cholesky().expect("M(q) is positive definite for a validated model");
-        let qdd = chol.solve(&(tau - &dynm.coriolis - &dynm.gravity));
-        let mut e = DVec::zeros(2 * n);
-        let mut a = vec![0.0; n];
-        let mut a_rate = vec![0.0; n];
+        let ok = cholesky_into(&ws.mass_matrix, &mut out.chol);
+        assert!(ok, "M(q) is positive definite away from the joint chain's singularities");
+        for i in 0..n {
+            out.qdd[i] = tau[i] - ws.bias[i];
+        }
+        cholesky_solve_in_place(&out.chol, &mut out.qdd);
         for i in 0..n {
             let ep = q[i] - r.q[i];
             let ev = qd[i] - r.qd[i];
-            e[i] = ep;
-            e[n + i] = ev;
-            a[i] = r.qdd[i] - self.kd[i] * ev - self.kp[i] * ep;
-            a_rate[i] = r.qddd[i] - self.kd[i] * (qdd[i] - r.qdd[i]) - self.kp[i] * ev;
+            out.e[i] = ep;
+            out.e[n + i] = ev;
+            out.a[i] = r.qdd[i] - self.kd[i] * ev - self.kp[i] * ep;
+            out.a_rate[i] = r.qddd[i] - self.kd[i] * (out.qdd[i] - r.qdd[i]) - self.kp[i] * ev;
         }
-        let (psi, psi_rate) = model.inverse_dynamics_with_rate(q, qd, qdd.as_slice(), &a, &a_rate);
-        let w = tau - &psi;
-        let pe = &self.p * &e;
-        let bt_p_e = chol.solve(&pe.rows(n, n).into_owned());
-        let zeta_rate_req =
-            DVec::from_iterator(n, (0..n).map(|i| psi_rate[i] - (self.gamma[i] * w[i] + bt_p_e[i]) / self.lambda[i]));
-        let v = e.dot(&pe) + (0..n).map(|i| self.lambda[i] * w[i] * w[i]).sum::<f64>();
-        let v_rate_design = -e.dot(&(&self.q * &e)) - 2.0 * (0..n).map(|i| self.gamma[i] * w[i] * w[i]).sum::<f64>();
-        ControlOutput { e, qdd, psi, psi_rate, w, bt_p_e, zeta_rate_req, v, v_rate_design }
+        model.psi_into(ws, qd, out.qdd.as_slice(), out.a.as_slice(), out.a_rate.as_slice(), &mut out.psi, &mut out.psi_rate);
+        out.pe.gemv(1.0, &self.p, &out.e, 0.0);
+        let (mut v, mut vq, mut vw) = (out.e.dot(&out.pe), 0.0, 0.0);
+        for i in 0..n {
+            out.w[i] = tau[i] - out.psi[i];
+            out.bt_p_e[i] = out.pe[n + i];
+        }
+        cholesky_solve_in_place(&out.chol, &mut out.bt_p_e);
+        for i in 0..n {
+            out.zeta_rate_req[i] = out.psi_rate[i] - (self.gamma[i] * out.w[i] + out.bt_p_e[i]) / self.lambda[i];
+            v += self.lambda[i] * out.w[i] * out.w[i];
+            vw += self.gamma[i] * out.w[i] * out.w[i];
+        }
+        for i in 0..2 * n {
+            for j in 0..2 * n {
+                vq += out.e[i] * self.q[(i, j)] * out.e[j];
+            }
+        }
+        out.v = v;
+        out.v_rate_design = -vq - 2.0 * vw;
     }
 
     /// The actual `V̇ = −eᵀQe + 2wᵀ(BᵀPe + Λ(ζ̇ − Ψ̇))` for the torque rate `zeta_rate`

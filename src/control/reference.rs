@@ -252,10 +252,20 @@ impl Reference {
 
     /// `q_d(t)` and three derivatives.
     pub fn sample(&self, t: f64) -> ReferenceSample {
+        let n = self.target().len();
+        let mut out = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+        self.sample_into(t, &mut out);
+        out
+    }
+
+    /// [`Reference::sample`] into a reused sample (sized for this reference).
+    pub fn sample_into(&self, t: f64, out: &mut ReferenceSample) {
         match self {
             Reference::Step(q) => {
-                let z = vec![0.0; q.len()];
-                ReferenceSample { q: q.clone(), qd: z.clone(), qdd: z.clone(), qddd: z }
+                out.q.copy_from_slice(q);
+                out.qd.fill(0.0);
+                out.qdd.fill(0.0);
+                out.qddd.fill(0.0);
             }
             Reference::MinimumJerk { from, to, start, duration } => {
                 let s = ((t - start) / duration).clamp(0.0, 1.0);
@@ -271,21 +281,21 @@ impl Reference {
                 } else {
                     (s, 0.0, 0.0, 0.0)
                 };
-                let d: Vec<f64> = from.iter().zip(to).map(|(a, b)| b - a).collect();
-                ReferenceSample {
-                    q: from.iter().zip(&d).map(|(f, dd)| f + dd * p).collect(),
-                    qd: d.iter().map(|dd| dd * v).collect(),
-                    qdd: d.iter().map(|dd| dd * a).collect(),
-                    qddd: d.iter().map(|dd| dd * j).collect(),
+                for i in 0..from.len() {
+                    let d = to[i] - from[i];
+                    out.q[i] = from[i] + d * p;
+                    out.qd[i] = d * v;
+                    out.qdd[i] = d * a;
+                    out.qddd[i] = d * j;
                 }
             }
             Reference::Table(s) => {
-                let e: Vec<[f64; 4]> = s.iter().map(|sp| sp.0.eval(t)).collect();
-                ReferenceSample {
-                    q: e.iter().map(|x| x[0]).collect(),
-                    qd: e.iter().map(|x| x[1]).collect(),
-                    qdd: e.iter().map(|x| x[2]).collect(),
-                    qddd: e.iter().map(|x| x[3]).collect(),
+                for (i, sp) in s.iter().enumerate() {
+                    let [q, qd, qdd, qddd] = sp.0.eval(t);
+                    out.q[i] = q;
+                    out.qd[i] = qd;
+                    out.qdd[i] = qdd;
+                    out.qddd[i] = qddd;
                 }
             }
         }

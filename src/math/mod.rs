@@ -39,9 +39,68 @@ pub fn solve_lyapunov(a: &DMat, q: &DMat) -> Option<DMat> {
     Some((&p + p.transpose()) * 0.5)
 }
 
+/// Cholesky factor `A = L Lᵀ` of a symmetric positive definite `a` into `l` (lower triangle;
+/// no allocation). Returns `false` if `a` is not positive definite.
+pub fn cholesky_into(a: &DMat, l: &mut DMat) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        let djj = d.sqrt();
+        l[(j, j)] = djj;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = s / djj;
+            l[(j, i)] = 0.0;
+        }
+    }
+    true
+}
+
+/// Solve `L Lᵀ x = b` in place (`b` becomes `x`) with the factor of [`cholesky_into`].
+pub fn cholesky_solve_in_place(l: &DMat, b: &mut DVec) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cholesky_matches_nalgebra() {
+        let a = DMat::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let mut l = DMat::zeros(3, 3);
+        assert!(cholesky_into(&a, &mut l));
+        let mut x = DVec::from_vec(vec![1.0, -2.0, 0.5]);
+        let expect = a.clone().cholesky().unwrap().solve(&x);
+        cholesky_solve_in_place(&l, &mut x);
+        assert!((x - expect).amax() < 1e-14);
+        let bad = DMat::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        assert!(!cholesky_into(&bad, &mut DMat::zeros(2, 2)));
+    }
+
 
     #[test]
     fn lyapunov_residual_is_small() {

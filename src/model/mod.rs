@@ -14,6 +14,61 @@ pub use geometry::{Geometry, PathPoint};
 pub use muscle::{HillMuscle, ParallelElement};
 pub use rigid::{Body, Chain, Joint};
 
+/// Reused buffers of the hot-path evaluation ([`Model::evaluate_into`]); its public fields
+/// hold the results of the last evaluation.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    /// Muscle lengths, moment arms and rates.
+    pub kin: MuscleKinematics,
+    /// `M(q)`.
+    pub mass_matrix: DMat,
+    /// `c(q, q̇) + g(q)` (N·m).
+    pub bias: DVec,
+    frames_dual: rigid::Frames<Dual>,
+    frames: rigid::Frames<f64>,
+    rnea: rigid::RneaScratch<f64>,
+    rnea_dual: rigid::RneaScratch<Dual>,
+    qq: Vec<Dual>,
+    vv: Vec<Dual>,
+    aa: Vec<Dual>,
+    tau_dual: Vec<Dual>,
+    arms: Vec<Dual>,
+    zero: Vec<f64>,
+}
+
+impl Workspace {
+    /// Buffers sized for `model`.
+    pub fn new(model: &Model) -> Self {
+        let (n, m) = (model.dof(), model.n_muscles());
+        let mut ws = Workspace {
+            kin: MuscleKinematics {
+                length: DVec::zeros(m),
+                length_rate: DVec::zeros(m),
+                moment_arms: DMat::zeros(m, n),
+                moment_arm_rate: DMat::zeros(m, n),
+            },
+            mass_matrix: DMat::zeros(n, n),
+            bias: DVec::zeros(n),
+            frames_dual: rigid::Frames::default(),
+            frames: rigid::Frames::default(),
+            rnea: rigid::RneaScratch::default(),
+            rnea_dual: rigid::RneaScratch::default(),
+            qq: vec![Dual::default(); n],
+            vv: vec![Dual::default(); n],
+            aa: vec![Dual::default(); n],
+            tau_dual: vec![Dual::default(); n],
+            arms: vec![Dual::default(); n],
+            zero: vec![0.0; n],
+        };
+        // Grow every buffer once so that later evaluations never allocate.
+        model.evaluate_into(&vec![0.0; n], &vec![0.0; n], &mut ws);
+        let z = vec![0.0; n];
+        let (mut a, mut b) = (DVec::zeros(n), DVec::zeros(n));
+        model.psi_into(&mut ws, &z, &z, &z, &z, &mut a, &mut b);
+        ws
+    }
+}
+
 /// One muscle: its name, its path and its Hill parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Muscle {
@@ -76,21 +131,12 @@ impl Model {
         self.muscles.iter().position(|m| m.name == name)
     }
 
-    /// Joint-space inertia `M(q)` (kg·m²): column `j` is the gravity-free inverse dynamics at
-    /// rest with unit acceleration of joint `j`.
+    /// Joint-space inertia `M(q)` (kg·m²), by the composite-rigid-body algorithm.
     pub fn mass_matrix(&self, q: &[f64]) -> DMat {
         let n = self.dof();
-        let f = self.chain.frames(q);
-        let zero = vec![0.0; n];
         let mut m = DMat::zeros(n, n);
-        let mut e = vec![0.0; n];
-        for j in 0..n {
-            e[j] = 1.0;
-            let col = self.chain.inverse_dynamics_in(&f, &zero, &e, false);
-            m.set_column(j, &DVec::from_vec(col));
-            e[j] = 0.0;
-        }
-        (&m + m.transpose()) * 0.5
+        self.chain.mass_matrix_into(&self.chain.frames(q), &mut m);
+        m
     }
 
     /// `M`, `c` and `g` at `(q, q̇)`.
@@ -105,20 +151,13 @@ impl Model {
 
     /// Inverse dynamics `Ψ = M(q) a + c(q, q̇) + g(q)` (N·m) and its exact total time
     /// derivative `Ψ̇` along `(q̇, q̈, ȧ)` (forward-mode dual numbers).
-    pub fn inverse_dynamics_with_rate(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-        qdd: &[f64],
-        a: &[f64],
-        a_rate: &[f64],
-    ) -> (DVec, DVec) {
+    pub fn inverse_dynamics_with_rate(&self, q: &[f64], qd: &[f64], qdd: &[f64], a: &[f64], a_rate: &[f64]) -> (DVec, DVec) {
+        let mut ws = Workspace::new(self);
+        self.evaluate_into(q, qd, &mut ws);
         let n = self.dof();
-        let qq: Vec<Dual> = (0..n).map(|i| Dual::new(q[i], qd[i])).collect();
-        let vv: Vec<Dual> = (0..n).map(|i| Dual::new(qd[i], qdd[i])).collect();
-        let aa: Vec<Dual> = (0..n).map(|i| Dual::new(a[i], a_rate[i])).collect();
-        let tau = self.chain.inverse_dynamics(&qq, &vv, &aa, true);
-        (DVec::from_iterator(n, tau.iter().map(|t| t.re)), DVec::from_iterator(n, tau.iter().map(|t| t.du)))
+        let (mut psi, mut psi_rate) = (DVec::zeros(n), DVec::zeros(n));
+        self.psi_into(&mut ws, qd, qdd, a, a_rate, &mut psi, &mut psi_rate);
+        (psi, psi_rate)
     }
 
     /// Muscle lengths `L(q)` (m).
@@ -133,27 +172,48 @@ impl Model {
 
     /// Lengths, moment arms and their exact time derivatives along `q̇`.
     pub fn muscle_kinematics(&self, q: &[f64], qd: &[f64]) -> MuscleKinematics {
+        let mut ws = Workspace::new(self);
+        self.evaluate_into(q, qd, &mut ws);
+        ws.kin
+    }
+
+    /// The hot-path evaluation at `(q, q̇)` into reused buffers: dual frames (value and time
+    /// derivative), muscle kinematics, `M(q)` (composite rigid body) and `c + g` (one
+    /// Newton–Euler pass). No heap allocation once `ws` is sized for this model.
+    pub fn evaluate_into(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
         let n = self.dof();
-        let m = self.n_muscles();
-        let qq: Vec<Dual> = (0..n).map(|i| Dual::new(q[i], qd[i])).collect();
-        let f = self.chain.frames(&qq);
-        let mut out = MuscleKinematics {
-            length: DVec::zeros(m),
-            length_rate: DVec::zeros(m),
-            moment_arms: DMat::zeros(m, n),
-            moment_arm_rate: DMat::zeros(m, n),
-        };
-        let mut arms = vec![Dual::default(); n];
+        for i in 0..n {
+            ws.qq[i] = Dual::new(q[i], qd[i]);
+            ws.zero[i] = 0.0;
+        }
+        self.chain.frames_into(&ws.qq, &mut ws.frames_dual);
+        ws.frames_dual.real_into(&mut ws.frames);
         for (i, mu) in self.muscles.iter().enumerate() {
-            let l = mu.geometry.length_and_arms(&qq, &f, &mut arms);
-            out.length[i] = l.re;
-            out.length_rate[i] = l.du;
+            let l = mu.geometry.length_and_arms(&ws.qq, &ws.frames_dual, &mut ws.arms);
+            ws.kin.length[i] = l.re;
+            ws.kin.length_rate[i] = l.du;
             for j in 0..n {
-                out.moment_arms[(i, j)] = arms[j].re;
-                out.moment_arm_rate[(i, j)] = arms[j].du;
+                ws.kin.moment_arms[(i, j)] = ws.arms[j].re;
+                ws.kin.moment_arm_rate[(i, j)] = ws.arms[j].du;
             }
         }
-        out
+        self.chain.mass_matrix_into(&ws.frames, &mut ws.mass_matrix);
+        self.chain.inverse_dynamics_into(&ws.frames, qd, &ws.zero, true, &mut ws.rnea, ws.bias.as_mut_slice());
+    }
+
+    /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual
+    /// frames of the last [`Model::evaluate_into`] (whose tangent is `q̇`).
+    pub fn psi_into(&self, ws: &mut Workspace, qd: &[f64], qdd: &[f64], a: &[f64], a_rate: &[f64], psi: &mut DVec, psi_rate: &mut DVec) {
+        let n = self.dof();
+        for i in 0..n {
+            ws.vv[i] = Dual::new(qd[i], qdd[i]);
+            ws.aa[i] = Dual::new(a[i], a_rate[i]);
+        }
+        self.chain.inverse_dynamics_into(&ws.frames_dual, &ws.vv, &ws.aa, true, &mut ws.rnea_dual, &mut ws.tau_dual);
+        for i in 0..n {
+            psi[i] = ws.tau_dual[i].re;
+            psi_rate[i] = ws.tau_dual[i].du;
+        }
     }
 
     /// Total mechanical energy `T + U` (J) of the passive linkage.

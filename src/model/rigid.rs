@@ -12,7 +12,7 @@
 //! algorithm in world coordinates. The kernel is generic over [`Scalar`], so evaluating it on
 //! dual numbers gives exact time derivatives (used for `Ψ̇` and `Ṙ`).
 
-use crate::math::{Mat3, Scalar, Vec3};
+use crate::math::{Dual, Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
 
 /// One revolute joint of the serial chain.
@@ -62,6 +62,38 @@ pub struct Frames<T: Scalar> {
     pub origin: Vec<Vec3<T>>,
     /// World joint axis `z_i` (unit).
     pub axis: Vec<Vec3<T>>,
+}
+
+impl<T: Scalar> Default for Frames<T> {
+    fn default() -> Self {
+        Frames { rot: Vec::new(), origin: Vec::new(), axis: Vec::new() }
+    }
+}
+
+impl Frames<Dual> {
+    /// The real parts, into `out`.
+    pub fn real_into(&self, out: &mut Frames<f64>) {
+        out.rot.clear();
+        out.origin.clear();
+        out.axis.clear();
+        out.rot.extend(self.rot.iter().map(|r| r.map(|x| x.re)));
+        out.origin.extend(self.origin.iter().map(|r| r.map(|x| x.re)));
+        out.axis.extend(self.axis.iter().map(|r| r.map(|x| x.re)));
+    }
+}
+
+/// Reused buffers of [`Chain::inverse_dynamics_into`].
+#[derive(Clone, Debug)]
+pub struct RneaScratch<T: Scalar> {
+    force: Vec<Vec3<T>>,
+    moment: Vec<Vec3<T>>,
+    com_arm: Vec<Vec3<T>>,
+}
+
+impl<T: Scalar> Default for RneaScratch<T> {
+    fn default() -> Self {
+        RneaScratch { force: Vec::new(), moment: Vec::new(), com_arm: Vec::new() }
+    }
 }
 
 /// The chain: joints, bodies and gravity.
@@ -128,23 +160,28 @@ impl Chain {
 
     /// World poses of all joint frames at configuration `q` (rad).
     pub fn frames<T: Scalar>(&self, q: &[T]) -> Frames<T> {
-        let n = self.dof();
-        let mut rot = Vec::with_capacity(n);
-        let mut origin = Vec::with_capacity(n);
-        let mut axis = Vec::with_capacity(n);
+        let mut f = Frames::default();
+        self.frames_into(q, &mut f);
+        f
+    }
+
+    /// [`Chain::frames`] into reused buffers (no allocation once they have grown to size).
+    pub fn frames_into<T: Scalar>(&self, q: &[T], f: &mut Frames<T>) {
+        f.rot.clear();
+        f.origin.clear();
+        f.axis.clear();
         let mut r_prev: Mat3<T> = Mat3::identity();
         let mut o_prev: Vec3<T> = Vec3::zeros();
         for (i, j) in self.joints.iter().enumerate() {
             let o = o_prev + r_prev * lift::<T>(&j.origin);
             let z = r_prev * lift::<T>(&j.axis);
             let r = r_prev * axis_angle(&j.axis, q[i]);
-            rot.push(r);
-            origin.push(o);
-            axis.push(z);
+            f.rot.push(r);
+            f.origin.push(o);
+            f.axis.push(z);
             r_prev = r;
             o_prev = o;
         }
-        Frames { rot, origin, axis }
     }
 
     /// Inverse dynamics by recursive Newton–Euler: the joint torques (N·m)
@@ -156,6 +193,22 @@ impl Chain {
 
     /// [`Chain::inverse_dynamics`] with precomputed frames.
     pub fn inverse_dynamics_in<T: Scalar>(&self, f: &Frames<T>, qd: &[T], qdd: &[T], with_gravity: bool) -> Vec<T> {
+        let mut scratch = RneaScratch::default();
+        let mut tau = vec![T::zero(); self.dof()];
+        self.inverse_dynamics_into(f, qd, qdd, with_gravity, &mut scratch, &mut tau);
+        tau
+    }
+
+    /// Newton–Euler into reused buffers: writes `τ` into `tau` (length n).
+    pub fn inverse_dynamics_into<T: Scalar>(
+        &self,
+        f: &Frames<T>,
+        qd: &[T],
+        qdd: &[T],
+        with_gravity: bool,
+        scratch: &mut RneaScratch<T>,
+        tau: &mut [T],
+    ) {
         let n = self.dof();
         // Forward pass: velocities and accelerations. The base accelerates at −gravity, which
         // adds gravity loads to every body.
@@ -163,9 +216,9 @@ impl Chain {
         let mut al = Vec3::<T>::zeros();
         let mut acc: Vec3<T> = if with_gravity { -lift::<T>(&self.gravity) } else { Vec3::zeros() };
         let mut o_prev = if n > 0 { f.origin[0] } else { Vec3::zeros() };
-        let mut force = Vec::with_capacity(n);
-        let mut moment = Vec::with_capacity(n);
-        let mut com_arm = Vec::with_capacity(n);
+        scratch.force.clear();
+        scratch.moment.clear();
+        scratch.com_arm.clear();
         for i in 0..n {
             let d = f.origin[i] - o_prev;
             acc += al.cross(&d) + w.cross(&w.cross(&d));
@@ -174,26 +227,68 @@ impl Chain {
             w += zq;
             o_prev = f.origin[i];
             let link = &self.links[i];
+            if link.mass == 0.0 {
+                scratch.force.push(Vec3::zeros());
+                scratch.moment.push(Vec3::zeros());
+                scratch.com_arm.push(Vec3::zeros());
+                continue;
+            }
             let r = f.rot[i] * lift::<T>(&link.com);
             let a_c = acc + al.cross(&r) + w.cross(&w.cross(&r));
             let iw = f.rot[i] * lift_m::<T>(&link.inertia) * f.rot[i].transpose();
-            force.push(a_c * T::cst(link.mass));
-            moment.push(iw * al + w.cross(&(iw * w)));
-            com_arm.push(r);
+            scratch.force.push(a_c * T::cst(link.mass));
+            scratch.moment.push(iw * al + w.cross(&(iw * w)));
+            scratch.com_arm.push(r);
         }
         // Backward pass: forces and moments about each joint origin.
-        let mut tau = vec![T::zero(); n];
         let mut f_next = Vec3::<T>::zeros();
         let mut n_next = Vec3::<T>::zeros();
         for i in (0..n).rev() {
             let lever = if i + 1 < n { f.origin[i + 1] - f.origin[i] } else { Vec3::zeros() };
-            let n_i = moment[i] + com_arm[i].cross(&force[i]) + n_next + lever.cross(&f_next);
-            let f_i = force[i] + f_next;
+            let n_i = scratch.moment[i] + scratch.com_arm[i].cross(&scratch.force[i]) + n_next + lever.cross(&f_next);
+            let f_i = scratch.force[i] + f_next;
             tau[i] = f.axis[i].dot(&n_i);
             n_next = n_i;
             f_next = f_i;
         }
-        tau
+    }
+
+    /// Joint-space inertia by the composite-rigid-body algorithm, written into `m` (n × n).
+    /// Column `i`: the composite of links `i..n` accelerated by a unit `q̈_i` from rest needs
+    /// the force `F = m_C z_i × (c_C − o_i)` and the moment `I_C z_i` about its COM `c_C`, so
+    /// `M_ji = z_jᵀ (I_C z_i + (c_C − o_j) × F)` for `j ≤ i`.
+    pub fn mass_matrix_into(&self, f: &Frames<f64>, m: &mut crate::math::DMat) {
+        let n = self.dof();
+        let mut mass = 0.0;
+        let mut first = Vector3::zeros(); // Σ m_k c_k
+        let mut second = Matrix3::zeros(); // Σ (R I Rᵀ + m_k (|c_k|² I − c_k c_kᵀ)) about the origin
+        for i in (0..n).rev() {
+            let link = &self.links[i];
+            if link.mass > 0.0 {
+                let c = f.origin[i] + f.rot[i] * link.com;
+                mass += link.mass;
+                first += c * link.mass;
+                second += f.rot[i] * link.inertia * f.rot[i].transpose()
+                    + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass;
+            }
+            if mass == 0.0 {
+                for j in 0..=i {
+                    m[(i, j)] = 0.0;
+                    m[(j, i)] = 0.0;
+                }
+                continue;
+            }
+            let cc = first / mass;
+            let i_c = second - (Matrix3::identity() * cc.norm_squared() - cc * cc.transpose()) * mass;
+            let z = f.axis[i];
+            let force = z.cross(&(cc - f.origin[i])) * mass;
+            let moment_c = i_c * z;
+            for j in 0..=i {
+                let v = f.axis[j].dot(&(moment_c + (cc - f.origin[j]).cross(&force)));
+                m[(i, j)] = v;
+                m[(j, i)] = v;
+            }
+        }
     }
 
     /// Kinetic energy `T = ½ Σ (m |v_c|² + ωᵀ I ω)` (J), computed from body velocities

@@ -156,12 +156,26 @@ pub struct Resolution {
     pub iterations: usize,
 }
 
+impl Resolution {
+    /// A zero resolution for `m` muscles (a buffer for [`Resolver::resolve_into`]).
+    pub fn zeros(m: usize) -> Self {
+        Resolution { u: DVec::zeros(m), status: ResolveStatus::Solved, residual: 0.0, iterations: 0 }
+    }
+}
+
 /// A redundancy resolver: interchangeable back ends for the inner layer.
 pub trait Resolver: Send {
     /// Which kind this is.
     fn kind(&self) -> ResolverKind;
-    /// Solve one inner problem.
-    fn resolve(&mut self, p: &InnerProblem) -> Resolution;
+    /// Solve one inner problem into `out` (`out.u` has one entry per muscle). The hot path:
+    /// implementations avoid heap allocation.
+    fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution);
+    /// Solve one inner problem (allocating convenience form of [`Resolver::resolve_into`]).
+    fn resolve(&mut self, p: &InnerProblem) -> Resolution {
+        let mut out = Resolution::zeros(p.b_s.ncols());
+        self.resolve_into(p, &mut out);
+        out
+    }
 }
 
 /// Build the resolver of the given kind.

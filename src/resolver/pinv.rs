@@ -2,13 +2,12 @@
 //!
 //! With `W = diag(w) > 0`: `u = W^{-1/2} (B_S W^{-1/2})⁺ b`, which for full row rank equals
 //! `W⁻¹ B_Sᵀ (B_S W⁻¹ B_Sᵀ)⁻¹ b` (the least-`‖u‖_W` solution), and for `W = I` is `B_S⁺ b`.
-//! The pseudoinverse comes from an SVD; singular values below `rel_cutoff · σ_max` are
+//! The pseudoinverse comes from an SVD (one-sided Jacobi); singular values below `rel_cutoff · σ_max` are
 //! treated as zero (a slack muscle has `Φ′ = 0`, so its column vanishes and it drops out).
 //! When `B_S` loses row rank the result is the least-squares solution and the evaluation is
 //! flagged [`ResolveStatus::Saturated`].
 
 use super::{InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
-use crate::math::DVec;
 use serde::{Deserialize, Serialize};
 
 /// Default relative singular-value cut-off: well above round-off (`≈ 1e-16 · cond`) and far
@@ -33,16 +32,30 @@ impl Default for PinvSettings {
     }
 }
 
-/// The (weighted) pseudoinverse resolver.
+/// Relative off-orthogonality at which the one-sided Jacobi sweeps stop (≈ machine ε).
+const JACOBI_TOL: f64 = 1e-15;
+/// Sweep cap of the one-sided Jacobi SVD (it converges quadratically; n ≤ a few joints).
+const JACOBI_MAX_SWEEPS: usize = 40;
+
+/// The (weighted) pseudoinverse resolver. The SVD is a one-sided (Hestenes) Jacobi SVD of
+/// `Aᵀ = (B_S W^{-1/2})ᵀ` (m × n) in reused buffers: rotations `V` make the columns of `Aᵀ V`
+/// orthogonal, `Aᵀ V = U Σ`, so `A⁺ b = Σ_j x_j (v_jᵀ b)/σ_j²` with `x_j` the rotated columns.
+/// Jacobi is accurate to high relative precision in every singular value and allocates
+/// nothing once the buffers are sized.
 #[derive(Clone, Debug)]
 pub struct Pinv {
     settings: PinvSettings,
+    /// Columns of `Aᵀ` (n columns of length m, column-major), rotated in place.
+    x: Vec<f64>,
+    /// Accumulated rotations `V` (n × n, column-major).
+    v: Vec<f64>,
+    inv_sqrt_w: Vec<f64>,
 }
 
 impl Pinv {
     /// New resolver.
     pub fn new(settings: PinvSettings) -> Self {
-        Pinv { settings }
+        Pinv { settings, x: Vec::new(), v: Vec::new(), inv_sqrt_w: Vec::new() }
     }
 }
 
@@ -51,33 +64,103 @@ impl Resolver for Pinv {
         ResolverKind::Pinv
     }
 
-    fn resolve(&mut self, p: &InnerProblem) -> Resolution {
-        let m = p.b_s.ncols();
-        let inv_sqrt_w = DVec::from_iterator(m, p.weights.iter().map(|w| 1.0 / w.sqrt()));
-        let mut bw = p.b_s.clone();
-        for j in 0..m {
-            bw.column_mut(j).scale_mut(inv_sqrt_w[j]);
+    fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
+        let (n, m) = p.b_s.shape();
+        self.x.resize(n * m, 0.0);
+        self.v.resize(n * n, 0.0);
+        self.inv_sqrt_w.resize(m, 0.0);
+        for k in 0..m {
+            self.inv_sqrt_w[k] = 1.0 / p.weights[k].sqrt();
         }
-        let svd = bw.svd(true, true);
-        let smax = svd.singular_values.max();
-        let eps = self.settings.rel_cutoff * smax;
-        let u = match svd.solve(p.b, eps) {
-            Ok(y) => y.component_mul(&inv_sqrt_w),
-            Err(e) => {
-                return Resolution {
-                    u: DVec::zeros(m),
-                    status: ResolveStatus::Failed(format!("SVD solve failed ({e}); u = 0")),
-                    residual: p.b.norm(),
-                    iterations: 0,
+        for j in 0..n {
+            for k in 0..m {
+                self.x[j * m + k] = p.b_s[(j, k)] * self.inv_sqrt_w[k];
+            }
+            for i in 0..n {
+                self.v[j * n + i] = if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        let (x, v) = (&mut self.x, &mut self.v);
+        let mut sweeps = 0;
+        loop {
+            let mut off: f64 = 0.0;
+            for a in 0..n {
+                for b in a + 1..n {
+                    let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                    for k in 0..m {
+                        let (xa, xb) = (x[a * m + k], x[b * m + k]);
+                        alpha += xa * xa;
+                        beta += xb * xb;
+                        gamma += xa * xb;
+                    }
+                    if gamma == 0.0 || alpha == 0.0 || beta == 0.0 {
+                        continue;
+                    }
+                    let rel = gamma.abs() / (alpha * beta).sqrt();
+                    off = off.max(rel);
+                    if rel <= JACOBI_TOL {
+                        continue;
+                    }
+                    let zeta = (beta - alpha) / (2.0 * gamma);
+                    let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                    let c = 1.0 / (1.0 + t * t).sqrt();
+                    let s = c * t;
+                    for k in 0..m {
+                        let (xa, xb) = (x[a * m + k], x[b * m + k]);
+                        x[a * m + k] = c * xa - s * xb;
+                        x[b * m + k] = s * xa + c * xb;
+                    }
+                    for k in 0..n {
+                        let (va, vb) = (v[a * n + k], v[b * n + k]);
+                        v[a * n + k] = c * va - s * vb;
+                        v[b * n + k] = s * va + c * vb;
+                    }
                 }
             }
-        };
-        let residual = (p.b_s * &u - p.b).norm();
-        let status = if smax > 0.0 && residual <= self.settings.residual_tol * p.b.norm().max(1.0) {
+            sweeps += 1;
+            if off <= JACOBI_TOL || sweeps >= JACOBI_MAX_SWEEPS {
+                break;
+            }
+        }
+        // σ_j = ‖x_j‖; y = Σ_j x_j (v_jᵀ b)/σ_j² over σ_j > cut-off.
+        let mut smax: f64 = 0.0;
+        for j in 0..n {
+            let s2: f64 = (0..m).map(|k| x[j * m + k] * x[j * m + k]).sum();
+            smax = smax.max(s2.sqrt());
+        }
+        let cut = self.settings.rel_cutoff * smax;
+        out.u.fill(0.0);
+        for j in 0..n {
+            let s2: f64 = (0..m).map(|k| x[j * m + k] * x[j * m + k]).sum();
+            if s2.sqrt() <= cut || s2 == 0.0 {
+                continue;
+            }
+            let vb: f64 = (0..n).map(|i| v[j * n + i] * p.b[i]).sum();
+            let f = vb / s2;
+            for k in 0..m {
+                out.u[k] += x[j * m + k] * f;
+            }
+        }
+        let mut res2 = 0.0;
+        for k in 0..m {
+            out.u[k] *= self.inv_sqrt_w[k];
+        }
+        for i in 0..n {
+            let mut r = -p.b[i];
+            for k in 0..m {
+                r += p.b_s[(i, k)] * out.u[k];
+            }
+            res2 += r * r;
+        }
+        out.residual = res2.sqrt();
+        out.iterations = sweeps;
+        out.status = if !out.u.iter().all(|x| x.is_finite()) {
+            out.u.fill(0.0);
+            ResolveStatus::Failed("non-finite pseudoinverse solution; u = 0".into())
+        } else if smax > 0.0 && out.residual <= self.settings.residual_tol * p.b.norm().max(1.0) {
             ResolveStatus::Solved
         } else {
             ResolveStatus::Saturated
         };
-        Resolution { u, status, residual, iterations: 0 }
     }
 }

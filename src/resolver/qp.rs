@@ -7,7 +7,6 @@
 //! the evaluation is flagged [`ResolveStatus::Saturated`] with its residual.
 
 use super::{rate_bounds, InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
-use crate::math::DVec;
 use crate::qp::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
 use serde::{Deserialize, Serialize};
 
@@ -68,7 +67,7 @@ impl Resolver for QpResolver {
         ResolverKind::Qp
     }
 
-    fn resolve(&mut self, p: &InnerProblem) -> Resolution {
+    fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
         let m = p.b_s.ncols();
         self.lo.clear();
         self.hi.clear();
@@ -105,8 +104,18 @@ impl Resolver for QpResolver {
             QpStatus::Saturated => ResolveStatus::Saturated,
             QpStatus::Failed { reason } => ResolveStatus::Failed(reason),
         };
-        let u = if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) { sol.u } else { DVec::zeros(m) };
-        let residual = (p.b_s * &u - p.b).norm();
-        Resolution { u, status, residual, iterations: sol.iterations }
+        if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) {
+            out.u.copy_from(&sol.u);
+        } else {
+            out.u.fill(0.0);
+        }
+        let mut res2 = 0.0;
+        for i in 0..p.b.len() {
+            let r = p.b_s.row(i).iter().zip(out.u.iter()).map(|(a, b)| a * b).sum::<f64>() - p.b[i];
+            res2 += r * r;
+        }
+        out.residual = res2.sqrt();
+        out.status = status;
+        out.iterations = sol.iterations;
     }
 }

@@ -8,7 +8,8 @@
 use super::initial::{InitialPosture, InitialState, SplitMix64};
 use super::trace::{EvalStats, StepRecord, Trace};
 use super::Integrator;
-use crate::control::ControlOutput;
+use crate::control::{ControlOutput, ReferenceSample};
+use crate::model::Workspace;
 use crate::error::{Result, SinewError};
 use crate::math::{DMat, DVec};
 use crate::problem::Problem;
@@ -47,15 +48,16 @@ impl SimOptions {
     }
 }
 
-/// Everything computed at one right-hand-side evaluation.
+/// Everything computed at one right-hand-side evaluation, plus the reused buffers that make
+/// [`ClosedLoop::evaluate_into`] allocation-free.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
     /// `ẋ = (q̇, q̈, Ṡ)`.
     pub xdot: DVec,
     /// Outer-loop quantities.
     pub control: ControlOutput,
-    /// Reference angles (rad).
-    pub q_ref: DVec,
+    /// The reference at this instant (rad, rad/s, rad/s², rad/s³).
+    pub reference: ReferenceSample,
     /// Muscle state (forces, slopes, CE lengths, path rates).
     pub muscles: MuscleState,
     /// `B_S = Rᵀ diag(Φ′)`.
@@ -72,6 +74,36 @@ pub struct Evaluation {
     pub activation: DVec,
     /// Resolver wall time (µs).
     pub solve_us: f64,
+    /// Model quantities (`M`, `c + g`, lengths, moment arms and their rates).
+    pub model: Workspace,
+    /// Muscle torque `τ = RᵀΦ` (N·m).
+    pub tau: DVec,
+    /// `ṘᵀΦ` (N·m/s).
+    pub t_term: DVec,
+}
+
+impl Evaluation {
+    /// Buffers sized for problem `p`.
+    pub fn new(p: &Problem) -> Self {
+        let (n, m) = (p.model.dof(), p.model.n_muscles());
+        let z = |k: usize| DVec::zeros(k);
+        Evaluation {
+            xdot: z(2 * n + m),
+            control: ControlOutput::zeros(n),
+            reference: ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] },
+            muscles: MuscleState { s: z(m), phi: z(m), phi_slope: z(m), l_ce: z(m), length_rate: z(m) },
+            b_s: DMat::zeros(n, m),
+            b: z(n),
+            resolution: Resolution::zeros(m),
+            zeta_rate: z(n),
+            v_rate_actual: 0.0,
+            activation: z(m),
+            solve_us: 0.0,
+            model: Workspace::new(&p.model),
+            tau: z(n),
+            t_term: z(n),
+        }
+    }
 }
 
 /// The closed loop of one problem: controller, resolver inputs and the right-hand side.
@@ -96,72 +128,67 @@ impl<'a> ClosedLoop<'a> {
         (&s[..n], &s[n..2 * n], &s[2 * n..])
     }
 
-    /// The muscle state, `B_S` and the outer loop at `(t, x)`, without resolving.
+    /// Evaluate the closed loop at `(t, x)` (allocating form of [`ClosedLoop::evaluate_into`]).
     pub fn evaluate(&self, resolver: &mut dyn Resolver, t: f64, x: &DVec) -> Evaluation {
+        let mut ev = Evaluation::new(self.problem);
+        self.evaluate_into(resolver, t, x, &mut ev);
+        ev
+    }
+
+    /// Evaluate the closed loop at `(t, x)` into `ev`: the hot path, free of heap allocation
+    /// for the pseudoinverse and active-set resolvers.
+    pub fn evaluate_into(&self, resolver: &mut dyn Resolver, t: f64, x: &DVec, ev: &mut Evaluation) {
         let p = self.problem;
         let model = &p.model;
         let (n, m) = (model.dof(), model.n_muscles());
         let (q, qd, s) = self.split(x);
-        let dynm = model.dynamics(q, qd);
-        let kin = model.muscle_kinematics(q, qd);
-        let mut ms = MuscleState {
-            s: DVec::from_column_slice(s),
-            phi: DVec::zeros(m),
-            phi_slope: DVec::zeros(m),
-            l_ce: DVec::zeros(m),
-            length_rate: kin.length_rate.clone(),
-        };
+        model.evaluate_into(q, qd, &mut ev.model);
+        let kin = &ev.model.kin;
+        let ms = &mut ev.muscles;
         for (i, mu) in model.muscles.iter().enumerate() {
+            ms.s[i] = s[i];
             ms.phi[i] = mu.hill.force(s[i]);
             ms.phi_slope[i] = mu.hill.force_slope(s[i]);
             ms.l_ce[i] = kin.length[i] - s[i];
+            ms.length_rate[i] = kin.length_rate[i];
         }
-        let rt = kin.moment_arms.transpose();
-        let tau = &rt * &ms.phi;
-        let r = p.reference.sample(t);
-        let control = p.controller.evaluate(model, q, qd, &tau, &dynm, &r);
-        let t_term = kin.moment_arm_rate.transpose() * &ms.phi;
-        let mut b_s = rt;
+        ev.tau.gemv_tr(1.0, &kin.moment_arms, &ms.phi, 0.0);
+        ev.t_term.gemv_tr(1.0, &kin.moment_arm_rate, &ms.phi, 0.0);
         for j in 0..m {
-            b_s.column_mut(j).scale_mut(ms.phi_slope[j]);
+            for i in 0..n {
+                ev.b_s[(i, j)] = kin.moment_arms[(j, i)] * ms.phi_slope[j];
+            }
         }
-        let b = &control.zeta_rate_req - &t_term - &b_s * &ms.length_rate;
+        p.reference.sample_into(t, &mut ev.reference);
+        p.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
+        // b = ζ̇_req − ṘᵀΦ − B_S dL/dt
+        ev.b.copy_from(&ev.control.zeta_rate_req);
+        ev.b -= &ev.t_term;
+        ev.b.gemv(-1.0, &ev.b_s, &ev.muscles.length_rate, 1.0);
         let inner = InnerProblem {
             model,
-            b_s: &b_s,
-            b: &b,
-            muscles: &ms,
+            b_s: &ev.b_s,
+            b: &ev.b,
+            muscles: &ev.muscles,
             weights: &p.weights,
             recruitment: &p.recruitment,
             limits: &p.limits,
             lookahead_s: self.lookahead_s,
         };
         let clock = Instant::now();
-        let resolution = resolver.resolve(&inner);
-        let solve_us = clock.elapsed().as_secs_f64() * 1e6;
-        let s_dot = &ms.length_rate + &resolution.u;
-        let zeta_rate = &t_term + &b_s * &s_dot;
-        let v_rate_actual = p.controller.v_rate_actual(&control, &zeta_rate);
-        let activation = DVec::from_iterator(
-            m,
-            model.muscles.iter().enumerate().map(|(i, mu)| mu.hill.activation(ms.phi[i], ms.l_ce[i], resolution.u[i])),
-        );
-        let mut xdot = DVec::zeros(2 * n + m);
-        xdot.rows_mut(0, n).copy_from_slice(qd);
-        xdot.rows_mut(n, n).copy_from(&control.qdd);
-        xdot.rows_mut(2 * n, m).copy_from(&s_dot);
-        Evaluation {
-            xdot,
-            control,
-            q_ref: DVec::from_vec(r.q),
-            muscles: ms,
-            b_s,
-            b,
-            resolution,
-            zeta_rate,
-            v_rate_actual,
-            activation,
-            solve_us,
+        resolver.resolve_into(&inner, &mut ev.resolution);
+        ev.solve_us = clock.elapsed().as_secs_f64() * 1e6;
+        // Ṡ = dL/dt + u (stored in xdot), ζ̇ = ṘᵀΦ + B_S Ṡ.
+        ev.xdot.rows_mut(0, n).copy_from_slice(qd);
+        ev.xdot.rows_mut(n, n).copy_from(&ev.control.qdd);
+        for i in 0..m {
+            ev.xdot[2 * n + i] = ev.muscles.length_rate[i] + ev.resolution.u[i];
+        }
+        ev.zeta_rate.copy_from(&ev.t_term);
+        ev.zeta_rate.gemv(1.0, &ev.b_s, &ev.xdot.rows(2 * n, m), 1.0);
+        ev.v_rate_actual = p.controller.v_rate_actual(&ev.control, &ev.zeta_rate);
+        for (i, mu) in model.muscles.iter().enumerate() {
+            ev.activation[i] = mu.hill.activation(ev.muscles.phi[i], ev.muscles.l_ce[i], ev.resolution.u[i]);
         }
     }
 }
@@ -199,7 +226,7 @@ fn record(ev: &Evaluation, t: f64, x: &DVec, n: usize, m: usize) -> StepRecord {
         t,
         q: x.rows(0, n).into_owned(),
         qd: x.rows(n, n).into_owned(),
-        q_ref: ev.q_ref.clone(),
+        q_ref: DVec::from_column_slice(&ev.reference.q),
         s: x.rows(2 * n, m).into_owned(),
         phi: ev.muscles.phi.clone(),
         u: ev.resolution.u.clone(),
@@ -214,6 +241,43 @@ fn record(ev: &Evaluation, t: f64, x: &DVec, n: usize, m: usize) -> StepRecord {
     }
 }
 
+/// Fixed-step integration state: the closed loop, its resolver and reused buffers.
+struct Stepper<'a> {
+    cl: ClosedLoop<'a>,
+    resolver: Box<dyn Resolver>,
+    ev: Evaluation,
+    k: [DVec; 4],
+}
+
+impl Stepper<'_> {
+    /// Evaluate at `(t, x)`, account it, and keep `ẋ` in slot `slot`.
+    fn eval(&mut self, t: f64, x: &DVec, stats: &mut EvalStats, slot: usize) {
+        self.cl.evaluate_into(self.resolver.as_mut(), t, x, &mut self.ev);
+        stats.add(&self.ev.resolution.status, self.ev.solve_us, self.ev.resolution.iterations);
+        self.k[slot].copy_from(&self.ev.xdot);
+    }
+
+    /// Finish the step of `h` from `t` whose first evaluation ([`Stepper::eval`] into slot 0)
+    /// is done; `tmp` is a buffer of the state's size.
+    fn finish_step(&mut self, integrator: Integrator, t: f64, h: f64, x: &mut DVec, tmp: &mut DVec, stats: &mut EvalStats) {
+        match integrator {
+            Integrator::Euler => x.axpy(h, &self.k[0], 1.0),
+            Integrator::Rk4 => {
+                for (slot, c) in [(1, 0.5), (2, 0.5), (3, 1.0)] {
+                    tmp.copy_from(x);
+                    tmp.axpy(c * h, &self.k[slot - 1], 1.0);
+                    self.eval(t + c * h, tmp, stats, slot);
+                }
+                let [k1, k2, k3, k4] = &self.k;
+                x.axpy(h / 6.0, k1, 1.0);
+                x.axpy(h / 3.0, k2, 1.0);
+                x.axpy(h / 3.0, k3, 1.0);
+                x.axpy(h / 6.0, k4, 1.0);
+            }
+        }
+    }
+}
+
 /// Simulate `p` with options `o`.
 pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
     if !(o.dt_s.is_finite() && o.dt_s > 0.0 && o.t_end_s.is_finite() && o.t_end_s >= o.dt_s) {
@@ -225,8 +289,6 @@ pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
     }
     let q0 = initial_posture(p, o.seed)?;
     let initial = InitialState::at_rest(&p.model, q0, &p.limits, &p.name)?;
-    let mut resolver = make_resolver(o.resolver, &p.resolver);
-    let cl = ClosedLoop::new(p, o.dt_s);
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
@@ -238,33 +300,27 @@ pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
         steps: Vec::with_capacity(steps + 1),
         stats: EvalStats::default(),
     };
+    let dim = 2 * n + m;
+    let mut st = Stepper {
+        cl: ClosedLoop::new(p, o.dt_s),
+        resolver: make_resolver(o.resolver, &p.resolver),
+        ev: Evaluation::new(p),
+        k: [DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim)],
+    };
+    let mut tmp = DVec::zeros(dim);
     let mut progress = Progress::new(o.progress, &format!("{} [{}]", p.name, o.resolver), steps);
     let clock = Instant::now();
     let h = o.dt_s;
-    let mut eval = |t: f64, x: &DVec, stats: &mut EvalStats| {
-        let ev = cl.evaluate(resolver.as_mut(), t, x);
-        stats.add(&ev.resolution.status, ev.solve_us, ev.resolution.iterations);
-        ev
-    };
     for k in 0..steps {
         let t = k as f64 * h;
-        let e1 = eval(t, &x, &mut trace.stats);
-        trace.steps.push(record(&e1, t, &x, n, m));
-        x = match o.integrator {
-            Integrator::Euler => &x + &e1.xdot * h,
-            Integrator::Rk4 => {
-                let k1 = e1.xdot;
-                let k2 = eval(t + 0.5 * h, &(&x + &k1 * (0.5 * h)), &mut trace.stats).xdot;
-                let k3 = eval(t + 0.5 * h, &(&x + &k2 * (0.5 * h)), &mut trace.stats).xdot;
-                let k4 = eval(t + h, &(&x + &k3 * h), &mut trace.stats).xdot;
-                &x + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
-            }
-        };
+        st.eval(t, &x, &mut trace.stats, 0);
+        trace.steps.push(record(&st.ev, t, &x, n, m));
+        st.finish_step(o.integrator, t, h, &mut x, &mut tmp, &mut trace.stats);
         progress.tick(k + 1);
     }
     let t_end = steps as f64 * h;
-    let ef = eval(t_end, &x, &mut trace.stats);
-    trace.steps.push(record(&ef, t_end, &x, n, m));
+    st.eval(t_end, &x, &mut trace.stats, 0);
+    trace.steps.push(record(&st.ev, t_end, &x, n, m));
     progress.finish();
     Ok(Simulation { options: o.clone(), initial, trace, wall_time_s: clock.elapsed().as_secs_f64() })
 }
