@@ -272,3 +272,74 @@ fn paper_experiment_with_the_qp_tracks_and_stays_physiological() {
         assert!(solved * 10 > steps.len() * 9, "seed {seed}: only {solved} of {} steps solved", steps.len());
     }
 }
+
+#[test]
+fn active_set_back_end_agrees_with_clarabel_on_model_states() {
+    // Real B_S, b and physiological boxes (tight limits so bounds bind and some states are
+    // infeasible), as opposed to the random matrices of tests/qp_agreement.rs.
+    for name in ["shoulder.json", "planar_arm.json"] {
+        let p = load(name);
+        let m = p.model.n_muscles();
+        let mut rng = SplitMix64::new(21);
+        let (mut solved, mut saturated) = (0, 0);
+        let mut worst_saturated: f64 = 0.0;
+        let mut clarabel_inexact = 0;
+        let mut fast = QpResolver::new(QpSettings { backend: QpBackend::ActiveSet, ..Default::default() });
+        for trial in 0..1000 {
+            let ev = random_evaluation(&p, &mut rng);
+            let lim = MuscleLimits {
+                a_min: 0.0,
+                a_max: 0.3 + 0.7 * rng.uniform(),
+                force_min_frac: 0.01,
+                force_max_frac: 0.6,
+                lengthening_max_per_l_opt: 2.0,
+                lookahead_s: None,
+            };
+            let limits = vec![lim; m];
+            let w = DVec::from_fn(m, |_, _| 0.5 + rng.uniform());
+            let c = DVec::zeros(m);
+            let ip = inner(&p, &ev, &w, &c, &limits, 0.002 + 0.05 * rng.uniform());
+            let a = fast.resolve(&ip);
+            let b = QpResolver::new(QpSettings::default()).resolve(&ip);
+            assert_eq!(a.status, b.status, "{name} trial {trial}");
+            let scale = b.u.amax().max(1e-6);
+            let du = (&a.u - &b.u).amax() / scale;
+            let obj = |u: &DVec| (0..m).map(|i| 0.5 * w[i] * u[i] * u[i]).sum::<f64>();
+            let dobj = (obj(&a.u) - obj(&b.u)).abs() / obj(&b.u).max(1e-12);
+            if a.status == ResolveStatus::Solved {
+                if du >= 1e-6 || dobj >= 1e-6 {
+                    // Only allowed where clarabel's interior-point answer is the inexact one.
+                    let (lo, hi) = boxes(&p, &ip);
+                    let qp = sinew::qp::BoxEqQp {
+                        w: w.as_slice(),
+                        c: c.as_slice(),
+                        b_mat: &ev.b_s,
+                        b: ev.b.as_slice(),
+                        lo: &lo,
+                        hi: &hi,
+                    };
+                    let (ka, kb) = (sinew::qp::kkt_violation(&qp, &a.u), sinew::qp::kkt_violation(&qp, &b.u));
+                    assert!(
+                        ka < 1e-10 && ka < kb && obj(&a.u) <= obj(&b.u) * (1.0 + 1e-12),
+                        "{name} trial {trial}: Δu/|u| = {du:e}, KKT active set {ka:e}, clarabel {kb:e}"
+                    );
+                    clarabel_inexact += 1;
+                }
+            } else {
+                // Infeasible: both return the best achievable u; the residuals must agree.
+                let dr = (a.residual - b.residual).abs() / b.residual.max(1e-12);
+                worst_saturated = worst_saturated.max(du);
+                assert!(dr < 1e-6, "{name} trial {trial}: residuals {} vs {}", a.residual, b.residual);
+            }
+            match a.status {
+                ResolveStatus::Solved => solved += 1,
+                ResolveStatus::Saturated => saturated += 1,
+                ResolveStatus::Failed(ref r) => panic!("{name}: failed: {r}"),
+            }
+        }
+        println!("{name}: {solved} solved ({clarabel_inexact} where clarabel is the less exact), {saturated} saturated; worst Δu/|u| among saturated {worst_saturated:e}");
+        assert!(clarabel_inexact * 50 <= solved, "{name}: {clarabel_inexact} disagreements");
+        assert!(solved > 100 && saturated > 100, "{name}: {solved} solved, {saturated} saturated");
+        assert_eq!(fast.fallbacks, 0, "{name}: the active-set back end needed clarabel");
+    }
+}

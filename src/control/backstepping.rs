@@ -12,7 +12,7 @@
 //! `ȧ = q⃛_d − K_d(q̈ − q̈_d) − K_p(q̇ − q̇_d)`), by dual numbers through Newton–Euler.
 
 use super::{ControllerSettings, ReferenceSample};
-use crate::math::{cholesky_into, cholesky_solve_in_place, solve_lyapunov, DMat, DVec};
+use crate::math::{cholesky_into, cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
 use crate::model::{Model, Workspace};
 
 /// The controller with its gains and the Lyapunov matrix `P`.
@@ -164,7 +164,15 @@ impl Backstepping {
             out.a[i] = r.qdd[i] - self.kd[i] * ev - self.kp[i] * ep;
             out.a_rate[i] = r.qddd[i] - self.kd[i] * (out.qdd[i] - r.qdd[i]) - self.kp[i] * ev;
         }
-        model.psi_into(ws, qd, out.qdd.as_slice(), out.a.as_slice(), out.a_rate.as_slice(), &mut out.psi, &mut out.psi_rate);
+        model.psi_into(
+            ws,
+            qd,
+            out.qdd.as_slice(),
+            out.a.as_slice(),
+            out.a_rate.as_slice(),
+            &mut out.psi,
+            &mut out.psi_rate,
+        );
         out.pe.gemv(1.0, &self.p, &out.e, 0.0);
         let (mut v, mut vq, mut vw) = (out.e.dot(&out.pe), 0.0, 0.0);
         for i in 0..n {
@@ -177,11 +185,7 @@ impl Backstepping {
             v += self.lambda[i] * out.w[i] * out.w[i];
             vw += self.gamma[i] * out.w[i] * out.w[i];
         }
-        for i in 0..2 * n {
-            for j in 0..2 * n {
-                vq += out.e[i] * self.q[(i, j)] * out.e[j];
-            }
-        }
+        vq += quadratic_form(&self.q, &out.e);
         out.v = v;
         out.v_rate_design = -vq - 2.0 * vw;
     }
@@ -192,6 +196,6 @@ impl Backstepping {
         let n = self.dof();
         let s: f64 =
             (0..n).map(|i| out.w[i] * (out.bt_p_e[i] + self.lambda[i] * (zeta_rate[i] - out.psi_rate[i]))).sum();
-        -out.e.dot(&(&self.q * &out.e)) + 2.0 * s
+        -quadratic_form(&self.q, &out.e) + 2.0 * s
     }
 }

@@ -39,6 +39,16 @@ pub fn solve_lyapunov(a: &DMat, q: &DMat) -> Option<DMat> {
     Some((&p + p.transpose()) * 0.5)
 }
 
+/// `xᵀ A x` without allocating.
+pub fn quadratic_form(a: &DMat, x: &DVec) -> f64 {
+    let mut s = 0.0;
+    for j in 0..a.ncols() {
+        let col: f64 = (0..a.nrows()).map(|i| x[i] * a[(i, j)]).sum();
+        s += col * x[j];
+    }
+    s
+}
+
 /// Cholesky factor `A = L Lᵀ` of a symmetric positive definite `a` into `l` (lower triangle;
 /// no allocation). Returns `false` if `a` is not positive definite.
 pub fn cholesky_into(a: &DMat, l: &mut DMat) -> bool {
@@ -100,7 +110,6 @@ mod tests {
         let bad = DMat::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(!cholesky_into(&bad, &mut DMat::zeros(2, 2)));
     }
-
 
     #[test]
     fn lyapunov_residual_is_small() {

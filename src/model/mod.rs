@@ -151,7 +151,14 @@ impl Model {
 
     /// Inverse dynamics `Ψ = M(q) a + c(q, q̇) + g(q)` (N·m) and its exact total time
     /// derivative `Ψ̇` along `(q̇, q̈, ȧ)` (forward-mode dual numbers).
-    pub fn inverse_dynamics_with_rate(&self, q: &[f64], qd: &[f64], qdd: &[f64], a: &[f64], a_rate: &[f64]) -> (DVec, DVec) {
+    pub fn inverse_dynamics_with_rate(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        a: &[f64],
+        a_rate: &[f64],
+    ) -> (DVec, DVec) {
         let mut ws = Workspace::new(self);
         self.evaluate_into(q, qd, &mut ws);
         let n = self.dof();
@@ -203,7 +210,16 @@ impl Model {
 
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual
     /// frames of the last [`Model::evaluate_into`] (whose tangent is `q̇`).
-    pub fn psi_into(&self, ws: &mut Workspace, qd: &[f64], qdd: &[f64], a: &[f64], a_rate: &[f64], psi: &mut DVec, psi_rate: &mut DVec) {
+    pub fn psi_into(
+        &self,
+        ws: &mut Workspace,
+        qd: &[f64],
+        qdd: &[f64],
+        a: &[f64],
+        a_rate: &[f64],
+        psi: &mut DVec,
+        psi_rate: &mut DVec,
+    ) {
         let n = self.dof();
         for i in 0..n {
             ws.vv[i] = Dual::new(qd[i], qdd[i]);

@@ -426,16 +426,32 @@ impl ActiveSetQp {
         }
     }
 
-    fn finish(&mut self, p: &BoxEqQp, u: DVector<f64>, status: QpStatus, iters: usize) -> QpSolution {
+    /// Write the solution held in workspace `src` into `out` (no allocation when `out.u`
+    /// already has `m` entries).
+    fn finish_into(&mut self, p: &BoxEqQp, src: Src, status: QpStatus, iters: usize, out: &mut QpSolution) {
         self.have_warm = matches!(status, QpStatus::Solved | QpStatus::Saturated);
-        QpSolution {
-            residual: p.residual(u.as_slice()),
-            objective: p.objective(u.as_slice()),
-            u,
-            status,
-            iterations: iters,
+        let u = match src {
+            Src::Pu => &self.pu,
+            Src::U => &self.u,
+            Src::ElU => &self.el_u,
+        };
+        if out.u.len() != u.len() {
+            out.u = DVector::zeros(u.len());
         }
+        out.u.copy_from_slice(u);
+        out.residual = p.residual(u);
+        out.objective = p.objective(u);
+        out.status = status;
+        out.iterations = iters;
     }
+}
+
+/// Which workspace vector holds the answer.
+#[derive(Clone, Copy)]
+enum Src {
+    Pu,
+    U,
+    ElU,
 }
 
 /// In-place Cholesky `A = L Lᵀ` of the k×k row-major matrix (lower triangle read/written).
@@ -481,8 +497,21 @@ fn chol_solve(l: &[f64], k: usize, x: &mut [f64]) {
 
 impl BoxEqQpSolver for ActiveSetQp {
     fn solve(&mut self, p: &BoxEqQp, s: &QpSettings) -> QpSolution {
+        let mut out = QpSolution {
+            u: DVector::zeros(p.m()),
+            status: QpStatus::Solved,
+            residual: 0.0,
+            objective: 0.0,
+            iterations: 0,
+        };
+        self.solve_into(p, s, &mut out);
+        out
+    }
+
+    fn solve_into(&mut self, p: &BoxEqQp, s: &QpSettings, out: &mut QpSolution) {
         if let Err(e) = p.validate() {
-            return QpSolution::failed(p, DVector::zeros(p.m()), e, 0);
+            *out = QpSolution::failed(p, DVector::zeros(p.m()), e, 0);
+            return;
         }
         let (m, n) = (p.m(), p.n());
         self.ensure_dims(m, n);
@@ -498,8 +527,7 @@ impl BoxEqQpSolver for ActiveSetQp {
             if self.polish(p, s, tau) == Polish::Optimal {
                 self.warm.copy_from_slice(&self.state);
                 self.u.copy_from_slice(&self.pu);
-                let u = DVector::from_column_slice(&self.pu);
-                return self.finish(p, u, QpStatus::Solved, iters);
+                return self.finish_into(p, Src::Pu, QpStatus::Solved, iters, out);
             }
         } else {
             self.state.iter_mut().for_each(|x| *x = VarState::Free);
@@ -543,7 +571,8 @@ impl BoxEqQpSolver for ActiveSetQp {
                 Err(reason) => {
                     let u = DVector::from_column_slice(&self.u);
                     self.have_warm = false;
-                    return QpSolution::failed(p, u, reason, iters + s.max_iter);
+                    *out = QpSolution::failed(p, u, reason, iters + s.max_iter);
+                    return;
                 }
             }
             // residual r = B u − b
@@ -566,16 +595,14 @@ impl BoxEqQpSolver for ActiveSetQp {
             if self.polish(p, s, tau) == Polish::Optimal {
                 self.warm.copy_from_slice(&self.state);
                 self.u.copy_from_slice(&self.pu);
-                let u = DVector::from_column_slice(&self.pu);
-                return self.finish(p, u, QpStatus::Solved, iters);
+                return self.finish_into(p, Src::Pu, QpStatus::Solved, iters, out);
             }
             let same = self.state == self.prev_state;
             if rn <= tau {
                 if prev_small && same {
                     // Degenerate working set: accept the multiplier iterate.
                     self.warm.copy_from_slice(&self.state);
-                    let u = DVector::from_column_slice(&self.u);
-                    return self.finish(p, u, QpStatus::Solved, iters);
+                    return self.finish_into(p, Src::U, QpStatus::Solved, iters, out);
                 }
                 prev_small = true;
             } else {
@@ -591,13 +618,11 @@ impl BoxEqQpSolver for ActiveSetQp {
         }
         if last_r <= tau {
             self.warm.copy_from_slice(&self.state);
-            let u = DVector::from_column_slice(&self.u);
-            return self.finish(p, u, QpStatus::Solved, iters);
+            return self.finish_into(p, Src::U, QpStatus::Solved, iters, out);
         }
         // Infeasible: elastic solution.
         self.warm.copy_from_slice(&self.el_state);
         self.u.copy_from_slice(&self.el_u);
-        let u = DVector::from_column_slice(&self.el_u);
-        self.finish(p, u, QpStatus::Saturated, iters)
+        self.finish_into(p, Src::ElU, QpStatus::Saturated, iters, out)
     }
 }

@@ -227,6 +227,11 @@ pub trait BoxEqQpSolver {
     /// Solves `p` with settings `s`. Never panics on valid or invalid data;
     /// invalid data yields `QpStatus::Failed`.
     fn solve(&mut self, p: &BoxEqQp, s: &QpSettings) -> QpSolution;
+    /// [`BoxEqQpSolver::solve`] into a reused solution (back ends on the hot path override
+    /// this to avoid allocating).
+    fn solve_into(&mut self, p: &BoxEqQp, s: &QpSettings, out: &mut QpSolution) {
+        *out = self.solve(p, s);
+    }
 }
 
 /// Per-index dual violation of `d = g − Bᵀλ` for class `(at_lo, at_hi)`.

@@ -255,7 +255,7 @@ impl ClarabelQp {
                     let a = DMatrix::from_fn(n, k, |r, c| bm[(r, free[c])] / sw[c]);
                     let y0 = DVector::from_fn(k, |c, _| p.c[free[c]] / sw[c]);
                     let rhs = &r0 - &a * &y0;
-                    let svd = a.svd(true, false);
+                    let svd = a.svd(true, true);
                     let smax = svd.singular_values.iter().fold(0.0f64, |x, &y| x.max(y));
                     let cut = 1e-13 * smax;
                     let dy = svd.solve(&rhs, cut).map_err(|_| false)?;
@@ -356,16 +356,37 @@ impl ClarabelQp {
     /// Clipped Clarabel iterate, replaced by the polished one when that is accepted.
     fn extract(&self, p: &BoxEqQp, s: &QpSettings, run: &Run, rho: Option<f64>) -> DVector<f64> {
         if self.polish {
-            let mut act = Self::active_set(p, run);
-            for _ in 0..2 * p.m() + 2 {
-                match Self::polish_round(p, s, &mut act, rho) {
-                    Ok(u) => return u,
-                    Err(true) => continue,
-                    Err(false) => break,
+            // First guess: Clarabel's complementarity pairs; second: the bounds the iterate
+            // sits on (a degenerate bound with a zero multiplier can fool the first).
+            for guess in [Self::active_set(p, run), Self::proximity_set(p, &run.x)] {
+                let mut act = guess;
+                for _ in 0..2 * p.m() + 2 {
+                    match Self::polish_round(p, s, &mut act, rho) {
+                        Ok(u) => return u,
+                        Err(true) => continue,
+                        Err(false) => break,
+                    }
                 }
             }
         }
         Self::clip(p, &run.x)
+    }
+
+    /// Variables within `PROXIMITY · (1 + |bound|)` of a bound, taken as active there.
+    fn proximity_set(p: &BoxEqQp, x: &[f64]) -> Vec<Act> {
+        const PROXIMITY: f64 = 1e-7;
+        (0..p.m())
+            .map(|i| {
+                let u = x.get(i).copied().unwrap_or(0.0);
+                if p.lo[i] == p.hi[i] || (p.lo[i].is_finite() && u - p.lo[i] <= PROXIMITY * (1.0 + p.lo[i].abs())) {
+                    Act::Lower
+                } else if p.hi[i].is_finite() && p.hi[i] - u <= PROXIMITY * (1.0 + p.hi[i].abs()) {
+                    Act::Upper
+                } else {
+                    Act::Free
+                }
+            })
+            .collect()
     }
 
     /// Takes the first `m` entries of `x`, clipped to the box (NaN → 0).

@@ -40,8 +40,8 @@ const JACOBI_MAX_SWEEPS: usize = 40;
 /// The (weighted) pseudoinverse resolver. The SVD is a one-sided (Hestenes) Jacobi SVD of
 /// `Aᵀ = (B_S W^{-1/2})ᵀ` (m × n) in reused buffers: rotations `V` make the columns of `Aᵀ V`
 /// orthogonal, `Aᵀ V = U Σ`, so `A⁺ b = Σ_j x_j (v_jᵀ b)/σ_j²` with `x_j` the rotated columns.
-/// Jacobi is accurate to high relative precision in every singular value and allocates
-/// nothing once the buffers are sized.
+/// Jacobi is accurate to high relative precision in every singular value, allocates nothing
+/// once the buffers are sized, and is warm-started from the previous evaluation's `V`.
 #[derive(Clone, Debug)]
 pub struct Pinv {
     settings: PinvSettings,
@@ -66,18 +66,25 @@ impl Resolver for Pinv {
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
         let (n, m) = p.b_s.shape();
+        // Warm start: B_S changes little between evaluations, so the previous rotations V
+        // nearly diagonalise the new AᵀA; start from X = Aᵀ V_prev (V stays orthogonal).
+        let warm = self.v.len() == n * n && self.x.len() == n * m;
         self.x.resize(n * m, 0.0);
-        self.v.resize(n * n, 0.0);
         self.inv_sqrt_w.resize(m, 0.0);
         for k in 0..m {
             self.inv_sqrt_w[k] = 1.0 / p.weights[k].sqrt();
         }
+        if !warm {
+            self.v.clear();
+            self.v.extend((0..n * n).map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 }));
+        }
         for j in 0..n {
             for k in 0..m {
-                self.x[j * m + k] = p.b_s[(j, k)] * self.inv_sqrt_w[k];
-            }
-            for i in 0..n {
-                self.v[j * n + i] = if i == j { 1.0 } else { 0.0 };
+                let mut acc = 0.0;
+                for i in 0..n {
+                    acc += p.b_s[(i, k)] * self.v[j * n + i];
+                }
+                self.x[j * m + k] = acc * self.inv_sqrt_w[k];
             }
         }
         let (x, v) = (&mut self.x, &mut self.v);

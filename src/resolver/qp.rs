@@ -7,6 +7,7 @@
 //! the evaluation is flagged [`ResolveStatus::Saturated`] with its residual.
 
 use super::{rate_bounds, InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
+use crate::math::DVec;
 use crate::qp::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +40,7 @@ pub struct QpResolver {
     active_set: ActiveSetQp,
     /// Evaluations where the active-set back end failed and clarabel answered instead.
     pub fallbacks: usize,
+    sol: QpSolution,
     lo: Vec<f64>,
     hi: Vec<f64>,
 }
@@ -51,6 +53,13 @@ impl QpResolver {
             clarabel: ClarabelQp::default(),
             active_set: ActiveSetQp::default(),
             fallbacks: 0,
+            sol: QpSolution {
+                u: DVec::zeros(0),
+                status: QpStatus::Solved,
+                residual: 0.0,
+                objective: 0.0,
+                iterations: 0,
+            },
             lo: Vec::new(),
             hi: Vec::new(),
         }
@@ -86,23 +95,22 @@ impl Resolver for QpResolver {
             lo: &self.lo,
             hi: &self.hi,
         };
-        let sol: QpSolution = match self.settings.backend {
-            QpBackend::Clarabel => self.clarabel.solve(&qp, &self.settings.solver),
+        let sol = &mut self.sol;
+        match self.settings.backend {
+            QpBackend::Clarabel => self.clarabel.solve_into(&qp, &self.settings.solver, sol),
             QpBackend::ActiveSet => {
-                let fast = self.active_set.solve(&qp, &self.settings.solver);
-                if matches!(fast.status, QpStatus::Failed { .. }) {
+                self.active_set.solve_into(&qp, &self.settings.solver, sol);
+                if matches!(sol.status, QpStatus::Failed { .. }) {
                     self.fallbacks += 1;
                     self.active_set.reset();
-                    self.clarabel.solve(&qp, &self.settings.solver)
-                } else {
-                    fast
+                    self.clarabel.solve_into(&qp, &self.settings.solver, sol);
                 }
             }
-        };
-        let status = match sol.status {
+        }
+        let status = match &sol.status {
             QpStatus::Solved => ResolveStatus::Solved,
             QpStatus::Saturated => ResolveStatus::Saturated,
-            QpStatus::Failed { reason } => ResolveStatus::Failed(reason),
+            QpStatus::Failed { reason } => ResolveStatus::Failed(reason.clone()),
         };
         if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) {
             out.u.copy_from(&sol.u);

@@ -9,9 +9,9 @@ use super::initial::{InitialPosture, InitialState, SplitMix64};
 use super::trace::{EvalStats, StepRecord, Trace};
 use super::Integrator;
 use crate::control::{ControlOutput, ReferenceSample};
-use crate::model::Workspace;
 use crate::error::{Result, SinewError};
 use crate::math::{DMat, DVec};
+use crate::model::Workspace;
 use crate::problem::Problem;
 use crate::progress::Progress;
 use crate::resolver::{make_resolver, InnerProblem, MuscleState, Resolution, Resolver, ResolverKind};
@@ -259,7 +259,15 @@ impl Stepper<'_> {
 
     /// Finish the step of `h` from `t` whose first evaluation ([`Stepper::eval`] into slot 0)
     /// is done; `tmp` is a buffer of the state's size.
-    fn finish_step(&mut self, integrator: Integrator, t: f64, h: f64, x: &mut DVec, tmp: &mut DVec, stats: &mut EvalStats) {
+    fn finish_step(
+        &mut self,
+        integrator: Integrator,
+        t: f64,
+        h: f64,
+        x: &mut DVec,
+        tmp: &mut DVec,
+        stats: &mut EvalStats,
+    ) {
         match integrator {
             Integrator::Euler => x.axpy(h, &self.k[0], 1.0),
             Integrator::Rk4 => {

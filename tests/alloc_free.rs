@@ -1,0 +1,76 @@
+//! The hot path (one controller + resolver evaluation) performs no heap allocation for the
+//! shoulder, with the pseudoinverse and with the active-set QP back end. A counting global
+//! allocator (per thread, so parallel tests do not interfere) checks it.
+
+mod common;
+use common::*;
+use sinew::math::DVec;
+use sinew::resolver::qp::QpBackend;
+use sinew::resolver::{make_resolver, ResolverKind};
+use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+#[test]
+fn one_evaluation_allocates_nothing() {
+    let base = load("shoulder.json");
+    let mut file = base.file.clone();
+    file.resolver.qp.backend = QpBackend::ActiveSet;
+    let fast = sinew::Problem::from_parsed(file, &problem_path("shoulder.json")).unwrap();
+    for (p, kind) in [(&base, ResolverKind::Pinv), (&fast, ResolverKind::Qp)] {
+        // States along a real run, so that bounds activate and the working set changes.
+        let run = simulate(p, &SimOptions { t_end_s: 1.0, resolver: kind, ..SimOptions::from_problem(p) }).unwrap();
+        let (n, m) = (p.model.dof(), p.model.n_muscles());
+        let states: Vec<(f64, DVec)> = run
+            .trace
+            .steps
+            .iter()
+            .step_by(10)
+            .map(|r| {
+                let mut x = DVec::zeros(2 * n + m);
+                x.rows_mut(0, n).copy_from(&r.q);
+                x.rows_mut(n, n).copy_from(&r.qd);
+                x.rows_mut(2 * n, m).copy_from(&r.s);
+                (r.t, x)
+            })
+            .collect();
+        let cl = ClosedLoop::new(p, p.simulation.dt_s);
+        let mut resolver = make_resolver(kind, &p.resolver);
+        let mut ev = Evaluation::new(p);
+        cl.evaluate_into(resolver.as_mut(), states[0].0, &states[0].1, &mut ev); // size the buffers
+        let before = allocations();
+        for (t, x) in &states {
+            cl.evaluate_into(resolver.as_mut(), *t, x, &mut ev);
+        }
+        let used = allocations() - before;
+        assert_eq!(used, 0, "{kind}: {used} heap allocations in {} evaluations", states.len());
+        assert!(ev.v_rate_actual < 0.0, "the evaluations did real work");
+    }
+}
