@@ -48,6 +48,7 @@ pub mod qp;
 pub mod report;
 pub mod resolver;
 pub mod sim;
+pub mod study;
 
 pub use error::{Result, SinewError};
 pub use model::Model;

@@ -65,6 +65,45 @@ enum Command {
         #[command(flatten)]
         run: RunArgs,
     },
+    /// Run a what-if weighting study (every variant × seed, in parallel); print a table and
+    /// write study.json, study.csv and figures (or, with --shard, a partial result).
+    Study {
+        /// Study file (JSON).
+        study: PathBuf,
+        /// Output folder (default `out/<study name>/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run only shard K of N (0-based K, e.g. `$SLURM_ARRAY_TASK_ID/4`): the jobs whose
+        /// index ≡ K (mod N); writes `study-part-K-of-N.json` for `sinew study-merge`.
+        #[arg(long, value_parser = parse_shard_arg)]
+        shard: Option<(usize, usize)>,
+        /// Reuse finished jobs' results in `DIR/runs/` that belong to this study.
+        #[arg(long)]
+        resume: bool,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+    /// Merge the partial results of a sharded study into the full report (same table,
+    /// study.json, study.csv and figures as one unsharded run).
+    StudyMerge {
+        /// Folders holding `study-part-K-of-N.json` files (or such files).
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output folder (default: the first folder given).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+}
+
+fn parse_shard_arg(s: &str) -> std::result::Result<(usize, usize), String> {
+    sinew::study::parse_shard(s)
 }
 
 /// Flags shared by the commands that simulate; each overrides the problem file's setting.
@@ -278,6 +317,73 @@ fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs) 
     Ok(())
 }
 
+struct StudyArgs {
+    out: Option<PathBuf>,
+    jobs: Option<usize>,
+    shard: Option<(usize, usize)>,
+    resume: bool,
+    no_plots: bool,
+}
+
+fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
+    use sinew::study::{part_file_name, run_study, table, RunConfig, Study};
+    let study = Study::from_file(path)?;
+    let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
+    let cfg = RunConfig {
+        jobs: a.jobs.unwrap_or(0),
+        shard: a.shard,
+        out_dir: Some(dir.clone()),
+        progress: true,
+        resume: a.resume,
+        plots: !a.no_plots,
+    };
+    let report = run_study(&study, &cfg)?;
+    let failed = report.failed_runs();
+    match a.shard {
+        Some((k, n)) => {
+            println!(
+                "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed) in {:.1} s; wrote {}",
+                study.definition.name,
+                report.runs.len(),
+                report.study.total_jobs,
+                failed,
+                report.wall_time_s,
+                dir.join(part_file_name(k, n)).display()
+            );
+            println!("merge all shards with: sinew study-merge {} --out DIR", dir.display());
+        }
+        None => {
+            print!("{}", table(&report));
+            println!(
+                "\n{} simulations ({} failed) in {:.1} s on {} thread(s); wrote study.json, study.csv{} and runs/ to {}",
+                report.runs.len(),
+                failed,
+                report.wall_time_s,
+                cfg.threads(report.runs.len()),
+                if a.no_plots { "" } else { ", figures" },
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+fn study_merge_cmd(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<()> {
+    let report = sinew::study::merge_parts(parts)?;
+    let dir = out.unwrap_or_else(|| parts[0].clone());
+    print!("{}", sinew::study::table(&report));
+    let files = sinew::study::write_report(&dir, &report, !no_plots)?;
+    println!(
+        "\nmerged {} simulations ({} failed) from {} input(s); wrote {} files to {}",
+        report.runs.len(),
+        report.failed_runs(),
+        parts.len(),
+        files.len(),
+        dir.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.command {
@@ -285,6 +391,10 @@ fn main() -> ExitCode {
         Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
         Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run),
         Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run),
+        Command::Study { study, out, jobs, shard, resume, no_plots } => {
+            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots })
+        }
+        Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

@@ -210,6 +210,7 @@ impl Model {
 
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual
     /// frames of the last [`Model::evaluate_into`] (whose tangent is `q̇`).
+    #[allow(clippy::too_many_arguments)]
     pub fn psi_into(
         &self,
         ws: &mut Workspace,

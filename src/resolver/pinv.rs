@@ -50,12 +50,14 @@ pub struct Pinv {
     /// Accumulated rotations `V` (n × n, column-major).
     v: Vec<f64>,
     inv_sqrt_w: Vec<f64>,
+    /// The weights `inv_sqrt_w` was computed from.
+    weights: Vec<f64>,
 }
 
 impl Pinv {
     /// New resolver.
     pub fn new(settings: PinvSettings) -> Self {
-        Pinv { settings, x: Vec::new(), v: Vec::new(), inv_sqrt_w: Vec::new() }
+        Pinv { settings, x: Vec::new(), v: Vec::new(), inv_sqrt_w: Vec::new(), weights: Vec::new() }
     }
 }
 
@@ -70,9 +72,11 @@ impl Resolver for Pinv {
         // nearly diagonalise the new AᵀA; start from X = Aᵀ V_prev (V stays orthogonal).
         let warm = self.v.len() == n * n && self.x.len() == n * m;
         self.x.resize(n * m, 0.0);
-        self.inv_sqrt_w.resize(m, 0.0);
-        for k in 0..m {
-            self.inv_sqrt_w[k] = 1.0 / p.weights[k].sqrt();
+        if self.weights.as_slice() != p.weights.as_slice() {
+            self.weights.clear();
+            self.weights.extend_from_slice(p.weights.as_slice());
+            self.inv_sqrt_w.clear();
+            self.inv_sqrt_w.extend(p.weights.iter().map(|w| 1.0 / w.sqrt()));
         }
         if !warm {
             self.v.clear();
@@ -125,7 +129,9 @@ impl Resolver for Pinv {
                 }
             }
             sweeps += 1;
-            if off <= JACOBI_TOL || sweeps >= JACOBI_MAX_SWEEPS {
+            // Convergence is quadratic: a sweep that started at `off` leaves ≈ off², so a
+            // sweep starting below √tol ends at the tolerance.
+            if off <= JACOBI_TOL.sqrt() || sweeps >= JACOBI_MAX_SWEEPS {
                 break;
             }
         }
