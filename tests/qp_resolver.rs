@@ -13,27 +13,8 @@ use sinew::resolver::{
     ResolverKind,
 };
 use sinew::sim::initial::SplitMix64;
-use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
+use sinew::sim::{simulate, Evaluation, SimOptions};
 use sinew::Problem;
-
-/// A random state near the problem's target with forces between 2 % and 50 % of F_max, and
-/// its inner problem from the closed loop.
-fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> Evaluation {
-    let (n, m) = (p.model.dof(), p.model.n_muscles());
-    let target = p.reference.target();
-    let mut x = DVec::zeros(2 * n + m);
-    for j in 0..n {
-        x[j] = target[j] + 0.35 * (2.0 * rng.uniform() - 1.0);
-        x[n + j] = 2.0 * rng.uniform() - 1.0;
-    }
-    for (i, mu) in p.model.muscles.iter().enumerate() {
-        let f = mu.hill.f_max * (0.02 + 0.48 * rng.uniform());
-        x[2 * n + i] = mu.hill.tendon_length(f);
-    }
-    let cl = ClosedLoop::new(p, p.simulation.dt_s);
-    let mut pinv = Pinv::new(PinvSettings::default());
-    cl.evaluate(&mut pinv, rng.uniform(), &x)
-}
 
 fn inner<'a>(
     p: &'a Problem,

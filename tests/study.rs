@@ -7,13 +7,10 @@ use common::*;
 use sinew::math::DVec;
 use sinew::qp::QpSettings as SolverSettings;
 use sinew::resolver::qp::QpBackend;
-use sinew::resolver::{
-    InnerProblem, MuscleLimits, Pinv, PinvSettings, QpResolver, QpSettings, ResolveStatus, Resolver,
-};
+use sinew::resolver::{InnerProblem, MuscleLimits, QpResolver, QpSettings, ResolveStatus, Resolver};
 use sinew::sim::initial::SplitMix64;
-use sinew::sim::{ClosedLoop, Evaluation};
 use sinew::study::{csv, merge_parts, run_study, table, RunConfig, Study};
-use sinew::{Problem, SinewError};
+use sinew::SinewError;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -146,25 +143,6 @@ fn cli_study_shards_and_merge_reproduce_the_full_run() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("variants[0].weights.SUPSPX") && err.contains("bad.json"), "{err}");
     let _ = std::fs::remove_dir_all(&root);
-}
-
-/// A random state near the problem's target with forces between 2 % and 50 % of F_max (as in
-/// tests/qp_resolver.rs).
-fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> Evaluation {
-    let (n, m) = (p.model.dof(), p.model.n_muscles());
-    let target = p.reference.target();
-    let mut x = DVec::zeros(2 * n + m);
-    for j in 0..n {
-        x[j] = target[j] + 0.35 * (2.0 * rng.uniform() - 1.0);
-        x[n + j] = 2.0 * rng.uniform() - 1.0;
-    }
-    for (i, mu) in p.model.muscles.iter().enumerate() {
-        let f = mu.hill.f_max * (0.02 + 0.48 * rng.uniform());
-        x[2 * n + i] = mu.hill.tendon_length(f);
-    }
-    let cl = ClosedLoop::new(p, p.simulation.dt_s);
-    let mut pinv = Pinv::new(PinvSettings::default());
-    cl.evaluate(&mut pinv, rng.uniform(), &x)
 }
 
 #[test]

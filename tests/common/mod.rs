@@ -26,3 +26,24 @@ pub fn rel_err(a: &[f64], b: &[f64], floor: f64) -> f64 {
     let den = b.iter().map(|y| y.abs()).fold(0.0, f64::max).max(floor);
     num / den
 }
+
+/// A random state near the problem's target (±0.35 rad, ±1 rad/s) with forces between 2 %
+/// and 50 % of F_max, evaluated by the closed loop (pinv), so that `b_s`, `b` and the muscle
+/// state form a realistic inner problem.
+pub fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> sinew::sim::Evaluation {
+    use sinew::math::DVec;
+    let (n, m) = (p.model.dof(), p.model.n_muscles());
+    let target = p.reference.target();
+    let mut x = DVec::zeros(2 * n + m);
+    for j in 0..n {
+        x[j] = target[j] + 0.35 * (2.0 * rng.uniform() - 1.0);
+        x[n + j] = 2.0 * rng.uniform() - 1.0;
+    }
+    for (i, mu) in p.model.muscles.iter().enumerate() {
+        let f = mu.hill.f_max * (0.02 + 0.48 * rng.uniform());
+        x[2 * n + i] = mu.hill.tendon_length(f);
+    }
+    let cl = sinew::sim::ClosedLoop::new(p, p.simulation.dt_s);
+    let mut pinv = sinew::resolver::Pinv::new(sinew::resolver::PinvSettings::default());
+    cl.evaluate(&mut pinv, rng.uniform(), &x)
+}
