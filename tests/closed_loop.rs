@@ -185,3 +185,17 @@ fn a_posture_that_cannot_be_held_is_rejected() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be held"));
     assert!(!dir.join("out").join("summary.json").exists(), "nothing written for a failed run");
 }
+
+#[test]
+fn a_singular_configuration_is_an_error_not_a_panic() {
+    // At q2 = 90° the shoulder's first and last joint axes align (gimbal lock): M(q) is
+    // singular and the backstepping law, which needs M⁻¹, cannot be evaluated.
+    let locked = with("shoulder.json", |v| {
+        v["initial_state"] = json!({"type": "fixed", "q_deg": [50.0, 90.0, -45.0]});
+        v["reference"] = json!({"type": "step", "target_deg": [50.0, 90.0, -45.0]});
+    });
+    let err = simulate(&locked, &SimOptions { t_end_s: 0.5, ..SimOptions::from_problem(&locked) }).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, SinewError::Infeasible { .. }), "{msg}");
+    assert!(msg.contains("singular") || msg.contains("finite"), "{msg}");
+}

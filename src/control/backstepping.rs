@@ -61,6 +61,8 @@ pub struct ControlOutput {
     pub v: f64,
     /// Design derivative `−eᵀQe − 2wᵀΓw`.
     pub v_rate_design: f64,
+    /// `M(q)` was not positive definite (singular configuration); the outputs are invalid.
+    pub singular: bool,
 }
 
 impl ControlOutput {
@@ -80,6 +82,7 @@ impl ControlOutput {
             zeta_rate_req: DVec::zeros(n),
             v: 0.0,
             v_rate_design: 0.0,
+            singular: false,
         }
     }
 }
@@ -150,8 +153,13 @@ impl Backstepping {
         out: &mut ControlOutput,
     ) {
         let n = self.dof();
-        let ok = cholesky_into(&ws.mass_matrix, &mut out.chol);
-        assert!(ok, "M(q) is positive definite away from the joint chain's singularities");
+        out.singular = !cholesky_into(&ws.mass_matrix, &mut out.chol);
+        if out.singular {
+            // M(q) lost positive definiteness: a singular configuration of the joint chain
+            // (e.g. gimbal lock of a ball joint written as three revolutes). Reported by the
+            // simulator; the numbers below are not used.
+            out.chol.fill_with_identity();
+        }
         for i in 0..n {
             out.qdd[i] = tau[i] - ws.bias[i];
         }

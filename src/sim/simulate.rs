@@ -250,11 +250,26 @@ struct Stepper<'a> {
 }
 
 impl Stepper<'_> {
-    /// Evaluate at `(t, x)`, account it, and keep `ẋ` in slot `slot`.
-    fn eval(&mut self, t: f64, x: &DVec, stats: &mut EvalStats, slot: usize) {
+    /// Evaluate at `(t, x)`, account it, and keep `ẋ` in slot `slot`. Fails when the state
+    /// reaches a singular configuration of the joint chain or stops being finite.
+    fn eval(&mut self, t: f64, x: &DVec, stats: &mut EvalStats, slot: usize) -> Result<()> {
         self.cl.evaluate_into(self.resolver.as_mut(), t, x, &mut self.ev);
         stats.add(&self.ev.resolution.status, self.ev.solve_us, self.ev.resolution.iterations);
+        if self.ev.control.singular || !self.ev.xdot.iter().all(|v| v.is_finite()) {
+            let p = self.cl.problem;
+            let n = p.model.dof();
+            let q: Vec<f64> = x.rows(0, n).iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect();
+            return Err(SinewError::Infeasible {
+                context: format!("{}: simulation at t = {t:.4} s", p.name),
+                reason: if self.ev.control.singular {
+                    format!("M(q) is singular at q = {q:?} deg (a singular configuration of the joint chain, e.g. gimbal lock of three revolutes in series)")
+                } else {
+                    format!("the state stopped being finite at q = {q:?} deg")
+                },
+            });
+        }
         self.k[slot].copy_from(&self.ev.xdot);
+        Ok(())
     }
 
     /// Finish the step of `h` from `t` whose first evaluation ([`Stepper::eval`] into slot 0)
@@ -267,14 +282,14 @@ impl Stepper<'_> {
         x: &mut DVec,
         tmp: &mut DVec,
         stats: &mut EvalStats,
-    ) {
+    ) -> Result<()> {
         match integrator {
             Integrator::Euler => x.axpy(h, &self.k[0], 1.0),
             Integrator::Rk4 => {
                 for (slot, c) in [(1, 0.5), (2, 0.5), (3, 1.0)] {
                     tmp.copy_from(x);
                     tmp.axpy(c * h, &self.k[slot - 1], 1.0);
-                    self.eval(t + c * h, tmp, stats, slot);
+                    self.eval(t + c * h, tmp, stats, slot)?;
                 }
                 let [k1, k2, k3, k4] = &self.k;
                 x.axpy(h / 6.0, k1, 1.0);
@@ -283,6 +298,7 @@ impl Stepper<'_> {
                 x.axpy(h / 6.0, k4, 1.0);
             }
         }
+        Ok(())
     }
 }
 
@@ -321,13 +337,13 @@ pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
     let h = o.dt_s;
     for k in 0..steps {
         let t = k as f64 * h;
-        st.eval(t, &x, &mut trace.stats, 0);
+        st.eval(t, &x, &mut trace.stats, 0)?;
         trace.steps.push(record(&st.ev, t, &x, n, m));
-        st.finish_step(o.integrator, t, h, &mut x, &mut tmp, &mut trace.stats);
+        st.finish_step(o.integrator, t, h, &mut x, &mut tmp, &mut trace.stats)?;
         progress.tick(k + 1);
     }
     let t_end = steps as f64 * h;
-    st.eval(t_end, &x, &mut trace.stats, 0);
+    st.eval(t_end, &x, &mut trace.stats, 0)?;
     trace.steps.push(record(&st.ev, t_end, &x, n, m));
     progress.finish();
     Ok(Simulation { options: o.clone(), initial, trace, wall_time_s: clock.elapsed().as_secs_f64() })
