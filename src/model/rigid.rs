@@ -117,10 +117,16 @@ fn lift_m<T: Scalar>(m: &Matrix3<f64>) -> Mat3<T> {
 }
 
 /// Rodrigues' formula `R = I + sin θ K + (1 − cos θ) K²` for unit axis `k`.
+/// `K` and `K²` are constant per joint, so only the two scalars `sin θ`, `1 − cos θ` carry
+/// the (dual) dependence on `θ`.
 fn axis_angle<T: Scalar>(k: &Vector3<f64>, theta: T) -> Mat3<T> {
-    let kk = lift_m::<T>(&k.cross_matrix());
-    let (s, c) = (theta.sin(), theta.cos());
-    Mat3::identity() + kk * s + (kk * kk) * (T::one() - c)
+    let kx = k.cross_matrix();
+    let kk = kx * kx;
+    let (s, omc) = (theta.sin(), T::one() - theta.cos());
+    Mat3::from_fn(|i, j| {
+        let id = if i == j { T::one() } else { T::zero() };
+        id + T::cst(kx[(i, j)]) * s + T::cst(kk[(i, j)]) * omc
+    })
 }
 
 impl Chain {
@@ -235,9 +241,13 @@ impl Chain {
             }
             let r = f.rot[i] * lift::<T>(&link.com);
             let a_c = acc + al.cross(&r) + w.cross(&w.cross(&r));
-            let iw = f.rot[i] * lift_m::<T>(&link.inertia) * f.rot[i].transpose();
+            // I_world v = R (I (Rᵀ v)): three matrix–vector products instead of R I Rᵀ.
+            let inertia = lift_m::<T>(&link.inertia);
+            let rt = f.rot[i].transpose();
+            let iw_al = f.rot[i] * (inertia * (rt * al));
+            let iw_w = f.rot[i] * (inertia * (rt * w));
             scratch.force.push(a_c * T::cst(link.mass));
-            scratch.moment.push(iw * al + w.cross(&(iw * w)));
+            scratch.moment.push(iw_al + w.cross(&iw_w));
             scratch.com_arm.push(r);
         }
         // Backward pass: forces and moments about each joint origin.
