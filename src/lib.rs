@@ -34,6 +34,8 @@
 //! assert!(run.trace.steps.len() > 10);
 //! ```
 
+#![warn(missing_docs)]
+
 pub mod compare;
 pub mod control;
 pub mod error;

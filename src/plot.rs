@@ -39,7 +39,7 @@ pub enum LineStyle {
     Dashed,
 }
 
-/// One sub-plot: title, y-axis label, its lines; the colour of the k-th series is palette[k].
+/// One sub-plot: title, y-axis label, its lines; the colour of the k-th series is `palette[k]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Panel {
     /// Title drawn above the panel.

@@ -1,4 +1,4 @@
-//! The outer loop: reference trajectories ([`reference`]) and the backstepping controller
+//! The outer loop: reference trajectories ([`mod@reference`]) and the backstepping controller
 //! ([`backstepping`]).
 
 pub mod backstepping;

@@ -1,4 +1,4 @@
-//! Problem files: the JSON schema ([`file`]) and its validation into a [`Problem`].
+//! Problem files: the JSON schema ([`mod@file`]) and its validation into a [`Problem`].
 //!
 //! Validation happens once, here, at the boundary; every error names the file, the field
 //! path and the reason. Inside the library the data can be trusted.

@@ -1,5 +1,5 @@
 //! The loop: initial state ([`initial`]), closed-loop right-hand side and fixed-step
-//! integration ([`simulate`]), and the per-step record ([`trace`]).
+//! integration ([`mod@simulate`]), and the per-step record ([`trace`]).
 
 pub mod initial;
 pub mod simulate;
