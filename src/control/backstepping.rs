@@ -65,6 +65,18 @@ pub struct ControlOutput {
     pub singular: bool,
 }
 
+/// `A = [[0, I], [−K_p, −K_d]]` for diagonal gains.
+fn closed_loop_matrix(kp: &DVec, kd: &DVec) -> DMat {
+    let n = kp.len();
+    let mut a = DMat::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        a[(n + i, i)] = -kp[i];
+        a[(n + i, n + i)] = -kd[i];
+    }
+    a
+}
+
 impl ControlOutput {
     /// Zeroed output for `n` joints.
     pub fn zeros(n: usize) -> Self {
@@ -107,15 +119,12 @@ impl Backstepping {
         let qv = get("q_velocity", &s.q_velocity)?;
         let lambda = get("lambda", &s.lambda)?;
         let gamma = get("gamma", &s.gamma)?;
-        let mut a = DMat::zeros(2 * n, 2 * n);
         let mut q = DMat::zeros(2 * n, 2 * n);
         for i in 0..n {
-            a[(i, n + i)] = 1.0;
-            a[(n + i, i)] = -kp[i];
-            a[(n + i, n + i)] = -kd[i];
             q[(i, i)] = qp[i];
             q[(n + i, n + i)] = qv[i];
         }
+        let a = closed_loop_matrix(&kp, &kd);
         let p = solve_lyapunov(&a, &q)
             .ok_or_else(|| ("controller".to_string(), "the Lyapunov equation has no solution".to_string()))?;
         Ok(Backstepping { kp, kd, q, p, lambda, gamma })
@@ -128,14 +137,7 @@ impl Backstepping {
 
     /// Closed-loop matrix `A = [[0, I], [−K_p, −K_d]]`.
     pub fn a_matrix(&self) -> DMat {
-        let n = self.dof();
-        let mut a = DMat::zeros(2 * n, 2 * n);
-        for i in 0..n {
-            a[(i, n + i)] = 1.0;
-            a[(n + i, i)] = -self.kp[i];
-            a[(n + i, n + i)] = -self.kd[i];
-        }
-        a
+        closed_loop_matrix(&self.kp, &self.kd)
     }
 
     /// Evaluate the outer loop at state `(q, q̇)` with muscle torque `tau = RᵀΦ`, using the

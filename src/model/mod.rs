@@ -146,7 +146,9 @@ impl Model {
         let zero = vec![0.0; n];
         let c = self.chain.inverse_dynamics_in(&f, qd, &zero, false);
         let g = self.chain.inverse_dynamics_in(&f, &zero, &zero, true);
-        Dynamics { mass_matrix: self.mass_matrix(q), coriolis: DVec::from_vec(c), gravity: DVec::from_vec(g) }
+        let mut mass_matrix = DMat::zeros(n, n);
+        self.chain.mass_matrix_into(&f, &mut mass_matrix);
+        Dynamics { mass_matrix, coriolis: DVec::from_vec(c), gravity: DVec::from_vec(g) }
     }
 
     /// Inverse dynamics `Ψ = M(q) a + c(q, q̇) + g(q)` (N·m) and its exact total time
