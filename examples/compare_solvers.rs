@@ -14,7 +14,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(s) => s.parse().map_err(|_| format!("SEED must be a whole number, got `{s}`"))?,
         None => 0,
     };
-    options.progress = true;
     let runs = compare(&problem, &ResolverKind::ALL, &options)?;
     print!("{}", table(&runs.comparison));
     println!(

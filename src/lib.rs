@@ -53,6 +53,10 @@ pub mod sim;
 pub mod study;
 
 pub use error::{Result, SinewError};
+
+/// The key that stands for every muscle in per-muscle maps (weights, recruitment, limits,
+/// study capacities); a named entry overrides it. No muscle may be called `*`.
+pub const ALL_MUSCLES: &str = "*";
 pub use model::Model;
 pub use problem::Problem;
 pub use resolver::ResolverKind;

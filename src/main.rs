@@ -132,7 +132,6 @@ impl RunArgs {
         o.seed = self.seed.unwrap_or(o.seed);
         o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
         o.dt_s = self.dt.unwrap_or(o.dt_s);
-        o.progress = true;
         o
     }
 
@@ -186,15 +185,15 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             "mass_matrix": rows(&d.mass_matrix),
             "coriolis": d.coriolis.as_slice(),
             "gravity": d.gravity.as_slice(),
-            "total_mass": p.model.chain.total_mass(),
-            "kinetic_energy": p.model.chain.kinetic_energy(&q, &qd),
-            "potential_energy": p.model.chain.potential_energy(&q),
+            "total_mass": p.model.tree.total_mass(),
+            "kinetic_energy": p.model.tree.kinetic_energy(&q, &qd),
+            "potential_energy": p.model.tree.potential_energy(&q),
             "muscles": muscles,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    let names: Vec<&str> = p.model.chain.joints.iter().map(|j| j.name.as_str()).collect();
+    let names = p.model.tree.coordinate_names();
     println!(
         "{} at q = {:?} deg, q̇ = {:?} rad/s",
         p.name,
@@ -208,7 +207,7 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
     }
     println!("coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()));
     println!("gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()));
-    println!("total mass: {:.5} kg", p.model.chain.total_mass());
+    println!("total mass: {:.5} kg", p.model.tree.total_mass());
     println!("{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)");
     for (i, mu) in p.model.muscles.iter().enumerate() {
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
@@ -231,22 +230,18 @@ fn validate(problem: &Path) -> Result<()> {
     let m = &p.model;
     println!("{}: ok", problem.display());
     println!("  name: {}", p.name);
-    println!(
-        "  degrees of freedom: {} ({})",
-        m.dof(),
-        m.chain.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
-    );
+    println!("  degrees of freedom: {} ({})", m.dof(), m.tree.coordinate_names().join(", "));
     println!(
         "  bodies: {} ({})",
-        m.chain.bodies.len(),
-        m.chain.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+        m.tree.bodies.len(),
+        m.tree.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
     );
     println!(
         "  muscles: {} ({})",
         m.n_muscles(),
         m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
     );
-    println!("  total mass: {:.5} kg", m.chain.total_mass());
+    println!("  total mass: {:.5} kg", m.tree.total_mass());
     println!(
         "  reference target: {:?} deg",
         p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
@@ -333,7 +328,7 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
         jobs: a.jobs.unwrap_or(0),
         shard: a.shard,
         out_dir: Some(dir.clone()),
-        progress: true,
+        progress: false,
         resume: a.resume,
         plots: !a.no_plots,
     };

@@ -13,6 +13,17 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
     })
 }
 
+/// A temporary name beside `path`, unique within the process and across processes
+/// (`.<name>.tmp<pid>-<counter>`).
+pub fn temporary_sibling(path: &Path) -> PathBuf {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
+    name.push(format!(".tmp{}-{k}", std::process::id()));
+    path.with_file_name(name)
+}
+
 /// Write `bytes` to `path` atomically (temporary file + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp: PathBuf = {

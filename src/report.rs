@@ -4,7 +4,7 @@
 
 use crate::math::DVec;
 use crate::problem::Problem;
-use crate::sim::{static_optimisation, Simulation};
+use crate::sim::{static_optimisation, Observer, SimOptions, Simulation, StepRecord};
 use serde::{Deserialize, Serialize};
 
 /// Tolerance of the settling criterion (deg): every joint within this of the target, and
@@ -88,6 +88,12 @@ pub struct MuscleSummary {
     pub time_activation_outside_unit_s: f64,
     /// Time with force below the QP's `Φ_min` (s).
     pub time_below_force_min_s: f64,
+    /// Time with activation above `a_max` (+1e-6) (s).
+    pub time_above_a_max_s: f64,
+    /// Time with activation below `a_min` (−1e-6) (s).
+    pub time_below_a_min_s: f64,
+    /// Time with force above `Φ_max` (+1e-6 F_max) (s).
+    pub time_above_force_max_s: f64,
     /// First time the force fell below `1e-6 F_max` (slack), if ever (s).
     pub slack_onset_s: Option<f64>,
     /// `∫|u|dt / Σ_j ∫|u_j|dt`.
@@ -197,145 +203,248 @@ fn shares(v: &[f64]) -> Vec<f64> {
     }
 }
 
-/// Summarise a run.
-pub fn summarise(p: &Problem, run: &Simulation) -> RunSummary {
-    let steps = &run.trace.steps;
-    let n = p.model.dof();
-    let m = p.model.n_muscles();
-    let dt = run.options.dt_s;
-    let target = p.reference.target();
-    let last = steps.last().expect("a run records at least one step");
-    // Tracking.
-    let mut sq = 0.0;
-    let mut max_err: f64 = 0.0;
-    let mut settled_from: Option<f64> = None;
-    for r in steps {
+/// Per-muscle running sums of a [`SummaryBuilder`].
+#[derive(Clone, Debug, Default)]
+struct MuscleAcc {
+    sum_u: f64,
+    sum_u2: f64,
+    peak_rate: f64,
+    peak_force: f64,
+    peak_activation: f64,
+    outside_unit: usize,
+    above_a_max: usize,
+    below_a_min: usize,
+    below_force_min: usize,
+    above_force_max: usize,
+    slack_onset: Option<f64>,
+    effort: f64,
+    prev_abs_u: Option<f64>,
+}
+
+/// Builds the [`RunSummary`] as the run goes (an [`Observer`]): running sums only, so memory
+/// does not grow with the run's length. [`summarise`] feeds it a stored trace.
+#[derive(Clone, Debug)]
+pub struct SummaryBuilder {
+    n: usize,
+    dt: f64,
+    target: Vec<f64>,
+    f_max: Vec<f64>,
+    limits: Vec<crate::resolver::MuscleLimits>,
+    records: usize,
+    sq: f64,
+    max_err: f64,
+    settled_from: Option<f64>,
+    v0: Option<f64>,
+    vdot_positive: usize,
+    max_zeta_rate_error: f64,
+    max_gap: f64,
+    flags: [usize; 4],
+    muscles: Vec<MuscleAcc>,
+    last: Option<StepRecord>,
+}
+
+impl SummaryBuilder {
+    /// A builder for a run of `p` with options `o`.
+    pub fn new(p: &Problem, o: &SimOptions) -> Self {
+        let m = p.model.n_muscles();
+        SummaryBuilder {
+            n: p.model.dof(),
+            dt: o.dt_s,
+            target: p.reference.target(),
+            f_max: p.model.muscles.iter().map(|mu| mu.hill.f_max).collect(),
+            limits: p.limits.clone(),
+            records: 0,
+            sq: 0.0,
+            max_err: 0.0,
+            settled_from: None,
+            v0: None,
+            vdot_positive: 0,
+            max_zeta_rate_error: 0.0,
+            max_gap: 0.0,
+            flags: [0; 4],
+            muscles: vec![MuscleAcc { peak_activation: f64::NEG_INFINITY, ..MuscleAcc::default() }; m],
+            last: None,
+        }
+    }
+
+    fn add(&mut self, r: &StepRecord) {
+        let n = self.n;
+        self.records += 1;
         let mut worst_target: f64 = 0.0;
         for j in 0..n {
             let e = (r.q[j] - r.q_ref[j]).to_degrees();
-            sq += e * e;
-            max_err = max_err.max(e.abs());
-            worst_target = worst_target.max((r.q[j] - target[j]).to_degrees().abs());
+            self.sq += e * e;
+            self.max_err = self.max_err.max(e.abs());
+            worst_target = worst_target.max((r.q[j] - self.target[j]).to_degrees().abs());
         }
         if worst_target <= SETTLING_TOLERANCE_DEG {
-            settled_from.get_or_insert(r.t);
+            self.settled_from.get_or_insert(r.t);
         } else {
-            settled_from = None;
+            self.settled_from = None;
         }
-    }
-    let final_err: Vec<f64> = (0..n).map(|j| (last.q[j] - last.q_ref[j]).to_degrees().abs()).collect();
-    let tracking = Tracking {
-        rms_error_deg: (sq / (steps.len() * n) as f64).sqrt(),
-        final_error_deg: final_err.iter().cloned().fold(0.0, f64::max),
-        settling_time_s: settled_from,
-        final_error_per_joint_deg: final_err,
-        max_error_deg: max_err,
-    };
-    // Lyapunov.
-    let pos = steps.iter().filter(|r| r.v_rate_actual > 0.0).count();
-    let gap = steps
-        .iter()
-        .filter(|r| r.status == crate::resolver::ResolveStatus::Solved)
-        .map(|r| (r.v_rate_actual - r.v_rate_design).abs() / r.v_rate_design.abs().max(1e-300))
-        .fold(0.0, f64::max);
-    let lyapunov = Lyapunov {
-        v0: steps[0].v,
-        v_end: last.v,
-        frac_vdot_positive: pos as f64 / steps.len() as f64,
-        max_zeta_rate_error: steps.iter().map(|r| r.zeta_rate_error).fold(0.0, f64::max),
-        max_vdot_rel_gap_solved: gap,
-    };
-    let st = &run.trace.stats;
-    let resolver_stats = ResolverStats {
-        evaluations: st.evaluations,
-        mean_solve_us: st.total_solve_us / st.evaluations.max(1) as f64,
-        max_solve_us: st.max_solve_us,
-        saturated: st.saturated,
-        failed: st.failed,
-        mean_iterations: st.iterations as f64 / st.evaluations.max(1) as f64,
-    };
-    // Per muscle. Integrals over the recorded steps (left rectangle rule, step dt).
-    let effort: Vec<f64> = (0..m).map(|i| steps[..steps.len() - 1].iter().map(|r| r.u[i].abs() * dt).sum()).collect();
-    let effort_sh = shares(&effort);
-    let final_act: Vec<f64> = (0..m).map(|i| last.activation[i].max(0.0)).collect();
-    let act_sh = shares(&final_act);
-    let so = static_optimisation(&p.model, last.q.as_slice(), &p.limits, &p.name).ok();
-    let mut viol = Violations {
-        steps_activation_above_max: 0,
-        steps_activation_below_min: 0,
-        steps_force_below_min: 0,
-        steps_force_above_max: 0,
-        steps: steps.len(),
-    };
-    for r in steps {
+        self.v0.get_or_insert(r.v);
+        self.vdot_positive += (r.v_rate_actual > 0.0) as usize;
+        self.max_zeta_rate_error = self.max_zeta_rate_error.max(r.zeta_rate_error);
+        if r.status == crate::resolver::ResolveStatus::Solved {
+            let gap = (r.v_rate_actual - r.v_rate_design).abs() / r.v_rate_design.abs().max(1e-300);
+            self.max_gap = self.max_gap.max(gap);
+        }
         let mut flags = [false; 4];
-        for (i, mu) in p.model.muscles.iter().enumerate() {
-            let lim = &p.limits[i];
-            flags[0] |= r.activation[i] > lim.a_max + 1e-6;
-            flags[1] |= r.activation[i] < lim.a_min - 1e-6;
-            flags[2] |= r.phi[i] < lim.force_min(&mu.hill) - 1e-6 * mu.hill.f_max;
-            flags[3] |= r.phi[i] > lim.force_max(&mu.hill) + 1e-6 * mu.hill.f_max;
-        }
-        viol.steps_activation_above_max += flags[0] as usize;
-        viol.steps_activation_below_min += flags[1] as usize;
-        viol.steps_force_below_min += flags[2] as usize;
-        viol.steps_force_above_max += flags[3] as usize;
-    }
-    let muscles: Vec<MuscleSummary> = p
-        .model
-        .muscles
-        .iter()
-        .enumerate()
-        .map(|(i, mu)| {
-            let u: Vec<f64> = steps.iter().map(|r| r.u[i]).collect();
-            let k = u.len() as f64;
-            let lim = &p.limits[i];
-            MuscleSummary {
-                name: mu.name.clone(),
-                mean_rate: u.iter().sum::<f64>() / k,
-                rms_rate: (u.iter().map(|x| x * x).sum::<f64>() / k).sqrt(),
-                peak_rate: u.iter().map(|x| x.abs()).fold(0.0, f64::max),
-                final_rate: last.u[i],
-                peak_force_n: steps.iter().map(|r| r.phi[i]).fold(0.0, f64::max),
-                final_force_n: last.phi[i],
-                final_force_frac: last.phi[i] / mu.hill.f_max,
-                peak_activation: steps.iter().map(|r| r.activation[i]).fold(f64::NEG_INFINITY, f64::max),
-                final_activation: last.activation[i],
-                time_activation_outside_unit_s: steps.iter().filter(|r| !(0.0..=1.0).contains(&r.activation[i])).count()
-                    as f64
-                    * dt,
-                time_below_force_min_s: steps.iter().filter(|r| r.phi[i] < lim.force_min(&mu.hill)).count() as f64 * dt,
-                slack_onset_s: steps.iter().find(|r| r.phi[i] < SLACK_FORCE_FRAC * mu.hill.f_max).map(|r| r.t),
-                effort_share: effort_sh[i],
-                final_activation_share: act_sh[i],
-                static_opt_force_n: so.as_ref().map(|f| f[i]),
-                static_opt_force_frac: so.as_ref().map(|f| f[i] / mu.hill.f_max),
+        for (i, acc) in self.muscles.iter_mut().enumerate() {
+            let (lim, f_max) = (&self.limits[i], self.f_max[i]);
+            let (u, phi, a) = (r.u[i], r.phi[i], r.activation[i]);
+            let above_a = a > lim.a_max + 1e-6;
+            let below_a = a < lim.a_min - 1e-6;
+            let below_f = phi < lim.force_min_frac * f_max - 1e-6 * f_max;
+            let above_f = phi > lim.force_max_frac * f_max + 1e-6 * f_max;
+            flags[0] |= above_a;
+            flags[1] |= below_a;
+            flags[2] |= below_f;
+            flags[3] |= above_f;
+            acc.above_a_max += above_a as usize;
+            acc.below_a_min += below_a as usize;
+            acc.above_force_max += above_f as usize;
+            acc.below_force_min += (phi < lim.force_min_frac * f_max) as usize;
+            acc.sum_u += u;
+            acc.sum_u2 += u * u;
+            acc.peak_rate = acc.peak_rate.max(u.abs());
+            acc.peak_force = acc.peak_force.max(phi);
+            acc.peak_activation = acc.peak_activation.max(a);
+            acc.outside_unit += !(0.0..=1.0).contains(&a) as usize;
+            if acc.slack_onset.is_none() && phi < SLACK_FORCE_FRAC * f_max {
+                acc.slack_onset = Some(r.t);
             }
-        })
-        .collect();
-    let distribution = Distribution {
-        activation_share_entropy: normalised_entropy(&act_sh),
-        activation_share_gini: gini(&final_act),
-        effort_share_entropy: normalised_entropy(&effort_sh),
-        force_distance_from_static_opt: so.as_ref().map(|f| {
-            let fmax = DVec::from_iterator(m, p.model.muscles.iter().map(|mu| mu.hill.f_max));
-            ((&last.phi - f).component_div(&fmax)).norm()
-        }),
-    };
-    RunSummary {
-        problem: p.name.clone(),
-        resolver: run.options.resolver.name().to_string(),
-        t_end: last.t,
-        dt,
-        seed: run.options.seed,
-        initial_q_deg: run.initial.q.iter().map(|x| x.to_degrees()).collect(),
-        target_q_deg: target.iter().map(|x| x.to_degrees()).collect(),
-        tracking,
-        lyapunov,
-        resolver_stats,
-        muscles,
-        distribution,
-        violations: viol,
-        wall_time_s: run.wall_time_s,
+            // Effort ∫|u|dt by the left rectangle rule: a record's rate counts once the
+            // next record shows the step was taken.
+            if let Some(prev) = acc.prev_abs_u {
+                acc.effort += prev * self.dt;
+            }
+            acc.prev_abs_u = Some(u.abs());
+        }
+        for k in 0..4 {
+            self.flags[k] += flags[k] as usize;
+        }
+        match &mut self.last {
+            Some(l) => l.clone_from(r),
+            None => self.last = Some(r.clone()),
+        }
     }
+
+    /// The summary of the finished run `run` of `p` (static optimisation at its final posture
+    /// included).
+    pub fn finish(&self, p: &Problem, run: &Simulation) -> RunSummary {
+        let n = self.n;
+        let m = self.muscles.len();
+        let dt = self.dt;
+        let last = self.last.as_ref().unwrap_or(&run.last);
+        let records = self.records.max(1);
+        let final_err: Vec<f64> = (0..n).map(|j| (last.q[j] - last.q_ref[j]).to_degrees().abs()).collect();
+        let tracking = Tracking {
+            rms_error_deg: (self.sq / (records * n) as f64).sqrt(),
+            final_error_deg: final_err.iter().cloned().fold(0.0, f64::max),
+            settling_time_s: self.settled_from,
+            final_error_per_joint_deg: final_err,
+            max_error_deg: self.max_err,
+        };
+        let lyapunov = Lyapunov {
+            v0: self.v0.unwrap_or(last.v),
+            v_end: last.v,
+            frac_vdot_positive: self.vdot_positive as f64 / records as f64,
+            max_zeta_rate_error: self.max_zeta_rate_error,
+            max_vdot_rel_gap_solved: self.max_gap,
+        };
+        let st = &run.stats;
+        let resolver_stats = ResolverStats {
+            evaluations: st.evaluations,
+            mean_solve_us: st.total_solve_us / st.evaluations.max(1) as f64,
+            max_solve_us: st.max_solve_us,
+            saturated: st.saturated,
+            failed: st.failed,
+            mean_iterations: st.iterations as f64 / st.evaluations.max(1) as f64,
+        };
+        let effort: Vec<f64> = self.muscles.iter().map(|a| a.effort).collect();
+        let effort_sh = shares(&effort);
+        let final_act: Vec<f64> = (0..m).map(|i| last.activation[i].max(0.0)).collect();
+        let act_sh = shares(&final_act);
+        let so = static_optimisation(&p.model, last.q.as_slice(), &p.limits, &p.name).ok();
+        let k = records as f64;
+        let muscles: Vec<MuscleSummary> = p
+            .model
+            .muscles
+            .iter()
+            .enumerate()
+            .map(|(i, mu)| {
+                let a = &self.muscles[i];
+                MuscleSummary {
+                    name: mu.name.clone(),
+                    mean_rate: a.sum_u / k,
+                    rms_rate: (a.sum_u2 / k).sqrt(),
+                    peak_rate: a.peak_rate,
+                    final_rate: last.u[i],
+                    peak_force_n: a.peak_force,
+                    final_force_n: last.phi[i],
+                    final_force_frac: last.phi[i] / mu.hill.f_max,
+                    peak_activation: a.peak_activation,
+                    final_activation: last.activation[i],
+                    time_activation_outside_unit_s: a.outside_unit as f64 * dt,
+                    time_below_force_min_s: a.below_force_min as f64 * dt,
+                    time_above_a_max_s: a.above_a_max as f64 * dt,
+                    time_below_a_min_s: a.below_a_min as f64 * dt,
+                    time_above_force_max_s: a.above_force_max as f64 * dt,
+                    slack_onset_s: a.slack_onset,
+                    effort_share: effort_sh[i],
+                    final_activation_share: act_sh[i],
+                    static_opt_force_n: so.as_ref().map(|f| f[i]),
+                    static_opt_force_frac: so.as_ref().map(|f| f[i] / mu.hill.f_max),
+                }
+            })
+            .collect();
+        let distribution = Distribution {
+            activation_share_entropy: normalised_entropy(&act_sh),
+            activation_share_gini: gini(&final_act),
+            effort_share_entropy: normalised_entropy(&effort_sh),
+            force_distance_from_static_opt: so.as_ref().map(|f| {
+                let fmax = DVec::from_iterator(m, p.model.muscles.iter().map(|mu| mu.hill.f_max));
+                ((&last.phi - f).component_div(&fmax)).norm()
+            }),
+        };
+        RunSummary {
+            problem: p.name.clone(),
+            resolver: run.options.resolver.name().to_string(),
+            t_end: last.t,
+            dt,
+            seed: run.options.seed,
+            initial_q_deg: run.initial.q.iter().map(|x| x.to_degrees()).collect(),
+            target_q_deg: self.target.iter().map(|x| x.to_degrees()).collect(),
+            tracking,
+            lyapunov,
+            resolver_stats,
+            muscles,
+            distribution,
+            violations: Violations {
+                steps_activation_above_max: self.flags[0],
+                steps_activation_below_min: self.flags[1],
+                steps_force_below_min: self.flags[2],
+                steps_force_above_max: self.flags[3],
+                steps: self.records,
+            },
+            wall_time_s: run.wall_time_s,
+        }
+    }
+}
+
+impl Observer for SummaryBuilder {
+    fn record(&mut self, rec: &StepRecord) -> crate::Result<()> {
+        self.add(rec);
+        Ok(())
+    }
+}
+
+/// Summarise a run whose records are in memory (`run.trace`; [`crate::sim::simulate()`]).
+pub fn summarise(p: &Problem, run: &Simulation) -> RunSummary {
+    let mut b = SummaryBuilder::new(p, &run.options);
+    for r in &run.trace.steps {
+        b.add(r);
+    }
+    b.finish(p, run)
 }

@@ -477,7 +477,6 @@ impl Study {
         let base = Problem::from_parsed(file, &base.path)?;
         let mut options = SimOptions::from_problem(&base);
         options.resolver = def.resolver;
-        options.progress = false;
 
         // Expand and validate the variants.
         let mut variants = Vec::new();

@@ -21,12 +21,12 @@ fn mass_matrix_is_symmetric_positive_definite() {
             let raw = {
                 // Asymmetry of the unsymmetrised Newton–Euler columns.
                 let n = p.model.dof();
-                let f = p.model.chain.frames(&q);
+                let f = p.model.tree.frames(&q);
                 let mut a = sinew::math::DMat::zeros(n, n);
                 for j in 0..n {
                     let mut e = vec![0.0; n];
                     e[j] = 1.0;
-                    let col = p.model.chain.inverse_dynamics_in(&f, &vec![0.0; n], &e, false);
+                    let col = p.model.tree.inverse_dynamics_in(&f, &vec![0.0; n], &e, false);
                     for i in 0..n {
                         a[(i, j)] = col[i];
                     }
@@ -54,7 +54,7 @@ fn kinetic_energy_from_velocities_equals_quadratic_form() {
             let m = p.model.mass_matrix(&q);
             let v = DVec::from_column_slice(&qd);
             let quad = 0.5 * v.dot(&(&m * &v));
-            let t = p.model.chain.kinetic_energy(&q, &qd);
+            let t = p.model.tree.kinetic_energy(&q, &qd);
             assert!((quad - t).abs() < 1e-12 * t.max(1e-12), "{name}: {quad} vs {t}");
         }
     }
@@ -96,7 +96,7 @@ fn gravity_is_the_gradient_of_potential_energy() {
             let mut b = q.clone();
             a[j] += h;
             b[j] -= h;
-            let fd = (p.model.chain.potential_energy(&a) - p.model.chain.potential_energy(&b)) / (2.0 * h);
+            let fd = (p.model.tree.potential_energy(&a) - p.model.tree.potential_energy(&b)) / (2.0 * h);
             assert!((fd - g[j]).abs() < 1e-6 * g.amax().max(1e-3), "joint {j}: {fd} vs {}", g[j]);
         }
     }
@@ -131,7 +131,7 @@ fn passive_energy_drift(q0_deg: [f64; 3], h: f64, t_end: f64) -> (f64, f64, f64)
         let k3 = accel(&(&x + &k2 * (h / 2.0)));
         let k4 = accel(&(&x + &k3 * h));
         x += (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0);
-        peak_ke = peak_ke.max(model.chain.kinetic_energy(&x.as_slice()[..n], &x.as_slice()[n..]));
+        peak_ke = peak_ke.max(model.tree.kinetic_energy(&x.as_slice()[..n], &x.as_slice()[n..]));
         max_dev = max_dev.max((energy(&x) - e0).abs());
         q2_max = q2_max.max(x[1].to_degrees().abs());
     }
@@ -208,7 +208,7 @@ fn straight_muscle_arm_equals_axis_component_of_d_cross_f() {
     let p = load("shoulder.json");
     let model = &p.model;
     let q = [0.4, -0.3, 0.6];
-    let f = model.chain.frames(&q);
+    let f = model.tree.frames(&q);
     let arms = model.moment_arms(&q);
     for (i, mu) in model.muscles.iter().enumerate() {
         let sinew::model::Geometry::Path(pts) = &mu.geometry else { panic!("shoulder muscles are paths") };

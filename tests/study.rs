@@ -277,7 +277,8 @@ fn capacity_scaling_halves_the_force_limits_and_doubles_the_activation() {
         assert!((lw.force_max(hw) - s * lb.force_max(hb)).abs() <= 1e-12 * hb.f_max, "{}: force_max", b.name);
         assert!((lw.force_min(hw) - s * lb.force_min(hb)).abs() <= 1e-12 * hb.f_max, "{}: force_min", b.name);
         // The normalised tendon: stiffness scales with F_max.
-        assert!((hw.stiffness() - s * hb.stiffness()).abs() <= 1e-12 * hb.stiffness());
+        let k = |h: &sinew::model::HillMuscle| h.authors().unwrap().stiffness(h);
+        assert!((k(hw) - s * k(hb)).abs() <= 1e-12 * k(hb));
         for _ in 0..50 {
             let phi = hb.f_max * (0.01 + 0.4 * rng.uniform());
             let l_ce = hb.l_opt * (0.7 + 0.6 * rng.uniform());

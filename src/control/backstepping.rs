@@ -65,6 +65,17 @@ pub struct ControlOutput {
     pub singular: bool,
 }
 
+/// Smallest accepted ratio of a Cholesky pivot `L_jj²` to the diagonal entry `M_jj`: below
+/// it `M(q)` is singular to working precision (e.g. exactly at gimbal lock, where round-off
+/// leaves a pivot ~1e-33 of the diagonal instead of 0).
+pub const MIN_PIVOT_RATIO: f64 = 1e-12;
+
+/// Whether every Cholesky pivot of `m = L Lᵀ` is at least [`MIN_PIVOT_RATIO`] of its
+/// diagonal entry.
+fn well_conditioned(m: &DMat, l: &DMat) -> bool {
+    (0..m.nrows()).all(|j| l[(j, j)] * l[(j, j)] >= MIN_PIVOT_RATIO * m[(j, j)])
+}
+
 /// `A = [[0, I], [−K_p, −K_d]]` for diagonal gains.
 fn closed_loop_matrix(kp: &DVec, kd: &DVec) -> DMat {
     let n = kp.len();
@@ -155,7 +166,7 @@ impl Backstepping {
         out: &mut ControlOutput,
     ) {
         let n = self.dof();
-        out.singular = !cholesky_into(&ws.mass_matrix, &mut out.chol);
+        out.singular = !cholesky_into(&ws.mass_matrix, &mut out.chol) || !well_conditioned(&ws.mass_matrix, &out.chol);
         if out.singular {
             // M(q) lost positive definiteness: a singular configuration of the joint chain
             // (e.g. gimbal lock of a ball joint written as three revolutes). Reported by the

@@ -2,19 +2,21 @@
 //!
 //! A *path* muscle is a polyline through points fixed to ground or to a joint frame; its
 //! length is the sum of its segment lengths. For a point `p` carried by frame `f`,
-//! `∂p/∂q_j = z_j × (p − o_j)` for every joint `j ≤ f` (and 0 otherwise), so
+//! `∂p/∂q_j = s_v,j + s_ω,j × (p − o_j)` (the joint's motion subspace,
+//! [`super::rigid::JointKind::motion`]) for every joint `j` on the path from ground to `f`
+//! (and 0 otherwise), so
 //! `∂L/∂q_j = Σ_segments ê · (∂p_b/∂q_j − ∂p_a/∂q_j)` with `ê` the unit vector from `p_a`
 //! to `p_b`. For one straight segment this equals, joint by joint, the axis component of
 //! `d × F` (paper, Eqn. 2) with `F` the unit pull toward the ground end.
 //!
 //! A *constant-moment-arm* muscle has `L(q) = L₀ − Σ_j r_j q_j`, so `R = r`.
 
-use super::rigid::Frames;
+use super::rigid::{Frames, Tree};
 use crate::math::{Scalar, Vec3};
 use nalgebra::Vector3;
 
 /// A path point: fixed to ground (`frame = None`, world coordinates) or to joint frame `f`
-/// (coordinates in that frame, m).
+/// (coordinates in that joint frame, m; a body's offset and orientation are folded in).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PathPoint {
     /// Carrying joint frame; `None` for ground.
@@ -40,7 +42,7 @@ pub enum Geometry {
 impl Geometry {
     /// Length `L(q)` (m) and moment arms `R_j = −∂L/∂q_j` (m) at the configuration whose
     /// frames are `f`. Generic so that dual numbers yield `dL/dt` and `dR/dt`.
-    pub fn length_and_arms<T: Scalar>(&self, q: &[T], f: &Frames<T>, arms: &mut [T]) -> T {
+    pub fn length_and_arms<T: Scalar>(&self, tree: &Tree, q: &[T], f: &Frames<T>, arms: &mut [T]) -> T {
         match self {
             Geometry::ConstantArms { length_at_zero, moment_arms } => {
                 let mut l = T::cst(*length_at_zero);
@@ -71,16 +73,22 @@ impl Geometry {
                     l += len;
                     let fa = points[k - 1].frame;
                     let fb = points[k].frame;
-                    for (j, arm) in arms.iter_mut().enumerate() {
-                        let moves = |fr: Option<usize>| fr.is_some_and(|x| x >= j);
+                    for (j, joint) in tree.joints.iter().enumerate() {
+                        let Some(c) = joint.coordinate else { continue };
+                        let moves = |fr: Option<usize>| fr.is_some_and(|x| tree.moves(j, x));
+                        let (mb, ma) = (moves(fb), moves(fa));
+                        if !(mb || ma) {
+                            continue;
+                        }
+                        let mo = joint.kind.motion(f.axis[j]);
                         let mut dl = T::zero();
-                        if moves(fb) {
-                            dl += e.dot(&f.axis[j].cross(&(pb - f.origin[j])));
+                        if mb {
+                            dl += e.dot(&(mo.lin + mo.ang.cross(&(pb - f.origin[j]))));
                         }
-                        if moves(fa) {
-                            dl -= e.dot(&f.axis[j].cross(&(pa - f.origin[j])));
+                        if ma {
+                            dl -= e.dot(&(mo.lin + mo.ang.cross(&(pa - f.origin[j]))));
                         }
-                        *arm -= dl;
+                        arms[c] -= dl;
                     }
                     pa = pb;
                 }

@@ -1,5 +1,5 @@
-//! The musculoskeletal model: a rigid serial chain ([`rigid`]), muscle paths ([`geometry`])
-//! and Hill-type muscles ([`muscle`]).
+//! The musculoskeletal model: a kinematic tree of rigid bodies ([`rigid`]), muscle paths
+//! ([`geometry`]) and Hill-type muscles behind one contract ([`muscle`]).
 //!
 //! Everything here is exact: dynamics by recursive Newton–Euler, moment arms from the
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
@@ -11,8 +11,8 @@ pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
 pub use geometry::{Geometry, PathPoint};
-pub use muscle::{HillMuscle, ParallelElement};
-pub use rigid::{Body, Chain, Joint};
+pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, ParallelElement};
+pub use rigid::{Body, Joint, JointKind, Tree};
 
 /// Reused buffers of the hot-path evaluation ([`Model::evaluate_into`]); its public fields
 /// hold the results of the last evaluation.
@@ -28,6 +28,7 @@ pub struct Workspace {
     frames: rigid::Frames<f64>,
     rnea: rigid::RneaScratch<f64>,
     rnea_dual: rigid::RneaScratch<Dual>,
+    crba: rigid::CrbaScratch,
     qq: Vec<Dual>,
     vv: Vec<Dual>,
     aa: Vec<Dual>,
@@ -53,6 +54,7 @@ impl Workspace {
             frames: rigid::Frames::default(),
             rnea: rigid::RneaScratch::default(),
             rnea_dual: rigid::RneaScratch::default(),
+            crba: rigid::CrbaScratch::default(),
             qq: vec![Dual::default(); n],
             vv: vec![Dual::default(); n],
             aa: vec![Dual::default(); n],
@@ -80,13 +82,13 @@ pub struct Muscle {
     pub hill: HillMuscle,
 }
 
-/// A validated model: chain plus muscles.
+/// A validated model: the tree plus muscles.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     /// Problem name.
     pub name: String,
-    /// The rigid-body chain.
-    pub chain: Chain,
+    /// The kinematic tree of rigid bodies.
+    pub tree: Tree,
     /// The muscles, in file order.
     pub muscles: Vec<Muscle>,
 }
@@ -118,7 +120,7 @@ pub struct MuscleKinematics {
 impl Model {
     /// Degrees of freedom `n`.
     pub fn dof(&self) -> usize {
-        self.chain.dof()
+        self.tree.dof()
     }
 
     /// Number of muscles `m`.
@@ -135,19 +137,19 @@ impl Model {
     pub fn mass_matrix(&self, q: &[f64]) -> DMat {
         let n = self.dof();
         let mut m = DMat::zeros(n, n);
-        self.chain.mass_matrix_into(&self.chain.frames(q), &mut m);
+        self.tree.mass_matrix_into(&self.tree.frames(q), &mut rigid::CrbaScratch::default(), &mut m);
         m
     }
 
     /// `M`, `c` and `g` at `(q, q̇)`.
     pub fn dynamics(&self, q: &[f64], qd: &[f64]) -> Dynamics {
         let n = self.dof();
-        let f = self.chain.frames(q);
+        let f = self.tree.frames(q);
         let zero = vec![0.0; n];
-        let c = self.chain.inverse_dynamics_in(&f, qd, &zero, false);
-        let g = self.chain.inverse_dynamics_in(&f, &zero, &zero, true);
+        let c = self.tree.inverse_dynamics_in(&f, qd, &zero, false);
+        let g = self.tree.inverse_dynamics_in(&f, &zero, &zero, true);
         let mut mass_matrix = DMat::zeros(n, n);
-        self.chain.mass_matrix_into(&f, &mut mass_matrix);
+        self.tree.mass_matrix_into(&f, &mut rigid::CrbaScratch::default(), &mut mass_matrix);
         Dynamics { mass_matrix, coriolis: DVec::from_vec(c), gravity: DVec::from_vec(g) }
     }
 
@@ -195,10 +197,10 @@ impl Model {
             ws.qq[i] = Dual::new(q[i], qd[i]);
             ws.zero[i] = 0.0;
         }
-        self.chain.frames_into(&ws.qq, &mut ws.frames_dual);
+        self.tree.frames_into(&ws.qq, &mut ws.frames_dual);
         ws.frames_dual.real_into(&mut ws.frames);
         for (i, mu) in self.muscles.iter().enumerate() {
-            let l = mu.geometry.length_and_arms(&ws.qq, &ws.frames_dual, &mut ws.arms);
+            let l = mu.geometry.length_and_arms(&self.tree, &ws.qq, &ws.frames_dual, &mut ws.arms);
             ws.kin.length[i] = l.re;
             ws.kin.length_rate[i] = l.du;
             for j in 0..n {
@@ -206,8 +208,8 @@ impl Model {
                 ws.kin.moment_arm_rate[(i, j)] = ws.arms[j].du;
             }
         }
-        self.chain.mass_matrix_into(&ws.frames, &mut ws.mass_matrix);
-        self.chain.inverse_dynamics_into(&ws.frames, qd, &ws.zero, true, &mut ws.rnea, ws.bias.as_mut_slice());
+        self.tree.mass_matrix_into(&ws.frames, &mut ws.crba, &mut ws.mass_matrix);
+        self.tree.inverse_dynamics_into(&ws.frames, qd, &ws.zero, true, &mut ws.rnea, ws.bias.as_mut_slice());
     }
 
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual
@@ -228,7 +230,7 @@ impl Model {
             ws.vv[i] = Dual::new(qd[i], qdd[i]);
             ws.aa[i] = Dual::new(a[i], a_rate[i]);
         }
-        self.chain.inverse_dynamics_into(&ws.frames_dual, &ws.vv, &ws.aa, true, &mut ws.rnea_dual, &mut ws.tau_dual);
+        self.tree.inverse_dynamics_into(&ws.frames_dual, &ws.vv, &ws.aa, true, &mut ws.rnea_dual, &mut ws.tau_dual);
         for i in 0..n {
             psi[i] = ws.tau_dual[i].re;
             psi_rate[i] = ws.tau_dual[i].du;
@@ -237,6 +239,6 @@ impl Model {
 
     /// Total mechanical energy `T + U` (J) of the passive linkage.
     pub fn mechanical_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
-        self.chain.kinetic_energy(q, qd) + self.chain.potential_energy(q)
+        self.tree.kinetic_energy(q, qd) + self.tree.potential_energy(q)
     }
 }

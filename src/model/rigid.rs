@@ -1,29 +1,97 @@
-//! Serial chain of revolute joints and the rigid bodies fixed to their frames.
+//! A kinematic tree of joints and the rigid bodies fixed to their frames.
 //!
-//! Joint `i` rotates its frame about `axis_i` (a unit vector in the parent frame) by `q_i`;
-//! its frame origin sits at `origin_i` in the parent frame (the parent of joint 0 is ground,
-//! which is also the world frame). Several joints may share a point (`origin = 0`), which is
-//! how a ball-and-socket joint is written as three revolutes in series.
+//! Every joint `j` has a parent frame `λ(j)` (another joint's frame, or ground = the world
+//! frame) with `λ(j) < j`, a fixed placement in it (origin `o⁰_j` and orientation `R⁰_j`),
+//! and a kind ([`JointKind`]): a revolute joint rotates its frame by `q` about the unit axis
+//! `a_j` (in the placed frame), a prismatic joint slides it by `q` along `a_j`, and a fixed
+//! joint only places it. World poses:
 //!
-//! World pose of frame `i`: `R_i = R_{i−1} Rot(axis_i, q_i)`, `o_i = o_{i−1} + R_{i−1} origin_i`;
-//! world joint axis `z_i = R_{i−1} axis_i`.
+//! * revolute: `R_j = R_λ R⁰_j Rot(a_j, q)`, `o_j = o_λ + R_λ o⁰_j`;
+//! * prismatic: `R_j = R_λ R⁰_j`, `o_j = o_λ + R_λ o⁰_j + z_j q`;
+//! * fixed: `R_j = R_λ R⁰_j`, `o_j = o_λ + R_λ o⁰_j`;
 //!
-//! Dynamics `M(q) q̈ + c(q, q̇) + g(q) = τ` are evaluated with the recursive Newton–Euler
-//! algorithm in world coordinates. The kernel is generic over [`Scalar`], so evaluating it on
-//! dual numbers gives exact time derivatives (used for `Ψ̇` and `Ṙ`).
+//! with the world axis `z_j = R_λ R⁰_j a_j`. The **motion subspace** of a joint
+//! ([`JointKind::motion`]) is the twist its coordinate gives its frame per unit `q̇`:
+//! angular `s_ω` and linear `s_v` (velocity of the frame origin): `(z, 0)` revolute,
+//! `(0, z)` prismatic, none for fixed. This one helper serves the muscle-path kinematics
+//! (`∂p/∂q_j = s_v + s_ω × (p − o_j)` for every joint `j` on the path from ground to the
+//! point's frame), recursive Newton–Euler (`c`, `g` and, on dual numbers, `Ψ̇`) and the
+//! composite-rigid-body `M`, over the parent array as in Featherstone's tree algorithms
+//! (*Rigid Body Dynamics Algorithms*, 2008, ch. 5–6), written in world coordinates.
+//!
+//! The kernels are generic over [`Scalar`], so evaluating them on dual numbers gives exact
+//! time derivatives.
 
 use crate::math::{Dual, Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
 
-/// One revolute joint of the serial chain.
+/// How a joint moves its frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum JointKind {
+    /// Rotation by `q` (rad) about the axis.
+    #[default]
+    Revolute,
+    /// Translation by `q` (m) along the axis.
+    Prismatic,
+    /// No coordinate: the frame is only placed in its parent.
+    Fixed,
+}
+
+/// The motion subspace of one joint in world coordinates (see the module docs).
+#[derive(Clone, Copy, Debug)]
+pub struct Motion<T: Scalar> {
+    /// Angular velocity of the frame per unit `q̇`.
+    pub ang: Vec3<T>,
+    /// Velocity of the frame origin per unit `q̇`.
+    pub lin: Vec3<T>,
+}
+
+impl JointKind {
+    /// The motion subspace for world axis `z`: `(z, 0)` revolute, `(0, z)` prismatic,
+    /// `(0, 0)` fixed. The only place that distinguishes the kinds in the dynamics.
+    #[inline]
+    pub fn motion<T: Scalar>(self, z: Vec3<T>) -> Motion<T> {
+        match self {
+            JointKind::Revolute => Motion { ang: z, lin: Vec3::zeros() },
+            JointKind::Prismatic => Motion { ang: Vec3::zeros(), lin: z },
+            JointKind::Fixed => Motion { ang: Vec3::zeros(), lin: Vec3::zeros() },
+        }
+    }
+
+    /// Whether the joint has a coordinate.
+    pub fn has_coordinate(self) -> bool {
+        !matches!(self, JointKind::Fixed)
+    }
+
+    /// Name as written in problem files.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "revolute",
+            JointKind::Prismatic => "prismatic",
+            JointKind::Fixed => "fixed",
+        }
+    }
+}
+
+/// One joint of the tree.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
-    /// Name (unique).
+    /// Name (unique); for joints with a coordinate, also the coordinate's name.
     pub name: String,
-    /// Position of this joint's frame origin in the parent frame at `q = 0` (m).
+    /// Kind.
+    pub kind: JointKind,
+    /// Parent joint frame (`None` = ground); always a smaller index.
+    pub parent: Option<usize>,
+    /// Origin of the frame in the parent frame (m).
     pub origin: Vector3<f64>,
-    /// Unit rotation axis in the parent frame.
+    /// Fixed orientation `R⁰` of the frame in the parent frame (`None` = identity).
+    pub rotation: Option<Matrix3<f64>>,
+    /// Unit axis, in the placed frame (for revolute and prismatic joints).
     pub axis: Vector3<f64>,
+    /// Index of the joint's coordinate in `q` (`None` for fixed joints).
+    pub coordinate: Option<usize>,
 }
 
 /// A rigid body fixed to a joint frame.
@@ -33,14 +101,26 @@ pub struct Body {
     pub name: String,
     /// Index of the joint whose frame carries the body.
     pub joint: usize,
-    /// Body-frame origin in the joint frame (m); the body frame is parallel to the joint frame.
+    /// Body-frame origin in the joint frame (m).
     pub origin: Vector3<f64>,
+    /// Orientation of the body frame in the joint frame (`None` = parallel).
+    pub rotation: Option<Matrix3<f64>>,
     /// Mass (kg).
     pub mass: f64,
     /// Centre of mass in the body frame (m).
     pub com: Vector3<f64>,
     /// Inertia tensor about the centre of mass, body frame (kg·m²).
     pub inertia: Matrix3<f64>,
+}
+
+impl Body {
+    /// A point given in the body frame, in its joint's frame (m).
+    pub fn to_joint_frame(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        match &self.rotation {
+            None => self.origin + p,
+            Some(r) => self.origin + r * p,
+        }
+    }
 }
 
 /// The bodies on one joint frame merged into one (parallel-axis theorem).
@@ -56,11 +136,11 @@ struct Link {
 /// World-frame poses of every joint frame for one configuration.
 #[derive(Clone, Debug)]
 pub struct Frames<T: Scalar> {
-    /// Rotation of frame `i` (world ← frame).
+    /// Rotation of frame `j` (world ← frame).
     pub rot: Vec<Mat3<T>>,
-    /// Origin of frame `i` (m).
+    /// Origin of frame `j` (m).
     pub origin: Vec<Vec3<T>>,
-    /// World joint axis `z_i` (unit).
+    /// World joint axis `z_j` (unit; zero for fixed joints).
     pub axis: Vec<Vec3<T>>,
 }
 
@@ -82,30 +162,43 @@ impl Frames<Dual> {
     }
 }
 
-/// Reused buffers of [`Chain::inverse_dynamics_into`].
+/// Reused buffers of [`Tree::inverse_dynamics_into`].
 #[derive(Clone, Debug)]
 pub struct RneaScratch<T: Scalar> {
+    w: Vec<Vec3<T>>,
+    al: Vec<Vec3<T>>,
+    acc: Vec<Vec3<T>>,
     force: Vec<Vec3<T>>,
     moment: Vec<Vec3<T>>,
-    com_arm: Vec<Vec3<T>>,
 }
 
 impl<T: Scalar> Default for RneaScratch<T> {
     fn default() -> Self {
-        RneaScratch { force: Vec::new(), moment: Vec::new(), com_arm: Vec::new() }
+        RneaScratch { w: Vec::new(), al: Vec::new(), acc: Vec::new(), force: Vec::new(), moment: Vec::new() }
     }
 }
 
-/// The chain: joints, bodies and gravity.
+/// Reused buffers of [`Tree::mass_matrix_into`].
+#[derive(Clone, Debug, Default)]
+pub struct CrbaScratch {
+    mass: Vec<f64>,
+    first: Vec<Vector3<f64>>,
+    second: Vec<Matrix3<f64>>,
+}
+
+/// The tree: joints (parents before children), bodies and gravity.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Chain {
-    /// Joints in chain order (joint `i`'s parent is joint `i − 1`; joint 0's is ground).
+pub struct Tree {
+    /// Joints, each after its parent.
     pub joints: Vec<Joint>,
     /// Bodies as given.
     pub bodies: Vec<Body>,
     /// Gravitational acceleration in the world frame (m/s²).
     pub gravity: Vector3<f64>,
     links: Vec<Link>,
+    /// `moved_by[f][j]`: joint `j` lies on the path from ground to frame `f` (inclusive).
+    moved_by: Vec<Vec<bool>>,
+    dof: usize,
 }
 
 fn lift<T: Scalar>(v: &Vector3<f64>) -> Vec3<T> {
@@ -129,11 +222,21 @@ fn axis_angle<T: Scalar>(k: &Vector3<f64>, theta: T) -> Mat3<T> {
     })
 }
 
-impl Chain {
-    /// Build a chain; merges the bodies of each joint frame. Inputs are assumed validated
-    /// (unit axes, positive masses, joint indices in range).
-    pub fn new(joints: Vec<Joint>, bodies: Vec<Body>, gravity: Vector3<f64>) -> Self {
+impl Tree {
+    /// Build a tree; assigns coordinates to the joints that have one (in joint order) and
+    /// merges the bodies of each joint frame. Inputs are assumed validated (unit axes,
+    /// parents before children, positive masses, joint indices in range).
+    pub fn new(mut joints: Vec<Joint>, bodies: Vec<Body>, gravity: Vector3<f64>) -> Self {
         let n = joints.len();
+        let mut dof = 0;
+        for j in joints.iter_mut() {
+            j.coordinate = if j.kind.has_coordinate() {
+                dof += 1;
+                Some(dof - 1)
+            } else {
+                None
+            };
+        }
         let mut links = Vec::with_capacity(n);
         for j in 0..n {
             let on: Vec<&Body> = bodies.iter().filter(|b| b.joint == j).collect();
@@ -142,21 +245,49 @@ impl Chain {
                 links.push(Link { mass: 0.0, com: Vector3::zeros(), inertia: Matrix3::zeros() });
                 continue;
             }
-            let com = on.iter().map(|b| (b.origin + b.com) * b.mass).sum::<Vector3<f64>>() / mass;
+            let com = on.iter().map(|b| b.to_joint_frame(&b.com) * b.mass).sum::<Vector3<f64>>() / mass;
             let mut inertia = Matrix3::zeros();
             for b in &on {
-                let d = b.origin + b.com - com;
+                let d = b.to_joint_frame(&b.com) - com;
+                let ib = match &b.rotation {
+                    None => b.inertia,
+                    Some(r) => r * b.inertia * r.transpose(),
+                };
                 // Parallel-axis theorem: I + m (|d|² I − d dᵀ).
-                inertia += b.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.mass;
+                inertia += ib + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.mass;
             }
             links.push(Link { mass, com, inertia });
         }
-        Chain { joints, bodies, gravity, links }
+        let mut moved_by = vec![vec![false; n]; n];
+        for f in 0..n {
+            let mut k = Some(f);
+            while let Some(j) = k {
+                moved_by[f][j] = true;
+                k = joints[j].parent;
+            }
+        }
+        Tree { joints, bodies, gravity, links, moved_by, dof }
     }
 
-    /// Number of joints (degrees of freedom) `n`.
+    /// Number of coordinates (degrees of freedom) `n`.
     pub fn dof(&self) -> usize {
-        self.joints.len()
+        self.dof
+    }
+
+    /// Names of the coordinates, in the order of `q`.
+    pub fn coordinate_names(&self) -> Vec<String> {
+        self.joints.iter().filter(|j| j.coordinate.is_some()).map(|j| j.name.clone()).collect()
+    }
+
+    /// The joints that carry a coordinate, in the order of `q`.
+    pub fn coordinate_joints(&self) -> impl Iterator<Item = &Joint> {
+        self.joints.iter().filter(|j| j.coordinate.is_some())
+    }
+
+    /// Whether joint `j` moves frame `f` (lies on the path from ground to `f`).
+    #[inline]
+    pub fn moves(&self, j: usize, f: usize) -> bool {
+        self.moved_by[f][j]
     }
 
     /// Total mass of all bodies (kg).
@@ -164,40 +295,50 @@ impl Chain {
         self.bodies.iter().map(|b| b.mass).sum()
     }
 
-    /// World poses of all joint frames at configuration `q` (rad).
+    /// World poses of all joint frames at configuration `q` (rad or m per coordinate).
     pub fn frames<T: Scalar>(&self, q: &[T]) -> Frames<T> {
         let mut f = Frames::default();
         self.frames_into(q, &mut f);
         f
     }
 
-    /// [`Chain::frames`] into reused buffers (no allocation once they have grown to size).
+    /// [`Tree::frames`] into reused buffers (no allocation once they have grown to size).
     pub fn frames_into<T: Scalar>(&self, q: &[T], f: &mut Frames<T>) {
         f.rot.clear();
         f.origin.clear();
         f.axis.clear();
-        let mut r_prev: Mat3<T> = Mat3::identity();
-        let mut o_prev: Vec3<T> = Vec3::zeros();
-        for (i, j) in self.joints.iter().enumerate() {
+        for j in &self.joints {
+            let (r_prev, o_prev) = match j.parent {
+                None => (Mat3::<T>::identity(), Vec3::<T>::zeros()),
+                Some(p) => (f.rot[p], f.origin[p]),
+            };
+            let placed = match &j.rotation {
+                None => r_prev,
+                Some(r0) => r_prev * lift_m::<T>(r0),
+            };
             let o = o_prev + r_prev * lift::<T>(&j.origin);
-            let z = r_prev * lift::<T>(&j.axis);
-            let r = r_prev * axis_angle(&j.axis, q[i]);
+            let (r, o, z) = match (j.kind, j.coordinate) {
+                (JointKind::Revolute, Some(c)) => (placed * axis_angle(&j.axis, q[c]), o, placed * lift::<T>(&j.axis)),
+                (JointKind::Prismatic, Some(c)) => {
+                    let z = placed * lift::<T>(&j.axis);
+                    (placed, o + z * q[c], z)
+                }
+                _ => (placed, o, Vec3::zeros()),
+            };
             f.rot.push(r);
             f.origin.push(o);
             f.axis.push(z);
-            r_prev = r;
-            o_prev = o;
         }
     }
 
-    /// Inverse dynamics by recursive Newton–Euler: the joint torques (N·m)
-    /// `τ = M(q) q̈ + c(q, q̇) + [g(q) if with_gravity]`.
+    /// Inverse dynamics by recursive Newton–Euler: the generalized forces
+    /// `τ = M(q) q̈ + c(q, q̇) + [g(q) if with_gravity]` (N·m or N per coordinate).
     pub fn inverse_dynamics<T: Scalar>(&self, q: &[T], qd: &[T], qdd: &[T], with_gravity: bool) -> Vec<T> {
         let f = self.frames(q);
         self.inverse_dynamics_in(&f, qd, qdd, with_gravity)
     }
 
-    /// [`Chain::inverse_dynamics`] with precomputed frames.
+    /// [`Tree::inverse_dynamics`] with precomputed frames.
     pub fn inverse_dynamics_in<T: Scalar>(&self, f: &Frames<T>, qd: &[T], qdd: &[T], with_gravity: bool) -> Vec<T> {
         let mut scratch = RneaScratch::default();
         let mut tau = vec![T::zero(); self.dof()];
@@ -205,119 +346,169 @@ impl Chain {
         tau
     }
 
-    /// Newton–Euler into reused buffers: writes `τ` into `tau` (length n).
+    /// Newton–Euler into reused buffers: writes `τ` into `tau` (length n). Moments are taken
+    /// about each frame's origin, all vectors in world coordinates.
     pub fn inverse_dynamics_into<T: Scalar>(
         &self,
         f: &Frames<T>,
         qd: &[T],
         qdd: &[T],
         with_gravity: bool,
-        scratch: &mut RneaScratch<T>,
+        s: &mut RneaScratch<T>,
         tau: &mut [T],
     ) {
-        let n = self.dof();
-        // Forward pass: velocities and accelerations. The base accelerates at −gravity, which
-        // adds gravity loads to every body.
-        let mut w = Vec3::<T>::zeros();
-        let mut al = Vec3::<T>::zeros();
-        let mut acc: Vec3<T> = if with_gravity { -lift::<T>(&self.gravity) } else { Vec3::zeros() };
-        let mut o_prev = if n > 0 { f.origin[0] } else { Vec3::zeros() };
-        scratch.force.clear();
-        scratch.moment.clear();
-        scratch.com_arm.clear();
-        for i in 0..n {
-            let d = f.origin[i] - o_prev;
-            acc += al.cross(&d) + w.cross(&w.cross(&d));
-            let zq = f.axis[i] * qd[i];
-            al += f.axis[i] * qdd[i] + w.cross(&zq);
-            w += zq;
-            o_prev = f.origin[i];
-            let link = &self.links[i];
+        let nj = self.joints.len();
+        // The base accelerates at −gravity, which adds gravity loads to every body.
+        let acc0: Vec3<T> = if with_gravity { -lift::<T>(&self.gravity) } else { Vec3::zeros() };
+        s.w.clear();
+        s.al.clear();
+        s.acc.clear();
+        s.force.clear();
+        s.moment.clear();
+        // Forward pass: velocities and accelerations of every frame.
+        for (j, joint) in self.joints.iter().enumerate() {
+            let (w_p, al_p, acc_p, o_p) = match joint.parent {
+                None => (Vec3::<T>::zeros(), Vec3::<T>::zeros(), acc0, Vec3::<T>::zeros()),
+                Some(p) => (s.w[p], s.al[p], s.acc[p], f.origin[p]),
+            };
+            let d = f.origin[j] - o_p;
+            let mut acc = acc_p + (al_p.cross(&d) + w_p.cross(&w_p.cross(&d)));
+            let (mut al, mut w) = (al_p, w_p);
+            if let Some(c) = joint.coordinate {
+                let mo = joint.kind.motion(f.axis[j]);
+                let zq = mo.ang * qd[c];
+                al = al_p + (mo.ang * qdd[c] + w_p.cross(&zq));
+                w = w_p + zq;
+                acc += mo.lin * qdd[c] + w_p.cross(&(mo.lin * qd[c])) * T::cst(2.0);
+            }
+            s.w.push(w);
+            s.al.push(al);
+            s.acc.push(acc);
+            let link = &self.links[j];
             if link.mass == 0.0 {
-                scratch.force.push(Vec3::zeros());
-                scratch.moment.push(Vec3::zeros());
-                scratch.com_arm.push(Vec3::zeros());
+                s.force.push(Vec3::zeros());
+                s.moment.push(Vec3::zeros());
                 continue;
             }
-            let r = f.rot[i] * lift::<T>(&link.com);
+            let r = f.rot[j] * lift::<T>(&link.com);
             let a_c = acc + al.cross(&r) + w.cross(&w.cross(&r));
             // I_world v = R (I (Rᵀ v)): three matrix–vector products instead of R I Rᵀ.
             let inertia = lift_m::<T>(&link.inertia);
-            let rt = f.rot[i].transpose();
-            let iw_al = f.rot[i] * (inertia * (rt * al));
-            let iw_w = f.rot[i] * (inertia * (rt * w));
-            scratch.force.push(a_c * T::cst(link.mass));
-            scratch.moment.push(iw_al + w.cross(&iw_w));
-            scratch.com_arm.push(r);
+            let rt = f.rot[j].transpose();
+            let iw_al = f.rot[j] * (inertia * (rt * al));
+            let iw_w = f.rot[j] * (inertia * (rt * w));
+            let force = a_c * T::cst(link.mass);
+            s.force.push(force);
+            s.moment.push(iw_al + w.cross(&iw_w) + r.cross(&force));
         }
-        // Backward pass: forces and moments about each joint origin.
-        let mut f_next = Vec3::<T>::zeros();
-        let mut n_next = Vec3::<T>::zeros();
-        for i in (0..n).rev() {
-            let lever = if i + 1 < n { f.origin[i + 1] - f.origin[i] } else { Vec3::zeros() };
-            let n_i = scratch.moment[i] + scratch.com_arm[i].cross(&scratch.force[i]) + n_next + lever.cross(&f_next);
-            let f_i = scratch.force[i] + f_next;
-            tau[i] = f.axis[i].dot(&n_i);
-            n_next = n_i;
-            f_next = f_i;
+        // Backward pass: each frame's force and moment (about its origin) pass to its parent.
+        for j in (0..nj).rev() {
+            let joint = &self.joints[j];
+            let (fj, nj_) = (s.force[j], s.moment[j]);
+            if let Some(c) = joint.coordinate {
+                let mo = joint.kind.motion(f.axis[j]);
+                tau[c] = mo.ang.dot(&nj_) + mo.lin.dot(&fj);
+            }
+            if let Some(p) = joint.parent {
+                let lever = f.origin[j] - f.origin[p];
+                s.moment[p] += nj_;
+                s.moment[p] += lever.cross(&fj);
+                s.force[p] += fj;
+            }
         }
     }
 
     /// Joint-space inertia by the composite-rigid-body algorithm, written into `m` (n × n).
-    /// Column `i`: the composite of links `i..n` accelerated by a unit `q̈_i` from rest needs
-    /// the force `F = m_C z_i × (c_C − o_i)` and the moment `I_C z_i` about its COM `c_C`, so
-    /// `M_ji = z_jᵀ (I_C z_i + (c_C − o_j) × F)` for `j ≤ i`.
-    pub fn mass_matrix_into(&self, f: &Frames<f64>, m: &mut crate::math::DMat) {
-        let n = self.dof();
-        let mut mass = 0.0;
-        let mut first = Vector3::zeros(); // Σ m_k c_k
-        let mut second = Matrix3::zeros(); // Σ (R I Rᵀ + m_k (|c_k|² I − c_k c_kᵀ)) about the origin
-        for i in (0..n).rev() {
-            let link = &self.links[i];
+    /// Column `i`: the composite `C` of the subtree of joint `i` accelerated from rest by a
+    /// unit `q̈_i` needs the force `F = m_C (s_v,i + s_ω,i × (c_C − o_i))` and the moment
+    /// `I_C s_ω,i` about its COM `c_C`, so `M_ji = s_ω,jᵀ (I_C s_ω,i + (c_C − o_j) × F) + s_v,jᵀ F`
+    /// for every joint `j` on the path from `i` to ground (zero elsewhere).
+    pub fn mass_matrix_into(&self, f: &Frames<f64>, s: &mut CrbaScratch, m: &mut crate::math::DMat) {
+        let nj = self.joints.len();
+        s.mass.clear();
+        s.first.clear();
+        s.second.clear();
+        for j in 0..nj {
+            let link = &self.links[j];
             if link.mass > 0.0 {
-                let c = f.origin[i] + f.rot[i] * link.com;
-                mass += link.mass;
-                first += c * link.mass;
-                second += f.rot[i] * link.inertia * f.rot[i].transpose()
-                    + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass;
-            }
-            if mass == 0.0 {
-                for j in 0..=i {
-                    m[(i, j)] = 0.0;
-                    m[(j, i)] = 0.0;
-                }
-                continue;
-            }
-            let cc = first / mass;
-            let i_c = second - (Matrix3::identity() * cc.norm_squared() - cc * cc.transpose()) * mass;
-            let z = f.axis[i];
-            let force = z.cross(&(cc - f.origin[i])) * mass;
-            let moment_c = i_c * z;
-            for j in 0..=i {
-                let v = f.axis[j].dot(&(moment_c + (cc - f.origin[j]).cross(&force)));
-                m[(i, j)] = v;
-                m[(j, i)] = v;
+                let c = f.origin[j] + f.rot[j] * link.com;
+                s.mass.push(link.mass);
+                s.first.push(c * link.mass);
+                s.second.push(
+                    f.rot[j] * link.inertia * f.rot[j].transpose()
+                        + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass,
+                );
+            } else {
+                s.mass.push(0.0);
+                s.first.push(Vector3::zeros());
+                s.second.push(Matrix3::zeros());
             }
         }
+        m.fill(0.0);
+        for i in (0..nj).rev() {
+            let joint = &self.joints[i];
+            let mass = s.mass[i];
+            if let (Some(ci), true) = (joint.coordinate, mass != 0.0) {
+                let cc = s.first[i] / mass;
+                let i_c = s.second[i] - (Matrix3::identity() * cc.norm_squared() - cc * cc.transpose()) * mass;
+                let mi = joint.kind.motion(f.axis[i]);
+                let force = (mi.lin + mi.ang.cross(&(cc - f.origin[i]))) * mass;
+                let moment_c = i_c * mi.ang;
+                let mut k = Some(i);
+                while let Some(j) = k {
+                    let jj = &self.joints[j];
+                    if let Some(cj) = jj.coordinate {
+                        let mj = jj.kind.motion(f.axis[j]);
+                        let v = mj.ang.dot(&(moment_c + (cc - f.origin[j]).cross(&force))) + mj.lin.dot(&force);
+                        m[(ci, cj)] = v;
+                        m[(cj, ci)] = v;
+                    }
+                    k = jj.parent;
+                }
+            }
+            // Fold the composite of `i` into its parent's.
+            if let Some(p) = joint.parent {
+                let (mi, fi, si) = (s.mass[i], s.first[i], s.second[i]);
+                s.mass[p] += mi;
+                s.first[p] += fi;
+                s.second[p] += si;
+            }
+        }
+    }
+
+    /// World velocity (angular, and of each frame origin) of every frame at `(q, q̇)`.
+    fn frame_velocities(&self, f: &Frames<f64>, qd: &[f64]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let nj = self.joints.len();
+        let (mut w, mut v) = (Vec::with_capacity(nj), Vec::with_capacity(nj));
+        for (j, joint) in self.joints.iter().enumerate() {
+            let (w_p, v_p, o_p) = match joint.parent {
+                None => (Vector3::zeros(), Vector3::zeros(), Vector3::zeros()),
+                Some(p) => (w[p], v[p], f.origin[p]),
+            };
+            let mut vj: Vector3<f64> = v_p + w_p.cross(&(f.origin[j] - o_p));
+            let mut wj = w_p;
+            if let Some(c) = joint.coordinate {
+                let mo = joint.kind.motion(f.axis[j]);
+                wj += mo.ang * qd[c];
+                vj += mo.lin * qd[c];
+            }
+            w.push(wj);
+            v.push(vj);
+        }
+        (w, v)
     }
 
     /// Kinetic energy `T = ½ Σ (m |v_c|² + ωᵀ I ω)` (J), computed from body velocities
     /// (independently of `M(q)`).
     pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
         let f = self.frames(q);
-        let mut w = Vector3::zeros();
-        let mut v = Vector3::zeros();
-        let mut o_prev = if self.dof() > 0 { f.origin[0] } else { Vector3::zeros() };
+        let (w, v) = self.frame_velocities(&f, qd);
         let mut e = 0.0;
-        for i in 0..self.dof() {
-            v += w.cross(&(f.origin[i] - o_prev));
-            o_prev = f.origin[i];
-            w += f.axis[i] * qd[i];
-            let link = &self.links[i];
-            let r = f.rot[i] * link.com;
-            let vc = v + w.cross(&r);
-            let iw = f.rot[i] * link.inertia * f.rot[i].transpose();
-            e += 0.5 * (link.mass * vc.norm_squared() + w.dot(&(iw * w)));
+        for (j, link) in self.links.iter().enumerate() {
+            let r = f.rot[j] * link.com;
+            let vc = v[j] + w[j].cross(&r);
+            let iw = f.rot[j] * link.inertia * f.rot[j].transpose();
+            e += 0.5 * (link.mass * vc.norm_squared() + w[j].dot(&(iw * w[j])));
         }
         e
     }
@@ -325,10 +516,10 @@ impl Chain {
     /// Potential energy `U = −Σ m gᵀ p_c` (J), zero at the world origin.
     pub fn potential_energy(&self, q: &[f64]) -> f64 {
         let f = self.frames(q);
-        (0..self.dof())
-            .map(|i| {
-                let p = f.origin[i] + f.rot[i] * self.links[i].com;
-                -self.links[i].mass * self.gravity.dot(&p)
+        (0..self.joints.len())
+            .map(|j| {
+                let p = f.origin[j] + f.rot[j] * self.links[j].com;
+                -self.links[j].mass * self.gravity.dot(&p)
             })
             .sum()
     }

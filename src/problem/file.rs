@@ -3,7 +3,7 @@
 //! The README's "Problem format" section documents every field with its unit.
 
 use crate::control::{ControllerSettings, ReferenceSpec};
-use crate::model::ParallelElement;
+use crate::model::{CurveFamily, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
 use serde::{Deserialize, Serialize};
@@ -19,7 +19,7 @@ pub struct ProblemFile {
     pub description: String,
     /// Gravitational acceleration in the world frame (m/s²).
     pub gravity: [f64; 3],
-    /// Revolute joints in chain order.
+    /// Joints, each after its parent (a kinematic tree).
     pub joints: Vec<JointSpec>,
     /// Rigid bodies, each fixed to one joint frame.
     pub bodies: Vec<BodySpec>,
@@ -44,16 +44,30 @@ pub struct ProblemFile {
     pub simulation: SimulationSettings,
 }
 
-/// One revolute joint.
+/// One joint of the kinematic tree.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointSpec {
-    /// Unique name.
+    /// Unique name (also the name of its coordinate).
     pub name: String,
-    /// Frame origin in the parent frame at q = 0 (m); the parent of the first joint is ground.
+    /// `revolute` (default), `prismatic` or `fixed`.
+    #[serde(default)]
+    pub kind: JointKind,
+    /// The body this joint hangs from (`ground` or a body name); default: the previous joint's
+    /// frame (ground for the first joint), so a list of joints is a serial chain.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub parent: Option<String>,
+    /// Frame origin in the parent frame at q = 0 (m): in the named parent body's frame, or in
+    /// the previous joint's frame by default.
     pub origin: [f64; 3],
-    /// Rotation axis in the parent frame (normalised on load; must be non-zero).
-    pub axis: [f64; 3],
+    /// Fixed orientation of the joint frame in its parent frame: body-fixed X-Y-Z rotations
+    /// (rad, as OpenSim's `orientation`); default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[f64; 3]>,
+    /// Rotation (revolute) or sliding (prismatic) axis in the joint frame (normalised on load;
+    /// must be non-zero); not used by fixed joints.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<[f64; 3]>,
 }
 
 /// Inertia tensor entries about the COM, body frame (kg·m²); products are tensor entries
@@ -86,9 +100,13 @@ pub struct BodySpec {
     pub name: String,
     /// Name of the joint whose frame carries the body.
     pub joint: String,
-    /// Body-frame origin in the joint frame (m); axes parallel to the joint frame.
+    /// Body-frame origin in the joint frame (m).
     #[serde(default)]
     pub origin: [f64; 3],
+    /// Orientation of the body frame in the joint frame: body-fixed X-Y-Z rotations (rad);
+    /// default: axes parallel to the joint frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientation: Option<[f64; 3]>,
     /// Mass (kg, > 0).
     pub mass: f64,
     /// Centre of mass in the body frame (m).
@@ -101,6 +119,8 @@ pub struct BodySpec {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MuscleDefaults {
+    /// Curve family of every muscle (default `authors`).
+    pub model: CurveFamily,
     /// Series-element strain at F_max (dimensionless, default 0.04).
     pub strain_at_f_max: f64,
     /// Gaussian force–length width in units of L_opt (default 0.56).
@@ -117,8 +137,9 @@ pub struct MuscleDefaults {
 
 impl Default for MuscleDefaults {
     fn default() -> Self {
-        use crate::model::muscle::*;
+        use crate::model::muscle::authors::*;
         MuscleDefaults {
+            model: CurveFamily::Authors,
             strain_at_f_max: DEFAULT_STRAIN_AT_F_MAX,
             force_length_width: DEFAULT_FORCE_LENGTH_WIDTH,
             fv_shape_a: DEFAULT_FV_SHAPE_A,
@@ -155,6 +176,9 @@ pub struct ConstantArmsSpec {
 pub struct MuscleSpec {
     /// Unique name.
     pub name: String,
+    /// Curve family (default: `muscle_defaults.model`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<CurveFamily>,
     /// Maximum isometric force (N).
     pub f_max: f64,
     /// Optimal fibre length (m).

@@ -203,6 +203,28 @@ impl Default for QpSettings {
 }
 
 impl QpSettings {
+    /// Tolerances positive and finite, `max_iter ≥ 1`, `max_outer ≥ 1`, a given penalty
+    /// positive and finite. Errors give the field and the reason.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        for (field, x) in [("feas_tol", self.feas_tol), ("opt_tol", self.opt_tol)] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err((field.into(), format!("must be positive and finite, got {x}")));
+            }
+        }
+        if let Some(r) = self.penalty {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(("penalty".into(), format!("must be positive and finite, got {r}")));
+            }
+        }
+        if self.max_iter == 0 {
+            return Err(("max_iter".into(), "must be at least 1".into()));
+        }
+        if self.max_outer == 0 {
+            return Err(("max_outer".into(), "must be at least 1".into()));
+        }
+        Ok(())
+    }
+
     /// The elastic penalty ρ actually used for problem `p`:
     /// `penalty` if set, else `1e6 · maxᵢ wᵢ / max(‖B‖_F², 1e-12)`.
     pub fn penalty_for(&self, p: &BoxEqQp) -> f64 {

@@ -40,7 +40,8 @@ pub struct MuscleLimits {
     pub force_max_frac: f64,
     /// Maximum lengthening rate `u_len,max` in `L_opt` per second.
     pub lengthening_max_per_l_opt: f64,
-    /// Tension-window look-ahead `h` (s); `null` = the integration step.
+    /// Tension-window look-ahead `h` (s); `null` = the integration step. Global only (a
+    /// per-muscle value in `resolver.muscle_limits` is not allowed).
     pub lookahead_s: Option<f64>,
 }
 
@@ -57,6 +58,53 @@ impl Default for MuscleLimits {
     }
 }
 
+/// A partial [`MuscleLimits`] for one muscle (or `*`, every muscle) in
+/// `resolver.muscle_limits`: the fields given replace the global `resolver.limits`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsPatch {
+    /// Minimum activation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub a_min: Option<f64>,
+    /// Maximum activation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub a_max: Option<f64>,
+    /// `Φ_min / F_max`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_min_frac: Option<f64>,
+    /// `Φ_max / F_max`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub force_max_frac: Option<f64>,
+    /// Maximum lengthening rate in `L_opt` per second.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lengthening_max_per_l_opt: Option<f64>,
+}
+
+impl LimitsPatch {
+    /// `base` with the given fields replaced.
+    pub fn apply(&self, base: &MuscleLimits) -> MuscleLimits {
+        MuscleLimits {
+            a_min: self.a_min.unwrap_or(base.a_min),
+            a_max: self.a_max.unwrap_or(base.a_max),
+            force_min_frac: self.force_min_frac.unwrap_or(base.force_min_frac),
+            force_max_frac: self.force_max_frac.unwrap_or(base.force_max_frac),
+            lengthening_max_per_l_opt: self.lengthening_max_per_l_opt.unwrap_or(base.lengthening_max_per_l_opt),
+            lookahead_s: base.lookahead_s,
+        }
+    }
+
+    /// `self` with every field given in `over` replaced by `over`'s.
+    pub fn overlay(&self, over: &LimitsPatch) -> LimitsPatch {
+        LimitsPatch {
+            a_min: over.a_min.or(self.a_min),
+            a_max: over.a_max.or(self.a_max),
+            force_min_frac: over.force_min_frac.or(self.force_min_frac),
+            force_max_frac: over.force_max_frac.or(self.force_max_frac),
+            lengthening_max_per_l_opt: over.lengthening_max_per_l_opt.or(self.lengthening_max_per_l_opt),
+        }
+    }
+}
+
 impl MuscleLimits {
     /// `Φ_min` (N) for this muscle.
     pub fn force_min(&self, h: &HillMuscle) -> f64 {
@@ -65,6 +113,49 @@ impl MuscleLimits {
     /// `Φ_max` (N) for this muscle.
     pub fn force_max(&self, h: &HillMuscle) -> f64 {
         self.force_max_frac * h.f_max
+    }
+
+    /// Check the rules: `0 ≤ a_min < a_max`, `0 ≤ force_min_frac < force_max_frac`, a
+    /// positive lengthening rate and look-ahead. Errors give the field (relative to this
+    /// struct) and the reason.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if !(self.a_min.is_finite() && self.a_max.is_finite() && 0.0 <= self.a_min && self.a_min < self.a_max) {
+            let field = if !(self.a_min.is_finite() && self.a_min >= 0.0) { "a_min" } else { "a_max" };
+            return Err((
+                field.into(),
+                format!("need 0 ≤ a_min < a_max, got a_min = {}, a_max = {}", self.a_min, self.a_max),
+            ));
+        }
+        if !(self.force_min_frac.is_finite()
+            && self.force_max_frac.is_finite()
+            && 0.0 <= self.force_min_frac
+            && self.force_min_frac < self.force_max_frac)
+        {
+            let field = if !(self.force_min_frac.is_finite() && self.force_min_frac >= 0.0) {
+                "force_min_frac"
+            } else {
+                "force_max_frac"
+            };
+            return Err((
+                field.into(),
+                format!(
+                    "need 0 ≤ force_min_frac < force_max_frac, got {} and {}",
+                    self.force_min_frac, self.force_max_frac
+                ),
+            ));
+        }
+        if !(self.lengthening_max_per_l_opt.is_finite() && self.lengthening_max_per_l_opt > 0.0) {
+            return Err((
+                "lengthening_max_per_l_opt".into(),
+                format!("must be positive and finite, got {}", self.lengthening_max_per_l_opt),
+            ));
+        }
+        if let Some(h) = self.lookahead_s {
+            if !(h.is_finite() && h > 0.0) {
+                return Err(("lookahead_s".into(), format!("must be positive and finite, got {h}")));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -94,20 +185,21 @@ fn intersect(b: &mut RateBox, lo: f64, hi: f64) {
 }
 
 /// The box `[lo, hi]` on `u` for one muscle with tendon length `s` (m), force `phi` (N),
-/// contractile length `l_ce` (m) and path-length rate `l_rate` (m/s), over look-ahead `h` (s).
-pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, l_ce: f64, l_rate: f64, h: f64) -> RateBox {
+/// contractile length `x = L − S` (m) and path-length rate `l_rate` (m/s), over look-ahead
+/// `h` (s).
+pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f64, l_rate: f64, h: f64) -> RateBox {
     let mut b = RateBox {
         lo: -lim.lengthening_max_per_l_opt * hill.l_opt,
-        hi: SHORTENING_MARGIN * hill.v_max,
+        hi: SHORTENING_MARGIN * hill.max_shortening_rate(x),
         conflict: false,
     };
     let s_lo = hill.tendon_length(lim.force_min(hill));
     let s_hi = hill.tendon_length(lim.force_max(hill));
     intersect(&mut b, (s_lo - s) / h - l_rate, (s_hi - s) / h - l_rate);
-    let z = hill.normalised_active_force(phi, l_ce);
+    let z = hill.normalised_active_force(phi, x);
     if z > 0.0 {
-        let hi_a = hill.force_velocity_inverse(z / lim.a_max);
-        let lo_a = if lim.a_min > 0.0 { hill.force_velocity_inverse(z / lim.a_min) } else { f64::NEG_INFINITY };
+        let hi_a = hill.force_velocity_inverse(z / lim.a_max, x);
+        let lo_a = if lim.a_min > 0.0 { hill.force_velocity_inverse(z / lim.a_min, x) } else { f64::NEG_INFINITY };
         intersect(&mut b, lo_a, hi_a);
     }
     b

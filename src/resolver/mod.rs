@@ -14,7 +14,7 @@ pub mod bounds;
 pub mod pinv;
 pub mod qp;
 
-pub use bounds::{rate_bounds, MuscleLimits};
+pub use bounds::{rate_bounds, LimitsPatch, MuscleLimits};
 pub use pinv::{Pinv, PinvSettings};
 pub use qp::{QpResolver, QpSettings};
 
@@ -37,6 +37,12 @@ pub enum ResolverKind {
 impl ResolverKind {
     /// All kinds, in comparison order.
     pub const ALL: [ResolverKind; 2] = [ResolverKind::Pinv, ResolverKind::Qp];
+
+    /// Whether the resolver honours recruitment terms `c` (the QP resolvers do; the
+    /// pseudoinverse has no linear term, so recruitment under it is rejected).
+    pub fn supports_recruitment(self) -> bool {
+        !matches!(self, ResolverKind::Pinv)
+    }
 
     /// Short name (`pinv`, `qp`), as on the command line and in outputs.
     pub fn name(self) -> &'static str {
@@ -69,17 +75,32 @@ impl std::str::FromStr for ResolverKind {
 pub struct ResolverSettings {
     /// Default resolver for `simulate` (overridable by `--resolver`).
     pub kind: ResolverKind,
-    /// Per-muscle weights `w_i > 0` in `½ uᵀ W u` ("avoid this muscle"); missing muscles 1.
+    /// Per-muscle weights `w_i > 0` in `½ uᵀ W u` ("avoid this muscle"); the key `*` sets
+    /// every muscle, a named key overrides it; missing muscles 1.
     pub weights: BTreeMap<String, f64>,
     /// Per-muscle recruitment terms `c_i ≥ 0` in `− cᵀ u` ("recruit this muscle", m/s ·
-    /// weight units); QP only; missing muscles 0.
+    /// weight units; `*` as for weights); QP resolvers only (an error under `pinv`);
+    /// missing muscles 0.
     pub recruitment: BTreeMap<String, f64>,
     /// Pseudoinverse settings.
     pub pinv: PinvSettings,
-    /// Physiological limits (QP bounds, initial-force cap, violation counts).
+    /// Physiological limits of every muscle (QP bounds, initial-force cap, violation counts).
     pub limits: MuscleLimits,
+    /// Per-muscle changes of the limits: muscle name (or `*` for every muscle, which a named
+    /// entry overrides) → the fields that differ from `limits`.
+    pub muscle_limits: BTreeMap<String, LimitsPatch>,
     /// QP settings.
     pub qp: QpSettings,
+}
+
+impl ResolverSettings {
+    /// Check the settings of every resolver (not the per-muscle maps, which need the model).
+    /// Errors give the field relative to `resolver` and the reason.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        self.pinv.validate().map_err(|(f, r)| (format!("pinv.{f}"), r))?;
+        self.qp.solver.validate().map_err(|(f, r)| (format!("qp.solver.{f}"), r))?;
+        self.limits.validate().map_err(|(f, r)| (format!("limits.{f}"), r))
+    }
 }
 
 impl Default for ResolverSettings {
@@ -90,6 +111,7 @@ impl Default for ResolverSettings {
             recruitment: BTreeMap::new(),
             pinv: PinvSettings::default(),
             limits: MuscleLimits::default(),
+            muscle_limits: BTreeMap::new(),
             qp: QpSettings::default(),
         }
     }
@@ -104,7 +126,7 @@ pub struct MuscleState {
     pub phi: DVec,
     /// `Φ′(S)` (N/m).
     pub phi_slope: DVec,
-    /// Contractile length `L_CE = L − S` (m).
+    /// Contractile length along the line `x = L − S` (m).
     pub l_ce: DVec,
     /// `dL/dt` (m/s).
     pub length_rate: DVec,

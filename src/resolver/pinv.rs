@@ -26,6 +26,19 @@ pub struct PinvSettings {
     pub residual_tol: f64,
 }
 
+impl PinvSettings {
+    /// `rel_cutoff` in `[0, 1)`, `residual_tol ≥ 0` and finite.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if !(self.rel_cutoff.is_finite() && self.rel_cutoff >= 0.0 && self.rel_cutoff < 1.0) {
+            return Err(("rel_cutoff".into(), format!("must be in [0, 1), got {}", self.rel_cutoff)));
+        }
+        if !(self.residual_tol.is_finite() && self.residual_tol >= 0.0) {
+            return Err(("residual_tol".into(), format!("must be finite and ≥ 0, got {}", self.residual_tol)));
+        }
+        Ok(())
+    }
+}
+
 impl Default for PinvSettings {
     fn default() -> Self {
         PinvSettings { rel_cutoff: DEFAULT_PINV_REL_CUTOFF, residual_tol: DEFAULT_PINV_RESIDUAL_TOL }

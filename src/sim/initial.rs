@@ -35,8 +35,9 @@ pub enum InitialPosture {
         /// Joint angles (deg).
         q_deg: Vec<f64>,
     },
-    /// The reference's own starting posture `q_d(0)`.
-    ReferenceStart,
+    /// The reference's own starting posture `q_d(0)` (written `{"type": "reference_start"}`;
+    /// a struct variant so that unknown fields are rejected).
+    ReferenceStart {},
 }
 
 impl Default for InitialPosture {

@@ -6,15 +6,16 @@
 //! `Ṡ = dL/dt + u`.
 
 use super::initial::{InitialPosture, InitialState, SplitMix64};
+use super::observer::{Observer, RunInfo, TraceRecorder};
 use super::trace::{EvalStats, StepRecord, Trace};
 use super::Integrator;
+use crate::control::{Backstepping, Reference};
 use crate::control::{ControlOutput, ReferenceSample};
 use crate::error::{Result, SinewError};
 use crate::math::{DMat, DVec};
-use crate::model::Workspace;
+use crate::model::{Model, Workspace};
 use crate::problem::Problem;
-use crate::progress::Progress;
-use crate::resolver::{make_resolver, InnerProblem, MuscleState, Resolution, Resolver, ResolverKind};
+use crate::resolver::{make_resolver, InnerProblem, MuscleLimits, MuscleState, Resolution, Resolver, ResolverKind};
 use std::time::Instant;
 
 /// Run options (defaults from the problem file, overridable from the CLI).
@@ -30,8 +31,6 @@ pub struct SimOptions {
     pub seed: u64,
     /// Integrator.
     pub integrator: Integrator,
-    /// Show a progress bar on stderr (only for runs longer than a second).
-    pub progress: bool,
 }
 
 impl SimOptions {
@@ -43,7 +42,6 @@ impl SimOptions {
             dt_s: p.simulation.dt_s,
             seed: p.simulation.seed,
             integrator: p.simulation.integrator,
-            progress: false,
         }
     }
 }
@@ -85,7 +83,12 @@ pub struct Evaluation {
 impl Evaluation {
     /// Buffers sized for problem `p`.
     pub fn new(p: &Problem) -> Self {
-        let (n, m) = (p.model.dof(), p.model.n_muscles());
+        Self::for_model(&p.model)
+    }
+
+    /// Buffers sized for `model`.
+    pub fn for_model(model: &Model) -> Self {
+        let (n, m) = (model.dof(), model.n_muscles());
         let z = |k: usize| DVec::zeros(k);
         Evaluation {
             xdot: z(2 * n + m),
@@ -99,38 +102,58 @@ impl Evaluation {
             v_rate_actual: 0.0,
             activation: z(m),
             solve_us: 0.0,
-            model: Workspace::new(&p.model),
+            model: Workspace::new(model),
             tau: z(n),
             t_term: z(n),
         }
     }
 }
 
-/// The closed loop of one problem: controller, resolver inputs and the right-hand side.
+/// The closed loop: what one right-hand-side evaluation uses (model, controller, reference and
+/// the resolver's per-muscle data), borrowed.
+#[derive(Clone, Copy)]
 pub struct ClosedLoop<'a> {
-    /// The problem.
-    pub problem: &'a Problem,
+    /// The model.
+    pub model: &'a Model,
+    /// The outer loop.
+    pub controller: &'a Backstepping,
+    /// The desired motion.
+    pub reference: &'a Reference,
+    /// Per-muscle weights `w`.
+    pub weights: &'a DVec,
+    /// Per-muscle recruitment `c`.
+    pub recruitment: &'a DVec,
+    /// Per-muscle limits.
+    pub limits: &'a [MuscleLimits],
     /// Tension-window look-ahead (s).
     pub lookahead_s: f64,
 }
 
 impl<'a> ClosedLoop<'a> {
-    /// Closed loop with look-ahead from the limits (default: the step `dt_s`).
+    /// The closed loop of a problem, with the look-ahead from its limits (default: the step
+    /// `dt_s`).
     pub fn new(problem: &'a Problem, dt_s: f64) -> Self {
-        let lookahead_s = problem.resolver.limits.lookahead_s.unwrap_or(dt_s);
-        ClosedLoop { problem, lookahead_s }
+        ClosedLoop {
+            model: &problem.model,
+            controller: &problem.controller,
+            reference: &problem.reference,
+            weights: &problem.weights,
+            recruitment: &problem.recruitment,
+            limits: &problem.limits,
+            lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(dt_s),
+        }
     }
 
     /// Split `x` into `(q, q̇, S)`.
     pub fn split<'x>(&self, x: &'x DVec) -> (&'x [f64], &'x [f64], &'x [f64]) {
-        let n = self.problem.model.dof();
+        let n = self.model.dof();
         let s = x.as_slice();
         (&s[..n], &s[n..2 * n], &s[2 * n..])
     }
 
     /// Evaluate the closed loop at `(t, x)` (allocating form of [`ClosedLoop::evaluate_into`]).
     pub fn evaluate(&self, resolver: &mut dyn Resolver, t: f64, x: &DVec) -> Evaluation {
-        let mut ev = Evaluation::new(self.problem);
+        let mut ev = Evaluation::for_model(self.model);
         self.evaluate_into(resolver, t, x, &mut ev);
         ev
     }
@@ -138,8 +161,7 @@ impl<'a> ClosedLoop<'a> {
     /// Evaluate the closed loop at `(t, x)` into `ev`: the hot path, free of heap allocation
     /// for the pseudoinverse and active-set resolvers.
     pub fn evaluate_into(&self, resolver: &mut dyn Resolver, t: f64, x: &DVec, ev: &mut Evaluation) {
-        let p = self.problem;
-        let model = &p.model;
+        let model = self.model;
         let (n, m) = (model.dof(), model.n_muscles());
         let (q, qd, s) = self.split(x);
         model.evaluate_into(q, qd, &mut ev.model);
@@ -159,8 +181,8 @@ impl<'a> ClosedLoop<'a> {
                 ev.b_s[(i, j)] = kin.moment_arms[(j, i)] * ms.phi_slope[j];
             }
         }
-        p.reference.sample_into(t, &mut ev.reference);
-        p.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
+        self.reference.sample_into(t, &mut ev.reference);
+        self.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
         // b = ζ̇_req − ṘᵀΦ − B_S dL/dt
         ev.b.copy_from(&ev.control.zeta_rate_req);
         ev.b -= &ev.t_term;
@@ -170,9 +192,9 @@ impl<'a> ClosedLoop<'a> {
             b_s: &ev.b_s,
             b: &ev.b,
             muscles: &ev.muscles,
-            weights: &p.weights,
-            recruitment: &p.recruitment,
-            limits: &p.limits,
+            weights: self.weights,
+            recruitment: self.recruitment,
+            limits: self.limits,
             lookahead_s: self.lookahead_s,
         };
         let clock = Instant::now();
@@ -186,7 +208,7 @@ impl<'a> ClosedLoop<'a> {
         }
         ev.zeta_rate.copy_from(&ev.t_term);
         ev.zeta_rate.gemv(1.0, &ev.b_s, &ev.xdot.rows(2 * n, m), 1.0);
-        ev.v_rate_actual = p.controller.v_rate_actual(&ev.control, &ev.zeta_rate);
+        ev.v_rate_actual = self.controller.v_rate_actual(&ev.control, &ev.zeta_rate);
         for (i, mu) in model.muscles.iter().enumerate() {
             ev.activation[i] = mu.hill.activation(ev.muscles.phi[i], ev.muscles.l_ce[i], ev.resolution.u[i]);
         }
@@ -200,8 +222,13 @@ pub struct Simulation {
     pub options: SimOptions,
     /// Initial state.
     pub initial: InitialState,
-    /// Record.
+    /// The records kept in memory: every record for [`simulate`], none for [`simulate_with`]
+    /// (whose observers saw them). Its `stats` equal [`Simulation::stats`].
     pub trace: Trace,
+    /// Statistics over every evaluation.
+    pub stats: EvalStats,
+    /// The last record (the state at `t_end`).
+    pub last: StepRecord,
     /// Wall time of the integration loop (s).
     pub wall_time_s: f64,
 }
@@ -211,7 +238,7 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     let n = p.model.dof();
     match &p.initial {
         InitialPosture::Fixed { q_deg } => Ok(DVec::from_iterator(n, q_deg.iter().map(|x| x.to_radians()))),
-        InitialPosture::ReferenceStart => Ok(DVec::from_vec(p.reference.sample(0.0).q)),
+        InitialPosture::ReferenceStart {} => Ok(DVec::from_vec(p.reference.sample(0.0).q)),
         InitialPosture::RandomAroundTarget { spread_deg } => {
             let mut rng = SplitMix64::new(seed);
             let target = p.reference.target();
@@ -221,51 +248,95 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     }
 }
 
-fn record(ev: &Evaluation, t: f64, x: &DVec, n: usize, m: usize) -> StepRecord {
-    StepRecord {
-        t,
-        q: x.rows(0, n).into_owned(),
-        qd: x.rows(n, n).into_owned(),
-        q_ref: DVec::from_column_slice(&ev.reference.q),
-        s: x.rows(2 * n, m).into_owned(),
-        phi: ev.muscles.phi.clone(),
-        u: ev.resolution.u.clone(),
-        activation: ev.activation.clone(),
-        v: ev.control.v,
-        v_rate_design: ev.control.v_rate_design,
-        v_rate_actual: ev.v_rate_actual,
-        zeta_rate_error: (&ev.zeta_rate - &ev.control.zeta_rate_req).norm(),
-        status: ev.resolution.status.clone(),
-        residual: ev.resolution.residual,
-        solve_us: ev.solve_us,
+/// Fill `rec` (a reused record) from the evaluation at `(t, x)`.
+fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize, m: usize) {
+    rec.t = t;
+    rec.q.copy_from(&x.rows(0, n));
+    rec.qd.copy_from(&x.rows(n, n));
+    rec.q_ref.copy_from_slice(&ev.reference.q);
+    rec.s.copy_from(&x.rows(2 * n, m));
+    rec.phi.copy_from(&ev.muscles.phi);
+    rec.u.copy_from(&ev.resolution.u);
+    rec.activation.copy_from(&ev.activation);
+    rec.v = ev.control.v;
+    rec.v_rate_design = ev.control.v_rate_design;
+    rec.v_rate_actual = ev.v_rate_actual;
+    let mut e2 = 0.0;
+    for i in 0..n {
+        let d = ev.zeta_rate[i] - ev.control.zeta_rate_req[i];
+        e2 += d * d;
     }
+    rec.zeta_rate_error = e2.sqrt();
+    if rec.status != ev.resolution.status {
+        rec.status.clone_from(&ev.resolution.status);
+    }
+    rec.residual = ev.resolution.residual;
+    rec.solve_us = ev.solve_us;
+}
+
+/// The first non-finite quantity of a record, named for an error message.
+fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> Option<String> {
+    let vectors: [(&str, &DVec, &[String]); 7] = [
+        ("q", &rec.q, joints),
+        ("q̇", &rec.qd, joints),
+        ("q_ref", &rec.q_ref, joints),
+        ("tendon length S", &rec.s, muscles),
+        ("force", &rec.phi, muscles),
+        ("rate u", &rec.u, muscles),
+        ("activation", &rec.activation, muscles),
+    ];
+    for (what, v, names) in vectors {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Some(format!("{what} of {} = {}", names[i], v[i]));
+        }
+    }
+    for (what, x) in [("V", rec.v), ("design V̇", rec.v_rate_design), ("actual V̇", rec.v_rate_actual)] {
+        if !x.is_finite() {
+            return Some(format!("{what} = {x}"));
+        }
+    }
+    None
 }
 
 /// Fixed-step integration state: the closed loop, its resolver and reused buffers.
-struct Stepper<'a> {
+struct Stepper<'a, 'r> {
     cl: ClosedLoop<'a>,
-    resolver: Box<dyn Resolver>,
+    resolver: &'r mut dyn Resolver,
     ev: Evaluation,
     k: [DVec; 4],
+    problem_name: &'a str,
 }
 
-impl Stepper<'_> {
+impl Stepper<'_, '_> {
     /// Evaluate at `(t, x)`, account it, and keep `ẋ` in slot `slot`. Fails when the state
-    /// reaches a singular configuration of the joint chain or stops being finite.
+    /// reaches a singular configuration of the joint tree or stops being finite.
     fn eval(&mut self, t: f64, x: &DVec, stats: &mut EvalStats, slot: usize) -> Result<()> {
-        self.cl.evaluate_into(self.resolver.as_mut(), t, x, &mut self.ev);
+        self.cl.evaluate_into(self.resolver, t, x, &mut self.ev);
         stats.add(&self.ev.resolution.status, self.ev.solve_us, self.ev.resolution.iterations);
         if self.ev.control.singular || !self.ev.xdot.iter().all(|v| v.is_finite()) {
-            let p = self.cl.problem;
-            let n = p.model.dof();
+            let n = self.cl.model.dof();
             let q: Vec<f64> = x.rows(0, n).iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect();
+            let reason = if self.ev.control.singular {
+                format!("M(q) is singular at q = {q:?} deg (a singular configuration of the joint tree, e.g. gimbal lock of three revolutes in series)")
+            } else {
+                let names = self.cl.model.tree.coordinate_names();
+                let what = (0..x.len())
+                    .find(|&i| !self.ev.xdot[i].is_finite())
+                    .map(|i| {
+                        if i < n {
+                            format!("the velocity of {}", names[i])
+                        } else if i < 2 * n {
+                            format!("the acceleration of {}", names[i - n])
+                        } else {
+                            format!("the tendon-length rate of {}", self.cl.model.muscles[i - 2 * n].name)
+                        }
+                    })
+                    .unwrap_or_default();
+                format!("the state stopped being finite ({what}) at q = {q:?} deg")
+            };
             return Err(SinewError::Infeasible {
-                context: format!("{}: simulation at t = {t:.4} s", p.name),
-                reason: if self.ev.control.singular {
-                    format!("M(q) is singular at q = {q:?} deg (a singular configuration of the joint chain, e.g. gimbal lock of three revolutes in series)")
-                } else {
-                    format!("the state stopped being finite at q = {q:?} deg")
-                },
+                context: format!("{}: simulation at t = {t:.4} s", self.problem_name),
+                reason,
             });
         }
         self.k[slot].copy_from(&self.ev.xdot);
@@ -302,13 +373,112 @@ impl Stepper<'_> {
     }
 }
 
-/// Simulate `p` with options `o`.
-pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
-    if !(o.dt_s.is_finite() && o.dt_s > 0.0 && o.t_end_s.is_finite() && o.t_end_s >= o.dt_s) {
+/// Integration settings of one run of the loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoopSettings {
+    /// Duration (s).
+    pub t_end_s: f64,
+    /// Step (s).
+    pub dt_s: f64,
+    /// Integrator.
+    pub integrator: Integrator,
+}
+
+/// What the loop returns: the statistics, the final record and the wall time.
+#[derive(Clone, Debug)]
+pub struct LoopOutcome {
+    /// Statistics over every evaluation.
+    pub stats: EvalStats,
+    /// The last record.
+    pub last: StepRecord,
+    /// Wall time (s).
+    pub wall_time_s: f64,
+}
+
+/// The loop: integrate the closed loop `cl` with `resolver` from `x0` (`(q, q̇, S)`) under
+/// `settings`, reporting every record to `obs`. Takes only what it uses; `name` labels
+/// errors. Refuses runs longer than [`super::MAX_STEPS`] before starting; a state or output
+/// that stops being finite ends the run with an error naming the first such quantity and
+/// the time (the observers have seen every record before it).
+pub fn run_loop(
+    cl: ClosedLoop,
+    resolver: &mut dyn Resolver,
+    x0: &DVec,
+    settings: &LoopSettings,
+    name: &str,
+    obs: &mut dyn Observer,
+) -> Result<LoopOutcome> {
+    super::check_duration(settings.t_end_s, settings.dt_s).map_err(|(f, r)| SinewError::Invalid {
+        path: name.into(),
+        field: format!("simulation.{f}"),
+        reason: r,
+    })?;
+    let (n, m) = (cl.model.dof(), cl.model.n_muscles());
+    let joint_names = cl.model.tree.coordinate_names();
+    let muscle_names: Vec<String> = cl.model.muscles.iter().map(|mu| mu.name.clone()).collect();
+    let steps = (settings.t_end_s / settings.dt_s).round() as usize;
+    let dim = 2 * n + m;
+    let mut x = x0.clone();
+    let mut st = Stepper {
+        cl,
+        resolver,
+        ev: Evaluation::for_model(cl.model),
+        k: [DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim)],
+        problem_name: name,
+    };
+    let mut rec = StepRecord::zeros(n, m);
+    let mut tmp = DVec::zeros(dim);
+    let mut stats = EvalStats::default();
+    obs.start(&RunInfo {
+        problem: name.to_string(),
+        resolver: st.resolver.kind(),
+        records: steps + 1,
+        joint_names: joint_names.clone(),
+        muscle_names: muscle_names.clone(),
+        dt_s: settings.dt_s,
+    });
+    let clock = Instant::now();
+    let h = settings.dt_s;
+    let result = (|| -> Result<()> {
+        for k in 0..=steps {
+            let t = k as f64 * h;
+            st.eval(t, &x, &mut stats, 0)?;
+            record_into(&mut rec, &st.ev, t, &x, n, m);
+            if let Some(what) = first_non_finite(&rec, &joint_names, &muscle_names) {
+                return Err(SinewError::Infeasible {
+                    context: format!("{name}: simulation at t = {t:.4} s"),
+                    reason: format!("the run stopped being finite: {what}"),
+                });
+            }
+            obs.record(&rec)?;
+            if k < steps {
+                st.finish_step(settings.integrator, t, h, &mut x, &mut tmp, &mut stats)?;
+            }
+        }
+        Ok(())
+    })();
+    obs.finish();
+    result?;
+    Ok(LoopOutcome { stats, last: rec, wall_time_s: clock.elapsed().as_secs_f64() })
+}
+
+/// Simulate `p` with options `o`, reporting every record to `obs` (nothing is kept in
+/// memory but the last record): the initial state by static optimisation at the initial
+/// posture, then [`run_loop`].
+pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Result<Simulation> {
+    super::check_duration(o.t_end_s, o.dt_s).map_err(|(f, r)| SinewError::Invalid {
+        path: p.path.clone(),
+        field: format!("simulation.{f}"),
+        reason: r,
+    })?;
+    if !o.resolver.supports_recruitment() && p.recruitment.iter().any(|c| *c != 0.0) {
         return Err(SinewError::Invalid {
             path: p.path.clone(),
-            field: "simulation".into(),
-            reason: format!("need 0 < dt_s ≤ t_end_s, got dt_s = {}, t_end_s = {}", o.dt_s, o.t_end_s),
+            field: "resolver.recruitment".into(),
+            reason: format!(
+                "recruitment terms need a QP resolver; the `{}` resolver has no linear term and would ignore them",
+                o.resolver
+            ),
         });
     }
     let q0 = initial_posture(p, o.seed)?;
@@ -317,34 +487,24 @@ pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
     x.rows_mut(2 * n, m).copy_from(&initial.s);
-    let steps = (o.t_end_s / o.dt_s).round() as usize;
-    let mut trace = Trace {
-        joint_names: p.model.chain.joints.iter().map(|j| j.name.clone()).collect(),
-        muscle_names: p.model.muscles.iter().map(|mu| mu.name.clone()).collect(),
-        steps: Vec::with_capacity(steps + 1),
-        stats: EvalStats::default(),
-    };
-    let dim = 2 * n + m;
-    let mut st = Stepper {
-        cl: ClosedLoop::new(p, o.dt_s),
-        resolver: make_resolver(o.resolver, &p.resolver),
-        ev: Evaluation::new(p),
-        k: [DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim)],
-    };
-    let mut tmp = DVec::zeros(dim);
-    let mut progress = Progress::new(o.progress, &format!("{} [{}]", p.name, o.resolver), steps);
-    let clock = Instant::now();
-    let h = o.dt_s;
-    for k in 0..steps {
-        let t = k as f64 * h;
-        st.eval(t, &x, &mut trace.stats, 0)?;
-        trace.steps.push(record(&st.ev, t, &x, n, m));
-        st.finish_step(o.integrator, t, h, &mut x, &mut tmp, &mut trace.stats)?;
-        progress.tick(k + 1);
-    }
-    let t_end = steps as f64 * h;
-    st.eval(t_end, &x, &mut trace.stats, 0)?;
-    trace.steps.push(record(&st.ev, t_end, &x, n, m));
-    progress.finish();
-    Ok(Simulation { options: o.clone(), initial, trace, wall_time_s: clock.elapsed().as_secs_f64() })
+    let mut resolver = make_resolver(o.resolver, &p.resolver);
+    let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
+    let out = run_loop(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &p.name, obs)?;
+    Ok(Simulation {
+        options: o.clone(),
+        initial,
+        trace: Trace { stats: out.stats.clone(), ..Trace::default() },
+        stats: out.stats,
+        last: out.last,
+        wall_time_s: out.wall_time_s,
+    })
+}
+
+/// Simulate `p` with options `o`, keeping every record in memory (`Simulation::trace`).
+pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
+    let mut rec = TraceRecorder::default();
+    let mut sim = simulate_with(p, o, &mut rec)?;
+    rec.trace.stats = sim.stats.clone();
+    sim.trace = rec.trace;
+    Ok(sim)
 }

@@ -1,8 +1,11 @@
 //! The per-step record of a simulation (method.md §5) and its CSV form.
 
+use super::observer::{Observer, RunInfo};
+use crate::error::{Result, SinewError};
 use crate::math::DVec;
 use crate::resolver::ResolveStatus;
 use std::io::Write;
+use std::path::{Path, PathBuf};
 
 /// What is recorded at the start of each step (the first right-hand-side evaluation), and
 /// once more at `t_end`.
@@ -38,6 +41,29 @@ pub struct StepRecord {
     pub residual: f64,
     /// Solve time of this evaluation (µs).
     pub solve_us: f64,
+}
+
+impl StepRecord {
+    /// A zeroed record for `n` coordinates and `m` muscles (a reused buffer).
+    pub fn zeros(n: usize, m: usize) -> Self {
+        StepRecord {
+            t: 0.0,
+            q: DVec::zeros(n),
+            qd: DVec::zeros(n),
+            q_ref: DVec::zeros(n),
+            s: DVec::zeros(m),
+            phi: DVec::zeros(m),
+            u: DVec::zeros(m),
+            activation: DVec::zeros(m),
+            v: 0.0,
+            v_rate_design: 0.0,
+            v_rate_actual: 0.0,
+            zeta_rate_error: 0.0,
+            status: ResolveStatus::Solved,
+            residual: 0.0,
+            solve_us: 0.0,
+        }
+    }
 }
 
 /// Statistics over *every* resolver evaluation (4 per RK4 step), not only recorded ones.
@@ -85,61 +111,131 @@ pub struct Trace {
     pub stats: EvalStats,
 }
 
+/// The header of `trajectory.csv` for these coordinate and muscle names.
+pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
+    let mut h: Vec<String> = vec!["t_s".into()];
+    for j in joint_names {
+        h.push(format!("q_{j}_rad"));
+    }
+    for j in joint_names {
+        h.push(format!("qdot_{j}_rad_s"));
+    }
+    for j in joint_names {
+        h.push(format!("qref_{j}_rad"));
+    }
+    for j in joint_names {
+        h.push(format!("q_{j}_deg"));
+    }
+    for (prefix, unit) in [("S", "m"), ("force", "n"), ("u", "m_s"), ("activation", "1")] {
+        for m in muscle_names {
+            h.push(format!("{prefix}_{m}_{unit}"));
+        }
+    }
+    h.extend(
+        ["V", "Vdot_design", "Vdot_actual", "zeta_rate_error", "status", "residual", "solve_us"]
+            .iter()
+            .map(|s| s.to_string()),
+    );
+    h.join(",")
+}
+
+/// Write one record as a `trajectory.csv` row (with its newline) into `out`.
+pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
+    write!(out, "{:.6}", r.t)?;
+    for v in [&r.q, &r.qd, &r.q_ref] {
+        for x in v.iter() {
+            write!(out, ",{x:.9e}")?;
+        }
+    }
+    for x in r.q.iter() {
+        write!(out, ",{:.6}", x.to_degrees())?;
+    }
+    for v in [&r.s, &r.phi, &r.u, &r.activation] {
+        for x in v.iter() {
+            write!(out, ",{x:.9e}")?;
+        }
+    }
+    let status = match &r.status {
+        ResolveStatus::Solved => "solved",
+        ResolveStatus::Saturated => "saturated",
+        ResolveStatus::Failed(_) => "failed",
+    };
+    writeln!(
+        out,
+        ",{:.9e},{:.9e},{:.9e},{:.9e},{status},{:.3e},{:.2}",
+        r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error, r.residual, r.solve_us
+    )
+}
+
 impl Trace {
     /// Write `trajectory.csv`: one row per record, a header naming every column (angles in
     /// rad, with `_deg` copies for reading by eye).
     pub fn write_csv<W: Write>(&self, mut out: W) -> std::io::Result<()> {
-        let mut h: Vec<String> = vec!["t_s".into()];
-        for j in &self.joint_names {
-            h.push(format!("q_{j}_rad"));
-        }
-        for j in &self.joint_names {
-            h.push(format!("qdot_{j}_rad_s"));
-        }
-        for j in &self.joint_names {
-            h.push(format!("qref_{j}_rad"));
-        }
-        for j in &self.joint_names {
-            h.push(format!("q_{j}_deg"));
-        }
-        for (prefix, unit) in [("S", "m"), ("force", "n"), ("u", "m_s"), ("activation", "1")] {
-            for m in &self.muscle_names {
-                h.push(format!("{prefix}_{m}_{unit}"));
-            }
-        }
-        h.extend(
-            ["V", "Vdot_design", "Vdot_actual", "zeta_rate_error", "status", "residual", "solve_us"]
-                .iter()
-                .map(|s| s.to_string()),
-        );
-        writeln!(out, "{}", h.join(","))?;
+        writeln!(out, "{}", csv_header(&self.joint_names, &self.muscle_names))?;
         for r in &self.steps {
-            let mut row: Vec<String> = vec![format!("{:.6}", r.t)];
-            let push = |row: &mut Vec<String>, v: &DVec| row.extend(v.iter().map(|x| format!("{x:.9e}")));
-            push(&mut row, &r.q);
-            push(&mut row, &r.qd);
-            push(&mut row, &r.q_ref);
-            row.extend(r.q.iter().map(|x| format!("{:.6}", x.to_degrees())));
-            push(&mut row, &r.s);
-            push(&mut row, &r.phi);
-            push(&mut row, &r.u);
-            push(&mut row, &r.activation);
-            let status = match &r.status {
-                ResolveStatus::Solved => "solved",
-                ResolveStatus::Saturated => "saturated",
-                ResolveStatus::Failed(_) => "failed",
-            };
-            row.extend([
-                format!("{:.9e}", r.v),
-                format!("{:.9e}", r.v_rate_design),
-                format!("{:.9e}", r.v_rate_actual),
-                format!("{:.9e}", r.zeta_rate_error),
-                status.to_string(),
-                format!("{:.3e}", r.residual),
-                format!("{:.2}", r.solve_us),
-            ]);
-            writeln!(out, "{}", row.join(","))?;
+            write_csv_row(&mut out, r)?;
         }
         Ok(())
+    }
+}
+
+/// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`): rows go to a
+/// temporary sibling of the target, [`CsvTrace::commit`] moves it into place, and a
+/// `CsvTrace` dropped without commit removes the temporary file.
+pub struct CsvTrace {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+}
+
+impl CsvTrace {
+    /// Start writing `path` (through a temporary sibling).
+    pub fn create(path: &Path) -> Result<CsvTrace> {
+        let tmp = crate::output::temporary_sibling(path);
+        let file = std::fs::File::create(&tmp).map_err(|source| SinewError::Io {
+            path: tmp.clone(),
+            action: "write",
+            source,
+        })?;
+        Ok(CsvTrace { path: path.to_path_buf(), tmp, out: Some(std::io::BufWriter::new(file)) })
+    }
+
+    fn io(&self, source: std::io::Error) -> SinewError {
+        SinewError::Io { path: self.path.clone(), action: "write", source }
+    }
+
+    /// Flush and move the file into place (also after a failed run: the rows up to the
+    /// failure are kept).
+    pub fn commit(mut self) -> Result<()> {
+        let out = self.out.take().expect("a CsvTrace is committed once");
+        let file = out.into_inner().map_err(|e| self.io(e.into_error()))?;
+        file.sync_all().map_err(|e| self.io(e))?;
+        drop(file);
+        std::fs::rename(&self.tmp, &self.path).map_err(|e| self.io(e))
+    }
+}
+
+impl Drop for CsvTrace {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+impl Observer for CsvTrace {
+    fn start(&mut self, info: &RunInfo) {
+        let header = csv_header(&info.joint_names, &info.muscle_names);
+        if let Some(out) = self.out.as_mut() {
+            // A failure here shows again at the first record.
+            let _ = writeln!(out, "{header}");
+        }
+    }
+    fn record(&mut self, rec: &StepRecord) -> Result<()> {
+        let r = match self.out.as_mut() {
+            Some(out) => write_csv_row(out, rec),
+            None => Ok(()),
+        };
+        r.map_err(|e| self.io(e))
     }
 }

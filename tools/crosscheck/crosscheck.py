@@ -57,37 +57,59 @@ class PinModel:
         model.name = str(prob.get("name", "sinew"))
         model.gravity = pin.Motion(np.asarray(prob["gravity"], float), np.zeros(3))
 
-        joint_id = {}
-        joint_frame = {}
-        parent = 0
-        parent_frame = 0
-        for j in prob["joints"]:
-            axis = np.asarray(j["axis"], float)
-            axis = axis / np.linalg.norm(axis)
-            # Joint frame placement in the parent joint frame at q = 0: pure translation;
-            # the axis is given in the parent frame, which equals the joint frame at q = 0.
-            placement = pin.SE3(np.eye(3), np.asarray(j["origin"], float))
-            jid = model.addJoint(parent, pin.JointModelRevoluteUnaligned(axis), placement, j["name"])
-            fid = model.addJointFrame(jid, parent_frame)
-            joint_id[j["name"]] = jid
-            joint_frame[j["name"]] = fid
-            parent, parent_frame = jid, fid
-
-        # Bodies: placement = translation `origin` in the joint frame (axes parallel).
+        # Each sinew joint frame = (Pinocchio joint id, its Pinocchio frame id, placement of
+        # the sinew frame in that Pinocchio joint's frame). Fixed sinew joints add no
+        # Pinocchio joint: their frame is a constant placement in the parent's.
+        self.jframe = {}
         self.body_placement = {}
         self.body_joint = {}
+        prev = None
+        bodies = {b["name"]: b for b in prob["bodies"]}
+
+        def rot_xyz(o):
+            o = o or [0.0, 0.0, 0.0]
+            return pin.utils.rotate("x", o[0]) @ pin.utils.rotate("y", o[1]) @ pin.utils.rotate("z", o[2])
+
+        def body_se3(b):
+            return pin.SE3(rot_xyz(b.get("orientation")), np.asarray(b.get("origin", [0, 0, 0]), float))
+
+        for j in prob["joints"]:
+            own = pin.SE3(rot_xyz(j.get("orientation")), np.asarray(j["origin"], float))
+            par = j.get("parent")
+            if par is None:
+                base = self.jframe[prev] if prev is not None else (0, 0, pin.SE3.Identity())
+                placement = base[2] * own
+            elif par == "ground":
+                base = (0, 0, pin.SE3.Identity())
+                placement = own
+            else:
+                b = bodies[par]
+                base = self.jframe[b["joint"]]
+                placement = base[2] * body_se3(b) * own
+            kind = j.get("kind", "revolute")
+            if kind == "fixed":
+                self.jframe[j["name"]] = (base[0], base[1], placement)
+            else:
+                axis = np.asarray(j["axis"], float)
+                axis = axis / np.linalg.norm(axis)
+                jm = pin.JointModelRevoluteUnaligned(axis) if kind == "revolute" else pin.JointModelPrismaticUnaligned(axis)
+                jid = model.addJoint(base[0], jm, placement, j["name"])
+                fid = model.addJointFrame(jid, base[1])
+                self.jframe[j["name"]] = (jid, fid, pin.SE3.Identity())
+            prev = j["name"]
+
         for b in prob["bodies"]:
-            jid = joint_id[b["joint"]]
-            placement = pin.SE3(np.eye(3), np.asarray(b.get("origin", [0, 0, 0]), float))
+            jid, fid, jp = self.jframe[b["joint"]]
+            placement = jp * body_se3(b)
             it = b.get("inertia", {})
             ixx, iyy, izz = it.get("ixx", 0.0), it.get("iyy", 0.0), it.get("izz", 0.0)
             ixy, ixz, iyz = it.get("ixy", 0.0), it.get("ixz", 0.0), it.get("iyz", 0.0)
             inertia_com = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], float)
             inertia = pin.Inertia(float(b["mass"]), np.asarray(b["com"], float), inertia_com)
             model.appendBodyToJoint(jid, inertia, placement)
-            model.addBodyFrame(b["name"], jid, placement, joint_frame[b["joint"]])
+            model.addBodyFrame(b["name"], jid, placement, fid)
             self.body_placement[b["name"]] = placement
-            self.body_joint[b["name"]] = (jid, joint_frame[b["joint"]])
+            self.body_joint[b["name"]] = (jid, fid)
 
         # Muscles: one operational frame per path point on a body (ground points are fixed).
         self.muscles = []

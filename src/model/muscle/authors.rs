@@ -1,4 +1,4 @@
-//! The Hill-type muscle of the authors' group (model-shoulder.md, "Hill-type muscle").
+//! The `authors` curve family: the Hill-type muscle of the authors' group (model-shoulder.md, "Hill-type muscle").
 //!
 //! State: series-element (tendon) length `S` (m). Contractile-element length
 //! `L_CE = L(q) − S`. Input `u = −dL_CE/dt` (m/s, positive when shortening), so
@@ -15,6 +15,7 @@
 //! * Force balance `Φ = a F_max f_L g(u) + F_PE`, hence the activation the motion needs:
 //!   `a = (Φ − F_PE)/(F_max f_L(L_CE) g(u))`.
 
+use super::HillMuscle;
 use serde::{Deserialize, Serialize};
 
 /// Default series-element strain at `F_max` (4 %; model-shoulder.md).
@@ -48,17 +49,9 @@ impl Default for ParallelElement {
     }
 }
 
-/// Parameters of one Hill-type muscle (all SI).
+/// The authors' curve constants (model-shoulder.md), per muscle.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct HillMuscle {
-    /// Maximum isometric force `F_max` (N).
-    pub f_max: f64,
-    /// Optimal contractile-element length `L_opt` (m).
-    pub l_opt: f64,
-    /// Tendon slack length `L_slack` (m).
-    pub l_slack: f64,
-    /// Maximum shortening velocity `V_m` (m/s).
-    pub v_max: f64,
+pub struct AuthorsCurves {
     /// Series-element strain at which its force is `F_max` (dimensionless).
     pub strain_at_f_max: f64,
     /// Gaussian force–length width, in units of `L_opt`.
@@ -71,53 +64,65 @@ pub struct HillMuscle {
     pub parallel: Option<ParallelElement>,
 }
 
-impl HillMuscle {
+impl Default for AuthorsCurves {
+    fn default() -> Self {
+        AuthorsCurves {
+            strain_at_f_max: DEFAULT_STRAIN_AT_F_MAX,
+            force_length_width: DEFAULT_FORCE_LENGTH_WIDTH,
+            fv_shape_a: DEFAULT_FV_SHAPE_A,
+            fv_g_max: DEFAULT_FV_G_MAX,
+            parallel: None,
+        }
+    }
+}
+
+impl AuthorsCurves {
     /// Series-element stiffness `k = F_max/(ε_max L_slack)²` (N/m²).
-    pub fn stiffness(&self) -> f64 {
-        let d = self.strain_at_f_max * self.l_slack;
-        self.f_max / (d * d)
+    pub fn stiffness(&self, m: &HillMuscle) -> f64 {
+        let d = self.strain_at_f_max * m.l_slack;
+        m.f_max / (d * d)
     }
 
     /// Series-element force `Φ(S)` (N) at tendon length `s` (m).
-    pub fn force(&self, s: f64) -> f64 {
-        let x = s - self.l_slack;
+    pub fn tendon_force(&self, m: &HillMuscle, s: f64) -> f64 {
+        let x = s - m.l_slack;
         if x > 0.0 {
-            self.stiffness() * x * x
+            self.stiffness(m) * x * x
         } else {
             0.0
         }
     }
 
     /// `Φ′(S) = dΦ/dS` (N/m); zero for a slack tendon.
-    pub fn force_slope(&self, s: f64) -> f64 {
-        let x = s - self.l_slack;
+    pub fn tendon_force_slope(&self, m: &HillMuscle, s: f64) -> f64 {
+        let x = s - m.l_slack;
         if x > 0.0 {
-            2.0 * self.stiffness() * x
+            2.0 * self.stiffness(m) * x
         } else {
             0.0
         }
     }
 
-    /// Inverse of the series element: the tendon length `S = L_slack + √(Φ/k)` (m) at which
-    /// the force is `phi` (N, clamped at 0).
-    pub fn tendon_length(&self, phi: f64) -> f64 {
-        self.l_slack + (phi.max(0.0) / self.stiffness()).sqrt()
+    /// Inverse of the series element: `S = L_slack + √(Φ/k)` (m) for force `phi` (N,
+    /// clamped at 0).
+    pub fn tendon_length(&self, m: &HillMuscle, phi: f64) -> f64 {
+        m.l_slack + (phi.max(0.0) / self.stiffness(m)).sqrt()
     }
 
     /// Active force–length factor `f_L(L_CE)` (dimensionless, in (0, 1]).
-    pub fn force_length(&self, l_ce: f64) -> f64 {
-        let x = (l_ce - self.l_opt) / (self.force_length_width * self.l_opt);
+    pub fn force_length(&self, m: &HillMuscle, l_ce: f64) -> f64 {
+        let x = (l_ce - m.l_opt) / (self.force_length_width * m.l_opt);
         (-x * x).exp()
     }
 
     /// Parallel-element force `F_PE(L_CE)` (N); zero when the element is off.
-    pub fn parallel_force(&self, l_ce: f64) -> f64 {
+    pub fn parallel_force(&self, m: &HillMuscle, l_ce: f64) -> f64 {
         match self.parallel {
             None => 0.0,
             Some(pe) => {
-                let x = (l_ce - pe.onset * self.l_opt) / (pe.width * self.l_opt);
+                let x = (l_ce - pe.onset * m.l_opt) / (pe.width * m.l_opt);
                 if x > 0.0 {
-                    self.f_max * x * x
+                    m.f_max * x * x
                 } else {
                     0.0
                 }
@@ -127,8 +132,8 @@ impl HillMuscle {
 
     /// Force–velocity factor `g(u)` at shortening rate `u` (m/s); strictly decreasing,
     /// `g(0) = 1`, `g(V_m) = 0`, `g → g_max` as `u → −∞`.
-    pub fn force_velocity(&self, u: f64) -> f64 {
-        let (a, vm, gm) = (self.fv_shape_a, self.v_max, self.fv_g_max);
+    pub fn force_velocity(&self, m: &HillMuscle, u: f64) -> f64 {
+        let (a, vm, gm) = (self.fv_shape_a, m.v_max, self.fv_g_max);
         if u >= 0.0 {
             a * (vm - u) / (a * vm + u)
         } else {
@@ -137,11 +142,10 @@ impl HillMuscle {
         }
     }
 
-    /// Inverse force–velocity `g⁻¹(g)` (m/s): the shortening rate at which the factor is `g`.
-    /// Returns `+∞` for `g ≤ −A` (beyond the shortening branch's asymptote) and `−∞` for
-    /// `g ≥ g_max` (no finite lengthening rate reaches it).
-    pub fn force_velocity_inverse(&self, g: f64) -> f64 {
-        let (a, vm, gm) = (self.fv_shape_a, self.v_max, self.fv_g_max);
+    /// Inverse force–velocity `g⁻¹(g)` (m/s). Returns `+∞` for `g ≤ −A` (beyond the
+    /// shortening branch's asymptote) and `−∞` for `g ≥ g_max`.
+    pub fn force_velocity_inverse(&self, m: &HillMuscle, g: f64) -> f64 {
+        let (a, vm, gm) = (self.fv_shape_a, m.v_max, self.fv_g_max);
         if g <= -a {
             f64::INFINITY
         } else if g <= 1.0 {
@@ -151,17 +155,6 @@ impl HillMuscle {
         } else {
             f64::NEG_INFINITY
         }
-    }
-
-    /// The activation the muscle needs to produce force `phi` (N) at contractile length `l_ce`
-    /// (m) while shortening at `u` (m/s): `a = (Φ − F_PE)/(F_max f_L g(u))`.
-    pub fn activation(&self, phi: f64, l_ce: f64, u: f64) -> f64 {
-        (phi - self.parallel_force(l_ce)) / (self.f_max * self.force_length(l_ce) * self.force_velocity(u))
-    }
-
-    /// The isometric-normalised force `z = (Φ − F_PE)/(F_max f_L(L_CE))`, so that `a = z/g(u)`.
-    pub fn normalised_active_force(&self, phi: f64, l_ce: f64) -> f64 {
-        (phi - self.parallel_force(l_ce)) / (self.f_max * self.force_length(l_ce))
     }
 }
 
@@ -175,18 +168,17 @@ mod tests {
             l_opt: 0.1,
             l_slack: 0.05,
             v_max: 1.0,
-            strain_at_f_max: DEFAULT_STRAIN_AT_F_MAX,
-            force_length_width: DEFAULT_FORCE_LENGTH_WIDTH,
-            fv_shape_a: DEFAULT_FV_SHAPE_A,
-            fv_g_max: DEFAULT_FV_G_MAX,
-            parallel: Some(ParallelElement::default()),
+            curves: super::super::Curves::Authors(AuthorsCurves {
+                parallel: Some(ParallelElement::default()),
+                ..AuthorsCurves::default()
+            }),
         }
     }
 
     #[test]
     fn series_element_reaches_f_max_at_the_given_strain() {
         let m = sample();
-        let s = m.l_slack * (1.0 + m.strain_at_f_max);
+        let s = m.l_slack * (1.0 + DEFAULT_STRAIN_AT_F_MAX);
         assert!((m.force(s) - m.f_max).abs() < 1e-9 * m.f_max);
     }
 

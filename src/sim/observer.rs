@@ -1,0 +1,140 @@
+//! Observers of a run: the loop reports each recorded step to an [`Observer`] and knows
+//! nothing about files or terminals. Recording the trace in memory ([`TraceRecorder`]), a
+//! thinned trace for figures ([`Decimated`]), streaming `trajectory.csv`
+//! ([`super::CsvTrace`]), the summary ([`crate::report::SummaryBuilder`]) and progress
+//! bars (in the binary) are all observers. Every method has a do-nothing default.
+
+use super::trace::{StepRecord, Trace};
+use crate::error::Result;
+use crate::resolver::ResolverKind;
+
+/// What a run is about, given to [`Observer::start`].
+#[derive(Clone, Debug)]
+pub struct RunInfo {
+    /// Problem name.
+    pub problem: String,
+    /// Resolver.
+    pub resolver: ResolverKind,
+    /// Number of records the run will make if it finishes (steps + 1).
+    pub records: usize,
+    /// Coordinate names (order of `q`).
+    pub joint_names: Vec<String>,
+    /// Muscle names.
+    pub muscle_names: Vec<String>,
+    /// Integration step (s).
+    pub dt_s: f64,
+}
+
+/// Receives the records of a run as they are made.
+pub trait Observer {
+    /// Before the first step.
+    fn start(&mut self, _info: &RunInfo) {}
+    /// One record (at the start of every step, and once at `t_end`). An error ends the run
+    /// with that error (e.g. a full disk).
+    fn record(&mut self, _rec: &StepRecord) -> Result<()> {
+        Ok(())
+    }
+    /// After the last record, or when the run fails.
+    fn finish(&mut self) {}
+}
+
+impl Observer for () {}
+
+impl<T: Observer + ?Sized> Observer for &mut T {
+    fn start(&mut self, info: &RunInfo) {
+        (**self).start(info)
+    }
+    fn record(&mut self, rec: &StepRecord) -> Result<()> {
+        (**self).record(rec)
+    }
+    fn finish(&mut self) {
+        (**self).finish()
+    }
+}
+
+macro_rules! tuple_observer {
+    ($($name:ident . $idx:tt),+) => {
+        impl<$($name: Observer),+> Observer for ($($name,)+) {
+            fn start(&mut self, info: &RunInfo) {
+                $(self.$idx.start(info);)+
+            }
+            fn record(&mut self, rec: &StepRecord) -> Result<()> {
+                $(self.$idx.record(rec)?;)+
+                Ok(())
+            }
+            fn finish(&mut self) {
+                $(self.$idx.finish();)+
+            }
+        }
+    };
+}
+tuple_observer!(A.0, B.1);
+tuple_observer!(A.0, B.1, C.2);
+tuple_observer!(A.0, B.1, C.2, D.3);
+tuple_observer!(A.0, B.1, C.2, D.3, E.4);
+
+/// Keeps every record in memory (what [`super::simulate()`] returns).
+#[derive(Debug, Default)]
+pub struct TraceRecorder {
+    /// The records so far.
+    pub trace: Trace,
+}
+
+impl Observer for TraceRecorder {
+    fn start(&mut self, info: &RunInfo) {
+        self.trace.joint_names = info.joint_names.clone();
+        self.trace.muscle_names = info.muscle_names.clone();
+        self.trace.steps.reserve(info.records.min(1 << 20));
+    }
+    fn record(&mut self, rec: &StepRecord) -> Result<()> {
+        self.trace.steps.push(rec.clone());
+        Ok(())
+    }
+}
+
+/// Keeps about `max_records` evenly spaced records (always the first and the last), so that
+/// figures of arbitrarily long runs take bounded memory.
+#[derive(Debug)]
+pub struct Decimated {
+    max_records: usize,
+    every: usize,
+    seen: usize,
+    last: Option<StepRecord>,
+    trace: Trace,
+}
+
+impl Decimated {
+    /// Keep at most about `max_records` records (at least 2).
+    pub fn new(max_records: usize) -> Self {
+        Decimated { max_records: max_records.max(2), every: 1, seen: 0, last: None, trace: Trace::default() }
+    }
+
+    /// The kept records as a trace (the final record included).
+    pub fn into_trace(mut self) -> Trace {
+        if let Some(last) = self.last.take() {
+            self.trace.steps.push(last);
+        }
+        self.trace
+    }
+}
+
+impl Observer for Decimated {
+    fn start(&mut self, info: &RunInfo) {
+        self.trace.joint_names = info.joint_names.clone();
+        self.trace.muscle_names = info.muscle_names.clone();
+        self.every = info.records.div_ceil(self.max_records - 1).max(1);
+    }
+    fn record(&mut self, rec: &StepRecord) -> Result<()> {
+        if self.seen % self.every == 0 {
+            self.trace.steps.push(rec.clone());
+            self.last = None;
+        } else {
+            match &mut self.last {
+                Some(l) => l.clone_from(rec),
+                None => self.last = Some(rec.clone()),
+            }
+        }
+        self.seen += 1;
+        Ok(())
+    }
+}
