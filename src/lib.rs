@@ -50,6 +50,7 @@ pub mod qp;
 pub mod report;
 pub mod resolver;
 pub mod sim;
+pub mod static_opt;
 pub mod study;
 
 pub use error::{Result, SinewError};

@@ -33,6 +33,9 @@ fn inner<'a>(
         recruitment: c,
         limits,
         lookahead_s: h,
+        kinematics: &ev.model.kin,
+        torque: &ev.tau,
+        static_opt_cost: Default::default(),
     }
 }
 
@@ -321,6 +324,6 @@ fn active_set_back_end_agrees_with_clarabel_on_model_states() {
         println!("{name}: {solved} solved ({clarabel_inexact} where clarabel is the less exact), {saturated} saturated; worst Δu/|u| among saturated {worst_saturated:e}");
         assert!(clarabel_inexact * 50 <= solved, "{name}: {clarabel_inexact} disagreements");
         assert!(solved > 100 && saturated > 100, "{name}: {solved} solved, {saturated} saturated");
-        assert_eq!(fast.fallbacks, 0, "{name}: the active-set back end needed clarabel");
+        assert_eq!(fast.fallbacks(), 0, "{name}: the active-set back end needed clarabel");
     }
 }

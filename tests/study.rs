@@ -190,6 +190,9 @@ fn raising_a_weight_never_raises_the_rate_and_recruitment_never_lowers_it() {
                     recruitment: c,
                     limits: &limits,
                     lookahead_s: 0.002,
+                    kinematics: &ev.model.kin,
+                    torque: &ev.tau,
+                    static_opt_cost: Default::default(),
                 };
                 QpResolver::new(settings.clone()).resolve(&ip)
             };

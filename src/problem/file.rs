@@ -6,6 +6,7 @@ use crate::control::{ControllerSettings, ReferenceSpec};
 use crate::model::{CurveFamily, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
+use crate::static_opt::StaticOptSettings;
 use serde::{Deserialize, Serialize};
 
 /// A whole problem file.
@@ -42,6 +43,9 @@ pub struct ProblemFile {
     /// Integration settings.
     #[serde(default)]
     pub simulation: SimulationSettings,
+    /// Static optimisation (initial state, reports, the effort resolver's target).
+    #[serde(default)]
+    pub static_optimization: StaticOptSettings,
 }
 
 /// One joint of the kinematic tree.

@@ -15,6 +15,7 @@ use crate::model::{
 };
 use crate::resolver::{MuscleLimits, ResolverSettings};
 use crate::sim::{InitialPosture, SimulationSettings};
+use crate::static_opt::StaticOptSettings;
 pub use file::ProblemFile;
 use nalgebra::{Matrix3, Vector3};
 use std::collections::{BTreeMap, HashMap};
@@ -50,6 +51,8 @@ pub struct Problem {
     pub limits: Vec<MuscleLimits>,
     /// Integration settings.
     pub simulation: SimulationSettings,
+    /// Static-optimisation settings (initial state, reports, effort resolver).
+    pub static_opt: StaticOptSettings,
     /// Every file the problem read (the problem file itself, a reference table): a study's
     /// fingerprint hashes their contents.
     pub inputs: Vec<PathBuf>,
@@ -399,6 +402,7 @@ impl Problem {
             recruitment,
             limits,
             simulation: file.simulation.clone(),
+            static_opt: file.static_optimization.clone(),
             inputs,
             file,
         })

@@ -11,15 +11,18 @@
 //! [`ResolveStatus`], never a panic.
 
 pub mod bounds;
+pub mod effort;
 pub mod pinv;
 pub mod qp;
 
 pub use bounds::{rate_bounds, LimitsPatch, MuscleLimits};
+pub use effort::{EffortResolver, EffortSettings};
 pub use pinv::{Pinv, PinvSettings};
 pub use qp::{QpResolver, QpSettings};
 
 use crate::math::{DMat, DVec};
-use crate::model::Model;
+use crate::model::{Model, MuscleKinematics};
+use crate::static_opt::StaticOptCost;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -32,11 +35,14 @@ pub enum ResolverKind {
     Pinv,
     /// Quadratic programme with physiological bounds, solved by clarabel.
     Qp,
+    /// The QP steered toward the static-optimisation distribution (effort.md): the same
+    /// tracking, forces that do not drift with the path.
+    Effort,
 }
 
 impl ResolverKind {
     /// All kinds, in comparison order.
-    pub const ALL: [ResolverKind; 2] = [ResolverKind::Pinv, ResolverKind::Qp];
+    pub const ALL: [ResolverKind; 3] = [ResolverKind::Pinv, ResolverKind::Qp, ResolverKind::Effort];
 
     /// Whether the resolver honours recruitment terms `c` (the QP resolvers do; the
     /// pseudoinverse has no linear term, so recruitment under it is rejected).
@@ -49,6 +55,7 @@ impl ResolverKind {
         match self {
             ResolverKind::Pinv => "pinv",
             ResolverKind::Qp => "qp",
+            ResolverKind::Effort => "effort",
         }
     }
 }
@@ -65,7 +72,7 @@ impl std::str::FromStr for ResolverKind {
         ResolverKind::ALL
             .into_iter()
             .find(|k| k.name() == s)
-            .ok_or_else(|| format!("unknown resolver `{s}` (expected one of: pinv, qp)"))
+            .ok_or_else(|| format!("unknown resolver `{s}` (expected one of: pinv, qp, effort)"))
     }
 }
 
@@ -89,8 +96,10 @@ pub struct ResolverSettings {
     /// Per-muscle changes of the limits: muscle name (or `*` for every muscle, which a named
     /// entry overrides) → the fields that differ from `limits`.
     pub muscle_limits: BTreeMap<String, LimitsPatch>,
-    /// QP settings.
+    /// QP settings (back end and tolerances of the `qp` and `effort` resolvers).
     pub qp: QpSettings,
+    /// Effort-resolver settings.
+    pub effort: EffortSettings,
 }
 
 impl ResolverSettings {
@@ -99,6 +108,7 @@ impl ResolverSettings {
     pub fn validate(&self) -> Result<(), (String, String)> {
         self.pinv.validate().map_err(|(f, r)| (format!("pinv.{f}"), r))?;
         self.qp.solver.validate().map_err(|(f, r)| (format!("qp.solver.{f}"), r))?;
+        self.effort.validate().map_err(|(f, r)| (format!("effort.{f}"), r))?;
         self.limits.validate().map_err(|(f, r)| (format!("limits.{f}"), r))
     }
 }
@@ -113,6 +123,7 @@ impl Default for ResolverSettings {
             limits: MuscleLimits::default(),
             muscle_limits: BTreeMap::new(),
             qp: QpSettings::default(),
+            effort: EffortSettings::default(),
         }
     }
 }
@@ -151,6 +162,12 @@ pub struct InnerProblem<'a> {
     pub limits: &'a [MuscleLimits],
     /// Look-ahead horizon `h` of the tension window (s).
     pub lookahead_s: f64,
+    /// Muscle lengths and moment arms at the state (and their rates).
+    pub kinematics: &'a MuscleKinematics,
+    /// Muscle torque `τ = RᵀΦ` now (N·m).
+    pub torque: &'a DVec,
+    /// The static-optimisation cost (the effort resolver's target).
+    pub static_opt_cost: StaticOptCost,
 }
 
 /// How an evaluation went.
@@ -205,5 +222,6 @@ pub fn make_resolver(kind: ResolverKind, settings: &ResolverSettings) -> Box<dyn
     match kind {
         ResolverKind::Pinv => Box::new(Pinv::new(settings.pinv.clone())),
         ResolverKind::Qp => Box::new(QpResolver::new(settings.qp.clone())),
+        ResolverKind::Effort => Box::new(EffortResolver::new(settings.effort.clone(), settings.qp.clone())),
     }
 }

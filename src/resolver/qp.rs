@@ -23,6 +23,40 @@ pub enum QpBackend {
     ActiveSet,
 }
 
+/// The two QP back ends behind one call: the chosen one, and for the active set clarabel as
+/// automatic fallback whenever the active set reports failure.
+#[derive(Default)]
+pub struct QpBackends {
+    /// The chosen back end.
+    pub backend: QpBackend,
+    clarabel: ClarabelQp,
+    active_set: ActiveSetQp,
+    /// Solves where the active-set back end failed and clarabel answered instead.
+    pub fallbacks: usize,
+}
+
+impl QpBackends {
+    /// Back ends for `backend`.
+    pub fn new(backend: QpBackend) -> Self {
+        QpBackends { backend, ..QpBackends::default() }
+    }
+
+    /// Solve `qp` into `sol` with the chosen back end (and the fallback).
+    pub fn solve_into(&mut self, qp: &BoxEqQp, settings: &crate::qp::QpSettings, sol: &mut QpSolution) {
+        match self.backend {
+            QpBackend::Clarabel => self.clarabel.solve_into(qp, settings, sol),
+            QpBackend::ActiveSet => {
+                self.active_set.solve_into(qp, settings, sol);
+                if matches!(sol.status, QpStatus::Failed { .. }) {
+                    self.fallbacks += 1;
+                    self.active_set.reset();
+                    self.clarabel.solve_into(qp, settings, sol);
+                }
+            }
+        }
+    }
+}
+
 /// QP resolver settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -36,10 +70,7 @@ pub struct QpSettings {
 /// The QP resolver.
 pub struct QpResolver {
     settings: QpSettings,
-    clarabel: ClarabelQp,
-    active_set: ActiveSetQp,
-    /// Evaluations where the active-set back end failed and clarabel answered instead.
-    pub fallbacks: usize,
+    qp: QpBackends,
     sol: QpSolution,
     lo: Vec<f64>,
     hi: Vec<f64>,
@@ -49,10 +80,8 @@ impl QpResolver {
     /// New resolver.
     pub fn new(settings: QpSettings) -> Self {
         QpResolver {
+            qp: QpBackends::new(settings.backend),
             settings,
-            clarabel: ClarabelQp::default(),
-            active_set: ActiveSetQp::default(),
-            fallbacks: 0,
             sol: QpSolution {
                 u: DVec::zeros(0),
                 status: QpStatus::Solved,
@@ -63,6 +92,11 @@ impl QpResolver {
             lo: Vec::new(),
             hi: Vec::new(),
         }
+    }
+
+    /// Evaluations where the active-set back end failed and clarabel answered instead.
+    pub fn fallbacks(&self) -> usize {
+        self.qp.fallbacks
     }
 
     /// The box bounds of the last evaluation (m/s).
@@ -96,17 +130,7 @@ impl Resolver for QpResolver {
             hi: &self.hi,
         };
         let sol = &mut self.sol;
-        match self.settings.backend {
-            QpBackend::Clarabel => self.clarabel.solve_into(&qp, &self.settings.solver, sol),
-            QpBackend::ActiveSet => {
-                self.active_set.solve_into(&qp, &self.settings.solver, sol);
-                if matches!(sol.status, QpStatus::Failed { .. }) {
-                    self.fallbacks += 1;
-                    self.active_set.reset();
-                    self.clarabel.solve_into(&qp, &self.settings.solver, sol);
-                }
-            }
-        }
+        self.qp.solve_into(&qp, &self.settings.solver, sol);
         let status = match &sol.status {
             QpStatus::Solved => ResolveStatus::Solved,
             QpStatus::Saturated => ResolveStatus::Saturated,

@@ -9,17 +9,16 @@
 //! `S`) converge. Then `S₀ = Φ⁻¹(Φ₀)`.
 
 use crate::error::{Result, SinewError};
-use crate::math::{DMat, DVec};
+use crate::math::DVec;
 use crate::model::Model;
-use crate::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings, QpStatus};
+use crate::resolver::qp::QpBackend;
 use crate::resolver::MuscleLimits;
+use crate::static_opt::{StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
 /// Default half-width of the random initial posture around the target (deg), as in the
 /// paper's experiment (±10° per joint).
 pub const DEFAULT_SPREAD_DEG: f64 = 10.0;
-/// Fixed-point passes for the force cap (tendon stretch is ≤ 4 % of `L_slack`).
-pub const CAP_PASSES: usize = 4;
 
 /// How the initial posture is chosen (the model always starts at rest).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -83,74 +82,70 @@ pub struct InitialState {
     pub s: DVec,
 }
 
-/// Static optimisation at `q` with per-muscle limits: the forces (N) that hold the posture.
-/// `context` names the problem in errors.
-pub fn static_optimisation(model: &Model, q: &[f64], limits: &[MuscleLimits], context: &str) -> Result<DVec> {
+/// Static optimisation at posture `q` (rad) for the joint torque `torque` (N·m; `None`:
+/// gravity `g(q)`, i.e. holding the posture at rest), unweighted, with per-muscle limits and
+/// the given cost ([`crate::static_opt`]): the forces (N). `context` names the problem in
+/// errors; a torque the muscles cannot produce within their limits is an error.
+pub fn static_optimisation(
+    model: &Model,
+    q: &[f64],
+    torque: Option<&[f64]>,
+    limits: &[MuscleLimits],
+    cost: StaticOptCost,
+    context: &str,
+) -> Result<DVec> {
     let n = model.dof();
     let m = model.n_muscles();
-    let dynm = model.dynamics(q, &vec![0.0; n]);
-    let lengths = model.muscle_lengths(q);
-    let arms = model.moment_arms(q);
-    let f_max = DVec::from_iterator(m, model.muscles.iter().map(|mu| mu.hill.f_max));
-    // Normalised variables x = Φ/F_max: minimise ½ xᵀ(2I)x, (Rᵀ diag(F_max)) x = g.
-    let mut bm = DMat::zeros(n, m);
-    for j in 0..m {
-        for i in 0..n {
-            bm[(i, j)] = arms[(j, i)] * f_max[j];
-        }
-    }
-    let w = vec![2.0; m];
-    let c = vec![0.0; m];
-    let lo: Vec<f64> = (0..m).map(|j| limits[j].force_min_frac).collect();
+    let kin = model.muscle_kinematics(q, &vec![0.0; n]);
+    let gravity = model.dynamics(q, &vec![0.0; n]).gravity;
+    let tau: &[f64] = torque.unwrap_or(gravity.as_slice());
+    let weights = DVec::from_element(m, 1.0);
+    let problem = StaticOptProblem {
+        model,
+        lengths: &kin.length,
+        moment_arms: &kin.moment_arms,
+        torque: tau,
+        contractile: None,
+        weights: &weights,
+        limits,
+        cost,
+    };
     let mut phi = DVec::zeros(m);
-    let mut solver = ClarabelQp::default();
-    for _pass in 0..CAP_PASSES {
-        let hi: Vec<f64> = (0..m)
-            .map(|j| {
-                let h = &model.muscles[j].hill;
-                let l_ce = lengths[j] - h.tendon_length(phi[j]);
-                (limits[j].a_max * h.f_max * h.force_length(l_ce) + h.parallel_force(l_ce)) / h.f_max
-            })
-            .collect();
-        if let Some(j) = (0..m).find(|&j| hi[j] < lo[j]) {
-            return Err(SinewError::Infeasible {
-                context: format!("{context}: initial posture"),
-                reason: format!(
-                    "muscle {} cannot even reach its minimum force {:.1} N at q0 (cap {:.1} N)",
-                    model.muscles[j].name,
-                    lo[j] * f_max[j],
-                    hi[j] * f_max[j]
-                ),
-            });
+    let round = |v: &[f64], s: f64| v.iter().map(|x| (x * s).round() / s).collect::<Vec<_>>();
+    match StaticOpt::new(QpBackend::Clarabel).solve(&problem, &mut phi) {
+        StaticOptStatus::Solved => Ok(phi),
+        StaticOptStatus::Infeasible { residual } => Err(SinewError::Infeasible {
+            context: format!("{context}: static optimisation"),
+            reason: format!(
+                "q = {:?} deg cannot be held within the muscle limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
+                round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+                round(tau, 1000.0),
+            ),
+        }),
+        StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Err(SinewError::Infeasible {
+            context: format!("{context}: static optimisation"),
+            reason: format!(
+                "muscle {} cannot even reach its minimum force {force_min_n:.1} N at q = {:?} deg (cap {cap_n:.1} N)",
+                model.muscles[muscle].name,
+                round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+            ),
+        }),
+        StaticOptStatus::Failed(reason) => {
+            Err(SinewError::Infeasible { context: format!("{context}: static optimisation"), reason })
         }
-        let p = BoxEqQp { w: &w, c: &c, b_mat: &bm, b: dynm.gravity.as_slice(), lo: &lo, hi: &hi };
-        let sol = solver.solve(&p, &QpSettings::default());
-        match sol.status {
-            QpStatus::Solved => {}
-            QpStatus::Saturated => {
-                return Err(SinewError::Infeasible {
-                    context: format!("{context}: initial posture"),
-                    reason: format!(
-                        "q0 = {:?} deg cannot be held within the muscle limits: the best forces leave a torque error of {:.3} N·m (gravity torque {:?} N·m)",
-                        q.iter().map(|x| (x.to_degrees() * 100.0).round() / 100.0).collect::<Vec<_>>(),
-                        sol.residual,
-                        dynm.gravity.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>()
-                    ),
-                })
-            }
-            QpStatus::Failed { reason } => {
-                return Err(SinewError::Infeasible { context: format!("{context}: static optimisation"), reason })
-            }
-        }
-        phi = sol.u.component_mul(&f_max);
     }
-    Ok(phi)
 }
 
 impl InitialState {
-    /// Rest at `q` with forces from static optimisation.
-    pub fn at_rest(model: &Model, q: DVec, limits: &[MuscleLimits], context: &str) -> Result<Self> {
-        let phi = static_optimisation(model, q.as_slice(), limits, context)?;
+    /// Rest at `q` with forces from static optimisation (holding `q` against gravity).
+    pub fn at_rest(model: &Model, q: DVec, limits: &[MuscleLimits], cost: StaticOptCost, context: &str) -> Result<Self> {
+        let phi = static_optimisation(model, q.as_slice(), None, limits, cost, context)
+            .map_err(|e| match e {
+                SinewError::Infeasible { context: c, reason } => {
+                    SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
+                }
+                e => e,
+            })?;
         let s = DVec::from_iterator(
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),

@@ -127,6 +127,8 @@ pub struct ClosedLoop<'a> {
     pub limits: &'a [MuscleLimits],
     /// Tension-window look-ahead (s).
     pub lookahead_s: f64,
+    /// Static-optimisation cost (the effort resolver's target).
+    pub static_opt_cost: crate::static_opt::StaticOptCost,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -141,6 +143,7 @@ impl<'a> ClosedLoop<'a> {
             recruitment: &problem.recruitment,
             limits: &problem.limits,
             lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(dt_s),
+            static_opt_cost: problem.static_opt.cost,
         }
     }
 
@@ -196,6 +199,9 @@ impl<'a> ClosedLoop<'a> {
             recruitment: self.recruitment,
             limits: self.limits,
             lookahead_s: self.lookahead_s,
+            kinematics: &ev.model.kin,
+            torque: &ev.tau,
+            static_opt_cost: self.static_opt_cost,
         };
         let clock = Instant::now();
         resolver.resolve_into(&inner, &mut ev.resolution);
@@ -482,7 +488,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let initial = InitialState::at_rest(&p.model, q0, &p.limits, &p.name)?;
+    let initial = InitialState::at_rest(&p.model, q0, &p.limits, p.static_opt.cost, &p.name)?;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
