@@ -9,7 +9,7 @@ use crate::control::{Backstepping, ControllerSettings, Reference};
 use crate::error::{Result, SinewError};
 use crate::math::DVec;
 use crate::model::{Body, Chain, Geometry, HillMuscle, Joint, Model, Muscle, PathPoint};
-use crate::resolver::{MuscleLimits, ResolverSettings};
+use crate::resolver::{MuscleLimits, ResolverKind, ResolverSettings};
 use crate::sim::{InitialPosture, SimulationSettings};
 pub use file::ProblemFile;
 use nalgebra::{Matrix3, Vector3};
@@ -48,6 +48,8 @@ pub struct Problem {
     pub simulation: SimulationSettings,
     /// The file form (kept so variants can be derived and re-validated).
     pub file: ProblemFile,
+    /// Every file the problem read: the problem file itself and any reference table.
+    pub inputs: Vec<PathBuf>,
 }
 
 struct Ctx<'a> {
@@ -311,7 +313,12 @@ impl Problem {
         if sim.dt_s > sim.t_end_s {
             return Err(cx.err("simulation.dt_s", "must not exceed t_end_s"));
         }
+        let mut inputs = vec![path.to_path_buf()];
+        if let crate::control::ReferenceSpec::Table { file: table } = &file.reference {
+            inputs.push(path.parent().unwrap_or(Path::new(".")).join(table));
+        }
         Ok(Problem {
+            inputs,
             path: path.to_path_buf(),
             name: file.name.clone(),
             model,
@@ -333,6 +340,38 @@ fn names<'a>(it: impl Iterator<Item = &'a String>) -> String {
     it.map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
 }
 
+/// Key of a per-muscle map that applies to every muscle (a named key overrides it).
+const ALL: &str = "*";
+
+/// Keys of a per-muscle map with `*` first (named keys override it), and the muscles each
+/// names; an unknown name is an error naming the field.
+fn keyed<'m, T>(
+    cx: &Ctx,
+    model: &Model,
+    field: &str,
+    map: &'m BTreeMap<String, T>,
+) -> Result<Vec<(&'m String, &'m T, Vec<usize>)>> {
+    let ordered = map.iter().filter(|(k, _)| *k == ALL).chain(map.iter().filter(|(k, _)| *k != ALL));
+    let mut out = Vec::new();
+    for (name, x) in ordered {
+        let idx = if name == ALL {
+            (0..model.n_muscles()).collect()
+        } else {
+            vec![model.muscle_index(name).ok_or_else(|| {
+                cx.err(
+                    format!("{field}.{name}"),
+                    format!(
+                        "unknown muscle `{name}` (known: {}, or `*` for all)",
+                        names(model.muscles.iter().map(|m| &m.name))
+                    ),
+                )
+            })?]
+        };
+        out.push((name, x, idx));
+    }
+    Ok(out)
+}
+
 fn per_muscle(
     cx: &Ctx,
     model: &Model,
@@ -343,17 +382,13 @@ fn per_muscle(
     rule: &str,
 ) -> Result<DVec> {
     let mut v = DVec::from_element(model.n_muscles(), default);
-    for (name, x) in map {
-        let i = model.muscle_index(name).ok_or_else(|| {
-            cx.err(
-                format!("{field}.{name}"),
-                format!("unknown muscle `{name}` (known: {})", names(model.muscles.iter().map(|m| &m.name))),
-            )
-        })?;
+    for (name, x, idx) in keyed(cx, model, field, map)? {
         if !check(*x) {
             return Err(cx.err(format!("{field}.{name}"), format!("{rule}, got {x}")));
         }
-        v[i] = *x;
+        for i in idx {
+            v[i] = *x;
+        }
     }
     Ok(v)
 }
@@ -377,12 +412,44 @@ fn resolver_vectors(cx: &Ctx, model: &Model, r: &ResolverSettings) -> Result<(DV
         |x| x.is_finite() && x >= 0.0,
         "recruitment terms must be finite and ≥ 0",
     )?;
-    let l = &r.limits;
-    let f = "resolver.limits";
+    if r.kind == ResolverKind::Pinv && !r.recruitment.is_empty() {
+        return Err(cx.err(
+            "resolver.recruitment",
+            "recruitment terms need the QP resolver (`resolver.kind` is `pinv`, which ignores them)",
+        ));
+    }
+    check_limits(cx, "resolver.limits", &r.limits, None)?;
+    if let Some(h) = r.limits.lookahead_s {
+        cx.positive("resolver.limits.lookahead_s", h)?;
+    }
+    if !(r.pinv.rel_cutoff.is_finite() && r.pinv.rel_cutoff >= 0.0 && r.pinv.rel_cutoff < 1.0) {
+        return Err(cx.err("resolver.pinv.rel_cutoff", "must be in [0, 1)"));
+    }
+    // Precedence: `limits` < `muscle_limits["*"]` < `muscle_limits[name]`.
+    let mut limits = vec![r.limits.clone(); model.n_muscles()];
+    let mut set_by: Vec<Option<&String>> = vec![None; model.n_muscles()];
+    for (name, patch, idx) in keyed(cx, model, "resolver.muscle_limits", &r.muscle_limits)? {
+        for i in idx {
+            patch.apply(&mut limits[i]);
+            set_by[i] = Some(name);
+        }
+    }
+    for (i, l) in limits.iter().enumerate() {
+        if let Some(name) = set_by[i] {
+            let f = format!("resolver.muscle_limits.{name}");
+            check_limits(cx, &f, l, Some(&model.muscles[i].name))?;
+        }
+    }
+    Ok((w, c, limits))
+}
+
+/// The rules for one muscle's (or the global) limits; `field` names the map entry.
+fn check_limits(cx: &Ctx, f: &str, l: &MuscleLimits, muscle: Option<&str>) -> Result<()> {
+    let of = muscle.map_or(String::new(), |m| format!(" for `{m}`"));
     if !(l.a_min.is_finite() && l.a_max.is_finite() && 0.0 <= l.a_min && l.a_min < l.a_max) {
         return Err(cx.err(
             format!("{f}.a_min"),
-            format!("need 0 ≤ a_min < a_max, got a_min = {}, a_max = {}", l.a_min, l.a_max),
+            format!("need 0 ≤ a_min < a_max{of}, got a_min = {}, a_max = {}", l.a_min, l.a_max),
         ));
     }
     if !(l.force_min_frac.is_finite()
@@ -390,14 +457,11 @@ fn resolver_vectors(cx: &Ctx, model: &Model, r: &ResolverSettings) -> Result<(DV
         && 0.0 <= l.force_min_frac
         && l.force_min_frac < l.force_max_frac)
     {
-        return Err(cx.err(format!("{f}.force_min_frac"), "need 0 ≤ force_min_frac < force_max_frac"));
+        return Err(cx.err(
+            format!("{f}.force_min_frac"),
+            format!("need 0 ≤ force_min_frac < force_max_frac{of}, got {} and {}", l.force_min_frac, l.force_max_frac),
+        ));
     }
     cx.positive(&format!("{f}.lengthening_max_per_l_opt"), l.lengthening_max_per_l_opt)?;
-    if let Some(h) = l.lookahead_s {
-        cx.positive(&format!("{f}.lookahead_s"), h)?;
-    }
-    if !(r.pinv.rel_cutoff.is_finite() && r.pinv.rel_cutoff >= 0.0 && r.pinv.rel_cutoff < 1.0) {
-        return Err(cx.err("resolver.pinv.rel_cutoff", "must be in [0, 1)"));
-    }
-    Ok((w, c, vec![l.clone(); model.n_muscles()]))
+    Ok(())
 }

@@ -68,6 +68,46 @@ impl MuscleLimits {
     }
 }
 
+/// A partial [`MuscleLimits`] for one muscle (the problem file's `resolver.muscle_limits`
+/// entries): fields left out keep the value they override.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsPatch {
+    /// Minimum activation (dimensionless).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a_min: Option<f64>,
+    /// Maximum activation (dimensionless).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub a_max: Option<f64>,
+    /// `Φ_min / F_max`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_min_frac: Option<f64>,
+    /// `Φ_max / F_max`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_max_frac: Option<f64>,
+    /// Maximum lengthening rate `u_len,max` in `L_opt` per second.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lengthening_max_per_l_opt: Option<f64>,
+}
+
+impl LimitsPatch {
+    /// Set the fields this patch gives in `l`.
+    pub fn apply(&self, l: &mut MuscleLimits) {
+        let pairs = [
+            (&mut l.a_min, self.a_min),
+            (&mut l.a_max, self.a_max),
+            (&mut l.force_min_frac, self.force_min_frac),
+            (&mut l.force_max_frac, self.force_max_frac),
+            (&mut l.lengthening_max_per_l_opt, self.lengthening_max_per_l_opt),
+        ];
+        for (field, v) in pairs {
+            if let Some(x) = v {
+                *field = x;
+            }
+        }
+    }
+}
+
 /// The box on one muscle's rate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RateBox {

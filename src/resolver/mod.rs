@@ -14,7 +14,7 @@ pub mod bounds;
 pub mod pinv;
 pub mod qp;
 
-pub use bounds::{rate_bounds, MuscleLimits};
+pub use bounds::{rate_bounds, LimitsPatch, MuscleLimits};
 pub use pinv::{Pinv, PinvSettings};
 pub use qp::{QpResolver, QpSettings};
 
@@ -78,6 +78,10 @@ pub struct ResolverSettings {
     pub pinv: PinvSettings,
     /// Physiological limits (QP bounds, initial-force cap, violation counts).
     pub limits: MuscleLimits,
+    /// Per-muscle overrides of `limits` (muscle name or `*` for every muscle; a named entry
+    /// overrides `*`, which overrides `limits`).
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub muscle_limits: BTreeMap<String, LimitsPatch>,
     /// QP settings.
     pub qp: QpSettings,
 }
@@ -90,6 +94,7 @@ impl Default for ResolverSettings {
             recruitment: BTreeMap::new(),
             pinv: PinvSettings::default(),
             limits: MuscleLimits::default(),
+            muscle_limits: BTreeMap::new(),
             qp: QpSettings::default(),
         }
     }

@@ -302,6 +302,9 @@ impl Stepper<'_> {
     }
 }
 
+/// Most steps one run may take (SHIM, lead replaces): the trace keeps every step.
+pub const MAX_STEPS: usize = 10_000_000;
+
 /// Simulate `p` with options `o`.
 pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
     if !(o.dt_s.is_finite() && o.dt_s > 0.0 && o.t_end_s.is_finite() && o.t_end_s >= o.dt_s) {
@@ -309,6 +312,17 @@ pub fn simulate(p: &Problem, o: &SimOptions) -> Result<Simulation> {
             path: p.path.clone(),
             field: "simulation".into(),
             reason: format!("need 0 < dt_s ≤ t_end_s, got dt_s = {}, t_end_s = {}", o.dt_s, o.t_end_s),
+        });
+    }
+    // SHIM (lead replaces): a cap on the number of steps, checked before anything is allocated.
+    let steps_f = (o.t_end_s / o.dt_s).round();
+    if steps_f > MAX_STEPS as f64 {
+        return Err(SinewError::Invalid {
+            path: p.path.clone(),
+            field: "simulation".into(),
+            reason: format!(
+                "t_end_s / dt_s = {steps_f:e} steps is more than the limit of {MAX_STEPS} (the trace keeps every step)"
+            ),
         });
     }
     let q0 = initial_posture(p, o.seed)?;
