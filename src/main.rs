@@ -326,28 +326,31 @@ struct StudyArgs {
 }
 
 fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
-    use sinew::study::{part_file_name, run_study, table, RunConfig, Study};
+    use sinew::study::{part_file_name, run_study_with, table, RunConfig, Study};
     let study = Study::from_file(path)?;
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
     let cfg = RunConfig {
         jobs: a.jobs.unwrap_or(0),
         shard: a.shard,
         out_dir: Some(dir.clone()),
-        progress: true,
         resume: a.resume,
         plots: !a.no_plots,
     };
-    let report = run_study(&study, &cfg)?;
+    let report = run_study_with(&study, &cfg, &())?;
     let failed = report.failed_runs();
+    let e = report.execution;
+    let counts = format!(
+        "{} runs reused from runs/, {} simulated in {:.1} s on {} thread(s)",
+        e.reused, e.simulated, report.wall_time_s, e.threads
+    );
     match a.shard {
         Some((k, n)) => {
             println!(
-                "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed) in {:.1} s; wrote {}",
+                "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed); {counts}; wrote {}",
                 study.definition.name,
                 report.runs.len(),
                 report.study.total_jobs,
                 failed,
-                report.wall_time_s,
                 dir.join(part_file_name(k, n)).display()
             );
             println!("merge all shards with: sinew study-merge {} --out DIR", dir.display());
@@ -355,11 +358,9 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
         None => {
             print!("{}", table(&report));
             println!(
-                "\n{} simulations ({} failed) in {:.1} s on {} thread(s); wrote study.json, study.csv{} and runs/ to {}",
+                "\n{} runs ({} failed): {counts}; wrote study.json, study.csv{} and runs/ to {}",
                 report.runs.len(),
                 failed,
-                report.wall_time_s,
-                cfg.threads(report.runs.len()),
                 if a.no_plots { "" } else { ", figures" },
                 dir.display()
             );

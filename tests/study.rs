@@ -370,13 +370,13 @@ fn a_failing_variant_is_reported_failed_while_the_others_complete() {
     let out = root.join("out");
     let report = run_study(&study, &cfg(Some(&out), None)).unwrap();
     let failed = report.run("all at 5 %", 0).unwrap();
-    assert!(!failed.ok && failed.muscles.is_empty());
-    let reason = failed.reason.as_deref().unwrap();
+    assert!(!failed.ok() && failed.results().is_none_or(|d| d.muscles.is_empty()));
+    let reason = failed.reason().unwrap();
     assert!(reason.contains("cannot be held"), "{reason}");
     for v in ["baseline", "SUPSP weight=5", "SUPSP weight=20"] {
         let r = report.run(v, 0).unwrap();
-        assert!(r.ok && r.tracking.is_some() && r.muscles.len() == 8, "{v}");
-        assert!(r.muscles.iter().all(|m| m.delta.is_some()));
+        assert!(r.ok() && r.results().is_some_and(|d| d.muscles.len() == 8), "{v}");
+        assert!(report.run_change(v, 0).is_some_and(|c| c.muscles.len() == 8));
     }
     assert_eq!(report.failed_runs(), 1);
     let agg = report.variant("all at 5 %").unwrap();

@@ -1,0 +1,86 @@
+//! What-if muscle-weighting studies (method.md §7): "what happens to the load sharing if this
+//! muscle is weakened, protected or targeted?"
+//!
+//! A study is a base problem plus named **variants**; each variant changes per-muscle weights
+//! `w` ("avoid"), recruitment terms `c` ("target"), the capacity `F_max` (weakness, injury) or
+//! per-muscle limits. Every variant runs once per seed; the report gives per run and per
+//! variant (mean over seeds, with the spread) the final activations, forces, effort and
+//! activation shares and their change against the baseline variant over the seeds where both
+//! completed.
+//!
+//! One concept per file:
+//! * the study file and its validation (`file.rs`): [`StudyFile`] (JSON, unknown fields are
+//!   errors; also built in code) → [`Study`]: one [`Problem`](crate::Problem) per variant,
+//!   validated once by [`Problem::from_parsed`](crate::Problem::from_parsed), the baseline,
+//!   the job list, a fingerprint;
+//! * jobs and running (`run.rs`): [`run_job`] gives one [`RunRecord`] (done with results, or
+//!   failed with a reason; never a panic); [`run_study`] / [`run_study_with`] run every
+//!   variant × seed job in parallel, optionally one shard, writing each record at once, and
+//!   report to a [`StudyObserver`];
+//! * aggregation (`aggregate.rs`): [`aggregate`] turns records into the [`StudyReport`]
+//!   (pure: no simulation, no files);
+//! * shards and merge (`shard.rs`): [`PartFile`], [`merge_parts`];
+//! * output (`output.rs`): [`table`], [`csv`], the figures and [`write_report`].
+//!
+//! **Capacity scaling** by `s` multiplies the muscle's `F_max` in the problem file, so
+//! everything that derives from `F_max` follows: the force limits
+//! `Φ_min = force_min_frac·F_max`, `Φ_max = force_max_frac·F_max`, the activation estimate
+//! `a = (Φ − F_PE)/(F_max f_L g(u))` (twice the activation for the same force at `s = ½`),
+//! the parallel element, and the tendon stiffness `k = F_max/(ε L_slack)²` of the normalised
+//! Hill model (the tendon still reaches the muscle's `F_max` at strain `ε`).
+//!
+//! **Jobs** are numbered `variant index × number of seeds + seed index` (variants in order,
+//! seeds in order). Shard `K/N` (0-based `K`, as Slurm's `SLURM_ARRAY_TASK_ID` with
+//! `--array=0-(N-1)`) runs the jobs whose index ≡ K (mod N).
+//!
+//! **Determinism**: a job's record is serialised once, when it finishes, and parsed back;
+//! `runs/` files and part files hold that text, and every report is built from records read
+//! back, so a merged sharded run gives exactly the report of one full run (apart from the
+//! wall-clock fields `wall_time_s`). This relies on JSON numbers round-tripping exactly
+//! (serde_json's `float_roundtrip`).
+//!
+//! **Files read back** (study files, part files, `runs/` files) are parsed strictly: unknown
+//! fields and text after the JSON value are errors naming the file and the field, and a part
+//! or run record that does not fit its study (seeds, variants, baseline, muscles) is rejected
+//! naming the field.
+
+mod aggregate;
+mod file;
+mod output;
+mod run;
+mod shard;
+
+pub use aggregate::{
+    aggregate, check_header, check_record, Execution, RunChange, Spread, StudyHeader, StudyReport, TakeOver,
+    VariantInfo, VariantMuscle, VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
+};
+pub use file::{
+    GridParameter, GridPoint, GridSpec, Job, Study, StudyFile, Variant, VariantSpec, ALL_MUSCLES, IMPLICIT_BASELINE,
+};
+#[cfg(feature = "plots")]
+pub use output::write_plots;
+pub use output::{csv, table, write_report, CSV_COLUMNS};
+pub use run::{
+    run_file_name, run_job, run_study, run_study_with, MuscleValues, RunConfig, RunOutcome, RunRecord, RunResults,
+    StudyObserver,
+};
+pub use shard::{merge_parts, parse_shard, part_file_name, read_part, PartFile, PART_FORMAT};
+
+use crate::error::{Result, SinewError};
+use std::path::Path;
+
+/// Parse JSON with field paths in errors, rejecting text after the value (e.g. a merge
+/// conflict marker after the closing brace).
+pub(crate) fn parse_strict<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let value = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
+        let field = e.path().to_string();
+        SinewError::Parse { path: path.to_path_buf(), field, reason: e.into_inner().to_string() }
+    })?;
+    de.end().map_err(|e| SinewError::Parse {
+        path: path.to_path_buf(),
+        field: ".".into(),
+        reason: format!("text after the JSON value: {e}"),
+    })?;
+    Ok(value)
+}
