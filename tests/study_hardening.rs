@@ -45,6 +45,9 @@ fn write_json(p: &Path, v: &Value) {
     std::fs::write(p, serde_json::to_string_pretty(v).unwrap()).unwrap();
 }
 
+/// A change to a JSON file.
+type Edit = Box<dyn Fn(&mut Value)>;
+
 /// (file, field) of an error.
 fn file_field(e: SinewError) -> (PathBuf, String) {
     match e {
@@ -99,7 +102,7 @@ fn damaged_part_files_are_rejected_naming_the_file_and_field() {
     }
     let merged = merge_parts(std::slice::from_ref(&good)).unwrap();
     let part0 = read_json(&good.join("study-part-0-of-2.json"));
-    let edits: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let edits: Vec<(&str, Edit)> = vec![
         ("header.seeds", Box::new(|v| v["header"]["seeds"] = Value::Array(vec![]))),
         ("header.total_jobs", Box::new(|v| v["header"]["variants"].as_array_mut().unwrap().truncate(1))),
         ("header.baseline", Box::new(|v| v["header"]["baseline"] = "nobody".into())),
@@ -158,7 +161,7 @@ fn damaged_runs_files_are_rejected_on_resume_and_resume_counts_what_it_reused() 
     let mut files: Vec<PathBuf> = std::fs::read_dir(out.join("runs")).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
     let original = std::fs::read_to_string(&files[1]).unwrap();
-    let edits: Vec<(&str, Box<dyn Fn(&mut Value)>)> = vec![
+    let edits: Vec<(&str, Edit)> = vec![
         ("muscles", Box::new(|v| _ = v["muscles"].as_array_mut().unwrap().pop())),
         ("variant", Box::new(|v| v["variant"] = "someone else".into())),
         ("index", Box::new(|v| v["index"] = 99.into())),

@@ -372,8 +372,7 @@ pub fn aggregate(header: StudyHeader, records: Vec<RunRecord>, wall_time_s: f64)
         r.results()?;
         Some(header.muscles.iter().map(|m| r.muscle(m).cloned().unwrap_or_else(|| nan(m))).collect())
     };
-    let done_values: Vec<Option<Vec<MuscleValues>>> =
-        by_index.iter().map(|r| r.as_ref().and_then(|r| values(r))).collect();
+    let done_values: Vec<Option<Vec<MuscleValues>>> = by_index.iter().map(|r| r.as_ref().and_then(&values)).collect();
     let baseline_of = |k: usize| b.and_then(|b| done_values[b * ns + k].as_ref());
     let mut run_changes = Vec::new();
     let mut variants = Vec::new();

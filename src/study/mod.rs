@@ -20,7 +20,7 @@
 //! * aggregation (`aggregate.rs`): [`aggregate`] turns records into the [`StudyReport`]
 //!   (pure: no simulation, no files);
 //! * shards and merge (`shard.rs`): [`PartFile`], [`merge_parts`];
-//! * output (`output.rs`): [`table`], [`csv`], the figures and [`write_report`].
+//! * output (`output.rs`): [`table`], [`csv()`], the figures and [`write_report`].
 //!
 //! **Capacity scaling** by `s` multiplies the muscle's `F_max` in the problem file, so
 //! everything that derives from `F_max` follows: the force limits
