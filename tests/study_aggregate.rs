@@ -137,7 +137,11 @@ fn a_variant_is_compared_with_the_baseline_over_the_seeds_both_completed() {
     let t = table(&r);
     assert!(t.contains("55.0 [30.0–80.0] (+25.0)"), "{t}");
     assert!(t.contains("30.0 [20.0–40.0]"), "baseline over its two completed seeds: {t}");
-    assert!(t.contains("compared over fewer seeds") && t.contains("weak A: seeds 0, 2"), "{t}");
+    assert!(
+        t.contains("compared over fewer seeds")
+            && t.contains("weak A: seeds 0, 2 (the baseline over these seeds: A 30.0, B 70.0)"),
+        "{t}"
+    );
     assert!(t.contains("base seed 1: cannot be held"), "{t}");
 }
 

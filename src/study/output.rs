@@ -5,7 +5,7 @@
 //! columns `final_activation_share`, `effort_share` and their `delta_…` stay fractions of 1);
 //! forces in N.
 
-use super::aggregate::{StudyReport, VariantMuscle, VariantReport};
+use super::aggregate::{Spread, StudyReport, VariantMuscle, VariantReport};
 use super::file::IMPLICIT_BASELINE;
 use super::run::MuscleValues;
 use crate::error::Result;
@@ -27,13 +27,20 @@ fn seeds_list(seeds: &[u64]) -> String {
     seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
 }
 
-/// One table cell: the share (mean, and `[min–max]` over more than one seed) with the change
-/// against the baseline, all over the compared seeds for a variant.
-fn cell(v: &VariantReport, m: &VariantMuscle) -> String {
-    let (s, delta) = match (&m.compared_share, &m.delta) {
+/// The share shown for a muscle of a variant (in the table and the figures) and its change
+/// against the baseline: over the compared seeds for a variant, over its completed seeds for
+/// the baseline (and for a variant never compared).
+fn shown(v: &VariantReport, m: &VariantMuscle) -> (Spread, Option<f64>) {
+    match (&m.compared_share, &m.delta) {
         (Some(c), Some(d)) if !v.is_baseline => (*c, Some(d.final_activation_share)),
         _ => (m.share, None),
-    };
+    }
+}
+
+/// One table cell: the share (mean, and `[min–max]` over more than one seed) with the change
+/// against the baseline.
+fn cell(v: &VariantReport, m: &VariantMuscle) -> String {
+    let (s, delta) = shown(v, m);
     let mut out = pct(s.mean);
     if s.n > 1 {
         let _ = write!(out, " [{}–{}]", pct(s.min), pct(s.max));
@@ -134,7 +141,22 @@ pub fn table(r: &StudyReport) -> String {
             if v.compared_seeds.is_empty() {
                 let _ = writeln!(s, "  {}: no seed where both it and the baseline completed (no Δ)", v.name);
             } else {
-                let _ = writeln!(s, "  {}: seeds {}", v.name, seeds_list(&v.compared_seeds));
+                // The baseline over the same seeds: the shown mean minus the mean change.
+                let base: Vec<String> = v
+                    .muscles
+                    .iter()
+                    .map(|m| match shown(v, m) {
+                        (c, Some(d)) => format!("{} {}", m.name, pct(c.mean - d)),
+                        (_, None) => format!("{} -", m.name),
+                    })
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "  {}: seeds {} (the baseline over these seeds: {})",
+                    v.name,
+                    seeds_list(&v.compared_seeds),
+                    base.join(", ")
+                );
             }
         }
     }
@@ -253,7 +275,7 @@ pub fn csv(r: &StudyReport) -> String {
 }
 
 /// Write the figures: `study_shares.png` (grouped bars of the mean final activation shares in
-/// % per variant) and, when the study has grids, `study_sweep.png` (share in % against the
+/// % per variant, the values of the table) and, when the study has grids, `study_sweep.png` (share in % against the
 /// swept value, one line per muscle, one panel per grid and group of four muscles, each panel
 /// titled with its muscles). Returns the files written.
 #[cfg(feature = "plots")]
@@ -265,8 +287,8 @@ pub fn write_plots(dir: &Path, r: &StudyReport) -> Result<Vec<PathBuf>> {
     ensure_dir(dir)?;
     let h = &r.study;
     let mut files = Vec::new();
-    let share_pct =
-        |v: &VariantReport, i: usize| v.muscles.get(i).map_or(f64::NAN, |m| 100.0 * m.final_activation_share);
+    // The values of the table: a variant over the seeds where it and the baseline completed.
+    let share_pct = |v: &VariantReport, i: usize| v.muscles.get(i).map_or(f64::NAN, |m| 100.0 * shown(v, m).0.mean);
     let members: Vec<(String, Vec<f64>)> = r
         .variants
         .iter()
@@ -279,7 +301,7 @@ pub fn write_plots(dir: &Path, r: &StudyReport) -> Result<Vec<PathBuf>> {
     let p = dir.join("study_shares.png");
     grouped_bars(
         &p,
-        &format!("Final activation share per muscle, study {} (mean over seeds)", h.study),
+        &format!("Final activation share per muscle, study {} (mean over seeds, as in the table)", h.study),
         "final activation share (%)",
         &h.muscles,
         &members,
