@@ -300,6 +300,24 @@ pub fn run_job(study: &Study, job: &Job) -> RunRecord {
 }
 
 /// Watches a study run. Every method has a do-nothing default; `()` observes nothing.
+///
+/// ```
+/// use sinew::study::{RunRecord, StudyObserver};
+/// use std::sync::atomic::{AtomicUsize, Ordering};
+///
+/// /// Counts the failed runs as they finish.
+/// struct Failures(AtomicUsize);
+///
+/// impl StudyObserver for Failures {
+///     fn job_finished(&self, _done: usize, _total: usize, record: &RunRecord) {
+///         if !record.ok() {
+///             self.0.fetch_add(1, Ordering::Relaxed);
+///         }
+///     }
+/// }
+/// let f = Failures(AtomicUsize::new(0));
+/// let _: &dyn StudyObserver = &f; // pass it to `run_study_with`
+/// ```
 pub trait StudyObserver: Sync {
     /// A job finished (simulated, not reused): `done` of `total` jobs to simulate are done.
     /// Called from worker threads, in completion order.
