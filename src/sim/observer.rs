@@ -125,7 +125,7 @@ impl Observer for Decimated {
         self.every = info.records.div_ceil(self.max_records - 1).max(1);
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
-        if self.seen % self.every == 0 {
+        if self.seen.is_multiple_of(self.every) {
             self.trace.steps.push(rec.clone());
             self.last = None;
         } else {

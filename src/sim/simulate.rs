@@ -15,7 +15,9 @@ use crate::error::{Result, SinewError};
 use crate::math::{DMat, DVec};
 use crate::model::{Model, Workspace};
 use crate::problem::Problem;
+use crate::resolver::qp::QpBackend;
 use crate::resolver::{make_resolver, InnerProblem, MuscleLimits, MuscleState, Resolution, Resolver, ResolverKind};
+use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
 use std::time::Instant;
 
 /// Run options (defaults from the problem file, overridable from the CLI).
@@ -280,6 +282,49 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize
     rec.solve_us = ev.solve_us;
 }
 
+/// The distance of the forces from static optimisation at each record (unweighted, at the
+/// current posture, muscle torque and contractile lengths; warm-started), for the
+/// `so_distance` column: it shows the drift of the rate-level resolvers and the convergence
+/// of `effort` over time.
+struct SoDistance {
+    solver: StaticOpt,
+    ones: DVec,
+    phi: DVec,
+}
+
+impl SoDistance {
+    fn new(cl: ClosedLoop) -> Self {
+        let m = cl.model.n_muscles();
+        SoDistance {
+            solver: StaticOpt::new(QpBackend::ActiveSet),
+            ones: DVec::from_element(m, 1.0),
+            phi: DVec::zeros(m),
+        }
+    }
+
+    fn of(&mut self, cl: ClosedLoop, ev: &Evaluation) -> f64 {
+        let p = StaticOptProblem {
+            model: cl.model,
+            lengths: &ev.model.kin.length,
+            moment_arms: &ev.model.kin.moment_arms,
+            torque: ev.tau.as_slice(),
+            contractile: Some(&ev.muscles.l_ce),
+            weights: &self.ones,
+            limits: cl.limits,
+            cost: cl.static_opt_cost,
+        };
+        if self.solver.solve(&p, &mut self.phi) != StaticOptStatus::Solved {
+            return f64::NAN;
+        }
+        let mut d2 = 0.0;
+        for (i, mu) in cl.model.muscles.iter().enumerate() {
+            let d = (ev.muscles.phi[i] - self.phi[i]) / mu.hill.f_max;
+            d2 += d * d;
+        }
+        d2.sqrt()
+    }
+}
+
 /// The first non-finite quantity of a record, named for an error message.
 fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> Option<String> {
     let vectors: [(&str, &DVec, &[String]); 7] = [
@@ -434,6 +479,7 @@ pub fn run_loop(
     };
     let mut rec = StepRecord::zeros(n, m);
     let mut tmp = DVec::zeros(dim);
+    let mut distance = SoDistance::new(cl);
     let mut stats = EvalStats::default();
     obs.start(&RunInfo {
         problem: name.to_string(),
@@ -450,6 +496,7 @@ pub fn run_loop(
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
             record_into(&mut rec, &st.ev, t, &x, n, m);
+            rec.so_distance = distance.of(cl, &st.ev);
             if let Some(what) = first_non_finite(&rec, &joint_names, &muscle_names) {
                 return Err(SinewError::Infeasible {
                     context: format!("{name}: simulation at t = {t:.4} s"),
