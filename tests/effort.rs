@@ -26,7 +26,6 @@ fn run(p: &Problem, seed: u64, kind: ResolverKind) -> Simulation {
 #[test]
 fn effort_keeps_the_certificate_and_converges_to_static_optimisation() {
     let p = shoulder();
-    let te = p.resolver.effort.time_constant_s;
     for seed in 0..10 {
         let e = run(&p, seed, ResolverKind::Effort);
         let s = sinew::report::summarise(&p, &e);
