@@ -3,7 +3,9 @@
 //! all use this one implementation.
 
 use crate::error::Result;
+#[cfg(feature = "plots")]
 use crate::figures::muscle_figure;
+#[cfg(feature = "plots")]
 use crate::plot::{grouped_bars, PlotError};
 use crate::problem::Problem;
 use crate::report::{summarise, RunSummary};
@@ -11,6 +13,7 @@ use crate::resolver::ResolverKind;
 use crate::sim::{simulate, SimOptions, Simulation};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
+#[cfg(feature = "plots")]
 use std::path::{Path, PathBuf};
 
 /// `compare.json`: the problem and one summary per resolver.
@@ -143,6 +146,7 @@ pub fn table(c: &Comparison) -> String {
 }
 
 /// Write `compare.json` and the comparison figures into `dir`; returns the files written.
+#[cfg(feature = "plots")]
 pub fn write_outputs(dir: &Path, runs: &ComparisonRuns) -> Result<Vec<PathBuf>> {
     crate::output::ensure_dir(dir)?;
     let json = dir.join("compare.json");

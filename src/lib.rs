@@ -39,10 +39,12 @@
 pub mod compare;
 pub mod control;
 pub mod error;
+#[cfg(feature = "plots")]
 pub mod figures;
 pub mod math;
 pub mod model;
 pub mod output;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod problem;
 pub mod progress;
@@ -50,6 +52,8 @@ pub mod qp;
 pub mod report;
 pub mod resolver;
 pub mod sim;
+// Studies draw figures and run on a thread pool (until the study module gates those parts itself).
+#[cfg(all(feature = "plots", feature = "parallel"))]
 pub mod study;
 
 pub use error::{Result, SinewError};
