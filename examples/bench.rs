@@ -82,5 +82,60 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         row(&format!("{label}: simulated s per wall s"), 5.0 / best, "s/s");
         row(&format!("{label}: mean resolver time per evaluation"), solve, "µs");
     }
+    for n in [10, 20, 40] {
+        let text = chain_problem(n);
+        let path = std::path::Path::new("chain.json");
+        let mut best = f64::INFINITY;
+        for _ in 0..3 {
+            let clock = Instant::now();
+            let p = Problem::from_json_str(&text, path)?;
+            let o = SimOptions { t_end_s: p.simulation.dt_s, ..SimOptions::from_problem(&p) };
+            simulate(&p, &o)?;
+            best = best.min(clock.elapsed().as_secs_f64());
+        }
+        row(&format!("set-up, planar chain of {n} joints (load, Lyapunov, 1st step)"), best * 1e3, "ms");
+    }
     Ok(())
+}
+
+/// A planar chain of `n` revolute joints about z (one 0.2 kg link each, 5 cm apart) with an
+/// agonist/antagonist pair of constant-arm muscles per joint and a 5° step reference, as JSON.
+fn chain_problem(n: usize) -> String {
+    let joints: Vec<String> = (0..n)
+        .map(|j| {
+            format!(r#"{{"name": "j{j}", "origin": [{}, 0, 0], "axis": [0, 0, 1]}}"#, if j == 0 { 0.0 } else { 0.05 })
+        })
+        .collect();
+    let bodies: Vec<String> = (0..n)
+        .map(|j| {
+            format!(
+                r#"{{"name": "link{j}", "joint": "j{j}", "origin": [0, 0, 0], "mass": 0.2, "com": [0.025, 0, 0],
+                "inertia": {{"ixx": 1e-4, "iyy": 1e-4, "izz": 1e-4}}}}"#
+            )
+        })
+        .collect();
+    let muscles: Vec<String> = (0..2 * n)
+        .map(|k| {
+            let (j, sign) = (k / 2, if k % 2 == 0 { 1.0 } else { -1.0 });
+            let arms: Vec<String> =
+                (0..n).map(|i| if i == j { format!("{}", 0.01 * sign) } else { "0".into() }).collect();
+            format!(
+                r#"{{"name": "m{k}", "f_max": 200, "l_opt": 0.1, "l_slack": 0.05,
+                "constant_moment_arms": {{"length_at_zero": 0.15, "moment_arms": [{}]}}}}"#,
+                arms.join(", ")
+            )
+        })
+        .collect();
+    let fives = vec!["5"; n].join(", ");
+    let zeros = vec!["0"; n].join(", ");
+    format!(
+        r#"{{"name": "chain{n}", "gravity": [0, 0, 0], "joints": [{}], "bodies": [{}], "muscles": [{}],
+        "controller": {{"kp": 4.0, "kd": 4.0, "lambda": 1000.0, "gamma": 20000.0}},
+        "reference": {{"type": "step", "target_deg": [{fives}]}},
+        "initial_state": {{"type": "fixed", "q_deg": [{zeros}]}},
+        "resolver": {{"kind": "pinv"}}, "simulation": {{"t_end_s": 0.01, "dt_s": 0.001}}}}"#,
+        joints.join(", "),
+        bodies.join(", "),
+        muscles.join(", ")
+    )
 }

@@ -36,7 +36,22 @@ pub fn muscle_figure(
     runs: &[(&str, &Trace)],
     f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
 ) -> Result<(), PlotError> {
+    muscle_figure_with_limits(path, title, y_label, runs, f, &[])
+}
+
+/// [`muscle_figure`] with a dashed horizontal line per muscle at its activation limit
+/// `limits[i]` (`a_max`), in the muscle's colour and labelled `<muscle> a_max = <value>` (no lines
+/// when `limits` is empty; non-finite entries are skipped).
+pub fn muscle_figure_with_limits(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    runs: &[(&str, &Trace)],
+    f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
+    limits: &[f64],
+) -> Result<(), PlotError> {
     let names = &runs[0].1.muscle_names;
+    let (t0, t1) = time_span(runs);
     let panels: Vec<Panel> = names
         .chunks(MUSCLES_PER_PANEL)
         .enumerate()
@@ -49,6 +64,13 @@ pub fn muscle_figure(
                     let style = if ri == 0 { LineStyle::Solid } else { LineStyle::Dashed };
                     ss.push(series(tr, l, style, move |r| f(r, i)));
                 }
+                if let Some(&lim) = limits.get(i).filter(|l| l.is_finite()) {
+                    ss.push(Series {
+                        label: format!("{name} a_max = {lim}"),
+                        points: vec![(t0, lim), (t1, lim)],
+                        style: LineStyle::Limit,
+                    });
+                }
             }
             Panel { title: chunk.join(" and "), y_label: y_label.to_string(), series: ss, log_y: false }
         })
@@ -56,8 +78,23 @@ pub fn muscle_figure(
     line_panels(path, title, "time (s)", &panels, GRID_COLUMNS)
 }
 
+/// First and last recorded time over all runs (0..1 when there are none).
+fn time_span(runs: &[(&str, &Trace)]) -> (f64, f64) {
+    let ts = runs.iter().flat_map(|(_, tr)| [tr.steps.first(), tr.steps.last()]).flatten().map(|r| r.t);
+    ts.fold(None, |acc: Option<(f64, f64)>, t| Some(acc.map_or((t, t), |(a, b)| (a.min(t), b.max(t)))))
+        .unwrap_or((0.0, 1.0))
+}
+
 /// Write the standard figures of one run into `dir`; returns the files written.
-pub fn run_figures(dir: &Path, problem: &str, resolver: &str, trace: &Trace) -> Result<Vec<PathBuf>, PlotError> {
+/// `a_max[i]` is muscle `i`'s activation limit, drawn as a dashed line in `activations.png`
+/// (pass `&[]` for none).
+pub fn run_figures(
+    dir: &Path,
+    problem: &str,
+    resolver: &str,
+    trace: &Trace,
+    a_max: &[f64],
+) -> Result<Vec<PathBuf>, PlotError> {
     let mut out = Vec::new();
     let tag = format!("{problem}, {resolver}");
     // Tracking.
@@ -100,18 +137,21 @@ pub fn run_figures(dir: &Path, problem: &str, resolver: &str, trace: &Trace) -> 
     line_panels(&p, &format!("Lyapunov function and its derivative ({tag})"), "time (s)", &panels, 1)?;
     out.push(p);
     let runs = [(resolver, trace)];
-    for (file, title, unit, f) in [
+    type Quantity = fn(&crate::sim::StepRecord, usize) -> f64;
+    let figures: [(&str, &str, &str, Quantity, &[f64]); 3] = [
+        ("rates.png", "CE shortening rates u (the paper's 'activations')", "u (m/s)", |r, i| r.u[i], &[]),
+        ("forces.png", "Muscle forces", "force (N)", |r, i| r.phi[i], &[]),
         (
-            "rates.png",
-            "CE shortening rates u (the paper's 'activations')",
-            "u (m/s)",
-            (|r: &crate::sim::StepRecord, i: usize| r.u[i]) as fn(&crate::sim::StepRecord, usize) -> f64,
+            "activations.png",
+            "Estimated neural activations a (dashed: a_max)",
+            "activation",
+            |r, i| r.activation[i],
+            a_max,
         ),
-        ("forces.png", "Muscle forces", "force (N)", |r, i| r.phi[i]),
-        ("activations.png", "Estimated neural activations a", "activation", |r, i| r.activation[i]),
-    ] {
+    ];
+    for (file, title, unit, f, limits) in figures {
         let p = dir.join(file);
-        muscle_figure(&p, &format!("{title} ({tag})"), unit, &runs, f)?;
+        muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &runs, f, limits)?;
         out.push(p);
     }
     Ok(out)

@@ -1,4 +1,8 @@
 //! The `sinew` command-line tool. See `sinew --help` and the README.
+//!
+//! Every command writes all its files first and returns its report as text; `main` prints it
+//! through one writer ([`write_stdout`]): a closed pipe ends the process quietly with status
+//! 141 (128 + SIGPIPE), any other write error (a full disk) with a one-line error and status 1.
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -6,8 +10,14 @@ use sinew::output::{ensure_dir, write_atomic, write_json};
 use sinew::report::{summarise, RunSummary};
 use sinew::sim::{simulate, SimOptions};
 use sinew::{Problem, ResolverKind};
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// Exit status after a closed standard output (128 + SIGPIPE), as a shell reports a process
+/// killed by SIGPIPE.
+const EXIT_BROKEN_PIPE: u8 = 141;
 
 #[derive(Parser)]
 #[command(
@@ -18,6 +28,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress bars, tables, summaries or warnings; only errors (on stderr). Files are
+    /// still written.
+    #[arg(long, short, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -127,18 +141,59 @@ struct RunArgs {
 }
 
 impl RunArgs {
-    fn options(&self, p: &Problem) -> SimOptions {
+    fn options(&self, p: &Problem, quiet: bool) -> SimOptions {
         let mut o = SimOptions::from_problem(p);
         o.seed = self.seed.unwrap_or(o.seed);
         o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
         o.dt_s = self.dt.unwrap_or(o.dt_s);
-        o.progress = true;
+        o.progress = !quiet;
         o
     }
 
     fn out_dir(&self, default: String) -> PathBuf {
         self.out.clone().unwrap_or_else(|| PathBuf::from("out").join(default))
     }
+}
+
+/// What a command has to say once its files are written: text for stdout and warning lines
+/// for stderr. Neither is shown with `--quiet`.
+#[derive(Default)]
+struct Report {
+    /// The table or summary, printed on stdout.
+    stdout: String,
+    /// One line each, printed on stderr after the stdout text.
+    warnings: Vec<String>,
+}
+
+impl Report {
+    fn text(stdout: String) -> Self {
+        Report { stdout, warnings: Vec::new() }
+    }
+}
+
+/// Standard output could not be written (closed pipe, full disk).
+#[derive(Debug)]
+struct StdoutError(std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write to standard output: {}", self.0)
+    }
+}
+
+impl std::error::Error for StdoutError {}
+
+/// The one place where the binary writes to stdout: all of `text`, flushed, or the error.
+fn write_stdout(text: &str) -> std::result::Result<(), StdoutError> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(StdoutError)
+}
+
+/// A line on stderr; a closed or full stderr is ignored (there is nowhere left to report it).
+fn write_stderr_line(line: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{line}");
+    let _ = err.flush();
 }
 
 fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>> {
@@ -155,7 +210,7 @@ fn rows(m: &sinew::math::DMat) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
-fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<()> {
+fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
@@ -180,9 +235,11 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             })
         })
         .collect();
+    let coordinates: Vec<&str> = p.model.chain.joints.iter().map(|j| j.name.as_str()).collect();
     if json {
         let v = serde_json::json!({
             "q": q, "qd": qd,
+            "coordinates": coordinates,
             "mass_matrix": rows(&d.mass_matrix),
             "coriolis": d.coriolis.as_slice(),
             "gravity": d.gravity.as_slice(),
@@ -191,30 +248,30 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             "potential_energy": p.model.chain.potential_energy(&q),
             "muscles": muscles,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+        return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
     }
-    let names: Vec<&str> = p.model.chain.joints.iter().map(|j| j.name.as_str()).collect();
-    println!(
+    let mut s = String::new();
+    writeln!(
+        s,
         "{} at q = {:?} deg, q̇ = {:?} rad/s",
         p.name,
         q.iter().map(|x| round(x.to_degrees(), 4)).collect::<Vec<_>>(),
         qd
-    );
-    println!("joints: {}", names.join(", "));
-    println!("mass matrix M(q) (kg·m²):");
+    )?;
+    writeln!(s, "joints: {}", coordinates.join(", "))?;
+    writeln!(s, "mass matrix M(q) (kg·m²):")?;
     for r in rows(&d.mass_matrix) {
-        println!("  {}", r.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" "));
+        writeln!(s, "  {}", r.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" "))?;
     }
-    println!("coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()));
-    println!("gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()));
-    println!("total mass: {:.5} kg", p.model.chain.total_mass());
-    println!("{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)");
+    writeln!(s, "coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()))?;
+    writeln!(s, "gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()))?;
+    writeln!(s, "total mass: {:.5} kg", p.model.chain.total_mass())?;
+    writeln!(s, "{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)")?;
     for (i, mu) in p.model.muscles.iter().enumerate() {
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
-        println!("{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "));
+        writeln!(s, "{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "))?;
     }
-    Ok(())
+    Ok(Report::text(s))
 }
 
 fn round(x: f64, d: i32) -> f64 {
@@ -226,79 +283,124 @@ fn fmt_vec(v: &[f64]) -> String {
     v.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" ")
 }
 
-fn validate(problem: &Path) -> Result<()> {
+fn validate(problem: &Path) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     let m = &p.model;
-    println!("{}: ok", problem.display());
-    println!("  name: {}", p.name);
-    println!(
+    let mut s = String::new();
+    writeln!(s, "{}: ok", problem.display())?;
+    writeln!(s, "  name: {}", p.name)?;
+    writeln!(
+        s,
         "  degrees of freedom: {} ({})",
         m.dof(),
         m.chain.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
-    );
-    println!(
+    )?;
+    writeln!(
+        s,
         "  bodies: {} ({})",
         m.chain.bodies.len(),
         m.chain.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
-    );
-    println!(
+    )?;
+    writeln!(
+        s,
         "  muscles: {} ({})",
         m.n_muscles(),
         m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
-    );
-    println!("  total mass: {:.5} kg", m.chain.total_mass());
-    println!(
+    )?;
+    writeln!(s, "  total mass: {:.5} kg", m.chain.total_mass())?;
+    writeln!(
+        s,
         "  reference target: {:?} deg",
         p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
-    );
-    Ok(())
+    )?;
+    writeln!(s, "  resolver: {}", p.resolver.kind)?;
+    Ok(Report::text(s))
 }
 
-/// Print the one-screen summary of a run.
-fn print_summary(s: &RunSummary) {
+/// The one-screen summary of a run.
+fn summary_text(s: &RunSummary) -> String {
+    let mut out = String::new();
     let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
-    println!(
+    let _ = writeln!(
+        out,
         "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.2} s",
         s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
         s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s
     );
-    println!(
+    let _ = writeln!(
+        out,
         "{:<18} {:>10} {:>10} {:>11} {:>10} {:>10}",
         "muscle", "force (N)", "F/F_max", "activation", "act share", "effort"
     );
     for m in &s.muscles {
-        println!(
+        let _ = writeln!(
+            out,
             "{:<18} {:>10.2} {:>10.4} {:>11.4} {:>10.3} {:>10.3}",
             m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
         );
     }
+    out
 }
 
-fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs) -> Result<()> {
+/// Time (s) above a_max, above F_max and below F_min.
+// Shim until summary.json carries time_above_a_max_s and time_above_force_max_s (lead's API).
+fn limit_times(m: &sinew::report::MuscleSummary) -> [f64; 3] {
+    [0.0, 0.0, m.time_below_force_min_s]
+}
+
+/// One warning line per muscle and broken limit (a > a_max, F > F_max, F < F_min), with the
+/// limit and the share of the run's time spent beyond it. `tag` names the run in a comparison.
+fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
+    let mut out = Vec::new();
+    let t_end = s.t_end;
+    if !(t_end > 0.0) {
+        return out;
+    }
+    for (i, m) in s.muscles.iter().enumerate() {
+        let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
+        let name = match tag {
+            Some(t) => format!("{} ({t})", m.name),
+            None => m.name.clone(),
+        };
+        let [above_a_max, above_force_max, below_force_min] = limit_times(m);
+        for (time_s, what) in [
+            (above_a_max, format!("a > a_max ({:.2})", lim.a_max)),
+            (above_force_max, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
+            (below_force_min, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
+        ] {
+            if time_s > 0.0 {
+                let share = (100.0 * time_s / t_end).min(100.0);
+                out.push(format!("warning: {name}: {what} for {share:.1} % of the run"));
+            }
+        }
+    }
+    out
+}
+
+fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
-    let o = args.options(&p);
+    let o = args.options(&p, quiet);
     let dir = args.out_dir(format!("{}-compare", p.name));
     let runs = sinew::compare::compare(&p, resolvers, &o)?;
-    print!("{}", sinew::compare::table(&runs.comparison));
-    if args.no_plots {
+    let wrote = if args.no_plots {
         ensure_dir(&dir)?;
         write_json(&dir.join("compare.json"), &runs.comparison)?;
-        println!("wrote compare.json to {}", dir.display());
+        format!("wrote compare.json to {}\n", dir.display())
     } else {
         let files = sinew::compare::write_outputs(&dir, &runs)?;
-        println!("wrote compare.json and {} figures to {}", files.len() - 1, dir.display());
-    }
-    Ok(())
+        format!("wrote compare.json and {} figures to {}\n", files.len() - 1, dir.display())
+    };
+    let warnings = runs.comparison.runs.iter().flat_map(|s| limit_warnings(&p, s, Some(s.resolver.as_str()))).collect();
+    Ok(Report { stdout: sinew::compare::table(&runs.comparison) + &wrote, warnings })
 }
 
-fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs) -> Result<()> {
+fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
-    let mut o = args.options(&p);
+    let mut o = args.options(&p, quiet);
     o.resolver = resolver.unwrap_or(o.resolver);
-    let no_plots = args.no_plots;
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
     let run = simulate(&p, &o)?;
     let summary = summarise(&p, &run);
@@ -307,14 +409,14 @@ fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs) 
     run.trace.write_csv(&mut csv).context("formatting trajectory.csv")?;
     write_atomic(&dir.join("trajectory.csv"), &csv)?;
     write_json(&dir.join("summary.json"), &summary)?;
-    print_summary(&summary);
-    if !no_plots {
-        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &run.trace)?;
-        println!("wrote trajectory.csv, summary.json and {} figures to {}", files.len(), dir.display());
+    let wrote = if args.no_plots {
+        format!("wrote trajectory.csv, summary.json to {}\n", dir.display())
     } else {
-        println!("wrote trajectory.csv, summary.json to {}", dir.display());
-    }
-    Ok(())
+        let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
+        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &run.trace, &a_max)?;
+        format!("wrote trajectory.csv, summary.json and {} figures to {}\n", files.len(), dir.display())
+    };
+    Ok(Report { stdout: summary_text(&summary) + &wrote, warnings: limit_warnings(&p, &summary, None) })
 }
 
 struct StudyArgs {
@@ -323,9 +425,10 @@ struct StudyArgs {
     shard: Option<(usize, usize)>,
     resume: bool,
     no_plots: bool,
+    quiet: bool,
 }
 
-fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
+fn study_cmd(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::study::{part_file_name, run_study, table, RunConfig, Study};
     let study = Study::from_file(path)?;
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
@@ -333,15 +436,17 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
         jobs: a.jobs.unwrap_or(0),
         shard: a.shard,
         out_dir: Some(dir.clone()),
-        progress: true,
+        progress: !a.quiet,
         resume: a.resume,
         plots: !a.no_plots,
     };
     let report = run_study(&study, &cfg)?;
     let failed = report.failed_runs();
+    let mut out = String::new();
     match a.shard {
         Some((k, n)) => {
-            println!(
+            writeln!(
+                out,
                 "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed) in {:.1} s; wrote {}",
                 study.definition.name,
                 report.runs.len(),
@@ -349,12 +454,13 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
                 failed,
                 report.wall_time_s,
                 dir.join(part_file_name(k, n)).display()
-            );
-            println!("merge all shards with: sinew study-merge {} --out DIR", dir.display());
+            )?;
+            writeln!(out, "merge all shards with: sinew study-merge {} --out DIR", dir.display())?;
         }
         None => {
-            print!("{}", table(&report));
-            println!(
+            write!(out, "{}", table(&report))?;
+            writeln!(
+                out,
                 "\n{} simulations ({} failed) in {:.1} s on {} thread(s); wrote study.json, study.csv{} and runs/ to {}",
                 report.runs.len(),
                 failed,
@@ -362,45 +468,75 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
                 cfg.threads(report.runs.len()),
                 if a.no_plots { "" } else { ", figures" },
                 dir.display()
-            );
+            )?;
         }
     }
-    Ok(())
+    Ok(Report::text(out))
 }
 
-fn study_merge_cmd(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<()> {
+fn study_merge_cmd(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<Report> {
     let report = sinew::study::merge_parts(parts)?;
     let dir = out.unwrap_or_else(|| parts[0].clone());
-    print!("{}", sinew::study::table(&report));
     let files = sinew::study::write_report(&dir, &report, !no_plots)?;
-    println!(
+    let mut text = sinew::study::table(&report);
+    writeln!(
+        text,
         "\nmerged {} simulations ({} failed) from {} input(s); wrote {} files to {}",
         report.runs.len(),
         report.failed_runs(),
         parts.len(),
         files.len(),
         dir.display()
-    );
-    Ok(())
+    )?;
+    Ok(Report::text(text))
+}
+
+/// The error and its causes on one line, each cause once: a cause whose text the message
+/// already contains (an OS error that a [`sinew::SinewError`] also displays) is not repeated.
+fn error_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !line.contains(&c) {
+            line.push_str(": ");
+            line.push_str(&c);
+        }
+    }
+    line
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let quiet = cli.quiet;
     let r = match cli.command {
         Command::Validate { problem } => validate(&problem),
         Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
-        Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run),
-        Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run),
+        Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run, quiet),
+        Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run, quiet),
         Command::Study { study, out, jobs, shard, resume, no_plots } => {
-            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots })
+            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots, quiet })
         }
         Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
     };
-    match r {
-        Ok(()) => ExitCode::SUCCESS,
+    let report = match r {
+        Ok(report) => report,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            write_stderr_line(&format!("error: {}", error_line(&e)));
+            return ExitCode::FAILURE;
         }
+    };
+    if quiet {
+        return ExitCode::SUCCESS;
     }
+    if let Err(e) = write_stdout(&report.stdout) {
+        if e.0.kind() == std::io::ErrorKind::BrokenPipe {
+            return ExitCode::from(EXIT_BROKEN_PIPE);
+        }
+        write_stderr_line(&format!("error: {e}"));
+        return ExitCode::FAILURE;
+    }
+    for w in &report.warnings {
+        write_stderr_line(w);
+    }
+    ExitCode::SUCCESS
 }

@@ -7,8 +7,6 @@
 //! ranges are widened, and every failure is reported as a [`PlotError`].
 
 use std::fmt;
-use std::fs::File;
-use std::io::BufWriter;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -30,23 +28,36 @@ pub struct Series {
     pub style: LineStyle,
 }
 
-/// Solid or dashed (e.g. a reference trajectory drawn dashed).
+/// Solid or dashed (e.g. a reference trajectory drawn dashed), or a limit line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LineStyle {
     /// Continuous line.
     Solid,
     /// Dashed line.
     Dashed,
+    /// A limit or threshold (e.g. a muscle's `a_max`): a thin dashed line in the colour of the
+    /// data series before it in the panel (grey when it comes first). It takes no colour of the
+    /// palette, so the data series keep theirs.
+    Limit,
 }
 
-/// One sub-plot: title, y-axis label, its lines; the colour of the k-th series is `palette[k]`.
+/// Figure-wide drawing options of [`line_panels_with`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LineOptions {
+    /// Draw a marker at every data point of the data series (not of [`LineStyle::Limit`]
+    /// lines), e.g. to show the grid points of a sweep. Default: off.
+    pub markers: bool,
+}
+
+/// One sub-plot: its own title, y-axis label and lines; the k-th data series gets colour `k`
+/// of the palette ([`LineStyle::Limit`] lines are not counted).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Panel {
     /// Title drawn above the panel.
     pub title: String,
     /// Label of the y axis.
     pub y_label: String,
-    /// Lines of this panel; series `k` gets colour `k` of the built-in palette.
+    /// Lines of this panel; data series `k` gets colour `k` of the built-in palette.
     pub series: Vec<Series>,
     /// Use a logarithmic y axis (non-positive values are skipped).
     pub log_y: bool,
@@ -104,6 +115,11 @@ const AXIS_LABEL_SIZE: f64 = 16.0;
 const TICK_SIZE: f64 = 14.0;
 const LEGEND_SIZE: f64 = 14.0;
 const LINE_WIDTH: u32 = 2;
+const LIMIT_LINE_WIDTH: u32 = 1;
+/// Radius of point markers (px).
+const MARKER_RADIUS: u32 = 4;
+/// Colour of a limit line with no data series before it.
+const LIMIT_GREY: RGBColor = RGBColor(90, 90, 90);
 
 fn colour(k: usize) -> RGBColor {
     PALETTE[k % PALETTE.len()]
@@ -133,7 +149,9 @@ fn err<E: fmt::Debug>(what: &str) -> impl FnOnce(E) -> Msg + '_ {
     move |e| format!("{what}: {e:?}")
 }
 
-/// Checks the output location, renders into an RGB buffer and writes a PNG.
+/// Checks the output location, renders into an RGB buffer, encodes it as PNG in memory and
+/// writes the file atomically ([`crate::output::write_atomic`]): a reader never sees a partly
+/// written figure, and a failed write leaves no temporary file.
 fn render_png<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
 where
     F: FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), Msg>,
@@ -156,17 +174,23 @@ where
         Ok(r) => r.map_err(fail)?,
         Err(_) => return Err(fail("plotting backend panicked".to_string())),
     }
-    write_png(path, width, height, &buf).map_err(fail)
+    let bytes = encode_png(width, height, &buf).map_err(fail)?;
+    crate::output::write_atomic(path, &bytes).map_err(|e| match e {
+        crate::SinewError::Io { source, .. } => fail(source.to_string()),
+        other => fail(other.to_string()),
+    })
 }
 
-fn write_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), Msg> {
-    let file = File::create(path).map_err(|e| format!("cannot create file: {e}"))?;
-    let mut enc = png::Encoder::new(BufWriter::new(file), width, height);
+/// PNG bytes (8-bit RGB) of an image `width × height` given row by row in `rgb`.
+fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(rgb.len() / 4);
+    let mut enc = png::Encoder::new(&mut out, width, height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let mut writer = enc.write_header().map_err(|e| format!("PNG header: {e}"))?;
     writer.write_image_data(rgb).map_err(|e| format!("PNG data: {e}"))?;
-    writer.finish().map_err(|e| format!("PNG finish: {e}"))
+    writer.finish().map_err(|e| format!("PNG finish: {e}"))?;
+    Ok(out)
 }
 
 /// Short, readable tick label; values within `span * 1e-9` of zero print as 0.
@@ -265,8 +289,23 @@ fn log_ticks(r: &Range<f64>) -> (Vec<f64>, Vec<f64>) {
 ///
 /// Each cell is about 600x350 px. Non-finite points (and non-positive y values
 /// on `log_y` panels) are skipped, breaking the line there. `columns == 0` is
-/// treated as 1. Returns a [`PlotError`] if the file cannot be written.
+/// treated as 1. Returns a [`PlotError`] if the file cannot be written. The same as
+/// [`line_panels_with`] with the default [`LineOptions`] (no markers).
 pub fn line_panels(path: &Path, title: &str, x_label: &str, panels: &[Panel], columns: usize) -> Result<(), PlotError> {
+    line_panels_with(path, title, x_label, panels, columns, &LineOptions::default())
+}
+
+/// [`line_panels`] with drawing options, e.g. `LineOptions { markers: true }` for a marker at
+/// every data point. Each panel carries its own title ([`Panel::title`]); `title` is the
+/// figure's.
+pub fn line_panels_with(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    columns: usize,
+    options: &LineOptions,
+) -> Result<(), PlotError> {
     let n = panels.len();
     let cols = columns.clamp(1, n.max(1));
     let rows = n.div_ceil(cols).max(1);
@@ -290,7 +329,7 @@ pub fn line_panels(path: &Path, title: &str, x_label: &str, panels: &[Panel], co
         }
         let cells = body.split_evenly((rows, cols));
         for (panel, cell) in panels.iter().zip(cells.iter()) {
-            draw_line_panel(cell, panel, x_label)?;
+            draw_line_panel(cell, panel, x_label, options)?;
         }
         Ok(())
     })
@@ -317,6 +356,7 @@ fn draw_line_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     panel: &Panel,
     x_label: &str,
+    options: &LineOptions,
 ) -> Result<(), Msg> {
     let series_runs: Vec<Vec<Vec<(f64, f64)>>> = panel.series.iter().map(|s| runs(&s.points, panel.log_y)).collect();
     let all = || series_runs.iter().flatten().flatten();
@@ -342,11 +382,12 @@ fn draw_line_panel<DB: DrawingBackend>(
             },
             &series_runs,
             (legend_pos, span),
+            options,
         )
     } else {
         let y_range = padded_linear(yext, 0.06);
         let span = y_range.end - y_range.start;
-        draw_panel_with(area, panel, x_label, x_range, y_range, &series_runs, (legend_pos, span))
+        draw_panel_with(area, panel, x_label, x_range, y_range, &series_runs, (legend_pos, span), options)
     }
 }
 
@@ -358,6 +399,7 @@ fn draw_panel_with<DB, Y>(
     y_spec: Y,
     series_runs: &[Vec<Vec<(f64, f64)>>],
     (legend_pos, y_span): (SeriesLabelPosition, f64),
+    options: &LineOptions,
 ) -> Result<(), Msg>
 where
     DB: DrawingBackend,
@@ -389,8 +431,19 @@ where
         .map_err(err("panel axes"))?;
 
     let mut any_label = false;
-    for (k, (series, rs)) in panel.series.iter().zip(series_runs).enumerate() {
-        let style = colour(k).stroke_width(LINE_WIDTH);
+    let mut slot = 0;
+    let mut last_colour = LIMIT_GREY;
+    for (series, rs) in panel.series.iter().zip(series_runs) {
+        let limit = series.style == LineStyle::Limit;
+        let c = if limit {
+            last_colour
+        } else {
+            slot += 1;
+            last_colour = colour(slot - 1);
+            last_colour
+        };
+        let style = c.stroke_width(if limit { LIMIT_LINE_WIDTH } else { LINE_WIDTH });
+        let markers = options.markers && !limit;
         // Draw the runs; the legend entry is attached to the first (possibly
         // empty) element so that series without data still appear in it.
         let mut first = true;
@@ -398,24 +451,31 @@ where
         let rs: &[Vec<(f64, f64)>] = if rs.is_empty() { &empty } else { rs };
         for run in rs {
             let pts = run.clone();
-            if let [p] = run.as_slice() {
-                chart.draw_series(std::iter::once(Circle::new(*p, 4, colour(k).filled()))).map_err(err("marker"))?;
+            if markers || run.len() == 1 {
+                chart
+                    .draw_series(run.iter().map(|p| Circle::new(*p, MARKER_RADIUS, c.filled())))
+                    .map_err(err("marker"))?;
             }
             let anno = match series.style {
                 LineStyle::Solid => chart.draw_series(LineSeries::new(pts, style)).map_err(err("line"))?,
                 LineStyle::Dashed => {
                     chart.draw_series(DashedLineSeries::new(pts, 9, 6, style)).map_err(err("dashed line"))?
                 }
+                LineStyle::Limit => {
+                    chart.draw_series(DashedLineSeries::new(pts, 5, 5, style)).map_err(err("limit line"))?
+                }
             };
             if first && !series.label.is_empty() {
                 any_label = true;
-                let dashed = series.style == LineStyle::Dashed;
-                // Legend sample: two segments, with a gap when dashed.
+                let dashed = series.style != LineStyle::Solid;
+                // Legend sample: two segments, with a gap when dashed; a dot when marked.
                 let (e1, s2) = if dashed { (7, 11) } else { (9, 9) };
                 anno.label(series.label.as_str()).legend(move |(x, y)| {
+                    let dot = c.mix(if markers { 1.0 } else { 0.0 }).filled();
                     EmptyElement::at((x, y))
                         + PathElement::new(vec![(0, 0), (e1, 0)], style)
                         + PathElement::new(vec![(s2, 0), (18, 0)], style)
+                        + Circle::new((9, 0), MARKER_RADIUS - 1, dot)
                 });
             }
             first = false;

@@ -2,8 +2,8 @@
 
 mod common;
 use common::*;
-use std::path::PathBuf;
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 
 fn sinew(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sinew")).args(args).output().expect("binary runs")
@@ -179,4 +179,369 @@ fn compare_writes_both_runs() {
     let bad = sinew(&["compare", path.to_str().unwrap(), "--resolvers", "pinv,lsq"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown resolver `lsq`"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Standard output closed or full, --quiet, progress, atomic figures.
+
+/// Run the binary with stdout = a pipe whose read end is closed before the binary writes.
+fn sinew_with_closed_stdout(args: &[&str]) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary runs");
+    drop(child.stdout.take());
+    child.wait_with_output().expect("binary ends")
+}
+
+/// Run the binary with stdout = /dev/full (every write fails with ENOSPC).
+fn sinew_with_full_stdout(args: &[&str]) -> std::process::Output {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
+    Command::new(env!("CARGO_BIN_EXE_sinew")).args(args).stdout(full).output().expect("binary runs")
+}
+
+fn assert_no_panic(out: &std::process::Output, what: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{what}: {err}");
+    assert_ne!(out.status.code(), Some(101), "{what}: exit status of a panic; stderr: {err}");
+}
+
+/// Decode a PNG completely (every chunk's CRC and the image data).
+fn decode_png(path: &Path) -> (u32, u32) {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    reader.finish().unwrap_or_else(|e| panic!("{}: trailing data: {e}", path.display()));
+    (info.width, info.height)
+}
+
+fn temp_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp"))
+        .collect()
+}
+
+const RUN_PNGS: [&str; 5] = ["tracking.png", "lyapunov.png", "rates.png", "forces.png", "activations.png"];
+
+#[test]
+fn simulate_with_a_closed_stdout_writes_every_file_and_exits_quietly() {
+    let dir = tmp_dir("closed-simulate");
+    let path = problem_path("shoulder.json");
+    let out = sinew_with_closed_stdout(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--resolver",
+        "pinv",
+        "--t-end",
+        "0.1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_no_panic(&out, "simulate | true");
+    assert_eq!(out.status.code(), Some(141), "128 + SIGPIPE; stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(out.stderr.is_empty(), "a closed pipe is not an error: {}", String::from_utf8_lossy(&out.stderr));
+    for f in ["trajectory.csv", "summary.json"].iter().chain(RUN_PNGS.iter()) {
+        assert!(dir.join(f).is_file(), "{f} written before printing");
+    }
+    for png in RUN_PNGS {
+        decode_png(&dir.join(png));
+    }
+}
+
+#[test]
+fn compare_with_a_closed_stdout_writes_its_files() {
+    let dir = tmp_dir("closed-compare");
+    let path = problem_path("shoulder.json");
+    let out = sinew_with_closed_stdout(&[
+        "compare",
+        path.to_str().unwrap(),
+        "--t-end",
+        "0.05",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_no_panic(&out, "compare | true");
+    assert_eq!(out.status.code(), Some(141));
+    for f in ["compare.json", "compare_activations.png", "compare_effort_share.png"] {
+        assert!(dir.join(f).is_file(), "{f} written before printing");
+    }
+}
+
+#[test]
+fn study_merge_with_a_closed_stdout_writes_the_report() {
+    let dir = tmp_dir("closed-merge");
+    let study = dir.join("tiny.json");
+    let base = problem_path("shoulder.json");
+    std::fs::write(
+        &study,
+        format!(
+            r#"{{"name": "tiny", "base": {:?}, "seeds": [0], "t_end_s": 0.05, "variants": [{{"name": "baseline"}}]}}"#,
+            base.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    let parts = dir.join("parts");
+    let out = sinew(&["study", study.to_str().unwrap(), "--shard", "0/1", "--out", parts.to_str().unwrap(), "--quiet"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let merged = dir.join("merged");
+    let out = sinew_with_closed_stdout(&["study-merge", parts.to_str().unwrap(), "--out", merged.to_str().unwrap()]);
+    assert_no_panic(&out, "study-merge | true");
+    assert_eq!(out.status.code(), Some(141));
+    for f in ["study.json", "study.csv"] {
+        assert!(merged.join(f).is_file(), "{f} written before printing");
+    }
+}
+
+#[test]
+fn a_full_stdout_is_a_one_line_error_not_a_panic() {
+    let path = problem_path("planar_arm.json");
+    let out = sinew_with_full_stdout(&["validate", path.to_str().unwrap()]);
+    assert_no_panic(&out, "validate > /dev/full");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: cannot write to standard output") && err.contains("No space left"), "{err}");
+
+    let dir = tmp_dir("full-simulate");
+    let path = problem_path("shoulder.json");
+    let out = sinew_with_full_stdout(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--resolver",
+        "pinv",
+        "--t-end",
+        "0.05",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_no_panic(&out, "simulate > /dev/full");
+    assert_eq!(out.status.code(), Some(1));
+    for f in ["trajectory.csv", "summary.json"].iter().chain(RUN_PNGS.iter()) {
+        assert!(dir.join(f).is_file(), "{f} written before printing");
+    }
+}
+
+#[test]
+fn quiet_prints_nothing_and_still_writes_the_files() {
+    let dir = tmp_dir("quiet");
+    let shoulder = problem_path("shoulder.json");
+    let s = shoulder.to_str().unwrap();
+    let sim_dir = dir.join("sim");
+    let cmp_dir = dir.join("cmp");
+    for (args, file) in [
+        (
+            vec!["simulate", s, "--t-end", "0.05", "--quiet", "--out", sim_dir.to_str().unwrap()],
+            Some(sim_dir.join("summary.json")),
+        ),
+        (
+            vec!["compare", s, "--t-end", "0.05", "-q", "--out", cmp_dir.to_str().unwrap()],
+            Some(cmp_dir.join("compare.json")),
+        ),
+        (vec!["validate", s, "--quiet"], None),
+        (vec!["--quiet", "inspect", s, "--q", "0.1,0.2,0.3", "--json"], None),
+    ] {
+        let out = sinew(&args);
+        assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(out.stdout.is_empty(), "{args:?} printed {}", String::from_utf8_lossy(&out.stdout));
+        assert!(out.stderr.is_empty(), "{args:?} printed {}", String::from_utf8_lossy(&out.stderr));
+        if let Some(f) = file {
+            assert!(f.is_file(), "{args:?}: {} not written", f.display());
+        }
+    }
+    // Errors are still reported.
+    let out = sinew(&["validate", dir.join("missing.json").to_str().unwrap(), "--quiet"]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("missing.json"));
+}
+
+#[test]
+fn no_progress_bar_when_stderr_is_not_a_terminal() {
+    let dir = tmp_dir("no-bar");
+    let path = problem_path("shoulder.json");
+    // Long enough for a bar to be drawn if it were shown.
+    let out = sinew(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--resolver",
+        "pinv",
+        "--t-end",
+        "1.5",
+        "--no-plots",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains('\r') && !err.contains('\u{1b}'), "progress drawn on a pipe: {err:?}");
+    assert!(err.lines().all(|l| l.starts_with("warning: ")), "only warnings on stderr: {err:?}");
+}
+
+#[test]
+fn concurrent_runs_into_one_folder_leave_whole_figures_and_no_temporary_files() {
+    let dir = tmp_dir("concurrent");
+    let path = problem_path("shoulder.json");
+    for round in 0..2 {
+        let spawn = |seed: &str| {
+            Command::new(env!("CARGO_BIN_EXE_sinew"))
+                .args(["simulate", path.to_str().unwrap(), "--resolver", "pinv", "--seed", seed, "--t-end", "0.2"])
+                .args(["--quiet", "--out", dir.to_str().unwrap()])
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap()
+        };
+        let (a, b) = (spawn("1"), spawn("2"));
+        for c in [a, b] {
+            let out = c.wait_with_output().unwrap();
+            assert!(out.status.success(), "round {round}: {}", String::from_utf8_lossy(&out.stderr));
+        }
+        for png in RUN_PNGS {
+            let (w, h) = decode_png(&dir.join(png));
+            assert!(w > 100 && h > 100, "{png}");
+        }
+        assert!(temp_files(&dir).is_empty(), "round {round}: left {:?}", temp_files(&dir));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors users met.
+
+#[test]
+fn a_missing_file_names_the_os_error_once() {
+    let dir = tmp_dir("missing");
+    let out = sinew(&["validate", dir.join("nope.json").to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("No such file or directory").count(), 1, "{err}");
+    assert!(err.contains("nope.json: cannot read"), "{err}");
+}
+
+#[test]
+fn a_reference_table_without_a_header_is_rejected() {
+    let dir = tmp_dir("csv-header");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("planar_arm.json")).unwrap()).unwrap();
+    v["reference"] = serde_json::json!({"type": "table", "file": "reach.csv"});
+    let problem = dir.join("reach.json");
+    std::fs::write(&problem, v.to_string()).unwrap();
+    std::fs::write(dir.join("reach.csv"), "0, 45, 70\n1, 75, 100\n2, 75, 100\n").unwrap();
+    let out = sinew(&["validate", problem.to_str().unwrap()]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("reach.csv") && err.contains("header line is required") && err.contains("_deg"), "{err}");
+    // With the header the same table loads, in degrees.
+    std::fs::write(dir.join("reach.csv"), "t, shoulder_deg, elbow_deg\n0, 45, 70\n1, 75, 100\n2, 75, 100\n").unwrap();
+    let out = sinew(&["validate", problem.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("reference target: [75.0, 100.0] deg"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Large chains, defaults, limit warnings.
+
+/// A planar chain of `n` revolute joints about z, one body each, two constant-arm muscles
+/// (agonist, antagonist) per joint, stepping 5° per joint from rest at 0.
+fn chain_problem(n: usize) -> serde_json::Value {
+    let joints: Vec<_> = (0..n)
+        .map(|j| serde_json::json!({"name": format!("j{j}"), "origin": [if j == 0 { 0.0 } else { 0.05 }, 0, 0], "axis": [0, 0, 1]}))
+        .collect();
+    let bodies: Vec<_> = (0..n)
+        .map(|j| {
+            serde_json::json!({"name": format!("link{j}"), "joint": format!("j{j}"), "origin": [0, 0, 0], "mass": 0.2,
+                "com": [0.025, 0, 0], "inertia": {"ixx": 1e-4, "iyy": 1e-4, "izz": 1e-4}})
+        })
+        .collect();
+    let muscles: Vec<_> = (0..2 * n)
+        .map(|k| {
+            let (j, sign) = (k / 2, if k % 2 == 0 { 1.0 } else { -1.0 });
+            let mut arms = vec![0.0; n];
+            arms[j] = 0.01 * sign;
+            serde_json::json!({"name": format!("m{j}_{}", if sign > 0.0 { "flex" } else { "ext" }), "f_max": 200,
+                "l_opt": 0.1, "l_slack": 0.05, "constant_moment_arms": {"length_at_zero": 0.15, "moment_arms": arms}})
+        })
+        .collect();
+    serde_json::json!({
+        "name": format!("chain{n}"),
+        "gravity": [0.0, 0.0, 0.0],
+        "joints": joints,
+        "bodies": bodies,
+        "muscles": muscles,
+        "controller": {"kp": 4.0, "kd": 4.0, "lambda": 1000.0, "gamma": 20000.0},
+        "reference": {"type": "step", "target_deg": vec![5.0; n]},
+        "initial_state": {"type": "fixed", "q_deg": vec![0.0; n]},
+        "resolver": {"kind": "pinv"},
+        "simulation": {"t_end_s": 0.01, "dt_s": 0.001}
+    })
+}
+
+#[test]
+fn a_forty_joint_chain_validates_and_simulates() {
+    let dir = tmp_dir("chain40");
+    let problem = dir.join("chain40.json");
+    std::fs::write(&problem, serde_json::to_string_pretty(&chain_problem(40)).unwrap()).unwrap();
+    let out = sinew(&["validate", problem.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("degrees of freedom: 40"));
+    let run = dir.join("run");
+    let out = sinew(&[
+        "simulate",
+        problem.to_str().unwrap(),
+        "--t-end",
+        "0.01",
+        "--no-plots",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["muscles"].as_array().unwrap().len(), 80);
+    assert!(s["lyapunov"]["v0"].as_f64().unwrap().is_finite());
+}
+
+#[test]
+fn the_planar_arm_runs_the_qp_by_default() {
+    let dir = tmp_dir("planar-default");
+    let path = problem_path("planar_arm.json");
+    let out =
+        sinew(&["simulate", path.to_str().unwrap(), "--t-end", "0.05", "--no-plots", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["resolver"], "qp");
+}
+
+#[test]
+fn a_run_that_breaks_a_limit_warns_once_per_muscle_and_limit() {
+    // The pseudoinverse drives the planar arm's brachialis far beyond F_max (the QP does not).
+    let dir = tmp_dir("limit-warnings");
+    let path = problem_path("planar_arm.json");
+    let args = ["simulate", path.to_str().unwrap(), "--resolver", "pinv", "--no-plots", "--out", dir.to_str().unwrap()];
+    let out = sinew(&args);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert!(!warnings.is_empty(), "no warning on stderr: {err}");
+    for w in &warnings {
+        assert!(
+            w.ends_with("% of the run")
+                && (w.contains("a > a_max (") || w.contains("F > F_max (") || w.contains("F < F_min (")),
+            "{w}"
+        );
+    }
+    assert!(warnings.iter().any(|w| w.contains("F > F_max")), "{err}");
+    let mut keys: Vec<String> = warnings.iter().map(|w| w.split(" (").next().unwrap().to_string()).collect();
+    let n = keys.len();
+    keys.sort();
+    keys.dedup();
+    assert_eq!(keys.len(), n, "one line per muscle and limit: {warnings:?}");
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("warning"), "warnings go to stderr");
+    // --quiet silences them.
+    let out = sinew(&[&args[..], &["--quiet"]].concat());
+    assert!(out.status.success() && out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
 }

@@ -196,6 +196,19 @@ impl Reference {
             .split(',')
             .map(|s| s.trim().to_string())
             .collect();
+        // A first line of numbers is data, not a header: taking it as one would read degrees
+        // as radians (no `_deg` suffix) and drop the first sample.
+        if header.iter().all(|h| h.parse::<f64>().is_ok()) {
+            return Err(bad(
+                "header".into(),
+                format!(
+                    "the first line `{}` holds only numbers, but a header line is required: `t, <joint>, …` \
+                     (a time column, then one column per joint in model order; a `_deg` suffix marks a \
+                     column in degrees, e.g. `t, shoulder_deg, elbow_deg`, otherwise radians)",
+                    header.join(", ")
+                ),
+            ));
+        }
         if header.len() != n + 1 {
             return Err(bad(
                 "header".into(),

@@ -24,19 +24,108 @@ pub fn deg(x_deg: f64) -> f64 {
     x_deg.to_radians()
 }
 
-/// Solve the continuous Lyapunov equation `Aᵀ P + P A = −Q` for `P` (dense, by the
-/// Kronecker form `(I ⊗ Aᵀ + Aᵀ ⊗ I) vec(P) = −vec(Q)`). Returns `None` when the linear
-/// system is singular (A has eigenvalues λ_i + λ_j = 0).
+/// Solve the continuous Lyapunov equation `Aᵀ P + P A = −Q` for `P` in O(n³) by the
+/// Bartels–Stewart method: the real Schur form `A = U T Uᵀ` (T quasi-upper-triangular with 1×1
+/// and 2×2 diagonal blocks) turns the equation into `Tᵀ X + X T = −Uᵀ Q U`, solved block by
+/// block by substitution, and `P = U X Uᵀ`. Returns `None` when there is no unique solution
+/// (A has eigenvalues with λ_i + λ_j = 0) or the Schur form does not converge.
 pub fn solve_lyapunov(a: &DMat, q: &DMat) -> Option<DMat> {
-    let k = a.nrows();
-    let at = a.transpose();
-    let eye = DMat::identity(k, k);
-    let big = eye.kronecker(&at) + at.kronecker(&eye);
-    let rhs = -DVec::from_column_slice(q.as_slice());
-    let sol = big.lu().solve(&rhs)?;
-    let p = DMat::from_column_slice(k, k, sol.as_slice());
+    let n = a.nrows();
+    assert!(a.is_square() && q.shape() == (n, n), "solve_lyapunov: A and Q must be n × n");
+    if n == 0 {
+        return Some(DMat::zeros(0, 0));
+    }
+    if !a.iter().chain(q.iter()).all(|x| x.is_finite()) {
+        return None;
+    }
+    let (u, t) = a.clone().try_schur(f64::EPSILON, SCHUR_MAX_ITERATIONS_PER_ROW * n)?.unpack();
+    let blocks = schur_blocks(&t)?;
+    let c = -(u.transpose() * q * &u);
+    let x = solve_quasi_triangular_lyapunov(&t, &blocks, &c)?;
+    let p = &u * x * u.transpose();
+    if !p.iter().all(|v| v.is_finite()) {
+        return None;
+    }
     // Symmetrise away round-off.
     Some((&p + p.transpose()) * 0.5)
+}
+
+/// Iteration budget of the Schur decomposition, per row of A.
+const SCHUR_MAX_ITERATIONS_PER_ROW: usize = 100;
+
+/// The diagonal blocks `(start, size)` of a real Schur form `t` (size 1, or 2 for a pair of
+/// complex eigenvalues); `None` if `t` is not quasi-triangular.
+fn schur_blocks(t: &DMat) -> Option<Vec<(usize, usize)>> {
+    let n = t.nrows();
+    let mut blocks = Vec::with_capacity(n);
+    let mut k = 0;
+    while k < n {
+        let size = if k + 1 < n && t[(k + 1, k)] != 0.0 { 2 } else { 1 };
+        // Below a 2×2 block the next sub-diagonal entry must be zero.
+        if size == 2 && k + 2 < n && t[(k + 2, k + 1)] != 0.0 {
+            return None;
+        }
+        blocks.push((k, size));
+        k += size;
+    }
+    Some(blocks)
+}
+
+/// Solve `Tᵀ X + X T = C` for quasi-upper-triangular `T` with diagonal blocks `blocks`.
+///
+/// For blocks `i, j`: `T_iiᵀ X_ij + X_ij T_jj = C_ij − Σ_{k<i} T_kiᵀ X_kj − Σ_{l<j} X_il T_lj`,
+/// so the blocks are found in order of increasing `i` and `j`, each from a Sylvester equation of
+/// size at most 2×2 (a 4×4 linear system).
+fn solve_quasi_triangular_lyapunov(t: &DMat, blocks: &[(usize, usize)], c: &DMat) -> Option<DMat> {
+    let n = t.nrows();
+    let mut x = DMat::zeros(n, n);
+    for &(i0, p) in blocks {
+        for &(j0, r) in blocks {
+            // Right-hand side of block (i, j).
+            let mut rhs = [[0.0; 2]; 2];
+            for a in 0..p {
+                for b in 0..r {
+                    let (ia, jb) = (i0 + a, j0 + b);
+                    let mut v = c[(ia, jb)];
+                    for k in 0..i0 {
+                        v -= t[(k, ia)] * x[(k, jb)];
+                    }
+                    for l in 0..j0 {
+                        v -= x[(ia, l)] * t[(l, jb)];
+                    }
+                    rhs[a][b] = v;
+                }
+            }
+            // (I_r ⊗ T_iiᵀ + T_jjᵀ ⊗ I_p) vec(Y) = vec(rhs), vec column-major: Y[a, b] ↦ a + p b.
+            let dim = p * r;
+            let mut m = DMat::zeros(dim, dim);
+            let mut v = DVec::zeros(dim);
+            for a in 0..p {
+                for b in 0..r {
+                    let row = a + p * b;
+                    v[row] = rhs[a][b];
+                    // (T_iiᵀ Y)[a, b] = Σ_a' T[i0 + a', i0 + a] Y[a', b]
+                    for a2 in 0..p {
+                        m[(row, a2 + p * b)] += t[(i0 + a2, i0 + a)];
+                    }
+                    // (Y T_jj)[a, b] = Σ_b' Y[a, b'] T[j0 + b', j0 + b]
+                    for b2 in 0..r {
+                        m[(row, a + p * b2)] += t[(j0 + b2, j0 + b)];
+                    }
+                }
+            }
+            let y = m.lu().solve(&v)?;
+            if !y.iter().all(|e| e.is_finite()) {
+                return None;
+            }
+            for a in 0..p {
+                for b in 0..r {
+                    x[(i0 + a, j0 + b)] = y[a + p * b];
+                }
+            }
+        }
+    }
+    Some(x)
 }
 
 /// `xᵀ A x` without allocating.
@@ -111,6 +200,10 @@ mod tests {
         assert!(!cholesky_into(&bad, &mut DMat::zeros(2, 2)));
     }
 
+    fn residual(a: &DMat, p: &DMat, q: &DMat) -> f64 {
+        (a.transpose() * p + p * a + q).norm() / q.norm().max(1.0)
+    }
+
     #[test]
     fn lyapunov_residual_is_small() {
         let a = DMat::from_row_slice(2, 2, &[0.0, 1.0, -4.0, -4.0]);
@@ -119,5 +212,81 @@ mod tests {
         let res = a.transpose() * &p + &p * &a + &q;
         assert!(res.norm() < 1e-12, "residual {}", res.norm());
         assert!(p.clone().cholesky().is_some(), "P must be positive definite");
+    }
+
+    /// A random stable matrix: a random matrix shifted left of its spectral abscissa bound,
+    /// so that its eigenvalues include complex pairs (2×2 Schur blocks) and real ones.
+    fn random_stable(rng: &mut crate::sim::initial::SplitMix64, n: usize) -> DMat {
+        let mut a = DMat::from_fn(n, n, |_, _| 2.0 * rng.uniform() - 1.0);
+        // Gershgorin: every eigenvalue has real part ≤ max_i (a_ii + Σ_{j≠i} |a_ij|).
+        let bound = (0..n)
+            .map(|i| a[(i, i)] + (0..n).filter(|&j| j != i).map(|j| a[(i, j)].abs()).sum::<f64>())
+            .fold(f64::MIN, f64::max);
+        let shift = bound + 0.1 + rng.uniform();
+        for i in 0..n {
+            a[(i, i)] -= shift;
+        }
+        a
+    }
+
+    #[test]
+    fn lyapunov_residual_is_small_for_random_stable_matrices() {
+        let mut rng = crate::sim::initial::SplitMix64::new(7);
+        let mut saw_complex_pair = false;
+        for n in (2..=80).step_by(3).chain([80]) {
+            let a = random_stable(&mut rng, n);
+            let b = DMat::from_fn(n, n, |_, _| 2.0 * rng.uniform() - 1.0);
+            let q = &b * b.transpose() + DMat::identity(n, n);
+            let p = solve_lyapunov(&a, &q).unwrap_or_else(|| panic!("n = {n}: no solution"));
+            let r = residual(&a, &p, &q);
+            assert!(r < 1e-10, "n = {n}: relative residual {r:e}");
+            assert!((&p - p.transpose()).amax() < 1e-9 * p.amax());
+            assert!(p.clone().cholesky().is_some(), "n = {n}: P must be positive definite for stable A");
+            let t = a.clone().schur().unpack().1;
+            saw_complex_pair |= (0..n - 1).any(|k| t[(k + 1, k)] != 0.0);
+        }
+        assert!(saw_complex_pair, "the test must exercise 2×2 Schur blocks");
+    }
+
+    #[test]
+    fn lyapunov_matches_the_per_joint_closed_form_for_diagonal_gains() {
+        // A = [[0, I], [−Kp, −Kd]], Q = diag(q_p, q_v): the equation splits per joint into
+        // 2×2 problems with p12 = q_p/(2 kp), p22 = (q_v + 2 p12)/(2 kd), p11 = kp p22 + kd p12.
+        for n in [1, 3, 10, 40] {
+            let kp: Vec<f64> = (0..n).map(|j| 20.0 + 7.0 * j as f64).collect();
+            let kd: Vec<f64> = (0..n).map(|j| 5.0 + 0.5 * j as f64).collect();
+            let qp: Vec<f64> = (0..n).map(|j| 1.0 + j as f64).collect();
+            let qv: Vec<f64> = (0..n).map(|j| 0.5 + 0.1 * j as f64).collect();
+            let mut a = DMat::zeros(2 * n, 2 * n);
+            let mut q = DMat::zeros(2 * n, 2 * n);
+            for j in 0..n {
+                a[(j, n + j)] = 1.0;
+                a[(n + j, j)] = -kp[j];
+                a[(n + j, n + j)] = -kd[j];
+                q[(j, j)] = qp[j];
+                q[(n + j, n + j)] = qv[j];
+            }
+            let p = solve_lyapunov(&a, &q).unwrap();
+            let mut expect = DMat::zeros(2 * n, 2 * n);
+            for j in 0..n {
+                let p12 = qp[j] / (2.0 * kp[j]);
+                let p22 = (qv[j] + 2.0 * p12) / (2.0 * kd[j]);
+                let p11 = kp[j] * p22 + kd[j] * p12;
+                expect[(j, j)] = p11;
+                expect[(j, n + j)] = p12;
+                expect[(n + j, j)] = p12;
+                expect[(n + j, n + j)] = p22;
+            }
+            let err = (&p - &expect).amax() / expect.amax();
+            assert!(err < 1e-10, "n = {n}: relative error {err:e}");
+        }
+    }
+
+    #[test]
+    fn lyapunov_without_a_unique_solution_is_none() {
+        // Eigenvalues ±1: λ_1 + λ_2 = 0.
+        let a = DMat::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
+        assert!(solve_lyapunov(&a, &DMat::identity(2, 2)).is_none());
+        assert!(solve_lyapunov(&DMat::zeros(0, 0), &DMat::zeros(0, 0)).is_some());
     }
 }
