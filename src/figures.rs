@@ -40,8 +40,9 @@ pub fn muscle_figure(
 }
 
 /// [`muscle_figure`] with a dashed horizontal line per muscle at its activation limit
-/// `limits[i]` (`a_max`), in the muscle's colour and labelled `<muscle> a_max = <value>` (no lines
-/// when `limits` is empty; non-finite entries are skipped).
+/// `limits[i]` (`a_max`), in the muscle's colour and labelled `<muscle> a_max = <value>`; when
+/// the muscles of a panel share one limit, one grey line `a_max = <value>`. No lines when
+/// `limits` is empty; non-finite entries are skipped.
 pub fn muscle_figure_with_limits(
     path: &Path,
     title: &str,
@@ -57,19 +58,26 @@ pub fn muscle_figure_with_limits(
         .enumerate()
         .map(|(c, chunk)| {
             let mut ss = Vec::new();
+            let limit_line =
+                |label: String, lim: f64| Series { label, points: vec![(t0, lim), (t1, lim)], style: LineStyle::Limit };
+            // The panel's limits: one grey line when they are all equal, else one per muscle
+            // in its colour (a limit line takes the colour of the series before it).
+            let first = c * MUSCLES_PER_PANEL;
+            let lims: Vec<f64> =
+                (first..first + chunk.len()).filter_map(|i| limits.get(i).copied()).filter(|l| l.is_finite()).collect();
+            let shared = lims.len() == chunk.len() && lims.windows(2).all(|w| w[0] == w[1]);
+            if let (true, Some(&lim)) = (shared, lims.first()) {
+                ss.push(limit_line(format!("a_max = {lim}"), lim));
+            }
             for (k, name) in chunk.iter().enumerate() {
-                let i = c * MUSCLES_PER_PANEL + k;
+                let i = first + k;
                 for (ri, (label, tr)) in runs.iter().enumerate() {
                     let l = if runs.len() == 1 { name.clone() } else { format!("{name} ({label})") };
                     let style = if ri == 0 { LineStyle::Solid } else { LineStyle::Dashed };
                     ss.push(series(tr, l, style, move |r| f(r, i)));
                 }
-                if let Some(&lim) = limits.get(i).filter(|l| l.is_finite()) {
-                    ss.push(Series {
-                        label: format!("{name} a_max = {lim}"),
-                        points: vec![(t0, lim), (t1, lim)],
-                        style: LineStyle::Limit,
-                    });
+                if let Some(&lim) = limits.get(i).filter(|l| l.is_finite() && !shared) {
+                    ss.push(limit_line(format!("{name} a_max = {lim}"), lim));
                 }
             }
             Panel { title: chunk.join(" and "), y_label: y_label.to_string(), series: ss, log_y: false }

@@ -353,7 +353,7 @@ fn limit_times(m: &sinew::report::MuscleSummary) -> [f64; 3] {
 fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
     let mut out = Vec::new();
     let t_end = s.t_end;
-    if !(t_end > 0.0) {
+    if t_end.is_nan() || t_end <= 0.0 {
         return out;
     }
     for (i, m) in s.muscles.iter().enumerate() {

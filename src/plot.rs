@@ -381,13 +381,12 @@ fn draw_line_panel<DB: DrawingBackend>(
                 y_range.log_scale().with_key_points(bold).with_light_points(light)
             },
             &series_runs,
-            (legend_pos, span),
-            options,
+            (legend_pos, span, options),
         )
     } else {
         let y_range = padded_linear(yext, 0.06);
         let span = y_range.end - y_range.start;
-        draw_panel_with(area, panel, x_label, x_range, y_range, &series_runs, (legend_pos, span), options)
+        draw_panel_with(area, panel, x_label, x_range, y_range, &series_runs, (legend_pos, span, options))
     }
 }
 
@@ -398,8 +397,7 @@ fn draw_panel_with<DB, Y>(
     x_range: Range<f64>,
     y_spec: Y,
     series_runs: &[Vec<Vec<(f64, f64)>>],
-    (legend_pos, y_span): (SeriesLabelPosition, f64),
-    options: &LineOptions,
+    (legend_pos, y_span, options): (SeriesLabelPosition, f64, &LineOptions),
 ) -> Result<(), Msg>
 where
     DB: DrawingBackend,
@@ -704,5 +702,48 @@ impl Ranged for CategoryAxis {
 
     fn range(&self) -> Range<f64> {
         -0.5..(self.n as f64 - 0.5)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panel(style: LineStyle) -> Panel {
+        Panel {
+            title: "sweep".into(),
+            y_label: "share".into(),
+            series: vec![
+                Series { label: "a".into(), points: vec![(0.1, 0.2), (0.4, 0.5), (1.0, 0.3)], style: LineStyle::Solid },
+                Series { label: "limit".into(), points: vec![(0.1, 0.45), (1.0, 0.45)], style },
+            ],
+            log_y: false,
+        }
+    }
+
+    #[test]
+    fn markers_and_limit_lines_are_drawn() {
+        let dir = std::env::temp_dir().join(format!("sinew-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (plain, marked) = (dir.join("plain.png"), dir.join("marked.png"));
+        let panels = [panel(LineStyle::Limit)];
+        line_panels(&plain, "t", "x", &panels, 1).unwrap();
+        line_panels_with(&marked, "t", "x", &panels, 1, &LineOptions { markers: true }).unwrap();
+        let (a, b) = (std::fs::read(&plain).unwrap(), std::fs::read(&marked).unwrap());
+        assert!(a.starts_with(b"\x89PNG") && b.starts_with(b"\x89PNG"));
+        assert_ne!(a, b, "markers change the figure");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+            .collect();
+        assert!(left.is_empty());
+    }
+
+    #[test]
+    fn a_missing_folder_is_a_plot_error() {
+        let e = line_panels(Path::new("/nonexistent-sinew-dir/x.png"), "t", "x", &[panel(LineStyle::Dashed)], 1)
+            .unwrap_err();
+        assert!(e.reason.contains("does not exist"), "{e}");
     }
 }
