@@ -4,14 +4,16 @@
 //! through one writer ([`write_stdout`]): a closed pipe ends the process quietly with status
 //! 141 (128 + SIGPIPE), any other write error (a full disk) with a one-line error and status 1.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::{Parser, Subcommand};
-use sinew::output::{ensure_dir, write_atomic, write_json};
-use sinew::report::{summarise, RunSummary};
-use sinew::sim::{simulate, SimOptions};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use sinew::compare::{Comparison, ComparisonRuns};
+use sinew::output::{ensure_dir, write_json};
+use sinew::report::{RunSummary, SummaryBuilder};
+use sinew::sim::{simulate_with, CsvTrace, Decimated, Observer, RunInfo, SimOptions, StepRecord};
 use sinew::{Problem, ResolverKind};
 use std::fmt::Write as _;
-use std::io::Write as _;
+use std::io::{IsTerminal as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -141,12 +143,11 @@ struct RunArgs {
 }
 
 impl RunArgs {
-    fn options(&self, p: &Problem, quiet: bool) -> SimOptions {
+    fn options(&self, p: &Problem) -> SimOptions {
         let mut o = SimOptions::from_problem(p);
         o.seed = self.seed.unwrap_or(o.seed);
         o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
         o.dt_s = self.dt.unwrap_or(o.dt_s);
-        o.progress = !quiet;
         o
     }
 
@@ -235,7 +236,7 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             })
         })
         .collect();
-    let coordinates: Vec<&str> = p.model.chain.joints.iter().map(|j| j.name.as_str()).collect();
+    let coordinates = p.model.tree.coordinate_names();
     if json {
         let v = serde_json::json!({
             "q": q, "qd": qd,
@@ -243,9 +244,9 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             "mass_matrix": rows(&d.mass_matrix),
             "coriolis": d.coriolis.as_slice(),
             "gravity": d.gravity.as_slice(),
-            "total_mass": p.model.chain.total_mass(),
-            "kinetic_energy": p.model.chain.kinetic_energy(&q, &qd),
-            "potential_energy": p.model.chain.potential_energy(&q),
+            "total_mass": p.model.tree.total_mass(),
+            "kinetic_energy": p.model.tree.kinetic_energy(&q, &qd),
+            "potential_energy": p.model.tree.potential_energy(&q),
             "muscles": muscles,
         });
         return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
@@ -265,7 +266,7 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
     }
     writeln!(s, "coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()))?;
     writeln!(s, "gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()))?;
-    writeln!(s, "total mass: {:.5} kg", p.model.chain.total_mass())?;
+    writeln!(s, "total mass: {:.5} kg", p.model.tree.total_mass())?;
     writeln!(s, "{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)")?;
     for (i, mu) in p.model.muscles.iter().enumerate() {
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
@@ -289,17 +290,12 @@ fn validate(problem: &Path) -> Result<Report> {
     let mut s = String::new();
     writeln!(s, "{}: ok", problem.display())?;
     writeln!(s, "  name: {}", p.name)?;
-    writeln!(
-        s,
-        "  degrees of freedom: {} ({})",
-        m.dof(),
-        m.chain.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
-    )?;
+    writeln!(s, "  degrees of freedom: {} ({})", m.dof(), m.tree.coordinate_names().join(", "))?;
     writeln!(
         s,
         "  bodies: {} ({})",
-        m.chain.bodies.len(),
-        m.chain.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+        m.tree.bodies.len(),
+        m.tree.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
     )?;
     writeln!(
         s,
@@ -307,7 +303,7 @@ fn validate(problem: &Path) -> Result<Report> {
         m.n_muscles(),
         m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
     )?;
-    writeln!(s, "  total mass: {:.5} kg", m.chain.total_mass())?;
+    writeln!(s, "  total mass: {:.5} kg", m.tree.total_mass())?;
     writeln!(
         s,
         "  reference target: {:?} deg",
@@ -342,12 +338,6 @@ fn summary_text(s: &RunSummary) -> String {
     out
 }
 
-/// Time (s) above a_max, above F_max and below F_min.
-// Shim until summary.json carries time_above_a_max_s and time_above_force_max_s (lead's API).
-fn limit_times(m: &sinew::report::MuscleSummary) -> [f64; 3] {
-    [0.0, 0.0, m.time_below_force_min_s]
-}
-
 /// One warning line per muscle and broken limit (a > a_max, F > F_max, F < F_min), with the
 /// limit and the share of the run's time spent beyond it. `tag` names the run in a comparison.
 fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
@@ -362,11 +352,10 @@ fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String>
             Some(t) => format!("{} ({t})", m.name),
             None => m.name.clone(),
         };
-        let [above_a_max, above_force_max, below_force_min] = limit_times(m);
         for (time_s, what) in [
-            (above_a_max, format!("a > a_max ({:.2})", lim.a_max)),
-            (above_force_max, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
-            (below_force_min, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
+            (m.time_above_a_max_s, format!("a > a_max ({:.2})", lim.a_max)),
+            (m.time_above_force_max_s, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
+            (m.time_below_force_min_s, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
         ] {
             if time_s > 0.0 {
                 let share = (100.0 * time_s / t_end).min(100.0);
@@ -382,9 +371,20 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
-    let o = args.options(&p, quiet);
+    let o = args.options(&p);
     let dir = args.out_dir(format!("{}-compare", p.name));
-    let runs = sinew::compare::compare(&p, resolvers, &o)?;
+    // One resolver at a time through the comparison harness, so that the bar can tell which.
+    let bar = JobsBar::new(!quiet, &format!("{} compare", p.name), resolvers.len());
+    let mut runs =
+        ComparisonRuns { comparison: Comparison { problem: p.name.clone(), runs: Vec::new() }, sims: Vec::new() };
+    for k in resolvers {
+        bar.working_on(k.name());
+        let one = sinew::compare::compare(&p, std::slice::from_ref(k), &o)?;
+        runs.comparison.runs.extend(one.comparison.runs);
+        runs.sims.extend(one.sims);
+        bar.done_one();
+    }
+    bar.finish();
     let wrote = if args.no_plots {
         ensure_dir(&dir)?;
         write_json(&dir.join("compare.json"), &runs.comparison)?;
@@ -397,26 +397,116 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet
     Ok(Report { stdout: sinew::compare::table(&runs.comparison) + &wrote, warnings })
 }
 
+/// Records kept for the figures of one run (the trace is decimated to about this many).
+const FIGURE_RECORDS: usize = 4000;
+
 fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
-    let mut o = args.options(&p, quiet);
+    let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
-    let run = simulate(&p, &o)?;
-    let summary = summarise(&p, &run);
     ensure_dir(&dir)?;
-    let mut csv = Vec::new();
-    run.trace.write_csv(&mut csv).context("formatting trajectory.csv")?;
-    write_atomic(&dir.join("trajectory.csv"), &csv)?;
+    // The run streams trajectory.csv (committed only if the run succeeds), builds the summary
+    // and keeps a thinned trace for the figures: memory does not grow with the run's length.
+    let mut csv = CsvTrace::create(&dir.join("trajectory.csv"))?;
+    let mut summary = SummaryBuilder::new(&p, &o);
+    let mut figures = Decimated::new(FIGURE_RECORDS);
+    let mut bar = StepBar::new(!quiet);
+    let run = simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar))?;
+    csv.commit()?;
+    let summary = summary.finish(&p, &run);
     write_json(&dir.join("summary.json"), &summary)?;
     let wrote = if args.no_plots {
         format!("wrote trajectory.csv, summary.json to {}\n", dir.display())
     } else {
         let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
-        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &run.trace, &a_max)?;
+        let trace = figures.into_trace();
+        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
         format!("wrote trajectory.csv, summary.json and {} figures to {}\n", files.len(), dir.display())
     };
     Ok(Report { stdout: summary_text(&summary) + &wrote, warnings: limit_warnings(&p, &summary, None) })
+}
+
+/// Template of the progress bars: label, bar, percentage, elapsed and remaining time.
+const BAR_TEMPLATE: &str = "{msg} [{bar:30}] {percent:>3}%  {elapsed} elapsed, ~{eta} left";
+
+fn bar_style() -> ProgressStyle {
+    ProgressStyle::with_template(BAR_TEMPLATE).unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("#>-")
+}
+
+/// A progress bar over the records of one run, as an [`Observer`] of the loop. It draws on
+/// stderr only when stderr is a terminal (indicatif's `ProgressDrawTarget::stderr()` hides
+/// itself otherwise), and never with `--quiet`.
+struct StepBar {
+    enabled: bool,
+    bar: Option<ProgressBar>,
+}
+
+impl StepBar {
+    fn new(enabled: bool) -> Self {
+        StepBar { enabled, bar: None }
+    }
+}
+
+impl Observer for StepBar {
+    fn start(&mut self, info: &RunInfo) {
+        if self.enabled {
+            let bar = ProgressBar::with_draw_target(Some(info.records as u64), ProgressDrawTarget::stderr());
+            bar.set_style(bar_style());
+            bar.set_message(format!("{} [{}]", info.problem, info.resolver));
+            self.bar = Some(bar);
+        }
+    }
+
+    fn record(&mut self, _rec: &StepRecord) -> sinew::Result<()> {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// A progress bar over whole jobs (the resolvers of `compare`), with the same rules as
+/// [`StepBar`].
+struct JobsBar {
+    bar: Option<ProgressBar>,
+    label: String,
+}
+
+impl JobsBar {
+    fn new(enabled: bool, label: &str, jobs: usize) -> Self {
+        let bar = enabled.then(|| {
+            let bar = ProgressBar::with_draw_target(Some(jobs as u64), ProgressDrawTarget::stderr());
+            bar.set_style(bar_style());
+            bar.set_message(label.to_string());
+            bar
+        });
+        JobsBar { bar, label: label.to_string() }
+    }
+
+    fn working_on(&self, what: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(format!("{}: {what}", self.label));
+        }
+    }
+
+    fn done_one(&self) {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 struct StudyArgs {
@@ -436,7 +526,8 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<Report> {
         jobs: a.jobs.unwrap_or(0),
         shard: a.shard,
         out_dir: Some(dir.clone()),
-        progress: !a.quiet,
+        // The library's own bar until studies report through an observer: terminals only.
+        progress: !a.quiet && std::io::stderr().is_terminal(),
         resume: a.resume,
         plots: !a.no_plots,
     };

@@ -9,7 +9,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// Marker in the names of temporary files (`<name>.tmp<pid>-<counter>`).
+/// Marker in the names of temporary files (`.<name>.tmp<pid>-<counter>`).
 pub const TEMP_MARKER: &str = ".tmp";
 
 /// Create `dir` (and parents).
@@ -21,21 +21,22 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
     })
 }
 
-/// A temporary sibling of `path` whose name no other call, in this or another process, uses:
-/// `<file name>.tmp<pid>-<n>` with `n` from a process-wide counter.
-pub fn temp_sibling(path: &Path) -> PathBuf {
+/// A temporary name beside `path` that no other call, in this or another process, uses:
+/// `.<file name>.tmp<pid>-<n>` with `n` from a process-wide counter.
+pub fn temporary_sibling(path: &Path) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut name = path.file_name().map(|s| s.to_os_string()).unwrap_or_default();
+    let mut name = std::ffi::OsString::from(".");
+    name.push(path.file_name().unwrap_or_default());
     name.push(format!("{TEMP_MARKER}{}-{n}", std::process::id()));
     path.with_file_name(name)
 }
 
-/// Write `bytes` to `path` atomically: a new temporary sibling ([`temp_sibling`]) is written,
-/// synced to disk and renamed over `path`. On any failure the temporary file is removed and
-/// `path` is left as it was.
+/// Write `bytes` to `path` atomically: a new temporary sibling ([`temporary_sibling`]) is
+/// written, synced to disk and renamed over `path`. On any failure the temporary file is
+/// removed and `path` is left as it was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temp_sibling(path);
+    let tmp = temporary_sibling(path);
     let written = (|| -> std::io::Result<()> {
         let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
         f.write_all(bytes)?;
@@ -79,7 +80,7 @@ mod tests {
     #[test]
     fn temp_names_are_unique_per_call() {
         let p = Path::new("/x/out.png");
-        assert_ne!(temp_sibling(p), temp_sibling(p));
+        assert_ne!(temporary_sibling(p), temporary_sibling(p));
     }
 
     #[test]

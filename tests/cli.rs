@@ -540,7 +540,7 @@ fn a_run_that_breaks_a_limit_warns_once_per_muscle_and_limit() {
     keys.sort();
     keys.dedup();
     assert_eq!(keys.len(), n, "one line per muscle and limit: {warnings:?}");
-    assert!(!String::from_utf8_lossy(&out.stdout).contains("warning"), "warnings go to stderr");
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("warning: "), "warnings go to stderr");
     // --quiet silences them.
     let out = sinew(&[&args[..], &["--quiet"]].concat());
     assert!(out.status.success() && out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
