@@ -47,7 +47,10 @@ pub mod output;
 #[cfg(feature = "plots")]
 pub mod plot;
 pub mod problem;
-pub mod progress;
+// The study's old job counter, private; deleted when the study reports through an observer
+// (progress bars belong to the binary).
+#[cfg(all(feature = "plots", feature = "parallel"))]
+mod progress;
 pub mod qp;
 pub mod report;
 pub mod resolver;
