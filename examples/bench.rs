@@ -93,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             simulate(&p, &o)?;
             best = best.min(clock.elapsed().as_secs_f64());
         }
-        row(&format!("set-up, planar chain of {n} joints (load, Lyapunov, 1st step)"), best * 1e3, "ms");
+        row(&format!("set-up, {n}-joint planar chain (incl. Lyapunov)"), best * 1e3, "ms");
     }
     Ok(())
 }
