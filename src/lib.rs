@@ -55,6 +55,7 @@ pub mod qp;
 pub mod report;
 pub mod resolver;
 pub mod sim;
+pub mod static_opt;
 // Studies draw figures and run on a thread pool (until the study module gates those parts itself).
 #[cfg(all(feature = "plots", feature = "parallel"))]
 pub mod study;
