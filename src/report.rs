@@ -369,9 +369,15 @@ impl SummaryBuilder {
         // Static optimisation at the final posture for the final muscle torque τ = RᵀΦ.
         let arms = p.model.moment_arms(last.q.as_slice());
         let torque = arms.tr_mul(&last.phi);
-        let so =
-            static_optimisation(&p.model, last.q.as_slice(), Some(torque.as_slice()), &p.limits, p.static_opt.cost, &p.name)
-                .ok();
+        let so = static_optimisation(
+            &p.model,
+            last.q.as_slice(),
+            Some(torque.as_slice()),
+            &p.limits,
+            p.static_opt.cost,
+            &p.name,
+        )
+        .ok();
         let k = records as f64;
         let muscles: Vec<MuscleSummary> = p
             .model

@@ -545,3 +545,27 @@ fn a_run_that_breaks_a_limit_warns_once_per_muscle_and_limit() {
     let out = sinew(&[&args[..], &["--quiet"]].concat());
     assert!(out.status.success() && out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// Pixels of exactly the colour `rgb` in a PNG (8-bit RGB).
+fn count_pixels(path: &Path, rgb: [u8; 3]) -> usize {
+    let file = std::fs::File::open(path).unwrap();
+    let mut reader = png::Decoder::new(std::io::BufReader::new(file)).read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    buf[..info.buffer_size()].chunks(3).filter(|p| *p == rgb).count()
+}
+
+#[test]
+fn the_activation_figure_draws_the_a_max_lines() {
+    // Every shoulder muscle has a_max = 1: one grey dashed line per panel, which the force
+    // figure (same layout, no limits) does not have.
+    let dir = tmp_dir("a-max-line");
+    let path = problem_path("shoulder.json");
+    let out = sinew(&["simulate", path.to_str().unwrap(), "--t-end", "0.2", "--quiet", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let grey = [90, 90, 90];
+    let (with, without) =
+        (count_pixels(&dir.join("activations.png"), grey), count_pixels(&dir.join("forces.png"), grey));
+    assert!(with > without + 500, "limit-line pixels: activations.png {with}, forces.png {without}");
+}

@@ -91,7 +91,13 @@ impl EffortResolver {
             inner: QpBackends::new(qp_settings.backend),
             settings,
             qp_settings,
-            sol: QpSolution { u: DVec::zeros(0), status: QpStatus::Solved, residual: 0.0, objective: 0.0, iterations: 0 },
+            sol: QpSolution {
+                u: DVec::zeros(0),
+                status: QpStatus::Solved,
+                residual: 0.0,
+                objective: 0.0,
+                iterations: 0,
+            },
             phi_target: DVec::zeros(0),
             phi_new: DVec::zeros(0),
             have_target: false,
@@ -149,7 +155,8 @@ impl Resolver for EffortResolver {
             let pull = if self.have_target { (mu.hill.tendon_length(self.phi_target[i]) - st.s[i]) / te } else { 0.0 };
             let u_star = pull - st.length_rate[i];
             self.c.push(p.recruitment[i] + p.weights[i] * u_star);
-            let bx = rate_bounds(&mu.hill, &p.limits[i], st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i], p.lookahead_s);
+            let bx =
+                rate_bounds(&mu.hill, &p.limits[i], st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i], p.lookahead_s);
             self.lo.push(bx.lo);
             self.hi.push(bx.hi);
         }

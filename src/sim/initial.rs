@@ -138,14 +138,19 @@ pub fn static_optimisation(
 
 impl InitialState {
     /// Rest at `q` with forces from static optimisation (holding `q` against gravity).
-    pub fn at_rest(model: &Model, q: DVec, limits: &[MuscleLimits], cost: StaticOptCost, context: &str) -> Result<Self> {
-        let phi = static_optimisation(model, q.as_slice(), None, limits, cost, context)
-            .map_err(|e| match e {
-                SinewError::Infeasible { context: c, reason } => {
-                    SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
-                }
-                e => e,
-            })?;
+    pub fn at_rest(
+        model: &Model,
+        q: DVec,
+        limits: &[MuscleLimits],
+        cost: StaticOptCost,
+        context: &str,
+    ) -> Result<Self> {
+        let phi = static_optimisation(model, q.as_slice(), None, limits, cost, context).map_err(|e| match e {
+            SinewError::Infeasible { context: c, reason } => {
+                SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
+            }
+            e => e,
+        })?;
         let s = DVec::from_iterator(
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),
