@@ -338,29 +338,33 @@ fn summary_text(s: &RunSummary) -> String {
     out
 }
 
-/// One warning line per muscle and broken limit (a > a_max, F > F_max, F < F_min), with the
-/// limit and the share of the run's time spent beyond it. `tag` names the run in a comparison.
+/// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
+/// each broken limit with its value and the share of the run's time spent beyond it, e.g.
+/// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
+/// the run`. `tag` names the run in a comparison.
 fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
-    let mut out = Vec::new();
     let t_end = s.t_end;
     if t_end.is_nan() || t_end <= 0.0 {
-        return out;
+        return Vec::new();
     }
+    let mut out = Vec::new();
     for (i, m) in s.muscles.iter().enumerate() {
         let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
-        let name = match tag {
-            Some(t) => format!("{} ({t})", m.name),
-            None => m.name.clone(),
-        };
-        for (time_s, what) in [
+        let broken: Vec<String> = [
             (m.time_above_a_max_s, format!("a > a_max ({:.2})", lim.a_max)),
             (m.time_above_force_max_s, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
             (m.time_below_force_min_s, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
-        ] {
-            if time_s > 0.0 {
-                let share = (100.0 * time_s / t_end).min(100.0);
-                out.push(format!("warning: {name}: {what} for {share:.1} % of the run"));
-            }
+        ]
+        .into_iter()
+        .filter(|(time_s, _)| *time_s > 0.0)
+        .map(|(time_s, what)| format!("{what} for {:.1} % of the run", (100.0 * time_s / t_end).min(100.0)))
+        .collect();
+        if !broken.is_empty() {
+            let name = match tag {
+                Some(t) => format!("{} ({t})", m.name),
+                None => m.name.clone(),
+            };
+            out.push(format!("warning: {name}: {}", broken.join("; ")));
         }
     }
     out

@@ -517,7 +517,7 @@ fn the_planar_arm_runs_the_qp_by_default() {
 }
 
 #[test]
-fn a_run_that_breaks_a_limit_warns_once_per_muscle_and_limit() {
+fn a_run_that_breaks_a_limit_warns_once_per_muscle() {
     // The pseudoinverse drives the planar arm's brachialis far beyond F_max (the QP does not).
     let dir = tmp_dir("limit-warnings");
     let path = problem_path("planar_arm.json");
@@ -528,19 +528,32 @@ fn a_run_that_breaks_a_limit_warns_once_per_muscle_and_limit() {
     let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
     assert!(!warnings.is_empty(), "no warning on stderr: {err}");
     for w in &warnings {
-        assert!(
-            w.ends_with("% of the run")
-                && (w.contains("a > a_max (") || w.contains("F > F_max (") || w.contains("F < F_min (")),
-            "{w}"
-        );
+        for part in w.splitn(3, ": ").nth(2).unwrap().split("; ") {
+            let known = ["a > a_max (", "F > F_max (", "F < F_min ("].iter().any(|l| part.starts_with(l));
+            assert!(known && part.ends_with("% of the run"), "{w}");
+        }
     }
-    assert!(warnings.iter().any(|w| w.contains("F > F_max")), "{err}");
-    let mut keys: Vec<String> = warnings.iter().map(|w| w.split(" (").next().unwrap().to_string()).collect();
-    let n = keys.len();
-    keys.sort();
-    keys.dedup();
-    assert_eq!(keys.len(), n, "one line per muscle and limit: {warnings:?}");
+    let brachialis: Vec<&&str> = warnings.iter().filter(|w| w.starts_with("warning: brachialis: ")).collect();
+    assert_eq!(brachialis.len(), 1, "{warnings:?}");
+    assert!(
+        brachialis[0].contains("a > a_max (1.00)") && brachialis[0].contains("F > F_max (700.0 N)"),
+        "{}",
+        brachialis[0]
+    );
+    let mut muscles: Vec<&str> = warnings.iter().map(|w| w.split(": ").nth(1).unwrap()).collect();
+    let n = muscles.len();
+    muscles.sort();
+    muscles.dedup();
+    assert_eq!(muscles.len(), n, "one line per muscle: {warnings:?}");
     assert!(!String::from_utf8_lossy(&out.stdout).contains("warning: "), "warnings go to stderr");
+    // The QP keeps the brachialis within its limits.
+    let out = sinew(&["simulate", path.to_str().unwrap(), "--no-plots", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success());
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("brachialis: a > a_max"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     // --quiet silences them.
     let out = sinew(&[&args[..], &["--quiet"]].concat());
     assert!(out.status.success() && out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
