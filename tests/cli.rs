@@ -582,3 +582,25 @@ fn the_activation_figure_draws_the_a_max_lines() {
         (count_pixels(&dir.join("activations.png"), grey), count_pixels(&dir.join("forces.png"), grey));
     assert!(with > without + 500, "limit-line pixels: activations.png {with}, forces.png {without}");
 }
+
+#[test]
+fn a_failed_run_leaves_no_temporary_or_partial_files() {
+    let dir = tmp_dir("failed-run");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("shoulder.json")).unwrap()).unwrap();
+    for m in v["muscles"].as_array_mut().unwrap() {
+        let f = m["f_max"].as_f64().unwrap();
+        m["f_max"] = serde_json::json!(f * 0.01);
+    }
+    let problem = dir.join("weak.json");
+    std::fs::write(&problem, v.to_string()).unwrap();
+    let out_dir = dir.join("out");
+    let out = sinew(&["simulate", problem.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert_no_panic(&out, "failed run");
+    assert!(out.stdout.is_empty(), "nothing printed for a failed run");
+    if out_dir.exists() {
+        let left: Vec<_> = std::fs::read_dir(&out_dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert!(left.is_empty(), "left behind: {left:?}");
+    }
+}
