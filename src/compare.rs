@@ -3,7 +3,9 @@
 //! all use this one implementation.
 
 use crate::error::Result;
+#[cfg(feature = "plots")]
 use crate::figures::muscle_figure;
+#[cfg(feature = "plots")]
 use crate::plot::{grouped_bars, PlotError};
 use crate::problem::Problem;
 use crate::report::{summarise, RunSummary};
@@ -11,6 +13,7 @@ use crate::resolver::ResolverKind;
 use crate::sim::{simulate, SimOptions, Simulation};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
+#[cfg(feature = "plots")]
 use std::path::{Path, PathBuf};
 
 /// `compare.json`: the problem and one summary per resolver.
@@ -143,6 +146,7 @@ pub fn table(c: &Comparison) -> String {
 }
 
 /// Write `compare.json` and the comparison figures into `dir`; returns the files written.
+#[cfg(feature = "plots")]
 pub fn write_outputs(dir: &Path, runs: &ComparisonRuns) -> Result<Vec<PathBuf>> {
     crate::output::ensure_dir(dir)?;
     let json = dir.join("compare.json");
@@ -168,6 +172,31 @@ pub fn write_outputs(dir: &Path, runs: &ComparisonRuns) -> Result<Vec<PathBuf>> 
     let p = dir.join("compare_forces.png");
     muscle_figure(&p, &format!("Muscle forces, {}", runs.comparison.problem), "force (N)", &labelled, |r, i| r.phi[i])
         .map_err(plot_err)?;
+    files.push(p);
+    // The drift of the rate-level resolvers and the convergence of `effort`, side by side.
+    let p = dir.join("compare_so_distance.png");
+    let series: Vec<crate::plot::Series> = labelled
+        .iter()
+        .map(|(name, trace)| crate::plot::Series {
+            label: name.to_string(),
+            points: trace.steps.iter().map(|r| (r.t, r.so_distance)).collect(),
+            style: crate::plot::LineStyle::Solid,
+        })
+        .collect();
+    let panel = crate::plot::Panel {
+        title: "‖(F − F_SO)/F_max‖ over time (log scale)".into(),
+        y_label: "distance".into(),
+        series,
+        log_y: true,
+    };
+    crate::plot::line_panels(
+        &p,
+        &format!("Distance from static optimisation, {}", runs.comparison.problem),
+        "t (s)",
+        &[panel],
+        1,
+    )
+    .map_err(plot_err)?;
     files.push(p);
     let cats: Vec<String> = runs.comparison.runs[0].muscles.iter().map(|m| m.name.clone()).collect();
     for (file, title, f) in [

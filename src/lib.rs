@@ -39,13 +39,14 @@
 pub mod compare;
 pub mod control;
 pub mod error;
+#[cfg(feature = "plots")]
 pub mod figures;
 pub mod math;
 pub mod model;
 pub mod output;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod problem;
-pub mod progress;
 pub mod qp;
 pub mod report;
 pub mod resolver;

@@ -1,13 +1,25 @@
 //! The `sinew` command-line tool. See `sinew --help` and the README.
+//!
+//! Every command writes all its files first and returns its report as text; `main` prints it
+//! through one writer ([`write_stdout`]): a closed pipe ends the process quietly with status
+//! 141 (128 + SIGPIPE), any other write error (a full disk) with a one-line error and status 1.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::{Parser, Subcommand};
-use sinew::output::{ensure_dir, write_atomic, write_json};
-use sinew::report::{summarise, RunSummary};
-use sinew::sim::{simulate, SimOptions};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use sinew::compare::{Comparison, ComparisonRuns};
+use sinew::output::{ensure_dir, write_json};
+use sinew::report::{RunSummary, SummaryBuilder};
+use sinew::sim::{simulate_with, CsvTrace, Decimated, Observer, RunInfo, SimOptions, StepRecord};
 use sinew::{Problem, ResolverKind};
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+/// Exit status after a closed standard output (128 + SIGPIPE), as a shell reports a process
+/// killed by SIGPIPE.
+const EXIT_BROKEN_PIPE: u8 = 141;
 
 #[derive(Parser)]
 #[command(
@@ -18,6 +30,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress bars, tables, summaries or warnings; only errors (on stderr). Files are
+    /// still written.
+    #[arg(long, short, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -140,6 +156,47 @@ impl RunArgs {
     }
 }
 
+/// What a command has to say once its files are written: text for stdout and warning lines
+/// for stderr. Neither is shown with `--quiet`.
+#[derive(Default)]
+struct Report {
+    /// The table or summary, printed on stdout.
+    stdout: String,
+    /// One line each, printed on stderr after the stdout text.
+    warnings: Vec<String>,
+}
+
+impl Report {
+    fn text(stdout: String) -> Self {
+        Report { stdout, warnings: Vec::new() }
+    }
+}
+
+/// Standard output could not be written (closed pipe, full disk).
+#[derive(Debug)]
+struct StdoutError(std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot write to standard output: {}", self.0)
+    }
+}
+
+impl std::error::Error for StdoutError {}
+
+/// The one place where the binary writes to stdout: all of `text`, flushed, or the error.
+fn write_stdout(text: &str) -> std::result::Result<(), StdoutError> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes()).and_then(|()| out.flush()).map_err(StdoutError)
+}
+
+/// A line on stderr; a closed or full stderr is ignored (there is nowhere left to report it).
+fn write_stderr_line(line: &str) {
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{line}");
+    let _ = err.flush();
+}
+
 fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>> {
     if v.len() != n {
         bail!("--{name}: got {} values, the model has {n} joints", v.len());
@@ -154,7 +211,7 @@ fn rows(m: &sinew::math::DMat) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
-fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<()> {
+fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
@@ -179,9 +236,11 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             })
         })
         .collect();
+    let coordinates = p.model.tree.coordinate_names();
     if json {
         let v = serde_json::json!({
             "q": q, "qd": qd,
+            "coordinates": coordinates,
             "mass_matrix": rows(&d.mass_matrix),
             "coriolis": d.coriolis.as_slice(),
             "gravity": d.gravity.as_slice(),
@@ -190,30 +249,30 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
             "potential_energy": p.model.tree.potential_energy(&q),
             "muscles": muscles,
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
+        return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
     }
-    let names = p.model.tree.coordinate_names();
-    println!(
+    let mut s = String::new();
+    writeln!(
+        s,
         "{} at q = {:?} deg, q̇ = {:?} rad/s",
         p.name,
         q.iter().map(|x| round(x.to_degrees(), 4)).collect::<Vec<_>>(),
         qd
-    );
-    println!("joints: {}", names.join(", "));
-    println!("mass matrix M(q) (kg·m²):");
+    )?;
+    writeln!(s, "joints: {}", coordinates.join(", "))?;
+    writeln!(s, "mass matrix M(q) (kg·m²):")?;
     for r in rows(&d.mass_matrix) {
-        println!("  {}", r.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" "));
+        writeln!(s, "  {}", r.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" "))?;
     }
-    println!("coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()));
-    println!("gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()));
-    println!("total mass: {:.5} kg", p.model.tree.total_mass());
-    println!("{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)");
+    writeln!(s, "coriolis c(q, q̇) (N·m): {}", fmt_vec(d.coriolis.as_slice()))?;
+    writeln!(s, "gravity  g(q)    (N·m): {}", fmt_vec(d.gravity.as_slice()))?;
+    writeln!(s, "total mass: {:.5} kg", p.model.tree.total_mass())?;
+    writeln!(s, "{:<18} {:>10}  moment arms (mm) per joint", "muscle", "length (m)")?;
     for (i, mu) in p.model.muscles.iter().enumerate() {
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
-        println!("{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "));
+        writeln!(s, "{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "))?;
     }
-    Ok(())
+    Ok(Report::text(s))
 }
 
 fn round(x: f64, d: i32) -> f64 {
@@ -225,91 +284,241 @@ fn fmt_vec(v: &[f64]) -> String {
     v.iter().map(|x| format!("{x:12.6e}")).collect::<Vec<_>>().join(" ")
 }
 
-fn validate(problem: &Path) -> Result<()> {
+fn validate(problem: &Path) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     let m = &p.model;
-    println!("{}: ok", problem.display());
-    println!("  name: {}", p.name);
-    println!("  degrees of freedom: {} ({})", m.dof(), m.tree.coordinate_names().join(", "));
-    println!(
+    let mut s = String::new();
+    writeln!(s, "{}: ok", problem.display())?;
+    writeln!(s, "  name: {}", p.name)?;
+    writeln!(s, "  degrees of freedom: {} ({})", m.dof(), m.tree.coordinate_names().join(", "))?;
+    writeln!(
+        s,
         "  bodies: {} ({})",
         m.tree.bodies.len(),
         m.tree.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
-    );
-    println!(
+    )?;
+    writeln!(
+        s,
         "  muscles: {} ({})",
         m.n_muscles(),
         m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
-    );
-    println!("  total mass: {:.5} kg", m.tree.total_mass());
-    println!(
+    )?;
+    writeln!(s, "  total mass: {:.5} kg", m.tree.total_mass())?;
+    writeln!(
+        s,
         "  reference target: {:?} deg",
         p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
-    );
-    Ok(())
+    )?;
+    writeln!(s, "  resolver: {}", p.resolver.kind)?;
+    Ok(Report::text(s))
 }
 
-/// Print the one-screen summary of a run.
-fn print_summary(s: &RunSummary) {
+/// The one-screen summary of a run.
+fn summary_text(s: &RunSummary) -> String {
+    let mut out = String::new();
     let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
-    println!(
+    let _ = writeln!(
+        out,
         "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.2} s",
         s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
         s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s
     );
-    println!(
+    let _ = writeln!(
+        out,
         "{:<18} {:>10} {:>10} {:>11} {:>10} {:>10}",
         "muscle", "force (N)", "F/F_max", "activation", "act share", "effort"
     );
     for m in &s.muscles {
-        println!(
+        let _ = writeln!(
+            out,
             "{:<18} {:>10.2} {:>10.4} {:>11.4} {:>10.3} {:>10.3}",
             m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
         );
     }
+    out
 }
 
-fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs) -> Result<()> {
+/// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
+/// each broken limit with its value and the share of the run's time spent beyond it, e.g.
+/// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
+/// the run`. `tag` names the run in a comparison.
+fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
+    let t_end = s.t_end;
+    if t_end.is_nan() || t_end <= 0.0 {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for (i, m) in s.muscles.iter().enumerate() {
+        let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
+        let broken: Vec<String> = [
+            (m.time_above_a_max_s, format!("a > a_max ({:.2})", lim.a_max)),
+            (m.time_above_force_max_s, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
+            (m.time_below_force_min_s, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
+        ]
+        .into_iter()
+        .filter(|(time_s, _)| *time_s > 0.0)
+        .map(|(time_s, what)| format!("{what} for {:.1} % of the run", (100.0 * time_s / t_end).min(100.0)))
+        .collect();
+        if !broken.is_empty() {
+            let name = match tag {
+                Some(t) => format!("{} ({t})", m.name),
+                None => m.name.clone(),
+            };
+            out.push(format!("warning: {name}: {}", broken.join("; ")));
+        }
+    }
+    out
+}
+
+fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
     let o = args.options(&p);
     let dir = args.out_dir(format!("{}-compare", p.name));
-    let runs = sinew::compare::compare(&p, resolvers, &o)?;
-    print!("{}", sinew::compare::table(&runs.comparison));
-    if args.no_plots {
+    // One resolver at a time through the comparison harness, so that the bar can tell which.
+    let bar = JobsBar::new(!quiet, &format!("{} compare", p.name), resolvers.len());
+    let mut runs =
+        ComparisonRuns { comparison: Comparison { problem: p.name.clone(), runs: Vec::new() }, sims: Vec::new() };
+    for k in resolvers {
+        bar.working_on(k.name());
+        let one = sinew::compare::compare(&p, std::slice::from_ref(k), &o)?;
+        runs.comparison.runs.extend(one.comparison.runs);
+        runs.sims.extend(one.sims);
+        bar.done_one();
+    }
+    bar.finish();
+    let wrote = if args.no_plots {
         ensure_dir(&dir)?;
         write_json(&dir.join("compare.json"), &runs.comparison)?;
-        println!("wrote compare.json to {}", dir.display());
+        format!("wrote compare.json to {}\n", dir.display())
     } else {
         let files = sinew::compare::write_outputs(&dir, &runs)?;
-        println!("wrote compare.json and {} figures to {}", files.len() - 1, dir.display());
-    }
-    Ok(())
+        format!("wrote compare.json and {} figures to {}\n", files.len() - 1, dir.display())
+    };
+    let warnings = runs.comparison.runs.iter().flat_map(|s| limit_warnings(&p, s, Some(s.resolver.as_str()))).collect();
+    Ok(Report { stdout: sinew::compare::table(&runs.comparison) + &wrote, warnings })
 }
 
-fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs) -> Result<()> {
+/// Records kept for the figures of one run (the trace is decimated to about this many).
+const FIGURE_RECORDS: usize = 4000;
+
+fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
     let p = Problem::from_file(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
-    let no_plots = args.no_plots;
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
-    let run = simulate(&p, &o)?;
-    let summary = summarise(&p, &run);
     ensure_dir(&dir)?;
-    let mut csv = Vec::new();
-    run.trace.write_csv(&mut csv).context("formatting trajectory.csv")?;
-    write_atomic(&dir.join("trajectory.csv"), &csv)?;
+    // The run streams trajectory.csv (committed only if the run succeeds), builds the summary
+    // and keeps a thinned trace for the figures: memory does not grow with the run's length.
+    let mut csv = CsvTrace::create(&dir.join("trajectory.csv"))?;
+    let mut summary = SummaryBuilder::new(&p, &o);
+    let mut figures = Decimated::new(FIGURE_RECORDS);
+    let mut bar = StepBar::new(!quiet);
+    let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar)) {
+        Ok(run) => run,
+        // A run that fails after it started keeps its trajectory up to the failure.
+        Err(e) if summary.records() > 0 => {
+            csv.commit()?;
+            bail!("{e}; trajectory.csv up to that point is in {}", dir.display());
+        }
+        Err(e) => return Err(e.into()),
+    };
+    csv.commit()?;
+    let summary = summary.finish(&p, &run);
     write_json(&dir.join("summary.json"), &summary)?;
-    print_summary(&summary);
-    if !no_plots {
-        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &run.trace)?;
-        println!("wrote trajectory.csv, summary.json and {} figures to {}", files.len(), dir.display());
+    let wrote = if args.no_plots {
+        format!("wrote trajectory.csv, summary.json to {}\n", dir.display())
     } else {
-        println!("wrote trajectory.csv, summary.json to {}", dir.display());
+        let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
+        let trace = figures.into_trace();
+        let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
+        format!("wrote trajectory.csv, summary.json and {} figures to {}\n", files.len(), dir.display())
+    };
+    Ok(Report { stdout: summary_text(&summary) + &wrote, warnings: limit_warnings(&p, &summary, None) })
+}
+
+/// Template of the progress bars: label, bar, percentage, elapsed and remaining time.
+const BAR_TEMPLATE: &str = "{msg} [{bar:30}] {percent:>3}%  {elapsed} elapsed, ~{eta} left";
+
+fn bar_style() -> ProgressStyle {
+    ProgressStyle::with_template(BAR_TEMPLATE).unwrap_or_else(|_| ProgressStyle::default_bar()).progress_chars("#>-")
+}
+
+/// A progress bar over the records of one run, as an [`Observer`] of the loop. It draws on
+/// stderr only when stderr is a terminal (indicatif's `ProgressDrawTarget::stderr()` hides
+/// itself otherwise), and never with `--quiet`.
+struct StepBar {
+    enabled: bool,
+    bar: Option<ProgressBar>,
+}
+
+impl StepBar {
+    fn new(enabled: bool) -> Self {
+        StepBar { enabled, bar: None }
     }
-    Ok(())
+}
+
+impl Observer for StepBar {
+    fn start(&mut self, info: &RunInfo) {
+        if self.enabled {
+            let bar = ProgressBar::with_draw_target(Some(info.records as u64), ProgressDrawTarget::stderr());
+            bar.set_style(bar_style());
+            bar.set_message(format!("{} [{}]", info.problem, info.resolver));
+            self.bar = Some(bar);
+        }
+    }
+
+    fn record(&mut self, _rec: &StepRecord) -> sinew::Result<()> {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// A progress bar over whole jobs (the resolvers of `compare`), with the same rules as
+/// [`StepBar`].
+struct JobsBar {
+    bar: Option<ProgressBar>,
+    label: String,
+}
+
+impl JobsBar {
+    fn new(enabled: bool, label: &str, jobs: usize) -> Self {
+        let bar = enabled.then(|| {
+            let bar = ProgressBar::with_draw_target(Some(jobs as u64), ProgressDrawTarget::stderr());
+            bar.set_style(bar_style());
+            bar.set_message(label.to_string());
+            bar
+        });
+        JobsBar { bar, label: label.to_string() }
+    }
+
+    fn working_on(&self, what: &str) {
+        if let Some(bar) = &self.bar {
+            bar.set_message(format!("{}: {what}", self.label));
+        }
+    }
+
+    fn done_one(&self) {
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 struct StudyArgs {
@@ -318,9 +527,21 @@ struct StudyArgs {
     shard: Option<(usize, usize)>,
     resume: bool,
     no_plots: bool,
+    quiet: bool,
 }
 
-fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
+/// Study progress: one tick per finished job, as a [`sinew::study::StudyObserver`] (the
+/// bar is `Sync`, the jobs run on a thread pool).
+struct StudyBar(JobsBar);
+
+impl sinew::study::StudyObserver for StudyBar {
+    fn job_finished(&self, _done: usize, _total: usize, record: &sinew::study::RunRecord) {
+        self.0.working_on(&format!("{} seed {}", record.variant, record.seed));
+        self.0.done_one();
+    }
+}
+
+fn study_cmd(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::study::{part_file_name, run_study_with, table, RunConfig, Study};
     let study = Study::from_file(path)?;
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
@@ -331,72 +552,108 @@ fn study_cmd(path: &Path, a: StudyArgs) -> Result<()> {
         resume: a.resume,
         plots: !a.no_plots,
     };
-    let report = run_study_with(&study, &cfg, &())?;
+    let mine = study.jobs().iter().filter(|j| a.shard.is_none_or(|(k, n)| j.index % n == k)).count();
+    let bar = StudyBar(JobsBar::new(!a.quiet, &format!("study {}", study.definition.name), mine));
+    let report = run_study_with(&study, &cfg, &bar)?;
+    bar.0.finish();
     let failed = report.failed_runs();
     let e = report.execution;
     let counts = format!(
         "{} runs reused from runs/, {} simulated in {:.1} s on {} thread(s)",
         e.reused, e.simulated, report.wall_time_s, e.threads
     );
+    let mut out = String::new();
     match a.shard {
         Some((k, n)) => {
-            println!(
+            writeln!(
+                out,
                 "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed); {counts}; wrote {}",
                 study.definition.name,
                 report.runs.len(),
                 report.study.total_jobs,
                 failed,
                 dir.join(part_file_name(k, n)).display()
-            );
-            println!("merge all shards with: sinew study-merge {} --out DIR", dir.display());
+            )?;
+            writeln!(out, "merge all shards with: sinew study-merge {} --out DIR", dir.display())?;
         }
         None => {
-            print!("{}", table(&report));
-            println!(
+            write!(out, "{}", table(&report))?;
+            writeln!(
+                out,
                 "\n{} runs ({} failed): {counts}; wrote study.json, study.csv{} and runs/ to {}",
                 report.runs.len(),
                 failed,
                 if a.no_plots { "" } else { ", figures" },
                 dir.display()
-            );
+            )?;
         }
     }
-    Ok(())
+    Ok(Report::text(out))
 }
 
-fn study_merge_cmd(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<()> {
+fn study_merge_cmd(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<Report> {
     let report = sinew::study::merge_parts(parts)?;
     let dir = out.unwrap_or_else(|| parts[0].clone());
-    print!("{}", sinew::study::table(&report));
     let files = sinew::study::write_report(&dir, &report, !no_plots)?;
-    println!(
+    let mut text = sinew::study::table(&report);
+    writeln!(
+        text,
         "\nmerged {} simulations ({} failed) from {} input(s); wrote {} files to {}",
         report.runs.len(),
         report.failed_runs(),
         parts.len(),
         files.len(),
         dir.display()
-    );
-    Ok(())
+    )?;
+    Ok(Report::text(text))
+}
+
+/// The error and its causes on one line, each cause once: a cause whose text the message
+/// already contains (an OS error that a [`sinew::SinewError`] also displays) is not repeated.
+fn error_line(e: &anyhow::Error) -> String {
+    let mut line = e.to_string();
+    for cause in e.chain().skip(1) {
+        let c = cause.to_string();
+        if !line.contains(&c) {
+            line.push_str(": ");
+            line.push_str(&c);
+        }
+    }
+    line
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    let quiet = cli.quiet;
     let r = match cli.command {
         Command::Validate { problem } => validate(&problem),
         Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
-        Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run),
-        Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run),
+        Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run, quiet),
+        Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run, quiet),
         Command::Study { study, out, jobs, shard, resume, no_plots } => {
-            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots })
+            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots, quiet })
         }
         Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
     };
-    match r {
-        Ok(()) => ExitCode::SUCCESS,
+    let report = match r {
+        Ok(report) => report,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            write_stderr_line(&format!("error: {}", error_line(&e)));
+            return ExitCode::FAILURE;
         }
+    };
+    if quiet {
+        return ExitCode::SUCCESS;
     }
+    if let Err(e) = write_stdout(&report.stdout) {
+        if e.0.kind() == std::io::ErrorKind::BrokenPipe {
+            return ExitCode::from(EXIT_BROKEN_PIPE);
+        }
+        write_stderr_line(&format!("error: {e}"));
+        return ExitCode::FAILURE;
+    }
+    for w in &report.warnings {
+        write_stderr_line(w);
+    }
+    ExitCode::SUCCESS
 }

@@ -267,6 +267,11 @@ impl SummaryBuilder {
         }
     }
 
+    /// Records seen so far.
+    pub fn records(&self) -> usize {
+        self.records
+    }
+
     fn add(&mut self, r: &StepRecord) {
         let n = self.n;
         self.records += 1;

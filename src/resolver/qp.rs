@@ -11,15 +11,17 @@ use crate::math::DVec;
 use crate::qp::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
 use serde::{Deserialize, Serialize};
 
-/// QP back end.
+/// QP back end. The default is the active set (≈ 1 µs per solve, agreeing with clarabel to
+/// ≤ 1e-8 on 12 000 problems, tests/qp_agreement.rs and tests/qp_resolver.rs), with clarabel
+/// as automatic fallback and as the selectable reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum QpBackend {
-    /// The interior-point solver clarabel (reference).
-    #[default]
+    /// The interior-point solver clarabel (the reference; ≈ 50–150 µs per solve).
     Clarabel,
     /// sinew's own dense active-set method, warm-started from the previous evaluation;
-    /// falls back to clarabel whenever it reports failure.
+    /// falls back to clarabel whenever it reports failure (the default).
+    #[default]
     ActiveSet,
 }
 

@@ -438,29 +438,35 @@ pub fn run_study_with(study: &Study, cfg: &RunConfig, observer: &dyn StudyObserv
     }
     let reused = records.iter().filter(|r| r.is_some()).count();
     let todo: Vec<usize> = (0..mine.len()).filter(|&k| records[k].is_none()).collect();
-    let threads = cfg.threads(todo.len());
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SinewError::Infeasible {
-        context: format!("study {}", study.definition.name),
-        reason: format!("cannot start {threads} worker threads: {e}"),
-    })?;
+    let threads = if cfg!(feature = "parallel") { cfg.threads(todo.len()) } else { 1 };
     let finished = AtomicUsize::new(0);
-    let fresh: Vec<(usize, RunRecord, Result<()>)> = pool.install(|| {
-        use rayon::prelude::*;
-        todo.par_iter()
-            .map(|&k| {
-                let j = &mine[k];
-                let (text, rec) = canonical(run_job(study, j));
-                // Write at once, so that nothing finished is lost if the study stops.
-                let w = match path_of(j) {
-                    Some(p) => write_atomic(&p, (text + "\n").as_bytes()),
-                    None => Ok(()),
-                };
-                let done = finished.fetch_add(1, Ordering::Relaxed) + 1;
-                observer.job_finished(done, todo.len(), &rec);
-                (k, rec, w)
-            })
-            .collect()
-    });
+    let one = |k: usize| {
+        let j = &mine[k];
+        let (text, rec) = canonical(run_job(study, j));
+        // Write at once, so that nothing finished is lost if the study stops.
+        let w = match path_of(j) {
+            Some(p) => write_atomic(&p, (text + "\n").as_bytes()),
+            None => Ok(()),
+        };
+        let done = finished.fetch_add(1, Ordering::Relaxed) + 1;
+        observer.job_finished(done, todo.len(), &rec);
+        (k, rec, w)
+    };
+    // With the `parallel` feature the jobs run on a thread pool; without it, one by one.
+    #[cfg(feature = "parallel")]
+    let fresh: Vec<(usize, RunRecord, Result<()>)> = {
+        let pool =
+            rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SinewError::Infeasible {
+                context: format!("study {}", study.definition.name),
+                reason: format!("cannot start {threads} worker threads: {e}"),
+            })?;
+        pool.install(|| {
+            use rayon::prelude::*;
+            todo.par_iter().map(|&k| one(k)).collect()
+        })
+    };
+    #[cfg(not(feature = "parallel"))]
+    let fresh: Vec<(usize, RunRecord, Result<()>)> = todo.iter().map(|&k| one(k)).collect();
     for (k, rec, w) in fresh {
         w?;
         records[k] = Some(rec);
