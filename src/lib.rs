@@ -23,7 +23,8 @@
 //! ## Layout
 //! [`problem`] (file format → validated [`Problem`]), [`model`] (physics), [`control`]
 //! (reference + backstepping), [`resolver`] (inner layer), [`qp`] (QP back ends), [`sim`]
-//! (initial state, loop, trace), [`report`] (summary metrics), [`plot`] (PNG figures).
+//! (initial state, loop, trace), [`report`] (summary metrics), [`inspect`] (model quantities at
+//! one state), [`plot`] (PNG figures).
 //!
 //! ```
 //! use sinew::{Problem, sim::{simulate, SimOptions}};
@@ -40,6 +41,7 @@ pub mod compare;
 pub mod control;
 pub mod error;
 pub mod figures;
+pub mod inspect;
 pub mod math;
 pub mod model;
 pub mod output;

@@ -164,32 +164,8 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
     };
     let d = p.model.dynamics(&q, &qd);
     let k = p.model.muscle_kinematics(&q, &qd);
-    let muscles: Vec<serde_json::Value> = p
-        .model
-        .muscles
-        .iter()
-        .enumerate()
-        .map(|(i, mu)| {
-            serde_json::json!({
-                "name": mu.name,
-                "length": k.length[i],
-                "length_rate": k.length_rate[i],
-                "moment_arms": k.moment_arms.row(i).iter().copied().collect::<Vec<f64>>(),
-                "moment_arm_rates": k.moment_arm_rate.row(i).iter().copied().collect::<Vec<f64>>(),
-            })
-        })
-        .collect();
     if json {
-        let v = serde_json::json!({
-            "q": q, "qd": qd,
-            "mass_matrix": rows(&d.mass_matrix),
-            "coriolis": d.coriolis.as_slice(),
-            "gravity": d.gravity.as_slice(),
-            "total_mass": p.model.tree.total_mass(),
-            "kinetic_energy": p.model.tree.kinetic_energy(&q, &qd),
-            "potential_energy": p.model.tree.potential_energy(&q),
-            "muscles": muscles,
-        });
+        let v = sinew::inspect::Inspection::at(&p, &q, &qd);
         println!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }

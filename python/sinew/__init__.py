@@ -1,0 +1,22 @@
+"""sinew: backstepping control of muscle-driven musculoskeletal models, from Python.
+
+The same Rust core as the ``sinew`` command-line tool, called in-process::
+
+    import sinew
+    run = sinew.simulate("problems/shoulder.json", resolver="qp", seed=0)
+    run["activation"]          # numpy array, one row per record, one column per muscle
+    run["summary"]             # the CLI's summary.json as Python data
+
+Functions: :func:`simulate`, :func:`compare`, :func:`inspect`, :func:`run_study`.
+
+A problem (or study) is a path (``str`` or ``os.PathLike``) or a ``dict`` holding the JSON
+file as Python data (numpy arrays inside are converted). A dict is called ``<dict>`` in error
+messages, and the relative paths inside it (reference tables, a study's ``base``) resolve
+against the working directory. Bad input raises ``ValueError`` with the CLI's message (file,
+field, reason); a run that cannot be carried out raises ``RuntimeError``. The GIL is released
+while a run goes on, so runs in threads proceed in parallel.
+"""
+
+from ._sinew import RESOLVERS, __version__, compare, inspect, run_study, simulate
+
+__all__ = ["RESOLVERS", "__version__", "compare", "inspect", "run_study", "simulate"]

@@ -1,0 +1,108 @@
+"""Type hints of the compiled module ``sinew._sinew`` (re-exported by ``sinew``)."""
+
+import os
+from typing import Any, Dict, List, Optional, Sequence, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+#: Resolver names accepted by ``resolver=`` / ``resolvers=``: ``["pinv", "qp"]``.
+RESOLVERS: List[str]
+
+#: A problem or study: a path to its JSON file, or the JSON file as Python data.
+Source = Union[str, "os.PathLike[str]", Dict[str, Any]]
+FloatArray = npt.NDArray[np.float64]
+
+class Run(TypedDict):
+    """One simulation: N records (one per step plus the final state), n coordinates, m
+    muscles. Angles in rad, SI otherwise."""
+
+    t: FloatArray  # (N,) s
+    q: FloatArray  # (N, n) rad
+    qd: FloatArray  # (N, n) rad/s
+    q_ref: FloatArray  # (N, n) rad, the reference
+    tendon_length: FloatArray  # (N, m) m
+    force: FloatArray  # (N, m) N
+    activation: FloatArray  # (N, m) estimated activation
+    u: FloatArray  # (N, m) m/s, CE shortening rate (the control input)
+    V: FloatArray  # (N,) Lyapunov function
+    Vdot_design: FloatArray  # (N,)
+    Vdot_actual: FloatArray  # (N,)
+    zeta_rate_error: FloatArray  # (N,) N·m/s
+    residual: FloatArray  # (N,) N·m/s
+    solve_us: FloatArray  # (N,) µs
+    status: npt.NDArray[np.str_]  # (N,) "solved" | "saturated" | "failed"
+    coordinates: List[str]  # n names, the column order of q, qd, q_ref
+    muscles: List[str]  # m names, the column order of force, activation, u, tendon_length
+    summary: Dict[str, Any]  # the CLI's summary.json
+
+class Comparison(TypedDict):
+    problem: str
+    runs: List[Dict[str, Any]]  # compare.json's runs: one summary per resolver
+    table: str  # the side-by-side table the CLI prints
+    results: List[Run]  # one run per resolver, in the same order
+
+class Inspection(TypedDict):
+    q: FloatArray  # (n,) rad
+    qd: FloatArray  # (n,) rad/s
+    coordinates: List[str]
+    mass_matrix: FloatArray  # (n, n)
+    coriolis: FloatArray  # (n,) c(q, q̇) = C(q, q̇) q̇, N·m
+    gravity: FloatArray  # (n,) g(q), N·m
+    total_mass: float  # kg
+    kinetic_energy: float  # J
+    potential_energy: float  # J
+    muscles: List[Dict[str, Any]]  # name, length, length_rate, moment_arms, moment_arm_rates
+    moment_arms: FloatArray  # (m, n) −∂L/∂q
+    muscle_lengths: FloatArray  # (m,) m
+
+class StudyResult(TypedDict):
+    report: Dict[str, Any]  # the CLI's study.json
+    table: str  # the text table the CLI prints
+    rows: List[Dict[str, Any]]  # study.csv, one dict per variant × seed × muscle
+
+def simulate(
+    problem: Source,
+    resolver: Optional[str] = None,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    motion: Optional[Union[str, "os.PathLike[str]"]] = None,
+) -> Run:
+    """Run one closed-loop simulation (``sinew simulate``).
+
+    ``resolver`` (``"pinv"`` or ``"qp"``), ``seed``, ``t_end`` and ``dt`` (s) override the
+    problem file's settings; ``None`` keeps the file's (pinv, seed 0, 5 s, 1 ms unless the
+    file says otherwise). ``motion`` is reserved for OpenSim motion references (not in this
+    build: passing one raises ``ValueError``). The GIL is released during the run.
+
+    Raises ``ValueError`` for bad input (the message names the file and field, e.g.
+    ``<dict>: field `bodies[0].mass`: ...``) and ``RuntimeError`` when the run cannot be
+    carried out (e.g. an initial posture the muscles cannot hold).
+    """
+
+def compare(
+    problem: Source,
+    resolvers: Optional[Sequence[str]] = None,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+) -> Comparison:
+    """Run each resolver (default ``["pinv", "qp"]``) on the same problem and seed
+    (``sinew compare``): compare.json's ``problem`` and ``runs``, the ``table`` and per-run
+    arrays in ``results``."""
+
+def inspect(
+    problem: Source,
+    q: Sequence[float],
+    qd: Optional[Sequence[float]] = None,
+    deg: bool = False,
+) -> Inspection:
+    """Model quantities at one state (``sinew inspect --json``): q in rad, q̇ in rad/s
+    (default 0), or degrees with ``deg=True``."""
+
+def run_study(study: Source, jobs: Optional[int] = None) -> StudyResult:
+    """Run a what-if weighting study (``sinew study``) in memory, on ``jobs`` threads
+    (default: all cores): the ``report`` (study.json), the ``table`` and the study.csv
+    ``rows``."""

@@ -1,0 +1,434 @@
+//! `sinew._sinew`: the compiled part of the Python package `sinew` (PyO3). Every function
+//! runs the same library code as the CLI (`sinew simulate`, `compare`, `inspect`, `study`)
+//! and returns plain Python data: dicts, lists, floats and numpy arrays. The summaries are
+//! the CLI's JSON objects, converted through their serde form, so they equal the files the
+//! CLI writes.
+//!
+//! A problem (or study) is a path (`str` or `os.PathLike`) or a dict holding the JSON file as
+//! Python data; a dict is named `<dict>` in error messages and its relative paths resolve
+//! against the working directory. The GIL is released while a problem is loaded and run.
+//! Bad input raises `ValueError` with the CLI's message (file, field, reason); a run that
+//! cannot be carried out raises `RuntimeError`.
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use sinew::compare::Comparison;
+use sinew::inspect::Inspection;
+use sinew::report::{summarise, RunSummary};
+use sinew::sim::{simulate as run_simulation, SimOptions, StepRecord, Trace};
+use sinew::study::{RunConfig, Study};
+use sinew::{Problem, ResolverKind, SinewError};
+use std::path::{Path, PathBuf};
+
+/// The name a dict problem (or study) carries in error messages.
+const DICT_PATH: &str = "<dict>";
+
+/// A library error as a Python exception: `Infeasible` (the run cannot be carried out) is a
+/// `RuntimeError`; every other kind (unreadable file, bad JSON, invalid value) is bad input,
+/// a `ValueError`. The message is the CLI's (file, field, reason).
+fn py_err(e: SinewError) -> PyErr {
+    match e {
+        SinewError::Infeasible { .. } => PyRuntimeError::new_err(e.to_string()),
+        _ => PyValueError::new_err(e.to_string()),
+    }
+}
+
+/// Where a problem or study comes from.
+enum Source {
+    /// A JSON file.
+    File(PathBuf),
+    /// JSON text made from a Python dict.
+    Dict(String),
+}
+
+impl Source {
+    /// Read a `problem` argument: a dict (dumped to JSON; numpy arrays and scalars inside are
+    /// converted with `.tolist()`) or a path.
+    fn from_py(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Source> {
+        let py = obj.py();
+        if obj.is_instance_of::<PyDict>() {
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("default", wrap_pyfunction!(json_default, py)?)?;
+            let text: String = py.import("json")?.call_method("dumps", (obj,), Some(&kwargs))?.extract()?;
+            return Ok(Source::Dict(text));
+        }
+        if let Ok(path) = obj.extract::<PathBuf>() {
+            return Ok(Source::File(path));
+        }
+        let type_name = obj.get_type().name()?;
+        Err(PyTypeError::new_err(format!(
+            "{what}: expected a path (str or os.PathLike) or a dict of the JSON file, got {type_name}"
+        )))
+    }
+
+    /// Load and validate the problem.
+    fn problem(&self) -> sinew::Result<Problem> {
+        match self {
+            Source::File(path) => Problem::from_file(path),
+            Source::Dict(text) => Problem::from_json_str(text, Path::new(DICT_PATH)),
+        }
+    }
+
+    /// Load and validate the study.
+    fn study(&self) -> sinew::Result<Study> {
+        match self {
+            Source::File(path) => Study::from_file(path),
+            Source::Dict(text) => Study::from_json_str(text, Path::new(DICT_PATH)),
+        }
+    }
+}
+
+/// `json.dumps` fallback for a dict problem: numpy arrays and scalars become lists and
+/// numbers.
+#[pyfunction]
+fn json_default<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    if obj.hasattr("tolist")? {
+        return obj.call_method0("tolist");
+    }
+    let type_name = obj.get_type().name()?;
+    Err(PyTypeError::new_err(format!("object of type {type_name} is not JSON serializable")))
+}
+
+/// A serde value (a summary, a report) as Python data, through its JSON text: exactly what
+/// the CLI writes to its JSON files (non-finite numbers are `None` there as here).
+fn to_py<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// The run options: the problem file's, overridden by the arguments given.
+fn options(
+    p: &Problem,
+    resolver: Option<ResolverKind>,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+) -> SimOptions {
+    let mut o = SimOptions::from_problem(p);
+    o.resolver = resolver.unwrap_or(o.resolver);
+    o.seed = seed.unwrap_or(o.seed);
+    o.t_end_s = t_end.unwrap_or(o.t_end_s);
+    o.dt_s = dt.unwrap_or(o.dt_s);
+    o
+}
+
+/// Parse a resolver name (`ValueError` naming the argument).
+fn resolver_kind(arg: &str, name: &str) -> PyResult<ResolverKind> {
+    name.parse::<ResolverKind>().map_err(|e| PyValueError::new_err(format!("{arg}: {e}")))
+}
+
+/// A seed: a non-negative integer below 2⁶⁴ (`ValueError` otherwise).
+fn seed_arg(seed: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
+    match seed {
+        None => Ok(None),
+        Some(s) if s.is_none() => Ok(None),
+        Some(s) => s
+            .extract::<u64>()
+            .map(Some)
+            .map_err(|_| PyValueError::new_err(format!("seed: must be an integer in [0, 2^64), got {s}"))),
+    }
+}
+
+/// The `motion` argument: accepted in the signature, refused until the library has motion
+/// references.
+fn no_motion(motion: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    match motion {
+        Some(m) if !m.is_none() => Err(PyValueError::new_err(
+            "motion: this build of sinew has no motion references (OpenSim .mot/.sto) yet",
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// One column of the trace: a float per record, shape `(N,)`.
+fn column<'py>(py: Python<'py>, steps: &[StepRecord], f: impl Fn(&StepRecord) -> f64) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_vec(py, steps.iter().map(f).collect())
+}
+
+/// A vector per record, shape `(N, width)`.
+fn matrix<'py>(
+    py: Python<'py>,
+    steps: &[StepRecord],
+    width: usize,
+    f: impl Fn(&StepRecord) -> &sinew::math::DVec,
+) -> PyResult<Bound<'py, PyAny>> {
+    let mut flat = Vec::with_capacity(steps.len() * width);
+    for r in steps {
+        flat.extend(f(r).iter().copied());
+    }
+    Ok(PyArray1::from_vec(py, flat).reshape([steps.len(), width])?.into_any())
+}
+
+/// The dict of one run: the trace as numpy arrays (one row per record), the name lists and
+/// the summary (summary.json as Python data).
+fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResult<Bound<'py, PyDict>> {
+    let steps = &trace.steps;
+    let (n, m) = (trace.joint_names.len(), trace.muscle_names.len());
+    let d = PyDict::new(py);
+    d.set_item("t", column(py, steps, |r| r.t))?;
+    d.set_item("q", matrix(py, steps, n, |r| &r.q)?)?;
+    d.set_item("qd", matrix(py, steps, n, |r| &r.qd)?)?;
+    d.set_item("q_ref", matrix(py, steps, n, |r| &r.q_ref)?)?;
+    d.set_item("tendon_length", matrix(py, steps, m, |r| &r.s)?)?;
+    d.set_item("force", matrix(py, steps, m, |r| &r.phi)?)?;
+    d.set_item("activation", matrix(py, steps, m, |r| &r.activation)?)?;
+    d.set_item("u", matrix(py, steps, m, |r| &r.u)?)?;
+    d.set_item("V", column(py, steps, |r| r.v))?;
+    d.set_item("Vdot_design", column(py, steps, |r| r.v_rate_design))?;
+    d.set_item("Vdot_actual", column(py, steps, |r| r.v_rate_actual))?;
+    d.set_item("zeta_rate_error", column(py, steps, |r| r.zeta_rate_error))?;
+    d.set_item("residual", column(py, steps, |r| r.residual))?;
+    d.set_item("solve_us", column(py, steps, |r| r.solve_us))?;
+    let status: Vec<&str> = steps
+        .iter()
+        .map(|r| match r.status {
+            sinew::resolver::ResolveStatus::Solved => "solved",
+            sinew::resolver::ResolveStatus::Saturated => "saturated",
+            sinew::resolver::ResolveStatus::Failed(_) => "failed",
+        })
+        .collect();
+    d.set_item("status", py.import("numpy")?.call_method1("array", (PyList::new(py, status)?,))?)?;
+    d.set_item("coordinates", PyList::new(py, &trace.joint_names)?)?;
+    d.set_item("muscles", PyList::new(py, &trace.muscle_names)?)?;
+    d.set_item("summary", to_py(py, summary)?)?;
+    Ok(d)
+}
+
+/// Run one closed-loop simulation (`sinew simulate`) and return its trace and summary.
+///
+/// `problem` is a path to a problem file or a dict of its JSON. `resolver` (`"pinv"` or
+/// `"qp"`), `seed` (of the random initial posture), `t_end` and `dt` (s) override the problem
+/// file's settings; `None` keeps them (the file's defaults are pinv, seed 0, 5 s, 1 ms).
+///
+/// Returns a dict: `t` (N,), `q`, `qd`, `q_ref` (N, n) in rad and rad/s; `tendon_length`,
+/// `force`, `activation`, `u` (N, m) in m, N, 1 and m/s; `V`, `Vdot_design`, `Vdot_actual`,
+/// `zeta_rate_error`, `residual`, `solve_us` (N,); `status` (N,) of str; `coordinates` and
+/// `muscles` (name lists, the column order); `summary` (the CLI's summary.json). N is the
+/// number of records: one per step plus the final state. The GIL is released during the run.
+///
+/// Raises `ValueError` for bad input (the message names file and field) and `RuntimeError`
+/// when the run cannot be carried out.
+#[pyfunction]
+#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None))]
+fn simulate<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    resolver: Option<&str>,
+    seed: Option<&Bound<'py, PyAny>>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    motion: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let source = Source::from_py(problem, "problem")?;
+    let resolver = resolver.map(|r| resolver_kind("resolver", r)).transpose()?;
+    let seed = seed_arg(seed)?;
+    no_motion(motion)?;
+    let (run, summary) = py
+        .detach(|| {
+            let p = source.problem()?;
+            let o = options(&p, resolver, seed, t_end, dt);
+            let run = run_simulation(&p, &o)?;
+            let summary = summarise(&p, &run);
+            Ok((run, summary))
+        })
+        .map_err(py_err)?;
+    run_dict(py, &run.trace, &summary)
+}
+
+/// Run each resolver on the same problem and seed (`sinew compare`).
+///
+/// Returns a dict: `problem` and `runs` (the CLI's compare.json: one summary per resolver, in
+/// the order given), `table` (the side-by-side table the CLI prints) and `results` (one dict
+/// per resolver, as `simulate` returns, with the arrays). `seed`, `t_end` and `dt` override
+/// the problem file's settings.
+#[pyfunction]
+#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None))]
+fn compare<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    resolvers: Option<Vec<String>>,
+    seed: Option<&Bound<'py, PyAny>>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let source = Source::from_py(problem, "problem")?;
+    let kinds: Vec<ResolverKind> = match resolvers {
+        None => ResolverKind::ALL.to_vec(),
+        Some(names) => names.iter().map(|r| resolver_kind("resolvers", r)).collect::<PyResult<_>>()?,
+    };
+    if kinds.is_empty() {
+        return Err(PyValueError::new_err("resolvers: name at least one resolver"));
+    }
+    let seed = seed_arg(seed)?;
+    let runs = py
+        .detach(|| {
+            let p = source.problem()?;
+            let o = options(&p, None, seed, t_end, dt);
+            sinew::compare::compare(&p, &kinds, &o)
+        })
+        .map_err(py_err)?;
+    let Comparison { problem: name, runs: summaries } = &runs.comparison;
+    let d = PyDict::new(py);
+    d.set_item("problem", name)?;
+    d.set_item("runs", to_py(py, summaries)?)?;
+    d.set_item("table", sinew::compare::table(&runs.comparison))?;
+    let results = PyList::empty(py);
+    for (sim, summary) in runs.sims.iter().zip(summaries) {
+        results.append(run_dict(py, &sim.trace, summary)?)?;
+    }
+    d.set_item("results", results)?;
+    Ok(d)
+}
+
+/// A state vector argument: one finite value per coordinate (`ValueError` naming it).
+fn state_arg(name: &str, v: &[f64], n: usize, deg: bool) -> PyResult<Vec<f64>> {
+    if v.len() != n {
+        return Err(PyValueError::new_err(format!("{name}: got {} values, the model has {n} joints", v.len())));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(PyValueError::new_err(format!("{name}: value {} ({}) is not a finite number", i + 1, v[i])));
+    }
+    Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
+}
+
+/// Model quantities at one state (`sinew inspect --json`).
+///
+/// `q` (rad) and `qd` (rad/s, default zeros) have one value per coordinate; with `deg=True`
+/// they are read in degrees and deg/s. Returns the CLI's JSON object as Python data, its
+/// vectors and matrix as numpy arrays: `q`, `qd` (n,), `coordinates` (names), `mass_matrix`
+/// (n, n), `coriolis` = C(q, q̇) q̇ and `gravity` = g(q) (n,), `total_mass`,
+/// `kinetic_energy`, `potential_energy`, `muscles` (per muscle: `name`, `length`,
+/// `length_rate`, `moment_arms` = −∂L/∂q, `moment_arm_rates`, as in the CLI's JSON), plus
+/// `moment_arms` (m, n) and `muscle_lengths` (m,) as arrays.
+#[pyfunction]
+#[pyo3(signature = (problem, q, qd=None, deg=false))]
+fn inspect<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    q: Vec<f64>,
+    qd: Option<Vec<f64>>,
+    deg: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let source = Source::from_py(problem, "problem")?;
+    let p = py.detach(|| source.problem()).map_err(py_err)?;
+    let n = p.model.dof();
+    let q = state_arg("q", &q, n, deg)?;
+    let qd = match qd {
+        Some(v) => state_arg("qd", &v, n, deg)?,
+        None => vec![0.0; n],
+    };
+    let inspection = Inspection::at(&p, &q, &qd);
+    let d = to_py(py, &inspection)?.cast_into::<PyDict>()?;
+    let np = py.import("numpy")?;
+    for key in ["q", "qd", "mass_matrix", "coriolis", "gravity"] {
+        let value = d.get_item(key)?.expect("an inspection field");
+        d.set_item(key, np.call_method1("asarray", (value, "float64"))?)?;
+    }
+    let (m, n) = (inspection.muscles.len(), q.len());
+    let arms: Vec<f64> = inspection.muscles.iter().flat_map(|mu| mu.moment_arms.iter().copied()).collect();
+    d.set_item("moment_arms", PyArray1::from_vec(py, arms).reshape([m, n])?)?;
+    d.set_item("muscle_lengths", PyArray1::from_vec(py, inspection.muscles.iter().map(|mu| mu.length).collect()))?;
+    Ok(d)
+}
+
+/// One CSV record split into fields (RFC 4180 quoting, as `study.csv` writes it).
+fn csv_fields(line: &str) -> Vec<String> {
+    let mut fields = vec![String::new()];
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                fields.last_mut().expect("one field").push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => fields.push(String::new()),
+            (c, _) => fields.last_mut().expect("one field").push(c),
+        }
+    }
+    fields
+}
+
+/// The records of a CSV text (quoted fields may hold line breaks).
+fn csv_records(text: &str) -> Vec<Vec<String>> {
+    let mut records = Vec::new();
+    let mut pending = String::new();
+    for line in text.lines() {
+        if !pending.is_empty() {
+            pending.push('\n');
+        }
+        pending.push_str(line);
+        if pending.matches('"').count() % 2 == 0 {
+            records.push(csv_fields(&pending));
+            pending.clear();
+        }
+    }
+    records
+}
+
+/// A CSV cell as Python data: empty → None, `true`/`false` → bool, numbers → int or float,
+/// anything else → str.
+fn cell<'py>(py: Python<'py>, s: &str) -> PyResult<Bound<'py, PyAny>> {
+    Ok(if s.is_empty() {
+        py.None().into_bound(py)
+    } else if s == "true" || s == "false" {
+        (s == "true").into_pyobject(py)?.to_owned().into_any()
+    } else if let Ok(i) = s.parse::<i64>() {
+        i.into_pyobject(py)?.into_any()
+    } else if let Ok(x) = s.parse::<f64>() {
+        x.into_pyobject(py)?.into_any()
+    } else {
+        s.into_pyobject(py)?.into_any()
+    })
+}
+
+/// Run a what-if weighting study (`sinew study`), in memory (nothing is written).
+///
+/// `study` is a path to a study file or a dict of its JSON (a dict's `base` problem path is
+/// relative to the working directory). `jobs`: worker threads (default: all cores). Returns a
+/// dict: `report` (the CLI's study.json), `table` (the text table the CLI prints) and `rows`
+/// (study.csv as a list of dicts, one per variant × seed × muscle: ready for
+/// `pandas.DataFrame`).
+#[pyfunction]
+#[pyo3(signature = (study, jobs=None))]
+fn run_study<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, jobs: Option<usize>) -> PyResult<Bound<'py, PyDict>> {
+    let source = Source::from_py(study, "study")?;
+    let report = py
+        .detach(|| {
+            let study = source.study()?;
+            let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: None, progress: false, plots: false, ..RunConfig::default() };
+            sinew::study::run_study(&study, &cfg)
+        })
+        .map_err(py_err)?;
+    let d = PyDict::new(py);
+    d.set_item("report", to_py(py, &report)?)?;
+    d.set_item("table", sinew::study::table(&report))?;
+    let records = csv_records(&sinew::study::csv(&report));
+    let rows = PyList::empty(py);
+    if let Some((header, body)) = records.split_first() {
+        for rec in body {
+            let row = PyDict::new(py);
+            for (k, v) in header.iter().zip(rec) {
+                row.set_item(k, cell(py, v)?)?;
+            }
+            rows.append(row)?;
+        }
+    }
+    d.set_item("rows", rows)?;
+    Ok(d)
+}
+
+/// The compiled module `sinew._sinew` (re-exported by the package `sinew`).
+#[pymodule]
+fn _sinew(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("RESOLVERS", ResolverKind::ALL.iter().map(|k| k.name()).collect::<Vec<_>>())?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(inspect, m)?)?;
+    m.add_function(wrap_pyfunction!(run_study, m)?)?;
+    Ok(())
+}
