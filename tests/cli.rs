@@ -28,6 +28,7 @@ fn inspect_json_has_the_interface_shape_and_library_values() {
     let k = p.model.muscle_kinematics(&q, &qd);
     assert_eq!(v["q"], serde_json::json!(q));
     assert_eq!(v["qd"], serde_json::json!(qd));
+    assert_eq!(v["coordinates"], serde_json::json!(p.model.tree.coordinate_names()));
     for i in 0..3 {
         for j in 0..3 {
             assert_eq!(v["mass_matrix"][i][j].as_f64().unwrap(), d.mass_matrix[(i, j)]);

@@ -135,9 +135,9 @@ fn seed_arg(seed: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
 /// references.
 fn no_motion(motion: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
     match motion {
-        Some(m) if !m.is_none() => Err(PyValueError::new_err(
-            "motion: this build of sinew has no motion references (OpenSim .mot/.sto) yet",
-        )),
+        Some(m) if !m.is_none() => {
+            Err(PyValueError::new_err("motion: this build of sinew has no motion references (OpenSim .mot/.sto) yet"))
+        }
         _ => Ok(()),
     }
 }
@@ -399,7 +399,13 @@ fn run_study<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, jobs: Option<usize
     let report = py
         .detach(|| {
             let study = source.study()?;
-            let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: None, progress: false, plots: false, ..RunConfig::default() };
+            let cfg = RunConfig {
+                jobs: jobs.unwrap_or(0),
+                out_dir: None,
+                progress: false,
+                plots: false,
+                ..RunConfig::default()
+            };
             sinew::study::run_study(&study, &cfg)
         })
         .map_err(py_err)?;

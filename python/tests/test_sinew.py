@@ -1,0 +1,228 @@
+"""The Python package against the CLI and the problem files it reads."""
+
+import copy
+import json
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import sinew
+from conftest import PLANAR_ARM, ROOT, SHOULDER, cli_command, load_json, without_timing
+
+T_END = 0.5
+
+
+@pytest.fixture(scope="module")
+def shoulder_qp():
+    return sinew.simulate(str(SHOULDER), resolver="qp", seed=0, t_end=T_END)
+
+
+def test_summary_equals_the_cli_summary_json(shoulder_qp, cli, tmp_path):
+    cli("simulate", SHOULDER, "--resolver", "qp", "--seed", 0, "--t-end", T_END, "--out", tmp_path, "--no-plots")
+    from_cli = load_json(tmp_path / "summary.json")
+    assert set(shoulder_qp["summary"]) == set(from_cli)
+    assert without_timing(shoulder_qp["summary"]) == without_timing(from_cli)
+
+
+def test_pinv_summary_equals_the_cli_on_the_planar_arm(cli, tmp_path):
+    run = sinew.simulate(PLANAR_ARM, seed=3, t_end=0.3, dt=0.002)
+    cli("simulate", PLANAR_ARM, "--seed", 3, "--t-end", 0.3, "--dt", 0.002, "--out", tmp_path, "--no-plots")
+    assert without_timing(run["summary"]) == without_timing(load_json(tmp_path / "summary.json"))
+    assert run["summary"]["resolver"] == "pinv"
+
+
+def test_arrays_have_the_shapes_and_names_of_the_problem(shoulder_qp):
+    problem = load_json(SHOULDER)
+    coordinates = [j["name"] for j in problem["joints"] if j.get("kind", "revolute") != "fixed"]
+    muscles = [m["name"] for m in problem["muscles"]]
+    run = shoulder_qp
+    assert run["coordinates"] == coordinates
+    assert run["muscles"] == muscles
+    records = round(T_END / 1e-3) + 1
+    n, m = len(coordinates), len(muscles)
+    for key in ["q", "qd", "q_ref"]:
+        assert run[key].shape == (records, n) and run[key].dtype == np.float64, key
+    for key in ["tendon_length", "force", "activation", "u"]:
+        assert run[key].shape == (records, m) and run[key].dtype == np.float64, key
+    for key in ["t", "V", "Vdot_design", "Vdot_actual", "zeta_rate_error", "residual", "solve_us", "status"]:
+        assert run[key].shape == (records,), key
+    assert run["t"][0] == 0.0 and run["t"][-1] == pytest.approx(T_END)
+    assert set(run["status"]) <= {"solved", "saturated", "failed"}
+    # The arrays are the trace the summary was computed from.
+    summary = run["summary"]
+    assert summary["t_end"] == T_END and summary["seed"] == 0 and summary["resolver"] == "qp"
+    assert np.degrees(run["q"][0]) == pytest.approx(summary["initial_q_deg"])
+    assert run["V"][0] == summary["lyapunov"]["v0"] and run["V"][-1] == summary["lyapunov"]["v_end"]
+    for i, ms in enumerate(summary["muscles"]):
+        assert ms["name"] == muscles[i]
+        assert run["force"][-1, i] == ms["final_force_n"]
+        assert run["activation"][-1, i] == ms["final_activation"]
+
+
+def test_a_dict_problem_equals_the_file(shoulder_qp):
+    problem = load_json(SHOULDER)
+    run = sinew.simulate(problem, resolver="qp", seed=0, t_end=T_END)
+    assert without_timing(run["summary"]) == without_timing(shoulder_qp["summary"])
+    for key in ["t", "q", "qd", "q_ref", "force", "activation", "u", "V"]:
+        np.testing.assert_array_equal(run[key], shoulder_qp[key], err_msg=key)
+
+
+def test_numpy_values_inside_a_dict_problem_are_accepted():
+    problem = load_json(PLANAR_ARM)
+    problem["gravity"] = np.array(problem["gravity"], dtype=float)
+    problem["bodies"][0]["mass"] = np.float64(problem["bodies"][0]["mass"])
+    a = sinew.simulate(problem, t_end=0.05)
+    b = sinew.simulate(PLANAR_ARM, t_end=0.05)
+    np.testing.assert_array_equal(a["q"], b["q"])
+
+
+def test_negative_mass_raises_value_error_naming_the_field(tmp_path):
+    problem = load_json(SHOULDER)
+    problem["bodies"][0]["mass"] = -1.0
+    with pytest.raises(ValueError, match=r"<dict>: field `bodies\[0\]\.mass`"):
+        sinew.simulate(problem)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(problem))
+    with pytest.raises(ValueError) as err:
+        sinew.simulate(str(path), resolver="qp", seed=0)
+    assert "bad.json" in str(err.value) and "bodies[0].mass" in str(err.value)
+
+
+def test_the_error_message_is_the_clis(tmp_path, cli):
+    problem = load_json(PLANAR_ARM)
+    problem["muscles"][0]["f_max"] = "strong"
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(problem))
+    with pytest.raises(ValueError) as err:
+        sinew.simulate(path)
+    out = subprocess.run(cli_command() + ["validate", str(path)], cwd=ROOT, capture_output=True, text=True)
+    assert out.returncode != 0
+    assert str(err.value) in out.stderr
+    assert "muscles[0].f_max" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"resolver": "simplex"}, "resolver: unknown resolver `simplex`"),
+        ({"seed": -1}, "seed"),
+        ({"t_end": -1.0}, "simulation.t_end_s"),
+        ({"dt": 0.0}, "simulation.dt_s"),
+        ({"motion": "walk.mot"}, "motion"),
+    ],
+)
+def test_bad_arguments_raise_value_error(kwargs, needle):
+    with pytest.raises(ValueError, match=needle.replace("[", r"\[").replace(".", r"\.")):
+        sinew.simulate(SHOULDER, **kwargs)
+
+
+def test_bad_problem_arguments():
+    with pytest.raises(ValueError, match="no_such_problem.json"):
+        sinew.simulate("no_such_problem.json")
+    with pytest.raises(TypeError, match="problem"):
+        sinew.simulate(42)
+    problem = load_json(PLANAR_ARM)
+    problem["not_a_field"] = 1
+    with pytest.raises(ValueError, match="not_a_field"):
+        sinew.simulate(problem)
+
+
+def test_an_infeasible_run_raises_runtime_error():
+    problem = load_json(SHOULDER)
+    # Muscles at 1 % of their strength cannot hold the initial posture.
+    for m in problem["muscles"]:
+        m["f_max"] *= 0.01
+    with pytest.raises(RuntimeError, match="cannot be held"):
+        sinew.simulate(problem, t_end=0.05)
+
+
+def test_inspect_equals_the_cli(cli):
+    q, qd = [0.1, -0.2, 0.3], [0.5, 0.1, -0.4]
+    mine = sinew.inspect(SHOULDER, q, qd)
+    theirs = json.loads(cli("inspect", SHOULDER, "--q", "0.1,-0.2,0.3", "--qd", "0.5,0.1,-0.4", "--json"))
+    for key, value in theirs.items():
+        if key == "muscles":
+            assert mine[key] == value
+        elif isinstance(value, list) and value and isinstance(value[0], str):
+            assert mine[key] == value
+        else:
+            np.testing.assert_array_equal(mine[key], np.asarray(value), err_msg=key)
+    assert mine["mass_matrix"].shape == (3, 3)
+    assert mine["coordinates"] == ["flexion", "internal_rotation", "adduction"]
+    assert mine["moment_arms"].shape == (8, 3)
+    np.testing.assert_array_equal(mine["moment_arms"][2], theirs["muscles"][2]["moment_arms"])
+    assert sinew.inspect(SHOULDER, np.degrees(q), deg=True)["q"] == pytest.approx(q)
+    assert (sinew.inspect(SHOULDER, q)["qd"] == 0).all()
+
+
+def test_inspect_rejects_wrong_counts_and_nan():
+    with pytest.raises(ValueError, match="q: got 2 values, the model has 3 joints"):
+        sinew.inspect(SHOULDER, [0.1, 0.2])
+    with pytest.raises(ValueError, match="qd: value 2 .* is not a finite number"):
+        sinew.inspect(SHOULDER, [0.1, 0.2, 0.3], [0.0, float("nan"), 0.0])
+
+
+def test_compare_runs_each_resolver_like_the_cli(cli, tmp_path):
+    c = sinew.compare(PLANAR_ARM, seed=1, t_end=0.2)
+    assert c["problem"] == "planar_arm"
+    assert [r["resolver"] for r in c["runs"]] == ["pinv", "qp"]
+    assert [r["summary"]["resolver"] for r in c["results"]] == ["pinv", "qp"]
+    assert c["results"][1]["activation"].shape == (201, len(c["results"][1]["muscles"]))
+    assert "RMS error" in c["table"]
+    cli("compare", PLANAR_ARM, "--seed", 1, "--t-end", 0.2, "--out", tmp_path, "--no-plots")
+    from_cli = load_json(tmp_path / "compare.json")
+    assert without_timing(from_cli) == without_timing({"problem": c["problem"], "runs": c["runs"]})
+    with pytest.raises(ValueError, match="resolvers"):
+        sinew.compare(PLANAR_ARM, resolvers=[])
+    with pytest.raises(ValueError, match="unknown resolver"):
+        sinew.compare(PLANAR_ARM, resolvers=["pinv", "lp"])
+
+
+def test_run_study_from_a_dict():
+    study = {
+        "name": "python-test",
+        "base": str(SHOULDER),
+        "resolver": "qp",
+        "seeds": [0],
+        "t_end_s": 0.2,
+        "variants": [{"name": "baseline"}, {"name": "protect SUPSP", "weights": {"SUPSP": 10}}],
+    }
+    result = sinew.run_study(study, jobs=2)
+    report = result["report"]
+    assert [v["name"] for v in report["variants"]] == ["baseline", "protect SUPSP"]
+    assert len(report["runs"]) == 2 and report["complete"]
+    assert "protect SUPSP" in result["table"]
+    rows = result["rows"]
+    assert len(rows) == 2 * 8
+    assert rows[0]["variant"] == "baseline" and rows[0]["seed"] == 0 and rows[0]["status"] == "ok"
+    assert isinstance(rows[0]["final_activation"], float)
+    bad = copy.deepcopy(study)
+    bad["variants"][1]["weights"] = {"NO_SUCH_MUSCLE": 2}
+    with pytest.raises(ValueError, match="NO_SUCH_MUSCLE"):
+        sinew.run_study(bad)
+
+
+def test_the_gil_is_released_during_a_run():
+    done = threading.Event()
+    result = {}
+
+    def work():
+        result["run"] = sinew.simulate(SHOULDER, resolver="pinv", t_end=1.0)
+        done.set()
+
+    thread = threading.Thread(target=work)
+    thread.start()
+    ticks = 0
+    while not done.is_set():
+        ticks += 1
+    thread.join()
+    assert result["run"]["t"].shape == (1001,)
+    # With the GIL held for the whole run this thread could not have counted at all.
+    assert ticks > 1000
+
+
+def test_package_metadata():
+    assert sinew.RESOLVERS == ["pinv", "qp"]
+    assert isinstance(sinew.__version__, str)
