@@ -239,6 +239,7 @@ fn simulate<'py>(
 
 /// Run each resolver on the same problem and seed (`sinew compare`).
 ///
+/// `resolvers` default to `["pinv", "qp"]`, as on the command line.
 /// Returns a dict: `problem` and `runs` (the CLI's compare.json: one summary per resolver, in
 /// the order given), `table` (the side-by-side table the CLI prints) and `results` (one dict
 /// per resolver, as `simulate` returns, with the arrays). `seed`, `t_end` and `dt` override
@@ -255,7 +256,7 @@ fn compare<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let kinds: Vec<ResolverKind> = match resolvers {
-        None => ResolverKind::ALL.to_vec(),
+        None => vec![ResolverKind::Pinv, ResolverKind::Qp],
         Some(names) => names.iter().map(|r| resolver_kind("resolvers", r)).collect::<PyResult<_>>()?,
     };
     if kinds.is_empty() {

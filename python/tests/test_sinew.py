@@ -224,5 +224,5 @@ def test_the_gil_is_released_during_a_run():
 
 
 def test_package_metadata():
-    assert sinew.RESOLVERS == ["pinv", "qp"]
+    assert {"pinv", "qp"} <= set(sinew.RESOLVERS)
     assert isinstance(sinew.__version__, str)
