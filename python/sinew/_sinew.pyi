@@ -7,7 +7,7 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
-#: Resolver names accepted by ``resolver=`` / ``resolvers=``: ``["pinv", "qp"]``.
+#: Resolver names accepted by ``resolver=`` / ``resolvers=``: ``["pinv", "qp", "effort"]``.
 RESOLVERS: List[str]
 
 #: A problem or study: a path to its JSON file, or the JSON file as Python data.
@@ -72,7 +72,7 @@ def simulate(
 ) -> Run:
     """Run one closed-loop simulation (``sinew simulate``).
 
-    ``resolver`` (``"pinv"`` or ``"qp"``), ``seed``, ``t_end`` and ``dt`` (s) override the
+    ``resolver`` (``"pinv"``, ``"qp"`` or ``"effort"``), ``seed``, ``t_end`` and ``dt`` (s) override the
     problem file's settings; ``None`` keeps the file's (pinv, seed 0, 5 s, 1 ms unless the
     file says otherwise). ``motion`` is reserved for OpenSim motion references (not in this
     build: passing one raises ``ValueError``). The GIL is released during the run.

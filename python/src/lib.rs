@@ -198,9 +198,10 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 
 /// Run one closed-loop simulation (`sinew simulate`) and return its trace and summary.
 ///
-/// `problem` is a path to a problem file or a dict of its JSON. `resolver` (`"pinv"` or
-/// `"qp"`), `seed` (of the random initial posture), `t_end` and `dt` (s) override the problem
-/// file's settings; `None` keeps them (the file's defaults are pinv, seed 0, 5 s, 1 ms).
+/// `problem` is a path to a problem file or a dict of its JSON. `resolver` (`"pinv"`, `"qp"`,
+/// `"effort"`: `sinew.RESOLVERS`), `seed` (of the random initial posture), `t_end` and `dt`
+/// (s) override the problem file's settings; `None` keeps them (the file's defaults are pinv,
+/// seed 0, 5 s, 1 ms).
 ///
 /// Returns a dict: `t` (N,), `q`, `qd`, `q_ref` (N, n) in rad and rad/s; `tendon_length`,
 /// `force`, `activation`, `u` (N, m) in m, N, 1 and m/s; `V`, `Vdot_design`, `Vdot_actual`,

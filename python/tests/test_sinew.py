@@ -33,6 +33,14 @@ def test_pinv_summary_equals_the_cli_on_the_planar_arm(cli, tmp_path):
     assert run["summary"]["resolver"] == "pinv"
 
 
+def test_every_resolver_runs_and_equals_the_cli(cli, tmp_path):
+    for resolver in sinew.RESOLVERS:
+        run = sinew.simulate(PLANAR_ARM, resolver=resolver, t_end=0.1)
+        out = tmp_path / resolver
+        cli("simulate", PLANAR_ARM, "--resolver", resolver, "--t-end", 0.1, "--out", out, "--no-plots")
+        assert without_timing(run["summary"]) == without_timing(load_json(out / "summary.json")), resolver
+
+
 def test_arrays_have_the_shapes_and_names_of_the_problem(shoulder_qp):
     problem = load_json(SHOULDER)
     coordinates = [j["name"] for j in problem["joints"] if j.get("kind", "revolute") != "fixed"]
