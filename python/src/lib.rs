@@ -17,10 +17,11 @@ use pyo3::types::{PyDict, PyList};
 use sinew::compare::Comparison;
 use sinew::inspect::Inspection;
 use sinew::report::{summarise, RunSummary};
-use sinew::sim::{simulate as run_simulation, SimOptions, StepRecord, Trace};
+use sinew::sim::{simulate_with, Observer, SimOptions, Simulation, StepRecord, Trace, TraceRecorder};
 use sinew::study::{RunConfig, Study};
 use sinew::{Problem, ResolverKind, SinewError};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// The name a dict problem (or study) carries in error messages.
 const DICT_PATH: &str = "<dict>";
@@ -96,6 +97,73 @@ fn json_default<'py>(obj: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
 fn to_py<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound<'py, PyAny>> {
     let text = serde_json::to_string(value).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     py.import("json")?.call_method1("loads", (text,))
+}
+
+/// How often a run looks for a pending signal (Ctrl-C, a notebook's interrupt).
+const SIGNAL_CHECK_EVERY: Duration = Duration::from_millis(100);
+
+/// Records the trace in memory (as `sinew::sim::simulate` does) and, every
+/// [`SIGNAL_CHECK_EVERY`], re-attaches to the interpreter to run its signal handlers: a
+/// `KeyboardInterrupt` stops the run at the next record.
+struct Interruptible {
+    recorder: TraceRecorder,
+    last_check: Instant,
+    /// The exception a signal handler raised.
+    interrupt: Option<PyErr>,
+}
+
+impl Observer for Interruptible {
+    fn start(&mut self, info: &sinew::sim::RunInfo) {
+        self.recorder.start(info);
+    }
+    fn record(&mut self, rec: &StepRecord) -> sinew::Result<()> {
+        self.recorder.record(rec)?;
+        if self.last_check.elapsed() >= SIGNAL_CHECK_EVERY {
+            self.last_check = Instant::now();
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.interrupt = Some(e);
+                return Err(SinewError::Infeasible { context: "sinew".into(), reason: "interrupted".into() });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Why a run without the GIL ended early.
+enum RunError {
+    /// The library refused or failed.
+    Sinew(SinewError),
+    /// A signal handler raised this (e.g. `KeyboardInterrupt`).
+    Interrupted(PyErr),
+}
+
+impl From<SinewError> for RunError {
+    fn from(e: SinewError) -> Self {
+        RunError::Sinew(e)
+    }
+}
+
+impl From<RunError> for PyErr {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Sinew(e) => py_err(e),
+            RunError::Interrupted(e) => e,
+        }
+    }
+}
+
+/// One run with the full trace in memory, like `sinew::sim::simulate` (and so the CLI), but
+/// stoppable by Ctrl-C: call without the GIL.
+fn run_interruptible(p: &Problem, o: &SimOptions) -> Result<Simulation, RunError> {
+    let mut obs = Interruptible { recorder: TraceRecorder::default(), last_check: Instant::now(), interrupt: None };
+    match simulate_with(p, o, &mut obs) {
+        Ok(mut sim) => {
+            obs.recorder.trace.stats = sim.stats.clone();
+            sim.trace = obs.recorder.trace;
+            Ok(sim)
+        }
+        Err(e) => Err(obs.interrupt.take().map_or(RunError::Sinew(e), RunError::Interrupted)),
+    }
 }
 
 /// The run options: the problem file's, overridden by the arguments given.
@@ -207,7 +275,8 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// `force`, `activation`, `u` (N, m) in m, N, 1 and m/s; `V`, `Vdot_design`, `Vdot_actual`,
 /// `zeta_rate_error`, `residual`, `solve_us` (N,); `status` (N,) of str; `coordinates` and
 /// `muscles` (name lists, the column order); `summary` (the CLI's summary.json). N is the
-/// number of records: one per step plus the final state. The GIL is released during the run.
+/// number of records: one per step plus the final state. The GIL is released during the run,
+/// and Ctrl-C (a notebook's interrupt) stops it with `KeyboardInterrupt`.
 ///
 /// Raises `ValueError` for bad input (the message names file and field) and `RuntimeError`
 /// when the run cannot be carried out.
@@ -226,15 +295,13 @@ fn simulate<'py>(
     let resolver = resolver.map(|r| resolver_kind("resolver", r)).transpose()?;
     let seed = seed_arg(seed)?;
     no_motion(motion)?;
-    let (run, summary) = py
-        .detach(|| {
-            let p = source.problem()?;
-            let o = options(&p, resolver, seed, t_end, dt);
-            let run = run_simulation(&p, &o)?;
-            let summary = summarise(&p, &run);
-            Ok((run, summary))
-        })
-        .map_err(py_err)?;
+    let (run, summary) = py.detach(|| {
+        let p = source.problem()?;
+        let o = options(&p, resolver, seed, t_end, dt);
+        let run = run_interruptible(&p, &o)?;
+        let summary = summarise(&p, &run);
+        Ok::<_, RunError>((run, summary))
+    })?;
     run_dict(py, &run.trace, &summary)
 }
 
@@ -264,20 +331,24 @@ fn compare<'py>(
         return Err(PyValueError::new_err("resolvers: name at least one resolver"));
     }
     let seed = seed_arg(seed)?;
-    let runs = py
-        .detach(|| {
-            let p = source.problem()?;
-            let o = options(&p, None, seed, t_end, dt);
-            sinew::compare::compare(&p, &kinds, &o)
-        })
-        .map_err(py_err)?;
-    let Comparison { problem: name, runs: summaries } = &runs.comparison;
+    // As `sinew::compare::compare`, one interruptible run per resolver.
+    let (comparison, sims) = py.detach(|| {
+        let p = source.problem()?;
+        let mut runs = Vec::new();
+        let mut sims = Vec::new();
+        for &kind in &kinds {
+            let sim = run_interruptible(&p, &options(&p, Some(kind), seed, t_end, dt))?;
+            runs.push(summarise(&p, &sim));
+            sims.push(sim);
+        }
+        Ok::<_, RunError>((Comparison { problem: p.name.clone(), runs }, sims))
+    })?;
     let d = PyDict::new(py);
-    d.set_item("problem", name)?;
-    d.set_item("runs", to_py(py, summaries)?)?;
-    d.set_item("table", sinew::compare::table(&runs.comparison))?;
+    d.set_item("problem", &comparison.problem)?;
+    d.set_item("runs", to_py(py, &comparison.runs)?)?;
+    d.set_item("table", sinew::compare::table(&comparison))?;
     let results = PyList::empty(py);
-    for (sim, summary) in runs.sims.iter().zip(summaries) {
+    for (sim, summary) in sims.iter().zip(&comparison.runs) {
         results.append(run_dict(py, &sim.trace, summary)?)?;
     }
     d.set_item("results", results)?;
@@ -401,13 +472,8 @@ fn run_study<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, jobs: Option<usize
     let report = py
         .detach(|| {
             let study = source.study()?;
-            let cfg = RunConfig {
-                jobs: jobs.unwrap_or(0),
-                out_dir: None,
-                progress: false,
-                plots: false,
-                ..RunConfig::default()
-            };
+            // In memory: no files, no figures (the other fields keep their defaults).
+            let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: None, plots: false, ..RunConfig::default() };
             sinew::study::run_study(&study, &cfg)
         })
         .map_err(py_err)?;

@@ -4,6 +4,8 @@ import copy
 import json
 import subprocess
 import threading
+import time
+import _thread
 
 import numpy as np
 import pytest
@@ -229,6 +231,19 @@ def test_the_gil_is_released_during_a_run():
     assert result["run"]["t"].shape == (1001,)
     # With the GIL held for the whole run this thread could not have counted at all.
     assert ticks > 1000
+
+
+def test_ctrl_c_stops_a_run():
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            # About half a minute of QP run, if nothing stopped it.
+            sinew.simulate(SHOULDER, resolver="qp", t_end=60.0)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - start < 15.0
 
 
 def test_package_metadata():
