@@ -17,6 +17,15 @@ field, reason); a run that cannot be carried out raises ``RuntimeError``. The GI
 while a run goes on, so runs in threads proceed in parallel.
 """
 
-from ._sinew import RESOLVERS, __version__, compare, inspect, run_study, simulate
+try:
+    from ._sinew import RESOLVERS, __version__, compare, inspect, run_study, simulate
+except ModuleNotFoundError as e:  # pragma: no cover - a set-up mistake, not a code path
+    if e.name != __name__ + "._sinew":
+        raise
+    raise ImportError(
+        "sinew's compiled extension sinew._sinew is missing: this imports the source folder "
+        f"{__path__[0]}, not an installed package. Install with `pip install ./python` and "
+        "import from another folder, or build in place with `maturin develop` in python/."
+    ) from e
 
 __all__ = ["RESOLVERS", "__version__", "compare", "inspect", "run_study", "simulate"]
