@@ -25,12 +25,13 @@ PLANAR_ARM = PROBLEMS / "planar_arm.json"
 TIMING = {"wall_time_s", "mean_solve_us", "max_solve_us"}
 
 
-def without_timing(value):
-    """A summary (or any JSON value) without its wall-clock fields."""
+def without_timing(value, also=frozenset()):
+    """A summary (or any JSON value) without its wall-clock fields (and the keys in `also`)."""
+    drop = TIMING | set(also)
     if isinstance(value, dict):
-        return {k: without_timing(v) for k, v in value.items() if k not in TIMING}
+        return {k: without_timing(v, drop) for k, v in value.items() if k not in drop}
     if isinstance(value, list):
-        return [without_timing(v) for v in value]
+        return [without_timing(v, drop) for v in value]
     return value
 
 

@@ -190,7 +190,7 @@ def test_compare_runs_each_resolver_like_the_cli(cli, tmp_path):
         sinew.compare(PLANAR_ARM, resolvers=["pinv", "lp"])
 
 
-def test_run_study_from_a_dict():
+def test_run_study_from_a_dict_equals_the_cli(cli, tmp_path):
     study = {
         "name": "python-test",
         "base": str(SHOULDER),
@@ -208,6 +208,13 @@ def test_run_study_from_a_dict():
     assert len(rows) == 2 * 8
     assert rows[0]["variant"] == "baseline" and rows[0]["seed"] == 0 and rows[0]["status"] == "ok"
     assert isinstance(rows[0]["final_activation"], float)
+    # The same study from a file, by the CLI: the same study.json.
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps(study))
+    cli("study", path, "--out", tmp_path / "out", "--no-plots", "--jobs", 1)
+    from_cli = load_json(tmp_path / "out" / "study.json")
+    # The fingerprint hashes the study's source (a file here, a dict there); nothing else differs.
+    assert without_timing(from_cli, also={"fingerprint"}) == without_timing(report, also={"fingerprint"})
     bad = copy.deepcopy(study)
     bad["variants"][1]["weights"] = {"NO_SUCH_MUSCLE": 2}
     with pytest.raises(ValueError, match="NO_SUCH_MUSCLE"):
