@@ -5,6 +5,7 @@
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
 //! numbers through the same kernels.
 
+pub mod curves;
 pub mod geometry;
 pub mod muscle;
 pub mod rigid;
