@@ -300,6 +300,9 @@ fn slopes_equal_central_differences() {
     }
 }
 
+/// A curve to scan: name, range, kinks to skip, curvature bound, `x ↦ (value, slope)`.
+type Scan<'a> = (&'a str, f64, f64, &'a [f64], f64, &'a dyn Fn(f64) -> (f64, f64));
+
 /// C¹ everywhere except OpenSim's own kinks: on a fine grid neither value nor slope may jump
 /// (a slope change over one step bounded by a generous curvature × step).
 #[test]
@@ -313,7 +316,7 @@ fn curves_are_c1_across_every_piece_boundary() {
         let [kt, kp, kv] = f.kinks();
         let e0 = f.strain_at_fmax();
         let tendon_curvature = MAX_TENDON_CURVATURE_TIMES_STRAIN2 / (e0 * e0);
-        let curves: [(&str, f64, f64, &[f64], f64, &dyn Fn(f64) -> (f64, f64)); 4] = [
+        let curves: [Scan; 4] = [
             ("tendon", -0.2 * e0, 3.0 * e0, &kt, tendon_curvature, &|x| (f.ft(x), f.ft_slope(x))),
             ("active", 0.3, 2.0, &[], MAX_CURVATURE, &|x| (f.fl(x), f.fl_slope(x))),
             ("passive", 0.3, 2.0, &kp, MAX_CURVATURE, &|x| (f.fpe(x), f.fpe_slope(x))),
@@ -451,8 +454,7 @@ fn bad_parameters_name_their_field() {
     let mut p = Millard2012Params::default();
     p.tendon_force_length.curviness = Some(0.5);
     assert_eq!(p.validate().unwrap_err().0, "tendon_force_length");
-    let mut p = Millard2012Params::default();
-    p.fiber_damping = 0.0;
+    let p = Millard2012Params { fiber_damping: 0.0, ..Millard2012Params::default() };
     assert_eq!(p.validate().unwrap_err().0, "fiber_damping");
     let mut p = Millard2012Params::default();
     p.force_velocity.isometric_slope = 0.5;
