@@ -12,7 +12,7 @@ pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
 pub use geometry::{Geometry, PathPoint};
-pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, ParallelElement};
+pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily, ParallelElement};
 pub use rigid::{Body, Joint, JointKind, Tree};
 
 /// Reused buffers of the hot-path evaluation ([`Model::evaluate_into`]); its public fields

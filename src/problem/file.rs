@@ -3,6 +3,7 @@
 //! The README's "Problem format" section documents every field with its unit.
 
 use crate::control::{ControllerSettings, ReferenceSpec};
+use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
 use crate::model::{CurveFamily, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
@@ -133,6 +134,15 @@ pub struct MuscleDefaults {
     pub v_max_per_l_opt: f64,
     /// Parallel element for every muscle (default: none, as in the authors' model).
     pub parallel_element: Option<ParallelElement>,
+    /// Curve parameters of `thelen2003` muscles (OpenSim 4.6 `Thelen2003Muscle` defaults;
+    /// OpenSim's property names such as `FmaxTendonStrain` are accepted).
+    pub thelen2003: Thelen2003,
+    /// Curve parameters of `degroote2016` muscles (OpenSim 4.6 `DeGrooteFregly2016Muscle`
+    /// defaults).
+    pub degroote2016: DeGroote2016,
+    /// Curve parameters of `millard2012` muscles (OpenSim 4.6 `Millard2012EquilibriumMuscle`
+    /// defaults; curve groups may be keyed by OpenSim's class names).
+    pub millard2012: Millard2012Params,
 }
 
 impl Default for MuscleDefaults {
@@ -146,6 +156,9 @@ impl Default for MuscleDefaults {
             fv_g_max: DEFAULT_FV_G_MAX,
             v_max_per_l_opt: DEFAULT_V_MAX_PER_L_OPT,
             parallel_element: None,
+            thelen2003: Thelen2003::default(),
+            degroote2016: DeGroote2016::default(),
+            millard2012: Millard2012Params::default(),
         }
     }
 }
@@ -188,9 +201,21 @@ pub struct MuscleSpec {
     /// Maximum shortening velocity (m/s); default `v_max_per_l_opt · l_opt`.
     #[serde(default)]
     pub v_max: Option<f64>,
-    /// Pennation angle (deg); informational, the model ignores it (force along the line).
+    /// Pennation angle at the optimal fibre length (deg, in [0, 90); default 0). Used by
+    /// OpenSim's families (constant fibre thickness); informational for `authors`, whose
+    /// force acts along the line.
     #[serde(default)]
     pub pennation_deg: Option<f64>,
+    /// This muscle's `thelen2003` parameters, replacing `muscle_defaults.thelen2003`
+    /// (fields left out take OpenSim's defaults).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thelen2003: Option<Thelen2003>,
+    /// This muscle's `degroote2016` parameters, replacing `muscle_defaults.degroote2016`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub degroote2016: Option<DeGroote2016>,
+    /// This muscle's `millard2012` parameters, replacing `muscle_defaults.millard2012`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub millard2012: Option<Millard2012Params>,
     /// Override of the series-element strain at F_max.
     #[serde(default)]
     pub strain_at_f_max: Option<f64>,

@@ -9,9 +9,10 @@ use crate::control::ReferenceSpec;
 use crate::control::{Backstepping, ControllerSettings, Reference};
 use crate::error::{Result, SinewError};
 use crate::math::DVec;
+use crate::model::curves::Millard2012;
 use crate::model::{
-    AuthorsCurves, Body, CurveFamily, Curves, Geometry, HillMuscle, Joint, JointKind, Model, Muscle, ParallelElement,
-    PathPoint, Tree,
+    AuthorsCurves, Body, CurveFamily, Curves, Geometry, HillMuscle, Joint, JointKind, Model, Muscle, OpenSimCurves,
+    OpenSimFamily, ParallelElement, PathPoint, Tree,
 };
 use crate::resolver::{MuscleLimits, ResolverSettings};
 use crate::sim::{InitialPosture, SimulationSettings};
@@ -236,6 +237,10 @@ impl Problem {
         if let Some(pe) = d.parallel_element {
             check_parallel(&cx, "muscle_defaults.parallel_element", &pe)?;
         }
+        let family_err = |at: &str, (field, why): (String, String)| cx.err(format!("{at}.{field}"), why);
+        d.thelen2003.validate().map_err(|e| family_err("muscle_defaults.thelen2003", e))?;
+        d.degroote2016.validate().map_err(|e| family_err("muscle_defaults.degroote2016", e))?;
+        d.millard2012.validate().map_err(|e| family_err("muscle_defaults.millard2012", e))?;
         if file.muscles.is_empty() {
             return Err(cx.err("muscles", "needs at least one muscle"));
         }
@@ -253,7 +258,59 @@ impl Problem {
             if let Some(pe) = ms.parallel_element {
                 check_parallel(&cx, &format!("{f}.parallel_element"), &pe)?;
             }
-            let curves = match ms.model.unwrap_or(d.model) {
+            let family = ms.model.unwrap_or(d.model);
+            let pennation_rad = match ms.pennation_deg {
+                Some(p) if family != CurveFamily::Authors => {
+                    if !(p.is_finite() && (0.0..90.0).contains(&p)) {
+                        return Err(cx.err(format!("{f}.pennation_deg"), format!("must be in [0, 90), got {p}")));
+                    }
+                    p.to_radians()
+                }
+                _ => 0.0,
+            };
+            let given = [
+                ("thelen2003", ms.thelen2003.is_some(), CurveFamily::Thelen2003),
+                ("degroote2016", ms.degroote2016.is_some(), CurveFamily::DeGroote2016),
+                ("millard2012", ms.millard2012.is_some(), CurveFamily::Millard2012),
+            ];
+            for (key, set, fam) in given {
+                if set && fam != family {
+                    return Err(cx.err(
+                        format!("{f}.{key}"),
+                        format!("is for `{key}` muscles, this one is `{}`", family.name()),
+                    ));
+                }
+            }
+            if family != CurveFamily::Authors {
+                for (key, set) in [
+                    ("strain_at_f_max", ms.strain_at_f_max.is_some()),
+                    ("parallel_element", ms.parallel_element.is_some()),
+                ] {
+                    if set {
+                        return Err(cx.err(
+                            format!("{f}.{key}"),
+                            format!("belongs to the `authors` family; `{}` muscles take their tendon and passive curves from `{}`", family.name(), family.name()),
+                        ));
+                    }
+                }
+            }
+            let opensim = |family: OpenSimFamily| Curves::OpenSim(OpenSimCurves { family, pennation_rad });
+            let curves = match family {
+                CurveFamily::Thelen2003 => {
+                    let p = ms.thelen2003.unwrap_or(d.thelen2003);
+                    p.validate().map_err(|e| family_err(&format!("{f}.thelen2003"), e))?;
+                    opensim(OpenSimFamily::Thelen2003(p))
+                }
+                CurveFamily::DeGroote2016 => {
+                    let p = ms.degroote2016.unwrap_or(d.degroote2016);
+                    p.validate().map_err(|e| family_err(&format!("{f}.degroote2016"), e))?;
+                    opensim(OpenSimFamily::DeGroote2016(p))
+                }
+                CurveFamily::Millard2012 => {
+                    let p = ms.millard2012.unwrap_or(d.millard2012);
+                    let m = Millard2012::new(&p).map_err(|e| family_err(&format!("{f}.millard2012"), e))?;
+                    opensim(OpenSimFamily::Millard2012(Box::new(m)))
+                }
                 CurveFamily::Authors => Curves::Authors(AuthorsCurves {
                     strain_at_f_max: match ms.strain_at_f_max {
                         Some(v) => cx.positive(&format!("{f}.strain_at_f_max"), v)?,

@@ -8,7 +8,8 @@
 //!   `z = (Φ − F_PE)/(F_max f_L(L_CE))` and `g` strictly decreasing:
 //!   `a ≤ a_max ⇔ u ≤ g⁻¹(z/a_max)`, `a ≥ a_min ⇔ u ≥ g⁻¹(z/a_min)` (open when
 //!   `z/a_min ≥ g_max`). When `z ≤ 0` the force is carried passively and no activation bound
-//!   applies.
+//!   applies. The edges come from [`HillMuscle::rate_at_activation`], which also accounts for
+//!   pennation, fibre damping and Thelen's activation-dependent speed in OpenSim's families.
 //!
 //! The boxes are intersected in priority order rate → tension → activation; a box that does
 //! not overlap the running intersection is not applied (the bound collapses onto the nearest
@@ -198,8 +199,8 @@ pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f
     intersect(&mut b, (s_lo - s) / h - l_rate, (s_hi - s) / h - l_rate);
     let z = hill.normalised_active_force(phi, x);
     if z > 0.0 {
-        let hi_a = hill.force_velocity_inverse(z / lim.a_max, x);
-        let lo_a = if lim.a_min > 0.0 { hill.force_velocity_inverse(z / lim.a_min, x) } else { f64::NEG_INFINITY };
+        let hi_a = hill.rate_at_activation(phi, x, lim.a_max);
+        let lo_a = if lim.a_min > 0.0 { hill.rate_at_activation(phi, x, lim.a_min) } else { f64::NEG_INFINITY };
         intersect(&mut b, lo_a, hi_a);
     }
     b

@@ -390,8 +390,10 @@ impl Millard2012Params {
     }
 }
 
-/// The Millard 2012 curves built from [`Millard2012Params`] (control points computed once).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The Millard 2012 curves built from [`Millard2012Params`] (control points computed once);
+/// serialised as its parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(into = "Millard2012Params")]
 pub struct Millard2012 {
     /// The parameters the curves were built from.
     pub params: Millard2012Params,
@@ -399,6 +401,12 @@ pub struct Millard2012 {
     passive: SegmentedCurve<2>,
     active: SegmentedCurve<5>,
     force_velocity: SegmentedCurve<4>,
+}
+
+impl From<Millard2012> for Millard2012Params {
+    fn from(m: Millard2012) -> Self {
+        m.params
+    }
 }
 
 impl Default for Millard2012 {

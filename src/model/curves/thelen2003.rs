@@ -50,6 +50,10 @@ pub const VELOCITY_SCALE_BASE: f64 = 0.25;
 /// Activation-dependent part of the maximum-velocity scale (Thelen 2003 Eq. 6).
 pub const VELOCITY_SCALE_ACTIVATION: f64 = 0.75;
 
+/// Bisection steps for [`Thelen2003::activation_for`] (an interval inside [0, 1] reaches
+/// machine precision in < 60).
+const ACTIVATION_ITER: usize = 100;
+
 /// Parameters of the Thelen 2003 curves; `Default` is OpenSim 4.6's `Thelen2003Muscle`
 /// (`constructProperties`). Field aliases accept OpenSim's property names.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -288,6 +292,38 @@ impl Thelen2003 {
     /// [`Self::force_velocity_inverse_at`] at full activation.
     pub fn force_velocity_inverse(&self, fv: f64) -> f64 {
         self.force_velocity_inverse_at(fv, 1.0)
+    }
+
+    /// The activation `a` at which the fibre carries normalised active demand `z` at normalised
+    /// velocity `v`: the root of `a f_V(v; a) = z` (`z = F_active/(F_max f_L)`), found by
+    /// bisection to machine precision. `a f_V(v; a)` increases with `a` wherever `f_V > 0`
+    /// (Thelen's curve is concave in `ṽ/s` there), so the root is unique; below
+    /// `minimum_activation` and above 1 the velocity scale is clamped and `a = z/f_V`. When no
+    /// activation in `[minimum_activation, 1]` brackets the root (`z ≤ 0`, or `f_V ≤ 0` at
+    /// full activation) the full-activation value `z/f_V(v; 1)` is returned.
+    pub fn activation_for(&self, z: f64, v: f64) -> f64 {
+        let (a_lo, a_hi) = (self.minimum_activation, 1.0);
+        let f_hi = self.force_velocity_at(v, a_hi);
+        let g = |a: f64| a * self.force_velocity_at(v, a) - z;
+        if !(z > 0.0 && f_hi > 0.0) || g(a_hi) <= 0.0 {
+            return z / f_hi;
+        }
+        if g(a_lo) >= 0.0 {
+            return z / self.force_velocity_at(v, a_lo);
+        }
+        let (mut lo, mut hi) = (a_lo, a_hi);
+        for _ in 0..ACTIVATION_ITER {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if g(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
     }
 
     /// Lowest activation (OpenSim `minimum_activation`).

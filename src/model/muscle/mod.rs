@@ -17,12 +17,15 @@
 //! normalised force `z` ([`HillMuscle::normalised_active_force`]).
 //!
 //! A family is chosen by data ([`CurveFamily`], the `model` field of the problem file); its
-//! equations live in its own file ([`authors`]). Adding a family means one variant of
+//! equations live in its own file ([`authors`], and for OpenSim's families
+//! [`crate::model::curves`] behind [`opensim`], which adds pennation). Adding a family means one variant of
 //! [`Curves`] and one arm in each `match` below; callers never change.
 
 pub mod authors;
+pub mod opensim;
 
 pub use authors::{AuthorsCurves, ParallelElement};
+pub use opensim::{OpenSimCurves, OpenSimFamily};
 use serde::{Deserialize, Serialize};
 
 /// Which curve family a muscle uses (`muscle_defaults.model`, `muscles[].model`).
@@ -34,6 +37,15 @@ pub enum CurveFamily {
     /// pennation. The paper's experiment.
     #[default]
     Authors,
+    /// OpenSim's `Thelen2003Muscle` curves with pennation ([`crate::model::curves::thelen2003`]).
+    Thelen2003,
+    /// OpenSim's `DeGrooteFregly2016Muscle` curves with pennation
+    /// ([`crate::model::curves::degroote2016`]).
+    #[serde(rename = "degroote2016")]
+    DeGroote2016,
+    /// OpenSim's `Millard2012EquilibriumMuscle` curves with pennation and fibre damping
+    /// ([`crate::model::curves::millard2012`]).
+    Millard2012,
 }
 
 impl CurveFamily {
@@ -41,6 +53,9 @@ impl CurveFamily {
     pub fn name(self) -> &'static str {
         match self {
             CurveFamily::Authors => "authors",
+            CurveFamily::Thelen2003 => "thelen2003",
+            CurveFamily::DeGroote2016 => "degroote2016",
+            CurveFamily::Millard2012 => "millard2012",
         }
     }
 }
@@ -50,6 +65,8 @@ impl CurveFamily {
 pub enum Curves {
     /// See [`authors`].
     Authors(AuthorsCurves),
+    /// One of OpenSim's families, see [`opensim`].
+    OpenSim(OpenSimCurves),
 }
 
 /// One musculotendon unit: its parameters and curves. All callers use its methods (the
@@ -71,8 +88,13 @@ pub struct HillMuscle {
 impl HillMuscle {
     /// The family.
     pub fn family(&self) -> CurveFamily {
-        match self.curves {
+        match &self.curves {
             Curves::Authors(_) => CurveFamily::Authors,
+            Curves::OpenSim(o) => match o.family {
+                OpenSimFamily::Thelen2003(_) => CurveFamily::Thelen2003,
+                OpenSimFamily::DeGroote2016(_) => CurveFamily::DeGroote2016,
+                OpenSimFamily::Millard2012(_) => CurveFamily::Millard2012,
+            },
         }
     }
 
@@ -80,6 +102,7 @@ impl HillMuscle {
     pub fn authors(&self) -> Option<&AuthorsCurves> {
         match &self.curves {
             Curves::Authors(c) => Some(c),
+            Curves::OpenSim(_) => None,
         }
     }
 
@@ -87,6 +110,7 @@ impl HillMuscle {
     pub fn force(&self, s: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.tendon_force(self, s),
+            Curves::OpenSim(o) => o.tendon_force(self, s),
         }
     }
 
@@ -94,6 +118,7 @@ impl HillMuscle {
     pub fn force_slope(&self, s: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.tendon_force_slope(self, s),
+            Curves::OpenSim(o) => o.tendon_force_slope(self, s),
         }
     }
 
@@ -102,6 +127,7 @@ impl HillMuscle {
     pub fn tendon_length(&self, phi: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.tendon_length(self, phi),
+            Curves::OpenSim(o) => o.tendon_length(self, phi),
         }
     }
 
@@ -110,6 +136,7 @@ impl HillMuscle {
     pub fn force_length(&self, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.force_length(self, x),
+            Curves::OpenSim(o) => o.force_length(self, x),
         }
     }
 
@@ -118,30 +145,37 @@ impl HillMuscle {
     pub fn parallel_force(&self, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.parallel_force(self, x),
+            Curves::OpenSim(o) => o.parallel_force(self, x),
         }
     }
 
     /// `cos α` of the fibre at contractile length `x` (1 without pennation).
-    pub fn cos_pennation(&self, _x: f64) -> f64 {
+    pub fn cos_pennation(&self, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(_) => 1.0,
+            Curves::OpenSim(o) => o.cos_pennation(self, x),
         }
     }
 
     /// Force–velocity factor `f_V` at shortening rate `u` (m/s) and contractile length `x`
-    /// (m): strictly decreasing in `u`, `f_V(0) = 1`, zero at the maximum shortening rate.
-    pub fn force_velocity(&self, u: f64, _x: f64) -> f64 {
+    /// (m): strictly decreasing in `u`, `f_V(0) = 1`, zero at the maximum shortening rate
+    /// (Thelen 2003: at full activation; its speed scales with activation, which
+    /// [`HillMuscle::activation`] and [`HillMuscle::rate_at_activation`] take into account).
+    pub fn force_velocity(&self, u: f64, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.force_velocity(self, u),
+            Curves::OpenSim(o) => o.force_velocity(self, u, x),
         }
     }
 
     /// Inverse force–velocity: the shortening rate `u` (m/s) at which `f_V = g` at
-    /// contractile length `x`; `+∞` beyond the shortening branch, `−∞` at or above the
-    /// eccentric plateau ([`HillMuscle::max_eccentric_factor`]).
-    pub fn force_velocity_inverse(&self, g: f64, _x: f64) -> f64 {
+    /// contractile length `x`; for `authors` `+∞` beyond the shortening branch and `−∞` at or
+    /// above the eccentric plateau ([`HillMuscle::max_eccentric_factor`]); for OpenSim's
+    /// families the inverse of each family's extended curve (see [`crate::model::curves`]).
+    pub fn force_velocity_inverse(&self, g: f64, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.force_velocity_inverse(self, g),
+            Curves::OpenSim(o) => o.force_velocity_inverse(self, g, x),
         }
     }
 
@@ -149,14 +183,16 @@ impl HillMuscle {
     pub fn max_eccentric_factor(&self) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.fv_g_max,
+            Curves::OpenSim(o) => o.curves().max_eccentric_multiplier(),
         }
     }
 
     /// The largest shortening rate along the line (m/s) at contractile length `x`: where
     /// `f_V` reaches 0.
-    pub fn max_shortening_rate(&self, _x: f64) -> f64 {
+    pub fn max_shortening_rate(&self, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(_) => self.v_max,
+            Curves::OpenSim(o) => o.max_shortening_rate(self, x),
         }
     }
 
@@ -164,6 +200,7 @@ impl HillMuscle {
     pub fn minimum_activation(&self) -> f64 {
         match &self.curves {
             Curves::Authors(_) => 0.0,
+            Curves::OpenSim(o) => o.curves().minimum_activation(),
         }
     }
 
@@ -174,10 +211,28 @@ impl HillMuscle {
     }
 
     /// The activation needed to produce tendon force `phi` (N) at contractile length `x` (m)
-    /// while shortening at `u` (m/s): `a = (Φ/cos α − F_PE)/(F_max f_L f_V)`.
+    /// while shortening at `u` (m/s): `a = (Φ/cos α − F_PE)/(F_max f_L f_V)`, less the fibre
+    /// damping's share where the family has one; for Thelen 2003 the root of
+    /// `a f_V(ṽ; a) = z` (its force–velocity curve depends on activation).
     pub fn activation(&self, phi: f64, x: f64, u: f64) -> f64 {
-        (phi / self.cos_pennation(x) - self.parallel_force(x))
-            / (self.f_max * self.force_length(x) * self.force_velocity(u, x))
+        match &self.curves {
+            Curves::Authors(_) => {
+                (phi / self.cos_pennation(x) - self.parallel_force(x))
+                    / (self.f_max * self.force_length(x) * self.force_velocity(u, x))
+            }
+            Curves::OpenSim(o) => o.activation(self, phi, x, u),
+        }
+    }
+
+    /// The shortening rate `u` (m/s) at which [`HillMuscle::activation`] equals `a` (> 0) for
+    /// tendon force `phi` at contractile length `x`; `activation` grows with `u`, so
+    /// `a ≤ a_max ⇔ u ≤ rate_at_activation(a_max)`. For `authors` this is
+    /// `g⁻¹(z/a)` with `z` = [`HillMuscle::normalised_active_force`].
+    pub fn rate_at_activation(&self, phi: f64, x: f64, a: f64) -> f64 {
+        match &self.curves {
+            Curves::Authors(_) => self.force_velocity_inverse(self.normalised_active_force(phi, x) / a, x),
+            Curves::OpenSim(o) => o.rate_at_activation(self, phi, x, a),
+        }
     }
 
     /// The largest tendon force (N) the muscle holds at rest (`u = 0`) at contractile length
