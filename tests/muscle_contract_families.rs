@@ -4,7 +4,7 @@
 
 mod common;
 use common::*;
-use sinew::model::curves::{pennation, DeGroote2016, Millard2012, Thelen2003};
+use sinew::model::curves::{pennation, DeGroote2016, Thelen2003};
 use sinew::model::{CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily};
 use sinew::Problem;
 use std::path::Path;
@@ -25,7 +25,7 @@ fn families() -> Vec<HillMuscle> {
         muscle(OpenSimFamily::Thelen2003(thelen), 22.0),
         muscle(OpenSimFamily::DeGroote2016(DeGroote2016 { fiber_damping: 0.05, ..DeGroote2016::default() }), 15.0),
         muscle(OpenSimFamily::Millard2012(Box::default()), 27.0),
-        muscle(OpenSimFamily::Millard2012(Box::new(Millard2012::default())), 0.0),
+        muscle(OpenSimFamily::Millard2012(Box::default()), 0.0),
     ]
 }
 
