@@ -6,7 +6,10 @@
 //!   "eval": [{"curve": "<method>", "x": [...], "activation": [...]}]}`
 //! (`params` are the family's parameter struct, partial allowed; `activation` only for the
 //! Thelen `_at` methods; for `pennation`, `params` is `{"l_opt": …, "alpha_opt": …}` and the
-//! curves are `cos_alpha` / `along_tendon` of the fibre length `x`) and prints one array of
+//! curves are `cos_alpha` / `along_tendon` of the fibre length `x`; for `muscle`, `params` is
+//! `{"model", "curves", "f_max", "l_opt", "l_slack", "v_max", "pennation_rad"}` and the curves
+//! are the contract's `activation(x = Φ, y = x_line, z = u)`, `rate_at_activation(Φ, x_line,
+//! activation)`, `cos_pennation(y)` and `tendon_length(Φ)`) and prints one array of
 //! value arrays per job. Non-finite values print as `null`.
 //!
 //! `echo '[{"family":"degroote2016","params":{},"eval":[{"curve":"force_velocity","x":[0]}]}]' |
@@ -16,6 +19,7 @@ use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use serde_json::Value;
 use sinew::model::curves::{pennation, DeGroote2016, Millard2012, Millard2012Params, Thelen2003};
+use sinew::model::{Curves, HillMuscle, OpenSimCurves, OpenSimFamily};
 use std::io::Read;
 
 #[derive(Deserialize)]
@@ -32,6 +36,24 @@ struct Eval {
     x: Vec<f64>,
     #[serde(default)]
     activation: Vec<f64>,
+    /// Second and third arguments of the `muscle` family's methods.
+    #[serde(default)]
+    y: Vec<f64>,
+    #[serde(default)]
+    z: Vec<f64>,
+}
+
+/// A whole muscle of an OpenSim family behind the contract.
+#[derive(Deserialize)]
+struct MuscleParams {
+    model: String,
+    #[serde(default)]
+    curves: Value,
+    f_max: f64,
+    l_opt: f64,
+    l_slack: f64,
+    v_max: f64,
+    pennation_rad: f64,
 }
 
 #[derive(Deserialize)]
@@ -76,6 +98,7 @@ enum Family {
     DeGroote(DeGroote2016),
     Millard(Box<Millard2012>),
     Pennation(PennationParams),
+    Muscle(Box<HillMuscle>),
 }
 
 impl Family {
@@ -89,12 +112,32 @@ impl Family {
                 Family::Millard(Box::new(m))
             }
             "pennation" => Family::Pennation(serde_json::from_value(job.params.clone())?),
+            "muscle" => {
+                let p: MuscleParams = serde_json::from_value(job.params.clone())?;
+                let family = match p.model.as_str() {
+                    "thelen2003" => OpenSimFamily::Thelen2003(params(&p.curves)?),
+                    "degroote2016" => OpenSimFamily::DeGroote2016(params(&p.curves)?),
+                    "millard2012" => {
+                        let mp: Millard2012Params = params(&p.curves)?;
+                        let m = Millard2012::new(&mp).map_err(|(field, why)| anyhow::anyhow!("{field} {why}"))?;
+                        OpenSimFamily::Millard2012(Box::new(m))
+                    }
+                    other => bail!("unknown muscle model {other}"),
+                };
+                Family::Muscle(Box::new(HillMuscle {
+                    f_max: p.f_max,
+                    l_opt: p.l_opt,
+                    l_slack: p.l_slack,
+                    v_max: p.v_max,
+                    curves: Curves::OpenSim(OpenSimCurves { family, pennation_rad: p.pennation_rad }),
+                }))
+            }
             other => bail!("unknown family {other}"),
         })
     }
 
-    /// `curve` at `x` (and activation `a` for Thelen's `_at` methods).
-    fn eval(&self, curve: &str, x: f64, a: f64) -> Result<f64> {
+    /// `curve` at `x` (and activation `a` for Thelen's `_at` methods; `y`, `z` for muscles).
+    fn eval(&self, curve: &str, x: f64, a: f64, y: f64, z: f64) -> Result<f64> {
         let unknown = |c: &str| -> Result<f64> { bail!("no curve {c} in this family") };
         Ok(match self {
             Family::Thelen(f) => {
@@ -118,6 +161,15 @@ impl Family {
                     c => unknown(c)?,
                 }
             }
+            // Contract methods: x = tendon force Φ (N), y = contractile length along the line
+            // (m), z = shortening rate u (m/s), activation = a.
+            Family::Muscle(m) => match curve {
+                "activation" => m.activation(x, y, z),
+                "rate_at_activation" => m.rate_at_activation(x, y, a),
+                "cos_pennation" => m.cos_pennation(y),
+                "tendon_length" => m.tendon_length(x),
+                c => unknown(c)?,
+            },
         })
     }
 }
@@ -129,7 +181,10 @@ fn run(job: &Job) -> Result<Vec<Vec<f64>>> {
         .map(|e| {
             e.x.iter()
                 .enumerate()
-                .map(|(i, &x)| family.eval(&e.curve, x, e.activation.get(i).copied().unwrap_or(1.0)))
+                .map(|(i, &x)| {
+                    let at = |v: &Vec<f64>, d: f64| v.get(i).copied().unwrap_or(d);
+                    family.eval(&e.curve, x, at(&e.activation, 1.0), at(&e.y, 0.0), at(&e.z, 0.0))
+                })
                 .collect::<Result<Vec<f64>>>()
                 .with_context(|| format!("curve {}", e.curve))
         })

@@ -14,6 +14,9 @@ default parameters and for non-default sets (the MoBL-ARMS Millard curves of
 * Millard 2012: `ActiveForceLengthCurve`, `ForceVelocityCurve`, `ForceVelocityInverseCurve`,
   `FiberForceLengthCurve`, `TendonForceLengthCurve` (`calcValue` / `calcDerivative`).
 * Pennation (constant fibre thickness): `Thelen2003Muscle.getCosPennationAngle`.
+* The muscle contract (`HillMuscle`, pennated): OpenSim's `Thelen2003Muscle` and
+  `Millard2012EquilibriumMuscle` (fibre damping 0.1) solve the fibre velocity at chosen states;
+  sinew's `rate_at_activation` / `activation` must reproduce it.
 
 Where OpenSim offers no inverse (tendon strain from force, Millard's force-velocity inverse
 with zero end slopes) the inverse is checked as a round trip through OpenSim's forward curve.
@@ -103,15 +106,17 @@ THELEN_PROPS = {
 
 
 class ThelenRig:
-    """One Thelen2003Muscle between ground and a body on a slider: path length = coordinate."""
+    """One muscle (Thelen2003Muscle by default) between ground and a body on a slider: path
+    length = coordinate."""
 
-    def __init__(self, params, f_max=1000.0, l_opt=0.1, l_slack=0.2, alpha=0.0):
+    def __init__(self, params, f_max=1000.0, l_opt=0.1, l_slack=0.2, alpha=0.0, cls=None):
+        cls = cls or osim.Thelen2003Muscle
         self.model = osim.Model()
         body = osim.Body("b", 1.0, osim.Vec3(0), osim.Inertia(1))
         self.model.addBody(body)
         joint = osim.SliderJoint("s", self.model.getGround(), body)
         self.model.addJoint(joint)
-        m = osim.Thelen2003Muscle("m", f_max, l_opt, l_slack, alpha)
+        m = cls("m", f_max, l_opt, l_slack, alpha)
         m.addNewPathPoint("p0", self.model.getGround(), osim.Vec3(0))
         m.addNewPathPoint("p1", body, osim.Vec3(0))
         for key, value in params.items():
@@ -120,7 +125,7 @@ class ThelenRig:
         m.setMinControl(max(m.getMinControl(), m.get_minimum_activation()))
         self.model.addForce(m)
         self.state = self.model.initSystem()
-        self.muscle = osim.Thelen2003Muscle.safeDownCast(self.model.getForceSet().get("m"))
+        self.muscle = cls.safeDownCast(self.model.getForceSet().get("m"))
         self.coord = self.model.getCoordinateSet().get(0)
         self.f_max, self.l_opt, self.l_slack, self.alpha = f_max, l_opt, l_slack, alpha
 
@@ -137,7 +142,8 @@ class ThelenRig:
             "kf": m.getFiberStiffness(s) * self.l_opt / self.f_max,
             "fal": m.getActiveForceLengthMultiplier(s), "fpe": m.getPassiveForceMultiplier(s),
             "fv": m.getForceVelocityMultiplier(s), "v": m.getNormalizedFiberVelocity(s),
-            "cos": m.getCosPennationAngle(s),
+            "cos": m.getCosPennationAngle(s), "x": m.getFiberLengthAlongTendon(s),
+            "phi": m.getTendonForce(s), "vm": m.getFiberVelocity(s), "a": m.getActivation(s),
         }
 
 
@@ -230,6 +236,45 @@ def pennation_checks(checks, n):
         cs.append(r["cos"])
     checks.add("pennation.cos_alpha (MuscleFixedWidthPennationModel)", TOL_CLOSED, "pennation",
                {"l_opt": lo, "alpha_opt": 0.4}, "cos_alpha", xs, cs)
+
+
+def contract_checks(checks, n):
+    """The muscle contract (HillMuscle) of sinew against OpenSim's equilibrium muscles with
+    pennation: at states (fibre length, tendon strain, activation) OpenSim solves the fibre
+    velocity; sinew's rate_at_activation(Φ, x, a) must give the same shortening rate
+    u = -v_M / cos α, and activation(Φ, x, u) the same activation."""
+    cases = [("thelen2003", osim.Thelen2003Muscle, {}, TOL_CLOSED, 0.4, 0.04),
+             ("millard2012", osim.Millard2012EquilibriumMuscle, {}, TOL_BEZIER, 0.3, 0.049)]
+    for model, cls, curves, tol, alpha, e0 in cases:
+        rig = ThelenRig({}, alpha=alpha, cls=cls)
+        lo, ls = rig.l_opt, rig.l_slack
+        h = lo * math.sin(alpha)
+        phis, xs, acts, us, coss = [], [], [], [], []
+        per = max(n // 12, 17)
+        for a in (0.2, 0.6, 1.0):
+            for l in np.linspace(0.7, 1.3, 4):
+                for e in np.linspace(0.2 * e0, 1.2 * e0, per):
+                    l_m = l * lo
+                    r = rig.at(l_m, ls * (1 + e) + math.sqrt(l_m * l_m - h * h), a)
+                    # Physical states only: a positive force-velocity multiplier. (Where
+                    # Thelen's linear concentric extension makes it negative, the active force
+                    # is negative and several activations fit the same force and velocity.)
+                    if not (abs(r["vm"]) < 0.9 * 10 * lo and r["phi"] > 0 and r["fv"] > 0):
+                        continue
+                    phis.append(r["phi"])
+                    xs.append(r["x"])
+                    acts.append(r["a"])
+                    us.append(-r["vm"] / r["cos"])
+                    coss.append(r["cos"])
+        params = {"model": model, "curves": curves, "f_max": rig.f_max, "l_opt": lo, "l_slack": ls,
+                  "v_max": 10 * lo, "pennation_rad": alpha}
+        lab = f"contract[{model}, alpha {alpha}]"
+        for curve, x, ref, extra in [
+                ("rate_at_activation", phis, us, {"y": xs, "activation": acts}),
+                ("activation", phis, acts, {"y": xs, "z": us}),
+                ("cos_pennation", phis, coss, {"y": xs})]:
+            checks.add(f"{lab}.{curve} (OpenSim fibre equilibrium)", tol, "muscle", params, curve, x, ref)
+            checks.items[-1][2]["eval"][0].update({k: [float(v) for v in vals] for k, vals in extra.items()})
 
 
 # ------------------------------------------------------------------------- DeGroote 2016
@@ -365,6 +410,7 @@ def main():
         "fmax_tendon_strain": 0.05, "kshape_active": 0.5, "kshape_passive": 4.0, "af": 0.3, "flen": 1.8,
         "fv_linear_extrap_threshold": 0.9, "minimum_activation": 0.05}, n)
     pennation_checks(checks, n)
+    contract_checks(checks, n)
 
     degroote_checks(checks, "OpenSim 4.6 defaults", {}, n)
     degroote_checks(checks, "eps0 0.033, passive 0.7, width 1.5", {

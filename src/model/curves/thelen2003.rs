@@ -295,21 +295,26 @@ impl Thelen2003 {
     }
 
     /// The activation `a` at which the fibre carries normalised active demand `z` at normalised
-    /// velocity `v`: the root of `a f_V(v; a) = z` (`z = F_active/(F_max f_L)`), found by
-    /// bisection to machine precision. `a f_V(v; a)` increases with `a` wherever `f_V > 0`
-    /// (Thelen's curve is concave in `ṽ/s` there), so the root is unique; below
-    /// `minimum_activation` and above 1 the velocity scale is clamped and `a = z/f_V`. When no
-    /// activation in `[minimum_activation, 1]` brackets the root (`z ≤ 0`, or `f_V ≤ 0` at
-    /// full activation) the full-activation value `z/f_V(v; 1)` is returned.
+    /// velocity `v`: the root of `a f_V(v; a) = z` (`z = F_active/(F_max f_L)`), by bisection to
+    /// machine precision when `[minimum_activation, 1]` brackets it. Where `f_V > 0`,
+    /// `a f_V(v; a)` increases with `a` (Thelen's curve is concave in `ṽ/s` there), so the root
+    /// is unique. Below `minimum_activation` and above 1 the velocity scale is clamped, so
+    /// there `a = z/f_V(v; a_end)`; that value is returned when it lies beyond the end (and
+    /// `z/f_V(v; 1)` when nothing brackets a root).
     pub fn activation_for(&self, z: f64, v: f64) -> f64 {
         let (a_lo, a_hi) = (self.minimum_activation, 1.0);
-        let f_hi = self.force_velocity_at(v, a_hi);
         let g = |a: f64| a * self.force_velocity_at(v, a) - z;
-        if !(z > 0.0 && f_hi > 0.0) || g(a_hi) <= 0.0 {
-            return z / f_hi;
+        let (g_lo, g_hi) = (g(a_lo), g(a_hi));
+        if g_lo == 0.0 {
+            return a_lo;
         }
-        if g(a_lo) >= 0.0 {
-            return z / self.force_velocity_at(v, a_lo);
+        if g_hi == 0.0 {
+            return a_hi;
+        }
+        if (g_lo < 0.0) == (g_hi < 0.0) {
+            let above = z / self.force_velocity_at(v, a_hi);
+            let below = z / self.force_velocity_at(v, a_lo);
+            return if !(above > a_hi) && below < a_lo { below } else { above };
         }
         let (mut lo, mut hi) = (a_lo, a_hi);
         for _ in 0..ACTIVATION_ITER {
@@ -317,7 +322,7 @@ impl Thelen2003 {
             if mid <= lo || mid >= hi {
                 break;
             }
-            if g(mid) < 0.0 {
+            if (g(mid) < 0.0) == (g_lo < 0.0) {
                 lo = mid;
             } else {
                 hi = mid;
