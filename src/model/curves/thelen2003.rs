@@ -314,7 +314,7 @@ impl Thelen2003 {
         if (g_lo < 0.0) == (g_hi < 0.0) {
             let above = z / self.force_velocity_at(v, a_hi);
             let below = z / self.force_velocity_at(v, a_lo);
-            return if !(above > a_hi) && below < a_lo { below } else { above };
+            return if above <= a_hi && below < a_lo { below } else { above };
         }
         let (mut lo, mut hi) = (a_lo, a_hi);
         for _ in 0..ACTIVATION_ITER {
