@@ -7,6 +7,7 @@ use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
 use crate::model::{CurveFamily, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
+use crate::static_opt::StaticOptSettings;
 use serde::{Deserialize, Serialize};
 
 /// A whole problem file.
@@ -43,6 +44,9 @@ pub struct ProblemFile {
     /// Integration settings.
     #[serde(default)]
     pub simulation: SimulationSettings,
+    /// Static optimisation (initial state, reports, the effort resolver's target).
+    #[serde(default)]
+    pub static_optimization: StaticOptSettings,
 }
 
 /// One joint of the kinematic tree.

@@ -15,7 +15,9 @@ use crate::error::{Result, SinewError};
 use crate::math::{DMat, DVec};
 use crate::model::{Model, Workspace};
 use crate::problem::Problem;
+use crate::resolver::qp::QpBackend;
 use crate::resolver::{make_resolver, InnerProblem, MuscleLimits, MuscleState, Resolution, Resolver, ResolverKind};
+use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
 use std::time::Instant;
 
 /// Run options (defaults from the problem file, overridable from the CLI).
@@ -127,6 +129,8 @@ pub struct ClosedLoop<'a> {
     pub limits: &'a [MuscleLimits],
     /// Tension-window look-ahead (s).
     pub lookahead_s: f64,
+    /// Static-optimisation cost (the effort resolver's target).
+    pub static_opt_cost: crate::static_opt::StaticOptCost,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -141,6 +145,7 @@ impl<'a> ClosedLoop<'a> {
             recruitment: &problem.recruitment,
             limits: &problem.limits,
             lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(dt_s),
+            static_opt_cost: problem.static_opt.cost,
         }
     }
 
@@ -196,6 +201,9 @@ impl<'a> ClosedLoop<'a> {
             recruitment: self.recruitment,
             limits: self.limits,
             lookahead_s: self.lookahead_s,
+            kinematics: &ev.model.kin,
+            torque: &ev.tau,
+            static_opt_cost: self.static_opt_cost,
         };
         let clock = Instant::now();
         resolver.resolve_into(&inner, &mut ev.resolution);
@@ -272,6 +280,49 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize
     }
     rec.residual = ev.resolution.residual;
     rec.solve_us = ev.solve_us;
+}
+
+/// The distance of the forces from static optimisation at each record (unweighted, at the
+/// current posture, muscle torque and contractile lengths; warm-started), for the
+/// `so_distance` column: it shows the drift of the rate-level resolvers and the convergence
+/// of `effort` over time.
+struct SoDistance {
+    solver: StaticOpt,
+    ones: DVec,
+    phi: DVec,
+}
+
+impl SoDistance {
+    fn new(cl: ClosedLoop) -> Self {
+        let m = cl.model.n_muscles();
+        SoDistance {
+            solver: StaticOpt::new(QpBackend::ActiveSet),
+            ones: DVec::from_element(m, 1.0),
+            phi: DVec::zeros(m),
+        }
+    }
+
+    fn of(&mut self, cl: ClosedLoop, ev: &Evaluation) -> f64 {
+        let p = StaticOptProblem {
+            model: cl.model,
+            lengths: &ev.model.kin.length,
+            moment_arms: &ev.model.kin.moment_arms,
+            torque: ev.tau.as_slice(),
+            contractile: Some(&ev.muscles.l_ce),
+            weights: &self.ones,
+            limits: cl.limits,
+            cost: cl.static_opt_cost,
+        };
+        if self.solver.solve(&p, &mut self.phi) != StaticOptStatus::Solved {
+            return f64::NAN;
+        }
+        let mut d2 = 0.0;
+        for (i, mu) in cl.model.muscles.iter().enumerate() {
+            let d = (ev.muscles.phi[i] - self.phi[i]) / mu.hill.f_max;
+            d2 += d * d;
+        }
+        d2.sqrt()
+    }
 }
 
 /// The first non-finite quantity of a record, named for an error message.
@@ -428,6 +479,7 @@ pub fn run_loop(
     };
     let mut rec = StepRecord::zeros(n, m);
     let mut tmp = DVec::zeros(dim);
+    let mut distance = SoDistance::new(cl);
     let mut stats = EvalStats::default();
     obs.start(&RunInfo {
         problem: name.to_string(),
@@ -444,6 +496,7 @@ pub fn run_loop(
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
             record_into(&mut rec, &st.ev, t, &x, n, m);
+            rec.so_distance = distance.of(cl, &st.ev);
             if let Some(what) = first_non_finite(&rec, &joint_names, &muscle_names) {
                 return Err(SinewError::Infeasible {
                     context: format!("{name}: simulation at t = {t:.4} s"),
@@ -482,7 +535,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let initial = InitialState::at_rest(&p.model, q0, &p.limits, &p.name)?;
+    let initial = InitialState::at_rest(&p.model, q0, &p.limits, p.static_opt.cost, &p.name)?;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
