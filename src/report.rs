@@ -59,6 +59,10 @@ pub struct ResolverStats {
     pub failed: usize,
     /// Mean solver iterations per evaluation.
     pub mean_iterations: f64,
+    /// Evaluations whose static-optimisation target was infeasible (the `effort` resolver
+    /// kept its previous target; 0 for the others).
+    #[serde(default)]
+    pub infeasible_targets: usize,
 }
 
 /// Per-muscle metrics.
@@ -89,10 +93,13 @@ pub struct MuscleSummary {
     /// Time with force below the QP's `Φ_min` (s).
     pub time_below_force_min_s: f64,
     /// Time with activation above `a_max` (+1e-6) (s).
+    #[serde(default)]
     pub time_above_a_max_s: f64,
     /// Time with activation below `a_min` (−1e-6) (s).
+    #[serde(default)]
     pub time_below_a_min_s: f64,
     /// Time with force above `Φ_max` (+1e-6 F_max) (s).
+    #[serde(default)]
     pub time_above_force_max_s: f64,
     /// First time the force fell below `1e-6 F_max` (slack), if ever (s).
     pub slack_onset_s: Option<f64>,
@@ -366,6 +373,7 @@ impl SummaryBuilder {
             saturated: st.saturated,
             failed: st.failed,
             mean_iterations: st.iterations as f64 / st.evaluations.max(1) as f64,
+            infeasible_targets: st.infeasible_targets,
         };
         let effort: Vec<f64> = self.muscles.iter().map(|a| a.effort).collect();
         let effort_sh = shares(&effort);

@@ -44,7 +44,7 @@ fn one_evaluation_allocates_nothing() {
     let mut file = base.file.clone();
     file.resolver.qp.backend = QpBackend::ActiveSet;
     let fast = sinew::Problem::from_parsed(file, &problem_path("shoulder.json")).unwrap();
-    for (p, kind) in [(&base, ResolverKind::Pinv), (&fast, ResolverKind::Qp)] {
+    for (p, kind) in [(&base, ResolverKind::Pinv), (&fast, ResolverKind::Qp), (&fast, ResolverKind::Effort)] {
         // States along a real run, so that bounds activate and the working set changes.
         let run = simulate(p, &SimOptions { t_end_s: 1.0, resolver: kind, ..SimOptions::from_problem(p) }).unwrap();
         let (n, m) = (p.model.dof(), p.model.n_muscles());

@@ -5,13 +5,14 @@
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
 //! numbers through the same kernels.
 
+pub mod curves;
 pub mod geometry;
 pub mod muscle;
 pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
 pub use geometry::{Geometry, PathPoint};
-pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, ParallelElement};
+pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily, ParallelElement};
 pub use rigid::{Body, Joint, JointKind, Tree};
 
 /// Reused buffers of the hot-path evaluation ([`Model::evaluate_into`]); its public fields

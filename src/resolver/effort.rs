@@ -18,7 +18,8 @@
 //!
 //! When step 2 is infeasible (the torque cannot be produced inside the box) the previous
 //! target is kept (or `u* = −dL/dt`, hold the tendons, when there is none) and the evaluation
-//! is counted in [`EffortResolver::infeasible_targets`].
+//! is counted ([`Resolver::infeasible_targets`], `resolver_stats.infeasible_targets` in the
+//! summary).
 //!
 //! `T_e` ([`EffortSettings::time_constant_s`]) trades convergence speed for rate effort:
 //! smaller pulls harder toward static optimisation; larger is gentler. As `T_e → ∞` the
@@ -80,7 +81,7 @@ pub struct EffortResolver {
     hi: Vec<f64>,
     c: Vec<f64>,
     /// Evaluations whose static optimisation was infeasible (the previous target was kept).
-    pub infeasible_targets: usize,
+    infeasible: usize,
 }
 
 impl EffortResolver {
@@ -104,7 +105,7 @@ impl EffortResolver {
             lo: Vec::new(),
             hi: Vec::new(),
             c: Vec::new(),
-            infeasible_targets: 0,
+            infeasible: 0,
         }
     }
 
@@ -117,6 +118,10 @@ impl EffortResolver {
 impl Resolver for EffortResolver {
     fn kind(&self) -> ResolverKind {
         ResolverKind::Effort
+    }
+
+    fn infeasible_targets(&self) -> usize {
+        self.infeasible
     }
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
@@ -144,7 +149,7 @@ impl Resolver for EffortResolver {
             self.phi_target.copy_from(&self.phi_new);
             self.have_target = true;
         } else {
-            self.infeasible_targets += 1;
+            self.infeasible += 1;
         }
         // Step 3: target rates, and step 4's linear term c + W u*.
         let te = self.settings.time_constant_s;

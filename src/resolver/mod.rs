@@ -209,6 +209,11 @@ pub trait Resolver: Send {
     /// Solve one inner problem into `out` (`out.u` has one entry per muscle). The hot path:
     /// implementations avoid heap allocation.
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution);
+    /// Evaluations whose static-optimisation target was infeasible so far (the `effort`
+    /// resolver; 0 for the others).
+    fn infeasible_targets(&self) -> usize {
+        0
+    }
     /// Solve one inner problem (allocating convenience form of [`Resolver::resolve_into`]).
     fn resolve(&mut self, p: &InnerProblem) -> Resolution {
         let mut out = Resolution::zeros(p.b_s.ncols());

@@ -511,6 +511,7 @@ pub fn run_loop(
         Ok(())
     })();
     obs.finish();
+    stats.infeasible_targets = st.resolver.infeasible_targets();
     result?;
     Ok(LoopOutcome { stats, last: rec, wall_time_s: clock.elapsed().as_secs_f64() })
 }

@@ -85,6 +85,8 @@ pub struct EvalStats {
     pub failed: usize,
     /// Sum of solver iterations.
     pub iterations: usize,
+    /// Evaluations whose static-optimisation target was infeasible (`effort` resolver).
+    pub infeasible_targets: usize,
 }
 
 impl EvalStats {
