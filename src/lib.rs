@@ -42,6 +42,7 @@ pub mod error;
 pub mod figures;
 pub mod math;
 pub mod model;
+pub mod osim;
 pub mod output;
 pub mod plot;
 pub mod problem;

@@ -87,6 +87,19 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
+    /// and what was skipped.
+    Import {
+        /// OpenSim model file.
+        model: PathBuf,
+        /// Problem file to write (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// Drop unsupported elements that change kinematics or paths (with a warning written
+        /// into the problem's description) instead of failing.
+        #[arg(long)]
+        skip_unsupported: bool,
+    },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
     StudyMerge {
@@ -155,7 +168,7 @@ fn rows(m: &sinew::math::DMat) -> Vec<Vec<f64>> {
 }
 
 fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<()> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
     let qd = match qd {
@@ -182,6 +195,7 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
     if json {
         let v = serde_json::json!({
             "q": q, "qd": qd,
+            "coordinates": p.model.tree.coordinate_names(),
             "mass_matrix": rows(&d.mass_matrix),
             "coriolis": d.coriolis.as_slice(),
             "gravity": d.gravity.as_slice(),
@@ -226,7 +240,7 @@ fn fmt_vec(v: &[f64]) -> String {
 }
 
 fn validate(problem: &Path) -> Result<()> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
     let m = &p.model;
     println!("{}: ok", problem.display());
     println!("  name: {}", p.name);
@@ -270,7 +284,8 @@ fn print_summary(s: &RunSummary) {
 }
 
 fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs) -> Result<()> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
+    need_muscles(&p)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
@@ -290,7 +305,8 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs) -> Re
 }
 
 fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs) -> Result<()> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
+    need_muscles(&p)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let no_plots = args.no_plots;
@@ -379,6 +395,36 @@ fn study_merge_cmd(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> R
     Ok(())
 }
 
+/// A problem file, or an OpenSim model converted in memory (`.osim`).
+fn load_problem(path: &Path) -> Result<Problem> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("osim")) {
+        let imp = sinew::osim::import_file(path, &sinew::osim::ImportOptions::default())?;
+        return Ok(Problem::from_parsed(imp.problem, path)?);
+    }
+    Ok(Problem::from_file(path)?)
+}
+
+/// A model without muscles can be inspected but not controlled.
+fn need_muscles(p: &Problem) -> Result<()> {
+    if p.model.n_muscles() == 0 {
+        bail!("{}: the model has no muscles: nothing to resolve (inspect and validate work)", p.path.display());
+    }
+    Ok(())
+}
+
+fn import_cmd(model: &Path, out: &Path, skip_unsupported: bool) -> Result<()> {
+    let t0 = std::time::Instant::now();
+    let imp = sinew::osim::import_file(model, &sinew::osim::ImportOptions { skip_unsupported })?;
+    // Validate before writing: nothing is written for a model sinew cannot load.
+    Problem::from_parsed(imp.problem.clone(), out)?;
+    let mut text = serde_json::to_string_pretty(&imp.problem)?;
+    text.push('\n');
+    write_atomic(out, text.as_bytes())?;
+    print!("{}", imp.summary.to_text());
+    println!("wrote {} in {:.1} ms", out.display(), t0.elapsed().as_secs_f64() * 1e3);
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match cli.command {
@@ -390,6 +436,7 @@ fn main() -> ExitCode {
             study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots })
         }
         Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
+        Command::Import { model, out, skip_unsupported } => import_cmd(&model, &out, skip_unsupported),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

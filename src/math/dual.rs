@@ -32,6 +32,16 @@ pub trait Scalar:
     fn sqrt(self) -> Self;
     /// The real part.
     fn re(self) -> f64;
+    /// `g(self)` for a function `g` with value `g0` and slope `g1` at the real part: on dual
+    /// numbers the tangent becomes `g1 · du` (the chain rule).
+    fn lift(self, g0: f64, g1: f64) -> Self;
+    /// Arc cosine (argument in [−1, 1]; the slope is infinite at the ends).
+    fn acos(self) -> Self {
+        let r = self.re();
+        self.lift(r.acos(), -1.0 / (1.0 - r * r).sqrt())
+    }
+    /// Four-quadrant arc tangent of `self / x`.
+    fn atan2(self, x: Self) -> Self;
 }
 
 impl Scalar for f64 {
@@ -49,6 +59,12 @@ impl Scalar for f64 {
     }
     fn re(self) -> f64 {
         self
+    }
+    fn lift(self, g0: f64, _g1: f64) -> Self {
+        g0
+    }
+    fn atan2(self, x: Self) -> Self {
+        f64::atan2(self, x)
     }
 }
 
@@ -151,6 +167,14 @@ impl Scalar for Dual {
     }
     fn re(self) -> f64 {
         self.re
+    }
+    fn lift(self, g0: f64, g1: f64) -> Self {
+        Dual::new(g0, g1 * self.du)
+    }
+    fn atan2(self, x: Self) -> Self {
+        // d atan2(y, x) = (x dy − y dx) / (x² + y²).
+        let r2 = self.re * self.re + x.re * x.re;
+        Dual::new(self.re.atan2(x.re), (x.re * self.du - self.re * x.du) / r2)
     }
 }
 

@@ -5,12 +5,15 @@
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
 //! numbers through the same kernels.
 
+pub mod function;
 pub mod geometry;
 pub mod muscle;
 pub mod rigid;
+pub mod wrap;
 
 use crate::math::{DMat, DVec, Dual};
-pub use geometry::{Geometry, PathPoint};
+pub use function::{CoordinateFunction, FunctionSpec};
+pub use geometry::{Geometry, PathPoint, PointKind};
 pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, ParallelElement};
 pub use rigid::{Body, Joint, JointKind, Tree};
 
@@ -34,6 +37,7 @@ pub struct Workspace {
     aa: Vec<Dual>,
     tau_dual: Vec<Dual>,
     arms: Vec<Dual>,
+    path: geometry::PathScratch<Dual>,
     zero: Vec<f64>,
 }
 
@@ -60,6 +64,7 @@ impl Workspace {
             aa: vec![Dual::default(); n],
             tau_dual: vec![Dual::default(); n],
             arms: vec![Dual::default(); n],
+            path: geometry::PathScratch::default(),
             zero: vec![0.0; n],
         };
         // Grow every buffer once so that later evaluations never allocate.
@@ -200,7 +205,7 @@ impl Model {
         self.tree.frames_into(&ws.qq, &mut ws.frames_dual);
         ws.frames_dual.real_into(&mut ws.frames);
         for (i, mu) in self.muscles.iter().enumerate() {
-            let l = mu.geometry.length_and_arms(&self.tree, &ws.qq, &ws.frames_dual, &mut ws.arms);
+            let l = mu.geometry.length_and_arms(&self.tree, &ws.qq, &ws.frames_dual, &mut ws.arms, &mut ws.path);
             ws.kin.length[i] = l.re;
             ws.kin.length_rate[i] = l.du;
             for j in 0..n {

@@ -19,9 +19,20 @@
 //! composite-rigid-body `M`, over the parent array as in Featherstone's tree algorithms
 //! (*Rigid Body Dynamics Algorithms*, 2008, ch. 5–6), written in world coordinates.
 //!
+//! ## Joints driven by functions of a coordinate
+//! A joint moves by its *joint value* `θ_j = f_j(q_c)`, a function ([`CoordinateFunction`],
+//! the identity by default) of one coordinate `c`; several joints may share a coordinate
+//! (the elementary axes of an OpenSim `CustomJoint`, a coupled coordinate). With
+//! `θ̇ = f′ q̇_c` and `θ̈ = f′ q̈_c + f″ q̇_c²` the recursions above run in joint values, and
+//! generalized forces project with `f′`: `τ_c = Σ_{j driven by c} f′_j (s_j · F_j)`; in the
+//! mass matrix `M_ab = Σ_{i,j} f′_i f′_j s_jᵀ F_i` over joint pairs driven by `a` and `b`
+//! (both orders when `i ≠ j`). [`Frames`] holds `f′` and `f″` of every joint at the
+//! configuration, so every kernel reads them from one place.
+//!
 //! The kernels are generic over [`Scalar`], so evaluating them on dual numbers gives exact
 //! time derivatives.
 
+use super::function::CoordinateFunction;
 use crate::math::{Dual, Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -92,6 +103,8 @@ pub struct Joint {
     pub axis: Vector3<f64>,
     /// Index of the joint's coordinate in `q` (`None` for fixed joints).
     pub coordinate: Option<usize>,
+    /// Joint value as a function of the coordinate, `θ = f(q_c)` (identity by default).
+    pub function: CoordinateFunction,
 }
 
 /// A rigid body fixed to a joint frame.
@@ -142,11 +155,15 @@ pub struct Frames<T: Scalar> {
     pub origin: Vec<Vec3<T>>,
     /// World joint axis `z_j` (unit; zero for fixed joints).
     pub axis: Vec<Vec3<T>>,
+    /// `f′_j = dθ_j/dq_c` of every joint (zero for fixed joints).
+    pub rate: Vec<T>,
+    /// `f″_j = d²θ_j/dq_c²` of every joint.
+    pub curv: Vec<T>,
 }
 
 impl<T: Scalar> Default for Frames<T> {
     fn default() -> Self {
-        Frames { rot: Vec::new(), origin: Vec::new(), axis: Vec::new() }
+        Frames { rot: Vec::new(), origin: Vec::new(), axis: Vec::new(), rate: Vec::new(), curv: Vec::new() }
     }
 }
 
@@ -156,6 +173,10 @@ impl Frames<Dual> {
         out.rot.clear();
         out.origin.clear();
         out.axis.clear();
+        out.rate.clear();
+        out.curv.clear();
+        out.rate.extend(self.rate.iter().map(|x| x.re));
+        out.curv.extend(self.curv.iter().map(|x| x.re));
         out.rot.extend(self.rot.iter().map(|r| r.map(|x| x.re)));
         out.origin.extend(self.origin.iter().map(|r| r.map(|x| x.re)));
         out.axis.extend(self.axis.iter().map(|r| r.map(|x| x.re)));
@@ -198,7 +219,8 @@ pub struct Tree {
     links: Vec<Link>,
     /// `moved_by[f][j]`: joint `j` lies on the path from ground to frame `f` (inclusive).
     moved_by: Vec<Vec<bool>>,
-    dof: usize,
+    /// Coordinate names, in the order of `q`.
+    coordinates: Vec<String>,
 }
 
 fn lift<T: Scalar>(v: &Vector3<f64>) -> Vec3<T> {
@@ -227,16 +249,27 @@ impl Tree {
     /// merges the bodies of each joint frame. Inputs are assumed validated (unit axes,
     /// parents before children, positive masses, joint indices in range).
     pub fn new(mut joints: Vec<Joint>, bodies: Vec<Body>, gravity: Vector3<f64>) -> Self {
-        let n = joints.len();
-        let mut dof = 0;
+        let mut names = Vec::new();
         for j in joints.iter_mut() {
             j.coordinate = if j.kind.has_coordinate() {
-                dof += 1;
-                Some(dof - 1)
+                names.push(j.name.clone());
+                Some(names.len() - 1)
             } else {
                 None
             };
         }
+        Self::with_coordinates(joints, bodies, gravity, names)
+    }
+
+    /// Build a tree whose joints already name their coordinate index (`Joint::coordinate`,
+    /// into `coordinates`; several joints may share one) and their function.
+    pub fn with_coordinates(
+        joints: Vec<Joint>,
+        bodies: Vec<Body>,
+        gravity: Vector3<f64>,
+        coordinates: Vec<String>,
+    ) -> Self {
+        let n = joints.len();
         let mut links = Vec::with_capacity(n);
         for j in 0..n {
             let on: Vec<&Body> = bodies.iter().filter(|b| b.joint == j).collect();
@@ -266,22 +299,17 @@ impl Tree {
                 k = joints[j].parent;
             }
         }
-        Tree { joints, bodies, gravity, links, moved_by, dof }
+        Tree { joints, bodies, gravity, links, moved_by, coordinates }
     }
 
     /// Number of coordinates (degrees of freedom) `n`.
     pub fn dof(&self) -> usize {
-        self.dof
+        self.coordinates.len()
     }
 
     /// Names of the coordinates, in the order of `q`.
     pub fn coordinate_names(&self) -> Vec<String> {
-        self.joints.iter().filter(|j| j.coordinate.is_some()).map(|j| j.name.clone()).collect()
-    }
-
-    /// The joints that carry a coordinate, in the order of `q`.
-    pub fn coordinate_joints(&self) -> impl Iterator<Item = &Joint> {
-        self.joints.iter().filter(|j| j.coordinate.is_some())
+        self.coordinates.clone()
     }
 
     /// Whether joint `j` moves frame `f` (lies on the path from ground to `f`).
@@ -307,6 +335,8 @@ impl Tree {
         f.rot.clear();
         f.origin.clear();
         f.axis.clear();
+        f.rate.clear();
+        f.curv.clear();
         for j in &self.joints {
             let (r_prev, o_prev) = match j.parent {
                 None => (Mat3::<T>::identity(), Vec3::<T>::zeros()),
@@ -317,17 +347,23 @@ impl Tree {
                 Some(r0) => r_prev * lift_m::<T>(r0),
             };
             let o = o_prev + r_prev * lift::<T>(&j.origin);
+            let (theta, rate, curv) = match j.coordinate {
+                Some(c) if j.kind.has_coordinate() => j.function.eval(q[c]),
+                _ => (T::zero(), T::zero(), T::zero()),
+            };
             let (r, o, z) = match (j.kind, j.coordinate) {
-                (JointKind::Revolute, Some(c)) => (placed * axis_angle(&j.axis, q[c]), o, placed * lift::<T>(&j.axis)),
-                (JointKind::Prismatic, Some(c)) => {
+                (JointKind::Revolute, Some(_)) => (placed * axis_angle(&j.axis, theta), o, placed * lift::<T>(&j.axis)),
+                (JointKind::Prismatic, Some(_)) => {
                     let z = placed * lift::<T>(&j.axis);
-                    (placed, o + z * q[c], z)
+                    (placed, o + z * theta, z)
                 }
                 _ => (placed, o, Vec3::zeros()),
             };
             f.rot.push(r);
             f.origin.push(o);
             f.axis.push(z);
+            f.rate.push(rate);
+            f.curv.push(curv);
         }
     }
 
@@ -376,10 +412,13 @@ impl Tree {
             let (mut al, mut w) = (al_p, w_p);
             if let Some(c) = joint.coordinate {
                 let mo = joint.kind.motion(f.axis[j]);
-                let zq = mo.ang * qd[c];
-                al = al_p + (mo.ang * qdd[c] + w_p.cross(&zq));
+                // Joint-value rates: θ̇ = f′ q̇, θ̈ = f′ q̈ + f″ q̇².
+                let td = f.rate[j] * qd[c];
+                let tdd = f.rate[j] * qdd[c] + f.curv[j] * qd[c] * qd[c];
+                let zq = mo.ang * td;
+                al = al_p + (mo.ang * tdd + w_p.cross(&zq));
                 w = w_p + zq;
-                acc += mo.lin * qdd[c] + w_p.cross(&(mo.lin * qd[c])) * T::cst(2.0);
+                acc += mo.lin * tdd + w_p.cross(&(mo.lin * td)) * T::cst(2.0);
             }
             s.w.push(w);
             s.al.push(al);
@@ -402,12 +441,15 @@ impl Tree {
             s.moment.push(iw_al + w.cross(&iw_w) + r.cross(&force));
         }
         // Backward pass: each frame's force and moment (about its origin) pass to its parent.
+        for t in tau.iter_mut() {
+            *t = T::zero();
+        }
         for j in (0..nj).rev() {
             let joint = &self.joints[j];
             let (fj, nj_) = (s.force[j], s.moment[j]);
             if let Some(c) = joint.coordinate {
                 let mo = joint.kind.motion(f.axis[j]);
-                tau[c] = mo.ang.dot(&nj_) + mo.lin.dot(&fj);
+                tau[c] += f.rate[j] * (mo.ang.dot(&nj_) + mo.lin.dot(&fj));
             }
             if let Some(p) = joint.parent {
                 let lever = f.origin[j] - f.origin[p];
@@ -459,9 +501,14 @@ impl Tree {
                     let jj = &self.joints[j];
                     if let Some(cj) = jj.coordinate {
                         let mj = jj.kind.motion(f.axis[j]);
-                        let v = mj.ang.dot(&(moment_c + (cc - f.origin[j]).cross(&force))) + mj.lin.dot(&force);
-                        m[(ci, cj)] = v;
-                        m[(cj, ci)] = v;
+                        let v = f.rate[i]
+                            * f.rate[j]
+                            * (mj.ang.dot(&(moment_c + (cc - f.origin[j]).cross(&force))) + mj.lin.dot(&force));
+                        // Both orders of the pair (i, j) contribute (once for i = j).
+                        m[(ci, cj)] += v;
+                        if j != i {
+                            m[(cj, ci)] += v;
+                        }
                     }
                     k = jj.parent;
                 }
@@ -489,8 +536,8 @@ impl Tree {
             let mut wj = w_p;
             if let Some(c) = joint.coordinate {
                 let mo = joint.kind.motion(f.axis[j]);
-                wj += mo.ang * qd[c];
-                vj += mo.lin * qd[c];
+                wj += mo.ang * (f.rate[j] * qd[c]);
+                vj += mo.lin * (f.rate[j] * qd[c]);
             }
             w.push(wj);
             v.push(vj);

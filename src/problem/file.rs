@@ -3,7 +3,8 @@
 //! The README's "Problem format" section documents every field with its unit.
 
 use crate::control::{ControllerSettings, ReferenceSpec};
-use crate::model::{CurveFamily, JointKind, ParallelElement};
+use crate::model::wrap::Quadrant;
+use crate::model::{CurveFamily, FunctionSpec, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
 use serde::{Deserialize, Serialize};
@@ -21,6 +22,10 @@ pub struct ProblemFile {
     pub gravity: [f64; 3],
     /// Joints, each after its parent (a kinematic tree).
     pub joints: Vec<JointSpec>,
+    /// The coordinates, in the order of `q` (coupled ones are not in `q`); default: one per
+    /// moving joint, named after it, in joint order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub coordinates: Vec<CoordinateSpec>,
     /// Rigid bodies, each fixed to one joint frame.
     pub bodies: Vec<BodySpec>,
     /// Curve constants shared by all muscles (each may be overridden per muscle).
@@ -68,6 +73,42 @@ pub struct JointSpec {
     /// must be non-zero); not used by fixed joints.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub axis: Option<[f64; 3]>,
+    /// The coordinate that drives the joint, when it is not the joint's own (named after
+    /// the joint): one of `coordinates`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordinate: Option<String>,
+    /// Joint value (rad or m) as a function of the coordinate; default the identity. A
+    /// `constant` function makes the joint a fixed displacement with no coordinate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub function: Option<FunctionSpec>,
+}
+
+/// One generalized coordinate.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoordinateSpec {
+    /// Unique name (OpenSim's coordinate name for an imported model).
+    pub name: String,
+    /// Range `[lo, hi]` (rad or m), for validation and random states; informational.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<[f64; 2]>,
+    /// Default value (rad or m); informational.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub default: Option<f64>,
+    /// Makes this a dependent coordinate, `value = function(independent)`, not part of `q`
+    /// (OpenSim's `CoordinateCouplerConstraint`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coupled: Option<CoupledSpec>,
+}
+
+/// A dependent coordinate's law.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoupledSpec {
+    /// The independent coordinate (one not coupled itself).
+    pub independent: String,
+    /// `dependent = function(independent)`.
+    pub function: FunctionSpec,
 }
 
 /// Inertia tensor entries about the COM, body frame (kg·m²); products are tensor entries
@@ -107,12 +148,76 @@ pub struct BodySpec {
     /// default: axes parallel to the joint frame.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub orientation: Option<[f64; 3]>,
-    /// Mass (kg, > 0).
+    /// Mass (kg, > 0; 0 for a massless frame).
     pub mass: f64,
     /// Centre of mass in the body frame (m).
     pub com: [f64; 3],
-    /// Inertia about the COM (kg·m², positive definite).
+    /// Inertia about the COM (kg·m², positive semidefinite).
     pub inertia: InertiaSpec,
+    /// Wrapping obstacles fixed to this body.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub wrap_objects: Vec<WrapObjectSpec>,
+}
+
+/// The shape of a wrapping obstacle, in its own frame.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WrapShapeSpec {
+    /// A cylinder along its z axis, centred on its origin.
+    Cylinder {
+        /// m.
+        radius: f64,
+        /// m.
+        length: f64,
+    },
+    /// A sphere about its origin.
+    Sphere {
+        /// m.
+        radius: f64,
+    },
+    /// An ellipsoid with semi-axes along x, y, z.
+    Ellipsoid {
+        /// Semi-axes (m).
+        dimensions: [f64; 3],
+    },
+}
+
+/// A wrapping obstacle (OpenSim's `WrapObject`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WrapObjectSpec {
+    /// Unique name among the model's wrap objects.
+    pub name: String,
+    /// Shape and size.
+    pub shape: WrapShapeSpec,
+    /// Origin in the body frame (m).
+    #[serde(default)]
+    pub translation: [f64; 3],
+    /// Orientation in the body frame: body-fixed X-Y-Z rotations (rad).
+    #[serde(default)]
+    pub xyz_body_rotation: [f64; 3],
+    /// Side the path may wrap on: `all`, `+x`, `-x`, `+y`, `-y`, `+z`, `-z`.
+    #[serde(default)]
+    pub quadrant: Quadrant,
+    /// Inactive obstacles are ignored (default true).
+    #[serde(default = "yes")]
+    pub active: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// One obstacle on a muscle's path (OpenSim's `PathWrap`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathWrapSpec {
+    /// Name of a wrap object of some body.
+    pub object: String,
+    /// Path points `[first, last]` (1-based, inclusive, counting every point of `path`) the
+    /// wrap applies to; default the whole path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub range: Option<[usize; 2]>,
 }
 
 /// Curve constants applied to every muscle unless the muscle overrides them.
@@ -156,8 +261,50 @@ impl Default for MuscleDefaults {
 pub struct PathPointSpec {
     /// `ground` or a body name.
     pub body: String,
-    /// Coordinates in that body's frame (world frame for ground) (m).
+    /// Coordinates in that body's frame (world frame for ground) (m); for a moving point,
+    /// informational (its location at the default posture).
+    #[serde(default)]
     pub point: [f64; 3],
+    /// On the path only while a coordinate is in a range (OpenSim's `ConditionalPathPoint`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conditional: Option<ConditionalSpec>,
+    /// Coordinates in the body frame as functions of coordinates (OpenSim's
+    /// `MovingPathPoint`); replaces `point`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moving: Option<MovingSpec>,
+}
+
+/// The condition of a conditional path point.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConditionalSpec {
+    /// Coordinate name.
+    pub coordinate: String,
+    /// Active range `[lo, hi]` (inclusive; rad or m).
+    pub range: [f64; 2],
+}
+
+/// One coordinate of a moving point: `function(coordinate)` (m).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MovingAxisSpec {
+    /// Coordinate name (may be omitted for a constant function).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coordinate: Option<String>,
+    /// The function.
+    pub function: FunctionSpec,
+}
+
+/// The location functions of a moving path point (body frame).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MovingSpec {
+    /// x (m).
+    pub x: MovingAxisSpec,
+    /// y (m).
+    pub y: MovingAxisSpec,
+    /// z (m).
+    pub z: MovingAxisSpec,
 }
 
 /// Constant-moment-arm geometry `L = length_at_zero − Σ_j moment_arms[j] q_j`.
@@ -200,6 +347,9 @@ pub struct MuscleSpec {
     /// Polyline path (two or more points).
     #[serde(default)]
     pub path: Option<Vec<PathPointSpec>>,
+    /// Wrapping obstacles of the path, applied in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub wraps: Vec<PathWrapSpec>,
     /// Constant moment arms.
     #[serde(default)]
     pub constant_moment_arms: Option<ConstantArmsSpec>,

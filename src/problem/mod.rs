@@ -10,8 +10,8 @@ use crate::control::{Backstepping, ControllerSettings, Reference};
 use crate::error::{Result, SinewError};
 use crate::math::DVec;
 use crate::model::{
-    AuthorsCurves, Body, CurveFamily, Curves, Geometry, HillMuscle, Joint, JointKind, Model, Muscle, ParallelElement,
-    PathPoint, Tree,
+    AuthorsCurves, Body, CoordinateFunction, CurveFamily, Curves, Geometry, HillMuscle, Joint, JointKind, Model,
+    Muscle, ParallelElement, PathPoint, PointKind, Tree,
 };
 use crate::resolver::{MuscleLimits, ResolverSettings};
 use crate::sim::{InitialPosture, SimulationSettings};
@@ -159,15 +159,26 @@ impl Problem {
                 None => None,
                 Some(o) => Some(body_fixed_xyz(cx.vec3(&format!("{f}.orientation"), o)?)),
             };
-            let mass = cx.positive(&format!("{f}.mass"), b.mass)?;
+            if !(b.mass.is_finite() && b.mass >= 0.0) {
+                return Err(cx.err(
+                    format!("{f}.mass"),
+                    format!("must be positive (or 0 for a massless frame) and finite, got {}", b.mass),
+                ));
+            }
+            let mass = b.mass;
             let com = cx.vec3(&format!("{f}.com"), b.com)?;
             let ii = b.inertia;
             for (k, x) in [ii.ixx, ii.iyy, ii.izz, ii.ixy, ii.ixz, ii.iyz].iter().enumerate() {
                 cx.finite(&format!("{f}.inertia.{}", ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"][k]), *x)?;
             }
             let inertia = Matrix3::new(ii.ixx, ii.ixy, ii.ixz, ii.ixy, ii.iyy, ii.iyz, ii.ixz, ii.iyz, ii.izz);
-            if inertia.cholesky().is_none() {
-                return Err(cx.err(format!("{f}.inertia"), "the inertia tensor must be positive definite"));
+            let eig = inertia.symmetric_eigenvalues();
+            let tol = 1e-12 * inertia.amax().max(1e-300);
+            if eig.iter().any(|e| *e < -tol) || (mass > 0.0 && eig.iter().all(|e| *e <= tol) && false) {
+                return Err(cx.err(format!("{f}.inertia"), "the inertia tensor must be positive semidefinite"));
+            }
+            if mass == 0.0 && inertia.amax() != 0.0 {
+                return Err(cx.err(format!("{f}.inertia"), "a massless body must have zero inertia"));
             }
             if body_index.insert(b.name.clone(), bodies.len()).is_some() {
                 return Err(cx.err(format!("{f}.name"), format!("duplicate body name `{}`", b.name)));
@@ -178,10 +189,54 @@ impl Problem {
             return Err(cx.err("bodies", "needs at least one body"));
         }
         let known_bodies = || format!("ground, {}", names(file.bodies.iter().map(|b| &b.name)));
+        // Wrap objects, by name: (body index, spec).
+        let mut wrap_objects: BTreeMap<String, (usize, &file::WrapObjectSpec)> = BTreeMap::new();
+        for (i, b) in file.bodies.iter().enumerate() {
+            for (k, w) in b.wrap_objects.iter().enumerate() {
+                check_name(&cx, &format!("bodies[{i}].wrap_objects[{k}].name"), &w.name)?;
+                if wrap_objects.insert(w.name.clone(), (i, w)).is_some() {
+                    return Err(cx.err(
+                        format!("bodies[{i}].wrap_objects[{k}].name"),
+                        format!("duplicate wrap object name `{}`", w.name),
+                    ));
+                }
+            }
+        }
         // Joints, now that the bodies they may hang from are known.
+        let coords = Coordinates::new(&cx, &file)?;
         let mut joints = Vec::new();
         for (i, j) in file.joints.iter().enumerate() {
             let f = format!("joints[{i}]");
+            let axis_fn = match &j.function {
+                None => None,
+                Some(spec) => {
+                    Some(CoordinateFunction::from_spec(spec).map_err(|why| cx.err(format!("{f}.function"), why))?)
+                }
+            };
+            let (coordinate, function) = match (j.kind, axis_fn) {
+                (JointKind::Fixed, None) => (None, CoordinateFunction::Identity),
+                (JointKind::Fixed, Some(_)) => {
+                    return Err(cx.err(format!("{f}.function"), "a fixed joint has no joint value to drive"))
+                }
+                (_, Some(g)) if g.constant_value().is_some() => {
+                    if let Some(c) = &j.coordinate {
+                        return Err(cx.err(
+                            format!("{f}.coordinate"),
+                            format!("a joint with a constant function has no coordinate (got `{c}`)"),
+                        ));
+                    }
+                    (None, g)
+                }
+                (_, g) => {
+                    let name = j.coordinate.as_deref().unwrap_or(&j.name);
+                    let (c, inner) = coords.resolve(&cx, &format!("{f}.coordinate"), name)?;
+                    let g = g.unwrap_or_default();
+                    match c {
+                        Some(c) => (Some(c), CoordinateFunction::compose(g, inner)),
+                        None => (None, CoordinateFunction::Constant(g.value(inner.value(0.0)))),
+                    }
+                }
+            };
             let origin = cx.vec3(&format!("{f}.origin"), j.origin)?;
             let own = match j.orientation {
                 None => None,
@@ -217,9 +272,23 @@ impl Problem {
                     (Some(b.joint), b.to_joint_frame(&origin), rotation)
                 }
             };
-            joints.push(Joint { name: j.name.clone(), kind: j.kind, parent, origin, rotation, axis, coordinate: None });
+            joints.push(Joint {
+                name: j.name.clone(),
+                kind: j.kind,
+                parent,
+                origin,
+                rotation,
+                axis,
+                coordinate,
+                function,
+            });
         }
-        let tree = Tree::new(joints, bodies, gravity);
+        for (k, name) in coords.independent.iter().enumerate() {
+            if !joints.iter().any(|j| j.coordinate == Some(k)) {
+                return Err(cx.err(coords.field_of(name), format!("coordinate `{name}` drives no joint")));
+            }
+        }
+        let tree = Tree::with_coordinates(joints, bodies, gravity, coords.independent.clone());
         let n = tree.dof();
         if n == 0 {
             return Err(cx.err("joints", "needs at least one joint with a coordinate (revolute or prismatic)"));
@@ -235,9 +304,6 @@ impl Problem {
         }
         if let Some(pe) = d.parallel_element {
             check_parallel(&cx, "muscle_defaults.parallel_element", &pe)?;
-        }
-        if file.muscles.is_empty() {
-            return Err(cx.err("muscles", "needs at least one muscle"));
         }
         let mut muscles: Vec<Muscle> = Vec::new();
         for (i, ms) in file.muscles.iter().enumerate() {
@@ -290,8 +356,8 @@ impl Problem {
                     for (k, pp) in path.iter().enumerate() {
                         let pf = format!("{f}.path[{k}]");
                         let local = cx.vec3(&format!("{pf}.point"), pp.point)?;
-                        pts.push(if pp.body == GROUND {
-                            PathPoint { frame: None, local }
+                        let (frame, origin, rotation) = if pp.body == GROUND {
+                            (None, Vector3::zeros(), Matrix3::identity())
                         } else {
                             let b = &tree.bodies[*body_index.get(&pp.body).ok_or_else(|| {
                                 cx.err(
@@ -299,10 +365,86 @@ impl Problem {
                                     format!("unknown body `{}` (known: {})", pp.body, known_bodies()),
                                 )
                             })?];
-                            PathPoint { frame: Some(b.joint), local: b.to_joint_frame(&local) }
-                        });
+                            (Some(b.joint), b.origin, b.rotation.unwrap_or_else(Matrix3::identity))
+                        };
+                        let kind = match (&pp.conditional, &pp.moving) {
+                            (Some(_), Some(_)) => {
+                                return Err(cx.err(&pf, "a point is either `conditional` or `moving`, not both"))
+                            }
+                            (None, None) => PointKind::Fixed,
+                            (Some(c), None) => {
+                                let field = format!("{pf}.conditional");
+                                let (coordinate, function) =
+                                    coords.resolve(&cx, &format!("{field}.coordinate"), &c.coordinate)?;
+                                let [lo, hi] = c.range;
+                                cx.finite(&format!("{field}.range[0]"), lo)?;
+                                cx.finite(&format!("{field}.range[1]"), hi)?;
+                                if lo > hi {
+                                    return Err(cx.err(format!("{field}.range"), format!("lo {lo} > hi {hi}")));
+                                }
+                                PointKind::Conditional { coordinate, function, lo, hi }
+                            }
+                            (None, Some(m)) => {
+                                let mut axes = Vec::new();
+                                for (name, ax) in [("x", &m.x), ("y", &m.y), ("z", &m.z)] {
+                                    let field = format!("{pf}.moving.{name}");
+                                    let g = CoordinateFunction::from_spec(&ax.function)
+                                        .map_err(|why| cx.err(format!("{field}.function"), why))?;
+                                    axes.push(match (&ax.coordinate, g.constant_value()) {
+                                        (_, Some(v)) => (None, CoordinateFunction::Constant(v)),
+                                        (None, None) => {
+                                            return Err(cx.err(
+                                                format!("{field}.coordinate"),
+                                                "a non-constant function needs a coordinate",
+                                            ))
+                                        }
+                                        (Some(c), None) => {
+                                            let (ci, inner) = coords.resolve(&cx, &format!("{field}.coordinate"), c)?;
+                                            match ci {
+                                                Some(ci) => (Some(ci), CoordinateFunction::compose(g, inner)),
+                                                None => (None, CoordinateFunction::Constant(g.value(inner.value(0.0)))),
+                                            }
+                                        }
+                                    });
+                                }
+                                let axes: [(Option<usize>, CoordinateFunction); 3] =
+                                    axes.try_into().expect("three axes");
+                                PointKind::Moving { axes: Box::new(axes), origin, rotation }
+                            }
+                        };
+                        pts.push(PathPoint { frame, local: origin + rotation * local, kind });
                     }
-                    Geometry::Path(pts)
+                    let mut wraps = Vec::new();
+                    for (k, w) in ms.wraps.iter().enumerate() {
+                        let wf = format!("{f}.wraps[{k}]");
+                        let Some((body, spec)) = wrap_objects.get(&w.object) else {
+                            return Err(cx.err(
+                                format!("{wf}.object"),
+                                format!("unknown wrap object `{}` (known: {})", w.object, names(wrap_objects.keys())),
+                            ));
+                        };
+                        let range = match w.range {
+                            None => None,
+                            Some([a, b]) => {
+                                if a < 1 || b < a || b > path.len() {
+                                    return Err(cx.err(
+                                        format!("{wf}.range"),
+                                        format!(
+                                            "must satisfy 1 ≤ first ≤ last ≤ {} (1-based), got [{a}, {b}]",
+                                            path.len()
+                                        ),
+                                    ));
+                                }
+                                Some((a - 1, b - 1))
+                            }
+                        };
+                        wraps.push(wrap_of(&cx, &tree, *body, spec, range)?);
+                    }
+                    if wraps.is_empty() {
+                        Geometry::Path(pts)
+                    } else {
+                        Geometry::Wrapped { points: pts, wraps }
+                    }
                 }
                 (None, Some(c)) => {
                     if c.moment_arms.len() != n {
@@ -328,7 +470,10 @@ impl Problem {
         let q0 = vec![0.0; n];
         let frames = model.tree.frames(&q0);
         for (i, mu) in model.muscles.iter().enumerate() {
-            if let Geometry::Path(pts) = &mu.geometry {
+            if let Some(pts) = mu.geometry.points() {
+                if pts.iter().any(|p| !matches!(p.kind, PointKind::Fixed)) {
+                    continue;
+                }
                 let w = |p: &PathPoint| match p.frame {
                     None => p.local,
                     Some(k) => frames.origin[k] + frames.rot[k] * p.local,
@@ -553,4 +698,134 @@ fn resolver_vectors(cx: &Ctx, model: &Model, r: &ResolverSettings) -> Result<(DV
         limits.push(l);
     }
     Ok((w, c, limits))
+}
+
+/// The coordinates of a problem: the independent ones (the order of `q`) and the coupled.
+struct Coordinates {
+    independent: Vec<String>,
+    /// name → (index in `coordinates` of the file, or usize::MAX when implicit).
+    field: HashMap<String, usize>,
+    coupled: HashMap<String, (usize, CoordinateFunction)>,
+}
+
+impl Coordinates {
+    fn new(cx: &Ctx, file: &ProblemFile) -> Result<Coordinates> {
+        let mut c = Coordinates { independent: Vec::new(), field: HashMap::new(), coupled: HashMap::new() };
+        if file.coordinates.is_empty() {
+            // One per moving joint (its own or the one it names), in order of appearance.
+            for j in &file.joints {
+                let constant = matches!(j.function, Some(crate::model::FunctionSpec::Constant { .. }));
+                if j.kind.has_coordinate() && !constant {
+                    let name = j.coordinate.clone().unwrap_or_else(|| j.name.clone());
+                    if !c.field.contains_key(&name) {
+                        c.field.insert(name.clone(), usize::MAX);
+                        c.independent.push(name);
+                    }
+                }
+            }
+            return Ok(c);
+        }
+        for (i, cs) in file.coordinates.iter().enumerate() {
+            let f = format!("coordinates[{i}]");
+            check_name(cx, &format!("{f}.name"), &cs.name)?;
+            if c.field.insert(cs.name.clone(), i).is_some() {
+                return Err(cx.err(format!("{f}.name"), format!("duplicate coordinate name `{}`", cs.name)));
+            }
+            if let Some([lo, hi]) = cs.range {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err(cx.err(format!("{f}.range"), format!("must be finite with lo ≤ hi, got [{lo}, {hi}]")));
+                }
+            }
+            if let Some(d) = cs.default {
+                cx.finite(&format!("{f}.default"), d)?;
+            }
+            if cs.coupled.is_none() {
+                c.independent.push(cs.name.clone());
+            }
+        }
+        for (i, cs) in file.coordinates.iter().enumerate() {
+            let Some(cp) = &cs.coupled else { continue };
+            let f = format!("coordinates[{i}].coupled");
+            let Some(k) = c.independent.iter().position(|n| *n == cp.independent) else {
+                return Err(cx.err(
+                    format!("{f}.independent"),
+                    format!(
+                        "`{}` is not an independent coordinate (known: {})",
+                        cp.independent,
+                        names(c.independent.iter())
+                    ),
+                ));
+            };
+            let g = CoordinateFunction::from_spec(&cp.function).map_err(|why| cx.err(format!("{f}.function"), why))?;
+            c.coupled.insert(cs.name.clone(), (k, g));
+        }
+        Ok(c)
+    }
+
+    fn field_of(&self, name: &str) -> String {
+        match self.field.get(name) {
+            Some(&i) if i != usize::MAX => format!("coordinates[{i}]"),
+            _ => "joints".into(),
+        }
+    }
+
+    /// A coordinate name as (index in q, function of that coordinate giving its value).
+    fn resolve(&self, cx: &Ctx, field: &str, name: &str) -> Result<(Option<usize>, CoordinateFunction)> {
+        if let Some(k) = self.independent.iter().position(|n| n == name) {
+            return Ok((Some(k), CoordinateFunction::Identity));
+        }
+        if let Some((k, g)) = self.coupled.get(name) {
+            return Ok((Some(*k), g.clone()));
+        }
+        let mut known: Vec<&String> = self.independent.iter().collect();
+        known.extend(self.coupled.keys());
+        Err(cx.err(field, format!("unknown coordinate `{name}` (known: {})", names(known.into_iter()))))
+    }
+}
+
+/// A path wrap from the named object of body `body`.
+fn wrap_of(
+    cx: &Ctx,
+    tree: &Tree,
+    body: usize,
+    spec: &file::WrapObjectSpec,
+    range: Option<(usize, usize)>,
+) -> Result<crate::model::wrap::PathWrap> {
+    use crate::model::wrap::{PathWrap, WrapShape};
+    use file::WrapShapeSpec;
+    let bi = tree.bodies.iter().position(|b| b.name == cx_body_name(tree, body)).unwrap_or(body);
+    let b = &tree.bodies[bi];
+    let f = format!("bodies[{body}].wrap_objects[{}]", spec.name);
+    let shape = match &spec.shape {
+        WrapShapeSpec::Cylinder { radius, length } => WrapShape::Cylinder {
+            radius: cx.positive(&format!("{f}.shape.radius"), *radius)?,
+            length: cx.positive(&format!("{f}.shape.length"), *length)?,
+        },
+        WrapShapeSpec::Sphere { radius } => {
+            WrapShape::Sphere { radius: cx.positive(&format!("{f}.shape.radius"), *radius)? }
+        }
+        WrapShapeSpec::Ellipsoid { dimensions } => {
+            for (k, d) in dimensions.iter().enumerate() {
+                cx.positive(&format!("{f}.shape.dimensions[{k}]"), *d)?;
+            }
+            WrapShape::Ellipsoid { radii: Vector3::from(*dimensions) }
+        }
+    };
+    let rb = b.rotation.unwrap_or_else(Matrix3::identity);
+    let t = cx.vec3(&format!("{f}.translation"), spec.translation)?;
+    let r = body_fixed_xyz(cx.vec3(&format!("{f}.xyz_body_rotation"), spec.xyz_body_rotation)?);
+    Ok(PathWrap {
+        name: spec.name.clone(),
+        shape,
+        frame: Some(b.joint),
+        rotation: rb * r,
+        translation: b.origin + rb * t,
+        quadrant: spec.quadrant,
+        active: spec.active,
+        range,
+    })
+}
+
+fn cx_body_name(tree: &Tree, body: usize) -> &str {
+    &tree.bodies[body].name
 }
