@@ -1,5 +1,11 @@
 //! Wrapping obstacles of muscle paths (OpenSim's `WrapCylinder`, `WrapSphere`,
-//! `WrapEllipsoid`), applied segment by segment with OpenSim's semantics.
+//! `WrapEllipsoid`): their data, validated and placed in joint frames.
+//!
+//! **Status:** the obstacles are read, validated and carried by the model, but
+//! [`apply_wraps`] does not yet insert tangent points: paths are evaluated straight between
+//! their points. The path kernel ([`super::geometry`]) already takes tangent points and arcs
+//! (nodes with an arc length to the next node, no Jacobian weight on the arc side), so a
+//! wrap only has to fill them in.
 
 use super::geometry::{PathNode, PathPoint};
 use super::rigid::Frames;
@@ -121,6 +127,7 @@ impl<T: Scalar> Default for WrapScratch<T> {
 }
 
 /// Insert the tangent points and arcs of every obstacle the path wraps over into `nodes`.
+/// Not implemented yet: leaves the straight path unchanged (see the module docs).
 pub fn apply_wraps<T: Scalar>(
     _wraps: &[PathWrap],
     _points: &[PathPoint],

@@ -1,4 +1,5 @@
-//! Small helpers over `roxmltree` that name every element by its path in the model, e.g.
+//! Small helpers over `roxmltree` that name every element by its path in the model (sets by
+//! their tag, other elements by tag and name), e.g.
 //! `BodySet/objects/Body[r_humerus]/WrapObjectSet/objects/WrapTorus[x]`.
 
 use roxmltree::Node;
@@ -12,9 +13,10 @@ pub fn path_of(n: Node) -> String {
             break;
         }
         let tag = e.tag_name().name();
+        // Sets are named by their tag alone (`BodySet/objects/Body[r_humerus]`).
         steps.push(match e.attribute("name") {
-            Some(name) => format!("{tag}[{name}]"),
-            None => tag.to_string(),
+            Some(name) if !tag.ends_with("Set") => format!("{tag}[{name}]"),
+            _ => tag.to_string(),
         });
         cur = e.parent();
     }

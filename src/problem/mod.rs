@@ -174,8 +174,8 @@ impl Problem {
             let inertia = Matrix3::new(ii.ixx, ii.ixy, ii.ixz, ii.ixy, ii.iyy, ii.iyz, ii.ixz, ii.iyz, ii.izz);
             let eig = inertia.symmetric_eigenvalues();
             let tol = 1e-12 * inertia.amax().max(1e-300);
-            if eig.iter().any(|e| *e < -tol) || (mass > 0.0 && eig.iter().all(|e| *e <= tol) && false) {
-                return Err(cx.err(format!("{f}.inertia"), "the inertia tensor must be positive semidefinite"));
+            if eig.iter().any(|e| *e < -tol) {
+                return Err(cx.err(format!("{f}.inertia"), "the inertia tensor must be positive definite (or at least semidefinite, as a slender or point body): it has a negative eigenvalue"));
             }
             if mass == 0.0 && inertia.amax() != 0.0 {
                 return Err(cx.err(format!("{f}.inertia"), "a massless body must have zero inertia"));
@@ -793,8 +793,8 @@ fn wrap_of(
 ) -> Result<crate::model::wrap::PathWrap> {
     use crate::model::wrap::{PathWrap, WrapShape};
     use file::WrapShapeSpec;
-    let bi = tree.bodies.iter().position(|b| b.name == cx_body_name(tree, body)).unwrap_or(body);
-    let b = &tree.bodies[bi];
+    // Bodies are validated in file order, so the file index is the tree index.
+    let b = &tree.bodies[body];
     let f = format!("bodies[{body}].wrap_objects[{}]", spec.name);
     let shape = match &spec.shape {
         WrapShapeSpec::Cylinder { radius, length } => WrapShape::Cylinder {
@@ -824,8 +824,4 @@ fn wrap_of(
         active: spec.active,
         range,
     })
-}
-
-fn cx_body_name(tree: &Tree, body: usize) -> &str {
-    &tree.bodies[body].name
 }

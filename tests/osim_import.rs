@@ -1,0 +1,195 @@
+//! `sinew import`: the bundled problems re-import identically from their `.osim` files,
+//! moment arms equal −∂L/∂q of sinew's own lengths, and every rejection names the element
+//! and its XML path. (The comparison with OpenSim itself is tools/crosscheck/opensim_model.py.)
+
+use sinew::osim::{import_file, import_str, ImportOptions};
+use sinew::Problem;
+use std::path::{Path, PathBuf};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim").join(name)
+}
+
+fn reimport_matches_bundled(osim: &str, json: &str) {
+    let imp = import_file(&data(osim), &ImportOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let mut text = serde_json::to_string_pretty(&imp.problem).unwrap();
+    text.push('\n');
+    let bundled = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(json)).unwrap();
+    assert!(text == bundled, "problems/{json} differs from a fresh import of {osim}: run `sinew import`");
+    Problem::from_parsed(imp.problem, Path::new(json)).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn arm26_reimports_identically_and_keeps_the_credit() {
+    reimport_matches_bundled("arm26.osim", "arm26.json");
+    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json")).unwrap();
+    assert!(p.file.description.contains("Holzbaur"), "{}", p.file.description);
+    assert_eq!(p.model.tree.coordinate_names(), ["r_shoulder_elev", "r_elbow_flex"]);
+    let names: Vec<&str> = p.model.muscles.iter().map(|m| m.name.as_str()).collect();
+    assert_eq!(names, ["TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA"]);
+}
+
+#[test]
+fn leg6dof9musc_reimports_identically_without_the_patella_coordinate() {
+    reimport_matches_bundled("leg6dof9musc.osim", "leg6dof9musc.json");
+    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/leg6dof9musc.json")).unwrap();
+    let names = p.model.tree.coordinate_names();
+    assert_eq!(names.len(), 6);
+    assert!(!names.iter().any(|n| n == "knee_angle_pat_r"));
+}
+
+/// −∂L/∂q by central differences of sinew's own lengths, and dR/dt, dL/dt by differences
+/// along q̇, at states spread over the coordinate ranges.
+fn arms_are_minus_dl_dq(problem: &str) {
+    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(problem)).unwrap();
+    let m = &p.model;
+    let n = m.dof();
+    let ranges: Vec<[f64; 2]> =
+        p.file.coordinates.iter().filter(|c| c.coupled.is_none()).map(|c| c.range.unwrap_or([-1.0, 1.0])).collect();
+    for k in 0..12 {
+        let q: Vec<f64> = (0..n)
+            .map(|j| {
+                let t = ((k * 7 + j * 3) % 13) as f64 / 12.0;
+                ranges[j][0] + (ranges[j][1] - ranges[j][0]) * (0.05 + 0.9 * t)
+            })
+            .collect();
+        let qd: Vec<f64> = (0..n).map(|j| 0.3 * ((j + k) as f64 * 1.3).sin()).collect();
+        let kin = m.muscle_kinematics(&q, &qd);
+        let h = 1e-6;
+        for j in 0..n {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[j] += h;
+            qm[j] -= h;
+            let (lp, lm) = (m.muscle_lengths(&qp), m.muscle_lengths(&qm));
+            for i in 0..m.n_muscles() {
+                let fd = -(lp[i] - lm[i]) / (2.0 * h);
+                assert!(
+                    (fd - kin.moment_arms[(i, j)]).abs() < 1e-6,
+                    "{problem} {} d/dq{j} at {q:?}: fd {fd} vs {}",
+                    m.muscles[i].name,
+                    kin.moment_arms[(i, j)]
+                );
+            }
+        }
+        // dR/dt along q̇.
+        let step: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + h * b).collect();
+        let back: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a - h * b).collect();
+        let (rp, rm) = (m.moment_arms(&step), m.moment_arms(&back));
+        let fd = (rp - rm) / (2.0 * h);
+        assert!((fd - &kin.moment_arm_rate).amax() < 1e-6, "{problem} dR/dt at {q:?}");
+    }
+}
+
+#[test]
+fn leg6dof9musc_moment_arms_are_minus_dl_dq() {
+    arms_are_minus_dl_dq("leg6dof9musc.json");
+}
+
+#[test]
+fn arm26_moment_arms_are_minus_dl_dq() {
+    arms_are_minus_dl_dq("arm26.json");
+}
+
+/// The arm26 model with one substitution in its XML.
+fn arm26_with(from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(data("arm26.osim")).unwrap();
+    assert!(text.contains(from), "{from}");
+    text.replacen(from, to, 1)
+}
+
+fn import_err(text: &str, skip: bool) -> String {
+    match import_str(text, Path::new("m.osim"), &ImportOptions { skip_unsupported: skip }) {
+        Ok(_) => panic!("import should fail"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn a_wrap_torus_is_an_error_naming_its_xml_path_unless_skipped() {
+    let text = arm26_with(
+        "<WrapCylinder name=\"TRI\">",
+        "<WrapTorus name=\"tor\"><inner_radius>0.01</inner_radius><outer_radius>0.02</outer_radius></WrapTorus><WrapCylinder name=\"TRI\">",
+    );
+    let e = import_err(&text, false);
+    assert!(e.contains("BodySet/objects/Body[r_humerus]/WrapObjectSet/objects/WrapTorus[tor]"), "{e}");
+    assert!(e.contains("WrapTorus"), "{e}");
+    let imp = import_str(&text, Path::new("m.osim"), &ImportOptions { skip_unsupported: true }).unwrap();
+    assert!(imp.problem.description.contains("WrapTorus[tor]"), "{}", imp.problem.description);
+    assert!(imp.summary.to_text().contains("WARNING"));
+}
+
+#[test]
+fn an_unsupported_constraint_is_an_error_naming_it() {
+    let text = arm26_with(
+        "<ConstraintSet name=\"constraintset\">\n\t\t\t<objects />",
+        "<ConstraintSet name=\"constraintset\"><objects><WeldConstraint name=\"glue\"></WeldConstraint></objects>",
+    );
+    let e = import_err(&text, false);
+    assert!(e.contains("ConstraintSet/objects/WeldConstraint[glue]") && e.contains("constraint"), "{e}");
+    let imp = import_str(&text, Path::new("m.osim"), &ImportOptions { skip_unsupported: true }).unwrap();
+    assert!(imp.problem.description.contains("WeldConstraint[glue]"));
+}
+
+#[test]
+fn a_path_point_on_a_missing_body_is_an_error_naming_the_point() {
+    let text = std::fs::read_to_string(data("arm26.osim")).unwrap();
+    let at = text.find("<PathPoint name=\"TRIlong-P2\">").unwrap();
+    let rest = text[at..].replacen("/bodyset/r_humerus", "/bodyset/nowhere", 1);
+    let text = format!("{}{rest}", &text[..at]);
+    let e = import_err(&text, false);
+    assert!(e.contains("PathPoint[TRIlong-P2]") && e.contains("nowhere"), "{e}");
+}
+
+#[test]
+fn a_bad_function_is_an_error_naming_the_axis() {
+    let text = std::fs::read_to_string(data("arm26.osim")).unwrap();
+    let (a, b) = (text.find("<LinearFunction name=\"function\">").unwrap(), text.find("</LinearFunction>").unwrap());
+    let text = format!(
+        "{}<SimmSpline name=\"function\"><x>0 0</x><y>1 2</y></SimmSpline>{}",
+        &text[..a],
+        &text[b + "</LinearFunction>".len()..]
+    );
+    let e = import_err(&text, false);
+    assert!(e.contains("TransformAxis[rotation1]/SimmSpline[function]") && e.contains("increasing"), "{e}");
+    let text = arm26_with("<LinearFunction name=\"function\">", "<StepFunction name=\"function\">");
+    let text = text.replacen("</LinearFunction>", "</StepFunction>", 1);
+    let e = import_err(&text, false);
+    assert!(e.contains("StepFunction") && e.contains("TransformAxis[rotation1]"), "{e}");
+}
+
+#[test]
+fn a_function_of_several_coordinates_is_an_error() {
+    let text = arm26_with(
+        "<coordinates>r_shoulder_elev</coordinates>",
+        "<coordinates>r_shoulder_elev r_elbow_flex</coordinates>",
+    );
+    let e = import_err(&text, false);
+    assert!(e.contains("TransformAxis[rotation1]") && e.contains("several coordinates"), "{e}");
+}
+
+#[test]
+fn an_opensim_3_file_says_how_to_convert_it() {
+    let text = arm26_with("Version=\"40000\"", "Version=\"30000\"");
+    let e = import_err(&text, false);
+    assert!(e.contains("OpenSim 3") && e.contains("printToXML"), "{e}");
+}
+
+#[test]
+fn an_unsupported_joint_is_an_error_naming_it() {
+    let text = arm26_with("<WeldJoint name=\"offset\">", "<BallJoint name=\"offset\">");
+    let text = text.replacen("</WeldJoint>", "</BallJoint>", 1);
+    let e = import_err(&text, false);
+    assert!(e.contains("JointSet/objects/BallJoint[offset]"), "{e}");
+}
+
+#[test]
+fn a_model_without_muscles_imports_and_can_be_inspected() {
+    let text = std::fs::read_to_string(data("arm26.osim")).unwrap();
+    let (a, b) = (text.find("<ForceSet name=\"forceset\">").unwrap(), text.find("</ForceSet>").unwrap());
+    let text = format!("{}<ForceSet name=\"forceset\"><objects /></ForceSet>{}", &text[..a], &text[b + 11..]);
+    let imp = import_str(&text, Path::new("m.osim"), &ImportOptions::default()).unwrap();
+    assert!(imp.problem.muscles.is_empty());
+    let p = Problem::from_parsed(imp.problem, Path::new("m.json")).unwrap();
+    let d = p.model.dynamics(&[0.3, 0.5], &[0.1, -0.2]);
+    assert!(d.mass_matrix[(0, 0)] > 0.0);
+}

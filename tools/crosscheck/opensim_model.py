@@ -1,0 +1,263 @@
+#!/usr/bin/env python3
+"""Cross-check an imported OpenSim model against OpenSim itself (4.6, `pip install opensim`).
+
+    python3 tools/crosscheck/opensim_model.py MODEL.osim PROBLEM.json --states 50 [--motion IK.mot]
+
+PROBLEM.json is the output of `sinew import MODEL.osim`. At random states within the
+coordinate ranges (and at every frame of the optional motion) the script compares
+`sinew inspect --json` (release binary) with OpenSim:
+
+  mass_matrix  M(q)       SimbodyMatterSubsystem.calcM, reduced to the independent
+                          coordinates (J^T M J, J = dq_all/dq for coupled coordinates)
+  gravity      g(q)       InverseDynamicsSolver at zero speed and acceleration (muscles off)
+  coriolis     c(q, qd)   InverseDynamicsSolver at qd (minus g), with the coupled
+                          coordinates' acceleration f''(q) qd^2 (J^T (M Jdot qd + c + g))
+  length       L(q)       Muscle.getLength
+  moment_arms  R(q)       Muscle.computeMomentArm per independent coordinate
+  fd_arms      R(q)       -dL/dq by central differences of sinew's own lengths (first states)
+
+Errors: M, c, g relative to the largest entry of OpenSim's value at that state (norm-wise
+over the whole quantity); lengths and moment arms absolute (m). Tolerances (the issue's):
+M, c, g 1e-9; length 1e-6 m without an active wrap, 2e-5 m with one; moment arms 1e-5 m,
+1e-4 m while an ellipsoid wrap is active; fd_arms 1e-6 m. Prints the worst error per
+quantity and exits 1 if any exceeds its tolerance.
+"""
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import opensim as osim
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+DEFAULT_SINEW = os.path.join(REPO, "target", "release", "sinew")
+
+
+def sinew_inspect(exe, problem, q, qd):
+    cmd = [exe, "inspect", problem, "--q", ",".join(repr(float(x)) for x in q),
+           "--qd", ",".join(repr(float(x)) for x in qd), "--json"]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+class OsimModel:
+    def __init__(self, path):
+        osim.Logger.setLevelString("error")
+        self.model = osim.Model(path)
+        fs = self.model.getForceSet()
+        for i in range(fs.getSize()):
+            fs.get(i).set_appliesForce(False)
+        self.state = self.model.initSystem()
+        self.coords = self.model.getCoordinateSet()
+        self.names = [self.coords.get(i).getName() for i in range(self.coords.getSize())]
+        # Mobility index of every coordinate (u slot it drives).
+        s = self.state
+        self.uindex = {}
+        for nme in self.names:
+            s.updU().setToZero()
+            self.coords.get(nme).setSpeedValue(s, 1.0)
+            u = np.array([s.getU().get(k) for k in range(s.getNU())])
+            self.uindex[nme] = int(np.argmax(np.abs(u)))
+        s.updU().setToZero()
+        self.nu = s.getNU()
+        # Couplers: dependent -> (independent, function, scale).
+        self.couplers = {}
+        cs = self.model.getConstraintSet()
+        for i in range(cs.getSize()):
+            c = osim.CoordinateCouplerConstraint.safeDownCast(cs.get(i))
+            if c is None or not c.get_isEnforced():
+                continue
+            ind = c.getIndependentCoordinateNames().get(0)
+            scale = osim.PropertyHelper.getValueDouble(c.getPropertyByName("scale_factor"))
+            self.couplers[c.getDependentCoordinateName()] = (ind, c.getFunction(), scale)
+        self.muscles = [self.model.getMuscles().get(i) for i in range(self.model.getMuscles().getSize())]
+
+    def coupler(self, dep, x):
+        ind, f, scale = self.couplers[dep]
+        v = osim.Vector(1, x)
+        d1 = f.calcDerivative(osim.StdVectorInt([0]), v)
+        d2 = f.calcDerivative(osim.StdVectorInt([0, 0]), v)
+        return scale * f.calcValue(v), scale * d1, scale * d2
+
+    def set_state(self, names, q, qd):
+        s = self.state
+        for n, x, v in zip(names, q, qd):
+            self.coords.get(n).setValue(s, float(x), False)
+            self.coords.get(n).setSpeedValue(s, float(v))
+        J = np.zeros((self.nu, len(names)))
+        jdot_qd = np.zeros(self.nu)
+        for k, n in enumerate(names):
+            J[self.uindex[n], k] = 1.0
+        for dep, (ind, _, _) in self.couplers.items():
+            k = names.index(ind)
+            val, d1, d2 = self.coupler(dep, q[k])
+            self.coords.get(dep).setValue(s, val, False)
+            self.coords.get(dep).setSpeedValue(s, d1 * qd[k])
+            J[self.uindex[dep], k] = d1
+            jdot_qd[self.uindex[dep]] = d2 * qd[k] ** 2
+        self.model.realizeAcceleration(s)
+        return J, jdot_qd
+
+    def dynamics(self, names, q, qd):
+        s = self.state
+        J, jdot_qd = self.set_state(names, q, qd)
+        M = osim.Matrix()
+        self.model.getMatterSubsystem().calcM(s, M)
+        Mf = np.array([[M.get(i, j) for j in range(self.nu)] for i in range(self.nu)])
+        ids = osim.InverseDynamicsSolver(self.model)
+        ud = osim.Vector(self.nu, 0.0)
+        for i in range(self.nu):
+            ud.set(i, float(jdot_qd[i]))
+        tau = ids.solve(s, ud)
+        tau = np.array([tau.get(i) for i in range(tau.size())])
+        # Gravity: zero speeds.
+        J0, _ = self.set_state(names, q, np.zeros(len(q)))
+        tg = ids.solve(s, osim.Vector(self.nu, 0.0))
+        tg = np.array([tg.get(i) for i in range(tg.size())])
+        Mr = J.T @ Mf @ J
+        g = J0.T @ tg
+        c = J.T @ tau - g
+        return Mr, c, g
+
+    def muscles_at(self, names, q):
+        s = self.state
+        self.set_state(names, q, np.zeros(len(q)))
+        out = []
+        for m in self.muscles:
+            path = m.getGeometryPath()
+            length = m.getLength(s)
+            arms = [m.computeMomentArm(s, self.coords.get(n)) for n in names]
+            # Wrap state: OpenSim inserts two points per active wrap into the current path.
+            cur = path.getCurrentPath(s)
+            n_cur = cur.getSize()
+            n_active = sum(1 for i in range(path.getPathPointSet().getSize())
+                           if path.getPathPointSet().get(i).isActive(s))
+            wrapped = n_cur > n_active
+            ellipsoid = False
+            if wrapped:
+                for i in range(n_cur):
+                    pw = osim.PathWrapPoint.safeDownCast(cur.get(i))
+                    if pw is not None and osim.WrapEllipsoid.safeDownCast(pw.getWrapObject()) is not None:
+                        ellipsoid = True
+            out.append({"name": m.getName(), "length": length, "arms": np.array(arms),
+                        "wrapped": wrapped, "ellipsoid": ellipsoid})
+        return out
+
+
+def read_motion(path, names, osm):
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    in_deg = False
+    k = 0
+    for k, line in enumerate(lines):
+        if line.strip().lower().startswith("indegrees"):
+            in_deg = line.split("=")[1].strip().lower() == "yes"
+        if line.strip().lower() == "endheader":
+            break
+    header = lines[k + 1].split("\t")
+    rows = [list(map(float, l.split())) for l in lines[k + 2:] if l.strip()]
+    cols = []
+    for n in names:
+        keys = [i for i, h in enumerate(header) if h.strip() == n or h.strip().endswith("/" + n + "/value")]
+        if not keys:
+            raise SystemExit(f"motion {path}: no column for coordinate {n}")
+        cols.append(keys[0])
+    out = []
+    for r in rows:
+        q = []
+        for n, c in zip(names, cols):
+            x = r[c]
+            if in_deg and osm.coords.get(n).getMotionType() == 1:  # Rotational
+                x = math.radians(x)
+            q.append(x)
+        out.append(q)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("model")
+    ap.add_argument("problem")
+    ap.add_argument("--states", type=int, default=50)
+    ap.add_argument("--motion")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--fd-states", type=int, default=10)
+    ap.add_argument("--sinew", default=DEFAULT_SINEW)
+    a = ap.parse_args()
+
+    prob = json.load(open(a.problem))
+    osm = OsimModel(a.model)
+    coords = [c for c in prob.get("coordinates", []) if "coupled" not in c]
+    names = [c["name"] for c in coords]
+    rng = np.random.default_rng(a.seed)
+    states = []
+    for _ in range(a.states):
+        q = []
+        for c in coords:
+            lo, hi = c.get("range", [-1.0, 1.0])
+            q.append(rng.uniform(lo, hi))
+        qd = rng.uniform(-2.0, 2.0, len(names))
+        states.append(("random", np.array(q), qd))
+    if a.motion:
+        for q in read_motion(a.motion, names, osm):
+            states.append(("motion", np.array(q), rng.uniform(-1.0, 1.0, len(names))))
+
+    worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
+                                        "moment_arms", "moment_arms_ellipsoid", "fd_arms"]}
+    tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
+           "moment_arms": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6}
+    counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
+
+    def upd(key, err, where):
+        if err > worst[key][0]:
+            worst[key] = (err, where)
+
+    for k, (kind, q, qd) in enumerate(states):
+        sj = sinew_inspect(a.sinew, a.problem, q, qd)
+        if sj["coordinates"] != names:
+            raise SystemExit(f"coordinate order differs: sinew {sj['coordinates']} vs problem {names}")
+        M, c, g = osm.dynamics(names, q, qd)
+        where = f"{kind} state {k} q={np.round(q, 4).tolist()}"
+        for key, ref in [("mass_matrix", M), ("coriolis", c), ("gravity", g)]:
+            mine = np.asarray(sj[key], float)
+            scale = max(np.abs(ref).max(), 1e-12)
+            upd(key, np.abs(mine - ref).max() / scale, where)
+        ms = osm.muscles_at(names, q)
+        for mu, sm in zip(ms, sj["muscles"]):
+            assert mu["name"] == sm["name"]
+            counts["total"] += 1
+            counts["wrapped"] += mu["wrapped"]
+            counts["ellipsoid"] += mu["ellipsoid"]
+            el = abs(sm["length"] - mu["length"])
+            upd("length_wrap" if mu["wrapped"] else "length_nowrap", el, f"{where} {mu['name']}")
+            ea = np.abs(np.asarray(sm["moment_arms"]) - mu["arms"]).max()
+            upd("moment_arms_ellipsoid" if mu["ellipsoid"] else "moment_arms", ea, f"{where} {mu['name']}")
+        if k < a.fd_states:
+            h = 1e-6
+            for j in range(len(names)):
+                qp, qm = q.copy(), q.copy()
+                qp[j] += h
+                qm[j] -= h
+                lp = sinew_inspect(a.sinew, a.problem, qp, qd)["muscles"]
+                lm = sinew_inspect(a.sinew, a.problem, qm, qd)["muscles"]
+                for i, sm in enumerate(sj["muscles"]):
+                    fd = -(lp[i]["length"] - lm[i]["length"]) / (2 * h)
+                    upd("fd_arms", abs(fd - sm["moment_arms"][j]), f"{where} {sm['name']} d/d{names[j]}")
+
+    print(f"{a.model}: {len(states)} states, {counts['total']} muscle evaluations "
+          f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid)")
+    bad = False
+    for key, (err, where) in worst.items():
+        flag = "ok" if err <= tol[key] else "FAIL"
+        bad |= err > tol[key]
+        print(f"  {key:<22} worst {err:.3e} (tol {tol[key]:.0e}) {flag}  at {where}")
+    sys.exit(1 if bad else 0)
+
+
+if __name__ == "__main__":
+    main()
