@@ -76,9 +76,10 @@ pub struct CubicSpline {
 }
 
 /// A validated function with its precomputed coefficients.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Default)]
 pub enum CoordinateFunction {
     /// `f(x) = x`.
+    #[default]
     Identity,
     /// `slope · x + intercept`.
     Linear {
@@ -107,12 +108,6 @@ pub enum CoordinateFunction {
         /// Applied first.
         inner: Box<CoordinateFunction>,
     },
-}
-
-impl Default for CoordinateFunction {
-    fn default() -> Self {
-        CoordinateFunction::Identity
-    }
 }
 
 fn check_knots(x: &[f64], y: &[f64]) -> Result<(), String> {

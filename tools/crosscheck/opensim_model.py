@@ -188,6 +188,9 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--fd-states", type=int, default=10)
     ap.add_argument("--sinew", default=DEFAULT_SINEW)
+    ap.add_argument("--skip-wrapped", action="store_true",
+                    help="leave out muscle evaluations where OpenSim has a wrap active (sinew does not apply "
+                         "wrap objects yet); they are counted and reported")
     a = ap.parse_args()
 
     prob = json.load(open(a.problem))
@@ -208,9 +211,10 @@ def main():
             states.append(("motion", np.array(q), rng.uniform(-1.0, 1.0, len(names))))
 
     worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
-                                        "moment_arms", "moment_arms_ellipsoid", "fd_arms"]}
+                                        "moment_arms_nowrap", "moment_arms_wrap", "moment_arms_ellipsoid",
+                                        "fd_arms"]}
     tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
-           "moment_arms": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6}
+           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6}
     counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
 
     def upd(key, err, where):
@@ -233,10 +237,13 @@ def main():
             counts["total"] += 1
             counts["wrapped"] += mu["wrapped"]
             counts["ellipsoid"] += mu["ellipsoid"]
+            if mu["wrapped"] and a.skip_wrapped:
+                continue
             el = abs(sm["length"] - mu["length"])
             upd("length_wrap" if mu["wrapped"] else "length_nowrap", el, f"{where} {mu['name']}")
             ea = np.abs(np.asarray(sm["moment_arms"]) - mu["arms"]).max()
-            upd("moment_arms_ellipsoid" if mu["ellipsoid"] else "moment_arms", ea, f"{where} {mu['name']}")
+            key = "moment_arms_ellipsoid" if mu["ellipsoid"] else ("moment_arms_wrap" if mu["wrapped"] else "moment_arms_nowrap")
+            upd(key, ea, f"{where} {mu['name']}")
         if k < a.fd_states:
             h = 1e-6
             for j in range(len(names)):
@@ -250,7 +257,8 @@ def main():
                     upd("fd_arms", abs(fd - sm["moment_arms"][j]), f"{where} {sm['name']} d/d{names[j]}")
 
     print(f"{a.model}: {len(states)} states, {counts['total']} muscle evaluations "
-          f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid)")
+          f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid"
+          f"{', left out by --skip-wrapped' if a.skip_wrapped else ''})")
     bad = False
     for key, (err, where) in worst.items():
         flag = "ok" if err <= tol[key] else "FAIL"
