@@ -535,6 +535,7 @@ impl Reader<'_> {
             initial_state: Default::default(),
             resolver: Default::default(),
             simulation: Default::default(),
+            static_optimization: Default::default(),
         })
     }
 

@@ -7,6 +7,7 @@ use crate::model::wrap::Quadrant;
 use crate::model::{CurveFamily, FunctionSpec, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
+use crate::static_opt::StaticOptSettings;
 use serde::{Deserialize, Serialize};
 
 /// A whole problem file.
@@ -47,6 +48,9 @@ pub struct ProblemFile {
     /// Integration settings.
     #[serde(default)]
     pub simulation: SimulationSettings,
+    /// Static optimisation (initial state, reports, the effort resolver's target).
+    #[serde(default)]
+    pub static_optimization: StaticOptSettings,
 }
 
 /// One joint of the kinematic tree.

@@ -41,6 +41,9 @@ pub struct StepRecord {
     pub residual: f64,
     /// Solve time of this evaluation (µs).
     pub solve_us: f64,
+    /// `‖(Φ − Φ_SO)/F_max‖₂`: distance of the forces from static optimisation at this
+    /// posture, torque `RᵀΦ` and contractile lengths (NaN when that is infeasible).
+    pub so_distance: f64,
 }
 
 impl StepRecord {
@@ -62,6 +65,7 @@ impl StepRecord {
             status: ResolveStatus::Solved,
             residual: 0.0,
             solve_us: 0.0,
+            so_distance: 0.0,
         }
     }
 }
@@ -132,7 +136,7 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
         }
     }
     h.extend(
-        ["V", "Vdot_design", "Vdot_actual", "zeta_rate_error", "status", "residual", "solve_us"]
+        ["V", "Vdot_design", "Vdot_actual", "zeta_rate_error", "status", "residual", "solve_us", "so_distance"]
             .iter()
             .map(|s| s.to_string()),
     );
@@ -162,8 +166,8 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
     };
     writeln!(
         out,
-        ",{:.9e},{:.9e},{:.9e},{:.9e},{status},{:.3e},{:.2}",
-        r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error, r.residual, r.solve_us
+        ",{:.9e},{:.9e},{:.9e},{:.9e},{status},{:.3e},{:.2},{:.6e}",
+        r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error, r.residual, r.solve_us, r.so_distance
     )
 }
 
