@@ -103,6 +103,19 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
+    /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
+    /// and what was skipped.
+    Import {
+        /// OpenSim model file.
+        model: PathBuf,
+        /// Problem file to write (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// Drop unsupported elements that change kinematics or paths (with a warning written
+        /// into the problem's description) instead of failing.
+        #[arg(long)]
+        skip_unsupported: bool,
+    },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
     StudyMerge {
@@ -212,7 +225,7 @@ fn rows(m: &sinew::math::DMat) -> Vec<Vec<f64>> {
 }
 
 fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<Report> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
     let qd = match qd {
@@ -260,7 +273,7 @@ fn fmt_vec(v: &[f64]) -> String {
 }
 
 fn validate(problem: &Path) -> Result<Report> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
     let m = &p.model;
     let mut s = String::new();
     writeln!(s, "{}: ok", problem.display())?;
@@ -346,7 +359,7 @@ fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String>
 }
 
 fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet: bool) -> Result<Report> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
@@ -380,7 +393,7 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet
 const FIGURE_RECORDS: usize = 4000;
 
 fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
-    let p = Problem::from_file(problem)?;
+    let p = load_problem(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
@@ -597,6 +610,28 @@ fn error_line(e: &anyhow::Error) -> String {
     line
 }
 
+/// A problem file, or an OpenSim model converted in memory (`.osim`).
+fn load_problem(path: &Path) -> Result<Problem> {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("osim")) {
+        let imp = sinew::osim::import_file(path, &sinew::osim::ImportOptions::default())?;
+        return Ok(Problem::from_parsed(imp.problem, path)?);
+    }
+    Ok(Problem::from_file(path)?)
+}
+
+fn import_cmd(model: &Path, out: &Path, skip_unsupported: bool) -> Result<Report> {
+    let t0 = std::time::Instant::now();
+    let imp = sinew::osim::import_file(model, &sinew::osim::ImportOptions { skip_unsupported })?;
+    // Validate before writing: nothing is written for a model sinew cannot load.
+    Problem::from_parsed(imp.problem.clone(), out)?;
+    let mut text = serde_json::to_string_pretty(&imp.problem)?;
+    text.push('\n');
+    sinew::output::write_atomic(out, text.as_bytes())?;
+    let mut report = imp.summary.to_text();
+    writeln!(report, "wrote {} in {:.1} ms", out.display(), t0.elapsed().as_secs_f64() * 1e3)?;
+    Ok(Report::text(report))
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
@@ -609,6 +644,7 @@ fn main() -> ExitCode {
             study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots, quiet })
         }
         Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
+        Command::Import { model, out, skip_unsupported } => import_cmd(&model, &out, skip_unsupported),
     };
     let report = match r {
         Ok(report) => report,

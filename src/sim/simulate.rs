@@ -525,6 +525,13 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         field: format!("simulation.{f}"),
         reason: r,
     })?;
+    if p.model.n_muscles() == 0 {
+        return Err(SinewError::Invalid {
+            path: p.path.clone(),
+            field: "muscles".into(),
+            reason: "the model has no muscles: there is nothing to resolve (inspect and validate still work)".into(),
+        });
+    }
     if !o.resolver.supports_recruitment() && p.recruitment.iter().any(|c| *c != 0.0) {
         return Err(SinewError::Invalid {
             path: p.path.clone(),
