@@ -29,8 +29,8 @@ def test_summary_equals_the_cli_summary_json(shoulder_qp, cli, tmp_path):
 
 
 def test_pinv_summary_equals_the_cli_on_the_planar_arm(cli, tmp_path):
-    run = sinew.simulate(PLANAR_ARM, seed=3, t_end=0.3, dt=0.002)
-    cli("simulate", PLANAR_ARM, "--seed", 3, "--t-end", 0.3, "--dt", 0.002, "--out", tmp_path, "--no-plots")
+    run = sinew.simulate(PLANAR_ARM, resolver="pinv", seed=3, t_end=0.3, dt=0.002)
+    cli("simulate", PLANAR_ARM, "--resolver", "pinv", "--seed", 3, "--t-end", 0.3, "--dt", 0.002, "--out", tmp_path, "--no-plots")
     assert without_timing(run["summary"]) == without_timing(load_json(tmp_path / "summary.json"))
     assert run["summary"]["resolver"] == "pinv"
 
