@@ -27,9 +27,8 @@
 //! forces) as closely as the constraint allows, i.e. it is the QP resolver with its objective
 //! centred on `u = −dL/dt` instead of `u = 0`.
 
-use super::bounds::rate_bounds;
-use super::qp::{QpBackends, QpSettings};
-use super::{InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
+use super::qp::{rate_boxes_into, resolution_from, QpBackends, QpSettings};
+use super::{InnerProblem, Resolution, Resolver, ResolverKind};
 use crate::math::DVec;
 use crate::qp::{BoxEqQp, QpSolution, QpStatus};
 use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
@@ -153,18 +152,13 @@ impl Resolver for EffortResolver {
         }
         // Step 3: target rates, and step 4's linear term c + W u*.
         let te = self.settings.time_constant_s;
-        self.lo.clear();
-        self.hi.clear();
         self.c.clear();
         for (i, mu) in p.model.muscles.iter().enumerate() {
             let pull = if self.have_target { (mu.hill.tendon_length(self.phi_target[i]) - st.s[i]) / te } else { 0.0 };
             let u_star = pull - st.length_rate[i];
             self.c.push(p.recruitment[i] + p.weights[i] * u_star);
-            let bx =
-                rate_bounds(&mu.hill, &p.limits[i], st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i], p.lookahead_s);
-            self.lo.push(bx.lo);
-            self.hi.push(bx.hi);
         }
+        rate_boxes_into(p, &mut self.lo, &mut self.hi);
         let qp = BoxEqQp {
             w: p.weights.as_slice(),
             c: &self.c,
@@ -174,23 +168,6 @@ impl Resolver for EffortResolver {
             hi: &self.hi,
         };
         self.inner.solve_into(&qp, &self.qp_settings.solver, &mut self.sol);
-        let status = match &self.sol.status {
-            QpStatus::Solved => ResolveStatus::Solved,
-            QpStatus::Saturated => ResolveStatus::Saturated,
-            QpStatus::Failed { reason } => ResolveStatus::Failed(reason.clone()),
-        };
-        if self.sol.u.len() == m && self.sol.u.iter().all(|x| x.is_finite()) {
-            out.u.copy_from(&self.sol.u);
-        } else {
-            out.u.fill(0.0);
-        }
-        let mut res2 = 0.0;
-        for i in 0..p.b.len() {
-            let r = p.b_s.row(i).iter().zip(out.u.iter()).map(|(a, b)| a * b).sum::<f64>() - p.b[i];
-            res2 += r * r;
-        }
-        out.residual = res2.sqrt();
-        out.status = status;
-        out.iterations = self.sol.iterations;
+        resolution_from(&self.sol, p, out);
     }
 }

@@ -59,6 +59,43 @@ impl QpBackends {
     }
 }
 
+/// The physiological box of every muscle ([`rate_bounds`]) for inner problem `p`, into the
+/// reused `lo`/`hi` (the QP and effort resolvers share it).
+pub(crate) fn rate_boxes_into(p: &InnerProblem, lo: &mut Vec<f64>, hi: &mut Vec<f64>) {
+    lo.clear();
+    hi.clear();
+    let st = p.muscles;
+    for (i, mu) in p.model.muscles.iter().enumerate() {
+        let bx = rate_bounds(&mu.hill, &p.limits[i], st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i], p.lookahead_s);
+        lo.push(bx.lo);
+        hi.push(bx.hi);
+    }
+}
+
+/// Copy a QP solution into the resolver's output: its status, `u` (zero when not finite),
+/// the residual `‖B_S u − b‖₂` of the returned `u` and the iterations.
+pub(crate) fn resolution_from(sol: &QpSolution, p: &InnerProblem, out: &mut Resolution) {
+    let m = p.b_s.ncols();
+    let status = match &sol.status {
+        QpStatus::Solved => ResolveStatus::Solved,
+        QpStatus::Saturated => ResolveStatus::Saturated,
+        QpStatus::Failed { reason } => ResolveStatus::Failed(reason.clone()),
+    };
+    if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) {
+        out.u.copy_from(&sol.u);
+    } else {
+        out.u.fill(0.0);
+    }
+    let mut res2 = 0.0;
+    for i in 0..p.b.len() {
+        let r = p.b_s.row(i).iter().zip(out.u.iter()).map(|(a, b)| a * b).sum::<f64>() - p.b[i];
+        res2 += r * r;
+    }
+    out.residual = res2.sqrt();
+    out.status = status;
+    out.iterations = sol.iterations;
+}
+
 /// QP resolver settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -113,16 +150,7 @@ impl Resolver for QpResolver {
     }
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
-        let m = p.b_s.ncols();
-        self.lo.clear();
-        self.hi.clear();
-        for (i, mu) in p.model.muscles.iter().enumerate() {
-            let st = p.muscles;
-            let bx =
-                rate_bounds(&mu.hill, &p.limits[i], st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i], p.lookahead_s);
-            self.lo.push(bx.lo);
-            self.hi.push(bx.hi);
-        }
+        rate_boxes_into(p, &mut self.lo, &mut self.hi);
         let qp = BoxEqQp {
             w: p.weights.as_slice(),
             c: p.recruitment.as_slice(),
@@ -131,25 +159,7 @@ impl Resolver for QpResolver {
             lo: &self.lo,
             hi: &self.hi,
         };
-        let sol = &mut self.sol;
-        self.qp.solve_into(&qp, &self.settings.solver, sol);
-        let status = match &sol.status {
-            QpStatus::Solved => ResolveStatus::Solved,
-            QpStatus::Saturated => ResolveStatus::Saturated,
-            QpStatus::Failed { reason } => ResolveStatus::Failed(reason.clone()),
-        };
-        if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) {
-            out.u.copy_from(&sol.u);
-        } else {
-            out.u.fill(0.0);
-        }
-        let mut res2 = 0.0;
-        for i in 0..p.b.len() {
-            let r = p.b_s.row(i).iter().zip(out.u.iter()).map(|(a, b)| a * b).sum::<f64>() - p.b[i];
-            res2 += r * r;
-        }
-        out.residual = res2.sqrt();
-        out.status = status;
-        out.iterations = sol.iterations;
+        self.qp.solve_into(&qp, &self.settings.solver, &mut self.sol);
+        resolution_from(&self.sol, p, out);
     }
 }

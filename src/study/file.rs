@@ -10,8 +10,8 @@
 //! the patched problem is reported on the study field that set the value.
 
 use super::aggregate::{StudyHeader, VariantInfo};
-use super::parse_strict;
 use crate::error::{Result, SinewError};
+use crate::problem::parse_json;
 use crate::problem::{read_text, Problem, ProblemFile};
 use crate::resolver::qp::QpBackend;
 use crate::resolver::{LimitsPatch, ResolverKind};
@@ -381,7 +381,7 @@ impl Study {
     /// Parse and validate study JSON; `path` names it in errors and anchors the base problem.
     /// Text after the JSON object is an error.
     pub fn from_json_str(text: &str, path: &Path) -> Result<Study> {
-        let def: StudyFile = parse_strict(text, path)?;
+        let def: StudyFile = parse_json(text, path)?;
         Self::new(def, path)
     }
 

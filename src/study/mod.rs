@@ -65,22 +65,3 @@ pub use run::{
     StudyObserver,
 };
 pub use shard::{merge_parts, parse_shard, part_file_name, read_part, PartFile, PART_FORMAT};
-
-use crate::error::{Result, SinewError};
-use std::path::Path;
-
-/// Parse JSON with field paths in errors, rejecting text after the value (e.g. a merge
-/// conflict marker after the closing brace).
-pub(crate) fn parse_strict<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
-    let de = &mut serde_json::Deserializer::from_str(text);
-    let value = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
-        let field = e.path().to_string();
-        SinewError::Parse { path: path.to_path_buf(), field, reason: e.into_inner().to_string() }
-    })?;
-    de.end().map_err(|e| SinewError::Parse {
-        path: path.to_path_buf(),
-        field: ".".into(),
-        reason: format!("text after the JSON value: {e}"),
-    })?;
-    Ok(value)
-}

@@ -4,10 +4,10 @@
 use super::aggregate::{aggregate, check_record, Execution, StudyReport};
 use super::file::{Job, Study};
 use super::output::write_report;
-use super::parse_strict;
 use super::shard::{part_file_name, PartFile, PART_FORMAT};
 use crate::error::{Result, SinewError};
 use crate::output::{ensure_dir, write_atomic};
+use crate::problem::parse_json;
 use crate::report::{summarise, Distribution, Tracking};
 use crate::sim::simulate;
 use serde::{Deserialize, Serialize};
@@ -386,7 +386,7 @@ pub fn run_file_name(job: &Job, variant: &str) -> String {
 /// field when it is damaged.
 fn reusable(study: &Study, header: &super::StudyHeader, job: &Job, path: &Path) -> Result<Option<RunRecord>> {
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(None) };
-    let rec: RunRecord = parse_strict(&text, path)?;
+    let rec: RunRecord = parse_json(&text, path)?;
     if rec.fingerprint != study.fingerprint {
         return Ok(None);
     }

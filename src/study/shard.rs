@@ -3,9 +3,9 @@
 //! report one full run gives.
 
 use super::aggregate::{aggregate, check_header, check_record, StudyHeader, StudyReport};
-use super::parse_strict;
 use super::run::RunRecord;
 use crate::error::{Result, SinewError};
+use crate::problem::parse_json;
 use crate::problem::read_text;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -50,7 +50,7 @@ pub fn part_file_name(k: usize, n: usize) -> String {
 /// Read and check one part file: an error names the file and the field.
 pub fn read_part(path: &Path) -> Result<PartFile> {
     let inv = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
-    let part: PartFile = parse_strict(&read_text(path)?, path)?;
+    let part: PartFile = parse_json(&read_text(path)?, path)?;
     if part.format != PART_FORMAT {
         return Err(inv("format".into(), format!("expected `{PART_FORMAT}`, got `{}`", part.format)));
     }
