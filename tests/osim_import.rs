@@ -193,3 +193,66 @@ fn a_model_without_muscles_imports_and_can_be_inspected() {
     let d = p.model.dynamics(&[0.3, 0.5], &[0.1, -0.2]);
     assert!(d.mass_matrix[(0, 0)] > 0.0);
 }
+
+#[test]
+fn arm26_muscles_are_thelen2003_with_the_model_parameters_and_opensim_defaults() {
+    let imp = import_file(&data("arm26.osim"), &ImportOptions::default()).unwrap();
+    assert!(imp.summary.to_text().contains("thelen2003 (6 Thelen2003Muscle)"), "{}", imp.summary.to_text());
+    let tri = &imp.problem.muscles[0];
+    assert_eq!(tri.model, Some(sinew::model::CurveFamily::Thelen2003));
+    let t = tri.thelen2003.expect("Thelen parameters");
+    // Written in arm26.osim for TRIlong.
+    assert_eq!(
+        (t.fmax_tendon_strain, t.fmax_muscle_strain, t.kshape_active, t.kshape_passive, t.af, t.flen),
+        (0.033, 0.6, 0.5, 4.0, 0.3, 1.8)
+    );
+    // Absent from the file: OpenSim 4.6's defaults (Thelen2003Muscle().get_minimum_activation() etc.).
+    assert_eq!((t.minimum_activation, t.fv_linear_extrap_threshold), (0.01, 0.95));
+    assert!((tri.v_max.unwrap() - 10.0 * 0.134).abs() < 1e-12);
+    assert!(tri.strain_at_f_max.is_none());
+    let p = Problem::from_parsed(imp.problem, Path::new("arm26.json")).unwrap();
+    assert_eq!(p.model.muscles[0].hill.family(), sinew::model::CurveFamily::Thelen2003);
+}
+
+/// TRIlong of arm26 as another OpenSim class, with `extra` property elements.
+fn arm26_triceps_as(class: &str, extra: &str) -> String {
+    let text = arm26_with("<Thelen2003Muscle name=\"TRIlong\">", &format!("<{class} name=\"TRIlong\">{extra}"));
+    let at = text.find(&format!("<{class} name=\"TRIlong\">")).unwrap();
+    let rest = text[at..].replacen("</Thelen2003Muscle>", &format!("</{class}>"), 1);
+    format!("{}{rest}", &text[..at])
+}
+
+#[test]
+fn degroote_and_millard_muscles_take_their_family_and_parameters() {
+    let text = arm26_triceps_as(
+        "DeGrooteFregly2016Muscle",
+        "<tendon_strain_at_one_norm_force>0.06</tendon_strain_at_one_norm_force><active_force_width_scale>1.5</active_force_width_scale><fiber_damping>0.01</fiber_damping>",
+    );
+    let imp = import_str(&text, Path::new("m.osim"), &ImportOptions::default()).unwrap();
+    let d = imp.problem.muscles[0].degroote2016.expect("DeGroote parameters");
+    assert_eq!(imp.problem.muscles[0].model, Some(sinew::model::CurveFamily::DeGroote2016));
+    assert_eq!((d.tendon_strain_at_one_norm_force, d.active_force_width_scale, d.fiber_damping), (0.06, 1.5, 0.01));
+    assert_eq!(d.passive_fiber_strain_at_one_norm_force, 0.6); // OpenSim default
+    Problem::from_parsed(imp.problem, Path::new("m.json")).unwrap();
+
+    let text = arm26_triceps_as(
+        "Millard2012EquilibriumMuscle",
+        "<fiber_damping>0.05</fiber_damping><ActiveForceLengthCurve name=\"a\"><max_norm_active_fiber_length>1.9</max_norm_active_fiber_length></ActiveForceLengthCurve><TendonForceLengthCurve name=\"t\"><strain_at_one_norm_force>0.05</strain_at_one_norm_force></TendonForceLengthCurve>",
+    );
+    let imp = import_str(&text, Path::new("m.osim"), &ImportOptions::default()).unwrap();
+    let m = imp.problem.muscles[0].millard2012.expect("Millard parameters");
+    assert_eq!(m.fiber_damping, 0.05);
+    assert_eq!(m.active_force_length.max_norm_active_fiber_length, 1.9);
+    assert_eq!(m.tendon_force_length.strain_at_one_norm_force, 0.05);
+    // OpenSim's damped model zeroes the active curve's floor (its default 0.1).
+    assert_eq!(m.active_force_length.minimum_value, 0.0);
+    assert!(imp.problem.description.contains("damped model"), "{}", imp.problem.description);
+    Problem::from_parsed(imp.problem, Path::new("m.json")).unwrap();
+}
+
+#[test]
+fn a_bad_family_parameter_is_an_error_naming_the_muscle() {
+    let text = arm26_with("<Flen>1.8</Flen>", "<Flen>0.5</Flen>");
+    let e = import_err(&text, false);
+    assert!(e.contains("Thelen2003Muscle[TRIlong]") && e.contains("flen"), "{e}");
+}

@@ -32,8 +32,8 @@ mod xml;
 use crate::control::ReferenceSpec;
 use crate::error::{Result, SinewError};
 use crate::model::wrap::Quadrant;
-use crate::model::FunctionSpec;
 use crate::model::JointKind;
+use crate::model::{CurveFamily, FunctionSpec};
 use crate::problem::file::{
     BodySpec, ConditionalSpec, CoordinateSpec, CoupledSpec, InertiaSpec, JointSpec, MovingAxisSpec, MovingSpec,
     MuscleDefaults, MuscleSpec, PathPointSpec, PathWrapSpec, ProblemFile, WrapObjectSpec, WrapShapeSpec,
@@ -485,11 +485,18 @@ impl Reader<'_> {
         self.summary.curve_family = if muscles.is_empty() {
             "none (no muscles)".into()
         } else {
-            let fam: Vec<String> = families.iter().map(|(k, v)| format!("{v} {k}")).collect();
-            format!(
-                "authors (OpenSim classes {} are recorded with their parameters in the description; their own curve families are not yet modelled by sinew)",
-                fam.join(", ")
-            )
+            let fam: Vec<String> = families
+                .iter()
+                .map(|(k, v)| {
+                    let family = match k.as_str() {
+                        "Thelen2003Muscle" => CurveFamily::Thelen2003,
+                        "DeGrooteFregly2016Muscle" => CurveFamily::DeGroote2016,
+                        _ => CurveFamily::Millard2012,
+                    };
+                    format!("{} ({v} {k})", family.name())
+                })
+                .collect();
+            format!("{} with the parameters of the model", fam.join(", "))
         };
 
         // Description: credits, what was done, what was left out.

@@ -3,6 +3,17 @@
 
 use super::xml::{child, elements, name, objects, path_of, text};
 use super::*;
+use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
+use crate::model::CurveFamily;
+
+/// The curve family of one imported muscle with its parameters (exactly one set for an
+/// OpenSim family).
+pub(super) struct Family {
+    pub model: CurveFamily,
+    pub thelen2003: Option<Thelen2003>,
+    pub degroote2016: Option<DeGroote2016>,
+    pub millard2012: Option<Millard2012Params>,
+}
 
 impl Reader<'_> {
     pub(super) fn muscle(
@@ -130,57 +141,157 @@ impl Reader<'_> {
         let l_slack = self.number(m, "tendon_slack_length", None)?;
         let penn = self.number(m, "pennation_angle_at_optimal", Some(0.0))?;
         let vmax = self.number(m, "max_contraction_velocity", Some(10.0))?;
-        // Family parameters, recorded for the curve families (see the summary).
-        let params: &[&str] = match class {
-            "Thelen2003Muscle" => &[
-                "FmaxTendonStrain",
-                "FmaxMuscleStrain",
-                "KshapeActive",
-                "KshapePassive",
-                "Af",
-                "Flen",
-                "minimum_activation",
-                "activation_time_constant",
-                "deactivation_time_constant",
-            ],
-            "DeGrooteFregly2016Muscle" => &[
-                "tendon_strain_at_one_norm_force",
-                "passive_fiber_strain_at_one_norm_force",
-                "active_force_width_scale",
-                "fiber_damping",
-                "activation_time_constant",
-                "deactivation_time_constant",
-            ],
-            _ => &["minimum_activation", "activation_time_constant", "deactivation_time_constant", "fiber_damping"],
-        };
-        let mut rec = Vec::new();
-        for p in params {
-            if let Some(t) = text(m, p) {
-                rec.push(format!("{p}={t}"));
-            }
-        }
-        self.notes.push(format!("{mname}: {class}({}).", rec.join(", ")));
-        let strain = match class {
-            "Thelen2003Muscle" => text(m, "FmaxTendonStrain").and_then(|t| t.parse().ok()),
-            "DeGrooteFregly2016Muscle" => text(m, "tendon_strain_at_one_norm_force").and_then(|t| t.parse().ok()),
-            _ => None,
-        };
+        let family = self.family(m, class)?;
+        self.notes.push(format!("{mname}: {class} as `{}`.", family.model.name()));
         Ok(Some(MuscleSpec {
             name: mname,
-            model: None,
+            model: Some(family.model),
             f_max,
             l_opt,
             l_slack,
             v_max: Some(vmax * l_opt),
             pennation_deg: Some(penn.to_degrees()),
-            strain_at_f_max: strain,
+            strain_at_f_max: None,
             parallel_element: None,
-            thelen2003: None,
-            degroote2016: None,
-            millard2012: None,
+            thelen2003: family.thelen2003,
+            degroote2016: family.degroote2016,
+            millard2012: family.millard2012,
             path: Some(path),
             wraps,
             constant_moment_arms: None,
         }))
+    }
+}
+
+impl Reader<'_> {
+    /// `<tag>` of `n` as a number when present (OpenSim writes every property, but a
+    /// hand-written model may leave one out: then OpenSim's default applies).
+    fn set_number(&self, n: Node, tag: &str, into: &mut f64) -> Result<()> {
+        if text(n, tag).is_some() {
+            *into = self.number(n, tag, None)?;
+        }
+        Ok(())
+    }
+
+    /// `<tag>` of `n` as a number when present.
+    fn optional_number(&self, n: Node, tag: &str) -> Result<Option<f64>> {
+        if text(n, tag).is_some() {
+            Ok(Some(self.number(n, tag, None)?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// The curve family of muscle `m` of OpenSim class `class`, with every curve parameter the
+    /// XML gives and OpenSim 4.6's defaults (the families' `Default`s) for the others.
+    ///
+    /// `Millard2012EquilibriumMuscle` with `fiber_damping > 0` (OpenSim's damped model) takes
+    /// the adjustments OpenSim makes when it finalizes the muscle: the active force–length
+    /// `minimum_value` and the force–velocity slopes at `±V_max` become 0 (each recorded in
+    /// the description when it changes a value from the file).
+    pub(super) fn family(&mut self, m: Node, class: &str) -> Result<Family> {
+        let mut f = Family { model: CurveFamily::Authors, thelen2003: None, degroote2016: None, millard2012: None };
+        match class {
+            "Thelen2003Muscle" => {
+                let mut p = Thelen2003::default();
+                for (tag, v) in [
+                    ("FmaxTendonStrain", &mut p.fmax_tendon_strain),
+                    ("FmaxMuscleStrain", &mut p.fmax_muscle_strain),
+                    ("KshapeActive", &mut p.kshape_active),
+                    ("KshapePassive", &mut p.kshape_passive),
+                    ("Af", &mut p.af),
+                    ("Flen", &mut p.flen),
+                    ("fv_linear_extrap_threshold", &mut p.fv_linear_extrap_threshold),
+                    ("minimum_activation", &mut p.minimum_activation),
+                ] {
+                    self.set_number(m, tag, v)?;
+                }
+                p.validate().map_err(|(field, why)| self.err(m, format!("{class} parameter {field} {why}")))?;
+                f.model = CurveFamily::Thelen2003;
+                f.thelen2003 = Some(p);
+            }
+            "DeGrooteFregly2016Muscle" => {
+                let mut p = DeGroote2016::default();
+                for (tag, v) in [
+                    ("tendon_strain_at_one_norm_force", &mut p.tendon_strain_at_one_norm_force),
+                    ("passive_fiber_strain_at_one_norm_force", &mut p.passive_fiber_strain_at_one_norm_force),
+                    ("active_force_width_scale", &mut p.active_force_width_scale),
+                    ("fiber_damping", &mut p.fiber_damping),
+                    ("min_control", &mut p.minimum_activation),
+                ] {
+                    self.set_number(m, tag, v)?;
+                }
+                p.ignore_passive_fiber_force = self.flag(m, "ignore_passive_fiber_force", p.ignore_passive_fiber_force);
+                p.validate().map_err(|(field, why)| self.err(m, format!("{class} parameter {field} {why}")))?;
+                f.model = CurveFamily::DeGroote2016;
+                f.degroote2016 = Some(p);
+            }
+            _ => {
+                let mut p = Millard2012Params::default();
+                self.set_number(m, "fiber_damping", &mut p.fiber_damping)?;
+                self.set_number(m, "minimum_activation", &mut p.minimum_activation)?;
+                if let Some(c) = child(m, "ActiveForceLengthCurve") {
+                    let a = &mut p.active_force_length;
+                    for (tag, v) in [
+                        ("min_norm_active_fiber_length", &mut a.min_norm_active_fiber_length),
+                        ("transition_norm_fiber_length", &mut a.transition_norm_fiber_length),
+                        ("max_norm_active_fiber_length", &mut a.max_norm_active_fiber_length),
+                        ("shallow_ascending_slope", &mut a.shallow_ascending_slope),
+                        ("minimum_value", &mut a.minimum_value),
+                    ] {
+                        self.set_number(c, tag, v)?;
+                    }
+                }
+                if let Some(c) = child(m, "ForceVelocityCurve") {
+                    let v = &mut p.force_velocity;
+                    for (tag, x) in [
+                        ("concentric_slope_at_vmax", &mut v.concentric_slope_at_vmax),
+                        ("concentric_slope_near_vmax", &mut v.concentric_slope_near_vmax),
+                        ("isometric_slope", &mut v.isometric_slope),
+                        ("eccentric_slope_at_vmax", &mut v.eccentric_slope_at_vmax),
+                        ("eccentric_slope_near_vmax", &mut v.eccentric_slope_near_vmax),
+                        ("max_eccentric_velocity_force_multiplier", &mut v.max_eccentric_velocity_force_multiplier),
+                        ("concentric_curviness", &mut v.concentric_curviness),
+                        ("eccentric_curviness", &mut v.eccentric_curviness),
+                    ] {
+                        self.set_number(c, tag, x)?;
+                    }
+                }
+                if let Some(c) = child(m, "FiberForceLengthCurve") {
+                    let fl = &mut p.fiber_force_length;
+                    self.set_number(c, "strain_at_zero_force", &mut fl.strain_at_zero_force)?;
+                    self.set_number(c, "strain_at_one_norm_force", &mut fl.strain_at_one_norm_force)?;
+                    fl.stiffness_at_low_force = self.optional_number(c, "stiffness_at_low_force")?;
+                    fl.stiffness_at_one_norm_force = self.optional_number(c, "stiffness_at_one_norm_force")?;
+                    fl.curviness = self.optional_number(c, "curviness")?;
+                }
+                if let Some(c) = child(m, "TendonForceLengthCurve") {
+                    let t = &mut p.tendon_force_length;
+                    self.set_number(c, "strain_at_one_norm_force", &mut t.strain_at_one_norm_force)?;
+                    t.stiffness_at_one_norm_force = self.optional_number(c, "stiffness_at_one_norm_force")?;
+                    t.norm_force_at_toe_end = self.optional_number(c, "norm_force_at_toe_end")?;
+                    t.curviness = self.optional_number(c, "curviness")?;
+                }
+                if p.fiber_damping > 0.0 {
+                    let mname = name(m).to_string();
+                    for (what, v) in [
+                        ("ActiveForceLengthCurve minimum_value", &mut p.active_force_length.minimum_value),
+                        ("ForceVelocityCurve concentric_slope_at_vmax", &mut p.force_velocity.concentric_slope_at_vmax),
+                        ("ForceVelocityCurve eccentric_slope_at_vmax", &mut p.force_velocity.eccentric_slope_at_vmax),
+                    ] {
+                        if *v != 0.0 {
+                            self.notes.push(format!(
+                                "{mname}: {what} {v} set to 0, as OpenSim does for the damped model (fiber_damping > 0)."
+                            ));
+                            *v = 0.0;
+                        }
+                    }
+                }
+                p.validate().map_err(|(field, why)| self.err(m, format!("{class} parameter {field} {why}")))?;
+                f.model = CurveFamily::Millard2012;
+                f.millard2012 = Some(p);
+            }
+        }
+        Ok(f)
     }
 }

@@ -15,6 +15,8 @@ coordinate ranges (and at every frame of the optional motion) the script compare
   length       L(q)       Muscle.getLength
   moment_arms  R(q)       Muscle.computeMomentArm per independent coordinate
   fd_arms      R(q)       -dL/dq by central differences of sinew's own lengths (first states)
+  family_params           each muscle's curve family and its parameters against the OpenSim
+                          muscle's own (Thelen2003Muscle.get_FmaxTendonStrain() etc.)
 
 Errors: M, c, g relative to the largest entry of OpenSim's value at that state (norm-wise
 over the whole quantity); lengths and moment arms absolute (m). Tolerances (the issue's):
@@ -149,6 +151,44 @@ class OsimModel:
         return out
 
 
+FAMILY_PARAMS = {
+    "thelen2003": ("Thelen2003Muscle", ["FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive", "KshapePassive",
+                                        "Af", "Flen", "fv_linear_extrap_threshold", "minimum_activation"]),
+    "degroote2016": ("DeGrooteFregly2016Muscle", ["tendon_strain_at_one_norm_force",
+                                                  "passive_fiber_strain_at_one_norm_force",
+                                                  "active_force_width_scale", "fiber_damping"]),
+    "millard2012": ("Millard2012EquilibriumMuscle", ["fiber_damping", "minimum_activation"]),
+}
+THELEN_FIELDS = {"FmaxTendonStrain": "fmax_tendon_strain", "FmaxMuscleStrain": "fmax_muscle_strain",
+                 "KshapeActive": "kshape_active", "KshapePassive": "kshape_passive", "Af": "af", "Flen": "flen"}
+
+
+def check_families(prob, osm):
+    """Largest relative difference between each imported muscle's family parameters and
+    OpenSim's own values for that muscle (after initSystem), and the muscle it occurs at."""
+    worst = (0.0, None)
+    for spec, m in zip(prob["muscles"], osm.muscles):
+        family = spec.get("model")
+        if family not in FAMILY_PARAMS:
+            raise SystemExit(f"{spec['name']}: imported as `{family}`, expected an OpenSim family")
+        cls, props = FAMILY_PARAMS[family]
+        if m.getConcreteClassName() != cls:
+            raise SystemExit(f"{spec['name']}: OpenSim class {m.getConcreteClassName()} imported as `{family}`")
+        mm = getattr(osim, cls).safeDownCast(m)
+        for prop in props:
+            ref = getattr(mm, "get_" + prop)()
+            mine = spec[family][THELEN_FIELDS.get(prop, prop)]
+            err = abs(mine - ref) / max(abs(ref), 1e-12)
+            if err > worst[0] or worst[1] is None:
+                worst = (err, f"{spec['name']} {prop}: sinew {mine} OpenSim {ref}")
+        if family == "millard2012":
+            ref = mm.get_ActiveForceLengthCurve().get_minimum_value()
+            mine = spec[family]["active_force_length"]["minimum_value"]
+            if abs(mine - ref) > worst[0]:
+                worst = (abs(mine - ref), f"{spec['name']} ActiveForceLengthCurve minimum_value")
+    return worst
+
+
 def read_motion(path, names, osm):
     with open(path) as fh:
         lines = fh.read().splitlines()
@@ -212,15 +252,17 @@ def main():
 
     worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
                                         "moment_arms_nowrap", "moment_arms_wrap", "moment_arms_ellipsoid",
-                                        "fd_arms"]}
+                                        "fd_arms", "family_params"]}
     tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
-           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6}
+           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
+           "family_params": 1e-12}
     counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
 
     def upd(key, err, where):
         if err > worst[key][0]:
             worst[key] = (err, where)
 
+    worst["family_params"] = check_families(prob, osm)
     for k, (kind, q, qd) in enumerate(states):
         sj = sinew_inspect(a.sinew, a.problem, q, qd)
         if sj["coordinates"] != names:
