@@ -2,6 +2,8 @@
 //! built once here for the CLI and the Python package.
 
 use crate::problem::Problem;
+use crate::resolver::qp::QpBackend;
+use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
 /// One muscle at the inspected state.
@@ -17,6 +19,77 @@ pub struct MuscleInspection {
     pub moment_arms: Vec<f64>,
     /// Their time derivatives at `q̇`.
     pub moment_arm_rates: Vec<f64>,
+}
+
+/// One muscle's share of the static optimisation at the inspected state.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct StaticOptMuscle {
+    /// Name.
+    pub name: String,
+    /// Activation `a` (dimensionless).
+    pub activation: f64,
+    /// Force along the path `F = a S` (N).
+    pub force: f64,
+    /// Strength per unit activation `S` (N, rigid tendon; [`crate::static_opt::rigid_tendon_strength`]).
+    pub strength: f64,
+}
+
+/// Static optimisation as OpenSim's `StaticOptimization` computes it
+/// ([`crate::static_opt`], activation exponent 2, rigid tendon, passive force not included)
+/// for the torque that statically balances the state, `τ = c(q, q̇) + g(q)` (q̈ = 0).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct StaticOptInspection {
+    /// `solved`, `infeasible` (best achievable activations, see `residual`), `unbounded`
+    /// (a muscle's `a_min > a_max`) or `failed`.
+    pub status: String,
+    /// Why, when not `solved`.
+    pub reason: Option<String>,
+    /// `‖Σ_i R_i F_i − τ‖₂` (N·m).
+    pub residual: f64,
+    /// The torque balanced, `c + g` (N·m).
+    pub torque: Vec<f64>,
+    /// Activations in muscle order (dimensionless).
+    pub activations: Vec<f64>,
+    /// Forces in muscle order (N).
+    pub forces: Vec<f64>,
+    /// Per muscle: name, activation, force, strength.
+    pub muscles: Vec<StaticOptMuscle>,
+}
+
+impl StaticOptInspection {
+    /// From a solved frame.
+    fn from_frame(p: &Problem, torque: &[f64], f: &FrameSolution) -> Self {
+        let (status, reason) = match &f.status {
+            StaticOptStatus::Solved => ("solved", None),
+            StaticOptStatus::Infeasible { residual } => {
+                ("infeasible", Some(format!("the muscles cannot produce the torque within their activation bounds (residual {residual:.3e} N·m)")))
+            }
+            StaticOptStatus::Unbounded { muscle, .. } => {
+                ("unbounded", Some(format!("muscle {}: minimum activation above a_max", p.model.muscles[*muscle].name)))
+            }
+            StaticOptStatus::Failed(r) => ("failed", Some(r.clone())),
+        };
+        StaticOptInspection {
+            status: status.into(),
+            reason,
+            residual: f.residual_n_m,
+            torque: torque.to_vec(),
+            activations: f.activation.iter().copied().collect(),
+            forces: f.force.iter().copied().collect(),
+            muscles: p
+                .model
+                .muscles
+                .iter()
+                .enumerate()
+                .map(|(i, mu)| StaticOptMuscle {
+                    name: mu.name.clone(),
+                    activation: f.activation[i],
+                    force: f.force[i],
+                    strength: f.strength[i],
+                })
+                .collect(),
+        }
+    }
 }
 
 /// Model quantities at `(q, q̇)`: `M(q) q̈ + c(q, q̇) + g(q) = τ`.
@@ -42,6 +115,8 @@ pub struct Inspection {
     pub potential_energy: f64,
     /// Per muscle: length, moment arms and their rates.
     pub muscles: Vec<MuscleInspection>,
+    /// Static optimisation (OpenSim's) of the torque `c + g` that holds this state.
+    pub static_opt: StaticOptInspection,
 }
 
 impl Inspection {
@@ -66,6 +141,22 @@ impl Inspection {
                 moment_arm_rates: row(&k.moment_arm_rate, i),
             })
             .collect();
+        let torque: Vec<f64> = d.coriolis.iter().zip(d.gravity.iter()).map(|(c, g)| c + g).collect();
+        let mut so = StaticOpt::new(QpBackend::ActiveSet);
+        let mut frame = FrameSolution::new(p.model.n_muscles());
+        so.solve_frame(
+            &FrameProblem {
+                model: &p.model,
+                lengths: &k.length,
+                length_rates: &k.length_rate,
+                moment_arms: &k.moment_arms,
+                torque: &torque,
+                limits: &p.limits,
+                weights: None,
+            },
+            &mut frame,
+        );
+        let static_opt = StaticOptInspection::from_frame(p, &torque, &frame);
         Inspection {
             q: q.to_vec(),
             qd: qd.to_vec(),
@@ -77,6 +168,7 @@ impl Inspection {
             kinetic_energy: p.model.tree.kinetic_energy(q, qd),
             potential_energy: p.model.tree.potential_energy(q),
             muscles,
+            static_opt,
         }
     }
 }

@@ -7,21 +7,65 @@
 //!
 //! where the effort `e_i` is, by [`StaticOptCost`]:
 //! * `force`: `e_i = y_i = Φ_i/F_max,i` (method.md §4, the initial state of the paper's
-//!   experiment);
-//! * `activation`: `e_i = a_i = (Φ_i/cos α − F_PE,i)/(F_max,i f_L(x_i))`, the activation at
-//!   rest (`f_V = 1`; OpenSim's activation exponent 2).
+//!   experiment; the `authors` family keeps this definition so that the paper's experiment
+//!   is unchanged);
+//! * `activation`: `e_i = a_i`, OpenSim's `StaticOptimization` (activation exponent 2,
+//!   `use_muscle_physiology` true), see [OpenSim's definition](#opensims-definition-activation-cost).
 //!
-//! The bounds are physiological: `lo_i` from `force_min_frac` and `a_min` (with the family's
-//! minimum activation), `hi_i` from `force_max_frac` and the force the muscle can hold at
-//! rest with `a_max` ([`crate::model::HillMuscle::force_cap`]). Both depend on the
-//! contractile length `x_i = L_i − S_i`: given (the current state, as the effort resolver
-//! uses it), or consistent with the forces themselves (`S_i = Φ⁻¹(Φ_i)`, a few fixed-point
-//! passes; the tendon stretches by at most a few per cent), as for the initial state and the
-//! reports. The QP is diagonal and tiny (m variables, n equalities): the warm-started active
-//! set solves it, with clarabel as fallback.
+//! For the `force` cost the bounds are physiological: `lo_i` from `force_min_frac` and
+//! `a_min` (with the family's minimum activation), `hi_i` from `force_max_frac` and the
+//! force the muscle can hold at rest with `a_max` ([`crate::model::HillMuscle::force_cap`]).
+//! Both depend on the contractile length `x_i = L_i − S_i`: given (the current state, as the
+//! effort resolver uses it), or consistent with the forces themselves (`S_i = Φ⁻¹(Φ_i)`, a
+//! few fixed-point passes; the tendon stretches by at most a few per cent), as for the
+//! initial state and the reports. The QP is diagonal and tiny (m variables, n equalities):
+//! the warm-started active set solves it, with clarabel as fallback.
+//!
+//! ## OpenSim's definition (`activation` cost)
+//!
+//! OpenSim 4.6 `StaticOptimization::record` → `StaticOptimizationTarget` (opensim-core,
+//! `OpenSim/Analyses/StaticOptimizationTarget.cpp`) solves, at every frame,
+//!
+//! `minimise Σ_i w_i a_i²  subject to  Σ_i R_ij S_i a_i = τ_j,  a_min,i ≤ a_i ≤ a_max,i`
+//!
+//! with `τ = M(q) q̈ + c(q, q̇) + g(q)` (inverse dynamics; OpenSim states it as the
+//! accelerations the overridden actuators produce, which is the same linear constraint) and
+//! the strength per unit activation `S_i` of `prepareToOptimize`,
+//! `Muscle::calcInextensibleTendonActiveFiberForce(s, 1)`:
+//!
+//! * inextensible tendon at its slack length: the fibre along the line is
+//!   `x_i = L_i(q) − L_slack,i`, its rate `ẋ_i = L̇_i = −R_iᵀ q̇` (so the shortening rate is
+//!   `u_i = −L̇_i`), the fibre length `L_M = √(x² + h²)` with constant thickness
+//!   `h = L_opt sin α_opt`, `cos α = x / L_M` and fibre velocity `v_M = L̇ cos α`
+//!   (`MuscleFixedWidthPennationModel::calcFiberLength` / `calcFiberVelocity`);
+//! * `S_i = F_max f_L(l̃) f_V(ṽ) cos α` ([`rigid_tendon_strength`]); for Thelen 2003 `f_V`
+//!   is taken at full activation (`Thelen2003Muscle::calcActiveFiberForceAlongTendon` with
+//!   activation 1); for De Groote–Fregly 2016 OpenSim returns the active fibre force *along
+//!   the fibre*, `S_i = F_max f_L f_V` without `cos α`
+//!   (`DeGrooteFregly2016Muscle::calcInextensibleTendonActiveFiberForce` returns
+//!   `mdi.activeFiberForce`), and sinew matches that;
+//! * the force is `F_i = a_i S_i`. **Passive fibre force does not enter**: every muscle's
+//!   actuation is overridden (`ScalarActuator::overrideActuation` in
+//!   `StaticOptimization::begin`, `setOverrideActuation(s, a_i S_i)` in
+//!   `StaticOptimizationTarget::computeAcceleration`), so the tension OpenSim applies along
+//!   the path is exactly `a_i S_i`; the passive element is neither added to the joint torques
+//!   nor subtracted from τ. The same holds for the force OpenSim reports
+//!   (`_StaticOptimization_force.sto`, the override value);
+//! * bounds: OpenSim uses each actuator's `min_control`/`max_control`; a `Thelen2003Muscle`
+//!   sets `min_control = minimum_activation` (0.01). sinew uses
+//!   `max(a_min, minimum_activation)` and `a_max` of the muscle's limits (`resolver.limits`);
+//!   the force window `force_min_frac`/`force_max_frac` is not part of OpenSim's problem and
+//!   is not applied;
+//! * weights: OpenSim's cost is unweighted; [`FrameProblem::weights`] lets a caller add them.
+//!
+//! The per-frame solver ([`StaticOpt::solve_frame`]) allocates nothing after its first call
+//! and is warm-started by the active set's previous working set (a motion's frames change
+//! little). A torque the box cannot produce is an outcome, not an error:
+//! [`StaticOptStatus::Infeasible`] with the best achievable (elastic) activations and the
+//! torque residual.
 
 use crate::math::{DMat, DVec};
-use crate::model::Model;
+use crate::model::{CurveFamily, HillMuscle, Model};
 use crate::qp::{BoxEqQp, QpSettings, QpSolution, QpStatus};
 use crate::resolver::qp::{QpBackend, QpBackends};
 use crate::resolver::MuscleLimits;
@@ -38,7 +82,9 @@ pub enum StaticOptCost {
     /// `Σ (Φ/F_max)²` (default: the paper's initial state).
     #[default]
     Force,
-    /// `Σ a²` at rest, as OpenSim's StaticOptimization (activation exponent 2).
+    /// `Σ a²` with `F = a S`, OpenSim's StaticOptimization (activation exponent 2, rigid
+    /// tendon, passive force not included; see the module docs). At a posture (initial
+    /// state, reports) the muscles are at rest (`L̇ = 0`).
     Activation,
 }
 
@@ -97,6 +143,93 @@ pub enum StaticOptStatus {
     Failed(String),
 }
 
+/// The strength per unit activation `S` (N) of muscle `h` under OpenSim's static
+/// optimisation at path length `length_m` (m) and lengthening rate `length_rate_m_s` (m/s):
+/// the active fibre force at activation 1 with the tendon inextensible at its slack length,
+/// `S = F_max f_L(l̃) f_V(ṽ) cos α` at `x = L − L_slack`, `u = −L̇` (for De Groote–Fregly
+/// 2016 without `cos α`, as OpenSim computes it; see the module docs). Zero when the fibre
+/// has no length along the line (`L ≤ L_slack`, where OpenSim's pennation model has no
+/// valid fibre either), never negative.
+pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64) -> f64 {
+    let x = length_m - h.l_slack;
+    if !(x > 0.0) {
+        return 0.0;
+    }
+    let along_fibre = h.f_max * h.force_length(x) * h.force_velocity(-length_rate_m_s, x);
+    let s = match h.family() {
+        CurveFamily::DeGroote2016 => along_fibre,
+        _ => along_fibre * h.cos_pennation(x),
+    };
+    if s.is_finite() {
+        s.max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// One frame of OpenSim's static optimisation (module docs): the state enters through the
+/// muscle kinematics, the joint torque through `torque` (inverse dynamics of the motion, or
+/// `c + g` to hold a state).
+pub struct FrameProblem<'a> {
+    /// The model (muscle parameters and curves).
+    pub model: &'a Model,
+    /// Muscle-tendon lengths `L(q)` (m).
+    pub lengths: &'a DVec,
+    /// Their rates `L̇ = −R q̇` (m/s).
+    pub length_rates: &'a DVec,
+    /// Moment arms `R(q)` (m × n, m).
+    pub moment_arms: &'a DMat,
+    /// The joint torque `τ` the muscles must produce (N·m, length n).
+    pub torque: &'a [f64],
+    /// Per-muscle limits (`a_min`, `a_max` are used, with the family's minimum activation).
+    pub limits: &'a [MuscleLimits],
+    /// Per-muscle weights `w_i > 0` of `Σ w_i a_i²`; `None`: all 1 (OpenSim).
+    pub weights: Option<&'a DVec>,
+}
+
+/// The result of one frame: activations, forces and strengths per muscle and the outcome.
+/// Reused between frames (its vectors keep their length).
+#[derive(Clone, Debug)]
+pub struct FrameSolution {
+    /// Activations `a_i` (dimensionless).
+    pub activation: DVec,
+    /// Forces along the path `F_i = a_i S_i` (N).
+    pub force: DVec,
+    /// Strengths per unit activation `S_i` (N), [`rigid_tendon_strength`].
+    pub strength: DVec,
+    /// How the frame went.
+    pub status: StaticOptStatus,
+    /// `‖Σ_i R_i F_i − τ‖₂` (N·m) at the returned forces.
+    pub residual_n_m: f64,
+    /// QP iterations (warm-started frames need few).
+    pub iterations: usize,
+}
+
+impl Default for FrameSolution {
+    fn default() -> Self {
+        FrameSolution {
+            activation: DVec::zeros(0),
+            force: DVec::zeros(0),
+            strength: DVec::zeros(0),
+            status: StaticOptStatus::Solved,
+            residual_n_m: 0.0,
+            iterations: 0,
+        }
+    }
+}
+
+impl FrameSolution {
+    /// An empty solution for `m` muscles.
+    pub fn new(m: usize) -> Self {
+        FrameSolution {
+            activation: DVec::zeros(m),
+            force: DVec::zeros(m),
+            strength: DVec::zeros(m),
+            ..FrameSolution::default()
+        }
+    }
+}
+
 /// A reusable static-optimisation solver (buffers and warm start kept between calls).
 #[derive(Default)]
 pub struct StaticOpt {
@@ -109,6 +242,10 @@ pub struct StaticOpt {
     bm: DMat,
     x: DVec,
     settings: QpSettings,
+    /// Zero length rates (the muscles at rest) for the `activation` cost at a posture.
+    rest: DVec,
+    /// The per-frame solution the `activation` cost at a posture is solved into.
+    frame: FrameSolution,
 }
 
 impl StaticOpt {
@@ -122,6 +259,29 @@ impl StaticOpt {
     pub fn solve(&mut self, p: &StaticOptProblem, phi: &mut DVec) -> StaticOptStatus {
         let model = p.model;
         let (n, m) = (model.dof(), model.n_muscles());
+        if p.cost == StaticOptCost::Activation {
+            // OpenSim's definition depends on L(q) and L̇ only (rigid tendon): at rest.
+            if self.rest.len() != m {
+                self.rest = DVec::zeros(m);
+            }
+            let rest = std::mem::take(&mut self.rest);
+            let mut frame = std::mem::take(&mut self.frame);
+            let fp = FrameProblem {
+                model,
+                lengths: p.lengths,
+                length_rates: &rest,
+                moment_arms: p.moment_arms,
+                torque: p.torque,
+                limits: p.limits,
+                weights: Some(p.weights),
+            };
+            self.solve_frame(&fp, &mut frame);
+            phi.copy_from(&frame.force);
+            let status = frame.status.clone();
+            self.rest = rest;
+            self.frame = frame;
+            return status;
+        }
         if self.bm.shape() != (n, m) {
             self.bm = DMat::zeros(n, m);
             self.x = DVec::zeros(m);
@@ -159,22 +319,8 @@ impl StaticOpt {
                 }
                 self.lo.push(lo);
                 self.hi.push(hi);
-                match p.cost {
-                    StaticOptCost::Force => {
-                        self.w.push(2.0 * p.weights[j]);
-                        self.c.push(0.0);
-                    }
-                    StaticOptCost::Activation => {
-                        // a = (y F_max / cos α − F_PE)/(F_max f_L) = (y − p_y)·k with
-                        // k = 1/(f_L cos α), p_y = F_PE cos α / F_max.
-                        let cos = h.cos_pennation(x);
-                        let k = 1.0 / (h.force_length(x) * cos);
-                        let py = h.parallel_force(x) * cos / h.f_max;
-                        let wk = 2.0 * p.weights[j] * k * k;
-                        self.w.push(wk);
-                        self.c.push(wk * py);
-                    }
-                }
+                self.w.push(2.0 * p.weights[j]);
+                self.c.push(0.0);
             }
             let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
             let sol = self.sol.get_or_insert_with(|| QpSolution {
@@ -195,5 +341,74 @@ impl StaticOpt {
             }
         }
         status
+    }
+
+    /// One frame of OpenSim's static optimisation (module docs) into `out` (resized to the
+    /// model's muscles if needed; after that no allocation). The QP is in the activations:
+    /// `min ½ aᵀ (2 diag w) a  s.t.  B a = τ,  lo ≤ a ≤ hi` with `B_ji = R_ij S_i`.
+    pub fn solve_frame(&mut self, p: &FrameProblem, out: &mut FrameSolution) {
+        let model = p.model;
+        let (n, m) = (model.dof(), model.n_muscles());
+        if self.bm.shape() != (n, m) {
+            self.bm = DMat::zeros(n, m);
+            self.x = DVec::zeros(m);
+        }
+        if out.activation.len() != m || out.force.len() != m || out.strength.len() != m {
+            *out = FrameSolution::new(m);
+        }
+        self.w.clear();
+        self.c.clear();
+        self.lo.clear();
+        self.hi.clear();
+        for (j, mu) in model.muscles.iter().enumerate() {
+            let h = &mu.hill;
+            let s = rigid_tendon_strength(h, p.lengths[j], p.length_rates[j]);
+            out.strength[j] = s;
+            for i in 0..n {
+                self.bm[(i, j)] = p.moment_arms[(j, i)] * s;
+            }
+            let lim = &p.limits[j];
+            let lo = lim.a_min.max(h.minimum_activation());
+            let hi = lim.a_max;
+            if hi < lo {
+                out.activation.fill(f64::NAN);
+                out.force.fill(f64::NAN);
+                out.residual_n_m = f64::NAN;
+                out.iterations = 0;
+                out.status = StaticOptStatus::Unbounded { muscle: j, force_min_n: lo * s, cap_n: hi * s };
+                return;
+            }
+            self.lo.push(lo);
+            self.hi.push(hi);
+            self.w.push(2.0 * p.weights.map_or(1.0, |w| w[j]));
+            self.c.push(0.0);
+        }
+        let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
+        let sol = self.sol.get_or_insert_with(|| QpSolution {
+            u: DVec::zeros(m),
+            status: QpStatus::Solved,
+            residual: 0.0,
+            objective: 0.0,
+            iterations: 0,
+        });
+        self.qp.solve_into(&qp, &self.settings, sol);
+        out.iterations = sol.iterations;
+        out.status = match &sol.status {
+            QpStatus::Solved => StaticOptStatus::Solved,
+            QpStatus::Saturated => StaticOptStatus::Infeasible { residual: sol.residual },
+            QpStatus::Failed { reason } => StaticOptStatus::Failed(reason.clone()),
+        };
+        let ok = sol.u.len() == m && sol.u.iter().all(|a| a.is_finite());
+        for j in 0..m {
+            let a = if ok { sol.u[j] } else { f64::NAN };
+            out.activation[j] = a;
+            out.force[j] = a * out.strength[j];
+        }
+        let mut r2 = 0.0;
+        for i in 0..n {
+            let r = (0..m).map(|j| self.bm[(i, j)] * out.activation[j]).sum::<f64>() - p.torque[i];
+            r2 += r * r;
+        }
+        out.residual_n_m = r2.sqrt();
     }
 }
