@@ -43,7 +43,9 @@
 //!   activation 1); for De Groote–Fregly 2016 OpenSim returns the active fibre force *along
 //!   the fibre*, `S_i = F_max f_L f_V` without `cos α`
 //!   (`DeGrooteFregly2016Muscle::calcInextensibleTendonActiveFiberForce` returns
-//!   `mdi.activeFiberForce`), and sinew matches that;
+//!   `mdi.activeFiberForce`), and sinew matches that; OpenSim's
+//!   `Millard2012EquilibriumMuscle` does the same (its SO strengths equal `F_max f_L f_V`
+//!   along the fibre: checked against OpenSim 4.6 by `tools/crosscheck/opensim_static_opt.py`);
 //! * the force is `F_i = a_i S_i`. **Passive fibre force does not enter**: every muscle's
 //!   actuation is overridden (`ScalarActuator::overrideActuation` in
 //!   `StaticOptimization::begin`, `setOverrideActuation(s, a_i S_i)` in
@@ -147,7 +149,7 @@ pub enum StaticOptStatus {
 /// optimisation at path length `length_m` (m) and lengthening rate `length_rate_m_s` (m/s):
 /// the active fibre force at activation 1 with the tendon inextensible at its slack length,
 /// `S = F_max f_L(l̃) f_V(ṽ) cos α` at `x = L − L_slack`, `u = −L̇` (for De Groote–Fregly
-/// 2016 without `cos α`, as OpenSim computes it; see the module docs). Zero when the fibre
+/// 2016 and Millard 2012 without `cos α`, as OpenSim computes it; see the module docs). Zero when the fibre
 /// has no length along the line (`L ≤ L_slack`, where OpenSim's pennation model has no
 /// valid fibre either), never negative.
 pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64) -> f64 {
@@ -157,7 +159,7 @@ pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64
     }
     let along_fibre = h.f_max * h.force_length(x) * h.force_velocity(-length_rate_m_s, x);
     let s = match h.family() {
-        CurveFamily::DeGroote2016 => along_fibre,
+        CurveFamily::DeGroote2016 | CurveFamily::Millard2012 => along_fibre,
         _ => along_fibre * h.cos_pennation(x),
     };
     if s.is_finite() {

@@ -148,6 +148,9 @@ def make_muscle(prob, m):
         for key, value in block.items():
             if key in ("fiber_damping", "minimum_activation"):
                 osim.PropertyHelper.setValueDouble(float(value), mu.getPropertyByName(key))
+            elif key == "active_force_length" and set(value) <= {"minimum_value"}:
+                # With fibre damping OpenSim replaces the curve's minimum value by 0 anyway.
+                mu.upd_ActiveForceLengthCurve().setMinValue(float(value.get("minimum_value", 0.1)))
             else:
                 raise SystemExit(f"{m['name']}: millard2012 parameter `{key}` is not supported by this script")
         mu.setMinControl(mu.get_minimum_activation())
