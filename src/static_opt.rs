@@ -111,7 +111,8 @@ pub struct StaticOptProblem<'a> {
     /// The joint torque to produce (N·m, length n).
     pub torque: &'a [f64],
     /// Contractile lengths `x = L − S` to evaluate the curves at; `None`: consistent with the
-    /// forces (fixed-point passes).
+    /// forces (fixed-point passes). Used by the `force` cost only: OpenSim's `activation`
+    /// cost takes the tendon at its slack length.
     pub contractile: Option<&'a DVec>,
     /// Per-muscle weights `w_i > 0`.
     pub weights: &'a DVec,
@@ -154,7 +155,7 @@ pub enum StaticOptStatus {
 /// valid fibre either), never negative.
 pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64) -> f64 {
     let x = length_m - h.l_slack;
-    if !(x > 0.0) {
+    if x.is_nan() || x <= 0.0 {
         return 0.0;
     }
     let along_fibre = h.f_max * h.force_length(x) * h.force_velocity(-length_rate_m_s, x);
