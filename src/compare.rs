@@ -102,6 +102,20 @@ pub fn table(c: &Comparison) -> String {
     row("          activation-share Gini (0 = even)", all(&|r| format!("{:.3}", r.distribution.activation_share_gini)));
     row("          effort-share entropy", all(&|r| format!("{:.3}", r.distribution.effort_share_entropy)));
     row("          ‖(F − F_static-opt)/F_max‖ at T", all(&|r| opt(r.distribution.force_distance_from_static_opt, 4)));
+    for (k, l) in r0.loads.iter().enumerate() {
+        let get = |r: &RunSummary| r.loads.get(k).cloned();
+        row(
+            &format!("LOAD {}  work by the machine (J)", l.name),
+            all(&|r| get(r).map_or("-".into(), |x| format!("{:.4}", x.work_j))),
+        );
+        row(
+            "          peak generalized force (N·m)",
+            all(&|r| get(r).map_or("-".into(), |x| format!("{:.3}", x.peak_generalized_force_nm))),
+        );
+        if l.peak_force_n.is_some() {
+            row("          peak interaction force (N)", all(&|r| opt(get(r).and_then(|x| x.peak_force_n), 3)));
+        }
+    }
     row("WALL TIME (s)", all(&|r| format!("{:.3}", r.wall_time_s)));
     let _ = writeln!(s);
     // Per-muscle block.

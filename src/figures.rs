@@ -162,5 +162,42 @@ pub fn run_figures(
         muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &runs, f, limits)?;
         out.push(p);
     }
+    if !trace.load_columns.is_empty() {
+        let p = dir.join("loads.png");
+        load_figure(&p, &format!("External loads ({tag})"), trace)?;
+        out.push(p);
+    }
     Ok(out)
+}
+
+/// `loads.png`: the machine's generalized forces per coordinate, the power it delivers and,
+/// for point loads, the world force components (one line per `load_<name>_…` column).
+pub fn load_figure(path: &Path, title: &str, trace: &Trace) -> Result<(), PlotError> {
+    let groups: [(&str, &str, &[&str]); 3] = [
+        ("Generalized force", "N·m", &["_nm"]),
+        ("Power delivered by the machine", "W", &["_power_w"]),
+        ("Point force (world frame)", "N", &["_fx_n", "_fy_n", "_fz_n"]),
+    ];
+    let panels: Vec<Panel> = groups
+        .iter()
+        .filter_map(|(name, unit, suffixes)| {
+            let ss: Vec<Series> = trace
+                .load_columns
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| suffixes.iter().any(|s| c.ends_with(s)))
+                .map(|(k, c)| {
+                    let label = c.trim_start_matches("load_").to_string();
+                    series(trace, label, LineStyle::Solid, move |r| r.loads.get(k).copied().unwrap_or(f64::NAN))
+                })
+                .collect();
+            (!ss.is_empty()).then(|| Panel {
+                title: name.to_string(),
+                y_label: unit.to_string(),
+                series: ss,
+                log_y: false,
+            })
+        })
+        .collect();
+    line_panels(path, title, "time (s)", &panels, 1)
 }

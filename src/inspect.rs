@@ -42,6 +42,24 @@ pub struct Inspection {
     pub potential_energy: f64,
     /// Per muscle: length, moment arms and their rates.
     pub muscles: Vec<MuscleInspection>,
+    /// Body points asked for (`--point BODY:x,y,z`): position, velocity, Jacobian.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub points: Vec<PointInspection>,
+}
+
+/// One body point at the inspected state ([`crate::model::rigid::Tree::point_kinematics`]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PointInspection {
+    /// Body name.
+    pub body: String,
+    /// The point in the body frame (m).
+    pub point: [f64; 3],
+    /// World position `x_p` (m).
+    pub position: [f64; 3],
+    /// World velocity `ẋ_p = J_p q̇` (m/s).
+    pub velocity: [f64; 3],
+    /// Translational Jacobian `J_p = ∂x_p/∂q`, 3 rows of one entry per coordinate (m/rad).
+    pub jacobian: Vec<Vec<f64>>,
 }
 
 impl Inspection {
@@ -77,6 +95,22 @@ impl Inspection {
             kinetic_energy: p.model.tree.kinetic_energy(q, qd),
             potential_energy: p.model.tree.potential_energy(q),
             muscles,
+            points: Vec::new(),
         }
+    }
+
+    /// The point `point` (m, body frame) of the body called `body` at `(q, q̇)`; `None` if
+    /// the model has no such body.
+    pub fn point(p: &Problem, q: &[f64], qd: &[f64], body: &str, point: [f64; 3]) -> Option<PointInspection> {
+        let tree = &p.model.tree;
+        let b = tree.bodies.iter().position(|x| x.name == body)?;
+        let k = tree.point_kinematics(q, qd, &tree.body_point(b, &point.into()));
+        Some(PointInspection {
+            body: body.to_string(),
+            point,
+            position: k.position.into(),
+            velocity: k.velocity.into(),
+            jacobian: (0..3).map(|r| k.jacobian.row(r).iter().copied().collect()).collect(),
+        })
     }
 }

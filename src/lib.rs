@@ -43,6 +43,7 @@ pub mod error;
 #[cfg(feature = "plots")]
 pub mod figures;
 pub mod inspect;
+pub mod loads;
 pub mod math;
 pub mod model;
 pub mod osim;

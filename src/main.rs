@@ -59,6 +59,10 @@ enum Command {
         /// Print one JSON object (the interface other tools read).
         #[arg(long)]
         json: bool,
+        /// A body point `BODY:x,y,z` (m, body frame): its world position, velocity and
+        /// translational Jacobian (repeatable).
+        #[arg(long = "point", allow_hyphen_values = true)]
+        points: Vec<String>,
     },
     /// Run one closed-loop simulation; write trajectory.csv, summary.json and plots.
     Simulate {
@@ -224,7 +228,24 @@ fn rows(m: &sinew::math::DMat) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
-fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool) -> Result<Report> {
+/// Parse `--point BODY:x,y,z` into the inspected point (an error names the argument).
+fn point_arg(p: &sinew::Problem, q: &[f64], qd: &[f64], arg: &str) -> Result<sinew::inspect::PointInspection> {
+    let bad = |why: String| anyhow::anyhow!("argument --point `{arg}`: {why} (expected BODY:x,y,z in m, body frame)");
+    let (body, xyz) = arg.split_once(':').ok_or_else(|| bad("no `:` between the body and the point".into()))?;
+    let v: Vec<f64> = xyz
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().map_err(|_| bad(format!("`{s}` is not a number"))))
+        .collect::<Result<_>>()?;
+    if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
+        return Err(bad(format!("needs 3 finite coordinates, got {}", v.len())));
+    }
+    sinew::inspect::Inspection::point(p, q, qd, body, [v[0], v[1], v[2]]).ok_or_else(|| {
+        let names: Vec<&str> = p.model.tree.bodies.iter().map(|b| b.name.as_str()).collect();
+        bad(format!("unknown body `{body}` (bodies: {})", names.join(", ")))
+    })
+}
+
+fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool, points: &[String]) -> Result<Report> {
     let p = load_problem(problem)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
@@ -235,8 +256,10 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
     let d = p.model.dynamics(&q, &qd);
     let k = p.model.muscle_kinematics(&q, &qd);
     let coordinates = p.model.tree.coordinate_names();
+    let points = points.iter().map(|a| point_arg(&p, &q, &qd, a)).collect::<Result<Vec<_>>>()?;
     if json {
-        let v = sinew::inspect::Inspection::at(&p, &q, &qd);
+        let mut v = sinew::inspect::Inspection::at(&p, &q, &qd);
+        v.points = points;
         return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
     }
     let mut s = String::new();
@@ -259,6 +282,14 @@ fn inspect(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool)
     for (i, mu) in p.model.muscles.iter().enumerate() {
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
         writeln!(s, "{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "))?;
+    }
+    for pt in &points {
+        writeln!(s, "point {}:{:?} (body frame, m):", pt.body, pt.point)?;
+        writeln!(s, "  position (m): {}", fmt_vec(&pt.position))?;
+        writeln!(s, "  velocity (m/s): {}", fmt_vec(&pt.velocity))?;
+        for (r, axis) in pt.jacobian.iter().zip(["x", "y", "z"]) {
+            writeln!(s, "  ∂{axis}/∂q: {}", fmt_vec(r))?;
+        }
     }
     Ok(Report::text(s))
 }
@@ -323,7 +354,7 @@ fn summary_text(s: &RunSummary) -> String {
             m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
         );
     }
-    out
+    out + &sinew::loads::summary::table(&s.loads)
 }
 
 /// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
@@ -401,7 +432,8 @@ fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, 
     // The run streams trajectory.csv (committed only if the run succeeds), builds the summary
     // and keeps a thinned trace for the figures: memory does not grow with the run's length.
     let mut csv = CsvTrace::create(&dir.join("trajectory.csv"))?;
-    let mut summary = SummaryBuilder::new(&p, &o);
+    // Unknown point loads: first the run without them, for the points' undisturbed paths.
+    let mut summary = SummaryBuilder::new(&p, &o).with_nominal_paths(sinew::loads::nominal_point_paths(&p, &o)?);
     let mut figures = Decimated::new(FIGURE_RECORDS);
     let mut bar = StepBar::new(!quiet);
     let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar)) {
@@ -637,7 +669,9 @@ fn main() -> ExitCode {
     let quiet = cli.quiet;
     let r = match cli.command {
         Command::Validate { problem } => validate(&problem),
-        Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
+        Command::Inspect { problem, q, qd, deg, json, points } => {
+            inspect(&problem, &q, qd.as_deref(), deg, json, &points)
+        }
         Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run, quiet),
         Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run, quiet),
         Command::Study { study, out, jobs, shard, resume, no_plots } => {

@@ -173,6 +173,9 @@ pub struct RunSummary {
     pub violations: Violations,
     /// Wall time of the integration (s).
     pub wall_time_s: f64,
+    /// External loads: work, peak forces, deviation of unknown point loads ([`crate::loads`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<crate::loads::LoadSummary>,
 }
 
 /// Normalised Shannon entropy of non-negative shares (1 for equal shares).
@@ -248,6 +251,7 @@ pub struct SummaryBuilder {
     flags: [usize; 4],
     muscles: Vec<MuscleAcc>,
     last: Option<StepRecord>,
+    loads: crate::loads::LoadAccumulator,
 }
 
 impl SummaryBuilder {
@@ -271,7 +275,15 @@ impl SummaryBuilder {
             flags: [0; 4],
             muscles: vec![MuscleAcc { peak_activation: f64::NEG_INFINITY, ..MuscleAcc::default() }; m],
             last: None,
+            loads: crate::loads::LoadAccumulator::new(&p.loads, p.model.dof(), o.dt_s),
         }
+    }
+
+    /// Report each unknown point load's largest deviation from these paths (one position
+    /// per record, from [`crate::loads::nominal_point_paths`]).
+    pub fn with_nominal_paths(mut self, paths: Vec<Option<Vec<nalgebra::Vector3<f64>>>>) -> Self {
+        self.loads = self.loads.with_nominal_paths(paths);
+        self
     }
 
     /// Records seen so far.
@@ -336,6 +348,7 @@ impl SummaryBuilder {
         for k in 0..4 {
             self.flags[k] += flags[k] as usize;
         }
+        self.loads.add(r);
         match &mut self.last {
             Some(l) => l.clone_from(r),
             None => self.last = Some(r.clone()),
@@ -453,6 +466,7 @@ impl SummaryBuilder {
                 steps: self.records,
             },
             wall_time_s: run.wall_time_s,
+            loads: self.loads.finish(),
         }
     }
 }

@@ -10,10 +10,28 @@
 //!
 //! `Ψ̇` is the exact total derivative along the actual motion (`q̇`, `q̈ = M⁻¹(τ − c − g)`,
 //! `ȧ = q⃛_d − K_d(q̈ − q̈_d) − K_p(q̇ − q̇_d)`), by dual numbers through Newton–Euler.
+//!
+//! **Known external loads** ([`crate::loads`], plant `M q̈ + c + g = τ + τ_ext`) enter the
+//! law as `Ψ = M a + c + g − τ_ext` with `Ψ̇ = d/dt(M a + c + g) − τ̇_ext`,
+//! `τ̇_ext = ∂τ_ext/∂t + ∂τ_ext/∂q q̇ + ∂τ_ext/∂q̇ q̈` (dual numbers again), and the actual
+//! acceleration is `q̈ = M⁻¹(τ + τ_ext − c − g)`. Then `M(q̈ − a) = w` as without loads: the
+//! error dynamics, `V` and `q(t)` are those of the unloaded model.
 
 use super::{ControllerSettings, ReferenceSample};
+use crate::loads::{LoadWorkspace, Loads};
 use crate::math::{cholesky_into, cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
 use crate::model::{Model, Workspace};
+
+/// The external loads the controller evaluates at one instant: all of them are evaluated
+/// into `work` (the plant needs the unknown ones too), the known ones enter `Ψ` and `Ψ̇`.
+pub struct KnownLoads<'a> {
+    /// The problem's loads.
+    pub loads: &'a Loads,
+    /// Time (s).
+    pub t_s: f64,
+    /// Their buffers and results.
+    pub work: &'a mut LoadWorkspace,
+}
 
 /// The controller with its gains and the Lyapunov matrix `P`.
 #[derive(Clone, Debug)]
@@ -165,6 +183,23 @@ impl Backstepping {
         r: &ReferenceSample,
         out: &mut ControlOutput,
     ) {
+        self.evaluate_with_loads_into(model, ws, q, qd, tau, r, None, out)
+    }
+
+    /// [`Backstepping::evaluate_into`] with external loads (module docs): every load is
+    /// evaluated into `loads.work`, the known ones enter `q̈`, `Ψ` and `Ψ̇`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn evaluate_with_loads_into(
+        &self,
+        model: &Model,
+        ws: &mut Workspace,
+        q: &[f64],
+        qd: &[f64],
+        tau: &DVec,
+        r: &ReferenceSample,
+        mut loads: Option<KnownLoads>,
+        out: &mut ControlOutput,
+    ) {
         let n = self.dof();
         out.singular = !cholesky_into(&ws.mass_matrix, &mut out.chol) || !well_conditioned(&ws.mass_matrix, &out.chol);
         if out.singular {
@@ -175,6 +210,10 @@ impl Backstepping {
         }
         for i in 0..n {
             out.qdd[i] = tau[i] - ws.bias[i];
+        }
+        if let Some(k) = loads.as_mut() {
+            k.loads.evaluate_into(&model.tree, ws.frames(), k.t_s, qd, k.work);
+            out.qdd += &k.work.known;
         }
         cholesky_solve_in_place(&out.chol, &mut out.qdd);
         for i in 0..n {
@@ -194,6 +233,11 @@ impl Backstepping {
             &mut out.psi,
             &mut out.psi_rate,
         );
+        if let Some(k) = loads.as_mut().filter(|k| k.loads.any_known()) {
+            k.loads.known_rate_into(&model.tree, ws.frames_dual(), k.t_s, qd, out.qdd.as_slice(), k.work);
+            out.psi -= &k.work.known;
+            out.psi_rate -= &k.work.known_rate;
+        }
         out.pe.gemv(1.0, &self.p, &out.e, 0.0);
         let (mut v, mut vq, mut vw) = (out.e.dot(&out.pe), 0.0, 0.0);
         for i in 0..n {

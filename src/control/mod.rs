@@ -4,7 +4,7 @@
 pub mod backstepping;
 pub mod reference;
 
-pub use backstepping::{Backstepping, ControlOutput};
+pub use backstepping::{Backstepping, ControlOutput, KnownLoads};
 pub use reference::{Reference, ReferenceSample, ReferenceSpec};
 
 use serde::{Deserialize, Serialize};

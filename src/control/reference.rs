@@ -56,14 +56,14 @@ pub struct ReferenceSample {
 
 /// Natural cubic spline through `(t_k, y_k)`: second derivatives `m_k` at the knots.
 #[derive(Clone, Debug, PartialEq)]
-struct Spline {
+pub(crate) struct Spline {
     t: Vec<f64>,
     y: Vec<f64>,
     m: Vec<f64>,
 }
 
 impl Spline {
-    fn new(t: Vec<f64>, y: Vec<f64>) -> Self {
+    pub(crate) fn new(t: Vec<f64>, y: Vec<f64>) -> Self {
         let n = t.len();
         let mut m = vec![0.0; n];
         if n > 2 {
@@ -94,7 +94,7 @@ impl Spline {
     }
 
     /// Value and three derivatives at `x`; constant outside the knots.
-    fn eval(&self, x: f64) -> [f64; 4] {
+    pub(crate) fn eval(&self, x: f64) -> [f64; 4] {
         let n = self.t.len();
         if n == 1 || x <= self.t[0] {
             return [self.y[0], 0.0, 0.0, 0.0];
@@ -102,6 +102,18 @@ impl Spline {
         if x >= self.t[n - 1] {
             return [self.y[n - 1], 0.0, 0.0, 0.0];
         }
+        self.segment(x)
+    }
+
+    /// The first and last knot (s).
+    pub(crate) fn span(&self) -> (f64, f64) {
+        (self.t[0], self.t[self.t.len() - 1])
+    }
+
+    /// Value and three derivatives of the cubic of the segment holding `x` (the first or
+    /// last segment for `x` outside the knots); needs at least two knots.
+    pub(crate) fn segment(&self, x: f64) -> [f64; 4] {
+        let n = self.t.len();
         let k = match self.t.partition_point(|&tk| tk <= x) {
             0 => 0,
             p => (p - 1).min(n - 2),

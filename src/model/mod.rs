@@ -16,7 +16,7 @@ use crate::math::{DMat, DVec, Dual};
 pub use function::{CoordinateFunction, FunctionSpec};
 pub use geometry::{Geometry, PathPoint, PointKind};
 pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily, ParallelElement};
-pub use rigid::{Body, Joint, JointKind, Tree};
+pub use rigid::{Body, BodyPoint, Joint, JointKind, PointKinematics, Tree};
 
 /// Reused buffers of the hot-path evaluation ([`Model::evaluate_into`]); its public fields
 /// hold the results of the last evaluation.
@@ -43,6 +43,16 @@ pub struct Workspace {
 }
 
 impl Workspace {
+    /// The joint frames of the last [`Model::evaluate_into`].
+    pub fn frames(&self) -> &rigid::Frames<f64> {
+        &self.frames
+    }
+
+    /// The dual joint frames of the last [`Model::evaluate_into`] (tangent `q̇`).
+    pub fn frames_dual(&self) -> &rigid::Frames<Dual> {
+        &self.frames_dual
+    }
+
     /// Buffers sized for `model`.
     pub fn new(model: &Model) -> Self {
         let (n, m) = (model.dof(), model.n_muscles());

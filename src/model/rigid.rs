@@ -571,3 +571,70 @@ impl Tree {
             .sum()
     }
 }
+
+/// A point fixed to a body, located in its joint's frame: `x_p = o_f + R_f ℓ`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyPoint {
+    /// Index of the body (in [`Tree::bodies`]).
+    pub body: usize,
+    /// Index of the joint frame that carries the body.
+    pub frame: usize,
+    /// The point in that joint frame (m).
+    pub local: Vector3<f64>,
+}
+
+/// World position, velocity and translational Jacobian of a body point at `(q, q̇)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointKinematics {
+    /// `x_p` (m, world frame).
+    pub position: Vector3<f64>,
+    /// `ẋ_p = J_p q̇` (m/s).
+    pub velocity: Vector3<f64>,
+    /// `J_p = ∂x_p/∂q` (3 × n; m per rad or m per m).
+    pub jacobian: crate::math::DMat,
+}
+
+impl Tree {
+    /// The point `p_body` (m, in the frame of body `body`) as a [`BodyPoint`].
+    pub fn body_point(&self, body: usize, p_body: &Vector3<f64>) -> BodyPoint {
+        let b = &self.bodies[body];
+        BodyPoint { body, frame: b.joint, local: b.to_joint_frame(p_body) }
+    }
+
+    /// World position `x_p = o_f + R_f ℓ` (m) of a body point.
+    pub fn point_position<T: Scalar>(&self, f: &Frames<T>, p: &BodyPoint) -> Vec3<T> {
+        f.origin[p.frame] + f.rot[p.frame] * lift::<T>(&p.local)
+    }
+
+    /// Translational Jacobian of the point at world position `x` on frame `p.frame`, one
+    /// column per coordinate into `jac` (length n):
+    /// `∂x_p/∂q_c = Σ_j f′_j (s_v,j + s_ω,j × (x_p − o_j))` over the joints `j` driven by `c`
+    /// on the path from ground to the point's frame (the motion subspaces of the module docs).
+    /// On dual frames (tangent `q̇`) the tangent part is `dJ_p/dt`.
+    pub fn point_jacobian_into<T: Scalar>(&self, f: &Frames<T>, p: &BodyPoint, x: &Vec3<T>, jac: &mut [Vec3<T>]) {
+        for col in jac.iter_mut() {
+            *col = Vec3::zeros();
+        }
+        for (j, joint) in self.joints.iter().enumerate() {
+            let Some(c) = joint.coordinate else { continue };
+            if !self.moves(j, p.frame) {
+                continue;
+            }
+            let mo = joint.kind.motion(f.axis[j]);
+            jac[c] += (mo.lin + mo.ang.cross(&(x - f.origin[j]))) * f.rate[j];
+        }
+    }
+
+    /// Position, velocity and Jacobian of a body point at `(q, q̇)` (allocating; for
+    /// inspection and tests).
+    pub fn point_kinematics(&self, q: &[f64], qd: &[f64], p: &BodyPoint) -> PointKinematics {
+        let n = self.dof();
+        let f = self.frames(q);
+        let x = self.point_position(&f, p);
+        let mut cols = vec![Vector3::zeros(); n];
+        self.point_jacobian_into(&f, p, &x, &mut cols);
+        let jacobian = crate::math::DMat::from_fn(3, n, |r, c| cols[c][r]);
+        let velocity = cols.iter().zip(qd).map(|(col, v)| col * *v).sum();
+        PointKinematics { position: x, velocity, jacobian }
+    }
+}

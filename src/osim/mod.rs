@@ -537,6 +537,7 @@ impl Reader<'_> {
             resolver: Default::default(),
             simulation: Default::default(),
             static_optimization: Default::default(),
+            loads: Vec::new(),
         })
     }
 

@@ -52,6 +52,9 @@ pub struct ProblemFile {
     /// Static optimisation (initial state, reports, the effort resolver's target).
     #[serde(default)]
     pub static_optimization: StaticOptSettings,
+    /// External loads: a machine acting on the body ([`crate::loads`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<crate::loads::LoadSpec>,
 }
 
 /// One joint of the kinematic tree.

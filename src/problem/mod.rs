@@ -59,6 +59,8 @@ pub struct Problem {
     pub inputs: Vec<PathBuf>,
     /// The file form (kept so variants can be derived and re-validated).
     pub file: ProblemFile,
+    /// External loads (empty: no machine acts on the body).
+    pub loads: crate::loads::Loads,
 }
 
 struct Ctx<'a> {
@@ -591,6 +593,8 @@ impl Problem {
             ));
         }
         file.simulation.validate().map_err(|(f, r)| cx.err(format!("simulation.{f}"), r))?;
+        let (loads, load_tables) = crate::loads::spec::validate(&file.loads, &model.tree, path)?;
+        inputs.extend(load_tables);
         Ok(Problem {
             path: path.to_path_buf(),
             name: file.name.clone(),
@@ -607,6 +611,7 @@ impl Problem {
             static_opt: file.static_optimization.clone(),
             inputs,
             file,
+            loads,
         })
     }
 }

@@ -145,12 +145,37 @@ impl InitialState {
         cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
-        let phi = static_optimisation(model, q.as_slice(), None, limits, cost, context).map_err(|e| match e {
-            SinewError::Infeasible { context: c, reason } => {
-                SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
-            }
-            e => e,
-        })?;
+        Self::at_rest_with_loads(model, q, &crate::loads::Loads::default(), limits, cost, context)
+    }
+
+    /// Rest at `q` under external loads: the muscles hold `R(q₀)ᵀ Φ = g(q₀) − τ_ext(0, q₀, 0)`
+    /// for the loads the controller knows (an unknown load is a surprise to it, so the
+    /// muscles hold `g(q₀)` only).
+    pub fn at_rest_with_loads(
+        model: &Model,
+        q: DVec,
+        loads: &crate::loads::Loads,
+        limits: &[MuscleLimits],
+        cost: StaticOptCost,
+        context: &str,
+    ) -> Result<Self> {
+        let n = q.len();
+        let torque = if loads.any_known() {
+            let mut w = crate::loads::LoadWorkspace::new(loads, n);
+            let zero = vec![0.0; n];
+            loads.evaluate_into(&model.tree, &model.tree.frames(q.as_slice()), 0.0, &zero, &mut w);
+            Some(model.dynamics(q.as_slice(), &zero).gravity - &w.known)
+        } else {
+            None
+        };
+        let phi =
+            static_optimisation(model, q.as_slice(), torque.as_ref().map(|t| t.as_slice()), limits, cost, context)
+                .map_err(|e| match e {
+                    SinewError::Infeasible { context: c, reason } => {
+                        SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
+                    }
+                    e => e,
+                })?;
         let s = DVec::from_iterator(
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),

@@ -23,6 +23,8 @@ pub struct RunInfo {
     pub muscle_names: Vec<String>,
     /// Integration step (s).
     pub dt_s: f64,
+    /// The `load_<name>_…` columns of [`StepRecord::loads`] (empty without loads).
+    pub load_columns: Vec<String>,
 }
 
 /// Receives the records of a run as they are made.
@@ -84,6 +86,7 @@ impl Observer for TraceRecorder {
     fn start(&mut self, info: &RunInfo) {
         self.trace.joint_names = info.joint_names.clone();
         self.trace.muscle_names = info.muscle_names.clone();
+        self.trace.load_columns = info.load_columns.clone();
         self.trace.steps.reserve(info.records.min(1 << 20));
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
@@ -122,6 +125,7 @@ impl Observer for Decimated {
     fn start(&mut self, info: &RunInfo) {
         self.trace.joint_names = info.joint_names.clone();
         self.trace.muscle_names = info.muscle_names.clone();
+        self.trace.load_columns = info.load_columns.clone();
         self.every = info.records.div_ceil(self.max_records - 1).max(1);
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {

@@ -4,14 +4,19 @@
 //! feedback, as in the paper): muscle forces `Φ(S)`, torque `τ = RᵀΦ`, actual acceleration
 //! `q̈ = M⁻¹(τ − c − g)`, the backstepping law gives `ζ̇_req`, the resolver gives `u`, and
 //! `Ṡ = dL/dt + u`.
+//!
+//! External loads ([`crate::loads`]) act on the plant, `q̈ = M⁻¹(τ + τ_ext − c − g)`: the
+//! known ones through the controller's `q̈` (which includes them), the unknown ones added
+//! here as `M⁻¹ τ_ext,unknown`.
 
 use super::initial::{InitialPosture, InitialState, SplitMix64};
 use super::observer::{Observer, RunInfo, TraceRecorder};
 use super::trace::{EvalStats, StepRecord, Trace};
 use super::Integrator;
-use crate::control::{Backstepping, Reference};
+use crate::control::{Backstepping, KnownLoads, Reference};
 use crate::control::{ControlOutput, ReferenceSample};
 use crate::error::{Result, SinewError};
+use crate::loads::{LoadWorkspace, Loads};
 use crate::math::{DMat, DVec};
 use crate::model::{Model, Workspace};
 use crate::problem::Problem;
@@ -80,6 +85,10 @@ pub struct Evaluation {
     pub tau: DVec,
     /// `ṘᵀΦ` (N·m/s).
     pub t_term: DVec,
+    /// External loads at this evaluation (sized on first use for the loop's loads).
+    pub loads: LoadWorkspace,
+    /// `M⁻¹ τ_ext` of the unknown loads (scratch, rad/s²).
+    unknown_accel: DVec,
 }
 
 impl Evaluation {
@@ -107,6 +116,8 @@ impl Evaluation {
             model: Workspace::new(model),
             tau: z(n),
             t_term: z(n),
+            loads: LoadWorkspace::new(&Loads::default(), n),
+            unknown_accel: z(n),
         }
     }
 }
@@ -131,6 +142,8 @@ pub struct ClosedLoop<'a> {
     pub lookahead_s: f64,
     /// Static-optimisation cost (the effort resolver's target).
     pub static_opt_cost: crate::static_opt::StaticOptCost,
+    /// External loads acting on the plant (the known ones also in the controller's model).
+    pub loads: &'a Loads,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -146,6 +159,7 @@ impl<'a> ClosedLoop<'a> {
             limits: &problem.limits,
             lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(dt_s),
             static_opt_cost: problem.static_opt.cost,
+            loads: &problem.loads,
         }
     }
 
@@ -187,7 +201,24 @@ impl<'a> ClosedLoop<'a> {
             }
         }
         self.reference.sample_into(t, &mut ev.reference);
-        self.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
+        if self.loads.is_empty() {
+            self.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
+        } else {
+            if ev.loads.samples.len() != self.loads.items.len() {
+                ev.loads = LoadWorkspace::new(self.loads, n);
+            }
+            let known = KnownLoads { loads: self.loads, t_s: t, work: &mut ev.loads };
+            self.controller.evaluate_with_loads_into(
+                model,
+                &mut ev.model,
+                q,
+                qd,
+                &ev.tau,
+                &ev.reference,
+                Some(known),
+                &mut ev.control,
+            );
+        }
         // b = ζ̇_req − ṘᵀΦ − B_S dL/dt
         ev.b.copy_from(&ev.control.zeta_rate_req);
         ev.b -= &ev.t_term;
@@ -211,6 +242,13 @@ impl<'a> ClosedLoop<'a> {
         // Ṡ = dL/dt + u (stored in xdot), ζ̇ = ṘᵀΦ + B_S Ṡ.
         ev.xdot.rows_mut(0, n).copy_from_slice(qd);
         ev.xdot.rows_mut(n, n).copy_from(&ev.control.qdd);
+        if self.loads.any_unknown() {
+            // The plant also feels the loads the controller does not know: + M⁻¹ τ_unknown.
+            ev.unknown_accel.copy_from(&ev.loads.unknown);
+            crate::math::cholesky_solve_in_place(&ev.control.chol, &mut ev.unknown_accel);
+            let mut acc = ev.xdot.rows_mut(n, n);
+            acc += &ev.unknown_accel;
+        }
         for i in 0..m {
             ev.xdot[2 * n + i] = ev.muscles.length_rate[i] + ev.resolution.u[i];
         }
@@ -280,6 +318,13 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize
     }
     rec.residual = ev.resolution.residual;
     rec.solve_us = ev.solve_us;
+}
+
+/// The external-load columns of a record (nothing without loads).
+fn record_loads_into(rec: &mut StepRecord, ev: &Evaluation, loads: &Loads) {
+    if !loads.is_empty() {
+        loads.write_values(&ev.loads, &mut rec.loads);
+    }
 }
 
 /// The distance of the forces from static optimisation at each record (unweighted, at the
@@ -488,6 +533,7 @@ pub fn run_loop(
         joint_names: joint_names.clone(),
         muscle_names: muscle_names.clone(),
         dt_s: settings.dt_s,
+        load_columns: cl.loads.column_names(&joint_names),
     });
     let clock = Instant::now();
     let h = settings.dt_s;
@@ -496,6 +542,7 @@ pub fn run_loop(
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
             record_into(&mut rec, &st.ev, t, &x, n, m);
+            record_loads_into(&mut rec, &st.ev, cl.loads);
             rec.so_distance = distance.of(cl, &st.ev);
             if let Some(what) = first_non_finite(&rec, &joint_names, &muscle_names) {
                 return Err(SinewError::Infeasible {
@@ -543,7 +590,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let initial = InitialState::at_rest(&p.model, q0, &p.limits, p.static_opt.cost, &p.name)?;
+    let initial = InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, p.static_opt.cost, &p.name)?;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);

@@ -44,6 +44,8 @@ pub struct StepRecord {
     /// `‖(Φ − Φ_SO)/F_max‖₂`: distance of the forces from static optimisation at this
     /// posture, torque `RᵀΦ` and contractile lengths (NaN when that is infeasible).
     pub so_distance: f64,
+    /// External loads, one value per `load_<name>_…` column ([`crate::loads::Loads::column_names`]).
+    pub loads: Vec<f64>,
 }
 
 impl StepRecord {
@@ -66,6 +68,7 @@ impl StepRecord {
             residual: 0.0,
             solve_us: 0.0,
             so_distance: 0.0,
+            loads: Vec::new(),
         }
     }
 }
@@ -111,10 +114,23 @@ pub struct Trace {
     pub joint_names: Vec<String>,
     /// Muscle names (CSV headers).
     pub muscle_names: Vec<String>,
+    /// External-load columns (CSV headers, after the others).
+    pub load_columns: Vec<String>,
     /// One record per step plus the final state.
     pub steps: Vec<StepRecord>,
     /// Statistics over all evaluations.
     pub stats: EvalStats,
+}
+
+/// The header of `trajectory.csv` for these coordinate and muscle names, then the
+/// external-load columns.
+pub fn csv_header_with_loads(joint_names: &[String], muscle_names: &[String], load_columns: &[String]) -> String {
+    let mut h = csv_header(joint_names, muscle_names);
+    for c in load_columns {
+        h.push(',');
+        h.push_str(c);
+    }
+    h
 }
 
 /// The header of `trajectory.csv` for these coordinate and muscle names.
@@ -166,18 +182,22 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
         ResolveStatus::Saturated => "saturated",
         ResolveStatus::Failed(_) => "failed",
     };
-    writeln!(
+    write!(
         out,
         ",{:.9e},{:.9e},{:.9e},{:.9e},{status},{:.3e},{:.2},{:.6e}",
         r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error, r.residual, r.solve_us, r.so_distance
-    )
+    )?;
+    for x in &r.loads {
+        write!(out, ",{x:.9e}")?;
+    }
+    writeln!(out)
 }
 
 impl Trace {
     /// Write `trajectory.csv`: one row per record, a header naming every column (angles in
     /// rad, with `_deg` copies for reading by eye).
     pub fn write_csv<W: Write>(&self, mut out: W) -> std::io::Result<()> {
-        writeln!(out, "{}", csv_header(&self.joint_names, &self.muscle_names))?;
+        writeln!(out, "{}", csv_header_with_loads(&self.joint_names, &self.muscle_names, &self.load_columns))?;
         for r in &self.steps {
             write_csv_row(&mut out, r)?;
         }
@@ -231,7 +251,7 @@ impl Drop for CsvTrace {
 
 impl Observer for CsvTrace {
     fn start(&mut self, info: &RunInfo) {
-        let header = csv_header(&info.joint_names, &info.muscle_names);
+        let header = csv_header_with_loads(&info.joint_names, &info.muscle_names, &info.load_columns);
         if let Some(out) = self.out.as_mut() {
             // A failure here shows again at the first record.
             let _ = writeln!(out, "{header}");

@@ -109,6 +109,10 @@ pub struct VariantSpec {
     /// Sweep one parameter of one muscle over a list of values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grid: Option<GridSpec>,
+    /// External loads: each replaces the base problem's load of the same name, or is added
+    /// (e.g. a `gravity_assist` with another `fraction`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<crate::loads::LoadSpec>,
 }
 
 impl VariantSpec {
@@ -249,12 +253,14 @@ pub struct Variant {
     pub implicit: bool,
     /// The grid point, for grid variants.
     pub grid: Option<GridPoint>,
+    /// Names of the loads the variant adds or changes.
+    pub modified_loads: Vec<String>,
 }
 
 impl Variant {
     /// Whether the variant's settings differ from the base problem's.
     pub fn is_modified(&self) -> bool {
-        !self.modified_muscles.is_empty()
+        !self.modified_muscles.is_empty() || !self.modified_loads.is_empty()
     }
 }
 
@@ -309,6 +315,8 @@ struct Changes {
     limits: BTreeMap<usize, LimitsPatch>,
     /// Problem-file field (e.g. `resolver.weights.SUPSP`) → study field.
     origin: BTreeMap<String, String>,
+    /// Loads that replace (same name) or extend the base problem's.
+    loads: Vec<crate::loads::LoadSpec>,
 }
 
 impl Changes {
@@ -528,6 +536,7 @@ impl Study {
                             modified_muscles: vec![],
                             implicit: true,
                             grid: None,
+                            modified_loads: vec![],
                         },
                     );
                     0
@@ -607,6 +616,21 @@ fn collect_changes(cx: &Cx, base: &Problem, f: &str, spec: &VariantSpec) -> Resu
             }
         }
     }
+    for (k, l) in spec.loads.iter().enumerate() {
+        let at = match base.file.loads.iter().position(|b| b.name() == l.name()) {
+            Some(j) => j,
+            None => {
+                base.file.loads.len()
+                    + spec.loads[..k].iter().filter(|o| base.file.loads.iter().all(|b| b.name() != o.name())).count()
+            }
+        };
+        if let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(l) {
+            for key in fields.keys() {
+                ch.origin.insert(format!("loads[{at}].{key}"), format!("{f}.loads[{k}].{key}"));
+            }
+        }
+        ch.loads.push(l.clone());
+    }
     for (name, patch) in star_first(&spec.limits) {
         let lf = format!("{f}.limits.{name}");
         let values = patch_values(patch);
@@ -678,6 +702,16 @@ fn build_variant(
             changes.push(format!("{} {} {x}", names[i], param.name()));
         }
     }
+    let mut modified_loads = Vec::new();
+    for l in &ch.loads {
+        match file.loads.iter_mut().find(|b| b.name() == l.name()) {
+            Some(b) if b == l => continue,
+            Some(b) => *b = l.clone(),
+            None => file.loads.push(l.clone()),
+        }
+        modified_loads.push(l.name().to_string());
+        changes.push(format!("load {}: {}", l.name(), l.describe()));
+    }
     let problem = Problem::from_parsed(file, &base.path).map_err(|e| match &e {
         SinewError::Invalid { field: ff, reason, .. } | SinewError::Parse { field: ff, reason, .. } => {
             match origin_of(&ch.origin, ff) {
@@ -695,7 +729,7 @@ fn build_variant(
                 || problem.model.muscles[i].hill != base.model.muscles[i].hill
         })
         .collect();
-    Ok(Variant { name, problem, changes, modified_muscles, implicit: false, grid })
+    Ok(Variant { name, problem, changes, modified_muscles, implicit: false, grid, modified_loads })
 }
 
 /// FNV-1a (64 bit) of the definition, the base problem's file form, the bytes of every file
