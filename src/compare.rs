@@ -8,7 +8,7 @@ use crate::figures::muscle_figure;
 #[cfg(feature = "plots")]
 use crate::plot::{grouped_bars, PlotError};
 use crate::problem::Problem;
-use crate::report::{summarise, RunSummary};
+use crate::report::{summarise, summarise_with_paths, RunSummary};
 use crate::resolver::ResolverKind;
 use crate::sim::{simulate, SimOptions, Simulation};
 use serde::{Deserialize, Serialize};
@@ -41,7 +41,9 @@ pub fn compare(p: &Problem, kinds: &[ResolverKind], base: &SimOptions) -> Result
         let mut o = base.clone();
         o.resolver = k;
         let sim = simulate(p, &o)?;
-        runs.push(summarise(p, &sim));
+        // Unknown point loads: their deviation from the run without them (no extra run else).
+        let paths = crate::loads::nominal_point_paths(p, &o)?;
+        runs.push(if paths.is_empty() { summarise(p, &sim) } else { summarise_with_paths(p, &sim, paths) });
         sims.push(sim);
     }
     Ok(ComparisonRuns { comparison: Comparison { problem: p.name.clone(), runs }, sims })

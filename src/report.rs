@@ -480,7 +480,17 @@ impl Observer for SummaryBuilder {
 
 /// Summarise a run whose records are in memory (`run.trace`; [`crate::sim::simulate()`]).
 pub fn summarise(p: &Problem, run: &Simulation) -> RunSummary {
-    let mut b = SummaryBuilder::new(p, &run.options);
+    summarise_with_paths(p, run, Vec::new())
+}
+
+/// [`summarise`] with the unknown point loads' paths in the run without them
+/// ([`crate::loads::nominal_point_paths`]), for their `max_deviation_m`.
+pub fn summarise_with_paths(
+    p: &Problem,
+    run: &Simulation,
+    paths: Vec<Option<Vec<nalgebra::Vector3<f64>>>>,
+) -> RunSummary {
+    let mut b = SummaryBuilder::new(p, &run.options).with_nominal_paths(paths);
     for r in &run.trace.steps {
         b.add(r);
     }

@@ -342,11 +342,7 @@ fn an_unknown_curl_field_pushes_the_hand_off_its_path_and_the_report_says_how_fa
     assert!(s_known.tracking.rms_error_deg <= 0.5, "known field: RMS {}°", s_known.tracking.rms_error_deg);
     let sim = simulate(&unknown, &o).unwrap();
     let paths = sinew::loads::nominal_point_paths(&unknown, &o).unwrap();
-    let mut b = sinew::report::SummaryBuilder::new(&unknown, &o).with_nominal_paths(paths.clone());
-    for r in &sim.trace.steps {
-        sinew::sim::Observer::record(&mut b, r).unwrap();
-    }
-    let s = b.finish(&unknown, &sim);
+    let s = sinew::report::summarise_with_paths(&unknown, &sim, paths);
     let dev = s.loads[0].max_deviation_m.expect("an unknown point load reports its deviation");
     // Independently: the hand from the recorded q of both runs.
     let tree = &unknown.model.tree;

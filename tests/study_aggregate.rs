@@ -77,6 +77,7 @@ fn done(h: &StudyHeader, index: usize, share_a: f64) -> RunRecord {
             saturated_evaluations: 0,
             failed_evaluations: 0,
             muscles: vec![values("A", share_a, 100.0 * share_a), values("B", 1.0 - share_a, 100.0 * (1.0 - share_a))],
+            loads: vec![],
         }),
         wall_time_s: 0.25,
     }

@@ -63,9 +63,10 @@ pub struct ControlOutput {
     pub a_rate: DVec,
     /// Tracking error `e = (q − q_d, q̇ − q̇_d)` (rad, rad/s).
     pub e: DVec,
-    /// Actual joint acceleration `q̈ = M⁻¹(τ − c − g)` (rad/s²).
+    /// Actual joint acceleration `q̈ = M⁻¹(τ + τ_ext − c − g)` (rad/s²; `τ_ext` of the known
+    /// loads, none with [`Backstepping::evaluate_into`]).
     pub qdd: DVec,
-    /// Feedback law `Ψ` (N·m).
+    /// Feedback law `Ψ = M a + c + g − τ_ext` (N·m).
     pub psi: DVec,
     /// `Ψ̇` (N·m/s).
     pub psi_rate: DVec,

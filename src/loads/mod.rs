@@ -36,8 +36,8 @@ pub use spec::{LoadSpec, MatrixSpec};
 pub use summary::{nominal_point_paths, LoadAccumulator, LoadSummary};
 pub use table::{read_named_columns, NamedTable, TimeSeries};
 
-use crate::math::{DVec, Dual, Mat3, Scalar, Vec3};
-use crate::model::rigid::{BodyPoint, Frames, RneaScratch, Tree};
+use crate::math::{DVec, Dual, Scalar, Vec3};
+use crate::model::rigid::{lift, lift_m, BodyPoint, Frames, RneaScratch, Tree};
 use nalgebra::{Matrix3, Vector3};
 
 /// Viscosity of the curl field of Shadmehr & Mussa-Ivaldi, *Adaptive representation of
@@ -152,14 +152,6 @@ impl<T: Scalar> LoadScratch<T> {
     }
 }
 
-fn lift3<T: Scalar>(v: &Vector3<f64>) -> Vec3<T> {
-    Vec3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
-}
-
-fn lift33<T: Scalar>(m: &Matrix3<f64>) -> Mat3<T> {
-    m.map(T::cst)
-}
-
 impl Load {
     /// The body point of a point load.
     pub fn point(&self) -> Option<&BodyPoint> {
@@ -214,12 +206,12 @@ impl Load {
             v += col * *w;
         }
         let force = match &self.kind {
-            LoadKind::BodyForce { force: ForceSource::Constant(fc), .. } => lift3(fc),
+            LoadKind::BodyForce { force: ForceSource::Constant(fc), .. } => lift(fc),
             LoadKind::BodyForce { force: ForceSource::Table(c), .. } => {
                 Vec3::new(c[0].eval(t), c[1].eval(t), c[2].eval(t))
             }
             LoadKind::SpringDamper { anchor, stiffness, damping, rest_length_m, .. } => {
-                let d = x - lift3::<T>(anchor);
+                let d = x - lift::<T>(anchor);
                 // Stretch d − L₀ d/‖d‖ (just d without a rest length).
                 let stretch = if *rest_length_m > 0.0 {
                     let len = d.dot(&d).sqrt();
@@ -227,9 +219,9 @@ impl Load {
                 } else {
                     d
                 };
-                -(lift33::<T>(stiffness) * stretch) - lift33::<T>(damping) * v
+                -(lift_m::<T>(stiffness) * stretch) - lift_m::<T>(damping) * v
             }
-            LoadKind::VelocityField { b, .. } => lift33::<T>(b) * v,
+            LoadKind::VelocityField { b, .. } => lift_m::<T>(b) * v,
             _ => Vec3::zeros(),
         };
         // τ_c = J_p,cᵀ F.

@@ -223,11 +223,13 @@ pub struct Tree {
     coordinates: Vec<String>,
 }
 
-fn lift<T: Scalar>(v: &Vector3<f64>) -> Vec3<T> {
+/// A constant vector as a [`Scalar`] vector.
+pub(crate) fn lift<T: Scalar>(v: &Vector3<f64>) -> Vec3<T> {
     Vec3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
 }
 
-fn lift_m<T: Scalar>(m: &Matrix3<f64>) -> Mat3<T> {
+/// A constant matrix as a [`Scalar`] matrix.
+pub(crate) fn lift_m<T: Scalar>(m: &Matrix3<f64>) -> Mat3<T> {
     m.map(T::cst)
 }
 

@@ -87,6 +87,8 @@ pub struct RunResults {
     pub failed_evaluations: usize,
     /// Per muscle, in the study's muscle order.
     pub muscles: Vec<MuscleValues>,
+    /// Per external load: work, peak forces ([`crate::loads::LoadSummary`]; empty without).
+    pub loads: Vec<crate::loads::LoadSummary>,
 }
 
 /// How a run ended.
@@ -163,6 +165,8 @@ struct RecordFile {
     saturated_evaluations: Option<usize>,
     failed_evaluations: Option<usize>,
     muscles: Vec<MuscleValues>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    loads: Vec<crate::loads::LoadSummary>,
     wall_time_s: f64,
 }
 
@@ -181,6 +185,7 @@ impl From<RunRecord> for RecordFile {
             saturated_evaluations: None,
             failed_evaluations: None,
             muscles: vec![],
+            loads: vec![],
             wall_time_s: r.wall_time_s,
         };
         match r.outcome {
@@ -192,6 +197,7 @@ impl From<RunRecord> for RecordFile {
                 f.saturated_evaluations = Some(d.saturated_evaluations);
                 f.failed_evaluations = Some(d.failed_evaluations);
                 f.muscles = d.muscles;
+                f.loads = d.loads;
             }
             RunOutcome::Failed { reason } => f.reason = Some(reason),
         }
@@ -214,6 +220,7 @@ impl TryFrom<RecordFile> for RunRecord {
                 saturated_evaluations: f.saturated_evaluations.ok_or_else(|| missing("saturated_evaluations"))?,
                 failed_evaluations: f.failed_evaluations.ok_or_else(|| missing("failed_evaluations"))?,
                 muscles: f.muscles,
+                loads: f.loads,
             })
         } else {
             RunOutcome::Failed { reason: f.reason.ok_or("`ok` is false but `reason` is missing")? }
@@ -282,6 +289,7 @@ pub fn run_job(study: &Study, job: &Job) -> RunRecord {
                 .collect(),
             tracking: s.tracking,
             distribution: s.distribution,
+            loads: s.loads,
         }))
     }));
     let outcome = match outcome {
