@@ -1,5 +1,5 @@
 //! `cargo run --release --example bench_loads`: the cost of external loads per closed-loop
-//! evaluation (median µs), on the shoulder (pinv) and the planar arm's curl-field reach
+//! evaluation (least batch mean, µs), on the shoulder (pinv) and the planar arm's curl-field reach
 //! (QP), each without and with its loads.
 
 use sinew::loads::LoadSpec;
@@ -9,22 +9,19 @@ use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
 use sinew::Problem;
 use std::time::Instant;
 
-/// Median wall time (µs) of `f` over `reps` repetitions of `inner` calls each.
-fn median_us(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
-    let mut t: Vec<f64> = (0..reps)
+/// The least mean wall time (µs) of `f` over 15 batches of `inner` calls: the batch least
+/// disturbed by other work on a shared machine.
+fn best_batch_us(inner: usize, mut f: impl FnMut()) -> f64 {
+    (0..15)
         .map(|_| {
             let c = Instant::now();
-            for _ in 0..inner {
-                f();
-            }
+            (0..inner).for_each(|_| f());
             c.elapsed().as_secs_f64() * 1e6 / inner as f64
         })
-        .collect();
-    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    t[t.len() / 2]
+        .fold(f64::INFINITY, f64::min)
 }
 
-/// Median µs per evaluation of `p` with `kind`, at the state 0.5 s into a run.
+/// Least µs per evaluation of `p` with `kind`, at the state 0.5 s into a run.
 fn per_evaluation(p: &Problem, kind: ResolverKind) -> Result<f64, Box<dyn std::error::Error>> {
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let run = simulate(p, &SimOptions { t_end_s: 0.5, resolver: kind, ..SimOptions::from_problem(p) })?;
@@ -36,7 +33,7 @@ fn per_evaluation(p: &Problem, kind: ResolverKind) -> Result<f64, Box<dyn std::e
     let cl = ClosedLoop::new(p, p.simulation.dt_s);
     let mut res = make_resolver(kind, &p.resolver);
     let mut ev = Evaluation::new(p);
-    Ok(median_us(21, 2000, || cl.evaluate_into(res.as_mut(), r.t, std::hint::black_box(&x), &mut ev)))
+    Ok(best_batch_us(2000, || cl.evaluate_into(res.as_mut(), r.t, std::hint::black_box(&x), &mut ev)))
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -52,11 +52,7 @@ impl NamedTable {
 /// Read a table of named columns (CSV, or `.sto` by extension). The first column is time
 /// (s). Errors name the file, the row and column, and the reason.
 pub fn read_named_columns(path: &Path) -> Result<NamedTable> {
-    let text = std::fs::read_to_string(path).map_err(|source| SinewError::Io {
-        path: path.to_path_buf(),
-        action: "read",
-        source,
-    })?;
+    let text = crate::problem::read_text(path)?;
     let bad = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
     let sto = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("sto") || e.eq_ignore_ascii_case("mot"));
     let mut lines = text.lines().filter(|l| !l.trim().is_empty());
