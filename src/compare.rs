@@ -13,8 +13,9 @@ use crate::resolver::ResolverKind;
 use crate::sim::{simulate, SimOptions, Simulation};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
+use std::path::Path;
 #[cfg(feature = "plots")]
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `compare.json`: the problem and one summary per resolver.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -23,6 +24,213 @@ pub struct Comparison {
     pub problem: String,
     /// One summary per resolver, in the order requested.
     pub runs: Vec<RunSummary>,
+    /// Activation tables beside the runs on a motion: `static_opt` (static optimisation
+    /// along the same motion) and external references (`--reference-sto`), each with its
+    /// RMS difference per muscle from every run and from the rows before it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub activation_rows: Vec<ActivationRow>,
+}
+
+/// Activations over time from outside the closed loop (static optimisation along the motion,
+/// or a file such as OpenSim's `_StaticOptimization_activation.sto`), one column per muscle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ActivationTable {
+    /// Row label (`static_opt`, or the file's stem).
+    pub label: String,
+    /// Where it came from (a file, or `sinew static-opt`).
+    pub source: String,
+    /// Times since the motion's first frame (s), increasing.
+    pub time: Vec<f64>,
+    /// Per muscle (model order), one value per time.
+    pub activation: Vec<Vec<f64>>,
+    /// Mean time per frame (µs), for static optimisation.
+    pub mean_us_per_frame: Option<f64>,
+    /// Failed frames, for static optimisation.
+    pub failed_frames: Option<usize>,
+}
+
+impl ActivationTable {
+    /// Static optimisation along a motion as a row.
+    pub fn from_static_opt(so: &crate::motion::static_opt::MotionStaticOpt) -> Self {
+        let t0 = so.time[0];
+        ActivationTable {
+            label: "static_opt".into(),
+            source: "sinew static-opt".into(),
+            time: so.time.iter().map(|t| t - t0).collect(),
+            activation: (0..so.muscle_names.len()).map(|i| so.activation_of(i)).collect(),
+            mean_us_per_frame: Some(so.mean_us_per_frame()),
+            failed_frames: Some(so.failures.len()),
+        }
+    }
+
+    /// An activation table read from `path` (`.sto`, columns by muscle name; other columns
+    /// such as reserve actuators are ignored), on the time base of a motion that starts at
+    /// `t0` (s). Every muscle of `muscles` must have a column.
+    pub fn from_file(path: &Path, muscles: &[String], t0: f64) -> Result<Self> {
+        let t = crate::motion::read_table(path)?;
+        let missing: Vec<&str> = muscles.iter().filter(|m| t.column(m).is_none()).map(|m| m.as_str()).collect();
+        if !missing.is_empty() {
+            return Err(t.error(
+                "columns",
+                format!(
+                    "no activation column for muscle(s) {} (the file has: {})",
+                    missing.join(", "),
+                    t.labels.join(", ")
+                ),
+            ));
+        }
+        let label = path.file_stem().map_or("reference".into(), |s| s.to_string_lossy().into_owned());
+        Ok(ActivationTable {
+            label,
+            source: path.display().to_string(),
+            time: t.time.iter().map(|x| x - t0).collect(),
+            activation: muscles.iter().map(|m| t.columns[t.column(m).unwrap_or(0)].clone()).collect(),
+            mean_us_per_frame: None,
+            failed_frames: None,
+        })
+    }
+
+    /// Muscle `i`'s activation at time `t` (linear between samples, held at the ends).
+    pub fn at(&self, i: usize, t: f64) -> f64 {
+        interpolate(&self.time, &self.activation[i], t)
+    }
+
+    /// The table as a trace (times and activations; everything else zero), so that the
+    /// comparison figures draw it beside the runs.
+    pub fn to_trace(&self, joint_names: &[String], muscle_names: &[String]) -> crate::sim::Trace {
+        let (n, m) = (joint_names.len(), muscle_names.len());
+        let steps = self
+            .time
+            .iter()
+            .enumerate()
+            .map(|(k, t)| {
+                let mut r = crate::sim::StepRecord::zeros(n, m);
+                r.t = *t;
+                for i in 0..m {
+                    r.activation[i] = self.activation[i][k];
+                }
+                r
+            })
+            .collect();
+        crate::sim::Trace {
+            joint_names: joint_names.to_vec(),
+            muscle_names: muscle_names.to_vec(),
+            steps,
+            stats: Default::default(),
+        }
+    }
+}
+
+/// Linear interpolation of `(x, y)` at `t` (held at the ends).
+fn interpolate(x: &[f64], y: &[f64], t: f64) -> f64 {
+    let k = x.partition_point(|v| *v <= t);
+    if k == 0 {
+        return y[0];
+    }
+    if k >= x.len() {
+        return y[x.len() - 1];
+    }
+    let w = (t - x[k - 1]) / (x[k] - x[k - 1]);
+    y[k - 1] + w * (y[k] - y[k - 1])
+}
+
+/// One activation row of `compare.json`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ActivationRow {
+    /// `static_opt` or the reference file's stem.
+    pub label: String,
+    /// Where it came from.
+    pub source: String,
+    /// Mean time per frame (µs), for static optimisation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_us_per_frame: Option<f64>,
+    /// Failed frames, for static optimisation.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failed_frames: Option<usize>,
+    /// RMS activation difference per muscle from each run and each earlier row, over this
+    /// row's frames (the other series interpolated linearly in time).
+    pub rms_difference: Vec<RmsDifference>,
+}
+
+/// RMS difference of activations per muscle between a row and one other series.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RmsDifference {
+    /// The other series (a resolver, `static_opt` or a reference).
+    pub against: String,
+    /// Per muscle, in model order (dimensionless activation).
+    pub per_muscle: Vec<f64>,
+    /// The largest of them.
+    pub max: f64,
+}
+
+/// Add `tables` to a comparison as activation rows: for each, the RMS difference per muscle
+/// from every run (its trace interpolated at the table's times) and from every earlier table.
+pub fn add_activation_rows(runs: &mut ComparisonRuns, tables: &[ActivationTable]) {
+    for (k, tab) in tables.iter().enumerate() {
+        let m = tab.activation.len();
+        let mut diffs = Vec::new();
+        let rms = |other: &dyn Fn(usize, f64) -> f64| -> Vec<f64> {
+            (0..m)
+                .map(|i| {
+                    let s: f64 =
+                        tab.time.iter().enumerate().map(|(f, t)| (tab.activation[i][f] - other(i, *t)).powi(2)).sum();
+                    (s / tab.time.len().max(1) as f64).sqrt()
+                })
+                .collect()
+        };
+        for (summary, sim) in runs.comparison.runs.iter().zip(&runs.sims) {
+            let ts: Vec<f64> = sim.trace.steps.iter().map(|r| r.t).collect();
+            let cols: Vec<Vec<f64>> =
+                (0..m).map(|i| sim.trace.steps.iter().map(|r| r.activation[i]).collect()).collect();
+            let per_muscle = rms(&|i, t| interpolate(&ts, &cols[i], t));
+            diffs.push(RmsDifference { against: summary.resolver.clone(), max: max_of(&per_muscle), per_muscle });
+        }
+        for other in &tables[..k] {
+            let per_muscle = rms(&|i, t| other.at(i, t));
+            diffs.push(RmsDifference { against: other.label.clone(), max: max_of(&per_muscle), per_muscle });
+        }
+        runs.comparison.activation_rows.push(ActivationRow {
+            label: tab.label.clone(),
+            source: tab.source.clone(),
+            mean_us_per_frame: tab.mean_us_per_frame,
+            failed_frames: tab.failed_frames,
+            rms_difference: diffs,
+        });
+    }
+    runs.tables.extend(tables.iter().cloned());
+}
+
+fn max_of(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a: f64, b| a.max(*b))
+}
+
+/// The activation rows as text: per row, the RMS difference per muscle from each series.
+pub fn activation_rows_table(c: &Comparison) -> String {
+    let mut s = String::new();
+    if c.activation_rows.is_empty() {
+        return s;
+    }
+    let names: Vec<&str> = c.runs.first().map_or(Vec::new(), |r| r.muscles.iter().map(|m| m.name.as_str()).collect());
+    for row in &c.activation_rows {
+        let extra = match (row.mean_us_per_frame, row.failed_frames) {
+            (Some(us), Some(f)) => format!(": {us:.2} µs per frame, {f} failed frames"),
+            _ => String::new(),
+        };
+        let _ = writeln!(s, "ACTIVATION ROW `{}` ({}){extra}", row.label, row.source);
+        let _ = write!(s, "  {:<26}", "RMS difference from");
+        for n in &names {
+            let _ = write!(s, "{n:>10}");
+        }
+        let _ = writeln!(s, "{:>10}", "max");
+        for d in &row.rms_difference {
+            let _ = write!(s, "  {:<26}", d.against);
+            for v in &d.per_muscle {
+                let _ = write!(s, "{v:>10.4}");
+            }
+            let _ = writeln!(s, "{:>10.4}", d.max);
+        }
+    }
+    s
 }
 
 /// A comparison with the full traces (for plots).
@@ -31,6 +239,8 @@ pub struct ComparisonRuns {
     pub comparison: Comparison,
     /// The runs, in the same order.
     pub sims: Vec<Simulation>,
+    /// The activation tables behind `comparison.activation_rows`, in the same order.
+    pub tables: Vec<ActivationTable>,
 }
 
 /// Run every resolver in `kinds` on `p` with the options `base` (its `resolver` is replaced).
@@ -44,7 +254,11 @@ pub fn compare(p: &Problem, kinds: &[ResolverKind], base: &SimOptions) -> Result
         runs.push(summarise(p, &sim));
         sims.push(sim);
     }
-    Ok(ComparisonRuns { comparison: Comparison { problem: p.name.clone(), runs }, sims })
+    Ok(ComparisonRuns {
+        comparison: Comparison { problem: p.name.clone(), runs, activation_rows: Vec::new() },
+        sims,
+        tables: Vec::new(),
+    })
 }
 
 fn opt(x: Option<f64>, prec: usize) -> String {
@@ -159,12 +373,19 @@ pub fn write_outputs(dir: &Path, runs: &ComparisonRuns) -> Result<Vec<PathBuf>> 
     };
     let labelled: Vec<(&str, &crate::sim::Trace)> =
         runs.comparison.runs.iter().zip(&runs.sims).map(|(r, s)| (r.resolver.as_str(), &s.trace)).collect();
+    // Static optimisation and reference tables drawn as more (dashed) series.
+    let table_traces: Vec<crate::sim::Trace> = match runs.sims.first() {
+        Some(s) => runs.tables.iter().map(|t| t.to_trace(&s.trace.joint_names, &s.trace.muscle_names)).collect(),
+        None => Vec::new(),
+    };
+    let mut with_tables = labelled.clone();
+    with_tables.extend(runs.tables.iter().zip(&table_traces).map(|(t, tr)| (t.label.as_str(), tr)));
     let p = dir.join("compare_activations.png");
     muscle_figure(
         &p,
         &format!("Estimated activations per muscle, {} (solid: first resolver)", runs.comparison.problem),
         "activation",
-        &labelled,
+        &with_tables,
         |r, i| r.activation[i],
     )
     .map_err(plot_err)?;

@@ -45,6 +45,7 @@ pub mod figures;
 pub mod inspect;
 pub mod math;
 pub mod model;
+pub mod motion;
 pub mod osim;
 pub mod output;
 #[cfg(feature = "plots")]

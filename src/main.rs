@@ -8,6 +8,7 @@ use anyhow::{bail, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sinew::compare::{Comparison, ComparisonRuns};
+use sinew::motion::results::OpenSimResults;
 use sinew::output::{ensure_dir, write_json};
 use sinew::report::{RunSummary, SummaryBuilder};
 use sinew::sim::{simulate_with, CsvTrace, Decimated, Observer, RunInfo, SimOptions, StepRecord};
@@ -78,6 +79,10 @@ enum Command {
         /// Resolvers, comma separated.
         #[arg(long, value_delimiter = ',', default_value = "pinv,qp")]
         resolvers: Vec<ResolverKind>,
+        /// An external activation table (e.g. OpenSim's `_StaticOptimization_activation.sto`)
+        /// compared as one more row and curve per muscle (needs a motion reference).
+        #[arg(long)]
+        reference_sto: Option<PathBuf>,
         #[command(flatten)]
         run: RunArgs,
     },
@@ -102,6 +107,8 @@ enum Command {
         /// Skip the PNG figures.
         #[arg(long)]
         no_plots: bool,
+        #[command(flatten)]
+        motion: MotionArgs,
     },
     /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
     /// and what was skipped.
@@ -115,6 +122,26 @@ enum Command {
         /// into the problem's description) instead of failing.
         #[arg(long)]
         skip_unsupported: bool,
+    },
+    /// Static optimization along a motion, as OpenSim's StaticOptimization: inverse dynamics
+    /// of the (filtered) motion, then min Σa² per frame; writes
+    /// static_optimization_activation.sto, static_optimization_force.sto, summary.json and a
+    /// figure.
+    StaticOpt {
+        /// Problem file (JSON) or OpenSim model (.osim).
+        problem: PathBuf,
+        /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
+        #[arg(long)]
+        motion: PathBuf,
+        /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
+        #[arg(long)]
+        lowpass_hz: Option<f64>,
+        /// Output folder (default `out/<problem>-static-opt/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figure.
+        #[arg(long)]
+        no_plots: bool,
     },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
@@ -153,6 +180,28 @@ struct RunArgs {
     /// Skip the PNG figures.
     #[arg(long)]
     no_plots: bool,
+    #[command(flatten)]
+    motion: MotionArgs,
+}
+
+/// `--motion FILE [--lowpass-hz F]`: an OpenSim motion as the reference (replacing the problem
+/// file's), columns matched by coordinate name.
+#[derive(clap::Args, Clone, Default)]
+struct MotionArgs {
+    /// Motion to follow (.mot/.sto, or CSV with a header): replaces the problem's reference.
+    #[arg(long)]
+    motion: Option<PathBuf>,
+    /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
+    #[arg(long, requires = "motion")]
+    lowpass_hz: Option<f64>,
+}
+
+impl MotionArgs {
+    /// The problem with the motion as its reference (re-validated), or as it is.
+    fn apply(&self, p: Problem) -> Result<Problem> {
+        let Some(motion) = &self.motion else { return Ok(p) };
+        Ok(sinew::motion::with_motion(&p, motion, self.lowpass_hz)?)
+    }
 }
 
 impl RunArgs {
@@ -358,8 +407,32 @@ fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String>
     out
 }
 
-fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet: bool) -> Result<Report> {
-    let p = load_problem(problem)?;
+/// On a motion: static optimisation along it (`static_opt`) and the `--reference-sto` table.
+fn activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<sinew::compare::ActivationTable>> {
+    use sinew::compare::ActivationTable;
+    use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings};
+    let Some(m) = p.reference.motion() else {
+        if let Some(r) = reference_sto {
+            bail!("--reference-sto {}: needs a motion reference (--motion FILE, or a problem whose reference is a motion) for the common time base", r.display());
+        }
+        return Ok(Vec::new());
+    };
+    let mut out = vec![ActivationTable::from_static_opt(&static_opt_along(p, m, &MotionStaticOptSettings::default()))];
+    if let Some(r) = reference_sto {
+        let names: Vec<String> = p.model.muscles.iter().map(|mu| mu.name.clone()).collect();
+        out.push(ActivationTable::from_file(r, &names, m.span().0)?);
+    }
+    Ok(out)
+}
+
+fn compare_cmd(
+    problem: &Path,
+    resolvers: &[ResolverKind],
+    reference_sto: Option<&Path>,
+    args: &RunArgs,
+    quiet: bool,
+) -> Result<Report> {
+    let p = args.motion.apply(load_problem(problem)?)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
@@ -367,8 +440,11 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet
     let dir = args.out_dir(format!("{}-compare", p.name));
     // One resolver at a time through the comparison harness, so that the bar can tell which.
     let bar = JobsBar::new(!quiet, &format!("{} compare", p.name), resolvers.len());
-    let mut runs =
-        ComparisonRuns { comparison: Comparison { problem: p.name.clone(), runs: Vec::new() }, sims: Vec::new() };
+    let mut runs = ComparisonRuns {
+        comparison: Comparison { problem: p.name.clone(), runs: Vec::new(), activation_rows: Vec::new() },
+        sims: Vec::new(),
+        tables: Vec::new(),
+    };
     for k in resolvers {
         bar.working_on(k.name());
         let one = sinew::compare::compare(&p, std::slice::from_ref(k), &o)?;
@@ -377,6 +453,8 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet
         bar.done_one();
     }
     bar.finish();
+    let tables = activation_tables(&p, reference_sto)?;
+    sinew::compare::add_activation_rows(&mut runs, &tables);
     let wrote = if args.no_plots {
         ensure_dir(&dir)?;
         write_json(&dir.join("compare.json"), &runs.comparison)?;
@@ -385,15 +463,23 @@ fn compare_cmd(problem: &Path, resolvers: &[ResolverKind], args: &RunArgs, quiet
         let files = sinew::compare::write_outputs(&dir, &runs)?;
         format!("wrote compare.json and {} figures to {}\n", files.len() - 1, dir.display())
     };
-    let warnings = runs.comparison.runs.iter().flat_map(|s| limit_warnings(&p, s, Some(s.resolver.as_str()))).collect();
-    Ok(Report { stdout: sinew::compare::table(&runs.comparison) + &wrote, warnings })
+    let warnings: Vec<String> =
+        runs.comparison.runs.iter().flat_map(|s| limit_warnings(&p, s, Some(s.resolver.as_str()))).collect();
+    let mut warnings: Vec<String> = motion_notes(&p).into_iter().chain(warnings).collect();
+    for t in &runs.comparison.activation_rows {
+        if let Some(f) = t.failed_frames.filter(|f| *f > 0) {
+            warnings.push(format!("warning: {}: {f} frames failed (see sinew static-opt for each reason)", t.label));
+        }
+    }
+    let text = sinew::compare::table(&runs.comparison) + &sinew::compare::activation_rows_table(&runs.comparison);
+    Ok(Report { stdout: text + &wrote, warnings })
 }
 
 /// Records kept for the figures of one run (the trace is decimated to about this many).
 const FIGURE_RECORDS: usize = 4000;
 
 fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
-    let p = load_problem(problem)?;
+    let p = args.motion.apply(load_problem(problem)?)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
@@ -404,7 +490,8 @@ fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, 
     let mut summary = SummaryBuilder::new(&p, &o);
     let mut figures = Decimated::new(FIGURE_RECORDS);
     let mut bar = StepBar::new(!quiet);
-    let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar)) {
+    let mut opensim = OpenSimResults::new(&p.model);
+    let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar, &mut opensim)) {
         Ok(run) => run,
         // A run that fails after it started keeps its trajectory up to the failure.
         Err(e) if summary.records() > 0 => {
@@ -416,15 +503,22 @@ fn simulate_cmd(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, 
     csv.commit()?;
     let summary = summary.finish(&p, &run);
     write_json(&dir.join("summary.json"), &summary)?;
+    opensim.write(&dir, &p.name)?;
     let wrote = if args.no_plots {
-        format!("wrote trajectory.csv, summary.json to {}\n", dir.display())
+        format!("wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto to {}\n", dir.display())
     } else {
         let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
         let trace = figures.into_trace();
         let files = sinew::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
-        format!("wrote trajectory.csv, summary.json and {} figures to {}\n", files.len(), dir.display())
+        format!(
+            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto and {} figures to {}\n",
+            files.len(),
+            dir.display()
+        )
     };
-    Ok(Report { stdout: summary_text(&summary) + &wrote, warnings: limit_warnings(&p, &summary, None) })
+    let mut warnings = motion_notes(&p);
+    warnings.extend(limit_warnings(&p, &summary, None));
+    Ok(Report { stdout: summary_text(&summary) + &wrote, warnings })
 }
 
 /// Template of the progress bars: label, bar, percentage, elapsed and remaining time.
@@ -516,6 +610,7 @@ struct StudyArgs {
     resume: bool,
     no_plots: bool,
     quiet: bool,
+    motion: MotionArgs,
 }
 
 /// Study progress: one tick per finished job, as a [`sinew::study::StudyObserver`] (the
@@ -531,7 +626,10 @@ impl sinew::study::StudyObserver for StudyBar {
 
 fn study_cmd(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::study::{part_file_name, run_study_with, table, RunConfig, Study};
-    let study = Study::from_file(path)?;
+    let study = match &a.motion.motion {
+        None => Study::from_file(path)?,
+        Some(m) => Study::from_file_with(path, |base| sinew::motion::with_motion(&base, m, a.motion.lowpass_hz))?,
+    };
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
     let cfg = RunConfig {
         jobs: a.jobs.unwrap_or(0),
@@ -632,6 +730,69 @@ fn import_cmd(model: &Path, out: &Path, skip_unsupported: bool) -> Result<Report
     Ok(Report::text(report))
 }
 
+/// Notes on a motion reference's ignored columns (stderr).
+fn motion_notes(p: &Problem) -> Vec<String> {
+    p.reference.motion().and_then(|m| m.note()).into_iter().collect()
+}
+
+fn static_opt_cmd(
+    problem: &Path,
+    motion: &Path,
+    lowpass_hz: Option<f64>,
+    out: Option<PathBuf>,
+    no_plots: bool,
+) -> Result<Report> {
+    use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings, StaticOptSummary};
+    let p = sinew::motion::with_motion(&load_problem(problem)?, motion, lowpass_hz)?;
+    let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
+    ensure_dir(&dir)?;
+    let so = static_opt_along(&p, m, &MotionStaticOptSettings::default());
+    so.write_tables(&dir, &p.name)?;
+    let summary = StaticOptSummary::of(&p, m, &so);
+    write_json(&dir.join("summary.json"), &summary)?;
+    if !no_plots {
+        sinew::motion::static_opt::activation_figure(
+            &dir.join(sinew::motion::static_opt::ACTIVATION_PNG),
+            &format!("Static optimization activations, {}", p.name),
+            &so,
+        )?;
+    }
+    let mut s = String::new();
+    writeln!(
+        s,
+        "{}: static optimization over {} frames of {}{}: {:.2} µs per frame (inverse dynamics + QP), {} failed, largest torque residual {:.2e} N·m",
+        p.name,
+        summary.frames,
+        motion.display(),
+        lowpass_hz.map_or(String::new(), |f| format!(" (low-pass {f} Hz)")),
+        summary.mean_us_per_frame,
+        summary.failed_frames,
+        summary.max_torque_residual_nm
+    )?;
+    writeln!(s, "{:<18} {:>10}", "muscle", "peak a")?;
+    for (name, a) in summary.muscles.iter().zip(&summary.peak_activation) {
+        writeln!(s, "{name:<18} {a:>10.4}")?;
+    }
+    writeln!(
+        s,
+        "wrote static_optimization_activation.sto, static_optimization_force.sto, summary.json{} to {}",
+        if no_plots { "" } else { " and a figure" },
+        dir.display()
+    )?;
+    let mut warnings = motion_notes(&p);
+    for f in summary.failures.iter().take(5) {
+        warnings.push(format!("warning: frame {} (t = {:.4} s): {}", f.frame, f.time, f.reason));
+    }
+    if summary.failures.len() > 5 {
+        warnings.push(format!(
+            "warning: … and {} more failed frames (summary.json lists them all)",
+            summary.failures.len() - 5
+        ));
+    }
+    Ok(Report { stdout: s, warnings })
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
@@ -639,12 +800,17 @@ fn main() -> ExitCode {
         Command::Validate { problem } => validate(&problem),
         Command::Inspect { problem, q, qd, deg, json } => inspect(&problem, &q, qd.as_deref(), deg, json),
         Command::Simulate { problem, resolver, run } => simulate_cmd(&problem, resolver, &run, quiet),
-        Command::Compare { problem, resolvers, run } => compare_cmd(&problem, &resolvers, &run, quiet),
-        Command::Study { study, out, jobs, shard, resume, no_plots } => {
-            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots, quiet })
+        Command::Compare { problem, resolvers, reference_sto, run } => {
+            compare_cmd(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
+        }
+        Command::Study { study, out, jobs, shard, resume, no_plots, motion } => {
+            study_cmd(&study, StudyArgs { out, jobs, shard, resume, no_plots, quiet, motion })
         }
         Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import_cmd(&model, &out, skip_unsupported),
+        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots } => {
+            static_opt_cmd(&problem, &motion, lowpass_hz, out, no_plots)
+        }
     };
     let report = match r {
         Ok(report) => report,

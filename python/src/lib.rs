@@ -341,7 +341,7 @@ fn compare<'py>(
             runs.push(summarise(&p, &sim));
             sims.push(sim);
         }
-        Ok::<_, RunError>((Comparison { problem: p.name.clone(), runs }, sims))
+        Ok::<_, RunError>((Comparison { problem: p.name.clone(), runs, activation_rows: Vec::new() }, sims))
     })?;
     let d = PyDict::new(py);
     d.set_item("problem", &comparison.problem)?;

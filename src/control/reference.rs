@@ -6,8 +6,13 @@
 //!   clamped to the end points outside `[t₀, t₀ + T]` (then holds).
 //! * `table`: samples `(t, q…)` from a CSV file, interpolated by a natural cubic spline per
 //!   joint (C² in position; the jerk is piecewise constant); held constant outside the table.
+//! * `motion`: an OpenSim motion (`.mot`/`.sto`, or CSV with a header) matched by coordinate
+//!   name, optionally low-passed, interpolated by a quintic spline ([`crate::motion`]);
+//!   the simulation's `t = 0` is the motion's first frame.
 
 use crate::error::{Result, SinewError};
+use crate::model::Model;
+use crate::motion::{Lowpass, Motion, Table};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -38,6 +43,19 @@ pub enum ReferenceSpec {
     Table {
         /// CSV file.
         file: PathBuf,
+    },
+    /// An OpenSim motion (`.mot`/`.sto`, or a CSV table with a header): columns matched by
+    /// coordinate name, degrees when `inDegrees=yes`. The path is relative to the problem
+    /// file.
+    Motion {
+        /// Motion file.
+        file: PathBuf,
+        /// Zero-phase Butterworth low-pass cut-off (Hz); none: the samples as they are.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        lowpass_hz: Option<f64>,
+        /// Butterworth order of each filter pass (default 4).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        lowpass_order: Option<usize>,
     },
 }
 
@@ -135,6 +153,8 @@ pub enum Reference {
     },
     /// Spline through tabulated samples, one spline per joint.
     Table(Vec<SplineJoint>),
+    /// A measured motion ([`crate::motion::Motion`]).
+    Motion(Box<Motion>),
 }
 
 /// One joint's tabulated spline (opaque).
@@ -142,9 +162,10 @@ pub enum Reference {
 pub struct SplineJoint(Spline);
 
 impl Reference {
-    /// Build from the file form; `problem_path` resolves a table's relative path and names
-    /// the file in errors; `n` is the number of joints.
-    pub fn from_spec(spec: &ReferenceSpec, n: usize, problem_path: &Path) -> Result<Self> {
+    /// Build from the file form for `model`; `problem_path` resolves a table's or motion's
+    /// relative path and names the file in errors.
+    pub fn from_spec(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Result<Self> {
+        let n = model.dof();
         let bad = |field: &str, reason: String| SinewError::Invalid {
             path: problem_path.to_path_buf(),
             field: format!("reference.{field}"),
@@ -177,80 +198,46 @@ impl Reference {
             }
             ReferenceSpec::Table { file } => {
                 let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
-                Self::from_csv(&path, n)
+                Self::from_table(&crate::motion::read_table(&path)?, n)
+            }
+            ReferenceSpec::Motion { file, lowpass_hz, lowpass_order } => {
+                let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
+                let lowpass = match (lowpass_hz, lowpass_order) {
+                    (None, None) => None,
+                    (None, Some(_)) => {
+                        return Err(bad("lowpass_order", "needs `lowpass_hz` (the cut-off) as well".into()));
+                    }
+                    (Some(hz), order) => {
+                        let f =
+                            Lowpass { cutoff_hz: *hz, order: order.unwrap_or(crate::motion::filter::DEFAULT_ORDER) };
+                        f.validate().map_err(|(field, why)| bad(&field, why))?;
+                        Some(f)
+                    }
+                };
+                Ok(Reference::Motion(Box::new(Motion::read(&path, model, lowpass)?)))
             }
         }
     }
 
-    fn from_csv(path: &Path, n: usize) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| SinewError::Io {
-            path: path.to_path_buf(),
-            action: "read",
-            source,
-        })?;
-        let bad = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
-        let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-        let header: Vec<String> = lines
-            .next()
-            .ok_or_else(|| bad("header".into(), "the file is empty".into()))?
-            .split(',')
-            .map(|s| s.trim().to_string())
+    /// The samples of a table reference: the time, then one column per joint in model order
+    /// (by position); a `_deg` suffix marks a column in degrees, otherwise radians.
+    fn from_table(table: &Table, n: usize) -> Result<Self> {
+        if table.labels.len() != n {
+            return Err(table.error(
+                "header",
+                format!("needs 1 time column and {n} joint columns, found {} columns", table.labels.len() + 1),
+            ));
+        }
+        let splines = table
+            .labels
+            .iter()
+            .zip(&table.columns)
+            .map(|(label, col)| {
+                let scale = if label.ends_with("_deg") { 1f64.to_radians() } else { 1.0 };
+                SplineJoint(Spline::new(table.time.clone(), col.iter().map(|v| v * scale).collect()))
+            })
             .collect();
-        // A first line of numbers is data, not a header: taking it as one would read degrees
-        // as radians (no `_deg` suffix) and drop the first sample.
-        if header.iter().all(|h| h.parse::<f64>().is_ok()) {
-            return Err(bad(
-                "header".into(),
-                format!(
-                    "the first line `{}` holds only numbers, but a header line is required: `t, <joint>, …` \
-                     (a time column, then one column per joint in model order; a `_deg` suffix marks a \
-                     column in degrees, e.g. `t, shoulder_deg, elbow_deg`, otherwise radians)",
-                    header.join(", ")
-                ),
-            ));
-        }
-        if header.len() != n + 1 {
-            return Err(bad(
-                "header".into(),
-                format!("needs 1 time column and {n} joint columns, found {} columns", header.len()),
-            ));
-        }
-        let scale: Vec<f64> =
-            header[1..].iter().map(|h| if h.ends_with("_deg") { 1f64.to_radians() } else { 1.0 }).collect();
-        let mut t = Vec::new();
-        let mut cols = vec![Vec::new(); n];
-        for (row, line) in lines.enumerate() {
-            let vals: Vec<&str> = line.split(',').map(str::trim).collect();
-            if vals.len() != n + 1 {
-                return Err(bad(format!("row {}", row + 1), format!("has {} values, expected {}", vals.len(), n + 1)));
-            }
-            let mut parsed = Vec::with_capacity(n + 1);
-            for (c, v) in vals.iter().enumerate() {
-                let x: f64 = v.parse().map_err(|_| {
-                    bad(format!("row {} column {}", row + 1, header[c]), format!("`{v}` is not a number"))
-                })?;
-                if !x.is_finite() {
-                    return Err(bad(format!("row {} column {}", row + 1, header[c]), "must be finite".into()));
-                }
-                parsed.push(x);
-            }
-            if let Some(&last) = t.last() {
-                if parsed[0] <= last {
-                    return Err(bad(
-                        format!("row {} column {}", row + 1, header[0]),
-                        "times must increase strictly".into(),
-                    ));
-                }
-            }
-            t.push(parsed[0]);
-            for j in 0..n {
-                cols[j].push(parsed[j + 1] * scale[j]);
-            }
-        }
-        if t.len() < 2 {
-            return Err(bad("rows".into(), "needs at least two samples".into()));
-        }
-        Ok(Reference::Table(cols.into_iter().map(|y| SplineJoint(Spline::new(t.clone(), y))).collect()))
+        Ok(Reference::Table(splines))
     }
 
     /// The posture the reference ends at (rad): the "target" for settling criteria and for
@@ -260,6 +247,15 @@ impl Reference {
             Reference::Step(q) => q.clone(),
             Reference::MinimumJerk { to, .. } => to.clone(),
             Reference::Table(s) => s.iter().map(|sp| *sp.0.y.last().unwrap_or(&0.0)).collect(),
+            Reference::Motion(m) => m.last(),
+        }
+    }
+
+    /// The motion behind a `motion` reference.
+    pub fn motion(&self) -> Option<&Motion> {
+        match self {
+            Reference::Motion(m) => Some(m),
+            _ => None,
         }
     }
 
@@ -302,6 +298,7 @@ impl Reference {
                     out.qddd[i] = d * j;
                 }
             }
+            Reference::Motion(m) => m.sample_into(t, out),
             Reference::Table(s) => {
                 for (i, sp) in s.iter().enumerate() {
                     let [q, qd, qdd, qddd] = sp.0.eval(t);

@@ -552,11 +552,17 @@ impl Problem {
             }
         }
         let controller = Backstepping::new(&file.controller, n).map_err(|(f, r)| cx.err(f, r))?;
-        let reference = Reference::from_spec(&file.reference, n, path)?;
+        let reference = Reference::from_spec(&file.reference, &model, path)?;
         let mut inputs = vec![path.to_path_buf()];
-        if let ReferenceSpec::Table { file: table } = &file.reference {
+        if let ReferenceSpec::Table { file: table } | ReferenceSpec::Motion { file: table, .. } = &file.reference {
             inputs.push(path.parent().unwrap_or(Path::new(".")).join(table));
         }
+        // A motion starts on its first frame unless the file says otherwise (the default
+        // random start around the target makes no sense for a measured motion).
+        let initial = match (&file.reference, &file.initial_state) {
+            (ReferenceSpec::Motion { .. }, i) if *i == InitialPosture::default() => InitialPosture::OnReference {},
+            (_, i) => i.clone(),
+        };
         match &file.initial_state {
             InitialPosture::Fixed { q_deg } => {
                 if q_deg.len() != n {
@@ -577,7 +583,7 @@ impl Problem {
                     ));
                 }
             }
-            InitialPosture::ReferenceStart {} => {}
+            InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {}
         }
         file.resolver.validate().map_err(|(f, r)| cx.err(format!("resolver.{f}"), r))?;
         let (weights, recruitment, limits) = resolver_vectors(&cx, &model, &file.resolver)?;
@@ -598,7 +604,7 @@ impl Problem {
             controller_settings: file.controller.clone(),
             controller,
             reference,
-            initial: file.initial_state.clone(),
+            initial,
             resolver: file.resolver.clone(),
             weights,
             recruitment,

@@ -37,6 +37,14 @@ pub enum InitialPosture {
     /// The reference's own starting posture `q_d(0)` (written `{"type": "reference_start"}`;
     /// a struct variant so that unknown fields are rejected).
     ReferenceStart {},
+    /// On the reference: `q(0) = q_d(0)` and `q̇(0) = q̇_d(0)`, with the muscle forces from
+    /// static optimisation for the torque the control law asks for there,
+    /// `Ψ(0) = M q̈_d(0) + c(q_d, q̇_d) + g(q_d)`, so that the run starts with no error at all
+    /// (`e(0) = 0`, `w(0) = 0`). The default of a motion reference: a measured motion is
+    /// usually already moving at its first frame (Arm26's IK motion at 8°/s), and starting
+    /// it from rest would add a transient that has nothing to do with the method. Written
+    /// `{"type": "on_reference"}`.
+    OnReference {},
 }
 
 impl Default for InitialPosture {
@@ -74,7 +82,7 @@ impl SplitMix64 {
 pub struct InitialState {
     /// Joint angles (rad).
     pub q: DVec,
-    /// Joint velocities (rad/s), zero.
+    /// Joint velocities (rad/s): zero, or `q̇_d(0)` for [`InitialPosture::OnReference`].
     pub qd: DVec,
     /// Muscle forces from static optimisation (N).
     pub phi: DVec,
@@ -145,7 +153,22 @@ impl InitialState {
         cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
-        let phi = static_optimisation(model, q.as_slice(), None, limits, cost, context).map_err(|e| match e {
+        Self::with_torque(model, q, None, None, limits, cost, context)
+    }
+
+    /// At `q` moving at `qd` (`None`: at rest) with forces from static optimisation for the
+    /// muscle torque `torque` (N·m; `None`: gravity, holding `q`), as
+    /// [`InitialPosture::OnReference`] uses it with `Ψ(0)`.
+    pub fn with_torque(
+        model: &Model,
+        q: DVec,
+        qd: Option<DVec>,
+        torque: Option<&[f64]>,
+        limits: &[MuscleLimits],
+        cost: StaticOptCost,
+        context: &str,
+    ) -> Result<Self> {
+        let phi = static_optimisation(model, q.as_slice(), torque, limits, cost, context).map_err(|e| match e {
             SinewError::Infeasible { context: c, reason } => {
                 SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
             }
@@ -155,6 +178,6 @@ impl InitialState {
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),
         );
-        Ok(InitialState { qd: DVec::zeros(q.len()), q, phi, s })
+        Ok(InitialState { qd: qd.unwrap_or_else(|| DVec::zeros(q.len())), q, phi, s })
     }
 }

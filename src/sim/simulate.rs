@@ -36,11 +36,11 @@ pub struct SimOptions {
 }
 
 impl SimOptions {
-    /// The problem file's settings.
+    /// The problem file's settings; a motion reference lasts the motion's duration.
     pub fn from_problem(p: &Problem) -> Self {
         SimOptions {
             resolver: p.resolver.kind,
-            t_end_s: p.simulation.t_end_s,
+            t_end_s: p.reference.motion().map_or(p.simulation.t_end_s, |m| m.duration()),
             dt_s: p.simulation.dt_s,
             seed: p.simulation.seed,
             integrator: p.simulation.integrator,
@@ -246,7 +246,9 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     let n = p.model.dof();
     match &p.initial {
         InitialPosture::Fixed { q_deg } => Ok(DVec::from_iterator(n, q_deg.iter().map(|x| x.to_radians()))),
-        InitialPosture::ReferenceStart {} => Ok(DVec::from_vec(p.reference.sample(0.0).q)),
+        InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {
+            Ok(DVec::from_vec(p.reference.sample(0.0).q))
+        }
         InitialPosture::RandomAroundTarget { spread_deg } => {
             let mut rng = SplitMix64::new(seed);
             let target = p.reference.target();
@@ -543,12 +545,29 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let initial = InitialState::at_rest(&p.model, q0, &p.limits, p.static_opt.cost, &p.name)?;
+    let mut initial = InitialState::at_rest(&p.model, q0, &p.limits, p.static_opt.cost, &p.name)?;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
     x.rows_mut(2 * n, m).copy_from(&initial.s);
     let mut resolver = make_resolver(o.resolver, &p.resolver);
+    if let InitialPosture::OnReference {} = p.initial {
+        // Moving with the reference, with the forces for the torque the law asks for, Ψ(0).
+        let qd0 = DVec::from_vec(p.reference.sample(0.0).qd);
+        x.rows_mut(n, n).copy_from(&qd0);
+        let psi = ClosedLoop::new(p, o.dt_s).evaluate(resolver.as_mut(), 0.0, &x).control.psi;
+        initial = InitialState::with_torque(
+            &p.model,
+            initial.q.clone(),
+            Some(qd0),
+            Some(psi.as_slice()),
+            &p.limits,
+            p.static_opt.cost,
+            &p.name,
+        )?;
+        x.rows_mut(2 * n, m).copy_from(&initial.s);
+        resolver = make_resolver(o.resolver, &p.resolver);
+    }
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
     let out = run_loop(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &p.name, obs)?;
     Ok(Simulation {

@@ -388,6 +388,17 @@ impl Study {
     /// Validate a definition built in code. `path` names it in errors; the base problem is
     /// found relative to `path`'s folder (the working directory for e.g. `<memory>`).
     pub fn new(def: StudyFile, path: &Path) -> Result<Study> {
+        Self::new_with(def, path, Ok)
+    }
+
+    /// [`Study::from_file`] with the base problem changed by `patch` before validation (e.g.
+    /// `sinew study --motion` replacing its reference).
+    pub fn from_file_with(path: &Path, patch: impl FnOnce(Problem) -> Result<Problem>) -> Result<Study> {
+        let def: StudyFile = parse_json(&read_text(path)?, path)?;
+        Self::new_with(def, path, patch)
+    }
+
+    fn new_with(def: StudyFile, path: &Path, patch: impl FnOnce(Problem) -> Result<Problem>) -> Result<Study> {
         let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
         let base_path = dir.join(&def.base);
         if def.base.trim().is_empty() {
@@ -397,7 +408,7 @@ impl Study {
             SinewError::Io { .. } => Cx { path }.err("base", format!("cannot load the base problem: {e}")),
             other => other,
         })?;
-        Self::with_base(def, base, path)
+        Self::with_base(def, patch(base)?, path)
     }
 
     /// Validate a definition against an already loaded base problem (`def.base` is then only
@@ -437,6 +448,8 @@ impl Study {
         })?;
         let mut options = SimOptions::from_problem(&base);
         options.resolver = def.resolver;
+        // A motion reference lasts the motion unless the study says otherwise.
+        options.t_end_s = def.t_end_s.unwrap_or(options.t_end_s);
 
         let mut variants = Vec::new();
         let mut sweeps = 0;

@@ -1,0 +1,253 @@
+//! Static optimisation along a motion, as OpenSim's `StaticOptimization` (opensim.md §2):
+//! at every frame `k` of the (filtered) motion,
+//!
+//! 1. inverse dynamics of the motion, `τ_k = M(q_k) q̈_k + c(q_k, q̇_k) + g(q_k)` (the model's
+//!    Newton–Euler pass; `q̇`, `q̈` from the motion's quintic spline);
+//! 2. `minimise Σ aᵢ²  subject to  Σᵢ rᵢⱼ(q_k) Sᵢ aᵢ = τ_k,j,  a_min,i ≤ aᵢ ≤ 1`, `Fᵢ = aᵢ Sᵢ`,
+//!    with the muscle's strength per unit activation `Sᵢ` evaluated with an **inextensible
+//!    tendon** (tendon at slack length, fibre velocity from `L̇(q_k, q̇_k)`), solved by
+//!    [`crate::static_opt::StaticOpt::solve_frame`] (warm-started active set).
+//!
+//! The frame loop reuses every buffer: after the first frame it does not allocate (unless a
+//! frame fails and its reason is recorded). Each frame's outcome is data
+//! ([`FrameFailure`]), never an error.
+
+use crate::control::ReferenceSample;
+use crate::math::DVec;
+use crate::model::Workspace;
+use crate::motion::Motion;
+use crate::problem::Problem;
+use crate::resolver::qp::QpBackend;
+use crate::resolver::MuscleLimits;
+use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Activations written by `sinew static-opt`.
+pub const ACTIVATION_STO: &str = "static_optimization_activation.sto";
+/// Forces written by `sinew static-opt`.
+pub const FORCE_STO: &str = "static_optimization_force.sto";
+/// The activation figure of `sinew static-opt`.
+pub const ACTIVATION_PNG: &str = "static_optimization_activation.png";
+
+/// Settings of static optimisation along a motion (the cost is OpenSim's, Σ a²).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct MotionStaticOptSettings {
+    /// The QP back end (default the warm-started active set, with clarabel as fallback).
+    pub backend: QpBackend,
+}
+
+/// A frame whose torque the muscles could not produce within their bounds (or whose solve
+/// failed): the forces written for it are the best the solver found.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameFailure {
+    /// Frame index (0-based).
+    pub frame: usize,
+    /// Time (s).
+    pub time: f64,
+    /// What went wrong, with the numbers.
+    pub reason: String,
+}
+
+/// Static optimisation along a motion: per frame, the inverse-dynamics torque, the forces
+/// and the activations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MotionStaticOpt {
+    /// Muscle names (the columns of the outputs).
+    pub muscle_names: Vec<String>,
+    /// Coordinate names.
+    pub coordinate_names: Vec<String>,
+    /// Frame times (s, the motion's own times).
+    pub time: Vec<f64>,
+    /// Inverse-dynamics torque per frame (N·m or N per coordinate).
+    pub torque: Vec<Vec<f64>>,
+    /// Muscle forces per frame (N).
+    pub force: Vec<Vec<f64>>,
+    /// Activations per frame (dimensionless).
+    pub activation: Vec<Vec<f64>>,
+    /// `max_j |Σᵢ rᵢⱼ Fᵢ − τⱼ|` per frame (N·m).
+    pub torque_residual: Vec<f64>,
+    /// The frames that failed.
+    pub failures: Vec<FrameFailure>,
+    /// Wall time of the frame loop (s).
+    pub wall_time_s: f64,
+}
+
+impl MotionStaticOpt {
+    /// Mean wall time per frame (µs).
+    pub fn mean_us_per_frame(&self) -> f64 {
+        1e6 * self.wall_time_s / self.time.len().max(1) as f64
+    }
+
+    /// The largest torque residual over all frames (N·m).
+    pub fn max_torque_residual(&self) -> f64 {
+        self.torque_residual.iter().fold(0.0, |a: f64, b| a.max(*b))
+    }
+
+    /// Write `static_optimization_activation.sto` and `static_optimization_force.sto` into
+    /// `dir` (OpenSim's format, muscle names as columns); returns the files written.
+    pub fn write_tables(&self, dir: &std::path::Path, name: &str) -> crate::Result<Vec<std::path::PathBuf>> {
+        use crate::motion::table::{write_table, TableKind};
+        let mut out = Vec::new();
+        for (file, rows, title) in [
+            (ACTIVATION_STO, &self.activation, format!("{name}_StaticOptimization_activation")),
+            (FORCE_STO, &self.force, format!("{name}_StaticOptimization_force")),
+        ] {
+            let p = dir.join(file);
+            write_table(&p, &title, TableKind::Storage, &self.muscle_names, &self.time, rows)?;
+            out.push(p);
+        }
+        Ok(out)
+    }
+
+    /// Activations as a time series of one muscle.
+    pub fn activation_of(&self, muscle: usize) -> Vec<f64> {
+        self.activation.iter().map(|row| row[muscle]).collect()
+    }
+}
+
+/// The limits OpenSim's static optimisation uses: `a ∈ [minimum activation, 1]` (the
+/// family's floor is applied by the solver), no force limits beyond those.
+pub fn opensim_limits(m: usize) -> Vec<MuscleLimits> {
+    vec![
+        MuscleLimits {
+            a_min: 0.0,
+            a_max: 1.0,
+            force_min_frac: 0.0,
+            force_max_frac: f64::INFINITY,
+            ..MuscleLimits::default()
+        };
+        m
+    ]
+}
+
+/// Run static optimisation at every frame of `motion` for `problem`'s model.
+pub fn static_opt_along(problem: &Problem, motion: &Motion, settings: &MotionStaticOptSettings) -> MotionStaticOpt {
+    let model = &problem.model;
+    let (n, m) = (model.dof(), model.n_muscles());
+    let frames = motion.time.len();
+    let limits = opensim_limits(m);
+    let mut out = MotionStaticOpt {
+        muscle_names: model.muscles.iter().map(|mu| mu.name.clone()).collect(),
+        coordinate_names: motion.coordinates.clone(),
+        time: motion.time.clone(),
+        torque: vec![vec![0.0; n]; frames],
+        force: vec![vec![0.0; m]; frames],
+        activation: vec![vec![0.0; m]; frames],
+        torque_residual: vec![0.0; frames],
+        failures: Vec::new(),
+        wall_time_s: 0.0,
+    };
+    // Buffers reused by every frame.
+    let mut ws = Workspace::new(model);
+    let mut sample = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    let zero = vec![0.0; n];
+    let (mut tau, mut tau_rate) = (DVec::zeros(n), DVec::zeros(n));
+    let mut solver = StaticOpt::new(settings.backend);
+    let mut sol = FrameSolution::new(m);
+    let t0 = motion.time[0];
+    let clock = Instant::now();
+    for k in 0..frames {
+        motion.sample_into(motion.time[k] - t0, &mut sample);
+        model.evaluate_into(&sample.q, &sample.qd, &mut ws);
+        // τ = M q̈ + c + g: Newton–Euler with the motion's acceleration.
+        model.psi_into(&mut ws, &sample.qd, &sample.qdd, &sample.qdd, &zero, &mut tau, &mut tau_rate);
+        let p = FrameProblem {
+            model,
+            lengths: &ws.kin.length,
+            length_rates: &ws.kin.length_rate,
+            moment_arms: &ws.kin.moment_arms,
+            torque: tau.as_slice(),
+            limits: &limits,
+            weights: None,
+        };
+        solver.solve_frame(&p, &mut sol);
+        out.torque[k].copy_from_slice(tau.as_slice());
+        out.force[k].copy_from_slice(sol.force.as_slice());
+        out.activation[k].copy_from_slice(sol.activation.as_slice());
+        // The torque the forces produce, from the moment arms directly.
+        let mut worst: f64 = 0.0;
+        for j in 0..n {
+            let mut s = 0.0;
+            for i in 0..m {
+                s += ws.kin.moment_arms[(i, j)] * sol.force[i];
+            }
+            worst = worst.max((s - tau[j]).abs());
+        }
+        out.torque_residual[k] = worst;
+        let reason = match &sol.status {
+            StaticOptStatus::Solved => None,
+            StaticOptStatus::Infeasible { residual } => Some(format!(
+                "the muscles cannot produce the inverse-dynamics torque at full activation: torque error {residual:.4} N·m"
+            )),
+            StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Some(format!(
+                "muscle {} cannot reach its minimum force {force_min_n:.2} N (strength {cap_n:.2} N)",
+                model.muscles[*muscle].name
+            )),
+            StaticOptStatus::Failed(why) => Some(format!("the QP solver failed: {why}")),
+        };
+        if let Some(reason) = reason {
+            out.failures.push(FrameFailure { frame: k, time: motion.time[k], reason });
+        }
+    }
+    out.wall_time_s = clock.elapsed().as_secs_f64();
+    out
+}
+
+/// `summary.json` of `sinew static-opt`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StaticOptSummary {
+    /// Problem name.
+    pub problem: String,
+    /// The motion file.
+    pub motion: String,
+    /// Low-pass cut-off applied to the motion (Hz), if any.
+    pub lowpass_hz: Option<f64>,
+    /// Number of frames.
+    pub frames: usize,
+    /// Wall time of the frame loop (s).
+    pub wall_time_s: f64,
+    /// Mean time per frame: inverse dynamics and static optimisation (µs).
+    pub mean_us_per_frame: f64,
+    /// Frames that failed.
+    pub failed_frames: usize,
+    /// Each failed frame with its reason.
+    pub failures: Vec<FrameFailure>,
+    /// The largest `|Σ rᵢⱼ Fᵢ − τⱼ|` over all frames (N·m).
+    pub max_torque_residual_nm: f64,
+    /// Muscle names, in column order.
+    pub muscles: Vec<String>,
+    /// Peak activation per muscle.
+    pub peak_activation: Vec<f64>,
+}
+
+impl StaticOptSummary {
+    /// The summary of a run.
+    pub fn of(problem: &Problem, motion: &Motion, so: &MotionStaticOpt) -> Self {
+        StaticOptSummary {
+            problem: problem.name.clone(),
+            motion: motion.path.display().to_string(),
+            lowpass_hz: motion.lowpass.map(|f| f.cutoff_hz),
+            frames: so.time.len(),
+            wall_time_s: so.wall_time_s,
+            mean_us_per_frame: so.mean_us_per_frame(),
+            failed_frames: so.failures.len(),
+            failures: so.failures.clone(),
+            max_torque_residual_nm: so.max_torque_residual(),
+            muscles: so.muscle_names.clone(),
+            peak_activation: (0..so.muscle_names.len())
+                .map(|i| so.activation.iter().fold(0.0, |a: f64, r| a.max(r[i])))
+                .collect(),
+        }
+    }
+}
+
+/// The figure of activations over time (muscles in pairs), written to `path`.
+#[cfg(feature = "plots")]
+pub fn activation_figure(path: &std::path::Path, title: &str, so: &MotionStaticOpt) -> crate::Result<()> {
+    let trace = crate::compare::ActivationTable::from_static_opt(so).to_trace(&so.coordinate_names, &so.muscle_names);
+    crate::figures::muscle_figure(path, title, "activation", &[("static_opt", &trace)], |r, i| r.activation[i]).map_err(
+        |e| crate::SinewError::Io { path: e.path.clone(), action: "plot", source: std::io::Error::other(e.reason) },
+    )
+}

@@ -1,0 +1,327 @@
+//! OpenSim `.mot` / `.sto` tables and CSV tables with a header line: one reader and one writer.
+//!
+//! File layout (opensim.md §3):
+//!
+//! ```text
+//! <name line, e.g. `Coordinates`>        optional
+//! version=1                              key=value lines, all optional
+//! nRows=121                              (OpenSim 3 writes nRows/nColumns, 4 may omit them)
+//! nColumns=3
+//! inDegrees=yes                          missing: radians
+//! <free text>
+//! endheader
+//! time<TAB>r_shoulder_elev<TAB>...       column labels, the first one the time
+//! 0.000<TAB>-0.034<TAB>...               numeric rows
+//! ```
+//!
+//! Without an `endheader` line the file is a CSV table: its first non-empty line holds the
+//! column labels (comma separated). Fields are separated by tabs, commas or runs of spaces
+//! (whichever the label line uses); the `csv` crate splits them. Every error names the file,
+//! the row or column and the reason.
+
+use crate::error::{Result, SinewError};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// A table read from a file: the time column and the named data columns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// The file (names it in errors).
+    pub path: PathBuf,
+    /// The header's `key=value` pairs in file order (e.g. `("inDegrees", "yes")`); empty for
+    /// a CSV table.
+    pub header: Vec<(String, String)>,
+    /// Labels of the data columns (the time column's label excluded), as written.
+    pub labels: Vec<String>,
+    /// Times (s), strictly increasing.
+    pub time: Vec<f64>,
+    /// One vector per label, each as long as `time`.
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// The field separator of a table, taken from its label line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Separator {
+    Tab,
+    Comma,
+    /// One or more spaces (collapsed before splitting).
+    Spaces,
+}
+
+impl Table {
+    /// A header value by key (case-insensitive), trimmed.
+    pub fn header_value(&self, key: &str) -> Option<&str> {
+        self.header.iter().find(|(k, _)| k.eq_ignore_ascii_case(key)).map(|(_, v)| v.as_str())
+    }
+
+    /// `inDegrees`: `Some(true)` for `yes`, `Some(false)` for `no`, `None` when absent (OpenSim
+    /// then means radians).
+    pub fn in_degrees(&self) -> Option<bool> {
+        self.header_value("inDegrees").map(|v| v.eq_ignore_ascii_case("yes") || v.eq_ignore_ascii_case("true"))
+    }
+
+    /// The error type of this table: the file, a field (`row 4 column r_elbow_flex`, `header`,
+    /// `inDegrees`, ...) and the reason.
+    pub fn error(&self, field: impl Into<String>, reason: impl Into<String>) -> SinewError {
+        SinewError::Invalid { path: self.path.clone(), field: field.into(), reason: reason.into() }
+    }
+
+    /// Index of the column labelled `label` (exact match).
+    pub fn column(&self, label: &str) -> Option<usize> {
+        self.labels.iter().position(|l| l == label)
+    }
+
+    /// Duration `t_last − t_first` (s).
+    pub fn duration(&self) -> f64 {
+        match (self.time.first(), self.time.last()) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        }
+    }
+}
+
+/// Read a `.mot` / `.sto` file or a CSV table with a header line.
+pub fn read_table(path: &Path) -> Result<Table> {
+    let text = std::fs::read_to_string(path).map_err(|source| SinewError::Io {
+        path: path.to_path_buf(),
+        action: "read",
+        source,
+    })?;
+    parse_table(&text, path)
+}
+
+/// [`read_table`] on text already read; `path` names it in errors.
+pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
+    let bad = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
+    let lines: Vec<&str> = text.lines().collect();
+    // The header, when there is one, ends at a line `endheader`.
+    let end = lines.iter().position(|l| l.trim().eq_ignore_ascii_case("endheader"));
+    let mut header = Vec::new();
+    let body_start = match end {
+        Some(e) => {
+            for l in &lines[..e] {
+                if let Some((k, v)) = l.split_once('=') {
+                    let k = k.trim();
+                    if !k.is_empty() && !k.contains(char::is_whitespace) {
+                        header.push((k.to_string(), v.trim().to_string()));
+                    }
+                }
+            }
+            e + 1
+        }
+        None => 0,
+    };
+    // Line numbers (1-based) of the non-empty lines after the header.
+    let body: Vec<(usize, &str)> = lines
+        .iter()
+        .enumerate()
+        .skip(body_start)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| (i + 1, *l))
+        .collect();
+    let Some(&(label_line, label_text)) = body.first() else {
+        return Err(bad(
+            "header".into(),
+            "no column labels: the file needs a line of labels (`time` then one per column) after `endheader`, or as its first line for a CSV table".into(),
+        ));
+    };
+    let sep = if label_text.contains('\t') {
+        Separator::Tab
+    } else if label_text.contains(',') {
+        Separator::Comma
+    } else {
+        Separator::Spaces
+    };
+    let labels_all = split_line(label_text, sep, path, label_line)?;
+    if labels_all.iter().all(|h| h.parse::<f64>().is_ok()) {
+        return Err(bad(
+            "header".into(),
+            format!(
+                "line {label_line} `{}` holds only numbers, but a header line is required: `t, <joint>, …` \
+                 (a time column, then one column per joint; a `_deg` suffix marks a CSV column in degrees, \
+                 e.g. `t, shoulder_deg, elbow_deg`, otherwise radians)",
+                labels_all.join(", ")
+            ),
+        ));
+    }
+    if labels_all.len() < 2 {
+        return Err(bad(
+            "header".into(),
+            format!(
+                "line {label_line} has {} column label(s) (`{}`): a time column and at least one data column are needed",
+                labels_all.len(),
+                labels_all.join(", ")
+            ),
+        ));
+    }
+    for (k, l) in labels_all.iter().enumerate() {
+        if l.is_empty() {
+            return Err(bad(format!("line {label_line}"), format!("column label {} is empty", k + 1)));
+        }
+        if labels_all[..k].contains(l) {
+            return Err(bad(format!("line {label_line}"), format!("column label `{l}` appears twice")));
+        }
+    }
+    let ncol = labels_all.len();
+    let labels: Vec<String> = labels_all[1..].to_vec();
+    let mut time = Vec::new();
+    let mut columns = vec![Vec::new(); ncol - 1];
+    for (row, &(line_no, line)) in body.iter().skip(1).enumerate() {
+        let row_no = row + 1;
+        let fields = split_line(line, sep, path, line_no)?;
+        if fields.len() != ncol {
+            return Err(bad(
+                format!("row {row_no} (line {line_no})"),
+                format!("has {} values, the label line has {ncol} columns", fields.len()),
+            ));
+        }
+        for (c, v) in fields.iter().enumerate() {
+            let x: f64 = v.parse().map_err(|_| {
+                bad(format!("row {row_no} (line {line_no}) column {}", labels_all[c]), format!("`{v}` is not a number"))
+            })?;
+            if !x.is_finite() {
+                return Err(bad(
+                    format!("row {row_no} (line {line_no}) column {}", labels_all[c]),
+                    format!("must be finite, got {v}"),
+                ));
+            }
+            if c == 0 {
+                if let Some(&last) = time.last() {
+                    if x <= last {
+                        return Err(bad(
+                            format!("row {row_no} (line {line_no}) column {}", labels_all[0]),
+                            format!("times must increase strictly: {x} s follows {last} s"),
+                        ));
+                    }
+                }
+                time.push(x);
+            } else {
+                columns[c - 1].push(x);
+            }
+        }
+    }
+    if time.len() < 2 {
+        return Err(bad("rows".into(), format!("needs at least two rows of numbers, found {}", time.len())));
+    }
+    let table = Table { path: path.to_path_buf(), header, labels, time, columns };
+    if let Some(v) = table.header_value("nRows") {
+        match v.parse::<usize>() {
+            Ok(k) if k == table.time.len() => {}
+            Ok(k) => return Err(table.error("nRows", format!("says {k} rows, the table has {}", table.time.len()))),
+            Err(_) => return Err(table.error("nRows", format!("`{v}` is not a row count"))),
+        }
+    }
+    if let Some(v) = table.header_value("nColumns") {
+        match v.parse::<usize>() {
+            Ok(k) if k == ncol => {}
+            Ok(k) => return Err(table.error("nColumns", format!("says {k} columns, the label line has {ncol}"))),
+            Err(_) => return Err(table.error("nColumns", format!("`{v}` is not a column count"))),
+        }
+    }
+    if let Some(v) = table.header_value("inDegrees") {
+        let ok = ["yes", "no", "true", "false"].iter().any(|w| v.eq_ignore_ascii_case(w));
+        if !ok {
+            return Err(table.error("inDegrees", format!("must be `yes` or `no`, got `{v}`")));
+        }
+    }
+    Ok(table)
+}
+
+/// Split one line into trimmed fields with the `csv` crate.
+fn split_line(line: &str, sep: Separator, path: &Path, line_no: usize) -> Result<Vec<String>> {
+    let collapsed;
+    let (text, delimiter) = match sep {
+        Separator::Tab => (line, b'\t'),
+        Separator::Comma => (line, b','),
+        Separator::Spaces => {
+            collapsed = line.split_whitespace().collect::<Vec<_>>().join(" ");
+            (collapsed.as_str(), b' ')
+        }
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .delimiter(delimiter)
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.trim().as_bytes());
+    let mut record = csv::StringRecord::new();
+    match reader.read_record(&mut record) {
+        Ok(_) => Ok(record.iter().map(str::to_string).collect()),
+        Err(e) => Err(SinewError::Invalid {
+            path: path.to_path_buf(),
+            field: format!("line {line_no}"),
+            reason: format!("cannot split the line into fields: {e}"),
+        }),
+    }
+}
+
+/// What an OpenSim table holds, for its header.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TableKind {
+    /// A motion (`.mot`): coordinates, `inDegrees=yes`.
+    Motion,
+    /// A storage of muscle quantities (`.sto`, e.g. activations or forces): `inDegrees=no`.
+    Storage,
+}
+
+/// Write a table in OpenSim's format (`name`, `version=1`, `nRows`, `nColumns`, `inDegrees`,
+/// `DataType=double`, `endheader`, tab-separated labels and rows), atomically. `labels`
+/// excludes the time column; `rows[k]` holds one value per label at `time[k]`. Values are
+/// written in their shortest exact decimal form ([`format_number`]), so [`read_table`] gives
+/// them back bit for bit.
+pub fn write_table(
+    path: &Path,
+    name: &str,
+    kind: TableKind,
+    labels: &[String],
+    time: &[f64],
+    rows: &[Vec<f64>],
+) -> Result<()> {
+    let text = format_table(name, kind, labels, time, rows);
+    crate::output::write_atomic(path, text.as_bytes())
+}
+
+/// The text [`write_table`] writes.
+pub fn format_table(name: &str, kind: TableKind, labels: &[String], time: &[f64], rows: &[Vec<f64>]) -> String {
+    let mut s = String::with_capacity(64 + time.len() * (labels.len() + 1) * 24);
+    let degrees = match kind {
+        TableKind::Motion => "yes",
+        TableKind::Storage => "no",
+    };
+    let _ = writeln!(s, "{name}");
+    let _ = writeln!(s, "version=1");
+    let _ = writeln!(s, "nRows={}", time.len());
+    let _ = writeln!(s, "nColumns={}", labels.len() + 1);
+    let _ = writeln!(s, "inDegrees={degrees}");
+    let _ = writeln!(s, "DataType=double");
+    let _ = writeln!(s, "OpenSimVersion=4.6");
+    let _ = writeln!(s, "Written by sinew {}", env!("CARGO_PKG_VERSION"));
+    let _ = writeln!(s, "endheader");
+    s.push_str("time");
+    for l in labels {
+        s.push('\t');
+        s.push_str(l);
+    }
+    s.push('\n');
+    for (t, row) in time.iter().zip(rows) {
+        format_number(&mut s, *t);
+        for v in row {
+            s.push('\t');
+            format_number(&mut s, *v);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// Append `x` in its shortest decimal form that reads back to the same `f64` (Rust's `{}`),
+/// switching to exponent form (`1.5e-9`) outside `[1e-6, 1e15)` so that no number is written
+/// with hundreds of digits.
+pub fn format_number(s: &mut String, x: f64) {
+    let a = x.abs();
+    if a == 0.0 || (1e-6..1e15).contains(&a) {
+        let _ = write!(s, "{x}");
+    } else {
+        let _ = write!(s, "{x:e}");
+    }
+}
