@@ -8,7 +8,7 @@
 //!    tendon** (tendon at slack length, fibre velocity from `L̇(q_k, q̇_k)`), solved by
 //!    [`crate::static_opt::StaticOpt::solve_frame`] (warm-started active set).
 //!
-//! The frame loop reuses every buffer: after the first frame it does not allocate (unless a
+//! The frame loop ([`FrameSolver`]) reuses every buffer: it does not allocate (unless a
 //! frame fails and its reason is recorded). Each frame's outcome is data
 //! ([`FrameFailure`]), never an error.
 
@@ -122,12 +122,96 @@ pub fn opensim_limits(m: usize) -> Vec<MuscleLimits> {
     ]
 }
 
+/// The per-frame work of static optimisation along a motion, with every buffer it needs:
+/// after construction [`FrameSolver::solve`] does not allocate (a frame's outcome is in
+/// [`FrameSolver::solution`]).
+pub struct FrameSolver<'a> {
+    model: &'a crate::model::Model,
+    limits: Vec<MuscleLimits>,
+    ws: Workspace,
+    sample: ReferenceSample,
+    zero: Vec<f64>,
+    /// The inverse-dynamics torque of the last frame (N·m or N per coordinate).
+    pub torque: DVec,
+    tau_rate: DVec,
+    solver: StaticOpt,
+    /// The last frame's activations, forces and outcome.
+    pub solution: FrameSolution,
+    /// `max_j |Σᵢ rᵢⱼ Fᵢ − τⱼ|` of the last frame (N·m), from the moment arms directly.
+    pub torque_residual: f64,
+}
+
+impl<'a> FrameSolver<'a> {
+    /// Buffers for `problem`'s model.
+    pub fn new(problem: &'a Problem, settings: &MotionStaticOptSettings) -> Self {
+        let model = &problem.model;
+        let (n, m) = (model.dof(), model.n_muscles());
+        FrameSolver {
+            model,
+            limits: opensim_limits(m),
+            ws: Workspace::new(model),
+            sample: ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] },
+            zero: vec![0.0; n],
+            torque: DVec::zeros(n),
+            tau_rate: DVec::zeros(n),
+            solver: StaticOpt::new(settings.backend),
+            solution: FrameSolution::new(m),
+            torque_residual: 0.0,
+        }
+    }
+
+    /// Frame `k` of `motion`: inverse dynamics, then static optimisation (warm-started from
+    /// the previous frame).
+    pub fn solve(&mut self, motion: &Motion, k: usize) {
+        let model = self.model;
+        let (n, m) = (model.dof(), model.n_muscles());
+        motion.sample_into(motion.time[k] - motion.time[0], &mut self.sample);
+        let s = &self.sample;
+        model.evaluate_into(&s.q, &s.qd, &mut self.ws);
+        // τ = M q̈ + c + g: Newton–Euler with the motion's acceleration.
+        model.psi_into(&mut self.ws, &s.qd, &s.qdd, &s.qdd, &self.zero, &mut self.torque, &mut self.tau_rate);
+        let p = FrameProblem {
+            model,
+            lengths: &self.ws.kin.length,
+            length_rates: &self.ws.kin.length_rate,
+            moment_arms: &self.ws.kin.moment_arms,
+            torque: self.torque.as_slice(),
+            limits: &self.limits,
+            weights: None,
+        };
+        self.solver.solve_frame(&p, &mut self.solution);
+        let mut worst: f64 = 0.0;
+        for j in 0..n {
+            let mut t = 0.0;
+            for i in 0..m {
+                t += self.ws.kin.moment_arms[(i, j)] * self.solution.force[i];
+            }
+            worst = worst.max((t - self.torque[j]).abs());
+        }
+        self.torque_residual = worst;
+    }
+
+    /// Why the last frame failed, if it did.
+    pub fn failure(&self) -> Option<String> {
+        match &self.solution.status {
+            StaticOptStatus::Solved => None,
+            StaticOptStatus::Infeasible { residual } => Some(format!(
+                "the muscles cannot produce the inverse-dynamics torque at full activation: torque error {residual:.4} N·m"
+            )),
+            StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Some(format!(
+                "muscle {} cannot reach its minimum force {force_min_n:.2} N (strength {cap_n:.2} N)",
+                self.model.muscles[*muscle].name
+            )),
+            StaticOptStatus::Failed(why) => Some(format!("the QP solver failed: {why}")),
+        }
+    }
+}
+
 /// Run static optimisation at every frame of `motion` for `problem`'s model.
 pub fn static_opt_along(problem: &Problem, motion: &Motion, settings: &MotionStaticOptSettings) -> MotionStaticOpt {
     let model = &problem.model;
     let (n, m) = (model.dof(), model.n_muscles());
     let frames = motion.time.len();
-    let limits = opensim_limits(m);
     let mut out = MotionStaticOpt {
         muscle_names: model.muscles.iter().map(|mu| mu.name.clone()).collect(),
         coordinate_names: motion.coordinates.clone(),
@@ -139,55 +223,15 @@ pub fn static_opt_along(problem: &Problem, motion: &Motion, settings: &MotionSta
         failures: Vec::new(),
         wall_time_s: 0.0,
     };
-    // Buffers reused by every frame.
-    let mut ws = Workspace::new(model);
-    let mut sample = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
-    let zero = vec![0.0; n];
-    let (mut tau, mut tau_rate) = (DVec::zeros(n), DVec::zeros(n));
-    let mut solver = StaticOpt::new(settings.backend);
-    let mut sol = FrameSolution::new(m);
-    let t0 = motion.time[0];
+    let mut fs = FrameSolver::new(problem, settings);
     let clock = Instant::now();
     for k in 0..frames {
-        motion.sample_into(motion.time[k] - t0, &mut sample);
-        model.evaluate_into(&sample.q, &sample.qd, &mut ws);
-        // τ = M q̈ + c + g: Newton–Euler with the motion's acceleration.
-        model.psi_into(&mut ws, &sample.qd, &sample.qdd, &sample.qdd, &zero, &mut tau, &mut tau_rate);
-        let p = FrameProblem {
-            model,
-            lengths: &ws.kin.length,
-            length_rates: &ws.kin.length_rate,
-            moment_arms: &ws.kin.moment_arms,
-            torque: tau.as_slice(),
-            limits: &limits,
-            weights: None,
-        };
-        solver.solve_frame(&p, &mut sol);
-        out.torque[k].copy_from_slice(tau.as_slice());
-        out.force[k].copy_from_slice(sol.force.as_slice());
-        out.activation[k].copy_from_slice(sol.activation.as_slice());
-        // The torque the forces produce, from the moment arms directly.
-        let mut worst: f64 = 0.0;
-        for j in 0..n {
-            let mut s = 0.0;
-            for i in 0..m {
-                s += ws.kin.moment_arms[(i, j)] * sol.force[i];
-            }
-            worst = worst.max((s - tau[j]).abs());
-        }
-        out.torque_residual[k] = worst;
-        let reason = match &sol.status {
-            StaticOptStatus::Solved => None,
-            StaticOptStatus::Infeasible { residual } => Some(format!(
-                "the muscles cannot produce the inverse-dynamics torque at full activation: torque error {residual:.4} N·m"
-            )),
-            StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Some(format!(
-                "muscle {} cannot reach its minimum force {force_min_n:.2} N (strength {cap_n:.2} N)",
-                model.muscles[*muscle].name
-            )),
-            StaticOptStatus::Failed(why) => Some(format!("the QP solver failed: {why}")),
-        };
-        if let Some(reason) = reason {
+        fs.solve(motion, k);
+        out.torque[k].copy_from_slice(fs.torque.as_slice());
+        out.force[k].copy_from_slice(fs.solution.force.as_slice());
+        out.activation[k].copy_from_slice(fs.solution.activation.as_slice());
+        out.torque_residual[k] = fs.torque_residual;
+        if let Some(reason) = fs.failure() {
             out.failures.push(FrameFailure { frame: k, time: motion.time[k], reason });
         }
     }
