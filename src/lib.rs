@@ -46,6 +46,7 @@ pub mod inspect;
 pub mod loads;
 pub mod math;
 pub mod model;
+pub mod motion;
 pub mod osim;
 pub mod output;
 #[cfg(feature = "plots")]
