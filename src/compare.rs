@@ -116,7 +116,7 @@ impl ActivationTable {
             joint_names: joint_names.to_vec(),
             muscle_names: muscle_names.to_vec(),
             steps,
-            stats: Default::default(),
+            ..Default::default()
         }
     }
 }

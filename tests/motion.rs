@@ -242,7 +242,7 @@ fn the_motion_interpolant_is_smooth_to_the_jerk_and_its_derivatives_are_consiste
     let arm = load("arm26.json");
     let m = Motion::read(&ik_motion(), &arm.model, Some(Lowpass::new(6.0))).unwrap();
     let n = 2;
-    let mut s = |t: f64| {
+    let s = |t: f64| {
         let mut out = sinew::control::ReferenceSample {
             q: vec![0.0; n],
             qd: vec![0.0; n],
