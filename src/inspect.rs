@@ -171,6 +171,7 @@ impl Inspection {
                 torque: &torque,
                 limits: &p.limits,
                 weights: None,
+                reserves: None,
             },
             &mut frame,
         );

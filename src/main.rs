@@ -146,6 +146,13 @@ enum Command {
         /// Skip the PNG figure.
         #[arg(long)]
         no_plots: bool,
+        /// Add a reserve actuator on every coordinate with this optimal force (N·m per unit
+        /// control; N for a translation), as OpenSim's reserve CoordinateActuators.
+        #[arg(long, value_name = "F_OPT")]
+        reserves: Option<f64>,
+        /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
+        #[arg(long, value_name = "W", requires = "reserves")]
+        reserve_weight: Option<f64>,
     },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
@@ -773,13 +780,28 @@ fn static_opt_cmd(
     lowpass_hz: Option<f64>,
     out: Option<PathBuf>,
     no_plots: bool,
+    reserves: Option<f64>,
+    reserve_weight: Option<f64>,
 ) -> Result<Report> {
     use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings, StaticOptSummary};
     let p = sinew::motion::with_motion(&load_problem(problem)?, motion, lowpass_hz)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
+    let settings = MotionStaticOptSettings {
+        reserves: reserves.map(|f| sinew::static_opt::Reserves {
+            weight: reserve_weight.unwrap_or(1.0),
+            ..sinew::static_opt::Reserves::uniform(p.model.dof(), f)
+        }),
+        ..MotionStaticOptSettings::default()
+    };
+    if let Some(r) = &settings.reserves {
+        if let Err((field, reason)) = r.validate(p.model.dof()) {
+            let flag = if field.contains("weight") { "--reserve-weight" } else { "--reserves" };
+            bail!("{flag}: {reason} ({field})");
+        }
+    }
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
-    let so = static_opt_along(&p, m, &MotionStaticOptSettings::default());
+    let so = static_opt_along(&p, m, &settings);
     so.write_tables(&dir, &p.name)?;
     let summary = StaticOptSummary::of(&p, m, &so);
     write_json(&dir.join("summary.json"), &summary)?;
@@ -805,6 +827,12 @@ fn static_opt_cmd(
     writeln!(s, "{:<18} {:>10}", "muscle", "peak a")?;
     for (name, a) in summary.muscles.iter().zip(&summary.peak_activation) {
         writeln!(s, "{name:<18} {a:>10.4}")?;
+    }
+    if let Some(peaks) = &summary.peak_reserve_torque {
+        writeln!(s, "{:<18} {:>10}", "reserve", "peak |τ_r|")?;
+        for (name, t) in so.coordinate_names.iter().zip(peaks) {
+            writeln!(s, "{name:<18} {t:>10.4}")?;
+        }
     }
     writeln!(
         s,
@@ -842,8 +870,8 @@ fn main() -> ExitCode {
         }
         Command::StudyMerge { parts, out, no_plots } => study_merge_cmd(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import_cmd(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots } => {
-            static_opt_cmd(&problem, &motion, lowpass_hz, out, no_plots)
+        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight } => {
+            static_opt_cmd(&problem, &motion, lowpass_hz, out, no_plots, reserves, reserve_weight)
         }
     };
     let report = match r {

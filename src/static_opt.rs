@@ -188,6 +188,67 @@ pub struct FrameProblem<'a> {
     pub limits: &'a [MuscleLimits],
     /// Per-muscle weights `w_i > 0` of `Σ w_i a_i²`; `None`: all 1 (OpenSim).
     pub weights: Option<&'a DVec>,
+    /// Reserve actuators on the coordinates (`None`: muscles only, as OpenSim without a
+    /// reserve force set).
+    pub reserves: Option<&'a Reserves>,
+}
+
+/// Reserve actuators for static optimisation: one ideal actuator per coordinate whose
+/// `optimal_force` is positive (OpenSim's `CoordinateActuator` in a reserve force set),
+/// producing `τ_r,j = x_j F_opt,j` with the control `x_j ∈ [−x_max, x_max]` and costing
+/// `w_r x_j²` next to the muscles' `Σ w_i a_i²`. A small `F_opt` (or a large `w_r`) makes
+/// the reserve expensive, so it only fills in what the muscles cannot produce.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Reserves {
+    /// `F_opt` per coordinate (N·m per unit control for a rotation, N for a translation);
+    /// 0 leaves that coordinate without a reserve.
+    pub optimal_force: Vec<f64>,
+    /// The weight `w_r > 0` of each reserve's control squared (default 1, OpenSim's).
+    pub weight: f64,
+    /// The largest control magnitude `x_max > 0` (default 1000).
+    pub max_control: f64,
+}
+
+impl Default for Reserves {
+    fn default() -> Self {
+        Reserves { optimal_force: Vec::new(), weight: 1.0, max_control: 1000.0 }
+    }
+}
+
+impl Reserves {
+    /// The same reserve of `optimal_force` on each of `n` coordinates.
+    pub fn uniform(n: usize, optimal_force: f64) -> Self {
+        Reserves { optimal_force: vec![optimal_force; n], ..Reserves::default() }
+    }
+
+    /// Check the settings for a model with `n` coordinates; the error names the field.
+    pub fn validate(&self, n: usize) -> std::result::Result<(), (String, String)> {
+        if self.optimal_force.len() != n {
+            return Err((
+                "reserves.optimal_force".into(),
+                format!("{} values for {n} coordinates", self.optimal_force.len()),
+            ));
+        }
+        if let Some(j) = self.optimal_force.iter().position(|f| !(f.is_finite() && *f >= 0.0)) {
+            return Err((
+                format!("reserves.optimal_force[{j}]"),
+                format!("must be finite and ≥ 0, got {}", self.optimal_force[j]),
+            ));
+        }
+        if !(self.weight.is_finite() && self.weight > 0.0) {
+            return Err(("reserves.weight".into(), format!("must be finite and > 0, got {}", self.weight)));
+        }
+        if !(self.max_control.is_finite() && self.max_control > 0.0) {
+            return Err(("reserves.max_control".into(), format!("must be finite and > 0, got {}", self.max_control)));
+        }
+        Ok(())
+    }
+
+    /// The number of coordinates with a reserve.
+    pub fn count(&self) -> usize {
+        self.optimal_force.iter().filter(|f| **f > 0.0).count()
+    }
 }
 
 /// The result of one frame: activations, forces and strengths per muscle and the outcome.
@@ -206,6 +267,9 @@ pub struct FrameSolution {
     pub residual_n_m: f64,
     /// QP iterations (warm-started frames need few).
     pub iterations: usize,
+    /// The reserve torque per coordinate `τ_r,j = x_j F_opt,j` (N·m or N; zero without a
+    /// reserve; empty when the problem has no reserves).
+    pub reserve_torque: DVec,
 }
 
 impl Default for FrameSolution {
@@ -217,6 +281,7 @@ impl Default for FrameSolution {
             status: StaticOptStatus::Solved,
             residual_n_m: 0.0,
             iterations: 0,
+            reserve_torque: DVec::zeros(0),
         }
     }
 }
@@ -277,6 +342,7 @@ impl StaticOpt {
                 torque: p.torque,
                 limits: p.limits,
                 weights: Some(p.weights),
+                reserves: None,
             };
             self.solve_frame(&fp, &mut frame);
             phi.copy_from(&frame.force);
@@ -352,12 +418,22 @@ impl StaticOpt {
     pub fn solve_frame(&mut self, p: &FrameProblem, out: &mut FrameSolution) {
         let model = p.model;
         let (n, m) = (model.dof(), model.n_muscles());
-        if self.bm.shape() != (n, m) {
-            self.bm = DMat::zeros(n, m);
+        if let Some((field, reason)) = p.reserves.and_then(|r| r.validate(n).err()) {
+            out.status = StaticOptStatus::Failed(format!("{field}: {reason}"));
+            return;
+        }
+        // The QP's unknowns: the m activations, then one control per reserve.
+        let k = m + p.reserves.map_or(0, Reserves::count);
+        if self.bm.shape() != (n, k) {
+            self.bm = DMat::zeros(n, k);
             self.x = DVec::zeros(m);
         }
         if out.activation.len() != m || out.force.len() != m || out.strength.len() != m {
             *out = FrameSolution::new(m);
+        }
+        let reserve_len = if p.reserves.is_some() { n } else { 0 };
+        if out.reserve_torque.len() != reserve_len {
+            out.reserve_torque = DVec::zeros(reserve_len);
         }
         self.w.clear();
         self.c.clear();
@@ -386,9 +462,22 @@ impl StaticOpt {
             self.w.push(2.0 * p.weights.map_or(1.0, |w| w[j]));
             self.c.push(0.0);
         }
+        if let Some(r) = p.reserves {
+            let mut col = m;
+            for (j, &f_opt) in r.optimal_force.iter().enumerate().filter(|(_, f)| **f > 0.0) {
+                for i in 0..n {
+                    self.bm[(i, col)] = if i == j { f_opt } else { 0.0 };
+                }
+                self.lo.push(-r.max_control);
+                self.hi.push(r.max_control);
+                self.w.push(2.0 * r.weight);
+                self.c.push(0.0);
+                col += 1;
+            }
+        }
         let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
         let sol = self.sol.get_or_insert_with(|| QpSolution {
-            u: DVec::zeros(m),
+            u: DVec::zeros(k),
             status: QpStatus::Solved,
             residual: 0.0,
             objective: 0.0,
@@ -401,15 +490,31 @@ impl StaticOpt {
             QpStatus::Saturated => StaticOptStatus::Infeasible { residual: sol.residual },
             QpStatus::Failed { reason } => StaticOptStatus::Failed(reason.clone()),
         };
-        let ok = sol.u.len() == m && sol.u.iter().all(|a| a.is_finite());
+        let ok = sol.u.len() == k && sol.u.iter().all(|a| a.is_finite());
         for j in 0..m {
             let a = if ok { sol.u[j] } else { f64::NAN };
             out.activation[j] = a;
             out.force[j] = a * out.strength[j];
         }
+        if let Some(r) = p.reserves {
+            let mut col = m;
+            for (j, &f_opt) in r.optimal_force.iter().enumerate() {
+                out.reserve_torque[j] = if f_opt > 0.0 {
+                    col += 1;
+                    if ok {
+                        sol.u[col - 1] * f_opt
+                    } else {
+                        f64::NAN
+                    }
+                } else {
+                    0.0
+                };
+            }
+        }
         let mut r2 = 0.0;
         for i in 0..n {
-            let r = (0..m).map(|j| self.bm[(i, j)] * out.activation[j]).sum::<f64>() - p.torque[i];
+            let reserve = if reserve_len > 0 { out.reserve_torque[i] } else { 0.0 };
+            let r = (0..m).map(|j| self.bm[(i, j)] * out.activation[j]).sum::<f64>() + reserve - p.torque[i];
             r2 += r * r;
         }
         out.residual_n_m = r2.sqrt();

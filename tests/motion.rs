@@ -494,3 +494,117 @@ fn a_problem_file_can_name_a_motion_relative_to_itself() {
     let e = Problem::from_file(&path).unwrap_err().to_string();
     assert!(e.contains("arm26_ik.json") && e.contains("reference.lowpass_hz"), "{e}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Reserve actuators.
+
+fn with_reserves(optimal_force: f64, weight: f64, n: usize) -> MotionStaticOptSettings {
+    MotionStaticOptSettings {
+        reserves: Some(sinew::static_opt::Reserves {
+            weight,
+            ..sinew::static_opt::Reserves::uniform(n, optimal_force)
+        }),
+        ..MotionStaticOptSettings::default()
+    }
+}
+
+#[test]
+fn reserves_fill_in_what_weak_muscles_cannot_and_the_solution_is_optimal() {
+    // Arm26 with every muscle at 3 % of its strength cannot hold the forearm: without
+    // reserves frames fail; with them every frame balances Σ R F + τ_r = τ.
+    let mut p = with_motion(&load("arm26.json"), &ik_motion(), Some(6.0)).unwrap();
+    for mu in p.model.muscles.iter_mut() {
+        mu.hill.f_max *= 0.03;
+    }
+    let m = p.reference.motion().unwrap();
+    let n = p.model.dof();
+    let bare = static_opt_along(&p, m, &MotionStaticOptSettings::default());
+    let peak_a = bare.activation.iter().flatten().fold(0.0_f64, |a, b| a.max(*b));
+    assert!(
+        !bare.failures.is_empty(),
+        "weak muscles should not meet the torque alone: peak a {peak_a}, residual {}",
+        bare.max_torque_residual()
+    );
+    let so = static_opt_along(&p, m, &with_reserves(1.0, 1.0, n));
+    assert!(so.failures.is_empty(), "{:?}", so.failures);
+    assert!(so.max_torque_residual() < 1e-6, "{}", so.max_torque_residual());
+    let peak = so.reserve_torque.iter().fold(0.0_f64, |a, r| a.max(r.iter().fold(0.0_f64, |b, t| b.max(t.abs()))));
+    assert!(peak > 0.1, "the reserves should carry torque, peak {peak} N·m");
+
+    // KKT: a reserve's multiplier is λ_j = 2 w_r x_j / F_opt = 2 τ_r,j / F_opt² (w_r = 1,
+    // F_opt = 1), and a muscle strictly inside its bounds has 2 a_i = Σ_j λ_j R_ij S_i.
+    let full = load("arm26.json");
+    let p = with_motion(&full, &ik_motion(), Some(6.0)).unwrap();
+    let m = p.reference.motion().unwrap();
+    let so = static_opt_along(&p, m, &with_reserves(1.0, 1.0, n));
+    assert!(so.failures.is_empty(), "{:?}", so.failures);
+    let mut checked = 0;
+    for k in (0..so.time.len()).step_by(10) {
+        let mut r = sinew::control::ReferenceSample {
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            qddd: vec![0.0; n],
+        };
+        m.sample_into(so.time[k] - so.time[0], &mut r);
+        let arms = p.model.moment_arms(&r.q);
+        for (i, mu) in p.model.muscles.iter().enumerate() {
+            let a = so.activation[k][i];
+            if a < mu.hill.minimum_activation() + 1e-4 || a > 1.0 - 1e-4 {
+                continue;
+            }
+            let strength = so.force[k][i] / a;
+            let rhs: f64 = (0..n).map(|j| so.reserve_torque[k][j] * arms[(i, j)] * strength).sum();
+            assert!((a - rhs).abs() < 1e-6 * (1.0 + a), "frame {k} {}: a = {a}, KKT gives {rhs}", mu.name);
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "only {checked} interior activations checked");
+    // A dearer reserve carries less.
+    let heavy = static_opt_along(&p, m, &with_reserves(1.0, 100.0, n));
+    let sum = |s: &sinew::motion::static_opt::MotionStaticOpt| {
+        s.reserve_torque.iter().map(|r| r.iter().map(|t| t * t).sum::<f64>()).sum::<f64>()
+    };
+    assert!(sum(&heavy) < 0.5 * sum(&so), "{} vs {}", sum(&heavy), sum(&so));
+}
+
+#[test]
+fn static_opt_cli_writes_reserve_columns_and_rejects_bad_reserves() {
+    let out = tmp_dir("reserves");
+    let arm = problem_path("arm26.json");
+    let o = sinew(&[
+        "static-opt",
+        arm.to_str().unwrap(),
+        "--motion",
+        ik_motion().to_str().unwrap(),
+        "--reserves",
+        "1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for file in ["static_optimization_activation.sto", "static_optimization_force.sto"] {
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        let t = parse_table(&text, &out.join(file)).unwrap();
+        for c in ["r_shoulder_elev_reserve", "r_elbow_flex_reserve"] {
+            assert!(t.labels.iter().any(|l| l == c), "{file} lacks {c}: {:?}", t.labels);
+        }
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["peak_reserve_torque"].as_array().map(|a| a.len()), Some(2), "{summary}");
+    let o = sinew(&[
+        "static-opt",
+        arm.to_str().unwrap(),
+        "--motion",
+        ik_motion().to_str().unwrap(),
+        "--reserves=-1",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--reserves") && e.contains("≥ 0"), "{e}");
+}

@@ -99,6 +99,7 @@ fn solve(p: &Problem, f: &Frame, so: &mut StaticOpt, out: &mut FrameSolution) {
             torque: &f.torque,
             limits: &p.limits,
             weights: None,
+            reserves: None,
         },
         out,
     );

@@ -19,7 +19,7 @@ use crate::motion::Motion;
 use crate::problem::Problem;
 use crate::resolver::qp::QpBackend;
 use crate::resolver::MuscleLimits;
-use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
+use crate::static_opt::{FrameProblem, FrameSolution, Reserves, StaticOpt, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -36,6 +36,22 @@ pub const ACTIVATION_PNG: &str = "static_optimization_activation.png";
 pub struct MotionStaticOptSettings {
     /// The QP back end (default the warm-started active set, with clarabel as fallback).
     pub backend: QpBackend,
+    /// Reserve actuators on the coordinates (default none); see [`Reserves`].
+    pub reserves: Option<Reserves>,
+}
+
+impl MotionStaticOptSettings {
+    /// Check the settings for a model with `n` coordinates.
+    pub fn validate(&self, n: usize) -> crate::Result<()> {
+        match &self.reserves {
+            Some(r) => r.validate(n).map_err(|(field, reason)| crate::SinewError::Invalid {
+                path: std::path::PathBuf::from("static-opt settings"),
+                field,
+                reason,
+            }),
+            None => Ok(()),
+        }
+    }
 }
 
 /// A frame whose torque the muscles could not produce within their bounds (or whose solve
@@ -66,8 +82,12 @@ pub struct MotionStaticOpt {
     pub force: Vec<Vec<f64>>,
     /// Activations per frame (dimensionless).
     pub activation: Vec<Vec<f64>>,
-    /// `max_j |Σᵢ rᵢⱼ Fᵢ − τⱼ|` per frame (N·m).
+    /// `max_j |Σᵢ rᵢⱼ Fᵢ + τ_r,j − τⱼ|` per frame (N·m).
     pub torque_residual: Vec<f64>,
+    /// Reserve torque per frame and coordinate (N·m or N); empty without reserves.
+    pub reserve_torque: Vec<Vec<f64>>,
+    /// The reserves' `F_opt` per coordinate (0: none); empty without reserves.
+    pub reserve_optimal_force: Vec<f64>,
     /// The frames that failed.
     pub failures: Vec<FrameFailure>,
     /// Wall time of the frame loop (s).
@@ -90,12 +110,38 @@ impl MotionStaticOpt {
     pub fn write_tables(&self, dir: &std::path::Path, name: &str) -> crate::Result<Vec<std::path::PathBuf>> {
         use crate::motion::table::{write_table, TableKind};
         let mut out = Vec::new();
+        // With reserves, OpenSim's tables carry one more column per reserve actuator: its
+        // control in the activation table and its torque in the force table.
+        let reserved: Vec<usize> = match self.reserve_torque.first() {
+            Some(_) => (0..self.coordinate_names.len())
+                .filter(|j| self.reserve_optimal_force.get(*j).is_some_and(|f| *f > 0.0))
+                .collect(),
+            None => Vec::new(),
+        };
+        let mut labels = self.muscle_names.clone();
+        labels.extend(reserved.iter().map(|j| format!("{}_reserve", self.coordinate_names[*j])));
+        let widen = |rows: &[Vec<f64>], per_unit: bool| -> Vec<Vec<f64>> {
+            rows.iter()
+                .zip(self.reserve_torque.iter().chain(std::iter::repeat(&Vec::new())))
+                .map(|(row, tr)| {
+                    let mut r = row.clone();
+                    r.extend(reserved.iter().map(|j| {
+                        if per_unit {
+                            tr[*j] / self.reserve_optimal_force[*j]
+                        } else {
+                            tr[*j]
+                        }
+                    }));
+                    r
+                })
+                .collect()
+        };
         for (file, rows, title) in [
-            (ACTIVATION_STO, &self.activation, format!("{name}_StaticOptimization_activation")),
-            (FORCE_STO, &self.force, format!("{name}_StaticOptimization_force")),
+            (ACTIVATION_STO, widen(&self.activation, true), format!("{name}_StaticOptimization_activation")),
+            (FORCE_STO, widen(&self.force, false), format!("{name}_StaticOptimization_force")),
         ] {
             let p = dir.join(file);
-            write_table(&p, &title, TableKind::Storage, &self.muscle_names, &self.time, rows)?;
+            write_table(&p, &title, TableKind::Storage, &labels, &self.time, &rows)?;
             out.push(p);
         }
         Ok(out)
@@ -135,6 +181,7 @@ pub struct FrameSolver<'a> {
     pub torque: DVec,
     tau_rate: DVec,
     solver: StaticOpt,
+    reserves: Option<Reserves>,
     /// The last frame's activations, forces and outcome.
     pub solution: FrameSolution,
     /// `max_j |Σᵢ rᵢⱼ Fᵢ − τⱼ|` of the last frame (N·m), from the moment arms directly.
@@ -155,6 +202,7 @@ impl<'a> FrameSolver<'a> {
             torque: DVec::zeros(n),
             tau_rate: DVec::zeros(n),
             solver: StaticOpt::new(settings.backend),
+            reserves: settings.reserves.clone(),
             solution: FrameSolution::new(m),
             torque_residual: 0.0,
         }
@@ -178,11 +226,12 @@ impl<'a> FrameSolver<'a> {
             torque: self.torque.as_slice(),
             limits: &self.limits,
             weights: None,
+            reserves: self.reserves.as_ref(),
         };
         self.solver.solve_frame(&p, &mut self.solution);
         let mut worst: f64 = 0.0;
         for j in 0..n {
-            let mut t = 0.0;
+            let mut t = self.solution.reserve_torque.get(j).copied().unwrap_or(0.0);
             for i in 0..m {
                 t += self.ws.kin.moment_arms[(i, j)] * self.solution.force[i];
             }
@@ -220,6 +269,8 @@ pub fn static_opt_along(problem: &Problem, motion: &Motion, settings: &MotionSta
         force: vec![vec![0.0; m]; frames],
         activation: vec![vec![0.0; m]; frames],
         torque_residual: vec![0.0; frames],
+        reserve_torque: if settings.reserves.is_some() { vec![vec![0.0; n]; frames] } else { Vec::new() },
+        reserve_optimal_force: settings.reserves.as_ref().map_or(Vec::new(), |r| r.optimal_force.clone()),
         failures: Vec::new(),
         wall_time_s: 0.0,
     };
@@ -231,6 +282,9 @@ pub fn static_opt_along(problem: &Problem, motion: &Motion, settings: &MotionSta
         out.force[k].copy_from_slice(fs.solution.force.as_slice());
         out.activation[k].copy_from_slice(fs.solution.activation.as_slice());
         out.torque_residual[k] = fs.torque_residual;
+        if let Some(row) = out.reserve_torque.get_mut(k) {
+            row.copy_from_slice(fs.solution.reserve_torque.as_slice());
+        }
         if let Some(reason) = fs.failure() {
             out.failures.push(FrameFailure { frame: k, time: motion.time[k], reason });
         }
@@ -264,6 +318,9 @@ pub struct StaticOptSummary {
     pub muscles: Vec<String>,
     /// Peak activation per muscle.
     pub peak_activation: Vec<f64>,
+    /// With reserves: the largest `|τ_r|` per coordinate (N·m or N), in the coordinates'
+    /// order; `None` without reserves.
+    pub peak_reserve_torque: Option<Vec<f64>>,
 }
 
 impl StaticOptSummary {
@@ -283,6 +340,11 @@ impl StaticOptSummary {
             peak_activation: (0..so.muscle_names.len())
                 .map(|i| so.activation.iter().fold(0.0, |a: f64, r| a.max(r[i])))
                 .collect(),
+            peak_reserve_torque: (!so.reserve_torque.is_empty()).then(|| {
+                (0..so.coordinate_names.len())
+                    .map(|j| so.reserve_torque.iter().fold(0.0, |a: f64, r| a.max(r[j].abs())))
+                    .collect()
+            }),
         }
     }
 }
