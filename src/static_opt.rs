@@ -463,8 +463,8 @@ impl StaticOpt {
             self.c.push(0.0);
         }
         if let Some(r) = p.reserves {
-            let mut col = m;
-            for (j, &f_opt) in r.optimal_force.iter().enumerate().filter(|(_, f)| **f > 0.0) {
+            let reserved = r.optimal_force.iter().enumerate().filter(|(_, f)| **f > 0.0);
+            for (col, (j, &f_opt)) in (m..).zip(reserved) {
                 for i in 0..n {
                     self.bm[(i, col)] = if i == j { f_opt } else { 0.0 };
                 }
@@ -472,7 +472,6 @@ impl StaticOpt {
                 self.hi.push(r.max_control);
                 self.w.push(2.0 * r.weight);
                 self.c.push(0.0);
-                col += 1;
             }
         }
         let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
