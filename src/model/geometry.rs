@@ -146,6 +146,12 @@ pub struct PathNode<T: Scalar> {
     pub point: Option<usize>,
     /// `Some(arc length)` when the segment to the next node runs on a wrap surface.
     pub arc: Option<T>,
+    /// For a tangent point: the index of its obstacle in the path's wraps.
+    pub wrap: Option<usize>,
+    /// On the first tangent point of a wrap whose length is not stationary in its tangent
+    /// points: the world gradients of the wrapped length with respect to the nodes before
+    /// and after the wrap (see [`super::wrap::Contact::grad`]).
+    pub grad: Option<[Vec3<T>; 2]>,
 }
 
 /// Reused buffers of [`Geometry::length_and_arms`].
@@ -210,7 +216,7 @@ impl Geometry {
                 None => loc,
                 Some(fr) => f.origin[fr] + f.rot[fr] * loc,
             };
-            nodes.push(PathNode { pos, frame: p.frame, point: Some(k), arc: None });
+            nodes.push(PathNode { pos, frame: p.frame, point: Some(k), arc: None, wrap: None, grad: None });
         }
         if !wraps.is_empty() {
             super::wrap::apply_wraps(wraps, points, q, f, nodes, &mut scratch.wrap);
@@ -243,6 +249,19 @@ impl Geometry {
             }
             e_in = e_out;
             accumulate_point(tree, q, f, points, &node, &w, arms);
+            if let (Some([ga, gb]), true) = (node.grad, i >= 1 && i + 2 < nn) {
+                // Replace the straight segments' directions at the wrap's neighbours A and B by
+                // the wrapped length's gradients G_A, G_B: the correction δ = G − ê acts on the
+                // neighbour and, with the opposite sign, on the obstacle at the same place.
+                let (a, b, t2) = (nodes[i - 1], nodes[i + 2], nodes[i + 1]);
+                for (end, tangent, g) in [(a, node, ga), (b, t2, gb)] {
+                    let d = end.pos - tangent.pos;
+                    let delta = g - d / d.dot(&d).sqrt();
+                    accumulate_point(tree, q, f, points, &end, &delta, arms);
+                    let on_obstacle = PathNode { pos: end.pos, frame: node.frame, point: None, arc: None, wrap: None, grad: None };
+                    accumulate_point(tree, q, f, points, &on_obstacle, &(-delta), arms);
+                }
+            }
         }
         l
     }

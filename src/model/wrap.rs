@@ -1,16 +1,55 @@
 //! Wrapping obstacles of muscle paths (OpenSim's `WrapCylinder`, `WrapSphere`,
 //! `WrapEllipsoid`): their data, validated and placed in joint frames.
 //!
-//! **Status:** the obstacles are read, validated and carried by the model, but
-//! [`apply_wraps`] does not yet insert tangent points: paths are evaluated straight between
-//! their points. The path kernel ([`super::geometry`]) already takes tangent points and arcs
-//! (nodes with an arc length to the next node, no Jacobian weight on the arc side), so a
-//! wrap only has to fill them in.
+//! [`apply_wraps`] inserts, for every obstacle a path segment wraps over, two tangent points
+//! (fixed to the obstacle's frame at this configuration) and the length of the surface path
+//! between them; the path kernel ([`super::geometry`]) then sums the straight segments and
+//! the arcs and takes the moment arms from the straight segments only (envelope property).
+//!
+//! ## OpenSim's semantics (`GeometryPath::applyWrapObjects`, `Wrap*::wrapLine`)
+//! * Every `PathWrap` of the path, in order, looks at the segments between the first and the
+//!   last active point of its range (the whole path without a range); a segment between two
+//!   tangent points of the same obstacle is skipped. A *mandatory* wrap (the straight
+//!   segment penetrates the obstacle) is taken at once; otherwise, among the segments that
+//!   *may* wrap (a one-sided obstacle whose allowed side the segment passes on the wrong side
+//!   of), the one whose length grows least. A path with several obstacles repeats the pass
+//!   (each obstacle against the tangent points of the others) up to 8 times, until the
+//!   length changes by less than [`ITERATION_TOLERANCE_M`]; after the first pass, if the first
+//!   obstacle did not wrap and a point lay inside the second, the two swap order.
+//! * No wrap when either end of the segment lies inside the obstacle (for a cylinder: closer
+//!   to its axis than the radius).
+//! * **Cylinder** (axis `z`, centred, `length` along `z`): unconstrained (`quadrant` `all`)
+//!   it wraps only when the segment comes closer to the axis than `radius`; one-sided it also
+//!   wraps around the allowed side when the segment passes on the other side or both ends
+//!   lie on the other side. The surface path is the **helix** of the exact geodesic: with the
+//!   ends' distances `ρ₁, ρ₂` from the axis, the planar tangent lengths `dᵢ = √(ρᵢ² − r²)`,
+//!   the wrap angle `θ` about the axis and `s = d₁ + rθ + d₂`, the cylinder and the tangent
+//!   planes unroll into one plane, so `L = √(s² + Δz²)`, the tangent points sit at heights
+//!   `z₁ + Δz d₁/s` and `z₁ + Δz (d₁ + rθ)/s`, and the helix is `rθ √(1 + (Δz/s)²)` long. No
+//!   wrap when both tangent points lie beyond the cylinder's ends.
+//! * **Sphere**: it wraps only when the segment penetrates it; the path is the **great
+//!   circle** in the plane of the two ends and the centre, `L = √(d₁² − r²) + rθ +
+//!   √(d₂² − r²)`; a one-sided sphere may take the far side.
+//! * **Ellipsoid**: it wraps only when the segment penetrates it. The path lies in OpenSim's
+//!   wrapping plane through both ends and a surface point `c₁` chosen by its *hybrid*
+//!   method (the closest surface point to where the segment crosses the coordinate plane of
+//!   the axis it is most parallel to, blended with the mean direction of the closest points
+//!   along the segment, the "fan"), flipped to the allowed side of a one-sided ellipsoid;
+//!   the tangent points are the tangents from each end to the plane's ellipse and the arc is
+//!   that ellipse's arc between them (integrated by Gauss–Legendre quadrature instead of
+//!   OpenSim's 1 mm chords). This path is not a geodesic, so `−∂L/∂q` differs slightly from
+//!   the moment arm with the tangent points held fixed, which is what sinew (like OpenSim's
+//!   `computeMomentArm`) reports.
+//!
+//! Cylinder and sphere are computed on the scalar type of the path (dual numbers give the
+//! exact motion of the tangent points, so `dR/dt` is exact); the ellipsoid is computed on the
+//! real parts and its tangent points move with the obstacle's frame.
 
 use super::geometry::{PathNode, PathPoint};
 use super::rigid::Frames;
-use crate::math::Scalar;
+use crate::math::{Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
+use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 /// The side of an obstacle a path may wrap on (OpenSim's `quadrant`).
@@ -113,27 +152,478 @@ pub struct PathWrap {
     pub range: Option<(usize, usize)>,
 }
 
+/// A multi-obstacle path stops iterating when its length changes by less than this between
+/// two passes (m; OpenSim `GeometryPath::applyWrapObjects`).
+pub const ITERATION_TOLERANCE_M: f64 = 1e-13;
+/// Passes over the obstacles of a path with two or more of them (OpenSim).
+pub const MAX_PASSES: usize = 200;
+
+/// What one obstacle does with one straight segment (OpenSim's `WrapAction`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum WrapAction {
+    /// The segment passes the obstacle.
+    #[default]
+    NoWrap,
+    /// An end of the segment lies inside the obstacle: no wrap.
+    InsideRadius,
+    /// The segment may wrap (one-sided obstacle); the segment whose length grows least wraps.
+    Wrapped,
+    /// The segment penetrates the obstacle and must wrap.
+    Mandatory,
+}
+
+/// A wrap of one segment: tangent points (obstacle frame, m) and the surface length (m).
+#[derive(Clone, Copy, Debug)]
+pub struct Contact<T: Scalar> {
+    /// Tangent point on the side of the segment's first end.
+    pub r1: Vec3<T>,
+    /// Tangent point on the side of the segment's second end.
+    pub r2: Vec3<T>,
+    /// Length of the path on the surface from `r1` to `r2` (m).
+    pub arc: T,
+    /// For a path that is not stationary in its tangent points (the ellipsoid's plane
+    /// section): the gradients of the wrapped length `|p₁ − r₁| + arc + |r₂ − p₂|` with
+    /// respect to the segment's ends (obstacle frame, dimensionless), which replace the
+    /// straight segments' directions in the moment arms.
+    pub grad: Option<(Vec3<T>, Vec3<T>)>,
+}
+
 /// Reused buffers of the wrapping iteration.
 #[derive(Clone, Debug)]
 pub struct WrapScratch<T: Scalar> {
-    /// Straight-path nodes before wrapping.
-    pub base: Vec<PathNode<T>>,
+    /// Order in which the obstacles are applied.
+    order: Vec<usize>,
+    /// The last action of each obstacle in a pass.
+    actions: Vec<WrapAction>,
+    _scalar: std::marker::PhantomData<T>,
 }
 
 impl<T: Scalar> Default for WrapScratch<T> {
     fn default() -> Self {
-        WrapScratch { base: Vec::new() }
+        WrapScratch { order: Vec::new(), actions: Vec::new(), _scalar: std::marker::PhantomData }
     }
 }
 
-/// Insert the tangent points and arcs of every obstacle the path wraps over into `nodes`.
-/// Not implemented yet: leaves the straight path unchanged (see the module docs).
-pub fn apply_wraps<T: Scalar>(
-    _wraps: &[PathWrap],
-    _points: &[PathPoint],
-    _q: &[T],
-    _f: &Frames<T>,
-    _nodes: &mut Vec<PathNode<T>>,
-    _scratch: &mut WrapScratch<T>,
-) {
+fn sign(x: f64) -> f64 {
+    if x >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    }
 }
+
+fn re3<T: Scalar>(v: &Vec3<T>) -> Vector3<f64> {
+    Vector3::new(v.x.re(), v.y.re(), v.z.re())
+}
+
+fn lift3<T: Scalar>(v: &Vector3<f64>) -> Vec3<T> {
+    Vec3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
+}
+
+fn norm<T: Scalar>(v: &Vec3<T>) -> T {
+    v.dot(v).sqrt()
+}
+
+/// The angle between two vectors, `atan2(|u × v|, u · v)` (rad, in [0, π]).
+fn angle_between<T: Scalar>(u: &Vec3<T>, v: &Vec3<T>) -> T {
+    norm(&u.cross(v)).atan2(u.dot(v))
+}
+
+impl PathWrap {
+    /// The obstacle frame in world coordinates: `(R, o)` with `x_world = o + R x_obstacle`.
+    fn placement<T: Scalar>(&self, f: &Frames<T>) -> (Mat3<T>, Vec3<T>) {
+        let rot = self.rotation.map(T::cst);
+        let tr = lift3::<T>(&self.translation);
+        match self.frame {
+            None => (rot, tr),
+            Some(fr) => (f.rot[fr] * rot, f.origin[fr] + f.rot[fr] * tr),
+        }
+    }
+
+    /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m).
+    pub fn wrap_line<T: Scalar>(&self, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
+        let side = self.quadrant.side();
+        match &self.shape {
+            WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2),
+            WrapShape::Sphere { radius } => sphere(*radius, side, p1, p2),
+            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2),
+        }
+    }
+}
+
+/// The two tangent points from `p` to the circle of radius `r` about the `z` axis in the
+/// plane `z = p_z`: `(r²/ρ) v̂ ± (r/ρ)√(ρ² − r²) (ẑ × v̂)` with `v̂` the radial direction of
+/// `p` and `ρ` its distance from the axis; `+` first (OpenSim's `r1a`).
+fn circle_tangents<T: Scalar>(r: f64, p: &Vec3<T>) -> [Vec3<T>; 2] {
+    let rho = (p.x * p.x + p.y * p.y).sqrt();
+    let (vx, vy) = (p.x / rho, p.y / rho);
+    let along = T::cst(r * r) / rho;
+    let across = T::cst(r) / rho * (rho * rho - T::cst(r * r)).sqrt();
+    let t = |s: f64| Vec3::new(vx * along - vy * across * T::cst(s), vy * along + vx * across * T::cst(s), p.z);
+    [t(1.0), t(-1.0)]
+}
+
+/// Cylinder of `radius` and `length` (m) along `z` (see the module docs).
+fn cylinder<T: Scalar>(
+    radius: f64,
+    length: f64,
+    side: Option<(usize, f64)>,
+    p1: &Vec3<T>,
+    p2: &Vec3<T>,
+) -> (WrapAction, Option<Contact<T>>) {
+    let r2 = radius * radius;
+    let (a, b) = (re3(p1), re3(p2));
+    if a.x * a.x + a.y * a.y < r2 || b.x * b.x + b.y * b.y < r2 {
+        return (WrapAction::InsideRadius, None);
+    }
+    // Closest approach of the segment's line to the axis (the common perpendicular is
+    // horizontal): t along p1 → p2 and its squared distance from the axis.
+    let d = b - a;
+    let dxy = d.x * d.x + d.y * d.y;
+    let t12 = if dxy > 0.0 { -(a.x * d.x + a.y * d.y) / dxy } else { f64::NAN };
+    let near = a + d * t12;
+    let hits = near.x * near.x + near.y * near.y < r2 && t12 > 0.0 && t12 < 1.0;
+    let mut action = WrapAction::Wrapped;
+    match side {
+        None => {
+            if !hits {
+                return (WrapAction::NoWrap, None);
+            }
+            action = WrapAction::Mandatory;
+        }
+        Some((k, s)) => {
+            if sign(a[k]) == s || sign(b[k]) == s {
+                if hits {
+                    action = WrapAction::Mandatory;
+                } else if !(sign(a[k]) != sign(b[k]) && sign(near[k]) != s) {
+                    return (WrapAction::NoWrap, None);
+                }
+            }
+        }
+    }
+    let c1 = circle_tangents(radius, p1);
+    let c2 = circle_tangents(radius, p2);
+    let (c1r, c2r) = (c1.map(|c| re3(&c)), c2.map(|c| re3(&c)));
+    let radial = |v: &Vector3<f64>| Vector3::new(v.x, v.y, 0.0) / radius;
+    let (u1, u2) = (c1r.map(|c| radial(&c)), c2r.map(|c| radial(&c)));
+    // (index of r1, index of r2, long way round)
+    // (index of r1, index of r2, long way round, OpenSim's far-side apex)
+    let (i1, i2, long_wrap, far_apex) = match side {
+        None => {
+            let mut best = (0, 0, f64::NEG_INFINITY);
+            for i in 0..2 {
+                for j in 0..2 {
+                    let dot = u1[i].dot(&u2[j]);
+                    if dot > best.2 {
+                        best = (i, j, dot);
+                    }
+                }
+            }
+            (best.0, best.1, false, false)
+        }
+        Some((k, s)) => {
+            // OpenSim's choice of the tangent points on the active side (a = 0, b = 1).
+            let on = |v: &Vector3<f64>| sign(v[k]) == s;
+            let alpha = u1[0].dot(&u2[1]).clamp(-1.0, 1.0).acos();
+            let beta = u1[1].dot(&u2[0]).clamp(-1.0, 1.0).acos();
+            let (i1, i2) = if on(&c1r[0]) && on(&c1r[1]) {
+                if on(&c2r[0]) {
+                    (1, 0)
+                } else {
+                    (0, 1)
+                }
+            } else if on(&c1r[0]) {
+                (0, 1)
+            } else if on(&c1r[1]) || on(&c2r[0]) {
+                (1, 0)
+            } else if on(&c2r[1]) || alpha > beta {
+                (0, 1)
+            } else {
+                (1, 0)
+            };
+            let none_on = ![&c1r[0], &c1r[1], &c2r[0], &c2r[1]].iter().any(|v| on(v));
+            let far_apex = none_on || ((i1, i2) == (0, 1)) == (alpha > beta);
+            let sum_musc = (c1r[i1] - a) + (c2r[i2] - b);
+            let sum_r = radius * (u1[i1] + u2[i2]);
+            (i1, i2, sum_r.dot(&sum_musc) < 0.0, far_apex)
+        }
+    };
+    // Whether the path touches the finite cylinder is decided as OpenSim decides it, on its
+    // approximate tangent points (see `opensim_tangent_heights`).
+    let half = 0.5 * length;
+    let beyond = |z: f64| !(-half..=half).contains(&z);
+    let (oz1, oz2) = opensim_tangent_heights(radius, &a, &b, &c1r[i1], &c2r[i2], far_apex);
+    if beyond(oz1) && beyond(oz2) {
+        return (WrapAction::NoWrap, None);
+    }
+    // The exact geodesic: unrolled, the path is a straight line of horizontal extent s.
+    let (t1, t2) = (c1[i1], c2[i2]);
+    let rr = T::cst(radius);
+    let rad1 = Vec3::new(t1.x, t1.y, T::zero());
+    let rad2 = Vec3::new(t2.x, t2.y, T::zero());
+    let mut theta = angle_between(&rad1, &rad2);
+    if long_wrap {
+        theta = T::cst(2.0 * PI) - theta;
+    }
+    let d1 = (p1.x * p1.x + p1.y * p1.y - T::cst(r2)).sqrt();
+    let d2 = (p2.x * p2.x + p2.y * p2.y - T::cst(r2)).sqrt();
+    let arc_xy = rr * theta;
+    let s = d1 + arc_xy + d2;
+    let dz = p2.z - p1.z;
+    let z1 = p1.z + dz * d1 / s;
+    let z2 = p1.z + dz * (d1 + arc_xy) / s;
+    let slope = dz / s;
+    let arc = arc_xy * (T::one() + slope * slope).sqrt();
+    (action, Some(Contact { r1: Vec3::new(t1.x, t1.y, z1), r2: Vec3::new(t2.x, t2.y, z2), arc, grad: None }))
+}
+
+/// The heights OpenSim gives the tangent points of a cylinder wrap before it draws the
+/// helix (`WrapCylinder::wrapLine`): each planar tangent point `r₁`, `r₂` (at its end's
+/// height) slides along the surface line to the plane through both ends and the "apex", the
+/// surface point above the axis point nearest `m = p₁ + ρ₁/(ρ₁ + ρ₂) (p₂ − p₁)` on the wrap
+/// side (the far side for `far`), kept when the slid point's axis foot is nearer the other
+/// end's foot than its own end's foot is. Used only to decide whether the path
+/// touches the cylinder between its ends, as OpenSim does.
+fn opensim_tangent_heights(
+    radius: f64,
+    p1: &Vector3<f64>,
+    p2: &Vector3<f64>,
+    r1: &Vector3<f64>,
+    r2: &Vector3<f64>,
+    far: bool,
+) -> (f64, f64) {
+    let (rho1, rho2) = (p1.x.hypot(p1.y), p2.x.hypot(p2.y));
+    let m = p1 + (p2 - p1) * (rho1 / (rho1 + rho2));
+    let axis_pt = Vector3::new(0.0, 0.0, m.z);
+    let normal = (p1 - axis_pt).normalize().cross(&(p2 - axis_pt).normalize()).normalize();
+    let vert = Vector3::z().cross(&normal).normalize();
+    let (apex1, apex2) = (axis_pt + vert * radius, axis_pt - vert * radius);
+    let near1 = (m - apex1).norm_squared() < (m - apex2).norm_squared();
+    let apex = if near1 != far { apex1 } else { apex2 };
+    let plane = (p1 - apex).normalize().cross(&(p2 - apex).normalize());
+    let d = -p1.dot(&plane);
+    let (f1, f2) = (p1.z, p2.z); // axis feet of the ends (heights)
+    let slide = |r: &Vector3<f64>, own: f64, other: f64| -> f64 {
+        if plane.z.abs() < 1e-300 {
+            return r.z;
+        }
+        let z = -(plane.x * r.x + plane.y * r.y + d) / plane.z;
+        if (z - r.z).abs() > 10.0 {
+            return r.z;
+        }
+        // Kept only if its foot on the axis is nearer the other end's foot than its own is.
+        if (z - other).abs() < (own - other).abs() {
+            z
+        } else {
+            r.z
+        }
+    };
+    (slide(r1, f1, f2), slide(r2, f2, f1))
+}
+
+/// The two tangent points from `p` to the sphere of radius `r` in the plane of unit normal
+/// `n` through the centre: `(r²/d²) p ± (r/d²)√(d² − r²) (n × p)`, `d = |p|`.
+fn sphere_tangents<T: Scalar>(r: f64, n: &Vec3<T>, p: &Vec3<T>) -> [Vec3<T>; 2] {
+    let d2 = p.dot(p);
+    let along = T::cst(r * r) / d2;
+    let across = T::cst(r) / d2 * (d2 - T::cst(r * r)).sqrt();
+    let np = n.cross(p);
+    [p * along + np * across, p * along - np * across]
+}
+
+/// Sphere of `radius` (m) about the origin (see the module docs).
+fn sphere<T: Scalar>(radius: f64, side: Option<(usize, f64)>, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
+    let (a, b) = (re3(p1), re3(p2));
+    if a.norm() < radius || b.norm() < radius {
+        return (WrapAction::InsideRadius, None);
+    }
+    // Intersections p2 + l (p1 − p2), both needed strictly inside the segment.
+    let ri = a - b;
+    let qa = ri.dot(&ri);
+    let qb = 2.0 * b.dot(&ri);
+    let qc = b.dot(&b) - radius * radius;
+    let disc = qb * qb - 4.0 * qa * qc;
+    if disc < 0.0 {
+        return (WrapAction::NoWrap, None);
+    }
+    let l1 = (-qb + disc.sqrt()) / (2.0 * qa);
+    let l2 = (-qb - disc.sqrt()) / (2.0 * qa);
+    if !(0.0 < l1 && l1 < 1.0) || !(0.0 < l2 && l2 < 1.0) {
+        return (WrapAction::NoWrap, None);
+    }
+    // The plane of p1, p2 and the centre (any plane through the line if they are collinear).
+    let mut n = (p1 - p2).cross(p2);
+    if re3(&n).norm() < 1e-5 * ri.norm() * b.norm() {
+        let e = ri.normalize();
+        let k = if e.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+        n = lift3(&e.cross(&k));
+    }
+    let n = n / norm(&n);
+    let c1 = sphere_tangents(radius, &n, p1);
+    let c2 = sphere_tangents(radius, &n, p2);
+    let (c1r, c2r) = (c1.map(|c| re3(&c) / radius), c2.map(|c| re3(&c) / radius));
+    let mut best = (0, 0, f64::NEG_INFINITY);
+    for i in 0..2 {
+        for j in 0..2 {
+            let dot = c1r[i].dot(&c2r[j]);
+            if dot > best.2 {
+                best = (i, j, dot);
+            }
+        }
+    }
+    let (mut i1, mut i2) = (best.0, best.1);
+    let mut far = false;
+    let mut action = WrapAction::Wrapped;
+    if let Some((k, s)) = side {
+        if sign(a[k]) == s || sign(b[k]) == s {
+            // The segment penetrates the sphere (checked above).
+            action = WrapAction::Mandatory;
+        }
+        if sign(a[k]) != s || sign(b[k]) != s {
+            let sum_musc = (-a - b).normalize();
+            i1 = if c1r[0].dot(&sum_musc) > c1r[1].dot(&sum_musc) { 0 } else { 1 };
+            i2 = if c2r[0].dot(&sum_musc) > c2r[1].dot(&sum_musc) { 0 } else { 1 };
+            let toward = (c1r[i1] * radius - a) + (c2r[i2] * radius - b);
+            if toward[k] * s < 0.0 {
+                i1 = 1 - i1;
+                i2 = 1 - i2;
+            }
+            let sum_musc = (c1r[i1] * radius - a) + (c2r[i2] * radius - b);
+            let sum_r = (c1r[i1] + c2r[i2]) * radius;
+            far = sum_r.dot(&sum_musc) < 0.0;
+        }
+    }
+    let (t1, t2) = (c1[i1], c2[i2]);
+    let mut theta = angle_between(&t1, &t2);
+    if far {
+        theta = T::cst(2.0 * PI) - theta;
+    }
+    (action, Some(Contact { r1: t1, r2: t2, arc: T::cst(radius) * theta, grad: None }))
+}
+
+/// Insert the tangent points and arcs of every obstacle the path wraps over into `nodes`
+/// (OpenSim's iteration, see the module docs). `nodes` holds the active path points in
+/// order; allocates only while `nodes` and `scratch` grow.
+pub fn apply_wraps<T: Scalar>(
+    wraps: &[PathWrap],
+    points: &[PathPoint],
+    q: &[T],
+    f: &Frames<T>,
+    nodes: &mut Vec<PathNode<T>>,
+    scratch: &mut WrapScratch<T>,
+) {
+    let n = wraps.len();
+    if n == 0 {
+        return;
+    }
+    scratch.order.clear();
+    scratch.order.extend(0..n);
+    scratch.actions.clear();
+    scratch.actions.resize(n, WrapAction::NoWrap);
+    let passes = if n < 2 { 1 } else { MAX_PASSES };
+    let mut last_length = f64::INFINITY;
+    for pass in 0..passes {
+        for i in 0..n {
+            let w_index = scratch.order[i];
+            let w = &wraps[w_index];
+            scratch.actions[i] = WrapAction::NoWrap;
+            remove_wrap(nodes, w_index);
+            if !w.active {
+                continue;
+            }
+            let (first, last) = w.range.unwrap_or((0, points.len() - 1));
+            let last = last.min(points.len() - 1);
+            let Some(kf) = (first..=last).find(|&k| points[k].is_active(q)) else { return };
+            let Some(kl) = (first..=last).rev().find(|&k| points[k].is_active(q)) else { return };
+            let (Some(start), Some(end)) = (
+                nodes.iter().position(|nd| nd.point == Some(kf)),
+                nodes.iter().position(|nd| nd.point == Some(kl)),
+            ) else {
+                return;
+            };
+            let (rot, origin) = w.placement(f);
+            let rt = rot.transpose();
+            let to_local = |x: &Vec3<T>| rt * (x - origin);
+            let mut best: Option<(usize, Contact<T>)> = None;
+            let mut min_change = f64::INFINITY;
+            for pt1 in start..end {
+                let (n1, n2) = (&nodes[pt1], &nodes[pt1 + 1]);
+                if n1.wrap.is_some() && n1.wrap == n2.wrap {
+                    continue;
+                }
+                let (x1, x2) = (to_local(&n1.pos), to_local(&n2.pos));
+                let (action, contact) = w.wrap_line(&x1, &x2);
+                if std::env::var("WRAPDBG").is_ok() {
+                    eprintln!("pass {pass} wrap {} seg {pt1} {:?} {:?} -> {action:?} {:?}", w.name, re3(&x1), re3(&x2), contact.map(|c| (re3(&c.r1), re3(&c.r2), c.arc.re())));
+                }
+                scratch.actions[i] = action;
+                match (action, contact) {
+                    (WrapAction::Mandatory, Some(c)) => {
+                        best = Some((pt1, c));
+                        break;
+                    }
+                    (WrapAction::Wrapped, Some(c)) => {
+                        let change = (re3(&(c.r1 - x1)).norm() + c.arc.re() + re3(&(x2 - c.r2)).norm())
+                            - re3(&(x2 - x1)).norm();
+                        if change < min_change {
+                            min_change = change;
+                            best = Some((pt1, c));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            if let Some((pt1, c)) = best {
+                let frame = w.frame;
+                let at = |r: &Vec3<T>| origin + rot * r;
+                let grad = c.grad.map(|(g1, g2)| [rot * g1, rot * g2]);
+                nodes.insert(
+                    pt1 + 1,
+                    PathNode { pos: at(&c.r1), frame, point: None, arc: Some(c.arc), wrap: Some(w_index), grad },
+                );
+                nodes.insert(
+                    pt1 + 2,
+                    PathNode { pos: at(&c.r2), frame, point: None, arc: None, wrap: Some(w_index), grad: None },
+                );
+            }
+        }
+        let length = path_length(nodes);
+        if std::env::var("WRAPDBG").is_ok() {
+            eprintln!("pass {pass} length {length}");
+        }
+        if (length - last_length).abs() < ITERATION_TOLERANCE_M {
+            break;
+        }
+        last_length = length;
+        if pass == 0
+            && n > 1
+            && scratch.actions[0] == WrapAction::NoWrap
+            && scratch.actions[1] == WrapAction::InsideRadius
+        {
+            scratch.order.swap(0, 1);
+            remove_wrap(nodes, 0);
+        }
+    }
+}
+
+/// Remove the two tangent points of obstacle `w` from the path.
+fn remove_wrap<T: Scalar>(nodes: &mut Vec<PathNode<T>>, w: usize) {
+    if let Some(j) = nodes.iter().position(|nd| nd.wrap == Some(w)) {
+        nodes.remove(j);
+        nodes.remove(j);
+    }
+}
+
+/// Length of the path (m): straight segments and arcs.
+fn path_length<T: Scalar>(nodes: &[PathNode<T>]) -> f64 {
+    let mut l = 0.0;
+    for k in 0..nodes.len().saturating_sub(1) {
+        l += match nodes[k].arc {
+            Some(a) => a.re(),
+            None => re3(&(nodes[k + 1].pos - nodes[k].pos)).norm(),
+        };
+    }
+    l
+}
+
+mod ellipsoid;
