@@ -186,10 +186,14 @@ fn an_ellipsoid_with_equal_axes_is_the_sphere() {
 
 #[test]
 fn an_ellipsoid_wraps_along_the_ellipse_of_its_symmetry_plane() {
-    // Both ends in the plane z = 0 of an ellipsoid with semi-axes (a, b, c).
+    // Both ends in the plane z = 0 of an ellipsoid with semi-axes (a, b, c), c the largest:
+    // the closest surface points of the chord stay in that plane (so OpenSim's wrapping
+    // plane is z = 0) and the path around the ellipse (x/a)² + (y/b)² = 1 is shorter than
+    // any path over the z poles, so the planar arc is the geodesic. (With c the smallest,
+    // the shortest path goes over the pole and leaves the plane.)
     let (a, b) = (0.035, 0.02);
     let (p1, p2) = ([-0.08, 0.01, 0.0], [0.07, 0.012, 0.0]);
-    let p = model(r#"{"type": "ellipsoid", "dimensions": [0.035, 0.02, 0.015]}"#, "all", p1, p2);
+    let p = model(r#"{"type": "ellipsoid", "dimensions": [0.035, 0.02, 0.045]}"#, "all", p1, p2);
     // Independent answer: the shortest path around the ellipse (x/a)² + (y/b)² = 1 from
     // p1 to p2 on the side the segment crosses, from a fine polygon of the ellipse: the
     // convex hull of the polygon and the two ends, minus the direct chord.

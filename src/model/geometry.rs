@@ -258,7 +258,8 @@ impl Geometry {
                     let d = end.pos - tangent.pos;
                     let delta = g - d / d.dot(&d).sqrt();
                     accumulate_point(tree, q, f, points, &end, &delta, arms);
-                    let on_obstacle = PathNode { pos: end.pos, frame: node.frame, point: None, arc: None, wrap: None, grad: None };
+                    let on_obstacle =
+                        PathNode { pos: end.pos, frame: node.frame, point: None, arc: None, wrap: None, grad: None };
                     accumulate_point(tree, q, f, points, &on_obstacle, &(-delta), arms);
                 }
             }

@@ -13,7 +13,7 @@
 //!   segment penetrates the obstacle) is taken at once; otherwise, among the segments that
 //!   *may* wrap (a one-sided obstacle whose allowed side the segment passes on the wrong side
 //!   of), the one whose length grows least. A path with several obstacles repeats the pass
-//!   (each obstacle against the tangent points of the others) up to 8 times, until the
+//!   (each obstacle against the tangent points of the others) up to [`MAX_PASSES`] times, until the
 //!   length changes by less than [`ITERATION_TOLERANCE_M`]; after the first pass, if the first
 //!   obstacle did not wrap and a point lay inside the second, the two swap order.
 //! * No wrap when either end of the segment lies inside the obstacle (for a cylinder: closer
@@ -37,9 +37,12 @@
 //!   along the segment, the "fan"), flipped to the allowed side of a one-sided ellipsoid;
 //!   the tangent points are the tangents from each end to the plane's ellipse and the arc is
 //!   that ellipse's arc between them (integrated by Gauss–Legendre quadrature instead of
-//!   OpenSim's 1 mm chords). This path is not a geodesic, so `−∂L/∂q` differs slightly from
-//!   the moment arm with the tangent points held fixed, which is what sinew (like OpenSim's
-//!   `computeMomentArm`) reports.
+//!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. OpenSim's
+//!   plane is then turned about the segment to the plane of shortest planar path (so the
+//!   length is stationary in the plane angle) and the moment arms use the wrapped length's
+//!   gradient at the ends ([`Contact::grad`]): they are `−∂L/∂q` of sinew's length. The
+//!   plane section is not a geodesic, and OpenSim keeps its own plane, so lengths and moment
+//!   arms differ from OpenSim's by up to about 0.1 mm (see tools/crosscheck/README.md).
 //!
 //! Cylinder and sphere are computed on the scalar type of the path (dual numbers give the
 //! exact motion of the tangent points, so `dR/dt` is exact); the ellipsoid is computed on the
@@ -49,8 +52,8 @@ use super::geometry::{PathNode, PathPoint};
 use super::rigid::Frames;
 use crate::math::{Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
-use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
 
 /// The side of an obstacle a path may wrap on (OpenSim's `quadrant`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -155,7 +158,8 @@ pub struct PathWrap {
 /// A multi-obstacle path stops iterating when its length changes by less than this between
 /// two passes (m; OpenSim `GeometryPath::applyWrapObjects`).
 pub const ITERATION_TOLERANCE_M: f64 = 1e-13;
-/// Passes over the obstacles of a path with two or more of them (OpenSim).
+/// Passes over the obstacles of a path with two or more of them at most (the iteration
+/// normally stops after a few, on [`ITERATION_TOLERANCE_M`]).
 pub const MAX_PASSES: usize = 200;
 
 /// What one obstacle does with one straight segment (OpenSim's `WrapAction`).
@@ -432,7 +436,12 @@ fn sphere_tangents<T: Scalar>(r: f64, n: &Vec3<T>, p: &Vec3<T>) -> [Vec3<T>; 2] 
 }
 
 /// Sphere of `radius` (m) about the origin (see the module docs).
-fn sphere<T: Scalar>(radius: f64, side: Option<(usize, f64)>, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
+fn sphere<T: Scalar>(
+    radius: f64,
+    side: Option<(usize, f64)>,
+    p1: &Vec3<T>,
+    p2: &Vec3<T>,
+) -> (WrapAction, Option<Contact<T>>) {
     let (a, b) = (re3(p1), re3(p2));
     if a.norm() < radius || b.norm() < radius {
         return (WrapAction::InsideRadius, None);
@@ -535,10 +544,9 @@ pub fn apply_wraps<T: Scalar>(
             let last = last.min(points.len() - 1);
             let Some(kf) = (first..=last).find(|&k| points[k].is_active(q)) else { return };
             let Some(kl) = (first..=last).rev().find(|&k| points[k].is_active(q)) else { return };
-            let (Some(start), Some(end)) = (
-                nodes.iter().position(|nd| nd.point == Some(kf)),
-                nodes.iter().position(|nd| nd.point == Some(kl)),
-            ) else {
+            let (Some(start), Some(end)) =
+                (nodes.iter().position(|nd| nd.point == Some(kf)), nodes.iter().position(|nd| nd.point == Some(kl)))
+            else {
                 return;
             };
             let (rot, origin) = w.placement(f);
@@ -553,9 +561,6 @@ pub fn apply_wraps<T: Scalar>(
                 }
                 let (x1, x2) = (to_local(&n1.pos), to_local(&n2.pos));
                 let (action, contact) = w.wrap_line(&x1, &x2);
-                if std::env::var("WRAPDBG").is_ok() {
-                    eprintln!("pass {pass} wrap {} seg {pt1} {:?} {:?} -> {action:?} {:?}", w.name, re3(&x1), re3(&x2), contact.map(|c| (re3(&c.r1), re3(&c.r2), c.arc.re())));
-                }
                 scratch.actions[i] = action;
                 match (action, contact) {
                     (WrapAction::Mandatory, Some(c)) => {
@@ -563,8 +568,8 @@ pub fn apply_wraps<T: Scalar>(
                         break;
                     }
                     (WrapAction::Wrapped, Some(c)) => {
-                        let change = (re3(&(c.r1 - x1)).norm() + c.arc.re() + re3(&(x2 - c.r2)).norm())
-                            - re3(&(x2 - x1)).norm();
+                        let change =
+                            (re3(&(c.r1 - x1)).norm() + c.arc.re() + re3(&(x2 - c.r2)).norm()) - re3(&(x2 - x1)).norm();
                         if change < min_change {
                             min_change = change;
                             best = Some((pt1, c));
@@ -588,9 +593,6 @@ pub fn apply_wraps<T: Scalar>(
             }
         }
         let length = path_length(nodes);
-        if std::env::var("WRAPDBG").is_ok() {
-            eprintln!("pass {pass} length {length}");
-        }
         if (length - last_length).abs() < ITERATION_TOLERANCE_M {
             break;
         }

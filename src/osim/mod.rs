@@ -93,9 +93,6 @@ impl ImportSummary {
         s += &format!("muscles ({}): {}\n", ms.len(), list(&ms));
         let ws: Vec<String> = self.wrap_objects.iter().map(|(n, c)| format!("{n} ({c})")).collect();
         s += &format!("wrap objects ({}): {}\n", ws.len(), list(&ws));
-        if !ws.is_empty() {
-            s += "NOTE: wrap objects are recorded in the problem but not yet applied by sinew (straight paths)\n";
-        }
         s += &format!("curve family: {}\n", self.curve_family);
         s += &format!("skipped ({}): {}\n", self.skipped.len(), list(&self.skipped));
         if !self.dropped.is_empty() {
@@ -509,7 +506,7 @@ impl Reader<'_> {
         }
         desc += &format!(" Curve family: {}.", self.summary.curve_family);
         if !self.summary.wrap_objects.is_empty() {
-            desc += " Wrap objects and path wraps are recorded; sinew does not apply them yet (the paths are straight between their points).";
+            desc += " Muscle paths wrap over their wrap objects as OpenSim's do (quadrant, active, path-point range; only where the straight path would penetrate).";
         }
         for n in &self.notes {
             desc += &format!(" {n}");

@@ -18,6 +18,15 @@ coordinate ranges (and at every frame of the optional motion) the script compare
   family_params           each muscle's curve family and its parameters against the OpenSim
                           muscle's own (Thelen2003Muscle.get_FmaxTendonStrain() etc.)
 
+  osim_fd_arms R(q)       for every evaluation with a wrap active: OpenSim's own -dL/dq (central
+                          differences of Muscle.getLength) against sinew's moment arms, and
+                          OpenSim's computeMomentArm against OpenSim's own -dL/dq (how far
+                          OpenSim's approximate wrap paths are from stationary; reported, not gated)
+
+With a wrap active the worst errors are also printed per muscle and set of active wrap objects.
+--skip-wrapped keeps the evaluations with a wrap active out of the pass/fail decision (they are
+still measured and printed, marked "not gated").
+
 Errors: M, c, g relative to the largest entry of OpenSim's value at that state (norm-wise
 over the whole quantity); lengths and moment arms absolute (m). Tolerances (the issue's):
 M, c, g 1e-9; length 1e-6 m without an active wrap, 2e-5 m with one; moment arms 1e-5 m,
@@ -141,13 +150,18 @@ class OsimModel:
                            if path.getPathPointSet().get(i).isActive(s))
             wrapped = n_cur > n_active
             ellipsoid = False
+            wraps = []
             if wrapped:
                 for i in range(n_cur):
                     pw = osim.PathWrapPoint.safeDownCast(cur.get(i))
-                    if pw is not None and osim.WrapEllipsoid.safeDownCast(pw.getWrapObject()) is not None:
+                    if pw is None:
+                        continue
+                    if pw.getWrapObject().getName() not in wraps:
+                        wraps.append(pw.getWrapObject().getName())
+                    if osim.WrapEllipsoid.safeDownCast(pw.getWrapObject()) is not None:
                         ellipsoid = True
             out.append({"name": m.getName(), "length": length, "arms": np.array(arms),
-                        "wrapped": wrapped, "ellipsoid": ellipsoid})
+                        "wrapped": wrapped, "ellipsoid": ellipsoid, "wraps": "+".join(wraps)})
         return out
 
 
@@ -229,8 +243,8 @@ def main():
     ap.add_argument("--fd-states", type=int, default=10)
     ap.add_argument("--sinew", default=DEFAULT_SINEW)
     ap.add_argument("--skip-wrapped", action="store_true",
-                    help="leave out muscle evaluations where OpenSim has a wrap active (sinew does not apply "
-                         "wrap objects yet); they are counted and reported")
+                    help="keep muscle evaluations where OpenSim has a wrap active out of the pass/fail "
+                         "decision; they are still measured and printed (not gated)")
     a = ap.parse_args()
 
     prob = json.load(open(a.problem))
@@ -252,10 +266,13 @@ def main():
 
     worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
                                         "moment_arms_nowrap", "moment_arms_wrap", "moment_arms_ellipsoid",
-                                        "fd_arms", "family_params"]}
+                                        "fd_arms", "family_params", "osim_fd_arms_vs_sinew",
+                                        "osim_arms_vs_osim_fd"]}
     tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
            "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
-           "family_params": 1e-12}
+           "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
+    wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid"}
+    per_wrap = {}  # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq]
     counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
 
     def upd(key, err, where):
@@ -279,13 +296,26 @@ def main():
             counts["total"] += 1
             counts["wrapped"] += mu["wrapped"]
             counts["ellipsoid"] += mu["ellipsoid"]
-            if mu["wrapped"] and a.skip_wrapped:
-                continue
             el = abs(sm["length"] - mu["length"])
             upd("length_wrap" if mu["wrapped"] else "length_nowrap", el, f"{where} {mu['name']}")
             ea = np.abs(np.asarray(sm["moment_arms"]) - mu["arms"]).max()
             key = "moment_arms_ellipsoid" if mu["ellipsoid"] else ("moment_arms_wrap" if mu["wrapped"] else "moment_arms_nowrap")
             upd(key, ea, f"{where} {mu['name']}")
+            if mu["wrapped"]:
+                i_m = [m["name"] for m in ms].index(mu["name"])
+                fd = np.zeros(len(names))
+                for j in range(len(names)):
+                    h = 1e-6
+                    qp, qm = q.copy(), q.copy()
+                    qp[j] += h
+                    qm[j] -= h
+                    fd[j] = -(osm.muscles_at(names, qp)[i_m]["length"] - osm.muscles_at(names, qm)[i_m]["length"]) / (2 * h)
+                e_fd = np.abs(np.asarray(sm["moment_arms"]) - fd).max()
+                upd("osim_fd_arms_vs_sinew", e_fd, f"{where} {mu['name']}")
+                upd("osim_arms_vs_osim_fd", np.abs(mu["arms"] - fd).max(), f"{where} {mu['name']}")
+                pw = per_wrap.setdefault((mu["name"], mu["wraps"]), [0, 0.0, 0.0, 0.0])
+                pw[0] += 1
+                pw[1], pw[2], pw[3] = max(pw[1], el), max(pw[2], ea), max(pw[3], e_fd)
         if k < a.fd_states:
             h = 1e-6
             for j in range(len(names)):
@@ -300,12 +330,21 @@ def main():
 
     print(f"{a.model}: {len(states)} states, {counts['total']} muscle evaluations "
           f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid"
-          f"{', left out by --skip-wrapped' if a.skip_wrapped else ''})")
+          f"{', not gated (--skip-wrapped)' if a.skip_wrapped else ''})")
     bad = False
     for key, (err, where) in worst.items():
-        flag = "ok" if err <= tol[key] else "FAIL"
-        bad |= err > tol[key]
+        if tol[key] is None:
+            print(f"  {key:<22} worst {err:.3e} (reported)  at {where}")
+            continue
+        gated = not (a.skip_wrapped and key in wrapped_keys)
+        flag = ("ok" if err <= tol[key] else "FAIL") if gated else "not gated"
+        bad |= gated and err > tol[key]
         print(f"  {key:<22} worst {err:.3e} (tol {tol[key]:.0e}) {flag}  at {where}")
+    if per_wrap:
+        print("  with a wrap active, per muscle and active wrap objects (m):")
+        print(f"    {'muscle':<10} {'wraps':<28} {'n':>4} {'length':>10} {'arms':>10} {'arms vs OpenSim -dL/dq':>24}")
+        for (mname, wr), (n, el, ea, ef) in sorted(per_wrap.items()):
+            print(f"    {mname:<10} {wr:<28} {n:>4} {el:>10.2e} {ea:>10.2e} {ef:>24.2e}")
     sys.exit(1 if bad else 0)
 
 

@@ -55,13 +55,14 @@ const SEGMENT_M: f64 = 0.001;
 const MAX_SEGMENTS: usize = 499;
 
 /// OpenSim's wrapping plane for one segment, in the scaled coordinates: its unit normal,
-/// the point the tangent searches start from (`c₁`, mirrored to the allowed side) and a
-/// point in the middle of the arc OpenSim takes (which side of the ellipse).
+/// the point the tangent searches start from (`c₁`, mirrored to the allowed side) and
+/// whether the arc OpenSim takes is the long way round (more than half a turn of the plane
+/// ellipse's parameter).
 pub(super) struct Seed {
     pub factor: f64,
     pub normal: V3,
     pub start: V3,
-    pub middle: V3,
+    pub long: bool,
 }
 
 /// The closest point on the ellipse `(x/a)² + (y/b)² = 1` to `(u, v)` (Eberly; OpenSim's
@@ -148,8 +149,7 @@ fn closest_point(a: &V3, u: &V3, special: Option<usize>) -> V3 {
                     break;
                 }
                 let (pq, pr, qr) = (p * q, p * r, q * r);
-                let fp = 2.0
-                    * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
+                let fp = 2.0 * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
                 t -= f / fp;
             }
             a2.component_mul(u).component_div(&pqr)
@@ -227,8 +227,10 @@ impl PlaneEllipse {
     fn arc(&self, t0: f64, t1: f64) -> f64 {
         const PANELS: usize = 16;
         // 8-point Gauss–Legendre nodes and weights on [−1, 1].
-        const X: [f64; 4] = [0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_3];
-        const W: [f64; 4] = [0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
+        const X: [f64; 4] =
+            [0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_3];
+        const W: [f64; 4] =
+            [0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
         let h = (t1 - t0) / PANELS as f64;
         let speed = |t: f64| (self.a * t.sin()).hypot(self.b * t.cos());
         let mut s = 0.0;
@@ -415,7 +417,7 @@ pub(super) fn opensim_plane(radii: &V3, side: Option<(usize, f64)>, p1: &V3, p2:
         }
     }
     let (th1, th_end) = arc_of(far);
-    let seed = Seed { factor, normal: vs, start, middle: ell.at(0.5 * (th1 + th_end)) };
+    let seed = Seed { factor, normal: vs, start, long: (th_end - th1).abs() > PI };
     let _ = ell.arc(th1, th_end);
     (WrapAction::Mandatory, Some(seed))
 }
@@ -527,13 +529,15 @@ impl<T: Scalar> Conic<T> {
 
 /// The planar path `p₁ → r₁ → arc → r₂ → p₂` in the plane through `p₁`, `p₂` turned by `ψ`
 /// about `p₁p₂` from the reference normal `reference` (made normal to `p₁p₂`); the tangent
-/// points are the ones nearer `start`, the arc the one passing nearest `middle`; `(r₁, r₂,
-/// arc, total)` (scaled coordinates).
+/// points are the ones nearer `start`, the arc the shorter of the two between them (the
+/// longer for `long`); `(r₁, r₂, arc, total)` (scaled coordinates). The side is decided by
+/// the arc's extent, not by a point on it: when the arc is short, a point on OpenSim's arc
+/// can fall outside the arc of a turned plane and send the path the long way round.
 struct Branch {
     reference: V3,
     helper: V3,
     start: V3,
-    middle: V3,
+    long: bool,
 }
 
 fn planar_path<T: Scalar>(a: &V3, p1: &Vec3<T>, p2: &Vec3<T>, psi: T, b: &Branch) -> Option<(Vec3<T>, Vec3<T>, T, T)> {
@@ -556,10 +560,10 @@ fn planar_path<T: Scalar>(a: &V3, p1: &Vec3<T>, p2: &Vec3<T>, psi: T, b: &Branch
         }
     };
     let (t1, t2) = (pick(p1), pick(p2));
-    let (xm, ym) = conic.xi(&lift(&b.middle));
-    let turn = |x: f64| (x - t1.re()).rem_euclid(2.0 * PI);
-    let (d2, dm) = (turn(t2.re()), turn(ym.re().atan2(xm.re())));
-    let sweep = if dm <= d2 { d2 } else { d2 - 2.0 * PI };
+    // Parameter turn from t₁ to t₂ counter-clockwise, in [0, 2π); the short way is at most π.
+    let d2 = (t2.re() - t1.re()).rem_euclid(2.0 * PI);
+    let short = if d2 <= PI { d2 } else { d2 - 2.0 * PI };
+    let sweep = if b.long { short - 2.0 * PI * short.signum() } else { short };
     let t_end = t2 + T::cst(sweep - (t2.re() - t1.re()));
     let (r1, r2) = (conic.at(t1), conic.at(t2));
     let arc = conic.arc(t1, t_end);
@@ -595,7 +599,7 @@ pub(super) fn wrap<T: Scalar>(
     let f = seed.factor;
     let a = radii * f;
     let helper = if seed.normal.x.abs() < 0.9 { V3::x() } else { V3::y() };
-    let b = Branch { reference: seed.normal, helper, start: seed.start, middle: seed.middle };
+    let b = Branch { reference: seed.normal, helper, start: seed.start, long: seed.long };
     let (q1, q2) = (re3(p1) * f, re3(p2) * f);
     let len = |psi: f64| planar_path(&a, &q1, &q2, psi, &b).map(|r| r.3);
     let mut psi = 0.0;
