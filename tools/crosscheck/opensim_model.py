@@ -272,7 +272,9 @@ def main():
            "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
            "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
     wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid"}
-    per_wrap = {}  # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq]
+    # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq,
+    #                     worst OpenSim computeMomentArm vs OpenSim -dL/dq]
+    per_wrap = {}
     counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
 
     def upd(key, err, where):
@@ -312,10 +314,11 @@ def main():
                     fd[j] = -(osm.muscles_at(names, qp)[i_m]["length"] - osm.muscles_at(names, qm)[i_m]["length"]) / (2 * h)
                 e_fd = np.abs(np.asarray(sm["moment_arms"]) - fd).max()
                 upd("osim_fd_arms_vs_sinew", e_fd, f"{where} {mu['name']}")
-                upd("osim_arms_vs_osim_fd", np.abs(mu["arms"] - fd).max(), f"{where} {mu['name']}")
-                pw = per_wrap.setdefault((mu["name"], mu["wraps"]), [0, 0.0, 0.0, 0.0])
+                e_os = np.abs(mu["arms"] - fd).max()
+                upd("osim_arms_vs_osim_fd", e_os, f"{where} {mu['name']}")
+                pw = per_wrap.setdefault((mu["name"], mu["wraps"]), [0, 0.0, 0.0, 0.0, 0.0])
                 pw[0] += 1
-                pw[1], pw[2], pw[3] = max(pw[1], el), max(pw[2], ea), max(pw[3], e_fd)
+                pw[1], pw[2], pw[3], pw[4] = max(pw[1], el), max(pw[2], ea), max(pw[3], e_fd), max(pw[4], e_os)
         if k < a.fd_states:
             h = 1e-6
             for j in range(len(names)):
@@ -342,9 +345,10 @@ def main():
         print(f"  {key:<22} worst {err:.3e} (tol {tol[key]:.0e}) {flag}  at {where}")
     if per_wrap:
         print("  with a wrap active, per muscle and active wrap objects (m):")
-        print(f"    {'muscle':<10} {'wraps':<28} {'n':>4} {'length':>10} {'arms':>10} {'arms vs OpenSim -dL/dq':>24}")
-        for (mname, wr), (n, el, ea, ef) in sorted(per_wrap.items()):
-            print(f"    {mname:<10} {wr:<28} {n:>4} {el:>10.2e} {ea:>10.2e} {ef:>24.2e}")
+        print(f"    {'muscle':<10} {'wraps':<28} {'n':>4} {'length':>10} {'arms':>10} {'arms vs OpenSim -dL/dq':>24}"
+              f" {'OpenSim arms vs its -dL/dq':>28}")
+        for (mname, wr), (n, el, ea, ef, eo) in sorted(per_wrap.items()):
+            print(f"    {mname:<10} {wr:<28} {n:>4} {el:>10.2e} {ea:>10.2e} {ef:>24.2e} {eo:>28.2e}")
     sys.exit(1 if bad else 0)
 
 
