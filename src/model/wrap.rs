@@ -40,9 +40,10 @@
 //!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. OpenSim's
 //!   plane is then turned about the segment to the plane of shortest planar path (so the
 //!   length is stationary in the plane angle) and the moment arms use the wrapped length's
-//!   gradient at the ends ([`Contact::grad`]): they are `−∂L/∂q` of sinew's length. The
-//!   plane section is not a geodesic, and OpenSim keeps its own plane, so lengths and moment
-//!   arms differ from OpenSim's by up to about 0.1 mm (see tools/crosscheck/README.md).
+//!   gradient at the ends ([`Contact::grad`]): they follow `−∂L/∂q` of sinew's length (measured
+//!   to 3.5·10⁻⁵ m on arm26). The plane section is not a geodesic, and OpenSim keeps its own
+//!   plane, so lengths and moment arms differ from OpenSim's: by 0.1 mm for arm26's BIClong,
+//!   by millimetres for TRIlong at large shoulder elevation (see tools/crosscheck/README.md).
 //!
 //! Cylinder and sphere are computed on the scalar type of the path (dual numbers give the
 //! exact motion of the tangent points, so `dR/dt` is exact); the ellipsoid is computed on the
