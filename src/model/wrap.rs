@@ -458,7 +458,7 @@ fn sphere<T: Scalar>(
     }
     let l1 = (-qb + disc.sqrt()) / (2.0 * qa);
     let l2 = (-qb - disc.sqrt()) / (2.0 * qa);
-    if !(0.0 < l1 && l1 < 1.0) || !(0.0 < l2 && l2 < 1.0) {
+    if !(0.0 < l1 && l1 < 1.0 && 0.0 < l2 && l2 < 1.0) {
         return (WrapAction::NoWrap, None);
     }
     // The plane of p1, p2 and the centre (any plane through the line if they are collinear).

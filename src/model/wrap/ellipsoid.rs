@@ -277,7 +277,7 @@ pub(super) fn opensim_plane(radii: &V3, side: Option<(usize, f64)>, p1: &V3, p2:
     }
     let l1 = (-bb + disc.sqrt()) / (2.0 * aa);
     let l2 = (-bb - disc.sqrt()) / (2.0 * aa);
-    if !(0.0 < l1 && l1 < 1.0) || !(0.0 < l2 && l2 < 1.0) {
+    if !(0.0 < l1 && l1 < 1.0 && 0.0 < l2 && l2 < 1.0) {
         return (WrapAction::NoWrap, None);
     }
     let r1 = p2 + p1p2 * l1;
