@@ -14,7 +14,8 @@ coordinate ranges (and at every frame of the optional motion) the script compare
                           coordinates' acceleration f''(q) qd^2 (J^T (M Jdot qd + c + g))
   length       L(q)       Muscle.getLength
   moment_arms  R(q)       Muscle.computeMomentArm per independent coordinate
-  fd_arms      R(q)       -dL/dq by central differences of sinew's own lengths (first states)
+  fd_arms      R(q)       -dL/dq by central differences of sinew's own lengths (first states;
+                          fd_arms_wrap where OpenSim has a wrap active on the muscle)
   family_params           each muscle's curve family and its parameters against the OpenSim
                           muscle's own (Thelen2003Muscle.get_FmaxTendonStrain() etc.)
 
@@ -266,12 +267,12 @@ def main():
 
     worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
                                         "moment_arms_nowrap", "moment_arms_wrap", "moment_arms_ellipsoid",
-                                        "fd_arms", "family_params", "osim_fd_arms_vs_sinew",
+                                        "fd_arms", "fd_arms_wrap", "family_params", "osim_fd_arms_vs_sinew",
                                         "osim_arms_vs_osim_fd"]}
     tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
-           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
+           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6, "fd_arms_wrap": 1e-6,
            "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
-    wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid"}
+    wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid", "fd_arms_wrap"}
     # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq,
     #                     worst OpenSim computeMomentArm vs OpenSim -dL/dq]
     per_wrap = {}
@@ -329,7 +330,8 @@ def main():
                 lm = sinew_inspect(a.sinew, a.problem, qm, qd)["muscles"]
                 for i, sm in enumerate(sj["muscles"]):
                     fd = -(lp[i]["length"] - lm[i]["length"]) / (2 * h)
-                    upd("fd_arms", abs(fd - sm["moment_arms"][j]), f"{where} {sm['name']} d/d{names[j]}")
+                    upd("fd_arms_wrap" if ms[i]["wrapped"] else "fd_arms", abs(fd - sm["moment_arms"][j]),
+                        f"{where} {sm['name']} d/d{names[j]}")
 
     print(f"{a.model}: {len(states)} states, {counts['total']} muscle evaluations "
           f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid"
