@@ -83,7 +83,11 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
         let back: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a - h * b).collect();
         let (rp, rm) = (m.moment_arms(&step), m.moment_arms(&back));
         let fd = (rp - rm) / (2.0 * h);
-        let err = (fd - &kin.moment_arm_rate).amax();
+        let diff = fd - &kin.moment_arm_rate;
+        let err = (0..m.n_muscles())
+            .filter(|i| !(without_ellipsoids && has_ellipsoid(&m.muscles[*i].geometry)))
+            .map(|i| diff.row(i).amax())
+            .fold(0.0, f64::max);
         assert!(err < 1e-6, "{problem} dR/dt at {q:?}: worst |dR/dt − differences| {err:e} m/s");
     }
 }
@@ -97,7 +101,7 @@ fn leg6dof9musc_moment_arms_are_minus_dl_dq() {
 fn arm26_moment_arms_are_minus_dl_dq() {
     // The cylinder-wrapped muscles (BRA, TRIlat, TRImed) and BICshort; see the ignored test
     // below for the ellipsoid-wrapped TRIlong and BIClong.
-    arms_are_minus_dl_dq("arm26.json", false, true);
+    arms_are_minus_dl_dq("arm26.json", true, true);
 }
 
 #[test]
