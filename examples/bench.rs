@@ -1,12 +1,18 @@
-//! `cargo run --release --example bench`: a short table of the hot-path figures on this
-//! machine (median µs per evaluation, simulated seconds per wall second). `cargo bench` runs
-//! the same measurements under criterion.
+//! `cargo run --release --example bench`: the throughput figures on this machine — the hot
+//! path (median µs per evaluation), then for each resolver and integrator on the paper's 5 s
+//! shoulder run (problems/shoulder.json, seed 0, the problem's settings otherwise) the
+//! evaluations per run, µs per evaluation, simulated seconds per wall second on one core and
+//! the accuracy `max |q − q_ref|` over every 1 ms record against RK4 at 0.1 ms; the clarabel
+//! back end's µs per solve; study throughput (problems/studies/rotator_cuff.json on all
+//! cores); set-up time of long chains. `cargo bench` runs the hot-path measurements under
+//! criterion.
 
 use sinew::math::DVec;
 use sinew::model::Workspace;
 use sinew::resolver::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
-use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
+use sinew::sim::{simulate, simulate_with, ClosedLoop, Evaluation, Integrator, Observer, SimOptions, StepRecord};
+use sinew::study::{run_study, RunConfig, Study};
 use sinew::Problem;
 use std::time::Instant;
 
@@ -31,6 +37,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut fast_file = base.file.clone();
     fast_file.resolver.qp.backend = QpBackend::ActiveSet;
     let fast = Problem::from_parsed(fast_file, std::path::Path::new(path))?;
+    let mut clar_file = base.file.clone();
+    clar_file.resolver.qp.backend = QpBackend::Clarabel;
+    let clar = Problem::from_parsed(clar_file, std::path::Path::new(path))?;
     let (n, m) = (base.model.dof(), base.model.n_muscles());
     // A state from the middle of a run.
     let run = simulate(&base, &SimOptions { t_end_s: 0.5, ..SimOptions::from_problem(&base) })?;
@@ -53,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (label, p, kind) in [
         ("evaluation (model + controller + resolver): pinv", &base, ResolverKind::Pinv),
         ("evaluation: QP, active-set back end", &fast, ResolverKind::Qp),
-        ("evaluation: QP, clarabel back end", &base, ResolverKind::Qp),
+        ("evaluation: QP, clarabel back end", &clar, ResolverKind::Qp),
     ] {
         let cl = ClosedLoop::new(p, p.simulation.dt_s);
         let mut res = make_resolver(kind, &p.resolver);
@@ -65,23 +74,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "µs",
         );
     }
-    for (label, p, kind) in [
-        ("5 s closed loop, pinv", &base, ResolverKind::Pinv),
-        ("5 s closed loop, QP (active set)", &fast, ResolverKind::Qp),
-        ("5 s closed loop, QP (clarabel)", &base, ResolverKind::Qp),
-    ] {
-        let reps = if label.contains("clarabel") { 1 } else { 5 };
-        let mut best = f64::INFINITY;
-        let mut solve = 0.0;
-        for seed in 0..reps {
-            let o = SimOptions { resolver: kind, seed, ..SimOptions::from_problem(p) };
-            let run = simulate(p, &o)?;
-            best = best.min(run.wall_time_s);
-            solve = run.trace.stats.total_solve_us / run.trace.stats.evaluations as f64;
-        }
-        row(&format!("{label}: simulated s per wall s"), 5.0 / best, "s/s");
-        row(&format!("{label}: mean resolver time per evaluation"), solve, "µs");
+    throughput(&base)?;
+    let mut clarabel = SimOptions { resolver: ResolverKind::Qp, ..SimOptions::from_problem(&base) };
+    for integrator in [Integrator::Rk4, Integrator::Dopri5] {
+        clarabel.integrator = integrator;
+        let run = simulate_with(&clar, &clarabel, &mut ())?;
+        let st = &run.stats;
+        row(
+            &format!("QP, clarabel back end ({integrator}): mean µs per solve"),
+            st.total_solve_us / st.evaluations as f64,
+            "µs",
+        );
     }
+    study_throughput()?;
     for n in [10, 20, 40] {
         let text = chain_problem(n);
         let path = std::path::Path::new("chain.json");
@@ -138,4 +143,111 @@ fn chain_problem(n: usize) -> String {
         bodies.join(", "),
         muscles.join(", ")
     )
+}
+
+/// Keeps `q` of every record (for the accuracy column).
+#[derive(Default)]
+struct Angles(Vec<Vec<f64>>);
+
+impl Observer for Angles {
+    fn record(&mut self, rec: &StepRecord) -> sinew::Result<()> {
+        self.0.push(rec.q.as_slice().to_vec());
+        Ok(())
+    }
+}
+
+/// Runs timed per configuration (the best wall time counts).
+const TIMED_RUNS: usize = 5;
+
+/// The resolver × integrator table on the 5 s shoulder run.
+fn throughput(p: &Problem) -> Result<(), Box<dyn std::error::Error>> {
+    println!(
+        "\n5 s shoulder run (seed 0), one core; accuracy against RK4 at 0.1 ms (look-ahead {} ms in every run)",
+        p.resolver.limits.lookahead_s.unwrap_or(sinew::resolver::bounds::DEFAULT_LOOKAHEAD_S) * 1e3
+    );
+    println!(
+        "{:<8} {:<14} {:>11} {:>7} {:>9} {:>9} {:>11} {:>13}",
+        "resolver", "integrator", "evaluations", "steps", "rejected", "µs/eval", "sim s / s", "max|Δq| rad"
+    );
+    let base = SimOptions { seed: 0, ..SimOptions::from_problem(p) };
+    for kind in [ResolverKind::Pinv, ResolverKind::Qp, ResolverKind::Effort] {
+        let reference = {
+            let o = SimOptions { resolver: kind, integrator: Integrator::Rk4, dt_s: 1e-4, ..base.clone() };
+            let mut a = Angles::default();
+            simulate_with(p, &o, &mut a)?;
+            a.0
+        };
+        for (label, integrator) in [("rk4 1 ms", Integrator::Rk4), ("dopri5", Integrator::Dopri5)] {
+            let o = SimOptions { resolver: kind, integrator, ..base.clone() };
+            let mut best = f64::INFINITY;
+            let mut stats = None;
+            for _ in 0..TIMED_RUNS {
+                let run = simulate_with(p, &o, &mut ())?;
+                best = best.min(run.wall_time_s);
+                stats = Some(run.stats);
+            }
+            let st = stats.expect("timed runs");
+            let mut a = Angles::default();
+            simulate_with(p, &o, &mut a)?;
+            let stride = (o.dt_s / 1e-4).round() as usize;
+            let mut err: f64 = 0.0;
+            for (k, q) in a.0.iter().enumerate() {
+                for (x, y) in q.iter().zip(&reference[k * stride]) {
+                    err = err.max((x - y).abs());
+                }
+            }
+            println!(
+                "{:<8} {:<14} {:>11} {:>7} {:>9} {:>9.3} {:>11.0} {:>13.2e}",
+                kind.name(),
+                label,
+                st.evaluations,
+                st.steps,
+                st.rejected_steps,
+                best * 1e6 / st.evaluations as f64,
+                o.t_end_s / best,
+                err
+            );
+        }
+    }
+    for kind in [ResolverKind::Pinv, ResolverKind::Qp] {
+        let o = SimOptions { resolver: kind, ..base.clone() };
+        let mut best = f64::INFINITY;
+        for _ in 0..TIMED_RUNS {
+            best = best.min(simulate(p, &o)?.wall_time_s);
+        }
+        println!(
+            "{:<8} {:<14} simulate(): every record in memory with its so_distance: {:.0} simulated s / s",
+            kind.name(),
+            o.integrator.name(),
+            o.t_end_s / best
+        );
+    }
+    println!();
+    Ok(())
+}
+
+/// Simulations per second of the bundled weighting study on all cores.
+fn study_throughput() -> Result<(), Box<dyn std::error::Error>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/studies/rotator_cuff.json");
+    let study = Study::from_file(path)?;
+    let cfg = RunConfig { out_dir: None, plots: false, ..RunConfig::default() };
+    let threads = cfg.threads(study.jobs().len());
+    let mut best = f64::INFINITY;
+    let mut runs = 0;
+    for _ in 0..3 {
+        let clock = Instant::now();
+        let report = run_study(&study, &cfg)?;
+        best = best.min(clock.elapsed().as_secs_f64());
+        runs = report.runs.len();
+    }
+    println!(
+        "{:<52} {:>9.1} sims/s  ({runs} runs of {} s in {:.3} s on {threads} threads, {}, {})",
+        "study throughput, rotator_cuff.json",
+        runs as f64 / best,
+        study.options.t_end_s,
+        best,
+        study.options.resolver.name(),
+        study.options.integrator
+    );
+    Ok(())
 }

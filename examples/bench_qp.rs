@@ -98,12 +98,15 @@ fn main() {
     let (t, k) = run(&mut asq, &bm, &random, 100_000, &w, &c);
     stats("active set, independent random torques", t);
     println!("    statuses Solved/Saturated/Failed = {k:?}");
-    let mut clq = ClarabelQp::new();
     let sub: Vec<Vec<f64>> = traj.iter().step_by(5).cloned().collect();
-    let (t, k) = run(&mut clq, &bm, &sub, 2_000, &w, &c);
-    stats("clarabel (polished), trajectory", t);
-    println!("    statuses Solved/Saturated/Failed = {k:?}");
-    let (t, k) = run(&mut clq, &bm, &random, 2_000, &w, &c);
-    stats("clarabel (polished), independent random torques", t);
-    println!("    statuses Solved/Saturated/Failed = {k:?}");
+    for (label, reuse) in [("set up per solve", false), ("one solver, data updated", true)] {
+        let mut clq = ClarabelQp::new();
+        clq.reuse = reuse;
+        let (t, k) = run(&mut clq, &bm, &sub, 2_000, &w, &c);
+        stats(&format!("clarabel (polished, {label}), trajectory"), t);
+        println!("    statuses Solved/Saturated/Failed = {k:?}");
+        let (t, k) = run(&mut clq, &bm, &random, 2_000, &w, &c);
+        stats(&format!("clarabel (polished, {label}), random torques"), t);
+        println!("    statuses Solved/Saturated/Failed = {k:?}");
+    }
 }

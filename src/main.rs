@@ -144,9 +144,18 @@ struct RunArgs {
     /// Duration (s).
     #[arg(long)]
     t_end: Option<f64>,
-    /// Step (s).
+    /// Step (s): the fixed step of rk4/euler, the record step of every integrator.
     #[arg(long)]
     dt: Option<f64>,
+    /// Integrator: rk4, euler or dopri5 (default: the problem's `simulation.integrator`).
+    #[arg(long)]
+    integrator: Option<sinew::sim::Integrator>,
+    /// Relative tolerance of dopri5 (default: the problem's `simulation.adaptive.rtol`).
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// Absolute tolerance of dopri5 (default: the problem's `simulation.adaptive.atol`).
+    #[arg(long)]
+    atol: Option<f64>,
     /// Output folder.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -161,6 +170,9 @@ impl RunArgs {
         o.seed = self.seed.unwrap_or(o.seed);
         o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
         o.dt_s = self.dt.unwrap_or(o.dt_s);
+        o.integrator = self.integrator.unwrap_or(o.integrator);
+        o.adaptive.rtol = self.rtol.unwrap_or(o.adaptive.rtol);
+        o.adaptive.atol = self.atol.unwrap_or(o.adaptive.atol);
         o
     }
 

@@ -47,7 +47,8 @@ pub struct Lyapunov {
 /// Resolver statistics over every evaluation.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ResolverStats {
-    /// Right-hand-side evaluations (4 per RK4 step, plus the final one).
+    /// Right-hand-side evaluations (4 per RK4 step plus the final one; 6 per `dopri5` step
+    /// tried plus the first).
     pub evaluations: usize,
     /// Mean solve time (µs).
     pub mean_solve_us: f64,
@@ -63,6 +64,15 @@ pub struct ResolverStats {
     /// kept its previous target; 0 for the others).
     #[serde(default)]
     pub infeasible_targets: usize,
+    /// Accepted integration steps.
+    #[serde(default)]
+    pub steps: usize,
+    /// Steps of `dopri5` rejected by its error test (tried again with a smaller step).
+    #[serde(default)]
+    pub rejected_steps: usize,
+    /// Steps of `dopri5` accepted at its smallest step although they failed the error test.
+    #[serde(default)]
+    pub floor_steps: usize,
 }
 
 /// Per-muscle metrics.
@@ -374,6 +384,9 @@ impl SummaryBuilder {
             failed: st.failed,
             mean_iterations: st.iterations as f64 / st.evaluations.max(1) as f64,
             infeasible_targets: st.infeasible_targets,
+            steps: st.steps,
+            rejected_steps: st.rejected_steps,
+            floor_steps: st.floor_steps,
         };
         let effort: Vec<f64> = self.muscles.iter().map(|a| a.effort).collect();
         let effort_sh = shares(&effort);

@@ -119,6 +119,9 @@ fn simulate_writes_the_interface_files() {
         "3",
         "--t-end",
         "0.3",
+        // The evaluation count below is RK4's (4 per step and the final one).
+        "--integrator",
+        "rk4",
         "--out",
         dir.to_str().unwrap(),
     ]);

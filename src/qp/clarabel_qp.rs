@@ -12,7 +12,15 @@
 //!  −e_iᵀ u + s = −lo_i     s ≥ 0             (finite lower bounds)
 //! ```
 //!
-//! Infinite bounds produce no row. **Elastic problem** (`x = (u, σ)`, σ ∈ ℝⁿ):
+//! Infinite bounds produce no row (this *compact* layout is built afresh for every solve).
+//!
+//! **Cached solvers.** When every bound is finite and no variable is fixed (`lo < hi`, as in
+//! every inner problem of the resolvers) the rows are instead, for every variable `i`,
+//! `e_iᵀ u + s = hi_i` and `−e_iᵀ u + s = −lo_i` (the *full* layout: `[equalities n][upper
+//! m][lower m]`, `B` stored densely with its zeros), so the sparsity pattern depends only on
+//! `(n, m)`. One clarabel solver per pattern (hard and elastic) is set up once per back end
+//! and later solves only overwrite its data in place (`update_P`, `update_q`, `update_A`,
+//! `update_b`), which skips the set-up and the symbolic factorisation. **Elastic problem** (`x = (u, σ)`, σ ∈ ℝⁿ):
 //! `P = diag(W, ρ I)`, `q = (−c, 0)` and the equality rows become
 //! `B u + σ = b`, so the objective is `½uᵀWu − cᵀu + ½ρ‖b − Bu‖²`; this problem
 //! is feasible whenever the box is non-empty.
@@ -45,12 +53,13 @@
 use crate::qp::boxqp::{BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT, ZeroConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, SupportedConeT,
+    ZeroConeT,
 };
 use nalgebra::{DMatrix, DVector};
 
-/// Clarabel-based back end (stateless apart from its tolerances).
-#[derive(Clone, Debug)]
+/// Clarabel-based back end: its tolerances and the cached solvers of the full layout (see
+/// the module docs).
 pub struct ClarabelQp {
     /// Clarabel `tol_gap_abs` and `tol_gap_rel`. Default `1e-10`.
     pub tol_gap: f64,
@@ -59,11 +68,53 @@ pub struct ClarabelQp {
     /// Polish the interior-point answer by an exact KKT solve on the active set
     /// identified from Clarabel's slacks/duals (see the module docs). Default `true`.
     pub polish: bool,
+    /// Reuse one solver per sparsity pattern, updating its data in place. Default `true`.
+    pub reuse: bool,
+    hard: Option<Cached>,
+    elastic: Option<Cached>,
+}
+
+/// A set-up clarabel solver of the full layout for `(n, m)` and the buffers its data are
+/// assembled in.
+struct Cached {
+    n: usize,
+    m: usize,
+    max_iter: u32,
+    solver: DefaultSolver<f64>,
+    data: FullData,
+}
+
+/// The data of the full layout: `diag(P)`, `q`, the nonzeros of `A` (column by column) and
+/// the right-hand side `h`.
+#[derive(Default)]
+struct FullData {
+    pdiag: Vec<f64>,
+    q: Vec<f64>,
+    anz: Vec<f64>,
+    h: Vec<f64>,
 }
 
 impl Default for ClarabelQp {
     fn default() -> Self {
-        ClarabelQp { tol_gap: 1e-10, tol_feas: 1e-10, polish: true }
+        ClarabelQp { tol_gap: 1e-10, tol_feas: 1e-10, polish: true, reuse: true, hard: None, elastic: None }
+    }
+}
+
+impl Clone for ClarabelQp {
+    /// The settings; the clone sets up its own solvers.
+    fn clone(&self) -> Self {
+        ClarabelQp { hard: None, elastic: None, ..*self }
+    }
+}
+
+impl std::fmt::Debug for ClarabelQp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ClarabelQp")
+            .field("tol_gap", &self.tol_gap)
+            .field("tol_feas", &self.tol_feas)
+            .field("polish", &self.polish)
+            .field("reuse", &self.reuse)
+            .finish_non_exhaustive()
     }
 }
 
@@ -74,6 +125,8 @@ struct Run {
     z: Vec<f64>,
     status: SolverStatus,
     iterations: usize,
+    /// Rows in the full layout (every variable has an upper and a lower row).
+    full: bool,
 }
 
 /// Which bound of each variable Clarabel considers active (`z_j > s_j` on its row).
@@ -90,8 +143,138 @@ impl ClarabelQp {
         Self::default()
     }
 
-    /// Builds and solves the hard (`rho = None`) or elastic (`rho = Some(ρ)`) problem.
-    fn run(&self, p: &BoxEqQp, s: &QpSettings, rho: Option<f64>) -> Result<Run, String> {
+    /// The clarabel settings: verbosity off, the iteration cap, the tolerances; no presolve
+    /// and no dropped zeros (both forbid data updates); no iterative refinement of the KKT
+    /// solves (on these tiny, equilibrated systems it costs a third of the solve time and
+    /// changes nothing the polish does not fix: the answer is the exact KKT solution on the
+    /// identified active set).
+    fn settings(&self, s: &QpSettings) -> Result<DefaultSettings<f64>, String> {
+        DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(s.max_iter.min(u32::MAX as usize) as u32)
+            .tol_gap_abs(self.tol_gap)
+            .tol_gap_rel(self.tol_gap)
+            .tol_feas(self.tol_feas)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .iterative_refinement_enable(false)
+            .build()
+            .map_err(|e| format!("clarabel settings: {e:?}"))
+    }
+
+    /// Whether `p` fits the full layout: every bound finite, no fixed variable.
+    fn fits_full(p: &BoxEqQp) -> bool {
+        (0..p.m()).all(|i| p.lo[i].is_finite() && p.hi[i].is_finite() && p.lo[i] < p.hi[i])
+    }
+
+    /// Assemble the data of the full layout for `p` into `c` (`rho` as in [`Self::run`]).
+    fn fill_full(c: &mut FullData, p: &BoxEqQp, rho: Option<f64>) {
+        let (n, m) = (p.n(), p.m());
+        c.pdiag.clear();
+        c.pdiag.extend_from_slice(p.w);
+        c.q.clear();
+        c.q.extend(p.c.iter().map(|x| -x));
+        if let Some(r) = rho {
+            c.pdiag.extend(std::iter::repeat_n(r, n));
+            c.q.extend(std::iter::repeat_n(0.0, n));
+        }
+        c.anz.clear();
+        for i in 0..m {
+            for r in 0..n {
+                c.anz.push(p.b_mat[(r, i)]);
+            }
+            c.anz.push(1.0);
+            c.anz.push(-1.0);
+        }
+        if rho.is_some() {
+            c.anz.extend(std::iter::repeat_n(1.0, n));
+        }
+        c.h.clear();
+        c.h.extend_from_slice(p.b);
+        c.h.extend_from_slice(p.hi);
+        c.h.extend(p.lo.iter().map(|x| -x));
+    }
+
+    /// Set up a solver of the full layout for `p`.
+    fn setup_full(&self, p: &BoxEqQp, s: &QpSettings, rho: Option<f64>) -> Result<Cached, String> {
+        let (n, m) = (p.n(), p.m());
+        let nx = if rho.is_some() { m + n } else { m };
+        let mut colptr = Vec::with_capacity(nx + 1);
+        let mut rowval = Vec::new();
+        colptr.push(0);
+        for i in 0..m {
+            rowval.extend(0..n);
+            rowval.push(n + i);
+            rowval.push(n + m + i);
+            colptr.push(rowval.len());
+        }
+        if rho.is_some() {
+            for r in 0..n {
+                rowval.push(r);
+                colptr.push(rowval.len());
+            }
+        }
+        let mut data = FullData::default();
+        Self::fill_full(&mut data, p, rho);
+        let a = CscMatrix::new(n + 2 * m, nx, colptr, rowval, data.anz.clone());
+        let pm = CscMatrix::new(nx, nx, (0..=nx).collect(), (0..nx).collect(), data.pdiag.clone());
+        let mut cones: Vec<SupportedConeT<f64>> = Vec::with_capacity(2);
+        if n > 0 {
+            cones.push(ZeroConeT(n));
+        }
+        cones.push(NonnegativeConeT(2 * m));
+        let solver = DefaultSolver::new(&pm, &data.q, &a, &data.h, &cones, self.settings(s)?)
+            .map_err(|e| format!("clarabel setup: {e:?}"))?;
+        Ok(Cached { n, m, max_iter: s.max_iter.min(u32::MAX as usize) as u32, solver, data })
+    }
+
+    /// Solve `p` with the cached solver of the full layout (set up on first use, or when the
+    /// dimensions or the iteration cap change).
+    fn run_full(&mut self, p: &BoxEqQp, s: &QpSettings, rho: Option<f64>) -> Result<Run, String> {
+        let max_iter = s.max_iter.min(u32::MAX as usize) as u32;
+        let slot = if rho.is_some() { &self.elastic } else { &self.hard };
+        let fresh = !matches!(slot, Some(c) if c.n == p.n() && c.m == p.m() && c.max_iter == max_iter);
+        let cached = if fresh {
+            let c = self.setup_full(p, s, rho)?;
+            let slot = if rho.is_some() { &mut self.elastic } else { &mut self.hard };
+            slot.insert(c)
+        } else {
+            let slot = if rho.is_some() { &mut self.elastic } else { &mut self.hard };
+            let c = slot.as_mut().expect("checked above");
+            Self::fill_full(&mut c.data, p, rho);
+            let update = |c: &mut Cached| -> Result<(), clarabel::solver::DataUpdateError> {
+                c.solver.update_P(&c.data.pdiag)?;
+                c.solver.update_q(&c.data.q)?;
+                c.solver.update_A(&c.data.anz)?;
+                c.solver.update_b(&c.data.h)
+            };
+            update(c).map_err(|e| format!("clarabel data update: {e}"))?;
+            c
+        };
+        cached.solver.solve();
+        let sol = &cached.solver.solution;
+        Ok(Run {
+            x: sol.x.clone(),
+            s: sol.s.clone(),
+            z: sol.z.clone(),
+            status: sol.status,
+            iterations: sol.iterations as usize,
+            full: true,
+        })
+    }
+
+    /// Builds and solves the hard (`rho = None`) or elastic (`rho = Some(ρ)`) problem: with
+    /// the cached solver when `p` fits the full layout (and [`ClarabelQp::reuse`]), else
+    /// with a solver of the compact layout set up for this problem alone.
+    fn run(&mut self, p: &BoxEqQp, s: &QpSettings, rho: Option<f64>) -> Result<Run, String> {
+        if self.reuse && Self::fits_full(p) {
+            return self.run_full(p, s, rho);
+        }
+        self.run_compact(p, s, rho)
+    }
+
+    /// The compact layout (see the module docs), set up afresh.
+    fn run_compact(&self, p: &BoxEqQp, s: &QpSettings, rho: Option<f64>) -> Result<Run, String> {
         let m = p.m();
         let n = p.n();
         let nx = if rho.is_some() { m + n } else { m };
@@ -165,14 +348,7 @@ impl ClarabelQp {
             cones.push(NonnegativeConeT(nu + nl));
         }
 
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(s.max_iter.min(u32::MAX as usize) as u32)
-            .tol_gap_abs(self.tol_gap)
-            .tol_gap_rel(self.tol_gap)
-            .tol_feas(self.tol_feas)
-            .build()
-            .map_err(|e| format!("clarabel settings: {e:?}"))?;
+        let settings = self.settings(s)?;
         let mut solver =
             DefaultSolver::new(&pm, &q, &a, &h, &cones, settings).map_err(|e| format!("clarabel setup: {e:?}"))?;
         solver.solve();
@@ -183,6 +359,7 @@ impl ClarabelQp {
             z: sol.z.clone(),
             status: sol.status,
             iterations: sol.iterations as usize,
+            full: false,
         })
     }
 
@@ -191,12 +368,25 @@ impl ClarabelQp {
     /// fixed variables count as `Lower`. Row layout as in [`Self::run`].
     fn active_set(p: &BoxEqQp, run: &Run) -> Vec<Act> {
         let (m, n) = (p.m(), p.n());
+        let on = |j: usize| run.z.get(j).copied().unwrap_or(0.0) > run.s.get(j).copied().unwrap_or(1.0);
+        if run.full {
+            return (0..m)
+                .map(|i| {
+                    if on(n + m + i) {
+                        Act::Lower
+                    } else if on(n + i) {
+                        Act::Upper
+                    } else {
+                        Act::Free
+                    }
+                })
+                .collect();
+        }
         let fixed: Vec<bool> = (0..m).map(|i| p.lo[i] == p.hi[i]).collect();
         let nf = fixed.iter().filter(|&&f| f).count();
         let nu = (0..m).filter(|&i| !fixed[i] && p.hi[i].is_finite()).count();
         let (mut ur, mut lr) = (n + nf, n + nf + nu);
         let mut act = vec![Act::Free; m];
-        let on = |j: usize| run.z.get(j).copied().unwrap_or(0.0) > run.s.get(j).copied().unwrap_or(1.0);
         for i in 0..m {
             if fixed[i] {
                 act[i] = Act::Lower;

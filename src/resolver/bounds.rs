@@ -23,11 +23,15 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_FORCE_MIN_FRAC: f64 = 0.01;
 /// Default maximum lengthening rate in `L_opt` per second (the same magnitude as `V_m`).
 pub const DEFAULT_LENGTHENING_MAX_PER_L_OPT: f64 = 10.0;
+/// Default tension-window look-ahead `h` (s): 1 ms, the paper's integration step, which
+/// was the look-ahead of every run before it became a setting of its own (it must not follow
+/// the step of an adaptive integrator).
+pub const DEFAULT_LOOKAHEAD_S: f64 = 1e-3;
 /// Fraction of `V_m` the shortening rate may reach (`g(V_m) = 0` makes `a` unbounded there).
 pub const SHORTENING_MARGIN: f64 = 1.0 - 1e-6;
 
 /// Physiological limits of a muscle. Defaults: `a ∈ [0, 1]`, `Φ ∈ [1 %, 100 %] F_max`,
-/// lengthening up to `10 L_opt/s`, look-ahead one integration step.
+/// lengthening up to `10 L_opt/s`, look-ahead 1 ms ([`DEFAULT_LOOKAHEAD_S`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MuscleLimits {
@@ -41,8 +45,9 @@ pub struct MuscleLimits {
     pub force_max_frac: f64,
     /// Maximum lengthening rate `u_len,max` in `L_opt` per second.
     pub lengthening_max_per_l_opt: f64,
-    /// Tension-window look-ahead `h` (s); `null` = the integration step. Global only (a
-    /// per-muscle value in `resolver.muscle_limits` is not allowed).
+    /// Tension-window look-ahead `h` (s); `null` = [`DEFAULT_LOOKAHEAD_S`] (1 ms, whatever
+    /// the integrator and its step). Global only (a per-muscle value in
+    /// `resolver.muscle_limits` is not allowed).
     pub lookahead_s: Option<f64>,
 }
 

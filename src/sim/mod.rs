@@ -2,6 +2,7 @@
 //! integration ([`mod@simulate`]), the per-step record ([`trace`]) and the observers that
 //! receive it ([`observer`]).
 
+pub mod dopri;
 pub mod initial;
 pub mod observer;
 pub mod simulate;
@@ -10,7 +11,7 @@ pub mod trace;
 pub use initial::{static_optimisation, InitialPosture, InitialState};
 pub use observer::{Decimated, Observer, RunInfo, TraceRecorder};
 pub use simulate::{
-    initial_posture, run_loop, simulate, simulate_with, ClosedLoop, Evaluation, LoopOutcome, LoopSettings, SimOptions,
+    initial_posture, run_loop, run_loop_adaptive, simulate, simulate_with, ClosedLoop, Evaluation, LoopOutcome, LoopSettings, SimOptions,
     Simulation,
 };
 pub use trace::{CsvTrace, EvalStats, StepRecord, Trace};
@@ -22,15 +23,135 @@ pub const DEFAULT_DT_S: f64 = 1e-3;
 /// Default duration (s).
 pub const DEFAULT_T_END_S: f64 = 5.0;
 
-/// Fixed-step integrators.
+/// Integrators.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
-    /// Classical fourth-order Runge–Kutta (4 evaluations per step).
-    #[default]
+    /// Classical fourth-order Runge–Kutta with the fixed step `dt_s` (4 evaluations per
+    /// step; the paper's integrator).
     Rk4,
-    /// Explicit Euler (1 evaluation per step; for quick looks only).
+    /// Explicit Euler with the fixed step `dt_s` (1 evaluation per step; for quick looks only).
     Euler,
+    /// Dormand–Prince 5(4) with error control (`simulation.adaptive`) and dense output: its
+    /// steps are chosen by the error estimate, the records stay on the `dt_s` grid (the default).
+    #[default]
+    Dopri5,
+}
+
+impl Integrator {
+    /// The name used in problem files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Rk4 => "rk4",
+            Integrator::Euler => "euler",
+            Integrator::Dopri5 => "dopri5",
+        }
+    }
+}
+
+impl std::fmt::Display for Integrator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Integrator {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "rk4" => Ok(Integrator::Rk4),
+            "euler" => Ok(Integrator::Euler),
+            "dopri5" => Ok(Integrator::Dopri5),
+            _ => Err(format!("unknown integrator `{s}` (expected rk4, euler or dopri5)")),
+        }
+    }
+}
+
+/// Default relative tolerance of [`Integrator::Dopri5`]: chosen on the paper's shoulder run
+/// (seeds 0–2, every resolver) so that `q(t)` stays within 1e-6 rad of a 0.1 ms RK4
+/// reference with a margin of 5 (largest error 2e-7 rad; `cargo run --release --example
+/// bench`).
+pub const DEFAULT_RTOL: f64 = 3e-8;
+/// Default absolute tolerance of [`Integrator::Dopri5`] (units of the state: rad, rad/s, m;
+/// tight because of the tendons: with `Φ = k(S − L_s)²` a tendon-length error of 1e-10 m is
+/// ~1e-4 N of force in the shoulder's muscles).
+pub const DEFAULT_ATOL: f64 = 1e-10;
+/// Default smallest step of [`Integrator::Dopri5`] (s): a step that fails the error test at
+/// this size is accepted and counted (`floor_steps`), so a kink of the right-hand side (a
+/// QP active-set change, a wrap contact) cannot make the step collapse.
+pub const DEFAULT_MIN_STEP_S: f64 = 1e-6;
+/// Default largest step of [`Integrator::Dopri5`] (s).
+pub const DEFAULT_MAX_STEP_S: f64 = 0.05;
+
+/// Error control of the adaptive integrator (`simulation.adaptive`).
+///
+/// A step of size `h` is accepted when the RMS over the state of
+/// `err_i / (atol + rtol·max(|x_i|, |x̂_i|))` is ≤ 1, `err` being the difference of the 5th-
+/// and 4th-order solutions; the next step is `h·min(5, max(0.2, 0.9·err^(−1/5)))`, clamped
+/// to `[min_step_s, max_step_s]` (Hairer, Nørsett & Wanner, *Solving Ordinary Differential
+/// Equations I*, 2nd ed., 1993, §II.4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdaptiveSettings {
+    /// Relative tolerance (dimensionless).
+    pub rtol: f64,
+    /// Absolute tolerance (state units: rad, rad/s, m).
+    pub atol: f64,
+    /// Smallest step (s).
+    pub min_step_s: f64,
+    /// Largest step (s).
+    pub max_step_s: f64,
+    /// How the outputs of a record between two step ends are obtained.
+    pub record_outputs: RecordOutputs,
+}
+
+/// The outputs of a `dopri5` record on the `dt_s` grid (its state `q`, `q̇`, `S` and the
+/// forces `Φ(S)` always come from the dense output).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RecordOutputs {
+    /// `u`, activations, `V`, `V̇`, ζ̇ error and residual interpolated linearly between the
+    /// evaluations at the ends of the step (no evaluation of its own; the default).
+    #[default]
+    Interpolated,
+    /// A full evaluation (controller and resolver) at the record's state: exact outputs at
+    /// the cost of one evaluation per record (counted in `record_evaluations`).
+    Evaluated,
+}
+
+impl Default for AdaptiveSettings {
+    fn default() -> Self {
+        AdaptiveSettings {
+            rtol: DEFAULT_RTOL,
+            atol: DEFAULT_ATOL,
+            min_step_s: DEFAULT_MIN_STEP_S,
+            max_step_s: DEFAULT_MAX_STEP_S,
+            record_outputs: RecordOutputs::default(),
+        }
+    }
+}
+
+impl AdaptiveSettings {
+    /// Check: tolerances positive and finite (rtol below 1), `0 < min_step_s ≤ max_step_s`.
+    /// Errors name the field (relative to `simulation.adaptive`) and give the reason.
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
+            return Err(("rtol".into(), format!("must be in (0, 1), got {}", self.rtol)));
+        }
+        if !(self.atol.is_finite() && self.atol > 0.0) {
+            return Err(("atol".into(), format!("must be positive and finite, got {}", self.atol)));
+        }
+        if !(self.min_step_s.is_finite() && self.min_step_s > 0.0) {
+            return Err(("min_step_s".into(), format!("must be positive and finite, got {}", self.min_step_s)));
+        }
+        if !(self.max_step_s.is_finite() && self.max_step_s >= self.min_step_s) {
+            return Err((
+                "max_step_s".into(),
+                format!("must be finite and at least min_step_s ({} s), got {}", self.min_step_s, self.max_step_s),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Simulation section of the problem file.
@@ -45,6 +166,8 @@ pub struct SimulationSettings {
     pub integrator: Integrator,
     /// Seed of the random initial posture.
     pub seed: u64,
+    /// Error control of the adaptive integrator (unused by `rk4` and `euler`).
+    pub adaptive: AdaptiveSettings,
 }
 
 /// Largest number of integration steps a run may take (`t_end_s / dt_s`): 10⁷ steps, i.e.
@@ -77,14 +200,22 @@ pub fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), (String, String)> {
 }
 
 impl SimulationSettings {
-    /// Check the duration and step ([`check_duration`]).
+    /// Check the duration and step ([`check_duration`]) and the error control
+    /// ([`AdaptiveSettings::validate`]).
     pub fn validate(&self) -> Result<(), (String, String)> {
-        check_duration(self.t_end_s, self.dt_s)
+        check_duration(self.t_end_s, self.dt_s)?;
+        self.adaptive.validate().map_err(|(f, r)| (format!("adaptive.{f}"), r))
     }
 }
 
 impl Default for SimulationSettings {
     fn default() -> Self {
-        SimulationSettings { t_end_s: DEFAULT_T_END_S, dt_s: DEFAULT_DT_S, integrator: Integrator::Rk4, seed: 0 }
+        SimulationSettings {
+            t_end_s: DEFAULT_T_END_S,
+            dt_s: DEFAULT_DT_S,
+            integrator: Integrator::default(),
+            seed: 0,
+            adaptive: AdaptiveSettings::default(),
+        }
     }
 }

@@ -36,6 +36,12 @@ pub trait Observer {
     }
     /// After the last record, or when the run fails.
     fn finish(&mut self) {}
+    /// Whether record number `index` (0-based; [`RunInfo::records`] in all) needs its
+    /// `so_distance` (a static-optimisation solve, costly next to an evaluation). Records
+    /// nobody asks for carry NaN there. Default: no.
+    fn wants_so_distance(&self, _index: usize) -> bool {
+        false
+    }
 }
 
 impl Observer for () {}
@@ -49,6 +55,9 @@ impl<T: Observer + ?Sized> Observer for &mut T {
     }
     fn finish(&mut self) {
         (**self).finish()
+    }
+    fn wants_so_distance(&self, index: usize) -> bool {
+        (**self).wants_so_distance(index)
     }
 }
 
@@ -65,6 +74,9 @@ macro_rules! tuple_observer {
             fn finish(&mut self) {
                 $(self.$idx.finish();)+
             }
+            fn wants_so_distance(&self, index: usize) -> bool {
+                $(self.$idx.wants_so_distance(index))||+
+            }
         }
     };
 }
@@ -73,11 +85,28 @@ tuple_observer!(A.0, B.1, C.2);
 tuple_observer!(A.0, B.1, C.2, D.3);
 tuple_observer!(A.0, B.1, C.2, D.3, E.4);
 
-/// Keeps every record in memory (what [`super::simulate()`] returns).
-#[derive(Debug, Default)]
+/// Keeps every record in memory (what [`super::simulate()`] returns), by default with the
+/// `so_distance` of every record.
+#[derive(Debug)]
 pub struct TraceRecorder {
     /// The records so far.
     pub trace: Trace,
+    /// Ask for the `so_distance` of every record (default `true`).
+    pub so_distance: bool,
+}
+
+impl Default for TraceRecorder {
+    fn default() -> Self {
+        TraceRecorder { trace: Trace::default(), so_distance: true }
+    }
+}
+
+impl TraceRecorder {
+    /// A recorder that does not ask for `so_distance` (NaN in its records unless another
+    /// observer asks): the loop then solves no static optimisation per record.
+    pub fn without_so_distance() -> Self {
+        TraceRecorder { so_distance: false, ..TraceRecorder::default() }
+    }
 }
 
 impl Observer for TraceRecorder {
@@ -90,13 +119,18 @@ impl Observer for TraceRecorder {
         self.trace.steps.push(rec.clone());
         Ok(())
     }
+    fn wants_so_distance(&self, _index: usize) -> bool {
+        self.so_distance
+    }
 }
 
 /// Keeps about `max_records` evenly spaced records (always the first and the last), so that
-/// figures of arbitrarily long runs take bounded memory.
+/// figures of arbitrarily long runs take bounded memory; asks for the `so_distance` of the
+/// records it keeps.
 #[derive(Debug)]
 pub struct Decimated {
     max_records: usize,
+    records: usize,
     every: usize,
     seen: usize,
     last: Option<StepRecord>,
@@ -106,7 +140,7 @@ pub struct Decimated {
 impl Decimated {
     /// Keep at most about `max_records` records (at least 2).
     pub fn new(max_records: usize) -> Self {
-        Decimated { max_records: max_records.max(2), every: 1, seen: 0, last: None, trace: Trace::default() }
+        Decimated { max_records: max_records.max(2), records: 0, every: 1, seen: 0, last: None, trace: Trace::default() }
     }
 
     /// The kept records as a trace (the final record included).
@@ -123,6 +157,10 @@ impl Observer for Decimated {
         self.trace.joint_names = info.joint_names.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.every = info.records.div_ceil(self.max_records - 1).max(1);
+        self.records = info.records;
+    }
+    fn wants_so_distance(&self, index: usize) -> bool {
+        index.is_multiple_of(self.every) || index + 1 == self.records
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
         if self.seen.is_multiple_of(self.every) {

@@ -1,4 +1,6 @@
-//! Closed-loop right-hand side and fixed-step integration (method.md §5).
+//! Closed-loop right-hand side and integration (method.md §5): fixed-step RK4 / Euler, and
+//! the error-controlled Dormand–Prince 5(4) pair ([`super::dopri`]) whose records stay on the
+//! `dt_s` grid through its dense output.
 //!
 //! State `x = (q, q̇, S)` (size `2n + m`). At every right-hand-side evaluation (continuous
 //! feedback, as in the paper): muscle forces `Φ(S)`, torque `τ = RᵀΦ`, actual acceleration
@@ -8,7 +10,7 @@
 use super::initial::{InitialPosture, InitialState, SplitMix64};
 use super::observer::{Observer, RunInfo, TraceRecorder};
 use super::trace::{EvalStats, StepRecord, Trace};
-use super::Integrator;
+use super::{dopri, AdaptiveSettings, Integrator, RecordOutputs};
 use crate::control::{Backstepping, Reference};
 use crate::control::{ControlOutput, ReferenceSample};
 use crate::error::{Result, SinewError};
@@ -16,7 +18,9 @@ use crate::math::{DMat, DVec};
 use crate::model::{Model, Workspace};
 use crate::problem::Problem;
 use crate::resolver::qp::QpBackend;
-use crate::resolver::{make_resolver, InnerProblem, MuscleLimits, MuscleState, Resolution, Resolver, ResolverKind};
+use crate::resolver::{
+    make_resolver, InnerProblem, MuscleLimits, MuscleState, Resolution, ResolveStatus, Resolver, ResolverKind,
+};
 use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
 use std::time::Instant;
 
@@ -33,6 +37,8 @@ pub struct SimOptions {
     pub seed: u64,
     /// Integrator.
     pub integrator: Integrator,
+    /// Error control of the adaptive integrator.
+    pub adaptive: AdaptiveSettings,
 }
 
 impl SimOptions {
@@ -44,6 +50,7 @@ impl SimOptions {
             dt_s: p.simulation.dt_s,
             seed: p.simulation.seed,
             integrator: p.simulation.integrator,
+            adaptive: p.simulation.adaptive,
         }
     }
 }
@@ -134,9 +141,12 @@ pub struct ClosedLoop<'a> {
 }
 
 impl<'a> ClosedLoop<'a> {
-    /// The closed loop of a problem, with the look-ahead from its limits (default: the step
-    /// `dt_s`).
-    pub fn new(problem: &'a Problem, dt_s: f64) -> Self {
+    /// The closed loop of a problem, with the look-ahead from its limits
+    /// (`resolver.limits.lookahead_s`, default
+    /// [`DEFAULT_LOOKAHEAD_S`](crate::resolver::bounds::DEFAULT_LOOKAHEAD_S) = 1 ms). The
+    /// look-ahead does not depend on the integration step (which varies under `dopri5`);
+    /// `_dt_s`, the record step, is not used.
+    pub fn new(problem: &'a Problem, _dt_s: f64) -> Self {
         ClosedLoop {
             model: &problem.model,
             controller: &problem.controller,
@@ -144,7 +154,7 @@ impl<'a> ClosedLoop<'a> {
             weights: &problem.weights,
             recruitment: &problem.recruitment,
             limits: &problem.limits,
-            lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(dt_s),
+            lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(crate::resolver::bounds::DEFAULT_LOOKAHEAD_S),
             static_opt_cost: problem.static_opt.cost,
         }
     }
@@ -286,39 +296,81 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize
 /// current posture, muscle torque and contractile lengths; warm-started), for the
 /// `so_distance` column: it shows the drift of the rate-level resolvers and the convergence
 /// of `effort` over time.
+///
+/// It is computed only at the records an observer asks for ([`Observer::wants_so_distance`]:
+/// every record kept in memory by [`TraceRecorder`], the records a [`super::Decimated`] trace
+/// keeps for the figures); the others carry NaN.
 struct SoDistance {
     solver: StaticOpt,
     ones: DVec,
+    phi_so: DVec,
+    /// Model pass, forces, torque and contractile lengths at a record's state (records that
+    /// come from the dense output have no evaluation of their own).
+    ws: Workspace,
     phi: DVec,
+    tau: DVec,
+    l_ce: DVec,
 }
 
 impl SoDistance {
     fn new(cl: ClosedLoop) -> Self {
-        let m = cl.model.n_muscles();
+        let (n, m) = (cl.model.dof(), cl.model.n_muscles());
         SoDistance {
             solver: StaticOpt::new(QpBackend::ActiveSet),
             ones: DVec::from_element(m, 1.0),
+            phi_so: DVec::zeros(m),
+            ws: Workspace::new(cl.model),
             phi: DVec::zeros(m),
+            tau: DVec::zeros(n),
+            l_ce: DVec::zeros(m),
         }
     }
 
+    /// The distance at the state of evaluation `ev`.
     fn of(&mut self, cl: ClosedLoop, ev: &Evaluation) -> f64 {
+        let kin = &ev.model.kin;
+        Self::distance(&mut self.solver, &self.ones, &mut self.phi_so, cl, (&kin.length, &kin.moment_arms), (&ev.tau, &ev.muscles.l_ce, &ev.muscles.phi))
+    }
+
+    /// The distance at the state `(q, q̇, S)` of record `rec` (a model pass of its own).
+    fn of_record(&mut self, cl: ClosedLoop, rec: &StepRecord) -> f64 {
+        cl.model.evaluate_into(rec.q.as_slice(), rec.qd.as_slice(), &mut self.ws);
+        let kin = &self.ws.kin;
+        for (i, mu) in cl.model.muscles.iter().enumerate() {
+            self.phi[i] = mu.hill.force(rec.s[i]);
+            self.l_ce[i] = kin.length[i] - rec.s[i];
+        }
+        self.tau.gemv_tr(1.0, &kin.moment_arms, &self.phi, 0.0);
+        Self::distance(&mut self.solver, &self.ones, &mut self.phi_so, cl, (&kin.length, &kin.moment_arms), (&self.tau, &self.l_ce, &self.phi))
+    }
+
+    /// `‖(Φ − Φ_SO)/F_max‖₂` for lengths and moment arms `geometry`, and torque, contractile
+    /// lengths and forces `state`.
+    fn distance(
+        solver: &mut StaticOpt,
+        ones: &DVec,
+        phi_so: &mut DVec,
+        cl: ClosedLoop,
+        geometry: (&DVec, &DMat),
+        state: (&DVec, &DVec, &DVec),
+    ) -> f64 {
+        let (tau, l_ce, phi) = state;
         let p = StaticOptProblem {
             model: cl.model,
-            lengths: &ev.model.kin.length,
-            moment_arms: &ev.model.kin.moment_arms,
-            torque: ev.tau.as_slice(),
-            contractile: Some(&ev.muscles.l_ce),
-            weights: &self.ones,
+            lengths: geometry.0,
+            moment_arms: geometry.1,
+            torque: tau.as_slice(),
+            contractile: Some(l_ce),
+            weights: ones,
             limits: cl.limits,
             cost: cl.static_opt_cost,
         };
-        if self.solver.solve(&p, &mut self.phi) != StaticOptStatus::Solved {
+        if solver.solve(&p, phi_so) != StaticOptStatus::Solved {
             return f64::NAN;
         }
         let mut d2 = 0.0;
         for (i, mu) in cl.model.muscles.iter().enumerate() {
-            let d = (ev.muscles.phi[i] - self.phi[i]) / mu.hill.f_max;
+            let d = (phi[i] - phi_so[i]) / mu.hill.f_max;
             d2 += d * d;
         }
         d2.sqrt()
@@ -349,12 +401,13 @@ fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> 
     None
 }
 
-/// Fixed-step integration state: the closed loop, its resolver and reused buffers.
+/// Integration state: the closed loop, its resolver and reused buffers.
 struct Stepper<'a, 'r> {
     cl: ClosedLoop<'a>,
     resolver: &'r mut dyn Resolver,
     ev: Evaluation,
-    k: [DVec; 4],
+    /// Stage slopes (RK4 uses the first 4, Dormand–Prince all 7).
+    k: [DVec; 7],
     problem_name: &'a str,
 }
 
@@ -394,8 +447,8 @@ impl Stepper<'_, '_> {
         Ok(())
     }
 
-    /// Finish the step of `h` from `t` whose first evaluation ([`Stepper::eval`] into slot 0)
-    /// is done; `tmp` is a buffer of the state's size.
+    /// Finish the fixed step of `h` from `t` whose first evaluation ([`Stepper::eval`] into
+    /// slot 0) is done; `tmp` is a buffer of the state's size.
     fn finish_step(
         &mut self,
         integrator: Integrator,
@@ -407,13 +460,14 @@ impl Stepper<'_, '_> {
     ) -> Result<()> {
         match integrator {
             Integrator::Euler => x.axpy(h, &self.k[0], 1.0),
-            Integrator::Rk4 => {
+            // (`dopri5` runs its own loop, `adaptive_loop`, and never comes here.)
+            Integrator::Rk4 | Integrator::Dopri5 => {
                 for (slot, c) in [(1, 0.5), (2, 0.5), (3, 1.0)] {
                     tmp.copy_from(x);
                     tmp.axpy(c * h, &self.k[slot - 1], 1.0);
                     self.eval(t + c * h, tmp, stats, slot)?;
                 }
-                let [k1, k2, k3, k4] = &self.k;
+                let [k1, k2, k3, k4, ..] = &self.k;
                 x.axpy(h / 6.0, k1, 1.0);
                 x.axpy(h / 3.0, k2, 1.0);
                 x.axpy(h / 3.0, k3, 1.0);
@@ -429,7 +483,7 @@ impl Stepper<'_, '_> {
 pub struct LoopSettings {
     /// Duration (s).
     pub t_end_s: f64,
-    /// Step (s).
+    /// Step (s): the fixed step of `rk4` and `euler`, the record step of every integrator.
     pub dt_s: f64,
     /// Integrator.
     pub integrator: Integrator,
@@ -446,11 +500,99 @@ pub struct LoopOutcome {
     pub wall_time_s: f64,
 }
 
+/// What every record passes through before the observers see it: the finiteness check and
+/// the `so_distance` an observer asks for.
+struct Emitter<'a> {
+    cl: ClosedLoop<'a>,
+    name: &'a str,
+    joint_names: Vec<String>,
+    muscle_names: Vec<String>,
+    distance: SoDistance,
+}
+
+impl Emitter<'_> {
+    /// Report record number `index` (its `so_distance` already set when `ev` is `None`).
+    fn emit(&mut self, rec: &mut StepRecord, index: usize, ev: Option<&Evaluation>, obs: &mut dyn Observer) -> Result<()> {
+        rec.so_distance = if obs.wants_so_distance(index) {
+            match ev {
+                Some(ev) => self.distance.of(self.cl, ev),
+                None => self.distance.of_record(self.cl, rec),
+            }
+        } else {
+            f64::NAN
+        };
+        if let Some(what) = first_non_finite(rec, &self.joint_names, &self.muscle_names) {
+            return Err(SinewError::Infeasible {
+                context: format!("{}: simulation at t = {:.4} s", self.name, rec.t),
+                reason: format!("the run stopped being finite: {what}"),
+            });
+        }
+        obs.record(rec)
+    }
+}
+
+/// The worse of two resolver outcomes (failed over saturated over solved).
+fn worse<'s>(a: &'s ResolveStatus, b: &'s ResolveStatus) -> &'s ResolveStatus {
+    let rank = |s: &ResolveStatus| match s {
+        ResolveStatus::Solved => 0,
+        ResolveStatus::Saturated => 1,
+        ResolveStatus::Failed(_) => 2,
+    };
+    if rank(b) > rank(a) {
+        b
+    } else {
+        a
+    }
+}
+
+/// The record at the fraction `theta` of an accepted adaptive step from record `a` to record
+/// `b`, with the state `x` (from the dense output) and the reference at `t` (buffer `r`):
+/// `q`, `q̇`, `S`, `q_ref` and the forces `Φ(S)` are those of the state; the outputs that
+/// need the resolver (`u`, activations, `V`, `V̇`, ζ̇ error, residual) are interpolated
+/// linearly between the two ends; the status is the worse of the two ends', the solve time
+/// the nearer end's.
+#[allow(clippy::too_many_arguments)]
+fn interpolate_record(
+    out: &mut StepRecord,
+    a: &StepRecord,
+    b: &StepRecord,
+    theta: f64,
+    t: f64,
+    x: &DVec,
+    cl: ClosedLoop,
+    r: &mut ReferenceSample,
+) {
+    let (n, m) = (cl.model.dof(), cl.model.n_muscles());
+    let lerp = |p: f64, q: f64| p + theta * (q - p);
+    out.t = t;
+    out.q.copy_from(&x.rows(0, n));
+    out.qd.copy_from(&x.rows(n, n));
+    out.s.copy_from(&x.rows(2 * n, m));
+    cl.reference.sample_into(t, r);
+    out.q_ref.copy_from_slice(&r.q);
+    for (i, mu) in cl.model.muscles.iter().enumerate() {
+        out.phi[i] = mu.hill.force(out.s[i]);
+        out.u[i] = lerp(a.u[i], b.u[i]);
+        out.activation[i] = lerp(a.activation[i], b.activation[i]);
+    }
+    out.v = lerp(a.v, b.v);
+    out.v_rate_design = lerp(a.v_rate_design, b.v_rate_design);
+    out.v_rate_actual = lerp(a.v_rate_actual, b.v_rate_actual);
+    out.zeta_rate_error = lerp(a.zeta_rate_error, b.zeta_rate_error);
+    out.residual = lerp(a.residual, b.residual);
+    let status = worse(&a.status, &b.status);
+    if out.status != *status {
+        out.status.clone_from(status);
+    }
+    out.solve_us = if theta < 0.5 { a.solve_us } else { b.solve_us };
+}
+
 /// The loop: integrate the closed loop `cl` with `resolver` from `x0` (`(q, q̇, S)`) under
 /// `settings`, reporting every record to `obs`. Takes only what it uses; `name` labels
 /// errors. Refuses runs longer than [`super::MAX_STEPS`] before starting; a state or output
 /// that stops being finite ends the run with an error naming the first such quantity and
-/// the time (the observers have seen every record before it).
+/// the time (the observers have seen every record before it). `dopri5` runs with the
+/// default [`AdaptiveSettings`]; [`run_loop_adaptive`] takes them.
 pub fn run_loop(
     cl: ClosedLoop,
     resolver: &mut dyn Resolver,
@@ -459,14 +601,24 @@ pub fn run_loop(
     name: &str,
     obs: &mut dyn Observer,
 ) -> Result<LoopOutcome> {
-    super::check_duration(settings.t_end_s, settings.dt_s).map_err(|(f, r)| SinewError::Invalid {
-        path: name.into(),
-        field: format!("simulation.{f}"),
-        reason: r,
-    })?;
+    run_loop_adaptive(cl, resolver, x0, settings, &AdaptiveSettings::default(), name, obs)
+}
+
+/// [`run_loop`] with the error control `adaptive` of `dopri5` (unused by the fixed-step
+/// integrators).
+pub fn run_loop_adaptive(
+    cl: ClosedLoop,
+    resolver: &mut dyn Resolver,
+    x0: &DVec,
+    settings: &LoopSettings,
+    adaptive: &AdaptiveSettings,
+    name: &str,
+    obs: &mut dyn Observer,
+) -> Result<LoopOutcome> {
+    let invalid = |f: String, r: String| SinewError::Invalid { path: name.into(), field: format!("simulation.{f}"), reason: r };
+    super::check_duration(settings.t_end_s, settings.dt_s).map_err(|(f, r)| invalid(f, r))?;
+    adaptive.validate().map_err(|(f, r)| invalid(format!("adaptive.{f}"), r))?;
     let (n, m) = (cl.model.dof(), cl.model.n_muscles());
-    let joint_names = cl.model.tree.coordinate_names();
-    let muscle_names: Vec<String> = cl.model.muscles.iter().map(|mu| mu.name.clone()).collect();
     let steps = (settings.t_end_s / settings.dt_s).round() as usize;
     let dim = 2 * n + m;
     let mut x = x0.clone();
@@ -474,38 +626,41 @@ pub fn run_loop(
         cl,
         resolver,
         ev: Evaluation::for_model(cl.model),
-        k: [DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim), DVec::zeros(dim)],
+        k: std::array::from_fn(|_| DVec::zeros(dim)),
         problem_name: name,
+    };
+    let mut em = Emitter {
+        cl,
+        name,
+        joint_names: cl.model.tree.coordinate_names(),
+        muscle_names: cl.model.muscles.iter().map(|mu| mu.name.clone()).collect(),
+        distance: SoDistance::new(cl),
     };
     let mut rec = StepRecord::zeros(n, m);
     let mut tmp = DVec::zeros(dim);
-    let mut distance = SoDistance::new(cl);
     let mut stats = EvalStats::default();
     obs.start(&RunInfo {
         problem: name.to_string(),
         resolver: st.resolver.kind(),
         records: steps + 1,
-        joint_names: joint_names.clone(),
-        muscle_names: muscle_names.clone(),
+        joint_names: em.joint_names.clone(),
+        muscle_names: em.muscle_names.clone(),
         dt_s: settings.dt_s,
     });
     let clock = Instant::now();
     let h = settings.dt_s;
     let result = (|| -> Result<()> {
+        if settings.integrator == Integrator::Dopri5 {
+            return adaptive_loop(&mut st, &mut em, &mut x, steps, h, adaptive, &mut rec, &mut stats, obs);
+        }
         for k in 0..=steps {
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
             record_into(&mut rec, &st.ev, t, &x, n, m);
-            rec.so_distance = distance.of(cl, &st.ev);
-            if let Some(what) = first_non_finite(&rec, &joint_names, &muscle_names) {
-                return Err(SinewError::Infeasible {
-                    context: format!("{name}: simulation at t = {t:.4} s"),
-                    reason: format!("the run stopped being finite: {what}"),
-                });
-            }
-            obs.record(&rec)?;
+            em.emit(&mut rec, k, Some(&st.ev), obs)?;
             if k < steps {
                 st.finish_step(settings.integrator, t, h, &mut x, &mut tmp, &mut stats)?;
+                stats.steps += 1;
             }
         }
         Ok(())
@@ -516,6 +671,121 @@ pub fn run_loop(
     Ok(LoopOutcome { stats, last: rec, wall_time_s: clock.elapsed().as_secs_f64() })
 }
 
+/// The Dormand–Prince 5(4) loop ([`super::dopri`]): steps chosen by the error estimate
+/// within `[min_step_s, max_step_s]`, records `0..=steps` at `k·dt` from the dense output
+/// ([`interpolate_record`], or a full evaluation at the record's state with
+/// [`RecordOutputs::Evaluated`]), the last one at `steps·dt` exactly. A step that fails the
+/// error test is repeated with a smaller step; at the floor `min_step_s` it is accepted and
+/// counted (`floor_steps`), and a stage that is not finite (a trial step too large for the
+/// dynamics) rejects the step like a failed error test.
+#[allow(clippy::too_many_arguments)]
+fn adaptive_loop(
+    st: &mut Stepper,
+    em: &mut Emitter,
+    x: &mut DVec,
+    steps: usize,
+    dt: f64,
+    a: &AdaptiveSettings,
+    rec: &mut StepRecord,
+    stats: &mut EvalStats,
+    obs: &mut dyn Observer,
+) -> Result<()> {
+    let cl = st.cl;
+    let (n, m) = (cl.model.dof(), cl.model.n_muscles());
+    let dim = 2 * n + m;
+    let t_final = steps as f64 * dt;
+    let mut x_new = DVec::zeros(dim);
+    let mut x_rec = DVec::zeros(dim);
+    let mut dense = dopri::DenseStep::new(dim);
+    let mut rec_a = StepRecord::zeros(n, m);
+    let mut rec_b = StepRecord::zeros(n, m);
+    let mut reference = st.ev.reference.clone();
+    let mut ev_rec = match a.record_outputs {
+        RecordOutputs::Evaluated => Some(Evaluation::for_model(cl.model)),
+        RecordOutputs::Interpolated => None,
+    };
+    st.eval(0.0, x, stats, 0)?;
+    record_into(&mut rec_a, &st.ev, 0.0, x, n, m);
+    rec.clone_from(&rec_a);
+    em.emit(rec, 0, Some(&st.ev), obs)?;
+    let mut next = 1;
+    let mut t = 0.0;
+    let mut h = dt.min(a.max_step_s).max(a.min_step_s);
+    let mut after_rejection = false;
+    let mut err_prev = 1e-4;
+    // Grid times within this much of a step's end belong to that step.
+    let grid_eps = 1e-9 * dt;
+    while next <= steps {
+        let last = t + 1.01 * h >= t_final;
+        if last {
+            h = t_final - t;
+        }
+        let mut stage_error = None;
+        for i in 1..7 {
+            dopri::stage_state(x, &st.k, h, i, &mut x_new);
+            if let Err(e) = st.eval(t + dopri::C[i] * h, &x_new, stats, i) {
+                stage_error = Some(e);
+                break;
+            }
+        }
+        let at_floor = h <= a.min_step_s * (1.0 + 1e-12);
+        let err = match stage_error {
+            Some(e) if at_floor => return Err(e),
+            Some(_) => f64::INFINITY,
+            None => dopri::error_norm(x, &x_new, &st.k, h, a.rtol, a.atol),
+        };
+        if !(err <= 1.0 || at_floor) {
+            stats.rejected_steps += 1;
+            h = (h * dopri::step_factor(err, err_prev, true)).max(a.min_step_s);
+            after_rejection = true;
+            continue;
+        }
+        if err > 1.0 {
+            stats.floor_steps += 1;
+        }
+        stats.steps += 1;
+        let t_new = if last { t_final } else { t + h };
+        record_into(&mut rec_b, &st.ev, t_new, &x_new, n, m);
+        dense.fill(x, &x_new, &st.k, h);
+        while next <= steps {
+            let tg = next as f64 * dt;
+            if tg > t_new + grid_eps {
+                break;
+            }
+            if (tg - t_new).abs() <= grid_eps {
+                rec.clone_from(&rec_b);
+                rec.t = tg;
+                em.emit(rec, next, Some(&st.ev), obs)?;
+            } else {
+                let theta = ((tg - t) / h).clamp(0.0, 1.0);
+                dense.at(theta, &mut x_rec);
+                match ev_rec.as_mut() {
+                    Some(ev) => {
+                        cl.evaluate_into(st.resolver, tg, &x_rec, ev);
+                        stats.record_evaluations += 1;
+                        record_into(rec, ev, tg, &x_rec, n, m);
+                        em.emit(rec, next, Some(ev), obs)?;
+                    }
+                    None => {
+                        interpolate_record(rec, &rec_a, &rec_b, theta, tg, &x_rec, cl, &mut reference);
+                        em.emit(rec, next, None, obs)?;
+                    }
+                }
+            }
+            next += 1;
+        }
+        t = t_new;
+        x.copy_from(&x_new);
+        let [k0, .., k6] = &mut st.k;
+        k0.copy_from(k6);
+        std::mem::swap(&mut rec_a, &mut rec_b);
+        h = (h * dopri::step_factor(err, err_prev, after_rejection)).clamp(a.min_step_s, a.max_step_s);
+        after_rejection = false;
+        err_prev = err.max(1e-4);
+    }
+    Ok(())
+}
+
 /// Simulate `p` with options `o`, reporting every record to `obs` (nothing is kept in
 /// memory but the last record): the initial state by static optimisation at the initial
 /// posture, then [`run_loop`].
@@ -523,6 +793,11 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
     super::check_duration(o.t_end_s, o.dt_s).map_err(|(f, r)| SinewError::Invalid {
         path: p.path.clone(),
         field: format!("simulation.{f}"),
+        reason: r,
+    })?;
+    o.adaptive.validate().map_err(|(f, r)| SinewError::Invalid {
+        path: p.path.clone(),
+        field: format!("simulation.adaptive.{f}"),
         reason: r,
     })?;
     if p.model.n_muscles() == 0 {
@@ -550,7 +825,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
     x.rows_mut(2 * n, m).copy_from(&initial.s);
     let mut resolver = make_resolver(o.resolver, &p.resolver);
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
-    let out = run_loop(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &p.name, obs)?;
+    let out = run_loop_adaptive(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, obs)?;
     Ok(Simulation {
         options: o.clone(),
         initial,

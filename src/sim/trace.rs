@@ -70,7 +70,8 @@ impl StepRecord {
     }
 }
 
-/// Statistics over *every* resolver evaluation (4 per RK4 step), not only recorded ones.
+/// Statistics over *every* resolver evaluation (4 per RK4 step, 6 per Dormand–Prince step
+/// tried), not only recorded ones, and the steps of the integrator.
 #[derive(Clone, Debug, Default)]
 pub struct EvalStats {
     /// Number of evaluations.
@@ -87,6 +88,16 @@ pub struct EvalStats {
     pub iterations: usize,
     /// Evaluations whose static-optimisation target was infeasible (`effort` resolver).
     pub infeasible_targets: usize,
+    /// Accepted integration steps.
+    pub steps: usize,
+    /// Steps rejected by the error test of `dopri5` (and tried again with a smaller step).
+    pub rejected_steps: usize,
+    /// `dopri5` steps accepted at the smallest step `min_step_s` although they failed the
+    /// error test (kinks of the right-hand side: QP active-set changes, wrap contacts).
+    pub floor_steps: usize,
+    /// Evaluations made only for records (`dopri5` with `record_outputs: evaluated`; not
+    /// counted in `evaluations`).
+    pub record_evaluations: usize,
 }
 
 impl EvalStats {

@@ -8,8 +8,7 @@ use super::shard::{part_file_name, PartFile, PART_FORMAT};
 use crate::error::{Result, SinewError};
 use crate::output::{ensure_dir, write_atomic};
 use crate::problem::parse_json;
-use crate::report::{summarise, Distribution, Tracking};
-use crate::sim::simulate;
+use crate::report::{Distribution, Tracking};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -262,7 +261,9 @@ pub fn run_job(study: &Study, job: &Job) -> RunRecord {
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let mut o = study.options.clone();
         o.seed = job.seed;
-        let s = simulate(&v.problem, &o).map(|run| summarise(&v.problem, &run))?;
+        // The summary is built as the run goes (no trace in memory, no per-record so_distance).
+        let mut summary = crate::report::SummaryBuilder::new(&v.problem, &o);
+        let s = crate::sim::simulate_with(&v.problem, &o, &mut summary).map(|run| summary.finish(&v.problem, &run))?;
         Ok::<_, SinewError>(RunOutcome::Done(RunResults {
             tracking_ok: s.tracking.settling_time_s.is_some(),
             saturated_evaluations: s.resolver_stats.saturated,

@@ -1,0 +1,249 @@
+//! The error-controlled integrator (Dormand–Prince 5(4), src/sim/dopri.rs) and the records
+//! it makes: the orders of the pair and of its dense output on an equation with a known
+//! solution, agreement of the closed loop with a fine RK4 reference, the records on the
+//! `dt_s` grid, interpolated against evaluated outputs, the look-ahead that does not follow
+//! the step, the `so_distance` computed only where it is asked for, and bad settings.
+
+mod common;
+use common::*;
+use sinew::math::DVec;
+use sinew::resolver::{ResolveStatus, ResolverKind};
+use sinew::sim::dopri::{self, DenseStep};
+use sinew::sim::{
+    simulate, simulate_with, ClosedLoop, Decimated, Integrator, Observer, RecordOutputs, SimOptions, StepRecord,
+    TraceRecorder,
+};
+use sinew::SinewError;
+
+/// `ẋ = f(t, x)` of the damped oscillator `ẍ + 2ζω ẋ + ω² x = 0` (ω = 3, ζ = 0.1).
+fn oscillator(x: &DVec, out: &mut DVec) {
+    let (w, z) = (3.0, 0.1);
+    out[0] = x[1];
+    out[1] = -2.0 * z * w * x[1] - w * w * x[0];
+}
+
+/// Its exact solution from `x(0) = (1, 0)`.
+fn exact(t: f64) -> [f64; 2] {
+    let (w, z) = (3.0f64, 0.1f64);
+    let wd = w * (1.0 - z * z).sqrt();
+    let a = z * w / wd;
+    let e = (-z * w * t).exp();
+    let x = e * ((wd * t).cos() + a * (wd * t).sin());
+    let v = e * (-(z * w) * ((wd * t).cos() + a * (wd * t).sin()) + (-wd * (wd * t).sin() + a * wd * (wd * t).cos()));
+    [x, v]
+}
+
+/// One Dormand–Prince step of `h` from `x` at `t = 0` with the module's tableau; returns
+/// `(x₁, error estimate, dense output)`.
+fn one_step(x: &DVec, h: f64) -> (DVec, DVec, DenseStep) {
+    let mut k: [DVec; 7] = std::array::from_fn(|_| DVec::zeros(2));
+    oscillator(x, &mut k[0]);
+    let mut xi = DVec::zeros(2);
+    for i in 1..7 {
+        dopri::stage_state(x, &k, h, i, &mut xi);
+        let mut ki = DVec::zeros(2);
+        oscillator(&xi, &mut ki);
+        k[i] = ki;
+    }
+    let mut err = DVec::zeros(2);
+    for (j, e) in dopri::E.iter().enumerate() {
+        err.axpy(h * e, &k[j], 1.0);
+    }
+    let mut dense = DenseStep::new(2);
+    dense.fill(x, &xi, &k, h);
+    (xi, err, dense)
+}
+
+#[test]
+fn the_pair_and_its_dense_output_have_their_orders() {
+    let x0 = DVec::from_vec(vec![1.0, 0.0]);
+    // Consistency of the tableau: the rows of A sum to the nodes, the weights to 1.
+    for (i, row) in dopri::A.iter().enumerate() {
+        assert!((row.iter().sum::<f64>() - dopri::C[i]).abs() < 1e-14, "row {i}");
+    }
+    assert!((dopri::B.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+    assert!(dopri::E.iter().sum::<f64>().abs() < 1e-14);
+    let mut local = Vec::new();
+    let mut estimate = Vec::new();
+    let mut dense_err = Vec::new();
+    for h in [0.1, 0.05, 0.025] {
+        let (x1, err, dense) = one_step(&x0, h);
+        let e = exact(h);
+        local.push(((x1[0] - e[0]).powi(2) + (x1[1] - e[1]).powi(2)).sqrt());
+        estimate.push(err.norm());
+        // Dense output: exact at both ends, accurate inside.
+        let mut xd = DVec::zeros(2);
+        dense.at(0.0, &mut xd);
+        assert!((&xd - &x0).amax() < 1e-15);
+        dense.at(1.0, &mut xd);
+        assert!((&xd - &x1).amax() < 1e-15);
+        let mut worst: f64 = 0.0;
+        for s in 1..10 {
+            let theta = s as f64 / 10.0;
+            dense.at(theta, &mut xd);
+            let e = exact(theta * h);
+            worst = worst.max((xd[0] - e[0]).abs().max((xd[1] - e[1]).abs()));
+        }
+        dense_err.push(worst);
+    }
+    // Local error of the 5th-order solution O(h⁶): halving h divides it by ~64; the
+    // estimate (4th-order) O(h⁵): by ~32; the dense output (4th order) O(h⁵): by ~32.
+    for w in local.windows(2) {
+        let r = w[0] / w[1];
+        assert!(r > 45.0 && r < 90.0, "local error ratio {r} ({local:?})");
+    }
+    for (name, v) in [("estimate", &estimate), ("dense output", &dense_err)] {
+        for w in v.windows(2) {
+            let r = w[0] / w[1];
+            assert!(r > 22.0 && r < 45.0, "{name} ratio {r} ({v:?})");
+        }
+    }
+}
+
+#[test]
+fn step_factor_grows_shrinks_and_is_bounded() {
+    assert!(dopri::step_factor(1e-12, 1e-4, false) <= dopri::MAX_GROWTH + 1e-12);
+    assert!(dopri::step_factor(1e-12, 1e-4, true) <= 1.0);
+    assert!(dopri::step_factor(1e6, 1.0, false) >= dopri::MAX_SHRINK);
+    assert!(dopri::step_factor(2.0, 1.0, false) < 1.0);
+    assert!(dopri::step_factor(0.01, 0.01, false) > 1.0);
+    assert_eq!(dopri::step_factor(f64::INFINITY, 1.0, false), dopri::MAX_SHRINK);
+}
+
+/// Keeps `q` of every record.
+#[derive(Default)]
+struct Angles(Vec<(f64, DVec)>);
+
+impl Observer for Angles {
+    fn record(&mut self, rec: &StepRecord) -> sinew::Result<()> {
+        self.0.push((rec.t, rec.q.clone()));
+        Ok(())
+    }
+}
+
+#[test]
+fn dopri5_agrees_with_fine_rk4_and_needs_fewer_evaluations() {
+    let p = load("shoulder.json");
+    assert_eq!(p.simulation.integrator, Integrator::Dopri5, "the paper's problem runs dopri5 by default");
+    for kind in [ResolverKind::Pinv, ResolverKind::Qp] {
+        let base = SimOptions { resolver: kind, t_end_s: 1.5, ..SimOptions::from_problem(&p) };
+        let mut fine = Angles::default();
+        let o = SimOptions { integrator: Integrator::Rk4, dt_s: 1e-4, ..base.clone() };
+        simulate_with(&p, &o, &mut fine).unwrap();
+        let mut coarse = Angles::default();
+        let rk4 = simulate_with(&p, &SimOptions { integrator: Integrator::Rk4, ..base.clone() }, &mut ()).unwrap();
+        let run = simulate_with(&p, &base, &mut coarse).unwrap();
+        assert_eq!(coarse.0.len(), 1501);
+        let mut err: f64 = 0.0;
+        for (k, (t, q)) in coarse.0.iter().enumerate() {
+            let (tf, qf) = &fine.0[10 * k];
+            assert!((t - tf).abs() < 1e-12 && (t - k as f64 * 1e-3).abs() < 1e-12, "record {k} at t = {t}");
+            err = err.max((q - qf).amax());
+        }
+        assert!(err <= 1e-6, "{kind}: max |q − q_ref| = {err} rad");
+        let st = &run.stats;
+        assert_eq!(st.floor_steps, 0, "{kind}: no step at the floor");
+        assert!(st.evaluations < rk4.stats.evaluations, "{kind}: {} evaluations vs RK4's {}", st.evaluations, rk4.stats.evaluations);
+        assert_eq!(st.evaluations, 1 + 6 * (st.steps + st.rejected_steps));
+        if kind == ResolverKind::Pinv {
+            assert!(5 * st.evaluations <= rk4.stats.evaluations, "pinv: {} evaluations", st.evaluations);
+        }
+    }
+}
+
+#[test]
+fn interpolated_records_match_evaluated_ones() {
+    let p = load("shoulder.json");
+    for kind in [ResolverKind::Pinv, ResolverKind::Qp] {
+        let o = SimOptions { resolver: kind, t_end_s: 1.0, ..SimOptions::from_problem(&p) };
+        let a = simulate(&p, &o).unwrap();
+        let mut oe = o.clone();
+        oe.adaptive.record_outputs = RecordOutputs::Evaluated;
+        let b = simulate(&p, &oe).unwrap();
+        // One evaluation per record between step ends (all but the first and the last).
+        assert!((990..=1000).contains(&b.stats.record_evaluations), "{}", b.stats.record_evaluations);
+        assert_eq!(a.stats.record_evaluations, 0);
+        if kind == ResolverKind::Pinv {
+            assert_eq!(a.stats.evaluations, b.stats.evaluations, "the records do not change the steps");
+        }
+        let (ra, rb) = (&a.trace.steps, &b.trace.steps);
+        assert_eq!(ra.len(), rb.len());
+        let mut du: f64 = 0.0;
+        let mut u_scale: f64 = 0.0;
+        let mut dv: f64 = 0.0;
+        for (x, y) in ra.iter().zip(rb) {
+            // The same state (the extra evaluations only warm-start the resolver differently).
+            assert!((&x.q - &y.q).amax() < 1e-9, "t = {}", x.t);
+            du = du.max((&x.u - &y.u).amax());
+            u_scale = u_scale.max(y.u.amax());
+            dv = dv.max((x.v - y.v).abs() / y.v.abs().max(1e-12));
+            // Evaluated records: the pinv delivers the design V̇ exactly where it solved.
+            if kind == ResolverKind::Pinv && y.status == ResolveStatus::Solved {
+                assert!((y.v_rate_actual - y.v_rate_design).abs() <= 1e-6 * y.v_rate_design.abs());
+            }
+        }
+        assert!(du <= 0.02 * u_scale, "{kind}: interpolated u off by {du} m/s (scale {u_scale})");
+        assert!(dv <= 1e-3, "{kind}: interpolated V off by {dv} (relative)");
+    }
+}
+
+#[test]
+fn the_look_ahead_does_not_follow_the_step() {
+    let p = load("shoulder.json");
+    let a = ClosedLoop::new(&p, 1e-3).lookahead_s;
+    let b = ClosedLoop::new(&p, 1e-4).lookahead_s;
+    assert_eq!(a, sinew::resolver::bounds::DEFAULT_LOOKAHEAD_S);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn so_distance_is_computed_where_asked_and_unchanged() {
+    let p = load("shoulder.json");
+    let o = SimOptions { t_end_s: 0.5, integrator: Integrator::Rk4, ..SimOptions::from_problem(&p) };
+    let full = simulate(&p, &o).unwrap();
+    assert!(full.trace.steps.iter().all(|r| r.so_distance.is_finite()));
+    // A thinned trace asks only for its records; their values are those of the full run.
+    let mut thin = Decimated::new(51);
+    simulate_with(&p, &o, &mut thin).unwrap();
+    let thin = thin.into_trace();
+    assert!(thin.steps.len() >= 50);
+    for r in &thin.steps {
+        let k = (r.t / o.dt_s).round() as usize;
+        let f = &full.trace.steps[k];
+        assert!((r.so_distance - f.so_distance).abs() <= 1e-9 * (1.0 + f.so_distance), "t = {}", r.t);
+    }
+    // Nobody asks: no static optimisation per record.
+    let mut none = TraceRecorder::without_so_distance();
+    simulate_with(&p, &o, &mut none).unwrap();
+    assert!(none.trace.steps.iter().all(|r| r.so_distance.is_nan()));
+    // Under dopri5 the records between step ends get theirs from their own state.
+    let od = SimOptions { integrator: Integrator::Dopri5, ..o };
+    let d = simulate(&p, &od).unwrap();
+    for (x, y) in d.trace.steps.iter().zip(&full.trace.steps) {
+        assert!((x.so_distance - y.so_distance).abs() < 1e-4, "t = {}: {} vs {}", x.t, x.so_distance, y.so_distance);
+    }
+}
+
+#[test]
+fn bad_integrator_settings_name_the_field() {
+    let p = load("shoulder.json");
+    for (edit, field) in [
+        ((|o: &mut SimOptions| o.adaptive.rtol = 0.0) as fn(&mut SimOptions), "simulation.adaptive.rtol"),
+        (|o: &mut SimOptions| o.adaptive.atol = f64::NAN, "simulation.adaptive.atol"),
+        (|o: &mut SimOptions| o.adaptive.min_step_s = -1.0, "simulation.adaptive.min_step_s"),
+        (|o: &mut SimOptions| o.adaptive.max_step_s = 1e-9, "simulation.adaptive.max_step_s"),
+    ] {
+        let mut o = SimOptions::from_problem(&p);
+        edit(&mut o);
+        match simulate(&p, &o) {
+            Err(SinewError::Invalid { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{field}: expected an error, got {:?}", other.map(|_| ())),
+        }
+    }
+    let text = std::fs::read_to_string(problem_path("shoulder.json")).unwrap();
+    let bad = text.replace("\"integrator\": \"dopri5\"", "\"integrator\": \"dopri5\", \"adaptive\": {\"rtol\": 2}");
+    let err = sinew::Problem::from_json_str(&bad, &problem_path("shoulder.json")).unwrap_err().to_string();
+    assert!(err.contains("simulation.adaptive.rtol"), "{err}");
+    let bad = text.replace("\"integrator\": \"dopri5\"", "\"integrator\": \"rk45\"");
+    assert!(sinew::Problem::from_json_str(&bad, &problem_path("shoulder.json")).is_err());
+}
