@@ -43,8 +43,10 @@ pub mod error;
 #[cfg(feature = "plots")]
 pub mod figures;
 pub mod inspect;
+pub mod loads;
 pub mod math;
 pub mod model;
+pub mod motion;
 pub mod osim;
 pub mod output;
 #[cfg(feature = "plots")]

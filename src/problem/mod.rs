@@ -59,6 +59,8 @@ pub struct Problem {
     pub inputs: Vec<PathBuf>,
     /// The file form (kept so variants can be derived and re-validated).
     pub file: ProblemFile,
+    /// External loads (empty: no machine acts on the body).
+    pub loads: crate::loads::Loads,
 }
 
 struct Ctx<'a> {
@@ -552,11 +554,17 @@ impl Problem {
             }
         }
         let controller = Backstepping::new(&file.controller, n).map_err(|(f, r)| cx.err(f, r))?;
-        let reference = Reference::from_spec(&file.reference, n, path)?;
+        let reference = Reference::from_spec(&file.reference, &model, path)?;
         let mut inputs = vec![path.to_path_buf()];
-        if let ReferenceSpec::Table { file: table } = &file.reference {
+        if let ReferenceSpec::Table { file: table } | ReferenceSpec::Motion { file: table, .. } = &file.reference {
             inputs.push(path.parent().unwrap_or(Path::new(".")).join(table));
         }
+        // A motion starts on its first frame unless the file says otherwise (the default
+        // random start around the target makes no sense for a measured motion).
+        let initial = match (&file.reference, &file.initial_state) {
+            (ReferenceSpec::Motion { .. }, i) if *i == InitialPosture::default() => InitialPosture::OnReference {},
+            (_, i) => i.clone(),
+        };
         match &file.initial_state {
             InitialPosture::Fixed { q_deg } => {
                 if q_deg.len() != n {
@@ -577,7 +585,7 @@ impl Problem {
                     ));
                 }
             }
-            InitialPosture::ReferenceStart {} => {}
+            InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {}
         }
         file.resolver.validate().map_err(|(f, r)| cx.err(format!("resolver.{f}"), r))?;
         let (weights, recruitment, limits) = resolver_vectors(&cx, &model, &file.resolver)?;
@@ -591,6 +599,8 @@ impl Problem {
             ));
         }
         file.simulation.validate().map_err(|(f, r)| cx.err(format!("simulation.{f}"), r))?;
+        let (loads, load_tables) = crate::loads::spec::validate(&file.loads, &model.tree, path)?;
+        inputs.extend(load_tables);
         Ok(Problem {
             path: path.to_path_buf(),
             name: file.name.clone(),
@@ -598,7 +608,7 @@ impl Problem {
             controller_settings: file.controller.clone(),
             controller,
             reference,
-            initial: file.initial_state.clone(),
+            initial,
             resolver: file.resolver.clone(),
             weights,
             recruitment,
@@ -607,6 +617,7 @@ impl Problem {
             static_opt: file.static_optimization.clone(),
             inputs,
             file,
+            loads,
         })
     }
 }

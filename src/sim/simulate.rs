@@ -6,14 +6,19 @@
 //! feedback, as in the paper): muscle forces `Φ(S)`, torque `τ = RᵀΦ`, actual acceleration
 //! `q̈ = M⁻¹(τ − c − g)`, the backstepping law gives `ζ̇_req`, the resolver gives `u`, and
 //! `Ṡ = dL/dt + u`.
+//!
+//! External loads ([`crate::loads`]) act on the plant, `q̈ = M⁻¹(τ + τ_ext − c − g)`: the
+//! known ones through the controller's `q̈` (which includes them), the unknown ones added
+//! here as `M⁻¹ τ_ext,unknown`.
 
 use super::initial::{InitialPosture, InitialState, SplitMix64};
 use super::observer::{Observer, RunInfo, TraceRecorder};
 use super::trace::{EvalStats, StepRecord, Trace};
 use super::{dopri, AdaptiveSettings, Integrator, RecordOutputs};
-use crate::control::{Backstepping, Reference};
+use crate::control::{Backstepping, KnownLoads, Reference};
 use crate::control::{ControlOutput, ReferenceSample};
 use crate::error::{Result, SinewError};
+use crate::loads::{LoadWorkspace, Loads};
 use crate::math::{DMat, DVec};
 use crate::model::{Model, Workspace};
 use crate::problem::Problem;
@@ -42,11 +47,11 @@ pub struct SimOptions {
 }
 
 impl SimOptions {
-    /// The problem file's settings.
+    /// The problem file's settings; a motion reference lasts the motion's duration.
     pub fn from_problem(p: &Problem) -> Self {
         SimOptions {
             resolver: p.resolver.kind,
-            t_end_s: p.simulation.t_end_s,
+            t_end_s: p.reference.motion().map_or(p.simulation.t_end_s, |m| m.duration()),
             dt_s: p.simulation.dt_s,
             seed: p.simulation.seed,
             integrator: p.simulation.integrator,
@@ -87,6 +92,10 @@ pub struct Evaluation {
     pub tau: DVec,
     /// `ṘᵀΦ` (N·m/s).
     pub t_term: DVec,
+    /// External loads at this evaluation (sized on first use for the loop's loads).
+    pub loads: LoadWorkspace,
+    /// `M⁻¹ τ_ext` of the unknown loads (scratch, rad/s²).
+    unknown_accel: DVec,
 }
 
 impl Evaluation {
@@ -114,6 +123,8 @@ impl Evaluation {
             model: Workspace::new(model),
             tau: z(n),
             t_term: z(n),
+            loads: LoadWorkspace::new(&Loads::default(), n),
+            unknown_accel: z(n),
         }
     }
 }
@@ -138,6 +149,8 @@ pub struct ClosedLoop<'a> {
     pub lookahead_s: f64,
     /// Static-optimisation cost (the effort resolver's target).
     pub static_opt_cost: crate::static_opt::StaticOptCost,
+    /// External loads acting on the plant (the known ones also in the controller's model).
+    pub loads: &'a Loads,
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -156,6 +169,7 @@ impl<'a> ClosedLoop<'a> {
             limits: &problem.limits,
             lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(crate::resolver::bounds::DEFAULT_LOOKAHEAD_S),
             static_opt_cost: problem.static_opt.cost,
+            loads: &problem.loads,
         }
     }
 
@@ -197,7 +211,24 @@ impl<'a> ClosedLoop<'a> {
             }
         }
         self.reference.sample_into(t, &mut ev.reference);
-        self.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
+        if self.loads.is_empty() {
+            self.controller.evaluate_into(model, &mut ev.model, q, qd, &ev.tau, &ev.reference, &mut ev.control);
+        } else {
+            if ev.loads.samples.len() != self.loads.items.len() {
+                ev.loads = LoadWorkspace::new(self.loads, n);
+            }
+            let known = KnownLoads { loads: self.loads, t_s: t, work: &mut ev.loads };
+            self.controller.evaluate_with_loads_into(
+                model,
+                &mut ev.model,
+                q,
+                qd,
+                &ev.tau,
+                &ev.reference,
+                Some(known),
+                &mut ev.control,
+            );
+        }
         // b = ζ̇_req − ṘᵀΦ − B_S dL/dt
         ev.b.copy_from(&ev.control.zeta_rate_req);
         ev.b -= &ev.t_term;
@@ -221,6 +252,13 @@ impl<'a> ClosedLoop<'a> {
         // Ṡ = dL/dt + u (stored in xdot), ζ̇ = ṘᵀΦ + B_S Ṡ.
         ev.xdot.rows_mut(0, n).copy_from_slice(qd);
         ev.xdot.rows_mut(n, n).copy_from(&ev.control.qdd);
+        if self.loads.any_unknown() {
+            // The plant also feels the loads the controller does not know: + M⁻¹ τ_unknown.
+            ev.unknown_accel.copy_from(&ev.loads.unknown);
+            crate::math::cholesky_solve_in_place(&ev.control.chol, &mut ev.unknown_accel);
+            let mut acc = ev.xdot.rows_mut(n, n);
+            acc += &ev.unknown_accel;
+        }
         for i in 0..m {
             ev.xdot[2 * n + i] = ev.muscles.length_rate[i] + ev.resolution.u[i];
         }
@@ -256,7 +294,9 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     let n = p.model.dof();
     match &p.initial {
         InitialPosture::Fixed { q_deg } => Ok(DVec::from_iterator(n, q_deg.iter().map(|x| x.to_radians()))),
-        InitialPosture::ReferenceStart {} => Ok(DVec::from_vec(p.reference.sample(0.0).q)),
+        InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {
+            Ok(DVec::from_vec(p.reference.sample(0.0).q))
+        }
         InitialPosture::RandomAroundTarget { spread_deg } => {
             let mut rng = SplitMix64::new(seed);
             let target = p.reference.target();
@@ -290,6 +330,13 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize
     }
     rec.residual = ev.resolution.residual;
     rec.solve_us = ev.solve_us;
+}
+
+/// The external-load columns of a record (nothing without loads).
+fn record_loads_into(rec: &mut StepRecord, ev: &Evaluation, loads: &Loads) {
+    if !loads.is_empty() {
+        loads.write_values(&ev.loads, &mut rec.loads);
+    }
 }
 
 /// The distance of the forces from static optimisation at each record (unweighted, at the
@@ -548,8 +595,8 @@ fn worse<'s>(a: &'s ResolveStatus, b: &'s ResolveStatus) -> &'s ResolveStatus {
 /// The record at the fraction `theta` of an accepted adaptive step from record `a` to record
 /// `b`, with the state `x` (from the dense output) and the reference at `t` (buffer `r`):
 /// `q`, `q̇`, `S`, `q_ref` and the forces `Φ(S)` are those of the state; the outputs that
-/// need the resolver (`u`, activations, `V`, `V̇`, ζ̇ error, residual) are interpolated
-/// linearly between the two ends; the status is the worse of the two ends', the solve time
+/// need the resolver (`u`, activations, `V`, `V̇`, ζ̇ error, residual) and the external-load
+/// columns are interpolated linearly between the two ends; the status is the worse of the two ends', the solve time
 /// the nearer end's.
 #[allow(clippy::too_many_arguments)]
 fn interpolate_record(
@@ -580,6 +627,10 @@ fn interpolate_record(
     out.v_rate_actual = lerp(a.v_rate_actual, b.v_rate_actual);
     out.zeta_rate_error = lerp(a.zeta_rate_error, b.zeta_rate_error);
     out.residual = lerp(a.residual, b.residual);
+    out.loads.resize(a.loads.len(), 0.0);
+    for (o, (p, q)) in out.loads.iter_mut().zip(a.loads.iter().zip(&b.loads)) {
+        *o = lerp(*p, *q);
+    }
     let status = worse(&a.status, &b.status);
     if out.status != *status {
         out.status.clone_from(status);
@@ -646,6 +697,7 @@ pub fn run_loop_adaptive(
         joint_names: em.joint_names.clone(),
         muscle_names: em.muscle_names.clone(),
         dt_s: settings.dt_s,
+        load_columns: cl.loads.column_names(&em.joint_names),
     });
     let clock = Instant::now();
     let h = settings.dt_s;
@@ -657,6 +709,7 @@ pub fn run_loop_adaptive(
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
             record_into(&mut rec, &st.ev, t, &x, n, m);
+            record_loads_into(&mut rec, &st.ev, cl.loads);
             em.emit(&mut rec, k, Some(&st.ev), obs)?;
             if k < steps {
                 st.finish_step(settings.integrator, t, h, &mut x, &mut tmp, &mut stats)?;
@@ -706,6 +759,7 @@ fn adaptive_loop(
     };
     st.eval(0.0, x, stats, 0)?;
     record_into(&mut rec_a, &st.ev, 0.0, x, n, m);
+    record_loads_into(&mut rec_a, &st.ev, cl.loads);
     rec.clone_from(&rec_a);
     em.emit(rec, 0, Some(&st.ev), obs)?;
     let mut next = 1;
@@ -746,6 +800,7 @@ fn adaptive_loop(
         stats.steps += 1;
         let t_new = if last { t_final } else { t + h };
         record_into(&mut rec_b, &st.ev, t_new, &x_new, n, m);
+        record_loads_into(&mut rec_b, &st.ev, cl.loads);
         dense.fill(x, &x_new, &st.k, h);
         while next <= steps {
             let tg = next as f64 * dt;
@@ -764,6 +819,7 @@ fn adaptive_loop(
                         cl.evaluate_into(st.resolver, tg, &x_rec, ev);
                         stats.record_evaluations += 1;
                         record_into(rec, ev, tg, &x_rec, n, m);
+                        record_loads_into(rec, ev, cl.loads);
                         em.emit(rec, next, Some(ev), obs)?;
                     }
                     None => {
@@ -818,12 +874,29 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let initial = InitialState::at_rest(&p.model, q0, &p.limits, p.static_opt.cost, &p.name)?;
+    let mut initial = InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, p.static_opt.cost, &p.name)?;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
     x.rows_mut(2 * n, m).copy_from(&initial.s);
     let mut resolver = make_resolver(o.resolver, &p.resolver);
+    if let InitialPosture::OnReference {} = p.initial {
+        // Moving with the reference, with the forces for the torque the law asks for, Ψ(0).
+        let qd0 = DVec::from_vec(p.reference.sample(0.0).qd);
+        x.rows_mut(n, n).copy_from(&qd0);
+        let psi = ClosedLoop::new(p, o.dt_s).evaluate(resolver.as_mut(), 0.0, &x).control.psi;
+        initial = InitialState::with_torque(
+            &p.model,
+            initial.q.clone(),
+            Some(qd0),
+            Some(psi.as_slice()),
+            &p.limits,
+            p.static_opt.cost,
+            &p.name,
+        )?;
+        x.rows_mut(2 * n, m).copy_from(&initial.s);
+        resolver = make_resolver(o.resolver, &p.resolver);
+    }
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
     let out = run_loop_adaptive(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, obs)?;
     Ok(Simulation {
