@@ -12,6 +12,7 @@ use sinew::model::Workspace;
 use sinew::resolver::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
 use sinew::sim::{simulate, simulate_with, ClosedLoop, Evaluation, Integrator, Observer, SimOptions, StepRecord};
+use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use sinew::study::{run_study, RunConfig, Study};
 use sinew::Problem;
 use std::time::Instant;
@@ -87,6 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     study_throughput()?;
+    static_opt_frames()?;
     for n in [10, 20, 40] {
         let text = chain_problem(n);
         let path = std::path::Path::new("chain.json");
@@ -249,5 +251,59 @@ fn study_throughput() -> Result<(), Box<dyn std::error::Error>> {
         study.options.resolver.name(),
         study.options.integrator
     );
+    Ok(())
+}
+
+/// µs per frame of OpenSim-style static optimisation ([`StaticOpt::solve_frame`], the
+/// warm-started active set with clarabel as fallback, and clarabel alone) along a synthetic
+/// motion of the Thelen shoulder: every joint swept ±0.2 rad around the hold posture at
+/// 0.5 Hz, 5000 frames at 1 kHz, τ = c + g (the solve's cost does not depend on τ's origin).
+fn static_opt_frames() -> Result<(), Box<dyn std::error::Error>> {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/shoulder_thelen.json");
+    let p = Problem::from_file(path)?;
+    let (n, m) = (p.model.dof(), p.model.n_muscles());
+    let target = p.reference.target();
+    let frames = 5000;
+    let w = std::f64::consts::TAU * 0.5;
+    let states: Vec<_> = (0..frames)
+        .map(|k| {
+            let t = k as f64 * 1e-3;
+            let q: Vec<f64> = (0..n).map(|j| target[j] + 0.2 * (w * t + j as f64).sin()).collect();
+            let qd: Vec<f64> = (0..n).map(|j| 0.2 * w * (w * t + j as f64).cos()).collect();
+            let kin = p.model.muscle_kinematics(&q, &qd);
+            let d = p.model.dynamics(&q, &qd);
+            let tau: Vec<f64> = (0..n).map(|j| d.coriolis[j] + d.gravity[j]).collect();
+            (kin, tau)
+        })
+        .collect();
+    for backend in [QpBackend::ActiveSet, QpBackend::Clarabel] {
+        let mut best = f64::INFINITY;
+        let mut failed = 0;
+        for _ in 0..3 {
+            let mut so = StaticOpt::new(backend);
+            let mut sol = FrameSolution::new(m);
+            failed = 0;
+            let clock = Instant::now();
+            for (kin, tau) in &states {
+                let fp = FrameProblem {
+                    model: &p.model,
+                    lengths: &kin.length,
+                    length_rates: &kin.length_rate,
+                    moment_arms: &kin.moment_arms,
+                    torque: tau,
+                    limits: &p.limits,
+                    weights: None,
+                };
+                so.solve_frame(&fp, &mut sol);
+                failed += usize::from(sol.status != StaticOptStatus::Solved);
+            }
+            best = best.min(clock.elapsed().as_secs_f64());
+        }
+        println!(
+            "{:<52} {:>9.3} µs  ({frames} frames of shoulder_thelen, {failed} not solved)",
+            format!("static opt per frame (solve_frame, {backend:?})"),
+            best * 1e6 / frames as f64
+        );
+    }
     Ok(())
 }

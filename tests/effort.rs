@@ -9,7 +9,7 @@ use sinew::math::DVec;
 use sinew::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings as SolverSettings, QpStatus};
 use sinew::resolver::qp::QpBackend;
 use sinew::resolver::{rate_bounds, EffortResolver, EffortSettings, QpSettings, ResolveStatus, Resolver, ResolverKind};
-use sinew::sim::{simulate, SimOptions, Simulation};
+use sinew::sim::{simulate, Integrator, SimOptions, Simulation};
 use sinew::Problem;
 
 /// The shoulder with the fast QP back end (the resolver's two QPs per evaluation).
@@ -20,7 +20,9 @@ fn shoulder() -> Problem {
 }
 
 fn run(p: &Problem, seed: u64, kind: ResolverKind) -> Simulation {
-    simulate(p, &SimOptions { seed, resolver: kind, ..SimOptions::from_problem(p) }).expect("runs")
+    // The paper's fixed-step RK4: the runs are compared record by record (V to 1e-6 of V(0)).
+    simulate(p, &SimOptions { seed, resolver: kind, integrator: Integrator::Rk4, ..SimOptions::from_problem(p) })
+        .expect("runs")
 }
 
 #[test]

@@ -12,7 +12,7 @@ use sinew::math::{DVec, Dual};
 use sinew::report::summarise;
 use sinew::resolver::ResolverKind;
 use sinew::sim::initial::SplitMix64;
-use sinew::sim::{simulate, SimOptions, Simulation};
+use sinew::sim::{simulate, Integrator, SimOptions, Simulation};
 use sinew::{Problem, SinewError};
 use std::path::PathBuf;
 
@@ -24,8 +24,16 @@ fn with_loads(name: &str, loads: Value, edit: impl FnOnce(&mut Value)) -> sinew:
     Problem::from_json_str(&v.to_string(), &problem_path(name))
 }
 
+/// The problem's options with the paper's fixed-step RK4: these tests compare runs record by
+/// record and check the load columns (power, work) against the recorded state exactly, which
+/// holds at every record of a fixed-step run (under `dopri5` the records between step ends
+/// carry load columns interpolated between the ends).
+fn rk4_options(p: &Problem) -> SimOptions {
+    SimOptions { integrator: Integrator::Rk4, ..SimOptions::from_problem(p) }
+}
+
 fn run(p: &Problem, kind: ResolverKind, t_end: f64) -> Simulation {
-    let mut o = SimOptions::from_problem(p);
+    let mut o = rk4_options(p);
     o.resolver = kind;
     o.t_end_s = t_end;
     simulate(p, &o).expect("simulation runs")
@@ -222,7 +230,7 @@ fn every_known_load_kind_leaves_q_and_v_unchanged() {
     let mut last = None;
     for dt in [1e-3, 5e-4] {
         let run_dt = |p: &Problem| {
-            let mut o = SimOptions::from_problem(p);
+            let mut o = rk4_options(p);
             (o.resolver, o.t_end_s, o.dt_s) = (ResolverKind::Pinv, 0.5, dt);
             simulate(p, &o).unwrap()
         };
@@ -244,7 +252,7 @@ fn every_known_load_kind_leaves_q_and_v_unchanged() {
 #[test]
 fn at_rest_the_muscles_hold_gravity_minus_the_assist() {
     let base = load("shoulder.json");
-    let o = SimOptions::from_problem(&base);
+    let o = rk4_options(&base);
     let unassisted = simulate(&base, &o).unwrap();
     let summary0 = summarise(&base, &unassisted);
     let mut total_force = Vec::new();
@@ -336,7 +344,7 @@ fn the_machines_work_equals_the_change_of_its_potential() {
 fn an_unknown_curl_field_pushes_the_hand_off_its_path_and_the_report_says_how_far() {
     let known = with_loads("planar_arm.json", curl(true), |_| {}).unwrap();
     let unknown = with_loads("planar_arm.json", curl(false), |_| {}).unwrap();
-    let o = SimOptions::from_problem(&unknown);
+    let o = rk4_options(&unknown);
     // The shipped reach tracks well with the field known (QP, the problem's resolver).
     let s_known = summarise(&known, &simulate(&known, &o).unwrap());
     assert!(s_known.tracking.rms_error_deg <= 0.5, "known field: RMS {}°", s_known.tracking.rms_error_deg);

@@ -57,7 +57,8 @@ fn an_unknown_load_reports_the_hands_deviation() {
     v["loads"][0]["known"] = serde_json::json!(false);
     let file = dir.join("curl_unknown.json");
     std::fs::write(&file, v.to_string()).unwrap();
-    let o = sinew(&["simulate", file.to_str().unwrap(), "--t-end", "0.6", "--no-plots", "--out", dir.to_str().unwrap()]);
+    let o =
+        sinew(&["simulate", file.to_str().unwrap(), "--t-end", "0.6", "--no-plots", "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
@@ -94,7 +95,8 @@ fn inspect_point_gives_the_hands_position_velocity_and_jacobian() {
     let vel: Vec<f64> = p["velocity"].as_array().unwrap().iter().map(num).collect();
     assert!(close(vel[1], 0.65 - 2.0 * 0.32), "{vel:?}");
     // A bad point is an error naming the argument and the reason.
-    let o = sinew(&["inspect", problem_path("planar_arm.json").to_str().unwrap(), "--q", "0,0", "--point", "hand:0,0,0"]);
+    let o =
+        sinew(&["inspect", problem_path("planar_arm.json").to_str().unwrap(), "--q", "0,0", "--point", "hand:0,0,0"]);
     assert!(!o.status.success());
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("--point") && e.contains("unknown body `hand`"), "{e}");

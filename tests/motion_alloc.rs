@@ -36,7 +36,8 @@ fn allocations() -> usize {
 
 #[test]
 fn static_opt_along_a_motion_allocates_nothing_per_frame() {
-    let mot = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
+    let mot =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
     let p = sinew::motion::with_motion(&load("arm26.json"), &mot, Some(6.0)).unwrap();
     let m = p.reference.motion().unwrap();
     let mut fs = FrameSolver::new(&p, &MotionStaticOptSettings::default());

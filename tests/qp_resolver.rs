@@ -13,7 +13,7 @@ use sinew::resolver::{
     ResolverKind,
 };
 use sinew::sim::initial::SplitMix64;
-use sinew::sim::{simulate, Evaluation, SimOptions};
+use sinew::sim::{simulate, Evaluation, Integrator, SimOptions};
 use sinew::Problem;
 
 fn inner<'a>(
@@ -224,6 +224,8 @@ fn paper_experiment_with_the_qp_tracks_and_stays_physiological() {
         let mut o = SimOptions::from_problem(&p);
         o.seed = seed;
         o.resolver = ResolverKind::Qp;
+        // The paper's experiment: fixed-step RK4 at 1 ms, every record an evaluation.
+        o.integrator = Integrator::Rk4;
         let sim = simulate(&p, &o).unwrap();
         let steps = &sim.trace.steps;
         let err =

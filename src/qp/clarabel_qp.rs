@@ -144,10 +144,9 @@ impl ClarabelQp {
     }
 
     /// The clarabel settings: verbosity off, the iteration cap, the tolerances; no presolve
-    /// and no dropped zeros (both forbid data updates); no iterative refinement of the KKT
-    /// solves (on these tiny, equilibrated systems it costs a third of the solve time and
-    /// changes nothing the polish does not fix: the answer is the exact KKT solution on the
-    /// identified active set).
+    /// and no dropped zeros (both forbid data updates). Iterative refinement of the KKT
+    /// solves stays on: without it the interior-point iterations stall short of the 1e-10
+    /// tolerances on some resolver problems (`InsufficientProgress`, tests/qp_resolver.rs).
     fn settings(&self, s: &QpSettings) -> Result<DefaultSettings<f64>, String> {
         DefaultSettingsBuilder::default()
             .verbose(false)
@@ -157,7 +156,6 @@ impl ClarabelQp {
             .tol_feas(self.tol_feas)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
-            .iterative_refinement_enable(false)
             .build()
             .map_err(|e| format!("clarabel settings: {e:?}"))
     }

@@ -11,8 +11,8 @@ pub mod trace;
 pub use initial::{static_optimisation, InitialPosture, InitialState};
 pub use observer::{Decimated, Observer, RunInfo, TraceRecorder};
 pub use simulate::{
-    initial_posture, run_loop, run_loop_adaptive, simulate, simulate_with, ClosedLoop, Evaluation, LoopOutcome, LoopSettings, SimOptions,
-    Simulation,
+    initial_posture, run_loop, run_loop_adaptive, simulate, simulate_with, ClosedLoop, Evaluation, LoopOutcome,
+    LoopSettings, SimOptions, Simulation,
 };
 pub use trace::{CsvTrace, EvalStats, StepRecord, Trace};
 
@@ -110,8 +110,9 @@ pub struct AdaptiveSettings {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum RecordOutputs {
-    /// `u`, activations, `V`, `V̇`, ζ̇ error and residual interpolated linearly between the
-    /// evaluations at the ends of the step (no evaluation of its own; the default).
+    /// `u`, activations, `V̇`, ζ̇ error, residual and load columns interpolated linearly
+    /// between the evaluations at the ends of the step, `V` by the cubic Hermite polynomial
+    /// through their `V` and actual `V̇` (no evaluation of its own; the default).
     #[default]
     Interpolated,
     /// A full evaluation (controller and resolver) at the record's state: exact outputs at

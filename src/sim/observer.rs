@@ -143,7 +143,14 @@ pub struct Decimated {
 impl Decimated {
     /// Keep at most about `max_records` records (at least 2).
     pub fn new(max_records: usize) -> Self {
-        Decimated { max_records: max_records.max(2), records: 0, every: 1, seen: 0, last: None, trace: Trace::default() }
+        Decimated {
+            max_records: max_records.max(2),
+            records: 0,
+            every: 1,
+            seen: 0,
+            last: None,
+            trace: Trace::default(),
+        }
     }
 
     /// The kept records as a trace (the final record included).

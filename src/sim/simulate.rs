@@ -376,7 +376,14 @@ impl SoDistance {
     /// The distance at the state of evaluation `ev`.
     fn of(&mut self, cl: ClosedLoop, ev: &Evaluation) -> f64 {
         let kin = &ev.model.kin;
-        Self::distance(&mut self.solver, &self.ones, &mut self.phi_so, cl, (&kin.length, &kin.moment_arms), (&ev.tau, &ev.muscles.l_ce, &ev.muscles.phi))
+        Self::distance(
+            &mut self.solver,
+            &self.ones,
+            &mut self.phi_so,
+            cl,
+            (&kin.length, &kin.moment_arms),
+            (&ev.tau, &ev.muscles.l_ce, &ev.muscles.phi),
+        )
     }
 
     /// The distance at the state `(q, q̇, S)` of record `rec` (a model pass of its own).
@@ -388,7 +395,14 @@ impl SoDistance {
             self.l_ce[i] = kin.length[i] - rec.s[i];
         }
         self.tau.gemv_tr(1.0, &kin.moment_arms, &self.phi, 0.0);
-        Self::distance(&mut self.solver, &self.ones, &mut self.phi_so, cl, (&kin.length, &kin.moment_arms), (&self.tau, &self.l_ce, &self.phi))
+        Self::distance(
+            &mut self.solver,
+            &self.ones,
+            &mut self.phi_so,
+            cl,
+            (&kin.length, &kin.moment_arms),
+            (&self.tau, &self.l_ce, &self.phi),
+        )
     }
 
     /// `‖(Φ − Φ_SO)/F_max‖₂` for lengths and moment arms `geometry`, and torque, contractile
@@ -559,7 +573,13 @@ struct Emitter<'a> {
 
 impl Emitter<'_> {
     /// Report record number `index` (its `so_distance` already set when `ev` is `None`).
-    fn emit(&mut self, rec: &mut StepRecord, index: usize, ev: Option<&Evaluation>, obs: &mut dyn Observer) -> Result<()> {
+    fn emit(
+        &mut self,
+        rec: &mut StepRecord,
+        index: usize,
+        ev: Option<&Evaluation>,
+        obs: &mut dyn Observer,
+    ) -> Result<()> {
         rec.so_distance = if obs.wants_so_distance(index) {
             match ev {
                 Some(ev) => self.distance.of(self.cl, ev),
@@ -595,15 +615,19 @@ fn worse<'s>(a: &'s ResolveStatus, b: &'s ResolveStatus) -> &'s ResolveStatus {
 /// The record at the fraction `theta` of an accepted adaptive step from record `a` to record
 /// `b`, with the state `x` (from the dense output) and the reference at `t` (buffer `r`):
 /// `q`, `q̇`, `S`, `q_ref` and the forces `Φ(S)` are those of the state; the outputs that
-/// need the resolver (`u`, activations, `V`, `V̇`, ζ̇ error, residual) and the external-load
-/// columns are interpolated linearly between the two ends; the status is the worse of the two ends', the solve time
-/// the nearer end's.
+/// need the resolver (`u`, activations, `V̇`, ζ̇ error, residual) and the external-load
+/// columns are interpolated linearly between the two ends; `V` by the cubic Hermite
+/// polynomial through the ends' `V` and actual `V̇` (step `h`, `θ' = 1 − θ`):
+/// `V(θ) = (1 + 2θ)θ'² V_a + θ²(3 − 2θ) V_b + h θ θ'² V̇_a − h θ² θ' V̇_b`, fourth-order
+/// accurate like the dense output of the state; the status is the worse of the two ends',
+/// the solve time the nearer end's.
 #[allow(clippy::too_many_arguments)]
 fn interpolate_record(
     out: &mut StepRecord,
     a: &StepRecord,
     b: &StepRecord,
     theta: f64,
+    h: f64,
     t: f64,
     x: &DVec,
     cl: ClosedLoop,
@@ -622,7 +646,11 @@ fn interpolate_record(
         out.u[i] = lerp(a.u[i], b.u[i]);
         out.activation[i] = lerp(a.activation[i], b.activation[i]);
     }
-    out.v = lerp(a.v, b.v);
+    let t1 = 1.0 - theta;
+    out.v = (1.0 + 2.0 * theta) * t1 * t1 * a.v
+        + theta * theta * (3.0 - 2.0 * theta) * b.v
+        + h * theta * t1 * t1 * a.v_rate_actual
+        - h * theta * theta * t1 * b.v_rate_actual;
     out.v_rate_design = lerp(a.v_rate_design, b.v_rate_design);
     out.v_rate_actual = lerp(a.v_rate_actual, b.v_rate_actual);
     out.zeta_rate_error = lerp(a.zeta_rate_error, b.zeta_rate_error);
@@ -666,7 +694,8 @@ pub fn run_loop_adaptive(
     name: &str,
     obs: &mut dyn Observer,
 ) -> Result<LoopOutcome> {
-    let invalid = |f: String, r: String| SinewError::Invalid { path: name.into(), field: format!("simulation.{f}"), reason: r };
+    let invalid =
+        |f: String, r: String| SinewError::Invalid { path: name.into(), field: format!("simulation.{f}"), reason: r };
     super::check_duration(settings.t_end_s, settings.dt_s).map_err(|(f, r)| invalid(f, r))?;
     adaptive.validate().map_err(|(f, r)| invalid(format!("adaptive.{f}"), r))?;
     let (n, m) = (cl.model.dof(), cl.model.n_muscles());
@@ -823,7 +852,7 @@ fn adaptive_loop(
                         em.emit(rec, next, Some(ev), obs)?;
                     }
                     None => {
-                        interpolate_record(rec, &rec_a, &rec_b, theta, tg, &x_rec, cl, &mut reference);
+                        interpolate_record(rec, &rec_a, &rec_b, theta, h, tg, &x_rec, cl, &mut reference);
                         em.emit(rec, next, None, obs)?;
                     }
                 }
@@ -898,7 +927,8 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         resolver = make_resolver(o.resolver, &p.resolver);
     }
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
-    let out = run_loop_adaptive(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, obs)?;
+    let out =
+        run_loop_adaptive(ClosedLoop::new(p, o.dt_s), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, obs)?;
     Ok(Simulation {
         options: o.clone(),
         initial,
