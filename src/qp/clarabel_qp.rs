@@ -146,7 +146,7 @@ impl ClarabelQp {
     /// The clarabel settings: verbosity off, the iteration cap, the tolerances; no presolve
     /// and no dropped zeros (both forbid data updates). Iterative refinement of the KKT
     /// solves stays on: without it the interior-point iterations stall short of the 1e-10
-    /// tolerances on some resolver problems (`InsufficientProgress`, tests/qp_resolver.rs).
+    /// tolerances on some resolver problems (`InsufficientProgress`, tests/suite/qp_resolver.rs).
     fn settings(&self, s: &QpSettings) -> Result<DefaultSettings<f64>, String> {
         DefaultSettingsBuilder::default()
             .verbose(false)

@@ -12,7 +12,7 @@ use crate::qp::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpS
 use serde::{Deserialize, Serialize};
 
 /// QP back end. The default is the active set (≈ 1 µs per solve, agreeing with clarabel to
-/// ≤ 1e-8 on 12 000 problems, tests/qp_agreement.rs and tests/qp_resolver.rs), with clarabel
+/// ≤ 1e-8 on 12 000 problems, tests/suite/qp_agreement.rs and tests/suite/qp_resolver.rs), with clarabel
 /// as automatic fallback and as the selectable reference.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]

@@ -4,8 +4,7 @@
 //! `dt_s` grid, interpolated against evaluated outputs, the look-ahead that does not follow
 //! the step, the `so_distance` computed only where it is asked for, and bad settings.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::math::DVec;
 use sinew::resolver::{ResolveStatus, ResolverKind};
 use sinew::sim::dopri::{self, DenseStep};

@@ -12,8 +12,7 @@
 //! The per-frame solver allocates nothing once warm (counting allocator, per thread). The
 //! agreement with OpenSim 4.6 itself is `tools/crosscheck/opensim_static_opt.py` (CI).
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::math::{DMat, DVec};
 use sinew::model::CurveFamily;
 use sinew::resolver::qp::QpBackend;
@@ -22,35 +21,6 @@ use sinew::static_opt::{
     rigid_tendon_strength, FrameProblem, FrameSolution, StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus,
 };
 use sinew::Problem;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 /// `Σ_i R_ij F_i` must equal `τ_j` to this (N·m).
 const TORQUE_TOL_N_M: f64 = 1e-6;

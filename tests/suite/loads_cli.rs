@@ -2,8 +2,7 @@
 //! summary and figure of `simulate`, the deviation report of an unknown load, and
 //! `inspect --point` against the planar arm's hand-computed kinematics.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::PathBuf;
 use std::process::Command;
 

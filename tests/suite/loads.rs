@@ -4,8 +4,7 @@
 //! machine's work against potential energies, the deviation caused by an unknown curl field,
 //! and clear errors for bad loads.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 use sinew::loads::{LoadWorkspace, CURL_FIELD_B_N_S_M};
 use sinew::math::{DVec, Dual};

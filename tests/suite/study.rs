@@ -2,8 +2,7 @@
 //! weights and recruitment terms is monotone, capacity scaling acts on limits and activation,
 //! bad study files are rejected naming the field, and failing variants are reported, not fatal.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::math::DVec;
 use sinew::qp::QpSettings as SolverSettings;
 use sinew::resolver::qp::QpBackend;

@@ -3,8 +3,7 @@
 //! as fast as e^(−t/(2 T_e)), the physiological limits hold, and a very large T_e reduces it
 //! to a QP centred on holding the tendons.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::math::DVec;
 use sinew::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings as SolverSettings, QpStatus};
 use sinew::resolver::qp::QpBackend;

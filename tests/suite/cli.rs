@@ -1,7 +1,6 @@
 //! The `sinew` binary: outputs other tools read (interfaces.md) and clean failures.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 

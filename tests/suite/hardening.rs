@@ -2,8 +2,7 @@
 //! (problem validation, the loop, the closed loop): one test per defect, named after it.
 //! The command-line ones (closed stdout, atomic figures, …) are in tests/cli.rs.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 use sinew::sim::{simulate, simulate_with, Observer, SimOptions, StepRecord};
 use sinew::Problem;

@@ -2,8 +2,7 @@
 //! reason. One test per rejection; each starts from the valid shoulder file and breaks one
 //! thing.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::{json, Value};
 use sinew::{Problem, SinewError};
 use std::path::Path;

@@ -2,41 +2,11 @@
 //! shoulder, with the pseudoinverse and with the active-set QP back end. A counting global
 //! allocator (per thread, so parallel tests do not interfere) checks it.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::math::DVec;
 use sinew::resolver::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
 use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
 
 #[test]
 fn one_evaluation_allocates_nothing() {

@@ -2,8 +2,7 @@
 //! constant fibre thickness, the force balance `Φ = F_max (a f_L f_V + f_PE + β ṽ) cos α`,
 //! activation and its inverse (`rate_at_activation`), and the problem-file fields.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::model::curves::{pennation, DeGroote2016, Thelen2003};
 use sinew::model::{CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily};
 use sinew::Problem;

@@ -2,10 +2,9 @@
 //! constrains it, every bound respected and the torque-rate equation met whenever that is
 //! feasible (feasibility decided independently by a phase-1 LP), and the paper experiment.
 
-mod common;
+use crate::common::*;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::*;
-use common::*;
 use sinew::math::{DMat, DVec};
 use sinew::resolver::qp::QpBackend;
 use sinew::resolver::{

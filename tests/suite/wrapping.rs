@@ -326,34 +326,6 @@ fn an_inactive_obstacle_or_a_range_without_the_segment_leaves_the_path_straight(
     assert!((length_and_arm(&short, 0.0).0 - straight).abs() < 1e-15);
 }
 
-mod alloc_count {
-    use std::alloc::{GlobalAlloc, Layout, System};
-    use std::cell::Cell;
-
-    pub struct Counting;
-
-    thread_local! {
-        pub static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-    }
-
-    unsafe impl GlobalAlloc for Counting {
-        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-            unsafe { System.alloc(layout) }
-        }
-        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-            unsafe { System.dealloc(ptr, layout) }
-        }
-        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-            ALLOCATIONS.with(|c| c.set(c.get() + 1));
-            unsafe { System.realloc(ptr, layout, new_size) }
-        }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: alloc_count::Counting = alloc_count::Counting;
-
 #[test]
 fn the_wrapped_path_kernel_allocates_nothing_once_warm() {
     // Arm26: cylinders and ellipsoids, one and three obstacles per path.
@@ -363,10 +335,10 @@ fn the_wrapped_path_kernel_allocates_nothing_once_warm() {
     for q in &states {
         p.model.evaluate_into(q, &[0.3, -0.2], &mut ws);
     }
-    let before = alloc_count::ALLOCATIONS.with(|c| c.get());
+    let before = crate::common::allocations();
     for q in &states {
         p.model.evaluate_into(q, &[0.3, -0.2], &mut ws);
     }
-    let after = alloc_count::ALLOCATIONS.with(|c| c.get());
+    let after = crate::common::allocations();
     assert_eq!(after - before, 0, "allocations in {} wrapped evaluations", states.len());
 }

@@ -2,8 +2,7 @@
 //! Lyapunov certificate, resolver independence of q(t), the planar-arm reach, and the
 //! exactness of Ψ̇.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::json;
 use sinew::math::DVec;
 use sinew::resolver::{make_resolver, ResolveStatus, ResolverKind};

@@ -3,8 +3,7 @@
 //! fingerprint covers the files a problem reads; text after a JSON object is an error;
 //! `--resume` says how many runs it reused; variant errors name the study field.
 
-mod common;
-use common::*;
+use crate::common::*;
 use serde_json::Value;
 use sinew::study::{merge_parts, run_study, RunConfig, Study};
 use sinew::SinewError;

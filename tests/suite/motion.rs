@@ -2,8 +2,7 @@
 //! `.mot`/`.sto` reader and writer, the zero-phase filter, the quintic interpolant, the
 //! motion reference's tracking and `sinew static-opt` on OpenSim's Arm26 IK motion.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::motion::filter::Lowpass;
 use sinew::motion::spline::QuinticSpline;
 use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings};

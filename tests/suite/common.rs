@@ -1,4 +1,5 @@
-//! Shared helpers for the integration tests.
+//! Shared helpers for the integration tests, and the counting allocator of the
+//! allocation-free checks.
 #![allow(dead_code)]
 
 use sinew::sim::initial::SplitMix64;
@@ -46,4 +47,40 @@ pub fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> sinew::sim::Evalu
     let cl = sinew::sim::ClosedLoop::new(p, p.simulation.dt_s);
     let mut pinv = sinew::resolver::Pinv::new(sinew::resolver::PinvSettings::default());
     cl.evaluate(&mut pinv, rng.uniform(), &x)
+}
+
+/// Heap allocations counted per thread, so that tests running in parallel in this binary do
+/// not see each other's: [`allocations`] before and after a loop gives the loop's count.
+mod counting {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    pub struct Counting;
+
+    thread_local! {
+        pub static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+    }
+
+    // SAFETY: every call forwards to the system allocator unchanged; only a counter moves.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            unsafe { System.dealloc(ptr, layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            ALLOCATIONS.with(|c| c.set(c.get() + 1));
+            unsafe { System.realloc(ptr, layout, new_size) }
+        }
+    }
+
+    #[global_allocator]
+    static GLOBAL: Counting = Counting;
+}
+
+/// Allocations (and reallocations) made so far by the calling thread.
+pub fn allocations() -> usize {
+    counting::ALLOCATIONS.with(|c| c.get())
 }

@@ -1,8 +1,7 @@
 //! The Hill-type muscle curves of model-shoulder.md: inverses, end points, monotonicity and
 //! C¹ continuity of the force–velocity curve at u = 0.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn every_bundled_muscle_has_consistent_curves() {

@@ -2,8 +2,7 @@
 //! Ṁ − 2C, g = ∂U/∂q, kinetic energy from body velocities equals ½ q̇ᵀMq̇, and energy
 //! conservation of the passive linkage under RK4.
 
-mod common;
-use common::*;
+use crate::common::*;
 use sinew::math::DVec;
 use sinew::sim::initial::SplitMix64;
 

@@ -1,0 +1,37 @@
+//! sinew's integration tests, one binary: each module is one area (its own doc says what it
+//! checks). One binary links once and compiles the shared generic code once, which keeps the
+//! test build (and CI) short; the modules that run the `sinew` binary need the `cli` feature,
+//! as the binary does. Run one area with `cargo test --test suite MODULE::`.
+
+mod common;
+
+mod alloc_free;
+#[cfg(feature = "cli")]
+mod cli;
+#[cfg(feature = "cli")]
+mod closed_loop;
+mod effort;
+mod hardening;
+mod integrator;
+mod loads;
+#[cfg(feature = "cli")]
+mod loads_cli;
+mod model_physics;
+#[cfg(feature = "cli")]
+mod motion;
+mod motion_alloc;
+mod muscle_contract_families;
+mod muscle_curves;
+mod muscle_families;
+mod osim_import;
+mod problem_errors;
+mod qp_agreement;
+mod qp_resolver;
+mod static_opt;
+#[cfg(feature = "cli")]
+mod study;
+mod study_aggregate;
+#[cfg(feature = "cli")]
+mod study_hardening;
+mod tree;
+mod wrapping;
