@@ -246,8 +246,11 @@ def test_ctrl_c_stops_a_run():
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            # About half a minute of QP run, if nothing stopped it.
-            sinew.simulate(SHOULDER, resolver="qp", t_end=60.0)
+            # A run of several seconds even on a fast idle core, if nothing stopped it: 60 s
+            # simulated with the QP on its reference back end, clarabel (tens of µs a solve).
+            problem = json.loads(SHOULDER.read_text())
+            problem["resolver"] = {"kind": "qp", "qp": {"backend": "clarabel"}}
+            sinew.simulate(problem, t_end=60.0)
     finally:
         timer.cancel()
     assert time.monotonic() - start < 15.0
