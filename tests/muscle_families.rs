@@ -489,3 +489,273 @@ fn pennation_has_constant_fibre_height() {
     assert_eq!((flat.cos_alpha, flat.sin_alpha), (0.0, 1.0));
     assert_eq!(pennation(0.07, 0.1, 0.0).cos_alpha, 1.0);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The closed loop with each family (issue 12): which model each family is tested on, and why.
+//
+// Backstepping prescribes the joint error dynamics. While the resolver meets the requested
+// tendon-force rates exactly (`B_S u = b`, status `Solved`), the joint trajectory does not
+// depend on the curve family at all; a family tracks on a model exactly when its muscles are
+// strong enough along the transient. Measured (QP, seeds 0–9, ±10° starts):
+//
+// | model                          | thelen2003 | degroote2016                | millard2012          |
+// |--------------------------------|------------|-----------------------------|----------------------|
+// | shoulder_thelen, hold posture  | 10/10      | 0/10: 4 cannot start, 6 end ≈ 1.9° off, saturated | 8/10 (seeds 0, 6 cannot start) |
+// | arm26, elbow at 90°            | 10/10      | 10/10                       | 10/10                |
+//
+// On the shoulder DeGroote's narrow active force–length curve leaves the supraspinatus 121 N
+// of strength at the hold posture (Thelen's: 333 N), so static optimisation already needs it at
+// a = 1 there; Millard's curve is between the two. Arm26's muscles work near their optimal
+// lengths at the elbow's 90°, where static optimisation needs at most a ≈ 0.24 in every family.
+
+use sinew::control::reference::ReferenceSpec;
+use sinew::model::CurveFamily;
+use sinew::resolver::qp::QpBackend;
+use sinew::resolver::{ResolveStatus, ResolverKind};
+use sinew::sim::{simulate, SimOptions, Simulation, StepRecord};
+use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
+use sinew::{Problem, SinewError};
+
+fn bundled(name: &str) -> Problem {
+    Problem::from_file(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(name))
+        .expect("bundled problem loads")
+}
+
+/// The posture the arm26 runs hold (deg): shoulder 0°, elbow flexed 90° (forearm horizontal),
+/// the end of OpenSim's Arm26 IK motion (tests/data/opensim/arm26_InverseKinematics.mot).
+const ARM26_HOLD_DEG: [f64; 2] = [0.0, 90.0];
+
+/// Arm26 (imported from OpenSim's arm26.osim: six Thelen 2003 muscles with wrapping) with
+/// every muscle in `family`, stepping to [`ARM26_HOLD_DEG`] from the file's random start
+/// (±10° per joint from the seed). `F_max`, `L_opt`, `L_slack`, `V_max` and the pennation are
+/// kept. For `degroote2016` as OpenSim 4.6's `DeGrooteFregly2016Muscle::replaceMuscles` does
+/// it (checked with OpenSim itself): tendon strain at F_max = the Thelen muscle's
+/// `FmaxTendonStrain` (0.033), passive fibre strain at F_max = its `FmaxMuscleStrain` (0.6),
+/// the rest at DeGroote's defaults. OpenSim has no Millard converter: the same tendon strain
+/// (0.033) in Millard's tendon curve, the other curves, fibre damping 0.1 and
+/// `minimum_activation` 0.01 at Millard's defaults.
+fn arm26_with(family: CurveFamily) -> Problem {
+    let p = bundled("arm26.json");
+    let mut file = p.file.clone();
+    for m in &mut file.muscles {
+        let thelen = m.thelen2003.clone().expect("arm26's muscles carry their Thelen parameters");
+        m.model = Some(family);
+        if family != CurveFamily::Thelen2003 {
+            m.thelen2003 = None;
+        }
+        match family {
+            CurveFamily::DeGroote2016 => {
+                m.degroote2016 = Some(DeGroote2016 {
+                    tendon_strain_at_one_norm_force: thelen.fmax_tendon_strain,
+                    passive_fiber_strain_at_one_norm_force: thelen.fmax_muscle_strain,
+                    ..DeGroote2016::default()
+                })
+            }
+            CurveFamily::Millard2012 => {
+                let mut params = file.muscle_defaults.millard2012.clone();
+                params.tendon_force_length.strain_at_one_norm_force = thelen.fmax_tendon_strain;
+                m.millard2012 = Some(params);
+            }
+            _ => {}
+        }
+    }
+    file.reference = ReferenceSpec::Step { target_deg: ARM26_HOLD_DEG.to_vec() };
+    let q = Problem::from_parsed(file, &p.path).expect("the family variant validates");
+    assert!(q.model.muscles.iter().all(|m| m.hill.family() == family));
+    q
+}
+
+/// The paper's shoulder with MoBL-ARMS parameters (problems/shoulder_thelen.json) with
+/// `muscle_defaults.model` switched to `family` (each family's OpenSim defaults).
+fn shoulder_with(family: CurveFamily) -> Problem {
+    let p = bundled("shoulder_thelen.json");
+    let mut file = p.file.clone();
+    file.muscle_defaults.model = family;
+    Problem::from_parsed(file, &p.path).expect("the family variant validates")
+}
+
+/// Closed loop with the QP from `seed`'s initial posture for `t_end_s` (s) with the step
+/// `dt_s` (s): the record interval of the adaptive integrator (whose steps do not depend on
+/// it), the step itself of the fixed-step ones.
+fn closed_loop(p: &Problem, seed: u64, t_end_s: f64, dt_s: f64) -> Result<Simulation, SinewError> {
+    let o = SimOptions { seed, resolver: ResolverKind::Qp, t_end_s, dt_s, ..SimOptions::from_problem(p) };
+    simulate(p, &o)
+}
+
+/// `|q_j − q_ref,j|` (deg) of joint `j` at a record.
+fn joint_error_deg(r: &StepRecord, j: usize) -> f64 {
+    (r.q[j] - r.q_ref[j]).to_degrees().abs()
+}
+
+/// The largest joint error (deg) at a record.
+fn error_deg(r: &StepRecord) -> f64 {
+    (0..r.q.len()).map(|j| joint_error_deg(r, j)).fold(0.0, f64::max)
+}
+
+/// Exact torque-rate realisation at every record: `‖B_S u − b‖ ≤` this (N·m/s).
+const EXACT_N_M_S: f64 = 1e-6;
+
+/// Horizon of the seed sweep on arm26 (s): wrapped arm26 costs ≈ 1 ms per evaluation and
+/// dopri5 needs ≈ 1800 per simulated second, so thirty 5 s runs would take minutes.
+const ARM26_SWEEP_S: f64 = 1.5;
+
+/// Designed decay over [`ARM26_SWEEP_S`]: from rest, each joint's error must have shrunk to
+/// this fraction of its initial value (plus [`DECAY_FLOOR_DEG`]). With the torque error `w`
+/// gone, the outer loop's error obeys `ë = −K_p e − K_d ė` (method.md; arm26's `K_p = 4 s⁻²`,
+/// `K_d = 4 s⁻¹`, critically damped at ω = 2 rad/s), so from rest `e(t) = e(0) (1 + 2t) e^{−2t}`
+/// (0.20 at 1.5 s); measured 0.215 for every family and seed, `w(0) ≠ 0` adding a little.
+const DECAY_AT_SWEEP_END: f64 = 0.3;
+const DECAY_FLOOR_DEG: f64 = 0.01;
+
+/// Every seed 0–9 on arm26 with `family`: the run starts, the QP realises the requested
+/// rates exactly at every record, and every joint's error decays as designed.
+fn arm26_tracks_seeds_0_to_9(family: CurveFamily) {
+    let p = arm26_with(family);
+    let mut worst_ratio: f64 = 0.0;
+    for seed in 0..10 {
+        let sim = closed_loop(&p, seed, ARM26_SWEEP_S, 0.01)
+            .unwrap_or_else(|e| panic!("{} seed {seed}: the run does not start: {e}", family.name()));
+        let steps = &sim.trace.steps;
+        for r in steps {
+            assert!(
+                r.status == ResolveStatus::Solved && r.residual <= EXACT_N_M_S,
+                "{} seed {seed}: at t = {} s the resolver is {:?} with residual {} N·m/s",
+                family.name(),
+                r.t,
+                r.status,
+                r.residual
+            );
+        }
+        let (first, last) = (&steps[0], steps.last().unwrap());
+        assert!((last.t - ARM26_SWEEP_S).abs() < 1e-9);
+        for j in 0..p.model.dof() {
+            let (e0, e1) = (joint_error_deg(first, j), joint_error_deg(last, j));
+            assert!(
+                e1 <= DECAY_AT_SWEEP_END * e0 + DECAY_FLOOR_DEG,
+                "{} seed {seed} joint {j}: error {e0}° → {e1}° at {ARM26_SWEEP_S} s",
+                family.name()
+            );
+            if e0 > 1.0 {
+                worst_ratio = worst_ratio.max(e1 / e0);
+            }
+        }
+    }
+    println!("arm26 {}: seeds 0–9, worst e({ARM26_SWEEP_S} s)/e(0) = {worst_ratio:.4}", family.name());
+}
+
+#[test]
+fn thelen2003_closed_loop_tracks_arm26_seeds_0_to_9() {
+    arm26_tracks_seeds_0_to_9(CurveFamily::Thelen2003);
+}
+
+#[test]
+fn degroote2016_closed_loop_tracks_arm26_seeds_0_to_9() {
+    arm26_tracks_seeds_0_to_9(CurveFamily::DeGroote2016);
+}
+
+#[test]
+fn millard2012_closed_loop_tracks_arm26_seeds_0_to_9() {
+    arm26_tracks_seeds_0_to_9(CurveFamily::Millard2012);
+}
+
+/// The full-length version of the seed sweep, with the criterion of the shoulder test
+/// (tests/static_opt.rs): every joint within 1° after 4 s and within 0.05° at 5 s, for every
+/// family on arm26 and seeds 0–9 (thirty 5 s wrapped runs, minutes; run with
+/// `cargo test --release --test muscle_families -- --ignored`).
+#[test]
+#[ignore = "thirty 5 s runs of wrapped arm26 (minutes); the default sweep is 1.5 s"]
+fn every_family_closed_loop_tracks_seeds_0_to_9() {
+    for family in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
+        let p = arm26_with(family);
+        let mut worst: f64 = 0.0;
+        for seed in 0..10 {
+            let sim = closed_loop(&p, seed, 5.0, 0.01)
+                .unwrap_or_else(|e| panic!("{} seed {seed}: the run does not start: {e}", family.name()));
+            let steps = &sim.trace.steps;
+            let after = steps.iter().filter(|r| r.t >= 4.0).map(error_deg).fold(0.0, f64::max);
+            let last = error_deg(steps.last().unwrap());
+            assert!(after < 1.0, "{} seed {seed}: {after}° after 4 s", family.name());
+            assert!(last < 0.05, "{} seed {seed}: final error {last}°", family.name());
+            worst = worst.max(last);
+        }
+        println!("arm26 {}: seeds 0–9 within 1° after 4 s, worst final error {worst:.5}°", family.name());
+    }
+}
+
+/// Static optimisation (OpenSim's: Σ a², rigid tendon) holding `p`'s target at rest.
+fn hold_static_opt(p: &Problem) -> FrameSolution {
+    let q = p.reference.target();
+    let n = q.len();
+    let kin = p.model.muscle_kinematics(&q, &vec![0.0; n]);
+    let gravity = p.model.dynamics(&q, &vec![0.0; n]).gravity;
+    let mut sol = FrameSolution::new(p.model.n_muscles());
+    StaticOpt::new(QpBackend::Clarabel).solve_frame(
+        &FrameProblem {
+            model: &p.model,
+            lengths: &kin.length,
+            length_rates: &kin.length_rate,
+            moment_arms: &kin.moment_arms,
+            torque: gravity.as_slice(),
+            limits: &p.limits,
+            weights: None,
+            reserves: None,
+        },
+        &mut sol,
+    );
+    sol
+}
+
+/// The torque residual (N·m) an infeasible start reports in its message.
+fn reported_residual_n_m(e: &SinewError) -> f64 {
+    let text = e.to_string();
+    let tail = text.split("torque error of ").nth(1).unwrap_or_else(|| panic!("no residual in: {text}"));
+    tail.split_whitespace().next().unwrap().parse().unwrap_or_else(|_| panic!("no number in: {text}"))
+}
+
+/// On the paper's shoulder the DeGroote–Fregly muscles are too weak to hold the posture
+/// from any seed, and sinew says so rather than failing silently:
+/// * static optimisation at the hold posture needs the supraspinatus at a = 1 (Thelen's curves
+///   need 0.30 of it there, with 2.7 times its strength);
+/// * a start the muscles cannot hold is an `Infeasible` error saying that the posture cannot
+///   be held within the muscle limits and the torque error the best forces leave (> 0.5 N·m);
+/// * a run that starts saturates the resolver and ends more than 1° from the target.
+///
+/// Millard's curves fall between: seed 0's start is reported infeasible the same way.
+#[test]
+fn degroote_shoulder_is_too_weak_and_sinew_says_so() {
+    let (degroote, thelen) = (shoulder_with(CurveFamily::DeGroote2016), shoulder_with(CurveFamily::Thelen2003));
+    let supsp = degroote.model.muscle_index("SUPSP").unwrap();
+    let (d, t) = (hold_static_opt(&degroote), hold_static_opt(&thelen));
+    assert_eq!(t.status, StaticOptStatus::Solved);
+    assert!(t.activation[supsp] < 0.5, "Thelen: SUPSP at a = {}", t.activation[supsp]);
+    assert!(d.status == StaticOptStatus::Solved || matches!(d.status, StaticOptStatus::Infeasible { .. }));
+    let a_max = degroote.limits[supsp].a_max;
+    assert!(d.activation[supsp] >= a_max - 1e-6, "DeGroote: SUPSP at a = {} < a_max", d.activation[supsp]);
+    assert!(d.strength[supsp] < 0.5 * t.strength[supsp], "SUPSP {} N vs {} N", d.strength[supsp], t.strength[supsp]);
+
+    let target = degroote.reference.target();
+    let (mut refused, mut saturated) = (0, 0);
+    for seed in 0..10 {
+        match closed_loop(&degroote, seed, 5.0, degroote.simulation.dt_s) {
+            Err(e) => {
+                assert!(matches!(e, SinewError::Infeasible { .. }), "seed {seed}: {e}");
+                assert!(e.to_string().contains("cannot be held within the muscle limits"), "seed {seed}: {e}");
+                let r = reported_residual_n_m(&e);
+                assert!(r > 0.5, "seed {seed}: residual {r} N·m");
+                refused += 1;
+            }
+            Ok(sim) => {
+                let last = sim.trace.steps.last().unwrap();
+                let err = (0..3).map(|j| (last.q[j] - target[j]).to_degrees().abs()).fold(0.0, f64::max);
+                assert!(err > 1.0, "seed {seed}: DeGroote's shoulder ended {err}° from the target");
+                assert!(sim.stats.saturated > 0, "seed {seed}: {err}° off without a saturated resolution");
+                saturated += 1;
+            }
+        }
+    }
+    println!("shoulder degroote2016: {refused} starts refused, {saturated} runs saturated; none tracks");
+
+    let millard = shoulder_with(CurveFamily::Millard2012);
+    let e = closed_loop(&millard, 0, 5.0, millard.simulation.dt_s).unwrap_err();
+    assert!(matches!(e, SinewError::Infeasible { .. }) && reported_residual_n_m(&e) > 0.1, "{e}");
+}
