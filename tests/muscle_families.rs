@@ -498,15 +498,16 @@ fn pennation_has_constant_fibre_height() {
 // depend on the curve family at all; a family tracks on a model exactly when its muscles are
 // strong enough along the transient. Measured (QP, seeds 0–9, ±10° starts):
 //
-// | model                          | thelen2003 | degroote2016                | millard2012          |
-// |--------------------------------|------------|-----------------------------|----------------------|
-// | shoulder_thelen, hold posture  | 10/10      | 0/10: 4 cannot start, 6 end ≈ 1.9° off, saturated | 8/10 (seeds 0, 6 cannot start) |
-// | arm26, elbow at 90°            | 10/10      | 10/10                       | 10/10                |
+// | model, posture                 | thelen2003 | degroote2016       | millard2012            |
+// |--------------------------------|------------|--------------------|------------------------|
+// | shoulder_thelen, paper's hold  | 10/10      | 0/10 (see below)   | 8/10 (0, 6 can't start) |
+// | arm26, elbow at 90°            | 10/10      | 10/10              | 10/10                  |
 //
-// On the shoulder DeGroote's narrow active force–length curve leaves the supraspinatus 121 N
-// of strength at the hold posture (Thelen's: 333 N), so static optimisation already needs it at
-// a = 1 there; Millard's curve is between the two. Arm26's muscles work near their optimal
-// lengths at the elbow's 90°, where static optimisation needs at most a ≈ 0.24 in every family.
+// DeGroote on the shoulder: seeds 0, 5, 6, 9 cannot start (0.74–1.44 N·m short), the other
+// six saturate and end ≈ 1.9° off. Its narrow active force–length curve leaves the
+// supraspinatus 121 N of strength at the hold posture (Thelen's: 333 N), so static
+// optimisation already needs it at a = 1 there; Millard's curve (200 N) is between the two.
+// At arm26's elbow 90° static optimisation needs at most a = 0.24 in every family.
 
 use sinew::control::reference::ReferenceSpec;
 use sinew::model::CurveFamily;
@@ -643,10 +644,9 @@ fn arm26_tracks_seeds_0_to_9(family: CurveFamily) {
     println!("arm26 {}: seeds 0–9, worst e({ARM26_SWEEP_S} s)/e(0) = {worst_ratio:.4}", family.name());
 }
 
-#[test]
-fn thelen2003_closed_loop_tracks_arm26_seeds_0_to_9() {
-    arm26_tracks_seeds_0_to_9(CurveFamily::Thelen2003);
-}
+// `thelen2003`, arm26's own family, is swept in full only by the ignored test below: its
+// seed sweep on the paper's shoulder is tests/static_opt.rs, and the default test time is
+// better spent on the families the imported model did not come with.
 
 #[test]
 fn degroote2016_closed_loop_tracks_arm26_seeds_0_to_9() {
@@ -658,28 +658,59 @@ fn millard2012_closed_loop_tracks_arm26_seeds_0_to_9() {
     arm26_tracks_seeds_0_to_9(CurveFamily::Millard2012);
 }
 
-/// The full-length version of the seed sweep, with the criterion of the shoulder test
-/// (tests/static_opt.rs): every joint within 1° after 4 s and within 0.05° at 5 s, for every
-/// family on arm26 and seeds 0–9 (thirty 5 s wrapped runs, minutes; run with
-/// `cargo test --release --test muscle_families -- --ignored`).
+/// Every joint's error after 4 s and at 5 s (deg), or why the run cannot start.
+fn full_length_errors_deg(p: &Problem, seed: u64, dt_s: f64) -> Result<(f64, f64), SinewError> {
+    let sim = closed_loop(p, seed, 5.0, dt_s)?;
+    let steps = &sim.trace.steps;
+    let after = steps.iter().filter(|r| r.t >= 4.0).map(error_deg).fold(0.0, f64::max);
+    Ok((after, error_deg(steps.last().unwrap())))
+}
+
+/// The full-length seed sweep with the criterion of the shoulder test (tests/static_opt.rs):
+/// every joint within 1° after 4 s and within 0.05° at 5 s, for seeds 0–9
+/// * on arm26 for every family (every run must start);
+/// * on the paper's shoulder for `millard2012`: every start its muscles can hold tracks; the
+///   others are reported infeasible with the torque they leave.
+///
+/// Thirty 5 s runs of wrapped arm26 (≈ 9 s each) and ten of Millard's shoulder (≈ 20 s each):
+/// `cargo test --release --test muscle_families -- --ignored --nocapture`.
 #[test]
-#[ignore = "thirty 5 s runs of wrapped arm26 (minutes); the default sweep is 1.5 s"]
+#[ignore = "forty 5 s runs (minutes); the default sweep on arm26 is 1.5 s"]
 fn every_family_closed_loop_tracks_seeds_0_to_9() {
+    let check = |name: &str, seed: u64, (after, last): (f64, f64)| {
+        assert!(after < 1.0, "{name} seed {seed}: {after}° after 4 s");
+        assert!(last < 0.05, "{name} seed {seed}: final error {last}°");
+    };
     for family in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
         let p = arm26_with(family);
-        let mut worst: f64 = 0.0;
+        let (mut worst_after, mut worst_last): (f64, f64) = (0.0, 0.0);
         for seed in 0..10 {
-            let sim = closed_loop(&p, seed, 5.0, 0.01)
+            let e = full_length_errors_deg(&p, seed, 0.01)
                 .unwrap_or_else(|e| panic!("{} seed {seed}: the run does not start: {e}", family.name()));
-            let steps = &sim.trace.steps;
-            let after = steps.iter().filter(|r| r.t >= 4.0).map(error_deg).fold(0.0, f64::max);
-            let last = error_deg(steps.last().unwrap());
-            assert!(after < 1.0, "{} seed {seed}: {after}° after 4 s", family.name());
-            assert!(last < 0.05, "{} seed {seed}: final error {last}°", family.name());
-            worst = worst.max(last);
+            check(&format!("arm26 {}", family.name()), seed, e);
+            (worst_after, worst_last) = (worst_after.max(e.0), worst_last.max(e.1));
         }
-        println!("arm26 {}: seeds 0–9 within 1° after 4 s, worst final error {worst:.5}°", family.name());
+        println!(
+            "arm26 {}: seeds 0–9 track, worst {worst_after:.4}° after 4 s, {worst_last:.5}° at 5 s",
+            family.name()
+        );
     }
+    let p = shoulder_with(CurveFamily::Millard2012);
+    let (mut tracked, mut refused) = (vec![], vec![]);
+    for seed in 0..10 {
+        match full_length_errors_deg(&p, seed, p.simulation.dt_s) {
+            Ok(e) => {
+                check("shoulder millard2012", seed, e);
+                tracked.push(seed);
+            }
+            Err(e) => {
+                assert!(reported_residual_n_m(&e) > 0.0, "seed {seed}: {e}");
+                refused.push(seed);
+            }
+        }
+    }
+    println!("shoulder millard2012: seeds {tracked:?} track, starts {refused:?} refused as infeasible");
+    assert!(!tracked.is_empty(), "no seed starts on Millard's shoulder");
 }
 
 /// Static optimisation (OpenSim's: Σ a², rigid tendon) holding `p`'s target at rest.
