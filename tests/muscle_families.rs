@@ -539,7 +539,7 @@ fn arm26_with(family: CurveFamily) -> Problem {
     let p = bundled("arm26.json");
     let mut file = p.file.clone();
     for m in &mut file.muscles {
-        let thelen = m.thelen2003.clone().expect("arm26's muscles carry their Thelen parameters");
+        let thelen = m.thelen2003.expect("arm26's muscles carry their Thelen parameters");
         m.model = Some(family);
         if family != CurveFamily::Thelen2003 {
             m.thelen2003 = None;
@@ -553,7 +553,7 @@ fn arm26_with(family: CurveFamily) -> Problem {
                 })
             }
             CurveFamily::Millard2012 => {
-                let mut params = file.muscle_defaults.millard2012.clone();
+                let mut params = file.muscle_defaults.millard2012;
                 params.tendon_force_length.strain_at_one_norm_force = thelen.fmax_tendon_strain;
                 m.millard2012 = Some(params);
             }
@@ -606,6 +606,7 @@ const ARM26_SWEEP_S: f64 = 1.5;
 /// `K_d = 4 s⁻¹`, critically damped at ω = 2 rad/s), so from rest `e(t) = e(0) (1 + 2t) e^{−2t}`
 /// (0.20 at 1.5 s); measured 0.215 for every family and seed, `w(0) ≠ 0` adding a little.
 const DECAY_AT_SWEEP_END: f64 = 0.3;
+/// Absolute allowance (deg) for a joint that starts (almost) on its target.
 const DECAY_FLOOR_DEG: f64 = 0.01;
 
 /// Every seed 0–9 on arm26 with `family`: the run starts, the QP realises the requested
