@@ -23,15 +23,24 @@ use serde::{Deserialize, Serialize};
 pub const DEFAULT_FORCE_MIN_FRAC: f64 = 0.01;
 /// Default maximum lengthening rate in `L_opt` per second (the same magnitude as `V_m`).
 pub const DEFAULT_LENGTHENING_MAX_PER_L_OPT: f64 = 10.0;
-/// Default tension-window look-ahead `h` (s): 1 ms, the paper's integration step, which
-/// was the look-ahead of every run before it became a setting of its own (it must not follow
-/// the step of an adaptive integrator).
-pub const DEFAULT_LOOKAHEAD_S: f64 = 1e-3;
+/// Default tension-window look-ahead `h` (s): 5 ms, whatever the integrator and its step.
+///
+/// A muscle whose rate sits on a window edge follows `Ṡ = (S_edge − S)/h`: a first-order
+/// lag of time constant `h`, i.e. an eigenvalue `−1/h` of the closed loop. An explicit
+/// Runge–Kutta step must stay within its stability interval on the negative real axis
+/// (≈ 3.3 for Dormand–Prince 5(4), 2.8 for RK4; Hairer & Wanner, *Solving ODEs II*, §IV.2),
+/// so `h` bounds the step: with `h` = 1 ms (the paper's step, the value before this was a
+/// setting) `dopri5` ran the QP at its stability limit, 3.3 ms steps, and its force crept
+/// over the window by up to 4e-6 `F_max`. With 5 ms the edge is still approached within
+/// tens of ms (faster than a muscle's force rises) and the default QP run needs 3 085
+/// evaluations instead of 9 127, within 1.1e-8 rad of RK4 at 0.1 ms with the same `h`
+/// and on the window to round-off (`cargo run --release --example bench`).
+pub const DEFAULT_LOOKAHEAD_S: f64 = 5e-3;
 /// Fraction of `V_m` the shortening rate may reach (`g(V_m) = 0` makes `a` unbounded there).
 pub const SHORTENING_MARGIN: f64 = 1.0 - 1e-6;
 
 /// Physiological limits of a muscle. Defaults: `a ∈ [0, 1]`, `Φ ∈ [1 %, 100 %] F_max`,
-/// lengthening up to `10 L_opt/s`, look-ahead 1 ms ([`DEFAULT_LOOKAHEAD_S`]).
+/// lengthening up to `10 L_opt/s`, look-ahead 5 ms ([`DEFAULT_LOOKAHEAD_S`]).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MuscleLimits {
@@ -45,7 +54,7 @@ pub struct MuscleLimits {
     pub force_max_frac: f64,
     /// Maximum lengthening rate `u_len,max` in `L_opt` per second.
     pub lengthening_max_per_l_opt: f64,
-    /// Tension-window look-ahead `h` (s); `null` = [`DEFAULT_LOOKAHEAD_S`] (1 ms, whatever
+    /// Tension-window look-ahead `h` (s); `null` = [`DEFAULT_LOOKAHEAD_S`] (5 ms, whatever
     /// the integrator and its step). Global only (a per-muscle value in
     /// `resolver.muscle_limits` is not allowed).
     pub lookahead_s: Option<f64>,

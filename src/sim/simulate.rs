@@ -156,7 +156,7 @@ pub struct ClosedLoop<'a> {
 impl<'a> ClosedLoop<'a> {
     /// The closed loop of a problem, with the look-ahead from its limits
     /// (`resolver.limits.lookahead_s`, default
-    /// [`DEFAULT_LOOKAHEAD_S`](crate::resolver::bounds::DEFAULT_LOOKAHEAD_S) = 1 ms). The
+    /// [`DEFAULT_LOOKAHEAD_S`](crate::resolver::bounds::DEFAULT_LOOKAHEAD_S) = 5 ms). The
     /// look-ahead does not depend on the integration step (which varies under `dopri5`);
     /// `_dt_s`, the record step, is not used.
     pub fn new(problem: &'a Problem, _dt_s: f64) -> Self {

@@ -674,7 +674,7 @@ fn full_length_errors_deg(p: &Problem, seed: u64, dt_s: f64) -> Result<(f64, f64
 ///   others are reported infeasible with the torque they leave.
 ///
 /// Thirty 5 s runs of wrapped arm26 (≈ 9 s each) and ten of Millard's shoulder (≈ 20 s each):
-/// `cargo test --release --test muscle_families -- --ignored --nocapture`.
+/// `cargo test --release --test suite muscle_families:: -- --ignored --nocapture`.
 #[test]
 #[ignore = "forty 5 s runs (minutes); the default sweep on arm26 is 1.5 s"]
 fn every_family_closed_loop_tracks_seeds_0_to_9() {

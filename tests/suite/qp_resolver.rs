@@ -219,12 +219,13 @@ fn qp_respects_every_bound_and_meets_the_equation_whenever_feasible() {
 fn paper_experiment_with_the_qp_tracks_and_stays_physiological() {
     let p = load("shoulder.json");
     let target = p.reference.target();
-    for seed in 0..10 {
+    // The paper's experiment (fixed-step RK4 at 1 ms, every record an evaluation), and the
+    // default error-controlled dopri5 whose records come from its dense output.
+    for (seed, integrator) in (0..10).flat_map(|s| [(s, Integrator::Rk4), (s, Integrator::Dopri5)]) {
         let mut o = SimOptions::from_problem(&p);
         o.seed = seed;
         o.resolver = ResolverKind::Qp;
-        // The paper's experiment: fixed-step RK4 at 1 ms, every record an evaluation.
-        o.integrator = Integrator::Rk4;
+        o.integrator = integrator;
         let sim = simulate(&p, &o).unwrap();
         let steps = &sim.trace.steps;
         let err =
@@ -246,10 +247,20 @@ fn paper_experiment_with_the_qp_tracks_and_stays_physiological() {
                     r.activation[i]
                 );
                 let f = mu.hill.f_max;
+                // RK4 lands on the window to round-off; dopri5 holds it to its error control,
+                // which keeps a tendon length to ≈ atol + rtol·S (≈ 3e-9 m here), i.e. a force
+                // error of up to ~1e-3 N on the shoulder's stiff tendons (measured worst
+                // overshoot: 1.7e-4 N = 1.2e-6 F_max, TMAJ, seed 1).
+                let tol = match integrator {
+                    Integrator::Rk4 => 1e-6 * f,
+                    _ => 1e-5 * f,
+                };
                 assert!(
-                    r.phi[i] >= lim.force_min(&mu.hill) - 1e-6 * f && r.phi[i] <= lim.force_max(&mu.hill) + 1e-6 * f,
-                    "seed {seed}: force of {}",
-                    mu.name
+                    r.phi[i] >= lim.force_min(&mu.hill) - tol && r.phi[i] <= lim.force_max(&mu.hill) + tol,
+                    "seed {seed} ({integrator:?}) t = {}: force of {} = {} N",
+                    r.t,
+                    mu.name,
+                    r.phi[i]
                 );
             }
         }
