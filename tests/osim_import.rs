@@ -105,7 +105,7 @@ fn arm26_moment_arms_are_minus_dl_dq() {
 }
 
 #[test]
-#[ignore = "open: over arm26's ellipsoids (TRIlonghh, BIClonghh) -dL/dq differs from the moment arm by up to 3.5e-5 m (TRIlong, crosscheck fd_arms; 1.2e-6 m at q = [1.492, 1.985]) and dR/dt from differences of R by 3.8e-6 m/s at q = [1.139, 1.815] (tolerance 1e-6)"]
+
 fn arm26_moment_arms_and_rates_are_exact_over_the_ellipsoids() {
     arms_are_minus_dl_dq("arm26.json", true, false);
 }

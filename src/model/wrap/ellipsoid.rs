@@ -65,37 +65,68 @@ pub(super) struct Seed {
     pub long: bool,
 }
 
+/// `|x|` on any scalar type (by the sign of the real part).
+fn abs_t<T: Scalar>(x: T) -> T {
+    if x.re() < 0.0 {
+        -x
+    } else {
+        x
+    }
+}
+
+fn nrm<T: Scalar>(v: &Vec3<T>) -> T {
+    v.dot(v).sqrt()
+}
+
+fn unit<T: Scalar>(v: &Vec3<T>) -> Vec3<T> {
+    v / nrm(v)
+}
+
+fn re3<T: Scalar>(v: &Vec3<T>) -> V3 {
+    V3::new(v.x.re(), v.y.re(), v.z.re())
+}
+
+fn lift<T: Scalar>(v: &V3) -> Vec3<T> {
+    Vec3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z))
+}
+
 /// The closest point on the ellipse `(x/a)² + (y/b)² = 1` to `(u, v)` (Eberly; OpenSim's
-/// handling of points on the axes).
-fn closest_on_ellipse(a: f64, b: f64, u: f64, v: f64) -> (f64, f64) {
+/// handling of points on the axes). The root `t` of Eberly's quartic
+/// `f(t) = (t + a²)²(t + b²)² − a²u²(t + b²)² − b²v²(t + a²)² = 0` is found by Newton on the
+/// real parts, then one Newton step on the scalar type, `t ← t − f(t; u, v)/f′(t)`, gives it
+/// the exact first derivative `−(∂f/∂(u, v))/f′` (implicit-function theorem).
+fn closest_on_ellipse<T: Scalar>(a: f64, b: f64, u: T, v: T) -> (T, T) {
     let (a2, b2) = (a * a, b * b);
-    let near_x = u.abs() <= ROUNDOFF;
-    let near_y = v.abs() <= ROUNDOFF;
+    let (ur, vr) = (u.re(), v.re());
+    let near_x = ur.abs() <= ROUNDOFF;
+    let near_y = vr.abs() <= ROUNDOFF;
     if near_x && near_y {
-        return if a < b { (if u < 0.0 { -a } else { a }, v) } else { (u, if v < 0.0 { -b } else { b }) };
+        return if a < b {
+            (T::cst(if ur < 0.0 { -a } else { a }), v)
+        } else {
+            (u, T::cst(if vr < 0.0 { -b } else { b }))
+        };
     }
     if near_x {
-        if a >= b || v.abs() >= b - a2 / b {
-            return (u, if v >= 0.0 { b } else { -b });
+        if a >= b || vr.abs() >= b - a2 / b {
+            return (u, T::cst(if vr >= 0.0 { b } else { -b }));
         }
-        let y = b2 * v / (b2 - a2);
-        let ydb = y / b;
-        return (a * (1.0 - ydb * ydb).abs().sqrt(), y);
+        let y = v * T::cst(b2 / (b2 - a2));
+        let ydb = y / T::cst(b);
+        return (T::cst(a) * abs_t(T::one() - ydb * ydb).sqrt(), y);
     }
     if near_y {
-        if b >= a || u.abs() >= a - b2 / a {
-            return (if u >= 0.0 { a } else { -a }, v);
+        if b >= a || ur.abs() >= a - b2 / a {
+            return (T::cst(if ur >= 0.0 { a } else { -a }), v);
         }
-        let x = a2 * u / (a2 - b2);
-        let xda = x / a;
-        return (x, b * (1.0 - xda * xda).abs().sqrt());
+        let x = u * T::cst(a2 / (a2 - b2));
+        let xda = x / T::cst(a);
+        return (x, T::cst(b) * abs_t(T::one() - xda * xda).sqrt());
     }
-    let (a2u2, b2v2) = (a2 * u * u, b2 * v * v);
-    let mut t = if (u / a).powi(2) + (v / b).powi(2) < 1.0 { 0.0 } else { a.max(b) * u.hypot(v) };
-    let (mut p, mut q) = (t + a2, t + b2);
+    let (a2u2, b2v2) = (a2 * ur * ur, b2 * vr * vr);
+    let mut t = if (ur / a).powi(2) + (vr / b).powi(2) < 1.0 { 0.0 } else { a.max(b) * ur.hypot(vr) };
     for _ in 0..NEWTON_STEPS {
-        p = t + a2;
-        q = t + b2;
+        let (p, q) = (t + a2, t + b2);
         let f = p * p * q * q - a2u2 * q * q - b2v2 * p * p;
         if f.abs() < NEWTON_TOLERANCE {
             break;
@@ -103,17 +134,23 @@ fn closest_on_ellipse(a: f64, b: f64, u: f64, v: f64) -> (f64, f64) {
         let fp = 2.0 * (p * q * (p + q) - a2u2 * q - b2v2 * p);
         t -= f / fp;
     }
-    (a2 * u / p, b2 * v / q)
+    let (p, q) = (t + a2, t + b2);
+    let fp = 2.0 * (p * q * (p + q) - a2u2 * q - b2v2 * p);
+    let f = T::cst(p * p * q * q) - u * u * T::cst(a2 * q * q) - v * v * T::cst(b2 * p * p);
+    let tt = T::cst(t) - f / T::cst(fp);
+    (u * T::cst(a2) / (tt + T::cst(a2)), v * T::cst(b2) / (tt + T::cst(b2)))
 }
 
-/// The closest point on the ellipsoid of semi-axes `a` to `u` (Eberly); a point on a
-/// coordinate plane (or `special` given) reduces to that plane's ellipse.
-fn closest_point(a: &V3, u: &V3, special: Option<usize>) -> V3 {
+/// The closest point on the ellipsoid of semi-axes `a` to `u` (Eberly, with the final Newton
+/// step on the scalar type as in [`closest_on_ellipse`]); a point on a coordinate plane (or
+/// `special` given) reduces to that plane's ellipse.
+fn closest_point<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>) -> Vec3<T> {
+    let ur = re3(u);
     let special = special.or_else(|| {
         let mut best = None;
         let mut min_sum = f64::INFINITY;
         for i in 0..3 {
-            if u[i].abs() <= ROUNDOFF {
+            if ur[i].abs() <= ROUNDOFF {
                 let s = a.sum() - a[i];
                 if min_sum > s {
                     best = Some(i);
@@ -126,35 +163,202 @@ fn closest_point(a: &V3, u: &V3, special: Option<usize>) -> V3 {
     match special {
         Some(0) => {
             let (y, z) = closest_on_ellipse(a.y, a.z, u.y, u.z);
-            V3::new(u.x, y, z)
+            Vec3::new(u.x, y, z)
         }
         Some(1) => {
             let (z, x) = closest_on_ellipse(a.z, a.x, u.z, u.x);
-            V3::new(x, u.y, z)
+            Vec3::new(x, u.y, z)
         }
         Some(_) => {
             let (x, y) = closest_on_ellipse(a.x, a.y, u.x, u.y);
-            V3::new(x, y, u.z)
+            Vec3::new(x, y, u.z)
         }
         None => {
             let a2 = a.component_mul(a);
-            let c = a2.component_mul(&u.component_mul(u));
-            let mut t = if u.component_div(a).norm_squared() < 1.0 { 0.0 } else { a.max() * u.norm() };
-            let mut pqr = a2.add_scalar(t);
-            for _ in 0..NEWTON_STEPS {
-                pqr = a2.add_scalar(t);
-                let (p, q, r) = (pqr.x, pqr.y, pqr.z);
+            let c = a2.component_mul(&ur.component_mul(&ur));
+            let mut t = if ur.component_div(a).norm_squared() < 1.0 { 0.0 } else { a.max() * ur.norm() };
+            let poly = |t: f64| {
+                let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
                 let f = (p * q * r).powi(2) - c.x * (q * r).powi(2) - c.y * (p * r).powi(2) - c.z * (p * q).powi(2);
+                let (pq, pr, qr) = (p * q, p * r, q * r);
+                let fp = 2.0 * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
+                (f, fp)
+            };
+            for _ in 0..NEWTON_STEPS {
+                let (f, fp) = poly(t);
                 if f.abs() < NEWTON_TOLERANCE {
                     break;
                 }
-                let (pq, pr, qr) = (p * q, p * r, q * r);
-                let fp = 2.0 * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
                 t -= f / fp;
             }
-            a2.component_mul(u).component_div(&pqr)
+            let (_, fp) = poly(t);
+            let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
+            let f = T::cst((p * q * r).powi(2))
+                - u.x * u.x * T::cst(a2.x * (q * r).powi(2))
+                - u.y * u.y * T::cst(a2.y * (p * r).powi(2))
+                - u.z * u.z * T::cst(a2.z * (p * q).powi(2));
+            let tt = T::cst(t) - f / T::cst(fp);
+            Vec3::new(
+                u.x * T::cst(a2.x) / (tt + T::cst(a2.x)),
+                u.y * T::cst(a2.y) / (tt + T::cst(a2.y)),
+                u.z * T::cst(a2.z) / (tt + T::cst(a2.z)),
+            )
         }
     }
+}
+
+/// How the fan's mean direction along the chord is evaluated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum FanRule {
+    /// OpenSim's sum over the samples `i/300`, `i = 1 … 298` (the reference the module
+    /// tests measure [`FAN`] against).
+    #[cfg_attr(not(test), allow(dead_code))]
+    OpenSim,
+    /// The same mean as an integral over `[1/600, 597/600]` of the chord (the interval
+    /// whose midpoint rule is OpenSim's sum), by Gauss–Legendre quadrature on this many
+    /// equal panels of 4 nodes.
+    Gauss(usize),
+}
+
+/// 4-point Gauss–Legendre on [−1, 1]: nodes ±X4, weights W4.
+const X4: [f64; 2] = [0.339_981_043_584_856_3, 0.861_136_311_594_052_6];
+const W4: [f64; 2] = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
+
+/// The fan rule the path uses (see [`FanRule`] and the measured agreement in the module
+/// tests).
+pub(super) const FAN: FanRule = FanRule::Gauss(4);
+
+/// OpenSim's wrapping plane for the segment `p1 → p2` (scaled ellipsoid frame, semi-axes
+/// `a`), on any scalar type (see the module docs, step 2): its unit normal `n`, and the point
+/// `c₁` before and after the pull toward a one-sided ellipsoid's dividing plane (the plane
+/// passes through `p1`, `p2` and the second; the first, real, picks the tangent points).
+/// `Err` is OpenSim's reason not to wrap.
+pub(super) fn plane<T: Scalar>(
+    a: &V3,
+    side: Option<(usize, f64)>,
+    p1: &Vec3<T>,
+    p2: &Vec3<T>,
+    fan: FanRule,
+) -> Result<(Vec3<T>, Vec3<T>, V3), WrapAction> {
+    let (p1r, p2r) = (re3(p1), re3(p2));
+    let p1e = p1r.component_div(a).norm_squared() - 1.0;
+    let p2e = p2r.component_div(a).norm_squared() - 1.0;
+    if p1e < -INSIDE_TOLERANCE || p2e < -INSIDE_TOLERANCE {
+        return Err(WrapAction::InsideRadius);
+    }
+    if (p1r.normalize().dot(&p2r.normalize()) - 1.0).abs() < COLLINEAR_TOLERANCE {
+        return Err(WrapAction::NoWrap);
+    }
+    let p1p2 = p1 - p2;
+    // Crossings p2 + l (p1 − p2) of the surface, both strictly inside the segment.
+    let inv2 = lift::<T>(&a.map(|x| 1.0 / (x * x)));
+    let (aa, bb, cc) = (
+        p1p2.component_mul(&p1p2).dot(&inv2),
+        T::cst(2.0) * p1p2.component_mul(p2).dot(&inv2),
+        p2.component_mul(p2).dot(&inv2) - T::one(),
+    );
+    let disc = bb * bb - T::cst(4.0) * aa * cc;
+    if disc.re() < 0.0 {
+        return Err(WrapAction::NoWrap);
+    }
+    let l1 = (-bb + disc.sqrt()) / (T::cst(2.0) * aa);
+    let l2 = (-bb - disc.sqrt()) / (T::cst(2.0) * aa);
+    let inside = |l: T| 0.0 < l.re() && l.re() < 1.0;
+    if !(inside(l1) && inside(l2)) {
+        return Err(WrapAction::NoWrap);
+    }
+    let r1 = p2 + p1p2 * l1;
+    let r2 = p2 + p1p2 * l2;
+    let r1r2 = r2 - r1;
+
+    // The wrapping plane's surface point c1 (hybrid method).
+    let e = unit(&p1p2);
+    let mut mu = Vec3::new(abs_t(e.x), abs_t(e.y), abs_t(e.z));
+    let mut best = 0;
+    for i in 1..3 {
+        if mu[i].re() > mu[best].re() {
+            best = i;
+        }
+    }
+    let tb = -r1[best] / r1r2[best];
+    let frans = closest_point(a, &(r1 + r1r2 * tb), Some(best));
+    if mu[best].re() > MU_BLEND_MIN {
+        let tr = tb.re();
+        let s = if !(0.0..=1.0).contains(&tr) {
+            T::zero()
+        } else if tr < BOUNDARY_BLEND {
+            tb / T::cst(BOUNDARY_BLEND)
+        } else if tr > 1.0 - BOUNDARY_BLEND {
+            (T::one() - tb) / T::cst(BOUNDARY_BLEND)
+        } else {
+            T::one()
+        };
+        if s.re() < 1.0 {
+            mu[best] = T::cst(MU_BLEND_MIN) + s * (mu[best] - T::cst(MU_BLEND_MIN));
+        }
+    }
+    let mub = mu[best];
+    let mut c1 = if mub.re() > MU_BLEND_MIN { frans } else { Vec3::zeros() };
+    // OpenSim starts the fan weight at −∞ (`None`) and leaves it there for Frans' point
+    // alone (its "unset" test compares −∞ with −∞ by difference, which is never true).
+    let mut fan_weight: Option<T> = None;
+    if mub.re() < MU_BLEND_MAX {
+        let mid = r1 + r1r2 * T::cst(0.5);
+        let mut v_sum = Vec3::<T>::zeros();
+        let mut add = |s: f64, w: f64| {
+            let sv = r1 + r1r2 * T::cst(s);
+            let c = closest_point(a, &sv, None);
+            v_sum += unit(&(c - sv)) * T::cst(w);
+        };
+        match fan {
+            FanRule::OpenSim => {
+                for i in 1..FAN_SAMPLES - 1 {
+                    add(i as f64 / FAN_SAMPLES as f64, 1.0);
+                }
+            }
+            FanRule::Gauss(panels) => {
+                let (lo, hi) = (0.5 / FAN_SAMPLES as f64, (FAN_SAMPLES as f64 - 1.5) / FAN_SAMPLES as f64);
+                let h = (hi - lo) / panels as f64;
+                for k in 0..panels {
+                    let m = lo + h * (k as f64 + 0.5);
+                    for (x, w) in X4.iter().zip(W4) {
+                        add(m - 0.5 * h * x, w);
+                        add(m + 0.5 * h * x, w);
+                    }
+                }
+            }
+        }
+        let toward = mid + unit(&v_sum);
+        let fan_point = closest_point(a, &toward, None);
+        if mub.re() <= MU_BLEND_MIN {
+            c1 = fan_point;
+            fan_weight = Some(T::one());
+        } else {
+            let tt = (mub - T::cst(MU_BLEND_MIN)) / T::cst(MU_BLEND_MAX - MU_BLEND_MIN);
+            c1 = closest_point(a, &(c1 * tt + fan_point * (T::one() - tt)), None);
+            fan_weight = Some(T::one() - tt);
+        }
+    }
+    let mut start = re3(&c1);
+    if let Some((k, s)) = side {
+        if sign(c1[k].re()) != s {
+            c1[k] = -c1[k];
+            start = re3(&c1);
+            if let Some(fw) = fan_weight {
+                let fw = if fw.re() > 1.0 { T::one() } else { fw };
+                if fw.re() > 0.0 {
+                    // The pull toward the bisection of c1 and its mirror image, c1[k] = 0.
+                    c1[k] = c1[k] * (T::one() - fw);
+                    c1 = closest_point(a, &c1, None);
+                }
+            }
+        }
+    }
+    let vs = p1p2.cross(&(p1 - c1));
+    if re3(&vs).norm() == 0.0 {
+        return Err(WrapAction::NoWrap);
+    }
+    Ok((unit(&vs), c1, start))
 }
 
 /// The ellipse where the plane `n · x = h` (unit `n`) cuts the ellipsoid of semi-axes `a`:
@@ -222,26 +426,6 @@ impl PlaneEllipse {
         Some([phi + da, phi - da])
     }
 
-    /// Arc length from parameter `t0` to `t1` (signed sweep `t1 − t0`), by Gauss–Legendre
-    /// quadrature of `|x′(θ)| = √(A² sin²θ + B² cos²θ)`.
-    fn arc(&self, t0: f64, t1: f64) -> f64 {
-        const PANELS: usize = 16;
-        // 8-point Gauss–Legendre nodes and weights on [−1, 1].
-        const X: [f64; 4] =
-            [0.183_434_642_495_649_8, 0.525_532_409_916_329, 0.796_666_477_413_626_7, 0.960_289_856_497_536_3];
-        const W: [f64; 4] =
-            [0.362_683_783_378_362, 0.313_706_645_877_887_3, 0.222_381_034_453_374_5, 0.101_228_536_290_376_3];
-        let h = (t1 - t0) / PANELS as f64;
-        let speed = |t: f64| (self.a * t.sin()).hypot(self.b * t.cos());
-        let mut s = 0.0;
-        for k in 0..PANELS {
-            let mid = t0 + h * (k as f64 + 0.5);
-            for (x, w) in X.iter().zip(W) {
-                s += w * (speed(mid + 0.5 * h * x) + speed(mid - 0.5 * h * x));
-            }
-        }
-        (s * 0.5 * h).abs()
-    }
 }
 
 /// Where the ray from `a0` in direction `dir` leaves the ellipsoid (OpenSim's wrap points).
@@ -254,113 +438,23 @@ fn ray_exit(axes: &V3, a0: &V3, dir: &V3) -> V3 {
 }
 
 /// The wrap of segment `p1 → p2` (ellipsoid frame, m) over the ellipsoid of semi-axes
-/// `radii` (m), allowed side `side` (see the module docs).
-pub(super) fn opensim_plane(radii: &V3, side: Option<(usize, f64)>, p1: &V3, p2: &V3) -> (WrapAction, Option<Seed>) {
+/// `radii` (m), allowed side `side` (see the module docs), on the real parts: whether it
+/// wraps, and the plane with the discrete choices of the path in it.
+pub(super) fn opensim_plane(
+    radii: &V3,
+    side: Option<(usize, f64)>,
+    p1: &V3,
+    p2: &V3,
+    fan: FanRule,
+) -> (WrapAction, Option<Seed>) {
     let factor = 3.0 / radii.sum();
     let (p1, p2, a) = (p1 * factor, p2 * factor, radii * factor);
     let p1e = p1.component_div(&a).norm_squared() - 1.0;
     let p2e = p2.component_div(&a).norm_squared() - 1.0;
-    if p1e < -INSIDE_TOLERANCE || p2e < -INSIDE_TOLERANCE {
-        return (WrapAction::InsideRadius, None);
-    }
-    let p1p2 = p1 - p2;
-    if (p1.normalize().dot(&p2.normalize()) - 1.0).abs() < COLLINEAR_TOLERANCE {
-        return (WrapAction::NoWrap, None);
-    }
-    // Crossings p2 + l (p1 − p2) of the surface, both strictly inside the segment.
-    let f1 = p1p2.component_div(&a);
-    let f2 = p2.component_div(&a);
-    let (aa, bb, cc) = (f1.dot(&f1), 2.0 * f1.dot(&f2), f2.dot(&f2) - 1.0);
-    let disc = bb * bb - 4.0 * aa * cc;
-    if disc < 0.0 {
-        return (WrapAction::NoWrap, None);
-    }
-    let l1 = (-bb + disc.sqrt()) / (2.0 * aa);
-    let l2 = (-bb - disc.sqrt()) / (2.0 * aa);
-    if !(0.0 < l1 && l1 < 1.0 && 0.0 < l2 && l2 < 1.0) {
-        return (WrapAction::NoWrap, None);
-    }
-    let r1 = p2 + p1p2 * l1;
-    let r2 = p2 + p1p2 * l2;
-    let r1r2 = r2 - r1;
-
-    // The wrapping plane's surface point c1 (hybrid method).
-    let unit = p1p2.normalize();
-    let mut mu = unit.abs();
-    let mut t = V3::zeros();
-    let mut frans = [V3::zeros(); 3];
-    let mut frans_sv = [V3::zeros(); 3];
-    for i in 0..3 {
-        t[i] = -r1[i] / r1r2[i];
-        frans_sv[i] = r1 + r1r2 * t[i];
-        frans[i] = closest_point(&a, &frans_sv[i], Some(i));
-    }
-    let mut best = 0;
-    for i in 1..3 {
-        if mu[i] > mu[best] {
-            best = i;
-        }
-    }
-    if mu[best] > MU_BLEND_MIN {
-        let tb = t[best];
-        let s = if !(0.0..=1.0).contains(&tb) {
-            0.0
-        } else if tb < BOUNDARY_BLEND {
-            tb / BOUNDARY_BLEND
-        } else if tb > 1.0 - BOUNDARY_BLEND {
-            (1.0 - tb) / BOUNDARY_BLEND
-        } else {
-            1.0
-        };
-        if s < 1.0 {
-            mu[best] = MU_BLEND_MIN + s * (mu[best] - MU_BLEND_MIN);
-        }
-    }
-    let mub = mu[best];
-    let mut c1 = if mub > MU_BLEND_MIN { frans[best] } else { V3::zeros() };
-    // OpenSim starts the fan weight at −∞ and leaves it there for Frans' point alone (its
-    // "unset" test compares −∞ with −∞ by difference, which is never true).
-    let mut fan_weight = f64::NEG_INFINITY;
-    if mub < MU_BLEND_MAX {
-        let mid = r1 + r1r2 * 0.5;
-        let mut v_sum = V3::zeros();
-        for i in 1..FAN_SAMPLES - 1 {
-            let sv = r1 + r1r2 * (i as f64 / FAN_SAMPLES as f64);
-            let c = closest_point(&a, &sv, None);
-            v_sum += (c - sv).normalize();
-        }
-        let toward = mid + v_sum.normalize();
-        if mub <= MU_BLEND_MIN {
-            c1 = closest_point(&a, &toward, None);
-            fan_weight = 1.0;
-        } else {
-            let tt = (mub - MU_BLEND_MIN) / (MU_BLEND_MAX - MU_BLEND_MIN);
-            let fan = closest_point(&a, &toward, None);
-            c1 = closest_point(&a, &(c1 * tt + fan * (1.0 - tt)), None);
-            fan_weight = 1.0 - tt;
-        }
-    }
-    let mut start = c1;
-    if let Some((k, s)) = side {
-        if sign(c1[k]) != s {
-            let orig = c1[k];
-            c1[k] = -c1[k];
-            start = c1;
-            fan_weight = fan_weight.min(1.0);
-            if fan_weight > 0.0 {
-                let bisection = 0.5 * (orig + c1[k]);
-                c1[k] += fan_weight * (bisection - c1[k]);
-                c1 = closest_point(&a, &c1, None);
-            }
-        }
-    }
-
-    // The plane through p1, p2 and c1, and its ellipse.
-    let vs = p1p2.cross(&(p1 - c1));
-    if vs.norm() == 0.0 {
-        return (WrapAction::NoWrap, None);
-    }
-    let vs = vs.normalize();
+    let (vs, c1, start) = match plane::<f64>(&a, side, &p1, &p2, fan) {
+        Ok(x) => x,
+        Err(action) => return (action, None),
+    };
     let Some(ell) = PlaneEllipse::new(&a, &vs, vs.dot(&c1)) else {
         return (WrapAction::NoWrap, None);
     };
@@ -418,7 +512,6 @@ pub(super) fn opensim_plane(radii: &V3, side: Option<(usize, f64)>, p1: &V3, p2:
     }
     let (th1, th_end) = arc_of(far);
     let seed = Seed { factor, normal: vs, start, long: (th_end - th1).abs() > PI };
-    let _ = ell.arc(th1, th_end);
     (WrapAction::Mandatory, Some(seed))
 }
 
@@ -527,30 +620,20 @@ impl<T: Scalar> Conic<T> {
     }
 }
 
-/// The planar path `p₁ → r₁ → arc → r₂ → p₂` in the plane through `p₁`, `p₂` turned by `ψ`
-/// about `p₁p₂` from the reference normal `reference` (made normal to `p₁p₂`); the tangent
-/// points are the ones nearer `start`, the arc the shorter of the two between them (the
-/// longer for `long`); `(r₁, r₂, arc, total)` (scaled coordinates). The side is decided by
-/// the arc's extent, not by a point on it: when the arc is short, a point on OpenSim's arc
-/// can fall outside the arc of a turned plane and send the path the long way round.
+/// The discrete choices of the path in OpenSim's plane, made once on the real parts: the
+/// fixed direction that orients the plane's basis, the point the tangent points are picked
+/// nearest to, and whether the arc is the long way round.
 struct Branch {
-    reference: V3,
     helper: V3,
     start: V3,
     long: bool,
 }
 
-fn planar_path<T: Scalar>(a: &V3, p1: &Vec3<T>, p2: &Vec3<T>, psi: T, b: &Branch) -> Option<(Vec3<T>, Vec3<T>, T, T)> {
-    let lift = |v: &V3| Vec3::new(T::cst(v.x), T::cst(v.y), T::cst(v.z));
-    let e = p2 - p1;
-    let e = e / e.dot(&e).sqrt();
-    let c = lift(&b.reference);
-    let n0 = c - e * c.dot(&e);
-    let n0 = n0 / n0.dot(&n0).sqrt();
-    let m0 = e.cross(&n0);
-    let n = n0 * psi.cos() + m0 * psi.sin();
-    let conic = Conic::new(a, &n, n.dot(p1), &b.helper)?;
-    let re3 = |v: &Vec3<T>| V3::new(v.x.re(), v.y.re(), v.z.re());
+/// The planar path `p₁ → r₁ → arc → r₂ → p₂` in the plane of unit normal `n` through `p₁`
+/// (and `p₂`): the tangent points are the ones nearer `start`, the arc the shorter of the two
+/// between them (the longer for `long`); `(r₁, r₂, arc, total)` (scaled coordinates).
+fn planar_path<T: Scalar>(a: &V3, p1: &Vec3<T>, p2: &Vec3<T>, n: &Vec3<T>, b: &Branch) -> Option<(Vec3<T>, Vec3<T>, T, T)> {
+    let conic = Conic::new(a, n, n.dot(p1), &b.helper)?;
     let pick = |p: &Vec3<T>| {
         let [ta, tb] = conic.tangents(p);
         if (re3(&conic.at(ta)) - b.start).norm() <= (re3(&conic.at(tb)) - b.start).norm() {
@@ -567,81 +650,165 @@ fn planar_path<T: Scalar>(a: &V3, p1: &Vec3<T>, p2: &Vec3<T>, psi: T, b: &Branch
     let t_end = t2 + T::cst(sweep - (t2.re() - t1.re()));
     let (r1, r2) = (conic.at(t1), conic.at(t2));
     let arc = conic.arc(t1, t_end);
-    let (d1, d3) = (p1 - r1, p2 - r2);
-    Some((r1, r2, arc, d1.dot(&d1).sqrt() + arc + d3.dot(&d3).sqrt()))
+    Some((r1, r2, arc, nrm(&(p1 - r1)) + arc + nrm(&(p2 - r2))))
 }
 
-/// Step of the plane angle and of the ends for differences (rad; scaled units).
+/// Step of the ends for the central differences of the wrapped length (scaled units, where
+/// the semi-axes sum to 3).
 const FD_STEP: f64 = 1e-5;
-/// Newton's iteration on the plane angle stops below this step (rad).
-const PSI_TOLERANCE: f64 = 1e-12;
-/// Newton steps at most, and the largest step (rad).
-const MAX_NEWTON: usize = 40;
-const MAX_STEP: f64 = 0.1;
 
 /// The wrap of segment `p1 → p2` (ellipsoid frame, m) over the ellipsoid of semi-axes
-/// `radii` (m). OpenSim decides whether and on which side the path wraps and gives the
-/// starting plane ([`opensim_plane`]); sinew then turns the plane about the segment's ends
-/// to the one of shortest path (the length is stationary in the plane angle `ψ`), so that
-/// the length's derivatives are its partial derivatives at fixed `ψ`. Those are returned
-/// as the gradient of the wrapped length with respect to both ends (central differences on
-/// the path's scalar type, so dual numbers carry their rates), which the path kernel uses in
-/// place of the straight segments' directions: the moment arms are exactly `−∂L/∂q`.
+/// `radii` (m), in OpenSim's wrapping plane ([`plane`]), as OpenSim computes it: OpenSim's
+/// decisions (whether, the side, the tangent points, the arc's way round) are taken on the
+/// real parts ([`opensim_plane`]); the length `L(p₁, p₂) = |p₁ − r₁| + arc + |r₂ − p₂|`
+/// is then computed on the path's scalar type, with the plane's normal and point moving
+/// with the ends (every closest-point solve ends with a Newton step on that type, so dual
+/// numbers carry exact rates). The length is not stationary in anything, so the moment
+/// arms need its total gradient with respect to both ends, `G₁ = ∂L/∂p₁`, `G₂ = ∂L/∂p₂`:
+/// central differences of `L` with step `h` = [`FD_STEP`] in each coordinate of each end
+/// (truncation `h² ∂³L/6`, round-off `ε L/h`, both below 10⁻⁹ in the scaled units), on the
+/// scalar type, so that their dual parts are the rates `dG/dt`. The path kernel uses them in
+/// place of the straight segments' directions: the moment arms are `−∂L/∂q`.
 pub(super) fn wrap<T: Scalar>(
     radii: &V3,
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
 ) -> (WrapAction, Option<super::Contact<T>>) {
-    let re3 = |v: &Vec3<T>| V3::new(v.x.re(), v.y.re(), v.z.re());
-    let (action, seed) = opensim_plane(radii, side, &re3(p1), &re3(p2));
+    wrap_with(radii, side, p1, p2, FAN)
+}
+
+/// [`wrap`] with the fan evaluated by `fan`.
+fn wrap_with<T: Scalar>(
+    radii: &V3,
+    side: Option<(usize, f64)>,
+    p1: &Vec3<T>,
+    p2: &Vec3<T>,
+    fan: FanRule,
+) -> (WrapAction, Option<super::Contact<T>>) {
+    let (action, seed) = opensim_plane(radii, side, &re3(p1), &re3(p2), fan);
     let Some(seed) = seed else { return (action, None) };
     let f = seed.factor;
     let a = radii * f;
     let helper = if seed.normal.x.abs() < 0.9 { V3::x() } else { V3::y() };
-    let b = Branch { reference: seed.normal, helper, start: seed.start, long: seed.long };
-    let (q1, q2) = (re3(p1) * f, re3(p2) * f);
-    let len = |psi: f64| planar_path(&a, &q1, &q2, psi, &b).map(|r| r.3);
-    let mut psi = 0.0;
-    let mut curvature = None;
-    for _ in 0..MAX_NEWTON {
-        let (Some(lm), Some(l0), Some(lp)) = (len(psi - FD_STEP), len(psi), len(psi + FD_STEP)) else { break };
-        let d1 = (lp - lm) / (2.0 * FD_STEP);
-        let d2 = (lp - 2.0 * l0 + lm) / (FD_STEP * FD_STEP);
-        if d2 <= 0.0 {
-            break;
-        }
-        curvature = Some(d2);
-        let step = (-d1 / d2).clamp(-MAX_STEP, MAX_STEP);
-        match len(psi + step) {
-            Some(l) if l <= l0 + 1e-15 => psi += step,
-            _ => break,
-        }
-        if step.abs() < PSI_TOLERANCE {
-            break;
-        }
-    }
-    let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
-    let lt = |x: T, s1: &Vec3<T>, s2: &Vec3<T>| planar_path(&a, s1, s2, x, &b).map(|r| r.3);
-    // One Newton step on the path's scalar type: its derivative part is dψ/dt.
-    let psi_t = match (curvature, lt(T::cst(psi - FD_STEP), &s1, &s2), lt(T::cst(psi + FD_STEP), &s1, &s2)) {
-        (Some(d2), Some(lm), Some(lp)) => T::cst(psi) - (lp - lm) / T::cst(2.0 * FD_STEP * d2),
-        _ => T::cst(psi),
+    let b = Branch { helper, start: seed.start, long: seed.long };
+    let eval = |x1: &Vec3<T>, x2: &Vec3<T>| {
+        let (n, _, _) = plane::<T>(&a, side, x1, x2, fan).ok()?;
+        planar_path(&a, x1, x2, &n, &b)
     };
-    let Some((r1, r2, arc, _)) = planar_path(&a, &s1, &s2, psi_t, &b) else { return (WrapAction::NoWrap, None) };
-    // ∂L/∂p at fixed ψ, by central differences in each coordinate of each end.
+    let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
+    let Some((r1, r2, arc, total)) = eval(&s1, &s2) else { return (WrapAction::NoWrap, None) };
+    let length = |x1: &Vec3<T>, x2: &Vec3<T>| eval(x1, x2).map(|r| r.3);
     let mut g1 = Vec3::<T>::zeros();
     let mut g2 = Vec3::<T>::zeros();
     for k in 0..3 {
         let mut dk = Vec3::<T>::zeros();
         dk[k] = T::cst(FD_STEP);
-        let d = |u: Option<T>, v: Option<T>| match (u, v) {
+        // One-sided where a neighbour does not wrap (the path's edge).
+        let d = |up: Option<T>, down: Option<T>| match (up, down) {
             (Some(u), Some(v)) => (u - v) / T::cst(2.0 * FD_STEP),
-            _ => T::zero(),
+            (Some(u), None) => (u - total) / T::cst(FD_STEP),
+            (None, Some(v)) => (total - v) / T::cst(FD_STEP),
+            (None, None) => T::zero(),
         };
-        g1[k] = d(lt(psi_t, &(s1 + dk), &s2), lt(psi_t, &(s1 - dk), &s2));
-        g2[k] = d(lt(psi_t, &s1, &(s2 + dk)), lt(psi_t, &s1, &(s2 - dk)));
+        g1[k] = d(length(&(s1 + dk), &s2), length(&(s1 - dk), &s2));
+        g2[k] = d(length(&s1, &(s2 + dk)), length(&s1, &(s2 - dk)));
     }
     let back = T::cst(1.0 / f);
     (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back, grad: Some((g1, g2)) }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Dual;
+
+    /// A small deterministic generator of uniform numbers in [0, 1).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+        fn point(&mut self, radii: &V3, lo: f64, hi: f64) -> V3 {
+            let d = V3::new(self.next() - 0.5, self.next() - 0.5, self.next() - 0.5).normalize();
+            d.component_mul(radii) * (lo + (hi - lo) * self.next())
+        }
+    }
+
+    /// Wrapped segments over arm26's ellipsoids (TRIlonghh, BIClonghh) and a one-sided one:
+    /// `(radii, side, p1, p2)` for the segments that wrap.
+    fn cases() -> Vec<(V3, Option<(usize, f64)>, V3, V3)> {
+        let mut g = Lcg(7);
+        let mut out = Vec::new();
+        for radii in [V3::new(0.035, 0.02, 0.02), V3::new(0.025, 0.02, 0.02), V3::new(0.035, 0.02, 0.045)] {
+            for side in [None, Some((1, 1.0)), Some((0, -1.0))] {
+                let mut found = 0;
+                while found < 60 {
+                    let (p1, p2) = (g.point(&radii, 1.1, 4.0), g.point(&radii, 1.1, 4.0));
+                    if let (WrapAction::Mandatory, Some(_)) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim) {
+                        out.push((radii, side, p1, p2));
+                        found += 1;
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn length(c: &super::super::Contact<f64>, p1: &V3, p2: &V3) -> f64 {
+        (c.r1 - p1).norm() + c.arc + (p2 - c.r2).norm()
+    }
+
+    #[test]
+    fn the_gauss_fan_gives_opensims_300_sample_plane_and_length() {
+        // OpenSim's fan is a 298-point midpoint sum of the mean direction to the surface along
+        // the chord; the path uses the Gauss–Legendre quadrature of the same mean.
+        let (mut worst_angle, mut worst_len) = (0.0f64, 0.0f64);
+        for (radii, side, p1, p2) in cases() {
+            let (_, s300) = opensim_plane(&radii, side, &p1, &p2, FanRule::OpenSim);
+            let (_, sg) = opensim_plane(&radii, side, &p1, &p2, FAN);
+            let (s300, sg) = (s300.unwrap(), sg.unwrap());
+            worst_angle = worst_angle.max(s300.normal.cross(&sg.normal).norm());
+            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim);
+            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN);
+            let d = (length(&c300.unwrap(), &p1, &p2) - length(&cg.unwrap(), &p1, &p2)).abs();
+            worst_len = worst_len.max(d);
+        }
+        eprintln!("fan {FAN:?} vs 300 samples: plane normals {worst_angle:.1e} rad, lengths {worst_len:.1e} m");
+        assert!(worst_len < 2e-6, "lengths differ by {worst_len:e} m");
+    }
+
+    #[test]
+    fn the_wrapped_length_gradient_and_rates_are_its_derivatives() {
+        // G = ∂L/∂p by central differences of the length with a much larger step, and the
+        // dual part of L along a direction against the same differences.
+        let (mut worst_g, mut worst_rate) = (0.0f64, 0.0f64);
+        for (radii, side, p1, p2) in cases() {
+            let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2).1.map(|c| length(&c, x1, x2));
+            let (_, c) = wrap::<f64>(&radii, side, &p1, &p2);
+            let (g1, g2) = c.unwrap().grad.unwrap();
+            let h = 1e-6;
+            for k in 0..3 {
+                let e = V3::ith(k, h);
+                let (Some(a), Some(b), Some(c), Some(d)) =
+                    (len(&(p1 + e), &p2), len(&(p1 - e), &p2), len(&p1, &(p2 + e)), len(&p1, &(p2 - e)))
+                else {
+                    continue;
+                };
+                worst_g = worst_g.max(((a - b) / (2.0 * h) - g1[k]).abs()).max(((c - d) / (2.0 * h) - g2[k]).abs());
+            }
+            let (v1, v2) = (V3::new(0.3, -0.2, 0.5), V3::new(-0.1, 0.4, 0.2));
+            let dual = |p: &V3, v: &V3| Vec3::new(Dual::new(p.x, v.x), Dual::new(p.y, v.y), Dual::new(p.z, v.z));
+            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2));
+            let cd = cd.unwrap();
+            let ld = nrm(&(cd.r1 - dual(&p1, &v1))) + cd.arc + nrm(&(dual(&p2, &v2) - cd.r2));
+            let (Some(a), Some(b)) = (len(&(p1 + v1 * h), &(p2 + v2 * h)), len(&(p1 - v1 * h), &(p2 - v2 * h))) else {
+                continue;
+            };
+            worst_rate = worst_rate.max(((a - b) / (2.0 * h) - ld.du).abs());
+        }
+        eprintln!("gradient vs differences {worst_g:.1e}, rate vs differences {worst_rate:.1e} m/s");
+        assert!(worst_g < 1e-6 && worst_rate < 1e-6, "{worst_g:e} {worst_rate:e}");
+    }
 }
