@@ -47,6 +47,7 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
     let n = m.dof();
     let ranges: Vec<[f64; 2]> =
         p.file.coordinates.iter().filter(|c| c.coupled.is_none()).map(|c| c.range.unwrap_or([-1.0, 1.0])).collect();
+    let mut failures = Vec::new();
     for k in 0..12 {
         let q: Vec<f64> = (0..n)
             .map(|j| {
@@ -67,12 +68,14 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
                     continue;
                 }
                 let fd = -(lp[i] - lm[i]) / (2.0 * h);
-                assert!(
-                    (fd - kin.moment_arms[(i, j)]).abs() < 1e-6,
-                    "{problem} {} d/dq{j} at {q:?}: fd {fd} vs {}",
-                    m.muscles[i].name,
-                    kin.moment_arms[(i, j)]
-                );
+                let err = (fd - kin.moment_arms[(i, j)]).abs();
+                if err >= 1e-6 {
+                    failures.push(format!(
+                        "{problem} {} d/dq{j} at {q:?}: fd {fd} vs {} ({err:.1e} m)",
+                        m.muscles[i].name,
+                        kin.moment_arms[(i, j)]
+                    ));
+                }
             }
         }
         if !rates {
@@ -88,8 +91,11 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
             .filter(|i| !(without_ellipsoids && has_ellipsoid(&m.muscles[*i].geometry)))
             .map(|i| diff.row(i).amax())
             .fold(0.0, f64::max);
-        assert!(err < 1e-6, "{problem} dR/dt at {q:?}: worst |dR/dt − differences| {err:e} m/s");
+        if err >= 1e-6 {
+            failures.push(format!("{problem} dR/dt at {q:?}: worst |dR/dt − differences| {err:e} m/s"));
+        }
     }
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
 
 #[test]
@@ -105,7 +111,6 @@ fn arm26_moment_arms_are_minus_dl_dq() {
 }
 
 #[test]
-
 fn arm26_moment_arms_and_rates_are_exact_over_the_ellipsoids() {
     arms_are_minus_dl_dq("arm26.json", true, false);
 }

@@ -765,6 +765,7 @@ mod tests {
         // OpenSim's fan is a 298-point midpoint sum of the mean direction to the surface along
         // the chord; the path uses the Gauss–Legendre quadrature of the same mean.
         let (mut worst_angle, mut worst_len) = (0.0f64, 0.0f64);
+        let mut all = Vec::new();
         for (radii, side, p1, p2) in cases() {
             let (_, s300) = opensim_plane(&radii, side, &p1, &p2, FanRule::OpenSim);
             let (_, sg) = opensim_plane(&radii, side, &p1, &p2, FAN);
@@ -774,6 +775,13 @@ mod tests {
             let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN);
             let d = (length(&c300.unwrap(), &p1, &p2) - length(&cg.unwrap(), &p1, &p2)).abs();
             worst_len = worst_len.max(d);
+            all.push((d, radii, side, p1, p2));
+        }
+        all.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let n = all.len();
+        eprintln!("quantiles {:e} {:e} {:e} {:e}", all[n / 2].0, all[9 * n / 10].0, all[99 * n / 100].0, all[n - 1].0);
+        for x in &all[n - 5..] {
+            eprintln!("{x:?}");
         }
         eprintln!("fan {FAN:?} vs 300 samples: plane normals {worst_angle:.1e} rad, lengths {worst_len:.1e} m");
         assert!(worst_len < 2e-6, "lengths differ by {worst_len:e} m");
@@ -784,6 +792,7 @@ mod tests {
         // G = ∂L/∂p by central differences of the length with a much larger step, and the
         // dual part of L along a direction against the same differences.
         let (mut worst_g, mut worst_rate) = (0.0f64, 0.0f64);
+        let (mut eg, mut er) = (Vec::new(), Vec::new());
         for (radii, side, p1, p2) in cases() {
             let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2).1.map(|c| length(&c, x1, x2));
             let (_, c) = wrap::<f64>(&radii, side, &p1, &p2);
@@ -796,7 +805,9 @@ mod tests {
                 else {
                     continue;
                 };
-                worst_g = worst_g.max(((a - b) / (2.0 * h) - g1[k]).abs()).max(((c - d) / (2.0 * h) - g2[k]).abs());
+                let e = ((a - b) / (2.0 * h) - g1[k]).abs().max(((c - d) / (2.0 * h) - g2[k]).abs());
+                worst_g = worst_g.max(e);
+                eg.push(e);
             }
             let (v1, v2) = (V3::new(0.3, -0.2, 0.5), V3::new(-0.1, 0.4, 0.2));
             let dual = |p: &V3, v: &V3| Vec3::new(Dual::new(p.x, v.x), Dual::new(p.y, v.y), Dual::new(p.z, v.z));
@@ -807,6 +818,15 @@ mod tests {
                 continue;
             };
             worst_rate = worst_rate.max(((a - b) / (2.0 * h) - ld.du).abs());
+            er.push((((a - b) / (2.0 * h) - ld.du).abs(), side, p1, p2));
+        }
+        eg.sort_by(|x, y| x.total_cmp(y));
+        er.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let (n, m) = (eg.len(), er.len());
+        eprintln!("g quantiles {:e} {:e} {:e} {:e}", eg[n / 2], eg[9 * n / 10], eg[99 * n / 100], eg[n - 1]);
+        eprintln!("rate quantiles {:e} {:e} {:e} {:e}", er[m / 2].0, er[9 * m / 10].0, er[99 * m / 100].0, er[m - 1].0);
+        for x in &er[m - 3..] {
+            eprintln!("{x:?}");
         }
         eprintln!("gradient vs differences {worst_g:.1e}, rate vs differences {worst_rate:.1e} m/s");
         assert!(worst_g < 1e-6 && worst_rate < 1e-6, "{worst_g:e} {worst_rate:e}");
