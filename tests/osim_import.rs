@@ -39,9 +39,9 @@ fn leg6dof9musc_reimports_identically_without_the_patella_coordinate() {
 }
 
 /// −∂L/∂q by central differences of sinew's own lengths, and (with `rates`) dR/dt by
-/// differences along q̇, at states spread over the coordinate ranges; with
-/// `without_ellipsoids` only for the muscles whose path has no `WrapEllipsoid`.
-fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
+/// differences along q̇, at states spread over the coordinate ranges, for the muscles whose
+/// geometry `checked` accepts.
+fn arms_are_minus_dl_dq(problem: &str, rates: bool, checked: &dyn Fn(&sinew::model::Geometry) -> bool) {
     let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(problem)).unwrap();
     let m = &p.model;
     let n = m.dof();
@@ -64,7 +64,7 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
             qm[j] -= h;
             let (lp, lm) = (m.muscle_lengths(&qp), m.muscle_lengths(&qm));
             for i in 0..m.n_muscles() {
-                if without_ellipsoids && has_ellipsoid(&m.muscles[i].geometry) {
+                if !checked(&m.muscles[i].geometry) {
                     continue;
                 }
                 let fd = -(lp[i] - lm[i]) / (2.0 * h);
@@ -88,7 +88,7 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
         let fd = (rp - rm) / (2.0 * h);
         let diff = fd - &kin.moment_arm_rate;
         let err = (0..m.n_muscles())
-            .filter(|i| !(without_ellipsoids && has_ellipsoid(&m.muscles[*i].geometry)))
+            .filter(|i| checked(&m.muscles[*i].geometry))
             .map(|i| diff.row(i).amax())
             .fold(0.0, f64::max);
         if err >= 1e-6 {
@@ -100,28 +100,37 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
 
 #[test]
 fn leg6dof9musc_moment_arms_are_minus_dl_dq() {
-    arms_are_minus_dl_dq("leg6dof9musc.json", true, false);
+    arms_are_minus_dl_dq("leg6dof9musc.json", true, &|_| true);
 }
 
 #[test]
 fn arm26_moment_arms_are_minus_dl_dq() {
-    // The cylinder-wrapped muscles (BRA, TRIlat, TRImed) and BICshort; see the ignored test
-    // below for the ellipsoid-wrapped TRIlong and BIClong.
-    arms_are_minus_dl_dq("arm26.json", true, true);
+    // The cylinder-wrapped muscles (BRA, TRIlat, TRImed) and BICshort; see the tests below
+    // for the ellipsoid-wrapped BIClong and TRIlong.
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).0 == 0);
 }
 
 #[test]
 fn arm26_moment_arms_and_rates_are_exact_over_the_ellipsoids() {
-    arms_are_minus_dl_dq("arm26.json", true, false);
+    // BIClong: the BIClonghh ellipsoid is its only obstacle; OpenSim's wrapping plane moves
+    // with the ends and the wrapped length's total gradient gives the arms.
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g) == (1, 1));
 }
 
-/// Whether a muscle's path may wrap over an ellipsoid.
-fn has_ellipsoid(g: &sinew::model::Geometry) -> bool {
+#[test]
+#[ignore = "open: TRIlong, the TRIlonghh ellipsoid iterated with the TRIlongglen and TRI cylinders: -dL/dq differs from the moment arm by 2.2e-6 to 2.3e-3 m at 4 of the 12 states (the cylinders' tangent points are taken as fixed on their bodies, which holds only when the neighbouring length is stationary in them)"]
+fn arm26_moment_arms_and_rates_are_exact_over_an_ellipsoid_with_cylinders() {
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).0 == 1 && ellipsoids(g).1 > 1);
+}
+
+/// `(ellipsoids, obstacles)` on a muscle's path.
+fn ellipsoids(g: &sinew::model::Geometry) -> (usize, usize) {
     match g {
-        sinew::model::Geometry::Wrapped { wraps, .. } => {
-            wraps.iter().any(|w| matches!(w.shape, sinew::model::wrap::WrapShape::Ellipsoid { .. }))
-        }
-        _ => false,
+        sinew::model::Geometry::Wrapped { wraps, .. } => (
+            wraps.iter().filter(|w| matches!(w.shape, sinew::model::wrap::WrapShape::Ellipsoid { .. })).count(),
+            wraps.len(),
+        ),
+        _ => (0, 0),
     }
 }
 

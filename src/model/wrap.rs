@@ -247,11 +247,22 @@ impl PathWrap {
 
     /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m).
     pub fn wrap_line<T: Scalar>(&self, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
+        self.wrap_line_with(p1, p2, true)
+    }
+
+    /// [`PathWrap::wrap_line`], with the ellipsoid's length gradient ([`Contact::grad`]) only
+    /// when `with_grad` (it costs twelve more evaluations of the wrapped length).
+    fn wrap_line_with<T: Scalar>(
+        &self,
+        p1: &Vec3<T>,
+        p2: &Vec3<T>,
+        with_grad: bool,
+    ) -> (WrapAction, Option<Contact<T>>) {
         let side = self.quadrant.side();
         match &self.shape {
             WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2),
             WrapShape::Sphere { radius } => sphere(*radius, side, p1, p2),
-            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2),
+            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2, with_grad),
         }
     }
 }
@@ -531,6 +542,9 @@ pub fn apply_wraps<T: Scalar>(
     scratch.actions.clear();
     scratch.actions.resize(n, WrapAction::NoWrap);
     let passes = if n < 2 { 1 } else { MAX_PASSES };
+    // With several obstacles the iteration runs without the ellipsoids' gradients; they are
+    // computed once on the final path (below).
+    let iterate = n >= 2;
     let mut last_length = f64::INFINITY;
     for pass in 0..passes {
         for i in 0..n {
@@ -561,7 +575,7 @@ pub fn apply_wraps<T: Scalar>(
                     continue;
                 }
                 let (x1, x2) = (to_local(&n1.pos), to_local(&n2.pos));
-                let (action, contact) = w.wrap_line(&x1, &x2);
+                let (action, contact) = w.wrap_line_with(&x1, &x2, !iterate);
                 scratch.actions[i] = action;
                 match (action, contact) {
                     (WrapAction::Mandatory, Some(c)) => {
@@ -605,6 +619,24 @@ pub fn apply_wraps<T: Scalar>(
         {
             scratch.order.swap(0, 1);
             remove_wrap(nodes, 0);
+        }
+    }
+    if iterate {
+        for j in 1..nodes.len().saturating_sub(2) {
+            let Some(w_index) = nodes[j].wrap else { continue };
+            let w = &wraps[w_index];
+            if nodes[j].arc.is_none() || !matches!(w.shape, WrapShape::Ellipsoid { .. }) {
+                continue;
+            }
+            let (rot, origin) = w.placement(f);
+            let rt = rot.transpose();
+            let (x1, x2) = (rt * (nodes[j - 1].pos - origin), rt * (nodes[j + 2].pos - origin));
+            if let (_, Some(c)) = w.wrap_line_with(&x1, &x2, true) {
+                nodes[j].pos = origin + rot * c.r1;
+                nodes[j + 1].pos = origin + rot * c.r2;
+                nodes[j].arc = Some(c.arc);
+                nodes[j].grad = c.grad.map(|(g1, g2)| [rot * g1, rot * g2]);
+            }
         }
     }
 }

@@ -674,17 +674,20 @@ pub(super) fn wrap<T: Scalar>(
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
+    with_grad: bool,
 ) -> (WrapAction, Option<super::Contact<T>>) {
-    wrap_with(radii, side, p1, p2, FAN)
+    wrap_with(radii, side, p1, p2, FAN, with_grad)
 }
 
-/// [`wrap`] with the fan evaluated by `fan`.
+/// [`wrap`] with the fan evaluated by `fan`; without `with_grad` the gradient is left out
+/// (`Contact::grad` is `None`).
 fn wrap_with<T: Scalar>(
     radii: &V3,
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
     fan: FanRule,
+    with_grad: bool,
 ) -> (WrapAction, Option<super::Contact<T>>) {
     let (action, seed) = opensim_plane(radii, side, &re3(p1), &re3(p2), fan);
     let Some(seed) = seed else { return (action, None) };
@@ -698,6 +701,10 @@ fn wrap_with<T: Scalar>(
     };
     let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
     let Some((r1, r2, arc, total)) = eval(&s1, &s2) else { return (WrapAction::NoWrap, None) };
+    let back = T::cst(1.0 / f);
+    if !with_grad {
+        return (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back, grad: None }));
+    }
     let length = |x1: &Vec3<T>, x2: &Vec3<T>| eval(x1, x2).map(|r| r.3);
     let mut g1 = Vec3::<T>::zeros();
     let mut g2 = Vec3::<T>::zeros();
@@ -714,7 +721,6 @@ fn wrap_with<T: Scalar>(
         g1[k] = d(length(&(s1 + dk), &s2), length(&(s1 - dk), &s2));
         g2[k] = d(length(&s1, &(s2 + dk)), length(&s1, &(s2 - dk)));
     }
-    let back = T::cst(1.0 / f);
     (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back, grad: Some((g1, g2)) }))
 }
 
@@ -746,7 +752,7 @@ mod tests {
                 let mut found = 0;
                 while found < 60 {
                     let (p1, p2) = (g.point(&radii, 1.1, 4.0), g.point(&radii, 1.1, 4.0));
-                    if let (WrapAction::Mandatory, Some(_)) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim) {
+                    if let (WrapAction::Mandatory, Some(_)) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim, true) {
                         out.push((radii, side, p1, p2));
                         found += 1;
                     }
@@ -767,12 +773,12 @@ mod tests {
         let (mut worst_angle, mut worst_len) = (0.0f64, 0.0f64);
         let mut all = Vec::new();
         for (radii, side, p1, p2) in cases() {
-            let (_, s300) = opensim_plane(&radii, side, &p1, &p2, FanRule::OpenSim);
-            let (_, sg) = opensim_plane(&radii, side, &p1, &p2, FAN);
+            let (_, s300) = opensim_plane(&radii, side, &p1, &p2, FanRule::OpenSim, true);
+            let (_, sg) = opensim_plane(&radii, side, &p1, &p2, FAN, true);
             let (s300, sg) = (s300.unwrap(), sg.unwrap());
             worst_angle = worst_angle.max(s300.normal.cross(&sg.normal).norm());
-            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim);
-            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN);
+            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim, true);
+            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN, true);
             let d = (length(&c300.unwrap(), &p1, &p2) - length(&cg.unwrap(), &p1, &p2)).abs();
             worst_len = worst_len.max(d);
             all.push((d, radii, side, p1, p2));
@@ -794,8 +800,8 @@ mod tests {
         let (mut worst_g, mut worst_rate) = (0.0f64, 0.0f64);
         let (mut eg, mut er) = (Vec::new(), Vec::new());
         for (radii, side, p1, p2) in cases() {
-            let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2).1.map(|c| length(&c, x1, x2));
-            let (_, c) = wrap::<f64>(&radii, side, &p1, &p2);
+            let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2, true).1.map(|c| length(&c, x1, x2));
+            let (_, c) = wrap::<f64>(&radii, side, &p1, &p2, true);
             let (g1, g2) = c.unwrap().grad.unwrap();
             let h = 1e-6;
             for k in 0..3 {
@@ -811,7 +817,7 @@ mod tests {
             }
             let (v1, v2) = (V3::new(0.3, -0.2, 0.5), V3::new(-0.1, 0.4, 0.2));
             let dual = |p: &V3, v: &V3| Vec3::new(Dual::new(p.x, v.x), Dual::new(p.y, v.y), Dual::new(p.z, v.z));
-            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2));
+            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2), true);
             let cd = cd.unwrap();
             let ld = nrm(&(cd.r1 - dual(&p1, &v1))) + cd.arc + nrm(&(dual(&p2, &v2) - cd.r2));
             let (Some(a), Some(b)) = (len(&(p1 + v1 * h), &(p2 + v2 * h)), len(&(p1 - v1 * h), &(p2 - v2 * h))) else {
