@@ -37,17 +37,20 @@
 //!   along the segment, the "fan"), flipped to the allowed side of a one-sided ellipsoid;
 //!   the tangent points are the tangents from each end to the plane's ellipse and the arc is
 //!   that ellipse's arc between them (integrated by Gauss–Legendre quadrature instead of
-//!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. OpenSim's
-//!   plane is then turned about the segment to the plane of shortest planar path (so the
-//!   length is stationary in the plane angle) and the moment arms use the wrapped length's
-//!   gradient at the ends ([`Contact::grad`]): they follow `−∂L/∂q` of sinew's length (measured
-//!   to 3.5·10⁻⁵ m on arm26). The plane section is not a geodesic, and OpenSim keeps its own
-//!   plane, so lengths and moment arms differ from OpenSim's: by 0.1 mm for arm26's BIClong,
-//!   by millimetres for TRIlong at large shoulder elevation (see tools/crosscheck/README.md).
+//!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. The plane
+//!   moves with the segment's ends (its normal and point are functions of both), so the
+//!   length is not stationary in anything: the moment arms use the wrapped length's total
+//!   gradient at the ends ([`Contact::grad`], central differences on the path's scalar
+//!   type), which makes them `−∂L/∂q` of sinew's length (to 10⁻⁶ m on arm26's BIClong, the
+//!   ellipsoid alone). With other obstacles in the same path (arm26's TRIlong) the
+//!   neighbouring tangent points are taken as fixed on their bodies, which is exact only for a
+//!   stationary neighbour: there the arms are off `−∂L/∂q` by up to 2·10⁻³ m, and the length
+//!   by millimetres off OpenSim's (open, see tools/crosscheck/README.md). In a path with
+//!   several obstacles the gradient is computed once, on the converged path.
 //!
-//! Cylinder and sphere are computed on the scalar type of the path (dual numbers give the
-//! exact motion of the tangent points, so `dR/dt` is exact); the ellipsoid is computed on the
-//! real parts and its tangent points move with the obstacle's frame.
+//! Cylinder, sphere and ellipsoid are computed on the scalar type of the path (dual numbers
+//! give the exact motion of the tangent points, so `dR/dt` is exact; the ellipsoid's
+//! closest-point solves end with a Newton step on that type).
 
 use super::geometry::{PathNode, PathPoint};
 use super::rigid::Frames;

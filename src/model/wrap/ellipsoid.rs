@@ -17,10 +17,13 @@
 //!    double back.
 //!
 //! Closest points follow Eberly's Newton iteration (Graphics Gems IV), with OpenSim's
-//! special cases for points on a coordinate plane. Where OpenSim solves the tangency by a
-//! damped Gauss–Newton iteration and sums 1 mm chords, this module uses the closed form of
-//! the plane ellipse and a Gauss–Legendre integral (smooth in the configuration; the two
-//! agree to a few µm).
+//! special cases for points on a coordinate plane, iterated on the real parts and finished
+//! with one Newton step on the path's scalar type (exact first derivatives by the
+//! implicit-function theorem). Where OpenSim solves the tangency by a damped Gauss–Newton
+//! iteration and sums 1 mm chords, this module uses the closed form of the plane ellipse and
+//! a Gauss–Legendre integral (smooth in the configuration; the two agree to a few µm). The
+//! fan's mean over 298 samples is a Gauss–Legendre quadrature of the same mean ([`FAN`]:
+//! 16 closest points instead of 298; measured against the 298 samples in the module tests).
 
 use super::{sign, WrapAction};
 use crate::math::{Scalar, Vec3};
@@ -226,7 +229,7 @@ const W4: [f64; 2] = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
 
 /// The fan rule the path uses (see [`FanRule`] and the measured agreement in the module
 /// tests).
-pub(super) const FAN: FanRule = FanRule::Gauss(4);
+pub(super) const FAN: FanRule = FanRule::Gauss(2);
 
 /// OpenSim's wrapping plane for the segment `p1 → p2` (scaled ellipsoid frame, semi-axes
 /// `a`), on any scalar type (see the module docs, step 2): its unit normal `n`, and the point
@@ -348,7 +351,7 @@ pub(super) fn plane<T: Scalar>(
                 let fw = if fw.re() > 1.0 { T::one() } else { fw };
                 if fw.re() > 0.0 {
                     // The pull toward the bisection of c1 and its mirror image, c1[k] = 0.
-                    c1[k] = c1[k] * (T::one() - fw);
+                    c1[k] *= T::one() - fw;
                     c1 = closest_point(a, &c1, None);
                 }
             }
@@ -755,9 +758,12 @@ mod tests {
         }
     }
 
+    /// `(radii, side, p1, p2)`.
+    type Case = (V3, Option<(usize, f64)>, V3, V3);
+
     /// Wrapped segments over arm26's ellipsoids (TRIlonghh, BIClonghh) and a one-sided one:
     /// `(radii, side, p1, p2)` for the segments that wrap.
-    fn cases() -> Vec<(V3, Option<(usize, f64)>, V3, V3)> {
+    fn cases() -> Vec<Case> {
         let mut g = Lcg(7);
         let mut out = Vec::new();
         for radii in [V3::new(0.035, 0.02, 0.02), V3::new(0.025, 0.02, 0.02), V3::new(0.035, 0.02, 0.045)] {
