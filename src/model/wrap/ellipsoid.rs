@@ -23,7 +23,7 @@
 //! iteration and sums 1 mm chords, this module uses the closed form of the plane ellipse and
 //! a Gauss–Legendre integral (smooth in the configuration; the two agree to a few µm). The
 //! fan's mean over 298 samples is a Gauss–Legendre quadrature of the same mean ([`FAN`]:
-//! 16 closest points instead of 298; measured against the 298 samples in the module tests).
+//! 32 closest points instead of 298; measured against the 298 samples in the module tests).
 
 use super::{sign, WrapAction};
 use crate::math::{Scalar, Vec3};
@@ -229,7 +229,7 @@ const W4: [f64; 2] = [0.652_145_154_862_546_1, 0.347_854_845_137_453_9];
 
 /// The fan rule the path uses (see [`FanRule`] and the measured agreement in the module
 /// tests).
-pub(super) const FAN: FanRule = FanRule::Gauss(2);
+pub(super) const FAN: FanRule = FanRule::Gauss(4);
 
 /// OpenSim's wrapping plane for the segment `p1 → p2` (scaled ellipsoid frame, semi-axes
 /// `a`), on any scalar type (see the module docs, step 2): its unit normal `n`, and the point
