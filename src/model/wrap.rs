@@ -37,17 +37,20 @@
 //!   along the segment, the "fan"), flipped to the allowed side of a one-sided ellipsoid;
 //!   the tangent points are the tangents from each end to the plane's ellipse and the arc is
 //!   that ellipse's arc between them (integrated by Gauss–Legendre quadrature instead of
-//!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. OpenSim's
-//!   plane is then turned about the segment to the plane of shortest planar path (so the
-//!   length is stationary in the plane angle) and the moment arms use the wrapped length's
-//!   gradient at the ends ([`Contact::grad`]): they follow `−∂L/∂q` of sinew's length (measured
-//!   to 3.5·10⁻⁵ m on arm26). The plane section is not a geodesic, and OpenSim keeps its own
-//!   plane, so lengths and moment arms differ from OpenSim's: by 0.1 mm for arm26's BIClong,
-//!   by millimetres for TRIlong at large shoulder elevation (see tools/crosscheck/README.md).
+//!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. The plane
+//!   moves with the segment's ends (its normal and point are functions of both), so the
+//!   length is not stationary in anything: the moment arms use the wrapped length's total
+//!   gradient at the ends ([`Contact::grad`], central differences on the path's scalar
+//!   type), which makes them `−∂L/∂q` of sinew's length (to 10⁻⁶ m on arm26's BIClong, the
+//!   ellipsoid alone). With other obstacles in the same path (arm26's TRIlong) the
+//!   neighbouring tangent points are taken as fixed on their bodies, which is exact only for a
+//!   stationary neighbour: there the arms are off `−∂L/∂q` by up to 2·10⁻³ m, and the length
+//!   by millimetres off OpenSim's (open, see tools/crosscheck/README.md). In a path with
+//!   several obstacles the gradient is computed once, on the converged path.
 //!
-//! Cylinder and sphere are computed on the scalar type of the path (dual numbers give the
-//! exact motion of the tangent points, so `dR/dt` is exact); the ellipsoid is computed on the
-//! real parts and its tangent points move with the obstacle's frame.
+//! Cylinder, sphere and ellipsoid are computed on the scalar type of the path (dual numbers
+//! give the exact motion of the tangent points, so `dR/dt` is exact; the ellipsoid's
+//! closest-point solves end with a Newton step on that type).
 
 use super::geometry::{PathNode, PathPoint};
 use super::rigid::Frames;
@@ -247,11 +250,22 @@ impl PathWrap {
 
     /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m).
     pub fn wrap_line<T: Scalar>(&self, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
+        self.wrap_line_with(p1, p2, true)
+    }
+
+    /// [`PathWrap::wrap_line`], with the ellipsoid's length gradient ([`Contact::grad`]) only
+    /// when `with_grad` (it costs twelve more evaluations of the wrapped length).
+    fn wrap_line_with<T: Scalar>(
+        &self,
+        p1: &Vec3<T>,
+        p2: &Vec3<T>,
+        with_grad: bool,
+    ) -> (WrapAction, Option<Contact<T>>) {
         let side = self.quadrant.side();
         match &self.shape {
             WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2),
             WrapShape::Sphere { radius } => sphere(*radius, side, p1, p2),
-            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2),
+            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2, with_grad),
         }
     }
 }
@@ -531,6 +545,9 @@ pub fn apply_wraps<T: Scalar>(
     scratch.actions.clear();
     scratch.actions.resize(n, WrapAction::NoWrap);
     let passes = if n < 2 { 1 } else { MAX_PASSES };
+    // With several obstacles the iteration runs without the ellipsoids' gradients; they are
+    // computed once on the final path (below).
+    let iterate = n >= 2;
     let mut last_length = f64::INFINITY;
     for pass in 0..passes {
         for i in 0..n {
@@ -561,7 +578,7 @@ pub fn apply_wraps<T: Scalar>(
                     continue;
                 }
                 let (x1, x2) = (to_local(&n1.pos), to_local(&n2.pos));
-                let (action, contact) = w.wrap_line(&x1, &x2);
+                let (action, contact) = w.wrap_line_with(&x1, &x2, !iterate);
                 scratch.actions[i] = action;
                 match (action, contact) {
                     (WrapAction::Mandatory, Some(c)) => {
@@ -605,6 +622,24 @@ pub fn apply_wraps<T: Scalar>(
         {
             scratch.order.swap(0, 1);
             remove_wrap(nodes, 0);
+        }
+    }
+    if iterate {
+        for j in 1..nodes.len().saturating_sub(2) {
+            let Some(w_index) = nodes[j].wrap else { continue };
+            let w = &wraps[w_index];
+            if nodes[j].arc.is_none() || !matches!(w.shape, WrapShape::Ellipsoid { .. }) {
+                continue;
+            }
+            let (rot, origin) = w.placement(f);
+            let rt = rot.transpose();
+            let (x1, x2) = (rt * (nodes[j - 1].pos - origin), rt * (nodes[j + 2].pos - origin));
+            if let (_, Some(c)) = w.wrap_line_with(&x1, &x2, true) {
+                nodes[j].pos = origin + rot * c.r1;
+                nodes[j + 1].pos = origin + rot * c.r2;
+                nodes[j].arc = Some(c.arc);
+                nodes[j].grad = c.grad.map(|(g1, g2)| [rot * g1, rot * g2]);
+            }
         }
     }
 }

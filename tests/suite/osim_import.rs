@@ -39,14 +39,15 @@ fn leg6dof9musc_reimports_identically_without_the_patella_coordinate() {
 }
 
 /// −∂L/∂q by central differences of sinew's own lengths, and (with `rates`) dR/dt by
-/// differences along q̇, at states spread over the coordinate ranges; with
-/// `without_ellipsoids` only for the muscles whose path has no `WrapEllipsoid`.
-fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
+/// differences along q̇, at states spread over the coordinate ranges, for the muscles whose
+/// geometry `checked` accepts.
+fn arms_are_minus_dl_dq(problem: &str, rates: bool, checked: &dyn Fn(&sinew::model::Geometry) -> bool) {
     let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(problem)).unwrap();
     let m = &p.model;
     let n = m.dof();
     let ranges: Vec<[f64; 2]> =
         p.file.coordinates.iter().filter(|c| c.coupled.is_none()).map(|c| c.range.unwrap_or([-1.0, 1.0])).collect();
+    let mut failures = Vec::new();
     for k in 0..12 {
         let q: Vec<f64> = (0..n)
             .map(|j| {
@@ -63,16 +64,18 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
             qm[j] -= h;
             let (lp, lm) = (m.muscle_lengths(&qp), m.muscle_lengths(&qm));
             for i in 0..m.n_muscles() {
-                if without_ellipsoids && has_ellipsoid(&m.muscles[i].geometry) {
+                if !checked(&m.muscles[i].geometry) {
                     continue;
                 }
                 let fd = -(lp[i] - lm[i]) / (2.0 * h);
-                assert!(
-                    (fd - kin.moment_arms[(i, j)]).abs() < 1e-6,
-                    "{problem} {} d/dq{j} at {q:?}: fd {fd} vs {}",
-                    m.muscles[i].name,
-                    kin.moment_arms[(i, j)]
-                );
+                let err = (fd - kin.moment_arms[(i, j)]).abs();
+                if err >= 1e-6 {
+                    failures.push(format!(
+                        "{problem} {} d/dq{j} at {q:?}: fd {fd} vs {} ({err:.1e} m)",
+                        m.muscles[i].name,
+                        kin.moment_arms[(i, j)]
+                    ));
+                }
             }
         }
         if !rates {
@@ -85,38 +88,49 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, without_ellipsoids: bool) {
         let fd = (rp - rm) / (2.0 * h);
         let diff = fd - &kin.moment_arm_rate;
         let err = (0..m.n_muscles())
-            .filter(|i| !(without_ellipsoids && has_ellipsoid(&m.muscles[*i].geometry)))
+            .filter(|i| checked(&m.muscles[*i].geometry))
             .map(|i| diff.row(i).amax())
             .fold(0.0, f64::max);
-        assert!(err < 1e-6, "{problem} dR/dt at {q:?}: worst |dR/dt − differences| {err:e} m/s");
+        if err >= 1e-6 {
+            failures.push(format!("{problem} dR/dt at {q:?}: worst |dR/dt − differences| {err:e} m/s"));
+        }
     }
+    assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
 
 #[test]
 fn leg6dof9musc_moment_arms_are_minus_dl_dq() {
-    arms_are_minus_dl_dq("leg6dof9musc.json", true, false);
+    arms_are_minus_dl_dq("leg6dof9musc.json", true, &|_| true);
 }
 
 #[test]
 fn arm26_moment_arms_are_minus_dl_dq() {
-    // The cylinder-wrapped muscles (BRA, TRIlat, TRImed) and BICshort; see the ignored test
-    // below for the ellipsoid-wrapped TRIlong and BIClong.
-    arms_are_minus_dl_dq("arm26.json", true, true);
+    // The cylinder-wrapped muscles (BRA, TRIlat, TRImed) and BICshort; see the tests below
+    // for the ellipsoid-wrapped BIClong and TRIlong.
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).0 == 0);
 }
 
 #[test]
-#[ignore = "open: over arm26's ellipsoids (TRIlonghh, BIClonghh) -dL/dq differs from the moment arm by up to 3.5e-5 m (TRIlong, crosscheck fd_arms; 1.2e-6 m at q = [1.492, 1.985]) and dR/dt from differences of R by 3.8e-6 m/s at q = [1.139, 1.815] (tolerance 1e-6)"]
 fn arm26_moment_arms_and_rates_are_exact_over_the_ellipsoids() {
-    arms_are_minus_dl_dq("arm26.json", true, false);
+    // BIClong: the BIClonghh ellipsoid is its only obstacle; OpenSim's wrapping plane moves
+    // with the ends and the wrapped length's total gradient gives the arms.
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g) == (1, 1));
 }
 
-/// Whether a muscle's path may wrap over an ellipsoid.
-fn has_ellipsoid(g: &sinew::model::Geometry) -> bool {
+#[test]
+#[ignore = "open: TRIlong, the TRIlonghh ellipsoid iterated with the TRIlongglen and TRI cylinders: -dL/dq differs from the moment arm by 2.2e-6 to 2.3e-3 m at 4 of the 12 states (the cylinders' tangent points are taken as fixed on their bodies, which holds only when the neighbouring length is stationary in them)"]
+fn arm26_moment_arms_and_rates_are_exact_over_an_ellipsoid_with_cylinders() {
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).0 == 1 && ellipsoids(g).1 > 1);
+}
+
+/// `(ellipsoids, obstacles)` on a muscle's path.
+fn ellipsoids(g: &sinew::model::Geometry) -> (usize, usize) {
     match g {
-        sinew::model::Geometry::Wrapped { wraps, .. } => {
-            wraps.iter().any(|w| matches!(w.shape, sinew::model::wrap::WrapShape::Ellipsoid { .. }))
-        }
-        _ => false,
+        sinew::model::Geometry::Wrapped { wraps, .. } => (
+            wraps.iter().filter(|w| matches!(w.shape, sinew::model::wrap::WrapShape::Ellipsoid { .. })).count(),
+            wraps.len(),
+        ),
+        _ => (0, 0),
     }
 }
 
