@@ -879,7 +879,7 @@ mod tests {
         eprintln!("gradient vs differences {worst_g:.1e}, rate vs differences {worst_rate:.1e} m/s");
         // Measured: gradient worst 1.5e-5 (99 % 1.8e-7); rates median 4e-11 m/s, 90 % 6e-9,
         // 99 % 9e-5, worst 3.2e-3 (non-smooth points of OpenSim's construction within the
-        // difference step, not yet located). arm26's BIClong is checked in tests/osim_import.rs.
+        // difference step, not yet located). arm26's BIClong is checked in tests/suite/osim_import.rs.
         assert!(eg[99 * n / 100] < 1e-6, "99 % of gradients within {:e}", eg[99 * n / 100]);
         assert!(er[9 * m / 10].0 < 1e-6, "90 % of rates within {:e} m/s", er[9 * m / 10].0);
     }
