@@ -517,11 +517,6 @@ use sinew::sim::{simulate, SimOptions, Simulation, StepRecord};
 use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use sinew::{Problem, SinewError};
 
-fn bundled(name: &str) -> Problem {
-    Problem::from_file(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(name))
-        .expect("bundled problem loads")
-}
-
 /// The posture the arm26 runs hold (deg): shoulder 0°, elbow flexed 90° (forearm horizontal),
 /// the end of OpenSim's Arm26 IK motion (tests/data/opensim/arm26_InverseKinematics.mot).
 const ARM26_HOLD_DEG: [f64; 2] = [0.0, 90.0];
@@ -536,7 +531,7 @@ const ARM26_HOLD_DEG: [f64; 2] = [0.0, 90.0];
 /// (0.033) in Millard's tendon curve, the other curves, fibre damping 0.1 and
 /// `minimum_activation` 0.01 at Millard's defaults.
 fn arm26_with(family: CurveFamily) -> Problem {
-    let p = bundled("arm26.json");
+    let p = crate::common::load("arm26.json");
     let mut file = p.file.clone();
     for m in &mut file.muscles {
         let thelen = m.thelen2003.expect("arm26's muscles carry their Thelen parameters");
@@ -569,7 +564,7 @@ fn arm26_with(family: CurveFamily) -> Problem {
 /// The paper's shoulder with MoBL-ARMS parameters (problems/shoulder_thelen.json) with
 /// `muscle_defaults.model` switched to `family` (each family's OpenSim defaults).
 fn shoulder_with(family: CurveFamily) -> Problem {
-    let p = bundled("shoulder_thelen.json");
+    let p = crate::common::load("shoulder_thelen.json");
     let mut file = p.file.clone();
     file.muscle_defaults.model = family;
     Problem::from_parsed(file, &p.path).expect("the family variant validates")
