@@ -23,7 +23,7 @@
 
 use super::function::CoordinateFunction;
 use super::rigid::{Frames, Tree};
-use super::wrap::{PathWrap, WrapScratch};
+use super::wrap::{PathWrap, WrapIteration, WrapScratch};
 use crate::math::{Scalar, Vec3};
 use nalgebra::Vector3;
 
@@ -125,6 +125,8 @@ pub enum Geometry {
         points: Vec<PathPoint>,
         /// The obstacles the path may wrap over, in OpenSim's `PathWrapSet` order.
         wraps: Vec<PathWrap>,
+        /// How a path with two or more obstacles iterates.
+        iteration: WrapIteration,
     },
     /// `L = length_at_zero − Σ_j moment_arms[j] q_j`.
     ConstantArms {
@@ -148,10 +150,16 @@ pub struct PathNode<T: Scalar> {
     pub arc: Option<T>,
     /// For a tangent point: the index of its obstacle in the path's wraps.
     pub wrap: Option<usize>,
-    /// On the first tangent point of a wrap whose length is not stationary in its tangent
-    /// points: the world gradients of the wrapped length with respect to the nodes before
-    /// and after the wrap (see [`super::wrap::Contact::grad`]).
-    pub grad: Option<[Vec3<T>; 2]>,
+    /// For a tangent point under [`WrapIteration::Opensim`]: the world position OpenSim
+    /// measures its straight segments from (m), its cached one.
+    pub seen: Option<Vec3<T>>,
+}
+
+impl<T: Scalar> PathNode<T> {
+    /// The position the straight segments are measured from (m): [`PathNode::seen`] if set.
+    pub fn measured(&self) -> Vec3<T> {
+        self.seen.unwrap_or(self.pos)
+    }
 }
 
 /// Reused buffers of [`Geometry::length_and_arms`].
@@ -189,7 +197,7 @@ impl Geometry {
         arms: &mut [T],
         scratch: &mut PathScratch<T>,
     ) -> T {
-        let (points, wraps): (&[PathPoint], &[PathWrap]) = match self {
+        let (points, wraps, iteration): (&[PathPoint], &[PathWrap], WrapIteration) = match self {
             Geometry::ConstantArms { length_at_zero, moment_arms } => {
                 let mut l = T::cst(*length_at_zero);
                 for (j, r) in moment_arms.iter().enumerate() {
@@ -198,8 +206,8 @@ impl Geometry {
                 }
                 return l;
             }
-            Geometry::Path(p) => (p, &[]),
-            Geometry::Wrapped { points, wraps } => (points, wraps),
+            Geometry::Path(p) => (p, &[], WrapIteration::default()),
+            Geometry::Wrapped { points, wraps, iteration } => (points, wraps, *iteration),
         };
         for a in arms.iter_mut() {
             *a = T::zero();
@@ -216,10 +224,10 @@ impl Geometry {
                 None => loc,
                 Some(fr) => f.origin[fr] + f.rot[fr] * loc,
             };
-            nodes.push(PathNode { pos, frame: p.frame, point: Some(k), arc: None, wrap: None, grad: None });
+            nodes.push(PathNode { pos, frame: p.frame, point: Some(k), arc: None, wrap: None, seen: None });
         }
         if !wraps.is_empty() {
-            super::wrap::apply_wraps(wraps, points, q, f, nodes, &mut scratch.wrap);
+            super::wrap::apply_wraps(wraps, points, iteration, q, f, nodes, &mut scratch.wrap);
         }
         // Length and the weight of each node: w = ê_in − ê_out over straight segments.
         let mut l = T::zero();
@@ -232,10 +240,18 @@ impl Geometry {
                     l += arc;
                     None
                 } else {
-                    let d = nodes[i + 1].pos - node.pos;
+                    let next = &nodes[i + 1];
+                    let d = next.measured() - node.measured();
                     let len = d.dot(&d).sqrt();
                     l += len;
-                    Some(d / len)
+                    // OpenSim applies no force along a segment whose ends share a body: a
+                    // no-op for a direction along the segment, not for a cached one.
+                    let cached = node.seen.is_some() || next.seen.is_some();
+                    if cached && node.frame == next.frame {
+                        None
+                    } else {
+                        Some(d / len)
+                    }
                 }
             } else {
                 None
@@ -249,20 +265,6 @@ impl Geometry {
             }
             e_in = e_out;
             accumulate_point(tree, q, f, points, &node, &w, arms);
-            if let (Some([ga, gb]), true) = (node.grad, i >= 1 && i + 2 < nn) {
-                // Replace the straight segments' directions at the wrap's neighbours A and B by
-                // the wrapped length's gradients G_A, G_B: the correction δ = G − ê acts on the
-                // neighbour and, with the opposite sign, on the obstacle at the same place.
-                let (a, b, t2) = (nodes[i - 1], nodes[i + 2], nodes[i + 1]);
-                for (end, tangent, g) in [(a, node, ga), (b, t2, gb)] {
-                    let d = end.pos - tangent.pos;
-                    let delta = g - d / d.dot(&d).sqrt();
-                    accumulate_point(tree, q, f, points, &end, &delta, arms);
-                    let on_obstacle =
-                        PathNode { pos: end.pos, frame: node.frame, point: None, arc: None, wrap: None, grad: None };
-                    accumulate_point(tree, q, f, points, &on_obstacle, &(-delta), arms);
-                }
-            }
         }
         l
     }

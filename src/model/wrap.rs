@@ -13,9 +13,10 @@
 //!   segment penetrates the obstacle) is taken at once; otherwise, among the segments that
 //!   *may* wrap (a one-sided obstacle whose allowed side the segment passes on the wrong side
 //!   of), the one whose length grows least. A path with several obstacles repeats the pass
-//!   (each obstacle against the tangent points of the others) up to [`MAX_PASSES`] times, until the
-//!   length changes by less than [`ITERATION_TOLERANCE_M`]; after the first pass, if the first
-//!   obstacle did not wrap and a point lay inside the second, the two swap order.
+//!   (each obstacle against the tangent points of the others) until the length settles, as
+//!   [`WrapIteration`] says (OpenSim's own iteration, with its cached tangent positions, by
+//!   default); after the first pass, if the first obstacle did not wrap and a point lay
+//!   inside the second, the two swap order.
 //! * No wrap when either end of the segment lies inside the obstacle (for a cylinder: closer
 //!   to its axis than the radius).
 //! * **Cylinder** (axis `z`, centred, `length` along `z`): unconstrained (`quadrant` `all`)
@@ -39,14 +40,12 @@
 //!   that ellipse's arc between them (integrated by Gauss–Legendre quadrature instead of
 //!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. The plane
 //!   moves with the segment's ends (its normal and point are functions of both), so the
-//!   length is not stationary in anything: the moment arms use the wrapped length's total
-//!   gradient at the ends ([`Contact::grad`], central differences on the path's scalar
-//!   type), which makes them `−∂L/∂q` of sinew's length (to 10⁻⁶ m on arm26's BIClong, the
-//!   ellipsoid alone). With other obstacles in the same path (arm26's TRIlong) the
-//!   neighbouring tangent points are taken as fixed on their bodies, which is exact only for a
-//!   stationary neighbour: there the arms are off `−∂L/∂q` by up to 2·10⁻³ m, and the length
-//!   by millimetres off OpenSim's (open, see tools/crosscheck/README.md). In a path with
-//!   several obstacles the gradient is computed once, on the converged path.
+//!   length is not stationary in the tangent points.
+//! * **Moment arms** are OpenSim's (`computeMomentArm`): a unit tension along the straight
+//!   segments, the tangent points fixed on their obstacle, no force along a segment whose
+//!   ends share a body. For the cylinder's helix and the sphere's great circle (geodesics)
+//!   that is `−∂L/∂q`; for the ellipsoid's plane section it is not (on arm26's BIClong the
+//!   two differ by up to 6·10⁻³ m, in OpenSim as in sinew).
 //!
 //! Cylinder, sphere and ellipsoid are computed on the scalar type of the path (dual numbers
 //! give the exact motion of the tangent points, so `dR/dt` is exact; the ellipsoid's
@@ -159,11 +158,35 @@ pub struct PathWrap {
     pub range: Option<(usize, usize)>,
 }
 
-/// A multi-obstacle path stops iterating when its length changes by less than this between
-/// two passes (m; OpenSim `GeometryPath::applyWrapObjects`).
+/// How a path with two or more obstacles is iterated (each obstacle against the tangent
+/// points of the others, see the module docs). A problem file names it in a muscle's
+/// `wrap_iteration` (default `opensim`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WrapIteration {
+    /// OpenSim 4.6's `GeometryPath::applyWrapObjects`, to reproduce its lengths and
+    /// `computeMomentArm`: at most [`OPENSIM_MAX_PASSES`] passes, until the length changes by
+    /// less than [`OPENSIM_TOLERANCE_M`]; a tangent point's position in the straight segments
+    /// (their lengths and force directions) is the one it had when OpenSim first measured it
+    /// (the end of the first pass in which it is on the path, or a length comparison before),
+    /// because OpenSim caches a wrap point's ground location and `PathWrapPoint::setLocation`
+    /// does not invalidate that cache. On arm26's TRIlong (two obstacles) this path is up to
+    /// 4.6 mm longer than the one its own tangent points describe.
+    #[default]
+    Opensim,
+    /// The fixed point of the same iteration (up to [`MAX_PASSES`] passes, until
+    /// [`ITERATION_TOLERANCE_M`]), measured on the final tangent points.
+    Converged,
+}
+
+/// OpenSim's passes over the obstacles of a path with two or more of them at most
+/// (`GeometryPath::applyWrapObjects`, OpenSim 4.6).
+pub const OPENSIM_MAX_PASSES: usize = 8;
+/// OpenSim stops the passes when the length changes by less than this (m; same source).
+pub const OPENSIM_TOLERANCE_M: f64 = 5e-4;
+/// [`WrapIteration::Converged`] stops when the length changes by less than this (m).
 pub const ITERATION_TOLERANCE_M: f64 = 1e-13;
-/// Passes over the obstacles of a path with two or more of them at most (the iteration
-/// normally stops after a few, on [`ITERATION_TOLERANCE_M`]).
+/// Passes of [`WrapIteration::Converged`] at most (it normally stops after a few).
 pub const MAX_PASSES: usize = 200;
 
 /// What one obstacle does with one straight segment (OpenSim's `WrapAction`).
@@ -189,11 +212,6 @@ pub struct Contact<T: Scalar> {
     pub r2: Vec3<T>,
     /// Length of the path on the surface from `r1` to `r2` (m).
     pub arc: T,
-    /// For a path that is not stationary in its tangent points (the ellipsoid's plane
-    /// section): the gradients of the wrapped length `|p₁ − r₁| + arc + |r₂ − p₂|` with
-    /// respect to the segment's ends (obstacle frame, dimensionless), which replace the
-    /// straight segments' directions in the moment arms.
-    pub grad: Option<(Vec3<T>, Vec3<T>)>,
 }
 
 /// Reused buffers of the wrapping iteration.
@@ -203,12 +221,14 @@ pub struct WrapScratch<T: Scalar> {
     order: Vec<usize>,
     /// The last action of each obstacle in a pass.
     actions: Vec<WrapAction>,
-    _scalar: std::marker::PhantomData<T>,
+    /// [`WrapIteration::Opensim`]: each obstacle's two tangent points as OpenSim first
+    /// measured them (world, m).
+    seen: Vec<[Option<Vec3<T>>; 2]>,
 }
 
 impl<T: Scalar> Default for WrapScratch<T> {
     fn default() -> Self {
-        WrapScratch { order: Vec::new(), actions: Vec::new(), _scalar: std::marker::PhantomData }
+        WrapScratch { order: Vec::new(), actions: Vec::new(), seen: Vec::new() }
     }
 }
 
@@ -250,22 +270,11 @@ impl PathWrap {
 
     /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m).
     pub fn wrap_line<T: Scalar>(&self, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
-        self.wrap_line_with(p1, p2, true)
-    }
-
-    /// [`PathWrap::wrap_line`], with the ellipsoid's length gradient ([`Contact::grad`]) only
-    /// when `with_grad` (it costs twelve more evaluations of the wrapped length).
-    fn wrap_line_with<T: Scalar>(
-        &self,
-        p1: &Vec3<T>,
-        p2: &Vec3<T>,
-        with_grad: bool,
-    ) -> (WrapAction, Option<Contact<T>>) {
         let side = self.quadrant.side();
         match &self.shape {
             WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2),
             WrapShape::Sphere { radius } => sphere(*radius, side, p1, p2),
-            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2, with_grad),
+            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2),
         }
     }
 }
@@ -393,7 +402,7 @@ fn cylinder<T: Scalar>(
     let z2 = p1.z + dz * (d1 + arc_xy) / s;
     let slope = dz / s;
     let arc = arc_xy * (T::one() + slope * slope).sqrt();
-    (action, Some(Contact { r1: Vec3::new(t1.x, t1.y, z1), r2: Vec3::new(t2.x, t2.y, z2), arc, grad: None }))
+    (action, Some(Contact { r1: Vec3::new(t1.x, t1.y, z1), r2: Vec3::new(t2.x, t2.y, z2), arc }))
 }
 
 /// The heights OpenSim gives the tangent points of a cylinder wrap before it draws the
@@ -522,15 +531,17 @@ fn sphere<T: Scalar>(
     if far {
         theta = T::cst(2.0 * PI) - theta;
     }
-    (action, Some(Contact { r1: t1, r2: t2, arc: T::cst(radius) * theta, grad: None }))
+    (action, Some(Contact { r1: t1, r2: t2, arc: T::cst(radius) * theta }))
 }
 
 /// Insert the tangent points and arcs of every obstacle the path wraps over into `nodes`
-/// (OpenSim's iteration, see the module docs). `nodes` holds the active path points in
-/// order; allocates only while `nodes` and `scratch` grow.
+/// (OpenSim's iteration, see the module docs); with [`WrapIteration::Opensim`] the tangent
+/// points carry OpenSim's cached positions ([`PathNode::seen`]). `nodes` holds the active
+/// path points in order; allocates only while `nodes` and `scratch` grow.
 pub fn apply_wraps<T: Scalar>(
     wraps: &[PathWrap],
     points: &[PathPoint],
+    iteration: WrapIteration,
     q: &[T],
     f: &Frames<T>,
     nodes: &mut Vec<PathNode<T>>,
@@ -544,10 +555,15 @@ pub fn apply_wraps<T: Scalar>(
     scratch.order.extend(0..n);
     scratch.actions.clear();
     scratch.actions.resize(n, WrapAction::NoWrap);
-    let passes = if n < 2 { 1 } else { MAX_PASSES };
-    // With several obstacles the iteration runs without the ellipsoids' gradients; they are
-    // computed once on the final path (below).
-    let iterate = n >= 2;
+    // With one obstacle the single pass measures its own tangent points: both kinds agree.
+    let cached = iteration == WrapIteration::Opensim && n >= 2;
+    scratch.seen.clear();
+    scratch.seen.resize(n, [None, None]);
+    let (passes, tolerance) = match (n, iteration) {
+        (1, _) => (1, 0.0),
+        (_, WrapIteration::Opensim) => (OPENSIM_MAX_PASSES, OPENSIM_TOLERANCE_M),
+        (_, WrapIteration::Converged) => (MAX_PASSES, ITERATION_TOLERANCE_M),
+    };
     let mut last_length = f64::INFINITY;
     for pass in 0..passes {
         for i in 0..n {
@@ -573,12 +589,12 @@ pub fn apply_wraps<T: Scalar>(
             let mut best: Option<(usize, Contact<T>)> = None;
             let mut min_change = f64::INFINITY;
             for pt1 in start..end {
-                let (n1, n2) = (&nodes[pt1], &nodes[pt1 + 1]);
+                let (n1, n2) = (nodes[pt1], nodes[pt1 + 1]);
                 if n1.wrap.is_some() && n1.wrap == n2.wrap {
                     continue;
                 }
                 let (x1, x2) = (to_local(&n1.pos), to_local(&n2.pos));
-                let (action, contact) = w.wrap_line_with(&x1, &x2, !iterate);
+                let (action, contact) = w.wrap_line(&x1, &x2);
                 scratch.actions[i] = action;
                 match (action, contact) {
                     (WrapAction::Mandatory, Some(c)) => {
@@ -586,8 +602,14 @@ pub fn apply_wraps<T: Scalar>(
                         break;
                     }
                     (WrapAction::Wrapped, Some(c)) => {
+                        // OpenSim compares lengths measured from the ends' cached positions.
+                        let (m1, m2) = if cached {
+                            (to_local(&measure(&mut scratch.seen, &n1)), to_local(&measure(&mut scratch.seen, &n2)))
+                        } else {
+                            (x1, x2)
+                        };
                         let change =
-                            (re3(&(c.r1 - x1)).norm() + c.arc.re() + re3(&(x2 - c.r2)).norm()) - re3(&(x2 - x1)).norm();
+                            (re3(&(c.r1 - m1)).norm() + c.arc.re() + re3(&(m2 - c.r2)).norm()) - re3(&(m2 - m1)).norm();
                         if change < min_change {
                             min_change = change;
                             best = Some((pt1, c));
@@ -599,19 +621,27 @@ pub fn apply_wraps<T: Scalar>(
             if let Some((pt1, c)) = best {
                 let frame = w.frame;
                 let at = |r: &Vec3<T>| origin + rot * r;
-                let grad = c.grad.map(|(g1, g2)| [rot * g1, rot * g2]);
                 nodes.insert(
                     pt1 + 1,
-                    PathNode { pos: at(&c.r1), frame, point: None, arc: Some(c.arc), wrap: Some(w_index), grad },
+                    PathNode { pos: at(&c.r1), frame, point: None, arc: Some(c.arc), wrap: Some(w_index), seen: None },
                 );
                 nodes.insert(
                     pt1 + 2,
-                    PathNode { pos: at(&c.r2), frame, point: None, arc: None, wrap: Some(w_index), grad: None },
+                    PathNode { pos: at(&c.r2), frame, point: None, arc: None, wrap: Some(w_index), seen: None },
                 );
             }
         }
+        if cached {
+            // OpenSim measures the pass's length from the cached positions, caching the new ones.
+            for k in 0..nodes.len() {
+                let m = measure(&mut scratch.seen, &nodes[k]);
+                if nodes[k].wrap.is_some() {
+                    nodes[k].seen = Some(m);
+                }
+            }
+        }
         let length = path_length(nodes);
-        if (length - last_length).abs() < ITERATION_TOLERANCE_M {
+        if (length - last_length).abs() < tolerance {
             break;
         }
         last_length = length;
@@ -624,23 +654,14 @@ pub fn apply_wraps<T: Scalar>(
             remove_wrap(nodes, 0);
         }
     }
-    if iterate {
-        for j in 1..nodes.len().saturating_sub(2) {
-            let Some(w_index) = nodes[j].wrap else { continue };
-            let w = &wraps[w_index];
-            if nodes[j].arc.is_none() || !matches!(w.shape, WrapShape::Ellipsoid { .. }) {
-                continue;
-            }
-            let (rot, origin) = w.placement(f);
-            let rt = rot.transpose();
-            let (x1, x2) = (rt * (nodes[j - 1].pos - origin), rt * (nodes[j + 2].pos - origin));
-            if let (_, Some(c)) = w.wrap_line_with(&x1, &x2, true) {
-                nodes[j].pos = origin + rot * c.r1;
-                nodes[j + 1].pos = origin + rot * c.r2;
-                nodes[j].arc = Some(c.arc);
-                nodes[j].grad = c.grad.map(|(g1, g2)| [rot * g1, rot * g2]);
-            }
-        }
+}
+
+/// The position OpenSim measures a node at ([`WrapIteration::Opensim`]): a path point's
+/// own, a tangent point's as first measured (caching it now if it was not yet).
+fn measure<T: Scalar>(seen: &mut [[Option<Vec3<T>>; 2]], node: &PathNode<T>) -> Vec3<T> {
+    match node.wrap {
+        None => node.pos,
+        Some(w) => *seen[w][usize::from(node.arc.is_none())].get_or_insert(node.pos),
     }
 }
 
@@ -652,13 +673,13 @@ fn remove_wrap<T: Scalar>(nodes: &mut Vec<PathNode<T>>, w: usize) {
     }
 }
 
-/// Length of the path (m): straight segments and arcs.
+/// Length of the path (m): straight segments (between the measured positions) and arcs.
 fn path_length<T: Scalar>(nodes: &[PathNode<T>]) -> f64 {
     let mut l = 0.0;
     for k in 0..nodes.len().saturating_sub(1) {
         l += match nodes[k].arc {
             Some(a) => a.re(),
-            None => re3(&(nodes[k + 1].pos - nodes[k].pos)).norm(),
+            None => re3(&(nodes[k + 1].measured() - nodes[k].measured())).norm(),
         };
     }
     l

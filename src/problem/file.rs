@@ -382,6 +382,10 @@ pub struct MuscleSpec {
     /// Wrapping obstacles of the path, applied in order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub wraps: Vec<PathWrapSpec>,
+    /// How a path with two or more wraps iterates: `opensim` (default: OpenSim 4.6's
+    /// iteration, its lengths and moment arms) or `converged` (the fixed point).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wrap_iteration: Option<crate::model::wrap::WrapIteration>,
     /// Constant moment arms.
     #[serde(default)]
     pub constant_moment_arms: Option<ConstantArmsSpec>,

@@ -1,5 +1,6 @@
 //! `sinew import`: the bundled problems re-import identically from their `.osim` files,
-//! moment arms equal −∂L/∂q of sinew's own lengths, and every rejection names the element
+//! moment arms equal −∂L/∂q of sinew's own lengths (except over an ellipsoid, where they
+//! are OpenSim's and match OpenSim's recorded values), and every rejection names the element
 //! and its XML path. (The comparison with OpenSim itself is tools/crosscheck/opensim_model.py.)
 
 use sinew::osim::{import_file, import_str, ImportOptions};
@@ -42,6 +43,15 @@ fn leg6dof9musc_reimports_identically_without_the_patella_coordinate() {
 /// differences along q̇, at states spread over the coordinate ranges, for the muscles whose
 /// geometry `checked` accepts.
 fn arms_are_minus_dl_dq(problem: &str, rates: bool, checked: &dyn Fn(&sinew::model::Geometry) -> bool) {
+    check_arms(problem, true, rates, checked)
+}
+
+/// dR/dt by differences along q̇ (see [`arms_are_minus_dl_dq`]).
+fn rates_are_exact(problem: &str, checked: &dyn Fn(&sinew::model::Geometry) -> bool) {
+    check_arms(problem, false, true, checked)
+}
+
+fn check_arms(problem: &str, arms: bool, rates: bool, checked: &dyn Fn(&sinew::model::Geometry) -> bool) {
     let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(problem)).unwrap();
     let m = &p.model;
     let n = m.dof();
@@ -58,7 +68,7 @@ fn arms_are_minus_dl_dq(problem: &str, rates: bool, checked: &dyn Fn(&sinew::mod
         let qd: Vec<f64> = (0..n).map(|j| 0.3 * ((j + k) as f64 * 1.3).sin()).collect();
         let kin = m.muscle_kinematics(&q, &qd);
         let h = 1e-6;
-        for j in 0..n {
+        for j in (0..n).filter(|_| arms) {
             let (mut qp, mut qm) = (q.clone(), q.clone());
             qp[j] += h;
             qm[j] -= h;
@@ -111,16 +121,64 @@ fn arm26_moment_arms_are_minus_dl_dq() {
 }
 
 #[test]
-fn arm26_moment_arms_and_rates_are_exact_over_the_ellipsoids() {
-    // BIClong: the BIClonghh ellipsoid is its only obstacle; OpenSim's wrapping plane moves
-    // with the ends and the wrapped length's total gradient gives the arms.
-    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g) == (1, 1));
+fn arm26_moment_arm_rates_are_exact_over_the_ellipsoids() {
+    // BIClong and TRIlong: over an ellipsoid the moment arms are OpenSim's (a unit tension
+    // along the straight segments), not −∂L/∂q (see `ellipsoid_paths_match_opensim`), but
+    // dR/dt is still their exact derivative along q̇.
+    rates_are_exact("arm26.json", &|g| ellipsoids(g).0 == 1);
+}
+
+/// OpenSim 4.6's `getLength` and `computeMomentArm` of arm26's ellipsoid-wrapped muscles at
+/// 80 random states (tests/data/opensim/arm26_wrap_reference.json, written by
+/// tools/crosscheck/opensim_wrap_reference.py).
+#[test]
+fn ellipsoid_paths_match_opensim() {
+    let text = std::fs::read_to_string(data("arm26_wrap_reference.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json")).unwrap();
+    let m = &p.model;
+    assert_eq!(doc["coordinates"], serde_json::json!(m.tree.coordinate_names()));
+    let mut worst = std::collections::BTreeMap::<String, (f64, f64, usize)>::new();
+    for r in doc["records"].as_array().unwrap() {
+        let q: Vec<f64> = r["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let i = m.muscle_index(r["muscle"].as_str().unwrap()).unwrap();
+        let (lengths, arms) = (m.muscle_lengths(&q), m.moment_arms(&q));
+        let dl = (lengths[i] - r["length"].as_f64().unwrap()).abs();
+        let da =
+            r["arms"].as_array().unwrap().iter().enumerate().map(|(j, a)| (arms[(i, j)] - a.as_f64().unwrap()).abs());
+        let da = da.fold(0.0, f64::max);
+        let key = format!("{} over {}", r["muscle"].as_str().unwrap(), r["wraps"].as_str().unwrap());
+        let w = worst.entry(key).or_insert((0.0, 0.0, 0));
+        *w = (w.0.max(dl), w.1.max(da), w.2 + 1);
+    }
+    for (k, (dl, da, n)) in &worst {
+        eprintln!("{k}: {n} states, length {dl:.1e} m, moment arms {da:.1e} m");
+    }
+    // Measured: BIClong 7.2e-6 m (length) and 3.5e-6 m (moment arms); TRIlong over
+    // TRIlonghh and TRIlongglen 8.1e-5 m and 2.8e-4 m (at 50 other states: 2.0e-4 m and
+    // 3.5e-3 m; 4.6e-3 m in length before OpenSim's cached tangent positions were
+    // reproduced, see `WrapIteration::Opensim`).
+    let biclong = worst["BIClong over BIClonghh"];
+    assert!(biclong.2 > 30, "{biclong:?}");
+    assert!(biclong.0 <= 2e-5 && biclong.1 <= 1e-4, "BIClong: {biclong:?}");
+    for (k, (dl, _, _)) in worst.iter().filter(|(k, _)| k.starts_with("TRIlong")) {
+        assert!(*dl <= 3e-4, "{k}: length {dl:e} m");
+    }
 }
 
 #[test]
-#[ignore = "open: TRIlong, the TRIlonghh ellipsoid iterated with the TRIlongglen and TRI cylinders: -dL/dq differs from the moment arm by 2.2e-6 to 2.3e-3 m at 4 of the 12 states (the cylinders' tangent points are taken as fixed on their bodies, which holds only when the neighbouring length is stationary in them)"]
-fn arm26_moment_arms_and_rates_are_exact_over_an_ellipsoid_with_cylinders() {
-    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).0 == 1 && ellipsoids(g).1 > 1);
+#[ignore = "open: TRIlong over the TRIlonghh ellipsoid and the TRIlongglen cylinder is up to 2.0e-4 m (length) and 3.5e-3 m (moment arms) from OpenSim 4.6: OpenSim's two-obstacle iteration amplifies the difference between its approximate cylinder tangent points and sinew's exact helix (1e-4 m) about fivefold per pass"]
+fn two_obstacle_paths_match_opensim_to_the_issue_tolerance() {
+    let text = std::fs::read_to_string(data("arm26_wrap_reference.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json")).unwrap();
+    let m = &p.model;
+    for r in doc["records"].as_array().unwrap().iter().filter(|r| r["muscle"] == "TRIlong") {
+        let q: Vec<f64> = r["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let i = m.muscle_index("TRIlong").unwrap();
+        let dl = (m.muscle_lengths(&q)[i] - r["length"].as_f64().unwrap()).abs();
+        assert!(dl <= 2e-5, "TRIlong at {q:?}: {dl:e} m");
+    }
 }
 
 /// `(ellipsoids, obstacles)` on a muscle's path.

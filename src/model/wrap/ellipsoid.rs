@@ -669,41 +669,32 @@ fn planar_path<T: Scalar>(
 /// module tests measure the difference on arcs of arm26's ellipsoids.
 const ARC_PANELS: usize = 8;
 
-/// Step of the ends for the central differences of the wrapped length (scaled units, where
-/// the semi-axes sum to 3).
-const FD_STEP: f64 = 1e-5;
-
 /// The wrap of segment `p1 → p2` (ellipsoid frame, m) over the ellipsoid of semi-axes
 /// `radii` (m), in OpenSim's wrapping plane ([`plane`]), as OpenSim computes it: OpenSim's
 /// decisions (whether, the side, the tangent points, the arc's way round) are taken on the
-/// real parts ([`opensim_plane`]); the length `L(p₁, p₂) = |p₁ − r₁| + arc + |r₂ − p₂|`
-/// is then computed on the path's scalar type, with the plane's normal and point moving
-/// with the ends (every closest-point solve ends with a Newton step on that type, so dual
-/// numbers carry exact rates). The length is not stationary in anything, so the moment
-/// arms need its total gradient with respect to both ends, `G₁ = ∂L/∂p₁`, `G₂ = ∂L/∂p₂`:
-/// central differences of `L` with step `h` = [`FD_STEP`] in each coordinate of each end
-/// (truncation `h² ∂³L/6`, round-off `ε L/h`, both below 10⁻⁹ in the scaled units), on the
-/// scalar type, so that their dual parts are the rates `dG/dt`. The path kernel uses them in
-/// place of the straight segments' directions: the moment arms are `−∂L/∂q`.
+/// real parts ([`opensim_plane`]); the tangent points and the arc are then computed on the
+/// path's scalar type, with the plane's normal and point moving with the ends (every
+/// closest-point solve ends with a Newton step on that type, so dual numbers carry exact
+/// rates). The planar path is not a geodesic, so its length is not stationary in the
+/// tangent points: the moment arms the path kernel takes from the straight segments are
+/// OpenSim's (`computeMomentArm`, a unit tension along the straight segments with the
+/// tangent points fixed on the ellipsoid), not `−∂L/∂q` of this length.
 pub(super) fn wrap<T: Scalar>(
     radii: &V3,
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
-    with_grad: bool,
 ) -> (WrapAction, Option<super::Contact<T>>) {
-    wrap_with(radii, side, p1, p2, FAN, with_grad)
+    wrap_with(radii, side, p1, p2, FAN)
 }
 
-/// [`wrap`] with the fan evaluated by `fan`; without `with_grad` the gradient is left out
-/// (`Contact::grad` is `None`).
+/// [`wrap`] with the fan evaluated by `fan`.
 fn wrap_with<T: Scalar>(
     radii: &V3,
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
     fan: FanRule,
-    with_grad: bool,
 ) -> (WrapAction, Option<super::Contact<T>>) {
     let (action, seed) = opensim_plane(radii, side, &re3(p1), &re3(p2), fan);
     let Some(seed) = seed else { return (action, None) };
@@ -711,33 +702,11 @@ fn wrap_with<T: Scalar>(
     let a = radii * f;
     let helper = if seed.normal.x.abs() < 0.9 { V3::x() } else { V3::y() };
     let b = Branch { helper, start: seed.start, long: seed.long };
-    let eval = |x1: &Vec3<T>, x2: &Vec3<T>| {
-        let (n, _, _) = plane::<T>(&a, side, x1, x2, fan).ok()?;
-        planar_path(&a, x1, x2, &n, &b)
-    };
     let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
-    let Some((r1, r2, arc, total)) = eval(&s1, &s2) else { return (WrapAction::NoWrap, None) };
+    let path = plane::<T>(&a, side, &s1, &s2, fan).ok().and_then(|(n, _, _)| planar_path(&a, &s1, &s2, &n, &b));
+    let Some((r1, r2, arc, _)) = path else { return (WrapAction::NoWrap, None) };
     let back = T::cst(1.0 / f);
-    if !with_grad {
-        return (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back, grad: None }));
-    }
-    let length = |x1: &Vec3<T>, x2: &Vec3<T>| eval(x1, x2).map(|r| r.3);
-    let mut g1 = Vec3::<T>::zeros();
-    let mut g2 = Vec3::<T>::zeros();
-    for k in 0..3 {
-        let mut dk = Vec3::<T>::zeros();
-        dk[k] = T::cst(FD_STEP);
-        // One-sided where a neighbour does not wrap (the path's edge).
-        let d = |up: Option<T>, down: Option<T>| match (up, down) {
-            (Some(u), Some(v)) => (u - v) / T::cst(2.0 * FD_STEP),
-            (Some(u), None) => (u - total) / T::cst(FD_STEP),
-            (None, Some(v)) => (total - v) / T::cst(FD_STEP),
-            (None, None) => T::zero(),
-        };
-        g1[k] = d(length(&(s1 + dk), &s2), length(&(s1 - dk), &s2));
-        g2[k] = d(length(&s1, &(s2 + dk)), length(&s1, &(s2 - dk)));
-    }
-    (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back, grad: Some((g1, g2)) }))
+    (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back }))
 }
 
 #[cfg(test)]
@@ -771,8 +740,7 @@ mod tests {
                 let mut found = 0;
                 while found < 60 {
                     let (p1, p2) = (g.point(&radii, 1.1, 4.0), g.point(&radii, 1.1, 4.0));
-                    if let (WrapAction::Mandatory, Some(_)) =
-                        wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim, true)
+                    if let (WrapAction::Mandatory, Some(_)) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim)
                     {
                         out.push((radii, side, p1, p2));
                         found += 1;
@@ -798,8 +766,8 @@ mod tests {
             let (_, sg) = opensim_plane(&radii, side, &p1, &p2, FAN);
             let (s300, sg) = (s300.unwrap(), sg.unwrap());
             worst_angle = worst_angle.max(s300.normal.cross(&sg.normal).norm());
-            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim, true);
-            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN, true);
+            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim);
+            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN);
             let d = (length(&c300.unwrap(), &p1, &p2) - length(&cg.unwrap(), &p1, &p2)).abs();
             worst_len = worst_len.max(d);
             all.push((d, radii, side, p1, p2));
@@ -836,51 +804,28 @@ mod tests {
     }
 
     #[test]
-    fn the_wrapped_length_gradient_and_rates_are_its_derivatives() {
-        // G = ∂L/∂p by central differences of the length with a much larger step, and the
-        // dual part of L along a direction against the same differences.
-        let (mut worst_g, mut worst_rate) = (0.0f64, 0.0f64);
-        let (mut eg, mut er) = (Vec::new(), Vec::new());
+    fn the_wrapped_length_rates_are_its_derivatives() {
+        // The dual part of L along a direction of both ends against central differences.
+        let mut er = Vec::new();
         for (radii, side, p1, p2) in cases() {
-            let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2, true).1.map(|c| length(&c, x1, x2));
-            let (_, c) = wrap::<f64>(&radii, side, &p1, &p2, true);
-            let (g1, g2) = c.unwrap().grad.unwrap();
+            let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2).1.map(|c| length(&c, x1, x2));
             let h = 1e-6;
-            for k in 0..3 {
-                let e = V3::ith(k, h);
-                let (Some(a), Some(b), Some(c), Some(d)) =
-                    (len(&(p1 + e), &p2), len(&(p1 - e), &p2), len(&p1, &(p2 + e)), len(&p1, &(p2 - e)))
-                else {
-                    continue;
-                };
-                let e = ((a - b) / (2.0 * h) - g1[k]).abs().max(((c - d) / (2.0 * h) - g2[k]).abs());
-                worst_g = worst_g.max(e);
-                eg.push(e);
-            }
             let (v1, v2) = (V3::new(0.3, -0.2, 0.5), V3::new(-0.1, 0.4, 0.2));
             let dual = |p: &V3, v: &V3| Vec3::new(Dual::new(p.x, v.x), Dual::new(p.y, v.y), Dual::new(p.z, v.z));
-            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2), true);
+            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2));
             let cd = cd.unwrap();
             let ld = nrm(&(cd.r1 - dual(&p1, &v1))) + cd.arc + nrm(&(dual(&p2, &v2) - cd.r2));
             let (Some(a), Some(b)) = (len(&(p1 + v1 * h), &(p2 + v2 * h)), len(&(p1 - v1 * h), &(p2 - v2 * h))) else {
                 continue;
             };
-            worst_rate = worst_rate.max(((a - b) / (2.0 * h) - ld.du).abs());
-            er.push((((a - b) / (2.0 * h) - ld.du).abs(), side, p1, p2));
+            er.push(((a - b) / (2.0 * h) - ld.du).abs());
         }
-        eg.sort_by(|x, y| x.total_cmp(y));
-        er.sort_by(|x, y| x.0.total_cmp(&y.0));
-        let (n, m) = (eg.len(), er.len());
-        eprintln!("g quantiles {:e} {:e} {:e} {:e}", eg[n / 2], eg[9 * n / 10], eg[99 * n / 100], eg[n - 1]);
-        eprintln!("rate quantiles {:e} {:e} {:e} {:e}", er[m / 2].0, er[9 * m / 10].0, er[99 * m / 100].0, er[m - 1].0);
-        for x in &er[m - 3..] {
-            eprintln!("{x:?}");
-        }
-        eprintln!("gradient vs differences {worst_g:.1e}, rate vs differences {worst_rate:.1e} m/s");
-        // Measured: gradient worst 1.5e-5 (99 % 1.8e-7); rates median 4e-11 m/s, 90 % 6e-9,
-        // 99 % 9e-5, worst 3.2e-3 (non-smooth points of OpenSim's construction within the
-        // difference step, not yet located). arm26's BIClong is checked in tests/suite/osim_import.rs.
-        assert!(eg[99 * n / 100] < 1e-6, "99 % of gradients within {:e}", eg[99 * n / 100]);
-        assert!(er[9 * m / 10].0 < 1e-6, "90 % of rates within {:e} m/s", er[9 * m / 10].0);
+        er.sort_by(|x, y| x.total_cmp(y));
+        let m = er.len();
+        eprintln!("rate quantiles {:e} {:e} {:e} {:e}", er[m / 2], er[9 * m / 10], er[99 * m / 100], er[m - 1]);
+        // Measured: rates median 4e-11 m/s, 90 % 6e-9, 99 % 9e-5, worst 3.2e-3 (non-smooth
+        // points of OpenSim's construction within the difference step, not yet located).
+        assert!(m > 100, "only {m} wrapped cases");
+        assert!(er[9 * m / 10] < 1e-6, "90 % of rates within {:e} m/s", er[9 * m / 10]);
     }
 }
