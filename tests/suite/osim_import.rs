@@ -358,3 +358,27 @@ fn a_bad_family_parameter_is_an_error_naming_the_muscle() {
     let e = import_err(&text, false);
     assert!(e.contains("Thelen2003Muscle[TRIlong]") && e.contains("flen"), "{e}");
 }
+
+/// `wrap_iteration: converged` measures TRIlong on its own final tangent points: at
+/// q = (1.9652, 0.6362) OpenSim 4.6's `getLength` is 0.351113 m, while the same OpenSim path
+/// measured on its final tangent points (summed by hand from `getCurrentPath`) is 0.346595 m.
+#[test]
+fn the_converged_iteration_measures_the_path_on_its_final_tangent_points() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json");
+    let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let q = [1.9652, 0.6362];
+    let length = |doc: &serde_json::Value| {
+        let p = Problem::from_json_str(&doc.to_string(), &path).unwrap();
+        p.model.muscle_lengths(&q)[p.model.muscle_index("TRIlong").unwrap()]
+    };
+    let opensim = length(&doc);
+    for m in doc["muscles"].as_array_mut().unwrap() {
+        if m["name"] == "TRIlong" {
+            m["wrap_iteration"] = serde_json::json!("converged");
+        }
+    }
+    let converged = length(&doc);
+    eprintln!("TRIlong: opensim {opensim:.6} m, converged {converged:.6} m");
+    assert!((opensim - 0.351113).abs() < 1e-4, "{opensim}");
+    assert!((converged - 0.346595).abs() < 1e-3, "{converged}");
+}
