@@ -23,7 +23,7 @@
 
 use super::function::CoordinateFunction;
 use super::rigid::{Frames, Tree};
-use super::wrap::{PathWrap, WrapIteration, WrapScratch};
+use super::wrap::{PathWrap, WrapScratch, Wrapping};
 use crate::math::{Scalar, Vec3};
 use nalgebra::Vector3;
 
@@ -125,8 +125,8 @@ pub enum Geometry {
         points: Vec<PathPoint>,
         /// The obstacles the path may wrap over, in OpenSim's `PathWrapSet` order.
         wraps: Vec<PathWrap>,
-        /// How a path with two or more obstacles iterates.
-        iteration: WrapIteration,
+        /// OpenSim 4.6's wrapping or the exact one.
+        wrapping: Wrapping,
     },
     /// `L = length_at_zero − Σ_j moment_arms[j] q_j`.
     ConstantArms {
@@ -150,7 +150,7 @@ pub struct PathNode<T: Scalar> {
     pub arc: Option<T>,
     /// For a tangent point: the index of its obstacle in the path's wraps.
     pub wrap: Option<usize>,
-    /// For a tangent point under [`WrapIteration::Opensim`]: the world position OpenSim
+    /// For a tangent point under [`Wrapping::Opensim`]: the world position OpenSim
     /// measures its straight segments from (m), its cached one.
     pub seen: Option<Vec3<T>>,
 }
@@ -197,7 +197,7 @@ impl Geometry {
         arms: &mut [T],
         scratch: &mut PathScratch<T>,
     ) -> T {
-        let (points, wraps, iteration): (&[PathPoint], &[PathWrap], WrapIteration) = match self {
+        let (points, wraps, wrapping): (&[PathPoint], &[PathWrap], Wrapping) = match self {
             Geometry::ConstantArms { length_at_zero, moment_arms } => {
                 let mut l = T::cst(*length_at_zero);
                 for (j, r) in moment_arms.iter().enumerate() {
@@ -206,8 +206,8 @@ impl Geometry {
                 }
                 return l;
             }
-            Geometry::Path(p) => (p, &[], WrapIteration::default()),
-            Geometry::Wrapped { points, wraps, iteration } => (points, wraps, *iteration),
+            Geometry::Path(p) => (p, &[], Wrapping::default()),
+            Geometry::Wrapped { points, wraps, wrapping } => (points, wraps, *wrapping),
         };
         for a in arms.iter_mut() {
             *a = T::zero();
@@ -227,7 +227,7 @@ impl Geometry {
             nodes.push(PathNode { pos, frame: p.frame, point: Some(k), arc: None, wrap: None, seen: None });
         }
         if !wraps.is_empty() {
-            super::wrap::apply_wraps(wraps, points, iteration, q, f, nodes, &mut scratch.wrap);
+            super::wrap::apply_wraps(wraps, points, wrapping, q, f, nodes, &mut scratch.wrap);
         }
         // Length and the weight of each node: w = ê_in − ê_out over straight segments.
         let mut l = T::zero();

@@ -14,7 +14,7 @@
 //!   *may* wrap (a one-sided obstacle whose allowed side the segment passes on the wrong side
 //!   of), the one whose length grows least. A path with several obstacles repeats the pass
 //!   (each obstacle against the tangent points of the others) until the length settles, as
-//!   [`WrapIteration`] says (OpenSim's own iteration, with its cached tangent positions, by
+//!   [`Wrapping`] says (OpenSim's own iteration, with its cached tangent positions, by
 //!   default); after the first pass, if the first obstacle did not wrap and a point lay
 //!   inside the second, the two swap order.
 //! * No wrap when either end of the segment lies inside the obstacle (for a cylinder: closer
@@ -22,12 +22,16 @@
 //! * **Cylinder** (axis `z`, centred, `length` along `z`): unconstrained (`quadrant` `all`)
 //!   it wraps only when the segment comes closer to the axis than `radius`; one-sided it also
 //!   wraps around the allowed side when the segment passes on the other side or both ends
-//!   lie on the other side. The surface path is the **helix** of the exact geodesic: with the
-//!   ends' distances `ρ₁, ρ₂` from the axis, the planar tangent lengths `dᵢ = √(ρᵢ² − r²)`,
-//!   the wrap angle `θ` about the axis and `s = d₁ + rθ + d₂`, the cylinder and the tangent
-//!   planes unroll into one plane, so `L = √(s² + Δz²)`, the tangent points sit at heights
-//!   `z₁ + Δz d₁/s` and `z₁ + Δz (d₁ + rθ)/s`, and the helix is `rθ √(1 + (Δz/s)²)` long. No
-//!   wrap when both tangent points lie beyond the cylinder's ends.
+//!   lie on the other side. The tangent points sit on the planar tangents from the ends, at
+//!   heights that [`Wrapping`] chooses: OpenSim 4.6's (by default; slid to a plane through
+//!   both ends, then, on a path with other obstacles, moved until the segments meet the
+//!   helix's first chords within 0.1°), or the **exact geodesic**'s: with the ends' distances
+//!   `ρ₁, ρ₂` from the axis, the planar tangent lengths `dᵢ = √(ρᵢ² − r²)`, the wrap angle
+//!   `θ` about the axis and `s = d₁ + rθ + d₂`, the cylinder and the tangent planes unroll
+//!   into one plane, so `L = √(s² + Δz²)` and the tangent points sit at heights
+//!   `z₁ + Δz d₁/s` and `z₁ + Δz (d₁ + rθ)/s`. Between them the path is the helix,
+//!   `√((rθ)² + (z₂ − z₁)²)` long. No wrap when both tangent points (OpenSim's slid ones) lie
+//!   beyond the cylinder's ends.
 //! * **Sphere**: it wraps only when the segment penetrates it; the path is the **great
 //!   circle** in the plane of the two ends and the centre, `L = √(d₁² − r²) + rθ +
 //!   √(d₂² − r²)`; a one-sided sphere may take the far side.
@@ -158,25 +162,31 @@ pub struct PathWrap {
     pub range: Option<(usize, usize)>,
 }
 
-/// How a path with two or more obstacles is iterated (each obstacle against the tangent
-/// points of the others, see the module docs). A problem file names it in a muscle's
-/// `wrap_iteration` (default `opensim`).
+/// Which wrapping a path follows. A problem file names it in a muscle's `wrapping`
+/// (default `opensim`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum WrapIteration {
-    /// OpenSim 4.6's `GeometryPath::applyWrapObjects`, to reproduce its lengths and
-    /// `computeMomentArm`: at most [`OPENSIM_MAX_PASSES`] passes, until the length changes by
-    /// less than [`OPENSIM_TOLERANCE_M`]; a tangent point's position in the straight segments
-    /// (their lengths and force directions) is the one it had when OpenSim first measured it
-    /// (the end of the first pass in which it is on the path, or a length comparison before),
-    /// because OpenSim caches a wrap point's ground location and `PathWrapPoint::setLocation`
-    /// does not invalidate that cache. On arm26's TRIlong (two obstacles) this path is up to
-    /// 4.6 mm longer than the one its own tangent points describe.
+pub enum Wrapping {
+    /// OpenSim 4.6's, to reproduce its lengths and `computeMomentArm`:
+    /// * a cylinder's tangent points at OpenSim's heights ([`opensim_cylinder_heights`]:
+    ///   slid to the plane through both ends and an apex, then moved along the surface line
+    ///   until the segment meets the helix's first 2 mm chord within 0.1°), not the helix
+    ///   geodesic's (they differ by up to about 1e-4 m on arm26);
+    /// * with two or more obstacles OpenSim's iteration (`GeometryPath::applyWrapObjects`): at
+    ///   most [`OPENSIM_MAX_PASSES`] passes, until the length changes by less than
+    ///   [`OPENSIM_TOLERANCE_M`]; a tangent point's position in the straight segments (their
+    ///   lengths and force directions) is the one it had when OpenSim first measured it (the
+    ///   end of the first pass in which it is on the path, or a length comparison before),
+    ///   because OpenSim caches a wrap point's ground location and
+    ///   `PathWrapPoint::setLocation` does not invalidate that cache. On arm26's TRIlong (two
+    ///   obstacles) this path is up to 4.6 mm longer than the one its own tangent points
+    ///   describe.
     #[default]
     Opensim,
-    /// The fixed point of the same iteration (up to [`MAX_PASSES`] passes, until
-    /// [`ITERATION_TOLERANCE_M`]), measured on the final tangent points.
-    Converged,
+    /// The cylinder's exact helix geodesic, and the fixed point of the multi-obstacle
+    /// iteration (up to [`MAX_PASSES`] passes, until [`ITERATION_TOLERANCE_M`]) measured on
+    /// the final tangent points.
+    Exact,
 }
 
 /// OpenSim's passes over the obstacles of a path with two or more of them at most
@@ -184,9 +194,10 @@ pub enum WrapIteration {
 pub const OPENSIM_MAX_PASSES: usize = 8;
 /// OpenSim stops the passes when the length changes by less than this (m; same source).
 pub const OPENSIM_TOLERANCE_M: f64 = 5e-4;
-/// [`WrapIteration::Converged`] stops when the length changes by less than this (m).
+/// The multi-obstacle iteration of [`Wrapping::Exact`] stops when the length changes by
+/// less than this (m).
 pub const ITERATION_TOLERANCE_M: f64 = 1e-13;
-/// Passes of [`WrapIteration::Converged`] at most (it normally stops after a few).
+/// Passes of [`Wrapping::Exact`] at most (it normally stops after a few).
 pub const MAX_PASSES: usize = 200;
 
 /// What one obstacle does with one straight segment (OpenSim's `WrapAction`).
@@ -221,7 +232,7 @@ pub struct WrapScratch<T: Scalar> {
     order: Vec<usize>,
     /// The last action of each obstacle in a pass.
     actions: Vec<WrapAction>,
-    /// [`WrapIteration::Opensim`]: each obstacle's two tangent points as OpenSim first
+    /// [`Wrapping::Opensim`]: each obstacle's two tangent points as OpenSim first
     /// measured them (world, m).
     seen: Vec<[Option<Vec3<T>>; 2]>,
 }
@@ -268,11 +279,18 @@ impl PathWrap {
         }
     }
 
-    /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m).
-    pub fn wrap_line<T: Scalar>(&self, p1: &Vec3<T>, p2: &Vec3<T>) -> (WrapAction, Option<Contact<T>>) {
+    /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m), on a path whose
+    /// only obstacle this is when `single`.
+    pub fn wrap_line<T: Scalar>(
+        &self,
+        p1: &Vec3<T>,
+        p2: &Vec3<T>,
+        wrapping: Wrapping,
+        single: bool,
+    ) -> (WrapAction, Option<Contact<T>>) {
         let side = self.quadrant.side();
         match &self.shape {
-            WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2),
+            WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2, wrapping, single),
             WrapShape::Sphere { radius } => sphere(*radius, side, p1, p2),
             WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2),
         }
@@ -298,6 +316,8 @@ fn cylinder<T: Scalar>(
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
+    wrapping: Wrapping,
+    single: bool,
 ) -> (WrapAction, Option<Contact<T>>) {
     let r2 = radius * radius;
     let (a, b) = (re3(p1), re3(p2));
@@ -376,16 +396,15 @@ fn cylinder<T: Scalar>(
             (i1, i2, sum_r.dot(&sum_musc) < 0.0, far_apex)
         }
     };
-    // Whether the path touches the finite cylinder is decided as OpenSim decides it, on its
-    // approximate tangent points (see `opensim_tangent_heights`).
+    // OpenSim slides the planar tangent points (at their ends' heights) along the surface
+    // lines, and the path touches the finite cylinder when one of them lies between its ends.
+    let (t1, t2) = (c1[i1], c2[i2]);
+    let (z1s, z2s) = opensim_slide(radius, p1, p2, &t1, &t2, far_apex);
     let half = 0.5 * length;
-    let beyond = |z: f64| !(-half..=half).contains(&z);
-    let (oz1, oz2) = opensim_tangent_heights(radius, &a, &b, &c1r[i1], &c2r[i2], far_apex);
-    if beyond(oz1) && beyond(oz2) {
+    let beyond = |z: T| !(-half..=half).contains(&z.re());
+    if beyond(z1s) && beyond(z2s) {
         return (WrapAction::NoWrap, None);
     }
-    // The exact geodesic: unrolled, the path is a straight line of horizontal extent s.
-    let (t1, t2) = (c1[i1], c2[i2]);
     let rr = T::cst(radius);
     let rad1 = Vec3::new(t1.x, t1.y, T::zero());
     let rad2 = Vec3::new(t2.x, t2.y, T::zero());
@@ -393,60 +412,139 @@ fn cylinder<T: Scalar>(
     if long_wrap {
         theta = T::cst(2.0 * PI) - theta;
     }
-    let d1 = (p1.x * p1.x + p1.y * p1.y - T::cst(r2)).sqrt();
-    let d2 = (p2.x * p2.x + p2.y * p2.y - T::cst(r2)).sqrt();
     let arc_xy = rr * theta;
-    let s = d1 + arc_xy + d2;
-    let dz = p2.z - p1.z;
-    let z1 = p1.z + dz * d1 / s;
-    let z2 = p1.z + dz * (d1 + arc_xy) / s;
-    let slope = dz / s;
-    let arc = arc_xy * (T::one() + slope * slope).sqrt();
+    let (z1, z2) = match wrapping {
+        // OpenSim 4.6 leaves a path's only obstacle as slid (`WrapResult::singleWrap`, when
+        // nothing is drawn, as in scripts and tools).
+        Wrapping::Opensim if single => (z1s, z2s),
+        Wrapping::Opensim => opensim_cylinder_heights(radius, p1, p2, &t1, &t2, (z1s, z2s), theta, long_wrap),
+        Wrapping::Exact => {
+            // The exact geodesic: unrolled, the path is a straight line of horizontal extent s.
+            let d1 = (p1.x * p1.x + p1.y * p1.y - T::cst(r2)).sqrt();
+            let d2 = (p2.x * p2.x + p2.y * p2.y - T::cst(r2)).sqrt();
+            let s = d1 + arc_xy + d2;
+            let dz = p2.z - p1.z;
+            (p1.z + dz * d1 / s, p1.z + dz * (d1 + arc_xy) / s)
+        }
+    };
+    let dz = z2 - z1;
+    let arc = (arc_xy * arc_xy + dz * dz).sqrt();
     (action, Some(Contact { r1: Vec3::new(t1.x, t1.y, z1), r2: Vec3::new(t2.x, t2.y, z2), arc }))
 }
 
-/// The heights OpenSim gives the tangent points of a cylinder wrap before it draws the
-/// helix (`WrapCylinder::wrapLine`): each planar tangent point `r₁`, `r₂` (at its end's
-/// height) slides along the surface line to the plane through both ends and the "apex", the
-/// surface point above the axis point nearest `m = p₁ + ρ₁/(ρ₁ + ρ₂) (p₂ − p₁)` on the wrap
-/// side (the far side for `far`), kept when the slid point's axis foot is nearer the other
-/// end's foot than its own end's foot is. Used only to decide whether the path
-/// touches the cylinder between its ends, as OpenSim does.
-fn opensim_tangent_heights(
-    radius: f64,
-    p1: &Vector3<f64>,
-    p2: &Vector3<f64>,
-    r1: &Vector3<f64>,
-    r2: &Vector3<f64>,
-    far: bool,
-) -> (f64, f64) {
-    let (rho1, rho2) = (p1.x.hypot(p1.y), p2.x.hypot(p2.y));
+fn unit<T: Scalar>(v: Vec3<T>) -> Vec3<T> {
+    let n = norm(&v);
+    v / n
+}
+
+/// The heights OpenSim gives the planar tangent points `r₁`, `r₂` of a cylinder wrap first
+/// (`WrapCylinder::wrapLine`): each slides along its surface line to the plane through both
+/// ends and the "apex", the surface point above the axis point nearest
+/// `m = p₁ + ρ₁/(ρ₁ + ρ₂) (p₂ − p₁)` on the wrap side (the far side for `far`), and keeps the
+/// new height when its axis foot is nearer the other end's foot than its own end's foot is.
+fn opensim_slide<T: Scalar>(radius: f64, p1: &Vec3<T>, p2: &Vec3<T>, r1: &Vec3<T>, r2: &Vec3<T>, far: bool) -> (T, T) {
+    let rr = T::cst(radius);
+    let (rho1, rho2) = ((p1.x * p1.x + p1.y * p1.y).sqrt(), (p2.x * p2.x + p2.y * p2.y).sqrt());
     let m = p1 + (p2 - p1) * (rho1 / (rho1 + rho2));
-    let axis_pt = Vector3::new(0.0, 0.0, m.z);
-    let normal = (p1 - axis_pt).normalize().cross(&(p2 - axis_pt).normalize()).normalize();
-    let vert = Vector3::z().cross(&normal).normalize();
-    let (apex1, apex2) = (axis_pt + vert * radius, axis_pt - vert * radius);
-    let near1 = (m - apex1).norm_squared() < (m - apex2).norm_squared();
+    let axis_pt = Vec3::new(T::zero(), T::zero(), m.z);
+    let normal = unit(unit(p1 - axis_pt).cross(&unit(p2 - axis_pt)));
+    let vert = unit(Vec3::new(-normal.y, normal.x, T::zero()));
+    let (apex1, apex2) = (axis_pt + vert * rr, axis_pt - vert * rr);
+    let near1 = re3(&(m - apex1)).norm_squared() < re3(&(m - apex2)).norm_squared();
     let apex = if near1 != far { apex1 } else { apex2 };
-    let plane = (p1 - apex).normalize().cross(&(p2 - apex).normalize());
+    let plane = unit(unit(p1 - apex).cross(&unit(p2 - apex)));
     let d = -p1.dot(&plane);
     let (f1, f2) = (p1.z, p2.z); // axis feet of the ends (heights)
-    let slide = |r: &Vector3<f64>, own: f64, other: f64| -> f64 {
-        if plane.z.abs() < 1e-300 {
+    let slide = |r: &Vec3<T>, own: T, other: T| -> T {
+        if plane.z.re().abs() < 1e-300 {
             return r.z;
         }
         let z = -(plane.x * r.x + plane.y * r.y + d) / plane.z;
-        if (z - r.z).abs() > 10.0 {
+        // OpenSim intersects the surface line only within ±10 m of the point.
+        if (z - r.z).re().abs() > 10.0 {
             return r.z;
         }
-        // Kept only if its foot on the axis is nearer the other end's foot than its own is.
-        if (z - other).abs() < (own - other).abs() {
+        if (z - other).re().abs() < (own - other).re().abs() {
             z
         } else {
             r.z
         }
     };
     (slide(r1, f1, f2), slide(r2, f2, f1))
+}
+
+/// OpenSim's helix between tangent points is drawn in chords of this length (m;
+/// `WrapCylinder::_make_spiral_path`).
+const OPENSIM_SPIRAL_CHORD_M: f64 = 0.002;
+/// OpenSim moves a cylinder tangent point until the segment to it and the helix's first
+/// chord make angles with the axis within this of each other (rad; 0.1°, `WrapCylinder`).
+const OPENSIM_TANGENCY_RAD: f64 = 0.1 * PI / 180.0;
+/// At most this many of those moves (`WrapCylinder`'s `MAX_ITERATIONS`).
+const OPENSIM_TANGENCY_ITERATIONS: usize = 100;
+/// Each move goes this multiple of the way to the surface line's point nearest the line
+/// from the end to the chord's far point (`WrapCylinder::_adjust_tangent_point`).
+const OPENSIM_TANGENCY_OVERSHOOT: f64 = 1.5;
+
+/// The heights of a cylinder wrap's tangent points as OpenSim 4.6 computes them
+/// (`WrapCylinder::_make_spiral_path`), from the slid heights `z` ([`opensim_slide`]): the
+/// helix from `r₁` to `r₂` (wrap angle `θ`, the long way for `long`) is cut into chords of
+/// [`OPENSIM_SPIRAL_CHORD_M`]; while the segment `p₁ → r₁` and the first chord `r₁ → w₁`
+/// make angles with the axis more than [`OPENSIM_TANGENCY_RAD`] apart, `r₁` moves along its
+/// surface line [`OPENSIM_TANGENCY_OVERSHOOT`] times the way to the line's point nearest
+/// the line `p₁ w₁` (and `r₂` likewise, against the last chord), at most
+/// [`OPENSIM_TANGENCY_ITERATIONS`] times. A helix shorter than two chords is left as slid.
+/// Computed on the path's scalar type (the decisions on the real parts).
+#[allow(clippy::too_many_arguments)]
+fn opensim_cylinder_heights<T: Scalar>(
+    radius: f64,
+    p1: &Vec3<T>,
+    p2: &Vec3<T>,
+    t1: &Vec3<T>,
+    t2: &Vec3<T>,
+    z: (T, T),
+    theta: T,
+    long: bool,
+) -> (T, T) {
+    let rr = T::cst(radius);
+    let (mut z1, mut z2) = z;
+    let (ux, uy) = (t1.x / rr, t1.y / rr);
+    // The helix turns about +z or −z (OpenSim's axis u × v), the long way backwards.
+    let turn = if (ux * t2.y - uy * t2.x).re() >= 0.0 { 1.0 } else { -1.0 };
+    let sense = if long { -turn } else { turn };
+    let adjust = |p: &Vec3<T>, r: &Vec3<T>, w: &Vec3<T>| -> Option<T> {
+        let (pr, rw) = (unit(r - p), unit(w - r));
+        if (pr.z.acos() - rw.z.acos()).re().abs() <= OPENSIM_TANGENCY_RAD {
+            return None;
+        }
+        // The surface line's point nearest the line p → w (closest points of two lines).
+        let da = w - p;
+        let w0 = p - Vec3::new(r.x, r.y, T::zero());
+        let (a, b, dd, e) = (da.dot(&da), da.z, da.dot(&w0), w0.z);
+        let height = (a * e - b * dd) / (a - b * b);
+        Some(r.z + (height - r.z) * T::cst(OPENSIM_TANGENCY_OVERSHOOT))
+    };
+    for _ in 0..OPENSIM_TANGENCY_ITERATIONS {
+        let dz = z2 - z1;
+        let length = ((rr * theta) * (rr * theta) + dz * dz).sqrt();
+        let chords = (length.re() / OPENSIM_SPIRAL_CHORD_M).floor().max(1.0);
+        if chords < 2.0 {
+            break;
+        }
+        let point = |t: f64| {
+            let phi = theta * T::cst(sense * t);
+            let (c, s) = (phi.cos(), phi.sin());
+            Vec3::new(rr * (ux * c - uy * s), rr * (ux * s + uy * c), z1 + dz * T::cst(t))
+        };
+        let (w1, w2) = (point(1.0 / chords), point(1.0 - 1.0 / chords));
+        let a1 = adjust(p1, &Vec3::new(t1.x, t1.y, z1), &w1);
+        let a2 = adjust(p2, &Vec3::new(t2.x, t2.y, z2), &w2);
+        if a1.is_none() && a2.is_none() {
+            break;
+        }
+        z1 = a1.unwrap_or(z1);
+        z2 = a2.unwrap_or(z2);
+    }
+    (z1, z2)
 }
 
 /// The two tangent points from `p` to the sphere of radius `r` in the plane of unit normal
@@ -535,13 +633,13 @@ fn sphere<T: Scalar>(
 }
 
 /// Insert the tangent points and arcs of every obstacle the path wraps over into `nodes`
-/// (OpenSim's iteration, see the module docs); with [`WrapIteration::Opensim`] the tangent
+/// (OpenSim's iteration, see the module docs); with [`Wrapping::Opensim`] the tangent
 /// points carry OpenSim's cached positions ([`PathNode::seen`]). `nodes` holds the active
 /// path points in order; allocates only while `nodes` and `scratch` grow.
 pub fn apply_wraps<T: Scalar>(
     wraps: &[PathWrap],
     points: &[PathPoint],
-    iteration: WrapIteration,
+    wrapping: Wrapping,
     q: &[T],
     f: &Frames<T>,
     nodes: &mut Vec<PathNode<T>>,
@@ -556,13 +654,13 @@ pub fn apply_wraps<T: Scalar>(
     scratch.actions.clear();
     scratch.actions.resize(n, WrapAction::NoWrap);
     // With one obstacle the single pass measures its own tangent points: both kinds agree.
-    let cached = iteration == WrapIteration::Opensim && n >= 2;
+    let cached = wrapping == Wrapping::Opensim && n >= 2;
     scratch.seen.clear();
     scratch.seen.resize(n, [None, None]);
-    let (passes, tolerance) = match (n, iteration) {
+    let (passes, tolerance) = match (n, wrapping) {
         (1, _) => (1, 0.0),
-        (_, WrapIteration::Opensim) => (OPENSIM_MAX_PASSES, OPENSIM_TOLERANCE_M),
-        (_, WrapIteration::Converged) => (MAX_PASSES, ITERATION_TOLERANCE_M),
+        (_, Wrapping::Opensim) => (OPENSIM_MAX_PASSES, OPENSIM_TOLERANCE_M),
+        (_, Wrapping::Exact) => (MAX_PASSES, ITERATION_TOLERANCE_M),
     };
     let mut last_length = f64::INFINITY;
     for pass in 0..passes {
@@ -594,7 +692,7 @@ pub fn apply_wraps<T: Scalar>(
                     continue;
                 }
                 let (x1, x2) = (to_local(&n1.pos), to_local(&n2.pos));
-                let (action, contact) = w.wrap_line(&x1, &x2);
+                let (action, contact) = w.wrap_line(&x1, &x2, wrapping, n == 1);
                 scratch.actions[i] = action;
                 match (action, contact) {
                     (WrapAction::Mandatory, Some(c)) => {
@@ -656,7 +754,7 @@ pub fn apply_wraps<T: Scalar>(
     }
 }
 
-/// The position OpenSim measures a node at ([`WrapIteration::Opensim`]): a path point's
+/// The position OpenSim measures a node at ([`Wrapping::Opensim`]): a path point's
 /// own, a tangent point's as first measured (caching it now if it was not yet).
 fn measure<T: Scalar>(seen: &mut [[Option<Vec3<T>>; 2]], node: &PathNode<T>) -> Vec3<T> {
     match node.wrap {

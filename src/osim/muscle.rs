@@ -158,7 +158,7 @@ impl Reader<'_> {
             millard2012: family.millard2012,
             path: Some(path),
             wraps,
-            wrap_iteration: None,
+            wrapping: None,
             constant_moment_arms: None,
         }))
     }

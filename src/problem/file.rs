@@ -385,7 +385,7 @@ pub struct MuscleSpec {
     /// How a path with two or more wraps iterates: `opensim` (default: OpenSim 4.6's
     /// iteration, its lengths and moment arms) or `converged` (the fixed point).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub wrap_iteration: Option<crate::model::wrap::WrapIteration>,
+    pub wrapping: Option<crate::model::wrap::Wrapping>,
     /// Constant moment arms.
     #[serde(default)]
     pub constant_moment_arms: Option<ConstantArmsSpec>,

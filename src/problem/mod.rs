@@ -505,7 +505,7 @@ impl Problem {
                     if wraps.is_empty() {
                         Geometry::Path(pts)
                     } else {
-                        Geometry::Wrapped { points: pts, wraps, iteration: ms.wrap_iteration.unwrap_or_default() }
+                        Geometry::Wrapped { points: pts, wraps, wrapping: ms.wrapping.unwrap_or_default() }
                     }
                 }
                 (None, Some(c)) => {

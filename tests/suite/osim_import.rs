@@ -1,7 +1,7 @@
 //! `sinew import`: the bundled problems re-import identically from their `.osim` files,
-//! moment arms equal −∂L/∂q of sinew's own lengths (except over an ellipsoid, where they
-//! are OpenSim's and match OpenSim's recorded values), and every rejection names the element
-//! and its XML path. (The comparison with OpenSim itself is tools/crosscheck/opensim_model.py.)
+//! lengths and moment arms over wrap objects match OpenSim 4.6's recorded values, moment arms
+//! equal −∂L/∂q of sinew's own lengths where the path is a geodesic, and every rejection
+//! names the element and its XML path. (The comparison with OpenSim itself is tools/crosscheck/opensim_model.py.)
 
 use sinew::osim::{import_file, import_str, ImportOptions};
 use sinew::Problem;
@@ -52,7 +52,17 @@ fn rates_are_exact(problem: &str, checked: &dyn Fn(&sinew::model::Geometry) -> b
 }
 
 fn check_arms(problem: &str, arms: bool, rates: bool, checked: &dyn Fn(&sinew::model::Geometry) -> bool) {
-    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(problem)).unwrap();
+    check_arms_in(&Path::new(env!("CARGO_MANIFEST_DIR")).join("problems"), problem, arms, rates, checked)
+}
+
+fn check_arms_in(
+    dir: &Path,
+    problem: &str,
+    arms: bool,
+    rates: bool,
+    checked: &dyn Fn(&sinew::model::Geometry) -> bool,
+) {
+    let p = Problem::from_file(dir.join(problem)).unwrap();
     let m = &p.model;
     let n = m.dof();
     let ranges: Vec<[f64; 2]> =
@@ -115,24 +125,39 @@ fn leg6dof9musc_moment_arms_are_minus_dl_dq() {
 
 #[test]
 fn arm26_moment_arms_are_minus_dl_dq() {
-    // The cylinder-wrapped muscles (BRA, TRIlat, TRImed) and BICshort; see the tests below
-    // for the ellipsoid-wrapped BIClong and TRIlong.
-    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).0 == 0);
+    // BICshort, the one muscle without a wrap object; the wrapped ones are below.
+    arms_are_minus_dl_dq("arm26.json", true, &|g| ellipsoids(g).1 == 0);
 }
 
 #[test]
-fn arm26_moment_arm_rates_are_exact_over_the_ellipsoids() {
-    // BIClong and TRIlong: over an ellipsoid the moment arms are OpenSim's (a unit tension
-    // along the straight segments), not −∂L/∂q (see `ellipsoid_paths_match_opensim`), but
-    // dR/dt is still their exact derivative along q̇.
-    rates_are_exact("arm26.json", &|g| ellipsoids(g).0 == 1);
+fn arm26_moment_arm_rates_are_exact_over_the_wraps() {
+    // Over a wrap the moment arms are OpenSim's (a unit tension along the straight
+    // segments, see `wrapped_paths_match_opensim`), which are −∂L/∂q only for a geodesic,
+    // but dR/dt is still their exact derivative along q̇.
+    rates_are_exact("arm26.json", &|g| ellipsoids(g).1 > 0);
 }
 
-/// OpenSim 4.6's `getLength` and `computeMomentArm` of arm26's ellipsoid-wrapped muscles at
-/// 80 random states (tests/data/opensim/arm26_wrap_reference.json, written by
+#[test]
+fn with_exact_wrapping_cylinder_arms_are_minus_dl_dq() {
+    // The helix geodesic (`wrapping: exact`) is stationary in its tangent points: BRA,
+    // TRIlat and TRImed over the TRI cylinder.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json");
+    let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for m in doc["muscles"].as_array_mut().unwrap() {
+        m["wrapping"] = serde_json::json!("exact");
+    }
+    let dir = std::env::temp_dir().join(format!("sinew-exact-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("arm26_exact.json"), doc.to_string()).unwrap();
+    check_arms_in(&dir, "arm26_exact.json", true, true, &|g| ellipsoids(g) == (0, 1));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// OpenSim 4.6's `getLength` and `computeMomentArm` of arm26's muscles wherever a wrap object
+/// is active, at 80 random states (tests/data/opensim/arm26_wrap_reference.json, written by
 /// tools/crosscheck/opensim_wrap_reference.py).
 #[test]
-fn ellipsoid_paths_match_opensim() {
+fn wrapped_paths_match_opensim() {
     let text = std::fs::read_to_string(data("arm26_wrap_reference.json")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
     let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json")).unwrap();
@@ -154,20 +179,27 @@ fn ellipsoid_paths_match_opensim() {
     for (k, (dl, da, n)) in &worst {
         eprintln!("{k}: {n} states, length {dl:.1e} m, moment arms {da:.1e} m");
     }
-    // Measured: BIClong 7.2e-6 m (length) and 3.5e-6 m (moment arms); TRIlong over
-    // TRIlonghh and TRIlongglen 8.1e-5 m and 2.8e-4 m (at 50 other states: 2.0e-4 m and
-    // 3.5e-3 m; 4.6e-3 m in length before OpenSim's cached tangent positions were
-    // reproduced, see `WrapIteration::Opensim`).
-    let biclong = worst["BIClong over BIClonghh"];
-    assert!(biclong.2 > 30, "{biclong:?}");
-    assert!(biclong.0 <= 2e-5 && biclong.1 <= 1e-4, "BIClong: {biclong:?}");
-    for (k, (dl, _, _)) in worst.iter().filter(|(k, _)| k.starts_with("TRIlong")) {
-        assert!(*dl <= 3e-4, "{k}: length {dl:e} m");
+    assert!(worst.len() >= 8 && worst.values().all(|w| w.2 >= 5), "{worst:?}");
+    // The issue's tolerances: lengths 2e-5 m; moment arms 1e-5 m, 1e-4 m with an ellipsoid.
+    // TRIlong over the TRIlonghh ellipsoid and a cylinder is checked at its own level below.
+    for (k, (dl, da, _)) in &worst {
+        let ellipsoid = k.contains("hh");
+        if ellipsoid && k.contains('+') {
+            continue;
+        }
+        let arm_tol = if ellipsoid { 1e-4 } else { 1e-5 };
+        assert!(*dl <= 2e-5 && *da <= arm_tol, "{k}: length {dl:e} m, moment arms {da:e} m");
+    }
+    // Measured: lengths 7.9e-5 m, moment arms 9.6e-5 m (4.6e-3 m in length and 1e-2 m in
+    // moment arms before OpenSim's cached tangent positions and cylinder heights were
+    // reproduced, see `Wrapping::Opensim`).
+    for (k, (dl, da, _)) in worst.iter().filter(|(k, _)| k.contains("hh+") || k.contains("+TRIlonghh")) {
+        assert!(*dl <= 1e-4 && *da <= 1e-4, "{k}: length {dl:e} m, moment arms {da:e} m");
     }
 }
 
 #[test]
-#[ignore = "open: TRIlong over the TRIlonghh ellipsoid and the TRIlongglen cylinder is up to 2.0e-4 m (length) and 3.5e-3 m (moment arms) from OpenSim 4.6: OpenSim's two-obstacle iteration amplifies the difference between its approximate cylinder tangent points and sinew's exact helix (1e-4 m) about fivefold per pass"]
+#[ignore = "open: TRIlong over the TRIlonghh ellipsoid and the TRIlongglen cylinder is up to 7.9e-5 m from OpenSim 4.6 in length: OpenSim's two-obstacle iteration amplifies the ellipsoid's 1e-5 m differences (its 1 mm chords, its tangent-point iteration) about fivefold per pass"]
 fn two_obstacle_paths_match_opensim_to_the_issue_tolerance() {
     let text = std::fs::read_to_string(data("arm26_wrap_reference.json")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -359,11 +391,11 @@ fn a_bad_family_parameter_is_an_error_naming_the_muscle() {
     assert!(e.contains("Thelen2003Muscle[TRIlong]") && e.contains("flen"), "{e}");
 }
 
-/// `wrap_iteration: converged` measures TRIlong on its own final tangent points: at
+/// `wrapping: exact` measures TRIlong on its own final tangent points: at
 /// q = (1.9652, 0.6362) OpenSim 4.6's `getLength` is 0.351113 m, while the same OpenSim path
 /// measured on its final tangent points (summed by hand from `getCurrentPath`) is 0.346595 m.
 #[test]
-fn the_converged_iteration_measures_the_path_on_its_final_tangent_points() {
+fn exact_wrapping_measures_the_path_on_its_final_tangent_points() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json");
     let mut doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let q = [1.9652, 0.6362];
@@ -374,11 +406,11 @@ fn the_converged_iteration_measures_the_path_on_its_final_tangent_points() {
     let opensim = length(&doc);
     for m in doc["muscles"].as_array_mut().unwrap() {
         if m["name"] == "TRIlong" {
-            m["wrap_iteration"] = serde_json::json!("converged");
+            m["wrapping"] = serde_json::json!("exact");
         }
     }
-    let converged = length(&doc);
-    eprintln!("TRIlong: opensim {opensim:.6} m, converged {converged:.6} m");
+    let exact = length(&doc);
+    eprintln!("TRIlong: opensim {opensim:.6} m, exact {exact:.6} m");
     assert!((opensim - 0.351113).abs() < 1e-4, "{opensim}");
-    assert!((converged - 0.346595).abs() < 1e-3, "{converged}");
+    assert!((exact - 0.346595).abs() < 1e-3, "{exact}");
 }

@@ -1,4 +1,6 @@
-//! Wrapping obstacles (src/model/wrap.rs) on synthetic one-joint models with known answers:
+//! Wrapping obstacles (src/model/wrap.rs) on synthetic one-joint models with known answers,
+//! under `wrapping: exact` (OpenSim 4.6's own cylinder is checked against OpenSim's numbers in
+//! tests/suite/osim_import.rs):
 //! a path from a point fixed to ground to a point on a body turning about `z` through the
 //! obstacle's centre, so that the shortest wrapped path has a closed form independent of
 //! sinew's tangent-point construction.
@@ -37,7 +39,7 @@ fn model(wrap_shape: &str, quadrant: &str, p_ground: [f64; 3], p_body: [f64; 3])
   "muscles": [
     {{"name": "m", "f_max": 100, "l_opt": 0.1, "l_slack": 0.1,
       "path": [{{"body": "ground", "point": {p_ground:?}}}, {{"body": "post", "point": {p_body:?}}}],
-      "wraps": [{{"object": "w"}}]}}
+      "wraps": [{{"object": "w"}}], "wrapping": "exact"}}
   ],
   "reference": {{"type": "step", "target_deg": [0]}}
 }}"#

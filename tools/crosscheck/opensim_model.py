@@ -270,8 +270,9 @@ def main():
                                         "fd_arms", "fd_arms_wrap", "family_params", "osim_fd_arms_vs_sinew",
                                         "osim_arms_vs_osim_fd"]}
     tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
-           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6, "fd_arms_wrap": 1e-6,
-           "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
+           "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
+           # Over a wrap sinew's moment arms are OpenSim's force model, -dL/dq only on a geodesic.
+           "fd_arms_wrap": None, "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
     wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid", "fd_arms_wrap"}
     # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq,
     #                     worst OpenSim computeMomentArm vs OpenSim -dL/dq]

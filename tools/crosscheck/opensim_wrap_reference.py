@@ -1,6 +1,7 @@
-"""Write OpenSim 4.6's lengths and moment arms of arm26's ellipsoid-wrapped muscles
-(BIClong over BIClonghh; TRIlong over TRIlonghh with the TRIlongglen and TRI cylinders) at
-random states within the coordinate ranges, for tests/suite/osim_import.rs:
+"""Write OpenSim 4.6's lengths and moment arms of arm26's muscles wherever a wrap object is
+active (BIClong over the BIClonghh ellipsoid; BRA, TRIlat, TRImed over the TRI cylinder;
+TRIlong over TRIlonghh with the TRIlongglen and TRI cylinders) at random states within the
+coordinate ranges, for tests/suite/osim_import.rs:
 
     python3 tools/crosscheck/opensim_wrap_reference.py tests/data/opensim/arm26.osim \
         tests/data/opensim/arm26_wrap_reference.json
@@ -15,7 +16,6 @@ import numpy as np
 
 from opensim_model import OsimModel
 
-MUSCLES = ("BIClong", "TRIlong")
 STATES = 80
 SEED = 7
 
@@ -30,7 +30,7 @@ def main():
     for _ in range(STATES):
         q = np.array([lo + (hi - lo) * rng.uniform() for lo, hi in ranges])
         for m in osm.muscles_at(names, q):
-            if m["name"] in MUSCLES and m["ellipsoid"]:
+            if m["wrapped"]:
                 records.append({"q": list(map(float, q)), "muscle": m["name"], "length": float(m["length"]),
                                 "arms": list(map(float, m["arms"])), "wraps": m["wraps"]})
     doc = {"source": "OpenSim 4.6 (pip opensim), tools/crosscheck/opensim_wrap_reference.py",
