@@ -168,7 +168,7 @@ pub struct PathWrap {
 #[serde(rename_all = "snake_case")]
 pub enum Wrapping {
     /// OpenSim 4.6's, to reproduce its lengths and `computeMomentArm`:
-    /// * a cylinder's tangent points at OpenSim's heights ([`opensim_cylinder_heights`]:
+    /// * a cylinder's tangent points at OpenSim's heights (`WrapCylinder::wrapLine`:
     ///   slid to the plane through both ends and an apex, then moved along the surface line
     ///   until the segment meets the helix's first 2 mm chord within 0.1°), not the helix
     ///   geodesic's (they differ by up to about 1e-4 m on arm26);
