@@ -39,6 +39,8 @@ pub struct Workspace {
     tau_dual: Vec<Dual>,
     arms: Vec<Dual>,
     path: geometry::PathScratch<Dual>,
+    path_real: geometry::PathScratch<f64>,
+    arms_real: Vec<f64>,
     zero: Vec<f64>,
 }
 
@@ -76,6 +78,8 @@ impl Workspace {
             tau_dual: vec![Dual::default(); n],
             arms: vec![Dual::default(); n],
             path: geometry::PathScratch::default(),
+            path_real: geometry::PathScratch::default(),
+            arms_real: vec![0.0; n],
             zero: vec![0.0; n],
         };
         // Grow every buffer once so that later evaluations never allocate.
@@ -83,6 +87,7 @@ impl Workspace {
         let z = vec![0.0; n];
         let (mut a, mut b) = (DVec::zeros(n), DVec::zeros(n));
         model.psi_into(&mut ws, &z, &z, &z, &z, &mut a, &mut b);
+        model.static_into(&z, &z, &z, &mut ws, &mut a);
         ws
     }
 }
@@ -226,6 +231,28 @@ impl Model {
         }
         self.tree.mass_matrix_into(&ws.frames, &mut ws.crba, &mut ws.mass_matrix);
         self.tree.inverse_dynamics_into(&ws.frames, qd, &ws.zero, true, &mut ws.rnea, ws.bias.as_mut_slice());
+    }
+
+    /// What static optimisation needs at one frame, on real numbers only: the muscle
+    /// lengths `L(q)`, moment arms `R(q)`, lengthening speeds `dL/dt = −R q̇` (OpenSim's: the
+    /// tangent points' velocities fixed on their obstacles, which is the exact `dL/dt`
+    /// wherever `R = −∂L/∂q`) into `ws.kin` (its `moment_arm_rate` is left as it was), and
+    /// `τ = M(q) q̈ + c(q, q̇) + g(q)` (one Newton–Euler pass) into `tau`. No heap allocation
+    /// once `ws` is sized for this model.
+    pub fn static_into(&self, q: &[f64], qd: &[f64], qdd: &[f64], ws: &mut Workspace, tau: &mut DVec) {
+        let n = self.dof();
+        self.tree.frames_into(q, &mut ws.frames);
+        for (i, mu) in self.muscles.iter().enumerate() {
+            let l = mu.geometry.length_and_arms(&self.tree, q, &ws.frames, &mut ws.arms_real, &mut ws.path_real);
+            ws.kin.length[i] = l;
+            let mut rate = 0.0;
+            for j in 0..n {
+                ws.kin.moment_arms[(i, j)] = ws.arms_real[j];
+                rate -= ws.arms_real[j] * qd[j];
+            }
+            ws.kin.length_rate[i] = rate;
+        }
+        self.tree.inverse_dynamics_into(&ws.frames, qd, qdd, true, &mut ws.rnea, tau.as_mut_slice());
     }
 
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual

@@ -176,10 +176,8 @@ pub struct FrameSolver<'a> {
     limits: Vec<MuscleLimits>,
     ws: Workspace,
     sample: ReferenceSample,
-    zero: Vec<f64>,
     /// The inverse-dynamics torque of the last frame (N·m or N per coordinate).
     pub torque: DVec,
-    tau_rate: DVec,
     solver: StaticOpt,
     reserves: Option<Reserves>,
     /// The last frame's activations, forces and outcome.
@@ -198,9 +196,7 @@ impl<'a> FrameSolver<'a> {
             limits: opensim_limits(m),
             ws: Workspace::new(model),
             sample: ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] },
-            zero: vec![0.0; n],
             torque: DVec::zeros(n),
-            tau_rate: DVec::zeros(n),
             solver: StaticOpt::new(settings.backend),
             reserves: settings.reserves.clone(),
             solution: FrameSolution::new(m),
@@ -215,9 +211,8 @@ impl<'a> FrameSolver<'a> {
         let (n, m) = (model.dof(), model.n_muscles());
         motion.sample_into(motion.time[k] - motion.time[0], &mut self.sample);
         let s = &self.sample;
-        model.evaluate_into(&s.q, &s.qd, &mut self.ws);
-        // τ = M q̈ + c + g: Newton–Euler with the motion's acceleration.
-        model.psi_into(&mut self.ws, &s.qd, &s.qdd, &s.qdd, &self.zero, &mut self.torque, &mut self.tau_rate);
+        // L, R, dL/dt and τ = M q̈ + c + g (Newton–Euler with the motion's acceleration).
+        model.static_into(&s.q, &s.qd, &s.qdd, &mut self.ws, &mut self.torque);
         let p = FrameProblem {
             model,
             lengths: &self.ws.kin.length,
