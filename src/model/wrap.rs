@@ -523,6 +523,8 @@ fn opensim_cylinder_heights<T: Scalar>(
         let height = (a * e - b * dd) / (a - b * b);
         Some(r.z + (height - r.z) * T::cst(OPENSIM_TANGENCY_OVERSHOOT))
     };
+    // The chords' far points turn by fixed angles while their number stays the same.
+    let mut turns: Option<(f64, [(T, T); 2])> = None;
     for _ in 0..OPENSIM_TANGENCY_ITERATIONS {
         let dz = z2 - z1;
         let length = ((rr * theta) * (rr * theta) + dz * dz).sqrt();
@@ -530,12 +532,22 @@ fn opensim_cylinder_heights<T: Scalar>(
         if chords < 2.0 {
             break;
         }
-        let point = |t: f64| {
-            let phi = theta * T::cst(sense * t);
-            let (c, s) = (phi.cos(), phi.sin());
-            Vec3::new(rr * (ux * c - uy * s), rr * (ux * s + uy * c), z1 + dz * T::cst(t))
+        let ts = [1.0 / chords, 1.0 - 1.0 / chords];
+        let [(c1, s1), (c2, s2)] = match turns {
+            Some((n, cs)) if n == chords => cs,
+            _ => {
+                let turn = |t: f64| {
+                    let phi = theta * T::cst(sense * t);
+                    (phi.cos(), phi.sin())
+                };
+                let cs = [turn(ts[0]), turn(ts[1])];
+                turns = Some((chords, cs));
+                cs
+            }
         };
-        let (w1, w2) = (point(1.0 / chords), point(1.0 - 1.0 / chords));
+        let point =
+            |(c, s): (T, T), t: f64| Vec3::new(rr * (ux * c - uy * s), rr * (ux * s + uy * c), z1 + dz * T::cst(t));
+        let (w1, w2) = (point((c1, s1), ts[0]), point((c2, s2), ts[1]));
         let a1 = adjust(p1, &Vec3::new(t1.x, t1.y, z1), &w1);
         let a2 = adjust(p2, &Vec3::new(t2.x, t2.y, z2), &w2);
         if a1.is_none() && a2.is_none() {
