@@ -80,6 +80,8 @@ pub struct ControlOutput {
     pub v: f64,
     /// Design derivative `−eᵀQe − 2wᵀΓw`.
     pub v_rate_design: f64,
+    /// `eᵀQe` (kept for [`Backstepping::v_rate_actual`]).
+    pub e_q_e: f64,
     /// `M(q)` was not positive definite (singular configuration); the outputs are invalid.
     pub singular: bool,
 }
@@ -124,6 +126,7 @@ impl ControlOutput {
             zeta_rate_req: DVec::zeros(n),
             v: 0.0,
             v_rate_design: 0.0,
+            e_q_e: 0.0,
             singular: false,
         }
     }
@@ -252,16 +255,17 @@ impl Backstepping {
             vw += self.gamma[i] * out.w[i] * out.w[i];
         }
         vq += quadratic_form(&self.q, &out.e);
+        out.e_q_e = vq;
         out.v = v;
         out.v_rate_design = -vq - 2.0 * vw;
     }
 
     /// The actual `V̇ = −eᵀQe + 2wᵀ(BᵀPe + Λ(ζ̇ − Ψ̇))` for the torque rate `zeta_rate`
-    /// actually delivered by the muscles.
+    /// actually delivered by the muscles (`eᵀQe` from `out`, as the evaluation computed it).
     pub fn v_rate_actual(&self, out: &ControlOutput, zeta_rate: &DVec) -> f64 {
         let n = self.dof();
         let s: f64 =
             (0..n).map(|i| out.w[i] * (out.bt_p_e[i] + self.lambda[i] * (zeta_rate[i] - out.psi_rate[i]))).sum();
-        -quadratic_form(&self.q, &out.e) + 2.0 * s
+        -out.e_q_e + 2.0 * s
     }
 }

@@ -213,8 +213,9 @@ pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f
     intersect(&mut b, (s_lo - s) / h - l_rate, (s_hi - s) / h - l_rate);
     let z = hill.normalised_active_force(phi, x);
     if z > 0.0 {
-        let hi_a = hill.rate_at_activation(phi, x, lim.a_max);
-        let lo_a = if lim.a_min > 0.0 { hill.rate_at_activation(phi, x, lim.a_min) } else { f64::NEG_INFINITY };
+        let hi_a = hill.rate_at_activation_given_z(phi, x, z, lim.a_max);
+        let lo_a =
+            if lim.a_min > 0.0 { hill.rate_at_activation_given_z(phi, x, z, lim.a_min) } else { f64::NEG_INFINITY };
         intersect(&mut b, lo_a, hi_a);
     }
     b

@@ -95,13 +95,16 @@ impl Resolver for Pinv {
             self.v.clear();
             self.v.extend((0..n * n).map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 }));
         }
-        for j in 0..n {
-            for k in 0..m {
+        // B_S is n × m column-major: its column k is bs[k n .. (k + 1) n].
+        let bs = p.b_s.as_slice();
+        for (j, xj) in self.x.chunks_exact_mut(m).enumerate() {
+            let vj = &self.v[j * n..(j + 1) * n];
+            for (k, (xjk, bk)) in xj.iter_mut().zip(bs.chunks_exact(n)).enumerate() {
                 let mut acc = 0.0;
-                for i in 0..n {
-                    acc += p.b_s[(i, k)] * self.v[j * n + i];
+                for (b, v) in bk.iter().zip(vj) {
+                    acc += b * v;
                 }
-                self.x[j * m + k] = acc * self.inv_sqrt_w[k];
+                *xjk = acc * self.inv_sqrt_w[k];
             }
         }
         let (x, v) = (&mut self.x, &mut self.v);
@@ -110,9 +113,11 @@ impl Resolver for Pinv {
             let mut off: f64 = 0.0;
             for a in 0..n {
                 for b in a + 1..n {
+                    // Columns a < b of X and of V, as disjoint slices.
+                    let (x_lo, x_hi) = x.split_at_mut(b * m);
+                    let (xa_col, xb_col) = (&mut x_lo[a * m..(a + 1) * m], &mut x_hi[..m]);
                     let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                    for k in 0..m {
-                        let (xa, xb) = (x[a * m + k], x[b * m + k]);
+                    for (&xa, &xb) in xa_col.iter().zip(xb_col.iter()) {
                         alpha += xa * xa;
                         beta += xb * xb;
                         gamma += xa * xb;
@@ -129,15 +134,16 @@ impl Resolver for Pinv {
                     let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
                     let c = 1.0 / (1.0 + t * t).sqrt();
                     let s = c * t;
-                    for k in 0..m {
-                        let (xa, xb) = (x[a * m + k], x[b * m + k]);
-                        x[a * m + k] = c * xa - s * xb;
-                        x[b * m + k] = s * xa + c * xb;
+                    for (pa, pb) in xa_col.iter_mut().zip(xb_col.iter_mut()) {
+                        let (xa, xb) = (*pa, *pb);
+                        *pa = c * xa - s * xb;
+                        *pb = s * xa + c * xb;
                     }
-                    for k in 0..n {
-                        let (va, vb) = (v[a * n + k], v[b * n + k]);
-                        v[a * n + k] = c * va - s * vb;
-                        v[b * n + k] = s * va + c * vb;
+                    let (v_lo, v_hi) = v.split_at_mut(b * n);
+                    for (pa, pb) in v_lo[a * n..(a + 1) * n].iter_mut().zip(v_hi[..n].iter_mut()) {
+                        let (va, vb) = (*pa, *pb);
+                        *pa = c * va - s * vb;
+                        *pb = s * va + c * vb;
                     }
                 }
             }
@@ -149,32 +155,34 @@ impl Resolver for Pinv {
             }
         }
         // σ_j = ‖x_j‖; y = Σ_j x_j (v_jᵀ b)/σ_j² over σ_j > cut-off.
+        let sigma2 = |xj: &[f64]| -> f64 { xj.iter().map(|x| x * x).sum() };
         let mut smax: f64 = 0.0;
-        for j in 0..n {
-            let s2: f64 = (0..m).map(|k| x[j * m + k] * x[j * m + k]).sum();
-            smax = smax.max(s2.sqrt());
+        for xj in x.chunks_exact(m) {
+            smax = smax.max(sigma2(xj).sqrt());
         }
         let cut = self.settings.rel_cutoff * smax;
-        out.u.fill(0.0);
-        for j in 0..n {
-            let s2: f64 = (0..m).map(|k| x[j * m + k] * x[j * m + k]).sum();
+        let u = out.u.as_mut_slice();
+        u.fill(0.0);
+        let b = p.b.as_slice();
+        for (xj, vj) in x.chunks_exact(m).zip(v.chunks_exact(n)) {
+            let s2 = sigma2(xj);
             if s2.sqrt() <= cut || s2 == 0.0 {
                 continue;
             }
-            let vb: f64 = (0..n).map(|i| v[j * n + i] * p.b[i]).sum();
+            let vb: f64 = vj.iter().zip(b).map(|(v, b)| v * b).sum();
             let f = vb / s2;
-            for k in 0..m {
-                out.u[k] += x[j * m + k] * f;
+            for (uk, xk) in u.iter_mut().zip(xj) {
+                *uk += xk * f;
             }
         }
         let mut res2 = 0.0;
-        for k in 0..m {
-            out.u[k] *= self.inv_sqrt_w[k];
+        for (uk, w) in u.iter_mut().zip(&self.inv_sqrt_w) {
+            *uk *= w;
         }
         for i in 0..n {
-            let mut r = -p.b[i];
-            for k in 0..m {
-                r += p.b_s[(i, k)] * out.u[k];
+            let mut r = -b[i];
+            for (bk, uk) in bs.chunks_exact(n).zip(u.iter()) {
+                r += bk[i] * uk;
             }
             res2 += r * r;
         }

@@ -205,9 +205,13 @@ impl<'a> ClosedLoop<'a> {
         }
         ev.tau.gemv_tr(1.0, &kin.moment_arms, &ms.phi, 0.0);
         ev.t_term.gemv_tr(1.0, &kin.moment_arm_rate, &ms.phi, 0.0);
-        for j in 0..m {
-            for i in 0..n {
-                ev.b_s[(i, j)] = kin.moment_arms[(j, i)] * ms.phi_slope[j];
+        // B_S = Rᵀ diag(Φ′): column j of B_S (n × m, column-major) is row j of R (m × n,
+        // column-major) scaled by Φ′_j.
+        let arms = kin.moment_arms.as_slice();
+        for (j, col) in ev.b_s.as_mut_slice().chunks_exact_mut(n).enumerate() {
+            let slope = ms.phi_slope[j];
+            for (i, b) in col.iter_mut().enumerate() {
+                *b = arms[i * m + j] * slope;
             }
         }
         self.reference.sample_into(t, &mut ev.reference);
@@ -440,6 +444,22 @@ impl SoDistance {
 
 /// The first non-finite quantity of a record, named for an error message.
 fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> Option<String> {
+    // Fast path (every record of a healthy run): `x − x` is 0 for a finite `x` and NaN for
+    // ±∞ or NaN, so the sum below is 0 exactly when every checked value is finite.
+    let zero = |v: &DVec| v.iter().fold(0.0, |acc, x| acc + (x - x));
+    let all = zero(&rec.q)
+        + zero(&rec.qd)
+        + zero(&rec.q_ref)
+        + zero(&rec.s)
+        + zero(&rec.phi)
+        + zero(&rec.u)
+        + zero(&rec.activation)
+        + (rec.v - rec.v)
+        + (rec.v_rate_design - rec.v_rate_design)
+        + (rec.v_rate_actual - rec.v_rate_actual);
+    if all == 0.0 {
+        return None;
+    }
     let vectors: [(&str, &DVec, &[String]); 7] = [
         ("q", &rec.q, joints),
         ("q̇", &rec.qd, joints),

@@ -235,6 +235,16 @@ impl HillMuscle {
         }
     }
 
+    /// [`HillMuscle::rate_at_activation`] for a caller that already holds
+    /// `z` = [`HillMuscle::normalised_active_force`]`(phi, x)` (the rate bounds need both):
+    /// the same value, without computing `z` again for `authors` (`g⁻¹(z/a)`).
+    pub fn rate_at_activation_given_z(&self, phi: f64, x: f64, z: f64, a: f64) -> f64 {
+        match &self.curves {
+            Curves::Authors(_) => self.force_velocity_inverse(z / a, x),
+            Curves::OpenSim(o) => o.rate_at_activation(self, phi, x, a),
+        }
+    }
+
     /// The largest tendon force (N) the muscle holds at rest (`u = 0`) at contractile length
     /// `x` with activation `a_max`: `(a_max F_max f_L + F_PE) cos α`.
     pub fn force_cap(&self, x: f64, a_max: f64) -> f64 {
