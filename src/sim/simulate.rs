@@ -444,20 +444,20 @@ impl SoDistance {
 
 /// The first non-finite quantity of a record, named for an error message.
 fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> Option<String> {
-    // Fast path (every record of a healthy run): `x − x` is 0 for a finite `x` and NaN for
-    // ±∞ or NaN, so the sum below is 0 exactly when every checked value is finite.
-    let zero = |v: &DVec| v.iter().fold(0.0, |acc, x| acc + (x - x));
-    let all = zero(&rec.q)
-        + zero(&rec.qd)
-        + zero(&rec.q_ref)
-        + zero(&rec.s)
-        + zero(&rec.phi)
-        + zero(&rec.u)
-        + zero(&rec.activation)
-        + (rec.v - rec.v)
-        + (rec.v_rate_design - rec.v_rate_design)
-        + (rec.v_rate_actual - rec.v_rate_actual);
-    if all == 0.0 {
+    // Fast path (every record of a healthy run): one branch-free pass (`&`, not `&&`) over
+    // the values the search below would look at.
+    let finite = |v: &DVec| v.iter().fold(true, |ok, x| ok & x.is_finite());
+    if finite(&rec.q)
+        & finite(&rec.qd)
+        & finite(&rec.q_ref)
+        & finite(&rec.s)
+        & finite(&rec.phi)
+        & finite(&rec.u)
+        & finite(&rec.activation)
+        & rec.v.is_finite()
+        & rec.v_rate_design.is_finite()
+        & rec.v_rate_actual.is_finite()
+    {
         return None;
     }
     let vectors: [(&str, &DVec, &[String]); 7] = [
