@@ -156,13 +156,22 @@ impl From<RunError> for PyErr {
 /// stoppable by Ctrl-C: call without the GIL.
 fn run_interruptible(p: &Problem, o: &SimOptions) -> Result<Simulation, RunError> {
     let mut obs = Interruptible { recorder: TraceRecorder::default(), last_check: Instant::now(), interrupt: None };
-    match simulate_with(p, o, &mut obs) {
+    let result = simulate_with(p, o, &mut obs);
+    // An interrupt the observer caught wins over however the run ended (a run may end its
+    // own way at the record it stopped), and one still pending at the end is raised too.
+    if let Some(e) = obs.interrupt.take() {
+        return Err(RunError::Interrupted(e));
+    }
+    if let Err(e) = Python::attach(|py| py.check_signals()) {
+        return Err(RunError::Interrupted(e));
+    }
+    match result {
         Ok(mut sim) => {
             obs.recorder.trace.stats = sim.stats.clone();
             sim.trace = obs.recorder.trace;
             Ok(sim)
         }
-        Err(e) => Err(obs.interrupt.take().map_or(RunError::Sinew(e), RunError::Interrupted)),
+        Err(e) => Err(RunError::Sinew(e)),
     }
 }
 

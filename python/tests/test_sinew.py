@@ -2,6 +2,7 @@
 
 import copy
 import json
+import signal
 import subprocess
 import threading
 import time
@@ -241,28 +242,35 @@ def test_the_gil_is_released_during_a_run():
 
 
 def test_ctrl_c_stops_a_run():
-    # Ctrl-C every 0.5 s until the run stops, as a user would press it again: one CI run saw
-    # the first interrupt not stop the run (not reproduced in 17 local runs; an open defect,
-    # see the closing note), and a run that ignored every one would still fail this test.
+    # Ctrl-C every 0.5 s until the run stops, as a user would press it again (a run that
+    # ignored every one would still fail this test). Python keeps SIGINT ignored when it was
+    # started ignoring it (a background job of a non-interactive shell): this test installs
+    # the interactive handler, which is what it tests against.
     stop = threading.Event()
 
     def press():
         while not stop.wait(0.5):
             _thread.interrupt_main()
 
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     presser = threading.Thread(target=press, daemon=True)
     start = time.monotonic()
     presser.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            # A run of several seconds even on a fast idle core, if nothing stopped it: 60 s
-            # simulated with the QP on its reference back end, clarabel (tens of µs a solve).
+            # A run of tens of seconds even on a fast idle core, if nothing stopped it: 60 s
+            # simulated with the QP on its reference back end, clarabel (tens of µs a solve),
+            # under RK4 at 1 ms (240 000 solves; the default adaptive integrator takes long
+            # steps once the arm holds its posture).
             problem = json.loads(SHOULDER.read_text())
             problem["resolver"] = {"kind": "qp", "qp": {"backend": "clarabel"}}
+            problem["simulation"]["integrator"] = "rk4"
+            problem["simulation"]["dt_s"] = 0.001
             sinew.simulate(problem, t_end=60.0)
     finally:
         stop.set()
         presser.join()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - start < 15.0
 
 
