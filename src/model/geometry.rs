@@ -1,4 +1,5 @@
-//! Muscle-path geometry: path length `L(q)` and moment arms `R(q) = −∂L/∂q`.
+//! Muscle-path geometry: path length `L(q)` and moment arms `R(q)` (`−∂L/∂q`, or OpenSim's
+//! force model over a wrap that is not a geodesic).
 //!
 //! A *path* muscle is a polyline through points fixed to ground or to a joint frame; its
 //! length is the sum of its segment lengths. A point may be *conditional* (on the path only
@@ -14,9 +15,11 @@
 //! moving point with local coordinates `ℓ(q)`. With `ê_in`, `ê_out` the unit vectors of the
 //! straight segments into and out of a point, its weight is `w = ê_in − ê_out` and
 //! `∂L/∂q_c = Σ_points w · ∂p/∂q_c`. A wrap's tangent points enter with only their straight
-//! neighbour: by the envelope theorem the shortest wrapped length has the same first
-//! derivative as the path with its tangent points held fixed on the obstacle's body, so the
-//! arc contributes nothing. Evaluated on dual numbers (the tangent points moving exactly)
+//! neighbour, held fixed on the obstacle's body: OpenSim's force model (a unit tension along
+//! the straight segments, its `computeMomentArm`). For a geodesic wrap (the exact cylinder
+//! helix, the sphere's great circle) the envelope theorem makes that `−∂L/∂q`; over
+//! OpenSim's cylinder heights and ellipsoid plane it is not, in OpenSim as here (see
+//! [`super::wrap::Wrapping`]). Evaluated on dual numbers (the tangent points moving exactly)
 //! this gives `dL/dt` and `dR/dt`.
 //!
 //! A *constant-moment-arm* muscle has `L(q) = L₀ − Σ_j r_j q_j`, so `R = r`.
@@ -186,7 +189,7 @@ impl Geometry {
         }
     }
 
-    /// Length `L(q)` (m) and moment arms `R_j = −∂L/∂q_j` (m) at the configuration whose
+    /// Length `L(q)` (m) and moment arms `R_j` (m; see the module docs) at the configuration whose
     /// frames are `f`. Generic so that dual numbers yield `dL/dt` and `dR/dt`. Allocates
     /// only while `scratch` grows.
     pub fn length_and_arms<T: Scalar>(

@@ -132,7 +132,8 @@ pub struct MuscleKinematics {
     pub length: DVec,
     /// `dL/dt = −R q̇` (m/s).
     pub length_rate: DVec,
-    /// `R(q) = −∂L/∂q` (m × n, m).
+    /// `R(q)` (m × n, m): `−∂L/∂q`, or OpenSim's force model over a non-geodesic wrap
+    /// ([`geometry`]).
     pub moment_arms: DMat,
     /// `dR/dt` along `q̇` (m × n, m/s).
     pub moment_arm_rate: DMat,
@@ -197,7 +198,7 @@ impl Model {
         self.muscle_kinematics(q, &vec![0.0; self.dof()]).length
     }
 
-    /// Moment arms `R(q) = −∂L/∂q` (m × n, m).
+    /// Moment arms `R(q)` (m × n, m; see [`MuscleKinematics::moment_arms`]).
     pub fn moment_arms(&self, q: &[f64]) -> DMat {
         self.muscle_kinematics(q, &vec![0.0; self.dof()]).moment_arms
     }
