@@ -4,7 +4,8 @@
 //! evaluations per run, µs per evaluation, simulated seconds per wall second on one core and
 //! the accuracy `max |q − q_ref|` over every 1 ms record against RK4 at 0.1 ms; the clarabel
 //! back end's µs per solve; study throughput (problems/studies/rotator_cuff.json on all
-//! cores); set-up time of long chains. `cargo bench` runs the hot-path measurements under
+//! cores); static optimisation per frame (shoulder_thelen, and arm26 along its IK motion);
+//! set-up time of long chains. `cargo bench` runs the hot-path measurements under
 //! criterion.
 
 use sinew::math::DVec;
@@ -306,5 +307,26 @@ fn static_opt_frames() -> Result<(), Box<dyn std::error::Error>> {
             best * 1e6 / frames as f64
         );
     }
+    // `sinew static-opt problems/arm26.json --motion arm26_InverseKinematics.mot --lowpass-hz 6`
+    // times one pass (its first frames run on cold caches); here the best of 20 passes.
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/");
+    let arm = Problem::from_file(format!("{dir}problems/arm26.json"))?;
+    let mot = std::path::PathBuf::from(format!("{dir}tests/data/opensim/arm26_InverseKinematics.mot"));
+    let arm = sinew::motion::with_motion(&arm, &mot, Some(6.0))?;
+    let motion = arm.reference.motion().ok_or("arm26 with a motion has a motion reference")?;
+    let settings = sinew::motion::static_opt::MotionStaticOptSettings::default();
+    let mut best = f64::INFINITY;
+    let mut failed = 0;
+    for _ in 0..20 {
+        let so = sinew::motion::static_opt::static_opt_along(&arm, motion, &settings);
+        best = best.min(so.wall_time_s / so.time.len() as f64);
+        failed = so.failures.len();
+    }
+    println!(
+        "{:<52} {:>9.3} µs  ({} frames of arm26's IK motion, 6 Hz, best of 20 passes, {failed} not solved)",
+        "static opt per frame (arm26, static_opt_along)",
+        best * 1e6,
+        motion.time.len()
+    );
     Ok(())
 }

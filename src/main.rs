@@ -191,7 +191,8 @@ struct RunArgs {
     /// Relative tolerance of dopri5 (default: the problem's `simulation.adaptive.rtol`).
     #[arg(long)]
     rtol: Option<f64>,
-    /// Absolute tolerance of dopri5 (default: the problem's `simulation.adaptive.atol`).
+    /// Absolute tolerance of dopri5 on coordinates and tendon lengths, rad or m (default: the
+    /// problem's `simulation.adaptive.atol`; velocities use `simulation.adaptive.atol_velocity`).
     #[arg(long)]
     atol: Option<f64>,
     /// Output folder.

@@ -22,6 +22,9 @@ pub trait Scalar:
     + MulAssign
     + DivAssign
 {
+    /// Whether the type is the plain real numbers (no derivative part): a computation whose
+    /// real-number result is already known may then be reused instead of repeated.
+    const REAL: bool = false;
     /// A constant (zero derivative).
     fn cst(x: f64) -> Self;
     /// Sine.
@@ -45,6 +48,7 @@ pub trait Scalar:
 }
 
 impl Scalar for f64 {
+    const REAL: bool = true;
     fn cst(x: f64) -> Self {
         x
     }

@@ -68,14 +68,22 @@ impl std::str::FromStr for Integrator {
 }
 
 /// Default relative tolerance of [`Integrator::Dopri5`]: chosen on the paper's shoulder run
-/// (seeds 0–2, every resolver) so that `q(t)` stays within 1e-6 rad of a 0.1 ms RK4
-/// reference with a margin of 5 (largest error 2e-7 rad; `cargo run --release --example
-/// bench`).
+/// (seeds 0–6, every resolver, with [`DEFAULT_ATOL`] and [`DEFAULT_ATOL_VELOCITY`]) so that
+/// `q(t)` stays within 1e-6 rad of a 0.1 ms RK4 reference with a margin of about 2 (largest
+/// error 5.3e-7 rad; `cargo run --release --example bench` prints seed 0).
 pub const DEFAULT_RTOL: f64 = 3e-8;
-/// Default absolute tolerance of [`Integrator::Dopri5`] (units of the state: rad, rad/s, m;
-/// tight because of the tendons: with `Φ = k(S − L_s)²` a tendon-length error of 1e-10 m is
-/// ~1e-4 N of force in the shoulder's muscles).
+/// Default absolute tolerance of [`Integrator::Dopri5`] on the coordinates and tendon
+/// lengths (rad or m; tight because of the tendons: with `Φ = k(S − L_s)²` a tendon-length
+/// error of 1e-10 m is ~1e-4 N of force in the shoulder's muscles).
 pub const DEFAULT_ATOL: f64 = 1e-10;
+/// Default absolute tolerance of [`Integrator::Dopri5`] on the coordinate velocities (rad/s
+/// or m/s). While the limb holds still `|q̇|` is near zero, so this term alone sets the error
+/// scale of the velocities, which then dominate the error norm. On the paper's run (seeds
+/// 0–6, every resolver) 3e-10 rad/s (rather than [`DEFAULT_ATOL`]'s 1e-10) saves 6 % (pinv)
+/// and 10 % (QP) of the evaluations and keeps `q(t)` within 5.3e-7 rad of a 0.1 ms RK4
+/// reference. 1e-9 would save 16 % and 23 % but lets the QP's force window be overshot by
+/// up to 1.9e-5 F_max (tests/suite/qp_resolver.rs holds dopri5 to 1e-5 F_max).
+pub const DEFAULT_ATOL_VELOCITY: f64 = 3e-10;
 /// Default smallest step of [`Integrator::Dopri5`] (s): a step that fails the error test at
 /// this size is accepted and counted (`floor_steps`), so a kink of the right-hand side (a
 /// QP active-set change, a wrap contact) cannot make the step collapse.
@@ -86,7 +94,8 @@ pub const DEFAULT_MAX_STEP_S: f64 = 0.05;
 /// Error control of the adaptive integrator (`simulation.adaptive`).
 ///
 /// A step of size `h` is accepted when the RMS over the state of
-/// `err_i / (atol + rtol·max(|x_i|, |x̂_i|))` is ≤ 1, `err` being the difference of the 5th-
+/// `err_i / (atol_i + rtol·max(|x_i|, |x̂_i|))` is ≤ 1 (`atol_i` = `atol_velocity` for the
+/// coordinate velocities, `atol` for the coordinates and tendon lengths), `err` being the difference of the 5th-
 /// and 4th-order solutions; the next step is `h·min(5, max(0.2, 0.9·err^(−1/5)))`, clamped
 /// to `[min_step_s, max_step_s]` (Hairer, Nørsett & Wanner, *Solving Ordinary Differential
 /// Equations I*, 2nd ed., 1993, §II.4).
@@ -95,8 +104,10 @@ pub const DEFAULT_MAX_STEP_S: f64 = 0.05;
 pub struct AdaptiveSettings {
     /// Relative tolerance (dimensionless).
     pub rtol: f64,
-    /// Absolute tolerance (state units: rad, rad/s, m).
+    /// Absolute tolerance on the coordinates and tendon lengths (rad or m).
     pub atol: f64,
+    /// Absolute tolerance on the coordinate velocities (rad/s or m/s).
+    pub atol_velocity: f64,
     /// Smallest step (s).
     pub min_step_s: f64,
     /// Largest step (s).
@@ -125,6 +136,7 @@ impl Default for AdaptiveSettings {
         AdaptiveSettings {
             rtol: DEFAULT_RTOL,
             atol: DEFAULT_ATOL,
+            atol_velocity: DEFAULT_ATOL_VELOCITY,
             min_step_s: DEFAULT_MIN_STEP_S,
             max_step_s: DEFAULT_MAX_STEP_S,
             record_outputs: RecordOutputs::default(),
@@ -141,6 +153,9 @@ impl AdaptiveSettings {
         }
         if !(self.atol.is_finite() && self.atol > 0.0) {
             return Err(("atol".into(), format!("must be positive and finite, got {}", self.atol)));
+        }
+        if !(self.atol_velocity.is_finite() && self.atol_velocity > 0.0) {
+            return Err(("atol_velocity".into(), format!("must be positive and finite, got {}", self.atol_velocity)));
         }
         if !(self.min_step_s.is_finite() && self.min_step_s > 0.0) {
             return Err(("min_step_s".into(), format!("must be positive and finite, got {}", self.min_step_s)));

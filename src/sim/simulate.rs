@@ -442,21 +442,36 @@ impl SoDistance {
     }
 }
 
+/// Whether every value of `xs` is finite: `0·x` is `±0` for a finite `x` and NaN for an
+/// infinite or NaN one, so the sum is zero exactly when all are finite (four lanes, which
+/// the compiler keeps in one vector register).
+fn all_finite(xs: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let chunks = xs.chunks_exact(4);
+    let mut rest = 0.0;
+    for x in chunks.remainder() {
+        rest += x * 0.0;
+    }
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x * 0.0;
+        }
+    }
+    acc[0] + acc[1] + acc[2] + acc[3] + rest == 0.0
+}
+
 /// The first non-finite quantity of a record, named for an error message.
 fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> Option<String> {
-    // Fast path (every record of a healthy run): one branch-free pass (`&`, not `&&`) over
-    // the values the search below would look at.
-    let finite = |v: &DVec| v.iter().fold(true, |ok, x| ok & x.is_finite());
-    if finite(&rec.q)
-        & finite(&rec.qd)
-        & finite(&rec.q_ref)
-        & finite(&rec.s)
-        & finite(&rec.phi)
-        & finite(&rec.u)
-        & finite(&rec.activation)
-        & rec.v.is_finite()
-        & rec.v_rate_design.is_finite()
-        & rec.v_rate_actual.is_finite()
+    // Fast path (every record of a healthy run): one branch-free pass over the values the
+    // search below would look at.
+    if all_finite(rec.q.as_slice())
+        & all_finite(rec.qd.as_slice())
+        & all_finite(rec.q_ref.as_slice())
+        & all_finite(rec.s.as_slice())
+        & all_finite(rec.phi.as_slice())
+        & all_finite(rec.u.as_slice())
+        & all_finite(rec.activation.as_slice())
+        & all_finite(&[rec.v, rec.v_rate_design, rec.v_rate_actual])
     {
         return None;
     }
@@ -802,6 +817,8 @@ fn adaptive_loop(
     let mut rec_a = StepRecord::zeros(n, m);
     let mut rec_b = StepRecord::zeros(n, m);
     let mut reference = st.ev.reference.clone();
+    // Absolute tolerance per state component: (q, q̇, S).
+    let atol: Vec<f64> = (0..dim).map(|r| if (n..2 * n).contains(&r) { a.atol_velocity } else { a.atol }).collect();
     let mut ev_rec = match a.record_outputs {
         RecordOutputs::Evaluated => Some(Evaluation::for_model(cl.model)),
         RecordOutputs::Interpolated => None,
@@ -835,7 +852,7 @@ fn adaptive_loop(
         let err = match stage_error {
             Some(e) if at_floor => return Err(e),
             Some(_) => f64::INFINITY,
-            None => dopri::error_norm(x, &x_new, &st.k, h, a.rtol, a.atol),
+            None => dopri::error_norm(x, &x_new, &st.k, h, a.rtol, &atol),
         };
         if !(err <= 1.0 || at_floor) {
             stats.rejected_steps += 1;

@@ -150,9 +150,8 @@ fn dopri5_agrees_with_fine_rk4_and_needs_fewer_evaluations() {
             rk4.stats.evaluations
         );
         assert_eq!(st.evaluations, 1 + 6 * (st.steps + st.rejected_steps));
-        if kind == ResolverKind::Pinv {
-            assert!(5 * st.evaluations <= rk4.stats.evaluations, "pinv: {} evaluations", st.evaluations);
-        }
+        // The criterion: at least 5× fewer evaluations than RK4 at 1 ms.
+        assert!(5 * st.evaluations <= rk4.stats.evaluations, "{kind}: {} evaluations", st.evaluations);
     }
 }
 
@@ -244,6 +243,7 @@ fn bad_integrator_settings_name_the_field() {
     for (edit, field) in [
         ((|o: &mut SimOptions| o.adaptive.rtol = 0.0) as fn(&mut SimOptions), "simulation.adaptive.rtol"),
         (|o: &mut SimOptions| o.adaptive.atol = f64::NAN, "simulation.adaptive.atol"),
+        (|o: &mut SimOptions| o.adaptive.atol_velocity = 0.0, "simulation.adaptive.atol_velocity"),
         (|o: &mut SimOptions| o.adaptive.min_step_s = -1.0, "simulation.adaptive.min_step_s"),
         (|o: &mut SimOptions| o.adaptive.max_step_s = 1e-9, "simulation.adaptive.max_step_s"),
     ] {

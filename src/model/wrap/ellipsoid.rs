@@ -703,7 +703,11 @@ fn wrap_with<T: Scalar>(
     let helper = if seed.normal.x.abs() < 0.9 { V3::x() } else { V3::y() };
     let b = Branch { helper, start: seed.start, long: seed.long };
     let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
-    let path = plane::<T>(&a, side, &s1, &s2, fan).ok().and_then(|(n, _, _)| planar_path(&a, &s1, &s2, &n, &b));
+    // On real numbers the plane is the one `opensim_plane` just found (the same computation);
+    // on dual numbers it is recomputed to carry its rate.
+    let normal =
+        if T::REAL { Some(lift(&seed.normal)) } else { plane::<T>(&a, side, &s1, &s2, fan).ok().map(|(n, _, _)| n) };
+    let path = normal.and_then(|n| planar_path(&a, &s1, &s2, &n, &b));
     let Some((r1, r2, arc, _)) = path else { return (WrapAction::NoWrap, None) };
     let back = T::cst(1.0 / f);
     (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back }))
