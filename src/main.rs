@@ -799,19 +799,12 @@ fn static_opt_cmd(
     use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings, StaticOptSummary};
     let p = sinew::motion::with_motion(&load_problem(problem)?, motion, lowpass_hz)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
-    let settings = MotionStaticOptSettings {
-        reserves: reserves.map(|f| sinew::static_opt::Reserves {
-            weight: reserve_weight.unwrap_or(1.0),
-            ..sinew::static_opt::Reserves::uniform(p.model.dof(), f)
-        }),
-        ..MotionStaticOptSettings::default()
-    };
-    if let Some(r) = &settings.reserves {
-        if let Err((field, reason)) = r.validate(p.model.dof()) {
+    let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight).or_else(
+        |(field, reason)| {
             let flag = if field.contains("weight") { "--reserve-weight" } else { "--reserves" };
-            bail!("{flag}: {reason} ({field})");
-        }
-    }
+            bail!("{flag}: {reason} ({field})")
+        },
+    )?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
     let so = static_opt_along(&p, m, &settings);

@@ -7,7 +7,8 @@ The same Rust core as the ``sinew`` command-line tool, called in-process::
     run["activation"]          # numpy array, one row per record, one column per muscle
     run["summary"]             # the CLI's summary.json as Python data
 
-Functions: :func:`simulate`, :func:`compare`, :func:`inspect`, :func:`run_study`.
+Functions: :func:`simulate` (also along an OpenSim motion), :func:`compare`, :func:`inspect`,
+:func:`run_study`, :func:`static_opt` (OpenSim-style static optimization along a motion).
 
 A problem (or study) is a path (``str`` or ``os.PathLike``) or a ``dict`` holding the JSON
 file as Python data (numpy arrays inside are converted). A dict is called ``<dict>`` in error
@@ -18,7 +19,7 @@ while a run goes on, so runs in threads proceed in parallel.
 """
 
 try:
-    from ._sinew import RESOLVERS, __version__, compare, inspect, run_study, simulate
+    from ._sinew import RESOLVERS, __version__, compare, inspect, run_study, simulate, static_opt
 except ModuleNotFoundError as e:  # pragma: no cover - a set-up mistake, not a code path
     if e.name != __name__ + "._sinew":
         raise
@@ -28,4 +29,4 @@ except ModuleNotFoundError as e:  # pragma: no cover - a set-up mistake, not a c
         "import from another folder, or build in place with `maturin develop` in python/."
     ) from e
 
-__all__ = ["RESOLVERS", "__version__", "compare", "inspect", "run_study", "simulate"]
+__all__ = ["RESOLVERS", "__version__", "compare", "inspect", "run_study", "simulate", "static_opt"]

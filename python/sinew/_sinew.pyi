@@ -69,13 +69,16 @@ def simulate(
     t_end: Optional[float] = None,
     dt: Optional[float] = None,
     motion: Optional[Union[str, "os.PathLike[str]"]] = None,
+    lowpass_hz: Optional[float] = None,
 ) -> Run:
     """Run one closed-loop simulation (``sinew simulate``).
 
     ``resolver`` (``"pinv"``, ``"qp"`` or ``"effort"``), ``seed``, ``t_end`` and ``dt`` (s) override the
     problem file's settings; ``None`` keeps the file's (pinv, seed 0, 5 s, 1 ms unless the
-    file says otherwise). ``motion`` is reserved for OpenSim motion references (not in this
-    build: passing one raises ``ValueError``). The GIL is released during the run.
+    file says otherwise). ``motion`` (an OpenSim ``.mot``/``.sto`` or a CSV with a header,
+    columns matched by coordinate name) replaces the problem's reference, low-passed at
+    ``lowpass_hz`` (zero-phase Butterworth) when given; the run then lasts the motion unless
+    ``t_end`` says otherwise. The GIL is released during the run.
 
     Raises ``ValueError`` for bad input (the message names the file and field, e.g.
     ``<dict>: field `bodies[0].mass`: ...``) and ``RuntimeError`` when the run cannot be
@@ -101,6 +104,30 @@ def inspect(
 ) -> Inspection:
     """Model quantities at one state (``sinew inspect --json``): q in rad, q̇ in rad/s
     (default 0), or degrees with ``deg=True``."""
+
+class StaticOpt(TypedDict):
+    t: FloatArray  # (F,) s, the motion's frames
+    activation: FloatArray  # (F, m)
+    force: FloatArray  # (F, m) N
+    torque: FloatArray  # (F, n) inverse-dynamics torque, N·m (N for a translation)
+    torque_residual: FloatArray  # (F,) max_j |Σ r F + τ_r − τ|, N·m
+    reserve_torque: Optional[FloatArray]  # (F, n) with reserves, else None
+    coordinates: List[str]
+    muscles: List[str]
+    summary: Dict[str, Any]  # the CLI's summary.json
+
+def static_opt(
+    problem: Source,
+    motion: Union[str, "os.PathLike[str]"],
+    lowpass_hz: Optional[float] = None,
+    reserves: Optional[float] = None,
+    reserve_weight: Optional[float] = None,
+) -> StaticOpt:
+    """Static optimization along ``motion`` as OpenSim's StaticOptimization (``sinew
+    static-opt``), in memory: inverse dynamics of the (low-passed) motion, then min Σ a²
+    subject to Σ r F = τ and a_min ≤ a ≤ 1 at every frame. ``reserves`` adds a reserve
+    actuator of that optimal force on every coordinate (control² weighted by
+    ``reserve_weight``, default 1)."""
 
 def run_study(study: Source, jobs: Optional[int] = None) -> StudyResult:
     """Run a what-if weighting study (``sinew study``) in memory, on ``jobs`` threads

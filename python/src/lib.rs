@@ -1,8 +1,8 @@
 //! `sinew._sinew`: the compiled part of the Python package `sinew` (PyO3). Every function
-//! runs the same library code as the CLI (`sinew simulate`, `compare`, `inspect`, `study`)
-//! and returns plain Python data: dicts, lists, floats and numpy arrays. The summaries are
-//! the CLI's JSON objects, converted through their serde form, so they equal the files the
-//! CLI writes.
+//! runs the same library code as the CLI (`sinew simulate`, `compare`, `inspect`, `study`,
+//! `static-opt`) and returns plain Python data: dicts, lists, floats and numpy arrays. The
+//! summaries are the CLI's JSON objects, converted through their serde form, so they equal
+//! the files the CLI writes.
 //!
 //! A problem (or study) is a path (`str` or `os.PathLike`) or a dict holding the JSON file as
 //! Python data; a dict is named `<dict>` in error messages and its relative paths resolve
@@ -208,15 +208,38 @@ fn seed_arg(seed: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
     }
 }
 
-/// The `motion` argument: accepted in the signature, refused until the library has motion
-/// references.
-fn no_motion(motion: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
-    match motion {
-        Some(m) if !m.is_none() => {
-            Err(PyValueError::new_err("motion: this build of sinew has no motion references (OpenSim .mot/.sto) yet"))
-        }
-        _ => Ok(()),
+/// The `motion` argument (a path, or `None`) and its `lowpass_hz` (`ValueError` naming the
+/// argument otherwise).
+fn motion_arg(motion: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyResult<Option<PathBuf>> {
+    let path = match motion {
+        Some(m) if !m.is_none() => Some(m.extract::<PathBuf>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "motion: expected a path (str or os.PathLike), got {}",
+                m.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+            ))
+        })?),
+        _ => None,
+    };
+    if path.is_none() && lowpass_hz.is_some() {
+        return Err(PyValueError::new_err("lowpass_hz: applies to a motion; pass motion= too"));
     }
+    Ok(path)
+}
+
+/// The problem of `source`, with the motion (if any) as its reference (`sinew simulate
+/// --motion FILE [--lowpass-hz F]`).
+fn problem_with_motion(source: &Source, motion: Option<&Path>, lowpass_hz: Option<f64>) -> sinew::Result<Problem> {
+    let p = source.problem()?;
+    match motion {
+        Some(m) => sinew::motion::with_motion(&p, m, lowpass_hz),
+        None => Ok(p),
+    }
+}
+
+/// Rows of equal width as a 2-D array, shape `(rows.len(), width)`.
+fn rows_array<'py>(py: Python<'py>, rows: &[Vec<f64>], width: usize) -> PyResult<Bound<'py, PyAny>> {
+    let flat: Vec<f64> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+    Ok(PyArray1::from_vec(py, flat).reshape([rows.len(), width])?.into_any())
 }
 
 /// One column of the trace: a float per record, shape `(N,)`.
@@ -278,7 +301,10 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// `problem` is a path to a problem file or a dict of its JSON. `resolver` (`"pinv"`, `"qp"`,
 /// `"effort"`: `sinew.RESOLVERS`), `seed` (of the random initial posture), `t_end` and `dt`
 /// (s) override the problem file's settings; `None` keeps them (the file's defaults are pinv,
-/// seed 0, 5 s, 1 ms).
+/// seed 0, 5 s, 1 ms). `motion` (an OpenSim `.mot`/`.sto`, or CSV with a header; columns
+/// matched by coordinate name) replaces the problem's reference, low-passed at `lowpass_hz`
+/// (zero-phase Butterworth) when given; the run then lasts the motion unless `t_end` says
+/// otherwise (`sinew simulate --motion FILE --lowpass-hz F`).
 ///
 /// Returns a dict: `t` (N,), `q`, `qd`, `q_ref` (N, n) in rad and rad/s; `tendon_length`,
 /// `force`, `activation`, `u` (N, m) in m, N, 1 and m/s; `V`, `Vdot_design`, `Vdot_actual`,
@@ -290,7 +316,8 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// Raises `ValueError` for bad input (the message names file and field) and `RuntimeError`
 /// when the run cannot be carried out.
 #[pyfunction]
-#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None))]
+#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None))]
+#[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
@@ -299,13 +326,14 @@ fn simulate<'py>(
     t_end: Option<f64>,
     dt: Option<f64>,
     motion: Option<&Bound<'py, PyAny>>,
+    lowpass_hz: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let resolver = resolver.map(|r| resolver_kind("resolver", r)).transpose()?;
     let seed = seed_arg(seed)?;
-    no_motion(motion)?;
+    let motion = motion_arg(motion, lowpass_hz)?;
     let (run, summary) = py.detach(|| {
-        let p = source.problem()?;
+        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
         let o = options(&p, resolver, seed, t_end, dt);
         let run = run_interruptible(&p, &o)?;
         let summary = summarise(&p, &run);
@@ -467,6 +495,67 @@ fn cell<'py>(py: Python<'py>, s: &str) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
+/// Static optimization along a motion (`sinew static-opt`), in memory (nothing is written).
+///
+/// As OpenSim's StaticOptimization: at every frame of `motion` (low-passed at `lowpass_hz`
+/// when given), inverse dynamics of the motion, then minimise Σ a² subject to Σᵢ rᵢⱼ Fᵢ = τⱼ
+/// and a_min ≤ a ≤ 1. `reserves` (N·m, or N for a translation) adds a reserve actuator of that
+/// optimal force on every coordinate, its control squared weighted by `reserve_weight`
+/// (default 1).
+///
+/// Returns a dict: `t` (F,) in s (the motion's frames); `activation`, `force` (F, m) in 1 and
+/// N; `torque` (F, n) the inverse-dynamics torque in N·m (or N); `torque_residual` (F,)
+/// `max_j |Σᵢ rᵢⱼ Fᵢ + τ_r,j − τⱼ|` in N·m; `reserve_torque` (F, n) with reserves, else
+/// `None`; `coordinates`, `muscles` (the column orders); `summary` (the CLI's summary.json).
+/// Frames that fail are listed in `summary["failures"]` with their reason.
+#[pyfunction]
+#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None))]
+fn static_opt<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    motion: &Bound<'py, PyAny>,
+    lowpass_hz: Option<f64>,
+    reserves: Option<f64>,
+    reserve_weight: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings, StaticOptSummary};
+    let source = Source::from_py(problem, "problem")?;
+    let Some(motion) = motion_arg(Some(motion), lowpass_hz)? else {
+        return Err(PyValueError::new_err("motion: static optimization needs a motion (a .mot/.sto path)"));
+    };
+    if reserves.is_none() && reserve_weight.is_some() {
+        return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
+    }
+    let (so, summary) = py.detach(|| {
+        let p = problem_with_motion(&source, Some(&motion), lowpass_hz).map_err(py_err)?;
+        let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
+        let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
+            .map_err(|(field, reason)| {
+                let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
+                PyValueError::new_err(format!("{arg}: {reason} ({field})"))
+            })?;
+        let so = static_opt_along(&p, m, &settings);
+        let summary = StaticOptSummary::of(&p, m, &so);
+        Ok::<_, PyErr>((so, summary))
+    })?;
+    let (n, m) = (so.coordinate_names.len(), so.muscle_names.len());
+    let d = PyDict::new(py);
+    d.set_item("t", PyArray1::from_vec(py, so.time.clone()))?;
+    d.set_item("activation", rows_array(py, &so.activation, m)?)?;
+    d.set_item("force", rows_array(py, &so.force, m)?)?;
+    d.set_item("torque", rows_array(py, &so.torque, n)?)?;
+    d.set_item("torque_residual", PyArray1::from_vec(py, so.torque_residual.clone()))?;
+    if so.reserve_torque.is_empty() {
+        d.set_item("reserve_torque", py.None())?;
+    } else {
+        d.set_item("reserve_torque", rows_array(py, &so.reserve_torque, n)?)?;
+    }
+    d.set_item("coordinates", PyList::new(py, &so.coordinate_names)?)?;
+    d.set_item("muscles", PyList::new(py, &so.muscle_names)?)?;
+    d.set_item("summary", to_py(py, &summary)?)?;
+    Ok(d)
+}
+
 /// Run a what-if weighting study (`sinew study`), in memory (nothing is written).
 ///
 /// `study` is a path to a study file or a dict of its JSON (a dict's `base` problem path is
@@ -513,5 +602,6 @@ fn _sinew(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(run_study, m)?)?;
+    m.add_function(wrap_pyfunction!(static_opt, m)?)?;
     Ok(())
 }

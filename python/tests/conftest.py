@@ -20,6 +20,8 @@ if not list((PACKAGE_SOURCE / "sinew").glob("_sinew*.so")) and not list((PACKAGE
 PROBLEMS = ROOT / "problems"
 SHOULDER = PROBLEMS / "shoulder.json"
 PLANAR_ARM = PROBLEMS / "planar_arm.json"
+ARM26 = PROBLEMS / "arm26.json"
+ARM26_IK = ROOT / "tests" / "data" / "opensim" / "arm26_InverseKinematics.mot"
 
 # Summary fields that measure wall-clock time: they differ between any two runs.
 TIMING = {"wall_time_s", "mean_solve_us", "max_solve_us"}

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import sinew
-from conftest import PLANAR_ARM, ROOT, SHOULDER, cli_command, load_json, without_timing
+from conftest import ARM26, ARM26_IK, PLANAR_ARM, ROOT, SHOULDER, cli_command, load_json, without_timing
 
 T_END = 0.5
 
@@ -121,7 +121,8 @@ def test_the_error_message_is_the_clis(tmp_path, cli):
         ({"seed": -1}, "seed"),
         ({"t_end": -1.0}, "simulation.t_end_s"),
         ({"dt": 0.0}, "simulation.dt_s"),
-        ({"motion": "walk.mot"}, "motion"),
+        ({"motion": "walk.mot"}, "walk.mot"),
+        ({"lowpass_hz": 6.0}, "lowpass_hz"),
     ],
 )
 def test_bad_arguments_raise_value_error(kwargs, needle):
@@ -277,3 +278,52 @@ def test_ctrl_c_stops_a_run():
 def test_package_metadata():
     assert {"pinv", "qp"} <= set(sinew.RESOLVERS)
     assert isinstance(sinew.__version__, str)
+
+
+def read_sto(path):
+    """An OpenSim .sto/.mot table: (column names, rows as a float array)."""
+    with open(path) as f:
+        lines = f.read().splitlines()
+    start = next(i for i, l in enumerate(lines) if l.strip().lower() == "endheader") + 1
+    names = lines[start].split("\t")
+    rows = np.array([[float(x) for x in l.split("\t")] for l in lines[start + 1 :] if l.strip()])
+    return names, rows
+
+
+def test_simulate_along_a_motion_equals_the_cli(cli, tmp_path):
+    run = sinew.simulate(ARM26, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.2)
+    cli("simulate", ARM26, "--resolver", "qp", "--motion", ARM26_IK, "--lowpass-hz", 6, "--t-end", 0.2, "--out", tmp_path, "--no-plots")
+    assert without_timing(run["summary"]) == without_timing(load_json(tmp_path / "summary.json"))
+    # The reference is the motion: q_ref at t = 0 is its first frame (degrees in the file).
+    names, rows = read_sto(ARM26_IK)
+    for j, c in enumerate(run["coordinates"]):
+        assert abs(np.degrees(run["q_ref"][0, j]) - rows[0, names.index(c)]) < 0.5, c
+
+
+def test_static_opt_equals_the_cli_and_balances_the_torque(cli, tmp_path):
+    so = sinew.static_opt(ARM26, ARM26_IK, lowpass_hz=6.0)
+    cli("static-opt", ARM26, "--motion", ARM26_IK, "--lowpass-hz", 6, "--out", tmp_path, "--no-plots")
+    timing = {"mean_us_per_frame"}
+    assert without_timing(so["summary"], timing) == without_timing(load_json(tmp_path / "summary.json"), timing)
+    names, rows = read_sto(tmp_path / "static_optimization_activation.sto")
+    frames, m = so["activation"].shape
+    assert so["t"].shape == (frames,) and m == len(so["muscles"]) and rows.shape[0] == frames
+    for i, muscle in enumerate(so["muscles"]):
+        assert np.allclose(so["activation"][:, i], rows[:, names.index(muscle)], rtol=0, atol=1e-7), muscle
+    assert so["torque"].shape == (frames, len(so["coordinates"]))
+    assert so["torque_residual"].max() <= 1e-6
+    assert so["reserve_torque"] is None
+    assert so["activation"].min() >= 0.0 and so["activation"].max() <= 1.0
+
+
+def test_static_opt_with_reserves_and_bad_arguments():
+    so = sinew.static_opt(ARM26, ARM26_IK, reserves=1.0, reserve_weight=10.0)
+    assert so["reserve_torque"].shape == so["torque"].shape
+    with pytest.raises(ValueError, match="reserves"):
+        sinew.static_opt(ARM26, ARM26_IK, reserves=-1.0)
+    with pytest.raises(ValueError, match="reserve_weight"):
+        sinew.static_opt(ARM26, ARM26_IK, reserve_weight=2.0)
+    with pytest.raises(ValueError, match="no_such.mot"):
+        sinew.static_opt(ARM26, "no_such.mot")
+    with pytest.raises(TypeError, match="motion"):
+        sinew.static_opt(ARM26, 3)

@@ -41,6 +41,25 @@ pub struct MotionStaticOptSettings {
 }
 
 impl MotionStaticOptSettings {
+    /// The default settings with, when `optimal_force` is given, the same reserve of that
+    /// optimal force (N·m, or N for a translation) on each of `n` coordinates, its control
+    /// squared weighted by `weight` (default 1); checked, the error naming the field of
+    /// [`Reserves`] (`optimal_force`, `weight`) with the reason.
+    pub fn with_uniform_reserves(
+        n: usize,
+        optimal_force: Option<f64>,
+        weight: Option<f64>,
+    ) -> std::result::Result<Self, (String, String)> {
+        let settings = MotionStaticOptSettings {
+            reserves: optimal_force.map(|f| Reserves { weight: weight.unwrap_or(1.0), ..Reserves::uniform(n, f) }),
+            ..MotionStaticOptSettings::default()
+        };
+        if let Some(r) = &settings.reserves {
+            r.validate(n)?;
+        }
+        Ok(settings)
+    }
+
     /// Check the settings for a model with `n` coordinates.
     pub fn validate(&self, n: usize) -> crate::Result<()> {
         match &self.reserves {
