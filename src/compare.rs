@@ -163,6 +163,32 @@ pub struct RmsDifference {
     pub max: f64,
 }
 
+/// The activation tables a comparison on a motion adds beside the closed-loop runs: static
+/// optimisation along the problem's motion reference ([`ActivationTable::from_static_opt`],
+/// labelled `static_opt`), then the external table `reference_sto` if given (e.g. OpenSim's
+/// `_StaticOptimization_activation.sto`, columns by muscle name, its time measured from the
+/// motion's first frame). Without a motion reference there is no common time base: no
+/// tables, and a `reference_sto` is an error naming it.
+pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<ActivationTable>> {
+    use crate::motion::static_opt::{static_opt_along, MotionStaticOptSettings};
+    let Some(m) = p.reference.motion() else {
+        return match reference_sto {
+            Some(r) => Err(crate::SinewError::Invalid {
+                path: r.to_path_buf(),
+                field: "reference".into(),
+                reason: "an external activation table needs a motion reference (--motion FILE, or a problem whose reference is a motion) for the common time base".into(),
+            }),
+            None => Ok(Vec::new()),
+        };
+    };
+    let mut out = vec![ActivationTable::from_static_opt(&static_opt_along(p, m, &MotionStaticOptSettings::default()))];
+    if let Some(r) = reference_sto {
+        let names: Vec<String> = p.model.muscles.iter().map(|mu| mu.name.clone()).collect();
+        out.push(ActivationTable::from_file(r, &names, m.span().0)?);
+    }
+    Ok(out)
+}
+
 /// Add `tables` to a comparison as activation rows: for each, the RMS difference per muscle
 /// from every run (its trace interpolated at the table's times) and from every earlier table.
 pub fn add_activation_rows(runs: &mut ComparisonRuns, tables: &[ActivationTable]) {

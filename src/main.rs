@@ -460,20 +460,10 @@ fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String>
 
 /// On a motion: static optimisation along it (`static_opt`) and the `--reference-sto` table.
 fn activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<sinew::compare::ActivationTable>> {
-    use sinew::compare::ActivationTable;
-    use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings};
-    let Some(m) = p.reference.motion() else {
-        if let Some(r) = reference_sto {
-            bail!("--reference-sto {}: needs a motion reference (--motion FILE, or a problem whose reference is a motion) for the common time base", r.display());
-        }
-        return Ok(Vec::new());
-    };
-    let mut out = vec![ActivationTable::from_static_opt(&static_opt_along(p, m, &MotionStaticOptSettings::default()))];
-    if let Some(r) = reference_sto {
-        let names: Vec<String> = p.model.muscles.iter().map(|mu| mu.name.clone()).collect();
-        out.push(ActivationTable::from_file(r, &names, m.span().0)?);
+    if let (None, Some(r)) = (p.reference.motion(), reference_sto) {
+        bail!("--reference-sto {}: needs a motion reference (--motion FILE, or a problem whose reference is a motion) for the common time base", r.display());
     }
-    Ok(out)
+    Ok(sinew::compare::motion_activation_tables(p, reference_sto)?)
 }
 
 fn compare_cmd(

@@ -40,7 +40,8 @@ class Run(TypedDict):
 class Comparison(TypedDict):
     problem: str
     runs: List[Dict[str, Any]]  # compare.json's runs: one summary per resolver
-    table: str  # the side-by-side table the CLI prints
+    activation_rows: List[Dict[str, Any]]  # on a motion: static_opt and reference_sto rows
+    table: str  # the tables the CLI prints
     results: List[Run]  # one run per resolver, in the same order
 
 class Inspection(TypedDict):
@@ -91,10 +92,14 @@ def compare(
     seed: Optional[int] = None,
     t_end: Optional[float] = None,
     dt: Optional[float] = None,
+    motion: Optional[Union[str, "os.PathLike[str]"]] = None,
+    lowpass_hz: Optional[float] = None,
+    reference_sto: Optional[Union[str, "os.PathLike[str]"]] = None,
 ) -> Comparison:
     """Run each resolver (default ``["pinv", "qp"]``) on the same problem and seed
-    (``sinew compare``): compare.json's ``problem`` and ``runs``, the ``table`` and per-run
-    arrays in ``results``."""
+    (``sinew compare``): compare.json's ``problem``, ``runs`` and ``activation_rows`` (on a
+    motion: static optimization along it and the ``reference_sto`` table, with RMS
+    differences per muscle), the ``table`` and per-run arrays in ``results``."""
 
 def inspect(
     problem: Source,

@@ -345,12 +345,15 @@ fn simulate<'py>(
 /// Run each resolver on the same problem and seed (`sinew compare`).
 ///
 /// `resolvers` default to `["pinv", "qp"]`, as on the command line.
-/// Returns a dict: `problem` and `runs` (the CLI's compare.json: one summary per resolver, in
-/// the order given), `table` (the side-by-side table the CLI prints) and `results` (one dict
-/// per resolver, as `simulate` returns, with the arrays). `seed`, `t_end` and `dt` override
-/// the problem file's settings.
+/// Returns a dict: `problem`, `runs` and `activation_rows` (the CLI's compare.json: one
+/// summary per resolver, in the order given; on a motion, the static-optimization row and the
+/// `reference_sto` table with their RMS differences per muscle), `table` (the tables the CLI
+/// prints) and `results` (one dict per resolver, as `simulate` returns, with the arrays).
+/// `seed`, `t_end` and `dt` override the problem file's settings; `motion` and `lowpass_hz`
+/// are as in `simulate` (`sinew compare --motion FILE --lowpass-hz F --reference-sto STO`).
 #[pyfunction]
-#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None))]
+#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, reference_sto=None))]
+#[allow(clippy::too_many_arguments)]
 fn compare<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
@@ -358,6 +361,9 @@ fn compare<'py>(
     seed: Option<&Bound<'py, PyAny>>,
     t_end: Option<f64>,
     dt: Option<f64>,
+    motion: Option<&Bound<'py, PyAny>>,
+    lowpass_hz: Option<f64>,
+    reference_sto: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let kinds: Vec<ResolverKind> = match resolvers {
@@ -368,9 +374,10 @@ fn compare<'py>(
         return Err(PyValueError::new_err("resolvers: name at least one resolver"));
     }
     let seed = seed_arg(seed)?;
+    let motion = motion_arg(motion, lowpass_hz)?;
     // As `sinew::compare::compare`, one interruptible run per resolver.
     let (comparison, sims) = py.detach(|| {
-        let p = source.problem()?;
+        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
         let mut runs = Vec::new();
         let mut sims = Vec::new();
         for &kind in &kinds {
@@ -378,12 +385,21 @@ fn compare<'py>(
             runs.push(summarise(&p, &sim));
             sims.push(sim);
         }
-        Ok::<_, RunError>((Comparison { problem: p.name.clone(), runs, activation_rows: Vec::new() }, sims))
+        // On a motion, the static-optimization row and the `reference_sto` table.
+        let tables = sinew::compare::motion_activation_tables(&p, reference_sto.as_deref())?;
+        let mut cr = sinew::compare::ComparisonRuns {
+            comparison: Comparison { problem: p.name.clone(), runs, activation_rows: Vec::new() },
+            sims,
+            tables: Vec::new(),
+        };
+        sinew::compare::add_activation_rows(&mut cr, &tables);
+        Ok::<_, RunError>((cr.comparison, cr.sims))
     })?;
     let d = PyDict::new(py);
     d.set_item("problem", &comparison.problem)?;
     d.set_item("runs", to_py(py, &comparison.runs)?)?;
-    d.set_item("table", sinew::compare::table(&comparison))?;
+    d.set_item("activation_rows", to_py(py, &comparison.activation_rows)?)?;
+    d.set_item("table", sinew::compare::table(&comparison) + &sinew::compare::activation_rows_table(&comparison))?;
     let results = PyList::empty(py);
     for (sim, summary) in sims.iter().zip(&comparison.runs) {
         results.append(run_dict(py, &sim.trace, summary)?)?;

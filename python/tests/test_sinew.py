@@ -327,3 +327,16 @@ def test_static_opt_with_reserves_and_bad_arguments():
         sinew.static_opt(ARM26, "no_such.mot")
     with pytest.raises(TypeError, match="motion"):
         sinew.static_opt(ARM26, 3)
+
+
+def test_compare_along_a_motion_equals_the_cli_with_its_static_opt_row(cli, tmp_path):
+    c = sinew.compare(ARM26, resolvers=["qp"], motion=ARM26_IK, lowpass_hz=6.0, t_end=0.2)
+    cli("compare", ARM26, "--resolvers", "qp", "--motion", ARM26_IK, "--lowpass-hz", 6, "--t-end", 0.2, "--out", tmp_path, "--no-plots")
+    from_cli = load_json(tmp_path / "compare.json")
+    assert without_timing(c["runs"]) == without_timing(from_cli["runs"])
+    timing = {"mean_us_per_frame"}
+    assert without_timing(c["activation_rows"], timing) == without_timing(from_cli["activation_rows"], timing)
+    assert [r["label"] for r in c["activation_rows"]] == ["static_opt"]
+    assert "static_opt" in c["table"]
+    with pytest.raises(ValueError, match="reference"):
+        sinew.compare(ARM26, resolvers=["qp"], t_end=0.1, reference_sto=ARM26_IK)
