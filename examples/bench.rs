@@ -82,10 +82,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         clarabel.integrator = integrator;
         let run = simulate_with(&clar, &clarabel, &mut ())?;
         let st = &run.stats;
-        row(
-            &format!("QP, clarabel back end ({integrator}): mean µs per solve"),
-            st.total_solve_us / st.evaluations as f64,
-            "µs",
+        let per_solve_us = st.total_solve_us / st.evaluations as f64;
+        let iterations = st.iterations as f64 / st.evaluations as f64;
+        println!(
+            "{:<52} {per_solve_us:>9.3} µs  ({iterations:.1} interior-point iterations per solve, {:.1} µs each)",
+            format!("QP, clarabel back end ({integrator}): mean µs per solve"),
+            per_solve_us / iterations.max(1.0)
         );
     }
     study_throughput()?;
