@@ -168,15 +168,18 @@ pub struct RmsDifference {
 /// labelled `static_opt`), then the external table `reference_sto` if given (e.g. OpenSim's
 /// `_StaticOptimization_activation.sto`, columns by muscle name, its time measured from the
 /// motion's first frame). Without a motion reference there is no common time base: no
-/// tables, and a `reference_sto` is an error naming it.
+/// tables, and a `reference_sto` is an error naming the problem's `reference` and the table.
 pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<ActivationTable>> {
     use crate::motion::static_opt::{static_opt_along, MotionStaticOptSettings};
     let Some(m) = p.reference.motion() else {
         return match reference_sto {
             Some(r) => Err(crate::SinewError::Invalid {
-                path: r.to_path_buf(),
+                path: p.path.clone(),
                 field: "reference".into(),
-                reason: "an external activation table needs a motion reference (--motion FILE, or a problem whose reference is a motion) for the common time base".into(),
+                reason: format!(
+                    "is not a motion: the external activation table {} needs a motion reference for the common time base (a motion given to the run, or a problem whose reference is a motion)",
+                    r.display()
+                ),
             }),
             None => Ok(Vec::new()),
         };

@@ -458,14 +458,6 @@ fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String>
     out
 }
 
-/// On a motion: static optimisation along it (`static_opt`) and the `--reference-sto` table.
-fn activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<sinew::compare::ActivationTable>> {
-    if let (None, Some(r)) = (p.reference.motion(), reference_sto) {
-        bail!("--reference-sto {}: needs a motion reference (--motion FILE, or a problem whose reference is a motion) for the common time base", r.display());
-    }
-    Ok(sinew::compare::motion_activation_tables(p, reference_sto)?)
-}
-
 fn compare_cmd(
     problem: &Path,
     resolvers: &[ResolverKind],
@@ -494,7 +486,7 @@ fn compare_cmd(
         bar.done_one();
     }
     bar.finish();
-    let tables = activation_tables(&p, reference_sto)?;
+    let tables = sinew::compare::motion_activation_tables(&p, reference_sto)?;
     sinew::compare::add_activation_rows(&mut runs, &tables);
     let wrote = if args.no_plots {
         ensure_dir(&dir)?;

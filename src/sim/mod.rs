@@ -95,8 +95,8 @@ pub const DEFAULT_MAX_STEP_S: f64 = 0.05;
 ///
 /// A step of size `h` is accepted when the RMS over the state of
 /// `err_i / (atol_i + rtol·max(|x_i|, |x̂_i|))` is ≤ 1 (`atol_i` = `atol_velocity` for the
-/// coordinate velocities, `atol` for the coordinates and tendon lengths), `err` being the difference of the 5th-
-/// and 4th-order solutions; the next step is `h·min(5, max(0.2, 0.9·err^(−1/5)))`, clamped
+/// coordinate velocities, `atol` for the coordinates and tendon lengths), `err` being the
+/// difference of the 5th- and 4th-order solutions; the next step is `h·min(5, max(0.2, 0.9·err^(−1/5)))`, clamped
 /// to `[min_step_s, max_step_s]` (Hairer, Nørsett & Wanner, *Solving Ordinary Differential
 /// Equations I*, 2nd ed., 1993, §II.4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
