@@ -47,6 +47,7 @@ pub mod loads;
 pub mod math;
 pub mod model;
 pub mod motion;
+pub mod numfmt;
 pub mod osim;
 pub mod output;
 #[cfg(feature = "plots")]

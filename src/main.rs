@@ -407,9 +407,10 @@ fn summary_text(s: &RunSummary) -> String {
     let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
     let _ = writeln!(
         out,
-        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.2} s",
+        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.3} s (simulation {:.3} s, recording {:.3} s)",
         s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
-        s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s
+        s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s,
+        s.wall_time_s - s.recording_wall_time_s, s.recording_wall_time_s
     );
     let _ = writeln!(
         out,

@@ -181,8 +181,14 @@ pub struct RunSummary {
     pub distribution: Distribution,
     /// Limit violations.
     pub violations: Violations,
-    /// Wall time of the integration (s).
+    /// Wall time of the integration (s), recording included.
     pub wall_time_s: f64,
+    /// Of `wall_time_s`, the time spent recording (s): writing `trajectory.csv`, building
+    /// this summary, the `so_distance` column. The rest is the simulation itself (model,
+    /// controller, resolver, integrator), which is what `cargo run --release --example bench`
+    /// times.
+    #[serde(default)]
+    pub recording_wall_time_s: f64,
     /// External loads: work, peak forces, deviation of unknown point loads ([`crate::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::loads::LoadSummary>,
@@ -479,6 +485,7 @@ impl SummaryBuilder {
                 steps: self.records,
             },
             wall_time_s: run.wall_time_s,
+            recording_wall_time_s: run.recording_wall_time_s,
             loads: self.loads.finish(),
         }
     }

@@ -128,6 +128,24 @@ fn solve_quasi_triangular_lyapunov(t: &DMat, blocks: &[(usize, usize)], c: &DMat
     Some(x)
 }
 
+/// Whether every value of `xs` is finite: `0·x` is `±0` for a finite `x` and NaN for an
+/// infinite or NaN one, so the sum is zero exactly when all are finite (four lanes, which
+/// the compiler keeps in one vector register).
+pub fn all_finite(xs: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let chunks = xs.chunks_exact(4);
+    let mut rest = 0.0;
+    for x in chunks.remainder() {
+        rest += x * 0.0;
+    }
+    for c in chunks {
+        for (a, x) in acc.iter_mut().zip(c) {
+            *a += x * 0.0;
+        }
+    }
+    acc[0] + acc[1] + acc[2] + acc[3] + rest == 0.0
+}
+
 /// `xᵀ A x` without allocating.
 pub fn quadratic_form(a: &DMat, x: &DVec) -> f64 {
     let mut s = 0.0;

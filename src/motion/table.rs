@@ -320,8 +320,8 @@ pub fn format_table(name: &str, kind: TableKind, labels: &[String], time: &[f64]
 pub fn format_number(s: &mut String, x: f64) {
     let a = x.abs();
     if a == 0.0 || (1e-6..1e15).contains(&a) {
-        let _ = write!(s, "{x}");
+        crate::numfmt::push_display(s, x);
     } else {
-        let _ = write!(s, "{x:e}");
+        crate::numfmt::push_lower_exp(s, x);
     }
 }

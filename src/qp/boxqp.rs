@@ -30,6 +30,7 @@
 
 #![allow(clippy::needless_range_loop)] // dense index-based linear algebra
 
+use crate::math::all_finite;
 use nalgebra::{DMatrix, DVector};
 
 /// The problem data (borrowed).
@@ -85,20 +86,24 @@ impl BoxEqQp<'_> {
                 self.b_mat.ncols()
             ));
         }
-        if self.w.iter().any(|&x| !(x.is_finite() && x > 0.0)) {
+        // Branch-free passes (this runs before every solve).
+        if !(all_finite(self.w) && self.w.iter().fold(f64::INFINITY, |a, &x| a.min(x)) > 0.0) {
             return Err("w must be finite and strictly positive".into());
         }
-        if self.c.iter().chain(self.b.iter()).any(|x| !x.is_finite()) {
+        if !(all_finite(self.c) && all_finite(self.b)) {
             return Err("c and b must be finite".into());
         }
-        if self.b_mat.iter().any(|x| !x.is_finite()) {
+        if !all_finite(self.b_mat.as_slice()) {
             return Err("B must be finite".into());
         }
-        for i in 0..m {
+        let bad = |i: usize| {
             let (l, h) = (self.lo[i], self.hi[i]);
-            if l.is_nan() || h.is_nan() || l > h || l == f64::INFINITY || h == f64::NEG_INFINITY {
-                return Err(format!("empty or invalid bounds for variable {i}: [{l}, {h}]"));
-            }
+            l.is_nan() || h.is_nan() || l > h || l == f64::INFINITY || h == f64::NEG_INFINITY
+        };
+        if (0..m).fold(false, |acc, i| acc | bad(i)) {
+            let i = (0..m).find(|&i| bad(i)).unwrap_or(0);
+            let (l, h) = (self.lo[i], self.hi[i]);
+            return Err(format!("empty or invalid bounds for variable {i}: [{l}, {h}]"));
         }
         Ok(())
     }

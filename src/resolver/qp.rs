@@ -86,14 +86,27 @@ pub(crate) fn resolution_from(sol: &QpSolution, p: &InnerProblem, out: &mut Reso
     } else {
         out.u.fill(0.0);
     }
-    let mut res2 = 0.0;
-    for i in 0..p.b.len() {
-        let r = p.b_s.row(i).iter().zip(out.u.iter()).map(|(a, b)| a * b).sum::<f64>() - p.b[i];
-        res2 += r * r;
-    }
-    out.residual = res2.sqrt();
+    out.residual = equality_residual(p.b_s, &out.u, p.b);
     out.status = status;
     out.iterations = sol.iterations;
+}
+
+/// `‖B u − b‖₂` without allocating: `B` (n × m, column major) is read column by column,
+/// so the common case (n ≤ 8 joints) keeps the partial sums `B u` on the stack.
+fn equality_residual(b_mat: &crate::math::DMat, u: &DVec, b: &DVec) -> f64 {
+    let n = b.len();
+    let cols = b_mat.as_slice().chunks_exact(n.max(1));
+    if n <= 8 {
+        let mut bu = [0.0f64; 8];
+        for (col, ui) in cols.zip(u.iter()) {
+            for (acc, x) in bu.iter_mut().zip(col) {
+                *acc += x * ui;
+            }
+        }
+        bu.iter().zip(b.iter()).map(|(a, bi)| (a - bi) * (a - bi)).sum::<f64>().sqrt()
+    } else {
+        (0..n).map(|r| (b_mat.row(r).dot(&u.transpose()) - b[r]).powi(2)).sum::<f64>().sqrt()
+    }
 }
 
 /// QP resolver settings.

@@ -19,7 +19,7 @@ use crate::control::{Backstepping, KnownLoads, Reference};
 use crate::control::{ControlOutput, ReferenceSample};
 use crate::error::{Result, SinewError};
 use crate::loads::{LoadWorkspace, Loads};
-use crate::math::{DMat, DVec};
+use crate::math::{all_finite, DMat, DVec};
 use crate::model::{Model, Workspace};
 use crate::problem::Problem;
 use crate::resolver::qp::QpBackend;
@@ -289,8 +289,11 @@ pub struct Simulation {
     pub stats: EvalStats,
     /// The last record (the state at `t_end`).
     pub last: StepRecord,
-    /// Wall time of the integration loop (s).
+    /// Wall time of the integration loop (s), the observers included.
     pub wall_time_s: f64,
+    /// Of `wall_time_s`, the time spent on the observers' behalf (s): their `record` calls
+    /// (writing files, building summaries) and the `so_distance` they ask for.
+    pub recording_wall_time_s: f64,
 }
 
 /// The initial posture for a seed (rad).
@@ -442,24 +445,6 @@ impl SoDistance {
     }
 }
 
-/// Whether every value of `xs` is finite: `0·x` is `±0` for a finite `x` and NaN for an
-/// infinite or NaN one, so the sum is zero exactly when all are finite (four lanes, which
-/// the compiler keeps in one vector register).
-fn all_finite(xs: &[f64]) -> bool {
-    let mut acc = [0.0f64; 4];
-    let chunks = xs.chunks_exact(4);
-    let mut rest = 0.0;
-    for x in chunks.remainder() {
-        rest += x * 0.0;
-    }
-    for c in chunks {
-        for (a, x) in acc.iter_mut().zip(c) {
-            *a += x * 0.0;
-        }
-    }
-    acc[0] + acc[1] + acc[2] + acc[3] + rest == 0.0
-}
-
 /// The first non-finite quantity of a record, named for an error message.
 fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> Option<String> {
     // Fast path (every record of a healthy run): one branch-free pass over the values the
@@ -594,6 +579,8 @@ pub struct LoopOutcome {
     pub last: StepRecord,
     /// Wall time (s).
     pub wall_time_s: f64,
+    /// Of `wall_time_s`, the time spent on the observers' behalf (s).
+    pub recording_wall_time_s: f64,
 }
 
 /// What every record passes through before the observers see it: the finiteness check and
@@ -604,11 +591,27 @@ struct Emitter<'a> {
     joint_names: Vec<String>,
     muscle_names: Vec<String>,
     distance: SoDistance,
+    /// Wall time spent on the observers' behalf (their `record` and the `so_distance` they
+    /// ask for).
+    observer_time: std::time::Duration,
 }
 
 impl Emitter<'_> {
     /// Report record number `index` (its `so_distance` already set when `ev` is `None`).
     fn emit(
+        &mut self,
+        rec: &mut StepRecord,
+        index: usize,
+        ev: Option<&Evaluation>,
+        obs: &mut dyn Observer,
+    ) -> Result<()> {
+        let clock = Instant::now();
+        let out = self.emit_timed(rec, index, ev, obs);
+        self.observer_time += clock.elapsed();
+        out
+    }
+
+    fn emit_timed(
         &mut self,
         rec: &mut StepRecord,
         index: usize,
@@ -750,6 +753,7 @@ pub fn run_loop_adaptive(
         joint_names: cl.model.tree.coordinate_names(),
         muscle_names: cl.model.muscles.iter().map(|mu| mu.name.clone()).collect(),
         distance: SoDistance::new(cl),
+        observer_time: std::time::Duration::ZERO,
     };
     let mut rec = StepRecord::zeros(n, m);
     let mut tmp = DVec::zeros(dim);
@@ -782,10 +786,17 @@ pub fn run_loop_adaptive(
         }
         Ok(())
     })();
+    let finish = Instant::now();
     obs.finish();
+    em.observer_time += finish.elapsed();
     stats.infeasible_targets = st.resolver.infeasible_targets();
     result?;
-    Ok(LoopOutcome { stats, last: rec, wall_time_s: clock.elapsed().as_secs_f64() })
+    Ok(LoopOutcome {
+        stats,
+        last: rec,
+        wall_time_s: clock.elapsed().as_secs_f64(),
+        recording_wall_time_s: em.observer_time.as_secs_f64(),
+    })
 }
 
 /// The Dormand–Prince 5(4) loop ([`super::dopri`]): steps chosen by the error estimate
@@ -973,6 +984,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         stats: out.stats,
         last: out.last,
         wall_time_s: out.wall_time_s,
+        recording_wall_time_s: out.recording_wall_time_s,
     })
 }
 

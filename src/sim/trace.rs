@@ -172,20 +172,27 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
     h.join(",")
 }
 
-/// Write one record as a `trajectory.csv` row (with its newline) into `out`.
+/// Write one record as a `trajectory.csv` row (with its newline) into `out`: time and angles
+/// in degrees as `{:.6}`, every other value as `{:.9e}` ([`crate::numfmt::push_sci9`]).
 pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
-    write!(out, "{:.6}", r.t)?;
+    use crate::numfmt::{push_fixed6, push_sci9};
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
+    push_fixed6(&mut s, r.t);
     for v in [&r.q, &r.qd, &r.q_ref] {
         for x in v.iter() {
-            write!(out, ",{x:.9e}")?;
+            s.push(',');
+            push_sci9(&mut s, *x);
         }
     }
     for x in r.q.iter() {
-        write!(out, ",{:.6}", x.to_degrees())?;
+        s.push(',');
+        push_fixed6(&mut s, x.to_degrees());
     }
     for v in [&r.s, &r.phi, &r.u, &r.activation] {
         for x in v.iter() {
-            write!(out, ",{x:.9e}")?;
+            s.push(',');
+            push_sci9(&mut s, *x);
         }
     }
     let status = match &r.status {
@@ -193,15 +200,17 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
         ResolveStatus::Saturated => "saturated",
         ResolveStatus::Failed(_) => "failed",
     };
-    write!(
-        out,
-        ",{:.9e},{:.9e},{:.9e},{:.9e},{status},{:.3e},{:.2},{:.6e}",
-        r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error, r.residual, r.solve_us, r.so_distance
-    )?;
-    for x in &r.loads {
-        write!(out, ",{x:.9e}")?;
+    for x in [r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error] {
+        s.push(',');
+        push_sci9(&mut s, x);
     }
-    writeln!(out)
+    let _ = write!(s, ",{status},{:.3e},{:.2},{:.6e}", r.residual, r.solve_us, r.so_distance);
+    for x in &r.loads {
+        s.push(',');
+        push_sci9(&mut s, *x);
+    }
+    s.push('\n');
+    out.write_all(s.as_bytes())
 }
 
 impl Trace {

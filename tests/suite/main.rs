@@ -23,6 +23,7 @@ mod motion_alloc;
 mod muscle_contract_families;
 mod muscle_curves;
 mod muscle_families;
+mod numfmt;
 mod osim_import;
 mod problem_errors;
 mod qp_agreement;

@@ -1,0 +1,357 @@
+//! Decimal text of `f64` values for the result files (`trajectory.csv`, `.sto`, `.mot`),
+//! several times faster than the standard library's formatting.
+//!
+//! A run of 5 000 records writes about 300 000 numbers; the standard library's fixed-precision
+//! formatting (`{:.9e}`, exact Grisu with a Dragon4 fallback) cost more than the simulation
+//! itself. Here the shortest decimal digits that read back to the same value come from
+//! [Ryū](https://crates.io/crates/ryu) (Adams, *Ryū: fast float-to-string conversion*,
+//! PLDI 2018):
+//!
+//! * [`push_display`] and [`push_lower_exp`] write those digits as `{}` and `{:e}` lay them
+//!   out. Both are the shortest decimals that read back to `x`; where two such decimals are
+//!   equally close to `x` (an exact tie, e.g. `2146982844103310.25`), Ryū keeps the even
+//!   last digit and the standard library rounds up. Either reads back to `x`.
+//! * [`push_sci9`] writes exactly what `{:.9e}` writes. Its ten digits come from one
+//!   multiplication or division by an exact power of ten, `y = |x|·10^(9−e) ∈ [10⁹, 10¹⁰)`,
+//!   correctly rounded and so within 1.1e-6 of the exact value: rounding `y` to an integer
+//!   is exact unless `y` lies within 1e-4 of a midpoint. Otherwise (and
+//!   for decimal exponents beyond ±13) they are rounded from the shortest digits `D` (`n` of
+//!   them): rounding to `k = 10` digits moves across a midpoint `M = d₁…d_k5` only if `M`
+//!   lies between `x` and `D`, i.e. inside the interval of decimals that read back to `x`.
+//!   `M` has `k + 1` digits, so that needs `n ≥ k + 1`; for `n > k + 1` `M` would be a
+//!   shorter string in the interval, and for `n = k + 1` the closer of two shortest strings
+//!   (Ryū returns the closest), unless `D = M` itself. For a normal `x` (53-bit mantissa,
+//!   ~16 digits) the interval is also far narrower than a unit of the 10th digit, so `D`
+//!   padded with zeros is exact when `n ≤ k`. The remaining cases (`D` with `k + 1` digits
+//!   ending in 5, subnormal `x`) use the standard library.
+//!
+//! tests/suite/numfmt.rs compares every form with the standard library on a million values.
+
+use std::fmt::Write as _;
+
+/// The shortest decimal digits of a finite `x`: `x = ±d₁.d₂…dₙ × 10^exp`.
+struct Shortest {
+    negative: bool,
+    /// ASCII digits `d₁ … dₙ` (no leading or trailing zeros; `n = 0` for zero).
+    digits: [u8; 24],
+    n: usize,
+    /// Decimal exponent of `d₁`.
+    exp: i32,
+}
+
+impl Shortest {
+    /// Split Ryū's text of `x` (`-1.25e-7`, `0.003`, `1e16`, `-0.0`) into digits and exponent.
+    fn of(x: f64) -> Shortest {
+        let mut buf = ryu::Buffer::new();
+        Self::parse(buf.format_finite(x).as_bytes())
+    }
+
+    fn parse(text: &[u8]) -> Shortest {
+        // One pass: the sign, the digits without leading zeros, the number of places before
+        // the point, and the exponent after `e`.
+        let mut digits = [b'0'; 24];
+        let (mut negative, mut n, mut int_len, mut before_point) = (false, 0usize, 0i32, true);
+        let mut k = 0;
+        while k < text.len() {
+            let c = text[k];
+            k += 1;
+            match c {
+                b'-' => negative = true,
+                b'.' => before_point = false,
+                b'e' => break,
+                _ => {
+                    int_len += i32::from(before_point);
+                    if n == 0 && c == b'0' {
+                        int_len -= 1;
+                    } else if n < digits.len() {
+                        digits[n] = c;
+                        n += 1;
+                    }
+                }
+            }
+        }
+        let exp_part = parse_exponent(&text[k..]);
+        while n > 0 && digits[n - 1] == b'0' {
+            n -= 1;
+        }
+        Shortest { negative, digits, n, exp: int_len + exp_part - 1 }
+    }
+}
+
+fn parse_exponent(t: &[u8]) -> i32 {
+    let (sign, t) = match t.split_first() {
+        Some((b'-', rest)) => (-1, rest),
+        _ => (1, t),
+    };
+    sign * t.iter().fold(0i32, |a, &c| a * 10 + i32::from(c.wrapping_sub(b'0')))
+}
+
+fn push_digits(s: &mut String, d: &[u8]) {
+    // Ryū writes ASCII digits only.
+    s.push_str(std::str::from_utf8(d).unwrap_or_default());
+}
+
+fn push_exponent(s: &mut String, e: i32) {
+    s.push('e');
+    if e < 0 {
+        s.push('-');
+    }
+    let mut buf = [b'0'; 20];
+    push_digits(s, decimal_digits(u64::from(e.unsigned_abs()), &mut buf));
+}
+
+/// The decimal digits of `v` (no leading zeros; `0` for zero), written into the end of `buf`.
+fn decimal_digits(mut v: u64, buf: &mut [u8; 20]) -> &[u8] {
+    let mut k = buf.len();
+    loop {
+        k -= 1;
+        buf[k] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    &buf[k..]
+}
+
+/// Append `x` as Rust's `{}` writes it (shortest digits, plain decimal notation).
+pub fn push_display(s: &mut String, x: f64) {
+    if !x.is_finite() {
+        let _ = write!(s, "{x}");
+        return;
+    }
+    let mut buf = ryu::Buffer::new();
+    let text = buf.format_finite(x);
+    if (1e-5..1e16).contains(&x.abs()) {
+        // Ryū's own plain notation here (`1234.5`, `0.00012`), but `1234.0` is `1234`.
+        s.push_str(text.strip_suffix(".0").unwrap_or(text));
+        return;
+    }
+    let d = Shortest::parse(text.as_bytes());
+    if d.negative {
+        s.push('-');
+    }
+    if d.n == 0 {
+        s.push('0');
+        return;
+    }
+    let digits = &d.digits[..d.n];
+    if d.exp >= 0 {
+        let int_len = d.exp as usize + 1;
+        if d.n <= int_len {
+            push_digits(s, digits);
+            s.extend(std::iter::repeat_n('0', int_len - d.n));
+        } else {
+            push_digits(s, &digits[..int_len]);
+            s.push('.');
+            push_digits(s, &digits[int_len..]);
+        }
+    } else {
+        s.push_str("0.");
+        s.extend(std::iter::repeat_n('0', (-d.exp - 1) as usize));
+        push_digits(s, digits);
+    }
+}
+
+/// Append `x` as Rust's `{:e}` writes it (shortest digits, `d.ddde-7`).
+pub fn push_lower_exp(s: &mut String, x: f64) {
+    if !x.is_finite() {
+        let _ = write!(s, "{x:e}");
+        return;
+    }
+    let d = Shortest::of(x);
+    if d.negative {
+        s.push('-');
+    }
+    if d.n == 0 {
+        s.push_str("0e0");
+        return;
+    }
+    push_digits(s, &d.digits[..1]);
+    if d.n > 1 {
+        s.push('.');
+        push_digits(s, &d.digits[1..d.n]);
+    }
+    push_exponent(s, d.exp);
+}
+
+/// Significant digits of [`push_sci9`].
+const SCI9_DIGITS: usize = 10;
+
+/// Exact powers of ten `10⁰ … 10²²` (every one is an `f64`).
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// How close (in units of the 10th digit) the scaled value may come to a rounding midpoint
+/// before [`sci9_scaled`] gives up: the scaling is one correctly rounded operation, so the
+/// scaled value `y ∈ [10⁹, 10¹⁰)` is within `10¹⁰ · 2⁻⁵³ ≈ 1.1e-6` of `|x| · 10^(9−e)`.
+const SCI9_MIDPOINT_MARGIN: f64 = 1e-4;
+
+/// `(d, e)` with `|x| ≈ d · 10^(e−9)`, `d` the ten digits `{:.9e}` writes, from one exact
+/// scaling by a power of ten; `None` when the decimal exponent is out of the table's reach or
+/// the scaled value lies too near a rounding midpoint to decide.
+fn sci9_scaled(a: f64) -> Option<(u64, i32)> {
+    // Decimal exponent from the binary one (log₁₀ 2 ≈ 0.30103), corrected below.
+    let b = ((a.to_bits() >> 52) & 0x7ff) as i32 - 1023;
+    let mut e = (f64::from(b) * std::f64::consts::LOG10_2).floor() as i32;
+    for _ in 0..3 {
+        let shift = SCI9_DIGITS as i32 - 1 - e;
+        let y = match shift {
+            0..=22 => a * POW10[shift as usize],
+            -22..=-1 => a / POW10[(-shift) as usize],
+            _ => return None,
+        };
+        if y < 1e9 {
+            e -= 1;
+            continue;
+        }
+        if y >= 1e10 {
+            e += 1;
+            continue;
+        }
+        let fl = y.floor();
+        let frac = y - fl;
+        if (frac - 0.5).abs() < SCI9_MIDPOINT_MARGIN {
+            return None;
+        }
+        let d = fl as u64 + u64::from(frac > 0.5);
+        return Some(if d == 10_000_000_000 { (1_000_000_000, e + 1) } else { (d, e) });
+    }
+    None
+}
+
+/// Append `x` as Rust's `{:.9e}` writes it (ten significant digits, `d.ddddddddde-7`).
+pub fn push_sci9(s: &mut String, x: f64) {
+    if !x.is_finite() || (x != 0.0 && x.abs() < f64::MIN_POSITIVE) {
+        // Subnormal values: too few bits for the digit arguments above.
+        let _ = write!(s, "{x:.9e}");
+        return;
+    }
+    let negative = x.is_sign_negative();
+    let (mut digits, exp) = match if x == 0.0 { Some((0, 0)) } else { sci9_scaled(x.abs()) } {
+        Some((d, e)) => {
+            let mut digits = [b'0'; SCI9_DIGITS];
+            let mut v = d;
+            for c in digits.iter_mut().rev() {
+                *c = b'0' + (v % 10) as u8;
+                v /= 10;
+            }
+            (digits, e)
+        }
+        None => match sci9_from_shortest(x) {
+            Some(de) => de,
+            None => {
+                let _ = write!(s, "{x:.9e}");
+                return;
+            }
+        },
+    };
+    // `-d.ddddddddde-308` fits in 17 bytes.
+    let mut out = [b'0'; 20];
+    let mut len = 0;
+    if negative {
+        out[0] = b'-';
+        len = 1;
+    }
+    out[len] = digits[0];
+    out[len + 1] = b'.';
+    len += 2;
+    for c in &mut digits[1..] {
+        out[len] = *c;
+        len += 1;
+    }
+    out[len] = b'e';
+    len += 1;
+    if exp < 0 {
+        out[len] = b'-';
+        len += 1;
+    }
+    let a = exp.unsigned_abs();
+    if a >= 100 {
+        out[len] = b'0' + (a / 100) as u8;
+        len += 1;
+    }
+    if a >= 10 {
+        out[len] = b'0' + (a / 10 % 10) as u8;
+        len += 1;
+    }
+    out[len] = b'0' + (a % 10) as u8;
+    len += 1;
+    push_digits(s, &out[..len]);
+}
+
+/// The ten digits and exponent of `{:.9e}` rounded from Ryū's shortest digits (see the
+/// module docs); `None` when the shortest digits are the midpoint itself.
+fn sci9_from_shortest(x: f64) -> Option<([u8; SCI9_DIGITS], i32)> {
+    let mut buf = ryu::Buffer::new();
+    let d = Shortest::parse(buf.format_finite(x).as_bytes());
+    let k = SCI9_DIGITS;
+    if d.n == k + 1 && d.digits[k] == b'5' {
+        return None;
+    }
+    let mut digits = [b'0'; SCI9_DIGITS];
+    let keep = d.n.min(k);
+    digits[..keep].copy_from_slice(&d.digits[..keep]);
+    let mut exp = d.exp;
+    if d.n > k && d.digits[k] >= b'5' {
+        // Round up, carrying; 9.999999999|5… becomes 1.000000000 × 10^(exp + 1).
+        let mut i = k;
+        loop {
+            if i == 0 {
+                digits[0] = b'1';
+                exp += 1;
+                break;
+            }
+            i -= 1;
+            if digits[i] == b'9' {
+                digits[i] = b'0';
+            } else {
+                digits[i] += 1;
+                break;
+            }
+        }
+    }
+    Some((digits, exp))
+}
+
+/// Decimal places of [`push_fixed6`].
+const FIXED6_PLACES: i32 = 6;
+
+/// Append `x` as Rust's `{:.6}` writes it (six decimal places). Below 10⁴ in magnitude
+/// `y = |x|·10⁶ < 10¹⁰` comes from one correctly rounded multiplication, within 1.1e-6 of
+/// the exact product, and is rounded as in [`push_sci9`]; larger values and near-midpoints
+/// use the standard library.
+pub fn push_fixed6(s: &mut String, x: f64) {
+    let a = x.abs();
+    let y = a * POW10[FIXED6_PLACES as usize];
+    let (fl, frac) = (y.floor(), y - y.floor());
+    if y.is_nan() || y >= 1e10 || (frac - 0.5).abs() < SCI9_MIDPOINT_MARGIN {
+        let _ = write!(s, "{x:.6}");
+        return;
+    }
+    let v = fl as u64 + u64::from(frac > 0.5);
+    let scale = 1_000_000u64;
+    let (int, mut fr) = (v / scale, v % scale);
+    // `-9999.999999` fits in 12 bytes.
+    let mut out = [b'0'; 24];
+    let mut len = 0;
+    if x.is_sign_negative() {
+        out[0] = b'-';
+        len = 1;
+    }
+    let mut buf = [b'0'; 20];
+    for &c in decimal_digits(int, &mut buf) {
+        out[len] = c;
+        len += 1;
+    }
+    out[len] = b'.';
+    len += 1;
+    for i in (0..FIXED6_PLACES as usize).rev() {
+        out[len + i] = b'0' + (fr % 10) as u8;
+        fr /= 10;
+    }
+    len += FIXED6_PLACES as usize;
+    push_digits(s, &out[..len]);
+}
