@@ -103,48 +103,53 @@ pub fn run_figures(
     trace: &Trace,
     a_max: &[f64],
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let mut out = Vec::new();
     let tag = format!("{problem}, {resolver}");
-    // Tracking.
-    let panels: Vec<Panel> = trace
-        .joint_names
-        .iter()
-        .enumerate()
-        .map(|(j, name)| Panel {
-            title: name.clone(),
-            y_label: "angle (deg)".into(),
-            series: vec![
-                series(trace, "q".into(), LineStyle::Solid, |r| r.q[j].to_degrees()),
-                series(trace, "q desired".into(), LineStyle::Dashed, |r| r.q_ref[j].to_degrees()),
-            ],
-            log_y: false,
-        })
-        .collect();
-    let p = dir.join("tracking.png");
-    line_panels(&p, &format!("Position tracking ({tag})"), "time (s)", &panels, 1)?;
-    out.push(p);
-    // Lyapunov.
-    let panels = vec![
-        Panel {
-            title: "Lyapunov function V".into(),
-            y_label: "V".into(),
-            series: vec![series(trace, "V".into(), LineStyle::Solid, |r| r.v)],
-            log_y: true,
-        },
-        Panel {
-            title: "dV/dt".into(),
-            y_label: "dV/dt (1/s)".into(),
-            series: vec![
-                series(trace, "actual".into(), LineStyle::Solid, |r| r.v_rate_actual),
-                series(trace, "design".into(), LineStyle::Dashed, |r| r.v_rate_design),
-            ],
-            log_y: false,
-        },
-    ];
-    let p = dir.join("lyapunov.png");
-    line_panels(&p, &format!("Lyapunov function and its derivative ({tag})"), "time (s)", &panels, 1)?;
-    out.push(p);
-    let runs = [(resolver, trace)];
+    let tag = tag.as_str();
+    // One job per figure; they share nothing but the trace, so with the `parallel` feature
+    // they render and encode on all cores.
+    type Job<'a> = Box<dyn Fn() -> Result<PathBuf, PlotError> + Send + Sync + 'a>;
+    let mut jobs: Vec<Job> = Vec::new();
+    jobs.push(Box::new(move || {
+        let panels: Vec<Panel> = trace
+            .joint_names
+            .iter()
+            .enumerate()
+            .map(|(j, name)| Panel {
+                title: name.clone(),
+                y_label: "angle (deg)".into(),
+                series: vec![
+                    series(trace, "q".into(), LineStyle::Solid, |r| r.q[j].to_degrees()),
+                    series(trace, "q desired".into(), LineStyle::Dashed, |r| r.q_ref[j].to_degrees()),
+                ],
+                log_y: false,
+            })
+            .collect();
+        let p = dir.join("tracking.png");
+        line_panels(&p, &format!("Position tracking ({tag})"), "time (s)", &panels, 1)?;
+        Ok(p)
+    }));
+    jobs.push(Box::new(move || {
+        let panels = vec![
+            Panel {
+                title: "Lyapunov function V".into(),
+                y_label: "V".into(),
+                series: vec![series(trace, "V".into(), LineStyle::Solid, |r| r.v)],
+                log_y: true,
+            },
+            Panel {
+                title: "dV/dt".into(),
+                y_label: "dV/dt (1/s)".into(),
+                series: vec![
+                    series(trace, "actual".into(), LineStyle::Solid, |r| r.v_rate_actual),
+                    series(trace, "design".into(), LineStyle::Dashed, |r| r.v_rate_design),
+                ],
+                log_y: false,
+            },
+        ];
+        let p = dir.join("lyapunov.png");
+        line_panels(&p, &format!("Lyapunov function and its derivative ({tag})"), "time (s)", &panels, 1)?;
+        Ok(p)
+    }));
     type Quantity = fn(&crate::sim::StepRecord, usize) -> f64;
     let figures: [(&str, &str, &str, Quantity, &[f64]); 3] = [
         ("rates.png", "CE shortening rates u (the paper's 'activations')", "u (m/s)", |r, i| r.u[i], &[]),
@@ -158,16 +163,27 @@ pub fn run_figures(
         ),
     ];
     for (file, title, unit, f, limits) in figures {
-        let p = dir.join(file);
-        muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &runs, f, limits)?;
-        out.push(p);
+        jobs.push(Box::new(move || {
+            let p = dir.join(file);
+            muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &[(resolver, trace)], f, limits)?;
+            Ok(p)
+        }));
     }
     if !trace.load_columns.is_empty() {
-        let p = dir.join("loads.png");
-        load_figure(&p, &format!("External loads ({tag})"), trace)?;
-        out.push(p);
+        jobs.push(Box::new(move || {
+            let p = dir.join("loads.png");
+            load_figure(&p, &format!("External loads ({tag})"), trace)?;
+            Ok(p)
+        }));
     }
-    Ok(out)
+    #[cfg(feature = "parallel")]
+    let done: Vec<_> = {
+        use rayon::prelude::*;
+        jobs.par_iter().map(|job| job()).collect()
+    };
+    #[cfg(not(feature = "parallel"))]
+    let done: Vec<_> = jobs.iter().map(|job| job()).collect();
+    done.into_iter().collect()
 }
 
 /// `loads.png`: the machine's generalized forces per coordinate, the power it delivers and,

@@ -11,19 +11,20 @@
 //!   out. Both are the shortest decimals that read back to `x`; where two such decimals are
 //!   equally close to `x` (an exact tie, e.g. `2146982844103310.25`), Ryū keeps the even
 //!   last digit and the standard library rounds up. Either reads back to `x`.
-//! * [`push_sci9`] writes exactly what `{:.9e}` writes. Its ten digits come from one
-//!   multiplication or division by an exact power of ten, `y = |x|·10^(9−e) ∈ [10⁹, 10¹⁰)`,
-//!   correctly rounded and so within 1.1e-6 of the exact value: rounding `y` to an integer
-//!   is exact unless `y` lies within 1e-4 of a midpoint. Otherwise (and
-//!   for decimal exponents beyond ±13) they are rounded from the shortest digits `D` (`n` of
-//!   them): rounding to `k = 10` digits moves across a midpoint `M = d₁…d_k5` only if `M`
-//!   lies between `x` and `D`, i.e. inside the interval of decimals that read back to `x`.
-//!   `M` has `k + 1` digits, so that needs `n ≥ k + 1`; for `n > k + 1` `M` would be a
-//!   shorter string in the interval, and for `n = k + 1` the closer of two shortest strings
-//!   (Ryū returns the closest), unless `D = M` itself. For a normal `x` (53-bit mantissa,
-//!   ~16 digits) the interval is also far narrower than a unit of the 10th digit, so `D`
-//!   padded with zeros is exact when `n ≤ k`. The remaining cases (`D` with `k + 1` digits
-//!   ending in 5, subnormal `x`) use the standard library.
+//! * [`push_sci`] (`{:.Ne}`, up to ten significant digits) and [`push_fixed`] (`{:.N}`, up
+//!   to six places) write exactly what the standard library writes. With `k` digits wanted
+//!   (`k = 10` for `{:.9e}`), one multiplication or division by an exact power of ten gives
+//!   `y = |x|·10^(k−1−e) ∈ [10^(k−1), 10^k)`, correctly rounded and so within 1.1e-6 of the
+//!   exact value: rounding `y` to an integer is exact unless `y` lies within 1e-4 of a
+//!   midpoint. Otherwise (and for exponents beyond the table of exact powers, 10²²) the `k`
+//!   digits are rounded from the shortest digits `D` (`n` of them): rounding moves across a
+//!   midpoint `M = d₁…d_k5` only if `M` lies between `x` and `D`, i.e. inside the interval
+//!   of decimals that read back to `x`. `M` has `k + 1` digits, so that needs `n ≥ k + 1`;
+//!   for `n > k + 1` `M` would be a shorter string in the interval, and for `n = k + 1` the
+//!   closer of two shortest strings (Ryū returns the closest), unless `D = M` itself. For a
+//!   normal `x` (53-bit mantissa, ~16 digits) the interval is also far narrower than a unit
+//!   of the 10th digit, so `D` padded with zeros is exact when `n ≤ k`. The remaining cases
+//!   (`D` with `k + 1` digits ending in 5, subnormal `x`) use the standard library.
 //!
 //! tests/suite/numfmt.rs compares every form with the standard library on a million values.
 
@@ -175,8 +176,8 @@ pub fn push_lower_exp(s: &mut String, x: f64) {
     push_exponent(s, d.exp);
 }
 
-/// Significant digits of [`push_sci9`].
-const SCI9_DIGITS: usize = 10;
+/// Most significant digits [`push_sci`] rounds itself (more go to the standard library).
+pub const MAX_SCI_DIGITS: usize = 10;
 
 /// Exact powers of ten `10⁰ … 10²²` (every one is an `f64`).
 const POW10: [f64; 23] = [
@@ -184,83 +185,88 @@ const POW10: [f64; 23] = [
     1e21, 1e22,
 ];
 
-/// How close (in units of the 10th digit) the scaled value may come to a rounding midpoint
-/// before [`sci9_scaled`] gives up: the scaling is one correctly rounded operation, so the
-/// scaled value `y ∈ [10⁹, 10¹⁰)` is within `10¹⁰ · 2⁻⁵³ ≈ 1.1e-6` of `|x| · 10^(9−e)`.
-const SCI9_MIDPOINT_MARGIN: f64 = 1e-4;
+/// How close (in units of the last digit) a scaled value may come to a rounding midpoint
+/// before the scaled path gives up: the scaling is one correctly rounded operation, so a
+/// scaled value below `10¹⁰` is within `10¹⁰ · 2⁻⁵³ ≈ 1.1e-6` of the exact one.
+const MIDPOINT_MARGIN: f64 = 1e-4;
 
-/// `(d, e)` with `|x| ≈ d · 10^(e−9)`, `d` the ten digits `{:.9e}` writes, from one exact
-/// scaling by a power of ten; `None` when the decimal exponent is out of the table's reach or
-/// the scaled value lies too near a rounding midpoint to decide.
-fn sci9_scaled(a: f64) -> Option<(u64, i32)> {
+/// `(d, e)` with `|x| ≈ d · 10^(e+1−k)`, `d` the `k` digits `{:.(k−1)e}` writes, from one
+/// exact scaling by a power of ten; `None` when the decimal exponent is out of the table's
+/// reach or the scaled value lies too near a rounding midpoint to decide.
+fn sci_scaled(a: f64, k: usize) -> Option<(u64, i32)> {
+    let (lo, hi) = (POW10[k - 1], POW10[k]);
     // Decimal exponent from the binary one (log₁₀ 2 ≈ 0.30103), corrected below.
     let b = ((a.to_bits() >> 52) & 0x7ff) as i32 - 1023;
     let mut e = (f64::from(b) * std::f64::consts::LOG10_2).floor() as i32;
     for _ in 0..3 {
-        let shift = SCI9_DIGITS as i32 - 1 - e;
+        let shift = k as i32 - 1 - e;
         let y = match shift {
             0..=22 => a * POW10[shift as usize],
             -22..=-1 => a / POW10[(-shift) as usize],
             _ => return None,
         };
-        if y < 1e9 {
+        if y < lo {
             e -= 1;
             continue;
         }
-        if y >= 1e10 {
+        if y >= hi {
             e += 1;
             continue;
         }
         let fl = y.floor();
         let frac = y - fl;
-        if (frac - 0.5).abs() < SCI9_MIDPOINT_MARGIN {
+        if (frac - 0.5).abs() < MIDPOINT_MARGIN {
             return None;
         }
         let d = fl as u64 + u64::from(frac > 0.5);
-        return Some(if d == 10_000_000_000 { (1_000_000_000, e + 1) } else { (d, e) });
+        return Some(if d == hi as u64 { (lo as u64, e + 1) } else { (d, e) });
     }
     None
 }
 
-/// Append `x` as Rust's `{:.9e}` writes it (ten significant digits, `d.ddddddddde-7`).
-pub fn push_sci9(s: &mut String, x: f64) {
-    if !x.is_finite() || (x != 0.0 && x.abs() < f64::MIN_POSITIVE) {
-        // Subnormal values: too few bits for the digit arguments above.
-        let _ = write!(s, "{x:.9e}");
+/// Append `x` with `digits` significant digits as Rust's `{:.(digits−1)e}` writes it
+/// (`push_sci(s, x, 10)` is `{:.9e}`: `d.ddddddddde-7`).
+pub fn push_sci(s: &mut String, x: f64, digits: usize) {
+    let k = digits;
+    if !(1..=MAX_SCI_DIGITS).contains(&k) || !x.is_finite() || (x != 0.0 && x.abs() < f64::MIN_POSITIVE) {
+        // Subnormal values: too few bits for the digit arguments of the module docs.
+        let _ = write!(s, "{x:.*e}", k.saturating_sub(1));
         return;
     }
-    let negative = x.is_sign_negative();
-    let (mut digits, exp) = match if x == 0.0 { Some((0, 0)) } else { sci9_scaled(x.abs()) } {
+    let mut digits = [b'0'; MAX_SCI_DIGITS];
+    let exp = match if x == 0.0 { Some((0, 0)) } else { sci_scaled(x.abs(), k) } {
         Some((d, e)) => {
-            let mut digits = [b'0'; SCI9_DIGITS];
             let mut v = d;
-            for c in digits.iter_mut().rev() {
+            for c in digits[..k].iter_mut().rev() {
                 *c = b'0' + (v % 10) as u8;
                 v /= 10;
             }
-            (digits, e)
+            e
         }
-        None => match sci9_from_shortest(x) {
-            Some(de) => de,
+        None => match sci_from_shortest(x, k, &mut digits) {
+            Some(e) => e,
             None => {
-                let _ = write!(s, "{x:.9e}");
+                let _ = write!(s, "{x:.*e}", k - 1);
                 return;
             }
         },
     };
     // `-d.ddddddddde-308` fits in 17 bytes.
-    let mut out = [b'0'; 20];
+    let mut out = [b'0'; 24];
     let mut len = 0;
-    if negative {
+    if x.is_sign_negative() {
         out[0] = b'-';
         len = 1;
     }
     out[len] = digits[0];
-    out[len + 1] = b'.';
-    len += 2;
-    for c in &mut digits[1..] {
-        out[len] = *c;
+    len += 1;
+    if k > 1 {
+        out[len] = b'.';
         len += 1;
+        for &c in &digits[1..k] {
+            out[len] = c;
+            len += 1;
+        }
     }
     out[len] = b'e';
     len += 1;
@@ -268,73 +274,65 @@ pub fn push_sci9(s: &mut String, x: f64) {
         out[len] = b'-';
         len += 1;
     }
-    let a = exp.unsigned_abs();
-    if a >= 100 {
-        out[len] = b'0' + (a / 100) as u8;
+    let mut buf = [b'0'; 20];
+    for &c in decimal_digits(u64::from(exp.unsigned_abs()), &mut buf) {
+        out[len] = c;
         len += 1;
     }
-    if a >= 10 {
-        out[len] = b'0' + (a / 10 % 10) as u8;
-        len += 1;
-    }
-    out[len] = b'0' + (a % 10) as u8;
-    len += 1;
     push_digits(s, &out[..len]);
 }
 
-/// The ten digits and exponent of `{:.9e}` rounded from Ryū's shortest digits (see the
-/// module docs); `None` when the shortest digits are the midpoint itself.
-fn sci9_from_shortest(x: f64) -> Option<([u8; SCI9_DIGITS], i32)> {
+/// The `k` digits of `{:.(k−1)e}` rounded from Ryū's shortest digits (see the module docs)
+/// into `out`, and the exponent; `None` when the shortest digits are the midpoint itself.
+fn sci_from_shortest(x: f64, k: usize, out: &mut [u8; MAX_SCI_DIGITS]) -> Option<i32> {
     let mut buf = ryu::Buffer::new();
     let d = Shortest::parse(buf.format_finite(x).as_bytes());
-    let k = SCI9_DIGITS;
     if d.n == k + 1 && d.digits[k] == b'5' {
         return None;
     }
-    let mut digits = [b'0'; SCI9_DIGITS];
     let keep = d.n.min(k);
-    digits[..keep].copy_from_slice(&d.digits[..keep]);
+    out[..keep].copy_from_slice(&d.digits[..keep]);
+    out[keep..].fill(b'0');
     let mut exp = d.exp;
     if d.n > k && d.digits[k] >= b'5' {
-        // Round up, carrying; 9.999999999|5… becomes 1.000000000 × 10^(exp + 1).
+        // Round up, carrying; 9.99|5… becomes 1.00 × 10^(exp + 1).
         let mut i = k;
         loop {
             if i == 0 {
-                digits[0] = b'1';
+                out[0] = b'1';
                 exp += 1;
                 break;
             }
             i -= 1;
-            if digits[i] == b'9' {
-                digits[i] = b'0';
+            if out[i] == b'9' {
+                out[i] = b'0';
             } else {
-                digits[i] += 1;
+                out[i] += 1;
                 break;
             }
         }
     }
-    Some((digits, exp))
+    Some(exp)
 }
 
-/// Decimal places of [`push_fixed6`].
-const FIXED6_PLACES: i32 = 6;
+/// Most decimal places [`push_fixed`] rounds itself.
+pub const MAX_FIXED_PLACES: usize = 6;
 
-/// Append `x` as Rust's `{:.6}` writes it (six decimal places). Below 10⁴ in magnitude
-/// `y = |x|·10⁶ < 10¹⁰` comes from one correctly rounded multiplication, within 1.1e-6 of
-/// the exact product, and is rounded as in [`push_sci9`]; larger values and near-midpoints
-/// use the standard library.
-pub fn push_fixed6(s: &mut String, x: f64) {
-    let a = x.abs();
-    let y = a * POW10[FIXED6_PLACES as usize];
+/// Append `x` with `places` decimal places as Rust's `{:.places$}` writes it. While
+/// `y = |x|·10^places < 10¹⁰`, `y` comes from one correctly rounded multiplication, within
+/// 1.1e-6 of the exact product, and is rounded as in [`push_sci`]; larger values, more
+/// places and near-midpoints use the standard library.
+pub fn push_fixed(s: &mut String, x: f64, places: usize) {
+    let y = x.abs() * POW10[places.min(MAX_FIXED_PLACES)];
     let (fl, frac) = (y.floor(), y - y.floor());
-    if y.is_nan() || y >= 1e10 || (frac - 0.5).abs() < SCI9_MIDPOINT_MARGIN {
-        let _ = write!(s, "{x:.6}");
+    if places > MAX_FIXED_PLACES || y.is_nan() || y >= 1e10 || (frac - 0.5).abs() < MIDPOINT_MARGIN {
+        let _ = write!(s, "{x:.places$}");
         return;
     }
     let v = fl as u64 + u64::from(frac > 0.5);
-    let scale = 1_000_000u64;
+    let scale = POW10[places] as u64;
     let (int, mut fr) = (v / scale, v % scale);
-    // `-9999.999999` fits in 12 bytes.
+    // `-9999999999.999999` fits in 18 bytes.
     let mut out = [b'0'; 24];
     let mut len = 0;
     if x.is_sign_negative() {
@@ -346,12 +344,14 @@ pub fn push_fixed6(s: &mut String, x: f64) {
         out[len] = c;
         len += 1;
     }
-    out[len] = b'.';
-    len += 1;
-    for i in (0..FIXED6_PLACES as usize).rev() {
-        out[len + i] = b'0' + (fr % 10) as u8;
-        fr /= 10;
+    if places > 0 {
+        out[len] = b'.';
+        len += 1;
+        for i in (0..places).rev() {
+            out[len + i] = b'0' + (fr % 10) as u8;
+            fr /= 10;
+        }
+        len += places;
     }
-    len += FIXED6_PLACES as usize;
     push_digits(s, &out[..len]);
 }

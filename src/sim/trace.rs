@@ -173,26 +173,26 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
 }
 
 /// Write one record as a `trajectory.csv` row (with its newline) into `out`: time and angles
-/// in degrees as `{:.6}`, every other value as `{:.9e}` ([`crate::numfmt::push_sci9`]).
+/// in degrees as `{:.6}`, every other value as `{:.9e}` but the residual (`{:.3e}`), the
+/// solve time (`{:.2}`) and `so_distance` (`{:.6e}`), through [`crate::numfmt`].
 pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
-    use crate::numfmt::{push_fixed6, push_sci9};
-    use std::fmt::Write as _;
+    use crate::numfmt::{push_fixed, push_sci};
     let mut s = String::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
-    push_fixed6(&mut s, r.t);
+    push_fixed(&mut s, r.t, 6);
     for v in [&r.q, &r.qd, &r.q_ref] {
         for x in v.iter() {
             s.push(',');
-            push_sci9(&mut s, *x);
+            push_sci(&mut s, *x, 10);
         }
     }
     for x in r.q.iter() {
         s.push(',');
-        push_fixed6(&mut s, x.to_degrees());
+        push_fixed(&mut s, x.to_degrees(), 6);
     }
     for v in [&r.s, &r.phi, &r.u, &r.activation] {
         for x in v.iter() {
             s.push(',');
-            push_sci9(&mut s, *x);
+            push_sci(&mut s, *x, 10);
         }
     }
     let status = match &r.status {
@@ -202,12 +202,19 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
     };
     for x in [r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error] {
         s.push(',');
-        push_sci9(&mut s, x);
+        push_sci(&mut s, x, 10);
     }
-    let _ = write!(s, ",{status},{:.3e},{:.2},{:.6e}", r.residual, r.solve_us, r.so_distance);
+    s.push(',');
+    s.push_str(status);
+    s.push(',');
+    push_sci(&mut s, r.residual, 4);
+    s.push(',');
+    push_fixed(&mut s, r.solve_us, 2);
+    s.push(',');
+    push_sci(&mut s, r.so_distance, 7);
     for x in &r.loads {
         s.push(',');
-        push_sci9(&mut s, *x);
+        push_sci(&mut s, *x, 10);
     }
     s.push('\n');
     out.write_all(s.as_bytes())

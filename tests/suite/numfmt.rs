@@ -1,8 +1,8 @@
-//! `sinew::numfmt` writes exactly what Rust's `{:.9e}` writes, and the same shortest digits
+//! `sinew::numfmt` writes exactly what Rust's `{:.Ne}` and `{:.N}` write, and the same shortest digits
 //! as `{}` and `{:e}` (at an exact tie between two shortest decimals Ryū keeps the even
 //! digit, the standard library rounds up: both read back to the value).
 
-use sinew::numfmt::{push_display, push_fixed6, push_lower_exp, push_sci9};
+use sinew::numfmt::{push_display, push_fixed, push_lower_exp, push_sci};
 use sinew::sim::initial::SplitMix64;
 
 /// `ours` is `std`, or (an exact tie) as long, reading back to `x`, with an even last digit
@@ -23,14 +23,19 @@ fn same_shortest(ours: &str, std: &str, x: f64, what: &str) -> bool {
 /// Checks `x`; returns the number of exact ties met (0..=2).
 fn check(x: f64) -> usize {
     let mut s = String::new();
-    push_sci9(&mut s, x);
-    assert_eq!(s, format!("{x:.9e}"), "{{:.9e}} of {x:e} ({:#x})", x.to_bits());
-    if x.abs() < 1e12 || !x.is_finite() {
-        // Fixed notation of huge values has hundreds of digits; the writer uses it for time
-        // and angles in degrees.
+    for digits in [1, 4, 7, 10, 12] {
         s.clear();
-        push_fixed6(&mut s, x);
-        assert_eq!(s, format!("{x:.6}"), "{{:.6}} of {x:e} ({:#x})", x.to_bits());
+        push_sci(&mut s, x, digits);
+        assert_eq!(s, format!("{x:.*e}", digits - 1), "{{:.{}e}} of {x:e} ({:#x})", digits - 1, x.to_bits());
+    }
+    if x.abs() < 1e12 || !x.is_finite() {
+        // Fixed notation of huge values has hundreds of digits; the writer uses it for time,
+        // angles in degrees and solve times.
+        for places in [0, 2, 6, 8] {
+            s.clear();
+            push_fixed(&mut s, x, places);
+            assert_eq!(s, format!("{x:.places$}"), "{{:.{places}}} of {x:e} ({:#x})", x.to_bits());
+        }
     }
     s.clear();
     push_lower_exp(&mut s, x);
