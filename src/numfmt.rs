@@ -101,6 +101,25 @@ fn push_exponent(s: &mut String, e: i32) {
     push_digits(s, decimal_digits(u64::from(e.unsigned_abs()), &mut buf));
 }
 
+/// "00" … "99": two digits per division.
+const PAIRS: &[u8; 200] = b"00010203040506070809101112131415161718192021222324252627282930313233343536373839\
+404142434445464748495051525354555657585960616263646566676869707172737475767778798081828384858687888990919293949596979899";
+
+/// `v`'s last `out.len()` decimal digits into `out`, zero-padded on the left.
+fn write_digits(mut v: u64, out: &mut [u8]) {
+    let mut k = out.len();
+    while k >= 2 {
+        let p = (v % 100) as usize * 2;
+        v /= 100;
+        out[k - 2] = PAIRS[p];
+        out[k - 1] = PAIRS[p + 1];
+        k -= 2;
+    }
+    if k == 1 {
+        out[0] = b'0' + (v % 10) as u8;
+    }
+}
+
 /// The decimal digits of `v` (no leading zeros; `0` for zero), written into the end of `buf`.
 fn decimal_digits(mut v: u64, buf: &mut [u8; 20]) -> &[u8] {
     let mut k = buf.len();
@@ -213,12 +232,13 @@ fn sci_scaled(a: f64, k: usize) -> Option<(u64, i32)> {
             e += 1;
             continue;
         }
-        let fl = y.floor();
-        let frac = y - fl;
+        // y is positive and below 10¹⁰: truncation is its floor (and no libm call).
+        let int = y as u64;
+        let frac = y - int as f64;
         if (frac - 0.5).abs() < MIDPOINT_MARGIN {
             return None;
         }
-        let d = fl as u64 + u64::from(frac > 0.5);
+        let d = int + u64::from(frac > 0.5);
         return Some(if d == hi as u64 { (lo as u64, e + 1) } else { (d, e) });
     }
     None
@@ -236,11 +256,7 @@ pub fn push_sci(s: &mut String, x: f64, digits: usize) {
     let mut digits = [b'0'; MAX_SCI_DIGITS];
     let exp = match if x == 0.0 { Some((0, 0)) } else { sci_scaled(x.abs(), k) } {
         Some((d, e)) => {
-            let mut v = d;
-            for c in digits[..k].iter_mut().rev() {
-                *c = b'0' + (v % 10) as u8;
-                v /= 10;
-            }
+            write_digits(d, &mut digits[..k]);
             e
         }
         None => match sci_from_shortest(x, k, &mut digits) {
@@ -324,14 +340,20 @@ pub const MAX_FIXED_PLACES: usize = 6;
 /// places and near-midpoints use the standard library.
 pub fn push_fixed(s: &mut String, x: f64, places: usize) {
     let y = x.abs() * POW10[places.min(MAX_FIXED_PLACES)];
-    let (fl, frac) = (y.floor(), y - y.floor());
-    if places > MAX_FIXED_PLACES || y.is_nan() || y >= 1e10 || (frac - 0.5).abs() < MIDPOINT_MARGIN {
+    if places > MAX_FIXED_PLACES || y.is_nan() || y >= 1e10 {
         let _ = write!(s, "{x:.places$}");
         return;
     }
-    let v = fl as u64 + u64::from(frac > 0.5);
+    // y is non-negative and below 10¹⁰: truncation is its floor.
+    let int_part = y as u64;
+    let frac = y - int_part as f64;
+    if (frac - 0.5).abs() < MIDPOINT_MARGIN {
+        let _ = write!(s, "{x:.places$}");
+        return;
+    }
+    let v = int_part + u64::from(frac > 0.5);
     let scale = POW10[places] as u64;
-    let (int, mut fr) = (v / scale, v % scale);
+    let (int, fr) = (v / scale, v % scale);
     // `-9999999999.999999` fits in 18 bytes.
     let mut out = [b'0'; 24];
     let mut len = 0;
@@ -347,10 +369,7 @@ pub fn push_fixed(s: &mut String, x: f64, places: usize) {
     if places > 0 {
         out[len] = b'.';
         len += 1;
-        for i in (0..places).rev() {
-            out[len + i] = b'0' + (fr % 10) as u8;
-            fr /= 10;
-        }
+        write_digits(fr, &mut out[len..len + places]);
         len += places;
     }
     push_digits(s, &out[..len]);
