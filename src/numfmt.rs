@@ -26,7 +26,8 @@
 //!   of the 10th digit, so `D` padded with zeros is exact when `n ≤ k`. The remaining cases
 //!   (`D` with `k + 1` digits ending in 5, subnormal `x`) use the standard library.
 //!
-//! tests/suite/numfmt.rs compares every form with the standard library on a million values.
+//! tests/suite/numfmt.rs compares every form with the standard library on about two million
+//! values.
 
 use std::fmt::Write as _;
 

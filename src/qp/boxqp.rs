@@ -86,7 +86,6 @@ impl BoxEqQp<'_> {
                 self.b_mat.ncols()
             ));
         }
-        // Branch-free passes (this runs before every solve).
         if !(all_finite(self.w) && self.w.iter().fold(f64::INFINITY, |a, &x| a.min(x)) > 0.0) {
             return Err("w must be finite and strictly positive".into());
         }
@@ -96,14 +95,11 @@ impl BoxEqQp<'_> {
         if !all_finite(self.b_mat.as_slice()) {
             return Err("B must be finite".into());
         }
-        let bad = |i: usize| {
+        for i in 0..m {
             let (l, h) = (self.lo[i], self.hi[i]);
-            l.is_nan() || h.is_nan() || l > h || l == f64::INFINITY || h == f64::NEG_INFINITY
-        };
-        if (0..m).fold(false, |acc, i| acc | bad(i)) {
-            let i = (0..m).find(|&i| bad(i)).unwrap_or(0);
-            let (l, h) = (self.lo[i], self.hi[i]);
-            return Err(format!("empty or invalid bounds for variable {i}: [{l}, {h}]"));
+            if l.is_nan() || h.is_nan() || l > h || l == f64::INFINITY || h == f64::NEG_INFINITY {
+                return Err(format!("empty or invalid bounds for variable {i}: [{l}, {h}]"));
+            }
         }
         Ok(())
     }

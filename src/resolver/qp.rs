@@ -7,7 +7,7 @@
 //! the evaluation is flagged [`ResolveStatus::Saturated`] with its residual.
 
 use super::{rate_bounds, InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
-use crate::math::DVec;
+use crate::math::{all_finite, DVec};
 use crate::qp::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
 use serde::{Deserialize, Serialize};
 
@@ -73,7 +73,9 @@ pub(crate) fn rate_boxes_into(p: &InnerProblem, lo: &mut Vec<f64>, hi: &mut Vec<
 }
 
 /// Copy a QP solution into the resolver's output: its status, `u` (zero when not finite),
-/// the residual `‖B_S u − b‖₂` of the returned `u` and the iterations.
+/// the residual `‖B_S u − b‖₂` of the returned `u` and the iterations. Both resolvers solve
+/// with `B = B_S` and `b`, and every back end reports the residual at the `u` it returns
+/// ([`QpSolution::residual`]), so it is not computed again; for the zero fallback it is `‖b‖`.
 pub(crate) fn resolution_from(sol: &QpSolution, p: &InnerProblem, out: &mut Resolution) {
     let m = p.b_s.ncols();
     let status = match &sol.status {
@@ -81,32 +83,15 @@ pub(crate) fn resolution_from(sol: &QpSolution, p: &InnerProblem, out: &mut Reso
         QpStatus::Saturated => ResolveStatus::Saturated,
         QpStatus::Failed { reason } => ResolveStatus::Failed(reason.clone()),
     };
-    if sol.u.len() == m && sol.u.iter().all(|x| x.is_finite()) {
+    if sol.u.len() == m && all_finite(sol.u.as_slice()) {
         out.u.copy_from(&sol.u);
+        out.residual = sol.residual;
     } else {
         out.u.fill(0.0);
+        out.residual = p.b.norm();
     }
-    out.residual = equality_residual(p.b_s, &out.u, p.b);
     out.status = status;
     out.iterations = sol.iterations;
-}
-
-/// `‖B u − b‖₂` without allocating: `B` (n × m, column major) is read column by column,
-/// so the common case (n ≤ 8 joints) keeps the partial sums `B u` on the stack.
-fn equality_residual(b_mat: &crate::math::DMat, u: &DVec, b: &DVec) -> f64 {
-    let n = b.len();
-    let cols = b_mat.as_slice().chunks_exact(n.max(1));
-    if n <= 8 {
-        let mut bu = [0.0f64; 8];
-        for (col, ui) in cols.zip(u.iter()) {
-            for (acc, x) in bu.iter_mut().zip(col) {
-                *acc += x * ui;
-            }
-        }
-        bu.iter().zip(b.iter()).map(|(a, bi)| (a - bi) * (a - bi)).sum::<f64>().sqrt()
-    } else {
-        (0..n).map(|r| (b_mat.row(r).dot(&u.transpose()) - b[r]).powi(2)).sum::<f64>().sqrt()
-    }
 }
 
 /// QP resolver settings.
