@@ -166,9 +166,10 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
     let labels: Vec<String> = labels_all[1..].to_vec();
     let mut time = Vec::new();
     let mut columns = vec![Vec::new(); ncol - 1];
+    let mut rows = RowSplitter::new(&body[1..], sep, path);
     for (row, &(line_no, line)) in body.iter().skip(1).enumerate() {
         let row_no = row + 1;
-        let fields = split_line(line, sep, path, line_no)?;
+        let fields = rows.next(line, line_no)?;
         if fields.len() != ncol {
             return Err(bad(
                 format!("row {row_no} (line {line_no})"),
@@ -227,31 +228,80 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
     Ok(table)
 }
 
-/// Split one line into trimmed fields with the `csv` crate.
-fn split_line(line: &str, sep: Separator, path: &Path, line_no: usize) -> Result<Vec<String>> {
-    let collapsed;
-    let (text, delimiter) = match sep {
-        Separator::Tab => (line, b'\t'),
-        Separator::Comma => (line, b','),
-        Separator::Spaces => {
-            collapsed = line.split_whitespace().collect::<Vec<_>>().join(" ");
-            (collapsed.as_str(), b' ')
-        }
-    };
-    let mut reader = csv::ReaderBuilder::new()
+/// One line as the `csv` crate reads it: trimmed, runs of spaces collapsed to one for a
+/// space-separated table; and its delimiter.
+fn line_text(line: &str, sep: Separator) -> (String, u8) {
+    match sep {
+        Separator::Tab => (line.trim().to_string(), b'\t'),
+        Separator::Comma => (line.trim().to_string(), b','),
+        Separator::Spaces => (line.split_whitespace().collect::<Vec<_>>().join(" "), b' '),
+    }
+}
+
+/// A `csv` reader for a table's lines, each line one record with trimmed fields.
+fn csv_reader<R: std::io::Read>(text: R, delimiter: u8) -> csv::Reader<R> {
+    csv::ReaderBuilder::new()
         .has_headers(false)
         .delimiter(delimiter)
         .trim(csv::Trim::All)
         .flexible(true)
-        .from_reader(text.trim().as_bytes());
+        .from_reader(text)
+}
+
+/// The error for a line the `csv` crate cannot split.
+fn split_error(path: &Path, line_no: usize, e: csv::Error) -> SinewError {
+    SinewError::Invalid {
+        path: path.to_path_buf(),
+        field: format!("line {line_no}"),
+        reason: format!("cannot split the line into fields: {e}"),
+    }
+}
+
+/// Split one line into trimmed fields with the `csv` crate.
+fn split_line(line: &str, sep: Separator, path: &Path, line_no: usize) -> Result<Vec<String>> {
+    let (text, delimiter) = line_text(line, sep);
     let mut record = csv::StringRecord::new();
-    match reader.read_record(&mut record) {
+    match csv_reader(text.as_bytes(), delimiter).read_record(&mut record) {
         Ok(_) => Ok(record.iter().map(str::to_string).collect()),
-        Err(e) => Err(SinewError::Invalid {
-            path: path.to_path_buf(),
-            field: format!("line {line_no}"),
-            reason: format!("cannot split the line into fields: {e}"),
-        }),
+        Err(e) => Err(split_error(path, line_no, e)),
+    }
+}
+
+/// The data rows of a table split by one `csv` reader over all of them (building a reader
+/// costs more than splitting a row), each line one record as [`split_line`] makes it. A row
+/// with a quote character could open a field across lines, so a table with one is split
+/// line by line instead.
+struct RowSplitter<'a> {
+    reader: Option<csv::Reader<std::io::Cursor<Vec<u8>>>>,
+    record: csv::StringRecord,
+    sep: Separator,
+    path: &'a Path,
+}
+
+impl<'a> RowSplitter<'a> {
+    fn new(rows: &[(usize, &str)], sep: Separator, path: &'a Path) -> RowSplitter<'a> {
+        let joined = (!rows.iter().any(|(_, l)| l.contains('"'))).then(|| {
+            let mut text = String::new();
+            let mut delimiter = b',';
+            for (_, l) in rows {
+                let (t, d) = line_text(l, sep);
+                text.push_str(&t);
+                text.push('\n');
+                delimiter = d;
+            }
+            (text, delimiter)
+        });
+        let reader = joined.map(|(text, d)| csv_reader(std::io::Cursor::new(text.into_bytes()), d));
+        RowSplitter { reader, record: csv::StringRecord::new(), sep, path }
+    }
+
+    /// The fields of the next row, `line` (line `line_no` of the file).
+    fn next(&mut self, line: &str, line_no: usize) -> Result<Vec<String>> {
+        let Some(reader) = self.reader.as_mut() else { return split_line(line, self.sep, self.path, line_no) };
+        match reader.read_record(&mut self.record) {
+            Ok(_) => Ok(self.record.iter().map(str::to_string).collect()),
+            Err(e) => Err(split_error(self.path, line_no, e)),
+        }
     }
 }
 

@@ -125,6 +125,25 @@ fn opensim3_space_separated_without_in_degrees_is_radians_and_translations_stay_
 }
 
 #[test]
+fn rows_split_alike_padded_quoted_or_space_separated() {
+    // The data rows go through one csv reader (line by line when a row holds a quote):
+    // padding, a trailing tab, quotes and runs of spaces give the same table.
+    let plain = parse_table("m\nendheader\ntime\ta\tb\n0\t1\t2\n0.5\t3\t4\n1\t5\t6\n", Path::new("p.mot")).unwrap();
+    let variants = [
+        "m\nendheader\ntime\ta\tb\n  0\t1\t2\t\n0.5\t3\t4  \n1\t5\t6\n",
+        "t,a,b\n0,\"1\",2\n0.5,3,4\n1,5,\"6\"\n",
+        "m\nendheader\ntime   a  b\n0 1    2\n 0.5  3 4\n1 5 6\n",
+    ];
+    for text in variants {
+        let t = parse_table(text, Path::new("v.mot")).unwrap();
+        assert_eq!((&t.time, &t.columns), (&plain.time, &plain.columns), "{text:?}");
+    }
+    // A bad row is still named by its line.
+    let e = err_text(parse_table("t,a\n0,1\n1,\"x\"\n", Path::new("q.csv")).unwrap_err());
+    assert!(e.contains("q.csv") && e.contains("row 2 (line 3)") && e.contains("`x`"), "{e}");
+}
+
+#[test]
 fn bad_motions_are_errors_naming_the_file_and_the_place() {
     let c = coords(&[("r_shoulder_elev", false), ("r_elbow_flex", false)]);
     let head = "m\ninDegrees=yes\nendheader\n";
