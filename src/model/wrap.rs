@@ -25,7 +25,8 @@
 //!   lie on the other side. The tangent points sit on the planar tangents from the ends, at
 //!   heights that [`Wrapping`] chooses: OpenSim 4.6's (by default; slid to a plane through
 //!   both ends, then, on a path with other obstacles, moved until the segments meet the
-//!   helix's first chords within 0.1°), or the **exact geodesic**'s: with the ends' distances
+//!   helix's first and last 2 mm chords within 0.1°, see [`Wrapping::Opensim`]), or the
+//!   **exact geodesic**'s: with the ends' distances
 //!   `ρ₁, ρ₂` from the axis, the planar tangent lengths `dᵢ = √(ρᵢ² − r²)`, the wrap angle
 //!   `θ` about the axis and `s = d₁ + rθ + d₂`, the cylinder and the tangent planes unroll
 //!   into one plane, so `L = √(s² + Δz²)` and the tangent points sit at heights
@@ -39,12 +40,13 @@
 //!   wrapping plane through both ends and a surface point `c₁` chosen by its *hybrid*
 //!   method (the closest surface point to where the segment crosses the coordinate plane of
 //!   the axis it is most parallel to, blended with the mean direction of the closest points
-//!   along the segment, the "fan"), flipped to the allowed side of a one-sided ellipsoid;
-//!   the tangent points are the tangents from each end to the plane's ellipse and the arc is
-//!   that ellipse's arc between them (integrated by Gauss–Legendre quadrature instead of
-//!   OpenSim's 1 mm chords), the short way unless OpenSim's arc is the long way. The plane
-//!   moves with the segment's ends (its normal and point are functions of both), so the
-//!   length is not stationary in the tangent points.
+//!   along the segment, the "fan"), flipped to the allowed side of a one-sided ellipsoid.
+//!   [`Wrapping::Opensim`] then follows OpenSim 4.6 to round-off: its 298-sample fan, its
+//!   damped Gauss–Newton tangent points and its distance over the surface as ≈1 mm chords;
+//!   [`Wrapping::Exact`] takes a Gauss–Legendre fan, the exact tangents from each end to the
+//!   plane's ellipse and that ellipse's arc. The plane moves with the segment's ends (its
+//!   normal and point are functions of both), so the length is not stationary in the
+//!   tangent points.
 //! * **Moment arms** are OpenSim's (`computeMomentArm`): a unit tension along the straight
 //!   segments, the tangent points fixed on their obstacle, no force along a segment whose
 //!   ends share a body. For the cylinder's helix and the sphere's great circle (geodesics)
@@ -52,8 +54,8 @@
 //!   two differ by up to 6·10⁻³ m, in OpenSim as in sinew).
 //!
 //! Cylinder, sphere and ellipsoid are computed on the scalar type of the path (dual numbers
-//! give the exact motion of the tangent points, so `dR/dt` is exact; the ellipsoid's
-//! closest-point solves end with a Newton step on that type).
+//! give the motion of the tangent points, so `dR/dt` is exact; the ellipsoid's closest-point
+//! roots carry their implicit-function derivatives).
 
 use super::geometry::{PathNode, PathPoint};
 use super::rigid::Frames;
@@ -169,9 +171,12 @@ pub struct PathWrap {
 pub enum Wrapping {
     /// OpenSim 4.6's, to reproduce its lengths and `computeMomentArm`:
     /// * a cylinder's tangent points at OpenSim's heights (`WrapCylinder::wrapLine`:
-    ///   slid to the plane through both ends and an apex, then moved along the surface line
-    ///   until the segment meets the helix's first 2 mm chord within 0.1°), not the helix
-    ///   geodesic's (they differ by up to about 1e-4 m on arm26);
+    ///   slid to the plane through both ends and an apex, then, on a path with other
+    ///   obstacles, moved along the surface line until the segment meets the helix's first
+    ///   2 mm chord within 0.1°), not the helix geodesic's (they differ by up to about
+    ///   1e-4 m on arm26);
+    /// * an ellipsoid's path as OpenSim computes it (its fan of 298 closest points, its
+    ///   tangent-point iteration, its chords over the surface; `WrapEllipsoid::wrapLine`);
     /// * with two or more obstacles OpenSim's iteration (`GeometryPath::applyWrapObjects`): at
     ///   most [`OPENSIM_MAX_PASSES`] passes, until the length changes by less than
     ///   [`OPENSIM_TOLERANCE_M`]; a tangent point's position in the straight segments (their
@@ -292,7 +297,7 @@ impl PathWrap {
         match &self.shape {
             WrapShape::Cylinder { radius, length } => cylinder(*radius, *length, side, p1, p2, wrapping, single),
             WrapShape::Sphere { radius } => sphere(*radius, side, p1, p2),
-            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2),
+            WrapShape::Ellipsoid { radii } => ellipsoid::wrap(radii, side, p1, p2, wrapping),
         }
     }
 }
@@ -491,8 +496,13 @@ const OPENSIM_TANGENCY_OVERSHOOT: f64 = 1.5;
 /// [`OPENSIM_SPIRAL_CHORD_M`]; while the segment `p₁ → r₁` and the first chord `r₁ → w₁`
 /// make angles with the axis more than [`OPENSIM_TANGENCY_RAD`] apart, `r₁` moves along its
 /// surface line [`OPENSIM_TANGENCY_OVERSHOOT`] times the way to the line's point nearest
-/// the line `p₁ w₁` (and `r₂` likewise, against the last chord), at most
-/// [`OPENSIM_TANGENCY_ITERATIONS`] times. A helix shorter than two chords is left as slid.
+/// the line `p₁ w₁` (and `r₂` likewise, against the last chord `w₂ → r₂`), at most
+/// [`OPENSIM_TANGENCY_ITERATIONS`] times. OpenSim 4.6 places `w₂` by turning the current
+/// `r₁` (already moved in this step) about the axis and raising it by the helix's axial
+/// extent from the start of the step; sinew does the same, which decides where the moves
+/// settle (on arm26's TRIlong, whose 3 mm TRIlongglen cylinder takes about 100 moves: up
+/// to 1.3e-4 m in tangent points and 6e-5 m in length otherwise). A helix shorter than
+/// two chords is left as slid.
 /// Computed on the path's scalar type (the decisions on the real parts).
 #[allow(clippy::too_many_arguments)]
 fn opensim_cylinder_heights<T: Scalar>(
@@ -545,15 +555,18 @@ fn opensim_cylinder_heights<T: Scalar>(
                 cs
             }
         };
-        let point =
-            |(c, s): (T, T), t: f64| Vec3::new(rr * (ux * c - uy * s), rr * (ux * s + uy * c), z1 + dz * T::cst(t));
-        let (w1, w2) = (point((c1, s1), ts[0]), point((c2, s2), ts[1]));
-        let a1 = adjust(p1, &Vec3::new(t1.x, t1.y, z1), &w1);
-        let a2 = adjust(p2, &Vec3::new(t2.x, t2.y, z2), &w2);
+        // A point of the helix from the height `from` of r₁ (OpenSim 4.6 turns r₁ itself
+        // about the axis, so the far chord's point follows an r₁ just moved).
+        let point = |(c, s): (T, T), t: f64, from: T| {
+            Vec3::new(rr * (ux * c - uy * s), rr * (ux * s + uy * c), from + dz * T::cst(t))
+        };
+        let a1 = adjust(p1, &Vec3::new(t1.x, t1.y, z1), &point((c1, s1), ts[0], z1));
+        let moved1 = a1.unwrap_or(z1);
+        let a2 = adjust(p2, &Vec3::new(t2.x, t2.y, z2), &point((c2, s2), ts[1], moved1));
         if a1.is_none() && a2.is_none() {
             break;
         }
-        z1 = a1.unwrap_or(z1);
+        z1 = moved1;
         z2 = a2.unwrap_or(z2);
     }
     (z1, z2)

@@ -181,20 +181,17 @@ fn wrapped_paths_match_opensim() {
     }
     assert!(worst.len() >= 8 && worst.values().all(|w| w.2 >= 5), "{worst:?}");
     // The tolerances: lengths 2e-5 m; moment arms 1e-5 m, 1e-4 m with an ellipsoid.
-    // TRIlong over the TRIlonghh ellipsoid and a cylinder is checked at its own level below.
     for (k, (dl, da, _)) in &worst {
-        let ellipsoid = k.contains("hh");
-        if ellipsoid && k.contains('+') {
-            continue;
-        }
-        let arm_tol = if ellipsoid { 1e-4 } else { 1e-5 };
+        let arm_tol = if k.contains("hh") { 1e-4 } else { 1e-5 };
         assert!(*dl <= 2e-5 && *da <= arm_tol, "{k}: length {dl:e} m, moment arms {da:e} m");
     }
-    // Measured: lengths 7.9e-5 m, moment arms 9.6e-5 m (4.6e-3 m in length and 1e-2 m in
-    // moment arms before OpenSim's cached tangent positions and cylinder heights were
-    // reproduced, see `Wrapping::Opensim`).
-    for (k, (dl, da, _)) in worst.iter().filter(|(k, _)| k.contains("hh+") || k.contains("+TRIlonghh")) {
-        assert!(*dl <= 1e-4 && *da <= 1e-4, "{k}: length {dl:e} m, moment arms {da:e} m");
+    // sinew computes OpenSim's own construction, not only within those tolerances.
+    // Measured: every length and moment arm within 2.1e-15 m (before OpenSim's ellipsoid
+    // iteration, chords and closest points and its cylinder tangency moves were reproduced:
+    // 7.9e-5 m and 9.6e-5 m on TRIlong, 1.3e-5 m on BIClong; 4.6e-3 m before its cached
+    // tangent positions).
+    for (k, (dl, da, _)) in &worst {
+        assert!(*dl <= 1e-12 && *da <= 1e-12, "{k}: length {dl:e} m, moment arms {da:e} m (reproduced to 1e-12 m)");
     }
 }
 

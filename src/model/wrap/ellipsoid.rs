@@ -11,21 +11,23 @@
 //!    from 298 points along the chord to their closest surface points) when `μ ≤ 0.7073`,
 //!    a blend in between (faded out near the chord's ends); a one-sided ellipsoid mirrors
 //!    `c₁` to its allowed side (and pulls it toward the dividing plane by the fan weight);
-//! 3. the tangent point from each end to the plane's ellipse on `c₁`'s side;
-//! 4. the arc of that ellipse between them, swept by a ray from the plane's point on the axis
-//!    most normal to it, the short way, or the far way when a one-sided wrap would otherwise
-//!    double back.
+//! 3. the tangent point from each end to the plane's ellipse, from the mirrored `c₁`;
+//! 4. the distance over the surface between them, the short way, or the far way when a
+//!    one-sided wrap would otherwise double back.
 //!
-//! Closest points follow Eberly's Newton iteration (Graphics Gems IV), with OpenSim's
-//! special cases for points on a coordinate plane, iterated on the real parts and finished
-//! with one Newton step on the path's scalar type (exact first derivatives by the
-//! implicit-function theorem). Where OpenSim solves the tangency by a damped Gauss–Newton
-//! iteration and sums 1 mm chords, this module uses the closed form of the plane ellipse and
-//! a Gauss–Legendre integral (smooth in the configuration; the two agree to a few µm). The
-//! fan's mean over 298 samples is a Gauss–Legendre quadrature of the same mean ([`FAN`]:
-//! 32 closest points instead of 298; measured against the 298 samples in the module tests).
+//! Closest points follow Eberly's Newton iteration (Graphics Gems IV) as OpenSim runs it
+//! (its start, its stop at `|f(t)| < 10⁻⁹`, its special cases for points on a coordinate
+//! plane), on the real parts; on dual numbers the root carries the implicit-function
+//! derivative `−(∂f/∂u)/f′` and keeps OpenSim's value. How steps 2–4 are evaluated is the
+//! [`Method`]: OpenSim's own (its 298 fan samples, its damped Gauss–Newton tangent iteration
+//! [`opensim_tangent`] and its chords [`chord_sum`]: OpenSim's lengths and moment arms to
+//! round-off on arm26, tools/crosscheck/README.md), or the exact one
+//! (a Gauss–Legendre fan of 32 closest points, [`FAN`], the closed-form tangents of the
+//! plane ellipse and its arc by Gauss–Legendre quadrature: smooth in the configuration
+//! except where OpenSim's discrete choices switch, within a few µm of OpenSim's on most
+//! segments). Under both, the rates (dual parts) are those of the exact tangent points.
 
-use super::{sign, WrapAction};
+use super::{sign, WrapAction, Wrapping};
 use crate::math::{Scalar, Vec3};
 use nalgebra::{Matrix2, Vector2, Vector3};
 use std::f64::consts::PI;
@@ -66,6 +68,34 @@ pub(super) struct Seed {
     pub normal: V3,
     pub start: V3,
     pub long: bool,
+    /// OpenSim's far-side flag (the arc swept the other way round from `a₀`).
+    pub far: bool,
+    /// The tangent points from `p1` and `p2` (scaled coordinates).
+    pub tangents: [V3; 2],
+}
+
+/// How a wrap over an ellipsoid is computed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Method {
+    /// The fan's mean direction along the chord.
+    pub fan: FanRule,
+    /// OpenSim's own tangent points (its damped Gauss–Newton iteration, [`opensim_tangent`])
+    /// and distance (its chords, [`chord_sum`]) instead of the exact tangent points of the
+    /// plane's ellipse and its arc length.
+    pub opensim: bool,
+}
+
+impl Method {
+    /// [`Wrapping::Opensim`]: OpenSim 4.6's path to round-off (its 298-sample fan, tangent
+    /// iteration and chords); [`Wrapping::Exact`]: the same plane from a smooth fan rule,
+    /// with the exact tangent points and arc in it (smooth in the configuration except
+    /// where OpenSim's discrete choices switch).
+    pub fn of(wrapping: Wrapping) -> Method {
+        match wrapping {
+            Wrapping::Opensim => Method { fan: FanRule::OpenSim, opensim: true },
+            Wrapping::Exact => Method { fan: FAN, opensim: false },
+        }
+    }
 }
 
 /// `|x|` on any scalar type (by the sign of the real part).
@@ -85,6 +115,16 @@ fn unit<T: Scalar>(v: &Vec3<T>) -> Vec3<T> {
     v / nrm(v)
 }
 
+/// `v/|v|`, or zero for a zero vector (OpenSim's `NormalizeOrZero`).
+fn unit_or_zero<T: Scalar>(v: &Vec3<T>) -> Vec3<T> {
+    let n = v.dot(v);
+    if n.re() == 0.0 {
+        Vec3::zeros()
+    } else {
+        v / n.sqrt()
+    }
+}
+
 fn re3<T: Scalar>(v: &Vec3<T>) -> V3 {
     V3::new(v.x.re(), v.y.re(), v.z.re())
 }
@@ -96,8 +136,8 @@ fn lift<T: Scalar>(v: &V3) -> Vec3<T> {
 /// The closest point on the ellipse `(x/a)² + (y/b)² = 1` to `(u, v)` (Eberly; OpenSim's
 /// handling of points on the axes). The root `t` of Eberly's quartic
 /// `f(t) = (t + a²)²(t + b²)² − a²u²(t + b²)² − b²v²(t + a²)² = 0` is found by Newton on the
-/// real parts, then one Newton step on the scalar type, `t ← t − f(t; u, v)/f′(t)`, gives it
-/// the exact first derivative `−(∂f/∂(u, v))/f′` (implicit-function theorem).
+/// real parts until `|f| <` [`NEWTON_TOLERANCE`] (OpenSim's stop, its value kept); on the
+/// scalar type it gets the first derivative `−(∂f/∂(u, v))/f′` (implicit-function theorem).
 fn closest_on_ellipse<T: Scalar>(a: f64, b: f64, u: T, v: T) -> (T, T) {
     let (a2, b2) = (a * a, b * b);
     let (ur, vr) = (u.re(), v.re());
@@ -140,14 +180,23 @@ fn closest_on_ellipse<T: Scalar>(a: f64, b: f64, u: T, v: T) -> (T, T) {
     let (p, q) = (t + a2, t + b2);
     let fp = 2.0 * (p * q * (p + q) - a2u2 * q - b2v2 * p);
     let f = T::cst(p * p * q * q) - u * u * T::cst(a2 * q * q) - v * v * T::cst(b2 * p * p);
-    let tt = T::cst(t) - f / T::cst(fp);
+    // The root's rate by the implicit-function theorem; its value stays OpenSim's.
+    let tt = T::cst(t) - (f - T::cst(f.re())) / T::cst(fp);
     (u * T::cst(a2) / (tt + T::cst(a2)), v * T::cst(b2) / (tt + T::cst(b2)))
 }
 
-/// The closest point on the ellipsoid of semi-axes `a` to `u` (Eberly, with the final Newton
-/// step on the scalar type as in [`closest_on_ellipse`]); a point on a coordinate plane (or
-/// `special` given) reduces to that plane's ellipse.
+/// The closest point on the ellipsoid of semi-axes `a` to `u` (Eberly, OpenSim's iteration
+/// and derivative as in [`closest_on_ellipse`]); a point on a coordinate plane (or `special`
+/// given) reduces to that plane's ellipse.
 fn closest_point<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>) -> Vec3<T> {
+    closest_point_from(a, u, special, &mut None)
+}
+
+/// [`closest_point`] with Newton's iteration on the ellipsoid's root `t` started from
+/// `guess` when given, which then holds this point's root. Given the root the same point
+/// found before (on the real parts), the iteration stops at once with the same root: the
+/// dual-number pass of a wrap reuses the real pass's roots this way ([`FanRoots`]).
+fn closest_point_from<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>, guess: &mut Option<f64>) -> Vec3<T> {
     let ur = re3(u);
     let special = special.or_else(|| {
         let mut best = None;
@@ -179,7 +228,8 @@ fn closest_point<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>) -> Vec3
         None => {
             let a2 = a.component_mul(a);
             let c = a2.component_mul(&ur.component_mul(&ur));
-            let mut t = if ur.component_div(a).norm_squared() < 1.0 { 0.0 } else { a.max() * ur.norm() };
+            let cold = if ur.component_div(a).norm_squared() < 1.0 { 0.0 } else { a.max() * ur.norm() };
+            let mut t = guess.unwrap_or(cold);
             let poly = |t: f64| {
                 let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
                 let f = (p * q * r).powi(2) - c.x * (q * r).powi(2) - c.y * (p * r).powi(2) - c.z * (p * q).powi(2);
@@ -194,13 +244,14 @@ fn closest_point<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>) -> Vec3
                 }
                 t -= f / fp;
             }
+            *guess = Some(t);
             let (_, fp) = poly(t);
             let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
             let f = T::cst((p * q * r).powi(2))
                 - u.x * u.x * T::cst(a2.x * (q * r).powi(2))
                 - u.y * u.y * T::cst(a2.y * (p * r).powi(2))
                 - u.z * u.z * T::cst(a2.z * (p * q).powi(2));
-            let tt = T::cst(t) - f / T::cst(fp);
+            let tt = T::cst(t) - (f - T::cst(f.re())) / T::cst(fp);
             Vec3::new(
                 u.x * T::cst(a2.x) / (tt + T::cst(a2.x)),
                 u.y * T::cst(a2.y) / (tt + T::cst(a2.y)),
@@ -215,12 +266,21 @@ fn closest_point<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>) -> Vec3
 pub(super) enum FanRule {
     /// OpenSim's sum over the samples `i/300`, `i = 1 … 298` (the reference the module
     /// tests measure [`FAN`] against).
-    #[cfg_attr(not(test), allow(dead_code))]
     OpenSim,
     /// The same mean as an integral over `[1/600, 597/600]` of the chord (the interval
     /// whose midpoint rule is OpenSim's sum), by Gauss–Legendre quadrature on this many
     /// equal panels of 4 nodes.
     Gauss(usize),
+}
+
+/// The roots of the fan's closest-point solves (Eberly's `t`, `None` until solved), kept
+/// from the real pass of a wrap for its dual-number pass, which then needs no iteration.
+pub(super) struct FanRoots([Option<f64>; FAN_SAMPLES]);
+
+impl FanRoots {
+    pub fn new() -> FanRoots {
+        FanRoots([None; FAN_SAMPLES])
+    }
 }
 
 /// 4-point Gauss–Legendre on [−1, 1]: nodes ±X4, weights W4.
@@ -242,6 +302,7 @@ pub(super) fn plane<T: Scalar>(
     p1: &Vec3<T>,
     p2: &Vec3<T>,
     fan: FanRule,
+    roots: &mut FanRoots,
 ) -> Result<(Vec3<T>, Vec3<T>, V3), WrapAction> {
     let (p1r, p2r) = (re3(p1), re3(p2));
     let p1e = p1r.component_div(a).norm_squared() - 1.0;
@@ -308,9 +369,13 @@ pub(super) fn plane<T: Scalar>(
     if mub.re() < MU_BLEND_MAX {
         let mid = r1 + r1r2 * T::cst(0.5);
         let mut v_sum = Vec3::<T>::zeros();
+        let mut k = 0;
         let mut add = |s: f64, w: f64| {
             let sv = r1 + r1r2 * T::cst(s);
-            let c = closest_point(a, &sv, None);
+            let mut guess = roots.0[k];
+            let c = closest_point_from(a, &sv, None, &mut guess);
+            roots.0[k] = guess;
+            k += 1;
             v_sum += unit(&(c - sv)) * T::cst(w);
         };
         match fan {
@@ -430,6 +495,102 @@ impl PlaneEllipse {
     }
 }
 
+/// OpenSim's tangency iteration stops below this sum of squared residuals
+/// (`ELLIPSOID_TINY`, scaled coordinates).
+const TANGENT_TOLERANCE: f64 = 1e-8;
+/// OpenSim's outer and inner step limits of the tangency iteration.
+const TANGENT_STEPS: usize = 50;
+const TANGENT_INNER_STEPS: usize = 1000;
+
+/// The tangent point from `p` (outside) to the ellipse where the plane `vs · x + vs4 = 0`
+/// cuts the ellipsoid of semi-axes `a` (scaled coordinates), as OpenSim's
+/// `WrapEllipsoid::calcTangentPoint` finds it from `start`: the unknowns `(r, d)` and the
+/// residuals `e = (vs·r + vs4, Σ(rᵢ/aᵢ)² − 1, ∇·r + d, ∇·p + d)`, `∇ = 2r/a²` (in the plane,
+/// on the surface, `p` in the tangent plane at `r`), reduced by Levenberg–Marquardt steps
+/// `δ = w (JᵀJ + α diag JᵀJ)⁻¹(−Jᵀe)/16` (`w = 1 − cos¹⁰⁰` of the angle at `p` between
+/// `r` and the centre, 1 when that cosine is under 0.1), `α` raised fourfold until the
+/// residual falls, then the step repeated at doubling lengths while it keeps falling, until
+/// `|e|² ≤` [`TANGENT_TOLERANCE`]. A point within 10⁻⁴ of the surface is its own tangent
+/// point. The result is within the tolerance of the exact tangent point; matching OpenSim's
+/// to round-off keeps its paths' lengths (the tangent points also end the other obstacles'
+/// segments of a path).
+fn opensim_tangent(a: &V3, p: &V3, start: &V3, vs: &V3, vs4: f64) -> V3 {
+    let a2 = a.component_mul(a);
+    if (p.component_div(a).norm_squared() - 1.0).abs() < ON_SURFACE_TOLERANCE {
+        return *p;
+    }
+    let residuals = |r: &V3, d: f64| -> [f64; 4] {
+        let g = (r * 2.0).component_div(&a2);
+        [vs.dot(r) + vs4, r.component_div(a).norm_squared() - 1.0, g.dot(r) + d, g.dot(p) + d]
+    };
+    let norm2 = |e: &[f64; 4]| e.iter().map(|x| x * x).sum::<f64>();
+    let mut r = *start;
+    let mut d = -(r * 2.0).component_div(&a2).dot(&r);
+    let mut e = residuals(&r, d);
+    let mut ssq_old = norm2(&e);
+    let mut ssq = ssq_old;
+    let mut alpha = 0.01;
+    let pm = p.normalize();
+    for _ in 0..TANGENT_STEPS {
+        if ssq <= TANGENT_TOLERANCE {
+            break;
+        }
+        // J^T (rows: r₁, r₂, r₃, d; columns: the residuals).
+        let mut jt = nalgebra::Matrix4::<f64>::zeros();
+        for i in 0..3 {
+            jt[(i, 0)] = vs[i];
+            jt[(i, 1)] = 2.0 * r[i] / a2[i];
+            jt[(i, 2)] = 4.0 * r[i] / a2[i];
+            jt[(i, 3)] = 2.0 * p[i] / a2[i];
+        }
+        jt[(3, 2)] = 1.0;
+        jt[(3, 3)] = 1.0;
+        let pcos = (p - r).normalize().dot(&pm);
+        let w = if pcos > 0.1 { 1.0 - pcos.powi(100) } else { 1.0 };
+        let v = -(jt * nalgebra::Vector4::from(e));
+        let mut jtj = jt * jt.transpose();
+        let diag = jtj.diagonal();
+        let mut step = nalgebra::Vector4::<f64>::zeros();
+        let take = |r: &mut V3, d: &mut f64, step: &nalgebra::Vector4<f64>, k: f64| {
+            *r += V3::new(step[0], step[1], step[2]) * k;
+            *d += step[3] * k;
+        };
+        // Raise the damping until a step lowers the residual (steps accumulate, as OpenSim's).
+        let mut inner = 0;
+        while ssq >= ssq_old && inner < TANGENT_INNER_STEPS {
+            for i in 0..4 {
+                jtj[(i, i)] = diag[i] * (1.0 + alpha);
+            }
+            let Some(inv) = jtj.try_inverse() else { return r };
+            step = inv * v * (w / 16.0);
+            take(&mut r, &mut d, &step, 1.0);
+            e = residuals(&r, d);
+            ssq_old = ssq;
+            ssq = norm2(&e);
+            alpha *= 4.0;
+            inner += 1;
+        }
+        alpha /= 8.0;
+        // Repeat the step at doubling lengths while the residual keeps falling, then undo
+        // the last.
+        let mut k = 0.5;
+        inner = 0;
+        while ssq <= ssq_old && inner < TANGENT_INNER_STEPS {
+            k *= 2.0;
+            take(&mut r, &mut d, &step, k);
+            e = residuals(&r, d);
+            ssq_old = ssq;
+            ssq = norm2(&e);
+            inner += 1;
+        }
+        take(&mut r, &mut d, &step, -k);
+        e = residuals(&r, d);
+        ssq = norm2(&e);
+        ssq_old = ssq;
+    }
+    r
+}
+
 /// Where the ray from `a0` in direction `dir` leaves the ellipsoid (OpenSim's wrap points).
 fn ray_exit(axes: &V3, a0: &V3, dir: &V3) -> V3 {
     let f1 = dir.component_div(axes);
@@ -447,13 +608,15 @@ pub(super) fn opensim_plane(
     side: Option<(usize, f64)>,
     p1: &V3,
     p2: &V3,
-    fan: FanRule,
+    method: Method,
+    roots: &mut FanRoots,
 ) -> (WrapAction, Option<Seed>) {
+    let fan = method.fan;
     let factor = 3.0 / radii.sum();
     let (p1, p2, a) = (p1 * factor, p2 * factor, radii * factor);
     let p1e = p1.component_div(&a).norm_squared() - 1.0;
     let p2e = p2.component_div(&a).norm_squared() - 1.0;
-    let (vs, c1, start) = match plane::<f64>(&a, side, &p1, &p2, fan) {
+    let (vs, c1, start) = match plane::<f64>(&a, side, &p1, &p2, fan, roots) {
         Ok(x) => x,
         Err(action) => return (action, None),
     };
@@ -463,6 +626,9 @@ pub(super) fn opensim_plane(
     let tangent = |p: &V3, pe: f64| -> Option<V3> {
         if pe.abs() < ON_SURFACE_TOLERANCE {
             return Some(*p);
+        }
+        if method.opensim {
+            return Some(opensim_tangent(&a, p, &start, &vs, -vs.dot(&c1)));
         }
         let [ta, tb] = ell.tangents(p)?;
         let (xa, xb) = (ell.at(ta), ell.at(tb));
@@ -513,7 +679,7 @@ pub(super) fn opensim_plane(
         }
     }
     let (th1, th_end) = arc_of(far);
-    let seed = Seed { factor, normal: vs, start, long: (th_end - th1).abs() > PI };
+    let seed = Seed { factor, normal: vs, start, long: (th_end - th1).abs() > PI, far, tangents: [t1, t2] };
     (WrapAction::Mandatory, Some(seed))
 }
 
@@ -631,7 +797,8 @@ impl<T: Scalar> Conic<T> {
 /// nearest to, and whether the arc is the long way round.
 struct Branch {
     helper: V3,
-    start: V3,
+    /// The points the tangent points from `p₁` and `p₂` are picked nearest to.
+    near: [V3; 2],
     long: bool,
 }
 
@@ -646,15 +813,15 @@ fn planar_path<T: Scalar>(
     b: &Branch,
 ) -> Option<(Vec3<T>, Vec3<T>, T, T)> {
     let conic = Conic::new(a, n, n.dot(p1), &b.helper)?;
-    let pick = |p: &Vec3<T>| {
+    let pick = |p: &Vec3<T>, near: &V3| {
         let [ta, tb] = conic.tangents(p);
-        if (re3(&conic.at(ta)) - b.start).norm() <= (re3(&conic.at(tb)) - b.start).norm() {
+        if (re3(&conic.at(ta)) - near).norm() <= (re3(&conic.at(tb)) - near).norm() {
             ta
         } else {
             tb
         }
     };
-    let (t1, t2) = (pick(p1), pick(p2));
+    let (t1, t2) = (pick(p1, &b.near[0]), pick(p2, &b.near[1]));
     // Parameter turn from t₁ to t₂ counter-clockwise, in [0, 2π); the short way is at most π.
     let d2 = (t2.re() - t1.re()).rem_euclid(2.0 * PI);
     let short = if d2 <= PI { d2 } else { d2 - 2.0 * PI };
@@ -669,13 +836,76 @@ fn planar_path<T: Scalar>(
 /// module tests measure the difference on arcs of arm26's ellipsoids.
 const ARC_PANELS: usize = 8;
 
+/// [`ray_exit`] on the path's scalar type.
+fn ray_exit_t<T: Scalar>(axes: &V3, a0: &Vec3<T>, dir: &Vec3<T>) -> Vec3<T> {
+    let inv = lift::<T>(&axes.map(|x| 1.0 / x));
+    let f1 = dir.component_mul(&inv);
+    let f2 = a0.component_mul(&inv);
+    let (aa, bb, cc) = (f1.dot(&f1), T::cst(2.0) * f1.dot(&f2), f2.dot(&f2) - T::one());
+    let d = bb * bb - T::cst(4.0) * aa * cc;
+    // A ray that misses (its origin outside, where OpenSim's distance is not a number) is
+    // taken to its closest approach.
+    let root = if d.re() > 0.0 { d.sqrt() } else { T::zero() };
+    let mu = (-bb + root) / (T::cst(2.0) * aa);
+    a0 + dir * mu
+}
+
+/// OpenSim's distance over the surface between the tangent points `r1`, `r2` of the plane
+/// `n · x = h` (scaled coordinates; `factor` the scaling, m⁻¹): a chord `|r1 − r2|` under
+/// [`SEGMENT_M`] is the distance; otherwise `N = ⌊|r1 − r2| / SEGMENT_M⌋` (at most
+/// [`MAX_SEGMENTS`]) chords between the points where rays from the plane's point `a₀` on the
+/// axis most normal to it leave the ellipsoid, at equal angles `φ₀/N` between `a₀r₁` and
+/// `a₀r₂` (`−(2π − φ₀)/N` the far way round). The chords under-read the arc by about
+/// `Σ sᵢ³/(24 ρᵢ²)` (chord `s`, radius of curvature `ρ`), as OpenSim's do.
+fn chord_sum<T: Scalar>(a: &V3, n: &Vec3<T>, h: T, r1: &Vec3<T>, r2: &Vec3<T>, far: bool, factor: f64) -> T {
+    let chord = nrm(&(r1 - r2));
+    let len_m = chord.re() / factor;
+    if len_m < SEGMENT_M {
+        return chord;
+    }
+    let segs = ((len_m / SEGMENT_M) as usize).min(MAX_SEGMENTS);
+    let mut imax = 0;
+    for i in 1..3 {
+        if n[i].re().abs() > n[imax].re().abs() {
+            imax = i;
+        }
+    }
+    let mut a0 = Vec3::<T>::zeros();
+    a0[imax] = h / n[imax];
+    let ar1 = unit(&(r1 - a0));
+    let ar2 = unit(&(r2 - a0));
+    let c = ar1.dot(&ar2);
+    let c = if c.re() > 1.0 {
+        T::one()
+    } else if c.re() < -1.0 {
+        -T::one()
+    } else {
+        c
+    };
+    let phi0 = c.acos();
+    let dphi = if far { -(T::cst(2.0 * PI) - phi0) / T::cst(segs as f64) } else { phi0 / T::cst(segs as f64) };
+    let vsz = unit_or_zero(&ar1.cross(&ar2));
+    let vsy = vsz.cross(&ar1);
+    let mut prev = *r1;
+    let mut sum = T::zero();
+    for i in 1..segs {
+        let phi = dphi * T::cst(i as f64);
+        let dir = ar1 * phi.cos() + vsy * phi.sin();
+        let s = ray_exit_t(a, &a0, &dir);
+        sum += nrm(&(s - prev));
+        prev = s;
+    }
+    sum + nrm(&(r2 - prev))
+}
+
 /// The wrap of segment `p1 → p2` (ellipsoid frame, m) over the ellipsoid of semi-axes
 /// `radii` (m), in OpenSim's wrapping plane ([`plane`]), as OpenSim computes it: OpenSim's
 /// decisions (whether, the side, the tangent points, the arc's way round) are taken on the
 /// real parts ([`opensim_plane`]); the tangent points and the arc are then computed on the
 /// path's scalar type, with the plane's normal and point moving with the ends (every
-/// closest-point solve ends with a Newton step on that type, so dual numbers carry exact
-/// rates). The planar path is not a geodesic, so its length is not stationary in the
+/// closest-point root carries its implicit-function derivative, so dual numbers carry the
+/// rates; under [`Method::opensim`] the values are OpenSim's iterates and the rates those of
+/// the exact tangent points). The planar path is not a geodesic, so its length is not stationary in the
 /// tangent points: the moment arms the path kernel takes from the straight segments are
 /// OpenSim's (`computeMomentArm`, a unit tension along the straight segments with the
 /// tangent points fixed on the ellipsoid), not `−∂L/∂q` of this length.
@@ -684,31 +914,51 @@ pub(super) fn wrap<T: Scalar>(
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
+    wrapping: Wrapping,
 ) -> (WrapAction, Option<super::Contact<T>>) {
-    wrap_with(radii, side, p1, p2, FAN)
+    wrap_with(radii, side, p1, p2, Method::of(wrapping))
 }
 
-/// [`wrap`] with the fan evaluated by `fan`.
+/// [`wrap`] by `method`.
 fn wrap_with<T: Scalar>(
     radii: &V3,
     side: Option<(usize, f64)>,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
-    fan: FanRule,
+    method: Method,
 ) -> (WrapAction, Option<super::Contact<T>>) {
-    let (action, seed) = opensim_plane(radii, side, &re3(p1), &re3(p2), fan);
+    let fan = method.fan;
+    let mut roots = FanRoots::new();
+    let (action, seed) = opensim_plane(radii, side, &re3(p1), &re3(p2), method, &mut roots);
     let Some(seed) = seed else { return (action, None) };
     let f = seed.factor;
     let a = radii * f;
     let helper = if seed.normal.x.abs() < 0.9 { V3::x() } else { V3::y() };
-    let b = Branch { helper, start: seed.start, long: seed.long };
+    // OpenSim's iteration may end at the other tangent point than the one nearer its start:
+    // the exact tangent points (which carry the rates) are the ones nearer its results.
+    let near = if method.opensim { seed.tangents } else { [seed.start; 2] };
+    let b = Branch { helper, near, long: seed.long };
     let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
     // On real numbers the plane is the one `opensim_plane` just found (the same computation);
     // on dual numbers it is recomputed to carry its rate.
-    let normal =
-        if T::REAL { Some(lift(&seed.normal)) } else { plane::<T>(&a, side, &s1, &s2, fan).ok().map(|(n, _, _)| n) };
+    let normal = if T::REAL {
+        Some(lift(&seed.normal))
+    } else {
+        plane::<T>(&a, side, &s1, &s2, fan, &mut roots).ok().map(|(n, _, _)| n)
+    };
     let path = normal.and_then(|n| planar_path(&a, &s1, &s2, &n, &b));
     let Some((r1, r2, arc, _)) = path else { return (WrapAction::NoWrap, None) };
+    let (r1, r2, arc) = if method.opensim {
+        // OpenSim's tangent points on the real parts, their rates those of the exact ones
+        // (the two differ by the iteration's tolerance, a constant offset here).
+        let r1 = r1 + lift(&(seed.tangents[0] - re3(&r1)));
+        let r2 = r2 + lift(&(seed.tangents[1] - re3(&r2)));
+        let n = normal.unwrap_or_else(|| lift(&seed.normal));
+        let arc = chord_sum(&a, &n, n.dot(&s1), &r1, &r2, seed.far, f);
+        (r1, r2, arc)
+    } else {
+        (r1, r2, arc)
+    };
     let back = T::cst(1.0 / f);
     (action, Some(super::Contact { r1: r1 * back, r2: r2 * back, arc: arc * back }))
 }
@@ -731,6 +981,9 @@ mod tests {
         }
     }
 
+    const OPENSIM: Method = Method { fan: FanRule::OpenSim, opensim: true };
+    const EXACT: Method = Method { fan: FAN, opensim: false };
+
     /// `(radii, side, p1, p2)`.
     type Case = (V3, Option<(usize, f64)>, V3, V3);
 
@@ -744,8 +997,7 @@ mod tests {
                 let mut found = 0;
                 while found < 60 {
                     let (p1, p2) = (g.point(&radii, 1.1, 4.0), g.point(&radii, 1.1, 4.0));
-                    if let (WrapAction::Mandatory, Some(_)) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim)
-                    {
+                    if let (WrapAction::Mandatory, Some(_)) = wrap_with::<f64>(&radii, side, &p1, &p2, OPENSIM) {
                         out.push((radii, side, p1, p2));
                         found += 1;
                     }
@@ -766,12 +1018,13 @@ mod tests {
         let (mut worst_angle, mut worst_len) = (0.0f64, 0.0f64);
         let mut all = Vec::new();
         for (radii, side, p1, p2) in cases() {
-            let (_, s300) = opensim_plane(&radii, side, &p1, &p2, FanRule::OpenSim);
-            let (_, sg) = opensim_plane(&radii, side, &p1, &p2, FAN);
+            let fan300 = Method { fan: FanRule::OpenSim, opensim: false };
+            let (_, s300) = opensim_plane(&radii, side, &p1, &p2, fan300, &mut FanRoots::new());
+            let (_, sg) = opensim_plane(&radii, side, &p1, &p2, EXACT, &mut FanRoots::new());
             let (s300, sg) = (s300.unwrap(), sg.unwrap());
             worst_angle = worst_angle.max(s300.normal.cross(&sg.normal).norm());
-            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, FanRule::OpenSim);
-            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, FAN);
+            let (_, c300) = wrap_with::<f64>(&radii, side, &p1, &p2, fan300);
+            let (_, cg) = wrap_with::<f64>(&radii, side, &p1, &p2, EXACT);
             let d = (length(&c300.unwrap(), &p1, &p2) - length(&cg.unwrap(), &p1, &p2)).abs();
             worst_len = worst_len.max(d);
             all.push((d, radii, side, p1, p2));
@@ -793,7 +1046,7 @@ mod tests {
     fn the_arc_quadrature_is_converged() {
         let mut worst = 0.0f64;
         for (radii, side, p1, p2) in cases() {
-            let (_, seed) = opensim_plane(&radii, side, &p1, &p2, FAN);
+            let (_, seed) = opensim_plane(&radii, side, &p1, &p2, EXACT, &mut FanRoots::new());
             let seed = seed.unwrap();
             let a = radii * seed.factor;
             let helper = if seed.normal.x.abs() < 0.9 { V3::x() } else { V3::y() };
@@ -807,29 +1060,113 @@ mod tests {
         assert!(worst < 1e-10, "{worst:e}");
     }
 
-    #[test]
-    fn the_wrapped_length_rates_are_its_derivatives() {
-        // The dual part of L along a direction of both ends against central differences.
+    /// Quantiles (50, 90, 99, 100 %) of `|central difference − dual rate|` of the wrapped
+    /// length along a fixed direction of both ends, difference step `h` (m).
+    fn rate_errors(wrapping: Wrapping, h: f64) -> [f64; 4] {
         let mut er = Vec::new();
         for (radii, side, p1, p2) in cases() {
-            let len = |x1: &V3, x2: &V3| wrap::<f64>(&radii, side, x1, x2).1.map(|c| length(&c, x1, x2));
-            let h = 1e-6;
+            // The length and OpenSim's number of chords.
+            let len = |x1: &V3, x2: &V3| {
+                wrap::<f64>(&radii, side, x1, x2, wrapping)
+                    .1
+                    .map(|c| (length(&c, x1, x2), ((c.r1 - c.r2).norm() / SEGMENT_M) as usize))
+            };
             let (v1, v2) = (V3::new(0.3, -0.2, 0.5), V3::new(-0.1, 0.4, 0.2));
             let dual = |p: &V3, v: &V3| Vec3::new(Dual::new(p.x, v.x), Dual::new(p.y, v.y), Dual::new(p.z, v.z));
-            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2));
+            let (_, cd) = wrap::<Dual>(&radii, side, &dual(&p1, &v1), &dual(&p2, &v2), wrapping);
             let cd = cd.unwrap();
             let ld = nrm(&(cd.r1 - dual(&p1, &v1))) + cd.arc + nrm(&(dual(&p2, &v2) - cd.r2));
-            let (Some(a), Some(b)) = (len(&(p1 + v1 * h), &(p2 + v2 * h)), len(&(p1 - v1 * h), &(p2 - v2 * h))) else {
+            let (Some((a, na)), Some((b, nb))) =
+                (len(&(p1 + v1 * h), &(p2 + v2 * h)), len(&(p1 - v1 * h), &(p2 - v2 * h)))
+            else {
                 continue;
             };
+            if wrapping == Wrapping::Opensim && na != nb {
+                // OpenSim's distance jumps where its number of chords changes.
+                continue;
+            }
             er.push(((a - b) / (2.0 * h) - ld.du).abs());
         }
         er.sort_by(|x, y| x.total_cmp(y));
         let m = er.len();
-        eprintln!("rate quantiles {:e} {:e} {:e} {:e}", er[m / 2], er[9 * m / 10], er[99 * m / 100], er[m - 1]);
+        assert!(m > 100, "only {m} wrapped cases");
+        let q = [er[m / 2], er[9 * m / 10], er[99 * m / 100], er[m - 1]];
+        eprintln!("{wrapping:?}, h = {h:e} m: rate error quantiles {:e} {:e} {:e} {:e}", q[0], q[1], q[2], q[3]);
+        q
+    }
+
+    #[test]
+    fn the_wrapped_length_rates_are_its_derivatives() {
         // Measured: rates median 4e-11 m/s, 90 % 6e-9, 99 % 9e-5, worst 3.2e-3 (non-smooth
         // points of OpenSim's construction within the difference step, not yet located).
-        assert!(m > 100, "only {m} wrapped cases");
-        assert!(er[9 * m / 10] < 1e-6, "90 % of rates within {:e} m/s", er[9 * m / 10]);
+        let q = rate_errors(Wrapping::Exact, 1e-6);
+        assert!(q[1] < 1e-6, "90 % of rates within {:e} m/s", q[1]);
+    }
+
+    #[test]
+    fn opensims_wrapped_length_rates_are_its_derivatives_beyond_its_tolerances() {
+        // OpenSim's tangent points come from an iteration that stops within its tolerance
+        // (about 1e-5 m), so its length is smooth only to about 1e-9 m and the differences
+        // take a larger step (cases where the number of chords changes within it skipped).
+        // The rates are the exact tangent points' with the chords'. Measured: median
+        // 1.1e-6 m/s, 90 % 7.4e-5 (the difference step's truncation where tangent points
+        // move fast), 99 % 3.6e-2.
+        let q = rate_errors(Wrapping::Opensim, 1e-4);
+        assert!(q[0] < 1e-5 && q[1] < 2e-4, "median and 90 % of rates within {:e}, {:e} m/s", q[0], q[1]);
+    }
+
+    #[test]
+    fn opensims_tangent_points_are_tangent_and_its_chords_under_read_the_arc() {
+        // Each iterated tangent point lies on one of the two exact tangent points from its end
+        // (within the iteration's tolerance; not always the one nearer the start); where both
+        // are the exact ones, the chords are shorter than the arc by about Σ s³/(24 ρ²).
+        let exact_fan300 = Method { fan: FanRule::OpenSim, opensim: false };
+        let (mut worst_point, mut worst_excess, mut other) = (0.0f64, f64::NEG_INFINITY, 0);
+        let mut short_by = Vec::new();
+        for (radii, side, p1, p2) in cases() {
+            let (_, exact) = opensim_plane(&radii, side, &p1, &p2, exact_fan300, &mut FanRoots::new());
+            let (_, os) = opensim_plane(&radii, side, &p1, &p2, OPENSIM, &mut FanRoots::new());
+            let (exact, os) = (exact.unwrap(), os.unwrap());
+            assert_eq!(exact.normal, os.normal);
+            let f = exact.factor;
+            let a = radii * f;
+            let ell = PlaneEllipse::new(&a, &exact.normal, exact.normal.dot(&(p1 * f))).unwrap();
+            let mut same = true;
+            for (k, p) in [p1, p2].iter().enumerate() {
+                let [ta, tb] = ell.tangents(&(p * f)).unwrap();
+                let d = (ell.at(ta) - os.tangents[k]).norm().min((ell.at(tb) - os.tangents[k]).norm()) / f;
+                worst_point = worst_point.max(d);
+                same &= (exact.tangents[k] - os.tangents[k]).norm() / f < 1e-4;
+            }
+            if !same {
+                other += 1;
+                continue;
+            }
+            if os.long != os.far {
+                // The exact arc goes the other way round (seen from the centre of the plane's
+                // ellipse) than OpenSim's rays from a₀.
+                continue;
+            }
+            let (_, ce) = wrap_with::<f64>(&radii, side, &p1, &p2, exact_fan300);
+            let (_, co) = wrap_with::<f64>(&radii, side, &p1, &p2, OPENSIM);
+            let (ce, co) = (ce.unwrap(), co.unwrap());
+            worst_excess = worst_excess.max(co.arc - ce.arc);
+            short_by.push((ce.arc - co.arc) / ce.arc);
+        }
+        short_by.sort_by(|x, y| x.total_cmp(y));
+        let n = short_by.len();
+        eprintln!(
+            "tangent points within {worst_point:.1e} m of exact ones ({other} of {} at the other one); \
+             chords short of the arc by {:.1e} (median) to {:.1e} (relative)",
+            n + other,
+            short_by[n / 2],
+            short_by[n - 1]
+        );
+        assert!(worst_point < 3e-5, "{worst_point:e}");
+        assert!(other * 10 < n, "{other} of {} at the other tangent point", n + other);
+        // Chords are shorter than the arc through the same ends; these ends differ by the
+        // iteration's tolerance.
+        assert!(worst_excess < 2.0 * worst_point, "chords longer than the arc by {worst_excess:e} m");
+        assert!(short_by[n - 1] < 1e-2, "{:e}", short_by[n - 1]);
     }
 }
