@@ -174,7 +174,9 @@ pub enum Wrapping {
     ///   slid to the plane through both ends and an apex, then, on a path with other
     ///   obstacles, moved along the surface line until the segment meets the helix's first
     ///   2 mm chord within 0.1°), not the helix geodesic's (they differ by up to about
-    ///   1e-4 m on arm26);
+    ///   1e-4 m on arm26); a long cylinder wrap whose short way turns negatively about the
+    ///   axis one full turn too far, as OpenSim 4.6 takes it (`_make_spiral_path`; mirror
+    ///   images of one path then differ in length);
     /// * an ellipsoid's path as OpenSim computes it (its fan of 298 closest points, its
     ///   tangent-point iteration, its chords over the surface; `WrapEllipsoid::wrapLine`);
     /// * with two or more obstacles OpenSim's iteration (`GeometryPath::applyWrapObjects`): at
@@ -413,16 +415,25 @@ fn cylinder<T: Scalar>(
     let rr = T::cst(radius);
     let rad1 = Vec3::new(t1.x, t1.y, T::zero());
     let rad2 = Vec3::new(t2.x, t2.y, T::zero());
-    let mut theta = angle_between(&rad1, &rad2);
-    if long_wrap {
-        theta = T::cst(2.0 * PI) - theta;
-    }
+    // The turn from r₁ to r₂ the short way about +z (+1) or −z (−1), and the helix's angle
+    // and sense of turn about +z. OpenSim 4.6 takes the long way as `2π − θ` of the signed
+    // short angle `θ`, turning negatively: right when the short way turns positively, a full
+    // turn too far (`2π + |θ|`) when it turns negatively (`WrapCylinder::_make_spiral_path`;
+    // mirror images of one path then differ in length, tools/crosscheck/README.md).
+    // `Wrapping::Opensim` follows it; `Wrapping::Exact` takes the long way itself.
+    let theta0 = angle_between(&rad1, &rad2);
+    let turn = if (rad1.x * rad2.y - rad1.y * rad2.x).re() >= 0.0 { 1.0 } else { -1.0 };
+    let (theta, sense) = match (long_wrap, wrapping) {
+        (false, _) => (theta0, turn),
+        (true, Wrapping::Opensim) => (T::cst(2.0 * PI) - theta0 * T::cst(turn), -1.0),
+        (true, Wrapping::Exact) => (T::cst(2.0 * PI) - theta0, -turn),
+    };
     let arc_xy = rr * theta;
     let (z1, z2) = match wrapping {
         // OpenSim 4.6 leaves a path's only obstacle as slid (`WrapResult::singleWrap`, when
         // nothing is drawn, as in scripts and tools).
         Wrapping::Opensim if single => (z1s, z2s),
-        Wrapping::Opensim => opensim_cylinder_heights(radius, p1, p2, &t1, &t2, (z1s, z2s), theta, long_wrap),
+        Wrapping::Opensim => opensim_cylinder_heights(radius, p1, p2, &t1, &t2, (z1s, z2s), theta, sense),
         Wrapping::Exact => {
             // The exact geodesic: unrolled, the path is a straight line of horizontal extent s.
             let d1 = (p1.x * p1.x + p1.y * p1.y - T::cst(r2)).sqrt();
@@ -492,7 +503,7 @@ const OPENSIM_TANGENCY_OVERSHOOT: f64 = 1.5;
 
 /// The heights of a cylinder wrap's tangent points as OpenSim 4.6 computes them
 /// (`WrapCylinder::_make_spiral_path`), from the slid heights `z` ([`opensim_slide`]): the
-/// helix from `r₁` to `r₂` (wrap angle `θ`, the long way for `long`) is cut into chords of
+/// helix from `r₁` to `r₂` (angle `θ` turned in the `sense` ±1 about `+z`) is cut into chords of
 /// [`OPENSIM_SPIRAL_CHORD_M`]; while the segment `p₁ → r₁` and the first chord `r₁ → w₁`
 /// make angles with the axis more than [`OPENSIM_TANGENCY_RAD`] apart, `r₁` moves along its
 /// surface line [`OPENSIM_TANGENCY_OVERSHOOT`] times the way to the line's point nearest
@@ -513,14 +524,11 @@ fn opensim_cylinder_heights<T: Scalar>(
     t2: &Vec3<T>,
     z: (T, T),
     theta: T,
-    long: bool,
+    sense: f64,
 ) -> (T, T) {
     let rr = T::cst(radius);
     let (mut z1, mut z2) = z;
     let (ux, uy) = (t1.x / rr, t1.y / rr);
-    // The helix turns about +z or −z (OpenSim's axis u × v), the long way backwards.
-    let turn = if (ux * t2.y - uy * t2.x).re() >= 0.0 { 1.0 } else { -1.0 };
-    let sense = if long { -turn } else { turn };
     let adjust = |p: &Vec3<T>, r: &Vec3<T>, w: &Vec3<T>| -> Option<T> {
         let (pr, rw) = (unit(r - p), unit(w - r));
         if (pr.z.acos() - rw.z.acos()).re().abs() <= OPENSIM_TANGENCY_RAD {

@@ -27,6 +27,11 @@ use std::path::Path;
 /// A one-joint model: hinge about world `z` at the origin, muscle from `p_ground` (world) to
 /// `p_body` (body frame), `wrap` (a JSON wrap object) on ground, quadrant as given.
 fn model(wrap_shape: &str, quadrant: &str, p_ground: [f64; 3], p_body: [f64; 3]) -> Problem {
+    model_with("exact", wrap_shape, quadrant, p_ground, p_body)
+}
+
+/// [`model`] with the muscle's `wrapping` as given.
+fn model_with(wrapping: &str, wrap_shape: &str, quadrant: &str, p_ground: [f64; 3], p_body: [f64; 3]) -> Problem {
     let text = format!(
         r#"{{
   "name": "wrap_test",
@@ -39,7 +44,7 @@ fn model(wrap_shape: &str, quadrant: &str, p_ground: [f64; 3], p_body: [f64; 3])
   "muscles": [
     {{"name": "m", "f_max": 100, "l_opt": 0.1, "l_slack": 0.1,
       "path": [{{"body": "ground", "point": {p_ground:?}}}, {{"body": "post", "point": {p_body:?}}}],
-      "wraps": [{{"object": "w"}}], "wrapping": "exact"}}
+      "wraps": [{{"object": "w"}}], "wrapping": "{wrapping}"}}
   ],
   "reference": {{"type": "step", "target_deg": [0]}}
 }}"#
@@ -308,6 +313,24 @@ fn a_one_sided_cylinder_wraps_the_long_way_when_the_segment_passes_the_other_sid
     let long = 2.0 * d + r * (PI + 2.0 * az - 2.0 * (r / rho).acos());
     assert!((l_all - short).abs() < 1e-12 && (l_minus - short).abs() < 1e-12, "{l_all} {l_minus} vs {short}");
     assert!((l_plus - long).abs() < 1e-12, "{l_plus} vs {long}");
+}
+
+#[test]
+fn opensims_long_cylinder_wrap_takes_a_full_turn_too_many_when_it_turns_negatively() {
+    // OpenSim 4.6 takes a long wrap as 2π − θ of the signed short angle θ: right when the
+    // short way turns about +z, a full turn too far when it turns about −z. Mirror images
+    // then differ. The OpenSim lengths below are printed by OpenSim 4.6 for this geometry
+    // (a WrapCylinder of radius 0.05 m and length 1 m at the origin, quadrant +x, the only
+    // wrap of a two-point path); `wrapping: opensim` reproduces them, `exact` is symmetric.
+    let cyl = r#"{"type": "cylinder", "radius": 0.05, "length": 1.0}"#;
+    let (a1, a2) = ([-0.1, 0.02, 0.03], [-0.1, -0.02, -0.04]);
+    let (b1, b2) = ([-0.1, -0.02, 0.03], [-0.1, 0.02, -0.04]);
+    let opensim = |p1, p2| length_and_arm(&model_with("opensim", cyl, "+x", p1, p2), 0.0).0;
+    let exact = |p1, p2| length_and_arm(&model_with("exact", cyl, "+x", p1, p2), 0.0).0;
+    assert!((opensim(a1, a2) - 0.378918821).abs() < 1e-9, "{}", opensim(a1, a2));
+    assert!((opensim(b1, b2) - 0.623036725).abs() < 1e-9, "{}", opensim(b1, b2));
+    assert!((exact(a1, a2) - exact(b1, b2)).abs() < 1e-15, "{} {}", exact(a1, a2), exact(b1, b2));
+    assert!(exact(a1, a2) < opensim(b1, b2) - 0.2);
 }
 
 #[test]
