@@ -5,7 +5,8 @@
 //! (spec/opensim.md §1):
 //!
 //! * bodies (mass, centre of mass, inertia about it) and their wrap objects (`WrapCylinder`,
-//!   `WrapSphere`, `WrapEllipsoid`);
+//!   `WrapSphere`, `WrapEllipsoid`); ground's wrap objects go onto a massless body welded to
+//!   ground at its origin (`ground_wrap_objects`);
 //! * joints: `WeldJoint`, `PinJoint` (rotation about the joint frame's z), `SliderJoint`
 //!   (translation along x) and `CustomJoint`, whose `SpatialTransform` becomes a chain of
 //!   elementary sinew joints: the three translations along axes of the parent offset frame,
@@ -350,9 +351,13 @@ impl Reader<'_> {
             });
             body_names.push(bname);
         }
+        let mut ground_wraps = Vec::new();
         if let Some(g) = child(model, "Ground") {
             for w in objects(child(g, "WrapObjectSet")) {
-                self.unsupported(w, "wrap objects on ground (attach them to a body)")?;
+                if let Some(ws) = self.wrap_object(w)? {
+                    self.summary.wrap_objects.push((ws.name.clone(), w.tag_name().name().to_string()));
+                    ground_wraps.push(ws);
+                }
             }
         }
 
@@ -450,6 +455,34 @@ impl Reader<'_> {
             b.joint = jn.clone();
             b.origin = x.p.into();
             b.orientation = if x.r == Matrix3::identity() { None } else { Some(xyz_angles(&x.r)) };
+        }
+        if !ground_wraps.is_empty() {
+            // Ground's wrap objects ride on a massless frame welded to ground at its origin
+            // (sinew keeps wrap objects on bodies); it adds nothing to M, c or g.
+            let mut frame = String::from("ground_wrap_objects");
+            while bodies.iter().any(|b| b.name == frame) || joints.iter().any(|j| j.name == frame) {
+                frame.push('_');
+            }
+            joints.push(JointSpec {
+                name: frame.clone(),
+                kind: JointKind::Fixed,
+                parent: Some("ground".into()),
+                origin: [0.0; 3],
+                orientation: None,
+                axis: None,
+                coordinate: None,
+                function: None,
+            });
+            bodies.push(BodySpec {
+                name: frame.clone(),
+                joint: frame,
+                origin: [0.0; 3],
+                orientation: None,
+                mass: 0.0,
+                com: [0.0; 3],
+                inertia: InertiaSpec { ixx: 0.0, iyy: 0.0, izz: 0.0, ixy: 0.0, ixz: 0.0, iyz: 0.0 },
+                wrap_objects: ground_wraps,
+            });
         }
 
         // Muscles and other forces.

@@ -222,6 +222,25 @@ fn ellipsoids(g: &sinew::model::Geometry) -> (usize, usize) {
 }
 
 /// The arm26 model with one substitution in its XML.
+#[test]
+fn wrap_objects_on_ground_import_onto_a_welded_massless_frame() {
+    // tests/data/opensim/ground_wrap.osim: a WrapCylinder on ground. OpenSim 4.6's
+    // getLength and computeMomentArm at q = 0, 0.2, −0.2 rad (printed by OpenSim for this
+    // file; a long wrap that turns negatively, so OpenSim's extra turn is in these numbers).
+    let imp = import_file(&data("ground_wrap.osim"), &ImportOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let p = Problem::from_parsed(imp.problem, Path::new("ground_wrap.json")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(p.model.tree.coordinate_names().len(), 1);
+    let opensim =
+        [(0.0, 0.6230367245549697, -0.05), (0.2, 0.6131639058906434, -0.05), (-0.2, 0.6329150962464999, -0.05)];
+    for (q, length, arm) in opensim {
+        let (l, r) = (p.model.muscle_lengths(&[q]), p.model.moment_arms(&[q]));
+        assert!((l[0] - length).abs() < 1e-12 && (r[(0, 0)] - arm).abs() < 1e-12, "q = {q}: {} {}", l[0], r[(0, 0)]);
+    }
+    // The frame adds nothing to the dynamics: M is the arm's alone (1 kg at 0.1 m plus izz).
+    let m = p.model.mass_matrix(&[0.3]);
+    assert!((m[(0, 0)] - (0.01 + 1.0 * 0.1 * 0.1)).abs() < 1e-12, "{m}");
+}
+
 fn arm26_with(from: &str, to: &str) -> String {
     let text = std::fs::read_to_string(data("arm26.osim")).unwrap();
     assert!(text.contains(from), "{from}");
