@@ -269,8 +269,8 @@ fn split_line(line: &str, sep: Separator, path: &Path, line_no: usize) -> Result
 
 /// The data rows of a table split by one `csv` reader over all of them (building a reader
 /// costs more than splitting a row), each line one record as [`split_line`] makes it. A row
-/// with a quote character could open a field across lines, so a table with one is split
-/// line by line instead.
+/// with a quote character could open a field across lines and a carriage return could end
+/// one inside a line, so a table with either is split line by line instead.
 struct RowSplitter<'a> {
     reader: Option<csv::Reader<std::io::Cursor<Vec<u8>>>>,
     record: csv::StringRecord,
@@ -280,7 +280,7 @@ struct RowSplitter<'a> {
 
 impl<'a> RowSplitter<'a> {
     fn new(rows: &[(usize, &str)], sep: Separator, path: &'a Path) -> RowSplitter<'a> {
-        let joined = (!rows.iter().any(|(_, l)| l.contains('"'))).then(|| {
+        let joined = (!rows.iter().any(|(_, l)| l.contains(['"', '\r']))).then(|| {
             let mut text = String::new();
             let mut delimiter = b',';
             for (_, l) in rows {
@@ -299,7 +299,9 @@ impl<'a> RowSplitter<'a> {
     fn next(&mut self, line: &str, line_no: usize) -> Result<Vec<String>> {
         let Some(reader) = self.reader.as_mut() else { return split_line(line, self.sep, self.path, line_no) };
         match reader.read_record(&mut self.record) {
-            Ok(_) => Ok(self.record.iter().map(str::to_string).collect()),
+            Ok(true) => Ok(self.record.iter().map(str::to_string).collect()),
+            // Every row is one record; should the reader end early, the line is split alone.
+            Ok(false) => split_line(line, self.sep, self.path, line_no),
             Err(e) => Err(split_error(self.path, line_no, e)),
         }
     }

@@ -133,6 +133,7 @@ fn rows_split_alike_padded_quoted_or_space_separated() {
         "m\nendheader\ntime\ta\tb\n  0\t1\t2\t\n0.5\t3\t4  \n1\t5\t6\n",
         "t,a,b\n0,\"1\",2\n0.5,3,4\n1,5,\"6\"\n",
         "m\nendheader\ntime   a  b\n0 1    2\n 0.5  3 4\n1 5 6\n",
+        "m\r\nendheader\r\ntime\ta\tb\r\n0\t1\t2\r\n0.5\t3\t4\r\n1\t5\t6\r\n",
     ];
     for text in variants {
         let t = parse_table(text, Path::new("v.mot")).unwrap();

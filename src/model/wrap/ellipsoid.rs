@@ -591,13 +591,17 @@ fn opensim_tangent(a: &V3, p: &V3, start: &V3, vs: &V3, vs4: f64) -> V3 {
     r
 }
 
-/// Where the ray from `a0` in direction `dir` leaves the ellipsoid (OpenSim's wrap points).
-fn ray_exit(axes: &V3, a0: &V3, dir: &V3) -> V3 {
-    let f1 = dir.component_div(axes);
-    let f2 = a0.component_div(axes);
-    let (aa, bb, cc) = (f1.dot(&f1), 2.0 * f1.dot(&f2), f2.dot(&f2) - 1.0);
-    let mu = (-bb + (bb * bb - 4.0 * aa * cc).max(0.0).sqrt()) / (2.0 * aa);
-    a0 + dir * mu
+/// Where the ray from `a0` in direction `dir` leaves the ellipsoid of semi-axes `axes`
+/// (OpenSim's wrap points, `CalcDistanceOnEllipsoid`). A ray that misses (its origin
+/// outside, where OpenSim's distance is not a number) is taken to its closest approach.
+fn ray_exit<T: Scalar>(axes: &V3, a0: &Vec3<T>, dir: &Vec3<T>) -> Vec3<T> {
+    let ax = lift::<T>(axes);
+    let f1 = dir.component_div(&ax);
+    let f2 = a0.component_div(&ax);
+    let (aa, bb, cc) = (f1.dot(&f1), T::cst(2.0) * f1.dot(&f2), f2.dot(&f2) - T::one());
+    let d = bb * bb - T::cst(4.0) * aa * cc;
+    let root = if d.re() > 0.0 { d.sqrt() } else { T::zero() };
+    a0 + dir * ((-bb + root) / (T::cst(2.0) * aa))
 }
 
 /// The wrap of segment `p1 → p2` (ellipsoid frame, m) over the ellipsoid of semi-axes
@@ -800,18 +804,21 @@ struct Branch {
     /// The points the tangent points from `p₁` and `p₂` are picked nearest to.
     near: [V3; 2],
     long: bool,
+    /// Whether to integrate the ellipse's arc (the exact method; OpenSim's sums chords).
+    arc: bool,
 }
 
 /// The planar path `p₁ → r₁ → arc → r₂ → p₂` in the plane of unit normal `n` through `p₁`
 /// (and `p₂`): the tangent points are the ones nearer `start`, the arc the shorter of the two
-/// between them (the longer for `long`); `(r₁, r₂, arc, total)` (scaled coordinates).
+/// between them (the longer for `long`); `(r₁, r₂, arc)` (scaled coordinates; the arc when
+/// the branch asks for it).
 fn planar_path<T: Scalar>(
     a: &V3,
     p1: &Vec3<T>,
     p2: &Vec3<T>,
     n: &Vec3<T>,
     b: &Branch,
-) -> Option<(Vec3<T>, Vec3<T>, T, T)> {
+) -> Option<(Vec3<T>, Vec3<T>, Option<T>)> {
     let conic = Conic::new(a, n, n.dot(p1), &b.helper)?;
     let pick = |p: &Vec3<T>, near: &V3| {
         let [ta, tb] = conic.tangents(p);
@@ -828,27 +835,12 @@ fn planar_path<T: Scalar>(
     let sweep = if b.long { short - 2.0 * PI * short.signum() } else { short };
     let t_end = t2 + T::cst(sweep - (t2.re() - t1.re()));
     let (r1, r2) = (conic.at(t1), conic.at(t2));
-    let arc = conic.arc(t1, t_end);
-    Some((r1, r2, arc, nrm(&(p1 - r1)) + arc + nrm(&(p2 - r2))))
+    Some((r1, r2, b.arc.then(|| conic.arc(t1, t_end))))
 }
 
 /// Gauss–Legendre panels (8 nodes each) of the arc length integral; against 64 panels the
 /// module tests measure the difference on arcs of arm26's ellipsoids.
 const ARC_PANELS: usize = 8;
-
-/// [`ray_exit`] on the path's scalar type.
-fn ray_exit_t<T: Scalar>(axes: &V3, a0: &Vec3<T>, dir: &Vec3<T>) -> Vec3<T> {
-    let inv = lift::<T>(&axes.map(|x| 1.0 / x));
-    let f1 = dir.component_mul(&inv);
-    let f2 = a0.component_mul(&inv);
-    let (aa, bb, cc) = (f1.dot(&f1), T::cst(2.0) * f1.dot(&f2), f2.dot(&f2) - T::one());
-    let d = bb * bb - T::cst(4.0) * aa * cc;
-    // A ray that misses (its origin outside, where OpenSim's distance is not a number) is
-    // taken to its closest approach.
-    let root = if d.re() > 0.0 { d.sqrt() } else { T::zero() };
-    let mu = (-bb + root) / (T::cst(2.0) * aa);
-    a0 + dir * mu
-}
 
 /// OpenSim's distance over the surface between the tangent points `r1`, `r2` of the plane
 /// `n · x = h` (scaled coordinates; `factor` the scaling, m⁻¹): a chord `|r1 − r2|` under
@@ -891,7 +883,7 @@ fn chord_sum<T: Scalar>(a: &V3, n: &Vec3<T>, h: T, r1: &Vec3<T>, r2: &Vec3<T>, f
     for i in 1..segs {
         let phi = dphi * T::cst(i as f64);
         let dir = ar1 * phi.cos() + vsy * phi.sin();
-        let s = ray_exit_t(a, &a0, &dir);
+        let s = ray_exit(a, &a0, &dir);
         sum += nrm(&(s - prev));
         prev = s;
     }
@@ -937,7 +929,7 @@ fn wrap_with<T: Scalar>(
     // OpenSim's iteration may end at the other tangent point than the one nearer its start:
     // the exact tangent points (which carry the rates) are the ones nearer its results.
     let near = if method.opensim { seed.tangents } else { [seed.start; 2] };
-    let b = Branch { helper, near, long: seed.long };
+    let b = Branch { helper, near, long: seed.long, arc: !method.opensim };
     let (s1, s2) = (p1 * T::cst(f), p2 * T::cst(f));
     // On real numbers the plane is the one `opensim_plane` just found (the same computation);
     // on dual numbers it is recomputed to carry its rate.
@@ -946,17 +938,16 @@ fn wrap_with<T: Scalar>(
     } else {
         plane::<T>(&a, side, &s1, &s2, fan, &mut roots).ok().map(|(n, _, _)| n)
     };
-    let path = normal.and_then(|n| planar_path(&a, &s1, &s2, &n, &b));
-    let Some((r1, r2, arc, _)) = path else { return (WrapAction::NoWrap, None) };
-    let (r1, r2, arc) = if method.opensim {
+    let Some(n) = normal else { return (WrapAction::NoWrap, None) };
+    let Some((r1, r2, arc)) = planar_path(&a, &s1, &s2, &n, &b) else { return (WrapAction::NoWrap, None) };
+    let (r1, r2, arc) = if let Some(arc) = arc {
+        (r1, r2, arc)
+    } else {
         // OpenSim's tangent points on the real parts, their rates those of the exact ones
         // (the two differ by the iteration's tolerance, a constant offset here).
         let r1 = r1 + lift(&(seed.tangents[0] - re3(&r1)));
         let r2 = r2 + lift(&(seed.tangents[1] - re3(&r2)));
-        let n = normal.unwrap_or_else(|| lift(&seed.normal));
         let arc = chord_sum(&a, &n, n.dot(&s1), &r1, &r2, seed.far, f);
-        (r1, r2, arc)
-    } else {
         (r1, r2, arc)
     };
     let back = T::cst(1.0 / f);
