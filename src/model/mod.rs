@@ -241,6 +241,14 @@ impl Model {
     /// `τ = M(q) q̈ + c(q, q̇) + g(q)` (one Newton–Euler pass) into `tau`. No heap allocation
     /// once `ws` is sized for this model.
     pub fn static_into(&self, q: &[f64], qd: &[f64], qdd: &[f64], ws: &mut Workspace, tau: &mut DVec) {
+        self.muscle_geometry_into(q, qd, ws);
+        self.tree.inverse_dynamics_into(&ws.frames, qd, qdd, true, &mut ws.rnea, tau.as_mut_slice());
+    }
+
+    /// The muscle part of [`Model::static_into`] alone, on real numbers: `L(q)`, `R(q)` and
+    /// `dL/dt = −R q̇` into `ws.kin` (its `moment_arm_rate` is left as it was), the joint
+    /// frames into `ws.frames`.
+    pub fn muscle_geometry_into(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
         let n = self.dof();
         self.tree.frames_into(q, &mut ws.frames);
         for (i, mu) in self.muscles.iter().enumerate() {
@@ -253,7 +261,6 @@ impl Model {
             }
             ws.kin.length_rate[i] = rate;
         }
-        self.tree.inverse_dynamics_into(&ws.frames, qd, qdd, true, &mut ws.rnea, tau.as_mut_slice());
     }
 
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual

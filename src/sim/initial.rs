@@ -120,7 +120,7 @@ pub fn static_optimisation(
     };
     let mut phi = DVec::zeros(m);
     let round = |v: &[f64], s: f64| v.iter().map(|x| (x * s).round() / s).collect::<Vec<_>>();
-    match StaticOpt::new(QpBackend::Clarabel).solve(&problem, &mut phi) {
+    match StaticOpt::new(QpBackend::ActiveSet).solve(&problem, &mut phi) {
         StaticOptStatus::Solved => Ok(phi),
         StaticOptStatus::Infeasible { residual } => Err(SinewError::Infeasible {
             context: format!("{context}: static optimisation"),

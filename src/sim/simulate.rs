@@ -393,9 +393,10 @@ impl SoDistance {
         )
     }
 
-    /// The distance at the state `(q, q̇, S)` of record `rec` (a model pass of its own).
+    /// The distance at the state `(q, q̇, S)` of record `rec` (a real-number pass of the muscle
+    /// geometry of its own: the distance needs `L` and `R` only).
     fn of_record(&mut self, cl: ClosedLoop, rec: &StepRecord) -> f64 {
-        cl.model.evaluate_into(rec.q.as_slice(), rec.qd.as_slice(), &mut self.ws);
+        cl.model.muscle_geometry_into(rec.q.as_slice(), rec.qd.as_slice(), &mut self.ws);
         let kin = &self.ws.kin;
         for (i, mu) in cl.model.muscles.iter().enumerate() {
             self.phi[i] = mu.hill.force(rec.s[i]);
