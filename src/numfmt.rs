@@ -12,7 +12,9 @@
 //!   equally close to `x` (an exact tie, e.g. `2146982844103310.25`), Ryū keeps the even
 //!   last digit and the standard library rounds up. Either reads back to `x`.
 //! * [`push_sci`] (`{:.Ne}`, up to ten significant digits) and [`push_fixed`] (`{:.N}`, up
-//!   to six places) write exactly what the standard library writes. With `k` digits wanted
+//!   to six places) write exactly what the standard library writes. They append bytes (the
+//!   rows of `trajectory.csv` are written as bytes): a `String` would check each number's
+//!   ASCII for UTF-8 again, which was a quarter of their cost. With `k` digits wanted
 //!   (`k = 10` for `{:.9e}`), one multiplication or division by an exact power of ten gives
 //!   `y = |x|·10^(k−1−e) ∈ [10^(k−1), 10^k)`, correctly rounded and so within 1.1e-6 of the
 //!   exact value: rounding `y` to an integer is exact unless `y` lies within 1e-4 of a
@@ -30,6 +32,7 @@
 //! values.
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 
 /// The shortest decimal digits of a finite `x`: `x = ±d₁.d₂…dₙ × 10^exp`.
 struct Shortest {
@@ -246,8 +249,8 @@ fn sci_scaled(a: f64, k: usize) -> Option<(u64, i32)> {
 }
 
 /// Append `x` with `digits` significant digits as Rust's `{:.(digits−1)e}` writes it
-/// (`push_sci(s, x, 10)` is `{:.9e}`: `d.ddddddddde-7`).
-pub fn push_sci(s: &mut String, x: f64, digits: usize) {
+/// (`push_sci(s, x, 10)` is `{:.9e}`: `d.ddddddddde-7`), as ASCII bytes.
+pub fn push_sci(s: &mut Vec<u8>, x: f64, digits: usize) {
     let k = digits;
     if !(1..=MAX_SCI_DIGITS).contains(&k) || !x.is_finite() || (x != 0.0 && x.abs() < f64::MIN_POSITIVE) {
         // Subnormal values: too few bits for the digit arguments of the module docs.
@@ -296,7 +299,7 @@ pub fn push_sci(s: &mut String, x: f64, digits: usize) {
         out[len] = c;
         len += 1;
     }
-    push_digits(s, &out[..len]);
+    s.extend_from_slice(&out[..len]);
 }
 
 /// The `k` digits of `{:.(k−1)e}` rounded from Ryū's shortest digits (see the module docs)
@@ -335,11 +338,12 @@ fn sci_from_shortest(x: f64, k: usize, out: &mut [u8; MAX_SCI_DIGITS]) -> Option
 /// Most decimal places [`push_fixed`] rounds itself.
 pub const MAX_FIXED_PLACES: usize = 6;
 
-/// Append `x` with `places` decimal places as Rust's `{:.places$}` writes it. While
+/// Append `x` with `places` decimal places as Rust's `{:.places$}` writes it, as ASCII
+/// bytes. While
 /// `y = |x|·10^places < 10¹⁰`, `y` comes from one correctly rounded multiplication, within
 /// 1.1e-6 of the exact product, and is rounded as in [`push_sci`]; larger values, more
 /// places and near-midpoints use the standard library.
-pub fn push_fixed(s: &mut String, x: f64, places: usize) {
+pub fn push_fixed(s: &mut Vec<u8>, x: f64, places: usize) {
     let y = x.abs() * POW10[places.min(MAX_FIXED_PLACES)];
     if places > MAX_FIXED_PLACES || y.is_nan() || y >= 1e10 {
         let _ = write!(s, "{x:.places$}");
@@ -373,5 +377,5 @@ pub fn push_fixed(s: &mut String, x: f64, places: usize) {
         write_digits(fr, &mut out[len..len + places]);
         len += places;
     }
-    push_digits(s, &out[..len]);
+    s.extend_from_slice(&out[..len]);
 }

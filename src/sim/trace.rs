@@ -177,21 +177,21 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
 /// solve time (`{:.2}`) and `so_distance` (`{:.6e}`), through [`crate::numfmt`].
 pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
     use crate::numfmt::{push_fixed, push_sci};
-    let mut s = String::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
+    let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
     push_fixed(&mut s, r.t, 6);
     for v in [&r.q, &r.qd, &r.q_ref] {
         for x in v.iter() {
-            s.push(',');
+            s.push(b',');
             push_sci(&mut s, *x, 10);
         }
     }
     for x in r.q.iter() {
-        s.push(',');
+        s.push(b',');
         push_fixed(&mut s, x.to_degrees(), 6);
     }
     for v in [&r.s, &r.phi, &r.u, &r.activation] {
         for x in v.iter() {
-            s.push(',');
+            s.push(b',');
             push_sci(&mut s, *x, 10);
         }
     }
@@ -201,23 +201,23 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
         ResolveStatus::Failed(_) => "failed",
     };
     for x in [r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error] {
-        s.push(',');
+        s.push(b',');
         push_sci(&mut s, x, 10);
     }
-    s.push(',');
-    s.push_str(status);
-    s.push(',');
+    s.push(b',');
+    s.extend_from_slice(status.as_bytes());
+    s.push(b',');
     push_sci(&mut s, r.residual, 4);
-    s.push(',');
+    s.push(b',');
     push_fixed(&mut s, r.solve_us, 2);
-    s.push(',');
+    s.push(b',');
     push_sci(&mut s, r.so_distance, 7);
     for x in &r.loads {
-        s.push(',');
+        s.push(b',');
         push_sci(&mut s, *x, 10);
     }
-    s.push('\n');
-    out.write_all(s.as_bytes())
+    s.push(b'\n');
+    out.write_all(&s)
 }
 
 impl Trace {

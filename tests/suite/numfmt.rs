@@ -22,22 +22,24 @@ fn same_shortest(ours: &str, std: &str, x: f64, what: &str) -> bool {
 
 /// Checks `x`; returns the number of exact ties met (0..=2).
 fn check(x: f64) -> usize {
-    let mut s = String::new();
+    let mut b: Vec<u8> = Vec::new();
     for digits in [1, 4, 7, 10, 12] {
-        s.clear();
-        push_sci(&mut s, x, digits);
-        assert_eq!(s, format!("{x:.*e}", digits - 1), "{{:.{}e}} of {x:e} ({:#x})", digits - 1, x.to_bits());
+        b.clear();
+        push_sci(&mut b, x, digits);
+        let text = String::from_utf8_lossy(&b);
+        assert_eq!(text, format!("{x:.*e}", digits - 1), "{{:.{}e}} of {x:e} ({:#x})", digits - 1, x.to_bits());
     }
     if x.abs() < 1e12 || !x.is_finite() {
         // Fixed notation of huge values has hundreds of digits; the writer uses it for time,
         // angles in degrees and solve times.
         for places in [0, 2, 6, 8] {
-            s.clear();
-            push_fixed(&mut s, x, places);
-            assert_eq!(s, format!("{x:.places$}"), "{{:.{places}}} of {x:e} ({:#x})", x.to_bits());
+            b.clear();
+            push_fixed(&mut b, x, places);
+            let text = String::from_utf8_lossy(&b);
+            assert_eq!(text, format!("{x:.places$}"), "{{:.{places}}} of {x:e} ({:#x})", x.to_bits());
         }
     }
-    s.clear();
+    let mut s = String::new();
     push_lower_exp(&mut s, x);
     let mut ties = usize::from(!same_shortest(&s, &format!("{x:e}"), x, "{:e}"));
     // Plain decimal notation of huge or tiny values has hundreds of digits: the writers use
