@@ -226,40 +226,97 @@ fn closest_point_from<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>, gu
             Vec3::new(x, y, u.z)
         }
         None => {
-            let a2 = a.component_mul(a);
-            let c = a2.component_mul(&ur.component_mul(&ur));
-            let cold = if ur.component_div(a).norm_squared() < 1.0 { 0.0 } else { a.max() * ur.norm() };
-            let mut t = guess.unwrap_or(cold);
-            let poly = |t: f64| {
-                let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
-                let f = (p * q * r).powi(2) - c.x * (q * r).powi(2) - c.y * (p * r).powi(2) - c.z * (p * q).powi(2);
-                let (pq, pr, qr) = (p * q, p * r, q * r);
-                let fp = 2.0 * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
-                (f, fp)
-            };
-            for _ in 0..NEWTON_STEPS {
-                let (f, fp) = poly(t);
-                if f.abs() < NEWTON_TOLERANCE {
-                    break;
-                }
-                t -= f / fp;
-            }
-            *guess = Some(t);
-            let (_, fp) = poly(t);
-            let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
-            let f = T::cst((p * q * r).powi(2))
-                - u.x * u.x * T::cst(a2.x * (q * r).powi(2))
-                - u.y * u.y * T::cst(a2.y * (p * r).powi(2))
-                - u.z * u.z * T::cst(a2.z * (p * q).powi(2));
-            let tt = T::cst(t) - (f - T::cst(f.re())) / T::cst(fp);
-            Vec3::new(
-                u.x * T::cst(a2.x) / (tt + T::cst(a2.x)),
-                u.y * T::cst(a2.y) / (tt + T::cst(a2.y)),
-                u.z * T::cst(a2.z) / (tt + T::cst(a2.z)),
-            )
+            let root = RootProblem::of(a, &ur);
+            let mut t = [guess.unwrap_or(root.cold)];
+            newton_roots(&[root], &mut t, [true]);
+            *guess = Some(t[0]);
+            root.point(u, t[0])
         }
     }
 }
+
+/// Whether the closest point to `u` (real parts) reduces to a coordinate plane's ellipse in
+/// [`closest_point_from`] (a coordinate within [`ROUNDOFF`] of zero).
+fn on_coordinate_plane(u: &V3) -> bool {
+    u.iter().any(|x| x.abs() <= ROUNDOFF)
+}
+
+/// Eberly's root problem of the closest point on the ellipsoid of semi-axes `a` to a point
+/// `u` off the coordinate planes: the largest root `t` of
+/// `f(t) = p²q²r² − c_x q²r² − c_y p²r² − c_z p²q²` with `p, q, r = t + a_x², t + a_y², t + a_z²`
+/// and `c = a² ∘ u²`.
+#[derive(Clone, Copy)]
+struct RootProblem {
+    a2: V3,
+    c: V3,
+    /// OpenSim's start: 0 inside the ellipsoid, `max(a)·|u|` outside.
+    cold: f64,
+}
+
+impl RootProblem {
+    fn of(a: &V3, u: &V3) -> RootProblem {
+        let a2 = a.component_mul(a);
+        let c = a2.component_mul(&u.component_mul(u));
+        let cold = if u.component_div(a).norm_squared() < 1.0 { 0.0 } else { a.max() * u.norm() };
+        RootProblem { a2, c, cold }
+    }
+
+    /// `(f(t), f′(t))`.
+    fn poly(&self, t: f64) -> (f64, f64) {
+        let (a2, c) = (&self.a2, &self.c);
+        let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
+        let f = (p * q * r).powi(2) - c.x * (q * r).powi(2) - c.y * (p * r).powi(2) - c.z * (p * q).powi(2);
+        let (pq, pr, qr) = (p * q, p * r, q * r);
+        let fp = 2.0 * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
+        (f, fp)
+    }
+
+    /// The closest point `u_i a_i² / (t + a_i²)` for the root `t` of `u`'s real parts, on
+    /// `u`'s scalar type: the root's rate by the implicit-function theorem, its value kept.
+    fn point<T: Scalar>(&self, u: &Vec3<T>, t: f64) -> Vec3<T> {
+        let a2 = &self.a2;
+        let (_, fp) = self.poly(t);
+        let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
+        let f = T::cst((p * q * r).powi(2))
+            - u.x * u.x * T::cst(a2.x * (q * r).powi(2))
+            - u.y * u.y * T::cst(a2.y * (p * r).powi(2))
+            - u.z * u.z * T::cst(a2.z * (p * q).powi(2));
+        let tt = T::cst(t) - (f - T::cst(f.re())) / T::cst(fp);
+        Vec3::new(
+            u.x * T::cst(a2.x) / (tt + T::cst(a2.x)),
+            u.y * T::cst(a2.y) / (tt + T::cst(a2.y)),
+            u.z * T::cst(a2.z) / (tt + T::cst(a2.z)),
+        )
+    }
+}
+
+/// Newton's iteration `t ← t − f/f′` on several root problems side by side, each from its
+/// `t` and stopped as OpenSim stops it (`|f| <` [`NEWTON_TOLERANCE`], at most
+/// [`NEWTON_STEPS`] steps): a problem that has stopped is held while the others go on, so
+/// each `t` ends exactly where its own iteration alone would. Problems with `live` false
+/// are left as they are. Independent iterations interleaved keep the divider busy (each
+/// alone waits on its previous step).
+fn newton_roots<const N: usize>(problems: &[RootProblem; N], t: &mut [f64; N], mut live: [bool; N]) {
+    for _ in 0..NEWTON_STEPS {
+        let mut any = false;
+        for k in 0..N {
+            let (f, fp) = problems[k].poly(t[k]);
+            // OpenSim's stop; a NaN `f` does not stop (as in OpenSim).
+            let stop = f.abs() < NEWTON_TOLERANCE;
+            live[k] &= !stop;
+            if live[k] {
+                t[k] -= f / fp;
+            }
+            any |= live[k];
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
+/// Root problems solved side by side in the fan ([`newton_roots`]).
+const FAN_LANES: usize = 4;
 
 /// How the fan's mean direction along the chord is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -368,20 +425,14 @@ pub(super) fn plane<T: Scalar>(
     let mut fan_weight: Option<T> = None;
     if mub.re() < MU_BLEND_MAX {
         let mid = r1 + r1r2 * T::cst(0.5);
-        let mut v_sum = Vec3::<T>::zeros();
-        let mut k = 0;
-        let mut add = |s: f64, w: f64| {
-            let sv = r1 + r1r2 * T::cst(s);
-            let mut guess = roots.0[k];
-            let c = closest_point_from(a, &sv, None, &mut guess);
-            roots.0[k] = guess;
-            k += 1;
-            v_sum += unit(&(c - sv)) * T::cst(w);
-        };
+        // The samples (chord parameter, weight), in the order of OpenSim's sum.
+        let mut samples = [(0.0, 0.0); FAN_SAMPLES];
+        let mut count = 0;
         match fan {
             FanRule::OpenSim => {
                 for i in 1..FAN_SAMPLES - 1 {
-                    add(i as f64 / FAN_SAMPLES as f64, 1.0);
+                    samples[count] = (i as f64 / FAN_SAMPLES as f64, 1.0);
+                    count += 1;
                 }
             }
             FanRule::Gauss(panels) => {
@@ -390,10 +441,44 @@ pub(super) fn plane<T: Scalar>(
                 for k in 0..panels {
                     let m = lo + h * (k as f64 + 0.5);
                     for (x, w) in X4.iter().zip(W4) {
-                        add(m - 0.5 * h * x, w);
-                        add(m + 0.5 * h * x, w);
+                        for s in [m - 0.5 * h * x, m + 0.5 * h * x] {
+                            if count < FAN_SAMPLES {
+                                samples[count] = (s, w);
+                                count += 1;
+                            }
+                        }
                     }
                 }
+            }
+        }
+        // Each sample's closest point as closest_point_from finds it; the roots of the
+        // samples off the coordinate planes FAN_LANES at a time.
+        let sample_point = |s: f64| r1 + r1r2 * T::cst(s);
+        let mut v_sum = Vec3::<T>::zeros();
+        for k0 in (0..count).step_by(FAN_LANES) {
+            let mut problems = [RootProblem { a2: V3::zeros(), c: V3::zeros(), cold: 0.0 }; FAN_LANES];
+            let mut t = [0.0; FAN_LANES];
+            let mut live = [false; FAN_LANES];
+            for l in 0..FAN_LANES.min(count - k0) {
+                let ur = re3(&sample_point(samples[k0 + l].0));
+                if !on_coordinate_plane(&ur) {
+                    problems[l] = RootProblem::of(a, &ur);
+                    t[l] = roots.0[k0 + l].unwrap_or(problems[l].cold);
+                    live[l] = true;
+                }
+            }
+            let solved = live;
+            newton_roots(&problems, &mut t, live);
+            for l in 0..FAN_LANES.min(count - k0) {
+                let (s, w) = samples[k0 + l];
+                let sv = sample_point(s);
+                let c = if solved[l] {
+                    roots.0[k0 + l] = Some(t[l]);
+                    problems[l].point(&sv, t[l])
+                } else {
+                    closest_point_from(a, &sv, None, &mut roots.0[k0 + l])
+                };
+                v_sum += unit(&(c - sv)) * T::cst(w);
             }
         }
         let toward = mid + unit(&v_sum);
