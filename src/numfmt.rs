@@ -339,10 +339,9 @@ fn sci_from_shortest(x: f64, k: usize, out: &mut [u8; MAX_SCI_DIGITS]) -> Option
 pub const MAX_FIXED_PLACES: usize = 6;
 
 /// Append `x` with `places` decimal places as Rust's `{:.places$}` writes it, as ASCII
-/// bytes. While
-/// `y = |x|·10^places < 10¹⁰`, `y` comes from one correctly rounded multiplication, within
-/// 1.1e-6 of the exact product, and is rounded as in [`push_sci`]; larger values, more
-/// places and near-midpoints use the standard library.
+/// bytes. While `y = |x|·10^places < 10¹⁰`, `y` comes from one correctly rounded
+/// multiplication, within 1.1e-6 of the exact product, and is rounded as in [`push_sci`];
+/// larger values, more places and near-midpoints use the standard library.
 pub fn push_fixed(s: &mut Vec<u8>, x: f64, places: usize) {
     let y = x.abs() * POW10[places.min(MAX_FIXED_PLACES)];
     if places > MAX_FIXED_PLACES || y.is_nan() || y >= 1e10 {

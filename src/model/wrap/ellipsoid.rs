@@ -198,21 +198,7 @@ fn closest_point<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>) -> Vec3
 /// dual-number pass of a wrap reuses the real pass's roots this way ([`FanRoots`]).
 fn closest_point_from<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>, guess: &mut Option<f64>) -> Vec3<T> {
     let ur = re3(u);
-    let special = special.or_else(|| {
-        let mut best = None;
-        let mut min_sum = f64::INFINITY;
-        for i in 0..3 {
-            if ur[i].abs() <= ROUNDOFF {
-                let s = a.sum() - a[i];
-                if min_sum > s {
-                    best = Some(i);
-                    min_sum = s;
-                }
-            }
-        }
-        best
-    });
-    match special {
+    match special.or_else(|| coordinate_plane(a, &ur)) {
         Some(0) => {
             let (y, z) = closest_on_ellipse(a.y, a.z, u.y, u.z);
             Vec3::new(u.x, y, z)
@@ -235,10 +221,23 @@ fn closest_point_from<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>, gu
     }
 }
 
-/// Whether the closest point to `u` (real parts) reduces to a coordinate plane's ellipse in
-/// [`closest_point_from`] (a coordinate within [`ROUNDOFF`] of zero).
-fn on_coordinate_plane(u: &V3) -> bool {
-    u.iter().any(|x| x.abs() <= ROUNDOFF)
+/// The coordinate plane whose ellipse [`closest_point_from`] reduces the closest point to
+/// `u` (real parts) to: among the coordinates within [`ROUNDOFF`] of zero, the one whose
+/// plane's ellipse has the smallest sum of semi-axes (OpenSim's choice); `None` off every
+/// coordinate plane.
+fn coordinate_plane(a: &V3, u: &V3) -> Option<usize> {
+    let mut best = None;
+    let mut min_sum = f64::INFINITY;
+    for i in 0..3 {
+        if u[i].abs() <= ROUNDOFF {
+            let s = a.sum() - a[i];
+            if min_sum > s {
+                best = Some(i);
+                min_sum = s;
+            }
+        }
+    }
+    best
 }
 
 /// Eberly's root problem of the closest point on the ellipsoid of semi-axes `a` to a point
@@ -442,6 +441,8 @@ pub(super) fn plane<T: Scalar>(
                     let m = lo + h * (k as f64 + 0.5);
                     for (x, w) in X4.iter().zip(W4) {
                         for s in [m - 0.5 * h * x, m + 0.5 * h * x] {
+                            // FAN's 4 panels give 32 samples; the roots hold FAN_SAMPLES.
+                            debug_assert!(count < FAN_SAMPLES, "Gauss({panels}) has more samples than FanRoots");
                             if count < FAN_SAMPLES {
                                 samples[count] = (s, w);
                                 count += 1;
@@ -453,15 +454,17 @@ pub(super) fn plane<T: Scalar>(
         }
         // Each sample's closest point as closest_point_from finds it; the roots of the
         // samples off the coordinate planes FAN_LANES at a time.
-        let sample_point = |s: f64| r1 + r1r2 * T::cst(s);
         let mut v_sum = Vec3::<T>::zeros();
         for k0 in (0..count).step_by(FAN_LANES) {
+            let lanes = FAN_LANES.min(count - k0);
+            let mut sv = [Vec3::<T>::zeros(); FAN_LANES];
             let mut problems = [RootProblem { a2: V3::zeros(), c: V3::zeros(), cold: 0.0 }; FAN_LANES];
             let mut t = [0.0; FAN_LANES];
             let mut live = [false; FAN_LANES];
-            for l in 0..FAN_LANES.min(count - k0) {
-                let ur = re3(&sample_point(samples[k0 + l].0));
-                if !on_coordinate_plane(&ur) {
+            for l in 0..lanes {
+                sv[l] = r1 + r1r2 * T::cst(samples[k0 + l].0);
+                let ur = re3(&sv[l]);
+                if coordinate_plane(a, &ur).is_none() {
                     problems[l] = RootProblem::of(a, &ur);
                     t[l] = roots.0[k0 + l].unwrap_or(problems[l].cold);
                     live[l] = true;
@@ -469,16 +472,14 @@ pub(super) fn plane<T: Scalar>(
             }
             let solved = live;
             newton_roots(&problems, &mut t, live);
-            for l in 0..FAN_LANES.min(count - k0) {
-                let (s, w) = samples[k0 + l];
-                let sv = sample_point(s);
+            for l in 0..lanes {
                 let c = if solved[l] {
                     roots.0[k0 + l] = Some(t[l]);
-                    problems[l].point(&sv, t[l])
+                    problems[l].point(&sv[l], t[l])
                 } else {
-                    closest_point_from(a, &sv, None, &mut roots.0[k0 + l])
+                    closest_point_from(a, &sv[l], None, &mut roots.0[k0 + l])
                 };
-                v_sum += unit(&(c - sv)) * T::cst(w);
+                v_sum += unit(&(c - sv[l])) * T::cst(samples[k0 + l].1);
             }
         }
         let toward = mid + unit(&v_sum);
