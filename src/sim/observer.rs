@@ -44,9 +44,20 @@ pub trait Observer {
     fn wants_so_distance(&self, _index: usize) -> bool {
         false
     }
+    /// Whether the observer looks at the records between the first and the last. When it
+    /// does not, an adaptive run interpolates none of them from its dense output and
+    /// reports only records `0` and `records − 1` (the final state). Default: yes; `()`
+    /// (no observer) says no.
+    fn wants_records(&self) -> bool {
+        true
+    }
 }
 
-impl Observer for () {}
+impl Observer for () {
+    fn wants_records(&self) -> bool {
+        false
+    }
+}
 
 impl<T: Observer + ?Sized> Observer for &mut T {
     fn start(&mut self, info: &RunInfo) {
@@ -60,6 +71,9 @@ impl<T: Observer + ?Sized> Observer for &mut T {
     }
     fn wants_so_distance(&self, index: usize) -> bool {
         (**self).wants_so_distance(index)
+    }
+    fn wants_records(&self) -> bool {
+        (**self).wants_records()
     }
 }
 
@@ -78,6 +92,9 @@ macro_rules! tuple_observer {
             }
             fn wants_so_distance(&self, index: usize) -> bool {
                 $(self.$idx.wants_so_distance(index))||+
+            }
+            fn wants_records(&self) -> bool {
+                $(self.$idx.wants_records())||+
             }
         }
     };

@@ -706,7 +706,8 @@ fn interpolate_record(
 }
 
 /// The loop: integrate the closed loop `cl` with `resolver` from `x0` (`(q, q̇, S)`) under
-/// `settings`, reporting every record to `obs`. Takes only what it uses; `name` labels
+/// `settings`, reporting every record to `obs` (the first and the last alone when it does
+/// not [want them](Observer::wants_records)). Takes only what it uses; `name` labels
 /// errors. Refuses runs longer than [`super::MAX_STEPS`] before starting; a state or output
 /// that stops being finite ends the run with an error naming the first such quantity and
 /// the time (the observers have seen every record before it). `dopri5` runs with the
@@ -774,12 +775,15 @@ pub fn run_loop_adaptive(
         if settings.integrator == Integrator::Dopri5 {
             return adaptive_loop(&mut st, &mut em, &mut x, steps, h, adaptive, &mut rec, &mut stats, obs);
         }
+        let wants = obs.wants_records();
         for k in 0..=steps {
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
-            record_into(&mut rec, &st.ev, t, &x, n, m);
-            record_loads_into(&mut rec, &st.ev, cl.loads);
-            em.emit(&mut rec, k, Some(&st.ev), obs)?;
+            if wants || k == 0 || k == steps {
+                record_into(&mut rec, &st.ev, t, &x, n, m);
+                record_loads_into(&mut rec, &st.ev, cl.loads);
+                em.emit(&mut rec, k, Some(&st.ev), obs)?;
+            }
             if k < steps {
                 st.finish_step(settings.integrator, t, h, &mut x, &mut tmp, &mut stats)?;
                 stats.steps += 1;
@@ -831,6 +835,7 @@ fn adaptive_loop(
     let mut reference = st.ev.reference.clone();
     // Absolute tolerance per state component: (q, q̇, S).
     let atol: Vec<f64> = (0..dim).map(|r| if (n..2 * n).contains(&r) { a.atol_velocity } else { a.atol }).collect();
+    let wants = obs.wants_records();
     let mut ev_rec = match a.record_outputs {
         RecordOutputs::Evaluated => Some(Evaluation::for_model(cl.model)),
         RecordOutputs::Interpolated => None,
@@ -879,11 +884,18 @@ fn adaptive_loop(
         let t_new = if last { t_final } else { t + h };
         record_into(&mut rec_b, &st.ev, t_new, &x_new, n, m);
         record_loads_into(&mut rec_b, &st.ev, cl.loads);
-        dense.fill(x, &x_new, &st.k, h);
+        if wants {
+            dense.fill(x, &x_new, &st.k, h);
+        }
         while next <= steps {
             let tg = next as f64 * dt;
             if tg > t_new + grid_eps {
                 break;
+            }
+            if !wants && next < steps {
+                // Nobody looks at the records in between: only the final one is made.
+                next += 1;
+                continue;
             }
             if (tg - t_new).abs() <= grid_eps {
                 rec.clone_from(&rec_b);
