@@ -61,7 +61,7 @@
 #![allow(clippy::needless_range_loop)] // dense index-heavy linear algebra reads best with indices
 
 use crate::qp::boxqp::{BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
-use nalgebra::DVector;
+use nalgebra::{Const, DVector, Dim, Dyn};
 
 /// Per-variable working-set state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -197,115 +197,135 @@ impl ActiveSetQp {
         }
     }
 
-    /// Step 1: exact reduced solve for the current `state`; result in `pu`/`plam`.
+    /// Step 1: exact reduced solve for the current `state`; result in `pu`/`plam`. The
+    /// reduced system is n × n with n the number of coordinates; for n ≤ 6 it is solved
+    /// with n known at compile time (its loops unrolled, its bounds checks gone), otherwise
+    /// with the same code on a run-time n.
     fn polish(&mut self, p: &BoxEqQp, s: &QpSettings, tau: f64) -> Polish {
-        let (m, n) = (self.m, self.n);
-        let bm = p.b_mat.as_slice(); // column major: B[(r,i)] = bm[i*n + r]
+        match self.n {
+            1 => self.polish_in(Const::<1>, p, s, tau),
+            2 => self.polish_in(Const::<2>, p, s, tau),
+            3 => self.polish_in(Const::<3>, p, s, tau),
+            4 => self.polish_in(Const::<4>, p, s, tau),
+            5 => self.polish_in(Const::<5>, p, s, tau),
+            6 => self.polish_in(Const::<6>, p, s, tau),
+            n => self.polish_in(Dyn(n), p, s, tau),
+        }
+    }
+
+    /// [`ActiveSetQp::polish`] with `n = nd.value()`.
+    #[inline(always)]
+    fn polish_in<D: Dim>(&mut self, nd: D, p: &BoxEqQp, s: &QpSettings, tau: f64) -> Polish {
+        let (m, n) = (self.m, nd.value());
+        let bm = &p.b_mat.as_slice()[..m * n]; // column major: B[(r,i)] = bm[i*n + r]
+        let (state, pu) = (&self.state[..m], &mut self.pu[..m]);
+        let (pm, pl, pd) = (&mut self.pm[..n * n], &mut self.pl[..n], &mut self.pd[..n]);
+        let (w, c, lo, hi) = (&p.w[..m], &p.c[..m], &p.lo[..m], &p.hi[..m]);
         for i in 0..m {
-            self.pu[i] = match self.state[i] {
-                VarState::AtLower => p.lo[i],
-                VarState::AtUpper => p.hi[i],
-                VarState::Free => p.c[i] / p.w[i],
+            pu[i] = match state[i] {
+                VarState::AtLower => lo[i],
+                VarState::AtUpper => hi[i],
+                VarState::Free => c[i] / w[i],
             };
         }
         // rhs = b − B pu,  M = Σ_F B_i B_iᵀ / w_i
-        self.pl.copy_from_slice(p.b);
-        self.pm.iter_mut().for_each(|x| *x = 0.0);
+        pl.copy_from_slice(&p.b[..n]);
+        pm.iter_mut().for_each(|x| *x = 0.0);
         for i in 0..m {
             let col = &bm[i * n..(i + 1) * n];
-            let ui = self.pu[i];
+            let ui = pu[i];
             for r in 0..n {
-                self.pl[r] -= col[r] * ui;
+                pl[r] -= col[r] * ui;
             }
-            if self.state[i] == VarState::Free {
-                let iw = 1.0 / p.w[i];
+            if state[i] == VarState::Free {
+                let iw = 1.0 / w[i];
                 for r in 0..n {
                     let t = col[r] * iw;
                     for q in 0..=r {
-                        self.pm[r * n + q] += t * col[q];
+                        pm[r * n + q] += t * col[q];
                     }
                 }
             }
         }
         // Semidefinite LDLᵀ (lower part of pm, row major), pivots in pd.
-        let dmax = (0..n).fold(0.0f64, |a, r| a.max(self.pm[r * n + r]));
+        let dmax = (0..n).fold(0.0f64, |a, r| a.max(pm[r * n + r]));
         let drop = 1e-12 * dmax;
         for k in 0..n {
-            let mut d = self.pm[k * n + k];
+            let mut d = pm[k * n + k];
             for j in 0..k {
-                d -= self.pm[k * n + j] * self.pm[k * n + j] * self.pd[j];
+                d -= pm[k * n + j] * pm[k * n + j] * pd[j];
             }
             if d <= drop || !d.is_finite() {
-                self.pd[k] = 0.0;
+                pd[k] = 0.0;
                 for i in k + 1..n {
-                    self.pm[i * n + k] = 0.0;
+                    pm[i * n + k] = 0.0;
                 }
                 continue;
             }
-            self.pd[k] = d;
+            pd[k] = d;
             for i in k + 1..n {
-                let mut v = self.pm[i * n + k];
+                let mut v = pm[i * n + k];
                 for j in 0..k {
-                    v -= self.pm[i * n + j] * self.pm[k * n + j] * self.pd[j];
+                    v -= pm[i * n + j] * pm[k * n + j] * pd[j];
                 }
-                self.pm[i * n + k] = v / d;
+                pm[i * n + k] = v / d;
             }
         }
         // Solve L D Lᵀ λ = rhs (zero pivots → λ_k = 0).
         for k in 0..n {
-            let mut v = self.pl[k];
+            let mut v = pl[k];
             for j in 0..k {
-                v -= self.pm[k * n + j] * self.pl[j];
+                v -= pm[k * n + j] * pl[j];
             }
-            self.pl[k] = v;
+            pl[k] = v;
         }
         for k in 0..n {
-            self.pl[k] = if self.pd[k] > 0.0 { self.pl[k] / self.pd[k] } else { 0.0 };
+            pl[k] = if pd[k] > 0.0 { pl[k] / pd[k] } else { 0.0 };
         }
         for k in (0..n).rev() {
-            let mut v = self.pl[k];
+            let mut v = pl[k];
             for j in k + 1..n {
-                v -= self.pm[j * n + k] * self.pl[j];
+                v -= pm[j * n + k] * pl[j];
             }
-            self.pl[k] = v;
+            pl[k] = v;
         }
         // u_F = W_F⁻¹ (c_F + B_Fᵀ λ), clip tiny bound violations.
         for i in 0..m {
-            if self.state[i] == VarState::Free {
+            if state[i] == VarState::Free {
                 let col = &bm[i * n..(i + 1) * n];
                 let mut t = 0.0;
                 for r in 0..n {
-                    t += col[r] * self.pl[r];
+                    t += col[r] * pl[r];
                 }
-                let v = self.pu[i] + t / p.w[i];
+                let v = pu[i] + t / w[i];
                 if !v.is_finite() {
                     return Polish::NotOptimal;
                 }
-                let (lo, hi) = (p.lo[i], p.hi[i]);
+                let (lo, hi) = (lo[i], hi[i]);
                 if v < lo - s.opt_tol * (1.0 + lo.abs()) || v > hi + s.opt_tol * (1.0 + hi.abs()) {
                     return Polish::NotOptimal;
                 }
-                self.pu[i] = v.max(lo).min(hi);
+                pu[i] = v.max(lo).min(hi);
             }
         }
-        if p.residual(&self.pu) > tau {
+        if p.residual(pu) > tau {
             return Polish::NotOptimal;
         }
         // Bound multipliers μ = W u − c − Bᵀλ.
-        let mut scale = 1.0 + p.c.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mut scale = 1.0 + c.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         for i in 0..m {
-            scale = scale.max(1.0 + (p.w[i] * self.pu[i]).abs());
+            scale = scale.max(1.0 + (w[i] * pu[i]).abs());
         }
         let dtol = s.opt_tol * scale;
         for i in 0..m {
-            let st = self.state[i];
-            if st == VarState::Free || p.lo[i] == p.hi[i] {
+            let st = state[i];
+            if st == VarState::Free || lo[i] == hi[i] {
                 continue;
             }
             let col = &bm[i * n..(i + 1) * n];
-            let mut mu = p.w[i] * self.pu[i] - p.c[i];
+            let mut mu = w[i] * pu[i] - c[i];
             for r in 0..n {
-                mu -= col[r] * self.pl[r];
+                mu -= col[r] * pl[r];
             }
             let bad = match st {
                 VarState::AtLower => mu < -dtol,
@@ -316,7 +336,7 @@ impl ActiveSetQp {
                 return Polish::NotOptimal;
             }
         }
-        self.plam.copy_from_slice(&self.pl);
+        self.plam.copy_from_slice(pl);
         Polish::Optimal
     }
 

@@ -82,8 +82,6 @@ pub struct Evaluation {
     pub zeta_rate: DVec,
     /// Actual `V̇`.
     pub v_rate_actual: f64,
-    /// Estimated activations.
-    pub activation: DVec,
     /// Resolver wall time (µs).
     pub solve_us: f64,
     /// Model quantities (`M`, `c + g`, lengths, moment arms and their rates).
@@ -118,7 +116,6 @@ impl Evaluation {
             resolution: Resolution::zeros(m),
             zeta_rate: z(n),
             v_rate_actual: 0.0,
-            activation: z(m),
             solve_us: 0.0,
             model: Workspace::new(model),
             tau: z(n),
@@ -269,9 +266,6 @@ impl<'a> ClosedLoop<'a> {
         ev.zeta_rate.copy_from(&ev.t_term);
         ev.zeta_rate.gemv(1.0, &ev.b_s, &ev.xdot.rows(2 * n, m), 1.0);
         ev.v_rate_actual = self.controller.v_rate_actual(&ev.control, &ev.zeta_rate);
-        for (i, mu) in model.muscles.iter().enumerate() {
-            ev.activation[i] = mu.hill.activation(ev.muscles.phi[i], ev.muscles.l_ce[i], ev.resolution.u[i]);
-        }
     }
 }
 
@@ -313,8 +307,20 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     }
 }
 
-/// Fill `rec` (a reused record) from the evaluation at `(t, x)`.
-fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize, m: usize) {
+impl Evaluation {
+    /// The activations `a = HillMuscle::activation(Φ, L − S, u)` of this evaluation's forces,
+    /// contractile lengths and resolved rates, into `out` (computed for records only: the
+    /// dynamics do not need them).
+    pub fn activations_into(&self, model: &Model, out: &mut DVec) {
+        for (i, mu) in model.muscles.iter().enumerate() {
+            out[i] = mu.hill.activation(self.muscles.phi[i], self.muscles.l_ce[i], self.resolution.u[i]);
+        }
+    }
+}
+
+/// Fill `rec` (a reused record) from the evaluation at `(t, x)` of `model`.
+fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, model: &Model) {
+    let (n, m) = (model.dof(), model.n_muscles());
     rec.t = t;
     rec.q.copy_from(&x.rows(0, n));
     rec.qd.copy_from(&x.rows(n, n));
@@ -322,7 +328,7 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, n: usize
     rec.s.copy_from(&x.rows(2 * n, m));
     rec.phi.copy_from(&ev.muscles.phi);
     rec.u.copy_from(&ev.resolution.u);
-    rec.activation.copy_from(&ev.activation);
+    ev.activations_into(model, &mut rec.activation);
     rec.v = ev.control.v;
     rec.v_rate_design = ev.control.v_rate_design;
     rec.v_rate_actual = ev.v_rate_actual;
@@ -780,7 +786,7 @@ pub fn run_loop_adaptive(
             let t = k as f64 * h;
             st.eval(t, &x, &mut stats, 0)?;
             if wants || k == 0 || k == steps {
-                record_into(&mut rec, &st.ev, t, &x, n, m);
+                record_into(&mut rec, &st.ev, t, &x, cl.model);
                 record_loads_into(&mut rec, &st.ev, cl.loads);
                 em.emit(&mut rec, k, Some(&st.ev), obs)?;
             }
@@ -841,7 +847,7 @@ fn adaptive_loop(
         RecordOutputs::Interpolated => None,
     };
     st.eval(0.0, x, stats, 0)?;
-    record_into(&mut rec_a, &st.ev, 0.0, x, n, m);
+    record_into(&mut rec_a, &st.ev, 0.0, x, cl.model);
     record_loads_into(&mut rec_a, &st.ev, cl.loads);
     rec.clone_from(&rec_a);
     em.emit(rec, 0, Some(&st.ev), obs)?;
@@ -882,7 +888,7 @@ fn adaptive_loop(
         }
         stats.steps += 1;
         let t_new = if last { t_final } else { t + h };
-        record_into(&mut rec_b, &st.ev, t_new, &x_new, n, m);
+        record_into(&mut rec_b, &st.ev, t_new, &x_new, cl.model);
         record_loads_into(&mut rec_b, &st.ev, cl.loads);
         if wants {
             dense.fill(x, &x_new, &st.k, h);
@@ -908,7 +914,7 @@ fn adaptive_loop(
                     Some(ev) => {
                         cl.evaluate_into(st.resolver, tg, &x_rec, ev);
                         stats.record_evaluations += 1;
-                        record_into(rec, ev, tg, &x_rec, n, m);
+                        record_into(rec, ev, tg, &x_rec, cl.model);
                         record_loads_into(rec, ev, cl.loads);
                         em.emit(rec, next, Some(ev), obs)?;
                     }
