@@ -156,27 +156,74 @@ pub fn quadratic_form(a: &DMat, x: &DVec) -> f64 {
     s
 }
 
+/// Binds `$d` to the dimension `$n` as a [`nalgebra::Dim`] and evaluates `$body`:
+/// `Const::<N>` for `1 ≤ N ≤ 6` (the joint counts of the models sinew is run on), `Dyn(n)`
+/// otherwise. A small dense kernel written over `D: Dim` then has its loops unrolled and
+/// its bounds checks removed for the common sizes, while the same code serves any size.
+macro_rules! with_dim {
+    ($n:expr, $d:ident => $body:expr) => {
+        match $n {
+            1 => {
+                let $d = nalgebra::Const::<1>;
+                $body
+            }
+            2 => {
+                let $d = nalgebra::Const::<2>;
+                $body
+            }
+            3 => {
+                let $d = nalgebra::Const::<3>;
+                $body
+            }
+            4 => {
+                let $d = nalgebra::Const::<4>;
+                $body
+            }
+            5 => {
+                let $d = nalgebra::Const::<5>;
+                $body
+            }
+            6 => {
+                let $d = nalgebra::Const::<6>;
+                $body
+            }
+            n => {
+                let $d = nalgebra::Dyn(n);
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_dim;
+
 /// Cholesky factor `A = L Lᵀ` of a symmetric positive definite `a` into `l` (lower triangle;
 /// no allocation). Returns `false` if `a` is not positive definite.
 pub fn cholesky_into(a: &DMat, l: &mut DMat) -> bool {
-    let n = a.nrows();
+    with_dim!(a.nrows(), d => cholesky_in(d, a.as_slice(), l.as_mut_slice()))
+}
+
+/// [`cholesky_into`] on column-major slices of an `nd × nd` matrix.
+#[inline(always)]
+fn cholesky_in<D: nalgebra::Dim>(nd: D, a: &[f64], l: &mut [f64]) -> bool {
+    let n = nd.value();
+    let (a, l) = (&a[..n * n], &mut l[..n * n]);
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let mut d = a[j * n + j];
         for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+            d -= l[k * n + j] * l[k * n + j];
         }
         if d <= 0.0 || !d.is_finite() {
             return false;
         }
         let djj = d.sqrt();
-        l[(j, j)] = djj;
+        l[j * n + j] = djj;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
+            let mut s = a[j * n + i];
             for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
+                s -= l[k * n + i] * l[k * n + j];
             }
-            l[(i, j)] = s / djj;
-            l[(j, i)] = 0.0;
+            l[j * n + i] = s / djj;
+            l[i * n + j] = 0.0;
         }
     }
     true
@@ -184,20 +231,27 @@ pub fn cholesky_into(a: &DMat, l: &mut DMat) -> bool {
 
 /// Solve `L Lᵀ x = b` in place (`b` becomes `x`) with the factor of [`cholesky_into`].
 pub fn cholesky_solve_in_place(l: &DMat, b: &mut DVec) {
-    let n = l.nrows();
+    with_dim!(l.nrows(), d => cholesky_solve_in(d, l.as_slice(), b.as_mut_slice()))
+}
+
+/// [`cholesky_solve_in_place`] on slices (`l` column-major, `nd × nd`).
+#[inline(always)]
+fn cholesky_solve_in<D: nalgebra::Dim>(nd: D, l: &[f64], b: &mut [f64]) {
+    let n = nd.value();
+    let (l, b) = (&l[..n * n], &mut b[..n]);
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= l[(i, k)] * b[k];
+            s -= l[k * n + i] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / l[i * n + i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= l[(k, i)] * b[k];
+            s -= l[i * n + k] * b[k];
         }
-        b[i] = s / l[(i, i)];
+        b[i] = s / l[i * n + i];
     }
 }
 

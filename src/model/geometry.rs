@@ -237,7 +237,7 @@ impl Geometry {
         let nn = nodes.len();
         let mut e_in: Option<Vec3<T>> = None;
         for i in 0..nn {
-            let node = nodes[i];
+            let node = &nodes[i];
             let e_out = if i + 1 < nn {
                 if let Some(arc) = node.arc {
                     l += arc;
@@ -267,7 +267,7 @@ impl Geometry {
                 w -= e;
             }
             e_in = e_out;
-            accumulate_point(tree, q, f, points, &node, &w, arms);
+            accumulate_point(tree, q, f, points, node, &w, arms);
         }
         l
     }

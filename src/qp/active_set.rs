@@ -61,7 +61,7 @@
 #![allow(clippy::needless_range_loop)] // dense index-heavy linear algebra reads best with indices
 
 use crate::qp::boxqp::{BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
-use nalgebra::{Const, DVector, Dim, Dyn};
+use nalgebra::{DVector, Dim};
 
 /// Per-variable working-set state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -198,19 +198,10 @@ impl ActiveSetQp {
     }
 
     /// Step 1: exact reduced solve for the current `state`; result in `pu`/`plam`. The
-    /// reduced system is n × n with n the number of coordinates; for n ≤ 6 it is solved
-    /// with n known at compile time (its loops unrolled, its bounds checks gone), otherwise
-    /// with the same code on a run-time n.
+    /// reduced system is n × n with n the number of coordinates, known at compile time for
+    /// the common sizes ([`crate::math::with_dim`]).
     fn polish(&mut self, p: &BoxEqQp, s: &QpSettings, tau: f64) -> Polish {
-        match self.n {
-            1 => self.polish_in(Const::<1>, p, s, tau),
-            2 => self.polish_in(Const::<2>, p, s, tau),
-            3 => self.polish_in(Const::<3>, p, s, tau),
-            4 => self.polish_in(Const::<4>, p, s, tau),
-            5 => self.polish_in(Const::<5>, p, s, tau),
-            6 => self.polish_in(Const::<6>, p, s, tau),
-            n => self.polish_in(Dyn(n), p, s, tau),
-        }
+        crate::math::with_dim!(self.n, d => self.polish_in(d, p, s, tau))
     }
 
     /// [`ActiveSetQp::polish`] with `n = nd.value()`.

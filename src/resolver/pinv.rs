@@ -80,7 +80,16 @@ impl Resolver for Pinv {
     }
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
-        let (n, m) = p.b_s.shape();
+        crate::math::with_dim!(p.b_s.nrows(), d => self.resolve_in(d, p, out))
+    }
+}
+
+impl Pinv {
+    /// [`Resolver::resolve_into`] with the number of coordinates `n = nd.value()` as a
+    /// [`nalgebra::Dim`] (known at compile time for the common sizes).
+    #[inline(always)]
+    fn resolve_in<D: nalgebra::Dim>(&mut self, nd: D, p: &InnerProblem, out: &mut Resolution) {
+        let (n, m) = (nd.value(), p.b_s.ncols());
         // Warm start: B_S changes little between evaluations, so the previous rotations V
         // nearly diagonalise the new AᵀA; start from X = Aᵀ V_prev (V stays orthogonal).
         let warm = self.v.len() == n * n && self.x.len() == n * m;
