@@ -162,31 +162,14 @@ pub fn quadratic_form(a: &DMat, x: &DVec) -> f64 {
 /// its bounds checks removed for the common sizes, while the same code serves any size.
 macro_rules! with_dim {
     ($n:expr, $d:ident => $body:expr) => {
+        $crate::math::with_dim!(@sizes $n, $d, $body, 1 2 3 4 5 6)
+    };
+    (@sizes $n:expr, $d:ident, $body:expr, $($k:literal)+) => {
         match $n {
-            1 => {
-                let $d = nalgebra::Const::<1>;
+            $($k => {
+                let $d = nalgebra::Const::<$k>;
                 $body
-            }
-            2 => {
-                let $d = nalgebra::Const::<2>;
-                $body
-            }
-            3 => {
-                let $d = nalgebra::Const::<3>;
-                $body
-            }
-            4 => {
-                let $d = nalgebra::Const::<4>;
-                $body
-            }
-            5 => {
-                let $d = nalgebra::Const::<5>;
-                $body
-            }
-            6 => {
-                let $d = nalgebra::Const::<6>;
-                $body
-            }
+            })+
             n => {
                 let $d = nalgebra::Dyn(n);
                 $body
