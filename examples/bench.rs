@@ -162,7 +162,7 @@ impl Observer for Angles {
 }
 
 /// Runs timed per configuration (the best wall time counts).
-const TIMED_RUNS: usize = 5;
+const TIMED_RUNS: usize = 20;
 
 /// The resolver × integrator table on the 5 s shoulder run.
 fn throughput(p: &Problem) -> Result<(), Box<dyn std::error::Error>> {

@@ -261,3 +261,55 @@ fn bad_integrator_settings_name_the_field() {
     let bad = text.replace("\"integrator\": \"dopri5\"", "\"integrator\": \"rk45\"");
     assert!(sinew::Problem::from_json_str(&bad, &problem_path("shoulder.json")).is_err());
 }
+
+/// Keeps the records it sees; says whether it wants those between the first and the last.
+struct Ends {
+    wants: bool,
+    seen: Vec<StepRecord>,
+}
+
+impl Observer for Ends {
+    fn record(&mut self, rec: &StepRecord) -> sinew::Result<()> {
+        self.seen.push(rec.clone());
+        Ok(())
+    }
+    fn wants_records(&self) -> bool {
+        self.wants
+    }
+}
+
+#[test]
+fn a_run_nobody_watches_makes_only_its_first_and_last_records_and_ends_in_the_same_state() {
+    let p = load("shoulder.json");
+    for (kind, integrator) in [
+        (ResolverKind::Qp, Integrator::Dopri5),
+        (ResolverKind::Pinv, Integrator::Dopri5),
+        (ResolverKind::Qp, Integrator::Rk4),
+    ] {
+        let o = SimOptions { resolver: kind, integrator, t_end_s: 1.0, ..SimOptions::from_problem(&p) };
+        let mut all = Ends { wants: true, seen: Vec::new() };
+        let full = simulate_with(&p, &o, &mut all).unwrap();
+        let mut ends = Ends { wants: false, seen: Vec::new() };
+        let bare = simulate_with(&p, &o, &mut ends).unwrap();
+        let none = simulate_with(&p, &o, &mut ()).unwrap();
+        assert_eq!(all.seen.len(), 1001, "{kind} {integrator}");
+        assert_eq!(ends.seen.len(), 2, "{kind} {integrator}: records 0 and the last");
+        assert_eq!(ends.seen[0].t, 0.0);
+        assert_eq!(ends.seen[1].t, o.t_end_s);
+        assert_eq!(
+            full.stats.evaluations, bare.stats.evaluations,
+            "{kind} {integrator}: the records cost no evaluation"
+        );
+        // The same final record, bit for bit, however many records were made on the way.
+        for last in [&ends.seen[1], &bare.last, &none.last] {
+            for (a, b) in
+                [(&last.q, &full.last.q), (&last.qd, &full.last.qd), (&last.s, &full.last.s), (&last.u, &full.last.u)]
+            {
+                assert_eq!(a.as_slice(), b.as_slice(), "{kind} {integrator}");
+            }
+            assert_eq!(last.activation.as_slice(), full.last.activation.as_slice(), "{kind} {integrator}");
+            assert_eq!(last.v.to_bits(), full.last.v.to_bits(), "{kind} {integrator}");
+        }
+        assert_eq!(all.seen.last().unwrap().q.as_slice(), full.last.q.as_slice());
+    }
+}

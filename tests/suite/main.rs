@@ -13,6 +13,7 @@ mod closed_loop;
 mod effort;
 mod hardening;
 mod integrator;
+mod kernels;
 mod loads;
 #[cfg(feature = "cli")]
 mod loads_cli;
