@@ -214,7 +214,7 @@ fn closest_point_from<T: Scalar>(a: &V3, u: &Vec3<T>, special: Option<usize>, gu
         None => {
             let root = RootProblem::of(a, &ur);
             let mut t = [guess.unwrap_or(root.cold)];
-            newton_roots(&[root], &mut t, [true]);
+            newton_roots(&root.a2, &[root.c], &mut t, [true]);
             *guess = Some(t[0]);
             root.point(u, t[0])
         }
@@ -262,12 +262,7 @@ impl RootProblem {
 
     /// `(f(t), f′(t))`.
     fn poly(&self, t: f64) -> (f64, f64) {
-        let (a2, c) = (&self.a2, &self.c);
-        let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
-        let f = (p * q * r).powi(2) - c.x * (q * r).powi(2) - c.y * (p * r).powi(2) - c.z * (p * q).powi(2);
-        let (pq, pr, qr) = (p * q, p * r, q * r);
-        let fp = 2.0 * (pq * r * (qr + pr + pq) - c.x * qr * (q + r) - c.y * pr * (p + r) - c.z * pq * (p + q));
-        (f, fp)
+        poly(&self.a2, self.c.x, self.c.y, self.c.z, t)
     }
 
     /// The closest point `u_i a_i² / (t + a_i²)` for the root `t` of `u`'s real parts, on
@@ -289,23 +284,40 @@ impl RootProblem {
     }
 }
 
-/// Newton's iteration `t ← t − f/f′` on several root problems side by side, each from its
+/// Eberly's `(f(t), f′(t))` for squared semi-axes `a2` and `c = a² ∘ u²` (see
+/// [`RootProblem`]).
+#[inline(always)]
+fn poly(a2: &V3, cx: f64, cy: f64, cz: f64, t: f64) -> (f64, f64) {
+    let (p, q, r) = (t + a2.x, t + a2.y, t + a2.z);
+    let f = (p * q * r).powi(2) - cx * (q * r).powi(2) - cy * (p * r).powi(2) - cz * (p * q).powi(2);
+    let (pq, pr, qr) = (p * q, p * r, q * r);
+    let fp = 2.0 * (pq * r * (qr + pr + pq) - cx * qr * (q + r) - cy * pr * (p + r) - cz * pq * (p + q));
+    (f, fp)
+}
+
+/// Newton's iteration `t ← t − f/f′` on several root problems of one ellipsoid (squared
+/// semi-axes `a2`, the problems' `c` as in [`RootProblem`]) side by side, each from its
 /// `t` and stopped as OpenSim stops it (`|f| <` [`NEWTON_TOLERANCE`], at most
 /// [`NEWTON_STEPS`] steps): a problem that has stopped is held while the others go on, so
 /// each `t` ends exactly where its own iteration alone would. Problems with `live` false
-/// are left as they are. Independent iterations interleaved keep the divider busy (each
-/// alone waits on its previous step).
-fn newton_roots<const N: usize>(problems: &[RootProblem; N], t: &mut [f64; N], mut live: [bool; N]) {
+/// are left as they are. The lanes are laid out as arrays (one per coordinate) and every
+/// step evaluates all of them, then keeps the live lanes' updates: the same operations per
+/// lane in the same order, which the compiler runs as vector instructions.
+fn newton_roots<const N: usize>(a2: &V3, c: &[V3; N], t: &mut [f64; N], mut live: [bool; N]) {
+    let (cx, cy, cz) = (c.map(|c| c.x), c.map(|c| c.y), c.map(|c| c.z));
     for _ in 0..NEWTON_STEPS {
+        let mut f = [0.0; N];
+        let mut fp = [0.0; N];
+        for k in 0..N {
+            (f[k], fp[k]) = poly(a2, cx[k], cy[k], cz[k], t[k]);
+        }
         let mut any = false;
         for k in 0..N {
-            let (f, fp) = problems[k].poly(t[k]);
             // OpenSim's stop; a NaN `f` does not stop (as in OpenSim).
-            let stop = f.abs() < NEWTON_TOLERANCE;
+            let stop = f[k].abs() < NEWTON_TOLERANCE;
             live[k] &= !stop;
-            if live[k] {
-                t[k] -= f / fp;
-            }
+            let step = t[k] - f[k] / fp[k];
+            t[k] = if live[k] { step } else { t[k] };
             any |= live[k];
         }
         if !any {
@@ -315,7 +327,7 @@ fn newton_roots<const N: usize>(problems: &[RootProblem; N], t: &mut [f64; N], m
 }
 
 /// Root problems solved side by side in the fan ([`newton_roots`]).
-const FAN_LANES: usize = 4;
+const FAN_LANES: usize = 8;
 
 /// How the fan's mean direction along the chord is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -471,7 +483,7 @@ pub(super) fn plane<T: Scalar>(
                 }
             }
             let solved = live;
-            newton_roots(&problems, &mut t, live);
+            newton_roots(&a.component_mul(a), &problems.map(|p| p.c), &mut t, live);
             for l in 0..lanes {
                 let c = if solved[l] {
                     roots.0[k0 + l] = Some(t[l]);
@@ -1086,6 +1098,51 @@ mod tests {
 
     fn length(c: &super::super::Contact<f64>, p1: &V3, p2: &V3) -> f64 {
         (c.r1 - p1).norm() + c.arc + (p2 - c.r2).norm()
+    }
+
+    #[test]
+    fn the_fans_side_by_side_roots_are_bit_identical_to_each_solve_alone() {
+        // FAN_LANES root problems of one ellipsoid per call (scaled as opensim_plane scales
+        // it), points inside and outside at every distance so that the lanes stop after
+        // different numbers of steps; every third lane not live.
+        let mut g = Lcg(11);
+        let (mut calls, mut moved) = (0, 0);
+        for radii in [V3::new(0.035, 0.02, 0.02), V3::new(0.025, 0.02, 0.02), V3::new(0.035, 0.02, 0.045)] {
+            let a = radii * (3.0 / radii.sum());
+            let a2 = a.component_mul(&a);
+            for _ in 0..200 {
+                let mut problems = [RootProblem { a2, c: V3::zeros(), cold: 0.0 }; FAN_LANES];
+                let mut live = [false; FAN_LANES];
+                let mut t = [0.0; FAN_LANES];
+                for l in 0..FAN_LANES {
+                    problems[l] = RootProblem::of(&a, &g.point(&a, 0.05, 6.0));
+                    live[l] = (calls + l) % 3 != 0;
+                    t[l] = if live[l] { problems[l].cold } else { -1.0 - l as f64 };
+                }
+                let start = t;
+                newton_roots(&a2, &problems.map(|p| p.c), &mut t, live);
+                for l in 0..FAN_LANES {
+                    if live[l] {
+                        let mut alone = [problems[l].cold];
+                        newton_roots(&a2, &[problems[l].c], &mut alone, [true]);
+                        assert_eq!(
+                            t[l].to_bits(),
+                            alone[0].to_bits(),
+                            "lane {l}: {} side by side, {} alone",
+                            t[l],
+                            alone[0]
+                        );
+                        assert!(problems[l].poly(t[l]).0.abs() < NEWTON_TOLERANCE, "lane {l} did not converge");
+                        moved += usize::from(t[l] != start[l]);
+                    } else {
+                        assert_eq!(t[l].to_bits(), start[l].to_bits(), "lane {l} is not live and was changed");
+                    }
+                }
+                calls += 1;
+            }
+        }
+        // Most live lanes take at least one Newton step from OpenSim's start.
+        assert!(moved > calls * FAN_LANES / 2, "only {moved} live lanes moved");
     }
 
     #[test]
