@@ -403,9 +403,30 @@ def posture_mode(a):
             print(f"  {mu['name']:<10} {ref[mu['name']]:>9.5f} {mu['activation']:>9.5f} {da:>+10.2e}")
         spread = np.abs(act - act[mid]).max()
         print(f"max |Δa| = {worst_da:.3e} (tol {a.tol}); OpenSim's frames differ by at most {spread:.1e}")
+        if a.timed_motion:
+            time_along(a, model_path, coords, work)
         return 1 if worst_da > a.tol else 0
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def time_along(a, model_path, coords, work):
+    """OpenSim's StaticOptimization of the problem's model along `--timed-motion` (a .mot with
+    the problem's coordinates, e.g. the motion.mot of `sinew simulate`), resampled every
+    `--timed-step` s: prints the frames, the seconds, ms per frame and s per s of motion."""
+    t_all, names, q_deg = read_sto(a.timed_motion)
+    missing = [c for c in coords if c not in names]
+    if missing:
+        raise SystemExit(f"{a.timed_motion}: no column for the coordinates {missing}")
+    grid = np.arange(t_all[0], t_all[-1] + 1e-9, a.timed_step)
+    q = np.array([[math.radians(np.interp(t, t_all, q_deg[:, names.index(c)])) for c in coords] for t in grid])
+    motion = os.path.join(work, "timed.mot")
+    write_mot(motion, coords, grid, q)
+    t, _, _, seconds = run_opensim_so(model_path, motion, float(grid[0]), float(grid[-1]), None, work)
+    span = float(grid[-1] - grid[0])
+    print(f"OpenSim 4.6 StaticOptimization of this model along {a.timed_motion} every {a.timed_step * 1e3:g} ms: "
+          f"{len(t)} frames in {seconds:.3f} s ({1e3 * seconds / max(len(t), 1):.3f} ms per frame, "
+          f"{seconds / span:.3f} s per s of motion)")
 
 
 def motion_mode(a):
@@ -448,6 +469,8 @@ def main():
     ap.add_argument("--motion", help="OpenSim motion .mot (motion mode)")
     ap.add_argument("--sinew-sto", help="sinew's activation table (motion mode)")
     ap.add_argument("--lowpass-hz", type=float, help="low-pass the motion as OpenSim's AnalyzeTool does (motion mode)")
+    ap.add_argument("--timed-motion", help="posture mode: also time OpenSim's StaticOptimization along this .mot")
+    ap.add_argument("--timed-step", type=float, default=0.01, help="resampling step of --timed-motion (s)")
     ap.add_argument("--tol", type=float, default=0.03)
     ap.add_argument("--sinew", default=DEFAULT_SINEW)
     a = ap.parse_args()
