@@ -418,6 +418,8 @@ def time_along(a, model_path, coords, work):
     missing = [c for c in coords if c not in names]
     if missing:
         raise SystemExit(f"{a.timed_motion}: no column for the coordinates {missing}")
+    if not t_all[-1] - t_all[0] >= a.timed_step:
+        raise SystemExit(f"{a.timed_motion}: spans {t_all[-1] - t_all[0]} s, less than one --timed-step")
     grid = np.arange(t_all[0], t_all[-1] + 1e-9, a.timed_step)
     q = np.array([[math.radians(np.interp(t, t_all, q_deg[:, names.index(c)])) for c in coords] for t in grid])
     motion = os.path.join(work, "timed.mot")
@@ -474,8 +476,12 @@ def main():
     ap.add_argument("--tol", type=float, default=0.03)
     ap.add_argument("--sinew", default=DEFAULT_SINEW)
     a = ap.parse_args()
+    if not (a.timed_step > 0 and math.isfinite(a.timed_step)):
+        raise SystemExit(f"--timed-step: must be positive and finite, got {a.timed_step}")
     osim.Logger.setLevelString("error")
     if a.osim or a.motion:
+        if a.timed_motion:
+            raise SystemExit("--timed-motion belongs to the posture mode (a problem file), not to --osim/--motion")
         if not (a.osim and a.motion):
             raise SystemExit("motion mode needs both --osim and --motion")
         sys.exit(motion_mode(a))

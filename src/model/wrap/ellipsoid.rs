@@ -467,6 +467,7 @@ pub(super) fn plane<T: Scalar>(
         // Each sample's closest point as closest_point_from finds it; the roots of the
         // samples off the coordinate planes FAN_LANES at a time.
         let mut v_sum = Vec3::<T>::zeros();
+        let a2 = a.component_mul(a);
         for k0 in (0..count).step_by(FAN_LANES) {
             let lanes = FAN_LANES.min(count - k0);
             let mut sv = [Vec3::<T>::zeros(); FAN_LANES];
@@ -483,7 +484,7 @@ pub(super) fn plane<T: Scalar>(
                 }
             }
             let solved = live;
-            newton_roots(&a.component_mul(a), &problems.map(|p| p.c), &mut t, live);
+            newton_roots(&a2, &problems.map(|p| p.c), &mut t, live);
             for l in 0..lanes {
                 let c = if solved[l] {
                     roots.0[k0 + l] = Some(t[l]);
