@@ -5,7 +5,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use sinew::math::DVec;
 use sinew::model::Workspace;
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
 use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
 use sinew::Problem;

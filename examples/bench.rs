@@ -10,7 +10,7 @@
 
 use sinew::math::DVec;
 use sinew::model::Workspace;
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
 use sinew::sim::{simulate, simulate_with, ClosedLoop, Evaluation, Integrator, Observer, SimOptions, StepRecord};
 use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
@@ -168,7 +168,7 @@ const TIMED_RUNS: usize = 20;
 fn throughput(p: &Problem) -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "\n5 s shoulder run (seed 0), one core; accuracy against RK4 at 0.1 ms (look-ahead {} ms in every run)",
-        p.resolver.limits.lookahead_s.unwrap_or(sinew::resolver::bounds::DEFAULT_LOOKAHEAD_S) * 1e3
+        p.resolver.limits.lookahead_s.unwrap_or(sinew::model::limits::DEFAULT_LOOKAHEAD_S) * 1e3
     );
     println!(
         "{:<8} {:<14} {:>11} {:>7} {:>9} {:>9} {:>11} {:>13}",

@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release --example static_opt_frames [PROBLEM.json]`
 
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use std::time::Instant;
 

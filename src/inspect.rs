@@ -2,7 +2,7 @@
 //! built once here for the CLI and the Python package.
 
 use crate::problem::Problem;
-use crate::resolver::qp::QpBackend;
+use crate::qp::QpBackend;
 use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 

@@ -255,7 +255,7 @@ pub struct SummaryBuilder {
     dt: f64,
     target: Vec<f64>,
     f_max: Vec<f64>,
-    limits: Vec<crate::resolver::MuscleLimits>,
+    limits: Vec<crate::model::MuscleLimits>,
     records: usize,
     sq: f64,
     max_err: f64,

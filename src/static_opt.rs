@@ -67,10 +67,9 @@
 //! torque residual.
 
 use crate::math::{DMat, DVec};
-use crate::model::{CurveFamily, HillMuscle, Model};
+use crate::model::{CurveFamily, HillMuscle, Model, MuscleLimits};
 use crate::qp::{BoxEqQp, QpSettings, QpSolution, QpStatus};
-use crate::resolver::qp::{QpBackend, QpBackends};
-use crate::resolver::MuscleLimits;
+use crate::qp::{QpBackend, QpBackends};
 use serde::{Deserialize, Serialize};
 
 /// Fixed-point passes for contractile lengths consistent with the forces (tendon stretch is

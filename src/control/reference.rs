@@ -11,6 +11,7 @@
 //!   the simulation's `t = 0` is the motion's first frame.
 
 use crate::error::{Result, SinewError};
+use crate::math::CubicSpline as Spline;
 use crate::model::Model;
 use crate::motion::{Lowpass, Motion, Table};
 use serde::{Deserialize, Serialize};
@@ -70,81 +71,6 @@ pub struct ReferenceSample {
     pub qdd: Vec<f64>,
     /// Jerk (rad/s³).
     pub qddd: Vec<f64>,
-}
-
-/// Natural cubic spline through `(t_k, y_k)`: second derivatives `m_k` at the knots.
-#[derive(Clone, Debug, PartialEq)]
-pub(crate) struct Spline {
-    t: Vec<f64>,
-    y: Vec<f64>,
-    m: Vec<f64>,
-}
-
-impl Spline {
-    pub(crate) fn new(t: Vec<f64>, y: Vec<f64>) -> Self {
-        let n = t.len();
-        let mut m = vec![0.0; n];
-        if n > 2 {
-            // Tridiagonal system for interior second derivatives (Thomas algorithm).
-            let mut sub = vec![0.0; n];
-            let mut diag = vec![0.0; n];
-            let mut sup = vec![0.0; n];
-            let mut rhs = vec![0.0; n];
-            for i in 1..n - 1 {
-                let h0 = t[i] - t[i - 1];
-                let h1 = t[i + 1] - t[i];
-                sub[i] = h0 / 6.0;
-                diag[i] = (h0 + h1) / 3.0;
-                sup[i] = h1 / 6.0;
-                rhs[i] = (y[i + 1] - y[i]) / h1 - (y[i] - y[i - 1]) / h0;
-            }
-            for i in 2..n - 1 {
-                let w = sub[i] / diag[i - 1];
-                diag[i] -= w * sup[i - 1];
-                rhs[i] -= w * rhs[i - 1];
-            }
-            for i in (1..n - 1).rev() {
-                let next = if i + 1 < n - 1 { m[i + 1] } else { 0.0 };
-                m[i] = (rhs[i] - sup[i] * next) / diag[i];
-            }
-        }
-        Spline { t, y, m }
-    }
-
-    /// Value and three derivatives at `x`; constant outside the knots.
-    pub(crate) fn eval(&self, x: f64) -> [f64; 4] {
-        let n = self.t.len();
-        if n == 1 || x <= self.t[0] {
-            return [self.y[0], 0.0, 0.0, 0.0];
-        }
-        if x >= self.t[n - 1] {
-            return [self.y[n - 1], 0.0, 0.0, 0.0];
-        }
-        self.segment(x)
-    }
-
-    /// The first and last knot (s).
-    pub(crate) fn span(&self) -> (f64, f64) {
-        (self.t[0], self.t[self.t.len() - 1])
-    }
-
-    /// Value and three derivatives of the cubic of the segment holding `x` (the first or
-    /// last segment for `x` outside the knots); needs at least two knots.
-    pub(crate) fn segment(&self, x: f64) -> [f64; 4] {
-        let n = self.t.len();
-        let k = match self.t.partition_point(|&tk| tk <= x) {
-            0 => 0,
-            p => (p - 1).min(n - 2),
-        };
-        let h = self.t[k + 1] - self.t[k];
-        let (a, b) = ((self.t[k + 1] - x) / h, (x - self.t[k]) / h);
-        let (m0, m1, y0, y1) = (self.m[k], self.m[k + 1], self.y[k], self.y[k + 1]);
-        let val = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
-        let d1 = (y1 - y0) / h - (3.0 * a * a - 1.0) * h * m0 / 6.0 + (3.0 * b * b - 1.0) * h * m1 / 6.0;
-        let d2 = a * m0 + b * m1;
-        let d3 = (m1 - m0) / h;
-        [val, d1, d2, d3]
-    }
 }
 
 /// An evaluable reference trajectory.
@@ -221,7 +147,7 @@ impl Reference {
                     }
                     (Some(hz), order) => {
                         let f =
-                            Lowpass { cutoff_hz: *hz, order: order.unwrap_or(crate::motion::filter::DEFAULT_ORDER) };
+                            Lowpass { cutoff_hz: *hz, order: order.unwrap_or(crate::math::filter::DEFAULT_ORDER) };
                         f.validate().map_err(|(field, why)| bad(&field, why))?;
                         Some(f)
                     }
@@ -258,7 +184,7 @@ impl Reference {
         match self {
             Reference::Step(q) => q.clone(),
             Reference::MinimumJerk { to, .. } => to.clone(),
-            Reference::Table(s) => s.iter().map(|sp| *sp.0.y.last().unwrap_or(&0.0)).collect(),
+            Reference::Table(s) => s.iter().map(|sp| sp.0.last_value()).collect(),
             Reference::Motion(m) => m.last(),
         }
     }

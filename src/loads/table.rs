@@ -6,7 +6,7 @@
 //! Every table is read by [`read_named_columns`], the one function to route through a shared
 //! motion reader.
 
-use crate::control::reference::Spline;
+use crate::math::CubicSpline as Spline;
 use crate::error::{Result, SinewError};
 use crate::math::Scalar;
 use std::path::Path;

@@ -6,9 +6,17 @@
 //! the same routine evaluated on [`Dual`] numbers returns a value *and* its exact time
 //! derivative along a given direction (forward-mode automatic differentiation).
 
+mod cubic_spline;
 mod dual;
+pub mod filter;
+mod quintic_spline;
+mod rng;
 
+pub use cubic_spline::CubicSpline;
 pub use dual::{Dual, Scalar};
+pub use filter::Lowpass;
+pub use quintic_spline::QuinticSpline;
+pub use rng::SplitMix64;
 
 /// Dense column vector of `f64` (joint or muscle space).
 pub type DVec = nalgebra::DVector<f64>;
@@ -271,7 +279,7 @@ mod tests {
 
     /// A random stable matrix: a random matrix shifted left of its spectral abscissa bound,
     /// so that its eigenvalues include complex pairs (2×2 Schur blocks) and real ones.
-    fn random_stable(rng: &mut crate::sim::initial::SplitMix64, n: usize) -> DMat {
+    fn random_stable(rng: &mut SplitMix64, n: usize) -> DMat {
         let mut a = DMat::from_fn(n, n, |_, _| 2.0 * rng.uniform() - 1.0);
         // Gershgorin: every eigenvalue has real part ≤ max_i (a_ii + Σ_{j≠i} |a_ij|).
         let bound = (0..n)
@@ -286,7 +294,7 @@ mod tests {
 
     #[test]
     fn lyapunov_residual_is_small_for_random_stable_matrices() {
-        let mut rng = crate::sim::initial::SplitMix64::new(7);
+        let mut rng = SplitMix64::new(7);
         let mut saw_complex_pair = false;
         for n in (2..=80).step_by(3).chain([80]) {
             let a = random_stable(&mut rng, n);

@@ -8,6 +8,7 @@
 pub mod curves;
 pub mod function;
 pub mod geometry;
+pub mod limits;
 pub mod muscle;
 pub mod rigid;
 pub mod wrap;
@@ -15,6 +16,7 @@ pub mod wrap;
 use crate::math::{DMat, DVec, Dual};
 pub use function::{CoordinateFunction, FunctionSpec};
 pub use geometry::{Geometry, PathPoint, PointKind};
+pub use limits::{LimitsPatch, MuscleLimits};
 pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily, ParallelElement};
 pub use rigid::{Body, BodyPoint, Joint, JointKind, PointKinematics, Tree};
 

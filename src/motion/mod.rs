@@ -10,14 +10,12 @@
 //!    rotations in degrees when `inDegrees=yes` (radians when it says `no` or is missing),
 //!    translations (prismatic coordinates) in metres whatever `inDegrees` says. Extra
 //!    columns are ignored and listed; a missing coordinate is an error naming it.
-//! 3. Optional zero-phase Butterworth low-pass ([`filter::Lowpass`], e.g. 6 Hz as OpenSim's
+//! 3. Optional zero-phase Butterworth low-pass ([`crate::math::Lowpass`], e.g. 6 Hz as OpenSim's
 //!    tools use for arm26), which needs uniformly spaced times.
 //! 4. A quintic spline per coordinate ([`spline::QuinticSpline`]): `q_d`, `q̇_d`, `q̈_d`,
 //!    `q⃛_d`, continuous.
 
-pub mod filter;
 pub mod results;
-pub mod spline;
 pub mod static_opt;
 pub mod table;
 
@@ -25,8 +23,8 @@ use crate::control::{ReferenceSample, ReferenceSpec};
 use crate::error::Result;
 use crate::model::{JointKind, Model};
 use crate::problem::Problem;
-pub use filter::Lowpass;
-use spline::QuinticSpline;
+pub use crate::math::Lowpass;
+use crate::math::QuinticSpline;
 use std::path::{Path, PathBuf};
 pub use table::{read_table, write_table, Table, TableKind};
 

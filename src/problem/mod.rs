@@ -14,7 +14,8 @@ use crate::model::{
     AuthorsCurves, Body, CoordinateFunction, CurveFamily, Curves, Geometry, HillMuscle, Joint, JointKind, Model,
     Muscle, OpenSimCurves, OpenSimFamily, ParallelElement, PathPoint, PointKind, Tree,
 };
-use crate::resolver::{MuscleLimits, ResolverSettings};
+use crate::model::MuscleLimits;
+use crate::resolver::ResolverSettings;
 use crate::sim::{InitialPosture, SimulationSettings};
 use crate::static_opt::StaticOptSettings;
 pub use file::ProblemFile;

@@ -12,9 +12,11 @@
 //! `½uᵀWu − cᵀu + ½ρ‖Bu − b‖²` over the box ([`QpStatus::Saturated`]).
 
 pub mod active_set;
+mod backend;
 pub mod boxqp;
 pub mod clarabel_qp;
 
 pub use active_set::{ActiveSetQp, VarState};
 pub use boxqp::{elastic_kkt_violation, kkt_violation, BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
+pub use backend::{QpBackend, QpBackends};
 pub use clarabel_qp::ClarabelQp;

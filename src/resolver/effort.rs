@@ -27,7 +27,8 @@
 //! forces) as closely as the constraint allows, i.e. it is the QP resolver with its objective
 //! centred on `u = −dL/dt` instead of `u = 0`.
 
-use super::qp::{rate_boxes_into, resolution_from, QpBackends, QpSettings};
+use super::qp::{rate_boxes_into, resolution_from, QpSettings};
+use crate::qp::QpBackends;
 use super::{InnerProblem, Resolution, Resolver, ResolverKind};
 use crate::math::DVec;
 use crate::qp::{BoxEqQp, QpSolution, QpStatus};

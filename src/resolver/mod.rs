@@ -15,13 +15,13 @@ pub mod effort;
 pub mod pinv;
 pub mod qp;
 
-pub use bounds::{rate_bounds, LimitsPatch, MuscleLimits};
+pub use bounds::rate_bounds;
 pub use effort::{EffortResolver, EffortSettings};
 pub use pinv::{Pinv, PinvSettings};
 pub use qp::{QpResolver, QpSettings};
 
 use crate::math::{DMat, DVec};
-use crate::model::{Model, MuscleKinematics};
+use crate::model::{LimitsPatch, Model, MuscleKinematics, MuscleLimits};
 use crate::static_opt::StaticOptCost;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;

@@ -11,7 +11,8 @@
 //! known ones through the controller's `q̈` (which includes them), the unknown ones added
 //! here as `M⁻¹ τ_ext,unknown`.
 
-use super::initial::{InitialPosture, InitialState, SplitMix64};
+use super::initial::{InitialPosture, InitialState};
+use crate::math::SplitMix64;
 use super::observer::{Observer, RunInfo, TraceRecorder};
 use super::trace::{EvalStats, StepRecord, Trace};
 use super::{dopri, AdaptiveSettings, Integrator, RecordOutputs};
@@ -20,11 +21,11 @@ use crate::control::{ControlOutput, ReferenceSample};
 use crate::error::{Result, SinewError};
 use crate::loads::{LoadWorkspace, Loads};
 use crate::math::{all_finite, DMat, DVec};
-use crate::model::{Model, Workspace};
+use crate::model::{Model, MuscleLimits, Workspace};
 use crate::problem::Problem;
-use crate::resolver::qp::QpBackend;
+use crate::qp::QpBackend;
 use crate::resolver::{
-    make_resolver, InnerProblem, MuscleLimits, MuscleState, Resolution, ResolveStatus, Resolver, ResolverKind,
+    make_resolver, InnerProblem, MuscleState, Resolution, ResolveStatus, Resolver, ResolverKind,
 };
 use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
 use std::time::Instant;
@@ -153,7 +154,7 @@ pub struct ClosedLoop<'a> {
 impl<'a> ClosedLoop<'a> {
     /// The closed loop of a problem, with the look-ahead from its limits
     /// (`resolver.limits.lookahead_s`, default
-    /// [`DEFAULT_LOOKAHEAD_S`](crate::resolver::bounds::DEFAULT_LOOKAHEAD_S) = 5 ms). The
+    /// [`DEFAULT_LOOKAHEAD_S`](crate::model::limits::DEFAULT_LOOKAHEAD_S) = 5 ms). The
     /// look-ahead does not depend on the integration step (which varies under `dopri5`);
     /// `_dt_s`, the record step, is not used.
     pub fn new(problem: &'a Problem, _dt_s: f64) -> Self {
@@ -164,7 +165,7 @@ impl<'a> ClosedLoop<'a> {
             weights: &problem.weights,
             recruitment: &problem.recruitment,
             limits: &problem.limits,
-            lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(crate::resolver::bounds::DEFAULT_LOOKAHEAD_S),
+            lookahead_s: problem.resolver.limits.lookahead_s.unwrap_or(crate::model::limits::DEFAULT_LOOKAHEAD_S),
             static_opt_cost: problem.static_opt.cost,
             loads: &problem.loads,
         }

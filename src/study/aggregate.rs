@@ -8,7 +8,7 @@
 
 use super::file::GridPoint;
 use super::run::{nan_as_null, MuscleValues, RunRecord};
-use crate::resolver::qp::QpBackend;
+use crate::qp::QpBackend;
 use crate::resolver::ResolverKind;
 use serde::{Deserialize, Serialize};
 

@@ -4,7 +4,7 @@
 
 use crate::common::*;
 use sinew::math::DVec;
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
 use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
 

@@ -2,7 +2,7 @@
 //! allocation-free checks.
 #![allow(dead_code)]
 
-use sinew::sim::initial::SplitMix64;
+use sinew::math::SplitMix64;
 use sinew::Problem;
 use std::path::PathBuf;
 

@@ -6,7 +6,7 @@
 use crate::common::*;
 use sinew::math::DVec;
 use sinew::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings as SolverSettings, QpStatus};
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::resolver::{rate_bounds, EffortResolver, EffortSettings, QpSettings, ResolveStatus, Resolver, ResolverKind};
 use sinew::sim::{simulate, Integrator, SimOptions, Simulation};
 use sinew::Problem;
@@ -81,7 +81,7 @@ fn with_a_very_large_time_constant_effort_is_the_qp_centred_on_holding_the_tendo
     // B_S u = b, i.e. the QP resolver's problem with c → c − W dL/dt. Check against clarabel
     // solving that problem directly, on random model states.
     let p = shoulder();
-    let mut rng = sinew::sim::initial::SplitMix64::new(7);
+    let mut rng = sinew::math::SplitMix64::new(7);
     let mut effort = EffortResolver::new(
         EffortSettings { time_constant_s: f64::INFINITY },
         QpSettings { backend: QpBackend::ActiveSet, ..QpSettings::default() },

@@ -204,7 +204,7 @@ fn the_look_ahead_does_not_follow_the_step() {
     let p = load("shoulder.json");
     let a = ClosedLoop::new(&p, 1e-3).lookahead_s;
     let b = ClosedLoop::new(&p, 1e-4).lookahead_s;
-    assert_eq!(a, sinew::resolver::bounds::DEFAULT_LOOKAHEAD_S);
+    assert_eq!(a, sinew::model::limits::DEFAULT_LOOKAHEAD_S);
     assert_eq!(a, b);
 }
 

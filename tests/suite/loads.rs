@@ -10,7 +10,7 @@ use sinew::loads::{LoadWorkspace, CURL_FIELD_B_N_S_M};
 use sinew::math::{DVec, Dual};
 use sinew::report::summarise;
 use sinew::resolver::ResolverKind;
-use sinew::sim::initial::SplitMix64;
+use sinew::math::SplitMix64;
 use sinew::sim::{simulate, Integrator, SimOptions, Simulation};
 use sinew::{Problem, SinewError};
 use std::path::PathBuf;

@@ -4,7 +4,7 @@
 
 use crate::common::*;
 use sinew::math::DVec;
-use sinew::sim::initial::SplitMix64;
+use sinew::math::SplitMix64;
 
 const PROBLEMS: [&str; 2] = ["shoulder.json", "planar_arm.json"];
 const STATES: usize = 50;

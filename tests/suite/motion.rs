@@ -3,8 +3,8 @@
 //! motion reference's tracking and `sinew static-opt` on OpenSim's Arm26 IK motion.
 
 use crate::common::*;
-use sinew::motion::filter::Lowpass;
-use sinew::motion::spline::QuinticSpline;
+use sinew::math::filter::Lowpass;
+use sinew::math::QuinticSpline;
 use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings};
 use sinew::motion::table::{format_table, parse_table, read_table, write_table, TableKind};
 use sinew::motion::{coordinate_columns, with_motion, CoordinateColumn, Motion};
@@ -61,7 +61,7 @@ fn reads_opensims_arm26_ik_motion_by_name_in_degrees() {
 
 #[test]
 fn the_reader_gives_back_exactly_what_the_writer_wrote() {
-    let mut rng = sinew::sim::initial::SplitMix64::new(7);
+    let mut rng = sinew::math::SplitMix64::new(7);
     let labels: Vec<String> =
         ["TRIlong", "BIC long", "/jointset/r_elbow/r_elbow_flex/value"].map(String::from).to_vec();
     let time: Vec<f64> = (0..50).map(|k| k as f64 / 120.0 + 0.25).collect();
@@ -248,7 +248,7 @@ fn the_filter_keeps_constants_and_ramps_and_smooths_noise() {
         assert!((a - b).abs() < 1e-9, "{a} vs {b}");
     }
     // White noise at 120 Hz loses most of its variance above 6 Hz (passband ≈ 6/60 of it).
-    let mut rng = sinew::sim::initial::SplitMix64::new(3);
+    let mut rng = sinew::math::SplitMix64::new(3);
     let noise: Vec<f64> = (0..4000).map(|_| rng.uniform() - 0.5).collect();
     let y = f.filtfilt(&noise, dt);
     let var = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64;

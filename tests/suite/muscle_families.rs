@@ -511,7 +511,7 @@ fn pennation_has_constant_fibre_height() {
 
 use sinew::control::reference::ReferenceSpec;
 use sinew::model::CurveFamily;
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::resolver::{ResolveStatus, ResolverKind};
 use sinew::sim::{simulate, SimOptions, Simulation, StepRecord};
 use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};

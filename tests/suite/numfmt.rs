@@ -3,7 +3,7 @@
 //! digit, the standard library rounds up: both read back to the value).
 
 use sinew::numfmt::{push_display, push_fixed, push_lower_exp, push_sci};
-use sinew::sim::initial::SplitMix64;
+use sinew::math::SplitMix64;
 
 /// `ours` is `std`, or (an exact tie) as long, reading back to `x`, with an even last digit
 /// where `std`'s is odd.

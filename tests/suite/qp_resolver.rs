@@ -2,16 +2,14 @@
 //! constrains it, every bound respected and the torque-rate equation met whenever that is
 //! feasible (feasibility decided independently by a phase-1 LP), and the paper experiment.
 
+use sinew::model::MuscleLimits;
 use crate::common::*;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::*;
 use sinew::math::{DMat, DVec};
-use sinew::resolver::qp::QpBackend;
-use sinew::resolver::{
-    rate_bounds, InnerProblem, MuscleLimits, Pinv, PinvSettings, QpResolver, QpSettings, ResolveStatus, Resolver,
-    ResolverKind,
-};
-use sinew::sim::initial::SplitMix64;
+use sinew::qp::QpBackend;
+use sinew::resolver::{rate_bounds, InnerProblem, Pinv, PinvSettings, QpResolver, QpSettings, ResolveStatus, Resolver, ResolverKind};
+use sinew::math::SplitMix64;
 use sinew::sim::{simulate, Evaluation, Integrator, SimOptions};
 use sinew::Problem;
 

@@ -15,8 +15,8 @@
 use crate::common::*;
 use sinew::math::{DMat, DVec};
 use sinew::model::CurveFamily;
-use sinew::resolver::qp::QpBackend;
-use sinew::sim::initial::SplitMix64;
+use sinew::qp::QpBackend;
+use sinew::math::SplitMix64;
 use sinew::static_opt::{
     rigid_tendon_strength, FrameProblem, FrameSolution, StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus,
 };

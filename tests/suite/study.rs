@@ -2,12 +2,13 @@
 //! weights and recruitment terms is monotone, capacity scaling acts on limits and activation,
 //! bad study files are rejected naming the field, and failing variants are reported, not fatal.
 
+use sinew::model::MuscleLimits;
 use crate::common::*;
 use sinew::math::DVec;
 use sinew::qp::QpSettings as SolverSettings;
-use sinew::resolver::qp::QpBackend;
-use sinew::resolver::{InnerProblem, MuscleLimits, QpResolver, QpSettings, ResolveStatus, Resolver};
-use sinew::sim::initial::SplitMix64;
+use sinew::qp::QpBackend;
+use sinew::resolver::{InnerProblem, QpResolver, QpSettings, ResolveStatus, Resolver};
+use sinew::math::SplitMix64;
 use sinew::study::{csv, merge_parts, run_study, table, RunConfig, Study};
 use sinew::SinewError;
 use std::path::{Path, PathBuf};

@@ -4,7 +4,7 @@
 //! study.csv.
 
 use sinew::report::{Distribution, Tracking};
-use sinew::resolver::qp::QpBackend;
+use sinew::qp::QpBackend;
 use sinew::resolver::ResolverKind;
 use sinew::study::{
     aggregate, check_header, check_record, csv, table, MuscleValues, RunOutcome, RunRecord, RunResults, StudyHeader,

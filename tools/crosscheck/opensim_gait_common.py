@@ -1,0 +1,144 @@
+"""Shared helpers of the opensim_gait_*.py reference scripts (OpenSim 4.6, `pip install opensim numpy`).
+
+Not a script. Every opensim_gait_*.py script imports this module first (before `opensim`), so that
+`PROCESS_T0` is taken as early as the script can take it; the whole-process wall time each script
+records runs from there (Python's own start-up, about 20 ms, is not in it; `import opensim` is, and is
+also recorded on its own as `import_opensim_s`).
+"""
+
+import json
+import math
+import os
+import platform
+import sys
+import time
+
+PROCESS_T0 = time.perf_counter()
+_T_IMPORT = time.perf_counter()
+import numpy as np  # noqa: E402
+import opensim as osim  # noqa: E402
+
+IMPORT_OPENSIM_S = time.perf_counter() - _T_IMPORT
+osim.Logger.setLevelString("error")
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+DATA = os.path.normpath(os.path.join(REPO, "..", "shared", "data", "opensim"))
+ORACLE = "/work/oracle"
+
+
+def out_dir(arg, script):
+    """The output folder: `arg` if given, else /work/oracle/<script name without .py>."""
+    d = arg or os.path.join(ORACLE, os.path.splitext(os.path.basename(script))[0])
+    os.makedirs(d, exist_ok=True)
+    return os.path.abspath(d)
+
+
+def machine():
+    return {"opensim": osim.GetVersionAndDate(), "python": platform.python_version(),
+            "numpy": np.__version__, "cpu": _cpu(), "cores": os.cpu_count(), "platform": platform.platform()}
+
+
+def _cpu():
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+class Timings:
+    """Wall times (time.perf_counter) of named steps; `run(name, f)` times f() alone."""
+
+    def __init__(self):
+        self.t = {"import_opensim_s": IMPORT_OPENSIM_S}
+
+    def run(self, name, f, *args, **kw):
+        t0 = time.perf_counter()
+        out = f(*args, **kw)
+        self.t[name] = time.perf_counter() - t0
+        return out
+
+    def finish(self):
+        self.t["whole_process_s"] = time.perf_counter() - PROCESS_T0
+        return self.t
+
+
+def timed_model_load(path, timings, key):
+    """osim.Model(path) and initSystem(), both timed (key_load_s, key_initSystem_s)."""
+    t0 = time.perf_counter()
+    m = osim.Model(path)
+    t1 = time.perf_counter()
+    m.initSystem()
+    t2 = time.perf_counter()
+    timings.t[f"{key}_load_s"] = t1 - t0
+    timings.t[f"{key}_initSystem_s"] = t2 - t1
+    return m
+
+
+def read_sto(path):
+    """(times, labels without 'time', data rows x columns, header lines) of an OpenSim .sto/.mot."""
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    k = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
+    head = lines[k + 1]
+    labels = head.split("\t") if "\t" in head else head.split()
+    labels = [x.strip() for x in labels if x.strip() != ""]
+    rows = [[float(x) for x in line.split()] for line in lines[k + 2:] if line.strip()]
+    a = np.array(rows, float)
+    return a[:, 0], labels[1:], a[:, 1:], lines[:k]
+
+
+def write_json(path, obj):
+    with open(path, "w") as fh:
+        json.dump(obj, fh, indent=1, default=_json_default)
+        fh.write("\n")
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(type(x))
+
+
+def fmt_s(x):
+    return f"{x:.3f} s" if x >= 0.1 else f"{1e3 * x:.1f} ms"
+
+
+def print_timings(t):
+    print("  timings: " + ", ".join(f"{k[:-2]} {fmt_s(v)}" for k, v in t.items()))
+
+
+def finite(x):
+    return x if (isinstance(x, float) and math.isfinite(x)) else None
+
+
+class quiet_stdout:
+    """Redirects file descriptor 1 to /dev/null (OpenSim prints model summaries with std::cout,
+    which Logger.setLevelString does not silence)."""
+
+    def __enter__(self):
+        sys.stdout.flush()
+        self.saved = os.dup(1)
+        self.null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(self.null, 1)
+        return self
+
+    def __exit__(self, *exc):
+        sys.stdout.flush()
+        os.dup2(self.saved, 1)
+        os.close(self.saved)
+        os.close(self.null)
+        return False
+
+
+def die(msg):
+    print(msg, file=sys.stderr)
+    sys.exit(2)
