@@ -7,22 +7,24 @@ use sinew::math::DVec;
 use sinew::model::Workspace;
 use sinew::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
-use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
+use sinew::run::simulate::simulate;
+use sinew::sim::{Evaluation, SimOptions};
 use sinew::Problem;
 use std::hint::black_box;
 use std::path::Path;
 
 fn problems() -> (Problem, Problem) {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/shoulder.json");
-    let base = Problem::from_file(path).unwrap();
-    let mut file = base.file.clone();
+    let src = sinew::io::problem::ProblemSource::read(Path::new(path)).unwrap();
+    let base = src.validate().unwrap();
+    let mut file = src.file.clone();
     file.resolver.qp.backend = QpBackend::ActiveSet;
-    let fast = Problem::from_parsed(file, Path::new(path)).unwrap();
+    let fast = Problem::from_parsed(&file, Path::new(path)).unwrap();
     (base, fast)
 }
 
 fn mid_run_state(p: &Problem) -> (f64, DVec) {
-    let run = simulate(p, &SimOptions { t_end_s: 0.5, ..SimOptions::from_problem(p) }).unwrap();
+    let run = simulate(p, &SimOptions { t_end_s: 0.5, ..p.sim_options() }).unwrap();
     let r = run.trace.steps.last().unwrap();
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
@@ -46,9 +48,9 @@ fn bench(c: &mut Criterion) {
         ("evaluation: qp active-set", &fast, ResolverKind::Qp),
         ("evaluation: qp clarabel", &base, ResolverKind::Qp),
     ] {
-        let cl = ClosedLoop::new(p, p.simulation.dt_s);
+        let cl = p.closed_loop();
         let mut resolver = make_resolver(kind, &p.resolver);
-        let mut ev = Evaluation::new(p);
+        let mut ev = Evaluation::for_model(&p.model);
         c.bench_function(name, |b| b.iter(|| cl.evaluate_into(resolver.as_mut(), t, black_box(&x), &mut ev)));
     }
     let mut g = c.benchmark_group("5 s shoulder closed loop");
@@ -58,7 +60,7 @@ fn bench(c: &mut Criterion) {
         ("qp active-set", &fast, ResolverKind::Qp),
         ("qp clarabel", &base, ResolverKind::Qp),
     ] {
-        let o = SimOptions { resolver: kind, ..SimOptions::from_problem(p) };
+        let o = SimOptions { resolver: kind, ..p.sim_options() };
         g.bench_function(name, |b| b.iter(|| simulate(p, &o).unwrap()));
     }
     g.finish();

@@ -8,13 +8,16 @@
 //! set-up time of long chains. `cargo bench` runs the hot-path measurements under
 //! criterion.
 
+use sinew::io::problem::ProblemSource;
 use sinew::math::DVec;
 use sinew::model::Workspace;
 use sinew::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
-use sinew::sim::{simulate, simulate_with, ClosedLoop, Evaluation, Integrator, Observer, SimOptions, StepRecord};
+use sinew::run::simulate::simulate;
+use sinew::run::simulate::simulate_with;
+use sinew::run::study::{run_study, RunConfig, Study};
+use sinew::sim::{Evaluation, Integrator, Observer, SimOptions, StepRecord};
 use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
-use sinew::study::{run_study, RunConfig, Study};
 use sinew::Problem;
 use std::time::Instant;
 
@@ -35,16 +38,17 @@ fn median_us(reps: usize, inner: usize, mut f: impl FnMut()) -> f64 {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/shoulder.json");
-    let base = Problem::from_file(path)?;
-    let mut fast_file = base.file.clone();
+    let src = ProblemSource::read(std::path::Path::new(path))?;
+    let base = src.validate()?;
+    let mut fast_file = src.file.clone();
     fast_file.resolver.qp.backend = QpBackend::ActiveSet;
-    let fast = Problem::from_parsed(fast_file, std::path::Path::new(path))?;
-    let mut clar_file = base.file.clone();
+    let fast = Problem::from_parsed(&fast_file, std::path::Path::new(path))?;
+    let mut clar_file = src.file.clone();
     clar_file.resolver.qp.backend = QpBackend::Clarabel;
-    let clar = Problem::from_parsed(clar_file, std::path::Path::new(path))?;
+    let clar = Problem::from_parsed(&clar_file, std::path::Path::new(path))?;
     let (n, m) = (base.model.dof(), base.model.n_muscles());
     // A state from the middle of a run.
-    let run = simulate(&base, &SimOptions { t_end_s: 0.5, ..SimOptions::from_problem(&base) })?;
+    let run = simulate(&base, &SimOptions { t_end_s: 0.5, ..base.sim_options() })?;
     let r = run.trace.steps.last().unwrap();
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&r.q);
@@ -66,10 +70,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("evaluation: QP, active-set back end", &fast, ResolverKind::Qp),
         ("evaluation: QP, clarabel back end", &clar, ResolverKind::Qp),
     ] {
-        let cl = ClosedLoop::new(p, p.simulation.dt_s);
+        let cl = p.closed_loop();
         let mut res = make_resolver(kind, &p.resolver);
         let inner = if label.contains("clarabel") { 50 } else { 5000 };
-        let mut ev = Evaluation::new(p);
+        let mut ev = Evaluation::for_model(&p.model);
         row(
             label,
             median_us(21, inner, || cl.evaluate_into(res.as_mut(), r.t, std::hint::black_box(&x), &mut ev)),
@@ -77,7 +81,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     throughput(&base)?;
-    let mut clarabel = SimOptions { resolver: ResolverKind::Qp, ..SimOptions::from_problem(&base) };
+    let mut clarabel = SimOptions { resolver: ResolverKind::Qp, ..base.sim_options() };
     for integrator in [Integrator::Rk4, Integrator::Dopri5] {
         clarabel.integrator = integrator;
         let run = simulate_with(&clar, &clarabel, &mut ())?;
@@ -99,7 +103,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for _ in 0..3 {
             let clock = Instant::now();
             let p = Problem::from_json_str(&text, path)?;
-            let o = SimOptions { t_end_s: p.simulation.dt_s, ..SimOptions::from_problem(&p) };
+            let o = SimOptions { t_end_s: p.simulation.dt_s, ..p.sim_options() };
             simulate(&p, &o)?;
             best = best.min(clock.elapsed().as_secs_f64());
         }
@@ -174,7 +178,7 @@ fn throughput(p: &Problem) -> Result<(), Box<dyn std::error::Error>> {
         "{:<8} {:<14} {:>11} {:>7} {:>9} {:>9} {:>11} {:>13}",
         "resolver", "integrator", "evaluations", "steps", "rejected", "µs/eval", "sim s / s", "max|Δq| rad"
     );
-    let base = SimOptions { seed: 0, ..SimOptions::from_problem(p) };
+    let base = SimOptions { seed: 0, ..p.sim_options() };
     for kind in [ResolverKind::Pinv, ResolverKind::Qp, ResolverKind::Effort] {
         let reference = {
             let o = SimOptions { resolver: kind, integrator: Integrator::Rk4, dt_s: 1e-4, ..base.clone() };
@@ -235,7 +239,7 @@ fn throughput(p: &Problem) -> Result<(), Box<dyn std::error::Error>> {
 fn study_throughput() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/studies/rotator_cuff.json");
     let study = Study::from_file(path)?;
-    let cfg = RunConfig { out_dir: None, plots: false, ..RunConfig::default() };
+    let cfg = RunConfig { out_dir: None, ..RunConfig::default() };
     let threads = cfg.threads(study.jobs().len());
     let mut best = f64::INFINITY;
     let mut runs = 0;
@@ -312,15 +316,15 @@ fn static_opt_frames() -> Result<(), Box<dyn std::error::Error>> {
     // `sinew static-opt problems/arm26.json --motion arm26_InverseKinematics.mot --lowpass-hz 6`
     // times one pass (its first frames run on cold caches); here the best of 20 passes.
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/");
-    let arm = Problem::from_file(format!("{dir}problems/arm26.json"))?;
+    let arm = ProblemSource::read(std::path::Path::new(&format!("{dir}problems/arm26.json")))?;
     let mot = std::path::PathBuf::from(format!("{dir}tests/data/opensim/arm26_InverseKinematics.mot"));
-    let arm = sinew::motion::with_motion(&arm, &mot, Some(6.0))?;
+    let arm = arm.with_motion(&mot, Some(6.0)).validate()?;
     let motion = arm.reference.motion().ok_or("arm26 with a motion has a motion reference")?;
-    let settings = sinew::motion::static_opt::MotionStaticOptSettings::default();
+    let settings = sinew::static_opt::along::MotionStaticOptSettings::default();
     let mut best = f64::INFINITY;
     let mut failed = 0;
     for _ in 0..20 {
-        let so = sinew::motion::static_opt::static_opt_along(&arm, motion, &settings);
+        let so = sinew::static_opt::along::static_opt_along(&arm.model, motion, &settings);
         best = best.min(so.wall_time_s / so.time.len() as f64);
         failed = so.failures.len();
     }

@@ -2,14 +2,14 @@
 //! with the pseudoinverse (the paper's baseline) and once with the QP (activation, rate and
 //! tension bounds), printed side by side.
 
-use sinew::compare::{compare, table};
-use sinew::sim::SimOptions;
+use sinew::output::compare::table;
+use sinew::run::compare::compare;
 use sinew::{Problem, ResolverKind};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/problems/shoulder.json");
     let problem = Problem::from_file(path)?;
-    let mut options = SimOptions::from_problem(&problem);
+    let mut options = problem.sim_options();
     options.seed = match std::env::args().nth(1) {
         Some(s) => s.parse().map_err(|_| format!("SEED must be a whole number, got `{s}`"))?,
         None => 0,

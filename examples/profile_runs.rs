@@ -4,7 +4,8 @@
 //! repetitions (default 100) and `pinv`, `qp` or `both` (default).
 
 use sinew::resolver::ResolverKind;
-use sinew::sim::{simulate_with, SimOptions};
+use sinew::run::simulate::simulate_with;
+use sinew::sim::SimOptions;
 use sinew::Problem;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -19,7 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => &[ResolverKind::Pinv, ResolverKind::Qp],
     };
     for &kind in kinds {
-        let o = SimOptions { resolver: kind, ..SimOptions::from_problem(&p) };
+        let o = SimOptions { resolver: kind, ..p.sim_options() };
         let (mut best, mut stats, mut last_q) = (f64::INFINITY, None, vec![]);
         for _ in 0..reps {
             let run = simulate_with(&p, &o, &mut ())?;

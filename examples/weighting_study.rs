@@ -2,7 +2,9 @@
 //! when the supraspinatus (SUPSP) is weakened to 40 % of its capacity, or protected by a
 //! tenfold weight? Run with `cargo run --release --example weighting_study`.
 
-use sinew::study::{run_study, RunConfig, Study, StudyFile, VariantSpec};
+use sinew::io::study::StudyFile;
+use sinew::io::study::VariantSpec;
+use sinew::run::study::{run_study, RunConfig, Study};
 use std::path::Path;
 
 fn main() -> Result<(), sinew::SinewError> {
@@ -45,6 +47,6 @@ fn main() -> Result<(), sinew::SinewError> {
         let t: Vec<String> = v.takes_over.iter().map(|t| format!("{} +{:.0} N", t.muscle, t.delta_force_n)).collect();
         println!("   {}", t.join(", "));
     }
-    // `sinew::study::table(&report)` gives the table of `sinew study`.
+    // `sinew::output::study::table(&report)` gives the table of `sinew study`.
     Ok(())
 }

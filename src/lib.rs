@@ -20,16 +20,23 @@
 //! * the QP `min ½uᵀWu − cᵀu  s.t.  B_S u = b,  lo ≤ u ≤ hi` with activation, rate and
 //!   tension bounds, solved by clarabel ([`resolver::qp`]).
 //!
-//! ## Layout
-//! [`problem`] (file format → validated [`Problem`]), [`model`] (physics), [`control`]
-//! (reference + backstepping), [`resolver`] (inner layer), [`qp`] (QP back ends), [`sim`]
-//! (initial state, loop, trace), [`report`] (summary metrics), [`inspect`] (model quantities at
-//! one state), [`plot`] (PNG figures).
+//! ## Layers (data flows one way: each imports only from the ones above it)
+//! * numerics: [`math`] (dense kernels, Lyapunov, dual numbers, splines, filter, rng), [`qp`]
+//!   (the QP and its back ends);
+//! * core types: [`model`] (tree, paths, muscles, limits, loads), [`control`] (reference,
+//!   motion, backstepping);
+//! * algorithms: [`static_opt`] (frame and along a motion), [`resolver`] (inner layer),
+//!   [`sim`] (closed loop with the plant computed once, loop, trace, observers);
+//! * set-up: [`problem`] (the validated [`Problem`], parts only);
+//! * the boundary: [`io`] (every file format: problem JSON, `.osim`, `.mot`/`.sto`/CSV, load
+//!   lists, study files, number formatting, atomic writes);
+//! * run metrics: [`report`]; runs: [`run`] (simulate, compare, static-opt, inspect,
+//!   studies); outputs: [`output`] (trajectory CSV, OpenSim files, tables, figures).
 //!
 //! ```
-//! use sinew::{Problem, sim::{simulate, SimOptions}};
+//! use sinew::{simulate, Problem};
 //! let p = Problem::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/planar_arm.json")).unwrap();
-//! let mut o = SimOptions::from_problem(&p);
+//! let mut o = p.sim_options();
 //! o.t_end_s = 0.05;
 //! let run = simulate(&p, &o).unwrap();
 //! assert!(run.trace.steps.len() > 10);
@@ -37,37 +44,41 @@
 
 #![warn(missing_docs)]
 
-pub mod compare;
-pub mod control;
+// The layers, each importing only from the ones above it (README, "Architecture").
+// L0 numerics
 pub mod error;
-#[cfg(feature = "plots")]
-pub mod figures;
-pub mod inspect;
-pub mod loads;
 pub mod math;
-pub mod model;
-pub mod motion;
-pub mod numfmt;
-pub mod osim;
-pub mod output;
-#[cfg(feature = "plots")]
-pub mod plot;
-pub mod problem;
 pub mod qp;
-pub mod report;
+// L1 core types
+pub mod control;
+pub mod model;
+// L2 algorithms
 pub mod resolver;
 pub mod sim;
 pub mod static_opt;
-pub mod study;
+// L3 set-up
+pub mod problem;
+// L4 the boundary: every file format
+pub mod io;
+// L5 run metrics
+pub mod report;
+// L6 runs
+pub mod run;
+// L7 outputs
+pub mod output;
 
 pub use error::{Result, SinewError};
-
-/// The key that stands for every muscle in per-muscle maps (weights, recruitment, limits,
-/// study capacities); a named entry overrides it. No muscle may be called `*`.
-pub const ALL_MUSCLES: &str = "*";
+pub use io::problem::ProblemSource;
+pub use io::study::{StudyFile, VariantSpec};
 pub use model::Model;
 pub use problem::Problem;
+pub use report::{summarise, RunSummary};
 pub use resolver::ResolverKind;
+pub use run::compare::{compare, Comparison};
+pub use run::simulate::{simulate, simulate_with};
+pub use run::static_opt::static_optimization;
+pub use run::study::{run_study, RunConfig, Study, StudyReport};
+pub use sim::{SimOptions, Simulation};
 
 /// The README's code blocks, compiled and run as doctests.
 #[cfg(doctest)]

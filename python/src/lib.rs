@@ -14,12 +14,13 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use sinew::compare::Comparison;
-use sinew::inspect::Inspection;
 use sinew::report::{summarise, RunSummary};
-use sinew::sim::{simulate_with, Observer, SimOptions, Simulation, StepRecord, Trace, TraceRecorder};
-use sinew::study::{RunConfig, Study};
-use sinew::{Problem, ResolverKind, SinewError};
+use sinew::run::compare::Comparison;
+use sinew::run::inspect::Inspection;
+use sinew::run::simulate::simulate_with;
+use sinew::run::study::{RunConfig, Study};
+use sinew::sim::{Observer, SimOptions, Simulation, StepRecord, Trace, TraceRecorder};
+use sinew::{Problem, ProblemSource, ResolverKind, SinewError};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -64,12 +65,21 @@ impl Source {
         )))
     }
 
+    /// Read the problem's file form: a problem file, an OpenSim model (`.osim`, converted
+    /// as `sinew import` does) or the dict's JSON.
+    fn problem_source(&self) -> sinew::Result<ProblemSource> {
+        match self {
+            Source::File(path) => ProblemSource::read(path),
+            Source::Dict(text) => Ok(ProblemSource {
+                file: sinew::io::parse_json(text, Path::new(DICT_PATH))?,
+                path: PathBuf::from(DICT_PATH),
+            }),
+        }
+    }
+
     /// Load and validate the problem.
     fn problem(&self) -> sinew::Result<Problem> {
-        match self {
-            Source::File(path) => Problem::from_file(path),
-            Source::Dict(text) => Problem::from_json_str(text, Path::new(DICT_PATH)),
-        }
+        self.problem_source()?.validate()
     }
 
     /// Load and validate the study.
@@ -183,7 +193,7 @@ fn options(
     t_end: Option<f64>,
     dt: Option<f64>,
 ) -> SimOptions {
-    let mut o = SimOptions::from_problem(p);
+    let mut o = p.sim_options();
     o.resolver = resolver.unwrap_or(o.resolver);
     o.seed = seed.unwrap_or(o.seed);
     o.t_end_s = t_end.unwrap_or(o.t_end_s);
@@ -229,10 +239,10 @@ fn motion_arg(motion: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyR
 /// The problem of `source`, with the motion (if any) as its reference (`sinew simulate
 /// --motion FILE [--lowpass-hz F]`).
 fn problem_with_motion(source: &Source, motion: Option<&Path>, lowpass_hz: Option<f64>) -> sinew::Result<Problem> {
-    let p = source.problem()?;
+    let src = source.problem_source()?;
     match motion {
-        Some(m) => sinew::motion::with_motion(&p, m, lowpass_hz),
-        None => Ok(p),
+        Some(m) => src.with_motion(m, lowpass_hz).validate(),
+        None => src.validate(),
     }
 }
 
@@ -375,7 +385,7 @@ fn compare<'py>(
     }
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
-    // As `sinew::compare::compare`, one interruptible run per resolver.
+    // As `sinew::run::compare::compare`, one interruptible run per resolver.
     let (comparison, sims) = py.detach(|| {
         let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
         let mut runs = Vec::new();
@@ -386,20 +396,23 @@ fn compare<'py>(
             sims.push(sim);
         }
         // On a motion, the static-optimization row and the `reference_sto` table.
-        let tables = sinew::compare::motion_activation_tables(&p, reference_sto.as_deref())?;
-        let mut cr = sinew::compare::ComparisonRuns {
+        let tables = sinew::run::compare::motion_activation_tables(&p, reference_sto.as_deref())?;
+        let mut cr = sinew::run::compare::ComparisonRuns {
             comparison: Comparison { problem: p.name.clone(), runs, activation_rows: Vec::new() },
             sims,
             tables: Vec::new(),
         };
-        sinew::compare::add_activation_rows(&mut cr, &tables);
+        sinew::run::compare::add_activation_rows(&mut cr, &tables);
         Ok::<_, RunError>((cr.comparison, cr.sims))
     })?;
     let d = PyDict::new(py);
     d.set_item("problem", &comparison.problem)?;
     d.set_item("runs", to_py(py, &comparison.runs)?)?;
     d.set_item("activation_rows", to_py(py, &comparison.activation_rows)?)?;
-    d.set_item("table", sinew::compare::table(&comparison) + &sinew::compare::activation_rows_table(&comparison))?;
+    d.set_item(
+        "table",
+        sinew::output::compare::table(&comparison) + &sinew::output::compare::activation_rows_table(&comparison),
+    )?;
     let results = PyList::empty(py);
     for (sim, summary) in sims.iter().zip(&comparison.runs) {
         results.append(run_dict(py, &sim.trace, summary)?)?;
@@ -459,58 +472,6 @@ fn inspect<'py>(
     Ok(d)
 }
 
-/// One CSV record split into fields (RFC 4180 quoting, as `study.csv` writes it).
-fn csv_fields(line: &str) -> Vec<String> {
-    let mut fields = vec![String::new()];
-    let mut quoted = false;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (c, quoted) {
-            ('"', true) if chars.peek() == Some(&'"') => {
-                chars.next();
-                fields.last_mut().expect("one field").push('"');
-            }
-            ('"', _) => quoted = !quoted,
-            (',', false) => fields.push(String::new()),
-            (c, _) => fields.last_mut().expect("one field").push(c),
-        }
-    }
-    fields
-}
-
-/// The records of a CSV text (quoted fields may hold line breaks).
-fn csv_records(text: &str) -> Vec<Vec<String>> {
-    let mut records = Vec::new();
-    let mut pending = String::new();
-    for line in text.lines() {
-        if !pending.is_empty() {
-            pending.push('\n');
-        }
-        pending.push_str(line);
-        if pending.matches('"').count() % 2 == 0 {
-            records.push(csv_fields(&pending));
-            pending.clear();
-        }
-    }
-    records
-}
-
-/// A CSV cell as Python data: empty → None, `true`/`false` → bool, numbers → int or float,
-/// anything else → str.
-fn cell<'py>(py: Python<'py>, s: &str) -> PyResult<Bound<'py, PyAny>> {
-    Ok(if s.is_empty() {
-        py.None().into_bound(py)
-    } else if s == "true" || s == "false" {
-        (s == "true").into_pyobject(py)?.to_owned().into_any()
-    } else if let Ok(i) = s.parse::<i64>() {
-        i.into_pyobject(py)?.into_any()
-    } else if let Ok(x) = s.parse::<f64>() {
-        x.into_pyobject(py)?.into_any()
-    } else {
-        s.into_pyobject(py)?.into_any()
-    })
-}
-
 /// Static optimization along a motion (`sinew static-opt`), in memory (nothing is written).
 ///
 /// As OpenSim's StaticOptimization: at every frame of `motion` (low-passed at `lowpass_hz`
@@ -534,7 +495,8 @@ fn static_opt<'py>(
     reserves: Option<f64>,
     reserve_weight: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings, StaticOptSummary};
+    use sinew::report::static_opt::StaticOptSummary;
+    use sinew::static_opt::along::MotionStaticOptSettings;
     let source = Source::from_py(problem, "problem")?;
     let Some(motion) = motion_arg(Some(motion), lowpass_hz)? else {
         return Err(PyValueError::new_err("motion: static optimization needs a motion (a .mot/.sto path)"));
@@ -550,7 +512,7 @@ fn static_opt<'py>(
                 let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
                 PyValueError::new_err(format!("{arg}: {reason} ({field})"))
             })?;
-        let so = static_opt_along(&p, m, &settings);
+        let so = sinew::static_optimization(&p, &settings).map_err(py_err)?;
         let summary = StaticOptSummary::of(&p, m, &so);
         Ok::<_, PyErr>((so, summary))
     })?;
@@ -587,25 +549,14 @@ fn run_study<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, jobs: Option<usize
         .detach(|| {
             let study = source.study()?;
             // In memory: no files, no figures (the other fields keep their defaults).
-            let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: None, plots: false, ..RunConfig::default() };
-            sinew::study::run_study(&study, &cfg)
+            let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: None, ..RunConfig::default() };
+            sinew::run::study::run_study(&study, &cfg)
         })
         .map_err(py_err)?;
     let d = PyDict::new(py);
     d.set_item("report", to_py(py, &report)?)?;
-    d.set_item("table", sinew::study::table(&report))?;
-    let records = csv_records(&sinew::study::csv(&report));
-    let rows = PyList::empty(py);
-    if let Some((header, body)) = records.split_first() {
-        for rec in body {
-            let row = PyDict::new(py);
-            for (k, v) in header.iter().zip(rec) {
-                row.set_item(k, cell(py, v)?)?;
-            }
-            rows.append(row)?;
-        }
-    }
-    d.set_item("rows", rows)?;
+    d.set_item("table", sinew::output::study::table(&report))?;
+    d.set_item("rows", to_py(py, &sinew::output::study::csv_rows(&report))?)?;
     Ok(d)
 }
 

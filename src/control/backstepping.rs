@@ -11,26 +11,32 @@
 //! `Ψ̇` is the exact total derivative along the actual motion (`q̇`, `q̈ = M⁻¹(τ − c − g)`,
 //! `ȧ = q⃛_d − K_d(q̈ − q̈_d) − K_p(q̇ − q̇_d)`), by dual numbers through Newton–Euler.
 //!
-//! **Known external loads** ([`crate::loads`], plant `M q̈ + c + g = τ + τ_ext`) enter the
-//! law as `Ψ = M a + c + g − τ_ext` with `Ψ̇ = d/dt(M a + c + g) − τ̇_ext`,
-//! `τ̇_ext = ∂τ_ext/∂t + ∂τ_ext/∂q q̇ + ∂τ_ext/∂q̇ q̈` (dual numbers again), and the actual
-//! acceleration is `q̈ = M⁻¹(τ + τ_ext − c − g)`. Then `M(q̈ − a) = w` as without loads: the
-//! error dynamics, `V` and `q(t)` are those of the unloaded model.
+//! **The plant's state is an input**, as pinocchio's `aba(model, data, q, v, tau, fext)`
+//! takes `fext`: the closed loop ([`crate::sim`]) computes the plant once per evaluation —
+//! `M(q)`'s Cholesky factor, every external load once, and the acceleration of the
+//! controller's model `q̈ = M⁻¹(τ + τ_ext − c − g)` with the loads it knows
+//! ([`crate::model::loads`]) — and hands the controller a [`PlantState`]. Known loads enter
+//! the law as `Ψ = M a + c + g − τ_ext` with `Ψ̇ = d/dt(M a + c + g) − τ̇_ext`,
+//! `τ̇_ext = ∂τ_ext/∂t + ∂τ_ext/∂q q̇ + ∂τ_ext/∂q̇ q̈` (dual numbers again). Then
+//! `M(q̈ − a) = w` as without loads: the error dynamics, `V` and `q(t)` are those of the
+//! unloaded model.
 
 use super::{ControllerSettings, ReferenceSample};
-use crate::loads::{LoadWorkspace, Loads};
-use crate::math::{cholesky_into, cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
+use crate::math::{cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
 use crate::model::{Model, Workspace};
 
-/// The external loads the controller evaluates at one instant: all of them are evaluated
-/// into `work` (the plant needs the unknown ones too), the known ones enter `Ψ` and `Ψ̇`.
-pub struct KnownLoads<'a> {
-    /// The problem's loads.
-    pub loads: &'a Loads,
-    /// Time (s).
-    pub t_s: f64,
-    /// Their buffers and results.
-    pub work: &'a mut LoadWorkspace,
+/// What the controller is told of the plant at one instant (computed once per evaluation by
+/// the closed loop, [`crate::sim::ClosedLoop::evaluate_into`]).
+#[derive(Clone, Copy, Debug)]
+pub struct PlantState<'a> {
+    /// Cholesky factor `L` of `M(q) = L Lᵀ` (the identity when `M` is singular).
+    pub chol: &'a DMat,
+    /// The acceleration of the controller's model `q̈ = M⁻¹(τ + τ_ext − c − g)` (rad/s²; `τ_ext`
+    /// of the known loads).
+    pub qdd: &'a DVec,
+    /// The known loads' generalized force `τ_ext` (N·m) and its rate `τ̇_ext` along the
+    /// motion (N·m/s); `None` without known loads.
+    pub known_loads: Option<(&'a DVec, &'a DVec)>,
 }
 
 /// The controller with its gains and the Lyapunov matrix `P`.
@@ -53,8 +59,6 @@ pub struct Backstepping {
 /// Everything the controller computes at one state.
 #[derive(Clone, Debug)]
 pub struct ControlOutput {
-    /// Cholesky factor of `M(q)` (scratch).
-    pub chol: DMat,
     /// `P e` (scratch).
     pub pe: DVec,
     /// Synthetic acceleration `a` (rad/s²).
@@ -63,9 +67,6 @@ pub struct ControlOutput {
     pub a_rate: DVec,
     /// Tracking error `e = (q − q_d, q̇ − q̇_d)` (rad, rad/s).
     pub e: DVec,
-    /// Actual joint acceleration `q̈ = M⁻¹(τ + τ_ext − c − g)` (rad/s²; `τ_ext` of the known
-    /// loads, none with [`Backstepping::evaluate_into`]).
-    pub qdd: DVec,
     /// Feedback law `Ψ = M a + c + g − τ_ext` (N·m).
     pub psi: DVec,
     /// `Ψ̇` (N·m/s).
@@ -82,19 +83,6 @@ pub struct ControlOutput {
     pub v_rate_design: f64,
     /// `eᵀQe` (kept for [`Backstepping::v_rate_actual`]).
     pub e_q_e: f64,
-    /// `M(q)` was not positive definite (singular configuration); the outputs are invalid.
-    pub singular: bool,
-}
-
-/// Smallest accepted ratio of a Cholesky pivot `L_jj²` to the diagonal entry `M_jj`: below
-/// it `M(q)` is singular to working precision (e.g. exactly at gimbal lock, where round-off
-/// leaves a pivot ~1e-33 of the diagonal instead of 0).
-pub const MIN_PIVOT_RATIO: f64 = 1e-12;
-
-/// Whether every Cholesky pivot of `m = L Lᵀ` is at least [`MIN_PIVOT_RATIO`] of its
-/// diagonal entry.
-fn well_conditioned(m: &DMat, l: &DMat) -> bool {
-    (0..m.nrows()).all(|j| l[(j, j)] * l[(j, j)] >= MIN_PIVOT_RATIO * m[(j, j)])
 }
 
 /// `A = [[0, I], [−K_p, −K_d]]` for diagonal gains.
@@ -113,12 +101,10 @@ impl ControlOutput {
     /// Zeroed output for `n` joints.
     pub fn zeros(n: usize) -> Self {
         ControlOutput {
-            chol: DMat::zeros(n, n),
             pe: DVec::zeros(2 * n),
             a: DVec::zeros(n),
             a_rate: DVec::zeros(n),
             e: DVec::zeros(2 * n),
-            qdd: DVec::zeros(n),
             psi: DVec::zeros(n),
             psi_rate: DVec::zeros(n),
             w: DVec::zeros(n),
@@ -127,7 +113,6 @@ impl ControlOutput {
             v: 0.0,
             v_rate_design: 0.0,
             e_q_e: 0.0,
-            singular: false,
         }
     }
 }
@@ -173,9 +158,9 @@ impl Backstepping {
         closed_loop_matrix(&self.kp, &self.kd)
     }
 
-    /// Evaluate the outer loop at state `(q, q̇)` with muscle torque `tau = RᵀΦ`, using the
-    /// model quantities of the last [`Model::evaluate_into`] in `ws` (`M`, `c + g` and the
-    /// dual frames). Writes into `out` without allocating.
+    /// Evaluate the outer loop at state `(q, q̇)` with muscle torque `tau = RᵀΦ`, the plant's
+    /// state `plant` and the model quantities of the last [`Model::evaluate_into`] in `ws`
+    /// (`M`, `c + g` and the dual frames). Writes into `out` without allocating.
     #[allow(clippy::too_many_arguments)]
     pub fn evaluate_into(
         &self,
@@ -185,62 +170,31 @@ impl Backstepping {
         qd: &[f64],
         tau: &DVec,
         r: &ReferenceSample,
-        out: &mut ControlOutput,
-    ) {
-        self.evaluate_with_loads_into(model, ws, q, qd, tau, r, None, out)
-    }
-
-    /// [`Backstepping::evaluate_into`] with external loads (module docs): every load is
-    /// evaluated into `loads.work`, the known ones enter `q̈`, `Ψ` and `Ψ̇`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn evaluate_with_loads_into(
-        &self,
-        model: &Model,
-        ws: &mut Workspace,
-        q: &[f64],
-        qd: &[f64],
-        tau: &DVec,
-        r: &ReferenceSample,
-        mut loads: Option<KnownLoads>,
+        plant: &PlantState,
         out: &mut ControlOutput,
     ) {
         let n = self.dof();
-        out.singular = !cholesky_into(&ws.mass_matrix, &mut out.chol) || !well_conditioned(&ws.mass_matrix, &out.chol);
-        if out.singular {
-            // M(q) lost positive definiteness: a singular configuration of the joint chain
-            // (e.g. gimbal lock of a ball joint written as three revolutes). Reported by the
-            // simulator; the numbers below are not used.
-            out.chol.fill_with_identity();
-        }
-        for i in 0..n {
-            out.qdd[i] = tau[i] - ws.bias[i];
-        }
-        if let Some(k) = loads.as_mut() {
-            k.loads.evaluate_into(&model.tree, ws.frames(), k.t_s, qd, k.work);
-            out.qdd += &k.work.known;
-        }
-        cholesky_solve_in_place(&out.chol, &mut out.qdd);
+        let qdd = plant.qdd;
         for i in 0..n {
             let ep = q[i] - r.q[i];
             let ev = qd[i] - r.qd[i];
             out.e[i] = ep;
             out.e[n + i] = ev;
             out.a[i] = r.qdd[i] - self.kd[i] * ev - self.kp[i] * ep;
-            out.a_rate[i] = r.qddd[i] - self.kd[i] * (out.qdd[i] - r.qdd[i]) - self.kp[i] * ev;
+            out.a_rate[i] = r.qddd[i] - self.kd[i] * (qdd[i] - r.qdd[i]) - self.kp[i] * ev;
         }
         model.psi_into(
             ws,
             qd,
-            out.qdd.as_slice(),
+            qdd.as_slice(),
             out.a.as_slice(),
             out.a_rate.as_slice(),
             &mut out.psi,
             &mut out.psi_rate,
         );
-        if let Some(k) = loads.as_mut().filter(|k| k.loads.any_known()) {
-            k.loads.known_rate_into(&model.tree, ws.frames_dual(), k.t_s, qd, out.qdd.as_slice(), k.work);
-            out.psi -= &k.work.known;
-            out.psi_rate -= &k.work.known_rate;
+        if let Some((known, known_rate)) = plant.known_loads {
+            out.psi -= known;
+            out.psi_rate -= known_rate;
         }
         out.pe.gemv(1.0, &self.p, &out.e, 0.0);
         let (mut v, mut vq, mut vw) = (out.e.dot(&out.pe), 0.0, 0.0);
@@ -248,7 +202,7 @@ impl Backstepping {
             out.w[i] = tau[i] - out.psi[i];
             out.bt_p_e[i] = out.pe[n + i];
         }
-        cholesky_solve_in_place(&out.chol, &mut out.bt_p_e);
+        cholesky_solve_in_place(plant.chol, &mut out.bt_p_e);
         for i in 0..n {
             out.zeta_rate_req[i] = out.psi_rate[i] - (self.gamma[i] * out.w[i] + out.bt_p_e[i]) / self.lambda[i];
             v += self.lambda[i] * out.w[i] * out.w[i];

@@ -2,10 +2,12 @@
 //! ([`backstepping`]).
 
 pub mod backstepping;
+pub mod motion;
 pub mod reference;
 
-pub use backstepping::{Backstepping, ControlOutput, KnownLoads};
-pub use reference::{Reference, ReferenceSample, ReferenceSpec};
+pub use backstepping::{Backstepping, ControlOutput, PlantState};
+pub use motion::Motion;
+pub use reference::{Reference, ReferenceSample, SplineJoint};
 
 use serde::{Deserialize, Serialize};
 

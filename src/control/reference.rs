@@ -7,58 +7,14 @@
 //! * `table`: samples `(t, q…)` from a CSV file, interpolated by a natural cubic spline per
 //!   joint (C² in position; the jerk is piecewise constant); held constant outside the table.
 //! * `motion`: an OpenSim motion (`.mot`/`.sto`, or CSV with a header) matched by coordinate
-//!   name, optionally low-passed, interpolated by a quintic spline ([`crate::motion`]);
+//!   name, optionally low-passed, interpolated by a quintic spline ([`super::Motion`]);
 //!   the simulation's `t = 0` is the motion's first frame.
+//!
+//! The file forms and the reading of tables are the boundary's
+//! ([`crate::io::problem::ReferenceSpec`]).
 
-use crate::error::{Result, SinewError};
+use super::Motion;
 use crate::math::CubicSpline as Spline;
-use crate::model::Model;
-use crate::motion::{Lowpass, Motion, Table};
-use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
-
-/// The reference as written in the problem file. Angles in degrees where the key says so.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
-pub enum ReferenceSpec {
-    /// Constant target.
-    Step {
-        /// Target joint angles (deg).
-        target_deg: Vec<f64>,
-    },
-    /// Quintic minimum-jerk move from `from_deg` to `to_deg`, then hold.
-    MinimumJerk {
-        /// Start posture (deg).
-        from_deg: Vec<f64>,
-        /// End posture (deg).
-        to_deg: Vec<f64>,
-        /// Start time of the move (s).
-        #[serde(default)]
-        start_s: f64,
-        /// Duration of the move (s, > 0).
-        duration_s: f64,
-    },
-    /// Tabulated trajectory from a CSV file: a header line, then rows `t, q_1, …, q_n`
-    /// (t in s; angles in rad, or in deg when a column name ends in `_deg`). The path is
-    /// relative to the problem file.
-    Table {
-        /// CSV file.
-        file: PathBuf,
-    },
-    /// An OpenSim motion (`.mot`/`.sto`, or a CSV table with a header): columns matched by
-    /// coordinate name, degrees when `inDegrees=yes`. The path is relative to the problem
-    /// file.
-    Motion {
-        /// Motion file.
-        file: PathBuf,
-        /// Zero-phase Butterworth low-pass cut-off (Hz); none: the samples as they are.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        lowpass_hz: Option<f64>,
-        /// Butterworth order of each filter pass (default 4).
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        lowpass_order: Option<usize>,
-    },
-}
 
 /// `q_d` and its first three time derivatives at one instant (rad, rad/s, rad/s², rad/s³).
 #[derive(Clone, Debug, PartialEq)]
@@ -91,7 +47,7 @@ pub enum Reference {
     },
     /// Spline through tabulated samples, one spline per joint.
     Table(Vec<SplineJoint>),
-    /// A measured motion ([`crate::motion::Motion`]).
+    /// A measured motion ([`super::Motion`]).
     Motion(Box<Motion>),
 }
 
@@ -99,85 +55,14 @@ pub enum Reference {
 #[derive(Clone, Debug, PartialEq)]
 pub struct SplineJoint(Spline);
 
+impl SplineJoint {
+    /// The spline of one joint through its samples (rad).
+    pub fn new(spline: Spline) -> Self {
+        SplineJoint(spline)
+    }
+}
+
 impl Reference {
-    /// Build from the file form for `model`; `problem_path` resolves a table's or motion's
-    /// relative path and names the file in errors.
-    pub fn from_spec(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Result<Self> {
-        let n = model.dof();
-        let bad = |field: &str, reason: String| SinewError::Invalid {
-            path: problem_path.to_path_buf(),
-            field: format!("reference.{field}"),
-            reason,
-        };
-        let check = |field: &str, v: &[f64]| -> Result<Vec<f64>> {
-            if v.len() != n {
-                return Err(bad(field, format!("has {} values, the model has {n} joints", v.len())));
-            }
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(bad(&format!("{field}[{i}]"), "must be a finite number".into()));
-            }
-            Ok(v.iter().map(|x| x.to_radians()).collect())
-        };
-        match spec {
-            ReferenceSpec::Step { target_deg } => Ok(Reference::Step(check("target_deg", target_deg)?)),
-            ReferenceSpec::MinimumJerk { from_deg, to_deg, start_s, duration_s } => {
-                if !(duration_s.is_finite() && *duration_s > 0.0) {
-                    return Err(bad("duration_s", format!("must be positive and finite, got {duration_s}")));
-                }
-                if !start_s.is_finite() {
-                    return Err(bad("start_s", "must be finite".into()));
-                }
-                Ok(Reference::MinimumJerk {
-                    from: check("from_deg", from_deg)?,
-                    to: check("to_deg", to_deg)?,
-                    start: *start_s,
-                    duration: *duration_s,
-                })
-            }
-            ReferenceSpec::Table { file } => {
-                let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
-                Self::from_table(&crate::motion::read_table(&path)?, n)
-            }
-            ReferenceSpec::Motion { file, lowpass_hz, lowpass_order } => {
-                let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
-                let lowpass = match (lowpass_hz, lowpass_order) {
-                    (None, None) => None,
-                    (None, Some(_)) => {
-                        return Err(bad("lowpass_order", "needs `lowpass_hz` (the cut-off) as well".into()));
-                    }
-                    (Some(hz), order) => {
-                        let f =
-                            Lowpass { cutoff_hz: *hz, order: order.unwrap_or(crate::math::filter::DEFAULT_ORDER) };
-                        f.validate().map_err(|(field, why)| bad(&field, why))?;
-                        Some(f)
-                    }
-                };
-                Ok(Reference::Motion(Box::new(Motion::read(&path, model, lowpass)?)))
-            }
-        }
-    }
-
-    /// The samples of a table reference: the time, then one column per joint in model order
-    /// (by position); a `_deg` suffix marks a column in degrees, otherwise radians.
-    fn from_table(table: &Table, n: usize) -> Result<Self> {
-        if table.labels.len() != n {
-            return Err(table.error(
-                "header",
-                format!("needs 1 time column and {n} joint columns, found {} columns", table.labels.len() + 1),
-            ));
-        }
-        let splines = table
-            .labels
-            .iter()
-            .zip(&table.columns)
-            .map(|(label, col)| {
-                let scale = if label.ends_with("_deg") { 1f64.to_radians() } else { 1.0 };
-                SplineJoint(Spline::new(table.time.clone(), col.iter().map(|v| v * scale).collect()))
-            })
-            .collect();
-        Ok(Reference::Table(splines))
-    }
-
     /// The posture the reference ends at (rad): the "target" for settling criteria and for
     /// random initial postures.
     pub fn target(&self) -> Vec<f64> {

@@ -82,4 +82,3 @@ impl CubicSpline {
         [val, d1, d2, d3]
     }
 }
-

@@ -1,5 +1,6 @@
 //! The musculoskeletal model: a kinematic tree of rigid bodies ([`rigid`]), muscle paths
-//! ([`geometry`]) and Hill-type muscles behind one contract ([`muscle`]).
+//! ([`path`]) and Hill-type muscles behind one contract ([`muscle`]); their limits
+//! ([`limits`]) and the external loads a machine adds ([`loads`]).
 //!
 //! Everything here is exact: dynamics by recursive Newton–Euler, moment arms from the
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
@@ -7,18 +8,27 @@
 
 pub mod curves;
 pub mod function;
-pub mod geometry;
 pub mod limits;
+pub mod loads;
 pub mod muscle;
+pub mod path;
 pub mod rigid;
-pub mod wrap;
 
 use crate::math::{DMat, DVec, Dual};
 pub use function::{CoordinateFunction, FunctionSpec};
-pub use geometry::{Geometry, PathPoint, PointKind};
 pub use limits::{LimitsPatch, MuscleLimits};
+pub use loads::{Load, LoadKind, LoadWorkspace, Loads, TimeSeries};
 pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily, ParallelElement};
+pub use path::wrap::{PathWrap, Quadrant, WrapShape, Wrapping};
+pub use path::{Geometry, PathPoint, PointKind};
 pub use rigid::{Body, BodyPoint, Joint, JointKind, PointKinematics, Tree};
+
+/// Name reserved for the fixed world body in muscle paths and load points.
+pub const GROUND: &str = "ground";
+
+/// The key that stands for every muscle in per-muscle maps (weights, recruitment, limits,
+/// study capacities); a named entry overrides it. No muscle may be called `*`.
+pub const ALL_MUSCLES: &str = "*";
 
 /// Reused buffers of the hot-path evaluation ([`Model::evaluate_into`]); its public fields
 /// hold the results of the last evaluation.
@@ -40,8 +50,8 @@ pub struct Workspace {
     aa: Vec<Dual>,
     tau_dual: Vec<Dual>,
     arms: Vec<Dual>,
-    path: geometry::PathScratch<Dual>,
-    path_real: geometry::PathScratch<f64>,
+    path: path::PathScratch<Dual>,
+    path_real: path::PathScratch<f64>,
     arms_real: Vec<f64>,
     zero: Vec<f64>,
 }
@@ -79,8 +89,8 @@ impl Workspace {
             aa: vec![Dual::default(); n],
             tau_dual: vec![Dual::default(); n],
             arms: vec![Dual::default(); n],
-            path: geometry::PathScratch::default(),
-            path_real: geometry::PathScratch::default(),
+            path: path::PathScratch::default(),
+            path_real: path::PathScratch::default(),
             arms_real: vec![0.0; n],
             zero: vec![0.0; n],
         };
@@ -135,7 +145,7 @@ pub struct MuscleKinematics {
     /// `dL/dt = −R q̇` (m/s).
     pub length_rate: DVec,
     /// `R(q)` (m × n, m): `−∂L/∂q`, or OpenSim's force model over a non-geodesic wrap
-    /// ([`geometry`]).
+    /// ([`path`]).
     pub moment_arms: DMat,
     /// `dR/dt` along `q̇` (m × n, m/s).
     pub moment_arm_rate: DMat,

@@ -17,6 +17,6 @@ pub mod boxqp;
 pub mod clarabel_qp;
 
 pub use active_set::{ActiveSetQp, VarState};
-pub use boxqp::{elastic_kkt_violation, kkt_violation, BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
 pub use backend::{QpBackend, QpBackends};
+pub use boxqp::{elastic_kkt_violation, kkt_violation, BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
 pub use clarabel_qp::ClarabelQp;

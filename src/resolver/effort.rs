@@ -28,9 +28,9 @@
 //! centred on `u = −dL/dt` instead of `u = 0`.
 
 use super::qp::{rate_boxes_into, resolution_from, QpSettings};
-use crate::qp::QpBackends;
 use super::{InnerProblem, Resolution, Resolver, ResolverKind};
 use crate::math::DVec;
+use crate::qp::QpBackends;
 use crate::qp::{BoxEqQp, QpSolution, QpStatus};
 use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
 use serde::{Deserialize, Serialize};

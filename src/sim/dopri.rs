@@ -1,6 +1,6 @@
 //! The Dormand–Prince 5(4) pair with its continuous extension: the coefficients, the error
 //! norm, the step-size rule and the dense-output polynomial, independent of the closed loop
-//! (the loop in [`mod@super::simulate`] drives them; tests/suite/integrator.rs checks the orders on
+//! (the loop in [`super::run`] drives them; tests/suite/integrator.rs checks the orders on
 //! equations with known solutions).
 //!
 //! Tableau (J. R. Dormand & P. J. Prince, "A family of embedded Runge–Kutta formulae",

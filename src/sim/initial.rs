@@ -11,8 +11,8 @@
 use crate::error::{Result, SinewError};
 use crate::math::DVec;
 use crate::model::Model;
-use crate::qp::QpBackend;
 use crate::model::MuscleLimits;
+use crate::qp::QpBackend;
 use crate::static_opt::{StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
@@ -52,7 +52,6 @@ impl Default for InitialPosture {
         InitialPosture::RandomAroundTarget { spread_deg: DEFAULT_SPREAD_DEG }
     }
 }
-
 
 /// The state the simulation starts from.
 #[derive(Clone, Debug)]
@@ -130,7 +129,7 @@ impl InitialState {
         cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
-        Self::at_rest_with_loads(model, q, &crate::loads::Loads::default(), limits, cost, context)
+        Self::at_rest_with_loads(model, q, &crate::model::loads::Loads::default(), limits, cost, context)
     }
 
     /// Rest at `q` under external loads: the muscles hold `R(q₀)ᵀ Φ = g(q₀) − τ_ext(0, q₀, 0)`
@@ -139,14 +138,14 @@ impl InitialState {
     pub fn at_rest_with_loads(
         model: &Model,
         q: DVec,
-        loads: &crate::loads::Loads,
+        loads: &crate::model::loads::Loads,
         limits: &[MuscleLimits],
         cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
         let n = q.len();
         let torque = if loads.any_known() {
-            let mut w = crate::loads::LoadWorkspace::new(loads, n);
+            let mut w = crate::model::loads::LoadWorkspace::new(loads, n);
             let zero = vec![0.0; n];
             loads.evaluate_into(&model.tree, &model.tree.frames(q.as_slice()), 0.0, &zero, &mut w);
             Some(model.dynamics(q.as_slice(), &zero).gravity - &w.known)

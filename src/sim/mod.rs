@@ -1,20 +1,20 @@
-//! The loop: initial state ([`initial`]), closed-loop right-hand side and fixed-step
-//! integration ([`mod@simulate`]), the per-step record ([`trace`]) and the observers that
-//! receive it ([`observer`]).
+//! The simulation: the initial state ([`initial`]), the closed loop's right-hand side with
+//! the plant computed once per evaluation ([`closed_loop`]), the integration loop ([`run`]),
+//! the per-step record ([`trace`]) and the observers that receive it ([`observer`]).
 
+pub mod closed_loop;
 pub mod dopri;
 pub mod initial;
 pub mod observer;
-pub mod simulate;
+pub mod run;
 pub mod trace;
 
+use crate::resolver::ResolverKind;
+pub use closed_loop::{ClosedLoop, Evaluation, Plant};
 pub use initial::{static_optimisation, InitialPosture, InitialState};
 pub use observer::{Decimated, Observer, RunInfo, TraceRecorder};
-pub use simulate::{
-    initial_posture, run_loop, run_loop_adaptive, simulate, simulate_with, ClosedLoop, Evaluation, LoopOutcome,
-    LoopSettings, SimOptions, Simulation,
-};
-pub use trace::{CsvTrace, EvalStats, StepRecord, Trace};
+pub use run::{run_loop, run_loop_adaptive, LoopOutcome, LoopSettings};
+pub use trace::{EvalStats, StepRecord, Trace};
 
 use serde::{Deserialize, Serialize};
 
@@ -234,4 +234,43 @@ impl Default for SimulationSettings {
             adaptive: AdaptiveSettings::default(),
         }
     }
+}
+
+/// Run options (defaults from the problem file, overridable from the CLI).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimOptions {
+    /// Resolver.
+    pub resolver: ResolverKind,
+    /// Duration (s).
+    pub t_end_s: f64,
+    /// Step (s).
+    pub dt_s: f64,
+    /// Seed of the random initial posture.
+    pub seed: u64,
+    /// Integrator.
+    pub integrator: Integrator,
+    /// Error control of the adaptive integrator.
+    pub adaptive: AdaptiveSettings,
+}
+
+/// A finished run.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// Options used.
+    pub options: SimOptions,
+    /// Initial state.
+    pub initial: InitialState,
+    /// The records kept in memory: every record for [`crate::run::simulate::simulate`], none for
+    /// [`crate::run::simulate::simulate_with`]
+    /// (whose observers saw them). Its `stats` equal [`Simulation::stats`].
+    pub trace: Trace,
+    /// Statistics over every evaluation.
+    pub stats: EvalStats,
+    /// The last record (the state at `t_end`).
+    pub last: StepRecord,
+    /// Wall time of the integration loop (s), the observers included.
+    pub wall_time_s: f64,
+    /// Of `wall_time_s`, the time spent on the observers' behalf (s): their `record` calls
+    /// (writing files, building summaries) and the `so_distance` they ask for.
+    pub recording_wall_time_s: f64,
 }

@@ -1,7 +1,7 @@
 //! Observers of a run: the loop reports each recorded step to an [`Observer`] and knows
 //! nothing about files or terminals. Recording the trace in memory ([`TraceRecorder`]), a
 //! thinned trace for figures ([`Decimated`]), streaming `trajectory.csv`
-//! ([`super::CsvTrace`]), the summary ([`crate::report::SummaryBuilder`]) and progress
+//! ([`crate::output::trajectory::CsvTrace`]), the summary ([`crate::report::SummaryBuilder`]) and progress
 //! bars (in the binary) are all observers. Every method has a do-nothing default.
 
 use super::trace::{StepRecord, Trace};
@@ -104,7 +104,7 @@ tuple_observer!(A.0, B.1, C.2);
 tuple_observer!(A.0, B.1, C.2, D.3);
 tuple_observer!(A.0, B.1, C.2, D.3, E.4);
 
-/// Keeps every record in memory (what [`super::simulate()`] returns), by default with the
+/// Keeps every record in memory (what [`crate::run::simulate::simulate()`] returns), by default with the
 /// `so_distance` of every record.
 #[derive(Debug)]
 pub struct TraceRecorder {

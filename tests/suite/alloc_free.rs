@@ -6,17 +6,19 @@ use crate::common::*;
 use sinew::math::DVec;
 use sinew::qp::QpBackend;
 use sinew::resolver::{make_resolver, ResolverKind};
-use sinew::sim::{simulate, ClosedLoop, Evaluation, SimOptions};
+use sinew::run::simulate::simulate;
+use sinew::sim::{Evaluation, SimOptions};
 
 #[test]
 fn one_evaluation_allocates_nothing() {
-    let base = load("shoulder.json");
-    let mut file = base.file.clone();
+    let src = crate::common::source("shoulder.json");
+    let base = src.validate().unwrap();
+    let mut file = src.file.clone();
     file.resolver.qp.backend = QpBackend::ActiveSet;
-    let fast = sinew::Problem::from_parsed(file, &problem_path("shoulder.json")).unwrap();
+    let fast = sinew::Problem::from_parsed(&file, &problem_path("shoulder.json")).unwrap();
     for (p, kind) in [(&base, ResolverKind::Pinv), (&fast, ResolverKind::Qp), (&fast, ResolverKind::Effort)] {
         // States along a real run, so that bounds activate and the working set changes.
-        let run = simulate(p, &SimOptions { t_end_s: 1.0, resolver: kind, ..SimOptions::from_problem(p) }).unwrap();
+        let run = simulate(p, &SimOptions { t_end_s: 1.0, resolver: kind, ..p.sim_options() }).unwrap();
         let (n, m) = (p.model.dof(), p.model.n_muscles());
         let states: Vec<(f64, DVec)> = run
             .trace
@@ -31,9 +33,9 @@ fn one_evaluation_allocates_nothing() {
                 (r.t, x)
             })
             .collect();
-        let cl = ClosedLoop::new(p, p.simulation.dt_s);
+        let cl = p.closed_loop();
         let mut resolver = make_resolver(kind, &p.resolver);
-        let mut ev = Evaluation::new(p);
+        let mut ev = Evaluation::for_model(&p.model);
         cl.evaluate_into(resolver.as_mut(), states[0].0, &states[0].1, &mut ev); // size the buffers
         let before = allocations();
         for (t, x) in &states {

@@ -6,20 +6,26 @@ use crate::common::*;
 use serde_json::json;
 use sinew::math::DVec;
 use sinew::resolver::{make_resolver, ResolveStatus, ResolverKind};
-use sinew::sim::{simulate, ClosedLoop, SimOptions};
+use sinew::run::simulate::simulate;
+use sinew::sim::SimOptions;
 use sinew::{Problem, SinewError};
 
 fn run(p: &Problem, seed: u64, kind: ResolverKind) -> sinew::sim::Simulation {
-    let mut o = SimOptions::from_problem(p);
+    let mut o = p.sim_options();
     o.seed = seed;
     o.resolver = kind;
     simulate(p, &o).expect("simulation runs")
 }
 
 fn with(name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> Problem {
+    Problem::from_json_str(&edited(name, edit), &problem_path(name)).unwrap()
+}
+
+/// The text of bundled problem `name` after `edit`.
+fn edited(name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> String {
     let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(problem_path(name)).unwrap()).unwrap();
     edit(&mut v);
-    Problem::from_json_str(&v.to_string(), &problem_path(name)).unwrap()
+    v.to_string()
 }
 
 fn max_joint_error_deg(p: &Problem, r: &sinew::sim::StepRecord) -> f64 {
@@ -116,7 +122,7 @@ fn psi_rate_is_the_exact_time_derivative() {
     );
     for p in [load("planar_arm.json"), shoulder_move, load("shoulder.json")] {
         let sim = run(&p, 1, ResolverKind::Pinv);
-        let cl = ClosedLoop::new(&p, p.simulation.dt_s);
+        let cl = p.closed_loop();
         let mut resolver = make_resolver(ResolverKind::Pinv, &p.resolver);
         let (n, m) = (p.model.dof(), p.model.n_muscles());
         for k in [50, 300, 700] {
@@ -131,7 +137,7 @@ fn psi_rate_is_the_exact_time_derivative() {
                 let mut y = x.clone();
                 for j in 0..n {
                     y[j] += s * r.qd[j];
-                    y[n + j] += s * ev.control.qdd[j];
+                    y[n + j] += s * ev.plant.qdd[j];
                 }
                 cl.evaluate(resolver.as_mut(), r.t + s, &y).control.psi
             };
@@ -162,20 +168,21 @@ fn lyapunov_matrix_solves_the_lyapunov_equation() {
 
 #[test]
 fn a_posture_that_cannot_be_held_is_rejected() {
-    let weak = with("shoulder.json", |v| {
+    let weak_text = edited("shoulder.json", |v| {
         for m in v["muscles"].as_array_mut().unwrap() {
             let f = m["f_max"].as_f64().unwrap();
             m["f_max"] = json!(f * 0.01);
         }
     });
-    let err = simulate(&weak, &SimOptions::from_problem(&weak)).unwrap_err();
+    let weak = Problem::from_json_str(&weak_text, &problem_path("shoulder.json")).unwrap();
+    let err = simulate(&weak, &weak.sim_options()).unwrap_err();
     assert!(matches!(err, SinewError::Infeasible { .. }), "{err}");
     assert!(err.to_string().contains("cannot be held"), "{err}");
     // And the CLI exits non-zero with that message.
     let dir = std::env::temp_dir().join(format!("sinew-weak-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("weak.json");
-    std::fs::write(&file, serde_json::to_string(&weak.file).unwrap()).unwrap();
+    std::fs::write(&file, &weak_text).unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_sinew"))
         .args(["simulate", file.to_str().unwrap(), "--out", dir.join("out").to_str().unwrap()])
         .output()
@@ -193,7 +200,7 @@ fn a_singular_configuration_is_an_error_not_a_panic() {
         v["initial_state"] = json!({"type": "fixed", "q_deg": [50.0, 90.0, -45.0]});
         v["reference"] = json!({"type": "step", "target_deg": [50.0, 90.0, -45.0]});
     });
-    let err = simulate(&locked, &SimOptions { t_end_s: 0.5, ..SimOptions::from_problem(&locked) }).unwrap_err();
+    let err = simulate(&locked, &SimOptions { t_end_s: 0.5, ..locked.sim_options() }).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, SinewError::Infeasible { .. }), "{msg}");
     assert!(msg.contains("singular") || msg.contains("finite"), "{msg}");

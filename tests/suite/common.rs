@@ -2,6 +2,7 @@
 //! allocation-free checks.
 #![allow(dead_code)]
 
+use sinew::io::problem::ProblemSource;
 use sinew::math::SplitMix64;
 use sinew::Problem;
 use std::path::PathBuf;
@@ -14,6 +15,11 @@ pub fn problem_path(name: &str) -> PathBuf {
 /// Load a bundled problem.
 pub fn load(name: &str) -> Problem {
     Problem::from_file(problem_path(name)).expect("bundled problem loads")
+}
+
+/// Read a bundled problem's file form (to patch it before validation).
+pub fn source(name: &str) -> ProblemSource {
+    ProblemSource::read(&problem_path(name)).expect("bundled problem reads")
 }
 
 /// `k` random vectors of length `n` with entries uniform in `[-r, r]`.
@@ -44,7 +50,7 @@ pub fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> sinew::sim::Evalu
         let f = mu.hill.f_max * (0.02 + 0.48 * rng.uniform());
         x[2 * n + i] = mu.hill.tendon_length(f);
     }
-    let cl = sinew::sim::ClosedLoop::new(p, p.simulation.dt_s);
+    let cl = p.closed_loop();
     let mut pinv = sinew::resolver::Pinv::new(sinew::resolver::PinvSettings::default());
     cl.evaluate(&mut pinv, rng.uniform(), &x)
 }

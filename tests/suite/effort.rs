@@ -5,10 +5,11 @@
 
 use crate::common::*;
 use sinew::math::DVec;
-use sinew::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings as SolverSettings, QpStatus};
 use sinew::qp::QpBackend;
+use sinew::qp::{BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings as SolverSettings, QpStatus};
 use sinew::resolver::{rate_bounds, EffortResolver, EffortSettings, QpSettings, ResolveStatus, Resolver, ResolverKind};
-use sinew::sim::{simulate, Integrator, SimOptions, Simulation};
+use sinew::run::simulate::simulate;
+use sinew::sim::{Integrator, SimOptions, Simulation};
 use sinew::Problem;
 
 /// The shoulder with the fast QP back end (the resolver's two QPs per evaluation).
@@ -20,8 +21,7 @@ fn shoulder() -> Problem {
 
 fn run(p: &Problem, seed: u64, kind: ResolverKind) -> Simulation {
     // The paper's fixed-step RK4: the runs are compared record by record (V to 1e-6 of V(0)).
-    simulate(p, &SimOptions { seed, resolver: kind, integrator: Integrator::Rk4, ..SimOptions::from_problem(p) })
-        .expect("runs")
+    simulate(p, &SimOptions { seed, resolver: kind, integrator: Integrator::Rk4, ..p.sim_options() }).expect("runs")
 }
 
 #[test]
@@ -130,7 +130,7 @@ fn at_rest_the_distance_from_static_optimisation_decays_at_least_like_exp_minus_
     // Hold the target posture at rest with forces that produce the right torque but are far
     // from static optimisation: the optimum of another weighting (DELT2 and TMIN avoided).
     // Then w = 0, e = 0, q stays, and only the effort pull acts on the distribution.
-    use sinew::sim::{run_loop, ClosedLoop, LoopSettings, TraceRecorder};
+    use sinew::sim::{run_loop, LoopSettings, TraceRecorder};
     use sinew::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
     let p = shoulder();
     let te = p.resolver.effort.time_constant_s;
@@ -161,7 +161,7 @@ fn at_rest_the_distance_from_static_optimisation_decays_at_least_like_exp_minus_
     let mut effort = EffortResolver::new(p.resolver.effort.clone(), p.resolver.qp.clone());
     let mut rec = TraceRecorder::default();
     let settings = LoopSettings { t_end_s: 1.0, dt_s: 1e-3, integrator: sinew::sim::Integrator::Rk4 };
-    run_loop(ClosedLoop::new(&p, 1e-3), &mut effort, &x0, &settings, "decay", &mut rec).unwrap();
+    run_loop(p.closed_loop(), &mut effort, &x0, &settings, "decay", &mut rec).unwrap();
     let steps = &rec.trace.steps;
     let d0 = steps[0].so_distance;
     assert!(d0 > 0.05, "the start is far from static optimisation: {d0}");

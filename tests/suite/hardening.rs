@@ -4,7 +4,9 @@
 
 use crate::common::*;
 use serde_json::{json, Value};
-use sinew::sim::{simulate, simulate_with, Observer, SimOptions, StepRecord};
+use sinew::run::simulate::simulate;
+use sinew::run::simulate::simulate_with;
+use sinew::sim::{Observer, SimOptions, StepRecord};
 use sinew::Problem;
 use std::path::Path;
 
@@ -47,7 +49,7 @@ fn item_1_impossible_runs_are_refused_before_they_start() {
     // The same through run options (the CLI's --t-end / --dt), with no step taken.
     let p = load("shoulder.json");
     for (t_end, dt) in [(1e6, 1e-3), (f64::INFINITY, 1e-3), (5.0, 1e-300)] {
-        let o = SimOptions { t_end_s: t_end, dt_s: dt, ..SimOptions::from_problem(&p) };
+        let o = SimOptions { t_end_s: t_end, dt_s: dt, ..p.sim_options() };
         let mut count = Count::default();
         let err = simulate_with(&p, &o, &mut count).unwrap_err().to_string();
         assert!(err.contains("simulation.t_end_s") || err.contains("simulation.dt_s"), "{err}");
@@ -58,7 +60,7 @@ fn item_1_impossible_runs_are_refused_before_they_start() {
 #[test]
 fn item_1_the_observed_loop_streams_records_without_keeping_them() {
     let p = load("shoulder.json");
-    let o = SimOptions { t_end_s: 0.2, ..SimOptions::from_problem(&p) };
+    let o = SimOptions { t_end_s: 0.2, ..p.sim_options() };
     let mut count = Count::default();
     let run = simulate_with(&p, &o, &mut count).unwrap();
     assert_eq!(count.records, 201);
@@ -156,7 +158,7 @@ fn item_8_a_run_that_stops_being_finite_is_an_error_naming_the_quantity_and_time
     v["controller"] = json!({"kp": 1e300, "kd": 1e300});
     let p = Problem::from_json_str(&v.to_string(), Path::new("x.json")).unwrap();
     let mut count = Count::default();
-    let o = SimOptions { t_end_s: 1.0, ..SimOptions::from_problem(&p) };
+    let o = SimOptions { t_end_s: 1.0, ..p.sim_options() };
     let err = simulate_with(&p, &o, &mut count).expect_err("must fail").to_string();
     assert!(err.contains("t = ") && (err.contains("finite") || err.contains("singular")), "{err}");
     // A huge random spread is refused at validation.
@@ -178,7 +180,7 @@ fn item_12_starting_exactly_at_gimbal_lock_is_reported_as_singular() {
         let mut v = shoulder_json();
         v["initial_state"] = json!({"type": "fixed", "q_deg": [50.0, q2, -45.0]});
         let p = Problem::from_json_str(&v.to_string(), Path::new("x.json")).unwrap();
-        let err = simulate(&p, &SimOptions { t_end_s: 0.1, ..SimOptions::from_problem(&p) }).unwrap_err().to_string();
+        let err = simulate(&p, &SimOptions { t_end_s: 0.1, ..p.sim_options() }).unwrap_err().to_string();
         assert!(err.contains("singular"), "q2 = {q2}: {err}");
     }
 }
@@ -192,7 +194,7 @@ fn recruitment_under_the_pinv_resolver_is_rejected() {
     // Accepted under the QP, refused when a run asks for the pinv.
     v["resolver"]["kind"] = json!("qp");
     let p = Problem::from_json_str(&v.to_string(), Path::new("x.json")).unwrap();
-    let o = SimOptions { resolver: sinew::ResolverKind::Pinv, t_end_s: 0.1, ..SimOptions::from_problem(&p) };
+    let o = SimOptions { resolver: sinew::ResolverKind::Pinv, t_end_s: 0.1, ..p.sim_options() };
     assert!(simulate(&p, &o).unwrap_err().to_string().contains("resolver.recruitment"));
 }
 

@@ -7,11 +7,10 @@
 use crate::common::*;
 use sinew::math::DVec;
 use sinew::resolver::{ResolveStatus, ResolverKind};
+use sinew::run::simulate::simulate;
+use sinew::run::simulate::simulate_with;
 use sinew::sim::dopri::{self, DenseStep};
-use sinew::sim::{
-    simulate, simulate_with, ClosedLoop, Decimated, Integrator, Observer, RecordOutputs, SimOptions, StepRecord,
-    TraceRecorder,
-};
+use sinew::sim::{Decimated, Integrator, Observer, RecordOutputs, SimOptions, StepRecord, TraceRecorder};
 use sinew::SinewError;
 
 /// `ẋ = f(t, x)` of the damped oscillator `ẍ + 2ζω ẋ + ω² x = 0` (ω = 3, ζ = 0.1).
@@ -126,7 +125,7 @@ fn dopri5_agrees_with_fine_rk4_and_needs_fewer_evaluations() {
     assert_eq!(p.simulation.integrator, Integrator::Dopri5, "the paper's problem runs dopri5 by default");
     for kind in [ResolverKind::Pinv, ResolverKind::Qp] {
         // The paper's 5 s run (the targets are stated on it).
-        let base = SimOptions { resolver: kind, ..SimOptions::from_problem(&p) };
+        let base = SimOptions { resolver: kind, ..p.sim_options() };
         let mut fine = Angles::default();
         let o = SimOptions { integrator: Integrator::Rk4, dt_s: 1e-4, ..base.clone() };
         simulate_with(&p, &o, &mut fine).unwrap();
@@ -164,7 +163,7 @@ const DQ_TOL: f64 = 1e-8;
 fn interpolated_records_match_evaluated_ones() {
     let p = load("shoulder.json");
     for kind in [ResolverKind::Pinv, ResolverKind::Qp] {
-        let o = SimOptions { resolver: kind, t_end_s: 1.0, ..SimOptions::from_problem(&p) };
+        let o = SimOptions { resolver: kind, t_end_s: 1.0, ..p.sim_options() };
         let a = simulate(&p, &o).unwrap();
         let mut oe = o.clone();
         oe.adaptive.record_outputs = RecordOutputs::Evaluated;
@@ -202,8 +201,8 @@ fn interpolated_records_match_evaluated_ones() {
 #[test]
 fn the_look_ahead_does_not_follow_the_step() {
     let p = load("shoulder.json");
-    let a = ClosedLoop::new(&p, 1e-3).lookahead_s;
-    let b = ClosedLoop::new(&p, 1e-4).lookahead_s;
+    let a = p.closed_loop().lookahead_s;
+    let b = p.closed_loop().lookahead_s;
     assert_eq!(a, sinew::model::limits::DEFAULT_LOOKAHEAD_S);
     assert_eq!(a, b);
 }
@@ -211,7 +210,7 @@ fn the_look_ahead_does_not_follow_the_step() {
 #[test]
 fn so_distance_is_computed_where_asked_and_unchanged() {
     let p = load("shoulder.json");
-    let o = SimOptions { t_end_s: 0.5, integrator: Integrator::Rk4, ..SimOptions::from_problem(&p) };
+    let o = SimOptions { t_end_s: 0.5, integrator: Integrator::Rk4, ..p.sim_options() };
     let full = simulate(&p, &o).unwrap();
     assert!(full.trace.steps.iter().all(|r| r.so_distance.is_finite()));
     // A thinned trace asks only for its records; their values are those of the full run.
@@ -247,7 +246,7 @@ fn bad_integrator_settings_name_the_field() {
         (|o: &mut SimOptions| o.adaptive.min_step_s = -1.0, "simulation.adaptive.min_step_s"),
         (|o: &mut SimOptions| o.adaptive.max_step_s = 1e-9, "simulation.adaptive.max_step_s"),
     ] {
-        let mut o = SimOptions::from_problem(&p);
+        let mut o = p.sim_options();
         edit(&mut o);
         match simulate(&p, &o) {
             Err(SinewError::Invalid { field: f, .. }) => assert_eq!(f, field),
@@ -286,7 +285,7 @@ fn a_run_nobody_watches_makes_only_its_first_and_last_records_and_ends_in_the_sa
         (ResolverKind::Pinv, Integrator::Dopri5),
         (ResolverKind::Qp, Integrator::Rk4),
     ] {
-        let o = SimOptions { resolver: kind, integrator, t_end_s: 1.0, ..SimOptions::from_problem(&p) };
+        let o = SimOptions { resolver: kind, integrator, t_end_s: 1.0, ..p.sim_options() };
         let mut all = Ends { wants: true, seen: Vec::new() };
         let full = simulate_with(&p, &o, &mut all).unwrap();
         let mut ends = Ends { wants: false, seen: Vec::new() };

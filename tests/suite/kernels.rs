@@ -5,9 +5,9 @@
 
 use crate::common::*;
 use nalgebra::{DMatrix, DVector};
+use sinew::math::SplitMix64;
 use sinew::math::{cholesky_into, cholesky_solve_in_place, DMat, DVec};
 use sinew::qp::{kkt_violation, ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings, QpStatus};
-use sinew::math::SplitMix64;
 
 /// A random `n × n` symmetric positive definite matrix `A Aᵀ + n I`.
 fn spd(rng: &mut SplitMix64, n: usize) -> DMat {

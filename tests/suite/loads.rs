@@ -6,12 +6,13 @@
 
 use crate::common::*;
 use serde_json::{json, Value};
-use sinew::loads::{LoadWorkspace, CURL_FIELD_B_N_S_M};
+use sinew::math::SplitMix64;
 use sinew::math::{DVec, Dual};
+use sinew::model::loads::{LoadWorkspace, CURL_FIELD_B_N_S_M};
 use sinew::report::summarise;
 use sinew::resolver::ResolverKind;
-use sinew::math::SplitMix64;
-use sinew::sim::{simulate, Integrator, SimOptions, Simulation};
+use sinew::run::simulate::simulate;
+use sinew::sim::{Integrator, SimOptions, Simulation};
 use sinew::{Problem, SinewError};
 use std::path::PathBuf;
 
@@ -28,7 +29,7 @@ fn with_loads(name: &str, loads: Value, edit: impl FnOnce(&mut Value)) -> sinew:
 /// holds at every record of a fixed-step run (under `dopri5` the records between step ends
 /// carry load columns interpolated between the ends).
 fn rk4_options(p: &Problem) -> SimOptions {
-    SimOptions { integrator: Integrator::Rk4, ..SimOptions::from_problem(p) }
+    SimOptions { integrator: Integrator::Rk4, ..p.sim_options() }
 }
 
 fn run(p: &Problem, kind: ResolverKind, t_end: f64) -> Simulation {
@@ -348,7 +349,7 @@ fn an_unknown_curl_field_pushes_the_hand_off_its_path_and_the_report_says_how_fa
     let s_known = summarise(&known, &simulate(&known, &o).unwrap());
     assert!(s_known.tracking.rms_error_deg <= 0.5, "known field: RMS {}°", s_known.tracking.rms_error_deg);
     let sim = simulate(&unknown, &o).unwrap();
-    let paths = sinew::loads::nominal_point_paths(&unknown, &o).unwrap();
+    let paths = sinew::run::simulate::nominal_point_paths(&unknown, &o).unwrap();
     let s = sinew::report::summarise_with_paths(&unknown, &sim, paths);
     let dev = s.loads[0].max_deviation_m.expect("an unknown point load reports its deviation");
     // Independently: the hand from the recorded q of both runs.
@@ -437,14 +438,14 @@ fn the_shipped_curl_field_reach_and_assistance_study_load() {
     let p = load("planar_arm_curl.json");
     assert_eq!(p.loads.items.len(), 1);
     assert!(p.loads.items[0].known);
-    let study = sinew::study::Study::from_file(problem_path("studies/assistance.json")).unwrap();
+    let study = sinew::run::study::Study::from_file(problem_path("studies/assistance.json")).unwrap();
     assert!(study.variants.len() >= 3);
     // The fractions sweep 0 … 1 on the one `gravity_assist` load.
     let fractions: Vec<f64> = study
         .variants
         .iter()
         .filter_map(|v| match v.problem.loads.items.first().map(|l| &l.kind) {
-            Some(sinew::loads::LoadKind::GravityAssist { fraction }) => Some(*fraction),
+            Some(sinew::model::loads::LoadKind::GravityAssist { fraction }) => Some(*fraction),
             _ => None,
         })
         .collect();

@@ -3,12 +3,12 @@
 //! motion reference's tracking and `sinew static-opt` on OpenSim's Arm26 IK motion.
 
 use crate::common::*;
+use sinew::io::motion::{coordinate_columns, motion_from_table, read_motion, CoordinateColumn};
+use sinew::io::table::{format_table, parse_table, read_table, write_table, TableKind};
 use sinew::math::filter::Lowpass;
 use sinew::math::QuinticSpline;
-use sinew::motion::static_opt::{static_opt_along, MotionStaticOptSettings};
-use sinew::motion::table::{format_table, parse_table, read_table, write_table, TableKind};
-use sinew::motion::{coordinate_columns, with_motion, CoordinateColumn, Motion};
-use sinew::sim::{simulate, SimOptions};
+use sinew::run::simulate::simulate;
+use sinew::static_opt::along::{static_opt_along, MotionStaticOptSettings};
 use sinew::{Problem, ResolverKind, SinewError};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -19,6 +19,11 @@ fn data(name: &str) -> PathBuf {
 
 fn ik_motion() -> PathBuf {
     data("arm26_InverseKinematics.mot")
+}
+
+/// problems/arm26.json on its inverse-kinematics motion, low-passed at 6 Hz.
+fn arm26_on_ik() -> Problem {
+    source("arm26.json").with_motion(&ik_motion(), Some(6.0)).validate().unwrap()
 }
 
 fn tmp_dir(tag: &str) -> PathBuf {
@@ -50,7 +55,7 @@ fn reads_opensims_arm26_ik_motion_by_name_in_degrees() {
     assert_eq!(t.time.len(), 121);
     assert_eq!(t.in_degrees(), Some(true));
     let arm = load("arm26.json");
-    let m = Motion::read(&ik_motion(), &arm.model, None).unwrap();
+    let m = read_motion(&ik_motion(), &arm.model, None).unwrap();
     assert_eq!(m.coordinates, arm.model.tree.coordinate_names());
     // Last frame: elbow 90.17066638°, shoulder −0.03549721° (the file's numbers, in rad).
     let last = m.last();
@@ -95,7 +100,7 @@ fn opensim4_state_paths_match_and_extra_columns_are_listed() {
         time\t/jointset/r_shoulder/r_shoulder_elev/value\t/jointset/r_shoulder/r_shoulder_elev/speed\t/jointset/r_elbow/r_elbow_flex/value\n\
         0\t0.1\t0\t0.5\n0.01\t0.2\t10\t0.6\n0.02\t0.3\t10\t0.7\n";
     let t = parse_table(text, Path::new("states.sto")).unwrap();
-    let m = Motion::from_table(&t, &coords(&[("r_shoulder_elev", false), ("r_elbow_flex", false)]), None).unwrap();
+    let m = motion_from_table(&t, &coords(&[("r_shoulder_elev", false), ("r_elbow_flex", false)]), None).unwrap();
     assert_eq!(m.q[0], vec![0.1, 0.2, 0.3], "radians (inDegrees=no) kept as they are");
     assert_eq!(m.q[1], vec![0.5, 0.6, 0.7]);
     assert_eq!(m.ignored, vec!["/jointset/r_shoulder/r_shoulder_elev/speed"]);
@@ -109,11 +114,11 @@ fn opensim3_space_separated_without_in_degrees_is_radians_and_translations_stay_
     let t = parse_table(text, Path::new("old.mot")).unwrap();
     assert_eq!(t.in_degrees(), None);
     let c = coords(&[("lift", true), ("hinge", false)]);
-    let m = Motion::from_table(&t, &c, None).unwrap();
+    let m = motion_from_table(&t, &c, None).unwrap();
     assert_eq!(m.q[1], vec![1.0, 1.5, 2.0]);
     // inDegrees=yes converts rotations only: the prismatic coordinate stays in metres.
     let deg = text.replace("endheader", "inDegrees=yes\nendheader");
-    let m = Motion::from_table(&parse_table(&deg, Path::new("old.mot")).unwrap(), &c, None).unwrap();
+    let m = motion_from_table(&parse_table(&deg, Path::new("old.mot")).unwrap(), &c, None).unwrap();
     assert_eq!(m.q[0], vec![0.10, 0.20, 0.30]);
     assert!((m.q[1][2] - 2f64.to_radians()).abs() < 1e-15);
     // The bundled prismatic tree: its `lift` coordinate is a translation.
@@ -150,7 +155,7 @@ fn bad_motions_are_errors_naming_the_file_and_the_place() {
     let head = "m\ninDegrees=yes\nendheader\n";
     // A missing coordinate, named.
     let t = parse_table(&format!("{head}time\tr_shoulder_elev\n0\t1\n1\t2\n"), Path::new("a.mot")).unwrap();
-    let e = err_text(Motion::from_table(&t, &c, None).unwrap_err());
+    let e = err_text(motion_from_table(&t, &c, None).unwrap_err());
     assert!(e.contains("a.mot") && e.contains("r_elbow_flex") && e.contains("no column"), "{e}");
     // Time not increasing: the row is named.
     let e = err_text(parse_table(&format!("{head}time\ta\n0\t1\n0.1\t2\n0.1\t3\n"), Path::new("b.mot")).unwrap_err());
@@ -172,7 +177,7 @@ fn bad_motions_are_errors_naming_the_file_and_the_place() {
         Path::new("f.mot"),
     )
     .unwrap();
-    let e = err_text(Motion::from_table(&t, &c, None).unwrap_err());
+    let e = err_text(motion_from_table(&t, &c, None).unwrap_err());
     assert!(e.contains("f.mot") && e.contains("row 2") && e.contains("uniformly"), "{e}");
     // A cut-off above the Nyquist frequency.
     let t = parse_table(
@@ -180,7 +185,7 @@ fn bad_motions_are_errors_naming_the_file_and_the_place() {
         Path::new("g.mot"),
     )
     .unwrap();
-    let e = err_text(Motion::from_table(&t, &c, Some(Lowpass::new(6.0))).unwrap_err());
+    let e = err_text(motion_from_table(&t, &c, Some(Lowpass::new(6.0))).unwrap_err());
     assert!(e.contains("g.mot") && e.contains("lowpass_hz") && e.contains("half the sampling rate"), "{e}");
 }
 
@@ -192,7 +197,7 @@ fn the_csv_table_reference_goes_through_the_same_reader() {
     assert_eq!(t.columns[1], vec![70.0, 100.0]);
     // A CSV motion: `<coordinate>_deg` columns in degrees, by name (any order).
     let t = parse_table("time,elbow_deg,shoulder\n0,90,0.5\n1,80,0.25\n", Path::new("m.csv")).unwrap();
-    let m = Motion::from_table(&t, &coords(&[("shoulder", false), ("elbow", false)]), None).unwrap();
+    let m = motion_from_table(&t, &coords(&[("shoulder", false), ("elbow", false)]), None).unwrap();
     assert_eq!(m.q[0], vec![0.5, 0.25]);
     assert!((m.q[1][0] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
 }
@@ -259,7 +264,7 @@ fn the_filter_keeps_constants_and_ramps_and_smooths_noise() {
 #[test]
 fn the_motion_interpolant_is_smooth_to_the_jerk_and_its_derivatives_are_consistent() {
     let arm = load("arm26.json");
-    let m = Motion::read(&ik_motion(), &arm.model, Some(Lowpass::new(6.0))).unwrap();
+    let m = read_motion(&ik_motion(), &arm.model, Some(Lowpass::new(6.0))).unwrap();
     let n = 2;
     let s = |t: f64| {
         let mut out = sinew::control::ReferenceSample {
@@ -323,10 +328,9 @@ fn the_quintic_spline_converges_to_a_smooth_function_with_its_derivatives() {
 
 #[test]
 fn static_opt_on_arm26_meets_the_torque_at_every_frame_within_the_activation_bounds() {
-    let arm = load("arm26.json");
-    let p = with_motion(&arm, &ik_motion(), Some(6.0)).unwrap();
+    let p = arm26_on_ik();
     let m = p.reference.motion().unwrap();
-    let so = static_opt_along(&p, m, &MotionStaticOptSettings::default());
+    let so = static_opt_along(&p.model, m, &MotionStaticOptSettings::default());
     assert_eq!(so.time.len(), 121);
     assert!(so.failures.is_empty(), "{:?}", so.failures);
     let n = p.model.dof();
@@ -363,9 +367,8 @@ fn static_opt_on_arm26_meets_the_torque_at_every_frame_within_the_activation_bou
 
 #[test]
 fn simulate_tracks_the_filtered_arm26_motion_with_the_qp() {
-    let arm = load("arm26.json");
-    let p = with_motion(&arm, &ik_motion(), Some(6.0)).unwrap();
-    let mut o = SimOptions::from_problem(&p);
+    let p = arm26_on_ik();
+    let mut o = p.sim_options();
     assert!((o.t_end_s - 1.0).abs() < 1e-6, "the run lasts the motion: {}", o.t_end_s);
     o.resolver = ResolverKind::Qp;
     let run = simulate(&p, &o).unwrap();
@@ -414,7 +417,7 @@ fn simulate_with_a_motion_writes_opensim_files_that_read_back() {
     assert!((elbow_end - 90.17).abs() < 1.0, "{elbow_end}");
     // The motion file drives the same model again (reader ∘ writer).
     let arm = load("arm26.json");
-    Motion::read(&dir.join("motion.mot"), &arm.model, None).unwrap();
+    read_motion(&dir.join("motion.mot"), &arm.model, None).unwrap();
     let names: Vec<String> = arm.model.muscles.iter().map(|m| m.name.clone()).collect();
     for f in ["activation.sto", "force.sto"] {
         let t = read_table(&dir.join(f)).unwrap();
@@ -454,8 +457,8 @@ fn static_opt_cli_writes_the_sto_tables_the_summary_and_the_figure() {
     let png = std::fs::read(dir.join("static_optimization_activation.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // The same run in the library gives the same activations (the CLI adds nothing).
-    let p = with_motion(&load("arm26.json"), &ik_motion(), Some(6.0)).unwrap();
-    let so = static_opt_along(&p, p.reference.motion().unwrap(), &MotionStaticOptSettings::default());
+    let p = arm26_on_ik();
+    let so = static_opt_along(&p.model, p.reference.motion().unwrap(), &MotionStaticOptSettings::default());
     for (k, row) in so.activation.iter().enumerate() {
         for (i, x) in row.iter().enumerate() {
             assert_eq!(a.columns[i][k].to_bits(), x.to_bits());
@@ -505,7 +508,7 @@ fn a_problem_file_can_name_a_motion_relative_to_itself() {
     let m = p.reference.motion().unwrap();
     assert_eq!(m.lowpass.map(|f| f.cutoff_hz), Some(6.0));
     // The same as --motion on the command line.
-    let q = with_motion(&load("arm26.json"), &ik_motion(), Some(6.0)).unwrap();
+    let q = arm26_on_ik();
     assert_eq!(q.reference.motion().unwrap().q, m.q);
     // A bad cut-off names the field.
     v["reference"]["lowpass_hz"] = serde_json::json!(-1);
@@ -531,20 +534,20 @@ fn with_reserves(optimal_force: f64, weight: f64, n: usize) -> MotionStaticOptSe
 fn reserves_fill_in_what_weak_muscles_cannot_and_the_solution_is_optimal() {
     // Arm26 with every muscle at 3 % of its strength cannot hold the forearm: without
     // reserves frames fail; with them every frame balances Σ R F + τ_r = τ.
-    let mut p = with_motion(&load("arm26.json"), &ik_motion(), Some(6.0)).unwrap();
+    let mut p = arm26_on_ik();
     for mu in p.model.muscles.iter_mut() {
         mu.hill.f_max *= 0.03;
     }
     let m = p.reference.motion().unwrap();
     let n = p.model.dof();
-    let bare = static_opt_along(&p, m, &MotionStaticOptSettings::default());
+    let bare = static_opt_along(&p.model, m, &MotionStaticOptSettings::default());
     let peak_a = bare.activation.iter().flatten().fold(0.0_f64, |a, b| a.max(*b));
     assert!(
         !bare.failures.is_empty(),
         "weak muscles should not meet the torque alone: peak a {peak_a}, residual {}",
         bare.max_torque_residual()
     );
-    let so = static_opt_along(&p, m, &with_reserves(1.0, 1.0, n));
+    let so = static_opt_along(&p.model, m, &with_reserves(1.0, 1.0, n));
     assert!(so.failures.is_empty(), "{:?}", so.failures);
     assert!(so.max_torque_residual() < 1e-6, "{}", so.max_torque_residual());
     let peak = so.reserve_torque.iter().fold(0.0_f64, |a, r| a.max(r.iter().fold(0.0_f64, |b, t| b.max(t.abs()))));
@@ -552,10 +555,9 @@ fn reserves_fill_in_what_weak_muscles_cannot_and_the_solution_is_optimal() {
 
     // KKT: a reserve's multiplier is λ_j = 2 w_r x_j / F_opt = 2 τ_r,j / F_opt² (w_r = 1,
     // F_opt = 1), and a muscle strictly inside its bounds has 2 a_i = Σ_j λ_j R_ij S_i.
-    let full = load("arm26.json");
-    let p = with_motion(&full, &ik_motion(), Some(6.0)).unwrap();
+    let p = arm26_on_ik();
     let m = p.reference.motion().unwrap();
-    let so = static_opt_along(&p, m, &with_reserves(1.0, 1.0, n));
+    let so = static_opt_along(&p.model, m, &with_reserves(1.0, 1.0, n));
     assert!(so.failures.is_empty(), "{:?}", so.failures);
     let mut checked = 0;
     for k in (0..so.time.len()).step_by(10) {
@@ -580,8 +582,8 @@ fn reserves_fill_in_what_weak_muscles_cannot_and_the_solution_is_optimal() {
     }
     assert!(checked > 20, "only {checked} interior activations checked");
     // A dearer reserve carries less.
-    let heavy = static_opt_along(&p, m, &with_reserves(1.0, 100.0, n));
-    let sum = |s: &sinew::motion::static_opt::MotionStaticOpt| {
+    let heavy = static_opt_along(&p.model, m, &with_reserves(1.0, 100.0, n));
+    let sum = |s: &sinew::static_opt::along::MotionStaticOpt| {
         s.reserve_torque.iter().map(|r| r.iter().map(|t| t * t).sum::<f64>()).sum::<f64>()
     };
     assert!(sum(&heavy) < 0.5 * sum(&so), "{} vs {}", sum(&heavy), sum(&so));

@@ -2,15 +2,15 @@
 //! global allocator (per thread) around the frame loop of Arm26's IK motion.
 
 use crate::common::*;
-use sinew::motion::static_opt::{FrameSolver, MotionStaticOptSettings};
+use sinew::static_opt::along::{FrameSolver, MotionStaticOptSettings};
 
 #[test]
 fn static_opt_along_a_motion_allocates_nothing_per_frame() {
     let mot =
         std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
-    let p = sinew::motion::with_motion(&load("arm26.json"), &mot, Some(6.0)).unwrap();
+    let p = source("arm26.json").with_motion(&mot, Some(6.0)).validate().unwrap();
     let m = p.reference.motion().unwrap();
-    let mut fs = FrameSolver::new(&p, &MotionStaticOptSettings::default());
+    let mut fs = FrameSolver::new(&p.model, &MotionStaticOptSettings::default());
     // The first frame sizes the solver's buffers and its warm start.
     fs.solve(m, 0);
     let before = allocations();

@@ -509,11 +509,12 @@ fn pennation_has_constant_fibre_height() {
 // optimisation already needs it at a = 1 there; Millard's curve (200 N) is between the two.
 // At arm26's elbow 90° static optimisation needs at most a = 0.24 in every family.
 
-use sinew::control::reference::ReferenceSpec;
+use sinew::io::problem::ReferenceSpec;
 use sinew::model::CurveFamily;
 use sinew::qp::QpBackend;
 use sinew::resolver::{ResolveStatus, ResolverKind};
-use sinew::sim::{simulate, SimOptions, Simulation, StepRecord};
+use sinew::run::simulate::simulate;
+use sinew::sim::{SimOptions, Simulation, StepRecord};
 use sinew::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use sinew::{Problem, SinewError};
 
@@ -531,7 +532,7 @@ const ARM26_HOLD_DEG: [f64; 2] = [0.0, 90.0];
 /// (0.033) in Millard's tendon curve, the other curves, fibre damping 0.1 and
 /// `minimum_activation` 0.01 at Millard's defaults.
 fn arm26_with(family: CurveFamily) -> Problem {
-    let p = crate::common::load("arm26.json");
+    let p = crate::common::source("arm26.json");
     let mut file = p.file.clone();
     for m in &mut file.muscles {
         let thelen = m.thelen2003.expect("arm26's muscles carry their Thelen parameters");
@@ -556,7 +557,7 @@ fn arm26_with(family: CurveFamily) -> Problem {
         }
     }
     file.reference = ReferenceSpec::Step { target_deg: ARM26_HOLD_DEG.to_vec() };
-    let q = Problem::from_parsed(file, &p.path).expect("the family variant validates");
+    let q = Problem::from_parsed(&file, &p.path).expect("the family variant validates");
     assert!(q.model.muscles.iter().all(|m| m.hill.family() == family));
     q
 }
@@ -564,17 +565,17 @@ fn arm26_with(family: CurveFamily) -> Problem {
 /// The paper's shoulder with MoBL-ARMS parameters (problems/shoulder_thelen.json) with
 /// `muscle_defaults.model` switched to `family` (each family's OpenSim defaults).
 fn shoulder_with(family: CurveFamily) -> Problem {
-    let p = crate::common::load("shoulder_thelen.json");
+    let p = crate::common::source("shoulder_thelen.json");
     let mut file = p.file.clone();
     file.muscle_defaults.model = family;
-    Problem::from_parsed(file, &p.path).expect("the family variant validates")
+    Problem::from_parsed(&file, &p.path).expect("the family variant validates")
 }
 
 /// Closed loop with the QP from `seed`'s initial posture for `t_end_s` (s) with the step
 /// `dt_s` (s): the record interval of the adaptive integrator (whose steps do not depend on
 /// it), the step itself of the fixed-step ones.
 fn closed_loop(p: &Problem, seed: u64, t_end_s: f64, dt_s: f64) -> Result<Simulation, SinewError> {
-    let o = SimOptions { seed, resolver: ResolverKind::Qp, t_end_s, dt_s, ..SimOptions::from_problem(p) };
+    let o = SimOptions { seed, resolver: ResolverKind::Qp, t_end_s, dt_s, ..p.sim_options() };
     simulate(p, &o)
 }
 

@@ -1,8 +1,8 @@
-//! `sinew::numfmt` writes exactly what Rust's `{:.Ne}` and `{:.N}` write, and the same shortest digits
+//! `sinew::io::numfmt` writes exactly what Rust's `{:.Ne}` and `{:.N}` write, and the same shortest digits
 //! as `{}` and `{:e}` (at an exact tie between two shortest decimals Ryū keeps the even
 //! digit, the standard library rounds up: both read back to the value).
 
-use sinew::numfmt::{push_display, push_fixed, push_lower_exp, push_sci};
+use sinew::io::numfmt::{push_display, push_fixed, push_lower_exp, push_sci};
 use sinew::math::SplitMix64;
 
 /// `ours` is `std`, or (an exact tie) as long, reading back to `x`, with an even last digit

@@ -3,7 +3,8 @@
 //! equal −∂L/∂q of sinew's own lengths where the path is a geodesic, and every rejection
 //! names the element and its XML path. (The comparison with OpenSim itself is tools/crosscheck/opensim_model.py.)
 
-use sinew::osim::{import_file, import_str, ImportOptions};
+use sinew::io::osim::{import_file, import_str, ImportOptions};
+use sinew::io::problem::ProblemSource;
 use sinew::Problem;
 use std::path::{Path, PathBuf};
 
@@ -17,14 +18,15 @@ fn reimport_matches_bundled(osim: &str, json: &str) {
     text.push('\n');
     let bundled = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems").join(json)).unwrap();
     assert!(text == bundled, "problems/{json} differs from a fresh import of {osim}: run `sinew import`");
-    Problem::from_parsed(imp.problem, Path::new(json)).unwrap_or_else(|e| panic!("{e}"));
+    Problem::from_parsed(&imp.problem, Path::new(json)).unwrap_or_else(|e| panic!("{e}"));
 }
 
 #[test]
 fn arm26_reimports_identically_and_keeps_the_credit() {
     reimport_matches_bundled("arm26.osim", "arm26.json");
-    let p = Problem::from_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json")).unwrap();
-    assert!(p.file.description.contains("Holzbaur"), "{}", p.file.description);
+    let src = ProblemSource::read(&Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/arm26.json")).unwrap();
+    assert!(src.file.description.contains("Holzbaur"), "{}", src.file.description);
+    let p = src.validate().unwrap();
     assert_eq!(p.model.tree.coordinate_names(), ["r_shoulder_elev", "r_elbow_flex"]);
     let names: Vec<&str> = p.model.muscles.iter().map(|m| m.name.as_str()).collect();
     assert_eq!(names, ["TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA"]);
@@ -62,11 +64,12 @@ fn check_arms_in(
     rates: bool,
     checked: &dyn Fn(&sinew::model::Geometry) -> bool,
 ) {
-    let p = Problem::from_file(dir.join(problem)).unwrap();
+    let src = ProblemSource::read(&dir.join(problem)).unwrap();
+    let p = src.validate().unwrap();
     let m = &p.model;
     let n = m.dof();
     let ranges: Vec<[f64; 2]> =
-        p.file.coordinates.iter().filter(|c| c.coupled.is_none()).map(|c| c.range.unwrap_or([-1.0, 1.0])).collect();
+        src.file.coordinates.iter().filter(|c| c.coupled.is_none()).map(|c| c.range.unwrap_or([-1.0, 1.0])).collect();
     let mut failures = Vec::new();
     for k in 0..12 {
         let q: Vec<f64> = (0..n)
@@ -214,7 +217,7 @@ fn two_obstacle_paths_match_opensim_to_the_issue_tolerance() {
 fn ellipsoids(g: &sinew::model::Geometry) -> (usize, usize) {
     match g {
         sinew::model::Geometry::Wrapped { wraps, .. } => (
-            wraps.iter().filter(|w| matches!(w.shape, sinew::model::wrap::WrapShape::Ellipsoid { .. })).count(),
+            wraps.iter().filter(|w| matches!(w.shape, sinew::model::path::wrap::WrapShape::Ellipsoid { .. })).count(),
             wraps.len(),
         ),
         _ => (0, 0),
@@ -228,7 +231,7 @@ fn wrap_objects_on_ground_import_onto_a_welded_massless_frame() {
     // getLength and computeMomentArm at q = 0, 0.2, −0.2 rad (printed by OpenSim for this
     // file; a long wrap that turns negatively, so OpenSim's extra turn is in these numbers).
     let imp = import_file(&data("ground_wrap.osim"), &ImportOptions::default()).unwrap_or_else(|e| panic!("{e}"));
-    let p = Problem::from_parsed(imp.problem, Path::new("ground_wrap.json")).unwrap_or_else(|e| panic!("{e}"));
+    let p = Problem::from_parsed(&imp.problem, Path::new("ground_wrap.json")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(p.model.tree.coordinate_names().len(), 1);
     let opensim =
         [(0.0, 0.6230367245549697, -0.05), (0.2, 0.6131639058906434, -0.05), (-0.2, 0.6329150962464999, -0.05)];
@@ -339,7 +342,7 @@ fn a_model_without_muscles_imports_and_can_be_inspected() {
     let text = format!("{}<ForceSet name=\"forceset\"><objects /></ForceSet>{}", &text[..a], &text[b + 11..]);
     let imp = import_str(&text, Path::new("m.osim"), &ImportOptions::default()).unwrap();
     assert!(imp.problem.muscles.is_empty());
-    let p = Problem::from_parsed(imp.problem, Path::new("m.json")).unwrap();
+    let p = Problem::from_parsed(&imp.problem, Path::new("m.json")).unwrap();
     let d = p.model.dynamics(&[0.3, 0.5], &[0.1, -0.2]);
     assert!(d.mass_matrix[(0, 0)] > 0.0);
 }
@@ -360,7 +363,7 @@ fn arm26_muscles_are_thelen2003_with_the_model_parameters_and_opensim_defaults()
     assert_eq!((t.minimum_activation, t.fv_linear_extrap_threshold), (0.01, 0.95));
     assert!((tri.v_max.unwrap() - 10.0 * 0.134).abs() < 1e-12);
     assert!(tri.strain_at_f_max.is_none());
-    let p = Problem::from_parsed(imp.problem, Path::new("arm26.json")).unwrap();
+    let p = Problem::from_parsed(&imp.problem, Path::new("arm26.json")).unwrap();
     assert_eq!(p.model.muscles[0].hill.family(), sinew::model::CurveFamily::Thelen2003);
 }
 
@@ -383,7 +386,7 @@ fn degroote_and_millard_muscles_take_their_family_and_parameters() {
     assert_eq!(imp.problem.muscles[0].model, Some(sinew::model::CurveFamily::DeGroote2016));
     assert_eq!((d.tendon_strain_at_one_norm_force, d.active_force_width_scale, d.fiber_damping), (0.06, 1.5, 0.01));
     assert_eq!(d.passive_fiber_strain_at_one_norm_force, 0.6); // OpenSim default
-    Problem::from_parsed(imp.problem, Path::new("m.json")).unwrap();
+    Problem::from_parsed(&imp.problem, Path::new("m.json")).unwrap();
 
     let text = arm26_triceps_as(
         "Millard2012EquilibriumMuscle",
@@ -397,7 +400,7 @@ fn degroote_and_millard_muscles_take_their_family_and_parameters() {
     // OpenSim's damped model zeroes the active curve's floor (its default 0.1).
     assert_eq!(m.active_force_length.minimum_value, 0.0);
     assert!(imp.problem.description.contains("damped model"), "{}", imp.problem.description);
-    Problem::from_parsed(imp.problem, Path::new("m.json")).unwrap();
+    Problem::from_parsed(&imp.problem, Path::new("m.json")).unwrap();
 }
 
 #[test]

@@ -2,15 +2,18 @@
 //! constrains it, every bound respected and the torque-rate equation met whenever that is
 //! feasible (feasibility decided independently by a phase-1 LP), and the paper experiment.
 
-use sinew::model::MuscleLimits;
 use crate::common::*;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::*;
-use sinew::math::{DMat, DVec};
-use sinew::qp::QpBackend;
-use sinew::resolver::{rate_bounds, InnerProblem, Pinv, PinvSettings, QpResolver, QpSettings, ResolveStatus, Resolver, ResolverKind};
 use sinew::math::SplitMix64;
-use sinew::sim::{simulate, Evaluation, Integrator, SimOptions};
+use sinew::math::{DMat, DVec};
+use sinew::model::MuscleLimits;
+use sinew::qp::QpBackend;
+use sinew::resolver::{
+    rate_bounds, InnerProblem, Pinv, PinvSettings, QpResolver, QpSettings, ResolveStatus, Resolver, ResolverKind,
+};
+use sinew::run::simulate::simulate;
+use sinew::sim::{Evaluation, Integrator};
 use sinew::Problem;
 
 fn inner<'a>(
@@ -220,7 +223,7 @@ fn paper_experiment_with_the_qp_tracks_and_stays_physiological() {
     // The paper's experiment (fixed-step RK4 at 1 ms, every record an evaluation), and the
     // default error-controlled dopri5 whose records come from its dense output.
     for (seed, integrator) in (0..10).flat_map(|s| [(s, Integrator::Rk4), (s, Integrator::Dopri5)]) {
-        let mut o = SimOptions::from_problem(&p);
+        let mut o = p.sim_options();
         o.seed = seed;
         o.resolver = ResolverKind::Qp;
         o.integrator = integrator;

@@ -13,10 +13,11 @@
 //! agreement with OpenSim 4.6 itself is `tools/crosscheck/opensim_static_opt.py` (CI).
 
 use crate::common::*;
+use sinew::math::SplitMix64;
 use sinew::math::{DMat, DVec};
 use sinew::model::CurveFamily;
 use sinew::qp::QpBackend;
-use sinew::math::SplitMix64;
+use sinew::run::simulate::simulate;
 use sinew::static_opt::{
     rigid_tendon_strength, FrameProblem, FrameSolution, StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus,
 };
@@ -364,11 +365,11 @@ fn frames_along_a_motion_allocate_nothing() {
 #[test]
 fn thelen_shoulder_closed_loop_tracks_seeds_0_to_9() {
     use sinew::resolver::ResolverKind;
-    use sinew::sim::{simulate, SimOptions};
+    use sinew::sim::SimOptions;
     let p = load("shoulder_thelen.json");
     let target = p.reference.target();
     for seed in 0..10 {
-        let o = SimOptions { seed, resolver: ResolverKind::Qp, ..SimOptions::from_problem(&p) };
+        let o = SimOptions { seed, resolver: ResolverKind::Qp, ..p.sim_options() };
         let sim = simulate(&p, &o).unwrap();
         let err =
             |r: &sinew::sim::StepRecord| (0..3).map(|j| (r.q[j] - target[j]).to_degrees().abs()).fold(0.0, f64::max);

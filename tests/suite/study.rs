@@ -2,14 +2,16 @@
 //! weights and recruitment terms is monotone, capacity scaling acts on limits and activation,
 //! bad study files are rejected naming the field, and failing variants are reported, not fatal.
 
-use sinew::model::MuscleLimits;
 use crate::common::*;
 use sinew::math::DVec;
-use sinew::qp::QpSettings as SolverSettings;
-use sinew::qp::QpBackend;
-use sinew::resolver::{InnerProblem, QpResolver, QpSettings, ResolveStatus, Resolver};
 use sinew::math::SplitMix64;
-use sinew::study::{csv, merge_parts, run_study, table, RunConfig, Study};
+use sinew::model::MuscleLimits;
+use sinew::output::study::csv;
+use sinew::output::study::table;
+use sinew::qp::QpBackend;
+use sinew::qp::QpSettings as SolverSettings;
+use sinew::resolver::{InnerProblem, QpResolver, QpSettings, ResolveStatus, Resolver};
+use sinew::run::study::{merge_parts, run_study, RunConfig, Study};
 use sinew::SinewError;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -36,6 +38,15 @@ const SMALL: &str = r#""seeds": [0, 1], "t_end_s": 0.3,
         {"name": "weak SUPSP", "capacity": {"SUPSP": 0.5}},
         {"grid": {"muscle": "SUPSP", "parameter": "weight", "values": [10]}}
     ]"#;
+
+/// `run_study`, then (a full run into a folder) its report written as `sinew study` writes it.
+fn run_and_write(study: &Study, cfg: &RunConfig) -> sinew::Result<sinew::run::study::StudyReport> {
+    let report = run_study(study, cfg)?;
+    if let (Some(dir), None) = (&cfg.out_dir, cfg.shard) {
+        sinew::output::study::write_report(dir, &report, true)?;
+    }
+    Ok(report)
+}
 
 fn cfg(out: Option<&Path>, shard: Option<(usize, usize)>) -> RunConfig {
     RunConfig { jobs: 2, shard, out_dir: out.map(Path::to_path_buf), ..RunConfig::default() }
@@ -68,13 +79,13 @@ fn merged_sharded_run_gives_the_report_of_the_unsharded_run() {
     let study = Study::from_file(&path).unwrap();
     assert_eq!(study.jobs().len(), 6);
     let full_dir = root.join("full");
-    let full = run_study(&study, &cfg(Some(&full_dir), None)).unwrap();
+    let full = run_and_write(&study, &cfg(Some(&full_dir), None)).unwrap();
     assert!(full.complete && full.runs.len() == 6 && full.failed_runs() == 0);
 
     // Two shards into one folder (as a Slurm array writing to results/).
     let shared = root.join("shared");
     for k in 0..2 {
-        let part = run_study(&study, &cfg(Some(&shared), Some((k, 2)))).unwrap();
+        let part = run_and_write(&study, &cfg(Some(&shared), Some((k, 2)))).unwrap();
         assert!(!part.complete);
         let idx: Vec<usize> = part.runs.iter().map(|r| r.index).collect();
         assert_eq!(idx, (0..6).filter(|i| i % 2 == k).collect::<Vec<_>>(), "shard {k}/2 ran the wrong jobs");
@@ -86,13 +97,13 @@ fn merged_sharded_run_gives_the_report_of_the_unsharded_run() {
     assert_eq!(csv(&merged), csv(&full));
     assert_eq!(table(&merged), table(&full));
     let merged_dir = root.join("merged");
-    sinew::study::write_report(&merged_dir, &merged, true).unwrap();
+    sinew::output::study::write_report(&merged_dir, &merged, true).unwrap();
     same_outputs(&full_dir, &merged_dir);
 
     // Three shards into three folders, one job each pair.
     let dirs: Vec<PathBuf> = (0..3).map(|k| root.join(format!("s{k}"))).collect();
     for (k, d) in dirs.iter().enumerate() {
-        run_study(&study, &cfg(Some(d), Some((k, 3)))).unwrap();
+        run_and_write(&study, &cfg(Some(d), Some((k, 3)))).unwrap();
     }
     let merged3 = merge_parts(&dirs).unwrap();
     assert_eq!(merged3.without_wall_clock(), full.without_wall_clock());
@@ -105,7 +116,7 @@ fn merged_sharded_run_gives_the_report_of_the_unsharded_run() {
     let other = Study::from_file(write_study(&root, "small", &SMALL.replace("0.3", "0.2"))).unwrap();
     assert_ne!(other.fingerprint, study.fingerprint);
     let other_dir = root.join("other");
-    run_study(&other, &cfg(Some(&other_dir), Some((1, 2)))).unwrap();
+    run_and_write(&other, &cfg(Some(&other_dir), Some((1, 2)))).unwrap();
     let err =
         merge_parts(&[shared.join("study-part-0-of-2.json"), other_dir.join("study-part-1-of-2.json")]).unwrap_err();
     assert!(err.to_string().contains("different study"), "{err}");
@@ -372,7 +383,7 @@ fn a_failing_variant_is_reported_failed_while_the_others_complete() {
     let names: Vec<&str> = study.variants.iter().map(|v| v.name.as_str()).collect();
     assert_eq!(names, ["baseline", "all at 5 %", "SUPSP weight=5", "SUPSP weight=20"]);
     let out = root.join("out");
-    let report = run_study(&study, &cfg(Some(&out), None)).unwrap();
+    let report = run_and_write(&study, &cfg(Some(&out), None)).unwrap();
     let failed = report.run("all at 5 %", 0).unwrap();
     assert!(!failed.ok() && failed.results().is_none_or(|d| d.muscles.is_empty()));
     let reason = failed.reason().unwrap();
@@ -411,7 +422,7 @@ fn resume_reuses_finished_jobs_of_the_same_study_only() {
     let path = write_study(&root, "resume", SMALL);
     let study = Study::from_file(&path).unwrap();
     let out = root.join("out");
-    let first = run_study(&study, &cfg(Some(&out), None)).unwrap();
+    let first = run_and_write(&study, &cfg(Some(&out), None)).unwrap();
     let runs = out.join("runs");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&runs).unwrap().map(|e| e.unwrap().path()).collect();
     files.sort();
@@ -420,7 +431,7 @@ fn resume_reuses_finished_jobs_of_the_same_study_only() {
     std::fs::remove_file(&files[1]).unwrap();
     let text = std::fs::read_to_string(&files[4]).unwrap().replace(&study.fingerprint, "0000000000000000");
     std::fs::write(&files[4], text).unwrap();
-    let resumed = run_study(&study, &RunConfig { resume: true, ..cfg(Some(&out), None) }).unwrap();
+    let resumed = run_and_write(&study, &RunConfig { resume: true, ..cfg(Some(&out), None) }).unwrap();
     assert_eq!(resumed.without_wall_clock(), first.without_wall_clock());
     for (a, b) in first.runs.iter().zip(&resumed.runs) {
         let reused = a.wall_time_s == b.wall_time_s;

@@ -3,12 +3,14 @@
 //! seed spreads, muscles matched by name, header and record checks, the record's JSON form and
 //! study.csv.
 
-use sinew::report::{Distribution, Tracking};
+use sinew::output::study::csv;
+use sinew::output::study::table;
+use sinew::output::study::CSV_COLUMNS;
 use sinew::qp::QpBackend;
+use sinew::report::{Distribution, Tracking};
 use sinew::resolver::ResolverKind;
-use sinew::study::{
-    aggregate, check_header, check_record, csv, table, MuscleValues, RunOutcome, RunRecord, RunResults, StudyHeader,
-    VariantInfo, CSV_COLUMNS,
+use sinew::run::study::{
+    aggregate, check_header, check_record, MuscleValues, RunOutcome, RunRecord, RunResults, StudyHeader, VariantInfo,
 };
 
 const FP: &str = "00000000000000ff";

@@ -5,7 +5,7 @@
 
 use crate::common::*;
 use serde_json::Value;
-use sinew::study::{merge_parts, run_study, RunConfig, Study};
+use sinew::run::study::{merge_parts, run_study, RunConfig, Study};
 use sinew::SinewError;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -33,7 +33,7 @@ const QUICK: &str = r#""seeds": [0, 1], "t_end_s": 0.05,
     "variants": [{"name": "baseline"}, {"name": "weak SUPSP", "capacity": {"SUPSP": 0.5}}]"#;
 
 fn cfg(out: Option<&Path>, shard: Option<(usize, usize)>) -> RunConfig {
-    RunConfig { jobs: 2, shard, out_dir: out.map(Path::to_path_buf), plots: false, ..RunConfig::default() }
+    RunConfig { jobs: 2, shard, out_dir: out.map(Path::to_path_buf), ..RunConfig::default() }
 }
 
 fn read_json(p: &Path) -> Value {

@@ -4,7 +4,8 @@
 //! against Pinocchio by tools/crosscheck in CI: tests/data/tree_prismatic.json.)
 
 use serde_json::{json, Value};
-use sinew::sim::{simulate, SimOptions};
+use sinew::run::simulate::simulate;
+use sinew::sim::SimOptions;
 use sinew::Problem;
 use std::path::Path;
 
@@ -160,16 +161,16 @@ fn a_fixed_joint_only_places_its_frame() {
 #[test]
 fn the_closed_loop_tracks_on_a_tree_with_a_prismatic_joint() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tree_prismatic.json");
-    let mut p = Problem::from_file(&path).unwrap();
+    let src = sinew::io::problem::ProblemSource::read(&path).unwrap();
     // Lift the trunk by 2 cm while both arms move by 5° (in the horizontal plane: gravity off,
     // since the test model's muscles are not sized to hold it against gravity).
-    let mut file = p.file.clone();
+    let mut file = src.file.clone();
     file.gravity = [0.0, 0.0, 0.0];
     file.reference =
         serde_json::from_value(json!({"type": "step", "target_deg": [1.1459, 25.0, 35.0, 20.0, 30.0]})).unwrap();
     file.resolver.kind = sinew::ResolverKind::Qp;
-    p = Problem::from_parsed(file, &path).unwrap();
-    let run = simulate(&p, &SimOptions { t_end_s: 4.0, ..SimOptions::from_problem(&p) }).unwrap();
+    let p = Problem::from_parsed(&file, &path).unwrap();
+    let run = simulate(&p, &SimOptions { t_end_s: 4.0, ..p.sim_options() }).unwrap();
     let s = sinew::report::summarise(&p, &run);
     assert_eq!(s.resolver_stats.saturated, 0, "no saturated evaluation");
     assert!(s.tracking.final_error_deg < 0.1, "final error {}°", s.tracking.final_error_deg);

@@ -27,11 +27,34 @@ use std::path::Path;
 /// A one-joint model: hinge about world `z` at the origin, muscle from `p_ground` (world) to
 /// `p_body` (body frame), `wrap` (a JSON wrap object) on ground, quadrant as given.
 fn model(wrap_shape: &str, quadrant: &str, p_ground: [f64; 3], p_body: [f64; 3]) -> Problem {
-    model_with("exact", wrap_shape, quadrant, p_ground, p_body)
+    Problem::from_parsed(&model_file(wrap_shape, quadrant, p_ground, p_body), Path::new("wrap_test.json"))
+        .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The file form of [`model`].
+fn model_file(
+    wrap_shape: &str,
+    quadrant: &str,
+    p_ground: [f64; 3],
+    p_body: [f64; 3],
+) -> sinew::io::problem::schema::ProblemFile {
+    model_with_file("exact", wrap_shape, quadrant, p_ground, p_body)
 }
 
 /// [`model`] with the muscle's `wrapping` as given.
 fn model_with(wrapping: &str, wrap_shape: &str, quadrant: &str, p_ground: [f64; 3], p_body: [f64; 3]) -> Problem {
+    let file = model_with_file(wrapping, wrap_shape, quadrant, p_ground, p_body);
+    Problem::from_parsed(&file, Path::new("wrap_test.json")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The file form of [`model_with`].
+fn model_with_file(
+    wrapping: &str,
+    wrap_shape: &str,
+    quadrant: &str,
+    p_ground: [f64; 3],
+    p_body: [f64; 3],
+) -> sinew::io::problem::schema::ProblemFile {
     let text = format!(
         r#"{{
   "name": "wrap_test",
@@ -49,22 +72,22 @@ fn model_with(wrapping: &str, wrap_shape: &str, quadrant: &str, p_ground: [f64; 
   "reference": {{"type": "step", "target_deg": [0]}}
 }}"#
     );
-    let mut file: sinew::problem::file::ProblemFile = serde_json::from_str(&text).unwrap();
+    let mut file: sinew::io::problem::schema::ProblemFile = serde_json::from_str(&text).unwrap();
     // The obstacle on ground: a fixed joint carrying a massless-ish body with the wrap object.
     let extra = format!(
         r#"{{"name": "w", "shape": {wrap_shape}, "translation": [0, 0, 0], "xyz_body_rotation": [0, 0, 0], "quadrant": "{quadrant}", "active": true}}"#
     );
-    let mut joints: Vec<sinew::problem::file::JointSpec> =
+    let mut joints: Vec<sinew::io::problem::schema::JointSpec> =
         serde_json::from_str(r#"[{"name": "stand", "kind": "fixed", "parent": "ground", "origin": [0, 0, 0]}]"#)
             .unwrap();
     file.joints.append(&mut joints);
-    let mut body: sinew::problem::file::BodySpec = serde_json::from_str(
+    let mut body: sinew::io::problem::schema::BodySpec = serde_json::from_str(
         r#"{"name": "base", "joint": "stand", "origin": [0, 0, 0], "mass": 0.001, "com": [0, 0, 0], "inertia": {"ixx": 1e-6, "iyy": 1e-6, "izz": 1e-6}}"#,
     )
     .unwrap();
     body.wrap_objects.push(serde_json::from_str(&extra).unwrap());
     file.bodies.push(body);
-    Problem::from_parsed(file, Path::new("wrap_test.json")).unwrap_or_else(|e| panic!("{e}"))
+    file
 }
 
 /// Length (m) and moment arm (m) of the only muscle at angle `q` (rad).
@@ -336,18 +359,20 @@ fn opensims_long_cylinder_wrap_takes_a_full_turn_too_many_when_it_turns_negative
 #[test]
 fn an_inactive_obstacle_or_a_range_without_the_segment_leaves_the_path_straight() {
     let (p1, p2) = ([-0.06, 0.01, -0.03], [0.05, 0.02, 0.04]);
-    let p = model(r#"{"type": "cylinder", "radius": 0.02, "length": 1.0}"#, "all", p1, p2);
+    let base = model_file(r#"{"type": "cylinder", "radius": 0.02, "length": 1.0}"#, "all", p1, p2);
+    let p = Problem::from_parsed(&base, Path::new("w.json")).unwrap();
     let straight = (nalgebra::Vector3::from(p2) - nalgebra::Vector3::from(p1)).norm();
     assert!(length_and_arm(&p, 0.0).0 > straight + 1e-6);
-    let mut file = p.file.clone();
+    let mut file = base.clone();
     file.bodies[1].wrap_objects[0].active = false;
-    let off = Problem::from_parsed(file, Path::new("w.json")).unwrap();
+    let off = Problem::from_parsed(&file, Path::new("w.json")).unwrap();
     assert!((length_and_arm(&off, 0.0).0 - straight).abs() < 1e-15);
     // A cylinder too short to reach the path: no wrap.
-    let mut file = p.file.clone();
-    file.bodies[1].wrap_objects[0].shape = sinew::problem::file::WrapShapeSpec::Cylinder { radius: 0.02, length: 0.01 };
+    let mut file = base.clone();
+    file.bodies[1].wrap_objects[0].shape =
+        sinew::io::problem::schema::WrapShapeSpec::Cylinder { radius: 0.02, length: 0.01 };
     file.bodies[1].wrap_objects[0].translation = [0.0, 0.0, 0.3];
-    let short = Problem::from_parsed(file, Path::new("w.json")).unwrap();
+    let short = Problem::from_parsed(&file, Path::new("w.json")).unwrap();
     assert!((length_and_arm(&short, 0.0).0 - straight).abs() < 1e-15);
 }
 

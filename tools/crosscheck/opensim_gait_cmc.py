@@ -23,7 +23,7 @@ OutputReference/CMC/walk_Setup_CMC.xml, except the filter and the precision, see
 Outputs (OpenSim's own, prefix <name>_ = walk_subject_): pErr.sto (desired minus actual, rad or
 m, per coordinate), Actuation_force.sto (every actuator's force: muscles, FX FY MZ residuals,
 reserves), controls.sto / controls.xml (excitations and actuator controls), states.sto,
-Kinematics_q/u/dudt.sto, Actuation_power/speed.sto, avgResiduals.txt; plus cmc_setup.xml,
+Kinematics_q/u/dudt.sto, Actuation_power/speed.sto; plus cmc_setup.xml,
 cmc_tasks.xml, cmc.log (OpenSim's warnings) and summary.json (timings, tracking error RMS and
 peak per coordinate in deg / mm, residual and reserve RMS / peak, mean activations of the
 tutorial's muscles).
@@ -97,6 +97,15 @@ def rms(x):
     return float(np.sqrt(np.mean(np.asarray(x) ** 2)))
 
 
+def rms_time(t, x):
+    """RMS weighted by time (trapezoid), for tables sampled at the integrator's uneven steps."""
+    t, x = np.asarray(t), np.asarray(x)
+    if len(t) < 2 or t[-1] <= t[0]:
+        return rms(x)
+    y = x ** 2
+    return float(np.sqrt(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)) / (t[-1] - t[0])))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", default=C.DATA)
@@ -105,6 +114,8 @@ def main():
     ap.add_argument("--t0", type=float, default=0.6)
     ap.add_argument("--t1", type=float, default=1.9)
     ap.add_argument("--name", default="walk_subject")
+    ap.add_argument("--summarize-only", action="store_true",
+                    help="do not run CMC; summarise the outputs already in --out (timings from its summary.json)")
     a = ap.parse_args()
     out = C.out_dir(a.out, __file__)
     g10 = os.path.join(a.data, "gait10dof18musc")
@@ -115,28 +126,39 @@ def main():
     setup = os.path.join(out, "cmc_setup.xml")
     cmc_setup(setup, a.name, out, g10, tasks, a.t0, a.t1, a.lowpass_hz)
     log = os.path.join(out, "cmc.log")
-    if os.path.exists(log):
-        os.remove(log)
-    osim.Logger.setLevelString("warn")
-    osim.Logger.addFileSink(log)
-    try:
-        with C.quiet_stdout():
-            t_a = time.perf_counter()
-            tool = osim.CMCTool(setup)
-            t_b = time.perf_counter()
-            ok = tool.run()
-            t_c = time.perf_counter()
-    finally:
-        osim.Logger.removeFileSink()
-        osim.Logger.setLevelString("error")
-    tim.t["cmc_tool_construct_s"] = t_b - t_a
-    tim.t["cmc_tool_run_s"] = t_c - t_b
-    if not ok:
-        C.die(f"CMCTool.run() returned false (see {log})")
+    if a.summarize_only:
+        old = C.json.load(open(os.path.join(out, "summary.json")))["timings"]
+        for k in ("cmc_tool_construct_s", "cmc_tool_run_s"):
+            tim.t[k] = old[k]
+        tim.t["whole_process_of_the_cmc_run_s"] = old.get("whole_process_of_the_cmc_run_s", old["whole_process_s"])
+    else:
+        if os.path.exists(log):
+            os.remove(log)
+        osim.Logger.setLevelString("warn")
+        osim.Logger.addFileSink(log)
+        try:
+            with C.quiet_stdout():
+                t_a = time.perf_counter()
+                tool = osim.CMCTool(setup)
+                t_b = time.perf_counter()
+                ok = tool.run()
+                t_c = time.perf_counter()
+        finally:
+            osim.Logger.removeFileSink()
+            osim.Logger.setLevelString("error")
+        tim.t["cmc_tool_construct_s"] = t_b - t_a
+        tim.t["cmc_tool_run_s"] = t_c - t_b
+        if not ok:
+            C.die(f"CMCTool.run() returned false (see {log})")
     cs = model.getCoordinateSet()
     mtype = {cs.get(i).getName(): cs.get(i).getMotionType() for i in range(cs.getSize())}
     p = lambda s: os.path.join(out, f"{a.name}_{s}")  # noqa: E731
-    t, labels, err, _ = C.read_sto(p("pErr.sto"))
+    t_all, labels, err_all, _ = C.read_sto(p("pErr.sto"))
+    ta, la, fa, _ = C.read_sto(p("Actuation_force.sto"))
+    # pErr's first row (t0) is all zeros: CMC spends [t0, t0 + 0.03] on the initial states and
+    # its tracking starts there; the statistics use the rows from the first actuation time on.
+    keep = t_all >= ta[0] - 1e-12
+    t, err = t_all[keep], err_all[keep]
     track = {}
     for k, lab in enumerate(labels):
         c = lab
@@ -146,11 +168,11 @@ def main():
         scale, unit = (180.0 / np.pi, "deg") if rot else (1e3, "mm")
         track[lab] = {"unit": unit, "rms": rms(err[:, k]) * scale, "peak_abs": float(np.abs(err[:, k]).max()) * scale,
                       "rms_native": rms(err[:, k]), "peak_native": float(np.abs(err[:, k]).max())}
-    ta, la, fa, _ = C.read_sto(p("Actuation_force.sto"))
     acts = {}
     for k, lab in enumerate(la):
         if lab in ("FX", "FY", "MZ") or lab.endswith("_reserve"):
-            acts[lab] = {"rms": rms(fa[:, k]), "peak_abs": float(np.abs(fa[:, k]).max())}
+            acts[lab] = {"rms": rms(fa[:, k]), "rms_time_weighted": rms_time(ta, fa[:, k]),
+                         "peak_abs": float(np.abs(fa[:, k]).max())}
     tc, lc, uc, _ = C.read_sto(p("controls.sto"))
     muscles = {}
     for lab in ("soleus_r", "gastroc_r", "tib_ant_r", "vasti_r", "hamstrings_r", "soleus_l", "gastroc_l",
@@ -174,18 +196,22 @@ def main():
                             "optimization_convergence_tolerance": 1e-5, "numerical_derivative_step_size": 1e-5,
                             "integrator_error_tolerance": 1e-5, "solve_for_equilibrium_for_auxiliary_states": True,
                             "force_set_files": ["gait10dof_Reserve_Actuators.xml"], "replace_force_set": False},
-               "pErr_rows": len(t), "pErr_first_time": float(t[0]), "pErr_last_time": float(t[-1]),
+               "pErr_rows": len(t_all), "pErr_first_time": float(t_all[0]), "pErr_last_time": float(t_all[-1]),
+               "pErr_rows_used": int(keep.sum()), "tracking_stats_from_time": float(t[0]),
+               "actuation_rows": len(ta), "actuation_first_time": float(ta[0]), "actuation_last_time": float(ta[-1]),
                "tracking_error": track, "residuals_and_reserves_N_or_Nm": acts, "muscles": muscles,
                "worst_rotational_tracking_rms_deg": max(v["rms"] for v in track.values() if v["unit"] == "deg"),
                "worst_rotational_tracking_peak_deg": max(v["peak_abs"] for v in track.values() if v["unit"] == "deg"),
                "warnings": warnings[:300], "warning_count": len(warnings), "outputs": outputs}
     summary["timings"] = tim.finish()
+    if not a.summarize_only:
+        summary["timings"]["whole_process_of_the_cmc_run_s"] = summary["timings"]["whole_process_s"]
     print(f"CMC {a.t0}-{a.t1} s: CMCTool.run() {C.fmt_s(tim.t['cmc_tool_run_s'])} "
           f"(construct {C.fmt_s(tim.t['cmc_tool_construct_s'])}), {len(t)} pErr rows, {len(warnings)} warning lines")
     for lab, v in track.items():
         print(f"    pErr {lab:<28} RMS {v['rms']:8.4f} {v['unit']}  peak {v['peak_abs']:8.4f} {v['unit']}")
     for lab, v in acts.items():
-        print(f"    {lab:<28} RMS {v['rms']:8.2f}  peak {v['peak_abs']:8.2f}")
+        print(f"    {lab:<28} RMS {v['rms']:8.2f} (time-weighted {v['rms_time_weighted']:8.2f})  peak {v['peak_abs']:8.2f}")
     C.print_timings(summary["timings"])
     C.write_json(os.path.join(out, "summary.json"), summary)
     print(f"wrote {out}")

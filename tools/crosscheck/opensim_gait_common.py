@@ -20,6 +20,9 @@ import opensim as osim  # noqa: E402
 
 IMPORT_OPENSIM_S = time.perf_counter() - _T_IMPORT
 osim.Logger.setLevelString("error")
+# OpenSim's default log file is opensim.log in the current directory (the repository's is
+# tracked): no log file except the ones the scripts add themselves into their output folders.
+osim.Logger.removeFileSink()
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -79,17 +82,49 @@ def timed_model_load(path, timings, key):
     return m
 
 
+def time_tool_process(tool_class, setup):
+    """Wall time of a whole fresh process that runs one OpenSim tool from its setup file, the way a
+    Python user runs it (interpreter start, `import opensim`, tool construction, run(), exit):
+    python3 -c "import opensim; opensim.<tool_class>('<setup>').run()". Its stdout and stderr are
+    discarded. Returns (seconds, exit code)."""
+    import subprocess
+    code = (f"import opensim as o; o.Logger.setLevelString('error'); o.Logger.removeFileSink(); "
+            f"import sys; sys.exit(0 if o.{tool_class}({setup!r}).run() else 1)")
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       cwd=os.path.dirname(os.path.abspath(setup)))
+    return time.perf_counter() - t0, r.returncode
+
+
 def read_sto(path):
     """(times, labels without 'time', data rows x columns, header lines) of an OpenSim .sto/.mot."""
     with open(path) as fh:
         lines = fh.read().splitlines()
     k = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
+    # The header row is the last non-numeric line before the first numeric one (OpenSim 4.6's
+    # CMC states.sto has stray "time" and "der" lines between endheader and the real labels).
+    j = k + 1
+    while j + 1 < len(lines) and not _numeric(lines[j + 1]):
+        j += 1
+    k = j - 1
     head = lines[k + 1]
     labels = head.split("\t") if "\t" in head else head.split()
     labels = [x.strip() for x in labels if x.strip() != ""]
     rows = [[float(x) for x in line.split()] for line in lines[k + 2:] if line.strip()]
     a = np.array(rows, float)
     return a[:, 0], labels[1:], a[:, 1:], lines[:k]
+
+
+def _numeric(line):
+    try:
+        return bool(line.split()) and all(_is_float(x) for x in line.split())
+    except ValueError:
+        return False
+
+
+def _is_float(x):
+    float(x)
+    return True
 
 
 def write_json(path, obj):

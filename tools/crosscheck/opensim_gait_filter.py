@@ -25,6 +25,8 @@ walk, not 0.5.
 Outputs (per motion, stem = the motion's file name without extension):
   <stem>_filtered_padded.sto  Storage after pad + lowpassIIR, all rows, file units (OpenSim's print)
   <stem>_filtered.sto         the same rows inside the window, file units (degrees / m)
+  <stem>_resampled_padded.sto the padded table resampled at dtmin (Storage.resample(dtmin, 5)),
+                              before the filter: the input of Signal::LowpassIIR
   <stem>_q.sto, _u.sto, _udot.sto   model units (rad, m; /s, /s^2) at the window frames, from
                               the quintic GCVSplineSet of the filtered radians (what ID uses)
   <stem>_udot_so.sto          the accelerations StaticOptimization targets: its states store
@@ -32,6 +34,11 @@ Outputs (per motion, stem = the motion's file name without extension):
                               its target acceleration is the derivative of a second quintic
                               GCV spline through those u samples (not q'' of the q spline)
   summary.json                the settings, time grids, timings and the checks below
+
+Checks of the reimplementation here (summary.json "checks_of_the_reimplementation"): Storage.pad
+= odd reflection (pad_odd), the resampled grid = first padded time + k*dtmin, and
+Signal::LowpassIIR = lowpass_iir (3rd-order Butterworth, bilinear with prewarping, y[0..2] =
+x[0..2] on each pass, forward then backward), from the resampled table.
 
 Checks (when a model is given): InverseDynamicsSolver at (q, u, udot) against OpenSim's own
 InverseDynamicsTool (no external loads, muscles excluded) on the same motion: they should
@@ -43,6 +50,7 @@ InverseDynamicsSolver at udot (ID's) and at udot_so.
 """
 
 import argparse
+import math
 import os
 import sys
 import time
@@ -60,10 +68,45 @@ def storage_times(s):
     return np.array([a.get(i) for i in range(a.getSize())])
 
 
-def storage_column(s, label):
-    a = osim.ArrayDouble()
-    s.getDataColumn(label, a)
-    return np.array([a.get(i) for i in range(a.getSize())])
+def storage_rows(s):
+    """All rows of a Storage (from its state vectors: Storage.getDataColumn(label, Array) returns
+    226 values for the 301 rows of the padded walk, so it is not used)."""
+    rows = []
+    for i in range(s.getSize()):
+        d = s.getStateVector(i).getData()
+        rows.append([d.get(k) for k in range(d.getSize())])
+    return np.array(rows)
+
+
+def lowpass_iir(x, T, fc):
+    """Signal::LowpassIIR as reimplemented here (3rd-order Butterworth by the bilinear transform
+    with prewarping, wa = tan(pi fc T); each pass starts with y[0..2] = x[0..2]; forward, then the
+    same on the reversed output, reversed back). Checked against OpenSim in this script."""
+    wa = math.tan(2 * math.pi * fc * T / 2)
+    wa2, wa3 = wa * wa, wa * wa * wa
+    b = np.array([wa3, 3 * wa3, 3 * wa3, wa3])
+    a = np.array([1 + 2 * wa + 2 * wa2 + wa3, -3 - 2 * wa + 2 * wa2 + 3 * wa3, 3 - 2 * wa - 2 * wa2 + 3 * wa3,
+                  -1 + 2 * wa - 2 * wa2 + wa3])
+    b, a = b / a[0], a / a[0]
+
+    def one(sig):
+        y = np.zeros_like(sig)
+        y[:3] = sig[:3]
+        for i in range(3, len(sig)):
+            y[i] = (b[0] * sig[i] + b[1] * sig[i - 1] + b[2] * sig[i - 2] + b[3] * sig[i - 3]
+                    - a[1] * y[i - 1] - a[2] * y[i - 2] - a[3] * y[i - 3])
+        return y
+
+    return one(one(np.asarray(x, float))[::-1])[::-1]
+
+
+def pad_odd(x, n):
+    """Signal::Pad as reimplemented here: n points before and after, reflected about the end
+    point and negated (2 x[0] - x[k], 2 x[-1] - x[-1-k])."""
+    x = np.asarray(x, float)
+    pre = 2 * x[0] - x[n:0:-1]
+    post = 2 * x[-1] - x[-2:-2 - n:-1]
+    return np.concatenate([pre, x, post])
 
 
 def find_index(times, t):
@@ -99,16 +142,39 @@ def filtered(motion, model_path, lowpass, window, tim, key):
     in_deg = s.isInDegrees()
     raw_times = storage_times(s)
     n_raw = s.getSize()
+    raw_rows = storage_rows(s)
+    t_read = time.perf_counter() - t0
+    a = time.perf_counter()
     s.pad(n_raw // 2)
+    t_pad = time.perf_counter() - a
     padded_times = storage_times(s)
+    padded_rows = storage_rows(s)
+    dtmin = float(np.diff(padded_times).min())
+    resampled = osim.Storage(s)
+    resampled.resample(dtmin, 5)
+    resampled_rows = storage_rows(resampled)
+    a = time.perf_counter()
     s.lowpassIIR(lowpass)
-    tim.t[f"{key}_pad_lowpassIIR_s"] = time.perf_counter() - t0
+    tim.t[f"{key}_storage_read_s"] = t_read
+    tim.t[f"{key}_pad_s"] = t_pad
+    tim.t[f"{key}_lowpassIIR_s"] = time.perf_counter() - a
     grid = storage_times(s)
     labels = [s.getColumnLabels().get(i) for i in range(1, s.getColumnLabels().getSize())]
-    filt_file_units = np.column_stack([storage_column(s, lab) for lab in labels])
+    filt_file_units = storage_rows(s)
     lo, hi = window
     i0, i1 = find_index(grid, lo), find_index(grid, hi)
+    mine_pad_t = pad_odd(raw_times, n_raw // 2)
+    mine_pad = np.column_stack([pad_odd(raw_rows[:, j], n_raw // 2) for j in range(raw_rows.shape[1])])
+    mine_filt = np.column_stack([lowpass_iir(resampled_rows[:, j], dtmin, lowpass)
+                                 for j in range(resampled_rows.shape[1])])
+    checks = {"pad_times_max_abs": float(np.abs(mine_pad_t - padded_times).max()),
+              "pad_values_max_abs": float(np.abs(mine_pad - padded_rows).max()),
+              "resample_grid_is_first_time_plus_k_dtmin_max_abs": float(np.abs(
+                  storage_times(resampled) - (padded_times[0] + dtmin * np.arange(resampled.getSize()))).max()),
+              "lowpass_iir_reimplemented_max_rel": float((np.abs(mine_filt - filt_file_units).max(axis=0)
+                                                          / np.maximum(np.abs(filt_file_units).max(axis=0), 1e-12)).max())}
     res = {"labels": labels, "in_degrees": in_deg, "raw_times": raw_times, "padded_times": padded_times,
+           "resampled_rows": resampled_rows, "resampled_times": storage_times(resampled), "checks": checks,
            "grid": grid, "i0": i0, "i1": i1, "filtered_file_units": filt_file_units, "storage": s}
     if model_path:
         t1 = time.perf_counter()
@@ -262,15 +328,23 @@ def process(out, tim, motion, model_path, lowpass, window, name, do_so):
             "window_first_index": i0, "window_last_index": i1, "window_frames": int(i1 - i0 + 1),
             "window_first_time": float(win[0]), "window_last_time": float(win[-1]), "columns": labels,
             "in_degrees": bool(r["in_degrees"]),
-            "outputs": [os.path.basename(padded_path), f"{name}_filtered.sto"]}
+            "checks_of_the_reimplementation": r["checks"],
+            "outputs": [os.path.basename(padded_path), f"{name}_filtered.sto", f"{name}_resampled_padded.sto"]}
+    write_table(os.path.join(out, f"{name}_resampled_padded.sto"), f"{name} padded and resampled, not filtered",
+                labels, r["resampled_times"], r["resampled_rows"], r["in_degrees"])
     print(f"{name}: {info['rows_in_file']} rows, padded to {info['padded_rows']} "
           f"({info['padded_first_time']:.8f}..{info['padded_last_time']:.8f} s), resampled every "
           f"{info['resample_dt']:.12g} s to {info['resampled_rows']} rows; window {win[0]:.8f}..{win[-1]:.8f} s "
           f"({info['window_frames']} frames)")
+    print("  reimplemented here: " + ", ".join(f"{k} {v:.1e}" for k, v in r["checks"].items()))
     if model_path:
         for part in ("q", "u", "udot", "udot_so"):
             write_table(os.path.join(out, f"{name}_{part}.sto"), f"{name} {part} (model units)", labels, win, r[part])
             info["outputs"].append(f"{name}_{part}.sto")
+        mt = [r["model"].getCoordinateSet().get(l).getMotionType() for l in labels]
+        rad = np.array([[np.radians(x) if (r["in_degrees"] and mt[j] == 1) else x for j, x in enumerate(row)]
+                        for row in r["filtered_file_units"][i0:i1 + 1]])
+        info["spline_interpolates_filtered_samples_max_abs"] = float(np.abs(rad - r["q"]).max())
         tau_q = id_solver(model_path, labels, r["q"], r["u"], r["udot"])
         sto, sec = id_tool(out, model_path, motion, lowpass, window, f"{name}_id_noloads")
         tim.t[f"{key}_id_tool_run_s"] = sec

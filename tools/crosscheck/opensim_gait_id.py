@@ -20,10 +20,15 @@ Variants (quirk measurements, skipped with --no-variants):
   g2392_grf_right_torque g2392_grf with the right foot's torque_identifier corrected to
                          right_foot_torque_ (the tutorial XML uses left_foot_torque_ for both
                          feet); shows what that quirk is worth
+  load_interpolation     ExternalForce's values between samples (getForceAtTime etc.) against
+                         GCVSplineSet(3), a natural cubic spline and linear interpolation
+  datafile_resolution    where a relative <datafile> is looked for (see the function)
   g10_grf_legacy_fields  g10_grf with external_loads_model_kinematics_file and
                          lowpass_cutoff_frequency_for_load_kinematics (2 Hz) added to the XML:
                          OpenSim 4.6 ignores both (result identical)
 
+Each reference run is also timed as a whole fresh process (python3 -c "import opensim;
+opensim.InverseDynamicsTool(setup).run()", summary "whole_process_per_tool_run").
 Each run writes <name>.sto (OpenSim's own output: columns <coordinate>_moment / _force, in
 OpenSim's multibody order, not the coordinate set's), <name>_setup.xml, and the summary
 summary.json: timings (tool.run() alone, model load, the whole process), frames, per
@@ -113,6 +118,88 @@ def edited_xml(src, dst, datafile_abs, edit=None):
     return dst
 
 
+def natural_cubic(x, y):
+    """Second derivatives of the natural cubic interpolating spline through (x, y) (Thomas algorithm)."""
+    n = len(x)
+    h = np.diff(x)
+    a = np.zeros(n)
+    b = np.ones(n)
+    c = np.zeros(n)
+    d = np.zeros(n)
+    for i in range(1, n - 1):
+        a[i], b[i], c[i] = h[i - 1] / 6, (h[i - 1] + h[i]) / 3, h[i] / 6
+        d[i] = (y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]
+    for i in range(1, n):
+        w = a[i] / b[i - 1]
+        b[i] -= w * c[i - 1]
+        d[i] -= w * d[i - 1]
+    m = np.zeros(n)
+    m[-1] = d[-1] / b[-1]
+    for i in range(n - 2, -1, -1):
+        m[i] = (d[i] - c[i] * m[i + 1]) / b[i]
+    return m
+
+
+def natural_cubic_eval(x, y, m, t):
+    i = min(max(int(np.searchsorted(x, t, side="right")) - 1, 0), len(x) - 2)
+    h = x[i + 1] - x[i]
+    A, B = (x[i + 1] - t) / h, (t - x[i]) / h
+    return A * y[i] + B * y[i + 1] + ((A ** 3 - A) * m[i] + (B ** 3 - B) * m[i + 1]) * h * h / 6
+
+
+def load_interpolation(model_path, xml, datafile, t0, t1, n=200, seed=33):
+    """What ExternalForce does between samples: its getForceAtTime / getPointAtTime /
+    getTorqueAtTime at random times against (a) OpenSim's GCVSplineSet(3) of the data file,
+    (b) a natural cubic interpolating spline computed here, (c) linear interpolation. Columns
+    by OpenSim's prefix rule (the identifier's columns in file order)."""
+    model = osim.Model(model_path)
+    el = osim.ExternalLoads(xml, True)
+    model.addModelComponent(el)
+    with C.quiet_stdout():
+        model.initSystem()
+    times_d, labels, data, _ = C.read_sto(datafile)
+    sto = osim.Storage(datafile)
+    gcv3 = osim.GCVSplineSet(3, sto)
+    rng = np.random.default_rng(seed)
+    ts = np.sort(rng.uniform(t0, t1, n))
+    res = {"datafile_rows": int(len(times_d)), "datafile_time_range": [float(times_d[0]), float(times_d[-1])],
+           "datafile_min_dt": float(np.diff(times_d).min()), "datafile_max_dt": float(np.diff(times_d).max()),
+           "times_checked": n, "forces": {}}
+    worst = {"gcv3": 0.0, "natural_cubic": 0.0, "linear": 0.0}
+    for c in model.getComponentsList():
+        if c.getConcreteClassName() != "ExternalForce":
+            continue
+        ef = osim.ExternalForce.safeDownCast(c)
+        per = {}
+        for kind, ident, getter in (("force", ef.get_force_identifier(), ef.getForceAtTime),
+                                    ("point", ef.get_point_identifier(), ef.getPointAtTime),
+                                    ("torque", ef.get_torque_identifier(), ef.getTorqueAtTime)):
+            ident = ident.strip()
+            if not ident or ident == "Unassigned":
+                continue
+            cols = [lab for lab in labels if lab.startswith(ident)]
+            ys = [data[:, labels.index(col)] for col in cols]
+            ms = [natural_cubic(times_d, y) for y in ys]
+            d = {"gcv3": 0.0, "natural_cubic": 0.0, "linear": 0.0}
+            scale = max(max(float(np.abs(y).max()) for y in ys), 1e-12)
+            for t in ts:
+                v = getter(float(t))
+                for k, col in enumerate(cols):
+                    ref = v.get(k)
+                    d["gcv3"] = max(d["gcv3"], abs(gcv3.get(col).calcValue(osim.Vector(1, float(t))) - ref))
+                    d["natural_cubic"] = max(d["natural_cubic"], abs(natural_cubic_eval(times_d, ys[k], ms[k], t) - ref))
+                    d["linear"] = max(d["linear"], abs(float(np.interp(t, times_d, ys[k])) - ref))
+            per[kind] = {"identifier": ident, "columns": cols, "max_abs_diff": d, "peak_abs_data": scale,
+                         "max_rel_diff": {k: v / scale for k, v in d.items()}}
+            for k in worst:
+                worst[k] = max(worst[k], d[k] / scale)
+        res["forces"][ef.getName()] = {"applied_to_body": ef.get_applied_to_body(),
+                                       "force_expressed_in_body": ef.get_force_expressed_in_body(),
+                                       "point_expressed_in_body": ef.get_point_expressed_in_body(), **per}
+    res["worst_rel_diff"] = worst
+    return res
+
+
 def datafile_resolution(out, g10):
     """Where OpenSim 4.6 looks for an ExternalLoads XML's relative <datafile>: a setup file in
     root/, the loads XML in root/sub/ naming `grf.mot`; root/grf.mot holds the forces x2 and
@@ -200,6 +287,8 @@ def main():
     ap.add_argument("--data", default=C.DATA, help="the opensim data folder (gait10dof18musc/, gait2392/)")
     ap.add_argument("--out", help="output folder (default /work/oracle/opensim_gait_id)")
     ap.add_argument("--no-variants", action="store_true", help="only the three reference runs")
+    ap.add_argument("--no-process-timing", action="store_true",
+                    help="skip timing a fresh process per reference run (opensim_gait_common.time_tool_process)")
     a = ap.parse_args()
     out = C.out_dir(a.out, __file__)
     tim = C.Timings()
@@ -262,6 +351,13 @@ def main():
         if name in ("g10_grf", "g10_noloads", "g2392_grf"):
             for k, v in pelvis.items():
                 print(f"    {k:<22} peak {v['peak_abs']:9.2f}  RMS {v['rms']:9.2f}")
+    if not a.no_process_timing:
+        summary["whole_process_per_tool_run"] = {}
+        for name in ("g10_grf", "g10_noloads", "g2392_grf"):
+            sec, rc = C.time_tool_process("InverseDynamicsTool", os.path.join(out, name + "_setup.xml"))
+            summary["whole_process_per_tool_run"][name] = {"seconds": sec, "exit_code": rc}
+            tim.t[f"{name}_whole_process_s"] = sec
+            print(f"{name}: a whole python process running InverseDynamicsTool(setup).run(): {C.fmt_s(sec)}")
     for var, base in variants.items():
         d = diff(os.path.join(out, base + ".sto"), os.path.join(out, var + ".sto"))
         summary["runs"][var]["difference_from"] = base
@@ -270,6 +366,15 @@ def main():
         print(f"{var} vs {base}: largest difference {worst[1]['max_abs']:.4g} ({worst[0]}, "
               f"RMS {worst[1]['rms_pct_of_peak']:.3g} % of peak)")
     if not a.no_variants:
+        summary["load_interpolation"] = {}
+        for key, model, xml, datafile in (
+                ("g10", g10_model, g10_grf, os.path.join(g10, "subject01_walk_grf.mot")),
+                ("g2392", g23_model, g23_grf, os.path.join(g23, "subject01_walk1_grf.mot"))):
+            r = tim.run(f"load_interpolation_{key}_s", load_interpolation, model, xml, datafile, 0.5, 1.9)
+            summary["load_interpolation"][key] = r
+            print(f"load interpolation {key}: ExternalForce vs GCVSplineSet(3) {r['worst_rel_diff']['gcv3']:.1e}, "
+                  f"vs natural cubic spline {r['worst_rel_diff']['natural_cubic']:.1e}, vs linear "
+                  f"{r['worst_rel_diff']['linear']:.1e} (relative to each column group's peak)")
         summary["datafile_resolution"] = tim.run("datafile_resolution_s", datafile_resolution, out, g10)
         for case, r in summary["datafile_resolution"]["reading"].items():
             print(f"datafile resolution, {case}: " + "; ".join(f"{k.split('_pelvis')[0]}: {v}" for k, v in r.items()))

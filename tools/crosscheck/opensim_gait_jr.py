@@ -15,6 +15,9 @@ StaticOptimization_force.sto, a Windows path) points at the SO force table of
 opensim_gait_so.py's g2392 run (the same setup), as the tutorial does. --also-tight repeats it
 with the forces of the 1e-10 SO (g2392_tight).
 
+Each run is also timed as a whole fresh process (python3 -c "import opensim;
+opensim.AnalyzeTool(setup).run()", summary "whole_process_per_tool_run"; --no-process-timing).
+
 Outputs: <name>_setup.xml, <name>_JointReaction_ReactionLoads.sto (OpenSim's own, columns
 <joint>_on_<body>_in_<frame>_{fx,fy,fz,mx,my,mz,px,py,pz}), <name>.log, summary.json (timings:
 tool construction and run() separately, the whole process; per column peak |x| and RMS).
@@ -102,6 +105,8 @@ def main():
     ap.add_argument("--name", default="g2392_jr")
     ap.add_argument("--also-tight", action="store_true",
                     help="also from the forces of the 1e-10 SO (g2392_tight_StaticOptimization_force.sto)")
+    ap.add_argument("--no-process-timing", action="store_true",
+                    help="skip timing a fresh process per run (opensim_gait_common.time_tool_process)")
     a = ap.parse_args()
     out = C.out_dir(a.out, __file__)
     g23 = os.path.join(a.data, "gait2392")
@@ -137,6 +142,13 @@ def main():
         for lab in labels:
             if lab.endswith(("_fx", "_fy", "_fz")):
                 print(f"    {lab:<40} peak {per[lab]['peak_abs']:9.1f} N")
+    if not a.no_process_timing:
+        summary["whole_process_per_tool_run"] = {}
+        for name, _ in jobs:
+            sec, rc = C.time_tool_process("AnalyzeTool", os.path.join(out, name + "_setup.xml"))
+            summary["whole_process_per_tool_run"][name] = {"seconds": sec, "exit_code": rc}
+            tim.t[f"{name}_whole_process_s"] = sec
+            print(f"{name}: a whole python process running AnalyzeTool(setup).run(): {C.fmt_s(sec)}")
     summary["timings"] = tim.finish()
     C.print_timings(summary["timings"])
     C.write_json(os.path.join(out, "summary.json"), summary)

@@ -1,0 +1,219 @@
+//! The `sinew` command-line tool, one file per command. See `sinew --help` and the README.
+//!
+//! Every command writes all its files first and returns its report as text; `main` prints it
+//! through one writer ([`report::write_stdout`]): a closed pipe ends the process quietly with
+//! status 141 (128 + SIGPIPE), any other write error (a full disk) with a one-line error and
+//! status 1.
+
+mod args;
+mod compare;
+mod import;
+mod inspect;
+mod progress;
+mod report;
+mod simulate;
+mod static_opt;
+mod study;
+mod validate;
+
+use args::{parse_shard_arg, MotionArgs, RunArgs};
+use clap::{Parser, Subcommand};
+use report::{error_line, write_stderr_line, write_stdout};
+use sinew::ResolverKind;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Exit status after a closed standard output (128 + SIGPIPE), as a shell reports a process
+/// killed by SIGPIPE.
+const EXIT_BROKEN_PIPE: u8 = 141;
+
+#[derive(Parser)]
+#[command(
+    name = "sinew",
+    version,
+    about = "Backstepping control of muscle-driven musculoskeletal models, with redundancy resolution by pseudoinverse or QP"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// No progress bars, tables, summaries or warnings; only errors (on stderr). Files are
+    /// still written.
+    #[arg(long, short, global = true)]
+    quiet: bool,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Load and check a problem file; print a short summary.
+    Validate {
+        /// Problem file (JSON).
+        problem: PathBuf,
+    },
+    /// Model quantities at one state: M, c, g, muscle lengths and moment arms.
+    Inspect {
+        /// Problem file (JSON).
+        problem: PathBuf,
+        /// Joint angles (rad), comma separated.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true, required = true)]
+        q: Vec<f64>,
+        /// Joint velocities (rad/s), comma separated; default 0.
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        qd: Option<Vec<f64>>,
+        /// Read --q in degrees and --qd in deg/s instead.
+        #[arg(long)]
+        deg: bool,
+        /// Print one JSON object (the interface other tools read).
+        #[arg(long)]
+        json: bool,
+        /// A body point `BODY:x,y,z` (m, body frame): its world position, velocity and
+        /// translational Jacobian (repeatable).
+        #[arg(long = "point", allow_hyphen_values = true)]
+        points: Vec<String>,
+    },
+    /// Run one closed-loop simulation; write trajectory.csv, summary.json and plots.
+    Simulate {
+        /// Problem file (JSON).
+        problem: PathBuf,
+        /// Resolver (default: the problem file's).
+        #[arg(long)]
+        resolver: Option<ResolverKind>,
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Run each resolver on the same problem and seed; print a side-by-side table and write
+    /// compare.json plus comparison figures.
+    Compare {
+        /// Problem file (JSON).
+        problem: PathBuf,
+        /// Resolvers, comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "pinv,qp")]
+        resolvers: Vec<ResolverKind>,
+        /// An external activation table (e.g. OpenSim's `_StaticOptimization_activation.sto`)
+        /// compared as one more row and curve per muscle (needs a motion reference).
+        #[arg(long)]
+        reference_sto: Option<PathBuf>,
+        #[command(flatten)]
+        run: RunArgs,
+    },
+    /// Run a what-if weighting study (every variant × seed, in parallel); print a table and
+    /// write study.json, study.csv and figures (or, with --shard, a partial result).
+    Study {
+        /// Study file (JSON).
+        study: PathBuf,
+        /// Output folder (default `out/<study name>/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (default: all available cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run only shard K of N (0-based K, e.g. `$SLURM_ARRAY_TASK_ID/4`): the jobs whose
+        /// index ≡ K (mod N); writes `study-part-K-of-N.json` for `sinew study-merge`.
+        #[arg(long, value_parser = parse_shard_arg)]
+        shard: Option<(usize, usize)>,
+        /// Reuse finished jobs' results in `DIR/runs/` that belong to this study.
+        #[arg(long)]
+        resume: bool,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+        #[command(flatten)]
+        motion: MotionArgs,
+    },
+    /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
+    /// and what was skipped.
+    Import {
+        /// OpenSim model file.
+        model: PathBuf,
+        /// Problem file to write (JSON).
+        #[arg(long)]
+        out: PathBuf,
+        /// Drop unsupported elements that change kinematics or paths (with a warning written
+        /// into the problem's description) instead of failing.
+        #[arg(long)]
+        skip_unsupported: bool,
+    },
+    /// Static optimization along a motion, as OpenSim's StaticOptimization: inverse dynamics
+    /// of the (filtered) motion, then min Σa² per frame; writes
+    /// static_optimization_activation.sto, static_optimization_force.sto, summary.json and a
+    /// figure.
+    StaticOpt {
+        /// Problem file (JSON) or OpenSim model (.osim).
+        problem: PathBuf,
+        /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
+        #[arg(long)]
+        motion: PathBuf,
+        /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
+        #[arg(long)]
+        lowpass_hz: Option<f64>,
+        /// Output folder (default `out/<problem>-static-opt/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figure.
+        #[arg(long)]
+        no_plots: bool,
+        /// Add a reserve actuator on every coordinate with this optimal force (N·m per unit
+        /// control; N for a translation), as OpenSim's reserve CoordinateActuators.
+        #[arg(long, value_name = "F_OPT")]
+        reserves: Option<f64>,
+        /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
+        #[arg(long, value_name = "W", requires = "reserves")]
+        reserve_weight: Option<f64>,
+    },
+    /// Merge the partial results of a sharded study into the full report (same table,
+    /// study.json, study.csv and figures as one unsharded run).
+    StudyMerge {
+        /// Folders holding `study-part-K-of-N.json` files (or such files).
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        /// Output folder (default: the first folder given).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figures.
+        #[arg(long)]
+        no_plots: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let quiet = cli.quiet;
+    let r = match cli.command {
+        Command::Validate { problem } => validate::run(&problem),
+        Command::Inspect { problem, q, qd, deg, json, points } => {
+            inspect::run(&problem, &q, qd.as_deref(), deg, json, &points)
+        }
+        Command::Simulate { problem, resolver, run } => simulate::run(&problem, resolver, &run, quiet),
+        Command::Compare { problem, resolvers, reference_sto, run } => {
+            compare::run(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
+        }
+        Command::Study { study, out, jobs, shard, resume, no_plots, motion } => {
+            study::run(&study, study::StudyArgs { out, jobs, shard, resume, no_plots, quiet, motion })
+        }
+        Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
+        Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
+        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight } => {
+            static_opt::run(&problem, &motion, lowpass_hz, out, no_plots, reserves, reserve_weight)
+        }
+    };
+    let report = match r {
+        Ok(report) => report,
+        Err(e) => {
+            write_stderr_line(&format!("error: {}", error_line(&e)));
+            return ExitCode::FAILURE;
+        }
+    };
+    if quiet {
+        return ExitCode::SUCCESS;
+    }
+    if let Err(e) = write_stdout(&report.stdout) {
+        if e.0.kind() == std::io::ErrorKind::BrokenPipe {
+            return ExitCode::from(EXIT_BROKEN_PIPE);
+        }
+        write_stderr_line(&format!("error: {e}"));
+        return ExitCode::FAILURE;
+    }
+    for w in &report.warnings {
+        write_stderr_line(w);
+    }
+    ExitCode::SUCCESS
+}

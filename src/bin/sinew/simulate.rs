@@ -1,0 +1,126 @@
+//! `sinew simulate`: one closed-loop run; trajectory, summary, OpenSim files and figures.
+
+use crate::args::RunArgs;
+use crate::progress::StepBar;
+use crate::report::Report;
+use anyhow::{bail, Result};
+use sinew::io::atomic::{ensure_dir, write_json};
+use sinew::output::opensim::OpenSimResults;
+use sinew::output::trajectory::CsvTrace;
+use sinew::report::{RunSummary, SummaryBuilder};
+use sinew::run::simulate::simulate_with;
+use sinew::sim::Decimated;
+use sinew::{Problem, ResolverKind};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Records kept for the figures of one run (the trace is decimated to about this many).
+const FIGURE_RECORDS: usize = 4000;
+
+pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
+    let p = args.motion.load(problem)?;
+    let mut o = args.options(&p);
+    o.resolver = resolver.unwrap_or(o.resolver);
+    let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
+    ensure_dir(&dir)?;
+    // The run streams trajectory.csv (committed only if the run succeeds), builds the summary
+    // and keeps a thinned trace for the figures: memory does not grow with the run's length.
+    let mut csv = CsvTrace::create(&dir.join("trajectory.csv"))?;
+    // Unknown point loads: first the run without them, for the points' undisturbed paths.
+    let mut summary =
+        SummaryBuilder::new(&p, &o).with_nominal_paths(sinew::run::simulate::nominal_point_paths(&p, &o)?);
+    let mut figures = Decimated::new(FIGURE_RECORDS);
+    let mut bar = StepBar::new(!quiet);
+    let mut opensim = OpenSimResults::new(&p.model);
+    let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar, &mut opensim)) {
+        Ok(run) => run,
+        // A run that fails after it started keeps its trajectory up to the failure.
+        Err(e) if summary.records() > 0 => {
+            csv.commit()?;
+            bail!("{e}; trajectory.csv up to that point is in {}", dir.display());
+        }
+        Err(e) => return Err(e.into()),
+    };
+    csv.commit()?;
+    let summary = summary.finish(&p, &run);
+    write_json(&dir.join("summary.json"), &summary)?;
+    opensim.write(&dir, &p.name)?;
+    let wrote = if args.no_plots {
+        format!("wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto to {}\n", dir.display())
+    } else {
+        let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
+        let trace = figures.into_trace();
+        let files = sinew::output::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
+        format!(
+            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto and {} figures to {}\n",
+            files.len(),
+            dir.display()
+        )
+    };
+    let mut warnings = motion_notes(&p);
+    warnings.extend(limit_warnings(&p, &summary, None));
+    Ok(Report { stdout: summary_text(&summary) + &wrote, warnings })
+}
+
+/// The one-screen summary of a run.
+pub fn summary_text(s: &RunSummary) -> String {
+    let mut out = String::new();
+    let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
+    let _ = writeln!(
+        out,
+        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.3} s (simulation {:.3} s, recording {:.3} s)",
+        s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
+        s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s,
+        s.wall_time_s - s.recording_wall_time_s, s.recording_wall_time_s
+    );
+    let _ = writeln!(
+        out,
+        "{:<18} {:>10} {:>10} {:>11} {:>10} {:>10}",
+        "muscle", "force (N)", "F/F_max", "activation", "act share", "effort"
+    );
+    for m in &s.muscles {
+        let _ = writeln!(
+            out,
+            "{:<18} {:>10.2} {:>10.4} {:>11.4} {:>10.3} {:>10.3}",
+            m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
+        );
+    }
+    out + &sinew::output::summary::loads_table(&s.loads)
+}
+
+/// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
+/// each broken limit with its value and the share of the run's time spent beyond it, e.g.
+/// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
+/// the run`. `tag` names the run in a comparison.
+pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
+    let t_end = s.t_end;
+    if t_end.is_nan() || t_end <= 0.0 {
+        return Vec::new();
+    }
+    let mut out = Vec::new();
+    for (i, m) in s.muscles.iter().enumerate() {
+        let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
+        let broken: Vec<String> = [
+            (m.time_above_a_max_s, format!("a > a_max ({:.2})", lim.a_max)),
+            (m.time_above_force_max_s, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
+            (m.time_below_force_min_s, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
+        ]
+        .into_iter()
+        .filter(|(time_s, _)| *time_s > 0.0)
+        .map(|(time_s, what)| format!("{what} for {:.1} % of the run", (100.0 * time_s / t_end).min(100.0)))
+        .collect();
+        if !broken.is_empty() {
+            let name = match tag {
+                Some(t) => format!("{} ({t})", m.name),
+                None => m.name.clone(),
+            };
+            out.push(format!("warning: {name}: {}", broken.join("; ")));
+        }
+    }
+    out
+}
+
+/// Notes on a motion reference's ignored columns (stderr).
+pub fn motion_notes(p: &Problem) -> Vec<String> {
+    p.reference.motion().and_then(|m| m.note()).into_iter().collect()
+}

@@ -1,0 +1,86 @@
+//! `sinew study` and `sinew study-merge`: what-if studies, whole or in shards.
+
+use crate::args::MotionArgs;
+use crate::progress::{JobsBar, StudyBar};
+use crate::report::Report;
+use anyhow::Result;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+pub struct StudyArgs {
+    pub out: Option<PathBuf>,
+    pub jobs: Option<usize>,
+    pub shard: Option<(usize, usize)>,
+    pub resume: bool,
+    pub no_plots: bool,
+    pub quiet: bool,
+    pub motion: MotionArgs,
+}
+
+pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
+    use sinew::output::study::{table, write_report};
+    use sinew::run::study::{part_file_name, run_study_with, RunConfig, Study};
+    let study = match &a.motion.motion {
+        None => Study::from_file(path)?,
+        Some(m) => Study::from_file_with(path, |base| sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz))?,
+    };
+    let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
+    let cfg = RunConfig { jobs: a.jobs.unwrap_or(0), shard: a.shard, out_dir: Some(dir.clone()), resume: a.resume };
+    let mine = study.jobs().iter().filter(|j| a.shard.is_none_or(|(k, n)| j.index % n == k)).count();
+    let bar = StudyBar(JobsBar::new(!a.quiet, &format!("study {}", study.definition.name), mine));
+    let report = run_study_with(&study, &cfg, &bar)?;
+    bar.0.finish();
+    if a.shard.is_none() {
+        write_report(&dir, &report, !a.no_plots)?;
+    }
+    let failed = report.failed_runs();
+    let e = report.execution;
+    let counts = format!(
+        "{} runs reused from runs/, {} simulated in {:.1} s on {} thread(s)",
+        e.reused, e.simulated, report.wall_time_s, e.threads
+    );
+    let mut out = String::new();
+    match a.shard {
+        Some((k, n)) => {
+            writeln!(
+                out,
+                "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed); {counts}; wrote {}",
+                study.definition.name,
+                report.runs.len(),
+                report.study.total_jobs,
+                failed,
+                dir.join(part_file_name(k, n)).display()
+            )?;
+            writeln!(out, "merge all shards with: sinew study-merge {} --out DIR", dir.display())?;
+        }
+        None => {
+            write!(out, "{}", table(&report))?;
+            writeln!(
+                out,
+                "\n{} runs ({} failed): {counts}; wrote study.json, study.csv{} and runs/ to {}",
+                report.runs.len(),
+                failed,
+                if a.no_plots { "" } else { ", figures" },
+                dir.display()
+            )?;
+        }
+    }
+    Ok(Report::text(out))
+}
+
+pub fn merge(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<Report> {
+    let report = sinew::run::study::merge_parts(parts)?;
+    let dir = out.unwrap_or_else(|| parts[0].clone());
+    let files = sinew::output::study::write_report(&dir, &report, !no_plots)?;
+    let mut text = sinew::output::study::table(&report);
+    writeln!(
+        text,
+        "\nmerged {} simulations ({} failed) from {} input(s); wrote {} files to {}",
+        report.runs.len(),
+        report.failed_runs(),
+        parts.len(),
+        files.len(),
+        dir.display()
+    )?;
+    Ok(Report::text(text))
+}

@@ -1,0 +1,37 @@
+//! `sinew validate`: load and check a problem; print a short summary.
+
+use crate::args::load_problem;
+use crate::inspect::round;
+use crate::report::Report;
+use anyhow::Result;
+use std::fmt::Write as _;
+use std::path::Path;
+
+pub fn run(problem: &Path) -> Result<Report> {
+    let p = load_problem(problem)?;
+    let m = &p.model;
+    let mut s = String::new();
+    writeln!(s, "{}: ok", problem.display())?;
+    writeln!(s, "  name: {}", p.name)?;
+    writeln!(s, "  degrees of freedom: {} ({})", m.dof(), m.tree.coordinate_names().join(", "))?;
+    writeln!(
+        s,
+        "  bodies: {} ({})",
+        m.tree.bodies.len(),
+        m.tree.bodies.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", ")
+    )?;
+    writeln!(
+        s,
+        "  muscles: {} ({})",
+        m.n_muscles(),
+        m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
+    )?;
+    writeln!(s, "  total mass: {:.5} kg", m.tree.total_mass())?;
+    writeln!(
+        s,
+        "  reference target: {:?} deg",
+        p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
+    )?;
+    writeln!(s, "  resolver: {}", p.resolver.kind)?;
+    Ok(Report::text(s))
+}

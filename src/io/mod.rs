@@ -1,0 +1,37 @@
+//! The boundary: every file format sinew reads or writes, converted into core types here and
+//! nowhere else — problem files ([`problem`]), OpenSim models ([`osim`]), motions and tables
+//! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), study files
+//! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`]).
+
+pub mod atomic;
+pub mod loads;
+pub mod motion;
+pub mod numfmt;
+pub mod osim;
+pub mod problem;
+pub mod study;
+pub mod table;
+
+use crate::error::{Result, SinewError};
+use std::path::Path;
+
+/// Parse JSON text with field paths in errors; text after the value is an error.
+pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let value = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
+        let field = e.path().to_string();
+        SinewError::Parse { path: path.to_path_buf(), field, reason: e.into_inner().to_string() }
+    })?;
+    // Nothing but white space may follow the object (e.g. a merge-conflict marker).
+    de.end().map_err(|e| SinewError::Parse {
+        path: path.to_path_buf(),
+        field: ".".into(),
+        reason: format!("unexpected text after the JSON value: {e}"),
+    })?;
+    Ok(value)
+}
+
+/// Read a file to a string.
+pub fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| SinewError::Io { path: path.to_path_buf(), action: "read", source })
+}

@@ -1,0 +1,104 @@
+//! The checks every section of a problem file shares: the error context (the file), finite
+//! and positive numbers, names that become column and folder names, unit axes, rotations.
+
+use crate::error::{Result, SinewError};
+use crate::model::ParallelElement;
+use nalgebra::{Matrix3, Vector3};
+use std::path::Path;
+
+pub(super) struct Ctx<'a> {
+    pub path: &'a Path,
+}
+
+impl Ctx<'_> {
+    pub fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> SinewError {
+        SinewError::Invalid { path: self.path.to_path_buf(), field: field.into(), reason: reason.into() }
+    }
+    pub fn finite(&self, field: &str, x: f64) -> Result<f64> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.err(field, format!("must be a finite number, got {x}")))
+        }
+    }
+    pub fn positive(&self, field: &str, x: f64) -> Result<f64> {
+        if x.is_finite() && x > 0.0 {
+            Ok(x)
+        } else {
+            Err(self.err(field, format!("must be positive and finite, got {x}")))
+        }
+    }
+    pub fn vec3(&self, field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
+        for (i, x) in v.iter().enumerate() {
+            self.finite(&format!("{field}[{i}]"), *x)?;
+        }
+        Ok(Vector3::from(v))
+    }
+}
+
+/// Characters a name may not contain: they separate or quote fields in the CSV and `.sto`
+/// outputs (or are control characters).
+pub(super) fn bad_name_char(c: char) -> bool {
+    matches!(c, ',' | ';' | '"' | '\'' | '\t') || c.is_control()
+}
+
+/// Joint, body and muscle names become CSV/`.sto` column names: non-empty, no separators,
+/// quotes or control characters, no surrounding spaces.
+pub(super) fn check_name(cx: &Ctx, field: &str, name: &str) -> Result<()> {
+    if name.trim().is_empty() {
+        return Err(cx.err(field, "must not be empty"));
+    }
+    if name.trim() != name {
+        return Err(cx.err(field, format!("`{name}` has leading or trailing spaces")));
+    }
+    if let Some(c) = name.chars().find(|c| bad_name_char(*c)) {
+        return Err(cx.err(
+            field,
+            format!("`{}` contains {c:?}; names become column names, so separators (, ; tab), quotes and control characters are not allowed", name.escape_debug()),
+        ));
+    }
+    Ok(())
+}
+
+/// The problem name becomes an output folder name: one path component.
+pub(super) fn check_path_component(cx: &Ctx, field: &str, name: &str) -> Result<()> {
+    check_name(cx, field, name)?;
+    if name.contains('/') || name.contains('\\') || name == "." || name == ".." {
+        return Err(cx.err(
+            field,
+            format!(
+                "`{name}` is used as a folder name and must be a single path component (no `/`, `\\`, `.` or `..`)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn check_parallel(cx: &Ctx, field: &str, pe: &ParallelElement) -> Result<()> {
+    cx.positive(&format!("{field}.onset"), pe.onset)?;
+    cx.positive(&format!("{field}.width"), pe.width)?;
+    Ok(())
+}
+
+/// A non-zero finite axis, normalised without overflow (scaled by its largest entry first).
+pub(super) fn unit_axis(cx: &Ctx, field: &str, a: [f64; 3]) -> Result<Vector3<f64>> {
+    let v = cx.vec3(field, a)?;
+    let scale = v.amax();
+    if scale == 0.0 {
+        return Err(cx.err(field, "must be a non-zero vector"));
+    }
+    Ok((v / scale).normalize())
+}
+
+/// Rotation matrix of body-fixed X-Y-Z rotations (rad): `R = Rx(a) Ry(b) Rz(c)`, as OpenSim's
+/// frame `orientation`.
+pub fn body_fixed_xyz(o: Vector3<f64>) -> Matrix3<f64> {
+    let r = |axis: Vector3<f64>, t: f64| {
+        *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(axis), t).matrix()
+    };
+    r(Vector3::x(), o.x) * r(Vector3::y(), o.y) * r(Vector3::z(), o.z)
+}
+
+pub(super) fn names<'a>(it: impl Iterator<Item = &'a String>) -> String {
+    it.map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+}

@@ -1,0 +1,749 @@
+//! PNG chart output with no system font or graphics libraries.
+//!
+//! Rendering uses `plotters` with its pure-Rust bitmap backend and the
+//! `ab_glyph` text renderer; the DejaVu Sans font is compiled into the binary
+//! (see `assets/DejaVuSans-LICENSE.txt`) and PNG encoding uses the `png` crate.
+//! Nothing here panics on bad data: non-finite values are skipped, degenerate
+//! ranges are widened, and every failure is reported as a [`PlotError`].
+
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::ranged1d::{AsRangedCoord, DefaultFormatting, KeyPointHint, Ranged, ValueFormatter};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{register_font, FontStyle};
+
+/// One line in a panel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    /// Legend text for this line.
+    pub label: String,
+    /// `(x, y)` samples, drawn in the given order; non-finite points are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Solid or dashed stroke.
+    pub style: LineStyle,
+}
+
+/// Solid or dashed (e.g. a reference trajectory drawn dashed), or a limit line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LineStyle {
+    /// Continuous line.
+    Solid,
+    /// Dashed line.
+    Dashed,
+    /// A limit or threshold (e.g. a muscle's `a_max`): a thin dashed line in the colour of the
+    /// data series before it in the panel (grey when it comes first). It takes no colour of the
+    /// palette, so the data series keep theirs.
+    Limit,
+}
+
+/// Figure-wide drawing options of [`line_panels_with`].
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct LineOptions {
+    /// Draw a marker at every data point of the data series (not of [`LineStyle::Limit`]
+    /// lines), e.g. to show the grid points of a sweep. Default: off.
+    pub markers: bool,
+}
+
+/// One sub-plot: its own title, y-axis label and lines; the k-th data series gets colour `k`
+/// of the palette ([`LineStyle::Limit`] lines are not counted).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Panel {
+    /// Title drawn above the panel.
+    pub title: String,
+    /// Label of the y axis.
+    pub y_label: String,
+    /// Lines of this panel; data series `k` gets colour `k` of the built-in palette.
+    pub series: Vec<Series>,
+    /// Use a logarithmic y axis (non-positive values are skipped).
+    pub log_y: bool,
+}
+
+/// Failure to produce a plot, carrying the output path and the reason (hand-written `Display`/`Error` impl).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PlotError {
+    /// The output file that could not be written.
+    pub path: PathBuf,
+    /// Human-readable description of what went wrong.
+    pub reason: String,
+}
+
+impl fmt::Display for PlotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "cannot write plot {}: {}", self.path.display(), self.reason)
+    }
+}
+
+impl std::error::Error for PlotError {}
+
+// ---------------------------------------------------------------------------
+// Constants
+
+/// Font family name under which the bundled font is registered.
+const FONT: &str = "sans-serif";
+/// The bundled font (DejaVu Sans, Bitstream Vera licence).
+static FONT_BYTES: &[u8] = include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/DejaVuSans.ttf"));
+
+/// Line / bar colours (matplotlib "tab10").
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+const CELL_W: u32 = 600;
+const CELL_H: u32 = 350;
+const FIG_TITLE_H: u32 = 44;
+const MAX_DIM: u32 = 12_000;
+/// Smallest y span of a log panel, in decades (so that tick labels appear).
+const MIN_DECADES: f64 = 0.6;
+
+const FIG_TITLE_SIZE: f64 = 26.0;
+const PANEL_TITLE_SIZE: f64 = 19.0;
+const AXIS_LABEL_SIZE: f64 = 16.0;
+const TICK_SIZE: f64 = 14.0;
+const LEGEND_SIZE: f64 = 14.0;
+const LINE_WIDTH: u32 = 2;
+const LIMIT_LINE_WIDTH: u32 = 1;
+/// Radius of point markers (px).
+const MARKER_RADIUS: u32 = 4;
+/// Colour of a limit line with no data series before it.
+const LIMIT_GREY: RGBColor = RGBColor(90, 90, 90);
+
+fn colour(k: usize) -> RGBColor {
+    PALETTE[k % PALETTE.len()]
+}
+
+/// Registers the bundled font once; returns an error text if it is unusable.
+fn ensure_font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            register_font(FONT, FontStyle::Normal, FONT_BYTES)
+                .map_err(|_| "bundled font could not be parsed".to_string())
+        })
+        .clone()
+}
+
+fn font(size: f64) -> TextStyle<'static> {
+    (FONT, size).into_font().color(&BLACK)
+}
+
+// ---------------------------------------------------------------------------
+// Shared plumbing
+
+type Msg = String;
+
+fn err<E: fmt::Debug>(what: &str) -> impl FnOnce(E) -> Msg + '_ {
+    move |e| format!("{what}: {e:?}")
+}
+
+/// Checks the output location, renders into an RGB buffer, encodes it as PNG in memory and
+/// writes the file atomically ([`crate::io::atomic::write_atomic`]): a reader never sees a partly
+/// written figure, and a failed write leaves no temporary file.
+fn render_png<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
+where
+    F: FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), Msg>,
+{
+    let fail = |reason: String| PlotError { path: path.to_path_buf(), reason };
+    let missing_parent = path.parent().filter(|p| !p.as_os_str().is_empty() && !p.is_dir());
+    if let Some(parent) = missing_parent {
+        return Err(fail(format!("parent directory {} does not exist", parent.display())));
+    }
+    ensure_font().map_err(fail)?;
+    let (width, height) = (width.clamp(64, MAX_DIM), height.clamp(64, MAX_DIM));
+    let mut buf = vec![255u8; width as usize * height as usize * 3];
+    let drawn = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(err("fill background"))?;
+        draw(root.clone())?;
+        root.present().map_err(err("finish drawing"))
+    }));
+    match drawn {
+        Ok(r) => r.map_err(fail)?,
+        Err(_) => return Err(fail("plotting backend panicked".to_string())),
+    }
+    let bytes = encode_png(width, height, &buf).map_err(fail)?;
+    crate::io::atomic::write_atomic(path, &bytes).map_err(|e| match e {
+        crate::SinewError::Io { source, .. } => fail(source.to_string()),
+        other => fail(other.to_string()),
+    })
+}
+
+/// PNG bytes (8-bit RGB) of an image `width × height` given row by row in `rgb`.
+fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(rgb.len() / 4);
+    let mut enc = png::Encoder::new(&mut out, width, height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut writer = enc.write_header().map_err(|e| format!("PNG header: {e}"))?;
+    writer.write_image_data(rgb).map_err(|e| format!("PNG data: {e}"))?;
+    writer.finish().map_err(|e| format!("PNG finish: {e}"))?;
+    Ok(out)
+}
+
+/// Short, readable tick label; values within `span * 1e-9` of zero print as 0.
+fn fmt_tick(v: f64, span: f64) -> String {
+    if v == 0.0 || !v.is_finite() || v.abs() < span.abs() * 1e-9 {
+        return "0".to_string();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        let s = format!("{v:.1e}");
+        return s.replace(".0e", "e");
+    }
+    let s = if a >= 100.0 {
+        format!("{v:.0}")
+    } else if a >= 1.0 {
+        format!("{v:.2}")
+    } else {
+        format!("{v:.4}")
+    };
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
+/// `(lo, hi)` of the finite values, if any.
+fn extent(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
+    values.filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
+}
+
+/// Linear range with `frac` padding on both sides; degenerate ranges widened.
+fn padded_linear(ext: Option<(f64, f64)>, frac: f64) -> Range<f64> {
+    let (lo, hi) = ext.unwrap_or((0.0, 1.0));
+    let span = hi - lo;
+    let (lo, hi) = if !span.is_finite() {
+        (f64::MIN / 4.0, f64::MAX / 4.0)
+    } else if span <= f64::EPSILON * lo.abs().max(hi.abs()).max(1e-300) {
+        let d = (lo.abs() * 0.1).max(0.5);
+        (lo - d, hi + d)
+    } else {
+        (lo - span * frac, hi + span * frac)
+    };
+    lo..hi
+}
+
+/// Logarithmic range (positive values) padded by a fraction of the decades.
+fn padded_log(ext: Option<(f64, f64)>) -> Range<f64> {
+    let (lo, hi) = ext.unwrap_or((1.0, 10.0));
+    let (llo, lhi) = (lo.log10(), hi.log10());
+    let span = lhi - llo;
+    let (llo, lhi) = if span < MIN_DECADES {
+        let mid = 0.5 * (llo + lhi);
+        (mid - 0.5 * MIN_DECADES, mid + 0.5 * MIN_DECADES)
+    } else {
+        (llo - 0.05 * span, lhi + 0.05 * span)
+    };
+    10f64.powf(llo.max(-300.0))..10f64.powf(lhi.min(300.0))
+}
+
+/// Tick values for a log axis: `(labelled, grid-only)`.
+fn log_ticks(r: &Range<f64>) -> (Vec<f64>, Vec<f64>) {
+    let (lo, hi) = (r.start, r.end);
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return (Vec::new(), Vec::new());
+    }
+    let (e0, e1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let within = |v: &f64| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9);
+    let with_mantissas = |ms: &[f64]| -> Vec<f64> {
+        (e0..=e1).flat_map(|e| ms.iter().map(move |m| m * 10f64.powi(e))).filter(within).collect()
+    };
+    let decades: Vec<f64> = with_mantissas(&[1.0]);
+    let bold = if decades.len() >= 3 {
+        let step = decades.len().div_ceil(7);
+        decades.iter().copied().step_by(step).collect()
+    } else {
+        let t = with_mantissas(&[1.0, 2.0, 5.0]);
+        if t.len() >= 3 {
+            t
+        } else {
+            with_mantissas(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0])
+        }
+    };
+    let light = if e1 - e0 <= 8 { with_mantissas(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]) } else { decades };
+    (bold, light)
+}
+
+// ---------------------------------------------------------------------------
+// Line panels
+
+/// Several panels sharing one x-axis label, laid out in a grid of `columns` columns
+/// (rows = ceil(panels/columns)); the whole figure has a title. Writes PNG.
+///
+/// Each cell is about 600x350 px. Non-finite points (and non-positive y values
+/// on `log_y` panels) are skipped, breaking the line there. `columns == 0` is
+/// treated as 1. Returns a [`PlotError`] if the file cannot be written. The same as
+/// [`line_panels_with`] with the default [`LineOptions`] (no markers).
+pub fn line_panels(path: &Path, title: &str, x_label: &str, panels: &[Panel], columns: usize) -> Result<(), PlotError> {
+    line_panels_with(path, title, x_label, panels, columns, &LineOptions::default())
+}
+
+/// [`line_panels`] with drawing options, e.g. `LineOptions { markers: true }` for a marker at
+/// every data point. Each panel carries its own title ([`Panel::title`]); `title` is the
+/// figure's.
+pub fn line_panels_with(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    columns: usize,
+    options: &LineOptions,
+) -> Result<(), PlotError> {
+    let n = panels.len();
+    let cols = columns.clamp(1, n.max(1));
+    let rows = n.div_ceil(cols).max(1);
+    let width = CELL_W.saturating_mul(cols as u32);
+    let height = CELL_H.saturating_mul(rows as u32).saturating_add(FIG_TITLE_H);
+    render_png(path, width, height, |root| {
+        let (head, body) = root.split_vertically(FIG_TITLE_H);
+        if !title.is_empty() {
+            let style = font(FIG_TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center));
+            head.draw_text(title, &style, (width as i32 / 2, FIG_TITLE_H as i32 / 2 + 2))
+                .map_err(err("figure title"))?;
+        }
+        if panels.is_empty() {
+            return body
+                .draw_text(
+                    "(no panels)",
+                    &font(AXIS_LABEL_SIZE).pos(Pos::new(HPos::Center, VPos::Center)),
+                    (width as i32 / 2, (height - FIG_TITLE_H) as i32 / 2),
+                )
+                .map_err(err("empty figure"));
+        }
+        let cells = body.split_evenly((rows, cols));
+        for (panel, cell) in panels.iter().zip(cells.iter()) {
+            draw_line_panel(cell, panel, x_label, options)?;
+        }
+        Ok(())
+    })
+}
+
+/// Contiguous runs of drawable points of one series.
+fn runs(points: &[(f64, f64)], log_y: bool) -> Vec<Vec<(f64, f64)>> {
+    let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur = Vec::new();
+    for &(x, y) in points {
+        if x.is_finite() && y.is_finite() && (!log_y || y > 0.0) {
+            cur.push((x, y));
+        } else if !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+fn draw_line_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    panel: &Panel,
+    x_label: &str,
+    options: &LineOptions,
+) -> Result<(), Msg> {
+    let series_runs: Vec<Vec<Vec<(f64, f64)>>> = panel.series.iter().map(|s| runs(&s.points, panel.log_y)).collect();
+    let all = || series_runs.iter().flatten().flatten();
+    let xext = extent(all().map(|p| p.0));
+    let yext = extent(all().map(|p| p.1));
+    let x_range = padded_linear(xext, 0.0);
+    let legend_pos = {
+        let labels: Vec<&str> = panel.series.iter().map(|s| s.label.as_str()).filter(|l| !l.is_empty()).collect();
+        let y_range = if panel.log_y { padded_log(yext) } else { padded_linear(yext, 0.06) };
+        best_legend_corner(&series_runs, &x_range, &y_range, panel.log_y, &labels)
+    };
+    if panel.log_y {
+        let span = 0.0;
+        let y_range = padded_log(yext);
+        draw_panel_with(
+            area,
+            panel,
+            x_label,
+            x_range,
+            {
+                let (bold, light) = log_ticks(&y_range);
+                y_range.log_scale().with_key_points(bold).with_light_points(light)
+            },
+            &series_runs,
+            (legend_pos, span, options),
+        )
+    } else {
+        let y_range = padded_linear(yext, 0.06);
+        let span = y_range.end - y_range.start;
+        draw_panel_with(area, panel, x_label, x_range, y_range, &series_runs, (legend_pos, span, options))
+    }
+}
+
+fn draw_panel_with<DB, Y>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    panel: &Panel,
+    x_label: &str,
+    x_range: Range<f64>,
+    y_spec: Y,
+    series_runs: &[Vec<Vec<(f64, f64)>>],
+    (legend_pos, y_span, options): (SeriesLabelPosition, f64, &LineOptions),
+) -> Result<(), Msg>
+where
+    DB: DrawingBackend,
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let x_span = x_range.end - x_range.start;
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, font(PANEL_TITLE_SIZE))
+        .margin(10)
+        .margin_right(22)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x_range, y_spec)
+        .map_err(err("panel layout"))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(&panel.y_label)
+        .axis_desc_style(font(AXIS_LABEL_SIZE))
+        .label_style(font(TICK_SIZE))
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&|v| fmt_tick(*v, x_span))
+        .y_label_formatter(&|v| fmt_tick(*v, y_span))
+        .bold_line_style(BLACK.mix(0.12))
+        .light_line_style(BLACK.mix(0.04))
+        .draw()
+        .map_err(err("panel axes"))?;
+
+    let mut any_label = false;
+    let mut slot = 0;
+    let mut last_colour = LIMIT_GREY;
+    for (series, rs) in panel.series.iter().zip(series_runs) {
+        let limit = series.style == LineStyle::Limit;
+        let c = if limit {
+            last_colour
+        } else {
+            slot += 1;
+            last_colour = colour(slot - 1);
+            last_colour
+        };
+        let style = c.stroke_width(if limit { LIMIT_LINE_WIDTH } else { LINE_WIDTH });
+        let markers = options.markers && !limit;
+        // Draw the runs; the legend entry is attached to the first (possibly
+        // empty) element so that series without data still appear in it.
+        let mut first = true;
+        let empty = [Vec::new()];
+        let rs: &[Vec<(f64, f64)>] = if rs.is_empty() { &empty } else { rs };
+        for run in rs {
+            let pts = run.clone();
+            if markers || run.len() == 1 {
+                chart
+                    .draw_series(run.iter().map(|p| Circle::new(*p, MARKER_RADIUS, c.filled())))
+                    .map_err(err("marker"))?;
+            }
+            let anno = match series.style {
+                LineStyle::Solid => chart.draw_series(LineSeries::new(pts, style)).map_err(err("line"))?,
+                LineStyle::Dashed => {
+                    chart.draw_series(DashedLineSeries::new(pts, 9, 6, style)).map_err(err("dashed line"))?
+                }
+                LineStyle::Limit => {
+                    chart.draw_series(DashedLineSeries::new(pts, 5, 5, style)).map_err(err("limit line"))?
+                }
+            };
+            if first && !series.label.is_empty() {
+                any_label = true;
+                let dashed = series.style != LineStyle::Solid;
+                // Legend sample: two segments, with a gap when dashed; a dot when marked.
+                let (e1, s2) = if dashed { (7, 11) } else { (9, 9) };
+                anno.label(series.label.as_str()).legend(move |(x, y)| {
+                    let dot = c.mix(if markers { 1.0 } else { 0.0 }).filled();
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (e1, 0)], style)
+                        + PathElement::new(vec![(s2, 0), (18, 0)], style)
+                        + Circle::new((9, 0), MARKER_RADIUS - 1, dot)
+                });
+            }
+            first = false;
+        }
+    }
+    if any_label {
+        chart
+            .configure_series_labels()
+            .position(legend_pos)
+            .label_font(font(LEGEND_SIZE))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.4))
+            .draw()
+            .map_err(err("legend"))?;
+    }
+    Ok(())
+}
+
+/// Picks the plot corner whose legend-sized box covers the fewest data samples.
+fn best_legend_corner(
+    series_runs: &[Vec<Vec<(f64, f64)>>],
+    x: &Range<f64>,
+    y: &Range<f64>,
+    log_y: bool,
+    labels: &[&str],
+) -> SeriesLabelPosition {
+    use SeriesLabelPosition::{LowerLeft, LowerRight, UpperLeft, UpperRight};
+    if labels.is_empty() {
+        return UpperRight;
+    }
+    // Approximate plot area of one cell and legend size, in pixels.
+    let (plot_w, plot_h) = (f64::from(CELL_W) - 110.0, f64::from(CELL_H) - 110.0);
+    let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(0);
+    let bw = ((longest as f64 * 8.5 + 50.0) / plot_w).min(1.0);
+    let bh = ((labels.len() as f64 * 19.0 + 14.0) / plot_h).min(1.0);
+    let ty = |v: f64| if log_y { v.log10() } else { v };
+    let (x0, xs) = (x.start, x.end - x.start);
+    let (y0, ys) = (ty(y.start), ty(y.end) - ty(y.start));
+    let norm = |(px, py): (f64, f64)| ((px - x0) / xs, (ty(py) - y0) / ys);
+    // (position, x-interval, y-interval) in normalised coordinates.
+    let corners = [
+        (UpperRight, (1.0 - bw, 1.0), (1.0 - bh, 1.0)),
+        (UpperLeft, (0.0, bw), (1.0 - bh, 1.0)),
+        (LowerRight, (1.0 - bw, 1.0), (0.0, bh)),
+        (LowerLeft, (0.0, bw), (0.0, bh)),
+    ];
+    let mut hits = [0usize; 4];
+    let mut count = |p: (f64, f64)| {
+        for (h, (_, (xa, xb), (ya, yb))) in hits.iter_mut().zip(corners.iter()) {
+            if p.0 >= *xa && p.0 <= *xb && p.1 >= *ya && p.1 <= *yb {
+                *h += 1;
+            }
+        }
+    };
+    for run in series_runs.iter().flatten() {
+        let mut prev: Option<(f64, f64)> = None;
+        for &pt in run {
+            let q = norm(pt);
+            if let Some(p) = prev {
+                // Subdivide long segments so sparse lines are still seen.
+                let len = (q.0 - p.0).hypot(q.1 - p.1);
+                let steps = if len.is_finite() { (len / 0.02).ceil().min(200.0) as usize } else { 1 };
+                for i in 1..steps {
+                    let t = i as f64 / steps as f64;
+                    count((p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1)));
+                }
+            }
+            count(q);
+            prev = Some(q);
+        }
+    }
+    let best = (0..4).min_by_key(|&i| hits[i]).unwrap_or(0);
+    match best {
+        1 => UpperLeft,
+        2 => LowerRight,
+        3 => LowerLeft,
+        _ => UpperRight,
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Grouped bars
+
+/// Grouped bar chart: one group of bars per category (e.g. a muscle), one bar per group member
+/// (e.g. a resolver), legend naming the members. `members[k] = (name, values)` with values.len() == categories.len().
+///
+/// Member `k` gets colour `k` of the built-in palette. Non-finite values are
+/// left out (no bar). A length mismatch between a member's values and
+/// `categories` is reported as a [`PlotError`], as is any write failure.
+pub fn grouped_bars(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    categories: &[String],
+    members: &[(String, Vec<f64>)],
+) -> Result<(), PlotError> {
+    if let Some((name, v)) = members.iter().find(|(_, v)| v.len() != categories.len()) {
+        return Err(PlotError {
+            path: path.to_path_buf(),
+            reason: format!("member {name:?} has {} values but there are {} categories", v.len(), categories.len()),
+        });
+    }
+    let n_cat = categories.len();
+    let n_mem = members.len().max(1);
+    let longest = categories.iter().map(|c| c.chars().count()).max().unwrap_or(0);
+    let slot = (n_mem as u32 * 20 + 30).max(longest as u32 * 9 + 14).max(60);
+    let width = (slot.saturating_mul(n_cat as u32) + 140).max(760);
+    let height = 480;
+    let yext = extent(members.iter().flat_map(|(_, v)| v.iter().copied()).chain([0.0]));
+    let y_range = padded_linear(yext, 0.06);
+    // Head room so the legend (upper right) does not cover bars.
+    let plot_h = f64::from(height) - 130.0;
+    let legend_frac = if members.is_empty() { 0.0 } else { ((members.len() as f64 * 19.0 + 24.0) / plot_h).min(0.6) };
+    let y_range = if y_range.end > 0.0 {
+        y_range.start..y_range.start + (y_range.end - y_range.start) / (1.0 - legend_frac)
+    } else {
+        y_range
+    };
+
+    let y_span = y_range.end - y_range.start;
+
+    render_png(path, width, height, |root| {
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, font(FIG_TITLE_SIZE - 2.0))
+            .margin(14)
+            .margin_right(24)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d(CategoryAxis { n: n_cat.max(1) }, y_range)
+            .map_err(err("chart layout"))?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .y_desc(y_label)
+            .axis_desc_style(font(AXIS_LABEL_SIZE))
+            .label_style(font(TICK_SIZE))
+            .x_labels(n_cat.max(1))
+            .y_labels(8)
+            .x_label_formatter(&|v| {
+                let i = v.round();
+                if i >= 0.0 && (i as usize) < n_cat {
+                    categories[i as usize].clone()
+                } else {
+                    String::new()
+                }
+            })
+            .y_label_formatter(&|v| fmt_tick(*v, y_span))
+            .bold_line_style(BLACK.mix(0.12))
+            .light_line_style(BLACK.mix(0.04))
+            .draw()
+            .map_err(err("axes"))?;
+
+        // Baseline at zero when the range straddles it.
+        if y_range_straddles_zero(&chart) {
+            chart
+                .draw_series(LineSeries::new(
+                    [(-0.5, 0.0), (n_cat.max(1) as f64 - 0.5, 0.0)],
+                    BLACK.mix(0.6).stroke_width(1),
+                ))
+                .map_err(err("zero line"))?;
+        }
+
+        let group_w = 0.8;
+        let bar_w = group_w / n_mem as f64;
+        for (k, (name, values)) in members.iter().enumerate() {
+            let c = colour(k);
+            let x0 = -group_w / 2.0 + k as f64 * bar_w;
+            let bars: Vec<Rectangle<(f64, f64)>> = values
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.is_finite())
+                .map(|(i, &v)| {
+                    let l = i as f64 + x0 + bar_w * 0.06;
+                    let r = i as f64 + x0 + bar_w * 0.94;
+                    Rectangle::new([(l, 0.0), (r, v)], c.filled())
+                })
+                .collect();
+            chart
+                .draw_series(bars)
+                .map_err(err("bars"))?
+                .label(name.as_str())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], c.filled()));
+        }
+        if !members.is_empty() {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .label_font(font(LEGEND_SIZE))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK.mix(0.4))
+                .draw()
+                .map_err(err("legend"))?;
+        }
+        Ok(())
+    })
+}
+
+fn y_range_straddles_zero<DB: DrawingBackend, X: plotters::coord::ranged1d::Ranged>(
+    chart: &ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
+) -> bool {
+    let r = chart.y_range();
+    r.start < 0.0 && r.end > 0.0
+}
+
+/// Category x axis: `n` slots centred on `0, 1, .., n-1`, one tick per slot.
+struct CategoryAxis {
+    n: usize,
+}
+
+impl Ranged for CategoryAxis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        let t = (value + 0.5) / self.n as f64;
+        let px = f64::from(limit.0) + t * f64::from(limit.1 - limit.0);
+        px.round().clamp(-1e6, 1e6) as i32
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.max_num_points() == 0 {
+            return Vec::new();
+        }
+        (0..self.n).map(|i| i as f64).collect()
+    }
+
+    fn range(&self) -> Range<f64> {
+        -0.5..(self.n as f64 - 0.5)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn panel(style: LineStyle) -> Panel {
+        Panel {
+            title: "sweep".into(),
+            y_label: "share".into(),
+            series: vec![
+                Series { label: "a".into(), points: vec![(0.1, 0.2), (0.4, 0.5), (1.0, 0.3)], style: LineStyle::Solid },
+                Series { label: "limit".into(), points: vec![(0.1, 0.45), (1.0, 0.45)], style },
+            ],
+            log_y: false,
+        }
+    }
+
+    #[test]
+    fn markers_and_limit_lines_are_drawn() {
+        let dir = std::env::temp_dir().join(format!("sinew-plot-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (plain, marked) = (dir.join("plain.png"), dir.join("marked.png"));
+        let panels = [panel(LineStyle::Limit)];
+        line_panels(&plain, "t", "x", &panels, 1).unwrap();
+        line_panels_with(&marked, "t", "x", &panels, 1, &LineOptions { markers: true }).unwrap();
+        let (a, b) = (std::fs::read(&plain).unwrap(), std::fs::read(&marked).unwrap());
+        assert!(a.starts_with(b"\x89PNG") && b.starts_with(b"\x89PNG"));
+        assert_ne!(a, b, "markers change the figure");
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+            .collect();
+        assert!(left.is_empty());
+    }
+
+    #[test]
+    fn a_missing_folder_is_a_plot_error() {
+        let e = line_panels(Path::new("/nonexistent-sinew-dir/x.png"), "t", "x", &[panel(LineStyle::Dashed)], 1)
+            .unwrap_err();
+        assert!(e.reason.contains("does not exist"), "{e}");
+    }
+}

@@ -1,0 +1,400 @@
+//! Output of a report: the table (stdout), `study.csv`, the figures and [`write_report`].
+//!
+//! Units are the same everywhere: activation shares are in **%** in the table, in the
+//! figures and in the `_pct` / `_pp` (percentage point) columns of `study.csv` (the older
+//! columns `final_activation_share`, `effort_share` and their `delta_…` stay fractions of 1);
+//! forces in N.
+
+use crate::error::Result;
+use crate::io::atomic::{ensure_dir, write_atomic, write_json};
+use crate::io::study::IMPLICIT_BASELINE;
+use crate::resolver::ResolverKind;
+use crate::run::study::{MuscleValues, Spread, StudyReport, VariantMuscle, VariantReport};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn pct(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.1}", 100.0 * x)
+    } else {
+        "-".into()
+    }
+}
+
+fn seeds_list(seeds: &[u64]) -> String {
+    seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// The share shown for a muscle of a variant (in the table and the figures) and its change
+/// against the baseline: over the compared seeds for a variant, over its completed seeds for
+/// the baseline (and for a variant never compared).
+fn shown(v: &VariantReport, m: &VariantMuscle) -> (Spread, Option<f64>) {
+    match (&m.compared_share, &m.delta) {
+        (Some(c), Some(d)) if !v.is_baseline => (*c, Some(d.final_activation_share)),
+        _ => (m.share, None),
+    }
+}
+
+/// One table cell: the share (mean, and `[min–max]` over more than one seed) with the change
+/// against the baseline.
+fn cell(v: &VariantReport, m: &VariantMuscle) -> String {
+    let (s, delta) = shown(v, m);
+    let mut out = pct(s.mean);
+    if s.n > 1 {
+        let _ = write!(out, " [{}–{}]", pct(s.min), pct(s.max));
+    }
+    if let Some(d) = delta {
+        let _ = write!(out, " ({:+.1})", 100.0 * d);
+    }
+    out
+}
+
+/// The table: variants as rows, per muscle the final activation share (%) with its seed
+/// spread and its change against the baseline (percentage points), and the muscles that take
+/// over load. A variant is compared with the baseline over the seeds where both completed; a
+/// footnote names the variants where these are fewer than the study's seeds.
+pub fn table(r: &StudyReport) -> String {
+    let h = &r.study;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "sinew study `{}`: problem `{}`, resolver {}{}, seeds {:?}, {} s at dt = {} s; baseline `{}`",
+        h.study,
+        h.problem,
+        h.resolver,
+        if h.resolver == ResolverKind::Qp {
+            format!(
+                " ({})",
+                serde_json::to_value(h.qp_backend).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default()
+            )
+        } else {
+            String::new()
+        },
+        h.seeds,
+        h.t_end_s,
+        h.dt_s,
+        h.baseline
+    );
+    let _ = writeln!(
+        s,
+        "final activation share a_i(T)/Σa_j(T) in %, mean [min–max over seeds]; a variant's values and its \
+         (Δ vs baseline, percentage points) are over the seeds where both it and the baseline completed\n"
+    );
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    let mut head = vec!["variant".to_string(), "ok".into(), "settled".into()];
+    head.extend(h.muscles.iter().cloned());
+    head.push("takes over (ΔF, N)".into());
+    rows.push(head);
+    for v in &r.variants {
+        let mut row = vec![
+            if v.is_baseline && v.name != IMPLICIT_BASELINE {
+                format!("{} (baseline)", v.name)
+            } else {
+                v.name.clone()
+            },
+            format!("{}/{}", v.ok, v.runs),
+            format!("{}/{}", v.tracking_ok, v.runs),
+        ];
+        if v.muscles.is_empty() {
+            row.extend(h.muscles.iter().map(|_| "-".to_string()));
+            row.push("FAILED".into());
+        } else {
+            row.extend(v.muscles.iter().map(|m| cell(v, m)));
+            let t: Vec<String> = v.takes_over.iter().map(|t| format!("{} +{:.1}", t.muscle, t.delta_force_n)).collect();
+            row.push(if v.is_baseline {
+                "".into()
+            } else if t.is_empty() {
+                "-".into()
+            } else {
+                t.join(", ")
+            });
+        }
+        rows.push(row);
+    }
+    let ncol = rows[0].len();
+    let widths: Vec<usize> = (0..ncol).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+    for (k, row) in rows.iter().enumerate() {
+        let mut line = String::new();
+        for (c, cell) in row.iter().enumerate() {
+            let pad = " ".repeat(widths[c] - cell.chars().count());
+            if c == 0 || c == ncol - 1 {
+                line.push_str(cell);
+                line.push_str(&pad);
+            } else {
+                line.push_str(&pad);
+                line.push_str(cell);
+            }
+            line.push_str("  ");
+        }
+        let _ = writeln!(s, "{}", line.trim_end());
+        if k == 0 {
+            let _ = writeln!(s, "{}", "-".repeat(widths.iter().sum::<usize>() + 2 * (ncol - 1)));
+        }
+    }
+    let fewer: Vec<&VariantReport> =
+        r.variants.iter().filter(|v| !v.is_baseline && v.ok > 0 && v.compared_seeds.len() < h.seeds.len()).collect();
+    if !fewer.is_empty() {
+        let _ = writeln!(s, "\ncompared over fewer seeds than the study's ({}):", seeds_list(&h.seeds));
+        for v in fewer {
+            if v.compared_seeds.is_empty() {
+                let _ = writeln!(s, "  {}: no seed where both it and the baseline completed (no Δ)", v.name);
+            } else {
+                // The baseline over the same seeds: the shown mean minus the mean change.
+                let base: Vec<String> = v
+                    .muscles
+                    .iter()
+                    .map(|m| match shown(v, m) {
+                        (c, Some(d)) => format!("{} {}", m.name, pct(c.mean - d)),
+                        (_, None) => format!("{} -", m.name),
+                    })
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "  {}: seeds {} (the baseline over these seeds: {})",
+                    v.name,
+                    seeds_list(&v.compared_seeds),
+                    base.join(", ")
+                );
+            }
+        }
+    }
+    let failures: Vec<String> =
+        r.variants.iter().flat_map(|v| v.failures.iter().map(move |f| format!("  {} {f}", v.name))).collect();
+    if !failures.is_empty() {
+        let _ = writeln!(s, "\nfailed runs:");
+        for f in failures {
+            let _ = writeln!(s, "{f}");
+        }
+    }
+    if !r.complete {
+        let _ = writeln!(s, "\npartial report: {} of {} jobs missing", r.missing_jobs.len(), h.total_jobs);
+    }
+    s
+}
+
+/// One row of `study.csv` (one run × one muscle). Empty cells: no value (failed run, no
+/// baseline run to compare with, or a non-finite number).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CsvRow<'a> {
+    /// Job index.
+    pub index: usize,
+    /// Variant name.
+    pub variant: &'a str,
+    /// Seed.
+    pub seed: u64,
+    /// `ok` or `failed`.
+    pub status: &'static str,
+    /// Whether the run tracked its reference.
+    pub tracking_ok: Option<bool>,
+    /// Settling time (s).
+    pub settling_time_s: Option<f64>,
+    /// Final tracking error (deg).
+    pub final_error_deg: Option<f64>,
+    /// Muscle name.
+    pub muscle: &'a str,
+    /// Final activation.
+    pub final_activation: Option<f64>,
+    /// Final force (N).
+    pub final_force_n: Option<f64>,
+    /// Final force / F_max.
+    pub final_force_frac: Option<f64>,
+    /// Effort share.
+    pub effort_share: Option<f64>,
+    /// Final activation share.
+    pub final_activation_share: Option<f64>,
+    /// Change of the final activation against the baseline run of the same seed.
+    pub delta_final_activation: Option<f64>,
+    /// Change of the final force (N).
+    pub delta_final_force_n: Option<f64>,
+    /// Change of the effort share.
+    pub delta_effort_share: Option<f64>,
+    /// Change of the final activation share.
+    pub delta_final_activation_share: Option<f64>,
+    /// Why the run failed.
+    pub reason: Option<&'a str>,
+    /// Final activation share (%).
+    pub final_activation_share_pct: Option<f64>,
+    /// Change of the final activation share (percentage points).
+    pub delta_final_activation_share_pp: Option<f64>,
+}
+
+/// The columns of `study.csv`, in order (the fields of its row type).
+pub const CSV_COLUMNS: [&str; 20] = [
+    "index",
+    "variant",
+    "seed",
+    "status",
+    "tracking_ok",
+    "settling_time_s",
+    "final_error_deg",
+    "muscle",
+    "final_activation",
+    "final_force_n",
+    "final_force_frac",
+    "effort_share",
+    "final_activation_share",
+    "delta_final_activation",
+    "delta_final_force_n",
+    "delta_effort_share",
+    "delta_final_activation_share",
+    "reason",
+    "final_activation_share_pct",
+    "delta_final_activation_share_pp",
+];
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// `study.csv`: one row per variant × seed × muscle (failed runs: one row per muscle with
+/// empty values and the reason); changes against the baseline run of the same seed. No
+/// wall-clock fields.
+pub fn csv(r: &StudyReport) -> String {
+    let mut w =
+        csv::WriterBuilder::new().has_headers(false).terminator(csv::Terminator::Any(b'\n')).from_writer(vec![]);
+    w.write_record(CSV_COLUMNS).expect("writing CSV to memory");
+    for row in csv_rows(r) {
+        w.serialize(row).expect("writing CSV to memory");
+    }
+    String::from_utf8(w.into_inner().expect("writing CSV to memory")).expect("CSV of UTF-8 text is UTF-8")
+}
+
+/// The rows of `study.csv` as data ([`csv()`] writes them).
+pub fn csv_rows(r: &StudyReport) -> Vec<CsvRow<'_>> {
+    let mut rows = Vec::new();
+    for run in &r.runs {
+        let res = run.results();
+        let change = r.run_change(&run.variant, run.seed);
+        let muscles: Vec<(&str, Option<&MuscleValues>)> = match res {
+            Some(d) => d.muscles.iter().map(|m| (m.name.as_str(), Some(m))).collect(),
+            None => r.study.muscles.iter().map(|m| (m.as_str(), None)).collect(),
+        };
+        for (name, m) in muscles {
+            let d = change.and_then(|c| c.muscles.iter().find(|d| d.name == name));
+            let v = |f: fn(&MuscleValues) -> f64| m.and_then(|m| finite(f(m)));
+            let dv = |f: fn(&MuscleValues) -> f64| d.and_then(|d| finite(f(d)));
+            let row = CsvRow {
+                index: run.index,
+                variant: &run.variant,
+                seed: run.seed,
+                status: if res.is_some() { "ok" } else { "failed" },
+                tracking_ok: res.map(|d| d.tracking_ok),
+                settling_time_s: res.and_then(|d| d.tracking.settling_time_s).and_then(finite),
+                final_error_deg: res.and_then(|d| finite(d.tracking.final_error_deg)),
+                muscle: name,
+                final_activation: v(|m| m.final_activation),
+                final_force_n: v(|m| m.final_force_n),
+                final_force_frac: v(|m| m.final_force_frac),
+                effort_share: v(|m| m.effort_share),
+                final_activation_share: v(|m| m.final_activation_share),
+                delta_final_activation: dv(|d| d.final_activation),
+                delta_final_force_n: dv(|d| d.final_force_n),
+                delta_effort_share: dv(|d| d.effort_share),
+                delta_final_activation_share: dv(|d| d.final_activation_share),
+                reason: run.reason(),
+                final_activation_share_pct: v(|m| 100.0 * m.final_activation_share),
+                delta_final_activation_share_pp: dv(|d| 100.0 * d.final_activation_share),
+            };
+            rows.push(row);
+        }
+    }
+    rows
+}
+
+/// Write the figures: `study_shares.png` (grouped bars of the mean final activation shares in
+/// % per variant, the values of the table) and, when the study has grids, `study_sweep.png` (share in % against the
+/// swept value, one line per muscle, one panel per grid and group of four muscles, each panel
+/// titled with its muscles). Returns the files written.
+#[cfg(feature = "plots")]
+pub fn write_plots(dir: &Path, r: &StudyReport) -> Result<Vec<PathBuf>> {
+    use crate::error::SinewError;
+    use crate::output::plot::{grouped_bars, line_panels, LineStyle, Panel, PlotError, Series};
+    let plot_err =
+        |e: PlotError| SinewError::Io { path: e.path.clone(), action: "plot", source: std::io::Error::other(e.reason) };
+    ensure_dir(dir)?;
+    let h = &r.study;
+    let mut files = Vec::new();
+    // The values of the table: a variant over the seeds where it and the baseline completed.
+    let share_pct = |v: &VariantReport, i: usize| v.muscles.get(i).map_or(f64::NAN, |m| 100.0 * shown(v, m).0.mean);
+    let members: Vec<(String, Vec<f64>)> = r
+        .variants
+        .iter()
+        .map(|v| {
+            let vals = (0..h.muscles.len()).map(|i| share_pct(v, i)).collect();
+            let name = if v.muscles.is_empty() { format!("{} (failed)", v.name) } else { v.name.clone() };
+            (name, vals)
+        })
+        .collect();
+    let p = dir.join("study_shares.png");
+    grouped_bars(
+        &p,
+        &format!("Final activation share per muscle, study {} (mean over seeds, as in the table)", h.study),
+        "final activation share (%)",
+        &h.muscles,
+        &members,
+    )
+    .map_err(plot_err)?;
+    files.push(p);
+    let sweeps: std::collections::BTreeSet<usize> =
+        r.variants.iter().filter_map(|v| v.grid.as_ref().map(|g| g.sweep)).collect();
+    if !sweeps.is_empty() {
+        // One panel per sweep and group of at most four muscles (legends stay small).
+        let groups: Vec<Vec<usize>> = (0..h.muscles.len()).collect::<Vec<_>>().chunks(4).map(|c| c.to_vec()).collect();
+        let mut panels: Vec<Panel> = Vec::new();
+        let mut swept = Vec::new();
+        for &k in &sweeps {
+            let pts: Vec<&VariantReport> =
+                r.variants.iter().filter(|v| v.grid.as_ref().is_some_and(|g| g.sweep == k)).collect();
+            let Some(g) = pts.first().and_then(|v| v.grid.as_ref()) else { continue };
+            let who = if g.muscle == crate::model::ALL_MUSCLES { "all muscles" } else { g.muscle.as_str() };
+            swept.push(format!("{who} {}", g.parameter.name()));
+            for group in &groups {
+                let series = group
+                    .iter()
+                    .map(|&i| Series {
+                        label: h.muscles[i].clone(),
+                        points: pts
+                            .iter()
+                            .filter_map(|v| v.grid.as_ref().map(|g| (g.value, share_pct(v, i))))
+                            .collect(),
+                        style: LineStyle::Solid,
+                    })
+                    .collect();
+                let names: Vec<&str> = group.iter().map(|&i| h.muscles[i].as_str()).collect();
+                panels.push(Panel {
+                    title: format!("{}: {}", names.join(", "), swept.last().map_or("", |s| s.as_str())),
+                    y_label: "final activation share (%)".into(),
+                    series,
+                    log_y: false,
+                });
+            }
+        }
+        let p = dir.join("study_sweep.png");
+        let cols = groups.len().clamp(1, 2);
+        let x_label = if swept.len() == 1 { swept[0].clone() } else { "swept value".to_string() };
+        line_panels(&p, &format!("Study {}: final activation share vs swept value", h.study), &x_label, &panels, cols)
+            .map_err(plot_err)?;
+        files.push(p);
+    }
+    Ok(files)
+}
+
+/// Write `study.json`, `study.csv` and (with `plots`, when built with the `plots` feature)
+/// the figures into `dir`; returns the files.
+pub fn write_report(dir: &Path, r: &StudyReport, plots: bool) -> Result<Vec<PathBuf>> {
+    ensure_dir(dir)?;
+    let json = dir.join("study.json");
+    write_json(&json, r)?;
+    let csv_path = dir.join("study.csv");
+    write_atomic(&csv_path, csv(r).as_bytes())?;
+    #[allow(unused_mut)]
+    let mut files = vec![json, csv_path];
+    #[cfg(feature = "plots")]
+    if plots {
+        files.extend(write_plots(dir, r)?);
+    }
+    #[cfg(not(feature = "plots"))]
+    let _ = plots;
+    Ok(files)
+}

@@ -1,0 +1,521 @@
+//! Run summaries (method.md §6; the `summary.json` of interfaces.md).
+//!
+//! Everything here is computed from a finished [`Simulation`]; nothing is hard-coded.
+
+pub mod loads;
+pub mod static_opt;
+
+use crate::math::DVec;
+use crate::problem::Problem;
+use crate::sim::{static_optimisation, Observer, SimOptions, Simulation, StepRecord};
+use serde::{Deserialize, Serialize};
+
+/// Tolerance of the settling criterion (deg): every joint within this of the target, and
+/// staying there (method.md §6).
+pub const SETTLING_TOLERANCE_DEG: f64 = 1.0;
+/// A muscle counts as slack when its force drops below this fraction of `F_max`.
+pub const SLACK_FORCE_FRAC: f64 = 1e-6;
+
+/// Tracking metrics.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Tracking {
+    /// RMS of `q − q_d` over all recorded steps and joints (deg).
+    pub rms_error_deg: f64,
+    /// Largest joint error `|q − q_d|` at `t_end` (deg).
+    pub final_error_deg: f64,
+    /// First time after which every joint stays within 1° of the target (s); `null` if never.
+    pub settling_time_s: Option<f64>,
+    /// Per-joint error at `t_end` (deg).
+    pub final_error_per_joint_deg: Vec<f64>,
+    /// Largest joint error over the run (deg).
+    pub max_error_deg: f64,
+}
+
+/// Lyapunov metrics.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Lyapunov {
+    /// `V(0)`.
+    pub v0: f64,
+    /// `V(t_end)`.
+    pub v_end: f64,
+    /// Fraction of recorded steps with actual `V̇ > 0`.
+    pub frac_vdot_positive: f64,
+    /// Largest `‖ζ̇ − ζ̇_req‖` (N·m/s).
+    pub max_zeta_rate_error: f64,
+    /// Largest relative gap `|V̇_actual − V̇_design| / max(|V̇_design|, tiny)` over steps whose
+    /// evaluation was solved.
+    pub max_vdot_rel_gap_solved: f64,
+}
+
+/// Resolver statistics over every evaluation.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ResolverStats {
+    /// Right-hand-side evaluations (4 per RK4 step plus the final one; 6 per `dopri5` step
+    /// tried plus the first).
+    pub evaluations: usize,
+    /// Mean solve time (µs).
+    pub mean_solve_us: f64,
+    /// Largest solve time (µs).
+    pub max_solve_us: f64,
+    /// Evaluations flagged saturated.
+    pub saturated: usize,
+    /// Evaluations whose solver failed.
+    pub failed: usize,
+    /// Mean solver iterations per evaluation.
+    pub mean_iterations: f64,
+    /// Evaluations whose static-optimisation target was infeasible (the `effort` resolver
+    /// kept its previous target; 0 for the others).
+    #[serde(default)]
+    pub infeasible_targets: usize,
+    /// Accepted integration steps.
+    #[serde(default)]
+    pub steps: usize,
+    /// Steps of `dopri5` rejected by its error test (tried again with a smaller step).
+    #[serde(default)]
+    pub rejected_steps: usize,
+    /// Steps of `dopri5` accepted at its smallest step although they failed the error test.
+    #[serde(default)]
+    pub floor_steps: usize,
+}
+
+/// Per-muscle metrics.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MuscleSummary {
+    /// Name.
+    pub name: String,
+    /// Mean rate `u` (m/s).
+    pub mean_rate: f64,
+    /// RMS rate (m/s).
+    pub rms_rate: f64,
+    /// Peak `|u|` (m/s).
+    pub peak_rate: f64,
+    /// Rate at `t_end` (m/s).
+    pub final_rate: f64,
+    /// Peak force (N).
+    pub peak_force_n: f64,
+    /// Force at `t_end` (N).
+    pub final_force_n: f64,
+    /// Force at `t_end` / `F_max`.
+    pub final_force_frac: f64,
+    /// Peak estimated activation.
+    pub peak_activation: f64,
+    /// Estimated activation at `t_end`.
+    pub final_activation: f64,
+    /// Time with activation outside `[0, 1]` (s).
+    pub time_activation_outside_unit_s: f64,
+    /// Time with force below the QP's `Φ_min` (s).
+    pub time_below_force_min_s: f64,
+    /// Time with activation above `a_max` (+1e-6) (s).
+    #[serde(default)]
+    pub time_above_a_max_s: f64,
+    /// Time with activation below `a_min` (−1e-6) (s).
+    #[serde(default)]
+    pub time_below_a_min_s: f64,
+    /// Time with force above `Φ_max` (+1e-6 F_max) (s).
+    #[serde(default)]
+    pub time_above_force_max_s: f64,
+    /// First time the force fell below `1e-6 F_max` (slack), if ever (s).
+    pub slack_onset_s: Option<f64>,
+    /// `∫|u|dt / Σ_j ∫|u_j|dt`.
+    pub effort_share: f64,
+    /// `a_i(t_end) / Σ_j a_j(t_end)`.
+    pub final_activation_share: f64,
+    /// Force from static optimisation at the final posture (N), for comparison.
+    pub static_opt_force_n: Option<f64>,
+    /// The same divided by `F_max`.
+    pub static_opt_force_frac: Option<f64>,
+}
+
+/// How the load is spread across muscles.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Distribution {
+    /// Normalised Shannon entropy of the final activation shares (1 = perfectly even).
+    pub activation_share_entropy: f64,
+    /// Gini coefficient of the final activation shares (0 = even, → 1 = one muscle).
+    pub activation_share_gini: f64,
+    /// Normalised entropy of the effort shares.
+    pub effort_share_entropy: f64,
+    /// `‖(Φ_end − Φ_SO)/F_max‖₂`: distance of the final forces from static optimisation at
+    /// the final posture (`null` when static optimisation fails there).
+    pub force_distance_from_static_opt: Option<f64>,
+}
+
+/// Physiological-limit violations (the limits the QP enforces), counted over recorded steps.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Violations {
+    /// Steps where some muscle has `a > a_max` (+1e-6).
+    pub steps_activation_above_max: usize,
+    /// Steps where some muscle has `a < a_min` (−1e-6).
+    pub steps_activation_below_min: usize,
+    /// Steps where some muscle has `Φ < Φ_min` (−1e-6 F_max).
+    pub steps_force_below_min: usize,
+    /// Steps where some muscle has `Φ > Φ_max`.
+    pub steps_force_above_max: usize,
+    /// Recorded steps.
+    pub steps: usize,
+}
+
+/// The summary of one run (`summary.json`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RunSummary {
+    /// Problem name.
+    pub problem: String,
+    /// Resolver name.
+    pub resolver: String,
+    /// Duration (s).
+    pub t_end: f64,
+    /// Step (s).
+    pub dt: f64,
+    /// Seed.
+    pub seed: u64,
+    /// Initial posture (deg).
+    pub initial_q_deg: Vec<f64>,
+    /// Target posture (deg).
+    pub target_q_deg: Vec<f64>,
+    /// Tracking.
+    pub tracking: Tracking,
+    /// Lyapunov.
+    pub lyapunov: Lyapunov,
+    /// Resolver statistics.
+    pub resolver_stats: ResolverStats,
+    /// Per-muscle metrics.
+    pub muscles: Vec<MuscleSummary>,
+    /// Distribution metrics.
+    pub distribution: Distribution,
+    /// Limit violations.
+    pub violations: Violations,
+    /// Wall time of the integration (s), recording included.
+    pub wall_time_s: f64,
+    /// Of `wall_time_s`, the time spent recording (s): writing `trajectory.csv`, building
+    /// this summary, the `so_distance` column. The rest is the simulation itself (model,
+    /// controller, resolver, integrator), which is what `cargo run --release --example bench`
+    /// times.
+    #[serde(default)]
+    pub recording_wall_time_s: f64,
+    /// External loads: work, peak forces, deviation of unknown point loads ([`crate::model::loads`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<crate::report::loads::LoadSummary>,
+}
+
+/// Normalised Shannon entropy of non-negative shares (1 for equal shares).
+pub fn normalised_entropy(shares: &[f64]) -> f64 {
+    let n = shares.len();
+    if n < 2 {
+        return 1.0;
+    }
+    let h: f64 = shares.iter().filter(|&&s| s > 0.0).map(|&s| -s * s.ln()).sum();
+    h / (n as f64).ln()
+}
+
+/// Gini coefficient of non-negative values (0 = equal).
+pub fn gini(values: &[f64]) -> f64 {
+    let n = values.len() as f64;
+    let sum: f64 = values.iter().sum();
+    if n < 2.0 || sum <= 0.0 {
+        return 0.0;
+    }
+    let mut abs_diff = 0.0;
+    for a in values {
+        for b in values {
+            abs_diff += (a - b).abs();
+        }
+    }
+    abs_diff / (2.0 * n * sum)
+}
+
+fn shares(v: &[f64]) -> Vec<f64> {
+    let s: f64 = v.iter().sum();
+    if s > 0.0 {
+        v.iter().map(|x| x / s).collect()
+    } else {
+        vec![0.0; v.len()]
+    }
+}
+
+/// Per-muscle running sums of a [`SummaryBuilder`].
+#[derive(Clone, Debug, Default)]
+struct MuscleAcc {
+    sum_u: f64,
+    sum_u2: f64,
+    peak_rate: f64,
+    peak_force: f64,
+    peak_activation: f64,
+    outside_unit: usize,
+    above_a_max: usize,
+    below_a_min: usize,
+    below_force_min: usize,
+    above_force_max: usize,
+    slack_onset: Option<f64>,
+    effort: f64,
+    prev_abs_u: Option<f64>,
+}
+
+/// Builds the [`RunSummary`] as the run goes (an [`Observer`]): running sums only, so memory
+/// does not grow with the run's length. [`summarise`] feeds it a stored trace.
+#[derive(Clone, Debug)]
+pub struct SummaryBuilder {
+    n: usize,
+    dt: f64,
+    target: Vec<f64>,
+    f_max: Vec<f64>,
+    limits: Vec<crate::model::MuscleLimits>,
+    records: usize,
+    sq: f64,
+    max_err: f64,
+    settled_from: Option<f64>,
+    v0: Option<f64>,
+    vdot_positive: usize,
+    max_zeta_rate_error: f64,
+    max_gap: f64,
+    flags: [usize; 4],
+    muscles: Vec<MuscleAcc>,
+    last: Option<StepRecord>,
+    loads: crate::report::loads::LoadAccumulator,
+}
+
+impl SummaryBuilder {
+    /// A builder for a run of `p` with options `o`.
+    pub fn new(p: &Problem, o: &SimOptions) -> Self {
+        let m = p.model.n_muscles();
+        SummaryBuilder {
+            n: p.model.dof(),
+            dt: o.dt_s,
+            target: p.reference.target(),
+            f_max: p.model.muscles.iter().map(|mu| mu.hill.f_max).collect(),
+            limits: p.limits.clone(),
+            records: 0,
+            sq: 0.0,
+            max_err: 0.0,
+            settled_from: None,
+            v0: None,
+            vdot_positive: 0,
+            max_zeta_rate_error: 0.0,
+            max_gap: 0.0,
+            flags: [0; 4],
+            muscles: vec![MuscleAcc { peak_activation: f64::NEG_INFINITY, ..MuscleAcc::default() }; m],
+            last: None,
+            loads: crate::report::loads::LoadAccumulator::new(&p.loads, p.model.dof(), o.dt_s),
+        }
+    }
+
+    /// Report each unknown point load's largest deviation from these paths (one position
+    /// per record, from [`crate::run::simulate::nominal_point_paths`]).
+    pub fn with_nominal_paths(mut self, paths: Vec<Option<Vec<nalgebra::Vector3<f64>>>>) -> Self {
+        self.loads = self.loads.with_nominal_paths(paths);
+        self
+    }
+
+    /// Records seen so far.
+    pub fn records(&self) -> usize {
+        self.records
+    }
+
+    fn add(&mut self, r: &StepRecord) {
+        let n = self.n;
+        self.records += 1;
+        let mut worst_target: f64 = 0.0;
+        for j in 0..n {
+            let e = (r.q[j] - r.q_ref[j]).to_degrees();
+            self.sq += e * e;
+            self.max_err = self.max_err.max(e.abs());
+            worst_target = worst_target.max((r.q[j] - self.target[j]).to_degrees().abs());
+        }
+        if worst_target <= SETTLING_TOLERANCE_DEG {
+            self.settled_from.get_or_insert(r.t);
+        } else {
+            self.settled_from = None;
+        }
+        self.v0.get_or_insert(r.v);
+        self.vdot_positive += (r.v_rate_actual > 0.0) as usize;
+        self.max_zeta_rate_error = self.max_zeta_rate_error.max(r.zeta_rate_error);
+        if r.status == crate::resolver::ResolveStatus::Solved {
+            let gap = (r.v_rate_actual - r.v_rate_design).abs() / r.v_rate_design.abs().max(1e-300);
+            self.max_gap = self.max_gap.max(gap);
+        }
+        let mut flags = [false; 4];
+        for (i, acc) in self.muscles.iter_mut().enumerate() {
+            let (lim, f_max) = (&self.limits[i], self.f_max[i]);
+            let (u, phi, a) = (r.u[i], r.phi[i], r.activation[i]);
+            let above_a = a > lim.a_max + 1e-6;
+            let below_a = a < lim.a_min - 1e-6;
+            let below_f = phi < lim.force_min_frac * f_max - 1e-6 * f_max;
+            let above_f = phi > lim.force_max_frac * f_max + 1e-6 * f_max;
+            flags[0] |= above_a;
+            flags[1] |= below_a;
+            flags[2] |= below_f;
+            flags[3] |= above_f;
+            acc.above_a_max += above_a as usize;
+            acc.below_a_min += below_a as usize;
+            acc.above_force_max += above_f as usize;
+            acc.below_force_min += (phi < lim.force_min_frac * f_max) as usize;
+            acc.sum_u += u;
+            acc.sum_u2 += u * u;
+            acc.peak_rate = acc.peak_rate.max(u.abs());
+            acc.peak_force = acc.peak_force.max(phi);
+            acc.peak_activation = acc.peak_activation.max(a);
+            acc.outside_unit += !(0.0..=1.0).contains(&a) as usize;
+            if acc.slack_onset.is_none() && phi < SLACK_FORCE_FRAC * f_max {
+                acc.slack_onset = Some(r.t);
+            }
+            // Effort ∫|u|dt by the left rectangle rule: a record's rate counts once the
+            // next record shows the step was taken.
+            if let Some(prev) = acc.prev_abs_u {
+                acc.effort += prev * self.dt;
+            }
+            acc.prev_abs_u = Some(u.abs());
+        }
+        for k in 0..4 {
+            self.flags[k] += flags[k] as usize;
+        }
+        self.loads.add(r);
+        match &mut self.last {
+            Some(l) => l.clone_from(r),
+            None => self.last = Some(r.clone()),
+        }
+    }
+
+    /// The summary of the finished run `run` of `p` (static optimisation at its final posture
+    /// included).
+    pub fn finish(&self, p: &Problem, run: &Simulation) -> RunSummary {
+        let n = self.n;
+        let m = self.muscles.len();
+        let dt = self.dt;
+        let last = self.last.as_ref().unwrap_or(&run.last);
+        let records = self.records.max(1);
+        let final_err: Vec<f64> = (0..n).map(|j| (last.q[j] - last.q_ref[j]).to_degrees().abs()).collect();
+        let tracking = Tracking {
+            rms_error_deg: (self.sq / (records * n) as f64).sqrt(),
+            final_error_deg: final_err.iter().cloned().fold(0.0, f64::max),
+            settling_time_s: self.settled_from,
+            final_error_per_joint_deg: final_err,
+            max_error_deg: self.max_err,
+        };
+        let lyapunov = Lyapunov {
+            v0: self.v0.unwrap_or(last.v),
+            v_end: last.v,
+            frac_vdot_positive: self.vdot_positive as f64 / records as f64,
+            max_zeta_rate_error: self.max_zeta_rate_error,
+            max_vdot_rel_gap_solved: self.max_gap,
+        };
+        let st = &run.stats;
+        let resolver_stats = ResolverStats {
+            evaluations: st.evaluations,
+            mean_solve_us: st.total_solve_us / st.evaluations.max(1) as f64,
+            max_solve_us: st.max_solve_us,
+            saturated: st.saturated,
+            failed: st.failed,
+            mean_iterations: st.iterations as f64 / st.evaluations.max(1) as f64,
+            infeasible_targets: st.infeasible_targets,
+            steps: st.steps,
+            rejected_steps: st.rejected_steps,
+            floor_steps: st.floor_steps,
+        };
+        let effort: Vec<f64> = self.muscles.iter().map(|a| a.effort).collect();
+        let effort_sh = shares(&effort);
+        let final_act: Vec<f64> = (0..m).map(|i| last.activation[i].max(0.0)).collect();
+        let act_sh = shares(&final_act);
+        // Static optimisation at the final posture for the final muscle torque τ = RᵀΦ.
+        let arms = p.model.moment_arms(last.q.as_slice());
+        let torque = arms.tr_mul(&last.phi);
+        let so = static_optimisation(
+            &p.model,
+            last.q.as_slice(),
+            Some(torque.as_slice()),
+            &p.limits,
+            p.static_opt.cost,
+            &p.name,
+        )
+        .ok();
+        let k = records as f64;
+        let muscles: Vec<MuscleSummary> = p
+            .model
+            .muscles
+            .iter()
+            .enumerate()
+            .map(|(i, mu)| {
+                let a = &self.muscles[i];
+                MuscleSummary {
+                    name: mu.name.clone(),
+                    mean_rate: a.sum_u / k,
+                    rms_rate: (a.sum_u2 / k).sqrt(),
+                    peak_rate: a.peak_rate,
+                    final_rate: last.u[i],
+                    peak_force_n: a.peak_force,
+                    final_force_n: last.phi[i],
+                    final_force_frac: last.phi[i] / mu.hill.f_max,
+                    peak_activation: a.peak_activation,
+                    final_activation: last.activation[i],
+                    time_activation_outside_unit_s: a.outside_unit as f64 * dt,
+                    time_below_force_min_s: a.below_force_min as f64 * dt,
+                    time_above_a_max_s: a.above_a_max as f64 * dt,
+                    time_below_a_min_s: a.below_a_min as f64 * dt,
+                    time_above_force_max_s: a.above_force_max as f64 * dt,
+                    slack_onset_s: a.slack_onset,
+                    effort_share: effort_sh[i],
+                    final_activation_share: act_sh[i],
+                    static_opt_force_n: so.as_ref().map(|f| f[i]),
+                    static_opt_force_frac: so.as_ref().map(|f| f[i] / mu.hill.f_max),
+                }
+            })
+            .collect();
+        let distribution = Distribution {
+            activation_share_entropy: normalised_entropy(&act_sh),
+            activation_share_gini: gini(&final_act),
+            effort_share_entropy: normalised_entropy(&effort_sh),
+            force_distance_from_static_opt: so.as_ref().map(|f| {
+                let fmax = DVec::from_iterator(m, p.model.muscles.iter().map(|mu| mu.hill.f_max));
+                ((&last.phi - f).component_div(&fmax)).norm()
+            }),
+        };
+        RunSummary {
+            problem: p.name.clone(),
+            resolver: run.options.resolver.name().to_string(),
+            t_end: last.t,
+            dt,
+            seed: run.options.seed,
+            initial_q_deg: run.initial.q.iter().map(|x| x.to_degrees()).collect(),
+            target_q_deg: self.target.iter().map(|x| x.to_degrees()).collect(),
+            tracking,
+            lyapunov,
+            resolver_stats,
+            muscles,
+            distribution,
+            violations: Violations {
+                steps_activation_above_max: self.flags[0],
+                steps_activation_below_min: self.flags[1],
+                steps_force_below_min: self.flags[2],
+                steps_force_above_max: self.flags[3],
+                steps: self.records,
+            },
+            wall_time_s: run.wall_time_s,
+            recording_wall_time_s: run.recording_wall_time_s,
+            loads: self.loads.finish(),
+        }
+    }
+}
+
+impl Observer for SummaryBuilder {
+    fn record(&mut self, rec: &StepRecord) -> crate::Result<()> {
+        self.add(rec);
+        Ok(())
+    }
+}
+
+/// Summarise a run whose records are in memory (`run.trace`; [`crate::run::simulate::simulate()`]).
+pub fn summarise(p: &Problem, run: &Simulation) -> RunSummary {
+    summarise_with_paths(p, run, Vec::new())
+}
+
+/// [`summarise`] with the unknown point loads' paths in the run without them
+/// ([`crate::run::simulate::nominal_point_paths`]), for their `max_deviation_m`.
+pub fn summarise_with_paths(
+    p: &Problem,
+    run: &Simulation,
+    paths: Vec<Option<Vec<nalgebra::Vector3<f64>>>>,
+) -> RunSummary {
+    let mut b = SummaryBuilder::new(p, &run.options).with_nominal_paths(paths);
+    for r in &run.trace.steps {
+        b.add(r);
+    }
+    b.finish(p, run)
+}

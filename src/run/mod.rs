@@ -1,0 +1,10 @@
+//! The runs: what a command or a library user asks for, on a validated [`crate::Problem`] —
+//! one closed-loop simulation ([`simulate`]), the resolvers side by side ([`compare`]),
+//! static optimisation along a motion ([`static_opt`]), the model at one state
+//! ([`inspect`]) and what-if studies ([`study`]).
+
+pub mod compare;
+pub mod inspect;
+pub mod simulate;
+pub mod static_opt;
+pub mod study;

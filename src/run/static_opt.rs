@@ -1,0 +1,20 @@
+//! Static optimisation along a problem's motion reference, as OpenSim's StaticOptimization
+//! (the algorithm is [`crate::static_opt::along`]).
+
+use crate::error::{Result, SinewError};
+use crate::problem::Problem;
+use crate::static_opt::along::{static_opt_along, MotionStaticOpt, MotionStaticOptSettings};
+
+/// Static optimisation at every frame of `p`'s motion reference; an error when the problem's
+/// reference is not a motion.
+pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> Result<MotionStaticOpt> {
+    let Some(m) = p.reference.motion() else {
+        return Err(SinewError::Invalid {
+            path: p.path.clone(),
+            field: "reference".into(),
+            reason: "is not a motion: static optimisation runs along a measured motion (give one with --motion)".into(),
+        });
+    };
+    settings.validate(p.model.dof())?;
+    Ok(static_opt_along(&p.model, m, settings))
+}

@@ -1,0 +1,522 @@
+//! Static optimisation: the muscle forces that produce a given joint torque at a posture
+//! with the least effort, the field's reference distribution (OpenSim's StaticOptimization).
+//!
+//! With normalised forces `y_i = Φ_i / F_max,i`:
+//!
+//! `minimise Σ w_i e_i(y_i)²  subject to  Σ_i R_ij F_max,i y_i = τ_j,  lo_i ≤ y_i ≤ hi_i`,
+//!
+//! where the effort `e_i` is, by [`StaticOptCost`]:
+//! * `force`: `e_i = y_i = Φ_i/F_max,i` (method.md §4, the initial state of the paper's
+//!   experiment; the `authors` family keeps this definition so that the paper's experiment
+//!   is unchanged);
+//! * `activation`: `e_i = a_i`, OpenSim's `StaticOptimization` (activation exponent 2,
+//!   `use_muscle_physiology` true), see [OpenSim's definition](#opensims-definition-activation-cost).
+//!
+//! For the `force` cost the bounds are physiological: `lo_i` from `force_min_frac` and
+//! `a_min` (with the family's minimum activation), `hi_i` from `force_max_frac` and the
+//! force the muscle can hold at rest with `a_max` ([`crate::model::HillMuscle::force_cap`]).
+//! Both depend on the contractile length `x_i = L_i − S_i`: given (the current state, as the
+//! effort resolver uses it), or consistent with the forces themselves (`S_i = Φ⁻¹(Φ_i)`, a
+//! few fixed-point passes; the tendon stretches by at most a few per cent), as for the
+//! initial state and the reports. The QP is diagonal and tiny (m variables, n equalities):
+//! the warm-started active set solves it, with clarabel as fallback.
+//!
+//! ## OpenSim's definition (`activation` cost)
+//!
+//! OpenSim 4.6 `StaticOptimization::record` → `StaticOptimizationTarget` (opensim-core,
+//! `OpenSim/Analyses/StaticOptimizationTarget.cpp`) solves, at every frame,
+//!
+//! `minimise Σ_i w_i a_i²  subject to  Σ_i R_ij S_i a_i = τ_j,  a_min,i ≤ a_i ≤ a_max,i`
+//!
+//! with `τ = M(q) q̈ + c(q, q̇) + g(q)` (inverse dynamics; OpenSim states it as the
+//! accelerations the overridden actuators produce, which is the same linear constraint) and
+//! the strength per unit activation `S_i` of `prepareToOptimize`,
+//! `Muscle::calcInextensibleTendonActiveFiberForce(s, 1)`:
+//!
+//! * inextensible tendon at its slack length: the fibre along the line is
+//!   `x_i = L_i(q) − L_slack,i`, its rate `ẋ_i = L̇_i = −R_iᵀ q̇` (so the shortening rate is
+//!   `u_i = −L̇_i`), the fibre length `L_M = √(x² + h²)` with constant thickness
+//!   `h = L_opt sin α_opt`, `cos α = x / L_M` and fibre velocity `v_M = L̇ cos α`
+//!   (`MuscleFixedWidthPennationModel::calcFiberLength` / `calcFiberVelocity`);
+//! * `S_i = F_max f_L(l̃) f_V(ṽ) cos α` ([`rigid_tendon_strength`]); for Thelen 2003 `f_V`
+//!   is taken at full activation (`Thelen2003Muscle::calcActiveFiberForceAlongTendon` with
+//!   activation 1); for De Groote–Fregly 2016 OpenSim returns the active fibre force *along
+//!   the fibre*, `S_i = F_max f_L f_V` without `cos α`
+//!   (`DeGrooteFregly2016Muscle::calcInextensibleTendonActiveFiberForce` returns
+//!   `mdi.activeFiberForce`), and sinew matches that; OpenSim's
+//!   `Millard2012EquilibriumMuscle` does the same (its SO strengths equal `F_max f_L f_V`
+//!   along the fibre: checked against OpenSim 4.6 by `tools/crosscheck/opensim_static_opt.py`);
+//! * the force is `F_i = a_i S_i`. **Passive fibre force does not enter**: every muscle's
+//!   actuation is overridden (`ScalarActuator::overrideActuation` in
+//!   `StaticOptimization::begin`, `setOverrideActuation(s, a_i S_i)` in
+//!   `StaticOptimizationTarget::computeAcceleration`), so the tension OpenSim applies along
+//!   the path is exactly `a_i S_i`; the passive element is neither added to the joint torques
+//!   nor subtracted from τ. The same holds for the force OpenSim reports
+//!   (`_StaticOptimization_force.sto`, the override value);
+//! * bounds: OpenSim uses each actuator's `min_control`/`max_control`; a `Thelen2003Muscle`
+//!   sets `min_control = minimum_activation` (0.01). sinew uses
+//!   `max(a_min, minimum_activation)` and `a_max` of the muscle's limits (`resolver.limits`);
+//!   the force window `force_min_frac`/`force_max_frac` is not part of OpenSim's problem and
+//!   is not applied;
+//! * weights: OpenSim's cost is unweighted; [`FrameProblem::weights`] lets a caller add them.
+//!
+//! The per-frame solver ([`StaticOpt::solve_frame`]) allocates nothing after its first call
+//! and is warm-started by the active set's previous working set (a motion's frames change
+//! little). A torque the box cannot produce is an outcome, not an error:
+//! [`StaticOptStatus::Infeasible`] with the best achievable (elastic) activations and the
+//! torque residual.
+
+pub mod along;
+
+use crate::math::{DMat, DVec};
+use crate::model::{CurveFamily, HillMuscle, Model, MuscleLimits};
+use crate::qp::{BoxEqQp, QpSettings, QpSolution, QpStatus};
+use crate::qp::{QpBackend, QpBackends};
+use serde::{Deserialize, Serialize};
+
+/// Fixed-point passes for contractile lengths consistent with the forces (tendon stretch is
+/// ≤ a few % of `L_slack`, so the passes converge fast).
+pub const CAP_PASSES: usize = 4;
+
+/// What static optimisation minimises (problem file: `static_optimization.cost`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StaticOptCost {
+    /// `Σ (Φ/F_max)²` (default: the paper's initial state).
+    #[default]
+    Force,
+    /// `Σ a²` with `F = a S`, OpenSim's StaticOptimization (activation exponent 2, rigid
+    /// tendon, passive force not included; see the module docs). At a posture (initial
+    /// state, reports) the muscles are at rest (`L̇ = 0`).
+    Activation,
+}
+
+/// The `static_optimization` section of the problem file: the one setting used by the
+/// initial state, the reports (`static_opt_force_n`, `force_distance_from_static_opt`) and
+/// the effort resolver's target.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct StaticOptSettings {
+    /// The cost (default `force`).
+    pub cost: StaticOptCost,
+}
+
+/// One static-optimisation problem at a posture.
+pub struct StaticOptProblem<'a> {
+    /// The model (muscle parameters and curves).
+    pub model: &'a Model,
+    /// Muscle-tendon lengths `L(q)` (m).
+    pub lengths: &'a DVec,
+    /// Moment arms `R(q)` (m × n, m).
+    pub moment_arms: &'a DMat,
+    /// The joint torque to produce (N·m, length n).
+    pub torque: &'a [f64],
+    /// Contractile lengths `x = L − S` to evaluate the curves at; `None`: consistent with the
+    /// forces (fixed-point passes). Used by the `force` cost only: OpenSim's `activation`
+    /// cost takes the tendon at its slack length.
+    pub contractile: Option<&'a DVec>,
+    /// Per-muscle weights `w_i > 0`.
+    pub weights: &'a DVec,
+    /// Per-muscle limits.
+    pub limits: &'a [MuscleLimits],
+    /// The cost.
+    pub cost: StaticOptCost,
+}
+
+/// How a static optimisation went.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StaticOptStatus {
+    /// The torque is produced within the bounds.
+    Solved,
+    /// The torque cannot be produced within the bounds: the forces are the best achievable
+    /// (elastic) ones, leaving `residual` (N·m).
+    Infeasible {
+        /// `‖Rᵀ Φ − τ‖₂` (N·m).
+        residual: f64,
+    },
+    /// A bound cannot be met at all (e.g. the cap is below the minimum force).
+    Unbounded {
+        /// The muscle.
+        muscle: usize,
+        /// Its minimum force (N).
+        force_min_n: f64,
+        /// Its cap (N).
+        cap_n: f64,
+    },
+    /// The solver failed.
+    Failed(String),
+}
+
+/// The strength per unit activation `S` (N) of muscle `h` under OpenSim's static
+/// optimisation at path length `length_m` (m) and lengthening rate `length_rate_m_s` (m/s):
+/// the active fibre force at activation 1 with the tendon inextensible at its slack length,
+/// `S = F_max f_L(l̃) f_V(ṽ) cos α` at `x = L − L_slack`, `u = −L̇` (for De Groote–Fregly
+/// 2016 and Millard 2012 without `cos α`, as OpenSim computes it; see the module docs). Zero when the fibre
+/// has no length along the line (`L ≤ L_slack`, where OpenSim's pennation model has no
+/// valid fibre either), never negative.
+pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64) -> f64 {
+    let x = length_m - h.l_slack;
+    if x.is_nan() || x <= 0.0 {
+        return 0.0;
+    }
+    let along_fibre = h.f_max * h.force_length(x) * h.force_velocity(-length_rate_m_s, x);
+    let s = match h.family() {
+        CurveFamily::DeGroote2016 | CurveFamily::Millard2012 => along_fibre,
+        _ => along_fibre * h.cos_pennation(x),
+    };
+    if s.is_finite() {
+        s.max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// One frame of OpenSim's static optimisation (module docs): the state enters through the
+/// muscle kinematics, the joint torque through `torque` (inverse dynamics of the motion, or
+/// `c + g` to hold a state).
+pub struct FrameProblem<'a> {
+    /// The model (muscle parameters and curves).
+    pub model: &'a Model,
+    /// Muscle-tendon lengths `L(q)` (m).
+    pub lengths: &'a DVec,
+    /// Their rates `L̇ = −R q̇` (m/s).
+    pub length_rates: &'a DVec,
+    /// Moment arms `R(q)` (m × n, m).
+    pub moment_arms: &'a DMat,
+    /// The joint torque `τ` the muscles must produce (N·m, length n).
+    pub torque: &'a [f64],
+    /// Per-muscle limits (`a_min`, `a_max` are used, with the family's minimum activation).
+    pub limits: &'a [MuscleLimits],
+    /// Per-muscle weights `w_i > 0` of `Σ w_i a_i²`; `None`: all 1 (OpenSim).
+    pub weights: Option<&'a DVec>,
+    /// Reserve actuators on the coordinates (`None`: muscles only, as OpenSim without a
+    /// reserve force set).
+    pub reserves: Option<&'a Reserves>,
+}
+
+/// Reserve actuators for static optimisation: one ideal actuator per coordinate whose
+/// `optimal_force` is positive (OpenSim's `CoordinateActuator` in a reserve force set),
+/// producing `τ_r,j = x_j F_opt,j` with the control `x_j ∈ [−x_max, x_max]` and costing
+/// `w_r x_j²` next to the muscles' `Σ w_i a_i²`. A small `F_opt` (or a large `w_r`) makes
+/// the reserve expensive, so it only fills in what the muscles cannot produce.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Reserves {
+    /// `F_opt` per coordinate (N·m per unit control for a rotation, N for a translation);
+    /// 0 leaves that coordinate without a reserve.
+    pub optimal_force: Vec<f64>,
+    /// The weight `w_r > 0` of each reserve's control squared (default 1, OpenSim's).
+    pub weight: f64,
+    /// The largest control magnitude `x_max > 0` (default 1000).
+    pub max_control: f64,
+}
+
+impl Default for Reserves {
+    fn default() -> Self {
+        Reserves { optimal_force: Vec::new(), weight: 1.0, max_control: 1000.0 }
+    }
+}
+
+impl Reserves {
+    /// The same reserve of `optimal_force` on each of `n` coordinates.
+    pub fn uniform(n: usize, optimal_force: f64) -> Self {
+        Reserves { optimal_force: vec![optimal_force; n], ..Reserves::default() }
+    }
+
+    /// Check the settings for a model with `n` coordinates; the error names the field.
+    pub fn validate(&self, n: usize) -> std::result::Result<(), (String, String)> {
+        if self.optimal_force.len() != n {
+            return Err((
+                "reserves.optimal_force".into(),
+                format!("{} values for {n} coordinates", self.optimal_force.len()),
+            ));
+        }
+        if let Some(j) = self.optimal_force.iter().position(|f| !(f.is_finite() && *f >= 0.0)) {
+            return Err((
+                format!("reserves.optimal_force[{j}]"),
+                format!("must be finite and ≥ 0, got {}", self.optimal_force[j]),
+            ));
+        }
+        if !(self.weight.is_finite() && self.weight > 0.0) {
+            return Err(("reserves.weight".into(), format!("must be finite and > 0, got {}", self.weight)));
+        }
+        if !(self.max_control.is_finite() && self.max_control > 0.0) {
+            return Err(("reserves.max_control".into(), format!("must be finite and > 0, got {}", self.max_control)));
+        }
+        Ok(())
+    }
+
+    /// The number of coordinates with a reserve.
+    pub fn count(&self) -> usize {
+        self.optimal_force.iter().filter(|f| **f > 0.0).count()
+    }
+}
+
+/// The result of one frame: activations, forces and strengths per muscle and the outcome.
+/// Reused between frames (its vectors keep their length).
+#[derive(Clone, Debug)]
+pub struct FrameSolution {
+    /// Activations `a_i` (dimensionless).
+    pub activation: DVec,
+    /// Forces along the path `F_i = a_i S_i` (N).
+    pub force: DVec,
+    /// Strengths per unit activation `S_i` (N), [`rigid_tendon_strength`].
+    pub strength: DVec,
+    /// How the frame went.
+    pub status: StaticOptStatus,
+    /// `‖Σ_i R_i F_i − τ‖₂` (N·m) at the returned forces.
+    pub residual_n_m: f64,
+    /// QP iterations (warm-started frames need few).
+    pub iterations: usize,
+    /// The reserve torque per coordinate `τ_r,j = x_j F_opt,j` (N·m or N; zero without a
+    /// reserve; empty when the problem has no reserves).
+    pub reserve_torque: DVec,
+}
+
+impl Default for FrameSolution {
+    fn default() -> Self {
+        FrameSolution {
+            activation: DVec::zeros(0),
+            force: DVec::zeros(0),
+            strength: DVec::zeros(0),
+            status: StaticOptStatus::Solved,
+            residual_n_m: 0.0,
+            iterations: 0,
+            reserve_torque: DVec::zeros(0),
+        }
+    }
+}
+
+impl FrameSolution {
+    /// An empty solution for `m` muscles.
+    pub fn new(m: usize) -> Self {
+        FrameSolution {
+            activation: DVec::zeros(m),
+            force: DVec::zeros(m),
+            strength: DVec::zeros(m),
+            ..FrameSolution::default()
+        }
+    }
+}
+
+/// A reusable static-optimisation solver (buffers and warm start kept between calls).
+#[derive(Default)]
+pub struct StaticOpt {
+    qp: QpBackends,
+    sol: Option<QpSolution>,
+    w: Vec<f64>,
+    c: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    bm: DMat,
+    x: DVec,
+    settings: QpSettings,
+    /// Zero length rates (the muscles at rest) for the `activation` cost at a posture.
+    rest: DVec,
+    /// The per-frame solution the `activation` cost at a posture is solved into.
+    frame: FrameSolution,
+}
+
+impl StaticOpt {
+    /// A solver using `backend` (the active set falls back to clarabel).
+    pub fn new(backend: QpBackend) -> Self {
+        StaticOpt { qp: QpBackends::new(backend), ..StaticOpt::default() }
+    }
+
+    /// Solve `p`, writing the forces (N) into `phi` (length m; also the start of the
+    /// fixed-point passes when `p.contractile` is `None`... it is reset to zero there).
+    pub fn solve(&mut self, p: &StaticOptProblem, phi: &mut DVec) -> StaticOptStatus {
+        let model = p.model;
+        let (n, m) = (model.dof(), model.n_muscles());
+        if p.cost == StaticOptCost::Activation {
+            // OpenSim's definition depends on L(q) and L̇ only (rigid tendon): at rest.
+            if self.rest.len() != m {
+                self.rest = DVec::zeros(m);
+            }
+            let rest = std::mem::take(&mut self.rest);
+            let mut frame = std::mem::take(&mut self.frame);
+            let fp = FrameProblem {
+                model,
+                lengths: p.lengths,
+                length_rates: &rest,
+                moment_arms: p.moment_arms,
+                torque: p.torque,
+                limits: p.limits,
+                weights: Some(p.weights),
+                reserves: None,
+            };
+            self.solve_frame(&fp, &mut frame);
+            phi.copy_from(&frame.force);
+            let status = frame.status.clone();
+            self.rest = rest;
+            self.frame = frame;
+            return status;
+        }
+        if self.bm.shape() != (n, m) {
+            self.bm = DMat::zeros(n, m);
+            self.x = DVec::zeros(m);
+        }
+        for (j, mu) in model.muscles.iter().enumerate() {
+            for i in 0..n {
+                self.bm[(i, j)] = p.moment_arms[(j, i)] * mu.hill.f_max;
+            }
+        }
+        let passes = if p.contractile.is_some() { 1 } else { CAP_PASSES };
+        if p.contractile.is_none() {
+            phi.fill(0.0);
+        }
+        let mut status = StaticOptStatus::Solved;
+        for _ in 0..passes {
+            self.w.clear();
+            self.c.clear();
+            self.lo.clear();
+            self.hi.clear();
+            for (j, mu) in model.muscles.iter().enumerate() {
+                let h = &mu.hill;
+                let x = match p.contractile {
+                    Some(x) => x[j],
+                    None => p.lengths[j] - h.tendon_length(phi[j]),
+                };
+                self.x[j] = x;
+                let lim = &p.limits[j];
+                let cap = h.force_cap(x, lim.a_max) / h.f_max;
+                let a_min = lim.a_min.max(h.minimum_activation());
+                let floor = if a_min > 0.0 { h.force_cap(x, a_min) / h.f_max } else { 0.0 };
+                let lo = lim.force_min_frac.max(floor);
+                let hi = cap.min(lim.force_max_frac);
+                if hi < lo {
+                    return StaticOptStatus::Unbounded { muscle: j, force_min_n: lo * h.f_max, cap_n: hi * h.f_max };
+                }
+                self.lo.push(lo);
+                self.hi.push(hi);
+                self.w.push(2.0 * p.weights[j]);
+                self.c.push(0.0);
+            }
+            let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
+            let sol = self.sol.get_or_insert_with(|| QpSolution {
+                u: DVec::zeros(m),
+                status: QpStatus::Solved,
+                residual: 0.0,
+                objective: 0.0,
+                iterations: 0,
+            });
+            self.qp.solve_into(&qp, &self.settings, sol);
+            status = match &sol.status {
+                QpStatus::Solved => StaticOptStatus::Solved,
+                QpStatus::Saturated => StaticOptStatus::Infeasible { residual: sol.residual },
+                QpStatus::Failed { reason } => return StaticOptStatus::Failed(reason.clone()),
+            };
+            for (j, mu) in model.muscles.iter().enumerate() {
+                phi[j] = sol.u[j] * mu.hill.f_max;
+            }
+        }
+        status
+    }
+
+    /// One frame of OpenSim's static optimisation (module docs) into `out` (resized to the
+    /// model's muscles if needed; after that no allocation). The QP is in the activations:
+    /// `min ½ aᵀ (2 diag w) a  s.t.  B a = τ,  lo ≤ a ≤ hi` with `B_ji = R_ij S_i`.
+    pub fn solve_frame(&mut self, p: &FrameProblem, out: &mut FrameSolution) {
+        let model = p.model;
+        let (n, m) = (model.dof(), model.n_muscles());
+        if let Some((field, reason)) = p.reserves.and_then(|r| r.validate(n).err()) {
+            out.status = StaticOptStatus::Failed(format!("{field}: {reason}"));
+            return;
+        }
+        // The QP's unknowns: the m activations, then one control per reserve.
+        let k = m + p.reserves.map_or(0, Reserves::count);
+        if self.bm.shape() != (n, k) {
+            self.bm = DMat::zeros(n, k);
+            self.x = DVec::zeros(m);
+        }
+        if out.activation.len() != m || out.force.len() != m || out.strength.len() != m {
+            *out = FrameSolution::new(m);
+        }
+        let reserve_len = if p.reserves.is_some() { n } else { 0 };
+        if out.reserve_torque.len() != reserve_len {
+            out.reserve_torque = DVec::zeros(reserve_len);
+        }
+        self.w.clear();
+        self.c.clear();
+        self.lo.clear();
+        self.hi.clear();
+        for (j, mu) in model.muscles.iter().enumerate() {
+            let h = &mu.hill;
+            let s = rigid_tendon_strength(h, p.lengths[j], p.length_rates[j]);
+            out.strength[j] = s;
+            for i in 0..n {
+                self.bm[(i, j)] = p.moment_arms[(j, i)] * s;
+            }
+            let lim = &p.limits[j];
+            let lo = lim.a_min.max(h.minimum_activation());
+            let hi = lim.a_max;
+            if hi < lo {
+                out.activation.fill(f64::NAN);
+                out.force.fill(f64::NAN);
+                out.residual_n_m = f64::NAN;
+                out.iterations = 0;
+                out.status = StaticOptStatus::Unbounded { muscle: j, force_min_n: lo * s, cap_n: hi * s };
+                return;
+            }
+            self.lo.push(lo);
+            self.hi.push(hi);
+            self.w.push(2.0 * p.weights.map_or(1.0, |w| w[j]));
+            self.c.push(0.0);
+        }
+        if let Some(r) = p.reserves {
+            let reserved = r.optimal_force.iter().enumerate().filter(|(_, f)| **f > 0.0);
+            for (col, (j, &f_opt)) in (m..).zip(reserved) {
+                for i in 0..n {
+                    self.bm[(i, col)] = if i == j { f_opt } else { 0.0 };
+                }
+                self.lo.push(-r.max_control);
+                self.hi.push(r.max_control);
+                self.w.push(2.0 * r.weight);
+                self.c.push(0.0);
+            }
+        }
+        let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
+        let sol = self.sol.get_or_insert_with(|| QpSolution {
+            u: DVec::zeros(k),
+            status: QpStatus::Solved,
+            residual: 0.0,
+            objective: 0.0,
+            iterations: 0,
+        });
+        self.qp.solve_into(&qp, &self.settings, sol);
+        out.iterations = sol.iterations;
+        out.status = match &sol.status {
+            QpStatus::Solved => StaticOptStatus::Solved,
+            QpStatus::Saturated => StaticOptStatus::Infeasible { residual: sol.residual },
+            QpStatus::Failed { reason } => StaticOptStatus::Failed(reason.clone()),
+        };
+        let ok = sol.u.len() == k && sol.u.iter().all(|a| a.is_finite());
+        for j in 0..m {
+            let a = if ok { sol.u[j] } else { f64::NAN };
+            out.activation[j] = a;
+            out.force[j] = a * out.strength[j];
+        }
+        if let Some(r) = p.reserves {
+            let mut col = m;
+            for (j, &f_opt) in r.optimal_force.iter().enumerate() {
+                out.reserve_torque[j] = if f_opt > 0.0 {
+                    col += 1;
+                    if ok {
+                        sol.u[col - 1] * f_opt
+                    } else {
+                        f64::NAN
+                    }
+                } else {
+                    0.0
+                };
+            }
+        }
+        let mut r2 = 0.0;
+        for i in 0..n {
+            let reserve = if reserve_len > 0 { out.reserve_torque[i] } else { 0.0 };
+            let r = (0..m).map(|j| self.bm[(i, j)] * out.activation[j]).sum::<f64>() + reserve - p.torque[i];
+            r2 += r * r;
+        }
+        out.residual_n_m = r2.sqrt();
+    }
+}
