@@ -108,7 +108,7 @@ impl Family {
             "degroote2016" => Family::DeGroote(params(&job.params)?),
             "millard2012" => {
                 let p: Millard2012Params = params(&job.params)?;
-                let m = Millard2012::new(&p).map_err(|(field, why)| anyhow::anyhow!("{field} {why}"))?;
+                let m = Millard2012::new(&p).map_err(|e| anyhow::anyhow!("{} {}", e.field, e.reason))?;
                 Family::Millard(Box::new(m))
             }
             "pennation" => Family::Pennation(serde_json::from_value(job.params.clone())?),
@@ -119,7 +119,7 @@ impl Family {
                     "degroote2016" => OpenSimFamily::DeGroote2016(params(&p.curves)?),
                     "millard2012" => {
                         let mp: Millard2012Params = params(&p.curves)?;
-                        let m = Millard2012::new(&mp).map_err(|(field, why)| anyhow::anyhow!("{field} {why}"))?;
+                        let m = Millard2012::new(&mp).map_err(|e| anyhow::anyhow!("{} {}", e.field, e.reason))?;
                         OpenSimFamily::Millard2012(Box::new(m))
                     }
                     other => bail!("unknown muscle model {other}"),

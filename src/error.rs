@@ -1,7 +1,7 @@
 //! The one error type of the library. Every variant names the file (when there is one), the
 //! field path inside it and the reason, so a user can fix the input without reading code.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Errors raised at the boundary (problem and study files, CLI arguments, infeasible setups).
 /// Per-evaluation solver trouble is *not* an error: it is recorded as data (see
@@ -52,3 +52,41 @@ pub enum SinewError {
 
 /// Result alias.
 pub type Result<T> = std::result::Result<T, SinewError>;
+
+/// A rejected value inside a settings struct or a section of a file: the field (a path
+/// relative to the struct, e.g. `adaptive.rtol`) and why. The boundary turns it into a
+/// [`SinewError::Invalid`] naming the file ([`FieldError::in_file`]); a struct inside another
+/// prefixes its field once ([`FieldError::within`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FieldError {
+    /// Field path, relative to the struct that checked it.
+    pub field: String,
+    /// Why the value was rejected.
+    pub reason: String,
+}
+
+impl FieldError {
+    /// An error of `field` for `reason`.
+    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        FieldError { field: field.into(), reason: reason.into() }
+    }
+
+    /// The same error seen from the struct that holds this one under `prefix`:
+    /// `prefix.field`.
+    pub fn within(self, prefix: &str) -> Self {
+        FieldError { field: format!("{prefix}.{}", self.field), reason: self.reason }
+    }
+
+    /// The error of the file (or source) `path`.
+    pub fn in_file(self, path: &Path) -> SinewError {
+        SinewError::Invalid { path: path.to_path_buf(), field: self.field, reason: self.reason }
+    }
+}
+
+impl std::fmt::Display for FieldError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "field `{}`: {}", self.field, self.reason)
+    }
+}
+
+impl std::error::Error for FieldError {}

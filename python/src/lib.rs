@@ -508,7 +508,7 @@ fn static_opt<'py>(
         let p = problem_with_motion(&source, Some(&motion), lowpass_hz).map_err(py_err)?;
         let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
         let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
-            .map_err(|(field, reason)| {
+            .map_err(|sinew::error::FieldError { field, reason }| {
                 let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
                 PyValueError::new_err(format!("{arg}: {reason} ({field})"))
             })?;

@@ -22,6 +22,7 @@
 //! unloaded model.
 
 use super::{ControllerSettings, ReferenceSample};
+use crate::error::FieldError;
 use crate::math::{cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
 use crate::model::{Model, Workspace};
 
@@ -119,12 +120,13 @@ impl ControlOutput {
 
 impl Backstepping {
     /// Build from settings for `n` joints. Errors name the offending field.
-    pub fn new(s: &ControllerSettings, n: usize) -> std::result::Result<Self, (String, String)> {
-        let get = |name: &str, v: &super::PerJoint| -> std::result::Result<DVec, (String, String)> {
-            let x =
-                v.expand(n).ok_or_else(|| (format!("controller.{name}"), format!("needs one value or {n} values")))?;
+    pub fn new(s: &ControllerSettings, n: usize) -> std::result::Result<Self, FieldError> {
+        let get = |name: &str, v: &super::PerJoint| -> std::result::Result<DVec, FieldError> {
+            let x = v.expand(n).ok_or_else(|| {
+                FieldError::new(format!("controller.{name}"), format!("needs one value or {n} values"))
+            })?;
             if let Some(i) = x.iter().position(|g| !(g.is_finite() && *g > 0.0)) {
-                return Err((
+                return Err(FieldError::new(
                     format!("controller.{name}[{i}]"),
                     format!("gains must be positive and finite, got {}", x[i]),
                 ));
@@ -144,7 +146,7 @@ impl Backstepping {
         }
         let a = closed_loop_matrix(&kp, &kd);
         let p = solve_lyapunov(&a, &q)
-            .ok_or_else(|| ("controller".to_string(), "the Lyapunov equation has no solution".to_string()))?;
+            .ok_or_else(|| FieldError::new("controller", "the Lyapunov equation has no solution"))?;
         Ok(Backstepping { kp, kd, q, p, lambda, gamma })
     }
 

@@ -117,7 +117,7 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
         }
     }
     if let Some(f) = &lowpass {
-        f.validate_for(h).map_err(|(field, why)| table.error(field, why))?;
+        f.validate_for(h).map_err(|e| e.in_file(&table.path))?;
     }
     Ok(Motion::from_samples(
         table.path.clone(),

@@ -31,6 +31,7 @@
 //! and ends at zero, so the passes (started at rest) have no start-up transient and a ramp
 //! comes out exactly a ramp. The padding is dropped after filtering.
 
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Default filter order (per pass): the spec's fourth-order Butterworth.
@@ -61,23 +62,23 @@ impl Lowpass {
     }
 
     /// Check the cut-off and the order: `(field, reason)` on failure.
-    pub fn validate(&self) -> std::result::Result<(), (String, String)> {
+    pub fn validate(&self) -> std::result::Result<(), FieldError> {
         if !(self.cutoff_hz.is_finite() && self.cutoff_hz > 0.0) {
-            return Err(("lowpass_hz".into(), format!("must be positive and finite, got {}", self.cutoff_hz)));
+            return Err(FieldError::new("lowpass_hz", format!("must be positive and finite, got {}", self.cutoff_hz)));
         }
         if self.order == 0 || self.order > MAX_ORDER {
-            return Err(("lowpass_order".into(), format!("must be in 1 … {MAX_ORDER}, got {}", self.order)));
+            return Err(FieldError::new("lowpass_order", format!("must be in 1 … {MAX_ORDER}, got {}", self.order)));
         }
         Ok(())
     }
 
     /// [`Lowpass::validate`], and the cut-off below half the sampling rate `1/dt_s`.
-    pub fn validate_for(&self, dt_s: f64) -> std::result::Result<(), (String, String)> {
+    pub fn validate_for(&self, dt_s: f64) -> std::result::Result<(), FieldError> {
         self.validate()?;
         let nyquist = 0.5 / dt_s;
         if self.cutoff_hz >= nyquist {
-            return Err((
-                "lowpass_hz".into(),
+            return Err(FieldError::new(
+                "lowpass_hz",
                 format!(
                     "{} Hz is not below half the sampling rate ({nyquist:.3} Hz at {:.6} s per sample)",
                     self.cutoff_hz, dt_s

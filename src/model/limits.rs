@@ -4,6 +4,7 @@
 //! and force bounds.
 
 use super::HillMuscle;
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Default minimum force as a fraction of `F_max`: keeps every muscle pulling and so
@@ -119,11 +120,11 @@ impl MuscleLimits {
     /// Check the rules: `0 ≤ a_min < a_max`, `0 ≤ force_min_frac < force_max_frac`, a
     /// positive lengthening rate and look-ahead. Errors give the field (relative to this
     /// struct) and the reason.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if !(self.a_min.is_finite() && self.a_max.is_finite() && 0.0 <= self.a_min && self.a_min < self.a_max) {
             let field = if !(self.a_min.is_finite() && self.a_min >= 0.0) { "a_min" } else { "a_max" };
-            return Err((
-                field.into(),
+            return Err(FieldError::new(
+                field,
                 format!("need 0 ≤ a_min < a_max, got a_min = {}, a_max = {}", self.a_min, self.a_max),
             ));
         }
@@ -137,8 +138,8 @@ impl MuscleLimits {
             } else {
                 "force_max_frac"
             };
-            return Err((
-                field.into(),
+            return Err(FieldError::new(
+                field,
                 format!(
                     "need 0 ≤ force_min_frac < force_max_frac, got {} and {}",
                     self.force_min_frac, self.force_max_frac
@@ -146,14 +147,14 @@ impl MuscleLimits {
             ));
         }
         if !(self.lengthening_max_per_l_opt.is_finite() && self.lengthening_max_per_l_opt > 0.0) {
-            return Err((
-                "lengthening_max_per_l_opt".into(),
+            return Err(FieldError::new(
+                "lengthening_max_per_l_opt",
                 format!("must be positive and finite, got {}", self.lengthening_max_per_l_opt),
             ));
         }
         if let Some(h) = self.lookahead_s {
             if !(h.is_finite() && h > 0.0) {
-                return Err(("lookahead_s".into(), format!("must be positive and finite, got {h}")));
+                return Err(FieldError::new("lookahead_s", format!("must be positive and finite, got {h}")));
             }
         }
         Ok(())

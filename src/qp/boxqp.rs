@@ -30,6 +30,7 @@
 
 #![allow(clippy::needless_range_loop)] // dense index-based linear algebra
 
+use crate::error::FieldError;
 use crate::math::all_finite;
 use nalgebra::{DMatrix, DVector};
 
@@ -206,22 +207,22 @@ impl Default for QpSettings {
 impl QpSettings {
     /// Tolerances positive and finite, `max_iter ≥ 1`, `max_outer ≥ 1`, a given penalty
     /// positive and finite. Errors give the field and the reason.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         for (field, x) in [("feas_tol", self.feas_tol), ("opt_tol", self.opt_tol)] {
             if !(x.is_finite() && x > 0.0) {
-                return Err((field.into(), format!("must be positive and finite, got {x}")));
+                return Err(FieldError::new(field, format!("must be positive and finite, got {x}")));
             }
         }
         if let Some(r) = self.penalty {
             if !(r.is_finite() && r > 0.0) {
-                return Err(("penalty".into(), format!("must be positive and finite, got {r}")));
+                return Err(FieldError::new("penalty", format!("must be positive and finite, got {r}")));
             }
         }
         if self.max_iter == 0 {
-            return Err(("max_iter".into(), "must be at least 1".into()));
+            return Err(FieldError::new("max_iter", "must be at least 1"));
         }
         if self.max_outer == 0 {
-            return Err(("max_outer".into(), "must be at least 1".into()));
+            return Err(FieldError::new("max_outer", "must be at least 1"));
         }
         Ok(())
     }

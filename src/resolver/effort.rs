@@ -29,6 +29,7 @@
 
 use super::qp::{rate_boxes_into, resolution_from, QpSettings};
 use super::{InnerProblem, Resolution, Resolver, ResolverKind};
+use crate::error::FieldError;
 use crate::math::DVec;
 use crate::qp::QpBackends;
 use crate::qp::{BoxEqQp, QpSolution, QpStatus};
@@ -58,11 +59,11 @@ impl Default for EffortSettings {
 
 impl EffortSettings {
     /// `time_constant_s` positive (not NaN; `+∞` allowed).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if self.time_constant_s > 0.0 {
             Ok(())
         } else {
-            Err(("time_constant_s".into(), format!("must be positive, got {}", self.time_constant_s)))
+            Err(FieldError::new("time_constant_s", format!("must be positive, got {}", self.time_constant_s)))
         }
     }
 }

@@ -20,6 +20,7 @@ pub use effort::{EffortResolver, EffortSettings};
 pub use pinv::{Pinv, PinvSettings};
 pub use qp::{QpResolver, QpSettings};
 
+use crate::error::FieldError;
 use crate::math::{DMat, DVec};
 use crate::model::{LimitsPatch, Model, MuscleKinematics, MuscleLimits};
 use crate::static_opt::StaticOptCost;
@@ -105,11 +106,11 @@ pub struct ResolverSettings {
 impl ResolverSettings {
     /// Check the settings of every resolver (not the per-muscle maps, which need the model).
     /// Errors give the field relative to `resolver` and the reason.
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        self.pinv.validate().map_err(|(f, r)| (format!("pinv.{f}"), r))?;
-        self.qp.solver.validate().map_err(|(f, r)| (format!("qp.solver.{f}"), r))?;
-        self.effort.validate().map_err(|(f, r)| (format!("effort.{f}"), r))?;
-        self.limits.validate().map_err(|(f, r)| (format!("limits.{f}"), r))
+    pub fn validate(&self) -> Result<(), FieldError> {
+        self.pinv.validate().map_err(|e| e.within("pinv"))?;
+        self.qp.solver.validate().map_err(|e| e.within("qp.solver"))?;
+        self.effort.validate().map_err(|e| e.within("effort"))?;
+        self.limits.validate().map_err(|e| e.within("limits"))
     }
 }
 

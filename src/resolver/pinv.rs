@@ -8,6 +8,7 @@
 //! flagged [`ResolveStatus::Saturated`].
 
 use super::{InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Default relative singular-value cut-off: well above round-off (`≈ 1e-16 · cond`) and far
@@ -28,12 +29,12 @@ pub struct PinvSettings {
 
 impl PinvSettings {
     /// `rel_cutoff` in `[0, 1)`, `residual_tol ≥ 0` and finite.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if !(self.rel_cutoff.is_finite() && self.rel_cutoff >= 0.0 && self.rel_cutoff < 1.0) {
-            return Err(("rel_cutoff".into(), format!("must be in [0, 1), got {}", self.rel_cutoff)));
+            return Err(FieldError::new("rel_cutoff", format!("must be in [0, 1), got {}", self.rel_cutoff)));
         }
         if !(self.residual_tol.is_finite() && self.residual_tol >= 0.0) {
-            return Err(("residual_tol".into(), format!("must be finite and ≥ 0, got {}", self.residual_tol)));
+            return Err(FieldError::new("residual_tol", format!("must be finite and ≥ 0, got {}", self.residual_tol)));
         }
         Ok(())
     }

@@ -34,16 +34,7 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
 /// memory but the last record): the initial state by static optimisation at the initial
 /// posture, then [`crate::sim::run_loop`].
 pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Result<Simulation> {
-    crate::sim::check_duration(o.t_end_s, o.dt_s).map_err(|(f, r)| SinewError::Invalid {
-        path: p.path.clone(),
-        field: format!("simulation.{f}"),
-        reason: r,
-    })?;
-    o.adaptive.validate().map_err(|(f, r)| SinewError::Invalid {
-        path: p.path.clone(),
-        field: format!("simulation.adaptive.{f}"),
-        reason: r,
-    })?;
+    o.validate().map_err(|e| e.within("simulation").in_file(&p.path))?;
     if p.model.n_muscles() == 0 {
         return Err(SinewError::Invalid {
             path: p.path.clone(),

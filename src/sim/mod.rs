@@ -9,6 +9,7 @@ pub mod observer;
 pub mod run;
 pub mod trace;
 
+use crate::error::FieldError;
 use crate::resolver::ResolverKind;
 pub use closed_loop::{ClosedLoop, Evaluation, Plant};
 pub use initial::{static_optimisation, InitialPosture, InitialState};
@@ -147,22 +148,25 @@ impl Default for AdaptiveSettings {
 impl AdaptiveSettings {
     /// Check: tolerances positive and finite (rtol below 1), `0 < min_step_s ≤ max_step_s`.
     /// Errors name the field (relative to `simulation.adaptive`) and give the reason.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         if !(self.rtol.is_finite() && self.rtol > 0.0 && self.rtol < 1.0) {
-            return Err(("rtol".into(), format!("must be in (0, 1), got {}", self.rtol)));
+            return Err(FieldError::new("rtol", format!("must be in (0, 1), got {}", self.rtol)));
         }
         if !(self.atol.is_finite() && self.atol > 0.0) {
-            return Err(("atol".into(), format!("must be positive and finite, got {}", self.atol)));
+            return Err(FieldError::new("atol", format!("must be positive and finite, got {}", self.atol)));
         }
         if !(self.atol_velocity.is_finite() && self.atol_velocity > 0.0) {
-            return Err(("atol_velocity".into(), format!("must be positive and finite, got {}", self.atol_velocity)));
+            return Err(FieldError::new(
+                "atol_velocity",
+                format!("must be positive and finite, got {}", self.atol_velocity),
+            ));
         }
         if !(self.min_step_s.is_finite() && self.min_step_s > 0.0) {
-            return Err(("min_step_s".into(), format!("must be positive and finite, got {}", self.min_step_s)));
+            return Err(FieldError::new("min_step_s", format!("must be positive and finite, got {}", self.min_step_s)));
         }
         if !(self.max_step_s.is_finite() && self.max_step_s >= self.min_step_s) {
-            return Err((
-                "max_step_s".into(),
+            return Err(FieldError::new(
+                "max_step_s",
                 format!("must be finite and at least min_step_s ({} s), got {}", self.min_step_s, self.max_step_s),
             ));
         }
@@ -193,20 +197,20 @@ pub const MAX_STEPS: f64 = 1e7;
 
 /// Check a duration and step: both positive and finite, `dt ≤ t_end`, and at most
 /// [`MAX_STEPS`] steps. Errors name the field (`t_end_s` or `dt_s`) and give the reason.
-pub fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), (String, String)> {
+pub fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), FieldError> {
     if !(dt_s.is_finite() && dt_s > 0.0) {
-        return Err(("dt_s".into(), format!("must be positive and finite, got {dt_s}")));
+        return Err(FieldError::new("dt_s", format!("must be positive and finite, got {dt_s}")));
     }
     if !(t_end_s.is_finite() && t_end_s > 0.0) {
-        return Err(("t_end_s".into(), format!("must be positive and finite, got {t_end_s}")));
+        return Err(FieldError::new("t_end_s", format!("must be positive and finite, got {t_end_s}")));
     }
     if dt_s > t_end_s {
-        return Err(("dt_s".into(), format!("must not exceed t_end_s ({t_end_s} s), got {dt_s}")));
+        return Err(FieldError::new("dt_s", format!("must not exceed t_end_s ({t_end_s} s), got {dt_s}")));
     }
     let steps = t_end_s / dt_s;
     if steps > MAX_STEPS {
-        return Err((
-            "t_end_s".into(),
+        return Err(FieldError::new(
+            "t_end_s",
             format!(
                 "t_end_s / dt_s = {steps:.3e} steps exceeds the cap of {MAX_STEPS:.0e} steps per run (t_end_s = {t_end_s}, dt_s = {dt_s}); shorten the run or enlarge the step"
             ),
@@ -215,12 +219,17 @@ pub fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), (String, String)> {
     Ok(())
 }
 
+/// The one rule of a run's duration, step and error control: [`check_duration`] and
+/// [`AdaptiveSettings::validate`] (its fields under `adaptive.`).
+pub fn check_run(t_end_s: f64, dt_s: f64, adaptive: &AdaptiveSettings) -> Result<(), FieldError> {
+    check_duration(t_end_s, dt_s)?;
+    adaptive.validate().map_err(|e| e.within("adaptive"))
+}
+
 impl SimulationSettings {
-    /// Check the duration and step ([`check_duration`]) and the error control
-    /// ([`AdaptiveSettings::validate`]).
-    pub fn validate(&self) -> Result<(), (String, String)> {
-        check_duration(self.t_end_s, self.dt_s)?;
-        self.adaptive.validate().map_err(|(f, r)| (format!("adaptive.{f}"), r))
+    /// Check the duration, step and error control ([`check_run`]).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        check_run(self.t_end_s, self.dt_s, &self.adaptive)
     }
 }
 
@@ -251,6 +260,13 @@ pub struct SimOptions {
     pub integrator: Integrator,
     /// Error control of the adaptive integrator.
     pub adaptive: AdaptiveSettings,
+}
+
+impl SimOptions {
+    /// Check the duration, step and error control ([`check_run`]).
+    pub fn validate(&self) -> Result<(), FieldError> {
+        check_run(self.t_end_s, self.dt_s, &self.adaptive)
+    }
 }
 
 /// A finished run.

@@ -437,10 +437,8 @@ pub fn run_loop_adaptive(
     name: &str,
     obs: &mut dyn Observer,
 ) -> Result<LoopOutcome> {
-    let invalid =
-        |f: String, r: String| SinewError::Invalid { path: name.into(), field: format!("simulation.{f}"), reason: r };
-    super::check_duration(settings.t_end_s, settings.dt_s).map_err(|(f, r)| invalid(f, r))?;
-    adaptive.validate().map_err(|(f, r)| invalid(format!("adaptive.{f}"), r))?;
+    super::check_run(settings.t_end_s, settings.dt_s, adaptive)
+        .map_err(|e| e.within("simulation").in_file(std::path::Path::new(name)))?;
     let (n, m) = (cl.model.dof(), cl.model.n_muscles());
     let steps = (settings.t_end_s / settings.dt_s).round() as usize;
     let dim = 2 * n + m;

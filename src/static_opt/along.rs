@@ -14,6 +14,7 @@
 
 use super::{FrameProblem, FrameSolution, Reserves, StaticOpt, StaticOptStatus};
 use crate::control::{Motion, ReferenceSample};
+use crate::error::FieldError;
 use crate::math::DVec;
 use crate::model::{Model, MuscleLimits, Workspace};
 use crate::qp::QpBackend;
@@ -39,7 +40,7 @@ impl MotionStaticOptSettings {
         n: usize,
         optimal_force: Option<f64>,
         weight: Option<f64>,
-    ) -> std::result::Result<Self, (String, String)> {
+    ) -> std::result::Result<Self, FieldError> {
         let settings = MotionStaticOptSettings {
             reserves: optimal_force.map(|f| Reserves { weight: weight.unwrap_or(1.0), ..Reserves::uniform(n, f) }),
             ..MotionStaticOptSettings::default()
@@ -53,11 +54,7 @@ impl MotionStaticOptSettings {
     /// Check the settings for a model with `n` coordinates.
     pub fn validate(&self, n: usize) -> crate::Result<()> {
         match &self.reserves {
-            Some(r) => r.validate(n).map_err(|(field, reason)| crate::SinewError::Invalid {
-                path: std::path::PathBuf::from("static-opt settings"),
-                field,
-                reason,
-            }),
+            Some(r) => r.validate(n).map_err(|e| e.in_file(std::path::Path::new("static-opt settings"))),
             None => Ok(()),
         }
     }

@@ -68,6 +68,7 @@
 
 pub mod along;
 
+use crate::error::FieldError;
 use crate::math::{DMat, DVec};
 use crate::model::{CurveFamily, HillMuscle, Model, MuscleLimits};
 use crate::qp::{BoxEqQp, QpSettings, QpSolution, QpStatus};
@@ -224,24 +225,27 @@ impl Reserves {
     }
 
     /// Check the settings for a model with `n` coordinates; the error names the field.
-    pub fn validate(&self, n: usize) -> std::result::Result<(), (String, String)> {
+    pub fn validate(&self, n: usize) -> std::result::Result<(), FieldError> {
         if self.optimal_force.len() != n {
-            return Err((
-                "reserves.optimal_force".into(),
+            return Err(FieldError::new(
+                "reserves.optimal_force",
                 format!("{} values for {n} coordinates", self.optimal_force.len()),
             ));
         }
         if let Some(j) = self.optimal_force.iter().position(|f| !(f.is_finite() && *f >= 0.0)) {
-            return Err((
+            return Err(FieldError::new(
                 format!("reserves.optimal_force[{j}]"),
                 format!("must be finite and ≥ 0, got {}", self.optimal_force[j]),
             ));
         }
         if !(self.weight.is_finite() && self.weight > 0.0) {
-            return Err(("reserves.weight".into(), format!("must be finite and > 0, got {}", self.weight)));
+            return Err(FieldError::new("reserves.weight", format!("must be finite and > 0, got {}", self.weight)));
         }
         if !(self.max_control.is_finite() && self.max_control > 0.0) {
-            return Err(("reserves.max_control".into(), format!("must be finite and > 0, got {}", self.max_control)));
+            return Err(FieldError::new(
+                "reserves.max_control",
+                format!("must be finite and > 0, got {}", self.max_control),
+            ));
         }
         Ok(())
     }
@@ -419,7 +423,7 @@ impl StaticOpt {
     pub fn solve_frame(&mut self, p: &FrameProblem, out: &mut FrameSolution) {
         let model = p.model;
         let (n, m) = (model.dof(), model.n_muscles());
-        if let Some((field, reason)) = p.reserves.and_then(|r| r.validate(n).err()) {
+        if let Some(FieldError { field, reason }) = p.reserves.and_then(|r| r.validate(n).err()) {
             out.status = StaticOptStatus::Failed(format!("{field}: {reason}"));
             return;
         }

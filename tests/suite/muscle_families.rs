@@ -446,19 +446,19 @@ fn defaults_are_opensim_4_6_and_validate() {
 #[test]
 fn bad_parameters_name_their_field() {
     let bad = Thelen2003 { flen: 0.9, ..Thelen2003::default() };
-    assert_eq!(bad.validate().unwrap_err().0, "flen");
+    assert_eq!(bad.validate().unwrap_err().field, "flen");
     let bad = Thelen2003 { minimum_activation: 0.0, ..Thelen2003::default() };
-    assert_eq!(bad.validate().unwrap_err().0, "minimum_activation");
+    assert_eq!(bad.validate().unwrap_err().field, "minimum_activation");
     let bad = DeGroote2016 { active_force_width_scale: 0.5, ..DeGroote2016::default() };
-    assert_eq!(bad.validate().unwrap_err().0, "active_force_width_scale");
+    assert_eq!(bad.validate().unwrap_err().field, "active_force_width_scale");
     let mut p = Millard2012Params::default();
     p.tendon_force_length.curviness = Some(0.5);
-    assert_eq!(p.validate().unwrap_err().0, "tendon_force_length");
+    assert_eq!(p.validate().unwrap_err().field, "tendon_force_length");
     let p = Millard2012Params { fiber_damping: 0.0, ..Millard2012Params::default() };
-    assert_eq!(p.validate().unwrap_err().0, "fiber_damping");
+    assert_eq!(p.validate().unwrap_err().field, "fiber_damping");
     let mut p = Millard2012Params::default();
     p.force_velocity.isometric_slope = 0.5;
-    assert_eq!(Millard2012::new(&p).unwrap_err().0, "force_velocity.isometric_slope");
+    assert_eq!(Millard2012::new(&p).unwrap_err().field, "force_velocity.isometric_slope");
 }
 
 #[test]

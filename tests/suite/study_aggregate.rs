@@ -170,7 +170,7 @@ fn muscles_are_matched_by_name_not_position() {
 fn records_and_headers_that_do_not_fit_the_study_are_rejected_naming_the_field() {
     let h = header();
     assert!(check_header(&h).is_ok());
-    let field = |e: Result<(), (String, String)>| e.unwrap_err().0;
+    let field = |e: Result<(), sinew::error::FieldError>| e.unwrap_err().field;
     assert_eq!(field(check_header(&StudyHeader { seeds: vec![], ..h.clone() })), "seeds");
     assert_eq!(field(check_header(&StudyHeader { muscles: vec![], ..h.clone() })), "muscles");
     assert_eq!(field(check_header(&StudyHeader { baseline: "none".into(), ..h.clone() })), "baseline");
@@ -178,7 +178,7 @@ fn records_and_headers_that_do_not_fit_the_study_are_rejected_naming_the_field()
     cut.variants.truncate(1);
     assert_eq!(field(check_header(&cut)), "total_jobs");
 
-    let rec_field = |r: RunRecord| check_record(&h, r).unwrap_err().0;
+    let rec_field = |r: RunRecord| check_record(&h, r).unwrap_err().field;
     let mut fewer = done(&h, 1, 0.3);
     if let RunOutcome::Done(d) = &mut fewer.outcome {
         d.muscles.pop();

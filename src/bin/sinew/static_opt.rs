@@ -3,6 +3,7 @@
 use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
+use sinew::error::FieldError;
 use sinew::io::atomic::{ensure_dir, write_json};
 use sinew::io::problem::ProblemSource;
 use std::fmt::Write as _;
@@ -22,7 +23,7 @@ pub fn run(
     let p = ProblemSource::read(problem)?.with_motion(motion, lowpass_hz).validate()?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
     let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight).or_else(
-        |(field, reason)| {
+        |FieldError { field, reason }| {
             let flag = if field.contains("weight") { "--reserve-weight" } else { "--reserves" };
             bail!("{flag}: {reason} ({field})")
         },

@@ -3,6 +3,7 @@
 
 use super::xml::{child, elements, name, objects, path_of, text};
 use super::*;
+use crate::error::FieldError;
 use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
 use crate::model::CurveFamily;
 
@@ -207,7 +208,9 @@ impl Reader<'_> {
                 ] {
                     self.set_number(m, tag, v)?;
                 }
-                p.validate().map_err(|(field, why)| self.err(m, format!("{class} parameter {field} {why}")))?;
+                p.validate().map_err(|FieldError { field, reason: why }| {
+                    self.err(m, format!("{class} parameter {field} {why}"))
+                })?;
                 f.model = CurveFamily::Thelen2003;
                 f.thelen2003 = Some(p);
             }
@@ -223,7 +226,9 @@ impl Reader<'_> {
                     self.set_number(m, tag, v)?;
                 }
                 p.ignore_passive_fiber_force = self.flag(m, "ignore_passive_fiber_force", p.ignore_passive_fiber_force);
-                p.validate().map_err(|(field, why)| self.err(m, format!("{class} parameter {field} {why}")))?;
+                p.validate().map_err(|FieldError { field, reason: why }| {
+                    self.err(m, format!("{class} parameter {field} {why}"))
+                })?;
                 f.model = CurveFamily::DeGroote2016;
                 f.degroote2016 = Some(p);
             }
@@ -288,7 +293,9 @@ impl Reader<'_> {
                         }
                     }
                 }
-                p.validate().map_err(|(field, why)| self.err(m, format!("{class} parameter {field} {why}")))?;
+                p.validate().map_err(|FieldError { field, reason: why }| {
+                    self.err(m, format!("{class} parameter {field} {why}"))
+                })?;
                 f.model = CurveFamily::Millard2012;
                 f.millard2012 = Some(p);
             }

@@ -85,10 +85,10 @@ impl Problem {
         let muscles = muscles::validate(&cx, file, &parts)?;
         let model = Model { name: file.name.clone(), tree: parts.tree, muscles };
         let n = model.dof();
-        let controller = Backstepping::new(&file.controller, n).map_err(|(f, r)| cx.err(f, r))?;
+        let controller = Backstepping::new(&file.controller, n).map_err(|e| e.in_file(cx.path))?;
         let (reference, mut inputs) = reference::validate(&cx, &file.reference, &model)?;
         let initial = validate_initial(&cx, file, n)?;
-        file.resolver.validate().map_err(|(f, r)| cx.err(format!("resolver.{f}"), r))?;
+        file.resolver.validate().map_err(|e| e.within("resolver").in_file(cx.path))?;
         let (weights, recruitment, limits) = settings::resolver_vectors(&cx, &model, &file.resolver)?;
         if !file.resolver.kind.supports_recruitment() && recruitment.iter().any(|c| *c != 0.0) {
             return Err(cx.err(
@@ -99,7 +99,7 @@ impl Problem {
                 ),
             ));
         }
-        file.simulation.validate().map_err(|(f, r)| cx.err(format!("simulation.{f}"), r))?;
+        file.simulation.validate().map_err(|e| e.within("simulation").in_file(cx.path))?;
         let (loads, load_tables) = crate::io::loads::validate(&file.loads, &model.tree, path)?;
         inputs.extend(load_tables);
         Ok(Problem {

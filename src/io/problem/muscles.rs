@@ -5,6 +5,7 @@
 use super::checks::{body_fixed_xyz, check_name, check_parallel, names, Ctx};
 use super::schema::{ProblemFile, WrapObjectSpec};
 use super::tree::TreeParts;
+use crate::error::FieldError;
 use crate::error::Result;
 use crate::model::curves::Millard2012;
 use crate::model::{
@@ -29,7 +30,7 @@ pub(super) fn validate(cx: &Ctx, file: &ProblemFile, t: &TreeParts) -> Result<Ve
     if let Some(pe) = d.parallel_element {
         check_parallel(cx, "muscle_defaults.parallel_element", &pe)?;
     }
-    let family_err = |at: &str, (field, why): (String, String)| cx.err(format!("{at}.{field}"), why);
+    let family_err = |at: &str, e: FieldError| e.within(at).in_file(cx.path);
     d.thelen2003.validate().map_err(|e| family_err("muscle_defaults.thelen2003", e))?;
     d.degroote2016.validate().map_err(|e| family_err("muscle_defaults.degroote2016", e))?;
     d.millard2012.validate().map_err(|e| family_err("muscle_defaults.millard2012", e))?;

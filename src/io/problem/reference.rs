@@ -82,7 +82,7 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
                 }
                 (Some(hz), order) => {
                     let f = Lowpass { cutoff_hz: *hz, order: order.unwrap_or(DEFAULT_ORDER) };
-                    f.validate().map_err(|(field, why)| bad(&field, why))?;
+                    f.validate().map_err(|e| e.within("reference").in_file(problem_path))?;
                     Some(f)
                 }
             };

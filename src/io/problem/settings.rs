@@ -2,6 +2,7 @@
 //! keyed by muscle name or `*`).
 
 use super::checks::{names, Ctx};
+use crate::error::FieldError;
 use crate::error::Result;
 use crate::math::DVec;
 use crate::model::{Model, MuscleLimits, ALL_MUSCLES};
@@ -73,7 +74,7 @@ pub(super) fn resolver_vectors(
         if name != ALL_MUSCLES {
             muscle_of(cx, model, field, name)?;
         }
-        patch.apply(&r.limits).validate().map_err(|(f, why)| cx.err(format!("{field}.{name}.{f}"), why))?;
+        patch.apply(&r.limits).validate().map_err(|e| e.within(&format!("{field}.{name}")).in_file(cx.path))?;
     }
     let mut limits = Vec::with_capacity(model.n_muscles());
     for mu in &model.muscles {
@@ -82,8 +83,9 @@ pub(super) fn resolver_vectors(
             None => star.clone(),
         };
         let l = patch.apply(&r.limits);
-        l.validate()
-            .map_err(|(f, why)| cx.err(format!("{field}.{}.{f}", mu.name), format!("{why} (with `*` applied)")))?;
+        l.validate().map_err(|FieldError { field: f, reason: why }| {
+            cx.err(format!("{field}.{}.{f}", mu.name), format!("{why} (with `*` applied)"))
+        })?;
         limits.push(l);
     }
     Ok((w, c, limits))

@@ -27,6 +27,7 @@
 //! `ṽ = (sinh((f_V − d₄)/d₁) − d₃)/d₂`; `f_V(−1) = 0`, `f_V(0) = 1`, `f_V(1) ≈ 1.794`.
 //! Both are defined for every real argument (OpenSim documents the domain `ṽ ∈ [−1, 1]`).
 
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Active force–length term 1 `(b₁₁, b₂₁, b₃₁, b₄₁)` (OpenSim `DeGrooteFregly2016Muscle`;
@@ -95,11 +96,11 @@ impl Default for DeGroote2016 {
 }
 
 /// `(field, reason)` when `value` is not finite or fails `ok`.
-fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<(), (String, String)> {
+fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<(), FieldError> {
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err((field.to_string(), format!("{reason} (got {value})")))
+        Err(FieldError::new(field, format!("{reason} (got {value})")))
     }
 }
 
@@ -114,8 +115,8 @@ fn gaussian_like(x: f64, [b1, b2, b3, b4]: [f64; 4]) -> (f64, f64) {
 
 impl DeGroote2016 {
     /// Checks every parameter against the ranges OpenSim accepts
-    /// (`DeGrooteFregly2016Muscle::extendFinalizeFromProperties`); `Err((field, reason))`.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// (`DeGrooteFregly2016Muscle::extendFinalizeFromProperties`); `Err(FieldError::new(field, reason))`.
+    pub fn validate(&self) -> Result<(), FieldError> {
         let e = self.tendon_strain_at_one_norm_force;
         check("tendon_strain_at_one_norm_force", e, e > 0.0, "must be > 0")?;
         let p = self.passive_fiber_strain_at_one_norm_force;

@@ -38,6 +38,7 @@
 //! `fiber_damping = 0`).
 
 use super::bezier::{scale_curviness, QuinticBezier, SegmentedCurve};
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Shoulder half-width of the active force–length plateau, as a fraction of the optimal
@@ -258,28 +259,28 @@ impl Default for Millard2012Params {
 }
 
 /// `(field, reason)` when `value` is not finite or fails `ok`.
-fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<(), (String, String)> {
+fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<(), FieldError> {
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err((field.to_string(), format!("{reason} (got {value})")))
+        Err(FieldError::new(field, format!("{reason} (got {value})")))
     }
 }
 
 /// All three optional properties set, or none (OpenSim's rule).
-fn all_or_none(field: &str, set: [bool; 3]) -> Result<(), (String, String)> {
+fn all_or_none(field: &str, set: [bool; 3]) -> Result<(), FieldError> {
     if set.iter().all(|s| *s) || set.iter().all(|s| !*s) {
         Ok(())
     } else {
-        Err((field.to_string(), "its optional stiffnesses and curviness must all be set or all be left out".into()))
+        Err(FieldError::new(field, "its optional stiffnesses and curviness must all be set or all be left out"))
     }
 }
 
 impl Millard2012Params {
     /// Checks every parameter against the conditions OpenSim's curve factory enforces
     /// (`SmoothSegmentedFunctionFactory::create…Curve`), including that every corner is
-    /// C-shaped; `Err((field, reason))` names the first bad one.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    /// C-shaped; `Err(FieldError::new(field, reason))` names the first bad one.
+    pub fn validate(&self) -> Result<(), FieldError> {
         let root_eps = f64::EPSILON.sqrt();
         let a = &self.active_force_length;
         let (l0, l1, l2) =
@@ -377,11 +378,10 @@ impl Millard2012Params {
 
         check("fiber_damping", self.fiber_damping, self.fiber_damping >= 0.0, "must be ≥ 0")?;
         if self.fiber_damping == 0.0 && (sc <= 0.0 || se <= 0.0) {
-            return Err((
-                "fiber_damping".into(),
+            return Err(FieldError::new(
+                "fiber_damping",
                 "is 0, so force_velocity.concentric_slope_at_vmax and eccentric_slope_at_vmax must be > 0 \
-                 (OpenSim then inverts the force–velocity curve)"
-                    .into(),
+                 (OpenSim then inverts the force–velocity curve)",
             ));
         }
         let m = self.minimum_activation;
@@ -416,19 +416,19 @@ impl Default for Millard2012 {
 }
 
 /// A corner, with an error naming the curve.
-fn corner(curve: &str, p0: (f64, f64, f64), p1: (f64, f64, f64), c: f64) -> Result<QuinticBezier, (String, String)> {
-    QuinticBezier::corner(p0.0, p0.1, p0.2, p1.0, p1.1, p1.2, c).map_err(|e| (curve.to_string(), e))
+fn corner(curve: &str, p0: (f64, f64, f64), p1: (f64, f64, f64), c: f64) -> Result<QuinticBezier, FieldError> {
+    QuinticBezier::corner(p0.0, p0.1, p0.2, p1.0, p1.1, p1.2, c).map_err(|e| FieldError::new(curve, e))
 }
 
 impl Millard2012 {
     /// Validates `params` and builds the curves.
-    pub fn new(params: &Millard2012Params) -> Result<Self, (String, String)> {
+    pub fn new(params: &Millard2012Params) -> Result<Self, FieldError> {
         params.validate()?;
         Millard2012::build(params)
     }
 
     /// Builds the control points (errors only on a corner that is not C-shaped).
-    fn build(params: &Millard2012Params) -> Result<Self, (String, String)> {
+    fn build(params: &Millard2012Params) -> Result<Self, FieldError> {
         Ok(Millard2012 {
             params: *params,
             tendon: Self::build_tendon(&params.tendon_force_length)?,
@@ -438,7 +438,7 @@ impl Millard2012 {
         })
     }
 
-    fn build_tendon(t: &TendonForceLengthParams) -> Result<SegmentedCurve<2>, (String, String)> {
+    fn build_tendon(t: &TendonForceLengthParams) -> Result<SegmentedCurve<2>, FieldError> {
         let (k_iso, y_toe, curviness) = t.in_use();
         let c = scale_curviness(curviness);
         let x_iso = 1.0 + t.strain_at_one_norm_force;
@@ -456,7 +456,7 @@ impl Millard2012 {
         Ok(SegmentedCurve::new([corner(name, p0, p1, c)?, corner(name, p1, p2, c)?], p0, p2))
     }
 
-    fn build_passive(f: &FiberForceLengthParams) -> Result<SegmentedCurve<2>, (String, String)> {
+    fn build_passive(f: &FiberForceLengthParams) -> Result<SegmentedCurve<2>, FieldError> {
         let (k_low, k_iso, curviness) = f.in_use();
         let c = scale_curviness(curviness);
         let x_zero = 1.0 + f.strain_at_zero_force;
@@ -472,7 +472,7 @@ impl Millard2012 {
         Ok(SegmentedCurve::new([corner(name, p0, p1, c)?, corner(name, p1, p2, c)?], p0, p2))
     }
 
-    fn build_active(a: &ActiveForceLengthParams) -> Result<SegmentedCurve<5>, (String, String)> {
+    fn build_active(a: &ActiveForceLengthParams) -> Result<SegmentedCurve<5>, FieldError> {
         let c = scale_curviness(ACTIVE_CURVINESS);
         let (x0, x1, x2, x3) =
             (a.min_norm_active_fiber_length, a.transition_norm_fiber_length, 1.0, a.max_norm_active_fiber_length);
@@ -499,7 +499,7 @@ impl Millard2012 {
         ))
     }
 
-    fn build_force_velocity(v: &ForceVelocityParams) -> Result<SegmentedCurve<4>, (String, String)> {
+    fn build_force_velocity(v: &ForceVelocityParams) -> Result<SegmentedCurve<4>, FieldError> {
         let (cc, ce) = (scale_curviness(v.concentric_curviness), scale_curviness(v.eccentric_curviness));
         let fe = v.max_eccentric_velocity_force_multiplier;
         let (sc, snc, se, sne) = (

@@ -38,6 +38,7 @@
 //! the lengthening side (Thelen's `K = 2 + 2/A_f`): the curve is continuous but not C¹ there.
 //! The methods without `_at` use full activation (`s = 1`).
 
+use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
 /// Toe-region exponential shape `k_toe` (Thelen 2003 Eq. 3; `Thelen2003Muscle::calcfse`).
@@ -105,19 +106,19 @@ impl Default for Thelen2003 {
 }
 
 /// `(field, reason)` when `value` is not finite or fails `ok`.
-fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<(), (String, String)> {
+fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<(), FieldError> {
     if value.is_finite() && ok {
         Ok(())
     } else {
-        Err((field.to_string(), format!("{reason} (got {value})")))
+        Err(FieldError::new(field, format!("{reason} (got {value})")))
     }
 }
 
 impl Thelen2003 {
     /// Checks every parameter against the ranges OpenSim's setters accept
-    /// (`Thelen2003Muscle::setFmaxTendonStrain` etc.); `Err((field, reason))` names the first
+    /// (`Thelen2003Muscle::setFmaxTendonStrain` etc.); `Err(FieldError::new(field, reason))` names the first
     /// bad one.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         check("fmax_tendon_strain", self.fmax_tendon_strain, self.fmax_tendon_strain > 0.0, "must be > 0")?;
         check("fmax_muscle_strain", self.fmax_muscle_strain, self.fmax_muscle_strain > 0.0, "must be > 0")?;
         check("kshape_active", self.kshape_active, self.kshape_active > 0.0, "must be > 0")?;

@@ -10,9 +10,10 @@ use super::types::{
     Execution, MuscleValues, RunChange, RunRecord, Spread, StudyHeader, StudyReport, TakeOver, VariantMuscle,
     VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
 };
+use crate::error::FieldError;
 /// Check a header read from a file: a reason naming the field when it cannot describe a study.
-pub fn check_header(h: &StudyHeader) -> std::result::Result<(), (String, String)> {
-    let bad = |f: &str, r: String| Err((f.to_string(), r));
+pub fn check_header(h: &StudyHeader) -> std::result::Result<(), FieldError> {
+    let bad = |f: &str, r: String| Err(FieldError::new(f, r));
     if h.seeds.is_empty() {
         return bad("seeds", "is empty".into());
     }
@@ -57,8 +58,8 @@ pub fn check_header(h: &StudyHeader) -> std::result::Result<(), (String, String)
 /// Check a record read from a file against a checked header (fingerprint, job index, variant,
 /// seed, muscles) and put its muscles in the header's order, matched by name. The error is
 /// (field of the record, reason).
-pub fn check_record(h: &StudyHeader, mut r: RunRecord) -> std::result::Result<RunRecord, (String, String)> {
-    let bad = |f: &str, reason: String| Err((f.to_string(), reason));
+pub fn check_record(h: &StudyHeader, mut r: RunRecord) -> std::result::Result<RunRecord, FieldError> {
+    let bad = |f: &str, reason: String| Err(FieldError::new(f, reason));
     if r.fingerprint != h.fingerprint {
         return bad("fingerprint", format!("record of a different study (fingerprint {})", r.fingerprint));
     }

@@ -171,7 +171,7 @@ fn reusable(study: &Study, header: &StudyHeader, job: &Job, path: &Path) -> Resu
         return Ok(None);
     }
     let inv = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
-    let rec = check_record(header, rec).map_err(|(f, r)| inv(f, r))?;
+    let rec = check_record(header, rec).map_err(|e| e.in_file(path))?;
     if rec.index != job.index {
         return Err(inv("index".into(), format!("is {}, the file name says job {}", rec.index, job.index)));
     }

@@ -233,7 +233,7 @@ impl Study {
         file.simulation.t_end_s = def.t_end_s.unwrap_or(file.simulation.t_end_s);
         file.simulation.dt_s = def.dt_s.unwrap_or(file.simulation.dt_s);
         // The one duration rule (positive, dt ≤ t_end, the step cap), named as study fields.
-        crate::sim::check_duration(file.simulation.t_end_s, file.simulation.dt_s).map_err(|(f, r)| cx.err(f, r))?;
+        crate::sim::check_duration(file.simulation.t_end_s, file.simulation.dt_s).map_err(|e| e.in_file(cx.path))?;
         let base = Problem::from_parsed(&file, &base.path).map_err(|e| match &e {
             SinewError::Invalid { field, .. } if field.starts_with("resolver.recruitment") => {
                 cx.err("resolver", format!("the base problem does not run with this resolver: {e}"))

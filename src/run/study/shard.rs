@@ -58,10 +58,10 @@ pub fn read_part(path: &Path) -> Result<PartFile> {
     if n == 0 || k >= n {
         return Err(inv("shard".into(), format!("need [K, N] with 0 ≤ K < N, got [{k}, {n}]")));
     }
-    check_header(&part.header).map_err(|(f, r)| inv(format!("header.{f}"), r))?;
+    check_header(&part.header).map_err(|e| e.within("header").in_file(path))?;
     let mut jobs = Vec::with_capacity(part.jobs.len());
     for (i, j) in part.jobs.iter().enumerate() {
-        let j = check_record(&part.header, j.clone()).map_err(|(f, r)| inv(format!("jobs[{i}].{f}"), r))?;
+        let j = check_record(&part.header, j.clone()).map_err(|e| e.within(&format!("jobs[{i}]")).in_file(path))?;
         if j.index % n != k {
             return Err(inv(format!("jobs[{i}].index"), format!("job {} does not belong to shard {k}/{n}", j.index)));
         }
