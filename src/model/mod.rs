@@ -226,10 +226,18 @@ impl Model {
     /// derivative), muscle kinematics, `M(q)` (composite rigid body) and `c + g` (one
     /// Newton–Euler pass). No heap allocation once `ws` is sized for this model.
     pub fn evaluate_into(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
+        self.muscle_geometry_dual_into(q, qd, ws);
+        ws.zero.fill(0.0);
+        self.tree.mass_matrix_into(&ws.frames, &mut ws.crba, &mut ws.mass_matrix);
+        self.tree.inverse_dynamics_into(&ws.frames, qd, &ws.zero, true, &mut ws.rnea, ws.bias.as_mut_slice());
+    }
+
+    /// The muscle part of [`Model::evaluate_into`]: the dual joint frames (tangent `q̇`) and their
+    /// real parts, `L`, `R`, `dL/dt` and `dR/dt` into `ws.kin` — the same numbers, bit for bit.
+    pub fn muscle_geometry_dual_into(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
         let n = self.dof();
         for i in 0..n {
             ws.qq[i] = Dual::new(q[i], qd[i]);
-            ws.zero[i] = 0.0;
         }
         self.tree.frames_into(&ws.qq, &mut ws.frames_dual);
         ws.frames_dual.real_into(&mut ws.frames);
@@ -242,8 +250,6 @@ impl Model {
                 ws.kin.moment_arm_rate[(i, j)] = ws.arms[j].du;
             }
         }
-        self.tree.mass_matrix_into(&ws.frames, &mut ws.crba, &mut ws.mass_matrix);
-        self.tree.inverse_dynamics_into(&ws.frames, qd, &ws.zero, true, &mut ws.rnea, ws.bias.as_mut_slice());
     }
 
     /// What static optimisation needs at one frame, on real numbers only: the muscle

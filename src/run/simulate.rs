@@ -6,6 +6,7 @@ use crate::error::{Result, SinewError};
 use crate::math::{DVec, SplitMix64};
 use crate::model::BodyPoint;
 use crate::problem::Problem;
+use crate::report::so_distance::SoDistance;
 use crate::resolver::make_resolver;
 use crate::sim::{
     run_loop_adaptive, InitialPosture, InitialState, LoopSettings, Observer, SimOptions, Simulation, StepRecord, Trace,
@@ -77,7 +78,9 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         resolver = make_resolver(o.resolver, &p.resolver);
     }
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
-    let out = run_loop_adaptive(p.closed_loop(), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, obs)?;
+    // The `so_distance` the observers ask for, computed in front of them.
+    let mut obs = SoDistance::new(&p.model, &p.limits, p.static_opt.cost, obs);
+    let out = run_loop_adaptive(p.closed_loop(), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, &mut obs)?;
     Ok(Simulation {
         options: o.clone(),
         initial,

@@ -8,16 +8,15 @@ use super::trace::{EvalStats, StepRecord};
 use super::{dopri, AdaptiveSettings, Integrator, RecordOutputs};
 use crate::control::ReferenceSample;
 use crate::error::{Result, SinewError};
-use crate::math::{all_finite, DMat, DVec};
-use crate::model::{Loads, Model, Workspace};
-use crate::qp::QpBackend;
+use crate::math::{all_finite, DVec};
+use crate::model::{Loads, Model};
 use crate::resolver::{ResolveStatus, Resolver};
-use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
 use std::time::Instant;
 
 /// Fill `rec` (a reused record) from the evaluation at `(t, x)` of `model`.
 fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, model: &Model) {
     let (n, m) = (model.dof(), model.n_muscles());
+    rec.evaluated = true;
     rec.t = t;
     rec.q.copy_from(&x.rows(0, n));
     rec.qd.copy_from(&x.rows(n, n));
@@ -46,106 +45,6 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, model: &
 fn record_loads_into(rec: &mut StepRecord, ev: &Evaluation, loads: &Loads) {
     if !loads.is_empty() {
         loads.write_values(&ev.plant.loads, &mut rec.loads);
-    }
-}
-
-/// The distance of the forces from static optimisation at each record (unweighted, at the
-/// current posture, muscle torque and contractile lengths; warm-started), for the
-/// `so_distance` column: it shows the drift of the rate-level resolvers and the convergence
-/// of `effort` over time.
-///
-/// It is computed only at the records an observer asks for ([`Observer::wants_so_distance`]:
-/// every record kept in memory by [`TraceRecorder`], the records a [`super::Decimated`] trace
-/// keeps for the figures); the others carry NaN.
-struct SoDistance {
-    solver: StaticOpt,
-    ones: DVec,
-    phi_so: DVec,
-    /// Model pass, forces, torque and contractile lengths at a record's state (records that
-    /// come from the dense output have no evaluation of their own).
-    ws: Workspace,
-    phi: DVec,
-    tau: DVec,
-    l_ce: DVec,
-}
-
-impl SoDistance {
-    fn new(cl: ClosedLoop) -> Self {
-        let (n, m) = (cl.model.dof(), cl.model.n_muscles());
-        SoDistance {
-            solver: StaticOpt::new(QpBackend::ActiveSet),
-            ones: DVec::from_element(m, 1.0),
-            phi_so: DVec::zeros(m),
-            ws: Workspace::new(cl.model),
-            phi: DVec::zeros(m),
-            tau: DVec::zeros(n),
-            l_ce: DVec::zeros(m),
-        }
-    }
-
-    /// The distance at the state of evaluation `ev`.
-    fn of(&mut self, cl: ClosedLoop, ev: &Evaluation) -> f64 {
-        let kin = &ev.model.kin;
-        Self::distance(
-            &mut self.solver,
-            &self.ones,
-            &mut self.phi_so,
-            cl,
-            (&kin.length, &kin.moment_arms),
-            (&ev.tau, &ev.muscles.l_ce, &ev.muscles.phi),
-        )
-    }
-
-    /// The distance at the state `(q, q̇, S)` of record `rec` (a real-number pass of the muscle
-    /// geometry of its own: the distance needs `L` and `R` only).
-    fn of_record(&mut self, cl: ClosedLoop, rec: &StepRecord) -> f64 {
-        cl.model.muscle_geometry_into(rec.q.as_slice(), rec.qd.as_slice(), &mut self.ws);
-        let kin = &self.ws.kin;
-        for (i, mu) in cl.model.muscles.iter().enumerate() {
-            self.phi[i] = mu.hill.force(rec.s[i]);
-            self.l_ce[i] = kin.length[i] - rec.s[i];
-        }
-        self.tau.gemv_tr(1.0, &kin.moment_arms, &self.phi, 0.0);
-        Self::distance(
-            &mut self.solver,
-            &self.ones,
-            &mut self.phi_so,
-            cl,
-            (&kin.length, &kin.moment_arms),
-            (&self.tau, &self.l_ce, &self.phi),
-        )
-    }
-
-    /// `‖(Φ − Φ_SO)/F_max‖₂` for lengths and moment arms `geometry`, and torque, contractile
-    /// lengths and forces `state`.
-    fn distance(
-        solver: &mut StaticOpt,
-        ones: &DVec,
-        phi_so: &mut DVec,
-        cl: ClosedLoop,
-        geometry: (&DVec, &DMat),
-        state: (&DVec, &DVec, &DVec),
-    ) -> f64 {
-        let (tau, l_ce, phi) = state;
-        let p = StaticOptProblem {
-            model: cl.model,
-            lengths: geometry.0,
-            moment_arms: geometry.1,
-            torque: tau.as_slice(),
-            contractile: Some(l_ce),
-            weights: ones,
-            limits: cl.limits,
-            cost: cl.static_opt_cost,
-        };
-        if solver.solve(&p, phi_so) != StaticOptStatus::Solved {
-            return f64::NAN;
-        }
-        let mut d2 = 0.0;
-        for (i, mu) in cl.model.muscles.iter().enumerate() {
-            let d = (phi[i] - phi_so[i]) / mu.hill.f_max;
-            d2 += d * d;
-        }
-        d2.sqrt()
     }
 }
 
@@ -287,49 +186,28 @@ pub struct LoopOutcome {
     pub recording_wall_time_s: f64,
 }
 
-/// What every record passes through before the observers see it: the finiteness check and
-/// the `so_distance` an observer asks for.
+/// What every record passes through before the observers see it: its number and the
+/// finiteness check.
 struct Emitter<'a> {
-    cl: ClosedLoop<'a>,
     name: &'a str,
     joint_names: Vec<String>,
     muscle_names: Vec<String>,
-    distance: SoDistance,
-    /// Wall time spent on the observers' behalf (their `record` and the `so_distance` they
-    /// ask for).
+    /// Wall time spent on the observers' behalf (their `record`).
     observer_time: std::time::Duration,
 }
 
 impl Emitter<'_> {
-    /// Report record number `index` (its `so_distance` already set when `ev` is `None`).
-    fn emit(
-        &mut self,
-        rec: &mut StepRecord,
-        index: usize,
-        ev: Option<&Evaluation>,
-        obs: &mut dyn Observer,
-    ) -> Result<()> {
+    /// Report record number `index`.
+    fn emit(&mut self, rec: &mut StepRecord, index: usize, obs: &mut dyn Observer) -> Result<()> {
         let clock = Instant::now();
-        let out = self.emit_timed(rec, index, ev, obs);
+        let out = self.emit_timed(rec, index, obs);
         self.observer_time += clock.elapsed();
         out
     }
 
-    fn emit_timed(
-        &mut self,
-        rec: &mut StepRecord,
-        index: usize,
-        ev: Option<&Evaluation>,
-        obs: &mut dyn Observer,
-    ) -> Result<()> {
-        rec.so_distance = if obs.wants_so_distance(index) {
-            match ev {
-                Some(ev) => self.distance.of(self.cl, ev),
-                None => self.distance.of_record(self.cl, rec),
-            }
-        } else {
-            f64::NAN
-        };
+    fn emit_timed(&mut self, rec: &mut StepRecord, index: usize, obs: &mut dyn Observer) -> Result<()> {
+        rec.index = index;
+        rec.so_distance = f64::NAN;
         if let Some(what) = first_non_finite(rec, &self.joint_names, &self.muscle_names) {
             return Err(SinewError::Infeasible {
                 context: format!("{}: simulation at t = {:.4} s", self.name, rec.t),
@@ -377,6 +255,7 @@ fn interpolate_record(
 ) {
     let (n, m) = (cl.model.dof(), cl.model.n_muscles());
     let lerp = |p: f64, q: f64| p + theta * (q - p);
+    out.evaluated = false;
     out.t = t;
     out.q.copy_from(&x.rows(0, n));
     out.qd.copy_from(&x.rows(n, n));
@@ -451,11 +330,9 @@ pub fn run_loop_adaptive(
         problem_name: name,
     };
     let mut em = Emitter {
-        cl,
         name,
         joint_names: cl.model.tree.coordinate_names(),
         muscle_names: cl.model.muscles.iter().map(|mu| mu.name.clone()).collect(),
-        distance: SoDistance::new(cl),
         observer_time: std::time::Duration::ZERO,
     };
     let mut rec = StepRecord::zeros(n, m);
@@ -483,7 +360,7 @@ pub fn run_loop_adaptive(
             if wants || k == 0 || k == steps {
                 record_into(&mut rec, &st.ev, t, &x, cl.model);
                 record_loads_into(&mut rec, &st.ev, cl.loads);
-                em.emit(&mut rec, k, Some(&st.ev), obs)?;
+                em.emit(&mut rec, k, obs)?;
             }
             if k < steps {
                 st.finish_step(settings.integrator, t, h, &mut x, &mut tmp, &mut stats)?;
@@ -545,7 +422,7 @@ fn adaptive_loop(
     record_into(&mut rec_a, &st.ev, 0.0, x, cl.model);
     record_loads_into(&mut rec_a, &st.ev, cl.loads);
     rec.clone_from(&rec_a);
-    em.emit(rec, 0, Some(&st.ev), obs)?;
+    em.emit(rec, 0, obs)?;
     let mut next = 1;
     let mut t = 0.0;
     let mut h = dt.min(a.max_step_s).max(a.min_step_s);
@@ -601,7 +478,7 @@ fn adaptive_loop(
             if (tg - t_new).abs() <= grid_eps {
                 rec.clone_from(&rec_b);
                 rec.t = tg;
-                em.emit(rec, next, Some(&st.ev), obs)?;
+                em.emit(rec, next, obs)?;
             } else {
                 let theta = ((tg - t) / h).clamp(0.0, 1.0);
                 dense.at(theta, &mut x_rec);
@@ -611,11 +488,11 @@ fn adaptive_loop(
                         stats.record_evaluations += 1;
                         record_into(rec, ev, tg, &x_rec, cl.model);
                         record_loads_into(rec, ev, cl.loads);
-                        em.emit(rec, next, Some(ev), obs)?;
+                        em.emit(rec, next, obs)?;
                     }
                     None => {
                         interpolate_record(rec, &rec_a, &rec_b, theta, h, tg, &x_rec, cl, &mut reference);
-                        em.emit(rec, next, None, obs)?;
+                        em.emit(rec, next, obs)?;
                     }
                 }
             }

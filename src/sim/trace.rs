@@ -8,6 +8,12 @@ use crate::resolver::ResolveStatus;
 /// once more at `t_end`.
 #[derive(Clone, Debug)]
 pub struct StepRecord {
+    /// Record number (0 at `t = 0`, one per `dt_s`).
+    pub index: usize,
+    /// Whether the record comes from an evaluation at its state (every record of a
+    /// fixed-step run, the step ends of `dopri5`) rather than from the dense output (its
+    /// resolver outputs then interpolated between the step's ends).
+    pub evaluated: bool,
     /// Time (s).
     pub t: f64,
     /// Joint angles (rad).
@@ -39,7 +45,8 @@ pub struct StepRecord {
     /// Solve time of this evaluation (µs).
     pub solve_us: f64,
     /// `‖(Φ − Φ_SO)/F_max‖₂`: distance of the forces from static optimisation at this
-    /// posture, torque `RᵀΦ` and contractile lengths (NaN when that is infeasible).
+    /// posture, torque `RᵀΦ` and contractile lengths (NaN when that is infeasible, and on the
+    /// records nobody asked it for: [`crate::report::so_distance::SoDistance`] computes it).
     pub so_distance: f64,
     /// External loads, one value per `load_<name>_…` column ([`crate::model::loads::Loads::column_names`]).
     pub loads: Vec<f64>,
@@ -49,6 +56,8 @@ impl StepRecord {
     /// A zeroed record for `n` coordinates and `m` muscles (a reused buffer).
     pub fn zeros(n: usize, m: usize) -> Self {
         StepRecord {
+            index: 0,
+            evaluated: false,
             t: 0.0,
             q: DVec::zeros(n),
             qd: DVec::zeros(n),

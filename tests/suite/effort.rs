@@ -159,10 +159,11 @@ fn at_rest_the_distance_from_static_optimisation_decays_at_least_like_exp_minus_
         x0[2 * n + i] = mu.hill.tendon_length(phi0[i]);
     }
     let mut effort = EffortResolver::new(p.resolver.effort.clone(), p.resolver.qp.clone());
-    let mut rec = TraceRecorder::default();
+    let mut rec =
+        sinew::report::so_distance::SoDistance::new(&p.model, &p.limits, p.static_opt.cost, TraceRecorder::default());
     let settings = LoopSettings { t_end_s: 1.0, dt_s: 1e-3, integrator: sinew::sim::Integrator::Rk4 };
     run_loop(p.closed_loop(), &mut effort, &x0, &settings, "decay", &mut rec).unwrap();
-    let steps = &rec.trace.steps;
+    let steps = &rec.inner.trace.steps;
     let d0 = steps[0].so_distance;
     assert!(d0 > 0.05, "the start is far from static optimisation: {d0}");
     for r in steps {
