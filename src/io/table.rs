@@ -400,71 +400,11 @@ impl NamedTable {
     }
 }
 
-/// Read a table of named columns (CSV, or `.sto` by extension). The first column is time
-/// (s). Errors name the file, the row and column, and the reason.
+/// Read a table of named columns (a load table) through [`read_table`]: the first column is
+/// time (s). Errors name the file, the row and column, and the reason.
 pub fn read_named_columns(path: &Path) -> Result<NamedTable> {
-    let text = super::read_text(path)?;
-    let bad = |field: String, reason: String| SinewError::Invalid { path: path.to_path_buf(), field, reason };
-    let sto = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("sto") || e.eq_ignore_ascii_case("mot"));
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    if sto {
-        // Skip the .sto header block.
-        if !lines.by_ref().any(|l| l.trim() == "endheader") {
-            return Err(bad("header".into(), "an .sto file needs a header ending in `endheader`".into()));
-        }
-    }
-    let split = |l: &str| -> Vec<String> {
-        if sto {
-            l.split_whitespace().map(str::to_string).collect()
-        } else {
-            l.split(',').map(|s| s.trim().to_string()).collect()
-        }
-    };
-    let header = split(lines.next().ok_or_else(|| bad("header".into(), "the file has no header line".into()))?);
-    if header.len() < 2 {
-        return Err(bad("header".into(), "needs a time column and at least one named column".into()));
-    }
-    if header.iter().any(|h| h.parse::<f64>().is_ok()) {
-        return Err(bad(
-            "header".into(),
-            format!("`{}` is not a header line: name the columns (`t, <name>, …`)", header.join(", ")),
-        ));
-    }
-    for (k, h) in header.iter().enumerate().skip(1) {
-        if header[..k].contains(h) {
-            return Err(bad("header".into(), format!("column `{h}` appears twice")));
-        }
-    }
-    let mut time = Vec::new();
-    let mut cols = vec![Vec::new(); header.len() - 1];
-    for (row, line) in lines.enumerate() {
-        let vals = split(line);
-        if vals.len() != header.len() {
-            return Err(bad(
-                format!("row {}", row + 1),
-                format!("has {} values, the header has {} columns", vals.len(), header.len()),
-            ));
-        }
-        for (c, v) in vals.iter().enumerate() {
-            let field = || format!("row {} column {}", row + 1, header[c]);
-            let x: f64 = v.parse().map_err(|_| bad(field(), format!("`{v}` is not a number")))?;
-            if !x.is_finite() {
-                return Err(bad(field(), "must be finite".into()));
-            }
-            if c == 0 {
-                if time.last().is_some_and(|&last| x <= last) {
-                    return Err(bad(field(), "times must increase strictly".into()));
-                }
-                time.push(x);
-            } else {
-                cols[c - 1].push(x);
-            }
-        }
-    }
-    if time.len() < 2 {
-        return Err(bad("rows".into(), "needs at least two samples".into()));
-    }
-    Ok(NamedTable { time, columns: header.into_iter().skip(1).zip(cols).collect() })
+    let t = read_table(path)?;
+    Ok(NamedTable { time: t.time, columns: t.labels.into_iter().zip(t.columns).collect() })
 }
 
 /// The columns named `names` of the table at `path` (read by [`read_table`]; other columns
