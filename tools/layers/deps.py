@@ -8,6 +8,11 @@ With --check it exits 1 on a cycle, an over-long function or a `Problem` below t
 layer (the layer order is LAYERS below)."""
 import argparse, os, re, sys
 
+# The layers below the set-up layer (numerics, core types, algorithms): none may name
+# `Problem`, the validated aggregate of the set-up layer.
+BELOW_SETUP = {'error', 'math', 'qp', 'model', 'control', 'resolver', 'sim', 'static_opt', 'dynamics'}
+
+
 def strip_comments_and_tests(text):
     # Remove line comments (keep strings simple: sinew's sources have no `//` inside strings
     # that matter for paths) and block comments.
@@ -142,7 +147,10 @@ def main():
     print(f'import cycles: {len(cycles)}' + ''.join(f'\n  {" <-> ".join(c)} ({len(c)} modules)' for c in cycles))
     print(f'functions over {a.max_fn_lines} lines: {len(longs)}' + ''.join(f'\n  {p}: {n} ({k} lines)' for p, n, k in longs))
     print('modules naming `Problem`: ' + ', '.join(sorted(problem_users)))
-    if a.check and (cycles or longs):
+    below = sorted(m for m in problem_users if m in BELOW_SETUP)
+    if below:
+        print('modules below the set-up layer naming `Problem`: ' + ', '.join(below))
+    if a.check and (cycles or longs or below):
         sys.exit(1)
 
 if __name__ == '__main__':
