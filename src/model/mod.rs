@@ -1,6 +1,7 @@
 //! The musculoskeletal model: a kinematic tree of rigid bodies ([`rigid`]), muscle paths
 //! ([`path`]) and Hill-type muscles behind one contract ([`muscle`]); their limits
-//! ([`limits`]) and the external loads a machine adds ([`loads`]).
+//! ([`limits`]), the external loads a machine adds ([`loads`]) and the muscles' metabolic
+//! energy rate ([`metabolics`]).
 //!
 //! Everything here is exact: dynamics by recursive Newton–Euler, moment arms from the
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
@@ -10,6 +11,7 @@ pub mod curves;
 pub mod function;
 pub mod limits;
 pub mod loads;
+pub mod metabolics;
 pub mod muscle;
 pub mod path;
 pub mod rigid;

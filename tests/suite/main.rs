@@ -17,6 +17,7 @@ mod kernels;
 mod loads;
 #[cfg(feature = "cli")]
 mod loads_cli;
+mod metabolics;
 mod model_physics;
 #[cfg(feature = "cli")]
 mod motion;

@@ -1,0 +1,306 @@
+//! The metabolic probes (`model::metabolics`) against OpenSim 4.6's
+//! `Umberger2010MuscleMetabolicsProbe` and `Bhargava2004MuscleMetabolicsProbe`: every option
+//! combination of both, every term alone and together, basal off and on, and custom
+//! parameters (tests/data/opensim/gait10dof18musc_metabolics.json: 30 muscle states of the 18
+//! gait10dof18musc muscles, 6 per probe, with the inputs OpenSim used). Then the models' own
+//! laws: the parts add up to the total, a non-negative total where it is forbidden to be
+//! negative, the muscle mass from `F_max`, `L_opt`, `σ`, `ρ`; and the errors for missing or
+//! invalid parameters.
+
+use crate::common::allocations;
+use serde::Deserialize;
+use sinew::model::metabolics::{
+    bhargava2004, umberger2010, Bhargava2004, MetabolicModel, MetabolicsProbe, MuscleParameters, MuscleProperties,
+    MuscleState, ProbeMuscle, Umberger2010, MUSCLE_DENSITY_KG_PER_M3, SPECIFIC_TENSION_PA,
+};
+use std::path::PathBuf;
+
+/// OpenSim's outputs, one probe: its settings, its muscles' parameters (when not OpenSim's
+/// defaults) and `[state, TOTAL, BASAL, muscle…]` rows (W).
+#[derive(Deserialize)]
+struct ProbeCase {
+    name: String,
+    settings: MetabolicModel,
+    parameters: Option<Vec<MuscleParameters>>,
+    expected: Vec<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+struct Data {
+    body_mass_kg: f64,
+    muscle_mass_used: Vec<f64>,
+    muscles: Vec<ProbeMuscle>,
+    states: Vec<Vec<MuscleState>>,
+    probes: Vec<ProbeCase>,
+}
+
+fn data() -> Data {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/gait10dof18musc_metabolics.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn probe(d: &Data, case: &ProbeCase) -> MetabolicsProbe {
+    let mut muscles = d.muscles.clone();
+    if let Some(params) = &case.parameters {
+        for (m, q) in muscles.iter_mut().zip(params) {
+            m.parameters = *q;
+        }
+    }
+    MetabolicsProbe::new(&case.settings, &muscles, d.body_mass_kg).unwrap()
+}
+
+/// |sinew − OpenSim| / max(|OpenSim|, 1 nW).
+fn rel(x: f64, y: f64) -> f64 {
+    (x - y).abs() / y.abs().max(1e-9)
+}
+
+#[test]
+fn both_models_equal_opensim_for_every_option() {
+    let d = data();
+    assert_eq!(d.probes.len(), 185, "every option combination, term and custom probe");
+    let mut worst = [(0.0, String::new()), (0.0, String::new())];
+    let mut outputs = 0;
+    for case in &d.probes {
+        let p = probe(&d, case);
+        let slot = matches!(case.settings, MetabolicModel::Bhargava2004(_)) as usize;
+        for row in &case.expected {
+            let r = p.evaluate(&d.states[row[0] as usize]);
+            let mine: Vec<f64> =
+                [r.total_w, r.basal_w].into_iter().chain(r.muscles.iter().map(|m| m.total_w)).collect();
+            assert_eq!(mine.len(), row.len() - 1);
+            for (k, (x, y)) in mine.iter().zip(&row[1..]).enumerate() {
+                outputs += 1;
+                let e = rel(*x, *y);
+                if e > worst[slot].0 {
+                    worst[slot] = (e, format!("{} state {} output {k}: sinew {x}, OpenSim {y}", case.name, row[0]));
+                }
+            }
+        }
+    }
+    println!(
+        "{outputs} outputs; worst Umberger {:.1e} ({}), Bhargava {:.1e} ({})",
+        worst[0].0, worst[0].1, worst[1].0, worst[1].1
+    );
+    for (e, at) in &worst {
+        assert!(*e <= 1e-12, "{e:e} at {at}");
+    }
+}
+
+#[test]
+fn the_test_states_cover_every_branch() {
+    // Shortening and lengthening, fibres beyond L_opt, excitation above, equal to and below
+    // activation and exactly 0, and Umberger's slow-twitch shortening cap.
+    let d = data();
+    let mut n = [0usize; 7];
+    for s in &d.states {
+        for (x, m) in s.iter().zip(&d.muscles) {
+            let (l_opt, v_max) = (m.properties.l_opt_m.unwrap(), m.properties.max_contraction_velocity_per_s.unwrap());
+            let v_norm = x.fibre_velocity_m_per_s / l_opt;
+            let conditions = [
+                v_norm <= 0.0,
+                v_norm > 0.0,
+                x.fibre_length_m > l_opt,
+                x.excitation > x.activation,
+                x.excitation == x.activation,
+                x.excitation == 0.0,
+                v_norm <= 0.0
+                    && -100.0 / (v_max / 2.5) * v_norm > umberger2010::MAX_SLOW_TWITCH_SHORTENING_RATE_W_PER_KG,
+            ];
+            for (c, k) in conditions.iter().zip(&mut n) {
+                *k += *c as usize;
+            }
+        }
+    }
+    assert!(n.iter().all(|&k| k >= 3), "branch counts {n:?}");
+}
+
+#[test]
+fn defaults_are_opensim_46s() {
+    // U_1111_all_b1 and B_0111_all_b1 are the probes with OpenSim's default properties (their
+    // settings read back from OpenSim): Bhargava recruitment on in 4.6's Umberger probe.
+    let d = data();
+    let settings = |name: &str| d.probes.iter().find(|p| p.name == name).unwrap().settings.clone();
+    assert_eq!(settings("U_1111_all_b1"), MetabolicModel::Umberger2010(Umberger2010::default()));
+    assert_eq!(settings("B_0111_all_b1"), MetabolicModel::Bhargava2004(Bhargava2004::default()));
+    assert!(Umberger2010::default().use_bhargava_recruitment_model);
+    assert_eq!(MetabolicModel::default(), MetabolicModel::Umberger2010(Umberger2010::default()));
+    assert_eq!(MuscleParameters::default().ratio_slow_twitch_fibers, 0.5);
+}
+
+#[test]
+fn muscle_mass_from_fmax_and_lopt() {
+    let d = data();
+    let p = MetabolicsProbe::new(&MetabolicModel::default(), &d.muscles, d.body_mass_kg).unwrap();
+    for (m, (mine, opensim)) in d.muscles.iter().zip(p.muscle_masses_kg().iter().zip(&d.muscle_mass_used)) {
+        assert!(rel(*mine, *opensim) <= 1e-15, "{}: {mine} vs OpenSim's {opensim}", m.name);
+    }
+    // By hand, hamstrings_r: F_max 2700 N, L_opt 0.123631055838816 m:
+    // 2700 / 0.25e6 m² × 1059.7 kg/m³ × 0.1236311 m = 0.0108 × 1059.7 × 0.1236311 = 1.414928 kg.
+    assert_eq!(d.muscles[0].name, "hamstrings_r");
+    assert!((p.muscle_masses_kg()[0] - 1.414928).abs() < 1e-6);
+    assert_eq!((SPECIFIC_TENSION_PA, MUSCLE_DENSITY_KG_PER_M3), (0.25e6, 1059.7));
+    // A provided mass wins.
+    let mut muscles = d.muscles.clone();
+    muscles[0].parameters.provided_muscle_mass = Some(0.5);
+    let q = MetabolicsProbe::new(&MetabolicModel::default(), &muscles, d.body_mass_kg).unwrap();
+    assert_eq!(q.muscle_masses_kg()[0], 0.5);
+}
+
+/// Every probe of the data at every state, with its rates.
+fn every_rate(d: &Data, mut f: impl FnMut(&ProbeCase, &sinew::model::metabolics::MetabolicRates)) {
+    for case in &d.probes {
+        let p = probe(d, case);
+        for s in &d.states {
+            f(case, &p.evaluate(s));
+        }
+    }
+}
+
+/// The size of a muscle's parts (W), for round-off bounds where they cancel.
+fn scale(m: &sinew::model::metabolics::MuscleRates) -> f64 {
+    (m.activation_maintenance_w.abs() + m.shortening_w.abs() + m.work_w.abs() + m.minimum_heat_w.abs()).max(1.0)
+}
+
+#[test]
+fn parts_add_up_to_the_total() {
+    let d = data();
+    every_rate(&d, |case, r| {
+        let mut sum = r.basal_w;
+        for m in &r.muscles {
+            let parts = m.activation_maintenance_w + m.shortening_w + m.work_w + m.minimum_heat_w;
+            assert!((parts - m.total_w).abs() <= 1e-12 * scale(m), "{}: {m:?}", case.name);
+            assert!(m.minimum_heat_w >= 0.0 && m.maintenance_w.abs() <= m.activation_maintenance_w.abs() + 1e-12);
+            sum += m.total_w;
+        }
+        assert!((sum - r.total_w).abs() <= 1e-12 * r.total_w.abs().max(1.0));
+        assert!((r.total_w_per_kg * d.body_mass_kg - r.total_w).abs() <= 1e-12 * r.total_w.abs().max(1.0));
+    });
+}
+
+#[test]
+fn no_negative_muscle_power_when_forbidden() {
+    // With every term on, forbid_negative_total_power keeps each muscle's rate ≥ 0; without
+    // it some muscles (lengthening, negative work) fall below 0 at these states.
+    let d = data();
+    let mut negative_allowed = 0;
+    every_rate(&d, |case, r| {
+        let (forbid, all_on) = match &case.settings {
+            MetabolicModel::Umberger2010(s) => (
+                s.forbid_negative_total_power,
+                s.activation_maintenance_rate_on && s.shortening_rate_on && s.mechanical_work_rate_on,
+            ),
+            MetabolicModel::Bhargava2004(s) => (
+                s.forbid_negative_total_power,
+                s.activation_rate_on && s.maintenance_rate_on && s.shortening_rate_on && s.mechanical_work_rate_on,
+            ),
+        };
+        if !all_on {
+            return;
+        }
+        for m in &r.muscles {
+            if forbid {
+                // ≥ 0 up to the round-off of the cancelling parts (OpenSim's arithmetic).
+                assert!(m.total_w >= -1e-14 * scale(m), "{}: {m:?}", case.name);
+            } else if m.total_w < 0.0 {
+                negative_allowed += 1;
+            }
+        }
+    });
+    assert!(negative_allowed > 0, "the check above would be vacuous");
+}
+
+#[test]
+fn recruitment_and_maintenance_curve() {
+    // Bhargava recruitment: all slow-twitch at rest, the ratio itself at full excitation.
+    assert_eq!(umberger2010::recruited_slow_twitch_ratio(0.3, 0.0), 1.0);
+    assert!((umberger2010::recruited_slow_twitch_ratio(0.3, 1.0) - 0.3).abs() < 1e-15);
+    // g(l̃): the default points, linear between them and beyond.
+    let g = |x| bhargava2004::piecewise_linear(&bhargava2004::DEFAULT_MAINTENANCE_FIBRE_LENGTH_DEPENDENCE, x);
+    for (x, y) in [(-1.0, 0.5), (0.25, 0.5), (0.75, 0.75), (1.0, 1.0), (1.25, 0.5), (1.75, 0.0), (3.0, 0.0)] {
+        assert!((g(x) - y).abs() < 1e-15, "g({x}) = {} ≠ {y}", g(x));
+    }
+    let rising = [[0.0, 0.0], [1.0, 2.0]];
+    assert_eq!(bhargava2004::piecewise_linear(&rising, -1.0), -2.0);
+    assert_eq!(bhargava2004::piecewise_linear(&rising, 3.0), 6.0);
+}
+
+fn muscle(name: &str, f_max: Option<f64>, l_opt: Option<f64>, v_max: Option<f64>) -> ProbeMuscle {
+    ProbeMuscle {
+        name: name.into(),
+        properties: MuscleProperties { f_max_n: f_max, l_opt_m: l_opt, max_contraction_velocity_per_s: v_max },
+        parameters: MuscleParameters::default(),
+    }
+}
+
+#[test]
+fn missing_and_invalid_parameters_are_named() {
+    let umberger = MetabolicModel::default();
+    let bhargava = MetabolicModel::Bhargava2004(Bhargava2004::default());
+    let err = |model: &MetabolicModel, m: ProbeMuscle| MetabolicsProbe::new(model, &[m], 70.0).unwrap_err();
+    let e = err(&umberger, muscle("soleus", None, Some(0.05), None));
+    assert_eq!(e.field, "muscles.soleus");
+    assert!(
+        e.reason.contains("umberger2010")
+            && e.reason.contains("f_max")
+            && e.reason.contains("max_contraction_velocity"),
+        "{e}"
+    );
+    let e = err(&bhargava, muscle("soleus", Some(1000.0), None, None));
+    assert_eq!(e.field, "muscles.soleus");
+    assert!(
+        e.reason.contains("bhargava2004") && e.reason.contains("l_opt") && !e.reason.contains("max_contraction"),
+        "{e}"
+    );
+    // A provided mass needs no F_max for Umberger.
+    let mut m = muscle("soleus", None, Some(0.05), Some(10.0));
+    m.parameters.provided_muscle_mass = Some(0.4);
+    assert!(MetabolicsProbe::new(&umberger, &[m], 70.0).is_ok());
+
+    let full = || muscle("tib_ant", Some(1000.0), Some(0.1), Some(10.0));
+    let mut m = full();
+    m.parameters.ratio_slow_twitch_fibers = 1.2;
+    assert_eq!(err(&umberger, m).field, "muscles.tib_ant.ratio_slow_twitch_fibers");
+    let mut m = full();
+    m.parameters.provided_muscle_mass = Some(0.0);
+    assert_eq!(err(&bhargava, m).field, "muscles.tib_ant.provided_muscle_mass");
+    let e = err(&umberger, muscle("tib_ant", Some(-5.0), Some(0.1), Some(10.0)));
+    assert_eq!(e.field, "muscles.tib_ant.f_max");
+    assert!(MetabolicsProbe::new(&umberger, &[full()], 0.0).is_err());
+
+    let bad = MetabolicModel::Umberger2010(Umberger2010 { aerobic_factor: -1.0, ..Umberger2010::default() });
+    assert_eq!(err(&bad, full()).field, "aerobic_factor");
+    let b = Bhargava2004 {
+        normalized_fiber_length_dependence_on_maintenance_rate: vec![[0.0, 0.5], [0.0, 1.0]],
+        ..Bhargava2004::default()
+    };
+    assert_eq!(
+        err(&MetabolicModel::Bhargava2004(b), full()).field,
+        "normalized_fiber_length_dependence_on_maintenance_rate[1]"
+    );
+}
+
+#[test]
+fn settings_files_use_opensims_names() {
+    let m: MetabolicModel = serde_json::from_str(
+        r#"{"model": "umberger2010", "use_Bhargava_recruitment_model": false, "basal_rate_on": false}"#,
+    )
+    .unwrap();
+    let MetabolicModel::Umberger2010(s) = m else { panic!("{m:?}") };
+    assert!(!s.use_bhargava_recruitment_model && !s.basal_rate_on && s.forbid_negative_total_power);
+    let typo = serde_json::from_str::<MetabolicModel>(r#"{"model": "bhargava2004", "activation_rate": false}"#);
+    assert!(typo.unwrap_err().to_string().contains("activation_rate"));
+    assert!(serde_json::from_str::<MetabolicModel>(r#"{"model": "margaria1968"}"#).is_err());
+}
+
+#[test]
+fn evaluation_allocates_nothing() {
+    let d = data();
+    let p = MetabolicsProbe::new(&MetabolicModel::default(), &d.muscles, d.body_mass_kg).unwrap();
+    let mut r = p.rates();
+    let before = allocations();
+    for s in &d.states {
+        p.evaluate_into(s, &mut r);
+    }
+    assert_eq!(allocations(), before);
+    assert!(r.total_w > r.basal_w);
+}
