@@ -3,6 +3,7 @@
 //! Everything here is computed from a finished [`Simulation`]; nothing is hard-coded.
 
 pub mod loads;
+pub mod metabolics;
 pub mod so_distance;
 pub mod static_opt;
 

@@ -172,6 +172,59 @@ pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64
     }
 }
 
+/// A muscle's fibre in the rigid-tendon state of static optimisation (the tendon
+/// inextensible at its slack length, as [`rigid_tendon_strength`]): what a metabolic model
+/// reads of the muscle at a frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RigidTendonFibre {
+    /// Fibre length `L_M` (m) at `x = L − L_slack` ([`HillMuscle::fibre_length`]).
+    pub fibre_length_m: f64,
+    /// Fibre velocity `v_M = L̇ cos α` (m/s, negative when shortening).
+    pub fibre_velocity_m_per_s: f64,
+    /// Active force–length factor `f_L`.
+    pub force_length: f64,
+    /// Force–velocity factor `f_V` (Thelen 2003: at full activation, as the strength).
+    pub force_velocity: f64,
+    /// Passive fibre force along the fibre (N): the parallel element `F_PE(l̃)` plus the
+    /// fibre damping `β ṽ F_max` where the family has it (Millard's `getPassiveFiberForce`).
+    pub passive_force_n: f64,
+}
+
+impl RigidTendonFibre {
+    /// The active fibre force at activation `a` (N, along the fibre): `a F_max f_L f_V`, so
+    /// that the static optimisation's force `a S` is this force along the tendon (times
+    /// `cos α` for the families whose strength includes it).
+    pub fn active_force_n(&self, h: &HillMuscle, a: f64) -> f64 {
+        a * h.f_max * self.force_length * self.force_velocity
+    }
+}
+
+/// The rigid-tendon fibre of muscle `h` at path length `length_m` (m) and lengthening rate
+/// `length_rate_m_s` (m/s): `x = L − L_slack`, `L_M` and `v_M = L̇ cos α` from the constant
+/// thickness, `f_L(l̃)`, `f_V(ṽ)` with `u = −L̇`, and the passive force. Where the fibre
+/// has no length along the line (`L ≤ L_slack`) it carries no force: `f_L = 0`, `f_V = 1`,
+/// no passive force, at the length and velocity of `x = 0`.
+pub fn rigid_tendon_fibre(h: &HillMuscle, length_m: f64, length_rate_m_s: f64) -> RigidTendonFibre {
+    let x = length_m - h.l_slack;
+    if x.is_nan() || x <= 0.0 {
+        return RigidTendonFibre {
+            fibre_length_m: h.fibre_length(0.0),
+            fibre_velocity_m_per_s: length_rate_m_s * h.cos_pennation(0.0),
+            force_length: 0.0,
+            force_velocity: 1.0,
+            passive_force_n: 0.0,
+        };
+    }
+    let v = length_rate_m_s * h.cos_pennation(x);
+    RigidTendonFibre {
+        fibre_length_m: h.fibre_length(x),
+        fibre_velocity_m_per_s: v,
+        force_length: h.force_length(x),
+        force_velocity: h.force_velocity(-length_rate_m_s, x),
+        passive_force_n: h.parallel_force(x) + h.fibre_damping() * v / h.v_max * h.f_max,
+    }
+}
+
 /// One frame of OpenSim's static optimisation (module docs): the state enters through the
 /// muscle kinematics, the joint torque through `torque` (inverse dynamics of the motion, or
 /// `c + g` to hold a state).

@@ -304,3 +304,117 @@ fn evaluation_allocates_nothing() {
     assert_eq!(allocations(), before);
     assert!(r.total_w > r.basal_w);
 }
+
+/// Static optimisation of Arm26 along its IK motion (6 Hz), and its metabolics.
+fn arm26_static_opt() -> (sinew::Problem, sinew::static_opt::along::MotionStaticOpt) {
+    let mot = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
+    let p = crate::common::source("arm26.json").with_motion(&mot, Some(6.0)).validate().unwrap();
+    let so = sinew::static_opt::along::static_opt_along(
+        &p.model,
+        p.reference.motion().unwrap(),
+        &sinew::static_opt::along::MotionStaticOptSettings::default(),
+    );
+    assert!(so.failures.is_empty());
+    (p, so)
+}
+
+#[test]
+fn static_opt_metabolics_along_arm26s_motion() {
+    use sinew::report::metabolics::{static_opt_metabolics, TOTAL_COLUMN};
+    use std::collections::BTreeMap;
+    let (p, so) = arm26_static_opt();
+    let motion = p.reference.motion().unwrap();
+    let none = BTreeMap::new();
+    let t = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::default(), &none).unwrap();
+    let m = p.model.n_muscles();
+    assert_eq!(t.model, "umberger2010");
+    assert_eq!(t.labels().len(), m + 1);
+    assert_eq!(t.labels()[m], TOTAL_COLUMN);
+    let rows = t.rows();
+    assert_eq!(rows.len(), so.time.len());
+    // The basal rate is 1.2 W/kg of the model's mass.
+    let body = p.model.tree.total_mass();
+    assert!((t.basal_w[0] - 1.2 * body).abs() < 1e-12 && t.body_mass_kg == body);
+    for (k, row) in rows.iter().enumerate() {
+        // total = basal + Σ muscles, each muscle = the sum of its parts, and none negative
+        // (forbid_negative_total_power, on by default).
+        let sum: f64 = row[..m].iter().sum::<f64>() + t.basal_w[k];
+        assert!((row[m] - sum).abs() <= 1e-12 * sum.abs(), "frame {k}");
+        for r in &t.muscles[k] {
+            assert!(
+                (r.activation_maintenance_w + r.shortening_w + r.work_w + r.minimum_heat_w - r.total_w).abs() <= 1e-9
+            );
+            assert!(r.total_w >= -1e-12 * scale(r), "frame {k}: {r:?}");
+        }
+        assert!(row[m] >= t.basal_w[k]);
+    }
+    // The elbow flexes from 0 to 90° in 1 s: the flexors (BIC, BRA) work, so their
+    // shortening heat and positive work appear along the way.
+    let bra = p.model.muscle_index("BRA").unwrap();
+    assert!(t.muscles.iter().any(|ms| ms[bra].work_w > 0.0 && ms[bra].shortening_w > 0.0));
+    // Muscle mass by hand, BIClong (F_max 624.3 N, L_opt 0.1157 m):
+    // 624.3 / 0.25e6 × 1059.7 × 0.1157 = 0.0024972 × 1059.7 × 0.1157 = 0.306174925 kg.
+    let bic = p.model.muscle_index("BIClong").unwrap();
+    assert!((t.muscle_mass_kg[bic] - 0.306174925).abs() < 1e-9, "{}", t.muscle_mass_kg[bic]);
+    // The summary: a time average between the smallest and largest frame, per kg.
+    let s = t.summary();
+    let lo = t.total_w.iter().fold(f64::INFINITY, |a, b| a.min(*b));
+    assert!(lo <= s.mean_total_w && s.mean_total_w <= s.peak_total_w);
+    assert!((s.mean_total_w_per_kg * body - s.mean_total_w).abs() < 1e-9);
+    assert_eq!(s.frames, so.time.len());
+
+    // Basal off: the total is the muscles' sum; Bhargava 2004 runs the same way.
+    let off = MetabolicModel::Umberger2010(Umberger2010 { basal_rate_on: false, ..Umberger2010::default() });
+    let t0 = static_opt_metabolics(&p.model, motion, &so, &off, &none).unwrap();
+    for (k, row) in t0.rows().iter().enumerate() {
+        assert!((row[m] - (rows[k][m] - t.basal_w[k])).abs() <= 1e-9, "frame {k}");
+    }
+    let b = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::Bhargava2004(Bhargava2004::default()), &none)
+        .unwrap();
+    assert!(b.total_w.iter().all(|v| *v > b.basal_w[0]));
+
+    // Per-muscle parameters by name (and `*`): a slow-twitch BRA costs less heat.
+    let mut slow = BTreeMap::new();
+    slow.insert("BRA".to_string(), MuscleParameters { ratio_slow_twitch_fibers: 0.9, ..MuscleParameters::default() });
+    let ts = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::default(), &slow).unwrap();
+    let heat = |t: &sinew::report::metabolics::MetabolicsTable| {
+        t.muscles.iter().map(|ms| ms[bra].activation_maintenance_w).sum::<f64>()
+    };
+    assert!(heat(&ts) < heat(&t));
+    slow.insert("biceps".to_string(), MuscleParameters::default());
+    let e = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::default(), &slow).unwrap_err();
+    assert_eq!(e.field, "parameters.biceps");
+}
+
+#[test]
+fn rigid_tendon_fibre_carries_the_static_optimisation_force() {
+    // The metabolic state's active fibre force, along the tendon, is static optimisation's
+    // force a·S at every frame (Arm26: Thelen 2003, whose strength includes cos α).
+    use sinew::control::ReferenceSample;
+    use sinew::static_opt::rigid_tendon_fibre;
+    let (p, so) = arm26_static_opt();
+    let motion = p.reference.motion().unwrap();
+    let n = p.model.dof();
+    let mut ws = sinew::model::Workspace::new(&p.model);
+    let mut s = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    for k in (0..so.time.len()).step_by(7) {
+        motion.sample_into(motion.time[k] - motion.time[0], &mut s);
+        p.model.muscle_geometry_into(&s.q, &s.qd, &mut ws);
+        for (i, mu) in p.model.muscles.iter().enumerate() {
+            let (l, ld) = (ws.kin.length[i], ws.kin.length_rate[i]);
+            let fib = rigid_tendon_fibre(&mu.hill, l, ld);
+            let along_tendon =
+                fib.active_force_n(&mu.hill, so.activation[k][i]) * mu.hill.cos_pennation(l - mu.hill.l_slack);
+            assert!(
+                (along_tendon - so.force[k][i]).abs() <= 1e-12 * so.force[k][i].abs().max(1.0),
+                "frame {k} {}",
+                mu.name
+            );
+            // The fibre projects onto the line: L_M cos α = x, and v_M = L̇ cos α.
+            let x = l - mu.hill.l_slack;
+            let cos = mu.hill.cos_pennation(x);
+            assert!((fib.fibre_length_m * cos - x).abs() < 1e-15, "frame {k} {}", mu.name);
+            assert!((fib.fibre_velocity_m_per_s - ld * cos).abs() < 1e-15);
+        }
+    }
+}

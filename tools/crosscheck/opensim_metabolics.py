@@ -23,7 +23,9 @@ subset that tests/suite/metabolics.rs checks (30 states, 6 of them per probe).
 sinew evaluates the same probes at the recorded inputs (`cargo run --release --example
 metabolics_dump`), and this prints the worst relative error |sinew - OpenSim| / max(|OpenSim|, 1e-9 W)
 over every output (TOTAL, BASAL, each muscle) per model and per option set, with where it
-occurs, and the muscle masses against OpenSim's getMuscleMass. Exit code 1 if any exceeds --tol.
+occurs, the muscle masses against OpenSim's getMuscleMass, how many muscle states take each
+branch of the models, and the time of one probe evaluation in both. Exit code 1 if any error
+exceeds --tol.
 """
 
 import argparse
@@ -31,6 +33,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 MODEL = os.path.join(ROOT, "tests", "data", "opensim", "gait10dof18musc", "subject01.osim")
@@ -215,6 +218,7 @@ def opensim_doc(model_path, n_states, seed):
                     d[k] = getattr(p, "get" + "".join(w.capitalize() for w in k.split("_")))(m)
             mp[m] = d
         doc["probes"][n] = {"class": p.getConcreteClassName(), "options": G.props(p), "muscle_parameters": mp}
+    seconds = 0.0
     for _ in range(n_states):
         for c in coords:
             rotational = c.getMotionType() == 1
@@ -243,9 +247,12 @@ def opensim_doc(model_path, n_states, seed):
             "fiber_velocity": x.getFiberVelocity(s), "active_fiber_force": x.getActiveFiberForce(s),
             "fiber_force": x.getFiberForce(s), "active_force_length_multiplier": x.getActiveForceLengthMultiplier(s)}
             for n, x in zip(muscles, mus)}})
-        for n, p in zip(names, probes):
-            v = p.getProbeOutputs(s)
+        clock = time.perf_counter()
+        outputs = [p.getProbeOutputs(s) for p in probes]
+        seconds += time.perf_counter() - clock
+        for n, v in zip(names, outputs):
             doc["results"][n].append([v.get(i) for i in range(v.size())])
+    doc["us_per_probe_evaluation"] = 1e6 * seconds / (n_states * len(probes))
     return doc
 
 
@@ -327,8 +334,13 @@ def main():
         print(f"OpenSim 4.6 probes on {a.model}: {a.states} fresh random states (seed {a.seed})")
     if a.write_test_data:
         write_test_data(doc, a.write_test_data)
-    got = run_sinew(sinew_input(doc, range(len(doc["states"])), list(doc["probes"])))
-    sys.exit(1 if compare(doc, got, a.tol) else 0)
+    out = run_sinew(sinew_input(doc, range(len(doc["states"])), list(doc["probes"])))
+    failed = compare(doc, out["probes"], a.tol)
+    timing = f", OpenSim {doc['us_per_probe_evaluation']:.0f} µs (getProbeOutputs from Python)" \
+        if "us_per_probe_evaluation" in doc else ""
+    print(f"one probe at one state ({len(doc['muscle_names'])} muscles): sinew {out['us_per_probe_evaluation']:.2f} µs"
+          f"{timing}")
+    sys.exit(1 if failed else 0)
 
 
 if __name__ == "__main__":

@@ -66,7 +66,9 @@ pub use bhargava2004::Bhargava2004;
 pub use umberger2010::Umberger2010;
 
 use crate::error::FieldError;
+use crate::model::{Model, ALL_MUSCLES};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Specific tension of skeletal muscle `σ` = 0.25 MPa (N/m²): OpenSim's default
 /// `specific_tension` of both probes' muscle parameters (Umberger et al. 2003, after Zajac's
@@ -420,6 +422,32 @@ impl MetabolicsProbe {
             ),
         };
         Ok(MetabolicsProbe { kind, names: muscles.iter().map(|m| m.name.clone()).collect(), body_mass_kg })
+    }
+
+    /// The probe of `model` on every muscle of `model` (in its order), for the model's mass
+    /// (the sum of its bodies'), each muscle's `F_max`, `L_opt` and `V_max` from its Hill
+    /// parameters and its metabolic parameters from `parameters`: by name, else the entry
+    /// [`ALL_MUSCLES`] (`*`), else OpenSim's defaults (a named entry replaces `*` whole). An
+    /// entry naming no muscle of the model is an error (field `parameters.<name>`).
+    pub fn for_model(
+        model: &MetabolicModel,
+        m: &Model,
+        parameters: &BTreeMap<String, MuscleParameters>,
+    ) -> Result<Self, FieldError> {
+        if let Some(name) = parameters.keys().find(|k| *k != ALL_MUSCLES && m.muscle_index(k).is_none()) {
+            return Err(FieldError::new(format!("parameters.{name}"), "no muscle of this name in the model"));
+        }
+        let fallback = parameters.get(ALL_MUSCLES).copied().unwrap_or_default();
+        let muscles: Vec<ProbeMuscle> = m
+            .muscles
+            .iter()
+            .map(|mu| ProbeMuscle {
+                name: mu.name.clone(),
+                properties: MuscleProperties::of_hill(&mu.hill),
+                parameters: parameters.get(&mu.name).copied().unwrap_or(fallback),
+            })
+            .collect();
+        MetabolicsProbe::new(model, &muscles, m.tree.total_mass())
     }
 
     /// The muscles' names, in order.

@@ -149,6 +149,25 @@ impl HillMuscle {
         }
     }
 
+    /// Fibre length `L_M` (m) at contractile length `x` along the line: `x` without
+    /// pennation, `√(x² + h²)` at constant thickness `h = L_opt sin α_opt` for OpenSim's
+    /// families.
+    pub fn fibre_length(&self, x: f64) -> f64 {
+        match &self.curves {
+            Curves::Authors(_) => x,
+            Curves::OpenSim(o) => o.fibre_length(self, x),
+        }
+    }
+
+    /// Fibre damping `β` (OpenSim's `fiber_damping`: a passive force `β ṽ F_max` along the
+    /// fibre, `ṽ = v_M / V_max`); 0 for the families without it.
+    pub fn fibre_damping(&self) -> f64 {
+        match &self.curves {
+            Curves::Authors(_) => 0.0,
+            Curves::OpenSim(o) => o.curves().fiber_damping(),
+        }
+    }
+
     /// `cos α` of the fibre at contractile length `x` (1 without pennation).
     pub fn cos_pennation(&self, x: f64) -> f64 {
         match &self.curves {

@@ -183,13 +183,17 @@ impl OpenSimCurves {
 
     /// `(l̃, cos α)` at contractile length `x` along the line (m).
     fn fibre(&self, m: &HillMuscle, x: f64) -> (f64, f64) {
-        let h = m.l_opt * self.pennation_rad.sin();
-        let l_m = x.hypot(h);
+        let l_m = self.fibre_length(m, x);
         if l_m > 0.0 {
             (l_m / m.l_opt, (x / l_m).clamp(0.0, 1.0))
         } else {
             (0.0, 1.0)
         }
+    }
+
+    /// Fibre length `L_M = √(x² + h²)` (m) at contractile length `x` along the line.
+    pub fn fibre_length(&self, m: &HillMuscle, x: f64) -> f64 {
+        x.hypot(m.l_opt * self.pennation_rad.sin())
     }
 
     /// Tendon strain at tendon length `s` (m).
