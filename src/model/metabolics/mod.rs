@@ -70,13 +70,14 @@ use crate::model::{Model, ALL_MUSCLES};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Specific tension of skeletal muscle `σ` = 0.25 MPa (N/m²): OpenSim's default
-/// `specific_tension` of both probes' muscle parameters (Umberger et al. 2003, after Zajac's
-/// 1989 review of the physiological cross-sectional area).
+/// Specific tension of skeletal muscle `σ` = 0.25 MPa (N/m²): OpenSim 4.6's default
+/// `specific_tension` of both probes' muscle parameters, "based on mammalian muscle" (the
+/// probes' documentation, opensim-core `Umberger2010MuscleMetabolicsProbe.h`).
 pub const SPECIFIC_TENSION_PA: f64 = 0.25e6;
 
-/// Density of mammalian skeletal muscle `ρ` = 1059.7 kg/m³: OpenSim's default `density`
-/// (Méndez & Keys, *Density and composition of mammalian muscle*, Metabolism 9:184–188, 1960).
+/// Density of mammalian skeletal muscle `ρ` = 1059.7 kg/m³: OpenSim 4.6's default `density`
+/// (1.0597 g/cm³, Méndez & Keys, *Density and composition of mammalian muscle*, Metabolism
+/// 9:184–188, 1960).
 pub const MUSCLE_DENSITY_KG_PER_M3: f64 = 1059.7;
 
 /// Slow-twitch fibre ratio of a muscle that does not give one: OpenSim's default
