@@ -3,7 +3,7 @@
 
 use super::table::read_named_columns;
 use crate::error::{Result, SinewError};
-use crate::model::loads::{ForceSource, Load, LoadKind, Loads, TorqueSource};
+use crate::model::loads::{CoordinateLimit, ForceSource, Load, LoadKind, Loads, TorqueSource};
 use crate::model::Tree;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
@@ -122,6 +122,32 @@ pub enum LoadSpec {
         /// `B` (N·s/m), rows.
         b_n_s_m: Vec<Vec<f64>>,
     },
+    /// A passive spring and damper beyond a coordinate's limits (OpenSim's
+    /// `CoordinateLimitForce`, [`crate::model::loads::CoordinateLimit`]), in SI units: limits
+    /// and transition in rad (m for a translational coordinate), stiffness in N·m/rad (N/m),
+    /// damping in N·m·s/rad (N·s/m).
+    CoordinateLimit {
+        /// Unique name.
+        name: String,
+        /// Known to the controller.
+        #[serde(default = "yes", skip_serializing_if = "is_true")]
+        known: bool,
+        /// The coordinate (an independent one).
+        coordinate: String,
+        /// `q_up` (rad or m).
+        upper_limit: f64,
+        /// `K_up` (N·m/rad or N/m, ≥ 0).
+        upper_stiffness: f64,
+        /// `q_lo` (rad or m).
+        lower_limit: f64,
+        /// `K_lo` (N·m/rad or N/m, ≥ 0).
+        lower_stiffness: f64,
+        /// `c` (N·m·s/rad or N·s/m, ≥ 0; default 0).
+        #[serde(default)]
+        damping: f64,
+        /// `Δ`, the width over which the stiffness ramps up (rad or m, > 0).
+        transition: f64,
+    },
 }
 
 impl LoadSpec {
@@ -132,7 +158,8 @@ impl LoadSpec {
             | LoadSpec::GravityAssist { name, .. }
             | LoadSpec::BodyForce { name, .. }
             | LoadSpec::SpringDamper { name, .. }
-            | LoadSpec::VelocityField { name, .. } => name,
+            | LoadSpec::VelocityField { name, .. }
+            | LoadSpec::CoordinateLimit { name, .. } => name,
         }
     }
 
@@ -143,7 +170,8 @@ impl LoadSpec {
             | LoadSpec::GravityAssist { known, .. }
             | LoadSpec::BodyForce { known, .. }
             | LoadSpec::SpringDamper { known, .. }
-            | LoadSpec::VelocityField { known, .. } => *known,
+            | LoadSpec::VelocityField { known, .. }
+            | LoadSpec::CoordinateLimit { known, .. } => *known,
         }
     }
 
@@ -155,6 +183,7 @@ impl LoadSpec {
             LoadSpec::BodyForce { body, .. } => format!("body_force on {body}"),
             LoadSpec::SpringDamper { body, .. } => format!("spring_damper on {body}"),
             LoadSpec::VelocityField { body, .. } => format!("velocity_field on {body}"),
+            LoadSpec::CoordinateLimit { coordinate, .. } => format!("coordinate_limit on {coordinate}"),
         };
         if self.known() {
             what
@@ -380,6 +409,42 @@ pub fn validate(specs: &[LoadSpec], tree: &Tree, path: &Path) -> Result<(Loads, 
             LoadSpec::VelocityField { body, point, b_n_s_m, .. } => {
                 let point = body_point(body, *point)?;
                 LoadKind::VelocityField { point, b: cx.rows("b_n_s_m", b_n_s_m, &[2, 3])? }
+            }
+            LoadSpec::CoordinateLimit {
+                coordinate,
+                upper_limit,
+                upper_stiffness,
+                lower_limit,
+                lower_stiffness,
+                damping,
+                transition,
+                ..
+            } => {
+                let k = super::coordinate_index(&coords, coordinate).map_err(|why| cx.err("coordinate", why))?;
+                for (field, v) in [("upper_limit", upper_limit), ("lower_limit", lower_limit)] {
+                    if !v.is_finite() {
+                        return Err(cx.err(field, format!("must be a finite number, got {v}")));
+                    }
+                }
+                for (field, v) in
+                    [("upper_stiffness", upper_stiffness), ("lower_stiffness", lower_stiffness), ("damping", damping)]
+                {
+                    if !(v.is_finite() && *v >= 0.0) {
+                        return Err(cx.err(field, format!("must be finite and ≥ 0, got {v}")));
+                    }
+                }
+                if !(transition.is_finite() && *transition > 0.0) {
+                    return Err(cx.err("transition", format!("must be finite and > 0, got {transition}")));
+                }
+                LoadKind::CoordinateLimit(CoordinateLimit {
+                    coordinate: k,
+                    upper_limit: *upper_limit,
+                    upper_stiffness: *upper_stiffness,
+                    lower_limit: *lower_limit,
+                    lower_stiffness: *lower_stiffness,
+                    damping: *damping,
+                    transition: *transition,
+                })
             }
         };
         items.push(Load { name: name.to_string(), known: spec.known(), kind });

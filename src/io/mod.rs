@@ -1,8 +1,10 @@
 //! The boundary: every file format sinew reads or writes, converted into core types here and
 //! nowhere else — problem files ([`problem`]), OpenSim models ([`osim`]), motions and tables
-//! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), study files
+//! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), actuator lists
+//! ([`actuators`]; OpenSim's actuator files in [`osim`]), study files
 //! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`]).
 
+pub mod actuators;
 pub mod atomic;
 pub mod loads;
 pub mod motion;
@@ -29,6 +31,14 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Re
         reason: format!("unexpected text after the JSON value: {e}"),
     })?;
     Ok(value)
+}
+
+/// The index in `q` of the independent coordinate `name` among `coords`, or why not (for a
+/// field naming a coordinate).
+pub(crate) fn coordinate_index(coords: &[String], name: &str) -> std::result::Result<usize, String> {
+    coords.iter().position(|c| c == name).ok_or_else(|| {
+        format!("`{name}` is not an independent coordinate (the model's coordinates: {})", coords.join(", "))
+    })
 }
 
 /// Read a file to a string.

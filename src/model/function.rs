@@ -12,7 +12,13 @@
 //!   Mathematical Computations*, 1977), whose end conditions match the third derivative of
 //!   the cubic through the first (last) four points, extrapolated linearly with the end
 //!   slope outside the knots (as OpenSim and SIMM do);
-//! * `NaturalCubicSpline`: zero second derivative at both ends, extrapolated linearly;
+//! * `NaturalCubicSpline`: zero second derivative at both ends, extrapolated linearly (OpenSim
+//!   4.6 reads its own `NaturalCubicSpline` element as a `SimmSpline`, so the importer maps it
+//!   there);
+//! * `PiecewiseLinearFunction`: straight segments between the knots, slopes
+//!   `b_k = (y_{k+1} − y_k) / max(10⁻⁷, x_{k+1} − x_k)`, extrapolated with the end segments'
+//!   slopes, `f″ = f‴ = 0` (OpenSim's `PiecewiseLinearFunction`, including the segment its
+//!   bisection picks at an interior knot);
 //! * composition `outer(inner(x))`, used when a joint axis is a function of a coordinate
 //!   that is itself coupled to another one.
 
@@ -46,6 +52,14 @@ pub enum FunctionSpec {
     },
     /// OpenSim's `NaturalCubicSpline` through the knots `(x, y)`.
     NaturalCubicSpline {
+        /// Knot abscissae.
+        x: Vec<f64>,
+        /// Knot values.
+        y: Vec<f64>,
+    },
+    /// OpenSim's `PiecewiseLinearFunction` through the knots `(x, y)` (x strictly increasing,
+    /// ≥ 2 knots).
+    PiecewiseLinear {
         /// Knot abscissae.
         x: Vec<f64>,
         /// Knot values.
@@ -92,6 +106,8 @@ pub enum CoordinateFunction {
     Constant(f64),
     /// A cubic spline (either kind).
     Spline(CubicSpline),
+    /// Straight segments between knots.
+    PiecewiseLinear(PiecewiseLinear),
     /// Polynomial, highest power first.
     Polynomial(Vec<f64>),
     /// `scale · inner(x)`.
@@ -124,6 +140,69 @@ fn check_knots(x: &[f64], y: &[f64]) -> Result<(), String> {
         return Err(format!("x must be strictly increasing (x[{}] = {} ≥ x[{k}] = {})", k - 1, x[k - 1], x[k]));
     }
     Ok(())
+}
+
+/// Knots `(x_k, y_k)` joined by straight segments of slopes `b_k` (see the module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PiecewiseLinear {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    b: Vec<f64>,
+}
+
+/// Smallest knot spacing OpenSim divides by in `PiecewiseLinearFunction` and `SimmSpline`
+/// (SIMM's `TINY_NUMBER`).
+const TINY_KNOT_SPACING: f64 = 1e-7;
+
+/// Within this distance of an end knot OpenSim returns the end value (SIMM's
+/// `ROUNDOFF_ERROR`).
+const KNOT_ROUNDOFF: f64 = 2e-13;
+
+/// The segment `k` with `x_k ≤ t ≤ x_{k+1}` as SIMM's bisection finds it (`t` inside the
+/// knots): at an interior knot it may be either neighbour, as in OpenSim.
+fn simm_segment(x: &[f64], t: f64) -> usize {
+    let (mut i, mut j) = (0usize, x.len());
+    loop {
+        let k = (i + j) / 2;
+        if t < x[k] {
+            j = k;
+        } else if k + 1 < x.len() && t > x[k + 1] {
+            i = k;
+        } else {
+            return k.min(x.len() - 2);
+        }
+    }
+}
+
+impl PiecewiseLinear {
+    /// Knots checked by the caller.
+    fn new(x: &[f64], y: &[f64]) -> PiecewiseLinear {
+        let n = x.len();
+        let mut b: Vec<f64> =
+            (0..n - 1).map(|k| (y[k + 1] - y[k]) / (x[k + 1] - x[k]).max(TINY_KNOT_SPACING)).collect();
+        b.push(b[n - 2]);
+        PiecewiseLinear { x: x.to_vec(), y: y.to_vec(), b }
+    }
+
+    /// `[f, f′, 0, 0]` at `t`.
+    fn derivs(&self, t: f64) -> [f64; 4] {
+        let n = self.x.len();
+        let (x0, xn) = (self.x[0], self.x[n - 1]);
+        if (t - x0).abs() <= KNOT_ROUNDOFF {
+            return [self.y[0], self.b[0], 0.0, 0.0];
+        }
+        if (t - xn).abs() <= KNOT_ROUNDOFF {
+            return [self.y[n - 1], self.b[n - 1], 0.0, 0.0];
+        }
+        if t < x0 {
+            return [self.y[0] + (t - x0) * self.b[0], self.b[0], 0.0, 0.0];
+        }
+        if t > xn {
+            return [self.y[n - 1] + (t - xn) * self.b[n - 1], self.b[n - 1], 0.0, 0.0];
+        }
+        let k = simm_segment(&self.x, t);
+        [self.y[k] + (t - self.x[k]) * self.b[k], self.b[k], 0.0, 0.0]
+    }
 }
 
 impl CubicSpline {
@@ -257,6 +336,10 @@ impl CoordinateFunction {
                 check_knots(x, y)?;
                 CoordinateFunction::Spline(CubicSpline::natural(x, y))
             }
+            FunctionSpec::PiecewiseLinear { x, y } => {
+                check_knots(x, y)?;
+                CoordinateFunction::PiecewiseLinear(PiecewiseLinear::new(x, y))
+            }
             FunctionSpec::Polynomial { coefficients } => {
                 if coefficients.is_empty() {
                     return Err("a polynomial needs at least one coefficient".into());
@@ -266,10 +349,16 @@ impl CoordinateFunction {
                 }
                 CoordinateFunction::Polynomial(coefficients.clone())
             }
-            FunctionSpec::Multiplier { scale, function } => CoordinateFunction::Scaled {
-                scale: finite("scale", *scale)?,
-                inner: Box::new(CoordinateFunction::from_spec(function)?),
-            },
+            FunctionSpec::Multiplier { scale, function } => {
+                // A chain of multipliers is one factor (read without recursion).
+                let mut factor = finite("scale", *scale)?;
+                let mut inner = function.as_ref();
+                while let FunctionSpec::Multiplier { scale, function } = inner {
+                    factor *= finite("scale", *scale)?;
+                    inner = function.as_ref();
+                }
+                CoordinateFunction::Scaled { scale: factor, inner: Box::new(CoordinateFunction::from_spec(inner)?) }
+            }
         })
     }
 
@@ -315,6 +404,7 @@ impl CoordinateFunction {
             CoordinateFunction::Linear { slope, intercept } => [slope * x + intercept, *slope, 0.0, 0.0],
             CoordinateFunction::Constant(v) => [*v, 0.0, 0.0, 0.0],
             CoordinateFunction::Spline(s) => s.derivs(x),
+            CoordinateFunction::PiecewiseLinear(p) => p.derivs(x),
             CoordinateFunction::Polynomial(c) => {
                 // Horner's scheme on the value and its first three derivatives.
                 let mut r = [0.0; 4];

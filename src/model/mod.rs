@@ -1,11 +1,13 @@
 //! The musculoskeletal model: a kinematic tree of rigid bodies ([`rigid`]), muscle paths
 //! ([`path`]) and Hill-type muscles behind one contract ([`muscle`]); their limits
-//! ([`limits`]) and the external loads a machine adds ([`loads`]).
+//! ([`limits`]), the external loads a machine adds ([`loads`]) and the actuators other than
+//! muscles ([`actuators`]).
 //!
 //! Everything here is exact: dynamics by recursive Newton–Euler, moment arms from the
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
 //! numbers through the same kernels.
 
+pub mod actuators;
 pub mod curves;
 pub mod function;
 pub mod limits;
@@ -15,6 +17,7 @@ pub mod path;
 pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
+pub use actuators::{Actuator, ActuatorKind, Actuators};
 pub use function::{CoordinateFunction, FunctionSpec};
 pub use limits::{LimitsPatch, MuscleLimits};
 pub use loads::{Load, LoadKind, LoadWorkspace, Loads, TimeSeries};

@@ -159,11 +159,21 @@ pub struct Frames<T: Scalar> {
     pub rate: Vec<T>,
     /// `f″_j = d²θ_j/dq_c²` of every joint.
     pub curv: Vec<T>,
+    /// The configuration `q` the frames were computed at (rad or m per coordinate), for
+    /// forces that act on a coordinate itself (e.g. a coordinate limit).
+    pub q: Vec<T>,
 }
 
 impl<T: Scalar> Default for Frames<T> {
     fn default() -> Self {
-        Frames { rot: Vec::new(), origin: Vec::new(), axis: Vec::new(), rate: Vec::new(), curv: Vec::new() }
+        Frames {
+            rot: Vec::new(),
+            origin: Vec::new(),
+            axis: Vec::new(),
+            rate: Vec::new(),
+            curv: Vec::new(),
+            q: Vec::new(),
+        }
     }
 }
 
@@ -175,6 +185,8 @@ impl Frames<Dual> {
         out.axis.clear();
         out.rate.clear();
         out.curv.clear();
+        out.q.clear();
+        out.q.extend(self.q.iter().map(|x| x.re));
         out.rate.extend(self.rate.iter().map(|x| x.re));
         out.curv.extend(self.curv.iter().map(|x| x.re));
         out.rot.extend(self.rot.iter().map(|r| r.map(|x| x.re)));
@@ -339,6 +351,8 @@ impl Tree {
         f.axis.clear();
         f.rate.clear();
         f.curv.clear();
+        f.q.clear();
+        f.q.extend_from_slice(q);
         for j in &self.joints {
             let (r_prev, o_prev) = match j.parent {
                 None => (Mat3::<T>::identity(), Vec3::<T>::zeros()),

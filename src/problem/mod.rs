@@ -7,7 +7,7 @@
 
 use crate::control::{Backstepping, ControllerSettings, Reference};
 use crate::math::DVec;
-use crate::model::{Loads, Model, MuscleLimits};
+use crate::model::{Actuators, Loads, Model, MuscleLimits};
 use crate::resolver::ResolverSettings;
 use crate::sim::{ClosedLoop, InitialPosture, SimOptions, SimulationSettings};
 use crate::static_opt::StaticOptSettings;
@@ -47,6 +47,12 @@ pub struct Problem {
     pub inputs: Vec<PathBuf>,
     /// External loads (empty: no machine acts on the body).
     pub loads: Loads,
+    /// Actuators other than muscles (empty: muscles only). Data for the tools; the
+    /// actuation test ([`crate::model::actuators::undriven_coordinates`]) counts them.
+    pub actuators: Actuators,
+    /// The model's default pose (rad or m, in the order of `q`): each coordinate's `default`
+    /// (0 when the file gives none).
+    pub default_q: Vec<f64>,
 }
 
 impl Problem {

@@ -1,8 +1,10 @@
 //! The runs: what a command or a library user asks for, on a validated [`crate::Problem`] —
 //! one closed-loop simulation ([`simulate`]), the resolvers side by side ([`compare`]),
 //! static optimisation along a motion ([`static_opt`]), the model at one state
-//! ([`inspect`]) and what-if studies ([`study`]).
+//! ([`inspect`]) and what-if studies ([`study`]); the actuation test the controller needs
+//! ([`actuation`]).
 
+pub mod actuation;
 pub mod compare;
 pub mod inspect;
 pub mod simulate;

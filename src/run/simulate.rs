@@ -42,6 +42,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
             reason: "the model has no muscles: there is nothing to resolve (inspect and validate still work)".into(),
         });
     }
+    crate::run::actuation::check_actuated(p)?;
     if !o.resolver.supports_recruitment() && p.recruitment.iter().any(|c| *c != 0.0) {
         return Err(SinewError::Invalid {
             path: p.path.clone(),

@@ -321,18 +321,22 @@ fn a_function_of_several_coordinates_is_an_error() {
 }
 
 #[test]
-fn an_opensim_3_file_says_how_to_convert_it() {
+fn an_opensim_3_header_reads_as_its_elements_say() {
+    // Issue 31: the header's version is no reason to refuse a file whose elements sinew reads
+    // (this test asserted the refusal before).
     let text = arm26_with("Version=\"40000\"", "Version=\"30000\"");
-    let e = import_err(&text, false);
-    assert!(e.contains("OpenSim 3") && e.contains("printToXML"), "{e}");
+    let v3 = import_str(&text, Path::new("arm26.osim"), &ImportOptions::default()).unwrap();
+    let v4 = import_file(&data("arm26.osim"), &ImportOptions::default()).unwrap();
+    assert_eq!(serde_json::to_string(&v3.problem).unwrap(), serde_json::to_string(&v4.problem).unwrap());
 }
 
 #[test]
 fn an_unsupported_joint_is_an_error_naming_it() {
-    let text = arm26_with("<WeldJoint name=\"offset\">", "<BallJoint name=\"offset\">");
-    let text = text.replacen("</WeldJoint>", "</BallJoint>", 1);
+    // (A `BallJoint` before issue 31, which made it supported.)
+    let text = arm26_with("<WeldJoint name=\"offset\">", "<EllipsoidJoint name=\"offset\">");
+    let text = text.replacen("</WeldJoint>", "</EllipsoidJoint>", 1);
     let e = import_err(&text, false);
-    assert!(e.contains("JointSet/objects/BallJoint[offset]"), "{e}");
+    assert!(e.contains("JointSet/objects/EllipsoidJoint[offset]") && e.contains("unsupported"), "{e}");
 }
 
 #[test]

@@ -65,18 +65,30 @@ class OsimModel:
         for i in range(fs.getSize()):
             fs.get(i).set_appliesForce(False)
         self.state = self.model.initSystem()
+        self.matter = self.model.getMatterSubsystem()
         self.coords = self.model.getCoordinateSet()
         self.names = [self.coords.get(i).getName() for i in range(self.coords.getSize())]
-        # Mobility index of every coordinate (u slot it drives).
+        # The q slot and the u slot (mobility) of every coordinate.
         s = self.state
-        self.uindex = {}
+        self.nq, self.nu = s.getNQ(), s.getNU()
+        q0 = np.array([s.getQ().get(k) for k in range(self.nq)])
+        self.uindex, self.qindex = {}, {}
         for nme in self.names:
             s.updU().setToZero()
             self.coords.get(nme).setSpeedValue(s, 1.0)
-            u = np.array([s.getU().get(k) for k in range(s.getNU())])
+            u = np.array([s.getU().get(k) for k in range(self.nu)])
             self.uindex[nme] = int(np.argmax(np.abs(u)))
+            c = self.coords.get(nme)
+            v = c.getValue(s)
+            c.setValue(s, v + 0.5, False)
+            q = np.array([s.getQ().get(k) for k in range(self.nq)])
+            self.qindex[nme] = int(np.argmax(np.abs(q - q0)))
+            c.setValue(s, v, False)
         s.updU().setToZero()
-        self.nu = s.getNU()
+        # Ball, free and ellipsoid joints: u is not qdot (u = N^-1 qdot); sinew's coordinates
+        # are the Euler angles with their rates, so M, c, g, arms map through N^-1.
+        self.model.realizePosition(s)
+        self.n_identity = self.nq == self.nu and self._ninv_is_identity()
         # Couplers: dependent -> (independent, function, scale).
         self.couplers = {}
         cs = self.model.getConstraintSet()
@@ -89,6 +101,25 @@ class OsimModel:
             self.couplers[c.getDependentCoordinateName()] = (ind, c.getFunction(), scale)
         self.muscles = [self.model.getMuscles().get(i) for i in range(self.model.getMuscles().getSize())]
 
+    def _vec(self, a):
+        v = osim.Vector(len(a), 0.0)
+        for i, x in enumerate(a):
+            v.set(i, float(x))
+        return v
+
+    def _ninv(self, qdot):
+        out = osim.Vector()
+        self.matter.multiplyByNInv(self.state, False, self._vec(qdot), out)
+        return np.array([out.get(i) for i in range(out.size())])
+
+    def _ninv_is_identity(self):
+        for k in range(self.nq):
+            e = np.zeros(self.nq)
+            e[k] = 1.0
+            if np.abs(self._ninv(e) - e).max() > 0.0:
+                return False
+        return True
+
     def coupler(self, dep, x):
         ind, f, scale = self.couplers[dep]
         v = osim.Vector(1, x)
@@ -97,23 +128,40 @@ class OsimModel:
         return scale * f.calcValue(v), scale * d1, scale * d2
 
     def set_state(self, names, q, qd):
+        """Set the independent coordinates `names` to q, qd (and the coupled ones); return
+        J = du/dqd_sinew (nu x n) and du/dt at zero sinew accelerations (nu)."""
         s = self.state
-        for n, x, v in zip(names, q, qd):
+        for n, x in zip(names, q):
             self.coords.get(n).setValue(s, float(x), False)
-            self.coords.get(n).setSpeedValue(s, float(v))
-        J = np.zeros((self.nu, len(names)))
-        jdot_qd = np.zeros(self.nu)
+        # dq_all/dq (q slots x n) and d2q_all/dt2 at zero accelerations.
+        Jq = np.zeros((self.nq, len(names)))
+        qdd = np.zeros(self.nq)
         for k, n in enumerate(names):
-            J[self.uindex[n], k] = 1.0
+            Jq[self.qindex[n], k] = 1.0
         for dep, (ind, _, _) in self.couplers.items():
             k = names.index(ind)
             val, d1, d2 = self.coupler(dep, q[k])
             self.coords.get(dep).setValue(s, val, False)
-            self.coords.get(dep).setSpeedValue(s, d1 * qd[k])
-            J[self.uindex[dep], k] = d1
-            jdot_qd[self.uindex[dep]] = d2 * qd[k] ** 2
+            Jq[self.qindex[dep], k] = d1
+            qdd[self.qindex[dep]] = d2 * qd[k] ** 2
+        self.model.realizePosition(s)
+        qdot = Jq @ np.asarray(qd, float)
+        if self.n_identity:
+            J = Jq
+            u = qdot
+            udot = qdd
+        else:
+            J = np.column_stack([self._ninv(Jq[:, k]) for k in range(len(names))])
+            u = self._ninv(qdot)
+        s.setU(self._vec(u))
+        self.model.realizeVelocity(s)
+        if not self.n_identity:
+            # udot = N^-1 (qddot - Ndot u) at zero sinew accelerations.
+            ndu = osim.Vector()
+            self.matter.multiplyByNDot(s, False, self._vec(u), ndu)
+            udot = self._ninv(qdd - np.array([ndu.get(i) for i in range(ndu.size())]))
         self.model.realizeAcceleration(s)
-        return J, jdot_qd
+        return J, udot
 
     def dynamics(self, names, q, qd):
         s = self.state
@@ -136,14 +184,26 @@ class OsimModel:
         c = J.T @ tau - g
         return Mr, c, g
 
+    def lengths_at(self, names, q, muscles):
+        self.set_state(names, q, np.zeros(len(q)))
+        return [self.muscles[i].getLength(self.state) for i in muscles]
+
     def muscles_at(self, names, q):
         s = self.state
-        self.set_state(names, q, np.zeros(len(q)))
+        J, _ = self.set_state(names, q, np.zeros(len(q)))
         out = []
         for m in self.muscles:
             path = m.getGeometryPath()
             length = m.getLength(s)
-            arms = [m.computeMomentArm(s, self.coords.get(n)) for n in names]
+            if self.n_identity:
+                arms = [m.computeMomentArm(s, self.coords.get(n)) for n in names]
+            else:
+                # Per mobility, then to sinew's coordinates: r_q = J^T r_u.
+                ru = np.zeros(self.nu)
+                for n in self.names:
+                    if n not in self.couplers:
+                        ru[self.uindex[n]] = m.computeMomentArm(s, self.coords.get(n))
+                arms = list(J.T @ ru)
             # Wrap state: OpenSim inserts two points per active wrap into the current path.
             cur = path.getCurrentPath(s)
             n_cur = cur.getSize()
@@ -246,6 +306,10 @@ def main():
     ap.add_argument("--skip-wrapped", action="store_true",
                     help="keep muscle evaluations where OpenSim has a wrap active out of the pass/fail "
                          "decision; they are still measured and printed (not gated)")
+    ap.add_argument("--length-tol", type=float,
+                    help="tolerance of every muscle length (m), with or without a wrap (default 1e-6, 2e-5 wrapped)")
+    ap.add_argument("--arm-tol", type=float,
+                    help="tolerance of every moment arm (m) (default 1e-5, 1e-4 over an ellipsoid)")
     a = ap.parse_args()
 
     prob = json.load(open(a.problem))
@@ -273,6 +337,10 @@ def main():
            "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
            # Over a wrap sinew's moment arms are OpenSim's force model, -dL/dq only on a geodesic.
            "fd_arms_wrap": None, "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
+    if a.length_tol is not None:
+        tol["length_nowrap"] = tol["length_wrap"] = a.length_tol
+    if a.arm_tol is not None:
+        tol["moment_arms_nowrap"] = tol["moment_arms_wrap"] = tol["moment_arms_ellipsoid"] = a.arm_tol
     wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid", "fd_arms_wrap"}
     # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq,
     #                     worst OpenSim computeMomentArm vs OpenSim -dL/dq]
@@ -307,17 +375,19 @@ def main():
             upd(key, ea, f"{where} {mu['name']}")
             if mu["wrapped"]:
                 i_m = [m["name"] for m in ms].index(mu["name"])
-                fd = np.zeros(len(names))
-                for j in range(len(names)):
-                    h = 1e-6
-                    qp, qm = q.copy(), q.copy()
-                    qp[j] += h
-                    qm[j] -= h
-                    fd[j] = -(osm.muscles_at(names, qp)[i_m]["length"] - osm.muscles_at(names, qm)[i_m]["length"]) / (2 * h)
-                e_fd = np.abs(np.asarray(sm["moment_arms"]) - fd).max()
-                upd("osim_fd_arms_vs_sinew", e_fd, f"{where} {mu['name']}")
-                e_os = np.abs(mu["arms"] - fd).max()
-                upd("osim_arms_vs_osim_fd", e_os, f"{where} {mu['name']}")
+                e_fd = e_os = 0.0
+                if k < a.fd_states:
+                    fd = np.zeros(len(names))
+                    for j in range(len(names)):
+                        h = 1e-6
+                        qp, qm = q.copy(), q.copy()
+                        qp[j] += h
+                        qm[j] -= h
+                        fd[j] = -(osm.lengths_at(names, qp, [i_m])[0] - osm.lengths_at(names, qm, [i_m])[0]) / (2 * h)
+                    e_fd = np.abs(np.asarray(sm["moment_arms"]) - fd).max()
+                    upd("osim_fd_arms_vs_sinew", e_fd, f"{where} {mu['name']}")
+                    e_os = np.abs(mu["arms"] - fd).max()
+                    upd("osim_arms_vs_osim_fd", e_os, f"{where} {mu['name']}")
                 pw = per_wrap.setdefault((mu["name"], mu["wraps"]), [0, 0.0, 0.0, 0.0, 0.0])
                 pw[0] += 1
                 pw[1], pw[2], pw[3], pw[4] = max(pw[1], el), max(pw[2], ea), max(pw[3], e_fd), max(pw[4], e_os)

@@ -9,6 +9,7 @@ use std::path::Path;
 
 pub fn run(problem: &Path) -> Result<Report> {
     let p = load_problem(problem)?;
+    sinew::run::actuation::check_actuated(&p)?;
     let m = &p.model;
     let mut s = String::new();
     writeln!(s, "{}: ok", problem.display())?;
@@ -32,6 +33,22 @@ pub fn run(problem: &Path) -> Result<Report> {
         "  reference target: {:?} deg",
         p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
     )?;
+    if !p.actuators.is_empty() {
+        writeln!(
+            s,
+            "  actuators: {} ({})",
+            p.actuators.len(),
+            p.actuators.items.iter().map(|a| format!("{} {}", a.name, a.kind.name())).collect::<Vec<_>>().join(", ")
+        )?;
+    }
+    if !p.loads.is_empty() {
+        writeln!(
+            s,
+            "  loads: {} ({})",
+            p.loads.items.len(),
+            p.loads.items.iter().map(|l| format!("{} {}", l.name, l.kind.name())).collect::<Vec<_>>().join(", ")
+        )?;
+    }
     writeln!(s, "  resolver: {}", p.resolver.kind)?;
     Ok(Report::text(s))
 }

@@ -1,11 +1,16 @@
 //! Muscles of an OpenSim model: the path (points of every kind, wraps) and the
 //! musculotendon parameters, read into the problem file's muscle form.
 
-use super::xml::{child, elements, name, objects, path_of, text};
-use super::*;
-use crate::error::FieldError;
+use super::coordinates::Coord;
+use super::xml::{child, name, objects, path_of, text, Node};
+use super::Reader;
+use crate::error::{FieldError, Result};
+use crate::io::problem::schema::{
+    BodySpec, ConditionalSpec, MovingAxisSpec, MovingSpec, MuscleSpec, PathPointSpec, PathWrapSpec,
+};
 use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
-use crate::model::CurveFamily;
+use crate::model::{CurveFamily, FunctionSpec};
+use std::collections::HashMap;
 
 /// The curve family of one imported muscle with its parameters (exactly one set for an
 /// OpenSim family).
@@ -25,12 +30,12 @@ impl Reader<'_> {
         bodies: &[BodySpec],
     ) -> Result<Option<MuscleSpec>> {
         let mname = name(m).to_string();
-        let class = m.tag_name().name();
+        let class = m.tag();
         let gp = child(m, "GeometryPath").ok_or_else(|| self.err(m, "missing <GeometryPath>"))?;
         let mut path = Vec::new();
         let pps = child(gp, "PathPointSet").and_then(|s| child(s, "objects"));
         let mut index_of_point = Vec::new();
-        for (k, p) in pps.map(|o| elements(o).collect::<Vec<_>>()).unwrap_or_default().into_iter().enumerate() {
+        for p in pps.map(|o| o.elements().collect::<Vec<_>>()).unwrap_or_default() {
             let frame = text(p, "socket_parent_frame").or_else(|| text(p, "body")).unwrap_or("");
             let body = Self::socket_target(frame).to_string();
             if !body_names.contains(&body) {
@@ -38,7 +43,7 @@ impl Reader<'_> {
             }
             let coord_name = |s: Option<&str>| s.map(|c| Self::socket_target(c).to_string());
             let mut spec = PathPointSpec { body, point: [0.0; 3], conditional: None, moving: None };
-            match p.tag_name().name() {
+            match p.tag() {
                 "PathPoint" => spec.point = self.vec3(p, "location", None)?.into(),
                 "ConditionalPathPoint" => {
                     spec.point = self.vec3(p, "location", None)?.into();
@@ -86,9 +91,6 @@ impl Reader<'_> {
                     let z = axes.pop().expect("3");
                     let y = axes.pop().expect("3");
                     let x = axes.pop().expect("3");
-                    // Informational location at the defaults.
-                    spec.point = [x.function.clone(), y.function.clone(), z.function.clone()]
-                        .map(|f| crate::model::CoordinateFunction::from_spec(&f).map(|g| g.value(0.0)).unwrap_or(0.0));
                     spec.point = [0.0; 3];
                     spec.moving = Some(MovingSpec { x, y, z });
                 }
@@ -98,7 +100,6 @@ impl Reader<'_> {
                     continue;
                 }
             }
-            let _ = k;
             index_of_point.push(Some(path.len()));
             path.push(spec);
         }
@@ -116,7 +117,11 @@ impl Reader<'_> {
                 }
                 return Err(self.err(w, format!("unknown wrap object `{obj}`")));
             }
-            let r = self.numbers(w, "range", Some(2)).unwrap_or(vec![-1.0, -1.0]);
+            // Absent or empty: the whole path; present, it must hold two numbers.
+            let r = match text(w, "range") {
+                None => vec![-1.0, -1.0],
+                Some(_) => self.numbers(w, "range", Some(2))?,
+            };
             // OpenSim: 1-based indices into the path point set; < 1 means the first/last.
             let n_all = index_of_point.len();
             let first = if r[0] < 1.0 { 1 } else { r[0] as usize };

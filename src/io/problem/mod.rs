@@ -102,6 +102,9 @@ impl Problem {
         file.simulation.validate().map_err(|e| e.within("simulation").in_file(cx.path))?;
         let (loads, load_tables) = crate::io::loads::validate(&file.loads, &model.tree, path)?;
         inputs.extend(load_tables);
+        let muscle_names: Vec<String> = model.muscles.iter().map(|m| m.name.clone()).collect();
+        let actuators = crate::io::actuators::validate(&file.actuators, &model.tree, &muscle_names, path)?;
+        let default_q = parts.coords.defaults(file);
         Ok(Problem {
             path: path.to_path_buf(),
             name: file.name.clone(),
@@ -118,6 +121,8 @@ impl Problem {
             static_opt: file.static_optimization.clone(),
             inputs,
             loads,
+            actuators,
+            default_q,
         })
     }
 }

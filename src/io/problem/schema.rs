@@ -56,6 +56,10 @@ pub struct ProblemFile {
     /// External loads: a machine acting on the body ([`crate::model::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::io::loads::LoadSpec>,
+    /// Actuators other than muscles (OpenSim's `CoordinateActuator`, `PointActuator`,
+    /// `TorqueActuator`; [`crate::model::actuators`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub actuators: Vec<crate::io::actuators::ActuatorSpec>,
 }
 
 /// One joint of the kinematic tree.

@@ -247,6 +247,14 @@ impl Coordinates {
         Ok(c)
     }
 
+    /// The default pose: each independent coordinate's `default` (0 when not given).
+    pub(super) fn defaults(&self, file: &ProblemFile) -> Vec<f64> {
+        self.independent
+            .iter()
+            .map(|n| file.coordinates.iter().find(|c| c.name == *n).and_then(|c| c.default).unwrap_or(0.0))
+            .collect()
+    }
+
     pub(super) fn field_of(&self, name: &str) -> String {
         match self.field.get(name) {
             Some(&i) if i != usize::MAX => format!("coordinates[{i}]"),

@@ -12,6 +12,7 @@
 //! | `body_force` | world force `F(t)` at a body point, constant or a table | `J_pᵀ F` |
 //! | `spring_damper` | anchor `x₀` → point: `F = −K (d − L₀ d/‖d‖) − D ẋ_p`, `d = x_p − x₀` | `J_pᵀ F` |
 //! | `velocity_field` | a viscous handle field `F = B ẋ_p` | `J_pᵀ B J_p q̇` |
+//! | `coordinate_limit` | OpenSim's `CoordinateLimitForce`: a spring and damper beyond a coordinate's limits | on that coordinate ([`CoordinateLimit`]) |
 //!
 //! `x_p`, `ẋ_p = J_p q̇` and `J_p` are the point's world position, velocity and translational
 //! Jacobian ([`crate::model::rigid::Tree::point_jacobian_into`]). With `L₀ = 0` the spring is
@@ -59,6 +60,60 @@ pub enum ForceSource {
     Table(Box<[TimeSeries; 3]>),
 }
 
+/// SimTK's `Function::Step` from 0 to 1 over `[x0, x1]`: `10t³ − 15t⁴ + 6t⁵` with
+/// `t = (x − x0)/(x1 − x0)` in `[0, 1]`, 0 below and 1 above (the quintic with zero first
+/// and second derivatives at both ends).
+fn smooth_step<T: Scalar>(x: T, x0: f64, x1: f64) -> T {
+    let t = (x - T::cst(x0)) * T::cst(1.0 / (x1 - x0));
+    if t.re() <= 0.0 {
+        T::zero()
+    } else if t.re() >= 1.0 {
+        T::one()
+    } else {
+        t * t * t * (T::cst(10.0) + t * (T::cst(-15.0) + t * T::cst(6.0)))
+    }
+}
+
+/// OpenSim's `CoordinateLimitForce` (Simulation/Model/CoordinateLimitForce.cpp) on one
+/// coordinate `q`, in SI units (rad for a rotational coordinate; OpenSim's file gives the
+/// limits and transition in degrees and the stiffness and damping per degree, which the
+/// importer converts). With the smooth step `S(x; x₀, x₁)` rising from 0 to 1 over
+/// `[x₀, x₁]` (SimTK's `Function::Step`: `10t³ − 15t⁴ + 6t⁵`) and `Δ` the transition:
+///
+/// * `k_up = K_up S(q; q_up, q_up + Δ)`, `k_lo = K_lo (1 − S(q; q_lo − Δ, q_lo))`;
+/// * `τ = −k_up (q − q_up) + k_lo (q_lo − q) − c (k_up/K_up + k_lo/K_lo) q̇`.
+///
+/// The damping ramps with the stiffness' normalised step; sinew takes that step itself,
+/// so a zero stiffness gives no damping on its side (OpenSim's `k/K` is then 0/0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoordinateLimit {
+    /// The coordinate (index in `q`).
+    pub coordinate: usize,
+    /// `q_up` (rad or m).
+    pub upper_limit: f64,
+    /// `K_up` (N·m/rad or N/m).
+    pub upper_stiffness: f64,
+    /// `q_lo` (rad or m).
+    pub lower_limit: f64,
+    /// `K_lo` (N·m/rad or N/m).
+    pub lower_stiffness: f64,
+    /// `c` (N·m·s/rad or N·s/m).
+    pub damping: f64,
+    /// `Δ` (rad or m, > 0).
+    pub transition: f64,
+}
+
+impl CoordinateLimit {
+    /// The generalized force on the coordinate at `(q, q̇)` (N·m or N).
+    pub fn force<T: Scalar>(&self, q: T, qd: T) -> T {
+        let up = smooth_step(q, self.upper_limit, self.upper_limit + self.transition);
+        let lo = T::one() - smooth_step(q, self.lower_limit - self.transition, self.lower_limit);
+        let spring = -(up * T::cst(self.upper_stiffness)) * (q - T::cst(self.upper_limit))
+            + lo * T::cst(self.lower_stiffness) * (T::cst(self.lower_limit) - q);
+        spring - T::cst(self.damping) * (up + lo) * qd
+    }
+}
+
 /// What a load is and its parameters (validated, SI units).
 #[derive(Clone, Debug, PartialEq)]
 pub enum LoadKind {
@@ -96,6 +151,8 @@ pub enum LoadKind {
         /// `B` (N·s/m; a 2 × 2 field in the upper-left block).
         b: Matrix3<f64>,
     },
+    /// A passive spring and damper beyond a coordinate's limits.
+    CoordinateLimit(CoordinateLimit),
 }
 
 impl LoadKind {
@@ -107,6 +164,7 @@ impl LoadKind {
             LoadKind::BodyForce { .. } => "body_force",
             LoadKind::SpringDamper { .. } => "spring_damper",
             LoadKind::VelocityField { .. } => "velocity_field",
+            LoadKind::CoordinateLimit(_) => "coordinate_limit",
         }
     }
 }
@@ -183,6 +241,11 @@ impl Load {
                     for (x, c) in tau.iter_mut().zip(series) {
                         *x = c.as_ref().map_or(T::zero(), |sr| sr.eval(t));
                     }
+                }
+                LoadKind::CoordinateLimit(limit) => {
+                    tau.iter_mut().for_each(|x| *x = T::zero());
+                    let c = limit.coordinate;
+                    tau[c] = limit.force(f.q[c], qd[c]);
                 }
                 LoadKind::GravityAssist { fraction } => {
                     // g(q): Newton–Euler at rest with gravity.

@@ -223,6 +223,7 @@ impl Study {
             return Err(cx.err("variants", "give at least one variant"));
         }
         let base = source.validate()?;
+        crate::run::actuation::check_actuated(&base)?;
         let fingerprint = fingerprint(&cx, &def, &source.file, &base)?;
         // The base problem with the study's run settings, validated again.
         let mut file = source.file.clone();
