@@ -469,3 +469,36 @@ fn a_bad_coordinate_limit_is_an_error_naming_the_field() {
         assert!(e.contains(&format!("field `{field}`")) && e.contains(why), "{key}: {e}");
     }
 }
+
+#[test]
+fn opensim_3_inertia_entries_take_the_six_digits_opensim_4_converts_them_to() {
+    // OpenSim 4.6 reads bouncing_block's `<inertia_xx>0.53333333</inertia_xx>` as 0.533333.
+    let t = with(
+        DOUBLE_PENDULUM_V3,
+        "<inertia_xx>0</inertia_xx><inertia_yy>0</inertia_yy><inertia_zz>0</inertia_zz><inertia_xy>0</inertia_xy>",
+        "<inertia_xx>0.53333333</inertia_xx><inertia_yy>1.23456789e-7</inertia_yy><inertia_zz>0.53333333</inertia_zz><inertia_xy>0.0123456789</inertia_xy>",
+    );
+    let b = import(&t).problem.bodies.into_iter().find(|b| b.name == "rod1").unwrap();
+    assert_eq!((b.inertia.ixx, b.inertia.iyy, b.inertia.ixy), (0.533333, 1.23457e-7, 0.0123457));
+}
+
+#[test]
+fn joints_and_path_points_on_a_body_s_offset_frames_place_as_opensim_does() {
+    // pin2 hangs from rod1's own offset frame `rod1_geom_frame_1` (0.25 m along y) instead
+    // of rod1's origin: the same as a joint-local frame with that offset.
+    let dp = text_of("double_pendulum.osim");
+    let via_body = with(
+        &dp,
+        "<socket_parent_frame>/bodyset/rod1</socket_parent_frame>",
+        "<socket_parent_frame>/bodyset/rod1/rod1_geom_frame_1</socket_parent_frame>",
+    );
+    let local = with(
+        &with(&dp, "<socket_parent_frame>/bodyset/rod1</socket_parent_frame>", "<socket_parent_frame>rod1_up</socket_parent_frame>"),
+        "<PhysicalOffsetFrame name=\"rod2_offset\">",
+        "<PhysicalOffsetFrame name=\"rod1_up\"><socket_parent>/bodyset/rod1</socket_parent><translation>0 0.25 0</translation><orientation>0 0 0</orientation></PhysicalOffsetFrame><PhysicalOffsetFrame name=\"rod2_offset\">",
+    );
+    let (a, b) = (import(&via_body).problem, import(&local).problem);
+    let origins = |p: &ProblemFile| p.joints.iter().map(|j| j.origin).collect::<Vec<_>>();
+    assert_eq!(origins(&a), origins(&b));
+    assert_ne!(origins(&a), origins(&import(&dp).problem));
+}

@@ -32,7 +32,7 @@ use std::collections::HashMap;
 
 /// A rigid transform: `x ↦ R x + p`.
 #[derive(Clone, Copy, Debug)]
-pub(super) struct Xf {
+pub(crate) struct Xf {
     r: Matrix3<f64>,
     p: Vector3<f64>,
 }
@@ -42,15 +42,19 @@ impl Xf {
         Xf { r: Matrix3::identity(), p: Vector3::zeros() }
     }
     /// Translation `p` and body-fixed X-Y-Z angles `o` (rad), OpenSim's frame offsets.
-    fn offset(p: Vector3<f64>, o: Vector3<f64>) -> Xf {
+    pub(super) fn offset(p: Vector3<f64>, o: Vector3<f64>) -> Xf {
         Xf { r: crate::io::problem::body_fixed_xyz(o), p }
     }
-    fn then(&self, o: &Xf) -> Xf {
+    pub(super) fn then(&self, o: &Xf) -> Xf {
         Xf { r: self.r * o.r, p: self.p + self.r * o.p }
     }
     fn inverse(&self) -> Xf {
         let rt = self.r.transpose();
         Xf { r: rt, p: -(rt * self.p) }
+    }
+    /// The point `x` of the frame in its parent.
+    pub(super) fn apply(&self, x: Vector3<f64>) -> Vector3<f64> {
+        self.r * x + self.p
     }
     fn is_identity(&self) -> bool {
         (self.r - Matrix3::identity()).amax() == 0.0 && self.p.amax() == 0.0
@@ -191,14 +195,14 @@ impl Reader<'_> {
         }
     }
 
-    /// A joint frame (socket) as (body name, transform of the frame in that body).
+    /// A joint frame (socket) as (body name, transform of the frame in that body): one of
+    /// the joint's own offset frames (by name), a body (`/bodyset/b`, `/ground`, or a plain
+    /// body name) or an offset frame a body owns (`/bodyset/b/frame`).
     fn frame_of(&self, j: Node, socket: &str, body_names: &[String], depth: usize) -> Result<(String, Xf)> {
-        let target = Self::socket_target(socket);
-        if let Some(frames) = child(j, "frames") {
-            for fr in elements(frames) {
-                if name(fr) != target || depth > 8 {
-                    continue;
-                }
+        let socket = socket.trim();
+        if !socket.starts_with('/') && depth <= 8 {
+            let own = child(j, "frames").and_then(|fs| elements(fs).find(|fr| name(*fr) == socket));
+            if let Some(fr) = own {
                 if !fr.has_tag("PhysicalOffsetFrame") {
                     return Err(self.err(fr, format!("unsupported frame type `{}`", fr.tag())));
                 }
@@ -211,10 +215,24 @@ impl Reader<'_> {
                 return Ok((body, x0.then(&x)));
             }
         }
-        if body_names.iter().any(|b| b == target) {
-            return Ok((target.to_string(), Xf::identity()));
+        self.model_frame(socket, body_names).ok_or_else(|| {
+            self.err(j, format!("frame `{socket}` is neither a body nor one of the joint's frames (missing body?)"))
+        })
+    }
+
+    /// A frame of the model outside a joint: a body (`/bodyset/b`, `/ground`, `b`) or an
+    /// offset frame a body owns (`/bodyset/b/frame`, `/ground/frame`), as (body, transform).
+    pub(super) fn model_frame(&self, path: &str, body_names: &[String]) -> Option<(String, Xf)> {
+        let steps: Vec<&str> = path.trim().trim_matches('/').split('/').filter(|s| !s.is_empty()).collect();
+        let steps: &[&str] = match steps.as_slice() {
+            ["bodyset", rest @ ..] => rest,
+            rest => rest,
+        };
+        match steps {
+            [b] if body_names.iter().any(|n| n == b) => Some((b.to_string(), Xf::identity())),
+            [b, f] => self.offsets.get(&format!("{b}/{f}")).cloned(),
+            _ => None,
         }
-        Err(self.err(j, format!("frame `{socket}` is neither a body nor one of the joint's frames (missing body?)")))
     }
 
     /// Every joint in tree order (a joint waits until its parent body is connected), each

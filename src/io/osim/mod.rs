@@ -168,11 +168,13 @@ struct Reader<'p> {
     opts: &'p ImportOptions,
     summary: ImportSummary,
     notes: Vec<String>,
+    /// Offset frames the bodies own, `body/frame` → (body, the frame in the body).
+    offsets: std::collections::HashMap<String, (String, joints::Xf)>,
 }
 
 impl<'p> Reader<'p> {
     fn new(path: &'p Path, opts: &'p ImportOptions) -> Self {
-        Reader { path, opts, summary: ImportSummary::default(), notes: Vec::new() }
+        Reader { path, opts, summary: ImportSummary::default(), notes: Vec::new(), offsets: Default::default() }
     }
 
     fn err(&self, n: Node, reason: impl Into<String>) -> SinewError {
@@ -322,13 +324,15 @@ impl<'p> Reader<'p> {
                     wraps.push(ws);
                 }
             }
+            self.offset_frames(b, name(b))?;
             if name(b) == "ground" {
                 ground_wraps.extend(wraps);
                 continue;
             }
             let inertia = if text(b, "inertia").is_none() && text(b, "inertia_xx").is_some() {
-                // OpenSim 3: one element per entry.
-                let e = |t: &str| self.number(b, t, Some(0.0));
+                // OpenSim 3: one element per entry, which OpenSim 4 converts through a text of
+                // six significant digits (`inertia_xx` 0.53333333 becomes 0.533333).
+                let e = |t: &str| self.number(b, t, Some(0.0)).map(six_significant_digits);
                 [
                     e("inertia_xx")?,
                     e("inertia_yy")?,
@@ -360,6 +364,7 @@ impl<'p> Reader<'p> {
             });
         }
         if let Some(g) = child(model, "Ground") {
+            self.offset_frames(g, "ground")?;
             for w in objects(child(g, "WrapObjectSet")) {
                 if let Some(ws) = self.wrap_object(w)? {
                     self.summary.wrap_objects.push((ws.name.clone(), w.tag().to_string()));
@@ -368,6 +373,24 @@ impl<'p> Reader<'p> {
             }
         }
         Ok((bodies, ground_wraps))
+    }
+
+    /// The `PhysicalOffsetFrame`s among the components of a body (or ground), placed on it
+    /// (their parent `..`, the body).
+    fn offset_frames(&mut self, b: Node, body: &str) -> Result<()> {
+        let Some(cs) = child(b, "components") else { return Ok(()) };
+        for f in cs.elements().filter(|f| f.has_tag("PhysicalOffsetFrame")) {
+            let parent = text(f, "socket_parent").unwrap_or("..");
+            if !matches!(parent, ".." | "../") && Self::socket_target(parent) != body {
+                continue; // an offset of another offset: not referenced by the models seen
+            }
+            let x = joints::Xf::offset(
+                self.vec3(f, "translation", Some([0.0; 3]))?,
+                self.vec3(f, "orientation", Some([0.0; 3]))?,
+            );
+            self.offsets.insert(format!("{body}/{}", name(f)), (body.to_string(), x));
+        }
+        Ok(())
     }
 
     fn wrap_object(&mut self, w: Node) -> Result<Option<WrapObjectSpec>> {
@@ -461,6 +484,12 @@ fn weld_ground_wraps(joints: &mut Vec<JointSpec>, bodies: &mut Vec<BodySpec>, wr
         inertia: InertiaSpec { ixx: 0.0, iyy: 0.0, izz: 0.0, ixy: 0.0, ixz: 0.0, iyz: 0.0 },
         wrap_objects: wraps,
     });
+}
+
+/// `x` rounded to six significant digits, as C++'s default stream output writes it (how
+/// OpenSim 4 converts an OpenSim 3 body's inertia entries).
+fn six_significant_digits(x: f64) -> f64 {
+    format!("{x:.5e}").parse().unwrap_or(x)
 }
 
 /// At most 80 characters of a value for an error message.

@@ -37,9 +37,15 @@ impl Reader<'_> {
         let mut index_of_point = Vec::new();
         for p in pps.map(|o| o.elements().collect::<Vec<_>>()).unwrap_or_default() {
             let frame = text(p, "socket_parent_frame").or_else(|| text(p, "body")).unwrap_or("");
-            let body = Self::socket_target(frame).to_string();
-            if !body_names.contains(&body) {
+            // A body, or an offset frame a body owns (the point is then moved into the body).
+            let Some((body, in_body)) = self.model_frame(frame, body_names) else {
                 return Err(self.err(p, format!("parent frame `{frame}` is not a body (missing body?)")));
+            };
+            let offset = (!body_names.iter().any(|b| Self::socket_target(frame) == b)).then_some(in_body);
+            if offset.is_some() && p.has_tag("MovingPathPoint") {
+                self.unsupported(p, &format!("a moving path point on the offset frame `{frame}`"))?;
+                index_of_point.push(None);
+                continue;
             }
             let coord_name = |s: Option<&str>| s.map(|c| Self::socket_target(c).to_string());
             let mut spec = PathPointSpec { body, point: [0.0; 3], conditional: None, moving: None };
@@ -99,6 +105,9 @@ impl Reader<'_> {
                     index_of_point.push(None);
                     continue;
                 }
+            }
+            if let Some(x) = &offset {
+                spec.point = x.apply(nalgebra::Vector3::from(spec.point)).into();
             }
             index_of_point.push(Some(path.len()));
             path.push(spec);
