@@ -40,6 +40,12 @@ fn rel_err(a: &[f64], b: &[f64], floor: f64) -> f64 {
 /// Every state of `model`'s reference: M, c, g to 1e-9 relative, muscle lengths and moment
 /// arms to 1e-9 m; returns the problem and the reference for the kind-specific checks.
 fn check_model(model: &str) -> (Problem, Value) {
+    check_model_with(model, "c", 1e-9)
+}
+
+/// [`check_model`] with the Coriolis reference `c_key` (`c`: OpenSim's inverse dynamics;
+/// `c_from_M`: the Christoffel symbols of OpenSim's M by central differences) to `c_tol`.
+fn check_model_with(model: &str, c_key: &str, c_tol: f64) -> (Problem, Value) {
     let p = load(model);
     let r = reference(model);
     let names: Vec<String> = r["coordinates"].as_array().unwrap().iter().map(|c| c.as_str().unwrap().into()).collect();
@@ -53,9 +59,9 @@ fn check_model(model: &str) -> (Problem, Value) {
         let n = q.len();
         let m: Vec<f64> = (0..n * n).map(|i| d.mass_matrix[(i / n, i % n)]).collect();
         assert!(rel_err(&m, &m_ref, 1e-12) < 1e-9, "{model} state {k}: M {m:?} vs {m_ref:?}");
-        let (c_ref, g_ref) = (floats(&s["c"]), floats(&s["g"]));
+        let (c_ref, g_ref) = (floats(&s[c_key]), floats(&s["g"]));
         assert!(
-            rel_err(d.coriolis.as_slice(), &c_ref, 1e-12) < 1e-9,
+            rel_err(d.coriolis.as_slice(), &c_ref, 1e-12) < c_tol,
             "{model} state {k}: c {} vs {c_ref:?}",
             d.coriolis
         );
@@ -101,6 +107,20 @@ fn planar_joint_matches_opensim() {
 #[test]
 fn free_joint_matches_opensim_in_euler_angle_rates() {
     check_model("free_joint");
+}
+
+#[test]
+fn three_rotations_of_one_coordinate_have_the_coriolis_term_of_opensim_s_mass_matrix() {
+    // Rajagopal2016's walker knee turns about three axes as functions of the knee angle. There
+    // OpenSim 4.6's inverse dynamics disagrees with the derivatives of its own M(q), the
+    // Coriolis term the mass matrix determines (q̇ = u): sinew's c is that term.
+    let (_, r) = check_model_with("three_rotations", "c_from_M", 1e-7);
+    let off = r["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .fold(0.0_f64, |m, s| m.max(rel_err(&floats(&s["c"]), &floats(&s["c_from_M"]), 1e-12)));
+    assert!(off > 1e-2, "OpenSim's own c agrees with its M here ({off:e}): check c against it directly");
 }
 
 #[test]

@@ -13,6 +13,9 @@ random states within the coordinate ranges, what OpenSim 4.6 computes (`pip inst
   M, c, g      SimbodyMatterSubsystem.calcM and InverseDynamicsSolver (forces off), reduced to
                sinew's coordinates (J^T M J with J = du/dqdot: couplers and, for Ball and Free
                joints, N^-1), as tools/crosscheck/opensim_model.py does
+  c_from_M     the Coriolis term of OpenSim's M (its Christoffel symbols by central differences,
+               h = 1e-5): where OpenSim's inverse dynamics disagrees with it (three rotations
+               driven by one coordinate, the three_rotations model), sinew is checked against this
   lengths      Muscle.getLength, one per muscle (m)
   arms         Muscle.computeMomentArm per independent coordinate (m), through N^-1 where needed
   limit_forces CoordinateLimitForce.calcLimitForce (N m or N), per force
@@ -35,7 +38,7 @@ import opensim as osim
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
 sys.path.insert(0, HERE)
-from opensim_model import OsimModel  # noqa: E402
+from opensim_model import OsimModel, coriolis_from_mass_matrix  # noqa: E402
 
 
 def v3(v):
@@ -303,11 +306,26 @@ def m_actuators():
     return model("actuators", [body("a"), body("b", 0.6), body("c", 0.4)], j, f)
 
 
+def m_three_rotations():
+    # Three rotations driven by one coordinate (as Rajagopal2016's walker knee): OpenSim 4.6's
+    # inverse dynamics gives a Coriolis term that disagrees with the derivatives of its own M.
+    sp = spline("SimmSpline", [-1.5, -0.5, 0.2, 0.9, 1.5], [0.1, -0.2, 0.3, 0.0, -0.1])
+    sp2 = spline("SimmSpline", [-1.5, -0.5, 0.2, 0.9, 1.5], [0.05, 0.1, -0.2, 0.1, 0.3])
+    axes = {"rotation1": ("k", (1, 0, 0), linear()), "rotation2": ("k", (0, 0, 1), sp),
+            "rotation3": ("k", (0, 1, 0), sp2),
+            "translation1": ("k", (0, 1, 0), spline("SimmSpline", [-1.5, 0.0, 1.5], [0.01, -0.02, 0.015]))}
+    j = [custom("knee", axes, [coord("k", 0.3)], pt=(0, 1.0, 0), ct=(0, 0.2, 0)),
+         joint("PinJoint", "pin", "/bodyset/a", "/bodyset/b", [coord("pin_z")], pt=(0, -0.4, 0))]
+    f = muscle("m1", [("ground", (0.1, 1.2, 0.0)), ("a", (0.04, -0.3, 0.0))])
+    return model("three_rotations", [body("a"), body("b", 0.5)], j, f)
+
+
 MODELS = {
     "universal_joint": m_universal, "gimbal_joint": m_gimbal, "ball_joint": m_ball, "planar_joint": m_planar,
     "free_joint": m_free, "multiplier_function": m_multiplier, "polynomial_function": m_polynomial,
     "natural_cubic_spline": m_natural, "piecewise_linear_function": m_piecewise, "locked_prescribed": m_locked,
     "coordinate_coupler": m_coupler, "coordinate_limit_force": m_limit, "actuators": m_actuators,
+    "three_rotations": m_three_rotations,
 }
 
 
@@ -343,6 +361,7 @@ def record(path, states, rng):
         M, cc, g = osm.dynamics(names, q, qd)
         ms = osm.muscles_at(names, q)
         rec = {"q": q.tolist(), "qd": qd.tolist(), "M": M.tolist(), "c": cc.tolist(), "g": g.tolist(),
+               "c_from_M": coriolis_from_mass_matrix(osm, names, q, qd).tolist(),
                "lengths": [x["length"] for x in ms], "arms": [np.asarray(x["arms"]).tolist() for x in ms]}
         J, _ = osm.set_state(names, q, qd)
         m.realizeVelocity(s)

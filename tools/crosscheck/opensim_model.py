@@ -10,6 +10,12 @@ coordinate ranges (and at every frame of the optional motion) the script compare
   mass_matrix  M(q)       SimbodyMatterSubsystem.calcM, reduced to the independent
                           coordinates (J^T M J, J = dq_all/dq for coupled coordinates)
   gravity      g(q)       InverseDynamicsSolver at zero speed and acceleration (muscles off)
+  coriolis_vs_opensim_M   where OpenSim's c disagrees with sinew's: the Coriolis term of OpenSim's
+                          own M (Christoffel symbols by central differences, h = 1e-5), tol 1e-7;
+                          a state where OpenSim's c is 100x farther from it than sinew's is
+                          gated on this instead (OpenSim 4.6's inverse dynamics of a CustomJoint
+                          whose three rotations follow one coordinate, Rajagopal2016's knees, is
+                          not consistent with its M: opensim_c_vs_its_M, reported)
   coriolis     c(q, qd)   InverseDynamicsSolver at qd (minus g), with the coupled
                           coordinates' acceleration f''(q) qd^2 (J^T (M Jdot qd + c + g))
   length       L(q)       Muscle.getLength
@@ -226,6 +232,20 @@ class OsimModel:
         return out
 
 
+def coriolis_from_mass_matrix(osm, names, q, qd, h=1e-5):
+    """c_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k from central differences of
+    OpenSim's M reduced to `names`: the Coriolis term M(q) determines (qdot = u)."""
+    n = len(q)
+    dM = []
+    for k in range(n):
+        qp, qm = np.array(q, float), np.array(q, float)
+        qp[k] += h
+        qm[k] -= h
+        dM.append((osm.dynamics(names, qp, qd)[0] - osm.dynamics(names, qm, qd)[0]) / (2 * h))
+    return np.array([sum((dM[k][i, j] - 0.5 * dM[i][j, k]) * qd[j] * qd[k] for j in range(n) for k in range(n))
+                     for i in range(n)])
+
+
 FAMILY_PARAMS = {
     "thelen2003": ("Thelen2003Muscle", ["FmaxTendonStrain", "FmaxMuscleStrain", "KshapeActive", "KshapePassive",
                                         "Af", "Flen", "fv_linear_extrap_threshold", "minimum_activation"]),
@@ -329,11 +349,13 @@ def main():
         for q in read_motion(a.motion, names, osm):
             states.append(("motion", np.array(q), rng.uniform(-1.0, 1.0, len(names))))
 
-    worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
+    worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "coriolis_opensim_id", "coriolis_vs_opensim_M",
+                                        "opensim_c_vs_its_M", "gravity", "length_nowrap", "length_wrap",
                                         "moment_arms_nowrap", "moment_arms_wrap", "moment_arms_ellipsoid",
                                         "fd_arms", "fd_arms_wrap", "family_params", "osim_fd_arms_vs_sinew",
                                         "osim_arms_vs_osim_fd"]}
-    tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
+    tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "coriolis_opensim_id": None, "coriolis_vs_opensim_M": 1e-7,
+           "opensim_c_vs_its_M": None, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
            "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
            # Over a wrap sinew's moment arms are OpenSim's force model, -dL/dq only on a geodesic.
            "fd_arms_wrap": None, "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
@@ -345,7 +367,7 @@ def main():
     # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq,
     #                     worst OpenSim computeMomentArm vs OpenSim -dL/dq]
     per_wrap = {}
-    counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
+    counts = {"wrapped": 0, "ellipsoid": 0, "total": 0, "coriolis_from_M": 0}
 
     def upd(key, err, where):
         if err > worst[key][0]:
@@ -361,7 +383,22 @@ def main():
         for key, ref in [("mass_matrix", M), ("coriolis", c), ("gravity", g)]:
             mine = np.asarray(sj[key], float)
             scale = max(np.abs(ref).max(), 1e-12)
-            upd(key, np.abs(mine - ref).max() / scale, where)
+            err = np.abs(mine - ref).max() / scale
+            if key == "coriolis":
+                upd("coriolis_opensim_id", err, where)
+                if err > tol["coriolis"]:
+                    # Is OpenSim's inverse dynamics consistent with its own M here? Where it
+                    # is not (three rotations driven by one coordinate), the Coriolis term of
+                    # OpenSim's M is the reference.
+                    cm = coriolis_from_mass_matrix(osm, names, q, qd)
+                    e_mine = np.abs(mine - cm).max() / scale
+                    e_osim = np.abs(c - cm).max() / scale
+                    upd("coriolis_vs_opensim_M", e_mine, where)
+                    upd("opensim_c_vs_its_M", e_osim, where)
+                    if e_osim > 100 * e_mine:
+                        counts["coriolis_from_M"] += 1
+                        continue
+            upd(key, err, where)
         ms = osm.muscles_at(names, q)
         for mu, sm in zip(ms, sj["muscles"]):
             assert mu["name"] == sm["name"]
@@ -407,6 +444,9 @@ def main():
     print(f"{a.model}: {len(states)} states, {counts['total']} muscle evaluations "
           f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid"
           f"{', not gated (--skip-wrapped)' if a.skip_wrapped else ''})")
+    if counts["coriolis_from_M"]:
+        print(f"  at {counts['coriolis_from_M']} states OpenSim's inverse dynamics disagrees with its own M: there "
+              "sinew's c is checked against the Coriolis term of OpenSim's M (coriolis_vs_opensim_M)")
     bad = False
     for key, (err, where) in worst.items():
         if tol[key] is None:
