@@ -23,15 +23,16 @@
 //! ## Layers (data flows one way: each imports only from the ones above it)
 //! * numerics: [`math`] (dense kernels, Lyapunov, dual numbers, splines, filter, rng), [`qp`]
 //!   (the QP and its back ends);
-//! * core types: [`model`] (tree, paths, muscles, limits, loads), [`control`] (reference,
+//! * core types: [`model`] (tree, paths, muscles, limits, loads, actuators), [`control`] (reference,
 //!   motion, backstepping);
 //! * algorithms: [`static_opt`] (frame and along a motion), [`resolver`] (inner layer),
 //!   [`sim`] (closed loop with the plant computed once, loop, trace, observers);
 //! * set-up: [`problem`] (the validated [`Problem`], parts only);
 //! * the boundary: [`io`] (every file format: problem JSON, `.osim`, `.mot`/`.sto`/CSV, load
-//!   lists, study files, number formatting, atomic writes);
+//!   lists, actuator lists and OpenSim actuator files, study files, number formatting, atomic
+//!   writes);
 //! * run metrics: [`report`]; runs: [`run`] (simulate, compare, static-opt, inspect,
-//!   studies); outputs: [`output`] (trajectory CSV, OpenSim files, tables, figures).
+//!   studies, the actuation test); outputs: [`output`] (trajectory CSV, OpenSim files, tables, figures).
 //!
 //! ```
 //! use sinew::{simulate, Problem};

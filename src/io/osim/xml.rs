@@ -223,7 +223,7 @@ impl<'a> Parser<'a> {
             if self.starts("<![CDATA[") {
                 self.advance(9);
                 let body = self.until("]]>", "CDATA section")?;
-                let k = *open.last().expect("inside an element");
+                let Some(&k) = open.last() else { return self.err("CDATA outside the root element") };
                 nodes[k].text.push_str(&String::from_utf8_lossy(body));
             } else if self.starts("</") {
                 self.advance(2);
@@ -233,7 +233,7 @@ impl<'a> Parser<'a> {
                     return self.err(format!("expected `>` after </{name}"));
                 }
                 self.advance(1);
-                let k = open.pop().expect("inside an element");
+                let Some(k) = open.pop() else { return self.err(format!("</{name}> closes no element")) };
                 if nodes[k].tag != name {
                     return self.err(format!("</{name}> closes <{}> (opened at line {})", nodes[k].tag, nodes[k].line));
                 }
@@ -452,5 +452,9 @@ mod tests {
         assert!(Document::parse("<a><b></b>").unwrap_err().reason.contains("end of file inside <a>"));
         assert!(Document::parse("<a>x & y</a>").is_err());
         assert!(Document::parse("<a/><b/>").is_err());
+        assert!(Document::parse("</a>").is_err());
+        assert!(Document::parse("<![CDATA[x]]><a/>").is_err());
+        assert!(Document::parse("<a b=\"1></a>").is_err());
+        assert!(Document::parse("").is_err());
     }
 }
