@@ -1,12 +1,13 @@
 //! The musculoskeletal model: a kinematic tree of rigid bodies ([`rigid`]), muscle paths
 //! ([`path`]) and Hill-type muscles behind one contract ([`muscle`]); their limits
-//! ([`limits`]), the external loads a machine adds ([`loads`]) and the muscles' metabolic
-//! energy rate ([`metabolics`]).
+//! ([`limits`]), the external loads a machine adds ([`loads`]), the actuators other than
+//! muscles ([`actuators`]) and the muscles' metabolic energy rate ([`metabolics`]).
 //!
 //! Everything here is exact: dynamics by recursive Newton–Euler, moment arms from the
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
 //! numbers through the same kernels.
 
+pub mod actuators;
 pub mod curves;
 pub mod function;
 pub mod limits;
@@ -17,6 +18,7 @@ pub mod path;
 pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
+pub use actuators::{Actuator, ActuatorKind, Actuators};
 pub use function::{CoordinateFunction, FunctionSpec};
 pub use limits::{LimitsPatch, MuscleLimits};
 pub use loads::{Load, LoadKind, LoadWorkspace, Loads, TimeSeries};

@@ -10,6 +10,12 @@ coordinate ranges (and at every frame of the optional motion) the script compare
   mass_matrix  M(q)       SimbodyMatterSubsystem.calcM, reduced to the independent
                           coordinates (J^T M J, J = dq_all/dq for coupled coordinates)
   gravity      g(q)       InverseDynamicsSolver at zero speed and acceleration (muscles off)
+  coriolis_vs_opensim_M   where OpenSim's c disagrees with sinew's: the Coriolis term of OpenSim's
+                          own M (Christoffel symbols by central differences, h = 1e-5), tol 1e-7;
+                          a state where OpenSim's c is 100x farther from it than sinew's is
+                          gated on this instead (OpenSim 4.6's inverse dynamics of a CustomJoint
+                          whose three rotations follow one coordinate, Rajagopal2016's knees, is
+                          not consistent with its M: opensim_c_vs_its_M, reported)
   coriolis     c(q, qd)   InverseDynamicsSolver at qd (minus g), with the coupled
                           coordinates' acceleration f''(q) qd^2 (J^T (M Jdot qd + c + g))
   length       L(q)       Muscle.getLength
@@ -65,18 +71,30 @@ class OsimModel:
         for i in range(fs.getSize()):
             fs.get(i).set_appliesForce(False)
         self.state = self.model.initSystem()
+        self.matter = self.model.getMatterSubsystem()
         self.coords = self.model.getCoordinateSet()
         self.names = [self.coords.get(i).getName() for i in range(self.coords.getSize())]
-        # Mobility index of every coordinate (u slot it drives).
+        # The q slot and the u slot (mobility) of every coordinate.
         s = self.state
-        self.uindex = {}
+        self.nq, self.nu = s.getNQ(), s.getNU()
+        q0 = np.array([s.getQ().get(k) for k in range(self.nq)])
+        self.uindex, self.qindex = {}, {}
         for nme in self.names:
             s.updU().setToZero()
             self.coords.get(nme).setSpeedValue(s, 1.0)
-            u = np.array([s.getU().get(k) for k in range(s.getNU())])
+            u = np.array([s.getU().get(k) for k in range(self.nu)])
             self.uindex[nme] = int(np.argmax(np.abs(u)))
+            c = self.coords.get(nme)
+            v = c.getValue(s)
+            c.setValue(s, v + 0.5, False)
+            q = np.array([s.getQ().get(k) for k in range(self.nq)])
+            self.qindex[nme] = int(np.argmax(np.abs(q - q0)))
+            c.setValue(s, v, False)
         s.updU().setToZero()
-        self.nu = s.getNU()
+        # Ball, free and ellipsoid joints: u is not qdot (u = N^-1 qdot); sinew's coordinates
+        # are the Euler angles with their rates, so M, c, g, arms map through N^-1.
+        self.model.realizePosition(s)
+        self.n_identity = self.nq == self.nu and self._ninv_is_identity()
         # Couplers: dependent -> (independent, function, scale).
         self.couplers = {}
         cs = self.model.getConstraintSet()
@@ -89,6 +107,25 @@ class OsimModel:
             self.couplers[c.getDependentCoordinateName()] = (ind, c.getFunction(), scale)
         self.muscles = [self.model.getMuscles().get(i) for i in range(self.model.getMuscles().getSize())]
 
+    def _vec(self, a):
+        v = osim.Vector(len(a), 0.0)
+        for i, x in enumerate(a):
+            v.set(i, float(x))
+        return v
+
+    def _ninv(self, qdot):
+        out = osim.Vector()
+        self.matter.multiplyByNInv(self.state, False, self._vec(qdot), out)
+        return np.array([out.get(i) for i in range(out.size())])
+
+    def _ninv_is_identity(self):
+        for k in range(self.nq):
+            e = np.zeros(self.nq)
+            e[k] = 1.0
+            if np.abs(self._ninv(e) - e).max() > 0.0:
+                return False
+        return True
+
     def coupler(self, dep, x):
         ind, f, scale = self.couplers[dep]
         v = osim.Vector(1, x)
@@ -97,23 +134,40 @@ class OsimModel:
         return scale * f.calcValue(v), scale * d1, scale * d2
 
     def set_state(self, names, q, qd):
+        """Set the independent coordinates `names` to q, qd (and the coupled ones); return
+        J = du/dqd_sinew (nu x n) and du/dt at zero sinew accelerations (nu)."""
         s = self.state
-        for n, x, v in zip(names, q, qd):
+        for n, x in zip(names, q):
             self.coords.get(n).setValue(s, float(x), False)
-            self.coords.get(n).setSpeedValue(s, float(v))
-        J = np.zeros((self.nu, len(names)))
-        jdot_qd = np.zeros(self.nu)
+        # dq_all/dq (q slots x n) and d2q_all/dt2 at zero accelerations.
+        Jq = np.zeros((self.nq, len(names)))
+        qdd = np.zeros(self.nq)
         for k, n in enumerate(names):
-            J[self.uindex[n], k] = 1.0
+            Jq[self.qindex[n], k] = 1.0
         for dep, (ind, _, _) in self.couplers.items():
             k = names.index(ind)
             val, d1, d2 = self.coupler(dep, q[k])
             self.coords.get(dep).setValue(s, val, False)
-            self.coords.get(dep).setSpeedValue(s, d1 * qd[k])
-            J[self.uindex[dep], k] = d1
-            jdot_qd[self.uindex[dep]] = d2 * qd[k] ** 2
+            Jq[self.qindex[dep], k] = d1
+            qdd[self.qindex[dep]] = d2 * qd[k] ** 2
+        self.model.realizePosition(s)
+        qdot = Jq @ np.asarray(qd, float)
+        if self.n_identity:
+            J = Jq
+            u = qdot
+            udot = qdd
+        else:
+            J = np.column_stack([self._ninv(Jq[:, k]) for k in range(len(names))])
+            u = self._ninv(qdot)
+        s.setU(self._vec(u))
+        self.model.realizeVelocity(s)
+        if not self.n_identity:
+            # udot = N^-1 (qddot - Ndot u) at zero sinew accelerations.
+            ndu = osim.Vector()
+            self.matter.multiplyByNDot(s, False, self._vec(u), ndu)
+            udot = self._ninv(qdd - np.array([ndu.get(i) for i in range(ndu.size())]))
         self.model.realizeAcceleration(s)
-        return J, jdot_qd
+        return J, udot
 
     def dynamics(self, names, q, qd):
         s = self.state
@@ -136,14 +190,26 @@ class OsimModel:
         c = J.T @ tau - g
         return Mr, c, g
 
+    def lengths_at(self, names, q, muscles):
+        self.set_state(names, q, np.zeros(len(q)))
+        return [self.muscles[i].getLength(self.state) for i in muscles]
+
     def muscles_at(self, names, q):
         s = self.state
-        self.set_state(names, q, np.zeros(len(q)))
+        J, _ = self.set_state(names, q, np.zeros(len(q)))
         out = []
         for m in self.muscles:
             path = m.getGeometryPath()
             length = m.getLength(s)
-            arms = [m.computeMomentArm(s, self.coords.get(n)) for n in names]
+            if self.n_identity:
+                arms = [m.computeMomentArm(s, self.coords.get(n)) for n in names]
+            else:
+                # Per mobility, then to sinew's coordinates: r_q = J^T r_u.
+                ru = np.zeros(self.nu)
+                for n in self.names:
+                    if n not in self.couplers:
+                        ru[self.uindex[n]] = m.computeMomentArm(s, self.coords.get(n))
+                arms = list(J.T @ ru)
             # Wrap state: OpenSim inserts two points per active wrap into the current path.
             cur = path.getCurrentPath(s)
             n_cur = cur.getSize()
@@ -164,6 +230,20 @@ class OsimModel:
             out.append({"name": m.getName(), "length": length, "arms": np.array(arms),
                         "wrapped": wrapped, "ellipsoid": ellipsoid, "wraps": "+".join(wraps)})
         return out
+
+
+def coriolis_from_mass_matrix(osm, names, q, qd, h=1e-5):
+    """c_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) qd_j qd_k from central differences of
+    OpenSim's M reduced to `names`: the Coriolis term M(q) determines (qdot = u)."""
+    n = len(q)
+    dM = []
+    for k in range(n):
+        qp, qm = np.array(q, float), np.array(q, float)
+        qp[k] += h
+        qm[k] -= h
+        dM.append((osm.dynamics(names, qp, qd)[0] - osm.dynamics(names, qm, qd)[0]) / (2 * h))
+    return np.array([sum((dM[k][i, j] - 0.5 * dM[i][j, k]) * qd[j] * qd[k] for j in range(n) for k in range(n))
+                     for i in range(n)])
 
 
 FAMILY_PARAMS = {
@@ -246,6 +326,10 @@ def main():
     ap.add_argument("--skip-wrapped", action="store_true",
                     help="keep muscle evaluations where OpenSim has a wrap active out of the pass/fail "
                          "decision; they are still measured and printed (not gated)")
+    ap.add_argument("--length-tol", type=float,
+                    help="tolerance of every muscle length (m), with or without a wrap (default 1e-6, 2e-5 wrapped)")
+    ap.add_argument("--arm-tol", type=float,
+                    help="tolerance of every moment arm (m) (default 1e-5, 1e-4 over an ellipsoid)")
     a = ap.parse_args()
 
     prob = json.load(open(a.problem))
@@ -265,19 +349,25 @@ def main():
         for q in read_motion(a.motion, names, osm):
             states.append(("motion", np.array(q), rng.uniform(-1.0, 1.0, len(names))))
 
-    worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "gravity", "length_nowrap", "length_wrap",
+    worst = {k: (0.0, None) for k in ["mass_matrix", "coriolis", "coriolis_opensim_id", "coriolis_vs_opensim_M",
+                                        "opensim_c_vs_its_M", "gravity", "length_nowrap", "length_wrap",
                                         "moment_arms_nowrap", "moment_arms_wrap", "moment_arms_ellipsoid",
                                         "fd_arms", "fd_arms_wrap", "family_params", "osim_fd_arms_vs_sinew",
                                         "osim_arms_vs_osim_fd"]}
-    tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
+    tol = {"mass_matrix": 1e-9, "coriolis": 1e-9, "coriolis_opensim_id": None, "coriolis_vs_opensim_M": 1e-7,
+           "opensim_c_vs_its_M": None, "gravity": 1e-9, "length_nowrap": 1e-6, "length_wrap": 2e-5,
            "moment_arms_nowrap": 1e-5, "moment_arms_wrap": 1e-5, "moment_arms_ellipsoid": 1e-4, "fd_arms": 1e-6,
            # Over a wrap sinew's moment arms are OpenSim's force model, -dL/dq only on a geodesic.
            "fd_arms_wrap": None, "family_params": 1e-12, "osim_fd_arms_vs_sinew": None, "osim_arms_vs_osim_fd": None}
+    if a.length_tol is not None:
+        tol["length_nowrap"] = tol["length_wrap"] = a.length_tol
+    if a.arm_tol is not None:
+        tol["moment_arms_nowrap"] = tol["moment_arms_wrap"] = tol["moment_arms_ellipsoid"] = a.arm_tol
     wrapped_keys = {"length_wrap", "moment_arms_wrap", "moment_arms_ellipsoid", "fd_arms_wrap"}
     # (muscle, wraps) -> [n, worst length, worst arm, worst arm vs OpenSim -dL/dq,
     #                     worst OpenSim computeMomentArm vs OpenSim -dL/dq]
     per_wrap = {}
-    counts = {"wrapped": 0, "ellipsoid": 0, "total": 0}
+    counts = {"wrapped": 0, "ellipsoid": 0, "total": 0, "coriolis_from_M": 0}
 
     def upd(key, err, where):
         if err > worst[key][0]:
@@ -293,7 +383,22 @@ def main():
         for key, ref in [("mass_matrix", M), ("coriolis", c), ("gravity", g)]:
             mine = np.asarray(sj[key], float)
             scale = max(np.abs(ref).max(), 1e-12)
-            upd(key, np.abs(mine - ref).max() / scale, where)
+            err = np.abs(mine - ref).max() / scale
+            if key == "coriolis":
+                upd("coriolis_opensim_id", err, where)
+                if err > tol["coriolis"]:
+                    # Is OpenSim's inverse dynamics consistent with its own M here? Where it
+                    # is not (three rotations driven by one coordinate), the Coriolis term of
+                    # OpenSim's M is the reference.
+                    cm = coriolis_from_mass_matrix(osm, names, q, qd)
+                    e_mine = np.abs(mine - cm).max() / scale
+                    e_osim = np.abs(c - cm).max() / scale
+                    upd("coriolis_vs_opensim_M", e_mine, where)
+                    upd("opensim_c_vs_its_M", e_osim, where)
+                    if e_osim > 100 * e_mine:
+                        counts["coriolis_from_M"] += 1
+                        continue
+            upd(key, err, where)
         ms = osm.muscles_at(names, q)
         for mu, sm in zip(ms, sj["muscles"]):
             assert mu["name"] == sm["name"]
@@ -307,17 +412,19 @@ def main():
             upd(key, ea, f"{where} {mu['name']}")
             if mu["wrapped"]:
                 i_m = [m["name"] for m in ms].index(mu["name"])
-                fd = np.zeros(len(names))
-                for j in range(len(names)):
-                    h = 1e-6
-                    qp, qm = q.copy(), q.copy()
-                    qp[j] += h
-                    qm[j] -= h
-                    fd[j] = -(osm.muscles_at(names, qp)[i_m]["length"] - osm.muscles_at(names, qm)[i_m]["length"]) / (2 * h)
-                e_fd = np.abs(np.asarray(sm["moment_arms"]) - fd).max()
-                upd("osim_fd_arms_vs_sinew", e_fd, f"{where} {mu['name']}")
-                e_os = np.abs(mu["arms"] - fd).max()
-                upd("osim_arms_vs_osim_fd", e_os, f"{where} {mu['name']}")
+                e_fd = e_os = 0.0
+                if k < a.fd_states:
+                    fd = np.zeros(len(names))
+                    for j in range(len(names)):
+                        h = 1e-6
+                        qp, qm = q.copy(), q.copy()
+                        qp[j] += h
+                        qm[j] -= h
+                        fd[j] = -(osm.lengths_at(names, qp, [i_m])[0] - osm.lengths_at(names, qm, [i_m])[0]) / (2 * h)
+                    e_fd = np.abs(np.asarray(sm["moment_arms"]) - fd).max()
+                    upd("osim_fd_arms_vs_sinew", e_fd, f"{where} {mu['name']}")
+                    e_os = np.abs(mu["arms"] - fd).max()
+                    upd("osim_arms_vs_osim_fd", e_os, f"{where} {mu['name']}")
                 pw = per_wrap.setdefault((mu["name"], mu["wraps"]), [0, 0.0, 0.0, 0.0, 0.0])
                 pw[0] += 1
                 pw[1], pw[2], pw[3], pw[4] = max(pw[1], el), max(pw[2], ea), max(pw[3], e_fd), max(pw[4], e_os)
@@ -337,6 +444,9 @@ def main():
     print(f"{a.model}: {len(states)} states, {counts['total']} muscle evaluations "
           f"({counts['wrapped']} with a wrap active, {counts['ellipsoid']} on an ellipsoid"
           f"{', not gated (--skip-wrapped)' if a.skip_wrapped else ''})")
+    if counts["coriolis_from_M"]:
+        print(f"  at {counts['coriolis_from_M']} states OpenSim's inverse dynamics disagrees with its own M: there "
+              "sinew's c is checked against the Coriolis term of OpenSim's M (coriolis_vs_opensim_M)")
     bad = False
     for key, (err, where) in worst.items():
         if tol[key] is None:
