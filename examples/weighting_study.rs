@@ -11,7 +11,7 @@ fn main() -> Result<(), sinew::SinewError> {
     let definition = StudyFile {
         name: "supraspinatus".into(),
         base: "problems/shoulder.json".into(),
-        seeds: vec![0],
+        seeds: vec![0].into(),
         variants: vec![
             VariantSpec::new("baseline"),
             VariantSpec::new("SUPSP at 40 %").capacity("SUPSP", 0.4),

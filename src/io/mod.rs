@@ -22,13 +22,18 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Re
         let field = e.path().to_string();
         SinewError::Parse { path: path.to_path_buf(), field, reason: e.into_inner().to_string() }
     })?;
-    // Nothing but white space may follow the object (e.g. a merge-conflict marker).
+    end_of_json(de, path)?;
+    Ok(value)
+}
+
+/// Nothing but white space may follow a JSON value (e.g. a merge-conflict marker): the
+/// error names `path`.
+pub fn end_of_json<'de, R: serde_json::de::Read<'de>>(de: &mut serde_json::Deserializer<R>, path: &Path) -> Result<()> {
     de.end().map_err(|e| SinewError::Parse {
         path: path.to_path_buf(),
         field: ".".into(),
         reason: format!("unexpected text after the JSON value: {e}"),
-    })?;
-    Ok(value)
+    })
 }
 
 /// Read a file to a string.

@@ -2,12 +2,18 @@
 //! base problem, resolver, seeds and variants (per-muscle weights, recruitment, capacities,
 //! limits, loads, and one-parameter grids). The runs layer validates a definition into a
 //! study ([`crate::run::study::Study`]).
+//!
+//! Also the file form of one job of a study ([`JobFile`]): what a worker on another machine
+//! with the study's files needs to run it ([`crate::run::study::StudyJob`] is the validated
+//! form).
 
+use crate::io::problem::ReferenceSpec;
 use crate::model::LimitsPatch;
 use crate::qp::QpBackend;
 use crate::resolver::ResolverKind;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::path::PathBuf;
 
 /// Name of the implicit baseline variant (added when no variant is unmodified).
 pub const IMPLICIT_BASELINE: &str = "baseline";
@@ -29,9 +35,10 @@ pub struct StudyFile {
     /// Override of the base problem's `resolver.qp.backend` (`clarabel` | `active_set`).
     #[serde(default)]
     pub qp_backend: Option<QpBackend>,
-    /// Seeds of the random initial posture (default `[0]`); every variant runs once per seed.
+    /// Seeds of the random initial posture (default `[0]`): a list, or `{"count": N,
+    /// "first": S}` for the N seeds S, S+1, …; every variant runs once per seed.
     #[serde(default = "default_seeds")]
-    pub seeds: Vec<u64>,
+    pub seeds: Seeds,
     /// Duration (s); default: the base problem's `simulation.t_end_s`.
     #[serde(default)]
     pub t_end_s: Option<f64>,
@@ -50,8 +57,103 @@ fn default_resolver() -> ResolverKind {
     ResolverKind::Qp
 }
 
-fn default_seeds() -> Vec<u64> {
-    vec![0]
+fn default_seeds() -> Seeds {
+    Seeds::List(vec![0])
+}
+
+/// Most jobs (variants × seeds) a study may have: its header lists every seed and the
+/// runs keep one file per job, so a larger study is refused up front instead of running out
+/// of memory or disk.
+pub const MAX_STUDY_JOBS: usize = 10_000_000;
+
+/// The seeds of a study: as listed, or `count` consecutive seeds from `first` (a list is
+/// written back as a list, so a study file's fingerprint does not depend on this type).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Seeds {
+    /// The seeds as listed (`[0, 1, 2]`).
+    List(Vec<u64>),
+    /// `{"count": N, "first": S}`: the seeds S, S+1, …, S+N−1 (`first` defaults to 0).
+    Count {
+        /// How many seeds.
+        count: usize,
+        /// The first seed.
+        first: u64,
+    },
+}
+
+impl Seeds {
+    /// The seeds in order, or why there are none (the field, relative to `seeds`, and the
+    /// reason): an empty list, a count of 0 or above [`MAX_STUDY_JOBS`], or seeds past 2⁶⁴−1.
+    pub fn expand(&self) -> Result<Vec<u64>, crate::error::FieldError> {
+        use crate::error::FieldError;
+        match self {
+            Seeds::List(v) if v.is_empty() => Err(FieldError::new("", "give at least one seed")),
+            Seeds::List(v) => Ok(v.clone()),
+            Seeds::Count { count: 0, .. } => Err(FieldError::new("count", "give at least one seed")),
+            Seeds::Count { count, .. } if *count > MAX_STUDY_JOBS => {
+                Err(FieldError::new("count", format!("at most {MAX_STUDY_JOBS} seeds, got {count}")))
+            }
+            Seeds::Count { count, first } => match first.checked_add(*count as u64 - 1) {
+                Some(_) => Ok((0..*count as u64).map(|k| first + k).collect()),
+                None => Err(FieldError::new("first", format!("{first} + {count} seeds passes 2^64 − 1"))),
+            },
+        }
+    }
+}
+
+impl From<Vec<u64>> for Seeds {
+    fn from(v: Vec<u64>) -> Self {
+        Seeds::List(v)
+    }
+}
+
+impl Serialize for Seeds {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        match self {
+            Seeds::List(v) => v.serialize(s),
+            Seeds::Count { count, first } => {
+                let mut m = s.serialize_struct("Seeds", 2)?;
+                m.serialize_field("count", count)?;
+                m.serialize_field("first", first)?;
+                m.end()
+            }
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Seeds {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Seeds;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(r#"a list of seeds ([0, 1, 2]) or {"count": N, "first": S}"#)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Seeds, A::Error> {
+                let mut v = Vec::new();
+                while let Some(x) = seq.next_element::<u64>()? {
+                    v.push(x);
+                }
+                Ok(Seeds::List(v))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Seeds, A::Error> {
+                use serde::de::Error;
+                let (mut count, mut first) = (None, None);
+                while let Some(key) = map.next_key::<String>()? {
+                    match key.as_str() {
+                        "count" if count.is_none() => count = Some(map.next_value::<usize>()?),
+                        "first" if first.is_none() => first = Some(map.next_value::<u64>()?),
+                        "count" | "first" => return Err(A::Error::duplicate_field("count or first")),
+                        other => return Err(A::Error::unknown_field(other, &["count", "first"])),
+                    }
+                }
+                let count = count.ok_or_else(|| A::Error::missing_field("count"))?;
+                Ok(Seeds::Count { count, first: first.unwrap_or(0) })
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 impl Default for StudyFile {
@@ -126,6 +228,14 @@ impl VariantSpec {
     pub fn limits(mut self, muscle: &str, l: LimitsPatch) -> Self {
         self.limits.insert(muscle.to_string(), l);
         self
+    }
+    /// Whether the variant changes nothing (no name or grid counted).
+    pub fn is_empty(&self) -> bool {
+        self.weights.is_empty()
+            && self.recruitment.is_empty()
+            && self.capacity.is_empty()
+            && self.limits.is_empty()
+            && self.loads.is_empty()
     }
     /// Sweep `parameter` of `muscle` over `values`.
     pub fn grid(mut self, muscle: &str, parameter: GridParameter, values: &[f64]) -> Self {
@@ -223,4 +333,69 @@ pub struct GridPoint {
     pub parameter: GridParameter,
     /// The value of this variant.
     pub value: f64,
+}
+
+/// The `format` of job files.
+pub const JOB_FORMAT: &str = "sinew-study-job";
+
+/// The settings a study applies to its base problem before any variant: the resolver, the
+/// QP back end, duration and step (the study file's fields of the same names).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyRunSettings {
+    /// Resolver of every run.
+    pub resolver: ResolverKind,
+    /// Override of the base problem's `resolver.qp.backend`.
+    #[serde(default)]
+    pub qp_backend: Option<QpBackend>,
+    /// Duration (s); `None`: the base problem's.
+    #[serde(default)]
+    pub t_end_s: Option<f64>,
+    /// Step (s); `None`: the base problem's.
+    #[serde(default)]
+    pub dt_s: Option<f64>,
+}
+
+impl StudyFile {
+    /// The settings this study applies to its base problem.
+    pub fn run_settings(&self) -> StudyRunSettings {
+        StudyRunSettings {
+            resolver: self.resolver,
+            qp_backend: self.qp_backend,
+            t_end_s: self.t_end_s,
+            dt_s: self.dt_s,
+        }
+    }
+}
+
+/// One job of a study as a file (JSON; unknown fields are errors): the variant as a patch of
+/// the base problem, the seed, and the fingerprints that tie it to its study. A worker with
+/// the same files runs it; it checks the base problem it reads against `base_fingerprint`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobFile {
+    /// Always [`JOB_FORMAT`].
+    pub format: String,
+    /// Name of the study.
+    pub study: String,
+    /// Fingerprint of the study (its records carry it).
+    pub fingerprint: String,
+    /// Job index (`variant × number of seeds + seed position`).
+    pub index: usize,
+    /// Variant name.
+    pub variant: String,
+    /// Seed of the random initial posture.
+    pub seed: u64,
+    /// The base problem file (absolute path).
+    pub base: PathBuf,
+    /// The base problem's reference when the study replaced it (`sinew study --motion`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ReferenceSpec>,
+    /// Fingerprint of the base problem's file form (with `reference`), the bytes of every file
+    /// it reads and the sinew version.
+    pub base_fingerprint: String,
+    /// What the study sets on the base problem.
+    pub run: StudyRunSettings,
+    /// The variant's changes, muscle by muscle (no `*`, no grid, no name).
+    pub patch: VariantSpec,
 }

@@ -5,11 +5,14 @@
 //! columns `final_activation_share`, `effort_share` and their `delta_…` stay fractions of 1);
 //! forces in N.
 
-use crate::error::Result;
-use crate::io::atomic::{ensure_dir, write_atomic, write_json};
+use crate::error::{Result, SinewError};
+use crate::io::atomic::{ensure_dir, write_atomic_with};
 use crate::io::study::IMPLICIT_BASELINE;
 use crate::resolver::ResolverKind;
-use crate::run::study::{MuscleValues, Spread, StudyReport, VariantMuscle, VariantReport};
+use crate::run::study::{
+    MuscleValues, ReportJson, ReportParts, ReportView, RunChange, RunRecord, Spread, StudyReport, VariantMuscle,
+    VariantReport,
+};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -54,8 +57,9 @@ fn cell(v: &VariantReport, m: &VariantMuscle) -> String {
 /// spread and its change against the baseline (percentage points), and the muscles that take
 /// over load. A variant is compared with the baseline over the seeds where both completed; a
 /// footnote names the variants where these are fewer than the study's seeds.
-pub fn table(r: &StudyReport) -> String {
-    let h = &r.study;
+pub fn table(r: &impl ReportView) -> String {
+    let r = r.parts();
+    let h = r.study;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -86,7 +90,7 @@ pub fn table(r: &StudyReport) -> String {
     head.extend(h.muscles.iter().cloned());
     head.push("takes over (ΔF, N)".into());
     rows.push(head);
-    for v in &r.variants {
+    for v in r.variants {
         let mut row = vec![
             if v.is_baseline && v.name != IMPLICIT_BASELINE {
                 format!("{} (baseline)", v.name)
@@ -250,54 +254,70 @@ fn finite(x: f64) -> Option<f64> {
 /// `study.csv`: one row per variant × seed × muscle (failed runs: one row per muscle with
 /// empty values and the reason); changes against the baseline run of the same seed. No
 /// wall-clock fields.
-pub fn csv(r: &StudyReport) -> String {
-    let mut w =
-        csv::WriterBuilder::new().has_headers(false).terminator(csv::Terminator::Any(b'\n')).from_writer(vec![]);
-    w.write_record(CSV_COLUMNS).expect("writing CSV to memory");
-    for row in csv_rows(r) {
-        w.serialize(row).expect("writing CSV to memory");
-    }
-    String::from_utf8(w.into_inner().expect("writing CSV to memory")).expect("CSV of UTF-8 text is UTF-8")
+pub fn csv(r: &impl ReportView) -> String {
+    let mut out = Vec::new();
+    write_csv(&mut out, &r.parts()).expect("writing CSV to memory");
+    String::from_utf8(out).expect("CSV of UTF-8 text is UTF-8")
+}
+
+/// Write `study.csv` to `out`, one run at a time.
+fn write_csv(out: &mut dyn std::io::Write, r: &ReportParts) -> Result<()> {
+    let mut w = csv::WriterBuilder::new().has_headers(false).terminator(csv::Terminator::Any(b'\n')).from_writer(out);
+    let io = |e: csv::Error| SinewError::Io { path: "study.csv".into(), action: "write", source: e.into() };
+    w.write_record(CSV_COLUMNS).map_err(io)?;
+    r.for_each_run(|run, change| {
+        for row in rows_of(&r.study.muscles, run, change) {
+            w.serialize(row).map_err(io)?;
+        }
+        Ok(())
+    })?;
+    w.flush().map_err(|source| SinewError::Io { path: "study.csv".into(), action: "write", source })
 }
 
 /// The rows of `study.csv` as data ([`csv()`] writes them).
 pub fn csv_rows(r: &StudyReport) -> Vec<CsvRow<'_>> {
     let mut rows = Vec::new();
     for run in &r.runs {
-        let res = run.results();
-        let change = r.run_change(&run.variant, run.seed);
-        let muscles: Vec<(&str, Option<&MuscleValues>)> = match res {
-            Some(d) => d.muscles.iter().map(|m| (m.name.as_str(), Some(m))).collect(),
-            None => r.study.muscles.iter().map(|m| (m.as_str(), None)).collect(),
-        };
-        for (name, m) in muscles {
-            let d = change.and_then(|c| c.muscles.iter().find(|d| d.name == name));
-            let v = |f: fn(&MuscleValues) -> f64| m.and_then(|m| finite(f(m)));
-            let dv = |f: fn(&MuscleValues) -> f64| d.and_then(|d| finite(f(d)));
-            let row = CsvRow {
-                index: run.index,
-                variant: &run.variant,
-                seed: run.seed,
-                status: if res.is_some() { "ok" } else { "failed" },
-                tracking_ok: res.map(|d| d.tracking_ok),
-                settling_time_s: res.and_then(|d| d.tracking.settling_time_s).and_then(finite),
-                final_error_deg: res.and_then(|d| finite(d.tracking.final_error_deg)),
-                muscle: name,
-                final_activation: v(|m| m.final_activation),
-                final_force_n: v(|m| m.final_force_n),
-                final_force_frac: v(|m| m.final_force_frac),
-                effort_share: v(|m| m.effort_share),
-                final_activation_share: v(|m| m.final_activation_share),
-                delta_final_activation: dv(|d| d.final_activation),
-                delta_final_force_n: dv(|d| d.final_force_n),
-                delta_effort_share: dv(|d| d.effort_share),
-                delta_final_activation_share: dv(|d| d.final_activation_share),
-                reason: run.reason(),
-                final_activation_share_pct: v(|m| 100.0 * m.final_activation_share),
-                delta_final_activation_share_pp: dv(|d| 100.0 * d.final_activation_share),
-            };
-            rows.push(row);
-        }
+        let change = r.run_changes.binary_search_by_key(&run.index, |c| c.index).ok().map(|k| &r.run_changes[k]);
+        rows.extend(rows_of(&r.study.muscles, run, change));
+    }
+    rows
+}
+
+/// The rows of one run (`muscles`: the study's, for a failed run).
+fn rows_of<'a>(muscles: &'a [String], run: &'a RunRecord, change: Option<&'a RunChange>) -> Vec<CsvRow<'a>> {
+    let res = run.results();
+    let values: Vec<(&str, Option<&MuscleValues>)> = match res {
+        Some(d) => d.muscles.iter().map(|m| (m.name.as_str(), Some(m))).collect(),
+        None => muscles.iter().map(|m| (m.as_str(), None)).collect(),
+    };
+    let mut rows = Vec::with_capacity(values.len());
+    for (name, m) in values {
+        let d = change.and_then(|c| c.muscles.iter().find(|d| d.name == name));
+        let v = |f: fn(&MuscleValues) -> f64| m.and_then(|m| finite(f(m)));
+        let dv = |f: fn(&MuscleValues) -> f64| d.and_then(|d| finite(f(d)));
+        rows.push(CsvRow {
+            index: run.index,
+            variant: &run.variant,
+            seed: run.seed,
+            status: if res.is_some() { "ok" } else { "failed" },
+            tracking_ok: res.map(|d| d.tracking_ok),
+            settling_time_s: res.and_then(|d| d.tracking.settling_time_s).and_then(finite),
+            final_error_deg: res.and_then(|d| finite(d.tracking.final_error_deg)),
+            muscle: name,
+            final_activation: v(|m| m.final_activation),
+            final_force_n: v(|m| m.final_force_n),
+            final_force_frac: v(|m| m.final_force_frac),
+            effort_share: v(|m| m.effort_share),
+            final_activation_share: v(|m| m.final_activation_share),
+            delta_final_activation: dv(|d| d.final_activation),
+            delta_final_force_n: dv(|d| d.final_force_n),
+            delta_effort_share: dv(|d| d.effort_share),
+            delta_final_activation_share: dv(|d| d.final_activation_share),
+            reason: run.reason(),
+            final_activation_share_pct: v(|m| 100.0 * m.final_activation_share),
+            delta_final_activation_share_pp: dv(|d| 100.0 * d.final_activation_share),
+        });
     }
     rows
 }
@@ -307,8 +327,8 @@ pub fn csv_rows(r: &StudyReport) -> Vec<CsvRow<'_>> {
 /// swept value, one line per muscle, one panel per grid and group of four muscles, each panel
 /// titled with its muscles). Returns the files written.
 #[cfg(feature = "plots")]
-pub fn write_plots(dir: &Path, r: &StudyReport) -> Result<Vec<PathBuf>> {
-    use crate::error::SinewError;
+pub fn write_plots(dir: &Path, r: &impl ReportView) -> Result<Vec<PathBuf>> {
+    let r = r.parts();
     use crate::output::plot::{grouped_bars, line_panels, LineStyle, Panel, PlotError, Series};
     let plot_err =
         |e: PlotError| SinewError::Io { path: e.path.clone(), action: "plot", source: std::io::Error::other(e.reason) };
@@ -381,13 +401,34 @@ pub fn write_plots(dir: &Path, r: &StudyReport) -> Result<Vec<PathBuf>> {
 }
 
 /// Write `study.json`, `study.csv` and (with `plots`, when built with the `plots` feature)
-/// the figures into `dir`; returns the files.
-pub fn write_report(dir: &Path, r: &StudyReport, plots: bool) -> Result<Vec<PathBuf>> {
+/// the figures into `dir`; returns the files. The runs are read one at a time (a stored
+/// report's from its folder), so memory does not grow with the number of jobs.
+pub fn write_report(dir: &Path, r: &impl ReportView, plots: bool) -> Result<Vec<PathBuf>> {
     ensure_dir(dir)?;
+    let parts = r.parts();
     let json = dir.join("study.json");
-    write_json(&json, r)?;
+    let report = ReportJson::new(&parts);
+    let written = write_atomic_with(&json, |w| {
+        serde_json::to_writer_pretty(&mut *w, &report).map_err(std::io::Error::other)?;
+        w.write_all(b"\n")
+    });
+    if let Some(e) = report.take_error() {
+        return Err(e);
+    }
+    written?;
     let csv_path = dir.join("study.csv");
-    write_atomic(&csv_path, csv(r).as_bytes())?;
+    let mut failed = None;
+    let written = write_atomic_with(&csv_path, |w| {
+        write_csv(w, &parts).map_err(|e| {
+            let msg = e.to_string();
+            failed = Some(e);
+            std::io::Error::other(msg)
+        })
+    });
+    if let Some(e) = failed {
+        return Err(e);
+    }
+    written?;
     #[allow(unused_mut)]
     let mut files = vec![json, csv_path];
     #[cfg(feature = "plots")]

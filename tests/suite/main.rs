@@ -35,5 +35,6 @@ mod study;
 mod study_aggregate;
 #[cfg(feature = "cli")]
 mod study_hardening;
+mod study_jobs;
 mod tree;
 mod wrapping;

@@ -113,6 +113,9 @@ enum Command {
         /// Reuse finished jobs' results in `DIR/runs/` that belong to this study.
         #[arg(long)]
         resume: bool,
+        /// With --resume, run the jobs whose result is a failed run again.
+        #[arg(long, requires = "resume")]
+        retry_failed: bool,
         /// Skip the PNG figures.
         #[arg(long)]
         no_plots: bool,
@@ -186,8 +189,8 @@ fn main() -> ExitCode {
         Command::Compare { problem, resolvers, reference_sto, run } => {
             compare::run(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
         }
-        Command::Study { study, out, jobs, shard, resume, no_plots, motion } => {
-            study::run(&study, study::StudyArgs { out, jobs, shard, resume, no_plots, quiet, motion })
+        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion } => {
+            study::run(&study, study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion })
         }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),

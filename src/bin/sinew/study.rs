@@ -12,6 +12,7 @@ pub struct StudyArgs {
     pub jobs: Option<usize>,
     pub shard: Option<(usize, usize)>,
     pub resume: bool,
+    pub retry_failed: bool,
     pub no_plots: bool,
     pub quiet: bool,
     pub motion: MotionArgs,
@@ -19,25 +20,37 @@ pub struct StudyArgs {
 
 pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::output::study::{table, write_report};
-    use sinew::run::study::{part_file_name, run_study_with, RunConfig, Study};
+    use sinew::run::study::{part_file_name, run_study_stored, RunConfig, Study};
     let study = match &a.motion.motion {
         None => Study::from_file(path)?,
         Some(m) => Study::from_file_with(path, |base| sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz))?,
     };
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
-    let cfg = RunConfig { jobs: a.jobs.unwrap_or(0), shard: a.shard, out_dir: Some(dir.clone()), resume: a.resume };
-    let mine = study.jobs().iter().filter(|j| a.shard.is_none_or(|(k, n)| j.index % n == k)).count();
+    let cfg = RunConfig {
+        jobs: a.jobs.unwrap_or(0),
+        shard: a.shard,
+        out_dir: Some(dir.clone()),
+        resume: a.resume,
+        retry_failed: a.retry_failed,
+    };
+    let mine = match a.shard {
+        None => study.total_jobs(),
+        Some((k, n)) => study.total_jobs().saturating_sub(k).div_ceil(n),
+    };
     let bar = StudyBar(JobsBar::new(!a.quiet, &format!("study {}", study.definition.name), mine));
-    let report = run_study_with(&study, &cfg, &bar)?;
+    // The records stay in DIR/runs/; the report reads them back one at a time.
+    let report = run_study_stored(&study, &cfg, &bar)?;
     bar.0.finish();
     if a.shard.is_none() {
         write_report(&dir, &report, !a.no_plots)?;
     }
-    let failed = report.failed_runs();
-    let e = report.execution;
+    let s = &report.summary;
+    let failed: usize = s.variants.iter().map(|v| v.failed).sum();
+    let present: usize = s.variants.iter().map(|v| v.runs).sum();
+    let e = s.execution;
     let counts = format!(
         "{} runs reused from runs/, {} simulated in {:.1} s on {} thread(s)",
-        e.reused, e.simulated, report.wall_time_s, e.threads
+        e.reused, e.simulated, s.wall_time_s, e.threads
     );
     let mut out = String::new();
     match a.shard {
@@ -46,8 +59,8 @@ pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
                 out,
                 "shard {k}/{n} of study `{}`: {} of {} jobs ({} failed); {counts}; wrote {}",
                 study.definition.name,
-                report.runs.len(),
-                report.study.total_jobs,
+                present,
+                s.study.total_jobs,
                 failed,
                 dir.join(part_file_name(k, n)).display()
             )?;
@@ -58,7 +71,7 @@ pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
             writeln!(
                 out,
                 "\n{} runs ({} failed): {counts}; wrote study.json, study.csv{} and runs/ to {}",
-                report.runs.len(),
+                present,
                 failed,
                 if a.no_plots { "" } else { ", figures" },
                 dir.display()
@@ -69,15 +82,17 @@ pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
 }
 
 pub fn merge(parts: &[PathBuf], out: Option<PathBuf>, no_plots: bool) -> Result<Report> {
-    let report = sinew::run::study::merge_parts(parts)?;
+    // Each part is read one job at a time; the report reads the records back from a spill file.
+    let report = sinew::run::study::merge_parts_stored(parts)?;
     let dir = out.unwrap_or_else(|| parts[0].clone());
     let files = sinew::output::study::write_report(&dir, &report, !no_plots)?;
     let mut text = sinew::output::study::table(&report);
+    let s = &report.summary;
     writeln!(
         text,
         "\nmerged {} simulations ({} failed) from {} input(s); wrote {} files to {}",
-        report.runs.len(),
-        report.failed_runs(),
+        s.variants.iter().map(|v| v.runs).sum::<usize>(),
+        s.variants.iter().map(|v| v.failed).sum::<usize>(),
         parts.len(),
         files.len(),
         dir.display()

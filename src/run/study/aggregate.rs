@@ -1,4 +1,5 @@
-//! Aggregation: run records → the [`StudyReport`] (pure; no simulation, no files).
+//! Aggregation: run records → the [`StudyReport`] (pure; no simulation, no files), one record
+//! at a time from a [`RecordStore`] ([`summarise`]).
 //!
 //! Per variant and muscle the report gives the means over the seeds that completed, with
 //! their spread (min–max), and the comparison with the baseline **over the seeds where both
@@ -6,11 +7,13 @@
 //! over those seeds, and `delta`, the mean of the per-seed changes. Muscles are matched by
 //! name, never by position.
 
+use super::report::StoredReport;
+use super::store::{MemoryRecords, RecordStore};
 use super::types::{
     Execution, MuscleValues, RunChange, RunRecord, Spread, StudyHeader, StudyReport, TakeOver, VariantMuscle,
     VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
 };
-use crate::error::FieldError;
+use crate::error::{FieldError, Result};
 /// Check a header read from a file: a reason naming the field when it cannot describe a study.
 pub fn check_header(h: &StudyHeader) -> std::result::Result<(), FieldError> {
     let bad = |f: &str, r: String| Err(FieldError::new(f, r));
@@ -95,36 +98,176 @@ pub fn check_record(h: &StudyHeader, mut r: RunRecord) -> std::result::Result<Ru
     Ok(r)
 }
 
-fn mean_values(name: &str, values: &[&MuscleValues]) -> MuscleValues {
-    let n = values.len() as f64;
-    let mean = |f: fn(&MuscleValues) -> f64| values.iter().map(|v| f(v)).sum::<f64>() / n;
-    MuscleValues {
-        name: name.to_string(),
-        final_activation: mean(|v| v.final_activation),
-        final_force_n: mean(|v| v.final_force_n),
-        final_force_frac: mean(|v| v.final_force_frac),
-        peak_activation: mean(|v| v.peak_activation),
-        effort_share: mean(|v| v.effort_share),
-        final_activation_share: mean(|v| v.final_activation_share),
+/// Field-by-field sums of muscle values, in the order they are added (as `Iterator::sum`:
+/// from −0.0, one value after another), and their mean.
+#[derive(Clone)]
+struct Sums([f64; 6]);
+
+impl Sums {
+    fn new() -> Self {
+        Sums([-0.0; 6])
+    }
+    fn add(&mut self, v: &MuscleValues) {
+        let x = [
+            v.final_activation,
+            v.final_force_n,
+            v.final_force_frac,
+            v.peak_activation,
+            v.effort_share,
+            v.final_activation_share,
+        ];
+        for (s, x) in self.0.iter_mut().zip(x) {
+            *s += x;
+        }
+    }
+    fn mean(&self, name: &str, n: usize) -> MuscleValues {
+        let n = n as f64;
+        let [a, f, ff, pa, es, fs] = self.0;
+        MuscleValues {
+            name: name.to_string(),
+            final_activation: a / n,
+            final_force_n: f / n,
+            final_force_frac: ff / n,
+            peak_activation: pa / n,
+            effort_share: es / n,
+            final_activation_share: fs / n,
+        }
     }
 }
 
-/// Build the report from the header and the records present (any order). Pure. Records are
-/// placed by job index (out-of-range indices are ignored; of two with one index the later
-/// wins) and muscles are looked up by name (a missing muscle counts as NaN), so that records
-/// checked by [`check_record`] give exact results and anything else cannot panic.
-pub fn aggregate(header: StudyHeader, records: Vec<RunRecord>, wall_time_s: f64) -> StudyReport {
-    let ns = header.seeds.len();
-    let slots = header.variants.len() * ns;
-    let mut by_index: Vec<Option<RunRecord>> = vec![None; slots];
-    for r in records {
-        if r.index < slots {
-            let i = r.index;
-            by_index[i] = Some(r);
+/// Mean, minimum and maximum as [`Spread::of`] computes them, one value at a time.
+#[derive(Clone)]
+struct SpreadAcc {
+    sum: f64,
+    min: f64,
+    max: f64,
+    n: usize,
+}
+
+impl SpreadAcc {
+    fn new() -> Self {
+        SpreadAcc { sum: -0.0, min: f64::INFINITY, max: f64::NEG_INFINITY, n: 0 }
+    }
+    fn add(&mut self, x: f64) {
+        self.sum += x;
+        self.min = self.min.min(x);
+        self.max = self.max.max(x);
+        self.n += 1;
+    }
+    fn spread(&self) -> Option<Spread> {
+        (self.n > 0).then(|| Spread { mean: self.sum / self.n as f64, min: self.min, max: self.max, n: self.n })
+    }
+}
+
+/// One muscle of one variant, accumulated over seeds.
+#[derive(Clone)]
+struct MuscleAcc {
+    /// Over the completed seeds.
+    done: Sums,
+    share: SpreadAcc,
+    /// Over the compared seeds.
+    compared_share: SpreadAcc,
+    delta: Sums,
+}
+
+/// One variant, accumulated over seeds (in seed order).
+struct VariantAcc {
+    runs: usize,
+    ok: usize,
+    tracking_ok: usize,
+    failures: Vec<String>,
+    compared_seeds: Vec<u64>,
+    muscles: Vec<MuscleAcc>,
+}
+
+impl VariantAcc {
+    fn new(m: usize) -> Self {
+        let muscle = MuscleAcc {
+            done: Sums::new(),
+            share: SpreadAcc::new(),
+            compared_share: SpreadAcc::new(),
+            delta: Sums::new(),
+        };
+        VariantAcc {
+            runs: 0,
+            ok: 0,
+            tracking_ok: 0,
+            failures: vec![],
+            compared_seeds: vec![],
+            muscles: vec![muscle; m],
         }
     }
-    let missing_jobs: Vec<usize> = (0..slots).filter(|&i| by_index[i].is_none()).collect();
-    let b = header.variants.iter().position(|v| v.name == header.baseline);
+
+    /// Add the run of seed `seed` (`values`: its muscles in header order when it completed;
+    /// `baseline`: the baseline run's of the same seed when it completed).
+    fn add(&mut self, r: &RunRecord, values: Option<&[MuscleValues]>, baseline: Option<&[MuscleValues]>) {
+        self.runs += 1;
+        if let Some(why) = r.reason() {
+            self.failures.push(format!("seed {}: {why}", r.seed));
+        }
+        if r.results().is_some_and(|d| d.tracking_ok) {
+            self.tracking_ok += 1;
+        }
+        let Some(v) = values else { return };
+        self.ok += 1;
+        for (acc, x) in self.muscles.iter_mut().zip(v) {
+            acc.done.add(x);
+            acc.share.add(x.final_activation_share);
+        }
+        let Some(bv) = baseline else { return };
+        self.compared_seeds.push(r.seed);
+        for ((acc, x), b) in self.muscles.iter_mut().zip(v).zip(bv) {
+            acc.compared_share.add(x.final_activation_share);
+            acc.delta.add(&x.minus(b));
+        }
+    }
+
+    fn report(self, info: &super::types::VariantInfo, names: &[String], is_baseline: bool) -> VariantReport {
+        let muscles: Vec<VariantMuscle> = if self.ok == 0 {
+            vec![]
+        } else {
+            names
+                .iter()
+                .zip(&self.muscles)
+                .map(|(name, acc)| {
+                    let mean = acc.done.mean(name, self.ok);
+                    let n_compared = acc.compared_share.n;
+                    VariantMuscle {
+                        name: name.clone(),
+                        final_activation: mean.final_activation,
+                        final_force_n: mean.final_force_n,
+                        final_force_frac: mean.final_force_frac,
+                        effort_share: mean.effort_share,
+                        final_activation_share: mean.final_activation_share,
+                        share: acc.share.spread().expect("at least one completed run"),
+                        compared_share: acc.compared_share.spread(),
+                        delta: (n_compared > 0).then(|| acc.delta.mean(name, n_compared)),
+                    }
+                })
+                .collect()
+        };
+        let takes_over = if is_baseline { vec![] } else { take_over(&muscles) };
+        VariantReport {
+            name: info.name.clone(),
+            changes: info.changes.clone(),
+            is_baseline,
+            grid: info.grid.clone(),
+            runs: self.runs,
+            ok: self.ok,
+            failed: self.runs - self.ok,
+            tracking_ok: self.tracking_ok,
+            failures: self.failures,
+            compared_seeds: self.compared_seeds,
+            muscles,
+            takes_over,
+        }
+    }
+}
+
+/// The values of every muscle of a completed run, in header order (a muscle the record
+/// lacks counts as NaN; [`check_record`] refuses such records).
+fn values_of(h: &StudyHeader, r: &RunRecord) -> Option<Vec<MuscleValues>> {
+    r.results()?;
     let nan = |name: &str| MuscleValues {
         name: name.to_string(),
         final_activation: f64::NAN,
@@ -134,89 +277,94 @@ pub fn aggregate(header: StudyHeader, records: Vec<RunRecord>, wall_time_s: f64)
         effort_share: f64::NAN,
         final_activation_share: f64::NAN,
     };
-    // The values of every muscle, in header order, of a completed run.
-    let values = |r: &RunRecord| -> Option<Vec<MuscleValues>> {
-        r.results()?;
-        Some(header.muscles.iter().map(|m| r.muscle(m).cloned().unwrap_or_else(|| nan(m))).collect())
-    };
-    let done_values: Vec<Option<Vec<MuscleValues>>> = by_index.iter().map(|r| r.as_ref().and_then(&values)).collect();
-    let baseline_of = |k: usize| b.and_then(|b| done_values[b * ns + k].as_ref());
-    let mut run_changes = Vec::new();
-    let mut variants = Vec::new();
-    for (vi, info) in header.variants.iter().enumerate() {
-        let mine: Vec<(usize, &RunRecord)> =
-            (0..ns).filter_map(|k| by_index[vi * ns + k].as_ref().map(|r| (k, r))).collect();
-        let ok: Vec<(usize, &Vec<MuscleValues>)> =
-            (0..ns).filter_map(|k| done_values[vi * ns + k].as_ref().map(|v| (k, v))).collect();
-        let compared: Vec<(usize, &Vec<MuscleValues>, &Vec<MuscleValues>)> =
-            ok.iter().filter_map(|&(k, v)| baseline_of(k).map(|bv| (k, v, bv))).collect();
-        for &(k, v, bv) in &compared {
-            let r = by_index[vi * ns + k].as_ref().expect("a completed run is present");
-            run_changes.push(RunChange {
-                index: r.index,
-                variant: r.variant.clone(),
-                seed: r.seed,
-                muscles: v.iter().zip(bv).map(|(a, b)| a.minus(b)).collect(),
-            });
-        }
-        let failures =
-            mine.iter().filter_map(|(_, r)| r.reason().map(|why| format!("seed {}: {why}", r.seed))).collect();
-        let muscles: Vec<VariantMuscle> = if ok.is_empty() {
-            vec![]
-        } else {
-            header
-                .muscles
-                .iter()
-                .enumerate()
-                .map(|(i, name)| {
-                    let all: Vec<&MuscleValues> = ok.iter().map(|(_, v)| &v[i]).collect();
-                    let mean = mean_values(name, &all);
-                    let shares: Vec<f64> = all.iter().map(|v| v.final_activation_share).collect();
-                    let compared_shares: Vec<f64> =
-                        compared.iter().map(|(_, v, _)| v[i].final_activation_share).collect();
-                    let deltas: Vec<MuscleValues> = compared.iter().map(|(_, v, bv)| v[i].minus(&bv[i])).collect();
-                    VariantMuscle {
-                        name: name.clone(),
-                        final_activation: mean.final_activation,
-                        final_force_n: mean.final_force_n,
-                        final_force_frac: mean.final_force_frac,
-                        effort_share: mean.effort_share,
-                        final_activation_share: mean.final_activation_share,
-                        share: Spread::of(&shares).expect("at least one completed run"),
-                        compared_share: Spread::of(&compared_shares),
-                        delta: (!deltas.is_empty()).then(|| mean_values(name, &deltas.iter().collect::<Vec<_>>())),
-                    }
-                })
-                .collect()
+    Some(h.muscles.iter().map(|m| r.muscle(m).cloned().unwrap_or_else(|| nan(m))).collect())
+}
+
+/// Everything of a report but its per-run lists: the header, completeness and the per-variant
+/// aggregates. With its records ([`RecordStore`]) it is the whole report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportSummary {
+    /// The study.
+    pub study: StudyHeader,
+    /// Every job of the study is present.
+    pub complete: bool,
+    /// Jobs not present.
+    pub missing_jobs: Vec<usize>,
+    /// Per variant, aggregated over seeds.
+    pub variants: Vec<VariantReport>,
+    /// Wall time of the study (s) — a wall-clock field.
+    pub wall_time_s: f64,
+    /// How the runs were obtained.
+    pub execution: Execution,
+}
+
+/// Aggregate the records in `store` into the per-variant report. One pass, seed by seed (each
+/// record read once, with the baseline's of the same seed): memory holds one accumulator per
+/// variant and muscle, whatever the number of seeds. The sums run in seed order, so the
+/// result is exactly that of summing each variant's values over its seeds.
+pub fn summarise(header: StudyHeader, store: &dyn RecordStore, wall_time_s: f64) -> Result<ReportSummary> {
+    let ns = header.seeds.len();
+    let nv = header.variants.len();
+    let b = header.variants.iter().position(|v| v.name == header.baseline);
+    let mut acc: Vec<VariantAcc> = (0..nv).map(|_| VariantAcc::new(header.muscles.len())).collect();
+    let mut missing_jobs = Vec::new();
+    for k in 0..ns {
+        let base_rec = match b {
+            Some(b) => store.record(b * ns + k)?,
+            None => None,
         };
-        let is_baseline = Some(vi) == b;
-        let takes_over = if is_baseline { vec![] } else { take_over(&muscles) };
-        variants.push(VariantReport {
-            name: info.name.clone(),
-            changes: info.changes.clone(),
-            is_baseline,
-            grid: info.grid.clone(),
-            runs: mine.len(),
-            ok: ok.len(),
-            failed: mine.len() - ok.len(),
-            tracking_ok: mine.iter().filter(|(_, r)| r.results().is_some_and(|d| d.tracking_ok)).count(),
-            failures,
-            compared_seeds: compared.iter().map(|(k, _, _)| header.seeds[*k]).collect(),
-            muscles,
-            takes_over,
-        });
+        let base_values = base_rec.as_ref().and_then(|r| values_of(&header, r));
+        for (vi, a) in acc.iter_mut().enumerate() {
+            let i = vi * ns + k;
+            let rec = if Some(vi) == b { base_rec.clone() } else { store.record(i)? };
+            match rec {
+                Some(r) => {
+                    let v = values_of(&header, &r);
+                    a.add(&r, v.as_deref(), base_values.as_deref());
+                }
+                None => missing_jobs.push(i),
+            }
+        }
     }
-    let runs: Vec<RunRecord> = by_index.into_iter().flatten().collect();
-    StudyReport {
+    missing_jobs.sort_unstable();
+    let variants = acc
+        .into_iter()
+        .enumerate()
+        .map(|(vi, a)| a.report(&header.variants[vi], &header.muscles, Some(vi) == b))
+        .collect();
+    Ok(ReportSummary {
         complete: missing_jobs.is_empty(),
         missing_jobs,
         study: header,
         variants,
-        runs,
-        run_changes,
         wall_time_s,
         execution: Execution::default(),
-    }
+    })
+}
+
+/// The change of run `r` against the baseline run with the same seed, when both completed.
+pub fn run_change(h: &StudyHeader, store: &dyn RecordStore, r: &RunRecord) -> Result<Option<RunChange>> {
+    let ns = h.seeds.len();
+    let Some(b) = h.variants.iter().position(|v| v.name == h.baseline) else { return Ok(None) };
+    let Some(v) = values_of(h, r) else { return Ok(None) };
+    let base = if r.index / ns == b { Some(r.clone()) } else { store.record(b * ns + r.index % ns)? };
+    let Some(bv) = base.as_ref().and_then(|br| values_of(h, br)) else { return Ok(None) };
+    Ok(Some(RunChange {
+        index: r.index,
+        variant: r.variant.clone(),
+        seed: r.seed,
+        muscles: v.iter().zip(&bv).map(|(a, b)| a.minus(b)).collect(),
+    }))
+}
+
+/// Build the report from the header and the records present (any order). Pure. Records are
+/// placed by job index (out-of-range indices are ignored; of two with one index the later
+/// wins) and muscles are looked up by name (a missing muscle counts as NaN), so that records
+/// checked by [`check_record`] give exact results and anything else cannot panic.
+pub fn aggregate(header: StudyHeader, records: Vec<RunRecord>, wall_time_s: f64) -> StudyReport {
+    let store = MemoryRecords::place(header.variants.len() * header.seeds.len(), records);
+    let summary = summarise(header, &store, wall_time_s).expect("records in memory are always readable");
+    StoredReport { summary, store: Box::new(store) }.into_report().expect("records in memory are always readable")
 }
 
 fn take_over(muscles: &[VariantMuscle]) -> Vec<TakeOver> {

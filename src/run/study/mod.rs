@@ -46,15 +46,27 @@
 //! naming the field.
 
 mod aggregate;
+mod job;
+mod report;
 mod run;
 mod setup;
 mod shard;
+mod store;
 mod types;
 
-pub use aggregate::{aggregate, check_header, check_record};
-pub use run::{run_file_name, run_job, run_study, run_study_with, RunConfig, StudyObserver};
-pub use setup::{Job, Study, Variant};
-pub use shard::{merge_parts, parse_shard, part_file_name, read_part, PartFile, PART_FORMAT};
+pub use aggregate::{aggregate, check_header, check_record, run_change, summarise, ReportSummary};
+pub use job::{failed_record, run_study_job, run_study_job_until, StudyJob};
+pub use report::{ReportJson, ReportParts, ReportView, StoredReport};
+pub use run::{
+    canonical_record, run_file_name, run_file_name_of, run_job, run_job_until, run_study, run_study_stored,
+    run_study_with, RunConfig, RunStop, StudyObserver,
+};
+pub use setup::{base_fingerprint, BaseOverride, Job, Study, Variant};
+pub use shard::{
+    merge_parts, merge_parts_stored, merge_records, parse_shard, part_file_name, read_part, read_part_with, Merger,
+    PartFile, PartMeta, PART_FORMAT,
+};
+pub use store::{MemoryRecords, RecordStore, RunsDir, SortedRecords, SpillFile};
 pub use types::{
     Execution, MuscleValues, RunChange, RunOutcome, RunRecord, RunResults, Spread, StudyHeader, StudyReport, TakeOver,
     VariantInfo, VariantMuscle, VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,

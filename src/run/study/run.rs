@@ -1,20 +1,30 @@
 //! Jobs and running: the [`RunRecord`] of one job (its `runs/` file), [`run_job`],
 //! [`run_study`] with its observer, shards and `--resume`.
+//!
+//! A run keeps no record in memory when it writes to a folder: each finished job is written
+//! to `runs/` at once, and the report is then aggregated from those files one at a time
+//! ([`run_study_stored`]), so memory does not grow with the number of jobs.
 
-use super::aggregate::{aggregate, check_record};
+use super::aggregate::{check_record, summarise};
+use super::report::StoredReport;
 use super::setup::{Job, Study};
-use super::shard::{part_file_name, PartFile, PART_FORMAT};
+use super::shard::{part_file_name, write_part};
+use super::store::{MemoryRecords, RecordStore, RunsDir};
 use super::types::{Execution, MuscleValues, RunOutcome, RunRecord, RunResults, StudyHeader, StudyReport};
 use crate::error::{Result, SinewError};
 use crate::io::atomic::{ensure_dir, write_atomic};
 use crate::io::parse_json;
+use crate::problem::Problem;
+use crate::sim::{Observer, RunInfo, SimOptions, StepRecord};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// A record serialised once and parsed back: reports are built from what the files hold. A
-/// run whose numbers JSON cannot hold (NaN in a metric) becomes a failed run.
-pub(crate) fn canonical(r: RunRecord) -> (String, RunRecord) {
+/// run whose numbers JSON cannot hold (NaN in a metric) becomes a failed run. The text is
+/// what a `runs/` file holds (without its final newline).
+pub fn canonical_record(r: RunRecord) -> (String, RunRecord) {
     let text = serde_json::to_string_pretty(&r).expect("run records serialise");
     match serde_json::from_str::<RunRecord>(&text) {
         Ok(back) => (text, back),
@@ -37,18 +47,58 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
         .unwrap_or_else(|| "unknown panic".into())
 }
 
-/// Run one job. Never panics: an error of the simulation, and a panic anywhere in the job,
-/// are a failed record with the reason.
-pub fn run_job(study: &Study, job: &Job) -> RunRecord {
-    let clock = Instant::now();
-    let v = &study.variants[job.variant];
+/// A run stopped before it finished because its caller asked (Ctrl-C): not a result, so it
+/// is never written or merged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunStop;
+
+/// The run's summary builder, stopping the run when `stop` says so (checked every record).
+struct Stoppable<'a> {
+    summary: crate::report::SummaryBuilder,
+    stop: &'a (dyn Fn() -> bool + Sync),
+    stopped: bool,
+}
+
+impl Observer for Stoppable<'_> {
+    fn start(&mut self, info: &RunInfo) {
+        Observer::start(&mut self.summary, info);
+    }
+    fn record(&mut self, rec: &StepRecord) -> Result<()> {
+        if (self.stop)() {
+            self.stopped = true;
+            return Err(SinewError::Infeasible { context: "study job".into(), reason: "interrupted".into() });
+        }
+        Observer::record(&mut self.summary, rec)
+    }
+    fn finish(&mut self) {
+        Observer::finish(&mut self.summary);
+    }
+    fn wants_so_distance(&self, index: usize) -> bool {
+        Observer::wants_so_distance(&self.summary, index)
+    }
+    fn wants_records(&self) -> bool {
+        Observer::wants_records(&self.summary)
+    }
+}
+
+/// Run the variant `p` with the study's options `o` and `seed`: the results, or a failed
+/// outcome with the reason (an error of the simulation, or a panic anywhere in it); `Err`
+/// only when `stop` stopped it.
+pub(crate) fn run_variant(
+    p: &Problem,
+    o: &SimOptions,
+    seed: u64,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> std::result::Result<RunOutcome, RunStop> {
+    let mut stopped = false;
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let mut o = study.options.clone();
-        o.seed = job.seed;
+        let mut o = o.clone();
+        o.seed = seed;
         // The summary is built as the run goes (no trace in memory, no per-record so_distance).
-        let mut summary = crate::report::SummaryBuilder::new(&v.problem, &o);
-        let s = crate::run::simulate::simulate_with(&v.problem, &o, &mut summary)
-            .map(|run| summary.finish(&v.problem, &run))?;
+        let mut obs = Stoppable { summary: crate::report::SummaryBuilder::new(p, &o), stop, stopped: false };
+        let run = crate::run::simulate::simulate_with(p, &o, &mut obs);
+        stopped = obs.stopped;
+        let s = obs.summary.finish(p, &run?);
         Ok::<_, SinewError>(RunOutcome::Done(RunResults {
             tracking_ok: s.tracking.settling_time_s.is_some(),
             saturated_evaluations: s.resolver_stats.saturated,
@@ -71,19 +121,39 @@ pub fn run_job(study: &Study, job: &Job) -> RunRecord {
             loads: s.loads,
         }))
     }));
-    let outcome = match outcome {
+    if stopped {
+        return Err(RunStop);
+    }
+    Ok(match outcome {
         Ok(Ok(done)) => done,
         Ok(Err(e)) => RunOutcome::Failed { reason: e.to_string() },
         Err(p) => RunOutcome::Failed { reason: format!("the job panicked: {}", panic_message(p.as_ref())) },
-    };
-    RunRecord {
+    })
+}
+
+/// Run one job. Never panics: an error of the simulation, and a panic anywhere in the job,
+/// are a failed record with the reason.
+pub fn run_job(study: &Study, job: &Job) -> RunRecord {
+    run_job_until(study, job, &|| false).expect("a run nobody stops finishes")
+}
+
+/// [`run_job`], stopped early when `stop` says so.
+pub fn run_job_until(
+    study: &Study,
+    job: &Job,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> std::result::Result<RunRecord, RunStop> {
+    let clock = Instant::now();
+    let v = &study.variants[job.variant];
+    let outcome = run_variant(&v.problem, &study.options, job.seed, stop)?;
+    Ok(RunRecord {
         fingerprint: study.fingerprint.clone(),
         index: job.index,
         variant: v.name.clone(),
         seed: job.seed,
         outcome,
         wall_time_s: clock.elapsed().as_secs_f64(),
-    }
+    })
 }
 
 /// Watches a study run. Every method has a do-nothing default; `()` observes nothing.
@@ -111,6 +181,12 @@ pub trait StudyObserver: Sync {
     fn job_finished(&self, done: usize, total: usize, record: &RunRecord) {
         let _ = (done, total, record);
     }
+    /// Whether to stop the study (e.g. Ctrl-C in Python): asked before each job and at every
+    /// record of the running ones. A stopped job writes nothing; the study then ends with an
+    /// error, the finished jobs' records kept in `runs/` for `--resume`.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 impl StudyObserver for () {}
@@ -129,6 +205,9 @@ pub struct RunConfig {
     /// Reuse `runs/` records whose fingerprint matches instead of running them again
     /// (a damaged `runs/` file of this study is an error naming the file and field).
     pub resume: bool,
+    /// With `resume`, run the jobs whose record is a failed run again (a worker that died, a
+    /// run stopped by a limit since raised) instead of reusing them.
+    pub retry_failed: bool,
 }
 
 impl RunConfig {
@@ -158,7 +237,12 @@ fn slug(s: &str) -> String {
 
 /// File name of a job's record in `DIR/runs/`.
 pub fn run_file_name(job: &Job, variant: &str) -> String {
-    format!("{:04}-{}-seed-{}.json", job.index, slug(variant), job.seed)
+    run_file_name_of(job.index, variant, job.seed)
+}
+
+/// File name of the record of job `index` (`variant`, `seed`) in `DIR/runs/`.
+pub fn run_file_name_of(index: usize, variant: &str, seed: u64) -> String {
+    format!("{index:04}-{}-seed-{seed}.json", slug(variant))
 }
 
 /// The record in `path` if it belongs to this study and can be reused; `None` when there is
@@ -180,18 +264,68 @@ fn reusable(study: &Study, header: &StudyHeader, job: &Job, path: &Path) -> Resu
 
 /// Run `study` as configured; see [`RunConfig`]. Failed runs are results, not errors; errors
 /// are bad configuration, damaged `runs/` files (with `resume`) and files that cannot be
-/// written.
+/// written. The report holds every record in memory; [`run_study_stored`] reads them from
+/// `runs/` instead.
 pub fn run_study(study: &Study, cfg: &RunConfig) -> Result<StudyReport> {
     run_study_with(study, cfg, &())
 }
 
 /// [`run_study`] reporting each finished job to `observer`.
 pub fn run_study_with(study: &Study, cfg: &RunConfig, observer: &dyn StudyObserver) -> Result<StudyReport> {
+    run_study_stored(study, cfg, observer)?.into_report()
+}
+
+/// Where the records of a run go.
+enum Sink {
+    /// `DIR/runs/`, one file per job, written as it finishes.
+    Dir(Box<RunsDir>),
+    /// Memory (no output folder).
+    Memory(Mutex<Vec<Option<RunRecord>>>),
+}
+
+impl Sink {
+    fn put(&self, text: String, rec: RunRecord) -> Result<RunRecord> {
+        match self {
+            Sink::Dir(d) => {
+                write_atomic(&d.path(rec.index), (text + "\n").as_bytes())?;
+                Ok(rec)
+            }
+            Sink::Memory(m) => {
+                let i = rec.index;
+                m.lock().unwrap_or_else(|e| e.into_inner())[i] = Some(rec.clone());
+                Ok(rec)
+            }
+        }
+    }
+    fn into_store(self) -> Box<dyn RecordStore> {
+        match self {
+            Sink::Dir(d) => d,
+            Sink::Memory(m) => Box::new(MemoryRecords(m.into_inner().unwrap_or_else(|e| e.into_inner()))),
+        }
+    }
+}
+
+/// The jobs of `cfg`'s shard not to run again: reusable `runs/` records (`resume`).
+fn reused_jobs(study: &Study, cfg: &RunConfig, sink: &Sink, mine: &[usize]) -> Result<Vec<bool>> {
+    let mut reused = vec![false; mine.len()];
+    if let (true, Sink::Dir(d)) = (cfg.resume, sink) {
+        for (slot, &i) in reused.iter_mut().zip(mine) {
+            let job = study.job(i);
+            *slot = reusable(study, &d.header, &job, &d.path(i))?.is_some_and(|r| r.ok() || !cfg.retry_failed);
+        }
+    }
+    Ok(reused)
+}
+
+/// [`run_study_with`], the records left where the run put them: in `DIR/runs/` (read back
+/// one at a time for the report and the part file; memory does not grow with the number of
+/// jobs), or in memory without an output folder.
+pub fn run_study_stored(study: &Study, cfg: &RunConfig, observer: &dyn StudyObserver) -> Result<StoredReport> {
     let clock = Instant::now();
     let header = study.header();
-    let all = study.jobs();
-    let mine: Vec<Job> = match cfg.shard {
-        None => all,
+    let total = study.total_jobs();
+    let mine: Vec<usize> = match cfg.shard {
+        None => (0..total).collect(),
         Some((k, n)) => {
             if n == 0 || k >= n {
                 return Err(SinewError::Invalid {
@@ -200,41 +334,50 @@ pub fn run_study_with(study: &Study, cfg: &RunConfig, observer: &dyn StudyObserv
                     reason: format!("need 0 ≤ K < N, got {k}/{n}"),
                 });
             }
-            all.into_iter().filter(|j| j.index % n == k).collect()
+            (k..total).step_by(n).collect()
         }
     };
-    let runs_dir = cfg.out_dir.as_ref().map(|d| d.join("runs"));
-    if let Some(d) = &runs_dir {
-        ensure_dir(d)?;
-    }
-    let path_of = |j: &Job| runs_dir.as_ref().map(|d| d.join(run_file_name(j, &study.variants[j.variant].name)));
-    let mut records: Vec<Option<RunRecord>> = vec![None; mine.len()];
-    if cfg.resume {
-        for (slot, j) in records.iter_mut().zip(&mine) {
-            if let Some(p) = path_of(j) {
-                *slot = reusable(study, &header, j, &p)?;
-            }
+    let sink = match &cfg.out_dir {
+        Some(d) => {
+            let dir = d.join("runs");
+            ensure_dir(&dir)?;
+            Sink::Dir(Box::new(RunsDir { dir, header: header.clone(), shard: cfg.shard }))
         }
-    }
-    let reused = records.iter().filter(|r| r.is_some()).count();
-    let todo: Vec<usize> = (0..mine.len()).filter(|&k| records[k].is_none()).collect();
+        None => Sink::Memory(Mutex::new(vec![None; total])),
+    };
+    let reused_flags = reused_jobs(study, cfg, &sink, &mine)?;
+    let reused = reused_flags.iter().filter(|&&r| r).count();
+    let todo: Vec<usize> = mine.iter().zip(&reused_flags).filter(|(_, &r)| !r).map(|(&i, _)| i).collect();
     let threads = if cfg!(feature = "parallel") { cfg.threads(todo.len()) } else { 1 };
     let finished = AtomicUsize::new(0);
-    let one = |k: usize| {
-        let j = &mine[k];
-        let (text, rec) = canonical(run_job(study, j));
-        // Write at once, so that nothing finished is lost if the study stops.
-        let w = match path_of(j) {
-            Some(p) => write_atomic(&p, (text + "\n").as_bytes()),
-            None => Ok(()),
+    let halt = AtomicBool::new(false);
+    let first_error: Mutex<Option<SinewError>> = Mutex::new(None);
+    let stop = || observer.cancelled();
+    let one = |&i: &usize| {
+        if halt.load(Ordering::Relaxed) || observer.cancelled() {
+            halt.store(true, Ordering::Relaxed);
+            return;
+        }
+        let Ok(rec) = run_job_until(study, &study.job(i), &stop) else {
+            halt.store(true, Ordering::Relaxed);
+            return;
         };
-        let done = finished.fetch_add(1, Ordering::Relaxed) + 1;
-        observer.job_finished(done, todo.len(), &rec);
-        (k, rec, w)
+        // Written at once, so that nothing finished is lost if the study stops.
+        let (text, rec) = canonical_record(rec);
+        match sink.put(text, rec) {
+            Ok(rec) => {
+                let done = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                observer.job_finished(done, todo.len(), &rec);
+            }
+            Err(e) => {
+                first_error.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(e);
+                halt.store(true, Ordering::Relaxed);
+            }
+        }
     };
     // With the `parallel` feature the jobs run on a thread pool; without it, one by one.
     #[cfg(feature = "parallel")]
-    let fresh: Vec<(usize, RunRecord, Result<()>)> = {
+    {
         let pool =
             rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| SinewError::Infeasible {
                 context: format!("study {}", study.definition.name),
@@ -242,29 +385,30 @@ pub fn run_study_with(study: &Study, cfg: &RunConfig, observer: &dyn StudyObserv
             })?;
         pool.install(|| {
             use rayon::prelude::*;
-            todo.par_iter().map(|&k| one(k)).collect()
-        })
-    };
-    #[cfg(not(feature = "parallel"))]
-    let fresh: Vec<(usize, RunRecord, Result<()>)> = todo.iter().map(|&k| one(k)).collect();
-    for (k, rec, w) in fresh {
-        w?;
-        records[k] = Some(rec);
+            todo.par_iter().for_each(one)
+        });
     }
-    let records: Vec<RunRecord> = records.into_iter().flatten().collect();
+    #[cfg(not(feature = "parallel"))]
+    todo.iter().for_each(one);
+    if let Some(e) = first_error.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        return Err(e);
+    }
+    if halt.load(Ordering::Relaxed) {
+        return Err(SinewError::Infeasible {
+            context: format!("study {}", study.definition.name),
+            reason: format!(
+                "interrupted after {} of {} jobs (their records are kept; --resume reuses them)",
+                finished.load(Ordering::Relaxed),
+                todo.len()
+            ),
+        });
+    }
+    let store = sink.into_store();
     let wall = clock.elapsed().as_secs_f64();
     if let (Some(dir), Some((k, n))) = (&cfg.out_dir, cfg.shard) {
-        let part = PartFile {
-            format: PART_FORMAT.to_string(),
-            shard: (k, n),
-            wall_time_s: wall,
-            header: header.clone(),
-            jobs: records.clone(),
-        };
-        let text = serde_json::to_string_pretty(&part).expect("part files serialise");
-        write_atomic(&dir.join(part_file_name(k, n)), (text + "\n").as_bytes())?;
+        write_part(&dir.join(part_file_name(k, n)), (k, n), wall, &header, store.as_ref())?;
     }
-    let mut report = aggregate(header, records, wall);
-    report.execution = Execution { reused, simulated: todo.len(), threads };
-    Ok(report)
+    let mut summary = summarise(header, store.as_ref(), wall)?;
+    summary.execution = Execution { reused, simulated: todo.len(), threads };
+    Ok(StoredReport { summary, store })
 }

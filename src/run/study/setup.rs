@@ -11,8 +11,11 @@
 
 use super::types::{StudyHeader, VariantInfo};
 use crate::error::{Result, SinewError};
+use crate::io::problem::ReferenceSpec;
 use crate::io::problem::{ProblemFile, ProblemSource};
-use crate::io::study::{patch_values, GridParameter, GridPoint, StudyFile, VariantSpec, IMPLICIT_BASELINE};
+use crate::io::study::{
+    patch_values, GridParameter, GridPoint, StudyFile, StudyRunSettings, VariantSpec, IMPLICIT_BASELINE, MAX_STUDY_JOBS,
+};
 use crate::io::{parse_json, read_text};
 use crate::model::{LimitsPatch, ALL_MUSCLES};
 use crate::problem::Problem;
@@ -37,6 +40,9 @@ pub struct Variant {
     pub grid: Option<GridPoint>,
     /// Names of the loads the variant adds or changes.
     pub modified_loads: Vec<String>,
+    /// The changes as a patch of the base problem, muscle by muscle (no `*`, no grid, no
+    /// name): what a job sends to a worker, which builds the same problem from it.
+    pub patch: VariantSpec,
 }
 
 impl Variant {
@@ -66,6 +72,25 @@ pub struct Study {
     pub fingerprint: String,
     /// Options of every run (the seed is set per job).
     pub options: SimOptions,
+    /// The seeds, in order (the definition's list, or its `{"count", "first"}` expanded).
+    pub seeds: Vec<u64>,
+    /// Fingerprint of the base problem alone ([`base_fingerprint`]): a worker checks the
+    /// base problem it reads against it.
+    pub base_fingerprint: String,
+    /// How the base problem differs from its file ([`Study::from_file_with`]).
+    pub base_override: BaseOverride,
+}
+
+/// How a study's base problem differs from the file it was read from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum BaseOverride {
+    /// As read from the file.
+    None,
+    /// With another reference (e.g. `sinew study --motion`); jobs carry it.
+    Reference(ReferenceSpec),
+    /// Changed in code otherwise: a worker could not rebuild it from the file, so the study's
+    /// jobs cannot be sent as data.
+    Edited,
 }
 
 /// One job of a study: a variant and a seed.
@@ -104,6 +129,19 @@ struct Changes {
 }
 
 impl Changes {
+    /// The changes as a variant patch, muscle by muscle (`names`: the muscles in file order).
+    fn patch(&self, names: &[&str]) -> VariantSpec {
+        let by_name = |m: &BTreeMap<usize, f64>| m.iter().map(|(&i, &x)| (names[i].to_string(), x)).collect();
+        VariantSpec {
+            weights: by_name(&self.weights),
+            recruitment: by_name(&self.recruitment),
+            capacity: by_name(&self.capacity),
+            limits: self.limits.iter().map(|(&i, l)| (names[i].to_string(), l.clone())).collect(),
+            loads: self.loads.clone(),
+            ..VariantSpec::default()
+        }
+    }
+
     fn set(&mut self, p: &Problem, i: usize, param: GridParameter, x: f64, study_field: &str) {
         let name = &p.model.muscles[i].name;
         let file_field = match param {
@@ -200,8 +238,24 @@ impl Study {
             SinewError::Io { .. } => Cx { path }.err("base", format!("cannot load the base problem: {e}")),
             other => other,
         })?;
+        let original = serde_json::to_value(&base.file).ok();
         let base = ProblemSource { file: patch(base.file), path: base.path };
-        Self::with_base(def, &base, path)
+        let mut probe = base.file.clone();
+        let override_ = match &original {
+            Some(o) if serde_json::to_value(&probe).ok().as_ref() == Some(o) => BaseOverride::None,
+            Some(o) => {
+                probe.reference = serde_json::from_value(o["reference"].clone()).unwrap_or(probe.reference);
+                if serde_json::to_value(&probe).ok().as_ref() == Some(o) {
+                    BaseOverride::Reference(base.file.reference.clone())
+                } else {
+                    BaseOverride::Edited
+                }
+            }
+            None => BaseOverride::Edited,
+        };
+        let mut study = Self::with_base(def, &base, path)?;
+        study.base_override = override_;
+        Ok(study)
     }
 
     /// Validate a definition against an already read base problem (`def.base` is then only
@@ -211,11 +265,9 @@ impl Study {
         if def.name.trim().is_empty() {
             return Err(cx.err("name", "must not be empty"));
         }
-        if def.seeds.is_empty() {
-            return Err(cx.err("seeds", "give at least one seed"));
-        }
-        for (k, s) in def.seeds.iter().enumerate() {
-            if def.seeds[..k].contains(s) {
+        let seeds = def.seeds.expand().map_err(|e| e.within("seeds").in_file(path))?;
+        for (k, s) in seeds.iter().enumerate() {
+            if seeds[..k].contains(s) {
                 return Err(cx.err(format!("seeds[{k}]"), format!("duplicate seed {s}")));
             }
         }
@@ -224,26 +276,14 @@ impl Study {
         }
         let base = source.validate()?;
         let fingerprint = fingerprint(&cx, &def, &source.file, &base)?;
-        // The base problem with the study's run settings, validated again.
-        let mut file = source.file.clone();
-        if let Some(b) = def.qp_backend {
-            file.resolver.qp.backend = b;
-        }
-        file.resolver.kind = def.resolver;
-        file.simulation.t_end_s = def.t_end_s.unwrap_or(file.simulation.t_end_s);
-        file.simulation.dt_s = def.dt_s.unwrap_or(file.simulation.dt_s);
-        // The one duration rule (positive, dt ≤ t_end, the step cap), named as study fields.
-        crate::sim::check_duration(file.simulation.t_end_s, file.simulation.dt_s).map_err(|e| e.in_file(cx.path))?;
-        let base = Problem::from_parsed(&file, &base.path).map_err(|e| match &e {
-            SinewError::Invalid { field, .. } if field.starts_with("resolver.recruitment") => {
+        let base_fingerprint = base_fingerprint(&source.file, &base).map_err(|e| cx.err("base", e))?;
+        let (base, file, options) = study_base(&def.run_settings(), source).map_err(|e| match e {
+            BaseError::Duration(e) => e.in_file(cx.path),
+            BaseError::Problem(e) => e,
+            BaseError::Recruitment(e) => {
                 cx.err("resolver", format!("the base problem does not run with this resolver: {e}"))
             }
-            _ => e,
         })?;
-        let mut options = base.sim_options();
-        options.resolver = def.resolver;
-        // A motion reference lasts the motion unless the study says otherwise.
-        options.t_end_s = def.t_end_s.unwrap_or(options.t_end_s);
 
         let mut variants = Vec::new();
         let mut sweeps = 0;
@@ -336,12 +376,19 @@ impl Study {
                             implicit: true,
                             grid: None,
                             modified_loads: vec![],
+                            patch: VariantSpec::default(),
                         },
                     );
                     0
                 }
             },
         };
+        if variants.len().saturating_mul(seeds.len()) > MAX_STUDY_JOBS {
+            return Err(cx.err(
+                "seeds",
+                format!("{} variants × {} seeds is more than {MAX_STUDY_JOBS} jobs", variants.len(), seeds.len()),
+            ));
+        }
         Ok(Study {
             path: path.to_path_buf(),
             definition: def,
@@ -351,16 +398,26 @@ impl Study {
             baseline,
             fingerprint,
             options,
+            seeds,
+            base_fingerprint,
+            base_override: BaseOverride::None,
         })
+    }
+
+    /// Number of jobs (variants × seeds).
+    pub fn total_jobs(&self) -> usize {
+        self.variants.len() * self.seeds.len()
+    }
+
+    /// Job `index` (`variant × number of seeds + seed position`; `index < total_jobs()`).
+    pub fn job(&self, index: usize) -> Job {
+        let ns = self.seeds.len();
+        Job { index, variant: index / ns, seed: self.seeds[index % ns] }
     }
 
     /// The job list: variants in order × seeds in order.
     pub fn jobs(&self) -> Vec<Job> {
-        let seeds = &self.definition.seeds;
-        (0..self.variants.len())
-            .flat_map(|v| seeds.iter().enumerate().map(move |(k, &s)| (v, k, s)))
-            .map(|(v, k, seed)| Job { index: v * seeds.len() + k, variant: v, seed })
-            .collect()
+        (0..self.total_jobs()).map(|i| self.job(i)).collect()
     }
 
     /// The variant called `name`.
@@ -380,7 +437,7 @@ impl Study {
             qp_backend: self.base.resolver.qp.backend,
             t_end_s: self.options.t_end_s,
             dt_s: self.options.dt_s,
-            seeds: self.definition.seeds.clone(),
+            seeds: self.seeds.clone(),
             muscles: self.base.model.muscles.iter().map(|m| m.name.clone()).collect(),
             baseline: self.variants[self.baseline].name.clone(),
             variants: self
@@ -398,7 +455,7 @@ impl Study {
                     grid: v.grid.clone(),
                 })
                 .collect(),
-            total_jobs: self.variants.len() * self.definition.seeds.len(),
+            total_jobs: self.total_jobs(),
         }
     }
 }
@@ -425,6 +482,13 @@ fn collect_changes(cx: &Cx, base: &Problem, base_file: &ProblemFile, f: &str, sp
         }
     }
     for (k, l) in spec.loads.iter().enumerate() {
+        // As in a problem file: one load per name (else the last would silently win).
+        if let Some(j) = spec.loads[..k].iter().position(|o| o.name() == l.name()) {
+            return Err(cx.err(
+                format!("{f}.loads[{k}].name"),
+                format!("`{}` is also the name of loads[{j}]: load names must be unique", l.name()),
+            ));
+        }
         let at = match base_file.loads.iter().position(|b| b.name() == l.name()) {
             Some(j) => j,
             None => {
@@ -537,39 +601,118 @@ fn build_variant(
                 || problem.model.muscles[i].hill != base.model.muscles[i].hill
         })
         .collect();
-    Ok(Variant { name, problem, changes, modified_muscles, implicit: false, grid, modified_loads })
+    Ok(Variant {
+        name,
+        problem,
+        changes,
+        modified_muscles,
+        implicit: false,
+        grid,
+        modified_loads,
+        patch: ch.patch(&names),
+    })
+}
+
+/// FNV-1a (64 bit), fed piece by piece.
+struct Fnv(u64);
+
+impl Fnv {
+    fn new() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+    fn feed(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 ^= b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    /// The base problem's file form, the bytes of every file it read, the sinew version.
+    fn feed_base(&mut self, base_file: &ProblemFile, base: &Problem) -> std::result::Result<(), String> {
+        self.feed(serde_json::to_string(base_file).expect("problem files serialise").as_bytes());
+        for input in &base.inputs {
+            let bytes = match std::fs::read(input) {
+                Ok(b) => b,
+                // A problem built in code (`<memory>`): its file form is hashed above.
+                Err(_) if *input == base.path => continue,
+                Err(e) => {
+                    return Err(format!(
+                        "cannot read {} (read by the base problem) for the fingerprint: {e}",
+                        input.display()
+                    ))
+                }
+            };
+            self.feed(b"\n");
+            self.feed(&(bytes.len() as u64).to_le_bytes());
+            self.feed(&bytes);
+        }
+        self.feed(b"\n");
+        self.feed(env!("CARGO_PKG_VERSION").as_bytes());
+        Ok(())
+    }
+    fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
 }
 
 /// FNV-1a (64 bit) of the definition, the base problem's file form, the bytes of every file
 /// the base problem read and the sinew version.
 fn fingerprint(cx: &Cx, def: &StudyFile, base_file: &ProblemFile, base: &Problem) -> Result<String> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    let mut feed = |bytes: &[u8]| {
-        for &b in bytes {
-            h ^= b as u64;
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-    };
-    feed(serde_json::to_string(def).expect("study definitions serialise").as_bytes());
-    feed(b"\n");
-    feed(serde_json::to_string(base_file).expect("problem files serialise").as_bytes());
-    for input in &base.inputs {
-        let bytes = match std::fs::read(input) {
-            Ok(b) => b,
-            // A problem built in code (`<memory>`): its file form is hashed above.
-            Err(_) if *input == base.path => continue,
-            Err(e) => {
-                return Err(cx.err(
-                    "base",
-                    format!("cannot read {} (read by the base problem) for the fingerprint: {e}", input.display()),
-                ))
-            }
-        };
-        feed(b"\n");
-        feed(&(bytes.len() as u64).to_le_bytes());
-        feed(&bytes);
+    let mut h = Fnv::new();
+    h.feed(serde_json::to_string(def).expect("study definitions serialise").as_bytes());
+    h.feed(b"\n");
+    h.feed_base(base_file, base).map_err(|e| cx.err("base", e))?;
+    Ok(h.hex())
+}
+
+/// Fingerprint of a base problem alone: FNV-1a (64 bit) of its file form, the bytes of every
+/// file it read and the sinew version (a job's `base_fingerprint`). The error says which
+/// file could not be read.
+pub fn base_fingerprint(base_file: &ProblemFile, base: &Problem) -> std::result::Result<String, String> {
+    let mut h = Fnv::new();
+    h.feed_base(base_file, base)?;
+    Ok(h.hex())
+}
+
+/// Why the base problem does not run with a study's settings.
+pub(crate) enum BaseError {
+    /// The duration rule (named as the study's fields).
+    Duration(crate::error::FieldError),
+    /// The base problem with the settings is invalid.
+    Problem(SinewError),
+    /// Its recruitment terms need another resolver.
+    Recruitment(SinewError),
+}
+
+/// The base problem with a study's run settings (resolver, QP back end, duration, step),
+/// validated again, its file form and the options of every run (the seed set per job).
+pub(crate) fn study_base(
+    settings: &StudyRunSettings,
+    source: &ProblemSource,
+) -> std::result::Result<(Problem, ProblemFile, SimOptions), BaseError> {
+    let mut file = source.file.clone();
+    if let Some(b) = settings.qp_backend {
+        file.resolver.qp.backend = b;
     }
-    feed(b"\n");
-    feed(env!("CARGO_PKG_VERSION").as_bytes());
-    Ok(format!("{h:016x}"))
+    file.resolver.kind = settings.resolver;
+    file.simulation.t_end_s = settings.t_end_s.unwrap_or(file.simulation.t_end_s);
+    file.simulation.dt_s = settings.dt_s.unwrap_or(file.simulation.dt_s);
+    // The one duration rule (positive, dt ≤ t_end, the step cap), named as study fields.
+    crate::sim::check_duration(file.simulation.t_end_s, file.simulation.dt_s).map_err(BaseError::Duration)?;
+    let base = Problem::from_parsed(&file, &source.path).map_err(|e| match &e {
+        SinewError::Invalid { field, .. } if field.starts_with("resolver.recruitment") => BaseError::Recruitment(e),
+        _ => BaseError::Problem(e),
+    })?;
+    let mut options = base.sim_options();
+    options.resolver = settings.resolver;
+    // A motion reference lasts the motion unless the study says otherwise.
+    options.t_end_s = settings.t_end_s.unwrap_or(options.t_end_s);
+    Ok((base, file, options))
+}
+
+/// The problem of the variant `patch` (as [`Variant::patch`]) of a base problem with its
+/// study's settings: the same problem the study built, or the error (fields named `patch.…`).
+pub(crate) fn patched_problem(base: &Problem, base_file: &ProblemFile, patch: &VariantSpec) -> Result<Problem> {
+    let cx = Cx { path: &base.path };
+    let ch = collect_changes(&cx, base, base_file, "patch", patch)?;
+    Ok(build_variant(&cx, (base, base_file), String::new(), "patch", &ch, None)?.problem)
 }

@@ -409,8 +409,8 @@ pub struct Execution {
     pub threads: usize,
 }
 
-/// The report of a study (`study.json`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// The report of a study (`study.json`; serialised as [`super::ReportJson`]).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 pub struct StudyReport {
     /// The study.
     pub study: StudyHeader,
