@@ -134,7 +134,44 @@ def static_opt(
     actuator of that optimal force on every coordinate (control² weighted by
     ``reserve_weight``, default 1)."""
 
-def run_study(study: Source, jobs: Optional[int] = None) -> StudyResult:
-    """Run a what-if weighting study (``sinew study``) in memory, on ``jobs`` threads
+Path = Union[str, "os.PathLike[str]"]
+#: A job as data (``study_jobs``): format, study, fingerprint, index, variant, seed, base,
+#: base_fingerprint, run, patch; JSON-serialisable.
+Job = Dict[str, Any]
+#: A run record, as a ``runs/`` file of ``sinew study`` holds it.
+Record = Dict[str, Any]
+
+def run_study(
+    study: Source,
+    jobs: Optional[int] = None,
+    out: Optional[Path] = None,
+    resume: bool = False,
+    retry_failed: bool = False,
+) -> StudyResult:
+    """Run a what-if weighting study (``sinew study``) in this process, on ``jobs`` threads
     (default: all cores): the ``report`` (study.json), the ``table`` and the study.csv
-    ``rows``."""
+    ``rows``. With ``out``, records go to ``out/runs/`` and the report to ``out/`` as the CLI
+    writes them; ``resume``/``retry_failed`` as ``--resume``/``--retry-failed``. (The
+    package's ``sinew.run_study`` also takes ``executor=``.)"""
+
+def study_jobs(study: Source, done: Optional[Sequence[Record]] = None) -> List[Job]:
+    """The study's jobs as data, in job order, leaving out those with a record in ``done``."""
+
+def run_job(job: Job) -> Record:
+    """Run one job (on any machine with the same files): its record, ``ok`` or failed with the
+    reason; never raises for a failed run."""
+
+def failed_record(job: Job, reason: str) -> Record:
+    """The failed record of ``job`` (e.g. its worker died) with ``reason``."""
+
+def merge_records(
+    study: Source, records: Sequence[Record], out: Optional[Path] = None, wall_time_s: Optional[float] = None
+) -> StudyResult:
+    """Merge gathered records into the study's report with ``sinew study-merge``'s checks
+    (missing, duplicated, damaged or foreign records are a ``ValueError`` naming them)."""
+
+def read_records(study: Source, out: Path) -> List[Record]:
+    """The records of ``study`` in ``out/runs/``, in job order (other studies' passed over)."""
+
+def write_record(study: Source, out: Path, record: Record) -> Path:
+    """Write ``record`` to its file in ``out/runs/``, atomically; returns the file."""

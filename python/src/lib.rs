@@ -14,15 +14,20 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use sinew::io::study::JobFile;
 use sinew::report::{summarise, RunSummary};
 use sinew::run::compare::Comparison;
 use sinew::run::inspect::Inspection;
 use sinew::run::simulate::simulate_with;
-use sinew::run::study::{RunConfig, Study};
+use sinew::run::study::{
+    canonical_record, run_study_job_until, RunConfig, RunRecord, Study, StudyJob, StudyObserver, StudyReport,
+};
 use sinew::sim::{Observer, SimOptions, Simulation, StepRecord, Trace, TraceRecorder};
 use sinew::{Problem, ProblemSource, ResolverKind, SinewError};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::RecvTimeoutError;
+use std::time::Duration;
 
 /// The name a dict problem (or study) carries in error messages.
 const DICT_PATH: &str = "<dict>";
@@ -109,33 +114,67 @@ fn to_py<'py, T: serde::Serialize>(py: Python<'py>, value: &T) -> PyResult<Bound
     py.import("json")?.call_method1("loads", (text,))
 }
 
-/// How often a run looks for a pending signal (Ctrl-C, a notebook's interrupt).
+/// How often a long call looks for a pending signal (Ctrl-C, a notebook's interrupt).
 const SIGNAL_CHECK_EVERY: Duration = Duration::from_millis(100);
 
-/// Records the trace in memory (as `sinew::sim::simulate` does) and, every
-/// [`SIGNAL_CHECK_EVERY`], re-attaches to the interpreter to run its signal handlers: a
-/// `KeyboardInterrupt` stops the run at the next record.
-struct Interruptible {
-    recorder: TraceRecorder,
-    last_check: Instant,
-    /// The exception a signal handler raised.
-    interrupt: Option<PyErr>,
+/// Run `work` without the GIL on a helper thread while the calling thread runs the
+/// interpreter's signal handlers every [`SIGNAL_CHECK_EVERY`]. An exception a handler raises
+/// (`KeyboardInterrupt`) sets the flag `work` watches (at every record, frame or job, so it
+/// returns promptly) and is raised in place of `work`'s result; so is one still pending when
+/// `work` ends. Signal handlers run only on the main thread: elsewhere (a worker thread of an
+/// executor) nothing interrupts.
+fn interruptible<T: Send>(py: Python<'_>, work: impl FnOnce(&AtomicBool) -> T + Send) -> PyResult<T> {
+    let stop = AtomicBool::new(false);
+    let (result, interrupt) = py.detach(|| {
+        std::thread::scope(|s| {
+            let (done, finished) = std::sync::mpsc::channel::<()>();
+            let stop = &stop;
+            let worker = s.spawn(move || {
+                let r = work(stop);
+                let _ = done.send(());
+                r
+            });
+            let mut interrupt: Option<PyErr> = None;
+            let check = |interrupt: &mut Option<PyErr>| {
+                if interrupt.is_none() {
+                    if let Err(e) = Python::attach(|py| py.check_signals()) {
+                        *interrupt = Some(e);
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+            };
+            while let Err(RecvTimeoutError::Timeout) = finished.recv_timeout(SIGNAL_CHECK_EVERY) {
+                check(&mut interrupt);
+            }
+            check(&mut interrupt);
+            (worker.join(), interrupt)
+        })
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    result.map_err(|p| {
+        let why = p.downcast_ref::<String>().cloned().or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()));
+        PyRuntimeError::new_err(format!("sinew panicked: {}", why.unwrap_or_else(|| "unknown panic".into())))
+    })
 }
 
-impl Observer for Interruptible {
+/// Records the trace in memory (as `sinew::sim::simulate` does), stopping the run at the next
+/// record once `stop` is set.
+struct Stoppable<'a> {
+    recorder: TraceRecorder,
+    stop: &'a AtomicBool,
+}
+
+impl Observer for Stoppable<'_> {
     fn start(&mut self, info: &sinew::sim::RunInfo) {
         self.recorder.start(info);
     }
     fn record(&mut self, rec: &StepRecord) -> sinew::Result<()> {
-        self.recorder.record(rec)?;
-        if self.last_check.elapsed() >= SIGNAL_CHECK_EVERY {
-            self.last_check = Instant::now();
-            if let Err(e) = Python::attach(|py| py.check_signals()) {
-                self.interrupt = Some(e);
-                return Err(SinewError::Infeasible { context: "sinew".into(), reason: "interrupted".into() });
-            }
+        if self.stop.load(Ordering::Relaxed) {
+            return Err(SinewError::Infeasible { context: "sinew".into(), reason: "interrupted".into() });
         }
-        Ok(())
+        self.recorder.record(rec)
     }
 }
 
@@ -143,8 +182,8 @@ impl Observer for Interruptible {
 enum RunError {
     /// The library refused or failed.
     Sinew(SinewError),
-    /// A signal handler raised this (e.g. `KeyboardInterrupt`).
-    Interrupted(PyErr),
+    /// Stopped by [`interruptible`]'s flag (whose exception is raised instead).
+    Stopped,
 }
 
 impl From<SinewError> for RunError {
@@ -157,32 +196,23 @@ impl From<RunError> for PyErr {
     fn from(e: RunError) -> Self {
         match e {
             RunError::Sinew(e) => py_err(e),
-            RunError::Interrupted(e) => e,
+            RunError::Stopped => PyRuntimeError::new_err("interrupted"),
         }
     }
 }
 
-/// One run with the full trace in memory, like `sinew::sim::simulate` (and so the CLI), but
-/// stoppable by Ctrl-C: call without the GIL.
-fn run_interruptible(p: &Problem, o: &SimOptions) -> Result<Simulation, RunError> {
-    let mut obs = Interruptible { recorder: TraceRecorder::default(), last_check: Instant::now(), interrupt: None };
+/// One run with the full trace in memory, like `sinew::sim::simulate` (and so the CLI),
+/// stopped at the next record once `stop` is set: call inside [`interruptible`].
+fn run_stoppable(p: &Problem, o: &SimOptions, stop: &AtomicBool) -> Result<Simulation, RunError> {
+    let mut obs = Stoppable { recorder: TraceRecorder::default(), stop };
     let result = simulate_with(p, o, &mut obs);
-    // An interrupt the observer caught wins over however the run ended (a run may end its
-    // own way at the record it stopped), and one still pending at the end is raised too.
-    if let Some(e) = obs.interrupt.take() {
-        return Err(RunError::Interrupted(e));
+    if stop.load(Ordering::Relaxed) {
+        return Err(RunError::Stopped);
     }
-    if let Err(e) = Python::attach(|py| py.check_signals()) {
-        return Err(RunError::Interrupted(e));
-    }
-    match result {
-        Ok(mut sim) => {
-            obs.recorder.trace.stats = sim.stats.clone();
-            sim.trace = obs.recorder.trace;
-            Ok(sim)
-        }
-        Err(e) => Err(RunError::Sinew(e)),
-    }
+    let mut sim = result?;
+    obs.recorder.trace.stats = sim.stats.clone();
+    sim.trace = obs.recorder.trace;
+    Ok(sim)
 }
 
 /// The run options: the problem file's, overridden by the arguments given.
@@ -342,13 +372,13 @@ fn simulate<'py>(
     let resolver = resolver.map(|r| resolver_kind("resolver", r)).transpose()?;
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
-    let (run, summary) = py.detach(|| {
+    let (run, summary) = interruptible(py, |stop| {
         let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
         let o = options(&p, resolver, seed, t_end, dt);
-        let run = run_interruptible(&p, &o)?;
+        let run = run_stoppable(&p, &o, stop)?;
         let summary = summarise(&p, &run);
         Ok::<_, RunError>((run, summary))
-    })?;
+    })??;
     run_dict(py, &run.trace, &summary)
 }
 
@@ -386,17 +416,19 @@ fn compare<'py>(
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
     // As `sinew::run::compare::compare`, one interruptible run per resolver.
-    let (comparison, sims) = py.detach(|| {
+    let (comparison, sims) = interruptible(py, |stop| {
         let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
         let mut runs = Vec::new();
         let mut sims = Vec::new();
         for &kind in &kinds {
-            let sim = run_interruptible(&p, &options(&p, Some(kind), seed, t_end, dt))?;
+            let sim = run_stoppable(&p, &options(&p, Some(kind), seed, t_end, dt), stop)?;
             runs.push(summarise(&p, &sim));
             sims.push(sim);
         }
         // On a motion, the static-optimization row and the `reference_sto` table.
-        let tables = sinew::run::compare::motion_activation_tables(&p, reference_sto.as_deref())?;
+        let halt = || stop.load(Ordering::Relaxed);
+        let tables = sinew::run::compare::motion_activation_tables_until(&p, reference_sto.as_deref(), &halt)?
+            .ok_or(RunError::Stopped)?;
         let mut cr = sinew::run::compare::ComparisonRuns {
             comparison: Comparison { problem: p.name.clone(), runs, activation_rows: Vec::new() },
             sims,
@@ -404,7 +436,7 @@ fn compare<'py>(
         };
         sinew::run::compare::add_activation_rows(&mut cr, &tables);
         Ok::<_, RunError>((cr.comparison, cr.sims))
-    })?;
+    })??;
     let d = PyDict::new(py);
     d.set_item("problem", &comparison.problem)?;
     d.set_item("runs", to_py(py, &comparison.runs)?)?;
@@ -504,7 +536,7 @@ fn static_opt<'py>(
     if reserves.is_none() && reserve_weight.is_some() {
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
-    let (so, summary) = py.detach(|| {
+    let (so, summary) = interruptible(py, |stop| {
         let p = problem_with_motion(&source, Some(&motion), lowpass_hz).map_err(py_err)?;
         let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
         let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
@@ -512,10 +544,13 @@ fn static_opt<'py>(
                 let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
                 PyValueError::new_err(format!("{arg}: {reason} ({field})"))
             })?;
-        let so = sinew::static_optimization(&p, &settings).map_err(py_err)?;
+        let halt = || stop.load(Ordering::Relaxed);
+        let so = sinew::run::static_opt::static_optimization_until(&p, &settings, &halt)
+            .map_err(py_err)?
+            .ok_or_else(|| PyRuntimeError::new_err("interrupted"))?;
         let summary = StaticOptSummary::of(&p, m, &so);
         Ok::<_, PyErr>((so, summary))
-    })?;
+    })??;
     let (n, m) = (so.coordinate_names.len(), so.muscle_names.len());
     let d = PyDict::new(py);
     d.set_item("t", PyArray1::from_vec(py, so.time.clone()))?;
@@ -534,30 +569,231 @@ fn static_opt<'py>(
     Ok(d)
 }
 
-/// Run a what-if weighting study (`sinew study`), in memory (nothing is written).
+/// Stops a study when the interrupt flag is set.
+struct Cancel<'a>(&'a AtomicBool);
+
+impl StudyObserver for Cancel<'_> {
+    fn cancelled(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+}
+
+/// The dict of a study report: `report` (study.json), `table` (the CLI's text) and `rows`
+/// (study.csv as a list of dicts).
+fn report_dict<'py>(py: Python<'py>, report: &StudyReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("report", to_py(py, report)?)?;
+    d.set_item("table", sinew::output::study::table(report))?;
+    d.set_item("rows", to_py(py, &sinew::output::study::csv_rows(report))?)?;
+    Ok(d)
+}
+
+/// Run a what-if weighting study (`sinew study`) in this process, on `jobs` threads (default:
+/// all cores).
 ///
 /// `study` is a path to a study file or a dict of its JSON (a dict's `base` problem path is
-/// relative to the working directory). `jobs`: worker threads (default: all cores). Returns a
-/// dict: `report` (the CLI's study.json), `table` (the text table the CLI prints) and `rows`
-/// (study.csv as a list of dicts, one per variant × seed × muscle: ready for
-/// `pandas.DataFrame`).
+/// relative to the working directory). Without `out` nothing is written; with `out` (a
+/// folder) each job's record goes to `out/runs/` as it finishes and the report to
+/// `out/study.json` and `out/study.csv` (no figures), as `sinew study --out` writes them;
+/// `resume` reuses the records already there (`--resume`), `retry_failed` runs failed ones
+/// again (`--retry-failed`). Ctrl-C stops the study with `KeyboardInterrupt` (the finished
+/// jobs' records stay in `out/runs/`).
+///
+/// Returns a dict: `report` (the CLI's study.json), `table` (the text table the CLI prints) and
+/// `rows` (study.csv as a list of dicts, one per variant × seed × muscle: ready for
+/// `pandas.DataFrame`). `sinew.run_study` (the package's) also runs a study on any executor.
 #[pyfunction]
-#[pyo3(signature = (study, jobs=None))]
-fn run_study<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, jobs: Option<usize>) -> PyResult<Bound<'py, PyDict>> {
+#[pyo3(signature = (study, jobs=None, out=None, resume=false, retry_failed=false))]
+fn run_study<'py>(
+    py: Python<'py>,
+    study: &Bound<'py, PyAny>,
+    jobs: Option<usize>,
+    out: Option<PathBuf>,
+    resume: bool,
+    retry_failed: bool,
+) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(study, "study")?;
-    let report = py
-        .detach(|| {
-            let study = source.study()?;
-            // In memory: no files, no figures (the other fields keep their defaults).
-            let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: None, ..RunConfig::default() };
-            sinew::run::study::run_study(&study, &cfg)
-        })
-        .map_err(py_err)?;
-    let d = PyDict::new(py);
-    d.set_item("report", to_py(py, &report)?)?;
-    d.set_item("table", sinew::output::study::table(&report))?;
-    d.set_item("rows", to_py(py, &sinew::output::study::csv_rows(&report))?)?;
-    Ok(d)
+    if out.is_none() && (resume || retry_failed) {
+        return Err(PyValueError::new_err("resume: reuses the records in a folder; pass out= too"));
+    }
+    let report = interruptible(py, |stop| {
+        let study = source.study()?;
+        let cfg = RunConfig { jobs: jobs.unwrap_or(0), out_dir: out.clone(), resume, retry_failed, shard: None };
+        let stored = sinew::run::study::run_study_stored(&study, &cfg, &Cancel(stop))?;
+        if let Some(dir) = &out {
+            sinew::output::study::write_report(dir, &stored, false)?;
+        }
+        stored.into_report()
+    })?
+    .map_err(py_err)?;
+    report_dict(py, &report)
+}
+
+/// JSON text of a Python value (numpy values inside converted).
+fn json_text(obj: &Bound<'_, PyAny>) -> PyResult<String> {
+    let py = obj.py();
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("default", wrap_pyfunction!(json_default, py)?)?;
+    py.import("json")?.call_method("dumps", (obj,), Some(&kwargs))?.extract()
+}
+
+/// A job dict (from `study_jobs`) as a checked job; `ValueError` naming the field otherwise.
+fn job_arg(job: &Bound<'_, PyAny>) -> PyResult<StudyJob> {
+    if !job.is_instance_of::<PyDict>() {
+        let type_name = job.get_type().name()?;
+        return Err(PyTypeError::new_err(format!("job: expected a dict from sinew.study_jobs, got {type_name}")));
+    }
+    let path = Path::new("<job>");
+    let file: JobFile = sinew::io::parse_json(&json_text(job)?, path).map_err(py_err)?;
+    StudyJob::try_from(file).map_err(|e| py_err(e.in_file(path)))
+}
+
+/// Record dicts (as `run_job` returns them) as records; `ValueError` naming `NAME[i]` and the
+/// field of the first that is not one.
+fn records_arg(records: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<RunRecord>> {
+    let mut out = Vec::new();
+    for (i, r) in records.try_iter()?.enumerate() {
+        let r = r?;
+        let at = format!("{name}[{i}]");
+        let parsed =
+            sinew::io::parse_json::<RunRecord>(&json_text(&r)?, Path::new("<records>")).map_err(|e| match e {
+                SinewError::Parse { path, field, reason } => {
+                    let field = if field == "." { at.clone() } else { format!("{at}.{field}") };
+                    py_err(SinewError::Parse { path, field, reason })
+                }
+                other => py_err(other),
+            })?;
+        out.push(parsed);
+    }
+    Ok(out)
+}
+
+/// A serde value as Python data through JSON text made once for a whole list.
+fn list_to_py<'py, T: serde::Serialize>(py: Python<'py>, items: &[T]) -> PyResult<Bound<'py, PyAny>> {
+    to_py(py, &items)
+}
+
+/// The jobs of a study as data, for any executor: a list of dicts, each self-contained and
+/// JSON-serialisable (`format`, `study`, `fingerprint`, `index`, `variant`, `seed`, the base
+/// problem's absolute path and fingerprint, the study's run settings and the variant as a
+/// per-muscle `patch`). A worker with the same files runs one with `sinew.run_job(job)`.
+///
+/// `done`: records (from `run_job`, `read_records`, …); the jobs that have one are left out,
+/// so `study_jobs(study, done=[r for r in records if r["ok"]])` is what remains to run.
+/// Records of other studies in `done` are passed over; a damaged one is a `ValueError`.
+#[pyfunction]
+#[pyo3(signature = (study, done=None))]
+fn study_jobs<'py>(
+    py: Python<'py>,
+    study: &Bound<'py, PyAny>,
+    done: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let source = Source::from_py(study, "study")?;
+    let done = match done {
+        Some(d) if !d.is_none() => records_arg(d, "done")?,
+        _ => Vec::new(),
+    };
+    let jobs = py.detach(|| {
+        let study = source.study()?;
+        let mut have = vec![false; study.total_jobs()];
+        for r in done.iter().filter(|r| r.fingerprint == study.fingerprint) {
+            if let Some(slot) = have.get_mut(r.index) {
+                *slot = true;
+            }
+        }
+        (0..study.total_jobs())
+            .filter(|&i| !have[i])
+            .map(|i| study.study_job(&study.job(i)).map(JobFile::from))
+            .collect::<sinew::Result<Vec<JobFile>>>()
+    });
+    list_to_py(py, &jobs.map_err(py_err)?)
+}
+
+/// Run one job (a dict from `study_jobs`) and return its record: the dict a `runs/` file or a
+/// part file of `sinew study` holds for that job (the same values; serialised by sinew, the
+/// same bytes but `wall_time_s`). Never raises for a run that fails: the record says
+/// `"ok": false` and why (also when this worker's base problem is not the study's: its
+/// fingerprint differs). A damaged job is a `ValueError`. Ctrl-C stops it with
+/// `KeyboardInterrupt`. The GIL is released while it runs.
+#[pyfunction]
+fn run_job<'py>(py: Python<'py>, job: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let job = job_arg(job)?;
+    let text = interruptible(py, |stop| {
+        let halt = || stop.load(Ordering::Relaxed);
+        run_study_job_until(&job, &halt).ok().map(|r| canonical_record(r).0)
+    })?
+    .ok_or_else(|| PyRuntimeError::new_err("interrupted"))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// The failed record of `job` with `reason` (e.g. the exception of a worker that died), as
+/// `run_job` would return for a run that failed: it merges as a failed run, and
+/// `study_jobs(study, done=[ok records])` gives the job again.
+#[pyfunction]
+fn failed_record<'py>(py: Python<'py>, job: &Bound<'py, PyAny>, reason: &str) -> PyResult<Bound<'py, PyAny>> {
+    let job = job_arg(job)?;
+    let (text, _) = canonical_record(sinew::run::study::failed_record(&job, reason));
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// Merge records gathered from workers into the study's report, with the checks of
+/// `sinew study-merge`: every record must be one of the study's jobs (fingerprint, index,
+/// variant, seed, muscles), none may come twice and none may be missing; otherwise a
+/// `ValueError` names the record (`records[i]`, its position) and the field. With `out`
+/// (a folder) the report is also written to `out/study.json` and `out/study.csv` (no
+/// figures). `wall_time_s` is the report's wall clock (default 0). Returns the dict of
+/// `run_study`; the report equals `sinew study`'s but for the wall-clock fields.
+#[pyfunction]
+#[pyo3(signature = (study, records, out=None, wall_time_s=None))]
+fn merge_records<'py>(
+    py: Python<'py>,
+    study: &Bound<'py, PyAny>,
+    records: &Bound<'py, PyAny>,
+    out: Option<PathBuf>,
+    wall_time_s: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let source = Source::from_py(study, "study")?;
+    let records = records_arg(records, "records")?;
+    let report = interruptible(py, |_| {
+        let study = source.study()?;
+        let stored = sinew::run::study::merge_records(
+            study.header(),
+            records,
+            Path::new("<records>"),
+            wall_time_s.unwrap_or(0.0),
+        )?;
+        if let Some(dir) = &out {
+            sinew::output::study::write_report(dir, &stored, false)?;
+        }
+        stored.into_report()
+    })?
+    .map_err(py_err)?;
+    report_dict(py, &report)
+}
+
+/// The records of `study` in `out/runs/` (a folder of `sinew study --out out`, or of
+/// `run_study(..., out=out)`), in job order: what a resume reuses. Files of other studies are
+/// passed over; a damaged file of this study is a `ValueError` naming it.
+#[pyfunction]
+fn read_records<'py>(py: Python<'py>, study: &Bound<'py, PyAny>, out: PathBuf) -> PyResult<Bound<'py, PyAny>> {
+    let source = Source::from_py(study, "study")?;
+    let records = py.detach(|| sinew::run::study::existing_records(&source.study()?, &out)).map_err(py_err)?;
+    list_to_py(py, &records)
+}
+
+/// Write `record` (a dict from `run_job`) to its file in `out/runs/`, atomically, as
+/// `sinew study` does when a job finishes (a half-written file is never left behind);
+/// returns the file's path. A record that is not one of the study's jobs is a `ValueError`.
+#[pyfunction]
+fn write_record(
+    py: Python<'_>,
+    study: &Bound<'_, PyAny>,
+    out: PathBuf,
+    record: &Bound<'_, PyAny>,
+) -> PyResult<PathBuf> {
+    let source = Source::from_py(study, "study")?;
+    let record = records_arg(PyList::new(py, [record])?.as_any(), "record")?.remove(0);
+    py.detach(|| sinew::run::study::write_run_record(&source.study()?, &out, record)).map_err(py_err)
 }
 
 /// The compiled module `sinew._sinew` (re-exported by the package `sinew`).
@@ -570,5 +806,15 @@ fn _sinew(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(run_study, m)?)?;
     m.add_function(wrap_pyfunction!(static_opt, m)?)?;
+    m.add_function(wrap_pyfunction!(study_jobs, m)?)?;
+    m.add_function(wrap_pyfunction!(run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(failed_record, m)?)?;
+    m.add_function(wrap_pyfunction!(merge_records, m)?)?;
+    m.add_function(wrap_pyfunction!(read_records, m)?)?;
+    m.add_function(wrap_pyfunction!(write_record, m)?)?;
+    // Load numpy's C API now: loaded on first use, an interrupt pending at that moment would
+    // make the import fail and the numpy crate panic (a `PanicException`, not a
+    // `KeyboardInterrupt`).
+    let _ = numpy::PyArray1::<f64>::zeros(m.py(), 0, false);
     Ok(())
 }

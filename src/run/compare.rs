@@ -153,7 +153,17 @@ pub struct RmsDifference {
 /// motion's first frame). Without a motion reference there is no common time base: no
 /// tables, and a `reference_sto` is an error naming the problem's `reference` and the table.
 pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<ActivationTable>> {
-    use crate::static_opt::along::{static_opt_along, MotionStaticOptSettings};
+    Ok(motion_activation_tables_until(p, reference_sto, &|| false)?.expect("a run nobody stops finishes"))
+}
+
+/// [`motion_activation_tables`], stopped (`Ok(None)`) when `stop` says so (asked before every
+/// frame of the static optimisation).
+pub fn motion_activation_tables_until(
+    p: &Problem,
+    reference_sto: Option<&Path>,
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<Vec<ActivationTable>>> {
+    use crate::static_opt::along::{static_opt_along_until, MotionStaticOptSettings};
     let Some(m) = p.reference.motion() else {
         return match reference_sto {
             Some(r) => Err(crate::SinewError::Invalid {
@@ -164,16 +174,18 @@ pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Re
                     r.display()
                 ),
             }),
-            None => Ok(Vec::new()),
+            None => Ok(Some(Vec::new())),
         };
     };
-    let mut out =
-        vec![ActivationTable::from_static_opt(&static_opt_along(&p.model, m, &MotionStaticOptSettings::default()))];
+    let Some(so) = static_opt_along_until(&p.model, m, &MotionStaticOptSettings::default(), stop) else {
+        return Ok(None);
+    };
+    let mut out = vec![ActivationTable::from_static_opt(&so)];
     if let Some(r) = reference_sto {
         let names: Vec<String> = p.model.muscles.iter().map(|mu| mu.name.clone()).collect();
         out.push(ActivationTable::from_file(r, &names, m.span().0)?);
     }
-    Ok(out)
+    Ok(Some(out))
 }
 
 /// Add `tables` to a comparison as activation rows: for each, the RMS difference per muscle

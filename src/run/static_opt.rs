@@ -3,11 +3,20 @@
 
 use crate::error::{Result, SinewError};
 use crate::problem::Problem;
-use crate::static_opt::along::{static_opt_along, MotionStaticOpt, MotionStaticOptSettings};
+use crate::static_opt::along::{static_opt_along_until, MotionStaticOpt, MotionStaticOptSettings};
 
 /// Static optimisation at every frame of `p`'s motion reference; an error when the problem's
 /// reference is not a motion.
 pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> Result<MotionStaticOpt> {
+    Ok(static_optimization_until(p, settings, &|| false)?.expect("a run nobody stops finishes"))
+}
+
+/// [`static_optimization`], stopped (`Ok(None)`) when `stop` says so (asked before every frame).
+pub fn static_optimization_until(
+    p: &Problem,
+    settings: &MotionStaticOptSettings,
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<MotionStaticOpt>> {
     let Some(m) = p.reference.motion() else {
         return Err(SinewError::Invalid {
             path: p.path.clone(),
@@ -16,5 +25,5 @@ pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> R
         });
     };
     settings.validate(p.model.dof())?;
-    Ok(static_opt_along(&p.model, m, settings))
+    Ok(static_opt_along_until(&p.model, m, settings, stop))
 }

@@ -216,6 +216,17 @@ impl<'a> FrameSolver<'a> {
 
 /// Run static optimisation at every frame of `motion` for `model`.
 pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticOptSettings) -> MotionStaticOpt {
+    static_opt_along_until(model, motion, settings, &|| false).expect("a run nobody stops finishes")
+}
+
+/// [`static_opt_along`], stopped (`None`) when `stop` says so (asked before every frame; e.g.
+/// Ctrl-C in Python).
+pub fn static_opt_along_until(
+    model: &Model,
+    motion: &Motion,
+    settings: &MotionStaticOptSettings,
+    stop: &dyn Fn() -> bool,
+) -> Option<MotionStaticOpt> {
     let (n, m) = (model.dof(), model.n_muscles());
     let frames = motion.time.len();
     let mut out = MotionStaticOpt {
@@ -234,6 +245,9 @@ pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticO
     let mut fs = FrameSolver::new(model, settings);
     let clock = Instant::now();
     for k in 0..frames {
+        if stop() {
+            return None;
+        }
         fs.solve(motion, k);
         out.torque[k].copy_from_slice(fs.torque.as_slice());
         out.force[k].copy_from_slice(fs.solution.force.as_slice());
@@ -247,5 +261,5 @@ pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticO
         }
     }
     out.wall_time_s = clock.elapsed().as_secs_f64();
-    out
+    Some(out)
 }

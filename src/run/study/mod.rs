@@ -56,10 +56,10 @@ mod types;
 
 pub use aggregate::{aggregate, check_header, check_record, run_change, summarise, ReportSummary};
 pub use job::{failed_record, run_study_job, run_study_job_until, StudyJob};
-pub use report::{ReportJson, ReportParts, ReportView, StoredReport};
+pub use report::{ReportJson, ReportParts, ReportView, StoredReport, REPORT_RUNS_MAX_JOBS};
 pub use run::{
-    canonical_record, run_file_name, run_file_name_of, run_job, run_job_until, run_study, run_study_stored,
-    run_study_with, RunConfig, RunStop, StudyObserver,
+    canonical_record, existing_records, run_file_name, run_file_name_of, run_job, run_job_until, run_study,
+    run_study_stored, run_study_with, write_run_record, RunConfig, RunStop, StudyObserver,
 };
 pub use setup::{base_fingerprint, BaseOverride, Job, Study, Variant};
 pub use shard::{

@@ -118,9 +118,15 @@ impl RecordStore for Borrowed<'_> {
     }
 }
 
+/// Studies of more jobs than this have no `runs` and `run_changes` in `study.json` (they are
+/// in `runs/` and `study.csv`; at 10⁵ jobs they would be hundreds of MB of JSON), and say so
+/// with `"runs_listed": false`.
+pub const REPORT_RUNS_MAX_JOBS: usize = 1000;
+
 /// The JSON form of a report (`study.json`): `study`, `complete`, `missing_jobs`,
-/// `variants`, `runs`, `run_changes`, `wall_time_s`, the runs read one at a time. A record
-/// that cannot be read ends the serialisation with its error, kept in `error`.
+/// `variants`, `runs`, `run_changes` (up to [`REPORT_RUNS_MAX_JOBS`] jobs; above, instead,
+/// `runs_listed: false`), `wall_time_s`, the runs read one at a time. A record that cannot
+/// be read ends the serialisation with its error, kept in `error`.
 pub struct ReportJson<'a> {
     /// The report.
     pub parts: &'a ReportParts<'a>,
@@ -187,8 +193,12 @@ impl Serialize for ReportJson<'_> {
         st.serialize_field("complete", &p.complete)?;
         st.serialize_field("missing_jobs", p.missing_jobs)?;
         st.serialize_field("variants", p.variants)?;
-        st.serialize_field("runs", &Streamed { json: self, changes: false })?;
-        st.serialize_field("run_changes", &Streamed { json: self, changes: true })?;
+        if p.study.total_jobs <= REPORT_RUNS_MAX_JOBS {
+            st.serialize_field("runs", &Streamed { json: self, changes: false })?;
+            st.serialize_field("run_changes", &Streamed { json: self, changes: true })?;
+        } else {
+            st.serialize_field("runs_listed", &false)?;
+        }
         st.serialize_field("wall_time_s", &p.wall_time_s)?;
         st.end()
     }

@@ -262,6 +262,34 @@ fn reusable(study: &Study, header: &StudyHeader, job: &Job, path: &Path) -> Resu
     Ok(Some(rec))
 }
 
+/// The records of `study` in `DIR/runs/` (`dir` is `DIR`), in job order: what `--resume`
+/// would reuse (files of other studies are passed over; a damaged file of this study is an
+/// error naming it and the field).
+pub fn existing_records(study: &Study, dir: &Path) -> Result<Vec<RunRecord>> {
+    let header = study.header();
+    let runs = RunsDir { dir: dir.join("runs"), header, shard: None };
+    let mut out = Vec::new();
+    for i in 0..study.total_jobs() {
+        if let Some(r) = reusable(study, &runs.header, &study.job(i), &runs.path(i))? {
+            out.push(r);
+        }
+    }
+    Ok(out)
+}
+
+/// Write `record` (checked against `study`) to its file in `DIR/runs/` (atomically), as a
+/// study run does when the job finishes; returns the file.
+pub fn write_run_record(study: &Study, dir: &Path, record: RunRecord) -> Result<PathBuf> {
+    let header = study.header();
+    let record = check_record(&header, record).map_err(|e| e.in_file(Path::new("<record>")))?;
+    let runs = RunsDir { dir: dir.join("runs"), header, shard: None };
+    ensure_dir(&runs.dir)?;
+    let path = runs.path(record.index);
+    let (text, _) = canonical_record(record);
+    write_atomic(&path, (text + "\n").as_bytes())?;
+    Ok(path)
+}
+
 /// Run `study` as configured; see [`RunConfig`]. Failed runs are results, not errors; errors
 /// are bad configuration, damaged `runs/` files (with `resume`) and files that cannot be
 /// written. The report holds every record in memory; [`run_study_stored`] reads them from

@@ -420,9 +420,12 @@ pub struct StudyReport {
     pub missing_jobs: Vec<usize>,
     /// Per variant, aggregated over seeds.
     pub variants: Vec<VariantReport>,
-    /// Per run, in job order: the records as in `runs/`.
+    /// Per run, in job order: the records as in `runs/` (`study.json` lists them up to
+    /// [`super::REPORT_RUNS_MAX_JOBS`] jobs).
+    #[serde(default)]
     pub runs: Vec<RunRecord>,
     /// Per completed run whose baseline run (same seed) completed: the change per muscle.
+    #[serde(default)]
     pub run_changes: Vec<RunChange>,
     /// Wall time of the study (s; for a merge the longest part) — a wall-clock field.
     pub wall_time_s: f64,
