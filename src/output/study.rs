@@ -53,6 +53,62 @@ fn cell(v: &VariantReport, m: &VariantMuscle) -> String {
     out
 }
 
+/// `rows` as columns: the first row a header underlined, the first and last columns
+/// left-aligned, the others right-aligned.
+fn aligned(s: &mut String, rows: &[Vec<String>]) {
+    let ncol = rows[0].len();
+    let widths: Vec<usize> = (0..ncol).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+    for (k, row) in rows.iter().enumerate() {
+        let mut line = String::new();
+        for (c, cell) in row.iter().enumerate() {
+            let pad = " ".repeat(widths[c] - cell.chars().count());
+            if c == 0 || c == ncol - 1 {
+                line.push_str(cell);
+                line.push_str(&pad);
+            } else {
+                line.push_str(&pad);
+                line.push_str(cell);
+            }
+            line.push_str("  ");
+        }
+        let _ = writeln!(s, "{}", line.trim_end());
+        if k == 0 {
+            let _ = writeln!(s, "{}", "-".repeat(widths.iter().sum::<usize>() + 2 * (ncol - 1)));
+        }
+    }
+}
+
+/// Along a motion, the shares over the motion: per variant and muscle the mean over seeds of
+/// each run's mean share, and of its peak share, in %. `None` for a posture target.
+fn motion_table(r: &ReportParts) -> Option<String> {
+    if !r.variants.iter().any(|v| v.muscles.iter().any(|m| m.motion_share.is_some())) {
+        return None;
+    }
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "\nalong the motion: activation share a_i/Σa_j over the records in %, mean (peak), each the mean over the \
+         seeds that completed\n"
+    );
+    let mut head = vec!["variant".to_string()];
+    head.extend(r.study.muscles.iter().cloned());
+    head.push(String::new());
+    let mut rows = vec![head];
+    for v in r.variants {
+        let mut row = vec![v.name.clone()];
+        row.extend(r.study.muscles.iter().enumerate().map(
+            |(i, _)| match v.muscles.get(i).and_then(|m| m.motion_share) {
+                Some(ms) => format!("{} ({})", pct(ms.mean.mean), pct(ms.peak.mean)),
+                None => "-".into(),
+            },
+        ));
+        row.push(String::new());
+        rows.push(row);
+    }
+    aligned(&mut s, &rows);
+    Some(s)
+}
+
 /// The table: variants as rows, per muscle the final activation share (%) with its seed
 /// spread and its change against the baseline (percentage points), and the muscles that take
 /// over load. A variant is compared with the baseline over the seeds where both completed; a
@@ -116,25 +172,9 @@ pub fn table(r: &impl ReportView) -> String {
         }
         rows.push(row);
     }
-    let ncol = rows[0].len();
-    let widths: Vec<usize> = (0..ncol).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
-    for (k, row) in rows.iter().enumerate() {
-        let mut line = String::new();
-        for (c, cell) in row.iter().enumerate() {
-            let pad = " ".repeat(widths[c] - cell.chars().count());
-            if c == 0 || c == ncol - 1 {
-                line.push_str(cell);
-                line.push_str(&pad);
-            } else {
-                line.push_str(&pad);
-                line.push_str(cell);
-            }
-            line.push_str("  ");
-        }
-        let _ = writeln!(s, "{}", line.trim_end());
-        if k == 0 {
-            let _ = writeln!(s, "{}", "-".repeat(widths.iter().sum::<usize>() + 2 * (ncol - 1)));
-        }
+    aligned(&mut s, &rows);
+    if let Some(t) = motion_table(&r) {
+        s.push_str(&t);
     }
     let fewer: Vec<&VariantReport> =
         r.variants.iter().filter(|v| !v.is_baseline && v.ok > 0 && v.compared_seeds.len() < h.seeds.len()).collect();

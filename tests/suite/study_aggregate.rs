@@ -50,6 +50,8 @@ fn values(name: &str, share: f64, force: f64) -> MuscleValues {
         peak_activation: share,
         effort_share: share,
         final_activation_share: share,
+        mean_activation_share: None,
+        peak_activation_share: None,
     }
 }
 

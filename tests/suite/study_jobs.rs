@@ -264,3 +264,51 @@ fn a_variant_with_two_loads_of_one_name_is_refused() {
     assert!(why.contains("also the name of loads[0]"), "{why}");
     let _ = std::fs::remove_dir_all(&root);
 }
+
+#[test]
+fn along_a_motion_studies_report_the_mean_and_peak_shares_over_the_motion() {
+    // Regression (issue 29, item 10): only the final frame's shares were reported.
+    let root = tmp_dir("motion");
+    let body = r#""seeds": [0, 1], "t_end_s": 0.3,
+        "variants": [{"name": "baseline"}, {"name": "weak TRIlong", "capacity": {"TRIlong": 0.5}}]"#;
+    let path = write_study_on(&root, "m", &problem_path("arm26.json"), body);
+    let motion = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
+    let study = Study::from_file_with(&path, |b| sinew::io::problem::with_motion(&b, &motion, Some(6.0))).unwrap();
+    let report = run_study(&study, &cfg(None)).unwrap();
+    for run in &report.runs {
+        let d = run.results().expect("the runs complete");
+        let mut sum = 0.0;
+        for m in &d.muscles {
+            let (mean, peak) = (m.mean_activation_share.unwrap(), m.peak_activation_share.unwrap());
+            assert!((0.0..=1.0).contains(&mean) && mean <= peak && peak <= 1.0, "{}: {mean} {peak}", m.name);
+            assert!(peak >= m.final_activation_share - 1e-12, "{}: the final frame is one of the records", m.name);
+            sum += mean;
+        }
+        assert!((sum - 1.0).abs() < 1e-9, "the mean shares of a run sum to 1: {sum}");
+    }
+    let v = report.variant("weak TRIlong").unwrap();
+    let runs: Vec<&RunRecord> = report.runs.iter().filter(|r| r.variant == v.name).collect();
+    for (i, m) in v.muscles.iter().enumerate() {
+        let ms = m.motion_share.expect("per variant too");
+        let means: Vec<f64> =
+            runs.iter().map(|r| r.results().unwrap().muscles[i].mean_activation_share.unwrap()).collect();
+        assert_eq!(ms.mean.n, 2);
+        assert!((ms.mean.mean - (means[0] + means[1]) / 2.0).abs() < 1e-15);
+        assert!(ms.peak.mean >= ms.mean.mean);
+    }
+    let text = sinew::output::study::table(&report);
+    assert!(text.contains("along the motion: activation share"), "{text}");
+    // A job of this study carries the motion, and a worker gives the same record.
+    let job = study.study_job(&study.job(3)).unwrap();
+    assert!(job.reference.is_some());
+    let (a, _) = canonical_record(run_study_job(&job));
+    let (b, _) = canonical_record(run_job(&study, &study.job(3)));
+    assert_eq!(without_wall(&a), without_wall(&b));
+    // A posture study has none of these.
+    let posture = Study::from_file(write_study_on(&root, "p", &problem_path("arm26.json"), body)).unwrap();
+    let report = run_study(&posture, &cfg(None)).unwrap();
+    assert!(report.runs.iter().all(|r| r.results().unwrap().muscles.iter().all(|m| m.mean_activation_share.is_none())));
+    assert!(!serde_json::to_string(&report).unwrap().contains("motion_share"));
+    assert!(!sinew::output::study::table(&report).contains("along the motion"));
+    let _ = std::fs::remove_dir_all(&root);
+}

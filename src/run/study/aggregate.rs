@@ -10,8 +10,8 @@
 use super::report::StoredReport;
 use super::store::{MemoryRecords, RecordStore};
 use super::types::{
-    Execution, MuscleValues, RunChange, RunRecord, Spread, StudyHeader, StudyReport, TakeOver, VariantMuscle,
-    VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
+    Execution, MotionShare, MuscleValues, RunChange, RunRecord, Spread, StudyHeader, StudyReport, TakeOver,
+    VariantMuscle, VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
 };
 use crate::error::{FieldError, Result};
 /// Check a header read from a file: a reason naming the field when it cannot describe a study.
@@ -131,6 +131,8 @@ impl Sums {
             peak_activation: pa / n,
             effort_share: es / n,
             final_activation_share: fs / n,
+            mean_activation_share: None,
+            peak_activation_share: None,
         }
     }
 }
@@ -165,6 +167,10 @@ struct MuscleAcc {
     /// Over the completed seeds.
     done: Sums,
     share: SpreadAcc,
+    /// Along a motion, over the completed seeds (`motion`: every one had them).
+    motion_mean: SpreadAcc,
+    motion_peak: SpreadAcc,
+    motion: bool,
     /// Over the compared seeds.
     compared_share: SpreadAcc,
     delta: Sums,
@@ -185,6 +191,9 @@ impl VariantAcc {
         let muscle = MuscleAcc {
             done: Sums::new(),
             share: SpreadAcc::new(),
+            motion_mean: SpreadAcc::new(),
+            motion_peak: SpreadAcc::new(),
+            motion: true,
             compared_share: SpreadAcc::new(),
             delta: Sums::new(),
         };
@@ -213,6 +222,13 @@ impl VariantAcc {
         for (acc, x) in self.muscles.iter_mut().zip(v) {
             acc.done.add(x);
             acc.share.add(x.final_activation_share);
+            match (x.mean_activation_share, x.peak_activation_share) {
+                (Some(mean), Some(peak)) => {
+                    acc.motion_mean.add(mean);
+                    acc.motion_peak.add(peak);
+                }
+                _ => acc.motion = false,
+            }
         }
         let Some(bv) = baseline else { return };
         self.compared_seeds.push(r.seed);
@@ -242,6 +258,10 @@ impl VariantAcc {
                         share: acc.share.spread().expect("at least one completed run"),
                         compared_share: acc.compared_share.spread(),
                         delta: (n_compared > 0).then(|| acc.delta.mean(name, n_compared)),
+                        motion_share: match (acc.motion, acc.motion_mean.spread(), acc.motion_peak.spread()) {
+                            (true, Some(mean), Some(peak)) => Some(MotionShare { mean, peak }),
+                            _ => None,
+                        },
                     }
                 })
                 .collect()
@@ -276,6 +296,8 @@ fn values_of(h: &StudyHeader, r: &RunRecord) -> Option<Vec<MuscleValues>> {
         peak_activation: f64::NAN,
         effort_share: f64::NAN,
         final_activation_share: f64::NAN,
+        mean_activation_share: None,
+        peak_activation_share: None,
     };
     Some(h.muscles.iter().map(|m| r.muscle(m).cloned().unwrap_or_else(|| nan(m))).collect())
 }

@@ -68,6 +68,6 @@ pub use shard::{
 };
 pub use store::{MemoryRecords, RecordStore, RunsDir, SortedRecords, SpillFile};
 pub use types::{
-    Execution, MuscleValues, RunChange, RunOutcome, RunRecord, RunResults, Spread, StudyHeader, StudyReport, TakeOver,
-    VariantInfo, VariantMuscle, VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
+    Execution, MotionShare, MuscleValues, RunChange, RunOutcome, RunRecord, RunResults, Spread, StudyHeader,
+    StudyReport, TakeOver, VariantInfo, VariantMuscle, VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
 };

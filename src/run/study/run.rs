@@ -52,9 +52,38 @@ fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RunStop;
 
-/// The run's summary builder, stopping the run when `stop` says so (checked every record).
+/// Activation shares `a_i / Σ_j a_j` over a run's records (activations below 0 as 0, as for
+/// the final share): their sum and largest value per muscle.
+struct ShareAcc {
+    sum: Vec<f64>,
+    peak: Vec<f64>,
+    records: usize,
+}
+
+impl ShareAcc {
+    fn new(m: usize) -> Self {
+        ShareAcc { sum: vec![0.0; m], peak: vec![0.0; m], records: 0 }
+    }
+    fn add(&mut self, activation: &[f64]) {
+        let total: f64 = activation.iter().map(|a| a.max(0.0)).sum();
+        for ((s, p), a) in self.sum.iter_mut().zip(&mut self.peak).zip(activation) {
+            let share = if total > 0.0 { a.max(0.0) / total } else { 0.0 };
+            *s += share;
+            *p = p.max(share);
+        }
+        self.records += 1;
+    }
+    /// (mean, peak) of muscle `i`.
+    fn of(&self, i: usize) -> (f64, f64) {
+        (self.sum[i] / self.records.max(1) as f64, self.peak[i])
+    }
+}
+
+/// The run's summary builder, stopping the run when `stop` says so (checked every record);
+/// along a motion also the activation shares over the records.
 struct Stoppable<'a> {
     summary: crate::report::SummaryBuilder,
+    shares: Option<ShareAcc>,
     stop: &'a (dyn Fn() -> bool + Sync),
     stopped: bool,
 }
@@ -67,6 +96,9 @@ impl Observer for Stoppable<'_> {
         if (self.stop)() {
             self.stopped = true;
             return Err(SinewError::Infeasible { context: "study job".into(), reason: "interrupted".into() });
+        }
+        if let Some(s) = &mut self.shares {
+            s.add(rec.activation.as_slice());
         }
         Observer::record(&mut self.summary, rec)
     }
@@ -95,10 +127,13 @@ pub(crate) fn run_variant(
         let mut o = o.clone();
         o.seed = seed;
         // The summary is built as the run goes (no trace in memory, no per-record so_distance).
-        let mut obs = Stoppable { summary: crate::report::SummaryBuilder::new(p, &o), stop, stopped: false };
+        // Along a motion the final frame is one moment of many: the shares over the motion too.
+        let shares = p.reference.motion().map(|_| ShareAcc::new(p.model.n_muscles()));
+        let mut obs = Stoppable { summary: crate::report::SummaryBuilder::new(p, &o), shares, stop, stopped: false };
         let run = crate::run::simulate::simulate_with(p, &o, &mut obs);
         stopped = obs.stopped;
         let s = obs.summary.finish(p, &run?);
+        let motion = |i: usize| obs.shares.as_ref().map(|a| a.of(i));
         Ok::<_, SinewError>(RunOutcome::Done(RunResults {
             tracking_ok: s.tracking.settling_time_s.is_some(),
             saturated_evaluations: s.resolver_stats.saturated,
@@ -106,7 +141,8 @@ pub(crate) fn run_variant(
             muscles: s
                 .muscles
                 .iter()
-                .map(|m| MuscleValues {
+                .enumerate()
+                .map(|(i, m)| MuscleValues {
                     name: m.name.clone(),
                     final_activation: m.final_activation,
                     final_force_n: m.final_force_n,
@@ -114,6 +150,8 @@ pub(crate) fn run_variant(
                     peak_activation: m.peak_activation,
                     effort_share: m.effort_share,
                     final_activation_share: m.final_activation_share,
+                    mean_activation_share: motion(i).map(|(mean, _)| mean),
+                    peak_activation_share: motion(i).map(|(_, peak)| peak),
                 })
                 .collect(),
             tracking: s.tracking,

@@ -48,6 +48,13 @@ pub struct MuscleValues {
     /// `a_i(t_end) / Σ_j a_j(t_end)` (fraction of 1).
     #[serde(with = "nan_as_null")]
     pub final_activation_share: f64,
+    /// Along a motion: the mean over the run's records of `a_i / Σ_j a_j` (activations below
+    /// 0 counted as 0, as for the final share; fraction of 1). Absent for a posture target.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_activation_share: Option<f64>,
+    /// Along a motion: the largest `a_i / Σ_j a_j` over the run's records.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_activation_share: Option<f64>,
 }
 
 impl MuscleValues {
@@ -61,6 +68,8 @@ impl MuscleValues {
             peak_activation: self.peak_activation - other.peak_activation,
             effort_share: self.effort_share - other.effort_share,
             final_activation_share: self.final_activation_share - other.final_activation_share,
+            mean_activation_share: self.mean_activation_share.zip(other.mean_activation_share).map(|(a, b)| a - b),
+            peak_activation_share: self.peak_activation_share.zip(other.peak_activation_share).map(|(a, b)| a - b),
         }
     }
 }
@@ -344,6 +353,20 @@ pub struct VariantMuscle {
     /// Change against the baseline: mean of the per-seed changes over the compared seeds
     /// (`None` when there is none).
     pub delta: Option<MuscleValues>,
+    /// Along a motion: the share over the motion, per seed that completed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion_share: Option<MotionShare>,
+}
+
+/// A muscle's activation share along a motion, over the seeds that completed: each run's mean
+/// and peak over its records ([`MuscleValues::mean_activation_share`],
+/// [`MuscleValues::peak_activation_share`]), their mean and min–max over seeds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MotionShare {
+    /// The runs' mean shares over the motion.
+    pub mean: Spread,
+    /// The runs' peak shares over the motion.
+    pub peak: Spread,
 }
 
 /// A muscle that takes over load: its rise in mean final force against the baseline.
