@@ -17,9 +17,19 @@
 //!   failed with a reason; never a panic); [`run_study`] / [`run_study_with`] run every
 //!   variant × seed job in parallel, optionally one shard, writing each record at once, and
 //!   report to a [`StudyObserver`];
-//! * aggregation (`aggregate.rs`): [`aggregate`] turns records into the [`StudyReport`]
-//!   (pure: no simulation, no files);
-//! * shards and merge (`shard.rs`): [`PartFile`], [`merge_parts`];
+//! * jobs as data (`job.rs`): [`StudyJob`] (file form [`crate::io::study::JobFile`]) is one job
+//!   a worker elsewhere runs without the study ([`run_study_job`]); its record is the study's
+//!   own, byte for byte but the wall clock;
+//! * records where they are (`store.rs`): a [`RecordStore`] gives records by job index from
+//!   memory, a `runs/` folder ([`RunsDir`]) or a merge's [`SpillFile`];
+//! * aggregation (`aggregate.rs`): [`summarise`] reads a store one record at a time into the
+//!   per-variant report (memory independent of the number of jobs); [`aggregate`] turns records
+//!   in memory into the [`StudyReport`] (pure: no simulation, no files);
+//! * reports (`report.rs`): a [`StoredReport`] (summary + store) and a [`StudyReport`] (all in
+//!   memory) are both a [`ReportView`], which the writers take ([`ReportJson`] is `study.json`);
+//! * shards and merge (`shard.rs`): [`PartFile`] (written from a store, read one job at a
+//!   time), [`merge_parts`], and [`Merger`] / [`merge_records`] for records gathered from
+//!   workers;
 //! * the shared data (`types.rs`): records, the header, the report;
 //! * output ([`crate::output::study`]): the table, the CSV, the figures and `write_report`.
 //!
@@ -31,7 +41,7 @@
 //! Hill model (the tendon still reaches the muscle's `F_max` at strain `ε`).
 //!
 //! **Jobs** are numbered `variant index × number of seeds + seed index` (variants in order,
-//! seeds in order). Shard `K/N` (0-based `K`, as Slurm's `SLURM_ARRAY_TASK_ID` with
+//! seeds in order; `"seeds": {"count": N, "first": S}` is S, S+1, …). Shard `K/N` (0-based `K`, as Slurm's `SLURM_ARRAY_TASK_ID` with
 //! `--array=0-(N-1)`) runs the jobs whose index ≡ K (mod N).
 //!
 //! **Determinism**: a job's record is serialised once, when it finishes, and parsed back;
