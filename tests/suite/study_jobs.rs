@@ -171,6 +171,18 @@ fn a_report_read_from_runs_equals_the_report_in_memory_byte_for_byte() {
     // study.json is the report's serde form.
     let text = std::fs::read_to_string(a.join("study.json")).unwrap();
     assert_eq!(text, serde_json::to_string_pretty(&memory).unwrap() + "\n");
+    // Aggregated one record at a time, the means are exactly those of summing over the seeds.
+    for v in memory.variants.iter().filter(|v| v.ok > 0) {
+        let runs: Vec<&RunRecord> = memory.runs.iter().filter(|r| r.variant == v.name && r.ok()).collect();
+        for (i, m) in v.muscles.iter().enumerate() {
+            let of = |f: fn(&sinew::run::study::MuscleValues) -> f64| {
+                runs.iter().map(|r| f(&r.results().unwrap().muscles[i])).sum::<f64>() / runs.len() as f64
+            };
+            assert_eq!(m.final_force_n.to_bits(), of(|x| x.final_force_n).to_bits(), "{} {}", v.name, m.name);
+            assert_eq!(m.effort_share.to_bits(), of(|x| x.effort_share).to_bits());
+            assert_eq!(m.share.mean.to_bits(), of(|x| x.final_activation_share).to_bits());
+        }
+    }
     let _ = std::fs::remove_dir_all(&root);
 }
 
@@ -310,5 +322,38 @@ fn along_a_motion_studies_report_the_mean_and_peak_shares_over_the_motion() {
     assert!(report.runs.iter().all(|r| r.results().unwrap().muscles.iter().all(|m| m.mean_activation_share.is_none())));
     assert!(!serde_json::to_string(&report).unwrap().contains("motion_share"));
     assert!(!sinew::output::study::table(&report).contains("along the motion"));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_study_of_more_than_1000_jobs_reports_per_variant_and_its_shards_merge_to_it() {
+    let root = tmp_dir("large");
+    let body = r#""seeds": {"count": 501, "first": 7}, "t_end_s": 0.002, "qp_backend": "active_set",
+        "variants": [{"name": "baseline"}, {"name": "protect SUPSP", "weights": {"SUPSP": 10}}]"#;
+    let study = Study::from_file(write_study_on(&root, "big", &problem_path("shoulder.json"), body)).unwrap();
+    assert_eq!(study.total_jobs(), 1002);
+    let full = root.join("full");
+    let report = run_study_stored(&study, &cfg(Some(&full)), &()).unwrap();
+    assert!(report.summary.complete && report.summary.variants.iter().all(|v| v.runs == 501));
+    sinew::output::study::write_report(&full, &report, false).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(full.join("study.json")).unwrap()).unwrap();
+    assert_eq!(json["runs_listed"], serde_json::Value::Bool(false));
+    assert!(json.get("runs").is_none() && json.get("run_changes").is_none());
+    assert_eq!(json["variants"][1]["compared_seeds"].as_array().unwrap().len(), 501);
+    // Every run is in study.csv, one row per muscle.
+    let csv = std::fs::read_to_string(full.join("study.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 1002 * 8);
+    // Three shards into one folder, merged: the same files but the wall clock.
+    let parts = root.join("parts");
+    for k in 0..3 {
+        run_study_stored(&study, &RunConfig { shard: Some((k, 3)), ..cfg(Some(&parts)) }, &()).unwrap();
+    }
+    let merged = sinew::run::study::merge_parts_stored(std::slice::from_ref(&parts)).unwrap();
+    let out = root.join("merged");
+    sinew::output::study::write_report(&out, &merged, false).unwrap();
+    let strip = |p: &Path| without_wall(&std::fs::read_to_string(p).unwrap());
+    assert!(strip(&out.join("study.json")) == strip(&full.join("study.json")), "study.json differs");
+    assert!(std::fs::read(out.join("study.csv")).unwrap() == csv.as_bytes(), "study.csv differs");
     let _ = std::fs::remove_dir_all(&root);
 }
