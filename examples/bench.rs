@@ -300,7 +300,7 @@ fn static_opt_frames() -> Result<(), Box<dyn std::error::Error>> {
                     torque: tau,
                     limits: &p.limits,
                     weights: None,
-                    reserves: None,
+                    actuators: None,
                 };
                 so.solve_frame(&fp, &mut sol);
                 failed += usize::from(sol.status != StaticOptStatus::Solved);

@@ -42,7 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     torque: tau,
                     limits: &p.limits,
                     weights: None,
-                    reserves: None,
+                    actuators: None,
                 },
                 &mut sol,
             );

@@ -507,18 +507,23 @@ fn inspect<'py>(
 /// Static optimization along a motion (`sinew static-opt`), in memory (nothing is written).
 ///
 /// As OpenSim's StaticOptimization: at every frame of `motion` (low-passed at `lowpass_hz`
-/// when given), inverse dynamics of the motion, then minimise Σ a² subject to Σᵢ rᵢⱼ Fᵢ = τⱼ
-/// and a_min ≤ a ≤ 1. `reserves` (N·m, or N for a translation) adds a reserve actuator of that
-/// optimal force on every coordinate, its control squared weighted by `reserve_weight`
-/// (default 1).
+/// when given), inverse dynamics of the motion, then minimise Σ a² + Σ x² over the muscles'
+/// activations a and the actuators' controls x subject to Σᵢ rᵢⱼ Fᵢ + (D f)ⱼ = τⱼ, a_min ≤ a ≤ 1
+/// and the control bounds. The actuators are the problem's (an `.osim`'s ForceSet, a problem
+/// file's `actuators`), then those of the OpenSim actuator files in `actuators` (a list of
+/// paths, `--actuators`), then with `reserves` (N·m, or N for a translation) a reserve
+/// actuator `<coordinate>_reserve` of that optimal force on every coordinate, its control
+/// squared weighted by `reserve_weight` (default 1).
 ///
 /// Returns a dict: `t` (F,) in s (the motion's frames); `activation`, `force` (F, m) in 1 and
 /// N; `torque` (F, n) the inverse-dynamics torque in N·m (or N); `torque_residual` (F,)
-/// `max_j |Σᵢ rᵢⱼ Fᵢ + τ_r,j − τⱼ|` in N·m; `reserve_torque` (F, n) with reserves, else
-/// `None`; `coordinates`, `muscles` (the column orders); `summary` (the CLI's summary.json).
-/// Frames that fail are listed in `summary["failures"]` with their reason.
+/// `max_j |Σᵢ rᵢⱼ Fᵢ + (D f)ⱼ − τⱼ|` in N·m; with actuators `reserve_torque` (F, n) their
+/// generalized force D f per coordinate, `actuator_control` and `actuator_force` (F, k) their
+/// controls and actuations x·F_opt, else `None` for each; `coordinates`, `muscles`,
+/// `actuators` (the column orders); `summary` (the CLI's summary.json). Frames that fail are
+/// listed in `summary["failures"]` with their reason.
 #[pyfunction]
-#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None))]
+#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None, actuators=None))]
 fn static_opt<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
@@ -526,7 +531,9 @@ fn static_opt<'py>(
     lowpass_hz: Option<f64>,
     reserves: Option<f64>,
     reserve_weight: Option<f64>,
+    actuators: Option<Vec<PathBuf>>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    use sinew::io::problem::{ActuatorPatch, PatchError};
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let source = Source::from_py(problem, "problem")?;
@@ -536,35 +543,50 @@ fn static_opt<'py>(
     if reserves.is_none() && reserve_weight.is_some() {
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
-    let (so, summary) = interruptible(py, |stop| {
-        let p = problem_with_motion(&source, Some(&motion), lowpass_hz).map_err(py_err)?;
-        let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
-        let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
-            .map_err(|sinew::error::FieldError { field, reason }| {
+    let patch = ActuatorPatch::read(&actuators.unwrap_or_default(), false, reserves, reserve_weight).map_err(
+        |e| match e {
+            PatchError::File(e) => py_err(e),
+            PatchError::Reserves(sinew::error::FieldError { field, reason }) => {
                 let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
                 PyValueError::new_err(format!("{arg}: {reason} ({field})"))
-            })?;
+            }
+        },
+    )?;
+    let (so, summary) = interruptible(py, |stop| {
+        let p = source
+            .problem_source()
+            .and_then(|s| s.with_motion(&motion, lowpass_hz).with_actuators(&patch))
+            .and_then(|s| s.validate())
+            .map_err(py_err)?;
+        let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
         let halt = || stop.load(Ordering::Relaxed);
-        let so = sinew::run::static_opt::static_optimization_until(&p, &settings, &halt)
+        let so = sinew::run::static_opt::static_optimization_until(&p, &MotionStaticOptSettings::default(), &halt)
             .map_err(py_err)?
             .ok_or_else(|| PyRuntimeError::new_err("interrupted"))?;
         let summary = StaticOptSummary::of(&p, m, &so);
         Ok::<_, PyErr>((so, summary))
     })??;
-    let (n, m) = (so.coordinate_names.len(), so.muscle_names.len());
+    let (n, m, k) = (so.coordinate_names.len(), so.muscle_names.len(), so.actuator_names.len());
     let d = PyDict::new(py);
     d.set_item("t", PyArray1::from_vec(py, so.time.clone()))?;
     d.set_item("activation", rows_array(py, &so.activation, m)?)?;
     d.set_item("force", rows_array(py, &so.force, m)?)?;
     d.set_item("torque", rows_array(py, &so.torque, n)?)?;
     d.set_item("torque_residual", PyArray1::from_vec(py, so.torque_residual.clone()))?;
-    if so.reserve_torque.is_empty() {
-        d.set_item("reserve_torque", py.None())?;
-    } else {
-        d.set_item("reserve_torque", rows_array(py, &so.reserve_torque, n)?)?;
+    for (key, rows, width) in [
+        ("reserve_torque", &so.actuator_torque, n),
+        ("actuator_control", &so.actuator_control, k),
+        ("actuator_force", &so.actuator_force, k),
+    ] {
+        if k == 0 {
+            d.set_item(key, py.None())?;
+        } else {
+            d.set_item(key, rows_array(py, rows, width)?)?;
+        }
     }
     d.set_item("coordinates", PyList::new(py, &so.coordinate_names)?)?;
     d.set_item("muscles", PyList::new(py, &so.muscle_names)?)?;
+    d.set_item("actuators", PyList::new(py, &so.actuator_names)?)?;
     d.set_item("summary", to_py(py, &summary)?)?;
     Ok(d)
 }

@@ -2,7 +2,7 @@
 //! into [`Actuators`]. Every error names the file, the field (`actuators[i].body`, …) and the
 //! reason.
 
-use crate::error::{Result, SinewError};
+use crate::error::{FieldError, Result, SinewError};
 use crate::model::actuators::{Actuator, ActuatorKind, Actuators};
 use crate::model::{Tree, GROUND};
 use nalgebra::Vector3;
@@ -118,6 +118,15 @@ impl ActuatorSpec {
         }
     }
 
+    /// OpenSim's class of the actuator (`CoordinateActuator`, …).
+    pub fn class(&self) -> &'static str {
+        match self {
+            ActuatorSpec::CoordinateActuator { .. } => "CoordinateActuator",
+            ActuatorSpec::PointActuator { .. } => "PointActuator",
+            ActuatorSpec::TorqueActuator { .. } => "TorqueActuator",
+        }
+    }
+
     /// `(optimal_force, min_control, max_control)` as written.
     fn scale(&self) -> (f64, Option<f64>, Option<f64>) {
         match self {
@@ -133,10 +142,17 @@ impl ActuatorSpec {
 struct Cx<'a> {
     path: &'a Path,
     at: String,
+    /// The actuator came from an OpenSim file: fields by their XML tags (`bodyA`).
+    xml: bool,
 }
 
 impl Cx<'_> {
     fn err(&self, field: &str, reason: impl Into<String>) -> SinewError {
+        let field = match (self.xml, field) {
+            (true, "body_a") => "bodyA",
+            (true, "body_b") => "bodyB",
+            (_, f) => f,
+        };
         SinewError::Invalid {
             path: self.path.to_path_buf(),
             field: format!("{}.{field}", self.at),
@@ -182,69 +198,139 @@ impl Cx<'_> {
     }
 }
 
+/// Where an actuator of a list is, for errors: `actuators[i]` in a problem file, or its
+/// element `ForceSet/objects/<Class>[<name>]` in an OpenSim actuator file.
+fn label(spec: &ActuatorSpec, i: usize, xml: bool) -> String {
+    if xml {
+        format!("ForceSet/objects/{}[{}]", spec.class(), spec.name())
+    } else {
+        format!("actuators[{i}]")
+    }
+}
+
 /// Validate the `actuators` list against the model's tree (bodies and independent
 /// coordinates) and its muscle names (a name is unique among muscles and actuators: both
 /// name columns of the outputs); `path` names the file in errors.
 pub fn validate(specs: &[ActuatorSpec], tree: &Tree, muscles: &[String], path: &Path) -> Result<Actuators> {
     let coords = tree.coordinate_names();
-    let mut items = Vec::with_capacity(specs.len());
-    for (i, spec) in specs.iter().enumerate() {
-        let cx = Cx { path, at: format!("actuators[{i}]") };
-        let name = spec.name();
-        if name.is_empty() || name.chars().any(|c| c.is_whitespace() || c.is_control() || c == ',') {
-            return Err(
-                cx.err("name", format!("`{name}` must be non-empty without blanks or commas (it names columns)"))
-            );
-        }
-        if let Some(k) = specs[..i].iter().position(|s| s.name() == name) {
-            return Err(cx.err("name", format!("`{name}` is also the name of actuators[{k}]: names must be unique")));
-        }
-        if muscles.iter().any(|m| m == name) {
-            return Err(cx.err("name", format!("`{name}` is also a muscle's name: names must be unique")));
-        }
-        let (optimal_force, lo, hi) = spec.scale();
-        if !(optimal_force.is_finite() && optimal_force > 0.0) {
-            return Err(cx.err("optimal_force", format!("must be finite and > 0, got {optimal_force}")));
-        }
-        let min_control = lo.unwrap_or(f64::NEG_INFINITY);
-        let max_control = hi.unwrap_or(f64::INFINITY);
-        for (field, v) in [("min_control", lo), ("max_control", hi)] {
-            if v.is_some_and(|x| x.is_nan()) {
-                return Err(cx.err(field, "must be a number (leave it out for no bound)"));
-            }
-        }
-        if min_control > max_control {
-            return Err(cx.err("max_control", format!("{max_control} is below min_control {min_control}")));
-        }
-        let kind = match spec {
-            ActuatorSpec::CoordinateActuator { coordinate, .. } => {
-                let k = super::coordinate_index(&coords, coordinate).map_err(|why| cx.err("coordinate", why))?;
-                ActuatorKind::Coordinate { coordinate: k }
-            }
-            ActuatorSpec::PointActuator { body, point, point_is_global, direction, force_is_global, .. } => {
-                ActuatorKind::Point {
-                    body: cx.body(tree, "body", body, false)?.expect("ground refused"),
-                    point: cx.finite3("point", *point)?,
-                    point_is_global: *point_is_global,
-                    direction: cx.unit("direction", *direction)?,
-                    force_is_global: *force_is_global,
-                }
-            }
-            ActuatorSpec::TorqueActuator { body_a, body_b, axis, torque_is_global, .. } => {
-                let a = cx.body(tree, "body_a", body_a, true)?;
-                let b = cx.body(tree, "body_b", body_b, true)?;
-                if a == b {
-                    return Err(cx.err("body_b", format!("is body_a (`{body_a}`): the torques would cancel")));
-                }
-                ActuatorKind::Torque {
-                    body_a: a,
-                    body_b: b,
-                    axis: cx.unit("axis", *axis)?,
-                    torque_is_global: *torque_is_global,
-                }
-            }
-        };
-        items.push(Actuator { name: name.to_string(), kind, optimal_force, min_control, max_control });
-    }
+    let items = specs
+        .iter()
+        .enumerate()
+        .map(|(i, spec)| {
+            let cx = Cx { path, at: label(spec, i, false), xml: false };
+            actuator(spec, &specs[..i], &coords, tree, muscles, &cx, &|k| label(&specs[k], k, false))
+        })
+        .collect::<Result<Vec<_>>>()?;
     Ok(Actuators { items })
+}
+
+/// Check the actuators `specs[from..]` that came from the OpenSim actuator file `path` (after
+/// the problem's own, `specs[..from]`) as [`validate`] does, the errors naming that file and
+/// each actuator's XML element (`ForceSet/objects/CoordinateActuator[FX].coordinate`).
+pub fn check_appended(specs: &[ActuatorSpec], from: usize, tree: &Tree, muscles: &[String], path: &Path) -> Result<()> {
+    let coords = tree.coordinate_names();
+    for (i, spec) in specs.iter().enumerate().skip(from) {
+        let cx = Cx { path, at: label(spec, i, true), xml: true };
+        actuator(spec, &specs[..i], &coords, tree, muscles, &cx, &|k| label(&specs[k], k, k >= from))?;
+    }
+    Ok(())
+}
+
+/// One actuator, checked against the earlier ones `before` (names unique; `name_of` says
+/// where they are), the coordinates, the tree and the muscle names.
+fn actuator(
+    spec: &ActuatorSpec,
+    before: &[ActuatorSpec],
+    coords: &[String],
+    tree: &Tree,
+    muscles: &[String],
+    cx: &Cx,
+    name_of: &dyn Fn(usize) -> String,
+) -> Result<Actuator> {
+    let name = spec.name();
+    if name.is_empty() || name.chars().any(|c| c.is_whitespace() || c.is_control() || c == ',') {
+        return Err(cx.err("name", format!("`{name}` must be non-empty without blanks or commas (it names columns)")));
+    }
+    if let Some(k) = before.iter().position(|s| s.name() == name) {
+        return Err(cx.err("name", format!("`{name}` is also the name of {}: names must be unique", name_of(k))));
+    }
+    if muscles.iter().any(|m| m == name) {
+        return Err(cx.err("name", format!("`{name}` is also a muscle's name: names must be unique")));
+    }
+    let (optimal_force, lo, hi) = spec.scale();
+    if !(optimal_force.is_finite() && optimal_force > 0.0) {
+        return Err(cx.err("optimal_force", format!("must be finite and > 0, got {optimal_force}")));
+    }
+    let min_control = lo.unwrap_or(f64::NEG_INFINITY);
+    let max_control = hi.unwrap_or(f64::INFINITY);
+    for (field, v) in [("min_control", lo), ("max_control", hi)] {
+        if v.is_some_and(|x| x.is_nan()) {
+            return Err(cx.err(field, "must be a number (leave it out for no bound)"));
+        }
+    }
+    if min_control > max_control {
+        return Err(cx.err("max_control", format!("{max_control} is below min_control {min_control}")));
+    }
+    let kind = match spec {
+        ActuatorSpec::CoordinateActuator { coordinate, .. } => {
+            let k = super::coordinate_index(coords, coordinate).map_err(|why| cx.err("coordinate", why))?;
+            ActuatorKind::Coordinate { coordinate: k }
+        }
+        ActuatorSpec::PointActuator { body, point, point_is_global, direction, force_is_global, .. } => {
+            ActuatorKind::Point {
+                body: cx.body(tree, "body", body, false)?.expect("ground refused"),
+                point: cx.finite3("point", *point)?,
+                point_is_global: *point_is_global,
+                direction: cx.unit("direction", *direction)?,
+                force_is_global: *force_is_global,
+            }
+        }
+        ActuatorSpec::TorqueActuator { body_a, body_b, axis, torque_is_global, .. } => {
+            let a = cx.body(tree, "body_a", body_a, true)?;
+            let b = cx.body(tree, "body_b", body_b, true)?;
+            if a == b {
+                return Err(cx.err("body_b", format!("is body_a (`{body_a}`): the torques would cancel")));
+            }
+            ActuatorKind::Torque { body_a: a, body_b: b, axis: cx.unit("axis", *axis)?, torque_is_global: *torque_is_global }
+        }
+    };
+    Ok(Actuator { name: name.to_string(), kind, optimal_force, min_control, max_control })
+}
+
+/// The suffix of a reserve actuator's name: `<coordinate>_reserve`.
+pub const RESERVE_SUFFIX: &str = "_reserve";
+
+/// Reserve actuators on every coordinate (`--reserves F_OPT [--reserve-weight W]`): one
+/// OpenSim `CoordinateActuator` per coordinate named `<coordinate>_reserve` with unbounded
+/// controls (OpenSim's default), as OpenSim's static optimisation creates them on every
+/// unconstrained coordinate (it names them `<coordinate>_actuator`; sinew's `_reserve` says
+/// what they are for). A weight `W` on the control squared is the actuator of optimal force
+/// `F_OPT/√W`: the cost `W x²` with actuation `x F_OPT` is `x'²` with `x' = √W x` and
+/// actuation `x' F_OPT/√W`. `F_OPT = 0` adds none. Errors name the setting (`optimal_force`
+/// or `weight`).
+pub fn reserve_specs(
+    coordinates: &[String],
+    optimal_force: f64,
+    weight: Option<f64>,
+) -> std::result::Result<Vec<ActuatorSpec>, FieldError> {
+    if !(optimal_force.is_finite() && optimal_force >= 0.0) {
+        return Err(FieldError::new("optimal_force", format!("must be finite and ≥ 0, got {optimal_force}")));
+    }
+    let weight = weight.unwrap_or(1.0);
+    if !(weight.is_finite() && weight > 0.0) {
+        return Err(FieldError::new("weight", format!("must be finite and > 0, got {weight}")));
+    }
+    if optimal_force == 0.0 {
+        return Ok(Vec::new());
+    }
+    Ok(coordinates
+        .iter()
+        .map(|c| ActuatorSpec::CoordinateActuator {
+            name: format!("{c}{RESERVE_SUFFIX}"),
+            coordinate: c.clone(),
+            optimal_force: optimal_force / weight.sqrt(),
+            min_control: None,
+            max_control: None,
+        })
+        .collect())
 }

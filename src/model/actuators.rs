@@ -12,11 +12,13 @@
 //! `J_p` is the translational Jacobian of the point and `J_ω,X` the angular Jacobian of
 //! body `X` (zero for ground), so `τ = a d(q)`. Controls lie in `[min_control, max_control]`
 //! (OpenSim's defaults −∞ and +∞). How the tools use actuators is theirs to decide; here they
-//! are data with their generalized-force directions ([`Actuator::direction_into`]).
+//! are data with their generalized-force directions ([`Actuator::direction_into`], all of them at
+//! once with their rate in [`ActuatorMap`]).
 
-use super::rigid::{BodyPoint, Frames, Tree};
-use crate::math::Vec3;
+use super::rigid::{lift, lift_m, Frames, JointKind, Tree};
+use crate::math::{DMat, Dual, Mat3, Scalar, Vec3};
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 /// What an actuator applies and where (validated: indices in range, unit vectors).
 #[derive(Clone, Debug, PartialEq)]
@@ -95,44 +97,65 @@ impl Actuators {
     pub fn len(&self) -> usize {
         self.items.len()
     }
+
+    /// The names, in order.
+    pub fn names(&self) -> Vec<String> {
+        self.items.iter().map(|a| a.name.clone()).collect()
+    }
+
+    /// The `trajectory.csv` columns of the actuators of a model with tree `tree` (none without
+    /// actuators): the actuation of each, `actuator_<name>_n` (a force) or `…_nm` (a moment),
+    /// then the rate of each, `actuator_rate_<name>_n_s` or `…_nm_s`.
+    pub fn column_names(&self, tree: &Tree) -> Vec<String> {
+        let unit = |a: &Actuator| if a.unit(tree) == "N" { "n" } else { "nm" };
+        let force = self.items.iter().map(|a| format!("actuator_{}_{}", a.name, unit(a)));
+        let rate = self.items.iter().map(|a| format!("actuator_rate_{}_{}_s", a.name, unit(a)));
+        force.chain(rate).collect()
+    }
 }
 
 /// World rotation of body `b`'s frame.
-fn body_rotation(tree: &Tree, f: &Frames<f64>, b: usize) -> nalgebra::Matrix3<f64> {
+fn body_rotation<T: Scalar>(tree: &Tree, f: &Frames<T>, b: usize) -> Mat3<T> {
     let body = &tree.bodies[b];
     match &body.rotation {
         None => f.rot[body.joint],
-        Some(r) => f.rot[body.joint] * r,
+        Some(r) => f.rot[body.joint] * lift_m::<T>(r),
     }
 }
 
 impl Actuator {
     /// The generalized force per unit actuation `d(q)` (table in the module docs) into `out`
-    /// (length n, overwritten), at the frames `f` of `q`.
-    pub fn direction_into(&self, tree: &Tree, f: &Frames<f64>, out: &mut [f64]) {
-        out.iter_mut().for_each(|x| *x = 0.0);
+    /// (length n, overwritten), at the frames `f` of `q`. One generic function: on `f64` for
+    /// `D(q)`, on dual frames (tangent `q̇`) for `d` and its rate `ḋ = (∂d/∂q) q̇` at once
+    /// (the tangent part). No allocation.
+    pub fn direction_into<T: Scalar>(&self, tree: &Tree, f: &Frames<T>, out: &mut [T]) {
+        out.iter_mut().for_each(|x| *x = T::zero());
         match &self.kind {
-            ActuatorKind::Coordinate { coordinate } => out[*coordinate] = 1.0,
+            ActuatorKind::Coordinate { coordinate } => out[*coordinate] = T::one(),
             ActuatorKind::Point { body, point, point_is_global, direction, force_is_global } => {
-                let b = &tree.bodies[*body];
+                let frame = tree.bodies[*body].joint;
                 // A ground-fixed point acts at the body point that is there now.
-                let (x, p) = if *point_is_global {
-                    (*point, BodyPoint { body: *body, frame: b.joint, local: Vector3::zeros() })
+                let x: Vec3<T> = if *point_is_global {
+                    lift::<T>(point)
                 } else {
-                    let p = tree.body_point(*body, point);
-                    (tree.point_position(f, &p), p)
+                    tree.point_position(f, &tree.body_point(*body, point))
                 };
-                let d = if *force_is_global { *direction } else { body_rotation(tree, f, *body) * direction };
-                let mut jac: Vec<Vec3<f64>> = vec![Vector3::zeros(); out.len()];
-                tree.point_jacobian_into(f, &p, &x, &mut jac);
-                for (o, col) in out.iter_mut().zip(&jac) {
-                    *o = col.dot(&d);
+                let d: Vec3<T> =
+                    if *force_is_global { lift::<T>(direction) } else { body_rotation(tree, f, *body) * lift::<T>(direction) };
+                // d_c = J_p,cᵀ d̂ = Σ_j f′_j (s_v,j + s_ω,j × (x − o_j)) · d̂ over the joints of c
+                // moving the body ([`Tree::point_jacobian_into`], dotted at once).
+                for (j, joint) in tree.joints.iter().enumerate() {
+                    let Some(c) = joint.coordinate else { continue };
+                    if tree.moves(j, frame) {
+                        let mo = joint.kind.motion(f.axis[j]);
+                        out[c] += (mo.lin + mo.ang.cross(&(x - f.origin[j]))).dot(&d) * f.rate[j];
+                    }
                 }
             }
             ActuatorKind::Torque { body_a, body_b, axis, torque_is_global } => {
-                let axis_world = match (torque_is_global, body_a) {
-                    (false, Some(a)) => body_rotation(tree, f, *a) * axis,
-                    _ => *axis,
+                let axis_world: Vec3<T> = match (torque_is_global, body_a) {
+                    (false, Some(a)) => body_rotation(tree, f, *a) * lift::<T>(axis),
+                    _ => lift::<T>(axis),
                 };
                 for (body, sign) in [(body_a, 1.0), (body_b, -1.0)] {
                     let Some(b) = body else { continue };
@@ -142,11 +165,152 @@ impl Actuator {
                         let Some(c) = joint.coordinate else { continue };
                         if tree.moves(j, frame) {
                             let w = joint.kind.motion(f.axis[j]).ang * f.rate[j];
-                            out[c] += sign * w.dot(&axis_world);
+                            out[c] += T::cst(sign) * w.dot(&axis_world);
                         }
                     }
                 }
             }
+        }
+    }
+
+    /// The actuation at control `x`: `x · optimal_force` (N·m or N).
+    pub fn force_at(&self, control: f64) -> f64 {
+        control * self.optimal_force
+    }
+
+    /// The force window `[min_control, max_control] · optimal_force` (N·m or N; may be
+    /// infinite).
+    pub fn force_bounds(&self) -> (f64, f64) {
+        (self.min_control * self.optimal_force, self.max_control * self.optimal_force)
+    }
+}
+
+/// The actuators' generalized-force map at one state, `D(q) = [d_1 … d_k]` (n × k), and its
+/// rate `Ḋ = dD/dt` along `q̇`, so that the actuators' generalized force is `τ_a = D f` and
+/// its rate `τ̇_a = Ḋ f + D ḟ` (`f` the actuations, N·m or N). Reused buffers: the updates
+/// allocate nothing.
+#[derive(Clone, Debug)]
+pub struct ActuatorMap {
+    /// `D(q)` (n × k; per unit actuation: 1 or m).
+    pub d: DMat,
+    /// `Ḋ` along `q̇` (n × k, per second).
+    pub d_rate: DMat,
+    col: Vec<f64>,
+    col_dual: Vec<Dual>,
+}
+
+impl ActuatorMap {
+    /// Buffers for `k` actuators on `n` coordinates.
+    pub fn new(n: usize, k: usize) -> Self {
+        ActuatorMap {
+            d: DMat::zeros(n, k),
+            d_rate: DMat::zeros(n, k),
+            col: vec![0.0; n],
+            col_dual: vec![Dual::default(); n],
+        }
+    }
+
+    /// `D(q)` at the frames `f` of `q` (`d_rate` left as it was).
+    pub fn update(&mut self, actuators: &Actuators, tree: &Tree, f: &Frames<f64>) {
+        for (j, a) in actuators.items.iter().enumerate() {
+            a.direction_into(tree, f, &mut self.col);
+            self.d.column_mut(j).copy_from_slice(&self.col);
+        }
+    }
+
+    /// `D(q)` and `Ḋ` at the dual frames `f` of `q` (tangent `q̇`): the real and tangent
+    /// parts of one evaluation (the real part equals [`ActuatorMap::update`]'s bit for bit).
+    pub fn update_with_rate(&mut self, actuators: &Actuators, tree: &Tree, f: &Frames<Dual>) {
+        for (j, a) in actuators.items.iter().enumerate() {
+            a.direction_into(tree, f, &mut self.col_dual);
+            for (i, x) in self.col_dual.iter().enumerate() {
+                self.d[(i, j)] = x.re;
+                self.d_rate[(i, j)] = x.du;
+            }
+        }
+    }
+}
+
+/// What an actuator is for in OpenSim's workflow, as its reports judge it (spec gait.md §1,
+/// §7): a residual acts on the floating base (a force along a translation of it or on its
+/// body, a moment about a rotation of it or on its body against ground), a reserve on a
+/// joint's coordinate; anything else is a plain actuator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActuatorRole {
+    /// A residual force on the floating base (N).
+    ResidualForce,
+    /// A residual moment on the floating base (N·m).
+    ResidualMoment,
+    /// A reserve on a joint coordinate (N·m, or N on a translation).
+    Reserve,
+    /// Another actuator (no best-practice limit).
+    Other,
+}
+
+/// The floating base of a tree: the coordinates of the joint chain from ground to the first
+/// body when that chain can translate (a free or planar joint: the pelvis of a walking
+/// model), and the bodies at its end. `None` when no chain from ground to a body has a
+/// translation (an arm fixed to ground).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FloatingBase {
+    /// The base's coordinates (indices in `q`).
+    pub coordinates: Vec<usize>,
+    /// The bodies it carries (indices in [`Tree::bodies`]).
+    pub bodies: Vec<usize>,
+}
+
+/// The floating base of `tree` ([`FloatingBase`]): the first body (in body order) whose
+/// frame's chain from ground carries no other body and contains a prismatic joint.
+pub fn floating_base(tree: &Tree) -> Option<FloatingBase> {
+    let carries_body = |j: usize| tree.bodies.iter().any(|b| b.joint == j);
+    tree.bodies.iter().find_map(|b| {
+        let chain: Vec<usize> = (0..tree.joints.len()).filter(|&j| tree.moves(j, b.joint)).collect();
+        let root = chain.iter().all(|&j| j == b.joint || !carries_body(j));
+        let translates = chain.iter().any(|&j| tree.joints[j].kind == JointKind::Prismatic);
+        (root && translates).then(|| FloatingBase {
+            coordinates: chain.iter().filter_map(|&j| tree.joints[j].coordinate).collect(),
+            bodies: tree.bodies.iter().enumerate().filter(|(_, o)| o.joint == b.joint).map(|(i, _)| i).collect(),
+        })
+    })
+}
+
+/// Whether coordinate `c` of `tree` translates (a prismatic joint drives it): its
+/// generalized force is in N, else in N·m.
+pub fn translational(tree: &Tree, c: usize) -> bool {
+    tree.joints.iter().any(|j| j.coordinate == Some(c) && j.kind == JointKind::Prismatic)
+}
+
+impl Actuator {
+    /// Its role for the best-practice limits ([`ActuatorRole`]) in a tree with floating base
+    /// `base`.
+    pub fn role(&self, tree: &Tree, base: Option<&FloatingBase>) -> ActuatorRole {
+        let on_base_body = |b: &Option<usize>| b.is_some_and(|b| base.is_some_and(|fb| fb.bodies.contains(&b)));
+        match &self.kind {
+            ActuatorKind::Coordinate { coordinate } => {
+                match (base.is_some_and(|fb| fb.coordinates.contains(coordinate)), translational(tree, *coordinate)) {
+                    (true, true) => ActuatorRole::ResidualForce,
+                    (true, false) => ActuatorRole::ResidualMoment,
+                    (false, _) => ActuatorRole::Reserve,
+                }
+            }
+            ActuatorKind::Point { body, .. } if on_base_body(&Some(*body)) => ActuatorRole::ResidualForce,
+            ActuatorKind::Torque { body_a, body_b, .. }
+                if (on_base_body(body_a) && body_b.is_none()) || (on_base_body(body_b) && body_a.is_none()) =>
+            {
+                ActuatorRole::ResidualMoment
+            }
+            _ => ActuatorRole::Other,
+        }
+    }
+
+    /// The unit of its actuation: `N` for a force (a point actuator, a coordinate actuator on
+    /// a translation), `N·m` for a moment.
+    pub fn unit(&self, tree: &Tree) -> &'static str {
+        match &self.kind {
+            ActuatorKind::Coordinate { coordinate } if translational(tree, *coordinate) => "N",
+            ActuatorKind::Point { .. } => "N",
+            _ => "N·m",
         }
     }
 }

@@ -84,6 +84,23 @@ pub fn table(c: &Comparison) -> String {
             row("          peak interaction force (N)", all(&|r| opt(get(r).and_then(|x| x.peak_force_n), 3)));
         }
     }
+    if let Some(a0) = &r0.actuators {
+        let act = |r: &RunSummary, j: usize| r.actuators.as_ref().and_then(|a| a.actuators.get(j).cloned());
+        row(
+            "ACTUATORS muscles' share of the torques",
+            all(&|r| r.actuators.as_ref().map_or("-".into(), |a| format!("{:.3}", a.muscles_torque_share))),
+        );
+        for (j, a) in a0.actuators.iter().enumerate() {
+            row(
+                &format!("  {} peak |f| ({})", a.name, a.unit),
+                all(&|r| act(r, j).map_or("-".into(), |x| format!("{:.3}", x.peak))),
+            );
+            row(
+                &format!("  {} RMS f / share", a.name),
+                all(&|r| act(r, j).map_or("-".into(), |x| format!("{:.2} / {:.3}", x.rms, x.torque_share))),
+            );
+        }
+    }
     row("WALL TIME (s)", all(&|r| format!("{:.3}", r.wall_time_s)));
     let _ = writeln!(s);
     // Per-muscle block.

@@ -1,6 +1,7 @@
 //! A run's results as OpenSim files: `motion.mot` (the simulated `q`, rotations in degrees,
 //! coordinate names, `inDegrees=yes`), `activation.sto` and `force.sto` (muscle names as
-//! columns), which OpenSim's `TimeSeriesTable`/`Storage` and GUI load with the same model.
+//! columns, then one column per actuator under its name: its control `f / F_opt` and its
+//! actuation `f`), which OpenSim's `TimeSeriesTable`/`Storage` and GUI load with the same model.
 //! Recorded by an [`Observer`] of the loop (one row per record). And the tables of static
 //! optimisation along a motion, as OpenSim's `StaticOptimization` writes them.
 
@@ -25,7 +26,10 @@ pub struct OpenSimResults {
     coordinates: Vec<String>,
     /// Per coordinate: rad → deg factor (1 for translations).
     scale: Vec<f64>,
+    /// Muscle names, then actuator names.
     muscles: Vec<String>,
+    /// The actuators' optimal forces (N·m or N; their control is `f / F_opt`).
+    optimal_force: Vec<f64>,
     time: Vec<f64>,
     q: Vec<Vec<f64>>,
     activation: Vec<Vec<f64>>,
@@ -74,6 +78,10 @@ impl OpenSimResults {
 
 impl Observer for OpenSimResults {
     fn start(&mut self, info: &RunInfo) {
+        if self.optimal_force.is_empty() && !info.actuator_names.is_empty() {
+            self.muscles.extend(info.actuator_names.iter().cloned());
+            self.optimal_force.clone_from(&info.actuator_optimal_force);
+        }
         let k = info.records.min(1 << 20);
         self.time.reserve(k);
         self.q.reserve(k);
@@ -84,8 +92,9 @@ impl Observer for OpenSimResults {
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
         self.time.push(rec.t);
         self.q.push(rec.q.iter().zip(&self.scale).map(|(q, s)| q * s).collect());
-        self.activation.push(rec.activation.iter().copied().collect());
-        self.force.push(rec.phi.iter().copied().collect());
+        let controls = rec.actuator_force.iter().zip(&self.optimal_force).map(|(f, o)| f / o);
+        self.activation.push(rec.activation.iter().copied().chain(controls).collect());
+        self.force.push(rec.phi.iter().chain(rec.actuator_force.iter()).copied().collect());
         Ok(())
     }
 }
@@ -98,39 +107,26 @@ pub const FORCE_STO: &str = "static_optimization_force.sto";
 pub const ACTIVATION_PNG: &str = "static_optimization_activation.png";
 
 /// Write `static_optimization_activation.sto` and `static_optimization_force.sto` of `so` into
-/// `dir` (OpenSim's format, muscle names as columns); returns the files written.
+/// `dir` (OpenSim's format, muscle names as columns, then one column per actuator under its
+/// name as OpenSim writes them: its control in the activation table, its actuation `x F_opt`
+/// in the force table); returns the files written.
 pub fn write_static_opt_tables(so: &MotionStaticOpt, dir: &Path, name: &str) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
-    // With reserves, OpenSim's tables carry one more column per reserve actuator: its
-    // control in the activation table and its torque in the force table.
-    let reserved: Vec<usize> = match so.reserve_torque.first() {
-        Some(_) => (0..so.coordinate_names.len())
-            .filter(|j| so.reserve_optimal_force.get(*j).is_some_and(|f| *f > 0.0))
-            .collect(),
-        None => Vec::new(),
-    };
     let mut labels = so.muscle_names.clone();
-    labels.extend(reserved.iter().map(|j| format!("{}_reserve", so.coordinate_names[*j])));
-    let widen =
-        |rows: &[Vec<f64>], per_unit: bool| -> Vec<Vec<f64>> {
-            rows.iter()
-                .zip(so.reserve_torque.iter().chain(std::iter::repeat(&Vec::new())))
-                .map(|(row, tr)| {
-                    let mut r = row.clone();
-                    r.extend(reserved.iter().map(|j| {
-                        if per_unit {
-                            tr[*j] / so.reserve_optimal_force[*j]
-                        } else {
-                            tr[*j]
-                        }
-                    }));
-                    r
-                })
-                .collect()
-        };
+    labels.extend(so.actuator_names.iter().cloned());
+    let widen = |rows: &[Vec<f64>], actuators: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        rows.iter()
+            .zip(actuators.iter().chain(std::iter::repeat(&Vec::new())))
+            .map(|(row, a)| row.iter().chain(a.iter()).copied().collect())
+            .collect()
+    };
     for (file, rows, title) in [
-        (ACTIVATION_STO, widen(&so.activation, true), format!("{name}_StaticOptimization_activation")),
-        (FORCE_STO, widen(&so.force, false), format!("{name}_StaticOptimization_force")),
+        (
+            ACTIVATION_STO,
+            widen(&so.activation, &so.actuator_control),
+            format!("{name}_StaticOptimization_activation"),
+        ),
+        (FORCE_STO, widen(&so.force, &so.actuator_force), format!("{name}_StaticOptimization_force")),
     ] {
         let p = dir.join(file);
         write_table(&p, &title, TableKind::Storage, &labels, &so.time, &rows)?;

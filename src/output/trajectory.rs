@@ -19,6 +19,22 @@ pub fn csv_header_with_loads(joint_names: &[String], muscle_names: &[String], lo
     h
 }
 
+/// [`csv_header_with_loads`], then the actuator columns (the actuations, then their rates;
+/// [`crate::model::Actuators::column_names`]; none without actuators).
+pub fn csv_header_full(
+    joint_names: &[String],
+    muscle_names: &[String],
+    load_columns: &[String],
+    actuator_columns: &[String],
+) -> String {
+    let mut h = csv_header_with_loads(joint_names, muscle_names, load_columns);
+    for c in actuator_columns {
+        h.push(',');
+        h.push_str(c);
+    }
+    h
+}
+
 /// The header of `trajectory.csv` for these coordinate and muscle names.
 pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
     let mut h: Vec<String> = vec!["t_s".into()];
@@ -52,7 +68,8 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
 /// solve time (`{:.2}`) and `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
 pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
     use crate::io::numfmt::{push_fixed, push_sci};
-    let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
+    let extra = r.loads.len() + 2 * r.actuator_force.len();
+    let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + extra + 10));
     push_fixed(&mut s, r.t, 6);
     for v in [&r.q, &r.qd, &r.q_ref] {
         for x in v.iter() {
@@ -87,7 +104,7 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
     push_fixed(&mut s, r.solve_us, 2);
     s.push(b',');
     push_sci(&mut s, r.so_distance, 7);
-    for x in &r.loads {
+    for x in r.loads.iter().chain(r.actuator_force.iter()).chain(r.actuator_rate.iter()) {
         s.push(b',');
         push_sci(&mut s, *x, 10);
     }
@@ -98,7 +115,11 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
 /// Write `trace` as `trajectory.csv`: one row per record, a header naming every column
 /// (angles in rad, with `_deg` copies for reading by eye).
 pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<()> {
-    writeln!(out, "{}", csv_header_with_loads(&trace.joint_names, &trace.muscle_names, &trace.load_columns))?;
+    writeln!(
+        out,
+        "{}",
+        csv_header_full(&trace.joint_names, &trace.muscle_names, &trace.load_columns, &trace.actuator_columns)
+    )?;
     for r in &trace.steps {
         write_csv_row(&mut out, r)?;
     }
@@ -151,7 +172,7 @@ impl Drop for CsvTrace {
 
 impl Observer for CsvTrace {
     fn start(&mut self, info: &RunInfo) {
-        let header = csv_header_with_loads(&info.joint_names, &info.muscle_names, &info.load_columns);
+        let header = csv_header_full(&info.joint_names, &info.muscle_names, &info.load_columns, &info.actuator_columns);
         if let Some(out) = self.out.as_mut() {
             // A failure here shows again at the first record.
             let _ = writeln!(out, "{header}");

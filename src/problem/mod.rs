@@ -47,8 +47,9 @@ pub struct Problem {
     pub inputs: Vec<PathBuf>,
     /// External loads (empty: no machine acts on the body).
     pub loads: Loads,
-    /// Actuators other than muscles (empty: muscles only). Data for the tools; the
-    /// actuation test ([`crate::model::actuators::undriven_coordinates`]) counts them.
+    /// Actuators other than muscles (empty: muscles only): residuals and reserves in static
+    /// optimisation and in the closed loop (their actuations are states); the actuation test
+    /// ([`crate::model::actuators::undriven_coordinates`]) counts them.
     pub actuators: Actuators,
     /// The model's default pose (rad or m, in the order of `q`): each coordinate's `default`
     /// (0 when the file gives none).
@@ -68,7 +69,8 @@ impl Problem {
         }
     }
 
-    /// The closed loop of the problem (model, controller, reference, per-muscle data, loads),
+    /// The closed loop of the problem (model, controller, reference, per-muscle data, loads,
+    /// actuators),
     /// with the look-ahead from its limits (`resolver.limits.lookahead_s`, default
     /// [`DEFAULT_LOOKAHEAD_S`](crate::model::limits::DEFAULT_LOOKAHEAD_S) = 5 ms).
     pub fn closed_loop(&self) -> ClosedLoop<'_> {
@@ -82,6 +84,7 @@ impl Problem {
             lookahead_s: self.resolver.limits.lookahead_s.unwrap_or(crate::model::limits::DEFAULT_LOOKAHEAD_S),
             static_opt_cost: self.static_opt.cost,
             loads: &self.loads,
+            actuators: &self.actuators,
         }
     }
 }

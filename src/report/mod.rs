@@ -2,6 +2,7 @@
 //!
 //! Everything here is computed from a finished [`Simulation`]; nothing is hard-coded.
 
+pub mod actuators;
 pub mod loads;
 pub mod metabolics;
 pub mod so_distance;
@@ -197,6 +198,11 @@ pub struct RunSummary {
     /// External loads: work, peak forces, deviation of unknown point loads ([`crate::model::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::report::loads::LoadSummary>,
+    /// Actuators other than muscles: peak and RMS actuation, share of the generalized forces
+    /// and the residual/reserve verdicts ([`crate::report::actuators`]); absent without
+    /// actuators.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuators: Option<crate::report::actuators::ActuatorReport>,
 }
 
 /// Normalised Shannon entropy of non-negative shares (1 for equal shares).
@@ -273,6 +279,7 @@ pub struct SummaryBuilder {
     muscles: Vec<MuscleAcc>,
     last: Option<StepRecord>,
     loads: crate::report::loads::LoadAccumulator,
+    actuators: Option<crate::report::actuators::ActuatorAccumulator>,
 }
 
 impl SummaryBuilder {
@@ -297,6 +304,8 @@ impl SummaryBuilder {
             muscles: vec![MuscleAcc { peak_activation: f64::NEG_INFINITY, ..MuscleAcc::default() }; m],
             last: None,
             loads: crate::report::loads::LoadAccumulator::new(&p.loads, p.model.dof(), o.dt_s),
+            actuators: (!p.actuators.is_empty())
+                .then(|| crate::report::actuators::ActuatorAccumulator::new(&p.model.tree, &p.actuators)),
         }
     }
 
@@ -370,6 +379,9 @@ impl SummaryBuilder {
             self.flags[k] += flags[k] as usize;
         }
         self.loads.add(r);
+        if let Some(acc) = &mut self.actuators {
+            acc.add(r.q.as_slice(), r.actuator_force.as_slice(), r.muscle_torque.as_slice());
+        }
         match &mut self.last {
             Some(l) => l.clone_from(r),
             None => self.last = Some(r.clone()),
@@ -416,18 +428,29 @@ impl SummaryBuilder {
         let effort_sh = shares(&effort);
         let final_act: Vec<f64> = (0..m).map(|i| last.activation[i].max(0.0)).collect();
         let act_sh = shares(&final_act);
-        // Static optimisation at the final posture for the final muscle torque τ = RᵀΦ.
+        // Static optimisation at the final posture for the final torque τ = RᵀΦ (+ D f, over
+        // the muscles and the actuators).
         let arms = p.model.moment_arms(last.q.as_slice());
-        let torque = arms.tr_mul(&last.phi);
-        let so = static_optimisation(
-            &p.model,
-            last.q.as_slice(),
-            Some(torque.as_slice()),
-            &p.limits,
-            p.static_opt.cost,
-            &p.name,
-        )
-        .ok();
+        let mut torque = arms.tr_mul(&last.phi);
+        let so = if p.actuators.is_empty() {
+            static_optimisation(&p.model, last.q.as_slice(), Some(torque.as_slice()), &p.limits, p.static_opt.cost, &p.name)
+                .ok()
+        } else {
+            let mut map = crate::model::actuators::ActuatorMap::new(n, p.actuators.len());
+            map.update(&p.actuators, &p.model.tree, &p.model.tree.frames(last.q.as_slice()));
+            torque.gemv(1.0, &map.d, &last.actuator_force, 1.0);
+            crate::sim::static_optimisation_actuated(
+                &p.model,
+                &p.actuators,
+                last.q.as_slice(),
+                Some(torque.as_slice()),
+                &p.limits,
+                p.static_opt.cost,
+                &p.name,
+            )
+            .ok()
+            .map(|(phi, _)| phi)
+        };
         let k = records as f64;
         let muscles: Vec<MuscleSummary> = p
             .model
@@ -492,6 +515,7 @@ impl SummaryBuilder {
             wall_time_s: run.wall_time_s,
             recording_wall_time_s: run.recording_wall_time_s,
             loads: self.loads.finish(),
+            actuators: self.actuators.as_ref().map(|a| a.finish()),
         }
     }
 }

@@ -2,10 +2,11 @@
 //! the loop: it shows the drift of the rate-level resolvers and the convergence of `effort`.
 
 use crate::math::DVec;
-use crate::model::{Model, MuscleLimits, Workspace};
+use crate::model::actuators::ActuatorMap;
+use crate::model::{Actuators, Model, MuscleLimits, Workspace};
 use crate::qp::QpBackend;
 use crate::sim::{Observer, RunInfo, StepRecord};
-use crate::static_opt::{StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus};
+use crate::static_opt::{ActuatorColumns, StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus};
 
 /// The distance of the forces from static optimisation at each record (unweighted, at the
 /// current posture, muscle torque and contractile lengths; warm-started), for the
@@ -17,6 +18,10 @@ use crate::static_opt::{StaticOpt, StaticOptCost, StaticOptProblem, StaticOptSta
 /// [`crate::sim::TraceRecorder`], the records a [`crate::sim::Decimated`] trace keeps for the
 /// figures) and passes every record on; the others carry NaN. Each distance is one static
 /// optimisation at the record's state, warm-started from the last.
+///
+/// With actuators ([`SoDistance::with_actuators`]) the optimisation is over the muscles and the
+/// actuators for the whole torque `RᵀΦ + D f`, and the distance includes the actuations,
+/// `‖((Φ − Φ_SO)/F_max, (f − f_SO)/F_opt)‖₂`.
 pub struct SoDistance<'a, O> {
     model: &'a Model,
     limits: &'a [MuscleLimits],
@@ -34,7 +39,12 @@ pub struct SoDistance<'a, O> {
     phi: DVec,
     tau: DVec,
     l_ce: DVec,
+    actuators: &'a Actuators,
+    map: ActuatorMap,
 }
+
+/// No actuators.
+static NO_ACTUATORS: Actuators = Actuators { items: Vec::new() };
 
 impl<'a, O: Observer> SoDistance<'a, O> {
     /// The distance of `model`'s forces (muscle limits `limits`, cost `cost`) at the records
@@ -54,7 +64,17 @@ impl<'a, O: Observer> SoDistance<'a, O> {
             phi: DVec::zeros(m),
             tau: DVec::zeros(n),
             l_ce: DVec::zeros(m),
+            actuators: &NO_ACTUATORS,
+            map: ActuatorMap::new(n, 0),
         }
+    }
+
+    /// The same with the actuators `actuators` (their actuations are the records'
+    /// `actuator_force`).
+    pub fn with_actuators(mut self, actuators: &'a Actuators) -> Self {
+        self.map = ActuatorMap::new(self.model.dof(), actuators.len());
+        self.actuators = actuators;
+        self
     }
 
     /// The distance at the state `(q, q̇, S)` of record `rec` (a pass of the muscle geometry of
@@ -75,6 +95,11 @@ impl<'a, O: Observer> SoDistance<'a, O> {
             self.l_ce[i] = kin.length[i] - rec.s[i];
         }
         self.tau.gemv_tr(1.0, &kin.moment_arms, &self.phi, 0.0);
+        let actuated = !self.actuators.is_empty();
+        if actuated {
+            self.map.update(self.actuators, &model.tree, self.ws.frames());
+            self.tau.gemv(1.0, &self.map.d, &rec.actuator_force, 1.0);
+        }
         let p = StaticOptProblem {
             model,
             lengths: &kin.length,
@@ -84,6 +109,7 @@ impl<'a, O: Observer> SoDistance<'a, O> {
             weights: &self.ones,
             limits: self.limits,
             cost: self.cost,
+            actuators: actuated.then_some(ActuatorColumns { actuators: self.actuators, map: &self.map.d }),
         };
         if self.solver.solve(&p, &mut self.phi_so) != StaticOptStatus::Solved {
             return f64::NAN;
@@ -91,6 +117,10 @@ impl<'a, O: Observer> SoDistance<'a, O> {
         let mut d2 = 0.0;
         for (i, mu) in model.muscles.iter().enumerate() {
             let d = (self.phi[i] - self.phi_so[i]) / mu.hill.f_max;
+            d2 += d * d;
+        }
+        for (j, a) in self.actuators.items.iter().enumerate() {
+            let d = (rec.actuator_force[j] - self.solver.actuator_force()[j]) / a.optimal_force;
             d2 += d * d;
         }
         d2.sqrt()

@@ -1,8 +1,11 @@
 //! `summary.json` of `sinew static-opt`: frames, time per frame, failed frames with their
-//! reason, the largest torque residual, peak activations and reserve torques.
+//! reason, the largest torque residual, peak activations, and with actuators their
+//! generalized forces per coordinate and the residual/reserve report
+//! ([`crate::report::actuators`]).
 
-use crate::control::Motion;
+use crate::control::{Motion, ReferenceSample};
 use crate::problem::Problem;
+use crate::report::actuators::{ActuatorAccumulator, ActuatorReport};
 use crate::static_opt::along::{FrameFailure, MotionStaticOpt};
 use serde::{Deserialize, Serialize};
 
@@ -31,9 +34,14 @@ pub struct StaticOptSummary {
     pub muscles: Vec<String>,
     /// Peak activation per muscle.
     pub peak_activation: Vec<f64>,
-    /// With reserves: the largest `|τ_r|` per coordinate (N·m or N), in the coordinates'
-    /// order; `None` without reserves.
+    /// With actuators (residuals, reserves): the largest generalized force they produce on
+    /// each coordinate, `max |(D f)_c|` (N·m or N), in the coordinates' order; `None` without
+    /// actuators.
     pub peak_reserve_torque: Option<Vec<f64>>,
+    /// With actuators: per actuator its peak and RMS actuation, share and best-practice
+    /// verdict; `None` without actuators.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuators: Option<ActuatorReport>,
 }
 
 impl StaticOptSummary {
@@ -53,11 +61,29 @@ impl StaticOptSummary {
             peak_activation: (0..so.muscle_names.len())
                 .map(|i| so.activation.iter().fold(0.0, |a: f64, r| a.max(r[i])))
                 .collect(),
-            peak_reserve_torque: (!so.reserve_torque.is_empty()).then(|| {
+            peak_reserve_torque: (!so.actuator_torque.is_empty()).then(|| {
                 (0..so.coordinate_names.len())
-                    .map(|j| so.reserve_torque.iter().fold(0.0, |a: f64, r| a.max(r[j].abs())))
+                    .map(|j| so.actuator_torque.iter().fold(0.0, |a: f64, r| a.max(r[j].abs())))
                     .collect()
             }),
+            actuators: (!problem.actuators.is_empty()).then(|| actuator_report(problem, motion, so)),
         }
     }
+}
+
+/// The residual/reserve report of static optimisation along `motion`: at every frame the
+/// actuations and the muscles' share `τ − D f` of the torque.
+fn actuator_report(problem: &Problem, motion: &Motion, so: &MotionStaticOpt) -> ActuatorReport {
+    let n = problem.model.dof();
+    let mut acc = ActuatorAccumulator::new(&problem.model.tree, &problem.actuators);
+    let mut r = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    let mut muscle = vec![0.0; n];
+    for (k, t) in so.time.iter().enumerate() {
+        motion.sample_into(t - so.time[0], &mut r);
+        for (c, m) in muscle.iter_mut().enumerate() {
+            *m = so.torque[k][c] - so.actuator_torque[k][c];
+        }
+        acc.add(&r.q, &so.actuator_force[k], &muscle);
+    }
+    acc.finish()
 }

@@ -16,6 +16,11 @@
 //!    physiological box ([`super::bounds`]). With no bound active the solution is `u*`
 //!    projected onto the constraint, `u = u* + W⁻¹B_Sᵀ(B_S W⁻¹B_Sᵀ)⁻¹(b − B_S u*)`.
 //!
+//! With actuators (residuals, reserves) step 2 is the static optimisation over the muscles and
+//! the actuators for the whole torque `RᵀΦ + D f` (the same cost, `Σ w e² + Σ x²`), step 3
+//! adds the target rate `ḟ*_j = (f*_j − f_j)/T_e` of each actuation, and step 4 centres the
+//! actuators' rates on it with their weights and control windows ([`super::ActuatorRates`]).
+//!
 //! When step 2 is infeasible (the torque cannot be produced inside the box) the previous
 //! target is kept (or `u* = −dL/dt`, hold the tendons, when there is none) and the evaluation
 //! is counted ([`Resolver::infeasible_targets`], `resolver_stats.infeasible_targets` in the
@@ -27,13 +32,13 @@
 //! forces) as closely as the constraint allows, i.e. it is the QP resolver with its objective
 //! centred on `u = −dL/dt` instead of `u = 0`.
 
-use super::qp::{rate_boxes_into, resolution_from, QpSettings};
+use super::qp::{problem_parts, resolution_from, QpSettings};
 use super::{InnerProblem, Resolution, Resolver, ResolverKind};
 use crate::error::FieldError;
 use crate::math::DVec;
 use crate::qp::QpBackends;
 use crate::qp::{BoxEqQp, QpSolution, QpStatus};
-use crate::static_opt::{StaticOpt, StaticOptProblem, StaticOptStatus};
+use crate::static_opt::{ActuatorColumns, StaticOpt, StaticOptProblem, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
 /// Default time constant `T_e` of the pull toward static optimisation (s): the prototype of
@@ -77,6 +82,8 @@ pub struct EffortResolver {
     sol: QpSolution,
     phi_target: DVec,
     phi_new: DVec,
+    /// The actuations of the target (N·m or N; empty without actuators).
+    f_target: DVec,
     have_target: bool,
     lo: Vec<f64>,
     hi: Vec<f64>,
@@ -102,6 +109,7 @@ impl EffortResolver {
             },
             phi_target: DVec::zeros(0),
             phi_new: DVec::zeros(0),
+            f_target: DVec::zeros(0),
             have_target: false,
             lo: Vec::new(),
             hi: Vec::new(),
@@ -127,10 +135,12 @@ impl Resolver for EffortResolver {
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
         let m = p.b_s.ncols();
+        let k = p.actuators.map_or(0, |a| a.actuators.len());
         let st = p.muscles;
-        if self.phi_target.len() != m {
+        if self.phi_target.len() != m || self.f_target.len() != k {
             self.phi_target = DVec::zeros(m);
             self.phi_new = DVec::zeros(m);
+            self.f_target = DVec::zeros(k);
             self.have_target = false;
         }
         // Steps 1–2: the effort-optimal forces for the torque the muscles produce now.
@@ -144,10 +154,14 @@ impl Resolver for EffortResolver {
             weights: p.weights,
             limits: p.limits,
             cost: p.static_opt_cost,
+            actuators: p.actuators.map(|a| ActuatorColumns { actuators: a.actuators, map: a.map }),
         };
         // On failure the previous target stays.
         if self.static_opt.solve(&so, &mut self.phi_new) == StaticOptStatus::Solved {
             self.phi_target.copy_from(&self.phi_new);
+            if k > 0 {
+                self.f_target.copy_from(self.static_opt.actuator_force());
+            }
             self.have_target = true;
         } else {
             self.infeasible += 1;
@@ -160,15 +174,14 @@ impl Resolver for EffortResolver {
             let u_star = pull - st.length_rate[i];
             self.c.push(p.recruitment[i] + p.weights[i] * u_star);
         }
-        rate_boxes_into(p, &mut self.lo, &mut self.hi);
-        let qp = BoxEqQp {
-            w: p.weights.as_slice(),
-            c: &self.c,
-            b_mat: p.b_s,
-            b: p.b.as_slice(),
-            lo: &self.lo,
-            hi: &self.hi,
-        };
+        if let Some(a) = &p.actuators {
+            for j in 0..k {
+                let pull = if self.have_target { (self.f_target[j] - a.force[j]) / te } else { 0.0 };
+                self.c.push(a.recruitment[m + j] + a.weights[m + j] * pull);
+            }
+        }
+        let (b_mat, w, _) = problem_parts(p, &mut self.lo, &mut self.hi);
+        let qp = BoxEqQp { w: w.as_slice(), c: &self.c, b_mat, b: p.b.as_slice(), lo: &self.lo, hi: &self.hi };
         self.inner.solve_into(&qp, &self.qp_settings.solver, &mut self.sol);
         resolution_from(&self.sol, p, out);
     }

@@ -6,8 +6,15 @@
 //!
 //! `B_S u = b`, `b = ζ̇_req − T − B_S dL/dt`.
 //!
+//! With actuators other than muscles (residuals, reserves: [`crate::model::actuators`]) the
+//! torque is `ζ = RᵀΦ + D(q) f` with the actuations `f` as states whose rates `ḟ` are
+//! controls, so `ζ̇ = ṘᵀΦ + Ḋ f + B_S (dL/dt + u) + D ḟ` and the problem gains one column per
+//! actuator ([`ActuatorRates`]):
+//!
+//! `[B_S  D] (u, ḟ) = b`, `b = ζ̇_req − ṘᵀΦ − Ḋ f − B_S dL/dt`.
+//!
 //! Every [`Resolver`] turns one such [`InnerProblem`] into a [`Resolution`]: the rates `u`
-//! plus diagnostics. Trouble (rank loss, infeasible bounds, solver failure) is a
+//! (and `ḟ`) plus diagnostics. Trouble (rank loss, infeasible bounds, solver failure) is a
 //! [`ResolveStatus`], never a panic.
 
 pub mod bounds;
@@ -22,7 +29,7 @@ pub use qp::{QpResolver, QpSettings};
 
 use crate::error::FieldError;
 use crate::math::{DMat, DVec};
-use crate::model::{LimitsPatch, Model, MuscleKinematics, MuscleLimits};
+use crate::model::{Actuators, LimitsPatch, Model, MuscleKinematics, MuscleLimits};
 use crate::static_opt::StaticOptCost;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -165,10 +172,42 @@ pub struct InnerProblem<'a> {
     pub lookahead_s: f64,
     /// Muscle lengths and moment arms at the state (and their rates).
     pub kinematics: &'a MuscleKinematics,
-    /// Muscle torque `τ = RᵀΦ` now (N·m).
+    /// The torque now, `τ = RᵀΦ` (+ `D f` with actuators) (N·m).
     pub torque: &'a DVec,
     /// The static-optimisation cost (the effort resolver's target).
     pub static_opt_cost: StaticOptCost,
+    /// Actuators other than muscles (`None`: muscles only): the unknowns are then `(u, ḟ)`.
+    pub actuators: Option<ActuatorRates<'a>>,
+}
+
+/// The actuators of an inner problem: actuator `j`'s actuation `f_j` (N·m or N) is a state
+/// whose rate `ḟ_j` is an unknown next to the muscles' `u`, with the column `d_j(q)` in
+/// `[B_S  D] (u, ḟ) = b`. Every resolver weighs a rate as the static-optimisation cost weighs
+/// the control `x_j = f_j / F_opt,j`: `½ (ḟ_j / F_opt,j)²` (weight `1/F_opt,j²`, next to the
+/// muscles' `½ w_i u_i²`), so a weak reserve (small `F_opt`) is dear and a strong residual
+/// cheap. The QP resolvers keep the actuation inside its control window over the look-ahead
+/// `h`: `min_control F_opt ≤ f + h ḟ ≤ max_control F_opt`.
+#[derive(Clone, Copy, Debug)]
+pub struct ActuatorRates<'a> {
+    /// The actuators (optimal forces, control bounds), in order.
+    pub actuators: &'a Actuators,
+    /// `D(q)` (n × k).
+    pub map: &'a DMat,
+    /// `[B_S  D]` (n × (m + k)): the muscles' columns, then the actuators'.
+    pub b_full: &'a DMat,
+    /// The weights of `(u, ḟ)`: the muscles' `w`, then `1/F_opt,j²`.
+    pub weights: &'a DVec,
+    /// The linear terms of `(u, ḟ)`: the muscles' recruitment `c`, then 0.
+    pub recruitment: &'a DVec,
+    /// The actuations now `f` (N·m or N).
+    pub force: &'a DVec,
+}
+
+impl ActuatorRates<'_> {
+    /// The weight of actuator `j`'s rate: `1/F_opt,j²`.
+    pub fn weight(optimal_force: f64) -> f64 {
+        1.0 / (optimal_force * optimal_force)
+    }
 }
 
 /// How an evaluation went.
@@ -188,9 +227,11 @@ pub enum ResolveStatus {
 pub struct Resolution {
     /// CE shortening rates `u` (m/s).
     pub u: DVec,
+    /// The actuators' rates `ḟ` (N·m/s or N/s; empty without actuators).
+    pub f_rate: DVec,
     /// Outcome.
     pub status: ResolveStatus,
-    /// `‖B_S u − b‖₂` (N·m/s).
+    /// `‖B_S u + D ḟ − b‖₂` (N·m/s).
     pub residual: f64,
     /// Solver iterations (0 for direct methods).
     pub iterations: usize,
@@ -199,7 +240,25 @@ pub struct Resolution {
 impl Resolution {
     /// A zero resolution for `m` muscles (a buffer for [`Resolver::resolve_into`]).
     pub fn zeros(m: usize) -> Self {
-        Resolution { u: DVec::zeros(m), status: ResolveStatus::Solved, residual: 0.0, iterations: 0 }
+        Self::sized(m, 0)
+    }
+
+    /// A zero resolution for `m` muscles and `k` actuators.
+    pub fn sized(m: usize, k: usize) -> Self {
+        Resolution {
+            u: DVec::zeros(m),
+            f_rate: DVec::zeros(k),
+            status: ResolveStatus::Solved,
+            residual: 0.0,
+            iterations: 0,
+        }
+    }
+
+    /// Split the solution `uf = (u, ḟ)` of the whole problem into `u` and `ḟ`.
+    pub fn set_rates(&mut self, uf: &[f64]) {
+        let m = self.u.len();
+        self.u.copy_from_slice(&uf[..m]);
+        self.f_rate.copy_from_slice(&uf[m..]);
     }
 }
 
@@ -207,8 +266,8 @@ impl Resolution {
 pub trait Resolver: Send {
     /// Which kind this is.
     fn kind(&self) -> ResolverKind;
-    /// Solve one inner problem into `out` (`out.u` has one entry per muscle). The hot path:
-    /// implementations avoid heap allocation.
+    /// Solve one inner problem into `out` (`out.u` has one entry per muscle, `out.f_rate` one
+    /// per actuator). The hot path: implementations avoid heap allocation.
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution);
     /// Evaluations whose static-optimisation target was infeasible so far (the `effort`
     /// resolver; 0 for the others).
@@ -217,7 +276,7 @@ pub trait Resolver: Send {
     }
     /// Solve one inner problem (allocating convenience form of [`Resolver::resolve_into`]).
     fn resolve(&mut self, p: &InnerProblem) -> Resolution {
-        let mut out = Resolution::zeros(p.b_s.ncols());
+        let mut out = Resolution::sized(p.b_s.ncols(), p.actuators.map_or(0, |a| a.actuators.len()));
         self.resolve_into(p, &mut out);
         out
     }

@@ -5,7 +5,8 @@
 //! The pseudoinverse comes from an SVD (one-sided Jacobi); singular values below `rel_cutoff · σ_max` are
 //! treated as zero (a slack muscle has `Φ′ = 0`, so its column vanishes and it drops out).
 //! When `B_S` loses row rank the result is the least-squares solution and the evaluation is
-//! flagged [`ResolveStatus::Saturated`].
+//! flagged [`ResolveStatus::Saturated`]. With actuators the same weighted least norm is taken
+//! over `(u, ḟ)` with `[B_S  D]` and the weights of [`super::ActuatorRates`].
 
 use super::{InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
 use crate::error::FieldError;
@@ -66,12 +67,14 @@ pub struct Pinv {
     inv_sqrt_w: Vec<f64>,
     /// The weights `inv_sqrt_w` was computed from.
     weights: Vec<f64>,
+    /// `(u, ḟ)` of a problem with actuators.
+    uf: Vec<f64>,
 }
 
 impl Pinv {
     /// New resolver.
     pub fn new(settings: PinvSettings) -> Self {
-        Pinv { settings, x: Vec::new(), v: Vec::new(), inv_sqrt_w: Vec::new(), weights: Vec::new() }
+        Pinv { settings, x: Vec::new(), v: Vec::new(), inv_sqrt_w: Vec::new(), weights: Vec::new(), uf: Vec::new() }
     }
 }
 
@@ -81,32 +84,55 @@ impl Resolver for Pinv {
     }
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
-        crate::math::with_dim!(p.b_s.nrows(), d => self.resolve_in(d, p, out))
+        let n = p.b_s.nrows();
+        let (residual, sweeps, status) = match p.actuators {
+            None => crate::math::with_dim!(n, d => self.solve_in(d, p.b_s, p.weights, p.b, out.u.as_mut_slice())),
+            Some(a) => {
+                let mut uf = std::mem::take(&mut self.uf);
+                uf.resize(a.b_full.ncols(), 0.0);
+                let r = crate::math::with_dim!(n, d => self.solve_in(d, a.b_full, a.weights, p.b, &mut uf));
+                out.set_rates(&uf);
+                self.uf = uf;
+                r
+            }
+        };
+        out.residual = residual;
+        out.iterations = sweeps;
+        out.status = status;
     }
 }
 
 impl Pinv {
-    /// [`Resolver::resolve_into`] with the number of coordinates `n = nd.value()` as a
-    /// [`nalgebra::Dim`] (known at compile time for the common sizes).
+    /// The weighted least-norm solution of `B u = b` (`B` n × m, weights `w`) into `u`, with
+    /// the number of coordinates `n = nd.value()` as a [`nalgebra::Dim`] (known at compile
+    /// time for the common sizes): its residual `‖B u − b‖₂`, the Jacobi sweeps and the
+    /// outcome (`u = 0` when it is not finite).
     #[inline(always)]
-    fn resolve_in<D: nalgebra::Dim>(&mut self, nd: D, p: &InnerProblem, out: &mut Resolution) {
-        let (n, m) = (nd.value(), p.b_s.ncols());
+    fn solve_in<D: nalgebra::Dim>(
+        &mut self,
+        nd: D,
+        b_mat: &crate::math::DMat,
+        weights: &crate::math::DVec,
+        rhs: &crate::math::DVec,
+        u: &mut [f64],
+    ) -> (f64, usize, ResolveStatus) {
+        let (n, m) = (nd.value(), b_mat.ncols());
         // Warm start: B_S changes little between evaluations, so the previous rotations V
         // nearly diagonalise the new AᵀA; start from X = Aᵀ V_prev (V stays orthogonal).
         let warm = self.v.len() == n * n && self.x.len() == n * m;
         self.x.resize(n * m, 0.0);
-        if self.weights.as_slice() != p.weights.as_slice() {
+        if self.weights.as_slice() != weights.as_slice() {
             self.weights.clear();
-            self.weights.extend_from_slice(p.weights.as_slice());
+            self.weights.extend_from_slice(weights.as_slice());
             self.inv_sqrt_w.clear();
-            self.inv_sqrt_w.extend(p.weights.iter().map(|w| 1.0 / w.sqrt()));
+            self.inv_sqrt_w.extend(weights.iter().map(|w| 1.0 / w.sqrt()));
         }
         if !warm {
             self.v.clear();
             self.v.extend((0..n * n).map(|k| if k % (n + 1) == 0 { 1.0 } else { 0.0 }));
         }
         // B_S is n × m column-major: its column k is bs[k n .. (k + 1) n].
-        let bs = p.b_s.as_slice();
+        let bs = b_mat.as_slice();
         for (j, xj) in self.x.chunks_exact_mut(m).enumerate() {
             let vj = &self.v[j * n..(j + 1) * n];
             for (k, (xjk, bk)) in xj.iter_mut().zip(bs.chunks_exact(n)).enumerate() {
@@ -171,9 +197,8 @@ impl Pinv {
             smax = smax.max(sigma2(xj).sqrt());
         }
         let cut = self.settings.rel_cutoff * smax;
-        let u = out.u.as_mut_slice();
         u.fill(0.0);
-        let b = p.b.as_slice();
+        let b = rhs.as_slice();
         for (xj, vj) in x.chunks_exact(m).zip(v.chunks_exact(n)) {
             let s2 = sigma2(xj);
             if s2.sqrt() <= cut || s2 == 0.0 {
@@ -196,15 +221,15 @@ impl Pinv {
             }
             res2 += r * r;
         }
-        out.residual = res2.sqrt();
-        out.iterations = sweeps;
-        out.status = if !out.u.iter().all(|x| x.is_finite()) {
-            out.u.fill(0.0);
+        let residual = res2.sqrt();
+        let status = if !u.iter().all(|x| x.is_finite()) {
+            u.fill(0.0);
             ResolveStatus::Failed("non-finite pseudoinverse solution; u = 0".into())
-        } else if smax > 0.0 && out.residual <= self.settings.residual_tol * p.b.norm().max(1.0) {
+        } else if smax > 0.0 && residual <= self.settings.residual_tol * rhs.norm().max(1.0) {
             ResolveStatus::Solved
         } else {
             ResolveStatus::Saturated
         };
+        (residual, sweeps, status)
     }
 }

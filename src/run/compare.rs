@@ -177,7 +177,7 @@ pub fn motion_activation_tables_until(
             None => Ok(Some(Vec::new())),
         };
     };
-    let Some(so) = static_opt_along_until(&p.model, m, &MotionStaticOptSettings::default(), stop) else {
+    let Some(so) = static_opt_along_until(&p.model, &p.actuators, m, &MotionStaticOptSettings::default(), stop) else {
         return Ok(None);
     };
     let mut out = vec![ActivationTable::from_static_opt(&so)];

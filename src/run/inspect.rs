@@ -171,7 +171,7 @@ impl Inspection {
                 torque: &torque,
                 limits: &p.limits,
                 weights: None,
-                reserves: None,
+                actuators: None,
             },
             &mut frame,
         );

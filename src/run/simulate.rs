@@ -36,11 +36,12 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
 /// posture, then [`crate::sim::run_loop`].
 pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Result<Simulation> {
     o.validate().map_err(|e| e.within("simulation").in_file(&p.path))?;
-    if p.model.n_muscles() == 0 {
+    if p.model.n_muscles() == 0 && p.actuators.is_empty() {
         return Err(SinewError::Invalid {
             path: p.path.clone(),
             field: "muscles".into(),
-            reason: "the model has no muscles: there is nothing to resolve (inspect and validate still work)".into(),
+            reason: "the model has no muscles and no actuators: there is nothing to resolve (inspect and validate still work)"
+                .into(),
         });
     }
     crate::run::actuation::check_actuated(p)?;
@@ -55,19 +56,27 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let mut initial = InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, p.static_opt.cost, &p.name)?;
-    let (n, m) = (p.model.dof(), p.model.n_muscles());
-    let mut x = DVec::zeros(2 * n + m);
-    x.rows_mut(0, n).copy_from(&initial.q);
-    x.rows_mut(2 * n, m).copy_from(&initial.s);
+    let mut initial = InitialState::at_rest_with_loads(
+        &p.model,
+        &p.actuators,
+        q0,
+        &p.loads,
+        &p.limits,
+        p.static_opt.cost,
+        &p.name,
+    )?;
+    let cl = p.closed_loop();
+    let (n, m, k) = (p.model.dof(), p.model.n_muscles(), p.actuators.len());
+    let mut x = cl.state(initial.q.as_slice(), &vec![0.0; n], initial.s.as_slice(), initial.actuator_force.as_slice());
     let mut resolver = make_resolver(o.resolver, &p.resolver);
     if let InitialPosture::OnReference {} = p.initial {
         // Moving with the reference, with the forces for the torque the law asks for, Ψ(0).
         let qd0 = DVec::from_vec(p.reference.sample(0.0).qd);
         x.rows_mut(n, n).copy_from(&qd0);
-        let psi = p.closed_loop().evaluate(resolver.as_mut(), 0.0, &x).control.psi;
+        let psi = cl.evaluate(resolver.as_mut(), 0.0, &x).control.psi;
         initial = InitialState::with_torque(
             &p.model,
+            &p.actuators,
             initial.q.clone(),
             Some(qd0),
             Some(psi.as_slice()),
@@ -76,12 +85,13 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
             &p.name,
         )?;
         x.rows_mut(2 * n, m).copy_from(&initial.s);
+        x.rows_mut(2 * n + m, k).copy_from(&initial.actuator_force);
         resolver = make_resolver(o.resolver, &p.resolver);
     }
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
     // The `so_distance` the observers ask for, computed in front of them.
-    let mut obs = SoDistance::new(&p.model, &p.limits, p.static_opt.cost, obs);
-    let out = run_loop_adaptive(p.closed_loop(), resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, &mut obs)?;
+    let mut obs = SoDistance::new(&p.model, &p.limits, p.static_opt.cost, obs).with_actuators(&p.actuators);
+    let out = run_loop_adaptive(cl, resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, &mut obs)?;
     Ok(Simulation {
         options: o.clone(),
         initial,

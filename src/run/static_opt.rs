@@ -5,8 +5,8 @@ use crate::error::{Result, SinewError};
 use crate::problem::Problem;
 use crate::static_opt::along::{static_opt_along_until, MotionStaticOpt, MotionStaticOptSettings};
 
-/// Static optimisation at every frame of `p`'s motion reference; an error when the problem's
-/// reference is not a motion.
+/// Static optimisation at every frame of `p`'s motion reference, with its muscles and its
+/// actuators (residuals, reserves); an error when the problem's reference is not a motion.
 pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> Result<MotionStaticOpt> {
     Ok(static_optimization_until(p, settings, &|| false)?.expect("a run nobody stops finishes"))
 }
@@ -24,6 +24,5 @@ pub fn static_optimization_until(
             reason: "is not a motion: static optimisation runs along a measured motion (give one with --motion)".into(),
         });
     };
-    settings.validate(p.model.dof())?;
-    Ok(static_opt_along_until(&p.model, m, settings, stop))
+    Ok(static_opt_along_until(&p.model, &p.actuators, m, settings, stop))
 }

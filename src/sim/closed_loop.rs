@@ -3,11 +3,19 @@
 //! factor, every external load once, `q̈ = M⁻¹(τ + τ_ext − c − g)` ([`Plant`]) — the
 //! backstepping law's `ζ̇_req` from the plant's known part, the resolver's `u`, and
 //! `Ṡ = dL/dt + u`.
+//!
+//! With actuators other than muscles (residuals, reserves; spec gait.md §7) the state is
+//! `x = (q, q̇, S, f)`: each actuation `f_j` (N·m or N) is a state whose rate `ḟ_j` is a
+//! control. The torque is `τ = RᵀΦ + D(q) f` ([`crate::model::actuators::ActuatorMap`]), its
+//! rate `ζ̇ = ṘᵀΦ + Ḋ f + B_S Ṡ + D ḟ`, and the resolver chooses `(u, ḟ)` with
+//! `[B_S  D] (u, ḟ) = ζ̇_req − ṘᵀΦ − Ḋ f − B_S dL/dt` ([`crate::resolver::ActuatorRates`]).
+//! Whatever meets it delivers `ζ̇ = ζ̇_req`, so `V̇` is the design's as with muscles alone.
 
 use crate::control::{Backstepping, ControlOutput, PlantState, Reference, ReferenceSample};
 use crate::math::{cholesky_into, cholesky_solve_in_place, DMat, DVec};
-use crate::model::{LoadWorkspace, Loads, Model, MuscleLimits, Workspace};
-use crate::resolver::{InnerProblem, MuscleState, Resolution, Resolver};
+use crate::model::actuators::ActuatorMap;
+use crate::model::{Actuators, LoadWorkspace, Loads, Model, MuscleLimits, Workspace};
+use crate::resolver::{ActuatorRates, InnerProblem, MuscleState, Resolution, Resolver};
 use crate::static_opt::StaticOptCost;
 use std::time::Instant;
 
@@ -26,7 +34,7 @@ fn well_conditioned(m: &DMat, l: &DMat) -> bool {
 /// [`ClosedLoop::evaluate_into`] allocation-free.
 #[derive(Clone, Debug)]
 pub struct Evaluation {
-    /// `ẋ = (q̇, q̈, Ṡ)`.
+    /// `ẋ = (q̇, q̈, Ṡ, ḟ)`.
     pub xdot: DVec,
     /// Outer-loop quantities.
     pub control: ControlOutput,
@@ -40,7 +48,7 @@ pub struct Evaluation {
     pub b: DVec,
     /// Resolver output.
     pub resolution: Resolution,
-    /// Delivered torque rate `ζ̇ = ṘᵀΦ + B_S Ṡ` (N·m/s).
+    /// Delivered torque rate `ζ̇ = ṘᵀΦ + B_S Ṡ` (`+ Ḋ f + D ḟ` with actuators) (N·m/s).
     pub zeta_rate: DVec,
     /// Actual `V̇`.
     pub v_rate_actual: f64,
@@ -48,12 +56,43 @@ pub struct Evaluation {
     pub solve_us: f64,
     /// Model quantities (`M`, `c + g`, lengths, moment arms and their rates).
     pub model: Workspace,
-    /// Muscle torque `τ = RᵀΦ` (N·m).
+    /// Torque `τ = RᵀΦ` (`+ D f` with actuators) (N·m).
     pub tau: DVec,
-    /// `ṘᵀΦ` (N·m/s).
+    /// `ṘᵀΦ` (`+ Ḋ f` with actuators) (N·m/s).
     pub t_term: DVec,
     /// The plant at this evaluation: `M(q)`'s factor, the loads, the accelerations.
     pub plant: Plant,
+    /// The actuators at this evaluation (sized on first use for the loop's actuators).
+    pub actuators: ActuatorEvaluation,
+}
+
+/// The actuators' part of one evaluation: `D(q)`, `Ḋ`, the actuations `f` of the state and
+/// the whole inner problem's matrix, weights and linear terms (reused buffers).
+#[derive(Clone, Debug)]
+pub struct ActuatorEvaluation {
+    /// `D(q)` and `Ḋ`.
+    pub map: ActuatorMap,
+    /// The actuations `f` of the state (N·m or N).
+    pub force: DVec,
+    /// `[B_S  D]` (n × (m + k)).
+    pub b_full: DMat,
+    /// The weights of `(u, ḟ)`: `w`, then `1/F_opt²`.
+    pub weights: DVec,
+    /// The linear terms of `(u, ḟ)`: `c`, then 0.
+    pub recruitment: DVec,
+}
+
+impl ActuatorEvaluation {
+    /// Buffers for `k` actuators, `n` coordinates and `m` muscles.
+    fn new(n: usize, m: usize, k: usize) -> Self {
+        ActuatorEvaluation {
+            map: ActuatorMap::new(n, k),
+            force: DVec::zeros(k),
+            b_full: DMat::zeros(n, m + k),
+            weights: DVec::zeros(m + k),
+            recruitment: DVec::zeros(m + k),
+        }
+    }
 }
 
 /// The plant at one evaluation, computed once (the controller receives its known part as a
@@ -77,7 +116,19 @@ pub struct Plant {
 }
 
 impl Evaluation {
-    /// Buffers sized for `model`.
+    /// Buffers sized for the closed loop `cl` (its model and actuators).
+    pub fn for_loop(cl: &ClosedLoop) -> Self {
+        let mut ev = Evaluation::for_model(cl.model);
+        let (n, m, k) = (cl.model.dof(), cl.model.n_muscles(), cl.actuators.len());
+        if k > 0 {
+            ev.actuators = ActuatorEvaluation::new(n, m, k);
+            ev.resolution = Resolution::sized(m, k);
+            ev.xdot = DVec::zeros(cl.state_len());
+        }
+        ev
+    }
+
+    /// Buffers sized for `model` (muscles only; actuators are sized on first use).
     pub fn for_model(model: &Model) -> Self {
         let (n, m) = (model.dof(), model.n_muscles());
         let z = |k: usize| DVec::zeros(k);
@@ -103,6 +154,7 @@ impl Evaluation {
                 loads: LoadWorkspace::new(&Loads::default(), n),
                 unknown_accel: z(n),
             },
+            actuators: ActuatorEvaluation::new(n, m, 0),
         }
     }
 }
@@ -129,19 +181,65 @@ pub struct ClosedLoop<'a> {
     pub static_opt_cost: StaticOptCost,
     /// External loads acting on the plant (the known ones also in the controller's model).
     pub loads: &'a Loads,
+    /// Actuators other than muscles (empty: muscles only); their actuations are states.
+    pub actuators: &'a Actuators,
 }
 
 impl ClosedLoop<'_> {
+    /// The length of the state `x = (q, q̇, S, f)`: `2n + m + k`.
+    pub fn state_len(&self) -> usize {
+        2 * self.model.dof() + self.model.n_muscles() + self.actuators.len()
+    }
+
+    /// The state `x = (q, q̇, S, f)`.
+    pub fn state(&self, q: &[f64], qd: &[f64], s: &[f64], f: &[f64]) -> DVec {
+        DVec::from_iterator(self.state_len(), q.iter().chain(qd).chain(s).chain(f).copied())
+    }
+
     /// Split `x` into `(q, q̇, S)`.
     pub fn split<'x>(&self, x: &'x DVec) -> (&'x [f64], &'x [f64], &'x [f64]) {
-        let n = self.model.dof();
+        let (n, m) = (self.model.dof(), self.model.n_muscles());
         let s = x.as_slice();
-        (&s[..n], &s[n..2 * n], &s[2 * n..])
+        (&s[..n], &s[n..2 * n], &s[2 * n..2 * n + m])
+    }
+
+    /// The actuations `f` of `x` (N·m or N; empty without actuators).
+    pub fn actuator_forces<'x>(&self, x: &'x DVec) -> &'x [f64] {
+        let (n, m) = (self.model.dof(), self.model.n_muscles());
+        &x.as_slice()[2 * n + m..]
+    }
+
+    /// The actuators' part of the evaluation at `x` (after the muscles' torque, `ṘᵀΦ` and
+    /// `B_S`, with the dual frames of `q` in `ev.model`): `D`, `Ḋ`, `f`, then `τ += D f`,
+    /// `ṘᵀΦ += Ḋ f`, and `[B_S D]` with its weights and linear terms. Sizes the buffers on
+    /// first use.
+    fn actuators_into(&self, x: &DVec, ev: &mut Evaluation) {
+        let (n, m, k) = (self.model.dof(), self.model.n_muscles(), self.actuators.len());
+        let act = &mut ev.actuators;
+        if act.force.len() != k || act.b_full.ncols() != m + k {
+            *act = ActuatorEvaluation::new(n, m, k);
+            ev.resolution.f_rate = DVec::zeros(k);
+        }
+        if ev.xdot.len() != self.state_len() {
+            ev.xdot = DVec::zeros(self.state_len());
+        }
+        act.map.update_with_rate(self.actuators, &self.model.tree, ev.model.frames_dual());
+        act.force.copy_from_slice(self.actuator_forces(x));
+        ev.tau.gemv(1.0, &act.map.d, &act.force, 1.0);
+        ev.t_term.gemv(1.0, &act.map.d_rate, &act.force, 1.0);
+        act.b_full.columns_mut(0, m).copy_from(&ev.b_s);
+        act.b_full.columns_mut(m, k).copy_from(&act.map.d);
+        act.weights.rows_mut(0, m).copy_from(self.weights);
+        act.recruitment.rows_mut(0, m).copy_from(self.recruitment);
+        for (j, a) in self.actuators.items.iter().enumerate() {
+            act.weights[m + j] = ActuatorRates::weight(a.optimal_force);
+            act.recruitment[m + j] = 0.0;
+        }
     }
 
     /// Evaluate the closed loop at `(t, x)` (allocating form of [`ClosedLoop::evaluate_into`]).
     pub fn evaluate(&self, resolver: &mut dyn Resolver, t: f64, x: &DVec) -> Evaluation {
-        let mut ev = Evaluation::for_model(self.model);
+        let mut ev = Evaluation::for_loop(self);
         self.evaluate_into(resolver, t, x, &mut ev);
         ev
     }
@@ -173,6 +271,10 @@ impl ClosedLoop<'_> {
                 *b = arms[i * m + j] * slope;
             }
         }
+        let k = self.actuators.len();
+        if k > 0 {
+            self.actuators_into(x, ev);
+        }
         self.reference.sample_into(t, &mut ev.reference);
         self.plant_into(t, qd, &ev.tau, &mut ev.model, &mut ev.plant);
         let known = self.loads.any_known().then_some((&ev.plant.loads.known, &ev.plant.loads.known_rate));
@@ -194,11 +296,19 @@ impl ClosedLoop<'_> {
             kinematics: &ev.model.kin,
             torque: &ev.tau,
             static_opt_cost: self.static_opt_cost,
+            actuators: (k > 0).then_some(ActuatorRates {
+                actuators: self.actuators,
+                map: &ev.actuators.map.d,
+                b_full: &ev.actuators.b_full,
+                weights: &ev.actuators.weights,
+                recruitment: &ev.actuators.recruitment,
+                force: &ev.actuators.force,
+            }),
         };
         let clock = Instant::now();
         resolver.resolve_into(&inner, &mut ev.resolution);
         ev.solve_us = clock.elapsed().as_secs_f64() * 1e6;
-        // Ṡ = dL/dt + u (stored in xdot), ζ̇ = ṘᵀΦ + B_S Ṡ.
+        // Ṡ = dL/dt + u (stored in xdot), ζ̇ = ṘᵀΦ + B_S Ṡ (+ Ḋ f, in t_term, + D ḟ).
         ev.xdot.rows_mut(0, n).copy_from_slice(qd);
         ev.xdot.rows_mut(n, n).copy_from(&ev.plant.qdd);
         for i in 0..m {
@@ -206,6 +316,10 @@ impl ClosedLoop<'_> {
         }
         ev.zeta_rate.copy_from(&ev.t_term);
         ev.zeta_rate.gemv(1.0, &ev.b_s, &ev.xdot.rows(2 * n, m), 1.0);
+        if k > 0 {
+            ev.xdot.rows_mut(2 * n + m, k).copy_from(&ev.resolution.f_rate);
+            ev.zeta_rate.gemv(1.0, &ev.actuators.map.d, &ev.resolution.f_rate, 1.0);
+        }
         ev.v_rate_actual = self.controller.v_rate_actual(&ev.control, &ev.zeta_rate);
     }
 

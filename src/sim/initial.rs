@@ -6,14 +6,16 @@
 //! where the cap is physiological: at rest (`u = 0`, `g = 1`)
 //! `Φ_cap = a_max F_max f_L(L_CE) + F_PE(L_CE)` with `L_CE = L(q₀) − Φ⁻¹(Φ)`. The tendon
 //! stretch is small, so a few fixed-point passes (evaluating `f_L` at the previous pass's
-//! `S`) converge. Then `S₀ = Φ⁻¹(Φ₀)`.
+//! `S`) converge. Then `S₀ = Φ⁻¹(Φ₀)`. With actuators other than muscles their controls join
+//! the optimisation (cost `x_j²`, [`crate::static_opt::ActuatorColumns`]) and give the
+//! initial actuations `f₀ = x F_opt`.
 
 use crate::error::{Result, SinewError};
 use crate::math::DVec;
-use crate::model::Model;
-use crate::model::MuscleLimits;
+use crate::model::actuators::ActuatorMap;
+use crate::model::{Actuators, Model, MuscleLimits};
 use crate::qp::QpBackend;
-use crate::static_opt::{StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus};
+use crate::static_opt::{ActuatorColumns, StaticOpt, StaticOptCost, StaticOptProblem, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
 /// Default half-width of the random initial posture around the target (deg), as in the
@@ -64,6 +66,8 @@ pub struct InitialState {
     pub phi: DVec,
     /// Tendon lengths `S₀ = Φ⁻¹(Φ₀)` (m).
     pub s: DVec,
+    /// The actuators' initial actuations `f₀` (N·m or N; empty without actuators).
+    pub actuator_force: DVec,
 }
 
 /// Static optimisation at posture `q` (rad) for the joint torque `torque` (N·m; `None`:
@@ -78,9 +82,25 @@ pub fn static_optimisation(
     cost: StaticOptCost,
     context: &str,
 ) -> Result<DVec> {
+    static_optimisation_actuated(model, &Actuators::default(), q, torque, limits, cost, context).map(|(phi, _)| phi)
+}
+
+/// [`static_optimisation`] with the actuators `actuators` (their controls join the
+/// unknowns): the muscle forces (N) and the actuations `x F_opt` (N·m or N).
+pub fn static_optimisation_actuated(
+    model: &Model,
+    actuators: &Actuators,
+    q: &[f64],
+    torque: Option<&[f64]>,
+    limits: &[MuscleLimits],
+    cost: StaticOptCost,
+    context: &str,
+) -> Result<(DVec, DVec)> {
     let n = model.dof();
     let m = model.n_muscles();
     let kin = model.muscle_kinematics(q, &vec![0.0; n]);
+    let mut map = ActuatorMap::new(n, actuators.len());
+    map.update(actuators, &model.tree, &model.tree.frames(q));
     let gravity = model.dynamics(q, &vec![0.0; n]).gravity;
     let tau: &[f64] = torque.unwrap_or(gravity.as_slice());
     let weights = DVec::from_element(m, 1.0);
@@ -93,16 +113,19 @@ pub fn static_optimisation(
         weights: &weights,
         limits,
         cost,
+        actuators: (!actuators.is_empty()).then_some(ActuatorColumns { actuators, map: &map.d }),
     };
     let mut phi = DVec::zeros(m);
     let round = |v: &[f64], s: f64| v.iter().map(|x| (x * s).round() / s).collect::<Vec<_>>();
-    match StaticOpt::new(QpBackend::ActiveSet).solve(&problem, &mut phi) {
-        StaticOptStatus::Solved => Ok(phi),
+    let mut solver = StaticOpt::new(QpBackend::ActiveSet);
+    match solver.solve(&problem, &mut phi) {
+        StaticOptStatus::Solved => Ok((phi, solver.actuator_force().clone())),
         StaticOptStatus::Infeasible { residual } => Err(SinewError::Infeasible {
             context: format!("{context}: static optimisation"),
             reason: format!(
-                "q = {:?} deg cannot be held within the muscle limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
+                "q = {:?} deg cannot be held within the muscle{} limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
                 round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+                if actuators.is_empty() { "" } else { " and actuator" },
                 round(tau, 1000.0),
             ),
         }),
@@ -129,14 +152,16 @@ impl InitialState {
         cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
-        Self::at_rest_with_loads(model, q, &crate::model::loads::Loads::default(), limits, cost, context)
+        let none = Actuators::default();
+        Self::at_rest_with_loads(model, &none, q, &crate::model::loads::Loads::default(), limits, cost, context)
     }
 
-    /// Rest at `q` under external loads: the muscles hold `R(q₀)ᵀ Φ = g(q₀) − τ_ext(0, q₀, 0)`
-    /// for the loads the controller knows (an unknown load is a surprise to it, so the
-    /// muscles hold `g(q₀)` only).
+    /// Rest at `q` under external loads, with the actuators `actuators`: the muscles and
+    /// actuators hold `R(q₀)ᵀ Φ + D(q₀) f = g(q₀) − τ_ext(0, q₀, 0)` for the loads the
+    /// controller knows (an unknown load is a surprise to it, so they hold `g(q₀)` only).
     pub fn at_rest_with_loads(
         model: &Model,
+        actuators: &Actuators,
         q: DVec,
         loads: &crate::model::loads::Loads,
         limits: &[MuscleLimits],
@@ -152,14 +177,16 @@ impl InitialState {
         } else {
             None
         };
-        Self::with_torque(model, q, None, torque.as_ref().map(|t| t.as_slice()), limits, cost, context)
+        Self::with_torque(model, actuators, q, None, torque.as_ref().map(|t| t.as_slice()), limits, cost, context)
     }
 
     /// At `q` moving at `qd` (`None`: at rest) with forces from static optimisation for the
-    /// muscle torque `torque` (N·m; `None`: gravity, holding `q`), as
-    /// [`InitialPosture::OnReference`] uses it with `Ψ(0)`.
+    /// torque `torque` (N·m; `None`: gravity, holding `q`) over the muscles and the actuators
+    /// `actuators`, as [`InitialPosture::OnReference`] uses it with `Ψ(0)`.
+    #[allow(clippy::too_many_arguments)]
     pub fn with_torque(
         model: &Model,
+        actuators: &Actuators,
         q: DVec,
         qd: Option<DVec>,
         torque: Option<&[f64]>,
@@ -167,16 +194,19 @@ impl InitialState {
         cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
-        let phi = static_optimisation(model, q.as_slice(), torque, limits, cost, context).map_err(|e| match e {
-            SinewError::Infeasible { context: c, reason } => {
-                SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
-            }
-            e => e,
-        })?;
+        let (phi, actuator_force) =
+            static_optimisation_actuated(model, actuators, q.as_slice(), torque, limits, cost, context).map_err(
+                |e| match e {
+                    SinewError::Infeasible { context: c, reason } => {
+                        SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
+                    }
+                    e => e,
+                },
+            )?;
         let s = DVec::from_iterator(
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),
         );
-        Ok(InitialState { qd: qd.unwrap_or_else(|| DVec::zeros(q.len())), q, phi, s })
+        Ok(InitialState { qd: qd.unwrap_or_else(|| DVec::zeros(q.len())), q, phi, s, actuator_force })
     }
 }

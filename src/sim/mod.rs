@@ -12,7 +12,7 @@ pub mod trace;
 use crate::error::FieldError;
 use crate::resolver::ResolverKind;
 pub use closed_loop::{ClosedLoop, Evaluation, Plant};
-pub use initial::{static_optimisation, InitialPosture, InitialState};
+pub use initial::{static_optimisation, static_optimisation_actuated, InitialPosture, InitialState};
 pub use observer::{Decimated, Observer, RunInfo, TraceRecorder};
 pub use run::{run_loop, run_loop_adaptive, LoopOutcome, LoopSettings};
 pub use trace::{EvalStats, StepRecord, Trace};

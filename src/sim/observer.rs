@@ -25,6 +25,12 @@ pub struct RunInfo {
     pub dt_s: f64,
     /// The `load_<name>_…` columns of [`StepRecord::loads`] (empty without loads).
     pub load_columns: Vec<String>,
+    /// The actuators' names (empty without actuators).
+    pub actuator_names: Vec<String>,
+    /// Their optimal forces `F_opt` (N·m or N): a record's control is `f / F_opt`.
+    pub actuator_optimal_force: Vec<f64>,
+    /// Their `trajectory.csv` columns, after the loads' ([`crate::model::Actuators::column_names`]).
+    pub actuator_columns: Vec<String>,
 }
 
 /// Receives the records of a run as they are made.
@@ -133,6 +139,7 @@ impl Observer for TraceRecorder {
         self.trace.joint_names = info.joint_names.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
+        self.trace.actuator_columns = info.actuator_columns.clone();
         self.trace.steps.reserve(info.records.min(1 << 20));
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
@@ -184,6 +191,7 @@ impl Observer for Decimated {
         self.trace.joint_names = info.joint_names.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
+        self.trace.actuator_columns = info.actuator_columns.clone();
         self.every = info.records.div_ceil(self.max_records - 1).max(1);
         self.records = info.records;
     }

@@ -24,6 +24,13 @@ fn record_into(rec: &mut StepRecord, ev: &Evaluation, t: f64, x: &DVec, model: &
     rec.s.copy_from(&x.rows(2 * n, m));
     rec.phi.copy_from(&ev.muscles.phi);
     rec.u.copy_from(&ev.resolution.u);
+    let k = x.len() - 2 * n - m;
+    if k > 0 {
+        rec.actuator_force.copy_from(&x.rows(2 * n + m, k));
+        rec.actuator_rate.copy_from(&ev.resolution.f_rate);
+        rec.muscle_torque.copy_from(&ev.tau);
+        rec.muscle_torque.gemv(-1.0, &ev.actuators.map.d, &rec.actuator_force, 1.0);
+    }
     ev.activations_into(model, &mut rec.activation);
     rec.v = ev.control.v;
     rec.v_rate_design = ev.control.v_rate_design;
@@ -59,6 +66,8 @@ fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> 
         & all_finite(rec.phi.as_slice())
         & all_finite(rec.u.as_slice())
         & all_finite(rec.activation.as_slice())
+        & all_finite(rec.actuator_force.as_slice())
+        & all_finite(rec.actuator_rate.as_slice())
         & all_finite(&[rec.v, rec.v_rate_design, rec.v_rate_actual])
     {
         return None;
@@ -75,6 +84,11 @@ fn first_non_finite(rec: &StepRecord, joints: &[String], muscles: &[String]) -> 
     for (what, v, names) in vectors {
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
             return Some(format!("{what} of {} = {}", names[i], v[i]));
+        }
+    }
+    for (what, v) in [("actuation", &rec.actuator_force), ("actuation rate", &rec.actuator_rate)] {
+        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+            return Some(format!("{what} of actuator {j} = {}", v[j]));
         }
     }
     for (what, x) in [("V", rec.v), ("design V̇", rec.v_rate_design), ("actual V̇", rec.v_rate_actual)] {
@@ -115,8 +129,11 @@ impl Stepper<'_, '_> {
                             format!("the velocity of {}", names[i])
                         } else if i < 2 * n {
                             format!("the acceleration of {}", names[i - n])
-                        } else {
+                        } else if i < 2 * n + self.cl.model.n_muscles() {
                             format!("the tendon-length rate of {}", self.cl.model.muscles[i - 2 * n].name)
+                        } else {
+                            let j = i - 2 * n - self.cl.model.n_muscles();
+                            format!("the actuation rate of {}", self.cl.actuators.items[j].name)
                         }
                     })
                     .unwrap_or_default();
@@ -260,6 +277,16 @@ fn interpolate_record(
     out.q.copy_from(&x.rows(0, n));
     out.qd.copy_from(&x.rows(n, n));
     out.s.copy_from(&x.rows(2 * n, m));
+    let k = cl.actuators.len();
+    if k > 0 {
+        out.actuator_force.copy_from(&x.rows(2 * n + m, k));
+        for j in 0..k {
+            out.actuator_rate[j] = lerp(a.actuator_rate[j], b.actuator_rate[j]);
+        }
+        for c in 0..n {
+            out.muscle_torque[c] = lerp(a.muscle_torque[c], b.muscle_torque[c]);
+        }
+    }
     cl.reference.sample_into(t, r);
     out.q_ref.copy_from_slice(&r.q);
     for (i, mu) in cl.model.muscles.iter().enumerate() {
@@ -287,7 +314,7 @@ fn interpolate_record(
     out.solve_us = if theta < 0.5 { a.solve_us } else { b.solve_us };
 }
 
-/// The loop: integrate the closed loop `cl` with `resolver` from `x0` (`(q, q̇, S)`) under
+/// The loop: integrate the closed loop `cl` with `resolver` from `x0` (`(q, q̇, S, f)`) under
 /// `settings`, reporting every record to `obs` (the first and the last alone when it does
 /// not [want them](Observer::wants_records)). Takes only what it uses; `name` labels
 /// errors. Refuses runs longer than [`super::MAX_STEPS`] before starting; a state or output
@@ -318,14 +345,20 @@ pub fn run_loop_adaptive(
 ) -> Result<LoopOutcome> {
     super::check_run(settings.t_end_s, settings.dt_s, adaptive)
         .map_err(|e| e.within("simulation").in_file(std::path::Path::new(name)))?;
-    let (n, m) = (cl.model.dof(), cl.model.n_muscles());
+    let (n, m, na) = (cl.model.dof(), cl.model.n_muscles(), cl.actuators.len());
     let steps = (settings.t_end_s / settings.dt_s).round() as usize;
-    let dim = 2 * n + m;
+    let dim = cl.state_len();
+    if x0.len() != dim {
+        return Err(SinewError::Infeasible {
+            context: format!("{name}: simulation"),
+            reason: format!("the initial state has {} values, the closed loop {dim} (q, q̇, S, f)", x0.len()),
+        });
+    }
     let mut x = x0.clone();
     let mut st = Stepper {
         cl,
         resolver,
-        ev: Evaluation::for_model(cl.model),
+        ev: Evaluation::for_loop(&cl),
         k: std::array::from_fn(|_| DVec::zeros(dim)),
         problem_name: name,
     };
@@ -335,7 +368,7 @@ pub fn run_loop_adaptive(
         muscle_names: cl.model.muscles.iter().map(|mu| mu.name.clone()).collect(),
         observer_time: std::time::Duration::ZERO,
     };
-    let mut rec = StepRecord::zeros(n, m);
+    let mut rec = StepRecord::sized(n, m, na);
     let mut tmp = DVec::zeros(dim);
     let mut stats = EvalStats::default();
     obs.start(&RunInfo {
@@ -346,6 +379,9 @@ pub fn run_loop_adaptive(
         muscle_names: em.muscle_names.clone(),
         dt_s: settings.dt_s,
         load_columns: cl.loads.column_names(&em.joint_names),
+        actuator_names: cl.actuators.names(),
+        actuator_optimal_force: cl.actuators.items.iter().map(|a| a.optimal_force).collect(),
+        actuator_columns: cl.actuators.column_names(&cl.model.tree),
     });
     let clock = Instant::now();
     let h = settings.dt_s;
@@ -402,20 +438,27 @@ fn adaptive_loop(
     obs: &mut dyn Observer,
 ) -> Result<()> {
     let cl = st.cl;
-    let (n, m) = (cl.model.dof(), cl.model.n_muscles());
-    let dim = 2 * n + m;
+    let (n, m, na) = (cl.model.dof(), cl.model.n_muscles(), cl.actuators.len());
+    let dim = cl.state_len();
     let t_final = steps as f64 * dt;
     let mut x_new = DVec::zeros(dim);
     let mut x_rec = DVec::zeros(dim);
     let mut dense = dopri::DenseStep::new(dim);
-    let mut rec_a = StepRecord::zeros(n, m);
-    let mut rec_b = StepRecord::zeros(n, m);
+    let mut rec_a = StepRecord::sized(n, m, na);
+    let mut rec_b = StepRecord::sized(n, m, na);
     let mut reference = st.ev.reference.clone();
-    // Absolute tolerance per state component: (q, q̇, S).
-    let atol: Vec<f64> = (0..dim).map(|r| if (n..2 * n).contains(&r) { a.atol_velocity } else { a.atol }).collect();
+    // Absolute tolerance per state component: (q, q̇, S), and `atol` on each actuator's
+    // control `f / F_opt` (so `atol · F_opt` on its actuation).
+    let atol: Vec<f64> = (0..dim)
+        .map(|r| match r {
+            r if (n..2 * n).contains(&r) => a.atol_velocity,
+            r if r >= 2 * n + m => a.atol * cl.actuators.items[r - 2 * n - m].optimal_force,
+            _ => a.atol,
+        })
+        .collect();
     let wants = obs.wants_records();
     let mut ev_rec = match a.record_outputs {
-        RecordOutputs::Evaluated => Some(Evaluation::for_model(cl.model)),
+        RecordOutputs::Evaluated => Some(Evaluation::for_loop(&cl)),
         RecordOutputs::Interpolated => None,
     };
     st.eval(0.0, x, stats, 0)?;

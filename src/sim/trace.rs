@@ -50,6 +50,13 @@ pub struct StepRecord {
     pub so_distance: f64,
     /// External loads, one value per `load_<name>_…` column ([`crate::model::loads::Loads::column_names`]).
     pub loads: Vec<f64>,
+    /// The actuators' actuations `f` (N·m or N; empty without actuators).
+    pub actuator_force: DVec,
+    /// Their rates `ḟ` (N·m/s or N/s).
+    pub actuator_rate: DVec,
+    /// With actuators, the muscles' generalized force `RᵀΦ` (N·m or N per coordinate; empty
+    /// without actuators): the reports' shares.
+    pub muscle_torque: DVec,
 }
 
 impl StepRecord {
@@ -75,6 +82,20 @@ impl StepRecord {
             solve_us: 0.0,
             so_distance: 0.0,
             loads: Vec::new(),
+            actuator_force: DVec::zeros(0),
+            actuator_rate: DVec::zeros(0),
+            muscle_torque: DVec::zeros(0),
+        }
+    }
+
+    /// A zeroed record for `n` coordinates, `m` muscles and `k` actuators.
+    pub fn sized(n: usize, m: usize, k: usize) -> Self {
+        let t = if k > 0 { n } else { 0 };
+        StepRecord {
+            actuator_force: DVec::zeros(k),
+            actuator_rate: DVec::zeros(k),
+            muscle_torque: DVec::zeros(t),
+            ..Self::zeros(n, m)
         }
     }
 }
@@ -133,6 +154,8 @@ pub struct Trace {
     pub muscle_names: Vec<String>,
     /// External-load columns (CSV headers, after the others).
     pub load_columns: Vec<String>,
+    /// Actuator columns (CSV headers, after the loads'; [`crate::model::Actuators::column_names`]).
+    pub actuator_columns: Vec<String>,
     /// One record per step plus the final state.
     pub steps: Vec<StepRecord>,
     /// Statistics over all evaluations.

@@ -6,58 +6,30 @@
 //! 2. `minimise Σ aᵢ²  subject to  Σᵢ rᵢⱼ(q_k) Sᵢ aᵢ = τ_k,j,  a_min,i ≤ aᵢ ≤ 1`, `Fᵢ = aᵢ Sᵢ`,
 //!    with the muscle's strength per unit activation `Sᵢ` evaluated with an **inextensible
 //!    tendon** (tendon at slack length, fibre velocity from `L̇(q_k, q̇_k)`), solved by
-//!    [`super::StaticOpt::solve_frame`] (warm-started active set).
+//!    [`super::StaticOpt::solve_frame`] (warm-started active set). With actuators other than
+//!    muscles (residuals, reserves: [`crate::model::actuators`]) their controls `x_j` are
+//!    unknowns too, the cost is `Σ aᵢ² + Σ x_j²` and the constraint
+//!    `Σᵢ rᵢⱼ Sᵢ aᵢ + Σ_j d_j(q_k) F_opt,j x_j = τ_k` (OpenSim's cost over all actuators).
 //!
 //! The frame loop ([`FrameSolver`]) reuses every buffer: it does not allocate (unless a
 //! frame fails and its reason is recorded). Each frame's outcome is data
 //! ([`FrameFailure`]), never an error.
 
-use super::{FrameProblem, FrameSolution, Reserves, StaticOpt, StaticOptStatus};
+use super::{ActuatorColumns, FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use crate::control::{Motion, ReferenceSample};
-use crate::error::FieldError;
 use crate::math::DVec;
-use crate::model::{Model, MuscleLimits, Workspace};
+use crate::model::actuators::ActuatorMap;
+use crate::model::{Actuators, Model, MuscleLimits, Workspace};
 use crate::qp::QpBackend;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// Settings of static optimisation along a motion (the cost is OpenSim's, Σ a²).
+/// Settings of static optimisation along a motion (the cost is OpenSim's, Σ a² + Σ x²).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionStaticOptSettings {
     /// The QP back end (default the warm-started active set, with clarabel as fallback).
     pub backend: QpBackend,
-    /// Reserve actuators on the coordinates (default none); see [`Reserves`].
-    pub reserves: Option<Reserves>,
-}
-
-impl MotionStaticOptSettings {
-    /// The default settings with, when `optimal_force` is given, the same reserve of that
-    /// optimal force (N·m, or N for a translation) on each of `n` coordinates, its control
-    /// squared weighted by `weight` (default 1); checked, the error naming the field of
-    /// [`Reserves`] (`optimal_force`, `weight`) with the reason.
-    pub fn with_uniform_reserves(
-        n: usize,
-        optimal_force: Option<f64>,
-        weight: Option<f64>,
-    ) -> std::result::Result<Self, FieldError> {
-        let settings = MotionStaticOptSettings {
-            reserves: optimal_force.map(|f| Reserves { weight: weight.unwrap_or(1.0), ..Reserves::uniform(n, f) }),
-            ..MotionStaticOptSettings::default()
-        };
-        if let Some(r) = &settings.reserves {
-            r.validate(n)?;
-        }
-        Ok(settings)
-    }
-
-    /// Check the settings for a model with `n` coordinates.
-    pub fn validate(&self, n: usize) -> crate::Result<()> {
-        match &self.reserves {
-            Some(r) => r.validate(n).map_err(|e| e.in_file(std::path::Path::new("static-opt settings"))),
-            None => Ok(()),
-        }
-    }
 }
 
 /// A frame whose torque the muscles could not produce within their bounds (or whose solve
@@ -88,12 +60,17 @@ pub struct MotionStaticOpt {
     pub force: Vec<Vec<f64>>,
     /// Activations per frame (dimensionless).
     pub activation: Vec<Vec<f64>>,
-    /// `max_j |Σᵢ rᵢⱼ Fᵢ + τ_r,j − τⱼ|` per frame (N·m).
+    /// `max_j |Σᵢ rᵢⱼ Fᵢ + (D f)_j − τⱼ|` per frame (N·m).
     pub torque_residual: Vec<f64>,
-    /// Reserve torque per frame and coordinate (N·m or N); empty without reserves.
-    pub reserve_torque: Vec<Vec<f64>>,
-    /// The reserves' `F_opt` per coordinate (0: none); empty without reserves.
-    pub reserve_optimal_force: Vec<f64>,
+    /// The actuators' names (the columns after the muscles'; empty without actuators).
+    pub actuator_names: Vec<String>,
+    /// Their controls `x` per frame (dimensionless; empty rows without actuators).
+    pub actuator_control: Vec<Vec<f64>>,
+    /// Their actuations `x F_opt` per frame (N·m or N).
+    pub actuator_force: Vec<Vec<f64>>,
+    /// Their generalized force `D(q) f` per frame and coordinate (N·m or N); empty without
+    /// actuators.
+    pub actuator_torque: Vec<Vec<f64>>,
     /// The frames that failed.
     pub failures: Vec<FrameFailure>,
     /// Wall time of the frame loop (s).
@@ -143,16 +120,27 @@ pub struct FrameSolver<'a> {
     /// The inverse-dynamics torque of the last frame (N·m or N per coordinate).
     pub torque: DVec,
     solver: StaticOpt,
-    reserves: Option<Reserves>,
+    actuators: &'a Actuators,
+    /// `D(q)` of the actuators at the last frame.
+    map: ActuatorMap,
     /// The last frame's activations, forces and outcome.
     pub solution: FrameSolution,
-    /// `max_j |Σᵢ rᵢⱼ Fᵢ − τⱼ|` of the last frame (N·m), from the moment arms directly.
+    /// `max_j |Σᵢ rᵢⱼ Fᵢ + (D f)_j − τⱼ|` of the last frame (N·m), from the moment arms
+    /// directly.
     pub torque_residual: f64,
 }
 
+/// No actuators.
+static NO_ACTUATORS: Actuators = Actuators { items: Vec::new() };
+
 impl<'a> FrameSolver<'a> {
-    /// Buffers for `model`.
+    /// Buffers for `model` (muscles only).
     pub fn new(model: &'a Model, settings: &MotionStaticOptSettings) -> Self {
+        Self::with_actuators(model, &NO_ACTUATORS, settings)
+    }
+
+    /// Buffers for `model` with the actuators `actuators` (their controls are unknowns too).
+    pub fn with_actuators(model: &'a Model, actuators: &'a Actuators, settings: &MotionStaticOptSettings) -> Self {
         let (n, m) = (model.dof(), model.n_muscles());
         FrameSolver {
             model,
@@ -161,7 +149,8 @@ impl<'a> FrameSolver<'a> {
             sample: ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] },
             torque: DVec::zeros(n),
             solver: StaticOpt::new(settings.backend),
-            reserves: settings.reserves.clone(),
+            actuators,
+            map: ActuatorMap::new(n, actuators.len()),
             solution: FrameSolution::new(m),
             torque_residual: 0.0,
         }
@@ -176,6 +165,10 @@ impl<'a> FrameSolver<'a> {
         let s = &self.sample;
         // L, R, dL/dt and τ = M q̈ + c + g (Newton–Euler with the motion's acceleration).
         model.static_into(&s.q, &s.qd, &s.qdd, &mut self.ws, &mut self.torque);
+        let actuators = (!self.actuators.is_empty()).then(|| {
+            self.map.update(self.actuators, &model.tree, self.ws.frames());
+            ActuatorColumns { actuators: self.actuators, map: &self.map.d }
+        });
         let p = FrameProblem {
             model,
             lengths: &self.ws.kin.length,
@@ -184,12 +177,12 @@ impl<'a> FrameSolver<'a> {
             torque: self.torque.as_slice(),
             limits: &self.limits,
             weights: None,
-            reserves: self.reserves.as_ref(),
+            actuators,
         };
         self.solver.solve_frame(&p, &mut self.solution);
         let mut worst: f64 = 0.0;
         for j in 0..n {
-            let mut t = self.solution.reserve_torque.get(j).copied().unwrap_or(0.0);
+            let mut t = self.solution.actuator_torque.get(j).copied().unwrap_or(0.0);
             for i in 0..m {
                 t += self.ws.kin.moment_arms[(i, j)] * self.solution.force[i];
             }
@@ -198,12 +191,38 @@ impl<'a> FrameSolver<'a> {
         self.torque_residual = worst;
     }
 
+    /// The muscles at full activation and the actuators at a control bound in the last frame
+    /// (within 10⁻⁶), as OpenSim lists them for a model that "appears too weak".
+    fn at_bounds(&self) -> String {
+        let sol = &self.solution;
+        let near = |x: f64, b: f64| b.is_finite() && (x - b).abs() <= 1e-6 * (1.0 + b.abs());
+        let muscles = self.model.muscles.iter().zip(sol.activation.iter()).filter(|(_, a)| near(**a, 1.0));
+        let actuators = self
+            .actuators
+            .items
+            .iter()
+            .zip(sol.actuator_control.iter())
+            .filter(|(a, x)| near(**x, a.min_control) || near(**x, a.max_control));
+        let names: Vec<&str> =
+            muscles.map(|(mu, _)| mu.name.as_str()).chain(actuators.map(|(a, _)| a.name.as_str())).collect();
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
+    }
+
     /// Why the last frame failed, if it did.
     pub fn failure(&self) -> Option<String> {
         match &self.solution.status {
             StaticOptStatus::Solved => None,
-            StaticOptStatus::Infeasible { residual } => Some(format!(
+            StaticOptStatus::Infeasible { residual } if self.actuators.is_empty() => Some(format!(
                 "the muscles cannot produce the inverse-dynamics torque at full activation: torque error {residual:.4} N·m"
+            )),
+            StaticOptStatus::Infeasible { residual } => Some(format!(
+                "the muscles and actuators cannot produce the inverse-dynamics torque within their bounds: torque error \
+                 {residual:.4} N·m (at a bound: {})",
+                self.at_bounds()
             )),
             StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Some(format!(
                 "muscle {} cannot reach its minimum force {force_min_n:.2} N (strength {cap_n:.2} N)",
@@ -214,21 +233,34 @@ impl<'a> FrameSolver<'a> {
     }
 }
 
-/// Run static optimisation at every frame of `motion` for `model`.
+/// Run static optimisation at every frame of `motion` for `model` (muscles only).
 pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticOptSettings) -> MotionStaticOpt {
-    static_opt_along_until(model, motion, settings, &|| false).expect("a run nobody stops finishes")
+    static_opt_along_with(model, &NO_ACTUATORS, motion, settings)
 }
 
-/// [`static_opt_along`], stopped (`None`) when `stop` says so (asked before every frame; e.g.
-/// Ctrl-C in Python).
+/// Run static optimisation at every frame of `motion` for `model` with the actuators
+/// `actuators` ([`FrameSolver::with_actuators`]).
+pub fn static_opt_along_with(
+    model: &Model,
+    actuators: &Actuators,
+    motion: &Motion,
+    settings: &MotionStaticOptSettings,
+) -> MotionStaticOpt {
+    static_opt_along_until(model, actuators, motion, settings, &|| false).expect("a run nobody stops finishes")
+}
+
+/// [`static_opt_along_with`], stopped (`None`) when `stop` says so (asked before every frame;
+/// e.g. Ctrl-C in Python).
 pub fn static_opt_along_until(
     model: &Model,
+    actuators: &Actuators,
     motion: &Motion,
     settings: &MotionStaticOptSettings,
     stop: &dyn Fn() -> bool,
 ) -> Option<MotionStaticOpt> {
-    let (n, m) = (model.dof(), model.n_muscles());
+    let (n, m, na) = (model.dof(), model.n_muscles(), actuators.len());
     let frames = motion.time.len();
+    let per_actuator = |len: usize| if na > 0 { vec![vec![0.0; len]; frames] } else { Vec::new() };
     let mut out = MotionStaticOpt {
         muscle_names: model.muscles.iter().map(|mu| mu.name.clone()).collect(),
         coordinate_names: motion.coordinates.clone(),
@@ -237,12 +269,14 @@ pub fn static_opt_along_until(
         force: vec![vec![0.0; m]; frames],
         activation: vec![vec![0.0; m]; frames],
         torque_residual: vec![0.0; frames],
-        reserve_torque: if settings.reserves.is_some() { vec![vec![0.0; n]; frames] } else { Vec::new() },
-        reserve_optimal_force: settings.reserves.as_ref().map_or(Vec::new(), |r| r.optimal_force.clone()),
+        actuator_names: actuators.items.iter().map(|a| a.name.clone()).collect(),
+        actuator_control: per_actuator(na),
+        actuator_force: per_actuator(na),
+        actuator_torque: per_actuator(n),
         failures: Vec::new(),
         wall_time_s: 0.0,
     };
-    let mut fs = FrameSolver::new(model, settings);
+    let mut fs = FrameSolver::with_actuators(model, actuators, settings);
     let clock = Instant::now();
     for k in 0..frames {
         if stop() {
@@ -253,8 +287,10 @@ pub fn static_opt_along_until(
         out.force[k].copy_from_slice(fs.solution.force.as_slice());
         out.activation[k].copy_from_slice(fs.solution.activation.as_slice());
         out.torque_residual[k] = fs.torque_residual;
-        if let Some(row) = out.reserve_torque.get_mut(k) {
-            row.copy_from_slice(fs.solution.reserve_torque.as_slice());
+        if let Some(row) = out.actuator_control.get_mut(k) {
+            row.copy_from_slice(fs.solution.actuator_control.as_slice());
+            out.actuator_force[k].copy_from_slice(fs.solution.actuator_force.as_slice());
+            out.actuator_torque[k].copy_from_slice(fs.solution.actuator_torque.as_slice());
         }
         if let Some(reason) = fs.failure() {
             out.failures.push(FrameFailure { frame: k, time: motion.time[k], reason });

@@ -68,9 +68,8 @@
 
 pub mod along;
 
-use crate::error::FieldError;
 use crate::math::{DMat, DVec};
-use crate::model::{CurveFamily, HillMuscle, Model, MuscleLimits};
+use crate::model::{Actuators, CurveFamily, HillMuscle, Model, MuscleLimits};
 use crate::qp::{BoxEqQp, QpSettings, QpSolution, QpStatus};
 use crate::qp::{QpBackend, QpBackends};
 use serde::{Deserialize, Serialize};
@@ -122,6 +121,35 @@ pub struct StaticOptProblem<'a> {
     pub limits: &'a [MuscleLimits],
     /// The cost.
     pub cost: StaticOptCost,
+    /// Actuators other than muscles (`None`: muscles only): their controls are unknowns too,
+    /// costing `x_j²` next to the muscles' `w_i e_i²` (OpenSim's cost is over all actuators).
+    pub actuators: Option<ActuatorColumns<'a>>,
+}
+
+/// The actuators of a static optimisation at one posture (OpenSim's `CoordinateActuator`,
+/// `PointActuator`, `TorqueActuator`: [`crate::model::actuators`]): actuator `j` adds the
+/// generalized force `d_j(q) x_j F_opt,j` with its control `x_j` in
+/// `[min_control, max_control]`, and `x_j²` to the cost (unweighted, as OpenSim's
+/// `StaticOptimizationTarget`: a small `optimal_force` makes an actuator dear, so a reserve
+/// only fills in what the muscles cannot do).
+#[derive(Clone, Copy, Debug)]
+pub struct ActuatorColumns<'a> {
+    /// The actuators (optimal forces, control bounds), in order.
+    pub actuators: &'a Actuators,
+    /// Their generalized-force map `D(q)` at the posture (n × k; [`crate::model::actuators::ActuatorMap`]).
+    pub map: &'a DMat,
+}
+
+impl ActuatorColumns<'_> {
+    /// Number of actuators `k`.
+    pub fn len(&self) -> usize {
+        self.actuators.len()
+    }
+
+    /// No actuators.
+    pub fn is_empty(&self) -> bool {
+        self.actuators.is_empty()
+    }
 }
 
 /// How a static optimisation went.
@@ -243,70 +271,9 @@ pub struct FrameProblem<'a> {
     pub limits: &'a [MuscleLimits],
     /// Per-muscle weights `w_i > 0` of `Σ w_i a_i²`; `None`: all 1 (OpenSim).
     pub weights: Option<&'a DVec>,
-    /// Reserve actuators on the coordinates (`None`: muscles only, as OpenSim without a
-    /// reserve force set).
-    pub reserves: Option<&'a Reserves>,
-}
-
-/// Reserve actuators for static optimisation: one ideal actuator per coordinate whose
-/// `optimal_force` is positive (OpenSim's `CoordinateActuator` in a reserve force set),
-/// producing `τ_r,j = x_j F_opt,j` with the control `x_j ∈ [−x_max, x_max]` and costing
-/// `w_r x_j²` next to the muscles' `Σ w_i a_i²`. A small `F_opt` (or a large `w_r`) makes
-/// the reserve expensive, so it only fills in what the muscles cannot produce.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Reserves {
-    /// `F_opt` per coordinate (N·m per unit control for a rotation, N for a translation);
-    /// 0 leaves that coordinate without a reserve.
-    pub optimal_force: Vec<f64>,
-    /// The weight `w_r > 0` of each reserve's control squared (default 1, OpenSim's).
-    pub weight: f64,
-    /// The largest control magnitude `x_max > 0` (default 1000).
-    pub max_control: f64,
-}
-
-impl Default for Reserves {
-    fn default() -> Self {
-        Reserves { optimal_force: Vec::new(), weight: 1.0, max_control: 1000.0 }
-    }
-}
-
-impl Reserves {
-    /// The same reserve of `optimal_force` on each of `n` coordinates.
-    pub fn uniform(n: usize, optimal_force: f64) -> Self {
-        Reserves { optimal_force: vec![optimal_force; n], ..Reserves::default() }
-    }
-
-    /// Check the settings for a model with `n` coordinates; the error names the field.
-    pub fn validate(&self, n: usize) -> std::result::Result<(), FieldError> {
-        if self.optimal_force.len() != n {
-            return Err(FieldError::new(
-                "reserves.optimal_force",
-                format!("{} values for {n} coordinates", self.optimal_force.len()),
-            ));
-        }
-        if let Some(j) = self.optimal_force.iter().position(|f| !(f.is_finite() && *f >= 0.0)) {
-            return Err(FieldError::new(
-                format!("reserves.optimal_force[{j}]"),
-                format!("must be finite and ≥ 0, got {}", self.optimal_force[j]),
-            ));
-        }
-        if !(self.weight.is_finite() && self.weight > 0.0) {
-            return Err(FieldError::new("reserves.weight", format!("must be finite and > 0, got {}", self.weight)));
-        }
-        if !(self.max_control.is_finite() && self.max_control > 0.0) {
-            return Err(FieldError::new(
-                "reserves.max_control",
-                format!("must be finite and > 0, got {}", self.max_control),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The number of coordinates with a reserve.
-    pub fn count(&self) -> usize {
-        self.optimal_force.iter().filter(|f| **f > 0.0).count()
-    }
+    /// Actuators other than muscles (`None`: muscles only, as OpenSim without residual or
+    /// reserve actuators); see [`ActuatorColumns`].
+    pub actuators: Option<ActuatorColumns<'a>>,
 }
 
 /// The result of one frame: activations, forces and strengths per muscle and the outcome.
@@ -325,9 +292,12 @@ pub struct FrameSolution {
     pub residual_n_m: f64,
     /// QP iterations (warm-started frames need few).
     pub iterations: usize,
-    /// The reserve torque per coordinate `τ_r,j = x_j F_opt,j` (N·m or N; zero without a
-    /// reserve; empty when the problem has no reserves).
-    pub reserve_torque: DVec,
+    /// The actuators' controls `x_j` (empty without actuators).
+    pub actuator_control: DVec,
+    /// Their actuations `x_j F_opt,j` (N·m or N; empty without actuators).
+    pub actuator_force: DVec,
+    /// Their generalized force per coordinate `D(q) f` (N·m or N; empty without actuators).
+    pub actuator_torque: DVec,
 }
 
 impl Default for FrameSolution {
@@ -339,7 +309,9 @@ impl Default for FrameSolution {
             status: StaticOptStatus::Solved,
             residual_n_m: 0.0,
             iterations: 0,
-            reserve_torque: DVec::zeros(0),
+            actuator_control: DVec::zeros(0),
+            actuator_force: DVec::zeros(0),
+            actuator_torque: DVec::zeros(0),
         }
     }
 }
@@ -372,6 +344,13 @@ pub struct StaticOpt {
     rest: DVec,
     /// The per-frame solution the `activation` cost at a posture is solved into.
     frame: FrameSolution,
+    /// The actuations of the last [`StaticOpt::solve`] (N·m or N, one per actuator).
+    actuator_force: DVec,
+}
+
+/// The QP's unknowns: `m` muscle variables, then one control per actuator.
+fn unknowns(m: usize, act: Option<ActuatorColumns>) -> usize {
+    m + act.map_or(0, |a| a.len())
 }
 
 impl StaticOpt {
@@ -380,11 +359,46 @@ impl StaticOpt {
         StaticOpt { qp: QpBackends::new(backend), ..StaticOpt::default() }
     }
 
+    /// The actuations `x_j F_opt,j` (N·m or N) of the last [`StaticOpt::solve`], one per
+    /// actuator of its problem (empty without actuators).
+    pub fn actuator_force(&self) -> &DVec {
+        &self.actuator_force
+    }
+
+    /// The actuators' columns of the QP after the `m` muscle columns: `B_:,m+j = d_j F_opt,j`,
+    /// the control bounds, weight 2 (the cost `x_j²`) and no linear term.
+    fn push_actuators(&mut self, m: usize, act: Option<ActuatorColumns>) {
+        let Some(act) = act else { return };
+        let n = self.bm.nrows();
+        for (j, a) in act.actuators.items.iter().enumerate() {
+            for i in 0..n {
+                self.bm[(i, m + j)] = act.map[(i, j)] * a.optimal_force;
+            }
+            self.lo.push(a.min_control);
+            self.hi.push(a.max_control);
+            self.w.push(2.0);
+            self.c.push(0.0);
+        }
+    }
+
+    /// The shape of the buffers for `n` coordinates, `m` muscles and `k` QP unknowns.
+    fn size(&mut self, n: usize, m: usize, k: usize) {
+        if self.bm.shape() != (n, k) {
+            self.bm = DMat::zeros(n, k);
+            self.x = DVec::zeros(m);
+        }
+    }
+
     /// Solve `p`, writing the forces (N) into `phi` (length m; also the start of the
-    /// fixed-point passes when `p.contractile` is `None`... it is reset to zero there).
+    /// fixed-point passes when `p.contractile` is `None`... it is reset to zero there) and the
+    /// actuations into [`StaticOpt::actuator_force`].
     pub fn solve(&mut self, p: &StaticOptProblem, phi: &mut DVec) -> StaticOptStatus {
         let model = p.model;
         let (n, m) = (model.dof(), model.n_muscles());
+        let k = unknowns(m, p.actuators);
+        if self.actuator_force.len() != k - m {
+            self.actuator_force = DVec::zeros(k - m);
+        }
         if p.cost == StaticOptCost::Activation {
             // OpenSim's definition depends on L(q) and L̇ only (rigid tendon): at rest.
             if self.rest.len() != m {
@@ -400,19 +414,19 @@ impl StaticOpt {
                 torque: p.torque,
                 limits: p.limits,
                 weights: Some(p.weights),
-                reserves: None,
+                actuators: p.actuators,
             };
             self.solve_frame(&fp, &mut frame);
             phi.copy_from(&frame.force);
+            if k > m {
+                self.actuator_force.copy_from(&frame.actuator_force);
+            }
             let status = frame.status.clone();
             self.rest = rest;
             self.frame = frame;
             return status;
         }
-        if self.bm.shape() != (n, m) {
-            self.bm = DMat::zeros(n, m);
-            self.x = DVec::zeros(m);
-        }
+        self.size(n, m, k);
         for (j, mu) in model.muscles.iter().enumerate() {
             for i in 0..n {
                 self.bm[(i, j)] = p.moment_arms[(j, i)] * mu.hill.f_max;
@@ -449,9 +463,10 @@ impl StaticOpt {
                 self.w.push(2.0 * p.weights[j]);
                 self.c.push(0.0);
             }
+            self.push_actuators(m, p.actuators);
             let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
             let sol = self.sol.get_or_insert_with(|| QpSolution {
-                u: DVec::zeros(m),
+                u: DVec::zeros(k),
                 status: QpStatus::Solved,
                 residual: 0.0,
                 objective: 0.0,
@@ -466,32 +481,33 @@ impl StaticOpt {
             for (j, mu) in model.muscles.iter().enumerate() {
                 phi[j] = sol.u[j] * mu.hill.f_max;
             }
+            if let Some(act) = p.actuators {
+                for (j, a) in act.actuators.items.iter().enumerate() {
+                    self.actuator_force[j] = a.force_at(sol.u[m + j]);
+                }
+            }
         }
         status
     }
 
     /// One frame of OpenSim's static optimisation (module docs) into `out` (resized to the
-    /// model's muscles if needed; after that no allocation). The QP is in the activations:
-    /// `min ½ aᵀ (2 diag w) a  s.t.  B a = τ,  lo ≤ a ≤ hi` with `B_ji = R_ij S_i`.
+    /// model's muscles and the actuators if needed; after that no allocation). The QP is in
+    /// the activations and the actuator controls `x`:
+    /// `min ½ (a, x)ᵀ (2 diag(w, 1)) (a, x)  s.t.  B a + Σ_j d_j F_opt,j x_j = τ,  bounds`
+    /// with `B_ji = R_ij S_i`.
     pub fn solve_frame(&mut self, p: &FrameProblem, out: &mut FrameSolution) {
         let model = p.model;
         let (n, m) = (model.dof(), model.n_muscles());
-        if let Some(FieldError { field, reason }) = p.reserves.and_then(|r| r.validate(n).err()) {
-            out.status = StaticOptStatus::Failed(format!("{field}: {reason}"));
-            return;
-        }
-        // The QP's unknowns: the m activations, then one control per reserve.
-        let k = m + p.reserves.map_or(0, Reserves::count);
-        if self.bm.shape() != (n, k) {
-            self.bm = DMat::zeros(n, k);
-            self.x = DVec::zeros(m);
-        }
+        let k = unknowns(m, p.actuators);
+        self.size(n, m, k);
         if out.activation.len() != m || out.force.len() != m || out.strength.len() != m {
             *out = FrameSolution::new(m);
         }
-        let reserve_len = if p.reserves.is_some() { n } else { 0 };
-        if out.reserve_torque.len() != reserve_len {
-            out.reserve_torque = DVec::zeros(reserve_len);
+        let (na, nt) = if k > m { (k - m, n) } else { (0, 0) };
+        if out.actuator_control.len() != na || out.actuator_torque.len() != nt {
+            out.actuator_control = DVec::zeros(na);
+            out.actuator_force = DVec::zeros(na);
+            out.actuator_torque = DVec::zeros(nt);
         }
         self.w.clear();
         self.c.clear();
@@ -510,6 +526,9 @@ impl StaticOpt {
             if hi < lo {
                 out.activation.fill(f64::NAN);
                 out.force.fill(f64::NAN);
+                out.actuator_control.fill(f64::NAN);
+                out.actuator_force.fill(f64::NAN);
+                out.actuator_torque.fill(f64::NAN);
                 out.residual_n_m = f64::NAN;
                 out.iterations = 0;
                 out.status = StaticOptStatus::Unbounded { muscle: j, force_min_n: lo * s, cap_n: hi * s };
@@ -520,18 +539,7 @@ impl StaticOpt {
             self.w.push(2.0 * p.weights.map_or(1.0, |w| w[j]));
             self.c.push(0.0);
         }
-        if let Some(r) = p.reserves {
-            let reserved = r.optimal_force.iter().enumerate().filter(|(_, f)| **f > 0.0);
-            for (col, (j, &f_opt)) in (m..).zip(reserved) {
-                for i in 0..n {
-                    self.bm[(i, col)] = if i == j { f_opt } else { 0.0 };
-                }
-                self.lo.push(-r.max_control);
-                self.hi.push(r.max_control);
-                self.w.push(2.0 * r.weight);
-                self.c.push(0.0);
-            }
-        }
+        self.push_actuators(m, p.actuators);
         let qp = BoxEqQp { w: &self.w, c: &self.c, b_mat: &self.bm, b: p.torque, lo: &self.lo, hi: &self.hi };
         let sol = self.sol.get_or_insert_with(|| QpSolution {
             u: DVec::zeros(k),
@@ -553,25 +561,18 @@ impl StaticOpt {
             out.activation[j] = a;
             out.force[j] = a * out.strength[j];
         }
-        if let Some(r) = p.reserves {
-            let mut col = m;
-            for (j, &f_opt) in r.optimal_force.iter().enumerate() {
-                out.reserve_torque[j] = if f_opt > 0.0 {
-                    col += 1;
-                    if ok {
-                        sol.u[col - 1] * f_opt
-                    } else {
-                        f64::NAN
-                    }
-                } else {
-                    0.0
-                };
+        if let Some(act) = p.actuators {
+            for (j, a) in act.actuators.items.iter().enumerate() {
+                let x = if ok { sol.u[m + j] } else { f64::NAN };
+                out.actuator_control[j] = x;
+                out.actuator_force[j] = a.force_at(x);
             }
+            out.actuator_torque.gemv(1.0, act.map, &out.actuator_force, 0.0);
         }
         let mut r2 = 0.0;
         for i in 0..n {
-            let reserve = if reserve_len > 0 { out.reserve_torque[i] } else { 0.0 };
-            let r = (0..m).map(|j| self.bm[(i, j)] * out.activation[j]).sum::<f64>() + reserve - p.torque[i];
+            let actuated = if nt > 0 { out.actuator_torque[i] } else { 0.0 };
+            let r = (0..m).map(|j| self.bm[(i, j)] * out.activation[j]).sum::<f64>() + actuated - p.torque[i];
             r2 += r * r;
         }
         out.residual_n_m = r2.sqrt();

@@ -101,6 +101,7 @@ fn with_a_very_large_time_constant_effort_is_the_qp_centred_on_holding_the_tendo
             kinematics: &ev.model.kin,
             torque: &ev.tau,
             static_opt_cost: p.static_opt.cost,
+            actuators: None,
         };
         let got = effort.resolve(&ip);
         let m = p.model.n_muscles();
@@ -150,6 +151,7 @@ fn at_rest_the_distance_from_static_optimisation_decays_at_least_like_exp_minus_
         weights: &w,
         limits: &p.limits,
         cost: p.static_opt.cost,
+        actuators: None,
     };
     let mut phi0 = DVec::zeros(m);
     assert_eq!(StaticOpt::new(QpBackend::ActiveSet).solve(&other, &mut phi0), StaticOptStatus::Solved);

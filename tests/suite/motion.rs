@@ -520,14 +520,18 @@ fn a_problem_file_can_name_a_motion_relative_to_itself() {
 // ---------------------------------------------------------------------------------------------
 // Reserve actuators.
 
-fn with_reserves(optimal_force: f64, weight: f64, n: usize) -> MotionStaticOptSettings {
-    MotionStaticOptSettings {
-        reserves: Some(sinew::static_opt::Reserves {
-            weight,
-            ..sinew::static_opt::Reserves::uniform(n, optimal_force)
-        }),
-        ..MotionStaticOptSettings::default()
-    }
+/// Reserve actuators on every coordinate of `p` (`--reserves optimal_force --reserve-weight
+/// weight`): the static optimisation of `p` along its motion with them.
+fn with_reserves(p: &Problem, optimal_force: f64, weight: f64) -> sinew::static_opt::along::MotionStaticOpt {
+    let specs =
+        sinew::io::actuators::reserve_specs(&p.model.tree.coordinate_names(), optimal_force, Some(weight)).unwrap();
+    let actuators = sinew::io::actuators::validate(&specs, &p.model.tree, &[], &p.path).unwrap();
+    sinew::static_opt::along::static_opt_along_with(
+        &p.model,
+        &actuators,
+        p.reference.motion().unwrap(),
+        &MotionStaticOptSettings::default(),
+    )
 }
 
 #[test]
@@ -547,17 +551,17 @@ fn reserves_fill_in_what_weak_muscles_cannot_and_the_solution_is_optimal() {
         "weak muscles should not meet the torque alone: peak a {peak_a}, residual {}",
         bare.max_torque_residual()
     );
-    let so = static_opt_along(&p.model, m, &with_reserves(1.0, 1.0, n));
+    let so = with_reserves(&p, 1.0, 1.0);
     assert!(so.failures.is_empty(), "{:?}", so.failures);
     assert!(so.max_torque_residual() < 1e-6, "{}", so.max_torque_residual());
-    let peak = so.reserve_torque.iter().fold(0.0_f64, |a, r| a.max(r.iter().fold(0.0_f64, |b, t| b.max(t.abs()))));
+    let peak = so.actuator_torque.iter().fold(0.0_f64, |a, r| a.max(r.iter().fold(0.0_f64, |b, t| b.max(t.abs()))));
     assert!(peak > 0.1, "the reserves should carry torque, peak {peak} N·m");
 
     // KKT: a reserve's multiplier is λ_j = 2 w_r x_j / F_opt = 2 τ_r,j / F_opt² (w_r = 1,
     // F_opt = 1), and a muscle strictly inside its bounds has 2 a_i = Σ_j λ_j R_ij S_i.
     let p = arm26_on_ik();
     let m = p.reference.motion().unwrap();
-    let so = static_opt_along(&p.model, m, &with_reserves(1.0, 1.0, n));
+    let so = with_reserves(&p, 1.0, 1.0);
     assert!(so.failures.is_empty(), "{:?}", so.failures);
     let mut checked = 0;
     for k in (0..so.time.len()).step_by(10) {
@@ -575,16 +579,16 @@ fn reserves_fill_in_what_weak_muscles_cannot_and_the_solution_is_optimal() {
                 continue;
             }
             let strength = so.force[k][i] / a;
-            let rhs: f64 = (0..n).map(|j| so.reserve_torque[k][j] * arms[(i, j)] * strength).sum();
+            let rhs: f64 = (0..n).map(|j| so.actuator_torque[k][j] * arms[(i, j)] * strength).sum();
             assert!((a - rhs).abs() < 1e-6 * (1.0 + a), "frame {k} {}: a = {a}, KKT gives {rhs}", mu.name);
             checked += 1;
         }
     }
     assert!(checked > 20, "only {checked} interior activations checked");
     // A dearer reserve carries less.
-    let heavy = static_opt_along(&p.model, m, &with_reserves(1.0, 100.0, n));
+    let heavy = with_reserves(&p, 1.0, 100.0);
     let sum = |s: &sinew::static_opt::along::MotionStaticOpt| {
-        s.reserve_torque.iter().map(|r| r.iter().map(|t| t * t).sum::<f64>()).sum::<f64>()
+        s.actuator_torque.iter().map(|r| r.iter().map(|t| t * t).sum::<f64>()).sum::<f64>()
     };
     assert!(sum(&heavy) < 0.5 * sum(&so), "{} vs {}", sum(&heavy), sum(&so));
 }

@@ -726,7 +726,7 @@ fn hold_static_opt(p: &Problem) -> FrameSolution {
             torque: gravity.as_slice(),
             limits: &p.limits,
             weights: None,
-            reserves: None,
+            actuators: None,
         },
         &mut sol,
     );

@@ -36,6 +36,7 @@ fn inner<'a>(
         kinematics: &ev.model.kin,
         torque: &ev.tau,
         static_opt_cost: Default::default(),
+        actuators: None,
     }
 }
 

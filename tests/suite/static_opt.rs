@@ -70,7 +70,7 @@ fn solve(p: &Problem, f: &Frame, so: &mut StaticOpt, out: &mut FrameSolution) {
             torque: &f.torque,
             limits: &p.limits,
             weights: None,
-            reserves: None,
+            actuators: None,
         },
         out,
     );
@@ -312,6 +312,7 @@ fn posture_level_activation_cost_is_the_frame_solution_at_rest() {
                 weights: &weights,
                 limits: &p.limits,
                 cost: StaticOptCost::Activation,
+                actuators: None,
             },
             &mut phi,
         );

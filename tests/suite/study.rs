@@ -204,6 +204,7 @@ fn raising_a_weight_never_raises_the_rate_and_recruitment_never_lowers_it() {
                     kinematics: &ev.model.kin,
                     torque: &ev.tau,
                     static_opt_cost: Default::default(),
+                    actuators: None,
                 };
                 QpResolver::new(settings.clone()).resolve(&ip)
             };

@@ -1,7 +1,7 @@
 //! Flags shared by several commands, and the argument parsers.
 
 use anyhow::{bail, Result};
-use sinew::io::problem::ProblemSource;
+use sinew::io::problem::{ActuatorPatch, PatchError, ProblemSource};
 use sinew::sim::SimOptions;
 use sinew::Problem;
 use std::path::{Path, PathBuf};
@@ -40,6 +40,56 @@ pub struct RunArgs {
     pub no_plots: bool,
     #[command(flatten)]
     pub motion: MotionArgs,
+    #[command(flatten)]
+    pub actuators: ActuatorArgs,
+}
+
+/// `--actuators FILE.xml` (repeatable) `[--replace-actuators] [--reserves F_OPT
+/// [--reserve-weight W]]`: actuators other than muscles (residuals, reserves) beside the
+/// problem's own, as OpenSim's tools take `force_set_files`.
+#[derive(clap::Args, Clone, Default)]
+pub struct ActuatorArgs {
+    /// OpenSim actuator file (a ForceSet of CoordinateActuator, PointActuator, TorqueActuator,
+    /// e.g. residual and reserve actuators): appended to the model's actuators (repeatable).
+    #[arg(long = "actuators", value_name = "FILE.xml")]
+    pub files: Vec<PathBuf>,
+    /// Replace the model's own actuators by the files' (OpenSim's `replace_force_set`, but
+    /// muscles and passive forces stay).
+    #[arg(long)]
+    pub replace_actuators: bool,
+    /// Add a reserve actuator `<coordinate>_reserve` on every coordinate with this optimal
+    /// force (N·m per unit control; N for a translation), as OpenSim's reserve
+    /// CoordinateActuators (unbounded controls); 0 adds none.
+    #[arg(long, value_name = "F_OPT", allow_hyphen_values = true)]
+    pub reserves: Option<f64>,
+    /// Weight of each reserve's control squared in the cost (default 1, OpenSim's): the same
+    /// as a reserve of optimal force F_OPT/√W.
+    #[arg(long, value_name = "W", requires = "reserves", allow_hyphen_values = true)]
+    pub reserve_weight: Option<f64>,
+}
+
+impl ActuatorArgs {
+    /// The actuators to patch in (files read; bad reserve values name their flag).
+    pub fn patch(&self) -> Result<ActuatorPatch> {
+        match ActuatorPatch::read(&self.files, self.replace_actuators, self.reserves, self.reserve_weight) {
+            Ok(patch) => {
+                for n in &patch.notes {
+                    crate::report::note(format!("note: {n}"));
+                }
+                Ok(patch)
+            }
+            Err(PatchError::File(e)) => Err(e.into()),
+            Err(PatchError::Reserves(e)) => {
+                let flag = if e.field.contains("weight") { "--reserve-weight" } else { "--reserves" };
+                bail!("{flag}: {}", e.reason)
+            }
+        }
+    }
+
+    /// The source with the actuators patched in ([`ProblemSource::with_actuators`]).
+    pub fn apply(&self, source: ProblemSource) -> Result<ProblemSource> {
+        Ok(source.with_actuators(&self.patch()?)?)
+    }
 }
 
 /// `--motion FILE [--lowpass-hz F]`: an OpenSim motion as the reference (replacing the problem
@@ -62,14 +112,14 @@ impl MotionArgs {
             None => source,
         }
     }
-
-    /// The problem at `path` with the motion applied, validated once.
-    pub fn load(&self, path: &Path) -> Result<Problem> {
-        Ok(self.apply(ProblemSource::read(path)?).validate()?)
-    }
 }
 
 impl RunArgs {
+    /// The problem at `path` with the motion and the actuators applied, validated once.
+    pub fn load(&self, path: &Path) -> Result<Problem> {
+        Ok(self.actuators.apply(self.motion.apply(ProblemSource::read(path)?))?.validate()?)
+    }
+
     pub fn options(&self, p: &Problem) -> SimOptions {
         let mut o = p.sim_options();
         o.seed = self.seed.unwrap_or(o.seed);
@@ -96,7 +146,8 @@ pub fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>
     Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
 }
 
-/// A problem file, or an OpenSim model converted in memory (`.osim`).
-pub fn load_problem(path: &Path) -> Result<Problem> {
-    Ok(ProblemSource::read(path)?.validate()?)
+/// A problem file, or an OpenSim model converted in memory (`.osim`), with the actuators of
+/// `actuators` applied.
+pub fn load_problem(path: &Path, actuators: &ActuatorArgs) -> Result<Problem> {
+    Ok(actuators.apply(ProblemSource::read(path)?)?.validate()?)
 }

@@ -17,7 +17,7 @@ pub fn run(
     args: &RunArgs,
     quiet: bool,
 ) -> Result<Report> {
-    let p = args.motion.load(problem)?;
+    let p = args.load(problem)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
@@ -48,8 +48,16 @@ pub fn run(
         let files = sinew::output::compare::write_outputs(&dir, &runs)?;
         format!("wrote compare.json and {} figures to {}\n", files.len() - 1, dir.display())
     };
-    let warnings: Vec<String> =
-        runs.comparison.runs.iter().flat_map(|s| limit_warnings(&p, s, Some(s.resolver.as_str()))).collect();
+    let warnings: Vec<String> = runs
+        .comparison
+        .runs
+        .iter()
+        .flat_map(|s| {
+            let tag = Some(s.resolver.as_str());
+            let actuated = s.actuators.as_ref().map_or(Vec::new(), |a| sinew::report::actuators::warnings(a, tag));
+            limit_warnings(&p, s, tag).into_iter().chain(actuated)
+        })
+        .collect();
     let mut warnings: Vec<String> = motion_notes(&p).into_iter().chain(warnings).collect();
     for t in &runs.comparison.activation_rows {
         if let Some(f) = t.failed_frames.filter(|f| *f > 0) {

@@ -1,6 +1,6 @@
 //! `sinew inspect`: M(q), c(q, q̇), g(q), muscle lengths and moment arms at one state.
 
-use crate::args::{load_problem, vector_arg};
+use crate::args::{load_problem, vector_arg, ActuatorArgs};
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
@@ -27,8 +27,16 @@ fn point_arg(p: &sinew::Problem, q: &[f64], qd: &[f64], arg: &str) -> Result<sin
     })
 }
 
-pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool, points: &[String]) -> Result<Report> {
-    let p = load_problem(problem)?;
+pub fn run(
+    problem: &Path,
+    actuators: &ActuatorArgs,
+    q: &[f64],
+    qd: Option<&[f64]>,
+    deg: bool,
+    json: bool,
+    points: &[String],
+) -> Result<Report> {
+    let p = load_problem(problem, actuators)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
     let qd = match qd {

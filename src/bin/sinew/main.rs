@@ -16,7 +16,7 @@ mod static_opt;
 mod study;
 mod validate;
 
-use args::{parse_shard_arg, MotionArgs, RunArgs};
+use args::{parse_shard_arg, ActuatorArgs, MotionArgs, RunArgs};
 use clap::{Parser, Subcommand};
 use report::{error_line, write_stderr_line, write_stdout};
 use sinew::ResolverKind;
@@ -48,6 +48,8 @@ enum Command {
     Validate {
         /// Problem file (JSON).
         problem: PathBuf,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Model quantities at one state: M, c, g, muscle lengths and moment arms.
     Inspect {
@@ -69,6 +71,8 @@ enum Command {
         /// translational Jacobian (repeatable).
         #[arg(long = "point", allow_hyphen_values = true)]
         points: Vec<String>,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Run one closed-loop simulation; write trajectory.csv, summary.json and plots.
     Simulate {
@@ -121,6 +125,8 @@ enum Command {
         no_plots: bool,
         #[command(flatten)]
         motion: MotionArgs,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
     /// and what was skipped.
@@ -154,13 +160,8 @@ enum Command {
         /// Skip the PNG figure.
         #[arg(long)]
         no_plots: bool,
-        /// Add a reserve actuator on every coordinate with this optimal force (N·m per unit
-        /// control; N for a translation), as OpenSim's reserve CoordinateActuators.
-        #[arg(long, value_name = "F_OPT")]
-        reserves: Option<f64>,
-        /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
-        #[arg(long, value_name = "W", requires = "reserves")]
-        reserve_weight: Option<f64>,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
@@ -181,24 +182,25 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
     let r = match cli.command {
-        Command::Validate { problem } => validate::run(&problem),
-        Command::Inspect { problem, q, qd, deg, json, points } => {
-            inspect::run(&problem, &q, qd.as_deref(), deg, json, &points)
+        Command::Validate { problem, actuators } => validate::run(&problem, &actuators),
+        Command::Inspect { problem, q, qd, deg, json, points, actuators } => {
+            inspect::run(&problem, &actuators, &q, qd.as_deref(), deg, json, &points)
         }
         Command::Simulate { problem, resolver, run } => simulate::run(&problem, resolver, &run, quiet),
         Command::Compare { problem, resolvers, reference_sto, run } => {
             compare::run(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
         }
-        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion } => {
-            study::run(&study, study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion })
-        }
+        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion, actuators } => study::run(
+            &study,
+            study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion, actuators },
+        ),
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight } => {
-            static_opt::run(&problem, &motion, lowpass_hz, out, no_plots, reserves, reserve_weight)
+        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, actuators } => {
+            static_opt::run(&problem, &motion, lowpass_hz, out, no_plots, &actuators)
         }
     };
-    let report = match r {
+    let mut report = match r {
         Ok(report) => report,
         Err(e) => {
             write_stderr_line(&format!("error: {}", error_line(&e)));
@@ -215,6 +217,7 @@ fn main() -> ExitCode {
         write_stderr_line(&format!("error: {e}"));
         return ExitCode::FAILURE;
     }
+    report.warnings.extend(report::take_notes());
     for w in &report.warnings {
         write_stderr_line(w);
     }

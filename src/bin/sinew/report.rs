@@ -2,6 +2,21 @@
 //! stderr, and the one place each is written.
 
 use std::io::Write as _;
+use std::sync::Mutex;
+
+/// Notes made while the inputs were read (e.g. actuators an OpenSim file switches off), shown
+/// after the command's own warnings.
+static NOTES: Mutex<Vec<String>> = Mutex::new(Vec::new());
+
+/// Keep a note for the end of the command (stderr, after the warnings; not with `--quiet`).
+pub fn note(line: String) {
+    NOTES.lock().unwrap_or_else(|e| e.into_inner()).push(line);
+}
+
+/// The notes so far (taken).
+pub fn take_notes() -> Vec<String> {
+    std::mem::take(&mut *NOTES.lock().unwrap_or_else(|e| e.into_inner()))
+}
 
 /// What a command has to say once its files are written: text for stdout and warning lines
 /// for stderr. Neither is shown with `--quiet`.

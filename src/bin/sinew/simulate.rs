@@ -18,7 +18,7 @@ use std::path::Path;
 const FIGURE_RECORDS: usize = 4000;
 
 pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
-    let p = args.motion.load(problem)?;
+    let p = args.load(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
@@ -59,6 +59,9 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
     };
     let mut warnings = motion_notes(&p);
     warnings.extend(limit_warnings(&p, &summary, None));
+    if let Some(a) = &summary.actuators {
+        warnings.extend(sinew::report::actuators::warnings(a, None));
+    }
     Ok(Report { stdout: summary_text(&summary) + &wrote, warnings })
 }
 
@@ -85,7 +88,11 @@ pub fn summary_text(s: &RunSummary) -> String {
             m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
         );
     }
-    out + &sinew::output::summary::loads_table(&s.loads)
+    out += &sinew::output::summary::loads_table(&s.loads);
+    if let Some(a) = &s.actuators {
+        out += &sinew::output::summary::actuators_table(a);
+    }
+    out
 }
 
 /// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming

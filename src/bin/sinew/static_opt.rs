@@ -1,9 +1,9 @@
 //! `sinew static-opt`: static optimisation along a motion, as OpenSim's StaticOptimization.
 
+use crate::args::ActuatorArgs;
 use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
-use sinew::error::FieldError;
 use sinew::io::atomic::{ensure_dir, write_json};
 use sinew::io::problem::ProblemSource;
 use std::fmt::Write as _;
@@ -15,19 +15,13 @@ pub fn run(
     lowpass_hz: Option<f64>,
     out: Option<PathBuf>,
     no_plots: bool,
-    reserves: Option<f64>,
-    reserve_weight: Option<f64>,
+    actuators: &ActuatorArgs,
 ) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
-    let p = ProblemSource::read(problem)?.with_motion(motion, lowpass_hz).validate()?;
+    let p = actuators.apply(ProblemSource::read(problem)?.with_motion(motion, lowpass_hz))?.validate()?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
-    let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight).or_else(
-        |FieldError { field, reason }| {
-            let flag = if field.contains("weight") { "--reserve-weight" } else { "--reserves" };
-            bail!("{flag}: {reason} ({field})")
-        },
-    )?;
+    let settings = MotionStaticOptSettings::default();
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
     let so = sinew::static_optimization(&p, &settings)?;
@@ -57,11 +51,8 @@ pub fn run(
     for (name, a) in summary.muscles.iter().zip(&summary.peak_activation) {
         writeln!(s, "{name:<18} {a:>10.4}")?;
     }
-    if let Some(peaks) = &summary.peak_reserve_torque {
-        writeln!(s, "{:<18} {:>10}", "reserve", "peak |τ_r|")?;
-        for (name, t) in so.coordinate_names.iter().zip(peaks) {
-            writeln!(s, "{name:<18} {t:>10.4}")?;
-        }
+    if let Some(report) = &summary.actuators {
+        s += &sinew::output::summary::actuators_table(report);
     }
     writeln!(
         s,
@@ -70,6 +61,9 @@ pub fn run(
         dir.display()
     )?;
     let mut warnings = motion_notes(&p);
+    if let Some(report) = &summary.actuators {
+        warnings.extend(sinew::report::actuators::warnings(report, None));
+    }
     for f in summary.failures.iter().take(5) {
         warnings.push(format!("warning: frame {} (t = {:.4} s): {}", f.frame, f.time, f.reason));
     }

@@ -1,6 +1,6 @@
 //! `sinew study` and `sinew study-merge`: what-if studies, whole or in shards.
 
-use crate::args::MotionArgs;
+use crate::args::{ActuatorArgs, MotionArgs};
 use crate::progress::{JobsBar, StudyBar};
 use crate::report::Report;
 use anyhow::Result;
@@ -16,14 +16,24 @@ pub struct StudyArgs {
     pub no_plots: bool,
     pub quiet: bool,
     pub motion: MotionArgs,
+    pub actuators: ActuatorArgs,
 }
 
 pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::output::study::{table, write_report};
     use sinew::run::study::{part_file_name, run_study_stored, RunConfig, Study};
-    let study = match &a.motion.motion {
-        None => Study::from_file(path)?,
-        Some(m) => Study::from_file_with(path, |base| sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz))?,
+    // The base problem's actuators are patched in as its reference is (a study with them
+    // runs here; its jobs cannot be sent to workers, which rebuild the base from its file).
+    let patch = a.actuators.patch()?;
+    let study = match (&a.motion.motion, patch.is_empty()) {
+        (None, true) => Study::from_file(path)?,
+        (motion, _) => Study::from_file_with(path, |base| {
+            let base = match motion {
+                Some(m) => sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz),
+                None => base,
+            };
+            patch.apply(base, path)
+        })?,
     };
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
     let cfg = RunConfig {

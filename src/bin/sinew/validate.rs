@@ -1,14 +1,14 @@
 //! `sinew validate`: load and check a problem; print a short summary.
 
-use crate::args::load_problem;
+use crate::args::{load_problem, ActuatorArgs};
 use crate::inspect::round;
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub fn run(problem: &Path) -> Result<Report> {
-    let p = load_problem(problem)?;
+pub fn run(problem: &Path, actuators: &ActuatorArgs) -> Result<Report> {
+    let p = load_problem(problem, actuators)?;
     sinew::run::actuation::check_actuated(&p)?;
     let m = &p.model;
     let mut s = String::new();

@@ -6,6 +6,7 @@
 //! Validation happens once, here, at the boundary; every error names the file, the field
 //! path and the reason. Inside the library the data can be trusted.
 
+mod actuated;
 mod checks;
 mod muscles;
 mod reference;
@@ -19,6 +20,7 @@ use crate::io::{parse_json, read_text};
 use crate::model::Model;
 use crate::problem::Problem;
 use crate::sim::InitialPosture;
+pub use actuated::{ActuatorPatch, PatchError};
 pub use checks::body_fixed_xyz;
 use checks::{check_path_component, Ctx};
 pub use reference::with_motion;
