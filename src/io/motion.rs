@@ -6,11 +6,13 @@
 //!    rotations in degrees when `inDegrees=yes` (radians when it says `no` or is missing),
 //!    translations (prismatic coordinates) in metres whatever `inDegrees` says. Extra
 //!    columns are ignored and listed; a missing coordinate is an error naming it.
-//! 3. The times must be uniformly spaced (the filter and the spline assume it); the core
-//!    [`Motion`] then applies the optional zero-phase Butterworth low-pass
-//!    ([`crate::math::Lowpass`], e.g. 6 Hz as OpenSim's tools use) and the quintic spline.
+//! 3. The times must be (nearly) uniformly spaced; the core [`Motion`] then applies the
+//!    optional zero-phase Butterworth low-pass as OpenSim's tools do ([`crate::math::Lowpass`],
+//!    e.g. 6 Hz; uneven printed times are resampled first) and the quintic spline, and takes
+//!    the frames inside the window (OpenSim's initial and final time, default the file's).
 
 use super::table::{read_table, Table};
+use crate::control::motion::MotionSamples;
 use crate::control::Motion;
 use crate::error::Result;
 use crate::math::Lowpass;
@@ -51,12 +53,32 @@ pub fn coordinate_columns(model: &Model) -> Vec<CoordinateColumn> {
 
 /// Read the motion at `path` into `model`'s coordinates (see the module docs).
 pub fn read_motion(path: &Path, model: &Model, lowpass: Option<Lowpass>) -> Result<Motion> {
+    read_motion_in(path, model, lowpass, (None, None))
+}
+
+/// [`read_motion`] with the frames inside the window `(t_start, t_end)` (s, the motion's own
+/// times; each defaults to the file's first or last sample).
+pub fn read_motion_in(path: &Path, model: &Model, lowpass: Option<Lowpass>, window: Window) -> Result<Motion> {
     let table = read_table(path)?;
-    motion_from_table(&table, &coordinate_columns(model), lowpass)
+    motion_in_window(&table, &coordinate_columns(model), lowpass, window)
 }
 
 /// Match `table`'s columns to `coords` (by name), convert to rad / m, filter, interpolate.
 pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Option<Lowpass>) -> Result<Motion> {
+    motion_in_window(table, coords, lowpass, (None, None))
+}
+
+/// OpenSim's initial and final time (s), each defaulting to the file's first or last sample.
+pub type Window = (Option<f64>, Option<f64>);
+
+/// [`motion_from_table`] with the frames inside the window (it must lie inside the file's
+/// times and start before it ends).
+pub fn motion_in_window(
+    table: &Table,
+    coords: &[CoordinateColumn],
+    lowpass: Option<Lowpass>,
+    window: Window,
+) -> Result<Motion> {
     let in_degrees = table.in_degrees().unwrap_or(false);
     let mut used = vec![false; table.labels.len()];
     let mut missing = Vec::new();
@@ -119,13 +141,34 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
     if let Some(f) = &lowpass {
         f.validate_for(h).map_err(|e| e.in_file(&table.path))?;
     }
-    Ok(Motion::from_samples(
-        table.path.clone(),
-        coords.iter().map(|c| c.name.clone()).collect(),
-        table.time.clone(),
+    let window = match window {
+        (None, None) => None,
+        (a, b) => Some(check_window(table, (a.unwrap_or(table.time[0]), b.unwrap_or(table.time[n - 1])))?),
+    };
+    let samples = MotionSamples {
+        path: table.path.clone(),
+        coordinates: coords.iter().map(|c| c.name.clone()).collect(),
+        time: table.time.clone(),
         q,
         ignored,
-        lowpass,
         in_degrees,
-    ))
+    };
+    Ok(Motion::new(samples, lowpass, window))
+}
+
+/// The window `(t_start, t_end)` must start before it ends and lie inside the file's times
+/// (to a millionth of a step, the precision of printed times).
+fn check_window(table: &Table, (t0, t1): (f64, f64)) -> Result<(f64, f64)> {
+    let (first, last) = (table.time[0], table.time[table.time.len() - 1]);
+    let slack = 1e-6 * table.duration() / (table.time.len().max(2) - 1) as f64;
+    if !(t0.is_finite() && t1.is_finite() && t0 < t1) {
+        return Err(table.error("t_start", format!("the window {t0} … {t1} s must start before it ends")));
+    }
+    if t0 < first - slack || t1 > last + slack {
+        return Err(table.error(
+            if t0 < first - slack { "t_start" } else { "t_end" },
+            format!("the window {t0} … {t1} s is not inside the motion's times {first} … {last} s"),
+        ));
+    }
+    Ok((t0, t1))
 }

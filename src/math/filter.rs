@@ -1,4 +1,4 @@
-//! Zero-phase Butterworth low-pass filtering of uniformly sampled signals (`filtfilt`).
+//! Zero-phase Butterworth low-pass filtering as OpenSim's tools do it (`Storage::pad`, `Storage::lowpassIIR`).
 //!
 //! ## Design
 //! The analog Butterworth prototype of order `N` with cut-off 1 rad/s has its poles on the
@@ -15,27 +15,41 @@
 //!
 //! Every section has unit gain at DC.
 //!
-//! ## Zero phase
+//! ## Zero phase and the start of each pass (OpenSim's `Signal::LowpassIIR`)
 //! The cascade runs forward, then backward over the reversed output: the phase cancels and
 //! the magnitude is squared, `|H_ff(f)|² = 1/(1 + (f/f_c)^{2N})²` with the pre-warped
-//! frequency, so a sine at `f_c` keeps half its amplitude. (OpenSim's `Signal::LowpassIIR`
-//! does the same with a third-order design; the default here is the spec's fourth order.)
+//! frequency, so a sine at `f_c` keeps half its amplitude. The default order is OpenSim's,
+//! `N = 3` per pass. Each pass starts as OpenSim's does: its first `N` outputs are the first
+//! `N` inputs, and from then on the filter's recursion runs. (For the cascade this is the
+//! initial state whose first `N` outputs equal the inputs, found by an `N × N` solve: every
+//! realisation of the same `H(z)` of order `N` obeys the same recursion from sample `N` on, so
+//! the outputs are those of OpenSim's direct form.)
 //!
-//! ## Edges
-//! As OpenSim's tools (`Storage::pad` before `lowpassIIR`), the signal is first extended at
-//! both ends by an odd reflection about its end values, `x₋ₖ = 2x₀ − xₖ` and
-//! `x_{N−1+k} = 2x_{N−1} − x_{N−1−k}`, which keeps the value and slope at the ends; here by
-//! `min(len − 1, max(len/2, 3·(order + 1)))` samples (OpenSim pads `len/2`). Before that the
-//! line through the two end samples is subtracted (and added back after filtering): a line
-//! passes a unit-gain zero-phase filter unchanged, and without it the padded signal starts
-//! and ends at zero, so the passes (started at rest) have no start-up transient and a ramp
-//! comes out exactly a ramp. The padding is dropped after filtering.
+//! ## Edges (OpenSim's `Storage::pad`)
+//! The signal is first extended at both ends by an odd reflection about its end values,
+//! `x₋ₖ = 2x₀ − xₖ` and `x_{L−1+k} = 2x_{L−1} − x_{L−1−k}` (times likewise), by `L/2` samples
+//! (integer division of the length `L`), which keeps the value and slope at the ends and lets
+//! the start-up of each pass die out before the signal proper. [`Lowpass::filtfilt`] drops the
+//! padding afterwards; [`Lowpass::filter_table`], OpenSim's tools' pipeline, keeps it (the
+//! tools fit their splines to the padded table).
+//!
+//! ## Uneven times (`Storage::lowpassIIR`)
+//! When the padded times are not uniform — the mean step exceeds the smallest by more than
+//! `f64::EPSILON`, as for any file whose times are printed to a few decimals — the padded
+//! table is first resampled at the smallest step `Δt_min` from its first time,
+//! `t₀ + k Δt_min` for `k = 0 … ⌊(t_end − t₀)/Δt_min⌋`, through the natural quintic
+//! interpolating spline of each column ([`QuinticSpline`], OpenSim's `resample(Δt_min, 5)`), and
+//! filtered at that step. So the filtered table's rows, and the frames OpenSim's tools
+//! evaluate, lie on that grid (a 60 Hz file printed to 8 decimals drifts by ~1e-6 s over
+//! 5 s).
 
+use super::QuinticSpline;
 use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
-/// Default filter order (per pass): the spec's fourth-order Butterworth.
-pub const DEFAULT_ORDER: usize = 4;
+/// Default filter order (per pass): OpenSim's third-order Butterworth
+/// (`Signal::LowpassIIR`, opensim-core `OpenSim/Common/Signal.cpp`).
+pub const DEFAULT_ORDER: usize = 3;
 
 /// A zero-phase low-pass filter: cut-off and order. Part of a motion reference's settings.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -43,7 +57,7 @@ pub const DEFAULT_ORDER: usize = 4;
 pub struct Lowpass {
     /// Cut-off frequency `f_c` (Hz, > 0 and below half the sampling rate).
     pub cutoff_hz: f64,
-    /// Butterworth order of each pass (1 … 8; default 4).
+    /// Butterworth order of each pass (1 … 8; default 3, OpenSim's).
     #[serde(default = "default_order")]
     pub order: usize,
 }
@@ -109,39 +123,139 @@ impl Lowpass {
         out
     }
 
-    /// Filter `x` (samples `dt_s` apart) forward and backward, with odd-reflection padding
-    /// (see the module docs); returns a signal of the same length. Signals shorter than 2
-    /// samples are returned as they are.
+    /// Filter `x` (samples `dt_s` apart) forward and backward as OpenSim does, with its odd
+    /// reflection padding by `len/2` samples dropped afterwards (see the module docs); returns
+    /// a signal of the same length. Signals of at most `order` samples are returned as they
+    /// are.
     pub fn filtfilt(&self, x: &[f64], dt_s: f64) -> Vec<f64> {
-        let len = x.len();
-        if len < 2 {
-            return x.to_vec();
-        }
-        let pad = (len / 2).max(3 * (self.order + 1)).min(len - 1);
-        // The line through the end samples passes the filter unchanged (unit DC gain, zero
-        // phase): take it out, so that the padded signal starts and ends at zero.
-        let (x0, slope) = (x[0], (x[len - 1] - x[0]) / (len - 1) as f64);
-        let line = |k: usize| x0 + slope * k as f64;
-        let d: Vec<f64> = x.iter().enumerate().map(|(k, v)| v - line(k)).collect();
-        let mut y = Vec::with_capacity(len + 2 * pad);
-        for k in (1..=pad).rev() {
-            y.push(-d[k]);
-        }
-        y.extend_from_slice(&d);
-        for k in 1..=pad {
-            y.push(-d[len - 1 - k]);
-        }
-        let sections = self.sections(dt_s);
-        for s in &sections {
-            s.run(&mut y);
-        }
-        y.reverse();
-        for s in &sections {
-            s.run(&mut y);
-        }
-        y.reverse();
-        (0..len).map(|k| y[pad + k] + line(k)).collect()
+        let pad = x.len() / 2;
+        let mut y = pad_odd(x, pad);
+        self.passes(&mut y, dt_s);
+        y[pad..pad + x.len()].to_vec()
     }
+
+    /// OpenSim's `Storage::pad(len/2)` then `Storage::lowpassIIR(f_c)` of a table: the padded
+    /// (and, for uneven times, resampled) times and every column filtered on them, the
+    /// padding kept (module docs). `time` strictly increasing, every column as long.
+    pub fn filter_table(&self, time: &[f64], columns: &[Vec<f64>]) -> FilteredTable {
+        let pad = time.len() / 2;
+        let mut grid = pad_odd(time, pad);
+        let mut cols: Vec<Vec<f64>> = columns.iter().map(|c| pad_odd(c, pad)).collect();
+        let dt = min_step(&grid);
+        let len = grid.len();
+        if len > 1 && (grid[len - 1] - grid[0]) / (len - 1) as f64 - dt > f64::EPSILON {
+            let (t0, t1) = (grid[0], grid[len - 1]);
+            let rows = ((t1 - t0) / dt).floor() as usize + 1;
+            let new: Vec<f64> = (0..rows).map(|k| t0 + k as f64 * dt).collect();
+            for c in cols.iter_mut() {
+                let s = QuinticSpline::through(grid.clone(), c);
+                *c = new.iter().map(|t| s.eval(*t)[0]).collect();
+            }
+            grid = new;
+        }
+        for c in cols.iter_mut() {
+            self.passes(c, dt);
+        }
+        FilteredTable { time: grid, columns: cols, dt_s: dt }
+    }
+
+    /// Forward pass, reverse, forward pass, reverse, in place (OpenSim's `Signal::LowpassIIR`).
+    fn passes(&self, y: &mut [f64], dt_s: f64) {
+        let sections = self.sections(dt_s);
+        pass(&sections, y);
+        y.reverse();
+        pass(&sections, y);
+        y.reverse();
+    }
+}
+
+/// A table filtered as OpenSim's tools filter coordinates ([`Lowpass::filter_table`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FilteredTable {
+    /// The padded, possibly resampled, times (s), uniformly spaced by `dt_s`.
+    pub time: Vec<f64>,
+    /// Each column filtered, at `time`.
+    pub columns: Vec<Vec<f64>>,
+    /// The sampling interval the filter ran at (s): the smallest step of the padded times.
+    pub dt_s: f64,
+}
+
+/// `x` extended by `pad` samples at each end by odd reflection about its end values (OpenSim's
+/// `Signal::Pad`): `2x₀ − x_k` before, `2x_{L−1} − x_{L−1−k}` after.
+pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
+    let len = x.len();
+    let pad = pad.min(len.saturating_sub(1));
+    let mut y = Vec::with_capacity(len + 2 * pad);
+    y.extend((1..=pad).rev().map(|k| 2.0 * x[0] - x[k]));
+    y.extend_from_slice(x);
+    y.extend((1..=pad).map(|k| 2.0 * x[len - 1] - x[len - 1 - k]));
+    y
+}
+
+/// The smallest step between consecutive times (`f64::INFINITY` for fewer than two).
+fn min_step(t: &[f64]) -> f64 {
+    t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min)
+}
+
+/// One pass of the cascade over `y`, in place, started in the state whose first `N` outputs
+/// equal the first `N` inputs (OpenSim's start, see the module docs). Signals of at most `N`
+/// samples are left as they are.
+fn pass(sections: &[Section], y: &mut [f64]) {
+    let order: usize = sections.iter().map(Section::order).sum();
+    if y.len() <= order {
+        return;
+    }
+    // Outputs of the first `order` samples as an affine function of the initial state:
+    // y = free + O s.
+    let run = |state: &[f64], input: &[f64], out: &mut [f64]| {
+        let mut st = state.to_vec();
+        for (k, x) in input.iter().enumerate() {
+            out[k] = step(sections, &mut st, *x);
+        }
+    };
+    let head = &y[..order];
+    let mut free = vec![0.0; order];
+    run(&vec![0.0; order], head, &mut free);
+    let mut o = nalgebra::DMatrix::<f64>::zeros(order, order);
+    let zero_input = vec![0.0; order];
+    let mut col = vec![0.0; order];
+    for j in 0..order {
+        let mut unit = vec![0.0; order];
+        unit[j] = 1.0;
+        run(&unit, &zero_input, &mut col);
+        for i in 0..order {
+            o[(i, j)] = col[i];
+        }
+    }
+    let rhs = nalgebra::DVector::from_iterator(order, head.iter().zip(&free).map(|(x, f)| x - f));
+    let mut state: Vec<f64> = match o.lu().solve(&rhs) {
+        Some(s) => s.iter().copied().collect(),
+        None => vec![0.0; order],
+    };
+    for v in y.iter_mut() {
+        *v = step(sections, &mut state, *v);
+    }
+}
+
+/// One sample through the cascade (transposed direct form II): `state` holds each section's
+/// delays (two for a second-order section, one for a first-order one), in order.
+fn step(sections: &[Section], state: &mut [f64], x: f64) -> f64 {
+    let mut v = x;
+    let mut k = 0;
+    for s in sections {
+        let [b0, b1, b2] = s.b;
+        let [a1, a2] = s.a;
+        let out = b0 * v + state[k];
+        if s.order() == 2 {
+            state[k] = b1 * v - a1 * out + state[k + 1];
+            state[k + 1] = b2 * v - a2 * out;
+        } else {
+            state[k] = b1 * v - a1 * out;
+        }
+        k += s.order();
+        v = out;
+    }
+    v
 }
 
 /// One section `H(z) = (b₀ + b₁z⁻¹ + b₂z⁻²)/(1 + a₁z⁻¹ + a₂z⁻²)` (first order: `b₂ = a₂ = 0`).
@@ -154,21 +268,12 @@ pub struct Section {
 }
 
 impl Section {
-    /// Filter `y` in place (transposed direct form II), starting in the steady state of a
-    /// constant input equal to `y[0]` (unit DC gain: the output equals the input there; `y[0]`
-    /// is zero after the detrending of [`Lowpass::filtfilt`], for the backward pass nearly so).
-    fn run(&self, y: &mut [f64]) {
-        let [b0, b1, b2] = self.b;
-        let [a1, a2] = self.a;
-        let x0 = y[0];
-        let mut d2 = (b2 - a2) * x0;
-        let mut d1 = (b1 - a1) * x0 + d2;
-        for v in y.iter_mut() {
-            let x = *v;
-            let out = b0 * x + d1;
-            d1 = b1 * x - a1 * out + d2;
-            d2 = b2 * x - a2 * out;
-            *v = out;
+    /// 2 for a second-order section, 1 for the first-order one.
+    pub fn order(&self) -> usize {
+        if self.b[2] == 0.0 && self.a[1] == 0.0 {
+            1
+        } else {
+            2
         }
     }
 

@@ -6,6 +6,7 @@
 //! the same routine evaluated on [`Dual`] numbers returns a value *and* its exact time
 //! derivative along a given direction (forward-mode automatic differentiation).
 
+pub mod banded;
 mod cubic_spline;
 mod dual;
 pub mod filter;

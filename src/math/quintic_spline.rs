@@ -1,153 +1,157 @@
-//! Interpolating quintic B-spline on a uniform grid: `C⁴` in time, so a motion reference has
-//! continuous position, velocity, acceleration and jerk (the backstepping law needs `q⃛_d`
-//! inside `Ψ̇`).
+//! The natural quintic interpolating spline through samples `(t_k, y_k)` at any strictly
+//! increasing times: `C⁴` in time, so a motion has continuous position, velocity,
+//! acceleration and jerk (the backstepping law needs `q⃛_d` inside `Ψ̇`).
 //!
-//! `s(t) = Σ_j c_j β⁵(x − j)`, `x = (t − t₀)/h + P`, with the centred quintic B-spline
-//! `β⁵` (support `(−3, 3)`; `β⁵(0) = 66/120`, `β⁵(±1) = 26/120`, `β⁵(±2) = 1/120`). For
-//! `u = 3 − |x| ∈ [0, 3]`:
+//! Of all `C²` interpolants it minimises `∫ (s‴)² dt`, which makes it the piecewise quintic
+//! with the **natural end conditions** `s‴ = s⁗ = 0` at both ends. It is the spline
+//! OpenSim's tools fit to coordinates (`GCVSplineSet(5, …)` with error variance 0, Woltring's
+//! GCVSPL, whose smoothing parameter then goes to 1e-15: the interpolating natural spline of
+//! degree 5 to round-off) and resample them with (`Storage::resample(dt, 5)`).
 //!
-//! `β⁵⁽ʳ⁾(x) = (−sgn x)ʳ B⁽ʳ⁾(u)`,  `B⁽ʳ⁾(u) = 1/(5 − r)! Σ_{k=0}^{2} (−1)ᵏ C(6, k) (u − k)₊^{5−r}`
+//! ## Construction (quintic Hermite form)
+//! On `[t_k, t_{k+1}]`, `h = t_{k+1} − t_k`, `τ = t − t_k`, the quintic is fixed by the value,
+//! slope `d` and second derivative `s` at both ends:
+//! `p(τ) = y₀ + d₀ τ + s₀ τ²/2 + c₃ τ³ + c₄ τ⁴ + c₅ τ⁵` with, for `Δ = y₁ − y₀ − d₀ h − s₀ h²/2`,
+//! `E = d₁ − d₀ − s₀ h`, `F = s₁ − s₀`:
 //!
-//! (the truncated-power form of the B-spline evaluated from its nearer end, which keeps the
-//! terms small). The coefficients `c` interpolate the samples, `Σ_j c_j β⁵(k − j) = y_k`; they
-//! follow from the samples by Unser's recursive filter (Unser, "Splines: a perfect fit",
-//! IEEE Signal Process. Mag. 16(6):22–38, 1999): gain `λ = Π_i (1 − z_i)(1 − 1/z_i)`, then for
-//! each pole `z_i` of the quintic B-spline a causal pass `c⁺_k = y_k + z c⁺_{k−1}` and an
-//! anti-causal pass `c⁻_k = z (c⁻_{k+1} − c⁺_k)`, with mirror boundary conditions.
+//! `c₃ = 10Δ/h³ − 4E/h² + F/(2h)`, `c₄ = −15Δ/h⁴ + 7E/h³ − F/h²`, `c₅ = 6Δ/h⁵ − 3E/h⁴ + F/(2h³)`.
 //!
-//! At the ends the samples are first extended by `P` odd reflections (`y₋ₖ = 2y₀ − yₖ`, as
-//! the filter pads), which keeps value and slope at the ends; the mirror conditions then
-//! apply `P` samples away, where their effect has decayed by `|z₁|^P` (`|z₁| ≈ 0.43`).
+//! Its third and fourth derivatives at the left end are `p‴ = 6c₃`, `p⁗ = 24c₄`, at the right
+//! end `p‴ = 60Δ/h³ − 36E/h² + 9F/h`, `p⁗ = 360Δ/h⁴ − 192E/h³ + 36F/h²`. The `2N` unknowns
+//! `(d_k, s_k)` follow from `p‴` and `p⁗` continuous at the `N − 2` inner knots and zero at both
+//! ends: a banded system (three diagonals on either side) solved with partial pivoting
+//! ([`super::banded::BandedLu`]). One sample gives a constant, two a line.
 
-/// Poles of the quintic B-spline interpolation filter (Unser 1999, Table I).
-pub const QUINTIC_POLES: [f64; 2] = [-0.430_575_347_099_973_7, -0.043_096_288_203_264_65];
+use super::banded::BandedLu;
 
-/// Odd-reflection padding at each end (samples): `0.43^30 ≈ 1e-11`.
-pub const SPLINE_PAD: usize = 30;
-
-/// A quintic interpolating spline through `y_k` at `t₀ + k h`.
+/// A natural quintic interpolating spline through `(t_k, y_k)`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct QuinticSpline {
-    t0: f64,
-    h: f64,
-    len: usize,
-    pad: usize,
-    coef: Vec<f64>,
+    t: Vec<f64>,
+    /// Per interval: `y₀, d₀, s₀/2, c₃, c₄, c₅` in `τ = t − t_k`.
+    c: Vec<[f64; 6]>,
+}
+
+/// `(Δ, d₀, d₁, s₀, s₁)` coefficients of `p‴` and `p⁗` at the left and right end of an interval
+/// of length `h`, in terms of `Δy = y₁ − y₀` and the unknowns (see the module docs).
+fn end_derivatives(h: f64) -> [[f64; 5]; 4] {
+    let (h2, h3, h4) = (h * h, h * h * h, h * h * h * h);
+    [
+        // p‴ left, p⁗ left, p‴ right, p⁗ right.
+        [60.0 / h3, -36.0 / h2, -24.0 / h2, -9.0 / h, 3.0 / h],
+        [-360.0 / h4, 192.0 / h3, 168.0 / h3, 36.0 / h2, -24.0 / h2],
+        [60.0 / h3, -24.0 / h2, -36.0 / h2, -3.0 / h, 9.0 / h],
+        [360.0 / h4, -168.0 / h3, -192.0 / h3, -24.0 / h2, 36.0 / h2],
+    ]
 }
 
 impl QuinticSpline {
     /// The spline through `y` (at least one sample) sampled every `h` seconds from `t0`.
     pub fn new(t0: f64, h: f64, y: &[f64]) -> Self {
-        let len = y.len();
-        let pad = SPLINE_PAD.min(len.saturating_sub(1));
-        let mut c = Vec::with_capacity(len + 2 * pad);
-        for k in (1..=pad).rev() {
-            c.push(2.0 * y[0] - y[k]);
+        Self::through((0..y.len()).map(|k| t0 + h * k as f64).collect(), y)
+    }
+
+    /// The spline through `y_k` at the strictly increasing times `t` (as many as `y`, at
+    /// least one).
+    pub fn through(t: Vec<f64>, y: &[f64]) -> Self {
+        let n = t.len();
+        assert!(n == y.len() && n >= 1, "QuinticSpline: {} times for {} samples", n, y.len());
+        if n == 1 {
+            return QuinticSpline { t, c: vec![[y[0], 0.0, 0.0, 0.0, 0.0, 0.0]] };
         }
-        c.extend_from_slice(y);
-        for k in 1..=pad {
-            c.push(2.0 * y[len - 1] - y[len - 1 - k]);
+        if n == 2 {
+            let slope = (y[1] - y[0]) / (t[1] - t[0]);
+            return QuinticSpline { t, c: vec![[y[0], slope, 0.0, 0.0, 0.0, 0.0]] };
         }
-        prefilter(&mut c);
-        QuinticSpline { t0, h, len, pad, coef: c }
+        // Rows 2k and 2k + 1: p‴ and p⁗ at knot k; unknowns 2k = d_k, 2k + 1 = s_k. Each row is
+        // scaled by the neighbouring intervals' h² (h³) so that its coefficients are O(1/h).
+        let mut a = BandedLu::zeros(2 * n, 3, 3);
+        let mut b = vec![0.0; 2 * n];
+        for k in 0..n {
+            for (order, row) in [(0usize, 2 * k), (1, 2 * k + 1)] {
+                // (interval, which end, sign): the right end of the interval before the knot
+                // minus the left end of the interval after it.
+                let mut parts: Vec<(usize, usize, f64)> = Vec::with_capacity(2);
+                if k > 0 {
+                    parts.push((k - 1, 2 + order, 1.0));
+                }
+                if k + 1 < n {
+                    parts.push((k, order, -1.0));
+                }
+                let hs: f64 = parts.iter().map(|&(i, _, _)| t[i + 1] - t[i]).sum::<f64>() / parts.len() as f64;
+                let scale = hs.powi(2 + order as i32);
+                for (i, end, sign) in parts {
+                    let e = end_derivatives(t[i + 1] - t[i])[end];
+                    let w = sign * scale;
+                    b[row] -= w * e[0] * (y[i + 1] - y[i]);
+                    for (col, coef) in [(2 * i, e[1]), (2 * i + 2, e[2]), (2 * i + 1, e[3]), (2 * i + 3, e[4])] {
+                        a.add(row, col, w * coef);
+                    }
+                }
+            }
+        }
+        let solved = a.factor();
+        debug_assert!(solved, "the natural quintic spline's system is regular for 3 or more knots");
+        a.solve(&mut b);
+        let c = (0..n - 1)
+            .map(|k| {
+                let h = t[k + 1] - t[k];
+                let (d0, s0, d1, s1) = (b[2 * k], b[2 * k + 1], b[2 * k + 2], b[2 * k + 3]);
+                let delta = y[k + 1] - y[k] - d0 * h - 0.5 * s0 * h * h;
+                let e = d1 - d0 - s0 * h;
+                let f = s1 - s0;
+                let (h2, h3) = (h * h, h * h * h);
+                [
+                    y[k],
+                    d0,
+                    0.5 * s0,
+                    10.0 * delta / h3 - 4.0 * e / h2 + f / (2.0 * h),
+                    -15.0 * delta / (h3 * h) + 7.0 * e / h3 - f / h2,
+                    6.0 * delta / (h3 * h2) - 3.0 * e / (h3 * h) + f / (2.0 * h3),
+                ]
+            })
+            .collect();
+        QuinticSpline { t, c }
     }
 
     /// First and last sample times (s).
     pub fn span(&self) -> (f64, f64) {
-        (self.t0, self.t0 + self.h * (self.len.saturating_sub(1)) as f64)
+        (self.t[0], self.t[self.t.len() - 1])
     }
 
     /// Value and first three time derivatives at `t`; outside the samples the end value is
     /// held with zero derivatives.
     pub fn eval(&self, t: f64) -> [f64; 4] {
         let (a, b) = self.span();
-        let tc = t.clamp(a, b);
-        let x = (tc - self.t0) / self.h + self.pad as f64;
-        let base = x.floor() as isize;
-        let np = self.coef.len() as isize;
-        let mut out = [0.0; 4];
-        for j in base - 2..=base + 3 {
-            // Mirror indices beyond the padded grid (only reached for very short signals).
-            let mut jj = j;
-            if np > 1 {
-                let period = 2 * (np - 1);
-                jj = jj.rem_euclid(period);
-                if jj >= np {
-                    jj = period - jj;
-                }
-            } else {
-                jj = 0;
-            }
-            let cj = self.coef[jj as usize];
-            let d = beta5(x - j as f64);
-            for r in 0..4 {
-                out[r] += cj * d[r];
-            }
+        if t < a || t > b || self.t.len() == 1 {
+            let v = self.value_at_end(t > b);
+            return [v, 0.0, 0.0, 0.0];
         }
-        let inv = 1.0 / self.h;
-        out[1] *= inv;
-        out[2] *= inv * inv;
-        out[3] *= inv * inv * inv;
-        if t < a || t > b {
-            out[1] = 0.0;
-            out[2] = 0.0;
-            out[3] = 0.0;
-        }
-        out
+        self.eval_inside(t)
     }
-}
 
-/// `β⁵` and its first three derivatives at `x` (zero outside `(−3, 3)`).
-fn beta5(x: f64) -> [f64; 4] {
-    let u = 3.0 - x.abs();
-    if u <= 0.0 {
-        return [0.0; 4];
+    /// Value and three derivatives at `t` by the polynomial of the interval holding `t`
+    /// (the first or last one outside the samples).
+    pub fn eval_inside(&self, t: f64) -> [f64; 4] {
+        let k = match self.t.partition_point(|&tk| tk <= t) {
+            0 => 0,
+            p => (p - 1).min(self.c.len() - 1),
+        };
+        let [y0, d0, a2, c3, c4, c5] = self.c[k];
+        let x = t - self.t[k];
+        [
+            y0 + x * (d0 + x * (a2 + x * (c3 + x * (c4 + x * c5)))),
+            d0 + x * (2.0 * a2 + x * (3.0 * c3 + x * (4.0 * c4 + x * 5.0 * c5))),
+            2.0 * a2 + x * (6.0 * c3 + x * (12.0 * c4 + x * 20.0 * c5)),
+            6.0 * c3 + x * (24.0 * c4 + x * 60.0 * c5),
+        ]
     }
-    const BINOM: [f64; 3] = [1.0, -6.0, 15.0];
-    let mut p = [0.0; 4];
-    for (k, w) in BINOM.iter().enumerate() {
-        let v = u - k as f64;
-        if v <= 0.0 {
-            break;
-        }
-        let (v2, v3) = (v * v, v * v * v);
-        p[0] += w * v3 * v2;
-        p[1] += w * v2 * v2;
-        p[2] += w * v3;
-        p[3] += w * v2;
-    }
-    // 1/(5 − r)!
-    let s = if x >= 0.0 { -1.0 } else { 1.0 };
-    [p[0] / 120.0, s * p[1] / 24.0, p[2] / 6.0, s * p[3] / 2.0]
-}
 
-/// Replace samples by quintic B-spline coefficients in place (mirror boundaries).
-fn prefilter(c: &mut [f64]) {
-    let n = c.len();
-    if n < 2 {
-        return;
-    }
-    let lambda: f64 = QUINTIC_POLES.iter().map(|z| (1.0 - z) * (1.0 - 1.0 / z)).product();
-    for v in c.iter_mut() {
-        *v *= lambda;
-    }
-    for &z in &QUINTIC_POLES {
-        // Causal initialisation for mirror boundaries: Σ_k z^k c_k, truncated where z^k < ε.
-        let horizon = ((f64::EPSILON.ln() / z.abs().ln()).ceil() as usize).min(n);
-        let mut zk = 1.0;
-        let mut sum = 0.0;
-        for v in c.iter().take(horizon) {
-            sum += zk * v;
-            zk *= z;
+    fn value_at_end(&self, last: bool) -> f64 {
+        if !last || self.t.len() == 1 {
+            return self.c[0][0];
         }
-        c[0] = sum;
-        for k in 1..n {
-            c[k] += z * c[k - 1];
-        }
-        c[n - 1] = (z / (z * z - 1.0)) * (c[n - 1] + z * c[n - 2]);
-        for k in (0..n - 1).rev() {
-            c[k] = z * (c[k + 1] - c[k]);
-        }
+        self.eval_inside(self.span().1)[0]
     }
 }
 
@@ -167,6 +171,27 @@ mod tests {
             let t = k as f64 * h;
             let (l, r) = (s.eval(t - 1e-9), s.eval(t + 1e-9));
             assert!((l[3] - r[3]).abs() < 1e-4 * (1.0 + l[3].abs()), "jerk jumps at knot {k}: {} vs {}", l[3], r[3]);
+        }
+    }
+
+    #[test]
+    fn reproduces_quadratics_and_meets_the_natural_end_conditions_on_uneven_knots() {
+        // A quadratic has s‴ = 0 everywhere: the natural spline is the quadratic itself.
+        let t: Vec<f64> = (0..9).map(|k| k as f64 * 0.1 + 0.013 * ((k * k) % 5) as f64).collect();
+        let q = |x: f64| 1.5 - 2.0 * x + 3.0 * x * x;
+        let s = QuinticSpline::through(t.clone(), &t.iter().map(|x| q(*x)).collect::<Vec<_>>());
+        for x in [0.05, 0.33, 0.71] {
+            let [v, d1, d2, d3] = s.eval(x);
+            assert!((v - q(x)).abs() < 1e-12 && (d1 - (-2.0 + 6.0 * x)).abs() < 1e-10, "{x}");
+            assert!((d2 - 6.0).abs() < 1e-8 && d3.abs() < 1e-6, "{x}: {d2} {d3}");
+        }
+        // A cubic's third derivative is not zero: the natural spline bends it at the ends.
+        let y: Vec<f64> = t.iter().map(|x| x * x * x).collect();
+        let s = QuinticSpline::through(t.clone(), &y);
+        let (a, b) = s.span();
+        assert!(s.eval_inside(a)[3].abs() < 1e-8 && s.eval_inside(b)[3].abs() < 1e-8);
+        for (x, v) in t.iter().zip(&y) {
+            assert!((s.eval(*x)[0] - v).abs() < 1e-13);
         }
     }
 }

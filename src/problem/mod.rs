@@ -50,11 +50,12 @@ pub struct Problem {
 }
 
 impl Problem {
-    /// The run options of the problem file; a motion reference lasts the motion's duration.
+    /// The run options of the problem file; a run along a motion lasts its window (default the
+    /// whole file).
     pub fn sim_options(&self) -> SimOptions {
         SimOptions {
             resolver: self.resolver.kind,
-            t_end_s: self.reference.motion().map_or(self.simulation.t_end_s, |m| m.duration()),
+            t_end_s: self.reference.motion().map_or(self.simulation.t_end_s, |m| m.window_length()),
             dt_s: self.simulation.dt_s,
             seed: self.simulation.seed,
             integrator: self.simulation.integrator,

@@ -172,7 +172,7 @@ impl<'a> FrameSolver<'a> {
     pub fn solve(&mut self, motion: &Motion, k: usize) {
         let model = self.model;
         let (n, m) = (model.dof(), model.n_muscles());
-        motion.sample_into(motion.time[k] - motion.time[0], &mut self.sample);
+        motion.sample_at(motion.time[k], &mut self.sample);
         let s = &self.sample;
         // L, R, dL/dt and τ = M q̈ + c + g (Newton–Euler with the motion's acceleration).
         model.static_into(&s.q, &s.qd, &s.qdd, &mut self.ws, &mut self.torque);

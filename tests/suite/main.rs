@@ -11,6 +11,7 @@ mod cli;
 #[cfg(feature = "cli")]
 mod closed_loop;
 mod effort;
+mod filter_opensim;
 mod hardening;
 mod integrator;
 mod kernels;

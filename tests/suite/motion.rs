@@ -246,11 +246,17 @@ fn the_filter_keeps_constants_and_ramps_and_smooths_noise() {
     let dt = 1.0 / 120.0;
     let c = f.filtfilt(&[1.25; 50], dt);
     assert!(c.iter().all(|v| (v - 1.25).abs() < 1e-12));
-    // Odd-reflection padding and unit DC gain keep a ramp a ramp, ends included.
+    // Odd-reflection padding and unit DC gain keep a ramp a ramp. OpenSim's start of each
+    // pass (its first three outputs are its inputs, issue 38) leaves a start-up transient that
+    // dies out over the padding: a few millionths of the rise at the ends, 1e-8 in the middle.
     let ramp: Vec<f64> = (0..121).map(|k| 0.3 + 2.0 * k as f64 * dt).collect();
     let r = f.filtfilt(&ramp, dt);
-    for (a, b) in r.iter().zip(&ramp) {
-        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    let rise = ramp[120] - ramp[0];
+    for (k, (a, b)) in r.iter().zip(&ramp).enumerate() {
+        assert!((a - b).abs() < 1e-5 * rise, "sample {k}: {a} vs {b}");
+        if (40..=75).contains(&k) {
+            assert!((a - b).abs() < 1e-8, "sample {k}: {a} vs {b}");
+        }
     }
     // White noise at 120 Hz loses most of its variance above 6 Hz (passband ≈ 6/60 of it).
     let mut rng = sinew::math::SplitMix64::new(3);

@@ -21,7 +21,7 @@ use crate::problem::Problem;
 use crate::sim::InitialPosture;
 pub use checks::body_fixed_xyz;
 use checks::{check_path_component, Ctx};
-pub use reference::with_motion;
+pub use reference::{with_motion, with_window};
 pub use schema::{ProblemFile, ReferenceSpec};
 use std::path::{Path, PathBuf};
 

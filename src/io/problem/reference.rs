@@ -6,7 +6,7 @@ use super::checks::Ctx;
 use super::schema::{ProblemFile, ReferenceSpec};
 use crate::control::{Reference, SplineJoint};
 use crate::error::{Result, SinewError};
-use crate::io::motion::read_motion;
+use crate::io::motion::read_motion_in;
 use crate::io::table::{read_table, Table};
 use crate::math::filter::DEFAULT_ORDER;
 use crate::math::{CubicSpline, Lowpass};
@@ -31,8 +31,18 @@ pub(super) fn validate(cx: &Ctx, spec: &ReferenceSpec, model: &Model) -> Result<
 pub fn with_motion(file: &ProblemFile, motion: &Path, lowpass_hz: Option<f64>) -> ProblemFile {
     let path = std::path::absolute(motion).unwrap_or_else(|_| motion.to_path_buf());
     let mut f = file.clone();
-    f.reference = ReferenceSpec::Motion { file: path, lowpass_hz, lowpass_order: None };
+    f.reference = ReferenceSpec::Motion { file: path, lowpass_hz, lowpass_order: None, t_start: None, t_end: None };
     f
+}
+
+/// `file` with its motion reference's window set where `t_start` / `t_end` are given (OpenSim's
+/// initial and final time, s); `None` when the reference is not a motion.
+pub fn with_window(file: &ProblemFile, t_start: Option<f64>, t_end: Option<f64>) -> Option<ProblemFile> {
+    let mut f = file.clone();
+    let ReferenceSpec::Motion { t_start: a, t_end: b, .. } = &mut f.reference else { return None };
+    *a = t_start.or(*a);
+    *b = t_end.or(*b);
+    Some(f)
 }
 
 /// The reference of the file form `spec` for `model`; the problem file `problem_path`
@@ -73,7 +83,7 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
             let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
             table_reference(&read_table(&path)?, n)
         }
-        ReferenceSpec::Motion { file, lowpass_hz, lowpass_order } => {
+        ReferenceSpec::Motion { file, lowpass_hz, lowpass_order, t_start, t_end } => {
             let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
             let lowpass = match (lowpass_hz, lowpass_order) {
                 (None, None) => None,
@@ -86,7 +96,7 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
                     Some(f)
                 }
             };
-            Ok(Reference::Motion(Box::new(read_motion(&path, model, lowpass)?)))
+            Ok(Reference::Motion(Box::new(read_motion_in(&path, model, lowpass, (*t_start, *t_end))?)))
         }
     }
 }

@@ -429,8 +429,15 @@ pub enum ReferenceSpec {
         /// Zero-phase Butterworth low-pass cut-off (Hz); none: the samples as they are.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         lowpass_hz: Option<f64>,
-        /// Butterworth order of each filter pass (default 4).
+        /// Butterworth order of each filter pass (default 3, OpenSim's).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         lowpass_order: Option<usize>,
+        /// The window's start (s, the motion's own time; OpenSim's initial time): the first
+        /// frame is the last sample at or before it. Default: the file's first sample.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        t_start: Option<f64>,
+        /// The window's end (s; OpenSim's final time). Default: the file's last sample.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        t_end: Option<f64>,
     },
 }

@@ -1,0 +1,103 @@
+//! Motions filtered as OpenSim 4.6 filters them (issue 38): `Storage::pad(len/2)`, the
+//! resampling of uneven times at the smallest step, the third-order Butterworth forward and
+//! backward with OpenSim's start, and the quintic spline through the padded table, against
+//! OpenSim's own results on Arm26's and gait10dof18musc's inverse-kinematics motions
+//! (`tests/data/opensim/oracle/`, written by `tools/crosscheck/opensim_gait_filter.py`).
+
+use sinew::io::motion::{motion_in_window, CoordinateColumn};
+use sinew::io::table::read_table;
+use sinew::math::filter::Lowpass;
+use std::path::PathBuf;
+
+fn data(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim").join(name)
+}
+
+/// The largest difference per column over that column's peak magnitude.
+fn worst_relative(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let peak = y.iter().fold(0.0_f64, |m, v| m.max(v.abs())).max(1e-12);
+            x.iter().zip(y).fold(0.0_f64, |m, (p, q)| m.max((p - q).abs())) / peak
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn the_filtered_table_is_opensims_to_round_off() {
+    for (motion, stem) in [
+        ("arm26_InverseKinematics.mot", "arm26_InverseKinematics"),
+        ("gait10dof18musc/subject01_walk_IK.mot", "subject01_walk_IK"),
+    ] {
+        let raw = read_table(&data(motion)).unwrap();
+        let f = Lowpass::new(6.0).filter_table(&raw.time, &raw.columns);
+        let resampled = read_table(&data(&format!("oracle/{stem}_resampled_padded.sto"))).unwrap();
+        assert_eq!(f.time.len(), resampled.time.len(), "{stem}: rows of the padded, resampled grid");
+        let dt_err = f.time.iter().zip(&resampled.time).fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(dt_err < 1e-14, "{stem}: grid off by {dt_err} s");
+        let win = read_table(&data(&format!("oracle/{stem}_filtered.sto"))).unwrap();
+        let first = f.time.iter().position(|t| (t - win.time[0]).abs() < 1e-12).expect("window start on the grid");
+        let mine: Vec<Vec<f64>> = f.columns.iter().map(|c| c[first..first + win.time.len()].to_vec()).collect();
+        let e = worst_relative(&mine, &win.columns);
+        eprintln!("{stem}: filtered coordinates vs OpenSim, worst {e:.2e} of a column's peak");
+        assert!(e < 1e-12, "{stem}: {e}");
+    }
+}
+
+/// OpenSim's motion types of gait10dof18musc's coordinates (pelvis_tx and pelvis_ty are its
+/// translations; the knees are rotations: tools/crosscheck/opensim_gait_motiontypes.py).
+fn gait10_columns(labels: &[String]) -> Vec<CoordinateColumn> {
+    labels
+        .iter()
+        .map(|l| CoordinateColumn { name: l.clone(), translational: l == "pelvis_tx" || l == "pelvis_ty" })
+        .collect()
+}
+
+#[test]
+fn the_motion_gives_opensims_frames_and_q_qdot_qddot() {
+    // ID's frames (the resampled grid from the last time at or before the window's start)
+    // and q, q̇, q̈ from the quintic spline through the padded, filtered table in radians.
+    for (motion, stem, window) in [
+        ("arm26_InverseKinematics.mot", "arm26_InverseKinematics", (None, None)),
+        ("gait10dof18musc/subject01_walk_IK.mot", "subject01_walk_IK", (Some(0.5), Some(1.9))),
+    ] {
+        let raw = read_table(&data(motion)).unwrap();
+        let m = motion_in_window(&raw, &gait10_columns(&raw.labels), Some(Lowpass::new(6.0)), window).unwrap();
+        let q = read_table(&data(&format!("oracle/{stem}_q.sto"))).unwrap();
+        let u = read_table(&data(&format!("oracle/{stem}_u.sto"))).unwrap();
+        let udot = read_table(&data(&format!("oracle/{stem}_udot.sto"))).unwrap();
+        assert_eq!(m.time.len(), q.time.len(), "{stem}: frames");
+        let dt = m.time.iter().zip(&q.time).fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+        assert!(dt < 1e-14, "{stem}: frame times off by {dt}");
+        let n = m.coordinates.len();
+        let mut mine =
+            [vec![vec![0.0; q.time.len()]; n], vec![vec![0.0; q.time.len()]; n], vec![vec![0.0; q.time.len()]; n]];
+        let mut s = sinew::control::ReferenceSample {
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            qddd: vec![0.0; n],
+        };
+        for (k, t) in m.time.iter().enumerate() {
+            m.sample_at(*t, &mut s);
+            for j in 0..n {
+                mine[0][j][k] = s.q[j];
+                mine[1][j][k] = s.qd[j];
+                mine[2][j][k] = s.qdd[j];
+            }
+        }
+        let col = |t: &sinew::io::table::Table| -> Vec<Vec<f64>> {
+            m.coordinates.iter().map(|c| t.columns[t.labels.iter().position(|l| l == c).unwrap()].clone()).collect()
+        };
+        let (eq, eu, ea) = (
+            worst_relative(&mine[0], &col(&q)),
+            worst_relative(&mine[1], &col(&u)),
+            worst_relative(&mine[2], &col(&udot)),
+        );
+        eprintln!("{stem}: q {eq:.1e}, q̇ {eu:.1e}, q̈ {ea:.1e} of each coordinate's peak");
+        // OpenSim's GCV spline keeps a smoothing parameter of 1e-15 (relative), sinew's is the
+        // exact interpolant: q̈ agrees to 1e-10 of its peak.
+        assert!(eq < 1e-12 && eu < 1e-11 && ea < 1e-10, "{stem}: {eq} {eu} {ea}");
+    }
+}
