@@ -26,7 +26,8 @@
 //! * core types: [`model`] (tree, paths, muscles, limits, loads), [`control`] (reference,
 //!   motion, backstepping);
 //! * algorithms: [`static_opt`] (frame and along a motion), [`resolver`] (inner layer),
-//!   [`sim`] (closed loop with the plant computed once, loop, trace, observers);
+//!   [`sim`] (closed loop with the plant computed once, loop, trace, observers), [`dynamics`]
+//!   (inverse dynamics along a motion);
 //! * set-up: [`problem`] (the validated [`Problem`], parts only);
 //! * the boundary: [`io`] (every file format: problem JSON, `.osim`, `.mot`/`.sto`/CSV, load
 //!   lists, study files, number formatting, atomic writes);
@@ -53,6 +54,7 @@ pub mod qp;
 pub mod control;
 pub mod model;
 // L2 algorithms
+pub mod dynamics;
 pub mod resolver;
 pub mod sim;
 pub mod static_opt;

@@ -1,6 +1,8 @@
 //! The `loads` list of a problem file (serde types) and its validation into [`Loads`].
 //! Every error names the file, the field (`loads[i].stiffness_n_m`, …) and the reason.
 
+use super::external_loads::{validate_external_force, DataTables, ExternalForceFields, ExternalLoadsFile, SpecSite};
+pub use super::external_loads::LoadContext;
 use super::table::read_named_columns;
 use crate::error::{Result, SinewError};
 use crate::model::loads::{ForceSource, Load, LoadKind, Loads, TorqueSource};
@@ -122,6 +124,43 @@ pub enum LoadSpec {
         /// `B` (N·s/m), rows.
         b_n_s_m: Vec<Vec<f64>>,
     },
+    /// OpenSim's `ExternalForce` (gait.md §2, [`crate::model::loads::ExternalForce`]): the
+    /// force, point and free torque of a data table's columns on a body, with OpenSim's fields;
+    /// an ExternalLoads XML ([`crate::io::external_loads`]) reads into these.
+    ExternalForce {
+        /// Unique name.
+        name: String,
+        /// Known to the controller.
+        #[serde(default = "yes", skip_serializing_if = "is_true")]
+        known: bool,
+        /// The body the force acts on.
+        applied_to_body: String,
+        /// The frame of the force and the torque: `ground` (default) or a body.
+        #[serde(default = "ground")]
+        force_expressed_in_body: String,
+        /// The frame of the point: `ground` (default) or a body.
+        #[serde(default = "ground")]
+        point_expressed_in_body: String,
+        /// The prefix of the force's 3 columns (blank or `Unassigned`: no force).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        force_identifier: Option<String>,
+        /// The prefix of the point's 3 columns (m; none: the body's origin).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        point_identifier: Option<String>,
+        /// The prefix of the free torque's 3 columns (N·m; none: no torque).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        torque_identifier: Option<String>,
+        /// The data table (`.mot`/`.sto`/CSV), relative to the problem file.
+        data_file: PathBuf,
+        /// Low-pass the data at this cut-off (Hz) before the spline (default: as measured, as
+        /// OpenSim); a closed loop that needs a smooth `τ̇_ext` wants it.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        lowpass_hz: Option<f64>,
+    },
+}
+
+fn ground() -> String {
+    "ground".into()
 }
 
 impl LoadSpec {
@@ -132,7 +171,8 @@ impl LoadSpec {
             | LoadSpec::GravityAssist { name, .. }
             | LoadSpec::BodyForce { name, .. }
             | LoadSpec::SpringDamper { name, .. }
-            | LoadSpec::VelocityField { name, .. } => name,
+            | LoadSpec::VelocityField { name, .. }
+            | LoadSpec::ExternalForce { name, .. } => name,
         }
     }
 
@@ -143,7 +183,8 @@ impl LoadSpec {
             | LoadSpec::GravityAssist { known, .. }
             | LoadSpec::BodyForce { known, .. }
             | LoadSpec::SpringDamper { known, .. }
-            | LoadSpec::VelocityField { known, .. } => *known,
+            | LoadSpec::VelocityField { known, .. }
+            | LoadSpec::ExternalForce { known, .. } => *known,
         }
     }
 
@@ -155,6 +196,7 @@ impl LoadSpec {
             LoadSpec::BodyForce { body, .. } => format!("body_force on {body}"),
             LoadSpec::SpringDamper { body, .. } => format!("spring_damper on {body}"),
             LoadSpec::VelocityField { body, .. } => format!("velocity_field on {body}"),
+            LoadSpec::ExternalForce { applied_to_body, .. } => format!("external_force on {applied_to_body}"),
         };
         if self.known() {
             what
@@ -167,6 +209,7 @@ impl LoadSpec {
     pub fn table(&self) -> Option<&Path> {
         match self {
             LoadSpec::JointTorque { table, .. } | LoadSpec::BodyForce { table, .. } => table.as_deref(),
+            LoadSpec::ExternalForce { data_file, .. } => Some(data_file),
             _ => None,
         }
     }
@@ -175,11 +218,13 @@ impl LoadSpec {
 struct Cx<'a> {
     path: &'a Path,
     at: String,
+    /// Between the load and its field: `.` in a problem file, `/` in an XML file.
+    sep: char,
 }
 
 impl Cx<'_> {
     fn err(&self, field: &str, reason: impl Into<String>) -> SinewError {
-        let field = if field.is_empty() { self.at.clone() } else { format!("{}.{field}", self.at) };
+        let field = if field.is_empty() { self.at.clone() } else { format!("{}{}{field}", self.at, self.sep) };
         SinewError::Invalid { path: self.path.to_path_buf(), field, reason: reason.into() }
     }
     fn vec3(&self, field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
@@ -236,153 +281,232 @@ impl Cx<'_> {
 }
 
 /// Validate the `loads` list against the model's tree (bodies and coordinates); `path` is
-/// the problem file (errors, and the base of relative table paths). Also returns the table
-/// files read.
-pub fn validate(specs: &[LoadSpec], tree: &Tree, path: &Path) -> Result<(Loads, Vec<PathBuf>)> {
-    let coords = tree.coordinate_names();
-    let n = coords.len();
+/// the problem file (errors, and the base of relative table paths); `ctx` what an
+/// `external_force` needs of the motion. Also returns the table files read.
+pub fn validate(specs: &[LoadSpec], tree: &Tree, path: &Path, ctx: &LoadContext) -> Result<(Loads, Vec<PathBuf>)> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut items: Vec<Load> = Vec::with_capacity(specs.len());
     let mut files = Vec::new();
+    let mut tables = DataTables::default();
     for (i, spec) in specs.iter().enumerate() {
-        let cx = Cx { path, at: format!("loads[{i}]") };
-        let name = spec.name();
-        if name.is_empty() || name.chars().any(|c| !(c.is_alphanumeric() || c == '_' || c == '-')) {
-            return Err(cx.err(
-                "name",
-                format!("`{name}` must be non-empty letters, digits, `_` or `-` (it names CSV columns)"),
-            ));
-        }
-        if let Some(k) = specs[..i].iter().position(|s| s.name() == name) {
-            return Err(cx.err("name", format!("`{name}` is also the name of loads[{k}]: load names must be unique")));
-        }
-        let body_point = |body: &str, point: [f64; 3]| -> Result<crate::model::BodyPoint> {
-            let Some(b) = tree.bodies.iter().position(|b| b.name == body) else {
-                let known: Vec<&str> = tree.bodies.iter().map(|b| b.name.as_str()).collect();
-                return Err(cx.err("body", format!("unknown body `{body}` (the model's bodies: {})", known.join(", "))));
-            };
-            Ok(tree.body_point(b, &cx.vec3("point", point)?))
+        let cx = Cx { path, at: format!("loads[{i}]"), sep: '.' };
+        check_name(spec.name(), &cx, &items)?;
+        let kind = validate_one(spec, tree, &cx, dir, ctx, &mut files, &mut tables)?;
+        items.push(Load { name: spec.name().to_string(), known: spec.known(), kind });
+    }
+    files.append(&mut tables.files);
+    Ok((Loads { items }, files))
+}
+
+/// The forces of an ExternalLoads file (read by
+/// [`crate::io::external_loads::read_external_loads`]) validated and appended to `loads`, each
+/// low-passed at `lowpass_hz` if given; errors name the XML element. Returns the data files read.
+pub fn validate_external(
+    file: &ExternalLoadsFile,
+    tree: &Tree,
+    ctx: &LoadContext,
+    lowpass_hz: Option<f64>,
+    loads: &mut Loads,
+) -> Result<Vec<PathBuf>> {
+    let dir = file.path.parent().unwrap_or(Path::new("."));
+    let mut files = Vec::new();
+    let mut tables = DataTables::default();
+    for (at, spec) in &file.forces {
+        let cx = Cx { path: &file.path, at: at.clone(), sep: '/' };
+        let spec = match (spec, lowpass_hz) {
+            (LoadSpec::ExternalForce { .. }, Some(hz)) => {
+                let mut s = spec.clone();
+                if let LoadSpec::ExternalForce { lowpass_hz, .. } = &mut s {
+                    *lowpass_hz = Some(hz);
+                }
+                s
+            }
+            _ => spec.clone(),
         };
-        let table_of = |file: &Path, files: &mut Vec<PathBuf>| {
-            let full = dir.join(file);
-            files.push(full.clone());
-            read_named_columns(&full).map(|t| (full, t))
+        check_name(spec.name(), &Cx { at: format!("{at}[name]"), ..cx }, &loads.items)?;
+        let kind = validate_one(&spec, tree, &cx, dir, ctx, &mut files, &mut tables)?;
+        loads.items.push(Load { name: spec.name().to_string(), known: spec.known(), kind });
+    }
+    files.append(&mut tables.files);
+    Ok(files)
+}
+
+/// A load's name: non-empty letters, digits, `_` or `-`, unique among `before`.
+fn check_name(name: &str, cx: &Cx, before: &[Load]) -> Result<()> {
+    if name.is_empty() || name.chars().any(|c| !(c.is_alphanumeric() || c == '_' || c == '-')) {
+        return Err(cx.err(
+            if cx.sep == '.' { "name" } else { "" },
+            format!("`{name}` must be non-empty letters, digits, `_` or `-` (it names CSV columns)"),
+        ));
+    }
+    if let Some(k) = before.iter().position(|l| l.name == name) {
+        return Err(cx.err(
+            if cx.sep == '.' { "name" } else { "" },
+            format!("`{name}` is also the name of loads[{k}]: load names must be unique"),
+        ));
+    }
+    Ok(())
+}
+
+/// One load spec into its core kind.
+fn validate_one(
+    spec: &LoadSpec,
+    tree: &Tree,
+    cx: &Cx,
+    dir: &Path,
+    ctx: &LoadContext,
+    files: &mut Vec<PathBuf>,
+    tables: &mut DataTables,
+) -> Result<LoadKind> {
+    let coords = tree.coordinate_names();
+    let n = coords.len();
+    let body_point = |body: &str, point: [f64; 3]| -> Result<crate::model::BodyPoint> {
+        let Some(b) = tree.bodies.iter().position(|b| b.name == body) else {
+            let known: Vec<&str> = tree.bodies.iter().map(|b| b.name.as_str()).collect();
+            return Err(cx.err("body", format!("unknown body `{body}` (the model's bodies: {})", known.join(", "))));
         };
-        let kind = match spec {
-            LoadSpec::JointTorque { torque_nm, table, coordinates, .. } => match (torque_nm, table) {
-                (Some(map), None) => {
-                    if !coordinates.is_empty() {
+        Ok(tree.body_point(b, &cx.vec3("point", point)?))
+    };
+    let table_of = |file: &Path, files: &mut Vec<PathBuf>| {
+        let full = dir.join(file);
+        files.push(full.clone());
+        read_named_columns(&full).map(|t| (full, t))
+    };
+    let kind = match spec {
+        LoadSpec::JointTorque { torque_nm, table, coordinates, .. } => match (torque_nm, table) {
+            (Some(map), None) => {
+                if !coordinates.is_empty() {
+                    return Err(cx.err(
+                        "coordinates",
+                        "lists the columns of a `table`; a constant `torque_nm` names its coordinates itself",
+                    ));
+                }
+                let mut v = vec![0.0; n];
+                for (c, x) in map {
+                    let Some(k) = coords.iter().position(|x| x == c) else {
+                        return Err(cx.err(
+                            &format!("torque_nm.{c}"),
+                            format!("unknown coordinate `{c}` (the model's coordinates: {})", coords.join(", ")),
+                        ));
+                    };
+                    if !x.is_finite() {
+                        return Err(cx.err(&format!("torque_nm.{c}"), format!("must be a finite number, got {x}")));
+                    }
+                    v[k] = *x;
+                }
+                LoadKind::JointTorque(TorqueSource::Constant(v))
+            }
+            (None, Some(file)) => {
+                let (full, t) = table_of(file, files)?;
+                let wanted: Vec<String> = if coordinates.is_empty() { coords.clone() } else { coordinates.clone() };
+                let mut series = vec![None; n];
+                for c in &wanted {
+                    let Some(k) = coords.iter().position(|x| x == c) else {
                         return Err(cx.err(
                             "coordinates",
-                            "lists the columns of a `table`; a constant `torque_nm` names its coordinates itself",
+                            format!("unknown coordinate `{c}` (the model's coordinates: {})", coords.join(", ")),
                         ));
-                    }
-                    let mut v = vec![0.0; n];
-                    for (c, x) in map {
-                        let Some(k) = coords.iter().position(|x| x == c) else {
-                            return Err(cx.err(
-                                &format!("torque_nm.{c}"),
-                                format!("unknown coordinate `{c}` (the model's coordinates: {})", coords.join(", ")),
-                            ));
-                        };
-                        if !x.is_finite() {
-                            return Err(cx.err(&format!("torque_nm.{c}"), format!("must be a finite number, got {x}")));
-                        }
-                        v[k] = *x;
-                    }
-                    LoadKind::JointTorque(TorqueSource::Constant(v))
+                    };
+                    series[k] = Some(t.series(c).ok_or_else(|| {
+                        cx.err(
+                            "table",
+                            format!(
+                                "{}: the table has no column for coordinate `{c}` (its columns: {})",
+                                full.display(),
+                                t.names().join(", ")
+                            ),
+                        )
+                    })?);
                 }
+                if let Some(extra) = t.names().into_iter().find(|h| !wanted.iter().any(|c| c == h)) {
+                    return Err(cx.err(
+                        "table",
+                        format!(
+                            "{}: column `{extra}` is not a coordinate this load drives ({})",
+                            full.display(),
+                            wanted.join(", ")
+                        ),
+                    ));
+                }
+                LoadKind::JointTorque(TorqueSource::Table(series))
+            }
+            _ => return Err(cx.err("", "a joint_torque needs exactly one of `torque_nm` and `table`")),
+        },
+        LoadSpec::GravityAssist { fraction, .. } => {
+            if !(fraction.is_finite() && (0.0..=1.0).contains(fraction)) {
+                return Err(cx.err(
+                    "fraction",
+                    format!("must be in [0, 1] (the share of the weight the robot carries), got {fraction}"),
+                ));
+            }
+            LoadKind::GravityAssist { fraction: *fraction }
+        }
+        LoadSpec::BodyForce { body, point, force_n, table, .. } => {
+            let point = body_point(body, *point)?;
+            let force = match (force_n, table) {
+                (Some(fv), None) => ForceSource::Constant(cx.vec3("force_n", *fv)?),
                 (None, Some(file)) => {
-                    let (full, t) = table_of(file, &mut files)?;
-                    let wanted: Vec<String> = if coordinates.is_empty() { coords.clone() } else { coordinates.clone() };
-                    let mut series = vec![None; n];
-                    for c in &wanted {
-                        let Some(k) = coords.iter().position(|x| x == c) else {
-                            return Err(cx.err(
-                                "coordinates",
-                                format!("unknown coordinate `{c}` (the model's coordinates: {})", coords.join(", ")),
-                            ));
-                        };
-                        series[k] = Some(t.series(c).ok_or_else(|| {
+                    let (full, t) = table_of(file, files)?;
+                    let col = |c: &str| {
+                        t.series(c).ok_or_else(|| {
                             cx.err(
                                 "table",
                                 format!(
-                                    "{}: the table has no column for coordinate `{c}` (its columns: {})",
+                                    "{}: the table has no column `{c}` (needs fx_n, fy_n, fz_n; its columns: {})",
                                     full.display(),
                                     t.names().join(", ")
                                 ),
                             )
-                        })?);
-                    }
-                    if let Some(extra) = t.names().into_iter().find(|h| !wanted.iter().any(|c| c == h)) {
-                        return Err(cx.err(
-                            "table",
-                            format!(
-                                "{}: column `{extra}` is not a coordinate this load drives ({})",
-                                full.display(),
-                                wanted.join(", ")
-                            ),
-                        ));
-                    }
-                    LoadKind::JointTorque(TorqueSource::Table(series))
+                        })
+                    };
+                    ForceSource::Table(Box::new([col("fx_n")?, col("fy_n")?, col("fz_n")?]))
                 }
-                _ => return Err(cx.err("", "a joint_torque needs exactly one of `torque_nm` and `table`")),
-            },
-            LoadSpec::GravityAssist { fraction, .. } => {
-                if !(fraction.is_finite() && (0.0..=1.0).contains(fraction)) {
-                    return Err(cx.err(
-                        "fraction",
-                        format!("must be in [0, 1] (the share of the weight the robot carries), got {fraction}"),
-                    ));
-                }
-                LoadKind::GravityAssist { fraction: *fraction }
+                _ => return Err(cx.err("", "a body_force needs exactly one of `force_n` and `table`")),
+            };
+            LoadKind::BodyForce { point, force }
+        }
+        LoadSpec::SpringDamper { body, point, anchor, stiffness_n_m, damping_n_s_m, rest_length_m, .. } => {
+            let point = body_point(body, *point)?;
+            if !(rest_length_m.is_finite() && *rest_length_m >= 0.0) {
+                return Err(cx.err("rest_length_m", format!("must be finite and ≥ 0, got {rest_length_m}")));
             }
-            LoadSpec::BodyForce { body, point, force_n, table, .. } => {
-                let point = body_point(body, *point)?;
-                let force = match (force_n, table) {
-                    (Some(fv), None) => ForceSource::Constant(cx.vec3("force_n", *fv)?),
-                    (None, Some(file)) => {
-                        let (full, t) = table_of(file, &mut files)?;
-                        let col = |c: &str| {
-                            t.series(c).ok_or_else(|| {
-                                cx.err(
-                                    "table",
-                                    format!(
-                                        "{}: the table has no column `{c}` (needs fx_n, fy_n, fz_n; its columns: {})",
-                                        full.display(),
-                                        t.names().join(", ")
-                                    ),
-                                )
-                            })
-                        };
-                        ForceSource::Table(Box::new([col("fx_n")?, col("fy_n")?, col("fz_n")?]))
-                    }
-                    _ => return Err(cx.err("", "a body_force needs exactly one of `force_n` and `table`")),
-                };
-                LoadKind::BodyForce { point, force }
+            LoadKind::SpringDamper {
+                point,
+                anchor: cx.vec3("anchor", *anchor)?,
+                stiffness: cx.semidefinite("stiffness_n_m", stiffness_n_m)?,
+                damping: match damping_n_s_m {
+                    Some(d) => cx.semidefinite("damping_n_s_m", d)?,
+                    None => Matrix3::zeros(),
+                },
+                rest_length_m: *rest_length_m,
             }
-            LoadSpec::SpringDamper { body, point, anchor, stiffness_n_m, damping_n_s_m, rest_length_m, .. } => {
-                let point = body_point(body, *point)?;
-                if !(rest_length_m.is_finite() && *rest_length_m >= 0.0) {
-                    return Err(cx.err("rest_length_m", format!("must be finite and ≥ 0, got {rest_length_m}")));
-                }
-                LoadKind::SpringDamper {
-                    point,
-                    anchor: cx.vec3("anchor", *anchor)?,
-                    stiffness: cx.semidefinite("stiffness_n_m", stiffness_n_m)?,
-                    damping: match damping_n_s_m {
-                        Some(d) => cx.semidefinite("damping_n_s_m", d)?,
-                        None => Matrix3::zeros(),
-                    },
-                    rest_length_m: *rest_length_m,
-                }
-            }
-            LoadSpec::VelocityField { body, point, b_n_s_m, .. } => {
-                let point = body_point(body, *point)?;
-                LoadKind::VelocityField { point, b: cx.rows("b_n_s_m", b_n_s_m, &[2, 3])? }
-            }
-        };
-        items.push(Load { name: name.to_string(), known: spec.known(), kind });
-    }
-    Ok((Loads { items }, files))
+        }
+        LoadSpec::VelocityField { body, point, b_n_s_m, .. } => {
+            let point = body_point(body, *point)?;
+            LoadKind::VelocityField { point, b: cx.rows("b_n_s_m", b_n_s_m, &[2, 3])? }
+        }
+        LoadSpec::ExternalForce {
+            applied_to_body,
+            force_expressed_in_body,
+            point_expressed_in_body,
+            force_identifier,
+            point_identifier,
+            torque_identifier,
+            data_file,
+            lowpass_hz,
+            ..
+        } => {
+            let fields = ExternalForceFields {
+                body: applied_to_body,
+                force_frame: force_expressed_in_body,
+                point_frame: point_expressed_in_body,
+                identifiers: [force_identifier, point_identifier, torque_identifier],
+                data_file,
+                lowpass_hz: *lowpass_hz,
+            };
+            let site = SpecSite { path: cx.path, at: &cx.at, sep: cx.sep };
+            validate_external_force(&fields, tree, &site, dir, ctx, tables)?
+        }
+    };
+    Ok(kind)
 }

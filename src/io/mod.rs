@@ -1,9 +1,10 @@
 //! The boundary: every file format sinew reads or writes, converted into core types here and
 //! nowhere else — problem files ([`problem`]), OpenSim models ([`osim`]), motions and tables
-//! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), study files
+//! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), OpenSim ExternalLoads ([`external_loads`]), study files
 //! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`]).
 
 pub mod atomic;
+pub mod external_loads;
 pub mod loads;
 pub mod motion;
 pub mod numfmt;

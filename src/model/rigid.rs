@@ -627,6 +627,53 @@ impl Tree {
         }
     }
 
+    /// Angular Jacobian of joint frame `frame`, one column per coordinate into `jac` (length
+    /// n): `∂ω/∂q̇_c = Σ_j f′_j s_ω,j` over the joints `j` driven by `c` on the path from ground
+    /// to the frame. A pure torque `T` (world frame) on a body of that frame does the
+    /// generalized work `τ_c = (∂ω/∂q̇_c) · T`.
+    pub fn angular_jacobian_into<T: Scalar>(&self, f: &Frames<T>, frame: usize, jac: &mut [Vec3<T>]) {
+        for col in jac.iter_mut() {
+            *col = Vec3::zeros();
+        }
+        for (j, joint) in self.joints.iter().enumerate() {
+            let Some(c) = joint.coordinate else { continue };
+            if self.moves(j, frame) {
+                jac[c] += joint.kind.motion(f.axis[j]).ang * f.rate[j];
+            }
+        }
+    }
+
+    /// The coordinates in OpenSim's multibody-tree order (the order of InverseDynamicsTool's
+    /// columns, `getCoordinatesInMultibodyTreeOrder`): by the depth of the body they move —
+    /// the number of bodies between it and ground — then in the order of `q`. Simbody numbers
+    /// its mobilized bodies level by level from ground, so a walking model lists the pelvis,
+    /// then both hips and the lumbar joint, then both knees, and so on.
+    pub fn multibody_order(&self) -> Vec<usize> {
+        let depth = self.coordinate_depths();
+        let mut order: Vec<usize> = (0..self.dof()).collect();
+        order.sort_by_key(|c| (depth[*c], *c));
+        order
+    }
+
+    /// Per coordinate, the number of body-carrying frames above the first joint it drives
+    /// (0: the joint hangs from ground).
+    pub fn coordinate_depths(&self) -> Vec<usize> {
+        let carries_body: Vec<bool> =
+            (0..self.joints.len()).map(|f| self.bodies.iter().any(|b| b.joint == f)).collect();
+        (0..self.dof())
+            .map(|c| {
+                let Some(j) = self.joints.iter().position(|jt| jt.coordinate == Some(c)) else { return 0 };
+                let mut depth = 0;
+                let mut k = self.joints[j].parent;
+                while let Some(p) = k {
+                    depth += usize::from(carries_body[p]);
+                    k = self.joints[p].parent;
+                }
+                depth
+            })
+            .collect()
+    }
+
     /// Position, velocity and Jacobian of a body point at `(q, q̇)` (allocating; for
     /// inspection and tests).
     pub fn point_kinematics(&self, q: &[f64], qd: &[f64], p: &BodyPoint) -> PointKinematics {

@@ -2,6 +2,7 @@
 //! ([`trajectory`]), OpenSim's `.mot`/`.sto` result files ([`opensim`]), the study report
 //! ([`study`]) and, with the `plots` feature, the figures ([`figures`], on [`plot`]).
 
+pub mod inverse_dynamics;
 pub mod compare;
 #[cfg(feature = "plots")]
 pub mod figures;

@@ -47,6 +47,9 @@ pub struct Problem {
     pub inputs: Vec<PathBuf>,
     /// External loads (empty: no machine acts on the body).
     pub loads: Loads,
+    /// Notes on the set-up for the user (what an ExternalLoads file left out or switched
+    /// off), one line each.
+    pub notes: Vec<String>,
 }
 
 impl Problem {

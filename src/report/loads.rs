@@ -66,7 +66,7 @@ impl LoadAccumulator {
                     work_j: 0.0,
                     peak_power_w: 0.0,
                     peak_generalized_force_nm: 0.0,
-                    peak_force_n: l.point().map(|_| 0.0),
+                    peak_force_n: l.has_point_columns().then_some(0.0),
                     max_deviation_m: None,
                     max_deviation_t_s: None,
                 })

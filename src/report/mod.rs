@@ -2,6 +2,7 @@
 //!
 //! Everything here is computed from a finished [`Simulation`]; nothing is hard-coded.
 
+pub mod inverse_dynamics;
 pub mod loads;
 pub mod so_distance;
 pub mod static_opt;

@@ -153,7 +153,7 @@ pub struct RmsDifference {
 /// motion's first frame). Without a motion reference there is no common time base: no
 /// tables, and a `reference_sto` is an error naming the problem's `reference` and the table.
 pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Result<Vec<ActivationTable>> {
-    use crate::static_opt::along::{static_opt_along, MotionStaticOptSettings};
+    use crate::static_opt::along::{static_opt_along_loaded, MotionStaticOptSettings};
     let Some(m) = p.reference.motion() else {
         return match reference_sto {
             Some(r) => Err(crate::SinewError::Invalid {
@@ -168,7 +168,12 @@ pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Re
         };
     };
     let mut out =
-        vec![ActivationTable::from_static_opt(&static_opt_along(&p.model, m, &MotionStaticOptSettings::default()))];
+        vec![ActivationTable::from_static_opt(&static_opt_along_loaded(
+            &p.model,
+            &p.loads,
+            m,
+            &MotionStaticOptSettings::default(),
+        ))];
     if let Some(r) = reference_sto {
         let names: Vec<String> = p.model.muscles.iter().map(|mu| mu.name.clone()).collect();
         out.push(ActivationTable::from_file(r, &names, m.span().0)?);

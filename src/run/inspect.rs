@@ -120,6 +120,56 @@ pub struct Inspection {
     /// Body points asked for (`--point BODY:x,y,z`): position, velocity, Jacobian.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub points: Vec<PointInspection>,
+    /// The problem's external loads at this state and a time (`--t`); absent without loads.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<LoadInspection>,
+}
+
+/// One external load at the inspected state and time.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct LoadInspection {
+    /// Name.
+    pub name: String,
+    /// Kind (`external_force`, `joint_torque`, …).
+    pub kind: String,
+    /// Known to the controller.
+    pub known: bool,
+    /// The time (s, the run's clock: 0 at a motion's first frame).
+    pub t: f64,
+    /// `τ_ℓ(t, q, q̇)` per coordinate (N·m, or N on a translation).
+    pub generalized_force: Vec<f64>,
+    /// A point load's world force (N), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force: Option<[f64; 3]>,
+    /// A point load's world point (m), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f64; 3]>,
+}
+
+impl LoadInspection {
+    /// Every load of `p` at `(t, q, q̇)` (empty without loads).
+    pub fn all(p: &Problem, q: &[f64], qd: &[f64], t: f64) -> Vec<LoadInspection> {
+        if p.loads.is_empty() {
+            return Vec::new();
+        }
+        let tree = &p.model.tree;
+        let mut w = crate::model::loads::LoadWorkspace::new(&p.loads, tree.dof());
+        p.loads.evaluate_into(tree, &tree.frames(q), t, qd, &mut w);
+        p.loads
+            .items
+            .iter()
+            .zip(&w.samples)
+            .map(|(l, s)| LoadInspection {
+                name: l.name.clone(),
+                kind: l.kind.name().into(),
+                known: l.known,
+                t,
+                generalized_force: s.tau.iter().copied().collect(),
+                force: s.point.map(|pf| pf.force.into()),
+                point: s.point.map(|pf| pf.position.into()),
+            })
+            .collect()
+    }
 }
 
 /// One body point at the inspected state ([`crate::model::rigid::Tree::point_kinematics`]).
@@ -189,6 +239,7 @@ impl Inspection {
             muscles,
             static_opt,
             points: Vec::new(),
+            loads: Vec::new(),
         }
     }
 

@@ -3,6 +3,7 @@
 //! static optimisation along a motion ([`static_opt`]), the model at one state
 //! ([`inspect`]) and what-if studies ([`study`]).
 
+pub mod inverse_dynamics;
 pub mod compare;
 pub mod inspect;
 pub mod simulate;

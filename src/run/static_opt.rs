@@ -3,10 +3,11 @@
 
 use crate::error::{Result, SinewError};
 use crate::problem::Problem;
-use crate::static_opt::along::{static_opt_along, MotionStaticOpt, MotionStaticOptSettings};
+use crate::static_opt::along::{static_opt_along_loaded, MotionStaticOpt, MotionStaticOptSettings};
 
-/// Static optimisation at every frame of `p`'s motion reference; an error when the problem's
-/// reference is not a motion.
+/// Static optimisation at every frame of `p`'s motion reference under the problem's loads
+/// (its `loads` and ExternalLoads: the muscles balance `τ_ID − τ_ext`); an error when the
+/// problem's reference is not a motion.
 pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> Result<MotionStaticOpt> {
     let Some(m) = p.reference.motion() else {
         return Err(SinewError::Invalid {
@@ -16,5 +17,5 @@ pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> R
         });
     };
     settings.validate(p.model.dof())?;
-    Ok(static_opt_along(&p.model, m, settings))
+    Ok(static_opt_along_loaded(&p.model, &p.loads, m, settings))
 }

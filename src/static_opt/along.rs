@@ -1,8 +1,10 @@
 //! Static optimisation along a motion, as OpenSim's `StaticOptimization` (opensim.md §2):
 //! at every frame `k` of the (filtered) motion,
 //!
-//! 1. inverse dynamics of the motion, `τ_k = M(q_k) q̈_k + c(q_k, q̇_k) + g(q_k)` (the model's
-//!    Newton–Euler pass; `q̇`, `q̈` from the motion's quintic spline);
+//! 1. inverse dynamics of the motion, `τ_k = M(q_k) q̈_k + c(q_k, q̇_k) + g(q_k) − τ_ext,k` (the
+//!    model's Newton–Euler pass; `q̇`, `q̈` from the motion's quintic spline; `τ_ext` every
+//!    external load at the frame's state and time, ground reactions included: the muscles
+//!    produce what the loads do not);
 //! 2. `minimise Σ aᵢ²  subject to  Σᵢ rᵢⱼ(q_k) Sᵢ aᵢ = τ_k,j,  a_min,i ≤ aᵢ ≤ 1`, `Fᵢ = aᵢ Sᵢ`,
 //!    with the muscle's strength per unit activation `Sᵢ` evaluated with an **inextensible
 //!    tendon** (tendon at slack length, fibre velocity from `L̇(q_k, q̇_k)`), solved by
@@ -16,6 +18,7 @@ use super::{FrameProblem, FrameSolution, Reserves, StaticOpt, StaticOptStatus};
 use crate::control::{Motion, ReferenceSample};
 use crate::error::FieldError;
 use crate::math::DVec;
+use crate::model::loads::{LoadWorkspace, Loads};
 use crate::model::{Model, MuscleLimits, Workspace};
 use crate::qp::QpBackend;
 use serde::{Deserialize, Serialize};
@@ -82,7 +85,8 @@ pub struct MotionStaticOpt {
     pub coordinate_names: Vec<String>,
     /// Frame times (s, the motion's own times).
     pub time: Vec<f64>,
-    /// Inverse-dynamics torque per frame (N·m or N per coordinate).
+    /// The torque the muscles (and reserves) produce per frame, inverse dynamics less the
+    /// external loads (N·m or N per coordinate).
     pub torque: Vec<Vec<f64>>,
     /// Muscle forces per frame (N).
     pub force: Vec<Vec<f64>>,
@@ -140,8 +144,11 @@ pub struct FrameSolver<'a> {
     limits: Vec<MuscleLimits>,
     ws: Workspace,
     sample: ReferenceSample,
-    /// The inverse-dynamics torque of the last frame (N·m or N per coordinate).
+    /// The torque the muscles must produce at the last frame, `τ_ID − τ_ext` (N·m or N per
+    /// coordinate).
     pub torque: DVec,
+    /// The external loads and their buffers (none: a motion without loads).
+    loads: Option<(&'a Loads, LoadWorkspace)>,
     solver: StaticOpt,
     reserves: Option<Reserves>,
     /// The last frame's activations, forces and outcome.
@@ -151,10 +158,17 @@ pub struct FrameSolver<'a> {
 }
 
 impl<'a> FrameSolver<'a> {
-    /// Buffers for `model`.
+    /// Buffers for `model` without external loads.
     pub fn new(model: &'a Model, settings: &MotionStaticOptSettings) -> Self {
+        Self::with_loads(model, &EMPTY_LOADS, settings)
+    }
+
+    /// Buffers for `model` under `loads` (every load acts: the muscles balance
+    /// `τ_ID − τ_ext`; a load's clock is 0 at the motion's first frame).
+    pub fn with_loads(model: &'a Model, loads: &'a Loads, settings: &MotionStaticOptSettings) -> Self {
         let (n, m) = (model.dof(), model.n_muscles());
         FrameSolver {
+            loads: (!loads.is_empty()).then(|| (loads, LoadWorkspace::new(loads, n))),
             model,
             limits: opensim_limits(m),
             ws: Workspace::new(model),
@@ -176,6 +190,11 @@ impl<'a> FrameSolver<'a> {
         let s = &self.sample;
         // L, R, dL/dt and τ = M q̈ + c + g (Newton–Euler with the motion's acceleration).
         model.static_into(&s.q, &s.qd, &s.qdd, &mut self.ws, &mut self.torque);
+        if let Some((loads, lw)) = &mut self.loads {
+            loads.evaluate_into(&model.tree, self.ws.frames(), motion.time[k] - motion.time[0], &s.qd, lw);
+            self.torque -= &lw.known;
+            self.torque -= &lw.unknown;
+        }
         let p = FrameProblem {
             model,
             lengths: &self.ws.kin.length,
@@ -214,8 +233,22 @@ impl<'a> FrameSolver<'a> {
     }
 }
 
-/// Run static optimisation at every frame of `motion` for `model`.
+/// No external loads.
+static EMPTY_LOADS: Loads = Loads { items: Vec::new() };
+
+/// Run static optimisation at every frame of `motion` for `model`, without external loads.
 pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticOptSettings) -> MotionStaticOpt {
+    static_opt_along_loaded(model, &EMPTY_LOADS, motion, settings)
+}
+
+/// Run static optimisation at every frame of `motion` for `model` under `loads`
+/// ([`FrameSolver::with_loads`]).
+pub fn static_opt_along_loaded(
+    model: &Model,
+    loads: &Loads,
+    motion: &Motion,
+    settings: &MotionStaticOptSettings,
+) -> MotionStaticOpt {
     let (n, m) = (model.dof(), model.n_muscles());
     let frames = motion.time.len();
     let mut out = MotionStaticOpt {
@@ -231,7 +264,7 @@ pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticO
         failures: Vec::new(),
         wall_time_s: 0.0,
     };
-    let mut fs = FrameSolver::new(model, settings);
+    let mut fs = FrameSolver::with_loads(model, loads, settings);
     let clock = Instant::now();
     for k in 0..frames {
         fs.solve(motion, k);

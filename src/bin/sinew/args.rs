@@ -16,9 +16,14 @@ pub struct RunArgs {
     /// Seed of the random initial posture.
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Duration (s).
-    #[arg(long)]
+    /// Duration (s); along a motion, the final time in the motion's own clock (OpenSim's
+    /// final time: the run ends at the last frame at or before it).
+    #[arg(long, allow_hyphen_values = true)]
     pub t_end: Option<f64>,
+    /// Along a motion: the initial time in the motion's own clock (OpenSim's initial time: the
+    /// run starts at the last frame at or before it). Default: the motion's first sample.
+    #[arg(long, allow_hyphen_values = true)]
+    pub t_start: Option<f64>,
     /// Step (s): the fixed step of rk4/euler, the record step of every integrator.
     #[arg(long)]
     pub dt: Option<f64>,
@@ -40,6 +45,45 @@ pub struct RunArgs {
     pub no_plots: bool,
     #[command(flatten)]
     pub motion: MotionArgs,
+    #[command(flatten)]
+    pub loads: LoadArgs,
+}
+
+/// `--external-loads FILE.xml [--loads-lowpass-hz F]`: OpenSim's ExternalLoads (ground
+/// reactions) join the problem's loads.
+#[derive(clap::Args, Clone, Default)]
+pub struct LoadArgs {
+    /// OpenSim ExternalLoads file (e.g. ground reactions): its ExternalForces join the
+    /// problem's loads, known to the controller (replaces the problem file's `external_loads`).
+    #[arg(long, value_name = "FILE.xml")]
+    pub external_loads: Option<PathBuf>,
+    /// Low-pass the ExternalLoads' data at this cut-off (Hz) before the splines. OpenSim applies
+    /// the loads as measured; a closed loop needs a smooth load rate, and the coordinates'
+    /// cut-off (e.g. 6) for both avoids impact artefacts.
+    #[arg(long, value_name = "F")]
+    pub loads_lowpass_hz: Option<f64>,
+}
+
+impl LoadArgs {
+    /// The source with the ExternalLoads applied, or as it is.
+    pub fn apply(&self, source: ProblemSource) -> ProblemSource {
+        if self.external_loads.is_none() && self.loads_lowpass_hz.is_none() {
+            return source;
+        }
+        source.with_external_loads(self.external_loads.as_deref(), self.loads_lowpass_hz)
+    }
+}
+
+/// `--t-start S --t-end S` on a motion: OpenSim's initial and final time, patched into the
+/// motion reference's window (`None`: the reference is not a motion).
+pub fn with_window(source: ProblemSource, t_start: Option<f64>, t_end: Option<f64>) -> Result<ProblemSource> {
+    if t_start.is_none() && t_end.is_none() {
+        return Ok(source);
+    }
+    match sinew::io::problem::with_window(&source.file, t_start, t_end) {
+        Some(file) => Ok(ProblemSource { file, path: source.path }),
+        None => bail!("--t-start: applies to a motion (give one with --motion)"),
+    }
 }
 
 /// `--motion FILE [--lowpass-hz F]`: an OpenSim motion as the reference (replacing the problem
@@ -63,17 +107,28 @@ impl MotionArgs {
         }
     }
 
-    /// The problem at `path` with the motion applied, validated once.
-    pub fn load(&self, path: &Path) -> Result<Problem> {
-        Ok(self.apply(ProblemSource::read(path)?).validate()?)
-    }
 }
 
 impl RunArgs {
+    /// The problem at `path` with the motion, the ExternalLoads and (along a motion) the window
+    /// applied, validated once.
+    pub fn load(&self, path: &Path) -> Result<Problem> {
+        let source = self.loads.apply(self.motion.apply(ProblemSource::read(path)?));
+        let on_motion = matches!(source.file.reference, sinew::io::problem::ReferenceSpec::Motion { .. });
+        let source = if on_motion { with_window(source, self.t_start, self.t_end)? } else { source };
+        if !on_motion && self.t_start.is_some() {
+            bail!("--t-start: applies to a motion (give one with --motion)");
+        }
+        Ok(source.validate()?)
+    }
+
     pub fn options(&self, p: &Problem) -> SimOptions {
         let mut o = p.sim_options();
         o.seed = self.seed.unwrap_or(o.seed);
-        o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
+        // Along a motion `--t-end` is the window's end, already in the problem's run length.
+        if p.reference.motion().is_none() {
+            o.t_end_s = self.t_end.unwrap_or(o.t_end_s);
+        }
         o.dt_s = self.dt.unwrap_or(o.dt_s);
         o.integrator = self.integrator.unwrap_or(o.integrator);
         o.adaptive.rtol = self.rtol.unwrap_or(o.adaptive.rtol);
@@ -96,7 +151,8 @@ pub fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>
     Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
 }
 
-/// A problem file, or an OpenSim model converted in memory (`.osim`).
-pub fn load_problem(path: &Path) -> Result<Problem> {
-    Ok(ProblemSource::read(path)?.validate()?)
+/// A problem file, or an OpenSim model converted in memory (`.osim`), with the ExternalLoads
+/// of `loads` applied.
+pub fn load_problem(path: &Path, loads: &LoadArgs) -> Result<Problem> {
+    Ok(loads.apply(ProblemSource::read(path)?).validate()?)
 }

@@ -17,7 +17,7 @@ pub fn run(
     args: &RunArgs,
     quiet: bool,
 ) -> Result<Report> {
-    let p = args.motion.load(problem)?;
+    let p = args.load(problem)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }

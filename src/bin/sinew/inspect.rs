@@ -1,6 +1,6 @@
 //! `sinew inspect`: M(q), c(q, q̇), g(q), muscle lengths and moment arms at one state.
 
-use crate::args::{load_problem, vector_arg};
+use crate::args::{load_problem, vector_arg, LoadArgs};
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
@@ -27,8 +27,21 @@ fn point_arg(p: &sinew::Problem, q: &[f64], qd: &[f64], arg: &str) -> Result<sin
     })
 }
 
-pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool, points: &[String]) -> Result<Report> {
-    let p = load_problem(problem)?;
+/// What `sinew inspect` was asked for.
+pub struct InspectArgs<'a> {
+    pub q: &'a [f64],
+    pub qd: Option<&'a [f64]>,
+    pub deg: bool,
+    pub json: bool,
+    pub points: &'a [String],
+    /// The time of the loads (s, the run's clock).
+    pub t: f64,
+    pub loads: &'a LoadArgs,
+}
+
+pub fn run(problem: &Path, a: &InspectArgs) -> Result<Report> {
+    let InspectArgs { q, qd, deg, json, points, t, loads } = *a;
+    let p = load_problem(problem, loads)?;
     let n = p.model.dof();
     let q = vector_arg("q", q, n, deg)?;
     let qd = match qd {
@@ -39,9 +52,11 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
     let k = p.model.muscle_kinematics(&q, &qd);
     let coordinates = p.model.tree.coordinate_names();
     let points = points.iter().map(|a| point_arg(&p, &q, &qd, a)).collect::<Result<Vec<_>>>()?;
+    let loads = sinew::run::inspect::LoadInspection::all(&p, &q, &qd, t);
     if json {
         let mut v = sinew::run::inspect::Inspection::at(&p, &q, &qd);
         v.points = points;
+        v.loads = loads;
         return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
     }
     let mut s = String::new();
@@ -64,6 +79,9 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
     for (i, mu) in p.model.muscles.iter().enumerate() {
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
         writeln!(s, "{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "))?;
+    }
+    for l in &loads {
+        writeln!(s, "load {} ({}) at t = {t} s: τ_ext (N·m or N) {}", l.name, l.kind, fmt_vec(&l.generalized_force))?;
     }
     for pt in &points {
         writeln!(s, "point {}:{:?} (body frame, m):", pt.body, pt.point)?;

@@ -9,6 +9,7 @@ mod args;
 mod compare;
 mod import;
 mod inspect;
+mod inverse_dynamics;
 mod progress;
 mod report;
 mod simulate;
@@ -16,7 +17,7 @@ mod static_opt;
 mod study;
 mod validate;
 
-use args::{parse_shard_arg, MotionArgs, RunArgs};
+use args::{parse_shard_arg, LoadArgs, MotionArgs, RunArgs};
 use clap::{Parser, Subcommand};
 use report::{error_line, write_stderr_line, write_stdout};
 use sinew::ResolverKind;
@@ -48,6 +49,8 @@ enum Command {
     Validate {
         /// Problem file (JSON).
         problem: PathBuf,
+        #[command(flatten)]
+        loads: LoadArgs,
     },
     /// Model quantities at one state: M, c, g, muscle lengths and moment arms.
     Inspect {
@@ -69,6 +72,11 @@ enum Command {
         /// translational Jacobian (repeatable).
         #[arg(long = "point", allow_hyphen_values = true)]
         points: Vec<String>,
+        /// The time of the external loads (s, the run's clock: 0 at a motion's first frame).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        t: f64,
+        #[command(flatten)]
+        loads: LoadArgs,
     },
     /// Run one closed-loop simulation; write trajectory.csv, summary.json and plots.
     Simulate {
@@ -118,6 +126,8 @@ enum Command {
         no_plots: bool,
         #[command(flatten)]
         motion: MotionArgs,
+        #[command(flatten)]
+        loads: LoadArgs,
     },
     /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
     /// and what was skipped.
@@ -158,6 +168,34 @@ enum Command {
         /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
         #[arg(long, value_name = "W", requires = "reserves")]
         reserve_weight: Option<f64>,
+        #[command(flatten)]
+        window: WindowArgs,
+        #[command(flatten)]
+        loads: LoadArgs,
+    },
+    /// Inverse dynamics along a motion, as OpenSim's InverseDynamicsTool: the generalized
+    /// forces τ = M q̈ + c + g − τ_ext (muscles excluded, external loads applied) of the
+    /// (filtered) motion; writes inverse_dynamics.sto (OpenSim's columns and order),
+    /// summary.json (with the floating base's residuals) and a figure.
+    InverseDynamics {
+        /// Problem file (JSON) or OpenSim model (.osim).
+        problem: PathBuf,
+        /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
+        #[arg(long)]
+        motion: PathBuf,
+        /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
+        #[arg(long)]
+        lowpass_hz: Option<f64>,
+        /// Output folder (default `out/<problem>-inverse-dynamics/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figure.
+        #[arg(long)]
+        no_plots: bool,
+        #[command(flatten)]
+        window: WindowArgs,
+        #[command(flatten)]
+        loads: LoadArgs,
     },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
@@ -174,25 +212,42 @@ enum Command {
     },
 }
 
+/// `--t-start S --t-end S`: OpenSim's initial and final time along the motion (its own clock).
+#[derive(clap::Args, Clone, Default)]
+struct WindowArgs {
+    /// Initial time (s, the motion's clock): the first frame is the last one at or before it.
+    #[arg(long, allow_hyphen_values = true)]
+    t_start: Option<f64>,
+    /// Final time (s): the last frame is the last one at or before it.
+    #[arg(long, allow_hyphen_values = true)]
+    t_end: Option<f64>,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
     let r = match cli.command {
-        Command::Validate { problem } => validate::run(&problem),
-        Command::Inspect { problem, q, qd, deg, json, points } => {
-            inspect::run(&problem, &q, qd.as_deref(), deg, json, &points)
-        }
+        Command::Validate { problem, loads } => validate::run(&problem, &loads),
+        Command::Inspect { problem, q, qd, deg, json, points, t, loads } => inspect::run(
+            &problem,
+            &inspect::InspectArgs { q: &q, qd: qd.as_deref(), deg, json, points: &points, t, loads: &loads },
+        ),
         Command::Simulate { problem, resolver, run } => simulate::run(&problem, resolver, &run, quiet),
         Command::Compare { problem, resolvers, reference_sto, run } => {
             compare::run(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
         }
-        Command::Study { study, out, jobs, shard, resume, no_plots, motion } => {
-            study::run(&study, study::StudyArgs { out, jobs, shard, resume, no_plots, quiet, motion })
+        Command::Study { study, out, jobs, shard, resume, no_plots, motion, loads } => {
+            study::run(&study, study::StudyArgs { out, jobs, shard, resume, no_plots, quiet, motion, loads })
         }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight } => {
-            static_opt::run(&problem, &motion, lowpass_hz, out, no_plots, reserves, reserve_weight)
+        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight, window, loads } => {
+            let on = static_opt::MotionOn { motion, lowpass_hz, t_start: window.t_start, t_end: window.t_end, loads };
+            static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight })
+        }
+        Command::InverseDynamics { problem, motion, lowpass_hz, out, no_plots, window, loads } => {
+            let on = static_opt::MotionOn { motion, lowpass_hz, t_start: window.t_start, t_end: window.t_end, loads };
+            inverse_dynamics::run(&problem, &on, out, no_plots)
         }
     };
     let report = match r {

@@ -18,7 +18,7 @@ use std::path::Path;
 const FIGURE_RECORDS: usize = 4000;
 
 pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
-    let p = args.motion.load(problem)?;
+    let p = args.load(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
@@ -120,7 +120,8 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
     out
 }
 
-/// Notes on a motion reference's ignored columns (stderr).
+/// Notes on a motion reference's ignored columns and on the set-up (an ExternalLoads file's
+/// ignored fields; stderr).
 pub fn motion_notes(p: &Problem) -> Vec<String> {
-    p.reference.motion().and_then(|m| m.note()).into_iter().collect()
+    p.reference.motion().and_then(|m| m.note()).into_iter().chain(p.notes.iter().cloned()).collect()
 }

@@ -1,5 +1,6 @@
 //! `sinew static-opt`: static optimisation along a motion, as OpenSim's StaticOptimization.
 
+use crate::args::{with_window, LoadArgs};
 use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
@@ -9,18 +10,39 @@ use sinew::io::problem::ProblemSource;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-pub fn run(
-    problem: &Path,
-    motion: &Path,
-    lowpass_hz: Option<f64>,
-    out: Option<PathBuf>,
-    no_plots: bool,
-    reserves: Option<f64>,
-    reserve_weight: Option<f64>,
-) -> Result<Report> {
+/// What `sinew static-opt` was asked for besides the problem.
+pub struct StaticOptArgs {
+    pub motion: MotionOn,
+    pub out: Option<PathBuf>,
+    pub no_plots: bool,
+    pub reserves: Option<f64>,
+    pub reserve_weight: Option<f64>,
+}
+
+/// A motion, its filter and window, and ExternalLoads: what the commands along a motion
+/// (static-opt, inverse-dynamics) read before the one validation.
+pub struct MotionOn {
+    pub motion: PathBuf,
+    pub lowpass_hz: Option<f64>,
+    pub t_start: Option<f64>,
+    pub t_end: Option<f64>,
+    pub loads: LoadArgs,
+}
+
+impl MotionOn {
+    /// The problem at `problem` along this motion, validated once.
+    pub fn load(&self, problem: &Path) -> Result<sinew::Problem> {
+        let source = ProblemSource::read(problem)?.with_motion(&self.motion, self.lowpass_hz);
+        Ok(with_window(self.loads.apply(source), self.t_start, self.t_end)?.validate()?)
+    }
+}
+
+pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
-    let p = ProblemSource::read(problem)?.with_motion(motion, lowpass_hz).validate()?;
+    let StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight } = a;
+    let (motion, lowpass_hz) = (on.motion.as_path(), on.lowpass_hz);
+    let p = on.load(problem)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
     let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight).or_else(
         |FieldError { field, reason }| {

@@ -1,6 +1,6 @@
 //! `sinew study` and `sinew study-merge`: what-if studies, whole or in shards.
 
-use crate::args::MotionArgs;
+use crate::args::{LoadArgs, MotionArgs};
 use crate::progress::{JobsBar, StudyBar};
 use crate::report::Report;
 use anyhow::Result;
@@ -15,14 +15,22 @@ pub struct StudyArgs {
     pub no_plots: bool,
     pub quiet: bool,
     pub motion: MotionArgs,
+    pub loads: LoadArgs,
 }
 
 pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::output::study::{table, write_report};
     use sinew::run::study::{part_file_name, run_study_with, RunConfig, Study};
-    let study = match &a.motion.motion {
-        None => Study::from_file(path)?,
-        Some(m) => Study::from_file_with(path, |base| sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz))?,
+    let (xml, hz) = (a.loads.external_loads.as_deref(), a.loads.loads_lowpass_hz);
+    let study = match (&a.motion.motion, xml.is_some() || hz.is_some()) {
+        (None, false) => Study::from_file(path)?,
+        (m, _) => Study::from_file_with(path, |base| {
+            let f = match m {
+                Some(m) => sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz),
+                None => base,
+            };
+            sinew::io::problem::with_external_loads(&f, xml, hz)
+        })?,
     };
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));
     let cfg = RunConfig { jobs: a.jobs.unwrap_or(0), shard: a.shard, out_dir: Some(dir.clone()), resume: a.resume };

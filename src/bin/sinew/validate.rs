@@ -1,14 +1,14 @@
 //! `sinew validate`: load and check a problem; print a short summary.
 
-use crate::args::load_problem;
+use crate::args::{load_problem, LoadArgs};
 use crate::inspect::round;
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub fn run(problem: &Path) -> Result<Report> {
-    let p = load_problem(problem)?;
+pub fn run(problem: &Path, loads: &LoadArgs) -> Result<Report> {
+    let p = load_problem(problem, loads)?;
     let m = &p.model;
     let mut s = String::new();
     writeln!(s, "{}: ok", problem.display())?;
@@ -33,5 +33,9 @@ pub fn run(problem: &Path) -> Result<Report> {
         p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
     )?;
     writeln!(s, "  resolver: {}", p.resolver.kind)?;
-    Ok(Report::text(s))
+    if !p.loads.is_empty() {
+        let loads: Vec<String> = p.loads.items.iter().map(|l| format!("{} ({})", l.name, l.kind.name())).collect();
+        writeln!(s, "  loads: {} ({})", loads.len(), loads.join(", "))?;
+    }
+    Ok(Report { stdout: s, warnings: p.notes.clone() })
 }

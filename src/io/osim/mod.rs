@@ -28,7 +28,7 @@
 //! markers, probes and contact geometry are listed as skipped.
 
 mod muscle;
-mod xml;
+pub(crate) mod xml;
 
 use crate::error::{Result, SinewError};
 use crate::io::problem::schema::{
@@ -575,6 +575,8 @@ impl Reader<'_> {
             simulation: Default::default(),
             static_optimization: Default::default(),
             loads: Vec::new(),
+            external_loads: None,
+            external_loads_lowpass_hz: None,
         })
     }
 

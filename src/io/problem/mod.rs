@@ -56,6 +56,13 @@ impl ProblemSource {
         ProblemSource { file: with_motion(&self.file, motion, lowpass_hz), path: self.path }
     }
 
+    /// The source with the ExternalLoads file `xml` (a path as given on the command line,
+    /// relative to the working directory; replacing the file's) and, if given, the low-pass of
+    /// its data ([`with_external_loads`]).
+    pub fn with_external_loads(self, xml: Option<&Path>, lowpass_hz: Option<f64>) -> ProblemSource {
+        ProblemSource { file: with_external_loads(&self.file, xml, lowpass_hz), path: self.path }
+    }
+
     /// Validate into a problem.
     pub fn validate(&self) -> Result<Problem> {
         Problem::from_parsed(&self.file, &self.path)
@@ -100,7 +107,7 @@ impl Problem {
             ));
         }
         file.simulation.validate().map_err(|e| e.within("simulation").in_file(cx.path))?;
-        let (loads, load_tables) = crate::io::loads::validate(&file.loads, &model.tree, path)?;
+        let (loads, load_tables, notes) = validate_loads(&cx, file, &model, &reference)?;
         inputs.extend(load_tables);
         Ok(Problem {
             path: path.to_path_buf(),
@@ -118,8 +125,54 @@ impl Problem {
             static_opt: file.static_optimization.clone(),
             inputs,
             loads,
+            notes,
         })
     }
+}
+
+/// `file` with the ExternalLoads file `xml` (made absolute against the working directory) and
+/// the low-pass of its data, each where given.
+pub fn with_external_loads(file: &ProblemFile, xml: Option<&Path>, lowpass_hz: Option<f64>) -> ProblemFile {
+    let mut f = file.clone();
+    if let Some(x) = xml {
+        f.external_loads = Some(std::path::absolute(x).unwrap_or_else(|_| x.to_path_buf()));
+    }
+    f.external_loads_lowpass_hz = lowpass_hz.or(f.external_loads_lowpass_hz);
+    f
+}
+
+/// The `loads` list and the ExternalLoads file's forces (its data must cover a motion
+/// reference's frames, on whose clock they are), the files read and notes for the user.
+fn validate_loads(
+    cx: &Ctx,
+    file: &ProblemFile,
+    model: &Model,
+    reference: &crate::control::Reference,
+) -> Result<(crate::model::Loads, Vec<PathBuf>, Vec<String>)> {
+    use crate::io::loads::LoadContext;
+    let ctx = match reference.motion() {
+        Some(m) => LoadContext { window: Some(m.span()), time_offset_s: m.time[0] },
+        None => LoadContext::default(),
+    };
+    let (mut loads, mut files) = crate::io::loads::validate(&file.loads, &model.tree, cx.path, &ctx)?;
+    let mut notes = Vec::new();
+    match (&file.external_loads, file.external_loads_lowpass_hz) {
+        (Some(xml), hz) => {
+            let dir = cx.path.parent().unwrap_or(Path::new("."));
+            let x = crate::io::external_loads::read_external_loads(&dir.join(xml), dir)?;
+            files.push(x.path.clone());
+            files.extend(crate::io::loads::validate_external(&x, &model.tree, &ctx, hz, &mut loads)?);
+            notes.extend(x.notes);
+        }
+        (None, Some(_)) => {
+            return Err(cx.err(
+                "external_loads_lowpass_hz",
+                "filters the data of an ExternalLoads file: give `external_loads` (or --external-loads) too",
+            ))
+        }
+        (None, None) => {}
+    }
+    Ok((loads, files, notes))
 }
 
 /// The initial posture rule of `file` for `n` coordinates: a motion starts on its first

@@ -56,6 +56,14 @@ pub struct ProblemFile {
     /// External loads: a machine acting on the body ([`crate::model::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::io::loads::LoadSpec>,
+    /// An OpenSim ExternalLoads file (ground reactions; relative to the problem file): its
+    /// `ExternalForce`s join `loads` ([`crate::io::external_loads`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external_loads: Option<PathBuf>,
+    /// Low-pass the ExternalLoads' data at this cut-off (Hz) before the splines (default: as
+    /// measured, as OpenSim does); the choice a closed loop needs for a smooth `τ̇_ext`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external_loads_lowpass_hz: Option<f64>,
 }
 
 /// One joint of the kinematic tree.

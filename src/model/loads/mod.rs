@@ -12,6 +12,7 @@
 //! | `body_force` | world force `F(t)` at a body point, constant or a table | `J_pᵀ F` |
 //! | `spring_damper` | anchor `x₀` → point: `F = −K (d − L₀ d/‖d‖) − D ẋ_p`, `d = x_p − x₀` | `J_pᵀ F` |
 //! | `velocity_field` | a viscous handle field `F = B ẋ_p` | `J_pᵀ B J_p q̇` |
+//! | `external_force` | OpenSim's `ExternalForce`: a tabulated force at a tabulated point and a free torque on a body ([`ExternalForce`]) | `J_xᵀ F + J_ωᵀ T` |
 //!
 //! `x_p`, `ẋ_p = J_p q̇` and `J_p` are the point's world position, velocity and translational
 //! Jacobian ([`crate::model::rigid::Tree::point_jacobian_into`]). With `L₀ = 0` the spring is
@@ -33,7 +34,7 @@ mod series;
 pub use series::TimeSeries;
 
 use super::rigid::{lift, lift_m, BodyPoint, Frames, RneaScratch, Tree};
-use crate::math::{DVec, Dual, Scalar, Vec3};
+use crate::math::{DVec, Dual, Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
 
 /// Viscosity of the curl field of Shadmehr & Mussa-Ivaldi, *Adaptive representation of
@@ -57,6 +58,84 @@ pub enum ForceSource {
     Constant(Vector3<f64>),
     /// Tabulated components `F_x, F_y, F_z` (N).
     Table(Box<[TimeSeries; 3]>),
+}
+
+/// The frame a load's data are expressed in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DataFrame {
+    /// The world (OpenSim's `ground`).
+    Ground,
+    /// A body's frame (index into [`Tree::bodies`]).
+    Body(usize),
+}
+
+/// OpenSim's `ExternalForce` (gait.md §2, opensim-core `ExternalForce::computeForce`): at the
+/// data time `t_d = t + t_offset` (the run's clock `t` is 0 at a motion's first frame, the
+/// data's are the motion's own),
+///
+/// * the force `F = R_E f(t_d)` with `f` tabulated in frame `E` (`force_expressed_in_body`);
+/// * the point `x = o_P + R_P p(t_d)` with `p` tabulated in frame `P`
+///   (`point_expressed_in_body`), re-expressed in the applied body at the current posture (a
+///   point given in ground stays put in ground while the body moves under it); without a
+///   point, the body's origin;
+/// * the free torque `T = R_E m(t_d)` (in the force's frame; a pure torque, not moved to the
+///   point),
+///
+/// act on the applied body `B` as a body force: `τ_c = J_x,cᵀ F + J_ω,cᵀ T` with the
+/// translational Jacobian of `B` at `x` and its angular Jacobian. Each tabulated component is
+/// an interpolating natural cubic spline of the data (OpenSim's `GCVSpline` of degree 3),
+/// exact on dual numbers, so `τ̇_ext` along the motion includes `ḟ`, `ṗ`, `ṁ`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExternalForce {
+    /// The body the force acts on (`applied_to_body`).
+    pub body: usize,
+    /// The frame of the force and the torque.
+    pub force_frame: DataFrame,
+    /// The frame of the point.
+    pub point_frame: DataFrame,
+    /// `f(t)` (N), if the force is applied.
+    pub force: Option<Box<[TimeSeries; 3]>>,
+    /// `p(t)` (m), if a point is given.
+    pub point: Option<Box<[TimeSeries; 3]>>,
+    /// `m(t)` (N·m), if a torque is applied.
+    pub torque: Option<Box<[TimeSeries; 3]>>,
+    /// `t_offset` (s): the data's time at the run's `t = 0`.
+    pub time_offset_s: f64,
+}
+
+impl ExternalForce {
+    /// World rotation and origin of a data frame at the frames `f`.
+    fn frame<T: Scalar>(tree: &Tree, f: &Frames<T>, which: DataFrame) -> (Mat3<T>, Vec3<T>) {
+        match which {
+            DataFrame::Ground => (Mat3::identity(), Vec3::zeros()),
+            DataFrame::Body(b) => {
+                let body = &tree.bodies[b];
+                let (rj, oj) = (f.rot[body.joint], f.origin[body.joint]);
+                let r = match &body.rotation {
+                    None => rj,
+                    Some(r0) => rj * lift_m::<T>(r0),
+                };
+                (r, oj + rj * lift::<T>(&body.origin))
+            }
+        }
+    }
+
+    /// The world force, torque and point at `(t, q)` (frames `f`).
+    fn world<T: Scalar>(&self, tree: &Tree, f: &Frames<T>, t: T) -> (Vec3<T>, Vec3<T>, Vec3<T>) {
+        let td = t + T::cst(self.time_offset_s);
+        let sample = |c: &[TimeSeries; 3]| Vec3::new(c[0].eval(td), c[1].eval(td), c[2].eval(td));
+        let (re, _) = Self::frame(tree, f, self.force_frame);
+        let force = self.force.as_deref().map_or(Vec3::zeros(), |c| re * sample(c));
+        let torque = self.torque.as_deref().map_or(Vec3::zeros(), |c| re * sample(c));
+        let x = match self.point.as_deref() {
+            Some(c) => {
+                let (rp, op) = Self::frame(tree, f, self.point_frame);
+                op + rp * sample(c)
+            }
+            None => Self::frame(tree, f, DataFrame::Body(self.body)).1,
+        };
+        (force, torque, x)
+    }
 }
 
 /// What a load is and its parameters (validated, SI units).
@@ -96,6 +175,8 @@ pub enum LoadKind {
         /// `B` (N·s/m; a 2 × 2 field in the upper-left block).
         b: Matrix3<f64>,
     },
+    /// OpenSim's `ExternalForce`: tabulated force, point and free torque on a body.
+    ExternalForce(Box<ExternalForce>),
 }
 
 impl LoadKind {
@@ -107,6 +188,7 @@ impl LoadKind {
             LoadKind::BodyForce { .. } => "body_force",
             LoadKind::SpringDamper { .. } => "spring_damper",
             LoadKind::VelocityField { .. } => "velocity_field",
+            LoadKind::ExternalForce(_) => "external_force",
         }
     }
 }
@@ -137,6 +219,7 @@ pub struct PointForce<T: Scalar> {
 #[derive(Clone, Debug)]
 pub struct LoadScratch<T: Scalar> {
     jac: Vec<Vec3<T>>,
+    ang: Vec<Vec3<T>>,
     zero: Vec<T>,
     rnea: RneaScratch<T>,
 }
@@ -144,7 +227,12 @@ pub struct LoadScratch<T: Scalar> {
 impl<T: Scalar> LoadScratch<T> {
     /// Buffers for `n` coordinates.
     pub fn new(n: usize) -> Self {
-        LoadScratch { jac: vec![Vec3::zeros(); n], zero: vec![T::zero(); n], rnea: RneaScratch::default() }
+        LoadScratch {
+            jac: vec![Vec3::zeros(); n],
+            ang: vec![Vec3::zeros(); n],
+            zero: vec![T::zero(); n],
+            rnea: RneaScratch::default(),
+        }
     }
 }
 
@@ -157,6 +245,12 @@ impl Load {
             | LoadKind::VelocityField { point, .. } => Some(point),
             _ => None,
         }
+    }
+
+    /// Whether the load has a world force and a point to record (`…_fx_n`, `…_x_m` columns):
+    /// the point loads and an `external_force`.
+    pub fn has_point_columns(&self) -> bool {
+        self.point().is_some() || matches!(self.kind, LoadKind::ExternalForce(_))
     }
 
     /// This load's generalized force `τ_ℓ(t, q, q̇)` into `tau` (length n, overwritten), at
@@ -172,6 +266,19 @@ impl Load {
         s: &mut LoadScratch<T>,
         tau: &mut [T],
     ) -> Option<PointForce<T>> {
+        if let LoadKind::ExternalForce(e) = &self.kind {
+            let (force, torque, x) = e.world(tree, f, t);
+            let frame = tree.bodies[e.body].joint;
+            let at = BodyPoint { body: e.body, frame, local: Vector3::zeros() };
+            tree.point_jacobian_into(f, &at, &x, &mut s.jac);
+            tree.angular_jacobian_into(f, frame, &mut s.ang);
+            let mut v = Vec3::zeros();
+            for ((g, (col, ang)), w) in tau.iter_mut().zip(s.jac.iter().zip(&s.ang)).zip(qd) {
+                *g = col.dot(&force) + ang.dot(&torque);
+                v += col * *w;
+            }
+            return Some(PointForce { force, position: x, velocity: v });
+        }
         let Some(point) = self.point() else {
             match &self.kind {
                 LoadKind::JointTorque(TorqueSource::Constant(v)) => {
@@ -277,7 +384,7 @@ impl LoadWorkspace {
                 .map(|l| LoadSample {
                     tau: DVec::zeros(n),
                     power_w: 0.0,
-                    point: l.point().map(|_| PointForce {
+                    point: l.has_point_columns().then(|| PointForce {
                         force: Vector3::zeros(),
                         position: Vector3::zeros(),
                         velocity: Vector3::zeros(),
@@ -367,7 +474,7 @@ impl Loads {
                 h.push(format!("load_{name}_{c}_nm"));
             }
             h.push(format!("load_{name}_power_w"));
-            if l.point().is_some() {
+            if l.has_point_columns() {
                 for s in ["fx_n", "fy_n", "fz_n", "x_m", "y_m", "z_m"] {
                     h.push(format!("load_{name}_{s}"));
                 }
@@ -399,7 +506,7 @@ impl Loads {
             .map(|l| {
                 let start = k;
                 k += n + 1;
-                let point = l.point().map(|_| {
+                let point = l.has_point_columns().then(|| {
                     let at = k;
                     k += 6;
                     at
