@@ -23,7 +23,7 @@
 
 use super::{ControllerSettings, ReferenceSample};
 use crate::error::FieldError;
-use crate::math::{cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
+use crate::math::{cholesky_solve_in_place, lyapunov_decoupled_joints, quadratic_form, DMat, DVec};
 use crate::model::{Model, Workspace};
 
 /// What the controller is told of the plant at one instant (computed once per evaluation by
@@ -144,9 +144,9 @@ impl Backstepping {
             q[(i, i)] = qp[i];
             q[(n + i, n + i)] = qv[i];
         }
-        let a = closed_loop_matrix(&kp, &kd);
-        let p = solve_lyapunov(&a, &q)
-            .ok_or_else(|| FieldError::new("controller", "the Lyapunov equation has no solution"))?;
+        // The gains are diagonal, so `P` has its closed form per joint (exact, and never
+        // fails for positive gains).
+        let p = lyapunov_decoupled_joints(kp.as_slice(), kd.as_slice(), qp.as_slice(), qv.as_slice());
         Ok(Backstepping { kp, kd, q, p, lambda, gamma })
     }
 

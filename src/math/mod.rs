@@ -32,6 +32,35 @@ pub fn deg(x_deg: f64) -> f64 {
     x_deg.to_radians()
 }
 
+/// The solution `P` of `Aᵀ P + P A = −Q` for the error dynamics of decoupled joints:
+/// `A = [[0, I], [−K_p, −K_d]]` and `Q = diag(Q_p, Q_v)` with diagonal `K_p, K_d, Q_p, Q_v`
+/// (`kp`, `kd`, `q_p`, `q_v`, one entry per joint, all positive). Exact and O(n): the equation
+/// splits into one 2×2 problem per joint `j` (angle `j`, speed `n + j`), whose entries solve
+///
+/// `−2 k_p p₁₂ = −q_p`, `p₁₁ − k_d p₁₂ − k_p p₂₂ = 0`, `2 p₁₂ − 2 k_d p₂₂ = −q_v`,
+///
+/// i.e. `p₁₂ = q_p/(2 k_p)`, `p₂₂ = (q_v + 2 p₁₂)/(2 k_d)`, `p₁₁ = k_p p₂₂ + k_d p₁₂`, and every
+/// entry coupling two joints is zero. Each block is positive definite (`p₁₁ p₂₂ − p₁₂² > 0`
+/// for positive gains), as `P` must be for a stable `A`. No eigen-decomposition is involved,
+/// so the repeated defective eigenvalue of `kp = kd²/4` (critical damping, e.g. the default
+/// `kp = kd = 4`: `−2` of multiplicity `2n`), which stalls a Schur iteration, is no harder
+/// than any other gain. [`solve_lyapunov`] is the general path for a full `A` or `Q`.
+pub fn lyapunov_decoupled_joints(kp: &[f64], kd: &[f64], q_p: &[f64], q_v: &[f64]) -> DMat {
+    let n = kp.len();
+    assert!(kd.len() == n && q_p.len() == n && q_v.len() == n, "lyapunov_decoupled_joints: one entry per joint");
+    let mut p = DMat::zeros(2 * n, 2 * n);
+    for j in 0..n {
+        let p12 = q_p[j] / (2.0 * kp[j]);
+        let p22 = (q_v[j] + 2.0 * p12) / (2.0 * kd[j]);
+        let p11 = kp[j] * p22 + kd[j] * p12;
+        p[(j, j)] = p11;
+        p[(j, n + j)] = p12;
+        p[(n + j, j)] = p12;
+        p[(n + j, n + j)] = p22;
+    }
+    p
+}
+
 /// Solve the continuous Lyapunov equation `Aᵀ P + P A = −Q` for `P` in O(n³) by the
 /// Bartels–Stewart method: the real Schur form `A = U T Uᵀ` (T quasi-upper-triangular with 1×1
 /// and 2×2 diagonal blocks) turns the equation into `Tᵀ X + X T = −Uᵀ Q U`, solved block by
@@ -330,16 +359,8 @@ mod tests {
                 q[(n + j, n + j)] = qv[j];
             }
             let p = solve_lyapunov(&a, &q).unwrap();
-            let mut expect = DMat::zeros(2 * n, 2 * n);
-            for j in 0..n {
-                let p12 = qp[j] / (2.0 * kp[j]);
-                let p22 = (qv[j] + 2.0 * p12) / (2.0 * kd[j]);
-                let p11 = kp[j] * p22 + kd[j] * p12;
-                expect[(j, j)] = p11;
-                expect[(j, n + j)] = p12;
-                expect[(n + j, j)] = p12;
-                expect[(n + j, n + j)] = p22;
-            }
+            let expect = lyapunov_decoupled_joints(&kp, &kd, &qp, &qv);
+            assert!((a.transpose() * &expect + &expect * &a + &q).amax() < 1e-12 * expect.amax());
             let err = (&p - &expect).amax() / expect.amax();
             assert!(err < 1e-10, "n = {n}: relative error {err:e}");
         }

@@ -15,6 +15,11 @@ use serde::{Deserialize, Serialize};
 pub const SETTLING_TOLERANCE_DEG: f64 = 1.0;
 /// A muscle counts as slack when its force drops below this fraction of `F_max`.
 pub const SLACK_FORCE_FRAC: f64 = 1e-6;
+/// The one tolerance of every limit check (the per-muscle times, the `violations` step
+/// counts and the warnings they feed): a muscle breaks an activation limit when it is more
+/// than this beyond it, and a force limit when it is more than this times `F_max` beyond
+/// it. A muscle the QP holds on its bound sits there to round-off, not beyond it.
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
 
 /// Tracking metrics.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -103,7 +108,7 @@ pub struct MuscleSummary {
     pub final_activation: f64,
     /// Time with activation outside `[0, 1]` (s).
     pub time_activation_outside_unit_s: f64,
-    /// Time with force below the QP's `Φ_min` (s).
+    /// Time with force below the QP's `Φ_min` (−1e-6 F_max, [`LIMIT_TOLERANCE`]) (s).
     pub time_below_force_min_s: f64,
     /// Time with activation above `a_max` (+1e-6) (s).
     #[serde(default)]
@@ -149,7 +154,7 @@ pub struct Violations {
     pub steps_activation_below_min: usize,
     /// Steps where some muscle has `Φ < Φ_min` (−1e-6 F_max).
     pub steps_force_below_min: usize,
-    /// Steps where some muscle has `Φ > Φ_max`.
+    /// Steps where some muscle has `Φ > Φ_max` (+1e-6 F_max).
     pub steps_force_above_max: usize,
     /// Recorded steps.
     pub steps: usize,
@@ -336,10 +341,10 @@ impl SummaryBuilder {
         for (i, acc) in self.muscles.iter_mut().enumerate() {
             let (lim, f_max) = (&self.limits[i], self.f_max[i]);
             let (u, phi, a) = (r.u[i], r.phi[i], r.activation[i]);
-            let above_a = a > lim.a_max + 1e-6;
-            let below_a = a < lim.a_min - 1e-6;
-            let below_f = phi < lim.force_min_frac * f_max - 1e-6 * f_max;
-            let above_f = phi > lim.force_max_frac * f_max + 1e-6 * f_max;
+            let above_a = a > lim.a_max + LIMIT_TOLERANCE;
+            let below_a = a < lim.a_min - LIMIT_TOLERANCE;
+            let below_f = phi < (lim.force_min_frac - LIMIT_TOLERANCE) * f_max;
+            let above_f = phi > (lim.force_max_frac + LIMIT_TOLERANCE) * f_max;
             flags[0] |= above_a;
             flags[1] |= below_a;
             flags[2] |= below_f;
@@ -347,7 +352,7 @@ impl SummaryBuilder {
             acc.above_a_max += above_a as usize;
             acc.below_a_min += below_a as usize;
             acc.above_force_max += above_f as usize;
-            acc.below_force_min += (phi < lim.force_min_frac * f_max) as usize;
+            acc.below_force_min += below_f as usize;
             acc.sum_u += u;
             acc.sum_u2 += u * u;
             acc.peak_rate = acc.peak_rate.max(u.abs());

@@ -199,7 +199,19 @@ fn sinew_with_closed_stdout(args: &[&str]) -> std::process::Output {
     child.wait_with_output().expect("binary ends")
 }
 
-/// Run the binary with stdout = /dev/full (every write fails with ENOSPC).
+/// Whether this system has a `/dev/full` that fails every write (a character device: in some
+/// containers and sandboxes it is missing or a plain file, which takes the writes).
+fn have_dev_full() -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    let ok = std::fs::metadata("/dev/full").is_ok_and(|m| m.file_type().is_char_device());
+    if !ok {
+        eprintln!("skipped: /dev/full is not a character device on this system, so no full stdout can be made");
+    }
+    ok
+}
+
+/// Run the binary with stdout = /dev/full (every write fails with ENOSPC); callers check
+/// [`have_dev_full`] first.
 fn sinew_with_full_stdout(args: &[&str]) -> std::process::Output {
     let full = std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
     Command::new(env!("CARGO_BIN_EXE_sinew")).args(args).stdout(full).output().expect("binary runs")
@@ -304,6 +316,9 @@ fn study_merge_with_a_closed_stdout_writes_the_report() {
 
 #[test]
 fn a_full_stdout_is_a_one_line_error_not_a_panic() {
+    if !have_dev_full() {
+        return;
+    }
     let path = problem_path("planar_arm.json");
     let out = sinew_with_full_stdout(&["validate", path.to_str().unwrap()]);
     assert_no_panic(&out, "validate > /dev/full");

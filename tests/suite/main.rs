@@ -10,10 +10,12 @@ mod alloc_free;
 mod cli;
 #[cfg(feature = "cli")]
 mod closed_loop;
+mod controller_setup;
 mod effort;
 mod hardening;
 mod integrator;
 mod kernels;
+mod limits_report;
 mod loads;
 #[cfg(feature = "cli")]
 mod loads_cli;

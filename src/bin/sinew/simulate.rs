@@ -88,8 +88,10 @@ pub fn summary_text(s: &RunSummary) -> String {
     out + &sinew::output::summary::loads_table(&s.loads)
 }
 
-/// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
-/// each broken limit with its value and the share of the run's time spent beyond it, e.g.
+/// One warning line per muscle that broke a limit (a > a_max, a < a_min, F > F_max,
+/// F < F_min) by more than the summary's one tolerance ([`sinew::report::LIMIT_TOLERANCE`],
+/// the `LIMITS` rows' too), naming each broken limit with its value and the share of the
+/// run's time spent beyond it, e.g.
 /// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
 /// the run`. `tag` names the run in a comparison.
 pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
@@ -102,6 +104,7 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
         let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
         let broken: Vec<String> = [
             (m.time_above_a_max_s, format!("a > a_max ({:.2})", lim.a_max)),
+            (m.time_below_a_min_s, format!("a < a_min ({:.2})", lim.a_min)),
             (m.time_above_force_max_s, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
             (m.time_below_force_min_s, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
         ]
