@@ -422,20 +422,21 @@ fn compare<'py>(
 }
 
 /// A state vector argument: one finite value per coordinate (`ValueError` naming it).
-fn state_arg(name: &str, v: &[f64], n: usize, deg: bool) -> PyResult<Vec<f64>> {
+fn state_arg(name: &str, v: &[f64], types: &[sinew::model::MotionType], deg: bool) -> PyResult<Vec<f64>> {
+    let n = types.len();
     if v.len() != n {
         return Err(PyValueError::new_err(format!("{name}: got {} values, the model has {n} joints", v.len())));
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!("{name}: value {} ({}) is not a finite number", i + 1, v[i])));
     }
-    Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
+    Ok(v.iter().zip(types).map(|(x, t)| if deg { t.from_display(*x) } else { *x }).collect())
 }
 
 /// Model quantities at one state (`sinew inspect --json`).
 ///
 /// `q` (rad) and `qd` (rad/s, default zeros) have one value per coordinate; with `deg=True`
-/// they are read in degrees and deg/s. Returns the CLI's JSON object as Python data, its
+/// they are read in degrees and deg/s (translational coordinates stay in m and m/s). Returns the CLI's JSON object as Python data, its
 /// vectors and matrix as numpy arrays: `q`, `qd` (n,), `coordinates` (names), `mass_matrix`
 /// (n, n), `coriolis` = C(q, q̇) q̇ and `gravity` = g(q) (n,), `total_mass`,
 /// `kinetic_energy`, `potential_energy`, `muscles` (per muscle: `name`, `length`,
@@ -453,9 +454,10 @@ fn inspect<'py>(
     let source = Source::from_py(problem, "problem")?;
     let p = py.detach(|| source.problem()).map_err(py_err)?;
     let n = p.model.dof();
-    let q = state_arg("q", &q, n, deg)?;
+    let types = p.model.tree.motion_types();
+    let q = state_arg("q", &q, types, deg)?;
     let qd = match qd {
-        Some(v) => state_arg("qd", &v, n, deg)?,
+        Some(v) => state_arg("qd", &v, types, deg)?,
         None => vec![0.0; n],
     };
     let inspection = Inspection::at(&p, &q, &qd);

@@ -3,9 +3,12 @@
 //! 1. [`read_table`]: header, labels, rows (times strictly increasing).
 //! 2. [`motion_from_table`]: columns matched **by name** to the model's coordinates, plain
 //!    (`r_elbow_flex`) or as OpenSim 4 state paths (`/jointset/r_elbow/r_elbow_flex/value`);
-//!    rotations in degrees when `inDegrees=yes` (radians when it says `no` or is missing),
-//!    translations (prismatic coordinates) in metres whatever `inDegrees` says. Extra
-//!    columns are ignored and listed; a missing coordinate is an error naming it.
+//!    converted as OpenSim's `SimbodyEngine::scaleRotationalDofColumns` does, by each
+//!    coordinate's motion type ([`MotionType`], OpenSim's `Coordinate::getMotionType`): a
+//!    rotational coordinate is in degrees when `inDegrees=yes` (radians when it says `no` or
+//!    is missing); translational coordinates (metres) and coupled ones (their own value)
+//!    are never converted, whatever `inDegrees` says. Extra columns are ignored and listed;
+//!    a missing coordinate is an error naming it.
 //! 3. The times must be uniformly spaced (the filter and the spline assume it); the core
 //!    [`Motion`] then applies the optional zero-phase Butterworth low-pass
 //!    ([`crate::math::Lowpass`], e.g. 6 Hz as OpenSim's tools use) and the quintic spline.
@@ -14,38 +17,31 @@ use super::table::{read_table, Table};
 use crate::control::Motion;
 use crate::error::Result;
 use crate::math::Lowpass;
-use crate::model::{JointKind, Model};
+use crate::model::{Model, MotionType};
 use std::path::Path;
 
 /// Largest deviation of a sample time from the uniform grid, as a fraction of the step, for
 /// the table to count as uniformly sampled (`.mot` files print times with 8 decimals).
 pub const UNIFORM_TIME_TOL: f64 = 1e-3;
 
-/// One coordinate of the model as a motion column: its name and whether it is a
-/// translation (metres, never converted from degrees).
+/// One coordinate of the model as a motion column: its name and its motion type (which
+/// decides whether a file in degrees is converted).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoordinateColumn {
     /// Coordinate name.
     pub name: String,
-    /// Driven by a prismatic joint (m) rather than a revolute one (rad).
-    pub translational: bool,
+    /// What the coordinate measures: only rotational columns are ever in degrees.
+    pub motion: MotionType,
 }
 
 /// The model's coordinates (the order of `q`) as motion columns.
 pub fn coordinate_columns(model: &Model) -> Vec<CoordinateColumn> {
-    let names = model.tree.coordinate_names();
-    names
+    model
+        .tree
+        .coordinate_names()
         .into_iter()
-        .enumerate()
-        .map(|(c, name)| {
-            let translational = model
-                .tree
-                .joints
-                .iter()
-                .find(|j| j.coordinate == Some(c))
-                .is_some_and(|j| j.kind == JointKind::Prismatic);
-            CoordinateColumn { name, translational }
-        })
+        .zip(model.tree.motion_types())
+        .map(|(name, motion)| CoordinateColumn { name, motion: *motion })
         .collect()
 }
 
@@ -55,7 +51,8 @@ pub fn read_motion(path: &Path, model: &Model, lowpass: Option<Lowpass>) -> Resu
     motion_from_table(&table, &coordinate_columns(model), lowpass)
 }
 
-/// Match `table`'s columns to `coords` (by name), convert to rad / m, filter, interpolate.
+/// Match `table`'s columns to `coords` (by name), convert to the model's units (rotational
+/// columns from degrees when the file says so), filter, interpolate.
 pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Option<Lowpass>) -> Result<Motion> {
     let in_degrees = table.in_degrees().unwrap_or(false);
     let mut used = vec![false; table.labels.len()];
@@ -84,7 +81,7 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
                     ));
                 }
                 used[k] = true;
-                let scale = if deg && !c.translational { 1f64.to_radians() } else { 1.0 };
+                let scale = if deg { c.motion.per_display_unit() } else { 1.0 };
                 q.push(table.columns[k].iter().map(|v| v * scale).collect::<Vec<f64>>());
             }
         }

@@ -291,6 +291,18 @@ impl CoordinateFunction {
         }
     }
 
+    /// Whether `f(x) = ±x + c` as a linear function (the identity included): what makes an
+    /// axis a pure rotation or translation of its coordinate in OpenSim's motion types
+    /// ([`crate::model::MotionType::classify`]). A scaled or polynomial form of the same line
+    /// does not count, as in OpenSim, which looks at the function's class.
+    pub fn is_unit_slope_linear(&self) -> bool {
+        match self {
+            CoordinateFunction::Identity => true,
+            CoordinateFunction::Linear { slope, .. } => *slope == 1.0 || *slope == -1.0,
+            _ => false,
+        }
+    }
+
     /// The value if the function is constant.
     pub fn constant_value(&self) -> Option<f64> {
         match self {

@@ -6,6 +6,7 @@
 //! geometric Jacobian, and time derivatives (`dL/dt`, `dR/dt`, `Ψ̇`) by forward-mode dual
 //! numbers through the same kernels.
 
+pub mod coordinate;
 pub mod curves;
 pub mod function;
 pub mod limits;
@@ -15,6 +16,7 @@ pub mod path;
 pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
+pub use coordinate::{display_values, MotionType};
 pub use function::{CoordinateFunction, FunctionSpec};
 pub use limits::{LimitsPatch, MuscleLimits};
 pub use loads::{Load, LoadKind, LoadWorkspace, Loads, TimeSeries};
@@ -160,6 +162,15 @@ impl Model {
     /// Number of muscles `m`.
     pub fn n_muscles(&self) -> usize {
         self.muscles.len()
+    }
+
+    /// A posture `q` (model units) as text in display units, rounded to `decimals`:
+    /// `[a, b] deg` for an all-rotational model, each value with its unit otherwise
+    /// ([`display_values`]).
+    pub fn posture_text(&self, q: &[f64], decimals: i32) -> String {
+        let types = self.tree.motion_types();
+        let shown: Vec<f64> = q.iter().zip(types).map(|(x, t)| t.to_display(*x)).collect();
+        display_values(&shown, types, decimals)
     }
 
     /// Index of the muscle called `name`.

@@ -32,6 +32,7 @@
 //! The kernels are generic over [`Scalar`], so evaluating them on dual numbers gives exact
 //! time derivatives.
 
+use super::coordinate::MotionType;
 use super::function::CoordinateFunction;
 use crate::math::{Dual, Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
@@ -221,6 +222,8 @@ pub struct Tree {
     moved_by: Vec<Vec<bool>>,
     /// Coordinate names, in the order of `q`.
     coordinates: Vec<String>,
+    /// What each coordinate measures, in the order of `q`.
+    motion_types: Vec<MotionType>,
 }
 
 /// A constant vector as a [`Scalar`] vector.
@@ -247,30 +250,38 @@ fn axis_angle<T: Scalar>(k: &Vector3<f64>, theta: T) -> Mat3<T> {
 }
 
 impl Tree {
-    /// Build a tree; assigns coordinates to the joints that have one (in joint order) and
-    /// merges the bodies of each joint frame. Inputs are assumed validated (unit axes,
-    /// parents before children, positive masses, joint indices in range).
+    /// Build a tree; assigns coordinates to the joints that have one (in joint order), each
+    /// classified by its joint ([`MotionType::classify`]), and merges the bodies of each joint
+    /// frame. Inputs are assumed validated (unit axes, parents before children, positive
+    /// masses, joint indices in range).
     pub fn new(mut joints: Vec<Joint>, bodies: Vec<Body>, gravity: Vector3<f64>) -> Self {
         let mut names = Vec::new();
+        let mut types = Vec::new();
         for j in joints.iter_mut() {
             j.coordinate = if j.kind.has_coordinate() {
                 names.push(j.name.clone());
+                types.push(MotionType::classify([(j.kind, &j.function)]));
                 Some(names.len() - 1)
             } else {
                 None
             };
         }
-        Self::with_coordinates(joints, bodies, gravity, names)
+        Self::with_coordinates(joints, bodies, gravity, names, types)
     }
 
     /// Build a tree whose joints already name their coordinate index (`Joint::coordinate`,
-    /// into `coordinates`; several joints may share one) and their function.
+    /// into `coordinates`; several joints may share one) and their function, with each
+    /// coordinate's motion type (`motion_types`, one per coordinate: classified from the axes
+    /// of its own joint, which the joints alone no longer tell apart from a coupled
+    /// coordinate's).
     pub fn with_coordinates(
         joints: Vec<Joint>,
         bodies: Vec<Body>,
         gravity: Vector3<f64>,
         coordinates: Vec<String>,
+        motion_types: Vec<MotionType>,
     ) -> Self {
+        assert_eq!(coordinates.len(), motion_types.len(), "one motion type per coordinate");
         let n = joints.len();
         let mut links = Vec::with_capacity(n);
         for j in 0..n {
@@ -301,7 +312,7 @@ impl Tree {
                 k = joints[j].parent;
             }
         }
-        Tree { joints, bodies, gravity, links, moved_by, coordinates }
+        Tree { joints, bodies, gravity, links, moved_by, coordinates, motion_types }
     }
 
     /// Number of coordinates (degrees of freedom) `n`.
@@ -312,6 +323,12 @@ impl Tree {
     /// Names of the coordinates, in the order of `q`.
     pub fn coordinate_names(&self) -> Vec<String> {
         self.coordinates.clone()
+    }
+
+    /// What each coordinate measures, in the order of `q` (rotational, translational or
+    /// coupled, as OpenSim classifies it).
+    pub fn motion_types(&self) -> &[MotionType] {
+        &self.motion_types
     }
 
     /// Whether joint `j` moves frame `f` (lies on the path from ground to `f`).

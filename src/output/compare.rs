@@ -3,6 +3,7 @@
 
 #[cfg(feature = "plots")]
 use crate::error::Result;
+use crate::model::{display_values, MotionType};
 #[cfg(feature = "plots")]
 use crate::output::figures::muscle_figure;
 #[cfg(feature = "plots")]
@@ -15,6 +16,15 @@ use std::fmt::Write as _;
 #[cfg(feature = "plots")]
 use std::path::{Path, PathBuf};
 
+/// The coordinates' motion types of a summary (all rotational when it leaves them out).
+fn coordinate_types(r: &RunSummary) -> Vec<MotionType> {
+    if r.motion_types.len() == r.initial_q_deg.len() {
+        r.motion_types.clone()
+    } else {
+        vec![MotionType::Rotational; r.initial_q_deg.len()]
+    }
+}
+
 fn opt(x: Option<f64>, prec: usize) -> String {
     x.map_or("never".into(), |v| format!("{v:.prec$}"))
 }
@@ -25,15 +35,16 @@ pub fn table(c: &Comparison) -> String {
     let mut s = String::new();
     let names: Vec<&str> = c.runs.iter().map(|r| r.resolver.as_str()).collect();
     let r0 = &c.runs[0];
+    let types = coordinate_types(r0);
     let _ = writeln!(
         s,
-        "sinew comparison: problem `{}`, seed {}, {} s at dt = {} s, start {:?} deg → target {:?} deg\n",
+        "sinew comparison: problem `{}`, seed {}, {} s at dt = {} s, start {} → target {}\n",
         c.problem,
         r0.seed,
         r0.t_end,
         r0.dt,
-        r0.initial_q_deg.iter().map(|x| (x * 100.0).round() / 100.0).collect::<Vec<_>>(),
-        r0.target_q_deg
+        display_values(&r0.initial_q_deg, &types, 2),
+        display_values(&r0.target_q_deg, &types, 2),
     );
     let w = 14;
     let mut row = |label: &str, vals: Vec<String>| {
@@ -47,6 +58,10 @@ pub fn table(c: &Comparison) -> String {
     let all = |f: &dyn Fn(&RunSummary) -> String| -> Vec<String> { c.runs.iter().map(f).collect() };
     row("TRACKING  RMS error (deg)", all(&|r| format!("{:.4}", r.tracking.rms_error_deg)));
     row("          final error (deg)", all(&|r| format!("{:.5}", r.tracking.final_error_deg)));
+    if c.runs.iter().any(|r| r.tracking.rms_error_m.is_some()) {
+        row("          RMS error, translations (m)", all(&|r| opt(r.tracking.rms_error_m, 6)));
+        row("          final error, translations (m)", all(&|r| opt(r.tracking.final_error_m, 6)));
+    }
     row("          settling time, all joints < 1° (s)", all(&|r| opt(r.tracking.settling_time_s, 3)));
     row("LYAPUNOV  V(0)", all(&|r| format!("{:.4e}", r.lyapunov.v0)));
     row("          V(T)", all(&|r| format!("{:.4e}", r.lyapunov.v_end)));

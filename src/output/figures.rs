@@ -1,6 +1,7 @@
 //! The figures a person looks at after a run: joint tracking, the Lyapunov function, and
 //! per-muscle rates, forces and activations (muscles in pairs, as in the paper's figures).
 
+use crate::model::MotionType;
 use crate::output::plot::{line_panels, LineStyle, Panel, PlotError, Series};
 use crate::sim::Trace;
 use std::path::{Path, PathBuf};
@@ -114,14 +115,23 @@ pub fn run_figures(
             .joint_names
             .iter()
             .enumerate()
-            .map(|(j, name)| Panel {
-                title: name.clone(),
-                y_label: "angle (deg)".into(),
-                series: vec![
-                    series(trace, "q".into(), LineStyle::Solid, |r| r.q[j].to_degrees()),
-                    series(trace, "q desired".into(), LineStyle::Dashed, |r| r.q_ref[j].to_degrees()),
-                ],
-                log_y: false,
+            .map(|(j, name)| {
+                // Rotations in degrees, translations in metres (an unknown type: an angle).
+                let t = trace.joint_motion_types.get(j).copied().unwrap_or_default();
+                let y_label = match t {
+                    MotionType::Rotational => "angle (deg)".to_string(),
+                    MotionType::Translational => "position (m)".to_string(),
+                    MotionType::Coupled => "value".to_string(),
+                };
+                Panel {
+                    title: name.clone(),
+                    y_label,
+                    series: vec![
+                        series(trace, "q".into(), LineStyle::Solid, |r| t.to_display(r.q[j])),
+                        series(trace, "q desired".into(), LineStyle::Dashed, |r| t.to_display(r.q_ref[j])),
+                    ],
+                    log_y: false,
+                }
             })
             .collect();
         let p = dir.join("tracking.png");

@@ -1,4 +1,4 @@
-//! A run's results as OpenSim files: `motion.mot` (the simulated `q`, rotations in degrees,
+//! A run's results as OpenSim files: `motion.mot` (the simulated `q`, rotational coordinates in degrees,
 //! coordinate names, `inDegrees=yes`), `activation.sto` and `force.sto` (muscle names as
 //! columns), which OpenSim's `TimeSeriesTable`/`Storage` and GUI load with the same model.
 //! Recorded by an [`Observer`] of the loop (one row per record). And the tables of static
@@ -23,7 +23,8 @@ pub const FORCE_FILE: &str = "force.sto";
 #[derive(Clone, Debug, Default)]
 pub struct OpenSimResults {
     coordinates: Vec<String>,
-    /// Per coordinate: rad → deg factor (1 for translations).
+    /// Per coordinate: model units → the file's (rad → deg for rotational coordinates; 1 for
+    /// translational and coupled ones, which OpenSim never converts).
     scale: Vec<f64>,
     muscles: Vec<String>,
     time: Vec<f64>,
@@ -33,11 +34,12 @@ pub struct OpenSimResults {
 }
 
 impl OpenSimResults {
-    /// A recorder for `model` (translations stay in metres in `motion.mot`).
+    /// A recorder for `model` (`motion.mot` says `inDegrees=yes`: rotational coordinates in
+    /// degrees, translations in metres, coupled coordinates as they are, as OpenSim reads it).
     pub fn new(model: &Model) -> Self {
         let cols = coordinate_columns(model);
         OpenSimResults {
-            scale: cols.iter().map(|c| if c.translational { 1.0 } else { 1f64.to_degrees() }).collect(),
+            scale: cols.iter().map(|c| c.motion.to_display(1.0)).collect(),
             coordinates: cols.into_iter().map(|c| c.name).collect(),
             muscles: model.muscles.iter().map(|m| m.name.clone()).collect(),
             ..OpenSimResults::default()

@@ -3,15 +3,21 @@
 //! memory ([`write_trace_csv`]).
 
 use crate::error::{Result, SinewError};
+use crate::model::MotionType;
 use crate::resolver::ResolveStatus;
 use crate::sim::{Observer, RunInfo, StepRecord, Trace};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The header of `trajectory.csv` for these coordinate and muscle names, then the
-/// external-load columns.
-pub fn csv_header_with_loads(joint_names: &[String], muscle_names: &[String], load_columns: &[String]) -> String {
-    let mut h = csv_header(joint_names, muscle_names);
+/// The header of `trajectory.csv` for these coordinates (names and motion types) and muscle
+/// names, then the external-load columns.
+pub fn csv_header_with_loads(
+    joint_names: &[String],
+    motion_types: &[MotionType],
+    muscle_names: &[String],
+    load_columns: &[String],
+) -> String {
+    let mut h = csv_header(joint_names, motion_types, muscle_names);
     for c in load_columns {
         h.push(',');
         h.push_str(c);
@@ -19,20 +25,37 @@ pub fn csv_header_with_loads(joint_names: &[String], muscle_names: &[String], lo
     h
 }
 
-/// The header of `trajectory.csv` for these coordinate and muscle names.
-pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
+/// The unit suffix and factor of a coordinate's copy for reading by eye: degrees for a
+/// rotational coordinate, millimetres for a translational one; a coupled coordinate has no
+/// copy (its own value is already in `q_<name>_value`).
+fn readable(t: MotionType) -> Option<(&'static str, f64)> {
+    match t {
+        MotionType::Rotational => Some(("deg", 1f64.to_degrees())),
+        MotionType::Translational => Some(("mm", 1e3)),
+        MotionType::Coupled => None,
+    }
+}
+
+/// The header of `trajectory.csv` for these coordinates (names and motion types) and muscle
+/// names. A coordinate's columns carry its unit: `q_<j>_rad`, `qdot_<j>_rad_s`,
+/// `qref_<j>_rad` for a rotational one, `_m`, `_m_s` for a translational one (`_value`,
+/// `_value_s` for a coupled one), then the copies `q_<j>_deg` / `q_<j>_mm`.
+pub fn csv_header(joint_names: &[String], motion_types: &[MotionType], muscle_names: &[String]) -> String {
     let mut h: Vec<String> = vec!["t_s".into()];
-    for j in joint_names {
-        h.push(format!("q_{j}_rad"));
+    let coords = || joint_names.iter().zip(motion_types);
+    for (j, t) in coords() {
+        h.push(format!("q_{j}_{}", t.unit_suffix()));
     }
-    for j in joint_names {
-        h.push(format!("qdot_{j}_rad_s"));
+    for (j, t) in coords() {
+        h.push(format!("qdot_{j}_{}_s", t.unit_suffix()));
     }
-    for j in joint_names {
-        h.push(format!("qref_{j}_rad"));
+    for (j, t) in coords() {
+        h.push(format!("qref_{j}_{}", t.unit_suffix()));
     }
-    for j in joint_names {
-        h.push(format!("q_{j}_deg"));
+    for (j, t) in coords() {
+        if let Some((unit, _)) = readable(*t) {
+            h.push(format!("q_{j}_{unit}"));
+        }
     }
     for (prefix, unit) in [("S", "m"), ("force", "n"), ("u", "m_s"), ("activation", "1")] {
         for m in muscle_names {
@@ -47,10 +70,11 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
     h.join(",")
 }
 
-/// Write one record as a `trajectory.csv` row (with its newline) into `out`: time and angles
-/// in degrees as `{:.6}`, every other value as `{:.9e}` but the residual (`{:.3e}`), the
-/// solve time (`{:.2}`) and `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
-pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
+/// Write one record as a `trajectory.csv` row (with its newline) into `out` for coordinates
+/// of `motion_types`: time and the readable copies (degrees, millimetres) as `{:.6}`, every
+/// other value as `{:.9e}` but the residual (`{:.3e}`), the solve time (`{:.2}`) and
+/// `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
+pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[MotionType]) -> std::io::Result<()> {
     use crate::io::numfmt::{push_fixed, push_sci};
     let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
     push_fixed(&mut s, r.t, 6);
@@ -60,9 +84,11 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
             push_sci(&mut s, *x, 10);
         }
     }
-    for x in r.q.iter() {
-        s.push(b',');
-        push_fixed(&mut s, x.to_degrees(), 6);
+    for (x, t) in r.q.iter().zip(motion_types) {
+        if let Some((_, factor)) = readable(*t) {
+            s.push(b',');
+            push_fixed(&mut s, x * factor, 6);
+        }
     }
     for v in [&r.s, &r.phi, &r.u, &r.activation] {
         for x in v.iter() {
@@ -96,11 +122,12 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
 }
 
 /// Write `trace` as `trajectory.csv`: one row per record, a header naming every column
-/// (angles in rad, with `_deg` copies for reading by eye).
+/// (coordinates in rad or m, with `_deg` / `_mm` copies for reading by eye).
 pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<()> {
-    writeln!(out, "{}", csv_header_with_loads(&trace.joint_names, &trace.muscle_names, &trace.load_columns))?;
+    let types = &trace.joint_motion_types;
+    writeln!(out, "{}", csv_header_with_loads(&trace.joint_names, types, &trace.muscle_names, &trace.load_columns))?;
     for r in &trace.steps {
-        write_csv_row(&mut out, r)?;
+        write_csv_row(&mut out, r, types)?;
     }
     Ok(())
 }
@@ -112,6 +139,7 @@ pub struct CsvTrace {
     path: PathBuf,
     tmp: PathBuf,
     out: Option<std::io::BufWriter<std::fs::File>>,
+    motion_types: Vec<MotionType>,
 }
 
 impl CsvTrace {
@@ -123,7 +151,12 @@ impl CsvTrace {
             action: "write",
             source,
         })?;
-        Ok(CsvTrace { path: path.to_path_buf(), tmp, out: Some(std::io::BufWriter::new(file)) })
+        Ok(CsvTrace {
+            path: path.to_path_buf(),
+            tmp,
+            out: Some(std::io::BufWriter::new(file)),
+            motion_types: Vec::new(),
+        })
     }
 
     fn io(&self, source: std::io::Error) -> SinewError {
@@ -151,7 +184,9 @@ impl Drop for CsvTrace {
 
 impl Observer for CsvTrace {
     fn start(&mut self, info: &RunInfo) {
-        let header = csv_header_with_loads(&info.joint_names, &info.muscle_names, &info.load_columns);
+        self.motion_types.clone_from(&info.joint_motion_types);
+        let header =
+            csv_header_with_loads(&info.joint_names, &info.joint_motion_types, &info.muscle_names, &info.load_columns);
         if let Some(out) = self.out.as_mut() {
             // A failure here shows again at the first record.
             let _ = writeln!(out, "{header}");
@@ -159,7 +194,7 @@ impl Observer for CsvTrace {
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
         let r = match self.out.as_mut() {
-            Some(out) => write_csv_row(out, rec),
+            Some(out) => write_csv_row(out, rec, &self.motion_types),
             None => Ok(()),
         };
         r.map_err(|e| self.io(e))

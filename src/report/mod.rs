@@ -6,6 +6,7 @@ pub mod loads;
 pub mod static_opt;
 
 use crate::math::DVec;
+use crate::model::MotionType;
 use crate::problem::Problem;
 use crate::sim::{static_optimisation, Observer, SimOptions, Simulation, StepRecord};
 use serde::{Deserialize, Serialize};
@@ -13,6 +14,9 @@ use serde::{Deserialize, Serialize};
 /// Tolerance of the settling criterion (deg): every joint within this of the target, and
 /// staying there (method.md §6).
 pub const SETTLING_TOLERANCE_DEG: f64 = 1.0;
+/// Tolerance of the settling criterion for a translational coordinate (m): 1 mm, which
+/// changes a muscle's length about as much as 1° does at a 5 cm moment arm.
+pub const SETTLING_TOLERANCE_M: f64 = 1e-3;
 /// A muscle counts as slack when its force drops below this fraction of `F_max`.
 pub const SLACK_FORCE_FRAC: f64 = 1e-6;
 /// The one tolerance of every limit check (the per-muscle times, the `violations` step
@@ -21,19 +25,32 @@ pub const SLACK_FORCE_FRAC: f64 = 1e-6;
 /// it. A muscle the QP holds on its bound sits there to round-off, not beyond it.
 pub const LIMIT_TOLERANCE: f64 = 1e-6;
 
-/// Tracking metrics.
+/// Tracking metrics. Errors are in each coordinate's display unit ([`MotionType`]): the
+/// `_deg` metrics cover the rotational coordinates (degrees; a coupled coordinate, rare,
+/// counts there in its own value) and the `_m` ones the translational coordinates (metres),
+/// which a model without translations does not have.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Tracking {
-    /// RMS of `q − q_d` over all recorded steps and joints (deg).
+    /// RMS of `q − q_d` over all recorded steps and the rotational joints (deg; 0 without any).
     pub rms_error_deg: f64,
-    /// Largest joint error `|q − q_d|` at `t_end` (deg).
+    /// Largest rotational joint error `|q − q_d|` at `t_end` (deg).
     pub final_error_deg: f64,
-    /// First time after which every joint stays within 1° of the target (s); `null` if never.
+    /// First time after which every joint stays within 1° (1 mm for a translation) of the
+    /// target (s); `null` if never.
     pub settling_time_s: Option<f64>,
-    /// Per-joint error at `t_end` (deg).
+    /// Per-joint error at `t_end` (deg; m for a translational coordinate).
     pub final_error_per_joint_deg: Vec<f64>,
-    /// Largest joint error over the run (deg).
+    /// Largest rotational joint error over the run (deg).
     pub max_error_deg: f64,
+    /// RMS of `q − q_d` over all recorded steps and the translational coordinates (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_error_m: Option<f64>,
+    /// Largest translational error at `t_end` (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_error_m: Option<f64>,
+    /// Largest translational error over the run (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_error_m: Option<f64>,
 }
 
 /// Lyapunov metrics.
@@ -173,10 +190,15 @@ pub struct RunSummary {
     pub dt: f64,
     /// Seed.
     pub seed: u64,
-    /// Initial posture (deg).
+    /// Initial posture (deg; m for a translational coordinate, as in an OpenSim file
+    /// `inDegrees=yes`).
     pub initial_q_deg: Vec<f64>,
-    /// Target posture (deg).
+    /// Target posture (deg; m for a translational coordinate).
     pub target_q_deg: Vec<f64>,
+    /// What each coordinate measures (the units of the per-coordinate values above); left
+    /// out when every coordinate is rotational.
+    #[serde(default, skip_serializing_if = "all_rotational")]
+    pub motion_types: Vec<MotionType>,
     /// Tracking.
     pub tracking: Tracking,
     /// Lyapunov.
@@ -200,6 +222,12 @@ pub struct RunSummary {
     /// External loads: work, peak forces, deviation of unknown point loads ([`crate::model::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::report::loads::LoadSummary>,
+}
+
+/// Whether every coordinate is rotational (an empty list, from a summary that leaves the
+/// types out, counts as all rotational).
+pub fn all_rotational(types: &[MotionType]) -> bool {
+    types.iter().all(|t| *t == MotionType::Rotational)
 }
 
 /// Normalised Shannon entropy of non-negative shares (1 for equal shares).
@@ -260,6 +288,8 @@ struct MuscleAcc {
 #[derive(Clone, Debug)]
 pub struct SummaryBuilder {
     n: usize,
+    /// What each coordinate measures (which errors are degrees, which metres).
+    types: Vec<MotionType>,
     dt: f64,
     target: Vec<f64>,
     f_max: Vec<f64>,
@@ -267,6 +297,8 @@ pub struct SummaryBuilder {
     records: usize,
     sq: f64,
     max_err: f64,
+    sq_m: f64,
+    max_err_m: f64,
     settled_from: Option<f64>,
     v0: Option<f64>,
     vdot_positive: usize,
@@ -284,6 +316,7 @@ impl SummaryBuilder {
         let m = p.model.n_muscles();
         SummaryBuilder {
             n: p.model.dof(),
+            types: p.model.tree.motion_types().to_vec(),
             dt: o.dt_s,
             target: p.reference.target(),
             f_max: p.model.muscles.iter().map(|mu| mu.hill.f_max).collect(),
@@ -291,6 +324,8 @@ impl SummaryBuilder {
             records: 0,
             sq: 0.0,
             max_err: 0.0,
+            sq_m: 0.0,
+            max_err_m: 0.0,
             settled_from: None,
             v0: None,
             vdot_positive: 0,
@@ -318,14 +353,22 @@ impl SummaryBuilder {
     fn add(&mut self, r: &StepRecord) {
         let n = self.n;
         self.records += 1;
-        let mut worst_target: f64 = 0.0;
+        let (mut worst_target, mut worst_target_m): (f64, f64) = (0.0, 0.0);
         for j in 0..n {
-            let e = (r.q[j] - r.q_ref[j]).to_degrees();
-            self.sq += e * e;
-            self.max_err = self.max_err.max(e.abs());
-            worst_target = worst_target.max((r.q[j] - self.target[j]).to_degrees().abs());
+            let t = self.types[j];
+            let e = t.to_display(r.q[j] - r.q_ref[j]);
+            let to_target = t.to_display(r.q[j] - self.target[j]).abs();
+            if t == MotionType::Translational {
+                self.sq_m += e * e;
+                self.max_err_m = self.max_err_m.max(e.abs());
+                worst_target_m = worst_target_m.max(to_target);
+            } else {
+                self.sq += e * e;
+                self.max_err = self.max_err.max(e.abs());
+                worst_target = worst_target.max(to_target);
+            }
         }
-        if worst_target <= SETTLING_TOLERANCE_DEG {
+        if worst_target <= SETTLING_TOLERANCE_DEG && worst_target_m <= SETTLING_TOLERANCE_M {
             self.settled_from.get_or_insert(r.t);
         } else {
             self.settled_from = None;
@@ -387,13 +430,20 @@ impl SummaryBuilder {
         let dt = self.dt;
         let last = self.last.as_ref().unwrap_or(&run.last);
         let records = self.records.max(1);
-        let final_err: Vec<f64> = (0..n).map(|j| (last.q[j] - last.q_ref[j]).to_degrees().abs()).collect();
+        let final_err: Vec<f64> = (0..n).map(|j| self.types[j].to_display(last.q[j] - last.q_ref[j]).abs()).collect();
+        let is_t = |j: &usize| self.types[*j] == MotionType::Translational;
+        let n_t = (0..n).filter(is_t).count();
+        let worst =
+            |translational: bool| (0..n).filter(|j| is_t(j) == translational).map(|j| final_err[j]).fold(0.0, f64::max);
         let tracking = Tracking {
-            rms_error_deg: (self.sq / (records * n) as f64).sqrt(),
-            final_error_deg: final_err.iter().cloned().fold(0.0, f64::max),
+            rms_error_deg: if n > n_t { (self.sq / (records * (n - n_t)) as f64).sqrt() } else { 0.0 },
+            final_error_deg: worst(false),
             settling_time_s: self.settled_from,
-            final_error_per_joint_deg: final_err,
             max_error_deg: self.max_err,
+            rms_error_m: (n_t > 0).then(|| (self.sq_m / (records * n_t) as f64).sqrt()),
+            final_error_m: (n_t > 0).then(|| worst(true)),
+            max_error_m: (n_t > 0).then_some(self.max_err_m),
+            final_error_per_joint_deg: final_err,
         };
         let lyapunov = Lyapunov {
             v0: self.v0.unwrap_or(last.v),
@@ -478,8 +528,9 @@ impl SummaryBuilder {
             t_end: last.t,
             dt,
             seed: run.options.seed,
-            initial_q_deg: run.initial.q.iter().map(|x| x.to_degrees()).collect(),
-            target_q_deg: self.target.iter().map(|x| x.to_degrees()).collect(),
+            initial_q_deg: run.initial.q.iter().zip(&self.types).map(|(x, t)| t.to_display(*x)).collect(),
+            target_q_deg: self.target.iter().zip(&self.types).map(|(x, t)| t.to_display(*x)).collect(),
+            motion_types: self.types.clone(),
             tracking,
             lyapunov,
             resolver_stats,

@@ -1,6 +1,7 @@
 //! Model quantities at one state (the object `sinew inspect --json` prints, interfaces.md),
 //! built once here for the CLI and the Python package.
 
+use crate::model::MotionType;
 use crate::problem::Problem;
 use crate::qp::QpBackend;
 use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
@@ -95,12 +96,17 @@ impl StaticOptInspection {
 /// Model quantities at `(q, q̇)`: `M(q) q̈ + c(q, q̇) + g(q) = τ`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Inspection {
-    /// Joint angles (rad).
+    /// Joint positions (rad, or m for a translational coordinate).
     pub q: Vec<f64>,
-    /// Joint velocities (rad/s).
+    /// Joint velocities (rad/s, or m/s).
     pub qd: Vec<f64>,
     /// Coordinate names, in the order of `q`.
     pub coordinates: Vec<String>,
+    /// What each coordinate measures (`rotational`: rad; `translational`: m; `coupled`: its
+    /// own value), OpenSim's `Coordinate::getMotionType`; left out when every coordinate is
+    /// rotational.
+    #[serde(default, skip_serializing_if = "crate::report::all_rotational")]
+    pub motion_types: Vec<MotionType>,
     /// Mass matrix `M(q)`, row by row.
     pub mass_matrix: Vec<Vec<f64>>,
     /// `c(q, q̇) = C(q, q̇) q̇` (N·m).
@@ -180,6 +186,7 @@ impl Inspection {
             q: q.to_vec(),
             qd: qd.to_vec(),
             coordinates: p.model.tree.coordinate_names(),
+            motion_types: p.model.tree.motion_types().to_vec(),
             mass_matrix: (0..d.mass_matrix.nrows()).map(|i| row(&d.mass_matrix, i)).collect(),
             coriolis: d.coriolis.iter().copied().collect(),
             gravity: d.gravity.iter().copied().collect(),

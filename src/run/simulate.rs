@@ -4,7 +4,7 @@
 
 use crate::error::{Result, SinewError};
 use crate::math::{DVec, SplitMix64};
-use crate::model::BodyPoint;
+use crate::model::{BodyPoint, MotionType};
 use crate::problem::Problem;
 use crate::resolver::make_resolver;
 use crate::sim::{
@@ -13,19 +13,28 @@ use crate::sim::{
 };
 use nalgebra::Vector3;
 
-/// The initial posture for a seed (rad).
+/// The initial posture for a seed (rad, or m for a translational coordinate).
 pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     let n = p.model.dof();
+    let types = p.model.tree.motion_types();
     match &p.initial {
-        InitialPosture::Fixed { q_deg } => Ok(DVec::from_iterator(n, q_deg.iter().map(|x| x.to_radians()))),
+        InitialPosture::Fixed { q_deg } => {
+            Ok(DVec::from_iterator(n, q_deg.iter().zip(types).map(|(x, t)| t.from_display(*x))))
+        }
         InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {
             Ok(DVec::from_vec(p.reference.sample(0.0).q))
         }
-        InitialPosture::RandomAroundTarget { spread_deg } => {
+        InitialPosture::RandomAroundTarget { spread_deg, spread_m } => {
             let mut rng = SplitMix64::new(seed);
             let target = p.reference.target();
-            let spread = spread_deg.to_radians();
-            Ok(DVec::from_iterator(n, target.iter().map(|t| t + spread * (2.0 * rng.uniform() - 1.0))))
+            // Rotations (and coupled coordinates, angle-like) by `spread_deg`, translations
+            // by `spread_m`.
+            let spread =
+                |t: &MotionType| if *t == MotionType::Translational { *spread_m } else { spread_deg.to_radians() };
+            Ok(DVec::from_iterator(
+                n,
+                target.iter().zip(types).map(|(x, t)| x + spread(t) * (2.0 * rng.uniform() - 1.0)),
+            ))
         }
     }
 }

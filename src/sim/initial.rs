@@ -19,19 +19,36 @@ use serde::{Deserialize, Serialize};
 /// Default half-width of the random initial posture around the target (deg), as in the
 /// paper's experiment (±10° per joint).
 pub const DEFAULT_SPREAD_DEG: f64 = 10.0;
+/// Default half-width of the random initial posture of a translational coordinate (m):
+/// ±1 cm changes the length of a muscle spanning it about as much as ±10° does at a 5 cm
+/// moment arm (10° × 0.05 m ≈ 0.9 cm).
+pub const DEFAULT_SPREAD_M: f64 = 0.01;
+
+fn default_spread_m() -> f64 {
+    DEFAULT_SPREAD_M
+}
+
+fn is_default_spread_m(x: &f64) -> bool {
+    *x == DEFAULT_SPREAD_M
+}
 
 /// How the initial posture is chosen (the model always starts at rest).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum InitialPosture {
-    /// Uniformly within `±spread_deg` of the reference's target, per joint, from the seed.
+    /// Uniformly within `±spread_deg` of the reference's target per rotational (or coupled)
+    /// coordinate and within `±spread_m` per translational one, from the seed.
     RandomAroundTarget {
-        /// Half-width (deg).
+        /// Half-width of the rotations (deg).
         spread_deg: f64,
+        /// Half-width of the translations (m; default [`DEFAULT_SPREAD_M`]).
+        #[serde(default = "default_spread_m", skip_serializing_if = "is_default_spread_m")]
+        spread_m: f64,
     },
-    /// A given posture (deg).
+    /// A given posture (deg; m for a translational coordinate, as in an OpenSim file
+    /// `inDegrees=yes`).
     Fixed {
-        /// Joint angles (deg).
+        /// Joint positions (deg; m for a translational coordinate).
         q_deg: Vec<f64>,
     },
     /// The reference's own starting posture `q_d(0)` (written `{"type": "reference_start"}`;
@@ -49,7 +66,7 @@ pub enum InitialPosture {
 
 impl Default for InitialPosture {
     fn default() -> Self {
-        InitialPosture::RandomAroundTarget { spread_deg: DEFAULT_SPREAD_DEG }
+        InitialPosture::RandomAroundTarget { spread_deg: DEFAULT_SPREAD_DEG, spread_m: DEFAULT_SPREAD_M }
     }
 }
 
@@ -101,17 +118,17 @@ pub fn static_optimisation(
         StaticOptStatus::Infeasible { residual } => Err(SinewError::Infeasible {
             context: format!("{context}: static optimisation"),
             reason: format!(
-                "q = {:?} deg cannot be held within the muscle limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
-                round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+                "q = {} cannot be held within the muscle limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
+                model.posture_text(q, 2),
                 round(tau, 1000.0),
             ),
         }),
         StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Err(SinewError::Infeasible {
             context: format!("{context}: static optimisation"),
             reason: format!(
-                "muscle {} cannot even reach its minimum force {force_min_n:.1} N at q = {:?} deg (cap {cap_n:.1} N)",
+                "muscle {} cannot even reach its minimum force {force_min_n:.1} N at q = {} (cap {cap_n:.1} N)",
                 model.muscles[muscle].name,
-                round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+                model.posture_text(q, 2),
             ),
         }),
         StaticOptStatus::Failed(reason) => {

@@ -19,6 +19,8 @@ pub struct RunInfo {
     pub records: usize,
     /// Coordinate names (order of `q`).
     pub joint_names: Vec<String>,
+    /// What each coordinate measures (order of `q`): its units in outputs.
+    pub joint_motion_types: Vec<crate::model::MotionType>,
     /// Muscle names.
     pub muscle_names: Vec<String>,
     /// Integration step (s).
@@ -131,6 +133,7 @@ impl TraceRecorder {
 impl Observer for TraceRecorder {
     fn start(&mut self, info: &RunInfo) {
         self.trace.joint_names = info.joint_names.clone();
+        self.trace.joint_motion_types = info.joint_motion_types.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
         self.trace.steps.reserve(info.records.min(1 << 20));
@@ -182,6 +185,7 @@ impl Decimated {
 impl Observer for Decimated {
     fn start(&mut self, info: &RunInfo) {
         self.trace.joint_names = info.joint_names.clone();
+        self.trace.joint_motion_types = info.joint_motion_types.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
         self.every = info.records.div_ceil(self.max_records - 1).max(1);

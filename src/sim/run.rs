@@ -204,9 +204,9 @@ impl Stepper<'_, '_> {
         stats.add(&self.ev.resolution.status, self.ev.solve_us, self.ev.resolution.iterations);
         if self.ev.plant.singular || !self.ev.xdot.iter().all(|v| v.is_finite()) {
             let n = self.cl.model.dof();
-            let q: Vec<f64> = x.rows(0, n).iter().map(|v| (v.to_degrees() * 100.0).round() / 100.0).collect();
+            let q = self.cl.model.posture_text(x.rows(0, n).as_slice(), 2);
             let reason = if self.ev.plant.singular {
-                format!("M(q) is singular at q = {q:?} deg (a singular configuration of the joint tree, e.g. gimbal lock of three revolutes in series)")
+                format!("M(q) is singular at q = {q} (a singular configuration of the joint tree, e.g. gimbal lock of three revolutes in series)")
             } else {
                 let names = self.cl.model.tree.coordinate_names();
                 let what = (0..x.len())
@@ -221,7 +221,7 @@ impl Stepper<'_, '_> {
                         }
                     })
                     .unwrap_or_default();
-                format!("the state stopped being finite ({what}) at q = {q:?} deg")
+                format!("the state stopped being finite ({what}) at q = {q}")
             };
             return Err(SinewError::Infeasible {
                 context: format!("{}: simulation at t = {t:.4} s", self.problem_name),
@@ -466,6 +466,7 @@ pub fn run_loop_adaptive(
         resolver: st.resolver.kind(),
         records: steps + 1,
         joint_names: em.joint_names.clone(),
+        joint_motion_types: cl.model.tree.motion_types().to_vec(),
         muscle_names: em.muscle_names.clone(),
         dt_s: settings.dt_s,
         load_columns: cl.loads.column_names(&em.joint_names),

@@ -120,6 +120,8 @@ impl EvalStats {
 pub struct Trace {
     /// Joint names (CSV headers).
     pub joint_names: Vec<String>,
+    /// What each coordinate measures (its units in the CSV headers).
+    pub joint_motion_types: Vec<crate::model::MotionType>,
     /// Muscle names (CSV headers).
     pub muscle_names: Vec<String>,
     /// External-load columns (CSV headers, after the others).

@@ -23,6 +23,7 @@ mod model_physics;
 #[cfg(feature = "cli")]
 mod motion;
 mod motion_alloc;
+mod motion_types;
 mod muscle_contract_families;
 mod muscle_curves;
 mod muscle_families;

@@ -7,6 +7,7 @@ use sinew::io::motion::{coordinate_columns, motion_from_table, read_motion, Coor
 use sinew::io::table::{format_table, parse_table, read_table, write_table, TableKind};
 use sinew::math::filter::Lowpass;
 use sinew::math::QuinticSpline;
+use sinew::model::MotionType;
 use sinew::run::simulate::simulate;
 use sinew::static_opt::along::{static_opt_along, MotionStaticOptSettings};
 use sinew::{Problem, ResolverKind, SinewError};
@@ -38,7 +39,8 @@ fn sinew(args: &[&str]) -> std::process::Output {
 }
 
 fn coords(names: &[(&str, bool)]) -> Vec<CoordinateColumn> {
-    names.iter().map(|(n, t)| CoordinateColumn { name: n.to_string(), translational: *t }).collect()
+    let motion = |t: bool| if t { MotionType::Translational } else { MotionType::Rotational };
+    names.iter().map(|(n, t)| CoordinateColumn { name: n.to_string(), motion: motion(*t) }).collect()
 }
 
 fn err_text(e: SinewError) -> String {
@@ -125,8 +127,8 @@ fn opensim3_space_separated_without_in_degrees_is_radians_and_translations_stay_
     let tree =
         Problem::from_file(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/tree_prismatic.json")).unwrap();
     let cols = coordinate_columns(&tree.model);
-    assert!(cols.iter().find(|c| c.name == "lift").unwrap().translational);
-    assert!(cols.iter().filter(|c| c.name != "lift").all(|c| !c.translational));
+    assert!(cols.iter().find(|c| c.name == "lift").unwrap().motion == MotionType::Translational);
+    assert!(cols.iter().filter(|c| c.name != "lift").all(|c| c.motion != MotionType::Translational));
 }
 
 #[test]

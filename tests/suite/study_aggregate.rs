@@ -69,6 +69,9 @@ fn done(h: &StudyHeader, index: usize, share_a: f64) -> RunRecord {
                 settling_time_s: Some(0.5),
                 final_error_per_joint_deg: vec![0.1],
                 max_error_deg: 2.0,
+                rms_error_m: None,
+                final_error_m: None,
+                max_error_m: None,
             },
             distribution: Distribution {
                 activation_share_entropy: 0.9,

@@ -163,11 +163,12 @@ fn the_closed_loop_tracks_on_a_tree_with_a_prismatic_joint() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/tree_prismatic.json");
     let src = sinew::io::problem::ProblemSource::read(&path).unwrap();
     // Lift the trunk by 2 cm while both arms move by 5° (in the horizontal plane: gravity off,
-    // since the test model's muscles are not sized to hold it against gravity).
+    // since the test model's muscles are not sized to hold it against gravity). The `_deg`
+    // key holds the lift in metres (a translational coordinate, as in OpenSim's files).
     let mut file = src.file.clone();
     file.gravity = [0.0, 0.0, 0.0];
     file.reference =
-        serde_json::from_value(json!({"type": "step", "target_deg": [1.1459, 25.0, 35.0, 20.0, 30.0]})).unwrap();
+        serde_json::from_value(json!({"type": "step", "target_deg": [0.02, 25.0, 35.0, 20.0, 30.0]})).unwrap();
     file.resolver.kind = sinew::ResolverKind::Qp;
     let p = Problem::from_parsed(&file, &path).unwrap();
     let run = simulate(&p, &SimOptions { t_end_s: 4.0, ..p.sim_options() }).unwrap();

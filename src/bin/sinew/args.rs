@@ -2,6 +2,7 @@
 
 use anyhow::{bail, Result};
 use sinew::io::problem::ProblemSource;
+use sinew::model::MotionType;
 use sinew::sim::SimOptions;
 use sinew::Problem;
 use std::path::{Path, PathBuf};
@@ -86,14 +87,18 @@ impl RunArgs {
     }
 }
 
-pub fn vector_arg(name: &str, v: &[f64], n: usize, deg: bool) -> Result<Vec<f64>> {
+/// A state vector argument, one finite value per coordinate of type `types[k]`: in the
+/// model's units (rad, m), or with `deg` in display units (degrees for a rotational
+/// coordinate, metres for a translational one, as an OpenSim file `inDegrees=yes`).
+pub fn vector_arg(name: &str, v: &[f64], types: &[MotionType], deg: bool) -> Result<Vec<f64>> {
+    let n = types.len();
     if v.len() != n {
         bail!("--{name}: got {} values, the model has {n} joints", v.len());
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
         bail!("--{name}: value {} ({}) is not a finite number", i + 1, v[i]);
     }
-    Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
+    Ok(v.iter().zip(types).map(|(x, t)| if deg { t.from_display(*x) } else { *x }).collect())
 }
 
 /// A problem file, or an OpenSim model converted in memory (`.osim`).

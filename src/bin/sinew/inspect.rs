@@ -3,6 +3,7 @@
 use crate::args::{load_problem, vector_arg};
 use crate::report::Report;
 use anyhow::Result;
+use sinew::model::MotionType;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -30,9 +31,10 @@ fn point_arg(p: &sinew::Problem, q: &[f64], qd: &[f64], arg: &str) -> Result<sin
 pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool, points: &[String]) -> Result<Report> {
     let p = load_problem(problem)?;
     let n = p.model.dof();
-    let q = vector_arg("q", q, n, deg)?;
+    let types = p.model.tree.motion_types();
+    let q = vector_arg("q", q, types, deg)?;
     let qd = match qd {
-        Some(v) => vector_arg("qd", v, n, deg)?,
+        Some(v) => vector_arg("qd", v, types, deg)?,
         None => vec![0.0; n],
     };
     let d = p.model.dynamics(&q, &qd);
@@ -45,13 +47,8 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
         return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
     }
     let mut s = String::new();
-    writeln!(
-        s,
-        "{} at q = {:?} deg, q̇ = {:?} rad/s",
-        p.name,
-        q.iter().map(|x| round(x.to_degrees(), 4)).collect::<Vec<_>>(),
-        qd
-    )?;
+    let speeds = if types.iter().all(|t| *t == MotionType::Rotational) { "rad/s" } else { "rad/s or m/s" };
+    writeln!(s, "{} at q = {}, q̇ = {:?} {speeds}", p.name, p.model.posture_text(&q, 4), qd)?;
     writeln!(s, "joints: {}", coordinates.join(", "))?;
     writeln!(s, "mass matrix M(q) (kg·m²):")?;
     for r in rows(&d.mass_matrix) {
@@ -74,11 +71,6 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
         }
     }
     Ok(Report::text(s))
-}
-
-pub fn round(x: f64, d: i32) -> f64 {
-    let s = 10f64.powi(d);
-    (x * s).round() / s
 }
 
 fn fmt_vec(v: &[f64]) -> String {

@@ -59,7 +59,8 @@ enum Command {
         /// Joint velocities (rad/s), comma separated; default 0.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         qd: Option<Vec<f64>>,
-        /// Read --q in degrees and --qd in deg/s instead.
+        /// Read --q in degrees and --qd in deg/s instead (translational coordinates stay in m
+        /// and m/s, as in an OpenSim file `inDegrees=yes`).
         #[arg(long)]
         deg: bool,
         /// Print one JSON object (the interface other tools read).

@@ -66,9 +66,14 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
 pub fn summary_text(s: &RunSummary) -> String {
     let mut out = String::new();
     let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
+    // Translations in millimetres, beside the angles' degrees.
+    let translations = match (s.tracking.rms_error_m, s.tracking.final_error_m) {
+        (Some(rms), Some(fin)) => format!(" (translations: RMS {:.3} mm, final {:.4} mm)", 1e3 * rms, 1e3 * fin),
+        _ => String::new(),
+    };
     let _ = writeln!(
         out,
-        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.3} s (simulation {:.3} s, recording {:.3} s)",
+        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°{translations}, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.3} s (simulation {:.3} s, recording {:.3} s)",
         s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
         s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s,
         s.wall_time_s - s.recording_wall_time_s, s.recording_wall_time_s

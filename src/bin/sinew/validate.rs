@@ -1,7 +1,6 @@
 //! `sinew validate`: load and check a problem; print a short summary.
 
 use crate::args::load_problem;
-use crate::inspect::round;
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
@@ -27,11 +26,7 @@ pub fn run(problem: &Path) -> Result<Report> {
         m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
     )?;
     writeln!(s, "  total mass: {:.5} kg", m.tree.total_mass())?;
-    writeln!(
-        s,
-        "  reference target: {:?} deg",
-        p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
-    )?;
+    writeln!(s, "  reference target: {}", m.posture_text(&p.reference.target(), 3))?;
     writeln!(s, "  resolver: {}", p.resolver.kind)?;
     Ok(Report::text(s))
 }

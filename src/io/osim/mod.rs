@@ -557,8 +557,7 @@ impl Reader<'_> {
                 self.summary.dropped.join("; ")
             );
         }
-        let target_deg: Vec<f64> =
-            coord_specs.iter().filter(|c| c.coupled.is_none()).map(|c| c.default.unwrap_or(0.0).to_degrees()).collect();
+        let target_deg = default_posture_deg(&coord_specs, &joints);
         Ok(ProblemFile {
             name: sanitize(model_name),
             description: desc,
@@ -817,6 +816,16 @@ impl Reader<'_> {
         tr_el.extend(rot_el);
         Ok(tr_el)
     }
+}
+
+/// The default posture of the independent coordinates in display units (the `_deg` keys:
+/// degrees for rotational coordinates, metres for translational ones, by OpenSim's motion
+/// types).
+fn default_posture_deg(coords: &[CoordinateSpec], joints: &[JointSpec]) -> Vec<f64> {
+    let independent: Vec<&CoordinateSpec> = coords.iter().filter(|c| c.coupled.is_none()).collect();
+    let names: Vec<String> = independent.iter().map(|c| c.name.clone()).collect();
+    let types = crate::io::problem::motion_types(joints, &names);
+    independent.iter().zip(&types).map(|(c, t)| t.to_display(c.default.unwrap_or(0.0))).collect()
 }
 
 /// Children of a property list: `<coordinates><objects>…` or `<coordinates>…`.

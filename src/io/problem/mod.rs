@@ -24,6 +24,7 @@ use checks::{check_path_component, Ctx};
 pub use reference::with_motion;
 pub use schema::{ProblemFile, ReferenceSpec};
 use std::path::{Path, PathBuf};
+pub(crate) use tree::motion_types;
 
 /// Largest accepted half-width of the random initial posture (deg): a full turn either way.
 pub const MAX_SPREAD_DEG: f64 = 180.0;
@@ -141,12 +142,15 @@ fn validate_initial(cx: &Ctx, file: &ProblemFile, n: usize) -> Result<InitialPos
                 cx.finite(&format!("initial_state.q_deg[{k}]"), *x)?;
             }
         }
-        InitialPosture::RandomAroundTarget { spread_deg } => {
+        InitialPosture::RandomAroundTarget { spread_deg, spread_m } => {
             if !(spread_deg.is_finite() && *spread_deg >= 0.0 && *spread_deg <= MAX_SPREAD_DEG) {
                 return Err(cx.err(
                     "initial_state.spread_deg",
                     format!("must be finite and in [0, {MAX_SPREAD_DEG}], got {spread_deg}"),
                 ));
+            }
+            if !(spread_m.is_finite() && *spread_m >= 0.0) {
+                return Err(cx.err("initial_state.spread_m", format!("must be finite and ≥ 0, got {spread_m}")));
             }
         }
         InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {}

@@ -1,6 +1,7 @@
 //! The reference section of a problem file ([`ReferenceSpec`]) into a [`Reference`]: a step
-//! or minimum-jerk move in degrees, a CSV table, or an OpenSim motion read by
-//! [`crate::io::motion`].
+//! or minimum-jerk move in display units (the `_deg` keys: degrees for rotational coordinates,
+//! metres for translational ones, [`MotionType::from_display`]), a CSV table, or an OpenSim
+//! motion read by [`crate::io::motion`].
 
 use super::checks::Ctx;
 use super::schema::{ProblemFile, ReferenceSpec};
@@ -10,7 +11,7 @@ use crate::io::motion::read_motion;
 use crate::io::table::{read_table, Table};
 use crate::math::filter::DEFAULT_ORDER;
 use crate::math::{CubicSpline, Lowpass};
-use crate::model::Model;
+use crate::model::{Model, MotionType};
 use std::path::{Path, PathBuf};
 
 /// The reference of a problem file and the files it read: the problem file itself first, then
@@ -51,7 +52,8 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
             return Err(bad(&format!("{field}[{i}]"), "must be a finite number".into()));
         }
-        Ok(v.iter().map(|x| x.to_radians()).collect())
+        // Display units: degrees for rotational coordinates, metres for translational ones.
+        Ok(v.iter().zip(model.tree.motion_types()).map(|(x, t)| t.from_display(*x)).collect())
     };
     match spec {
         ReferenceSpec::Step { target_deg } => Ok(Reference::Step(check("target_deg", target_deg)?)),
@@ -71,7 +73,7 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
         }
         ReferenceSpec::Table { file } => {
             let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
-            table_reference(&read_table(&path)?, n)
+            table_reference(&read_table(&path)?, model.tree.motion_types())
         }
         ReferenceSpec::Motion { file, lowpass_hz, lowpass_order } => {
             let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
@@ -92,8 +94,11 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
 }
 
 /// The samples of a table reference: the time, then one column per joint in model order
-/// (by position); a `_deg` suffix marks a column in degrees, otherwise radians.
-fn table_reference(table: &Table, n: usize) -> Result<Reference> {
+/// (by position), of types `types`; a `_deg` suffix marks a column in display units (degrees
+/// for a rotational coordinate, metres for a translational one), otherwise the model's (rad,
+/// m).
+fn table_reference(table: &Table, types: &[MotionType]) -> Result<Reference> {
+    let n = types.len();
     if table.labels.len() != n {
         return Err(table.error(
             "header",
@@ -104,8 +109,9 @@ fn table_reference(table: &Table, n: usize) -> Result<Reference> {
         .labels
         .iter()
         .zip(&table.columns)
-        .map(|(label, col)| {
-            let scale = if label.ends_with("_deg") { 1f64.to_radians() } else { 1.0 };
+        .zip(types)
+        .map(|((label, col), t)| {
+            let scale = if label.ends_with("_deg") { t.per_display_unit() } else { 1.0 };
             SplineJoint::new(CubicSpline::new(table.time.clone(), col.iter().map(|v| v * scale).collect()))
         })
         .collect();

@@ -3,9 +3,9 @@
 //! [`Tree`].
 
 use super::checks::{body_fixed_xyz, check_name, names, unit_axis, Ctx};
-use super::schema::{ProblemFile, WrapObjectSpec};
+use super::schema::{JointSpec, ProblemFile, WrapObjectSpec};
 use crate::error::Result;
-use crate::model::{Body, CoordinateFunction, Joint, JointKind, Tree, GROUND};
+use crate::model::{Body, CoordinateFunction, Joint, JointKind, MotionType, Tree, GROUND};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::{BTreeMap, HashMap};
 
@@ -177,12 +177,37 @@ pub(super) fn validate<'f>(cx: &Ctx, file: &'f ProblemFile) -> Result<TreeParts<
             return Err(cx.err(coords.field_of(name), format!("coordinate `{name}` drives no joint")));
         }
     }
-    let tree = Tree::with_coordinates(joints, bodies, gravity, coords.independent.clone());
+    let motion_types = motion_types(&file.joints, &coords.independent);
+    let tree = Tree::with_coordinates(joints, bodies, gravity, coords.independent.clone(), motion_types);
     let n = tree.dof();
     if n == 0 {
         return Err(cx.err("joints", "needs at least one joint with a coordinate (revolute or prismatic)"));
     }
     Ok(TreeParts { tree, body_index, wrap_objects, coords, known_bodies: known_bodies() })
+}
+
+/// The motion type of each of the `independent` coordinates (OpenSim's rule,
+/// [`MotionType::classify`]) from the axes it drives directly: the joints that name it (or are
+/// named after it) with their own function, not the joints of a coordinate coupled to it.
+/// Functions that do not validate are left out (the tree's validation reports them).
+pub(crate) fn motion_types(joints: &[JointSpec], independent: &[String]) -> Vec<MotionType> {
+    independent
+        .iter()
+        .map(|c| {
+            let axes: Vec<(JointKind, CoordinateFunction)> = joints
+                .iter()
+                .filter(|j| j.kind.has_coordinate() && j.coordinate.as_deref().unwrap_or(&j.name) == c)
+                .filter_map(|j| {
+                    let f = match &j.function {
+                        None => CoordinateFunction::Identity,
+                        Some(spec) => CoordinateFunction::from_spec(spec).ok()?,
+                    };
+                    f.constant_value().is_none().then_some((j.kind, f))
+                })
+                .collect();
+            MotionType::classify(axes.iter().map(|(k, f)| (*k, f)))
+        })
+        .collect()
 }
 
 /// The coordinates of a problem: the independent ones (the order of `q`) and the coupled.
