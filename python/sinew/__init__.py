@@ -8,7 +8,10 @@ The same Rust core as the ``sinew`` command-line tool, called in-process::
     run["summary"]             # the CLI's summary.json as Python data
 
 Functions: :func:`simulate` (also along an OpenSim motion), :func:`compare`, :func:`inspect`,
-:func:`run_study`, :func:`static_opt` (OpenSim-style static optimization along a motion).
+:func:`run_study`, :func:`static_opt` (OpenSim-style static optimization along a motion),
+:func:`inverse_dynamics` (OpenSim-style inverse dynamics along a motion). Wherever a function
+takes ``motion=`` it also takes ``external_loads=`` (an OpenSim ExternalLoads file, e.g. the
+ground reactions of a walk) and ``loads_lowpass_hz=``.
 
 A problem (or study) is a path (``str`` or ``os.PathLike``) or a ``dict`` holding the JSON
 file as Python data (numpy arrays inside are converted). A dict is called ``<dict>`` in error
@@ -19,7 +22,16 @@ while a run goes on, so runs in threads proceed in parallel.
 """
 
 try:
-    from ._sinew import RESOLVERS, __version__, compare, inspect, run_study, simulate, static_opt
+    from ._sinew import (
+        RESOLVERS,
+        __version__,
+        compare,
+        inspect,
+        inverse_dynamics,
+        run_study,
+        simulate,
+        static_opt,
+    )
 except ModuleNotFoundError as e:  # pragma: no cover - a set-up mistake, not a code path
     if e.name != __name__ + "._sinew":
         raise
@@ -29,4 +41,13 @@ except ModuleNotFoundError as e:  # pragma: no cover - a set-up mistake, not a c
         "import from another folder, or build in place with `maturin develop` in python/."
     ) from e
 
-__all__ = ["RESOLVERS", "__version__", "compare", "inspect", "run_study", "simulate", "static_opt"]
+__all__ = [
+    "RESOLVERS",
+    "__version__",
+    "compare",
+    "inspect",
+    "inverse_dynamics",
+    "run_study",
+    "simulate",
+    "static_opt",
+]

@@ -78,7 +78,10 @@ pub fn read_external_loads(xml: &Path, problem_dir: &Path) -> Result<ExternalLoa
     let root = doc.root_element();
     let loads = if root.has_tag_name("ExternalLoads") { Some(root) } else { child(root, "ExternalLoads") };
     let Some(loads) = loads else {
-        return Err(bad(root.tag_name().name().into(), "no <ExternalLoads> element (is this an ExternalLoads file?)".into()));
+        return Err(bad(
+            root.tag_name().name().into(),
+            "no <ExternalLoads> element (is this an ExternalLoads file?)".into(),
+        ));
     };
     let here = path_of(loads);
     let mut notes = Vec::new();
@@ -126,7 +129,13 @@ pub fn read_external_loads(xml: &Path, problem_dir: &Path) -> Result<ExternalLoa
 }
 
 /// The data file named by `<datafile>`: next to the problem file, else next to the XML.
-fn locate_data_file(xml: &Path, here: &str, name: &str, problem_dir: &Path, notes: &mut Vec<String>) -> Result<PathBuf> {
+fn locate_data_file(
+    xml: &Path,
+    here: &str,
+    name: &str,
+    problem_dir: &Path,
+    notes: &mut Vec<String>,
+) -> Result<PathBuf> {
     let field = format!("{here}/datafile");
     if name.is_empty() || name == UNASSIGNED {
         return Err(SinewError::Invalid { path: xml.to_path_buf(), field, reason: "names no data file".into() });
@@ -229,7 +238,10 @@ pub fn validate_external_force(
     let point_frame = frame("point_expressed_in_body", spec.point_frame)?;
     let [fi, pi, ti] = spec.identifiers.map(active);
     if fi.is_none() && ti.is_none() {
-        return Err(site.err("force_identifier", "neither a force nor a torque is applied (both identifiers are blank or Unassigned)"));
+        return Err(site.err(
+            "force_identifier",
+            "neither a force nor a torque is applied (both identifiers are blank or Unassigned)",
+        ));
     }
     if pi.is_some() && fi.is_none() {
         return Err(site.err("point_identifier", "a point is given without a force"));
@@ -282,7 +294,13 @@ fn check_covers(table: &Table, site: &SpecSite, ctx: &LoadContext) -> Result<()>
 
 /// The three columns whose labels start with `id`, in file order (OpenSim's prefix rule),
 /// as splines (after the optional low-pass).
-fn columns(table: &Table, site: &SpecSite, field: &str, id: &str, lowpass: Option<&Lowpass>) -> Result<Box<[TimeSeries; 3]>> {
+fn columns(
+    table: &Table,
+    site: &SpecSite,
+    field: &str,
+    id: &str,
+    lowpass: Option<&Lowpass>,
+) -> Result<Box<[TimeSeries; 3]>> {
     let hits: Vec<usize> = (0..table.labels.len()).filter(|k| table.labels[*k].starts_with(id)).collect();
     if hits.len() != 3 {
         let found = if hits.is_empty() {

@@ -1,8 +1,8 @@
 //! The `loads` list of a problem file (serde types) and its validation into [`Loads`].
 //! Every error names the file, the field (`loads[i].stiffness_n_m`, …) and the reason.
 
-use super::external_loads::{validate_external_force, DataTables, ExternalForceFields, ExternalLoadsFile, SpecSite};
 pub use super::external_loads::LoadContext;
+use super::external_loads::{validate_external_force, DataTables, ExternalForceFields, ExternalLoadsFile, SpecSite};
 use super::table::read_named_columns;
 use crate::error::{Result, SinewError};
 use crate::model::loads::{ForceSource, Load, LoadKind, Loads, TorqueSource};

@@ -2,10 +2,10 @@
 //! ([`trajectory`]), OpenSim's `.mot`/`.sto` result files ([`opensim`]), the study report
 //! ([`study`]) and, with the `plots` feature, the figures ([`figures`], on [`plot`]).
 
-pub mod inverse_dynamics;
 pub mod compare;
 #[cfg(feature = "plots")]
 pub mod figures;
+pub mod inverse_dynamics;
 pub mod opensim;
 #[cfg(feature = "plots")]
 pub mod plot;

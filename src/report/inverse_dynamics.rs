@@ -6,7 +6,7 @@
 use crate::control::Motion;
 use crate::dynamics::InverseDynamics;
 use crate::io::motion::coordinate_columns;
-use crate::model::Model;
+use crate::model::{Model, MotionType};
 use crate::problem::Problem;
 use serde::{Deserialize, Serialize};
 
@@ -58,15 +58,24 @@ pub struct InverseDynamicsSummary {
 }
 
 /// The output columns of inverse dynamics: `(coordinate index, OpenSim's column name)` in
-/// OpenSim's multibody-tree order, `<coordinate>_force` for a translation and
-/// `<coordinate>_moment` otherwise.
+/// OpenSim's multibody-tree order, `<coordinate>_moment` for a rotational coordinate and
+/// `<coordinate>_force` otherwise (translational and coupled ones, as OpenSim names them).
 pub fn columns(model: &Model) -> Vec<(usize, String)> {
     let cols = coordinate_columns(model);
     model
         .tree
         .multibody_order()
         .into_iter()
-        .map(|c| (c, format!("{}_{}", cols[c].name, if cols[c].translational { "force" } else { "moment" })))
+        .map(|c| {
+            (
+                c,
+                format!(
+                    "{}_{}",
+                    cols[c].name,
+                    if cols[c].motion == MotionType::Rotational { "moment" } else { "force" }
+                ),
+            )
+        })
         .collect()
 }
 
@@ -106,7 +115,7 @@ pub fn floating_base(model: &Model) -> Option<(String, Vec<usize>)> {
     let depth = tree.coordinate_depths();
     let cols = coordinate_columns(model);
     let base: Vec<usize> = (0..tree.dof()).filter(|c| depth[*c] == 0).collect();
-    if !base.iter().any(|c| cols[*c].translational) {
+    if !base.iter().any(|c| cols[*c].motion == MotionType::Translational) {
         return None;
     }
     // The first body moved by a root coordinate with no body between it and ground.

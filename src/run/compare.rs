@@ -167,13 +167,12 @@ pub fn motion_activation_tables(p: &Problem, reference_sto: Option<&Path>) -> Re
             None => Ok(Vec::new()),
         };
     };
-    let mut out =
-        vec![ActivationTable::from_static_opt(&static_opt_along_loaded(
-            &p.model,
-            &p.loads,
-            m,
-            &MotionStaticOptSettings::default(),
-        ))];
+    let mut out = vec![ActivationTable::from_static_opt(&static_opt_along_loaded(
+        &p.model,
+        &p.loads,
+        m,
+        &MotionStaticOptSettings::default(),
+    ))];
     if let Some(r) = reference_sto {
         let names: Vec<String> = p.model.muscles.iter().map(|mu| mu.name.clone()).collect();
         out.push(ActivationTable::from_file(r, &names, m.span().0)?);

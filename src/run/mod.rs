@@ -3,9 +3,9 @@
 //! static optimisation along a motion ([`static_opt`]), the model at one state
 //! ([`inspect`]) and what-if studies ([`study`]).
 
-pub mod inverse_dynamics;
 pub mod compare;
 pub mod inspect;
+pub mod inverse_dynamics;
 pub mod simulate;
 pub mod static_opt;
 pub mod study;

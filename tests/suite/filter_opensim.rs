@@ -4,7 +4,7 @@
 //! OpenSim's own results on Arm26's and gait10dof18musc's inverse-kinematics motions
 //! (`tests/data/opensim/oracle/`, written by `tools/crosscheck/opensim_gait_filter.py`).
 
-use sinew::io::motion::{motion_in_window, CoordinateColumn};
+use sinew::io::motion::{coordinate_columns, motion_in_window, CoordinateColumn};
 use sinew::io::table::read_table;
 use sinew::math::filter::Lowpass;
 use std::path::PathBuf;
@@ -45,25 +45,26 @@ fn the_filtered_table_is_opensims_to_round_off() {
     }
 }
 
-/// OpenSim's motion types of gait10dof18musc's coordinates (pelvis_tx and pelvis_ty are its
-/// translations; the knees are rotations: tools/crosscheck/opensim_gait_motiontypes.py).
-fn gait10_columns(labels: &[String]) -> Vec<CoordinateColumn> {
-    labels
-        .iter()
-        .map(|l| CoordinateColumn { name: l.clone(), translational: l == "pelvis_tx" || l == "pelvis_ty" })
-        .collect()
+/// The model's coordinates as motion columns (each with its motion type).
+fn columns_of(model: &str) -> Vec<CoordinateColumn> {
+    coordinate_columns(&sinew::io::problem::ProblemSource::read(&data(model)).unwrap().validate().unwrap().model)
 }
 
 #[test]
 fn the_motion_gives_opensims_frames_and_q_qdot_qddot() {
     // ID's frames (the resampled grid from the last time at or before the window's start)
     // and q, q̇, q̈ from the quintic spline through the padded, filtered table in radians.
-    for (motion, stem, window) in [
-        ("arm26_InverseKinematics.mot", "arm26_InverseKinematics", (None, None)),
-        ("gait10dof18musc/subject01_walk_IK.mot", "subject01_walk_IK", (Some(0.5), Some(1.9))),
+    for (model, motion, stem, window) in [
+        ("arm26.osim", "arm26_InverseKinematics.mot", "arm26_InverseKinematics", (None, None)),
+        (
+            "gait10dof18musc/subject01.osim",
+            "gait10dof18musc/subject01_walk_IK.mot",
+            "subject01_walk_IK",
+            (Some(0.5), Some(1.9)),
+        ),
     ] {
         let raw = read_table(&data(motion)).unwrap();
-        let m = motion_in_window(&raw, &gait10_columns(&raw.labels), Some(Lowpass::new(6.0)), window).unwrap();
+        let m = motion_in_window(&raw, &columns_of(model), Some(Lowpass::new(6.0)), window).unwrap();
         let q = read_table(&data(&format!("oracle/{stem}_q.sto"))).unwrap();
         let u = read_table(&data(&format!("oracle/{stem}_u.sto"))).unwrap();
         let udot = read_table(&data(&format!("oracle/{stem}_udot.sto"))).unwrap();

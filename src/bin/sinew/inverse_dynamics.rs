@@ -29,7 +29,8 @@ pub fn run(problem: &Path, on: &MotionOn, out: Option<PathBuf>, no_plots: bool) 
         )?;
     }
     let mut s = String::new();
-    let loads = if summary.loads.is_empty() { "no loads".to_string() } else { format!("loads {}", summary.loads.join(", ")) };
+    let loads =
+        if summary.loads.is_empty() { "no loads".to_string() } else { format!("loads {}", summary.loads.join(", ")) };
     writeln!(
         s,
         "{}: inverse dynamics over {} frames ({:.6}–{:.6} s) of {}{}, {loads}: {:.2} µs per frame",

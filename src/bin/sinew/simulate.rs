@@ -66,9 +66,14 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
 pub fn summary_text(s: &RunSummary) -> String {
     let mut out = String::new();
     let settle = s.tracking.settling_time_s.map_or("never".to_string(), |t| format!("{t:.3} s"));
+    // Translations in millimetres, beside the angles' degrees.
+    let translations = match (s.tracking.rms_error_m, s.tracking.final_error_m) {
+        (Some(rms), Some(fin)) => format!(" (translations: RMS {:.3} mm, final {:.4} mm)", 1e3 * rms, 1e3 * fin),
+        _ => String::new(),
+    };
     let _ = writeln!(
         out,
-        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.3} s (simulation {:.3} s, recording {:.3} s)",
+        "{} / {} / seed {}: RMS error {:.3}°, final error {:.4}°{translations}, settling {} | V {:.3e} → {:.3e} | {} evaluations, {:.1} µs mean solve, {} saturated | wall {:.3} s (simulation {:.3} s, recording {:.3} s)",
         s.problem, s.resolver, s.seed, s.tracking.rms_error_deg, s.tracking.final_error_deg, settle, s.lyapunov.v0, s.lyapunov.v_end,
         s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s,
         s.wall_time_s - s.recording_wall_time_s, s.recording_wall_time_s
@@ -88,8 +93,10 @@ pub fn summary_text(s: &RunSummary) -> String {
     out + &sinew::output::summary::loads_table(&s.loads)
 }
 
-/// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
-/// each broken limit with its value and the share of the run's time spent beyond it, e.g.
+/// One warning line per muscle that broke a limit (a > a_max, a < a_min, F > F_max,
+/// F < F_min) by more than the summary's one tolerance ([`sinew::report::LIMIT_TOLERANCE`],
+/// the `LIMITS` rows' too), naming each broken limit with its value and the share of the
+/// run's time spent beyond it, e.g.
 /// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
 /// the run`. `tag` names the run in a comparison.
 pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
@@ -102,6 +109,7 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
         let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
         let broken: Vec<String> = [
             (m.time_above_a_max_s, format!("a > a_max ({:.2})", lim.a_max)),
+            (m.time_below_a_min_s, format!("a < a_min ({:.2})", lim.a_min)),
             (m.time_above_force_max_s, format!("F > F_max ({:.1} N)", lim.force_max_frac * mu.hill.f_max)),
             (m.time_below_force_min_s, format!("F < F_min ({:.1} N)", lim.force_min_frac * mu.hill.f_max)),
         ]
