@@ -239,6 +239,12 @@ fn motion_arg(motion: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyR
     Ok(path)
 }
 
+/// The `motion` argument of a command that needs one (`what`: the command, for the error).
+fn required_motion(motion: &Bound<'_, PyAny>, lowpass_hz: Option<f64>, what: &str) -> PyResult<PathBuf> {
+    motion_arg(Some(motion), lowpass_hz)?
+        .ok_or_else(|| PyValueError::new_err(format!("motion: {what} needs a motion (a .mot/.sto path)")))
+}
+
 /// The `external_loads` argument (an OpenSim ExternalLoads path, or `None`) and its
 /// `loads_lowpass_hz`.
 #[derive(Clone, Debug, Default)]
@@ -552,9 +558,7 @@ fn static_opt<'py>(
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let source = Source::from_py(problem, "problem")?;
-    let Some(motion) = motion_arg(Some(motion), lowpass_hz)? else {
-        return Err(PyValueError::new_err("motion: static optimization needs a motion (a .mot/.sto path)"));
-    };
+    let motion = required_motion(motion, lowpass_hz, "static optimization")?;
     if reserves.is_none() && reserve_weight.is_some() {
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
@@ -614,9 +618,7 @@ fn inverse_dynamics<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     use sinew::report::inverse_dynamics::{columns, InverseDynamicsSummary};
     let source = Source::from_py(problem, "problem")?;
-    let Some(motion) = motion_arg(Some(motion), lowpass_hz)? else {
-        return Err(PyValueError::new_err("motion: inverse dynamics needs a motion (a .mot/.sto path)"));
-    };
+    let motion = required_motion(motion, lowpass_hz, "inverse dynamics")?;
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
     let (id, summary, cols) = py.detach(|| {
         let p = problem_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end)).map_err(py_err)?;

@@ -43,11 +43,12 @@ import tempfile
 import time
 import xml.etree.ElementTree as ET
 
-import numpy as np
-import opensim as osim
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import opensim_gait_common as C  # noqa: E402  (imports opensim quietly, without a log file)
+import opensim_gait_id as ID  # noqa: E402  (its run_id: the InverseDynamicsTool set-up)
 
-osim.Logger.setLevelString("error")
-osim.Logger.removeFileSink()
+osim = C.osim
+np = C.np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -57,13 +58,8 @@ DEFAULT_DATA = os.path.join(REPO, "tests", "data", "opensim")
 
 def read_sto(path):
     """(times, labels, data) of a .sto written by sinew or OpenSim."""
-    with open(path) as fh:
-        lines = fh.read().split("\n")
-    end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
-    labels = lines[end + 1].split()
-    rows = [[float(x) for x in line.split()] for line in lines[end + 2:] if line.strip()]
-    d = np.array(rows)
-    return d[:, 0], labels[1:], d[:, 1:]
+    t, labels, data, _ = C.read_sto(path)
+    return t, labels, data
 
 
 def tutorial_settings(setup):
@@ -100,41 +96,18 @@ def trials(data, only):
 
 
 def opensim_id(work, name, model, motion, t0, t1, fc, loads):
-    """OpenSim's InverseDynamicsTool through a setup file; (sto path, run() seconds, whole process s)."""
-    tool = osim.InverseDynamicsTool()
-    tool.setName(name)
-    tool.setModelFileName(model)
-    tool.setCoordinatesFileName(motion)
-    tool.setLowpassCutoffFrequency(fc if fc is not None else -1.0)
+    """OpenSim's InverseDynamicsTool through a setup file (opensim_gait_id.run_id); (sto path,
+    run() seconds, whole fresh process seconds)."""
     st = read_sto(motion)[0]
-    tool.setStartTime(t0 if t0 is not None else float(st[0]))
-    tool.setEndTime(t1 if t1 is not None else float(st[-1]))
-    ex = osim.ArrayStr()
-    ex.append("Muscles")
-    tool.setExcludedForces(ex)
-    if loads:
-        tool.setExternalLoadsFileName(loads)
-    tool.setResultsDir(work)
-    tool.setOutputGenForceFileName(name + "_opensim.sto")
-    setup = os.path.join(work, name + "_setup.xml")
-    tool.printToXML(setup)
-    run = osim.InverseDynamicsTool(setup)
-    # The tool prints the model's summary on std::cout: keep it off this script's output.
-    saved = os.dup(1)
-    with open(os.devnull, "w") as null:
-        os.dup2(null.fileno(), 1)
-        try:
-            a = time.perf_counter()
-            run.run()
-            seconds = time.perf_counter() - a
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-    a = time.perf_counter()
-    subprocess.run([sys.executable, "-c", f"import opensim; opensim.Logger.setLevelString('error'); "
-                    f"opensim.Logger.removeFileSink(); opensim.InverseDynamicsTool({setup!r}).run()"],
-                   check=True, stdout=subprocess.DEVNULL, cwd=work)
-    return os.path.join(work, name + "_opensim.sto"), seconds, time.perf_counter() - a
+    t0 = t0 if t0 is not None else float(st[0])
+    t1 = t1 if t1 is not None else float(st[-1])
+    lowpass = fc if fc is not None else -1.0
+    sto, seconds = ID.run_id(work, name + "_opensim", model, motion, t0, t1, lowpass, loads)
+    whole, code = C.time_tool_process("InverseDynamicsTool", os.path.join(work, name + "_opensim_setup.xml"))
+    if code != 0:
+        print(f"{name}: OpenSim's InverseDynamicsTool failed in a fresh process")
+        sys.exit(2)
+    return sto, seconds, whole
 
 
 def sinew_id(exe, work, name, model, motion, t0, t1, fc, loads):

@@ -160,3 +160,32 @@ pub fn vector_arg(name: &str, v: &[f64], types: &[MotionType], deg: bool) -> Res
 pub fn load_problem(path: &Path, loads: &LoadArgs) -> Result<Problem> {
     Ok(loads.apply(ProblemSource::read(path)?).validate()?)
 }
+
+/// `--motion FILE [--lowpass-hz F] [--t-start S] [--t-end S] [--external-loads FILE.xml]`: what
+/// the commands along a motion (static-opt, inverse-dynamics) read before the one validation.
+#[derive(clap::Args, Clone)]
+pub struct MotionOn {
+    /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
+    #[arg(long)]
+    pub motion: PathBuf,
+    /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6), as OpenSim's tools.
+    #[arg(long)]
+    pub lowpass_hz: Option<f64>,
+    /// Initial time (s, the motion's clock; OpenSim's): the first frame is the last one at or
+    /// before it.
+    #[arg(long, allow_hyphen_values = true)]
+    pub t_start: Option<f64>,
+    /// Final time (s): the last frame is the last one at or before it.
+    #[arg(long, allow_hyphen_values = true)]
+    pub t_end: Option<f64>,
+    #[command(flatten)]
+    pub loads: LoadArgs,
+}
+
+impl MotionOn {
+    /// The problem at `problem` along this motion, validated once.
+    pub fn load(&self, problem: &Path) -> Result<Problem> {
+        let source = ProblemSource::read(problem)?.with_motion(&self.motion, self.lowpass_hz);
+        Ok(with_window(self.loads.apply(source), self.t_start, self.t_end)?.validate()?)
+    }
+}

@@ -1,9 +1,9 @@
 //! `sinew inverse-dynamics`: the generalized forces of a motion, as OpenSim's
 //! InverseDynamicsTool (with the problem's loads and ExternalLoads).
 
+use crate::args::MotionOn;
 use crate::report::Report;
 use crate::simulate::motion_notes;
-use crate::static_opt::MotionOn;
 use anyhow::Result;
 use sinew::io::atomic::{ensure_dir, write_json};
 use sinew::output::inverse_dynamics::{write_sto, INVERSE_DYNAMICS_PNG, INVERSE_DYNAMICS_STO};

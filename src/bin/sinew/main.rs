@@ -150,12 +150,8 @@ enum Command {
     StaticOpt {
         /// Problem file (JSON) or OpenSim model (.osim).
         problem: PathBuf,
-        /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
-        #[arg(long)]
-        motion: PathBuf,
-        /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
-        #[arg(long)]
-        lowpass_hz: Option<f64>,
+        #[command(flatten)]
+        on: args::MotionOn,
         /// Output folder (default `out/<problem>-static-opt/`).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -169,10 +165,6 @@ enum Command {
         /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
         #[arg(long, value_name = "W", requires = "reserves")]
         reserve_weight: Option<f64>,
-        #[command(flatten)]
-        window: WindowArgs,
-        #[command(flatten)]
-        loads: LoadArgs,
     },
     /// Inverse dynamics along a motion, as OpenSim's InverseDynamicsTool: the generalized
     /// forces τ = M q̈ + c + g − τ_ext (muscles excluded, external loads applied) of the
@@ -181,22 +173,14 @@ enum Command {
     InverseDynamics {
         /// Problem file (JSON) or OpenSim model (.osim).
         problem: PathBuf,
-        /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
-        #[arg(long)]
-        motion: PathBuf,
-        /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
-        #[arg(long)]
-        lowpass_hz: Option<f64>,
+        #[command(flatten)]
+        on: args::MotionOn,
         /// Output folder (default `out/<problem>-inverse-dynamics/`).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Skip the PNG figure.
         #[arg(long)]
         no_plots: bool,
-        #[command(flatten)]
-        window: WindowArgs,
-        #[command(flatten)]
-        loads: LoadArgs,
     },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
@@ -211,17 +195,6 @@ enum Command {
         #[arg(long)]
         no_plots: bool,
     },
-}
-
-/// `--t-start S --t-end S`: OpenSim's initial and final time along the motion (its own clock).
-#[derive(clap::Args, Clone, Default)]
-struct WindowArgs {
-    /// Initial time (s, the motion's clock): the first frame is the last one at or before it.
-    #[arg(long, allow_hyphen_values = true)]
-    t_start: Option<f64>,
-    /// Final time (s): the last frame is the last one at or before it.
-    #[arg(long, allow_hyphen_values = true)]
-    t_end: Option<f64>,
 }
 
 fn main() -> ExitCode {
@@ -242,14 +215,10 @@ fn main() -> ExitCode {
         }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight, window, loads } => {
-            let on = static_opt::MotionOn { motion, lowpass_hz, t_start: window.t_start, t_end: window.t_end, loads };
+        Command::StaticOpt { problem, on, out, no_plots, reserves, reserve_weight } => {
             static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight })
         }
-        Command::InverseDynamics { problem, motion, lowpass_hz, out, no_plots, window, loads } => {
-            let on = static_opt::MotionOn { motion, lowpass_hz, t_start: window.t_start, t_end: window.t_end, loads };
-            inverse_dynamics::run(&problem, &on, out, no_plots)
-        }
+        Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
     };
     let report = match r {
         Ok(report) => report,

@@ -1,12 +1,11 @@
 //! `sinew static-opt`: static optimisation along a motion, as OpenSim's StaticOptimization.
 
-use crate::args::{with_window, LoadArgs};
+use crate::args::MotionOn;
 use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
 use sinew::error::FieldError;
 use sinew::io::atomic::{ensure_dir, write_json};
-use sinew::io::problem::ProblemSource;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -17,24 +16,6 @@ pub struct StaticOptArgs {
     pub no_plots: bool,
     pub reserves: Option<f64>,
     pub reserve_weight: Option<f64>,
-}
-
-/// A motion, its filter and window, and ExternalLoads: what the commands along a motion
-/// (static-opt, inverse-dynamics) read before the one validation.
-pub struct MotionOn {
-    pub motion: PathBuf,
-    pub lowpass_hz: Option<f64>,
-    pub t_start: Option<f64>,
-    pub t_end: Option<f64>,
-    pub loads: LoadArgs,
-}
-
-impl MotionOn {
-    /// The problem at `problem` along this motion, validated once.
-    pub fn load(&self, problem: &Path) -> Result<sinew::Problem> {
-        let source = ProblemSource::read(problem)?.with_motion(&self.motion, self.lowpass_hz);
-        Ok(with_window(self.loads.apply(source), self.t_start, self.t_end)?.validate()?)
-    }
 }
 
 pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {

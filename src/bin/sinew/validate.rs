@@ -28,9 +28,12 @@ pub fn run(problem: &Path, loads: &LoadArgs) -> Result<Report> {
     writeln!(s, "  total mass: {:.5} kg", m.tree.total_mass())?;
     writeln!(s, "  reference target: {}", m.posture_text(&p.reference.target(), 3))?;
     writeln!(s, "  resolver: {}", p.resolver.kind)?;
-    if !p.loads.is_empty() {
-        let loads: Vec<String> = p.loads.items.iter().map(|l| format!("{} ({})", l.name, l.kind.name())).collect();
-        writeln!(s, "  loads: {} ({})", loads.len(), loads.join(", "))?;
+    // Ground reactions (the forces of an ExternalLoads file) are listed; other loads are in the
+    // problem file for all to see.
+    let grf: Vec<&str> =
+        p.loads.items.iter().filter(|l| l.kind.name() == "external_force").map(|l| l.name.as_str()).collect();
+    if !grf.is_empty() {
+        writeln!(s, "  external forces: {} ({})", grf.len(), grf.join(", "))?;
     }
     Ok(Report { stdout: s, warnings: p.notes.clone() })
 }
