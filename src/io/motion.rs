@@ -23,8 +23,10 @@ use crate::model::{Model, MotionType};
 use std::path::Path;
 
 /// Largest deviation of a sample time from the uniform grid, as a fraction of the step, for
-/// the table to count as uniformly sampled (`.mot` files print times with 8 decimals).
-pub const UNIFORM_TIME_TOL: f64 = 1e-3;
+/// the table to count as a sampled motion. Printed times jitter (a 600 Hz file printed to 4
+/// decimals is up to 3 % off its grid): the spline takes the times as they are and the filter
+/// resamples them as OpenSim does; a larger gap is a missing stretch of the motion.
+pub const UNIFORM_TIME_TOL: f64 = 0.1;
 
 /// One coordinate of the model as a motion column: its name and its motion type (which
 /// decides whether a file in degrees is converted).
@@ -129,8 +131,8 @@ pub fn motion_in_window(
             return Err(table.error(
                 format!("row {} column time", k + 1),
                 format!(
-                    "a motion needs uniformly spaced times (the filter and the spline assume it): {t} s is {dev:.3e} s off \
-                     the grid t₀ + k·{h:.6} s (resample the motion first)"
+                    "a motion needs uniformly spaced times (up to printing jitter): {t} s is {dev:.3e} s off the grid \
+                     t₀ + k·{h:.6} s (a gap in the motion? resample it first)"
                 ),
             ));
         }

@@ -102,3 +102,30 @@ fn the_motion_gives_opensims_frames_and_q_qdot_qddot() {
         assert!(eq < 1e-12 && eu < 1e-11 && ea < 1e-10, "{stem}: {eq} {eu} {ea}");
     }
 }
+
+#[test]
+fn printed_times_that_jitter_are_taken_as_they_are() {
+    // 600 Hz printed to 4 decimals (0.0016 or 0.0017 s steps, as OpenSim's GRF files): the
+    // spline passes through each sample at its own time; the filter resamples at the smallest
+    // step (OpenSim's Storage::lowpassIIR) and keeps a slow signal.
+    let time: Vec<f64> = (0..601).map(|k| (k as f64 / 600.0 * 1e4).round() / 1e4).collect();
+    let y: Vec<f64> = time.iter().map(|t| (2.0 * std::f64::consts::PI * t).sin()).collect();
+    let text = std::iter::once("time,a".to_string())
+        .chain(time.iter().zip(&y).map(|(t, v)| format!("{t},{v}")))
+        .collect::<Vec<_>>()
+        .join("\n");
+    let table = sinew::io::table::parse_table(&text, std::path::Path::new("jitter.csv")).unwrap();
+    let cols = [CoordinateColumn { name: "a".into(), motion: sinew::model::MotionType::Rotational }];
+    let m = motion_in_window(&table, &cols, None, (None, None)).unwrap();
+    let mut s = sinew::control::ReferenceSample { q: vec![0.0], qd: vec![0.0], qdd: vec![0.0], qddd: vec![0.0] };
+    for k in [0, 1, 2, 3, 300, 599, 600] {
+        m.sample_at(time[k], &mut s);
+        assert!((s.q[0] - y[k]).abs() < 1e-12, "sample {k}");
+    }
+    let f = motion_in_window(&table, &cols, Some(Lowpass::new(6.0)), (None, None)).unwrap();
+    let dt = f.time.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+    assert!((dt - 0.0016).abs() < 1e-12, "resampled at the smallest step: {dt}");
+    for (t, q) in f.time.iter().zip(&f.q[0]) {
+        assert!((q - (2.0 * std::f64::consts::PI * t).sin()).abs() < 2e-3, "{t}: {q}");
+    }
+}

@@ -59,7 +59,7 @@ pub fn run(problem: &Path, a: &InspectArgs) -> Result<Report> {
         let mut v = sinew::run::inspect::Inspection::at(&p, &q, &qd);
         v.points = points;
         v.loads = loads;
-        return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
+        return Ok(Report { stdout: serde_json::to_string_pretty(&v)? + "\n", warnings: p.notes.clone() });
     }
     let mut s = String::new();
     let speeds = if types.iter().all(|t| *t == MotionType::Rotational) { "rad/s" } else { "rad/s or m/s" };
@@ -88,7 +88,7 @@ pub fn run(problem: &Path, a: &InspectArgs) -> Result<Report> {
             writeln!(s, "  ∂{axis}/∂q: {}", fmt_vec(r))?;
         }
     }
-    Ok(Report::text(s))
+    Ok(Report { stdout: s, warnings: p.notes.clone() })
 }
 
 fn fmt_vec(v: &[f64]) -> String {
