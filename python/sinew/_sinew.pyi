@@ -71,6 +71,8 @@ def simulate(
     dt: Optional[float] = None,
     motion: Optional[Union[str, "os.PathLike[str]"]] = None,
     lowpass_hz: Optional[float] = None,
+    external_loads: Optional[Union[str, "os.PathLike[str]"]] = None,
+    loads_lowpass_hz: Optional[float] = None,
 ) -> Run:
     """Run one closed-loop simulation (``sinew simulate``).
 
@@ -78,8 +80,10 @@ def simulate(
     problem file's settings; ``None`` keeps the file's (pinv, seed 0, 5 s, 1 ms unless the
     file says otherwise). ``motion`` (an OpenSim ``.mot``/``.sto`` or a CSV with a header,
     columns matched by coordinate name) replaces the problem's reference, low-passed at
-    ``lowpass_hz`` (zero-phase Butterworth) when given; the run then lasts the motion unless
-    ``t_end`` says otherwise. The GIL is released during the run.
+    ``lowpass_hz`` (zero-phase Butterworth, as OpenSim filters) when given; the run then lasts
+    the motion, or to ``t_end`` in the motion's own clock (OpenSim's final time). ``external_loads`` (an OpenSim ExternalLoads file, e.g. ground
+    reactions) joins the problem's loads, its data low-passed at ``loads_lowpass_hz`` if given
+    (``--external-loads``, ``--loads-lowpass-hz``). The GIL is released during the run.
 
     Raises ``ValueError`` for bad input (the message names the file and field, e.g.
     ``<dict>: field `bodies[0].mass`: ...``) and ``RuntimeError`` when the run cannot be
@@ -95,6 +99,8 @@ def compare(
     motion: Optional[Union[str, "os.PathLike[str]"]] = None,
     lowpass_hz: Optional[float] = None,
     reference_sto: Optional[Union[str, "os.PathLike[str]"]] = None,
+    external_loads: Optional[Union[str, "os.PathLike[str]"]] = None,
+    loads_lowpass_hz: Optional[float] = None,
 ) -> Comparison:
     """Run each resolver (default ``["pinv", "qp"]``) on the same problem and seed
     (``sinew compare``): compare.json's ``problem``, ``runs`` and ``activation_rows`` (on a
@@ -127,12 +133,36 @@ def static_opt(
     lowpass_hz: Optional[float] = None,
     reserves: Optional[float] = None,
     reserve_weight: Optional[float] = None,
+    external_loads: Optional[Union[str, "os.PathLike[str]"]] = None,
+    loads_lowpass_hz: Optional[float] = None,
+    t_start: Optional[float] = None,
+    t_end: Optional[float] = None,
 ) -> StaticOpt:
     """Static optimization along ``motion`` as OpenSim's StaticOptimization (``sinew
     static-opt``), in memory: inverse dynamics of the (low-passed) motion, then min Σ a²
     subject to Σ r F = τ and a_min ≤ a ≤ 1 at every frame. ``reserves`` adds a reserve
     actuator of that optimal force on every coordinate (control² weighted by
-    ``reserve_weight``, default 1)."""
+    ``reserve_weight``, default 1). The problem's loads and ``external_loads`` act: the
+    muscles balance τ_ID − τ_ext. ``t_start``/``t_end`` are OpenSim's initial and final time."""
+
+class InverseDynamics(TypedDict):
+    t: FloatArray  # (F,) s, the motion's frames
+    generalized_force: FloatArray  # (F, n) N·m (rotations) or N, in `columns` order
+    columns: List[str]  # OpenSim's <coordinate>_moment / _force, multibody-tree order
+    summary: Dict[str, Any]  # the CLI's summary.json (floating_base: the pelvis residuals)
+
+def inverse_dynamics(
+    problem: Source,
+    motion: Union[str, "os.PathLike[str]"],
+    lowpass_hz: Optional[float] = None,
+    external_loads: Optional[Union[str, "os.PathLike[str]"]] = None,
+    loads_lowpass_hz: Optional[float] = None,
+    t_start: Optional[float] = None,
+    t_end: Optional[float] = None,
+) -> InverseDynamics:
+    """Inverse dynamics along ``motion`` as OpenSim's InverseDynamicsTool (``sinew
+    inverse-dynamics``), in memory: τ = M q̈ + c + g − τ_ext at every frame, with the problem's
+    loads and ``external_loads``."""
 
 Path = Union[str, "os.PathLike[str]"]
 #: A job as data (``study_jobs``): format, study, fingerprint, index, variant, seed, base,

@@ -226,7 +226,10 @@ fn options(
     let mut o = p.sim_options();
     o.resolver = resolver.unwrap_or(o.resolver);
     o.seed = seed.unwrap_or(o.seed);
-    o.t_end_s = t_end.unwrap_or(o.t_end_s);
+    // Along a motion `t_end` is the window's end (OpenSim's final time), already the run's length.
+    if p.reference.motion().is_none() {
+        o.t_end_s = t_end.unwrap_or(o.t_end_s);
+    }
     o.dt_s = dt.unwrap_or(o.dt_s);
     o
 }
@@ -266,14 +269,58 @@ fn motion_arg(motion: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyR
     Ok(path)
 }
 
-/// The problem of `source`, with the motion (if any) as its reference (`sinew simulate
-/// --motion FILE [--lowpass-hz F]`).
-fn problem_with_motion(source: &Source, motion: Option<&Path>, lowpass_hz: Option<f64>) -> sinew::Result<Problem> {
-    let src = source.problem_source()?;
-    match motion {
-        Some(m) => src.with_motion(m, lowpass_hz).validate(),
-        None => src.validate(),
+/// The `motion` argument of a command that needs one (`what`: the command, for the error).
+fn required_motion(motion: &Bound<'_, PyAny>, lowpass_hz: Option<f64>, what: &str) -> PyResult<PathBuf> {
+    motion_arg(Some(motion), lowpass_hz)?
+        .ok_or_else(|| PyValueError::new_err(format!("motion: {what} needs a motion (a .mot/.sto path)")))
+}
+
+/// The `external_loads` argument (an OpenSim ExternalLoads path, or `None`) and its
+/// `loads_lowpass_hz`.
+#[derive(Clone, Debug, Default)]
+struct LoadsArg {
+    xml: Option<PathBuf>,
+    lowpass_hz: Option<f64>,
+}
+
+impl LoadsArg {
+    fn from_py(external_loads: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyResult<LoadsArg> {
+        let xml = match external_loads {
+            Some(x) if !x.is_none() => Some(x.extract::<PathBuf>().map_err(|_| {
+                PyTypeError::new_err(format!(
+                    "external_loads: expected a path (str or os.PathLike), got {}",
+                    x.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+                ))
+            })?),
+            _ => None,
+        };
+        Ok(LoadsArg { xml, lowpass_hz })
     }
+}
+
+/// The problem of `source`, with the motion (if any) as its reference and the ExternalLoads
+/// (if any) among its loads (`sinew simulate --motion FILE [--lowpass-hz F] [--external-loads
+/// X.xml] [--loads-lowpass-hz F]`); along a motion, the window `(t_start, t_end)`.
+fn problem_with_motion(
+    source: &Source,
+    motion: Option<&Path>,
+    lowpass_hz: Option<f64>,
+    loads: &LoadsArg,
+    window: (Option<f64>, Option<f64>),
+) -> sinew::Result<Problem> {
+    let mut src = source.problem_source()?;
+    if let Some(m) = motion {
+        src = src.with_motion(m, lowpass_hz);
+    }
+    if loads.xml.is_some() || loads.lowpass_hz.is_some() {
+        src = src.with_external_loads(loads.xml.as_deref(), loads.lowpass_hz);
+    }
+    if let (Some(file), true) =
+        (sinew::io::problem::with_window(&src.file, window.0, window.1), window.0.is_some() || window.1.is_some())
+    {
+        src = ProblemSource { file, path: src.path };
+    }
+    src.validate()
 }
 
 /// Rows of equal width as a 2-D array, shape `(rows.len(), width)`.
@@ -356,7 +403,7 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// Raises `ValueError` for bad input (the message names file and field) and `RuntimeError`
 /// when the run cannot be carried out.
 #[pyfunction]
-#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None))]
+#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -367,13 +414,16 @@ fn simulate<'py>(
     dt: Option<f64>,
     motion: Option<&Bound<'py, PyAny>>,
     lowpass_hz: Option<f64>,
+    external_loads: Option<&Bound<'py, PyAny>>,
+    loads_lowpass_hz: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let resolver = resolver.map(|r| resolver_kind("resolver", r)).transpose()?;
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
+    let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
     let (run, summary) = interruptible(py, |stop| {
-        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
+        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))?;
         let o = options(&p, resolver, seed, t_end, dt);
         let run = run_stoppable(&p, &o, stop)?;
         let summary = summarise(&p, &run);
@@ -392,7 +442,7 @@ fn simulate<'py>(
 /// `seed`, `t_end` and `dt` override the problem file's settings; `motion` and `lowpass_hz`
 /// are as in `simulate` (`sinew compare --motion FILE --lowpass-hz F --reference-sto STO`).
 #[pyfunction]
-#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, reference_sto=None))]
+#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, reference_sto=None, external_loads=None, loads_lowpass_hz=None))]
 #[allow(clippy::too_many_arguments)]
 fn compare<'py>(
     py: Python<'py>,
@@ -404,6 +454,8 @@ fn compare<'py>(
     motion: Option<&Bound<'py, PyAny>>,
     lowpass_hz: Option<f64>,
     reference_sto: Option<PathBuf>,
+    external_loads: Option<&Bound<'py, PyAny>>,
+    loads_lowpass_hz: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let kinds: Vec<ResolverKind> = match resolvers {
@@ -415,9 +467,10 @@ fn compare<'py>(
     }
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
+    let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
     // As `sinew::run::compare::compare`, one interruptible run per resolver.
     let (comparison, sims) = interruptible(py, |stop| {
-        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
+        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))?;
         let mut runs = Vec::new();
         let mut sims = Vec::new();
         for &kind in &kinds {
@@ -454,20 +507,21 @@ fn compare<'py>(
 }
 
 /// A state vector argument: one finite value per coordinate (`ValueError` naming it).
-fn state_arg(name: &str, v: &[f64], n: usize, deg: bool) -> PyResult<Vec<f64>> {
+fn state_arg(name: &str, v: &[f64], types: &[sinew::model::MotionType], deg: bool) -> PyResult<Vec<f64>> {
+    let n = types.len();
     if v.len() != n {
         return Err(PyValueError::new_err(format!("{name}: got {} values, the model has {n} joints", v.len())));
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
         return Err(PyValueError::new_err(format!("{name}: value {} ({}) is not a finite number", i + 1, v[i])));
     }
-    Ok(v.iter().map(|x| if deg { x.to_radians() } else { *x }).collect())
+    Ok(v.iter().zip(types).map(|(x, t)| if deg { t.from_display(*x) } else { *x }).collect())
 }
 
 /// Model quantities at one state (`sinew inspect --json`).
 ///
 /// `q` (rad) and `qd` (rad/s, default zeros) have one value per coordinate; with `deg=True`
-/// they are read in degrees and deg/s. Returns the CLI's JSON object as Python data, its
+/// they are read in degrees and deg/s (translational coordinates stay in m and m/s). Returns the CLI's JSON object as Python data, its
 /// vectors and matrix as numpy arrays: `q`, `qd` (n,), `coordinates` (names), `mass_matrix`
 /// (n, n), `coriolis` = C(q, q̇) q̇ and `gravity` = g(q) (n,), `total_mass`,
 /// `kinetic_energy`, `potential_energy`, `muscles` (per muscle: `name`, `length`,
@@ -485,9 +539,10 @@ fn inspect<'py>(
     let source = Source::from_py(problem, "problem")?;
     let p = py.detach(|| source.problem()).map_err(py_err)?;
     let n = p.model.dof();
-    let q = state_arg("q", &q, n, deg)?;
+    let types = p.model.tree.motion_types();
+    let q = state_arg("q", &q, types, deg)?;
     let qd = match qd {
-        Some(v) => state_arg("qd", &v, n, deg)?,
+        Some(v) => state_arg("qd", &v, types, deg)?,
         None => vec![0.0; n],
     };
     let inspection = Inspection::at(&p, &q, &qd);
@@ -518,7 +573,8 @@ fn inspect<'py>(
 /// `None`; `coordinates`, `muscles` (the column orders); `summary` (the CLI's summary.json).
 /// Frames that fail are listed in `summary["failures"]` with their reason.
 #[pyfunction]
-#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None))]
+#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None, external_loads=None, loads_lowpass_hz=None, t_start=None, t_end=None))]
+#[allow(clippy::too_many_arguments)]
 fn static_opt<'py>(
     py: Python<'py>,
     problem: &Bound<'py, PyAny>,
@@ -526,18 +582,21 @@ fn static_opt<'py>(
     lowpass_hz: Option<f64>,
     reserves: Option<f64>,
     reserve_weight: Option<f64>,
+    external_loads: Option<&Bound<'py, PyAny>>,
+    loads_lowpass_hz: Option<f64>,
+    t_start: Option<f64>,
+    t_end: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let source = Source::from_py(problem, "problem")?;
-    let Some(motion) = motion_arg(Some(motion), lowpass_hz)? else {
-        return Err(PyValueError::new_err("motion: static optimization needs a motion (a .mot/.sto path)"));
-    };
+    let motion = required_motion(motion, lowpass_hz, "static optimization")?;
     if reserves.is_none() && reserve_weight.is_some() {
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
+    let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
     let (so, summary) = interruptible(py, |stop| {
-        let p = problem_with_motion(&source, Some(&motion), lowpass_hz).map_err(py_err)?;
+        let p = problem_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end)).map_err(py_err)?;
         let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
         let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
             .map_err(|sinew::error::FieldError { field, reason }| {
@@ -585,6 +644,50 @@ fn report_dict<'py>(py: Python<'py>, report: &StudyReport) -> PyResult<Bound<'py
     d.set_item("report", to_py(py, report)?)?;
     d.set_item("table", sinew::output::study::table(report))?;
     d.set_item("rows", to_py(py, &sinew::output::study::csv_rows(report))?)?;
+    Ok(d)
+}
+
+/// Inverse dynamics along a motion (`sinew inverse-dynamics`), in memory (nothing is written).
+///
+/// As OpenSim's InverseDynamicsTool: at every frame of `motion` (low-passed at `lowpass_hz`
+/// when given; frames from the last one at or before `t_start` to the last one at or before
+/// `t_end`), τ = M q̈ + c + g − τ_ext with every external load (the problem's and an OpenSim
+/// ExternalLoads file `external_loads`, its data low-passed at `loads_lowpass_hz` if given).
+///
+/// Returns a dict: `t` (F,) in s; `generalized_force` (F, n) in N·m (rotations) or N, columns
+/// in `columns` (OpenSim's `<coordinate>_moment` / `_force`, in OpenSim's multibody-tree
+/// order); `summary` (the CLI's summary.json, with the floating base's residuals).
+#[pyfunction]
+#[pyo3(signature = (problem, motion, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None, t_start=None, t_end=None))]
+#[allow(clippy::too_many_arguments)]
+fn inverse_dynamics<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    motion: &Bound<'py, PyAny>,
+    lowpass_hz: Option<f64>,
+    external_loads: Option<&Bound<'py, PyAny>>,
+    loads_lowpass_hz: Option<f64>,
+    t_start: Option<f64>,
+    t_end: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use sinew::report::inverse_dynamics::{columns, InverseDynamicsSummary};
+    let source = Source::from_py(problem, "problem")?;
+    let motion = required_motion(motion, lowpass_hz, "inverse dynamics")?;
+    let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
+    let (id, summary, cols) = py.detach(|| {
+        let p = problem_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end)).map_err(py_err)?;
+        let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
+        let id = sinew::run::inverse_dynamics::inverse_dynamics(&p).map_err(py_err)?;
+        let summary = InverseDynamicsSummary::of(&p, m, &id);
+        Ok::<_, PyErr>((id, summary, columns(&p.model)))
+    })?;
+    let rows: Vec<Vec<f64>> =
+        id.generalized_force.iter().map(|row| cols.iter().map(|(c, _)| row[*c]).collect()).collect();
+    let d = PyDict::new(py);
+    d.set_item("t", PyArray1::from_vec(py, id.time.clone()))?;
+    d.set_item("generalized_force", rows_array(py, &rows, cols.len())?)?;
+    d.set_item("columns", PyList::new(py, cols.iter().map(|(_, l)| l.as_str()))?)?;
+    d.set_item("summary", to_py(py, &summary)?)?;
     Ok(d)
 }
 
@@ -806,6 +909,7 @@ fn _sinew(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(inspect, m)?)?;
     m.add_function(wrap_pyfunction!(run_study, m)?)?;
     m.add_function(wrap_pyfunction!(static_opt, m)?)?;
+    m.add_function(wrap_pyfunction!(inverse_dynamics, m)?)?;
     m.add_function(wrap_pyfunction!(study_jobs, m)?)?;
     m.add_function(wrap_pyfunction!(run_job, m)?)?;
     m.add_function(wrap_pyfunction!(failed_record, m)?)?;

@@ -340,3 +340,33 @@ def test_compare_along_a_motion_equals_the_cli_with_its_static_opt_row(cli, tmp_
     assert "static_opt" in c["table"]
     with pytest.raises(ValueError, match="reference"):
         sinew.compare(ARM26, resolvers=["qp"], t_end=0.1, reference_sto=ARM26_IK)
+
+
+G10 = ROOT / "tests" / "data" / "opensim" / "gait10dof18musc"
+WALK = dict(lowpass_hz=6.0, external_loads=G10 / "subject01_walk_grf.xml", t_start=0.5, t_end=1.9)
+
+
+def test_inverse_dynamics_with_ground_reactions_equals_the_cli(cli, tmp_path):
+    r = sinew.inverse_dynamics(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", **WALK)
+    cli("inverse-dynamics", G10 / "subject01.osim", "--motion", G10 / "subject01_walk_IK.mot", "--lowpass-hz", 6,
+        "--t-start", 0.5, "--t-end", 1.9, "--external-loads", G10 / "subject01_walk_grf.xml", "--out", tmp_path,
+        "--no-plots")
+    names, rows = read_sto(tmp_path / "inverse_dynamics.sto")
+    assert names[1:] == r["columns"] and names[1:4] == ["pelvis_tilt_moment", "pelvis_tx_force", "pelvis_ty_force"]
+    assert r["generalized_force"].shape == rows[:, 1:].shape == (85, 10)
+    assert np.allclose(r["t"], rows[:, 0], rtol=0, atol=1e-15)
+    assert np.allclose(r["generalized_force"], rows[:, 1:], rtol=1e-12, atol=1e-12)
+    timing = {"mean_us_per_frame"}
+    assert without_timing(r["summary"], timing) == without_timing(load_json(tmp_path / "summary.json"), timing)
+    assert r["summary"]["floating_base"]["body"] == "pelvis"
+
+
+def test_static_opt_balances_the_ground_reactions():
+    bare = sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", lowpass_hz=6.0, t_start=0.5, t_end=1.9)
+    loaded = sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", **WALK)
+    ty = bare["coordinates"].index("pelvis_ty")
+    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
+    # Without the ground the pelvis carries the body weight (728 N RMS); with it the residual (20 N).
+    assert rms(bare["torque"][:, ty]) > 700 and rms(loaded["torque"][:, ty]) < 25
+    with pytest.raises(TypeError, match="external_loads"):
+        sinew.static_opt(ARM26, ARM26_IK, external_loads=3)

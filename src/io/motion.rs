@@ -3,60 +3,81 @@
 //! 1. [`read_table`]: header, labels, rows (times strictly increasing).
 //! 2. [`motion_from_table`]: columns matched **by name** to the model's coordinates, plain
 //!    (`r_elbow_flex`) or as OpenSim 4 state paths (`/jointset/r_elbow/r_elbow_flex/value`);
-//!    rotations in degrees when `inDegrees=yes` (radians when it says `no` or is missing),
-//!    translations (prismatic coordinates) in metres whatever `inDegrees` says. Extra
-//!    columns are ignored and listed; a missing coordinate is an error naming it.
-//! 3. The times must be uniformly spaced (the filter and the spline assume it); the core
-//!    [`Motion`] then applies the optional zero-phase Butterworth low-pass
-//!    ([`crate::math::Lowpass`], e.g. 6 Hz as OpenSim's tools use) and the quintic spline.
+//!    converted as OpenSim's `SimbodyEngine::scaleRotationalDofColumns` does, by each
+//!    coordinate's motion type ([`MotionType`], OpenSim's `Coordinate::getMotionType`): a
+//!    rotational coordinate is in degrees when `inDegrees=yes` (radians when it says `no` or
+//!    is missing); translational coordinates (metres) and coupled ones (their own value)
+//!    are never converted, whatever `inDegrees` says. Extra columns are ignored and listed;
+//!    a missing coordinate is an error naming it.
+//! 3. The times must be (nearly) uniformly spaced; the core [`Motion`] then applies the
+//!    optional zero-phase Butterworth low-pass as OpenSim's tools do ([`crate::math::Lowpass`],
+//!    e.g. 6 Hz; uneven printed times are resampled first) and the quintic spline, and takes
+//!    the frames inside the window (OpenSim's initial and final time, default the file's).
 
 use super::table::{read_table, Table};
+use crate::control::motion::MotionSamples;
 use crate::control::Motion;
 use crate::error::Result;
 use crate::math::Lowpass;
-use crate::model::{JointKind, Model};
+use crate::model::{Model, MotionType};
 use std::path::Path;
 
 /// Largest deviation of a sample time from the uniform grid, as a fraction of the step, for
-/// the table to count as uniformly sampled (`.mot` files print times with 8 decimals).
-pub const UNIFORM_TIME_TOL: f64 = 1e-3;
+/// the table to count as a sampled motion. Printed times jitter (a 600 Hz file printed to 4
+/// decimals is up to 3 % off its grid): the spline takes the times as they are and the filter
+/// resamples them as OpenSim does; a larger gap is a missing stretch of the motion.
+pub const UNIFORM_TIME_TOL: f64 = 0.1;
 
-/// One coordinate of the model as a motion column: its name and whether it is a
-/// translation (metres, never converted from degrees).
+/// One coordinate of the model as a motion column: its name and its motion type (which
+/// decides whether a file in degrees is converted).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CoordinateColumn {
     /// Coordinate name.
     pub name: String,
-    /// Driven by a prismatic joint (m) rather than a revolute one (rad).
-    pub translational: bool,
+    /// What the coordinate measures: only rotational columns are ever in degrees.
+    pub motion: MotionType,
 }
 
 /// The model's coordinates (the order of `q`) as motion columns.
 pub fn coordinate_columns(model: &Model) -> Vec<CoordinateColumn> {
-    let names = model.tree.coordinate_names();
-    names
+    model
+        .tree
+        .coordinate_names()
         .into_iter()
-        .enumerate()
-        .map(|(c, name)| {
-            let translational = model
-                .tree
-                .joints
-                .iter()
-                .find(|j| j.coordinate == Some(c))
-                .is_some_and(|j| j.kind == JointKind::Prismatic);
-            CoordinateColumn { name, translational }
-        })
+        .zip(model.tree.motion_types())
+        .map(|(name, motion)| CoordinateColumn { name, motion: *motion })
         .collect()
 }
 
 /// Read the motion at `path` into `model`'s coordinates (see the module docs).
 pub fn read_motion(path: &Path, model: &Model, lowpass: Option<Lowpass>) -> Result<Motion> {
-    let table = read_table(path)?;
-    motion_from_table(&table, &coordinate_columns(model), lowpass)
+    read_motion_in(path, model, lowpass, (None, None))
 }
 
-/// Match `table`'s columns to `coords` (by name), convert to rad / m, filter, interpolate.
+/// [`read_motion`] with the frames inside the window `(t_start, t_end)` (s, the motion's own
+/// times; each defaults to the file's first or last sample).
+pub fn read_motion_in(path: &Path, model: &Model, lowpass: Option<Lowpass>, window: Window) -> Result<Motion> {
+    let table = read_table(path)?;
+    motion_in_window(&table, &coordinate_columns(model), lowpass, window)
+}
+
+/// Match `table`'s columns to `coords` (by name), convert to the model's units (rotational
+/// columns from degrees when the file says so), filter, interpolate.
 pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Option<Lowpass>) -> Result<Motion> {
+    motion_in_window(table, coords, lowpass, (None, None))
+}
+
+/// OpenSim's initial and final time (s), each defaulting to the file's first or last sample.
+pub type Window = (Option<f64>, Option<f64>);
+
+/// [`motion_from_table`] with the frames inside the window (it must lie inside the file's
+/// times and start before it ends).
+pub fn motion_in_window(
+    table: &Table,
+    coords: &[CoordinateColumn],
+    lowpass: Option<Lowpass>,
+    window: Window,
+) -> Result<Motion> {
     let in_degrees = table.in_degrees().unwrap_or(false);
     let mut used = vec![false; table.labels.len()];
     let mut missing = Vec::new();
@@ -84,7 +105,7 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
                     ));
                 }
                 used[k] = true;
-                let scale = if deg && !c.translational { 1f64.to_radians() } else { 1.0 };
+                let scale = if deg { c.motion.per_display_unit() } else { 1.0 };
                 q.push(table.columns[k].iter().map(|v| v * scale).collect::<Vec<f64>>());
             }
         }
@@ -110,8 +131,8 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
             return Err(table.error(
                 format!("row {} column time", k + 1),
                 format!(
-                    "a motion needs uniformly spaced times (the filter and the spline assume it): {t} s is {dev:.3e} s off \
-                     the grid t₀ + k·{h:.6} s (resample the motion first)"
+                    "a motion needs uniformly spaced times (up to printing jitter): {t} s is {dev:.3e} s off the grid \
+                     t₀ + k·{h:.6} s (a gap in the motion? resample it first)"
                 ),
             ));
         }
@@ -119,13 +140,34 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
     if let Some(f) = &lowpass {
         f.validate_for(h).map_err(|e| e.in_file(&table.path))?;
     }
-    Ok(Motion::from_samples(
-        table.path.clone(),
-        coords.iter().map(|c| c.name.clone()).collect(),
-        table.time.clone(),
+    let window = match window {
+        (None, None) => None,
+        (a, b) => Some(check_window(table, (a.unwrap_or(table.time[0]), b.unwrap_or(table.time[n - 1])))?),
+    };
+    let samples = MotionSamples {
+        path: table.path.clone(),
+        coordinates: coords.iter().map(|c| c.name.clone()).collect(),
+        time: table.time.clone(),
         q,
         ignored,
-        lowpass,
         in_degrees,
-    ))
+    };
+    Ok(Motion::new(samples, lowpass, window))
+}
+
+/// The window `(t_start, t_end)` must start before it ends and lie inside the file's times
+/// (to a millionth of a step, the precision of printed times).
+fn check_window(table: &Table, (t0, t1): (f64, f64)) -> Result<(f64, f64)> {
+    let (first, last) = (table.time[0], table.time[table.time.len() - 1]);
+    let slack = 1e-6 * table.duration() / (table.time.len().max(2) - 1) as f64;
+    if !(t0.is_finite() && t1.is_finite() && t0 < t1) {
+        return Err(table.error("t_start", format!("the window {t0} … {t1} s must start before it ends")));
+    }
+    if t0 < first - slack || t1 > last + slack {
+        return Err(table.error(
+            if t0 < first - slack { "t_start" } else { "t_end" },
+            format!("the window {t0} … {t1} s is not inside the motion's times {first} … {last} s"),
+        ));
+    }
+    Ok((t0, t1))
 }

@@ -8,6 +8,7 @@
 //! numbers through the same kernels.
 
 pub mod actuators;
+pub mod coordinate;
 pub mod curves;
 pub mod function;
 pub mod limits;
@@ -19,6 +20,7 @@ pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
 pub use actuators::{Actuator, ActuatorKind, Actuators};
+pub use coordinate::{display_values, MotionType};
 pub use function::{CoordinateFunction, FunctionSpec};
 pub use limits::{LimitsPatch, MuscleLimits};
 pub use loads::{Load, LoadKind, LoadWorkspace, Loads, TimeSeries};
@@ -164,6 +166,15 @@ impl Model {
     /// Number of muscles `m`.
     pub fn n_muscles(&self) -> usize {
         self.muscles.len()
+    }
+
+    /// A posture `q` (model units) as text in display units, rounded to `decimals`:
+    /// `[a, b] deg` for an all-rotational model, each value with its unit otherwise
+    /// ([`display_values`]).
+    pub fn posture_text(&self, q: &[f64], decimals: i32) -> String {
+        let types = self.tree.motion_types();
+        let shown: Vec<f64> = q.iter().zip(types).map(|(x, t)| t.to_display(*x)).collect();
+        display_values(&shown, types, decimals)
     }
 
     /// Index of the muscle called `name`.

@@ -32,6 +32,7 @@
 //! The kernels are generic over [`Scalar`], so evaluating them on dual numbers gives exact
 //! time derivatives.
 
+use super::coordinate::MotionType;
 use super::function::CoordinateFunction;
 use crate::math::{Dual, Mat3, Scalar, Vec3};
 use nalgebra::{Matrix3, Vector3};
@@ -233,6 +234,8 @@ pub struct Tree {
     moved_by: Vec<Vec<bool>>,
     /// Coordinate names, in the order of `q`.
     coordinates: Vec<String>,
+    /// What each coordinate measures, in the order of `q`.
+    motion_types: Vec<MotionType>,
 }
 
 /// A constant vector as a [`Scalar`] vector.
@@ -259,30 +262,38 @@ fn axis_angle<T: Scalar>(k: &Vector3<f64>, theta: T) -> Mat3<T> {
 }
 
 impl Tree {
-    /// Build a tree; assigns coordinates to the joints that have one (in joint order) and
-    /// merges the bodies of each joint frame. Inputs are assumed validated (unit axes,
-    /// parents before children, positive masses, joint indices in range).
+    /// Build a tree; assigns coordinates to the joints that have one (in joint order), each
+    /// classified by its joint ([`MotionType::classify`]), and merges the bodies of each joint
+    /// frame. Inputs are assumed validated (unit axes, parents before children, positive
+    /// masses, joint indices in range).
     pub fn new(mut joints: Vec<Joint>, bodies: Vec<Body>, gravity: Vector3<f64>) -> Self {
         let mut names = Vec::new();
+        let mut types = Vec::new();
         for j in joints.iter_mut() {
             j.coordinate = if j.kind.has_coordinate() {
                 names.push(j.name.clone());
+                types.push(MotionType::classify([(j.kind, &j.function)]));
                 Some(names.len() - 1)
             } else {
                 None
             };
         }
-        Self::with_coordinates(joints, bodies, gravity, names)
+        Self::with_coordinates(joints, bodies, gravity, names, types)
     }
 
     /// Build a tree whose joints already name their coordinate index (`Joint::coordinate`,
-    /// into `coordinates`; several joints may share one) and their function.
+    /// into `coordinates`; several joints may share one) and their function, with each
+    /// coordinate's motion type (`motion_types`, one per coordinate: classified from the axes
+    /// of its own joint, which the joints alone no longer tell apart from a coupled
+    /// coordinate's).
     pub fn with_coordinates(
         joints: Vec<Joint>,
         bodies: Vec<Body>,
         gravity: Vector3<f64>,
         coordinates: Vec<String>,
+        motion_types: Vec<MotionType>,
     ) -> Self {
+        assert_eq!(coordinates.len(), motion_types.len(), "one motion type per coordinate");
         let n = joints.len();
         let mut links = Vec::with_capacity(n);
         for j in 0..n {
@@ -313,7 +324,7 @@ impl Tree {
                 k = joints[j].parent;
             }
         }
-        Tree { joints, bodies, gravity, links, moved_by, coordinates }
+        Tree { joints, bodies, gravity, links, moved_by, coordinates, motion_types }
     }
 
     /// Number of coordinates (degrees of freedom) `n`.
@@ -324,6 +335,12 @@ impl Tree {
     /// Names of the coordinates, in the order of `q`.
     pub fn coordinate_names(&self) -> Vec<String> {
         self.coordinates.clone()
+    }
+
+    /// What each coordinate measures, in the order of `q` (rotational, translational or
+    /// coupled, as OpenSim classifies it).
+    pub fn motion_types(&self) -> &[MotionType] {
+        &self.motion_types
     }
 
     /// Whether joint `j` moves frame `f` (lies on the path from ground to `f`).
@@ -639,6 +656,53 @@ impl Tree {
             let mo = joint.kind.motion(f.axis[j]);
             jac[c] += (mo.lin + mo.ang.cross(&(x - f.origin[j]))) * f.rate[j];
         }
+    }
+
+    /// Angular Jacobian of joint frame `frame`, one column per coordinate into `jac` (length
+    /// n): `∂ω/∂q̇_c = Σ_j f′_j s_ω,j` over the joints `j` driven by `c` on the path from ground
+    /// to the frame. A pure torque `T` (world frame) on a body of that frame does the
+    /// generalized work `τ_c = (∂ω/∂q̇_c) · T`.
+    pub fn angular_jacobian_into<T: Scalar>(&self, f: &Frames<T>, frame: usize, jac: &mut [Vec3<T>]) {
+        for col in jac.iter_mut() {
+            *col = Vec3::zeros();
+        }
+        for (j, joint) in self.joints.iter().enumerate() {
+            let Some(c) = joint.coordinate else { continue };
+            if self.moves(j, frame) {
+                jac[c] += joint.kind.motion(f.axis[j]).ang * f.rate[j];
+            }
+        }
+    }
+
+    /// The coordinates in OpenSim's multibody-tree order (the order of InverseDynamicsTool's
+    /// columns, `getCoordinatesInMultibodyTreeOrder`): by the depth of the body they move —
+    /// the number of bodies between it and ground — then in the order of `q`. Simbody numbers
+    /// its mobilized bodies level by level from ground, so a walking model lists the pelvis,
+    /// then both hips and the lumbar joint, then both knees, and so on.
+    pub fn multibody_order(&self) -> Vec<usize> {
+        let depth = self.coordinate_depths();
+        let mut order: Vec<usize> = (0..self.dof()).collect();
+        order.sort_by_key(|c| (depth[*c], *c));
+        order
+    }
+
+    /// Per coordinate, the number of body-carrying frames above the first joint it drives
+    /// (0: the joint hangs from ground).
+    pub fn coordinate_depths(&self) -> Vec<usize> {
+        let carries_body: Vec<bool> =
+            (0..self.joints.len()).map(|f| self.bodies.iter().any(|b| b.joint == f)).collect();
+        (0..self.dof())
+            .map(|c| {
+                let Some(j) = self.joints.iter().position(|jt| jt.coordinate == Some(c)) else { return 0 };
+                let mut depth = 0;
+                let mut k = self.joints[j].parent;
+                while let Some(p) = k {
+                    depth += usize::from(carries_body[p]);
+                    k = self.joints[p].parent;
+                }
+                depth
+            })
+            .collect()
     }
 
     /// Position, velocity and Jacobian of a body point at `(q, q̇)` (allocating; for

@@ -5,6 +5,7 @@
 pub mod compare;
 #[cfg(feature = "plots")]
 pub mod figures;
+pub mod inverse_dynamics;
 pub mod opensim;
 #[cfg(feature = "plots")]
 pub mod plot;

@@ -7,6 +7,7 @@
 pub mod actuation;
 pub mod compare;
 pub mod inspect;
+pub mod inverse_dynamics;
 pub mod simulate;
 pub mod static_opt;
 pub mod study;

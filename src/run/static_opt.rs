@@ -5,8 +5,9 @@ use crate::error::{Result, SinewError};
 use crate::problem::Problem;
 use crate::static_opt::along::{static_opt_along_until, MotionStaticOpt, MotionStaticOptSettings};
 
-/// Static optimisation at every frame of `p`'s motion reference; an error when the problem's
-/// reference is not a motion.
+/// Static optimisation at every frame of `p`'s motion reference under the problem's loads
+/// (its `loads` and ExternalLoads: the muscles balance `τ_ID − τ_ext`); an error when the
+/// problem's reference is not a motion.
 pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> Result<MotionStaticOpt> {
     Ok(static_optimization_until(p, settings, &|| false)?.expect("a run nobody stops finishes"))
 }
@@ -25,5 +26,5 @@ pub fn static_optimization_until(
         });
     };
     settings.validate(p.model.dof())?;
-    Ok(static_opt_along_until(&p.model, m, settings, stop))
+    Ok(static_opt_along_until(&p.model, &p.loads, m, settings, stop))
 }

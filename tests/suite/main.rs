@@ -10,10 +10,14 @@ mod alloc_free;
 mod cli;
 #[cfg(feature = "cli")]
 mod closed_loop;
+mod controller_setup;
 mod effort;
+mod external_loads;
+mod filter_opensim;
 mod hardening;
 mod integrator;
 mod kernels;
+mod limits_report;
 mod loads;
 #[cfg(feature = "cli")]
 mod loads_cli;
@@ -22,6 +26,7 @@ mod model_physics;
 #[cfg(feature = "cli")]
 mod motion;
 mod motion_alloc;
+mod motion_types;
 mod muscle_contract_families;
 mod muscle_curves;
 mod muscle_families;

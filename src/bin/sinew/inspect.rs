@@ -1,8 +1,9 @@
 //! `sinew inspect`: M(q), c(q, q̇), g(q), muscle lengths and moment arms at one state.
 
-use crate::args::{load_problem, vector_arg};
+use crate::args::{load_problem, vector_arg, LoadArgs};
 use crate::report::Report;
 use anyhow::Result;
+use sinew::model::MotionType;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -27,31 +28,42 @@ fn point_arg(p: &sinew::Problem, q: &[f64], qd: &[f64], arg: &str) -> Result<sin
     })
 }
 
-pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool, points: &[String]) -> Result<Report> {
-    let p = load_problem(problem)?;
+/// What `sinew inspect` was asked for.
+pub struct InspectArgs<'a> {
+    pub q: &'a [f64],
+    pub qd: Option<&'a [f64]>,
+    pub deg: bool,
+    pub json: bool,
+    pub points: &'a [String],
+    /// The time of the loads (s, the run's clock).
+    pub t: f64,
+    pub loads: &'a LoadArgs,
+}
+
+pub fn run(problem: &Path, a: &InspectArgs) -> Result<Report> {
+    let InspectArgs { q, qd, deg, json, points, t, loads } = *a;
+    let p = load_problem(problem, loads)?;
     let n = p.model.dof();
-    let q = vector_arg("q", q, n, deg)?;
+    let types = p.model.tree.motion_types();
+    let q = vector_arg("q", q, types, deg)?;
     let qd = match qd {
-        Some(v) => vector_arg("qd", v, n, deg)?,
+        Some(v) => vector_arg("qd", v, types, deg)?,
         None => vec![0.0; n],
     };
     let d = p.model.dynamics(&q, &qd);
     let k = p.model.muscle_kinematics(&q, &qd);
     let coordinates = p.model.tree.coordinate_names();
     let points = points.iter().map(|a| point_arg(&p, &q, &qd, a)).collect::<Result<Vec<_>>>()?;
+    let loads = sinew::run::inspect::LoadInspection::all(&p, &q, &qd, t);
     if json {
         let mut v = sinew::run::inspect::Inspection::at(&p, &q, &qd);
         v.points = points;
-        return Ok(Report::text(serde_json::to_string_pretty(&v)? + "\n"));
+        v.loads = loads;
+        return Ok(Report { stdout: serde_json::to_string_pretty(&v)? + "\n", warnings: p.notes.clone() });
     }
     let mut s = String::new();
-    writeln!(
-        s,
-        "{} at q = {:?} deg, q̇ = {:?} rad/s",
-        p.name,
-        q.iter().map(|x| round(x.to_degrees(), 4)).collect::<Vec<_>>(),
-        qd
-    )?;
+    let speeds = if types.iter().all(|t| *t == MotionType::Rotational) { "rad/s" } else { "rad/s or m/s" };
+    writeln!(s, "{} at q = {}, q̇ = {:?} {speeds}", p.name, p.model.posture_text(&q, 4), qd)?;
     writeln!(s, "joints: {}", coordinates.join(", "))?;
     writeln!(s, "mass matrix M(q) (kg·m²):")?;
     for r in rows(&d.mass_matrix) {
@@ -65,6 +77,9 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
         let arms: Vec<String> = k.moment_arms.row(i).iter().map(|x| format!("{:8.2}", x * 1000.0)).collect();
         writeln!(s, "{:<18} {:>10.5}  {}", mu.name, k.length[i], arms.join(" "))?;
     }
+    for l in &loads {
+        writeln!(s, "load {} ({}) at t = {t} s: τ_ext (N·m or N) {}", l.name, l.kind, fmt_vec(&l.generalized_force))?;
+    }
     for pt in &points {
         writeln!(s, "point {}:{:?} (body frame, m):", pt.body, pt.point)?;
         writeln!(s, "  position (m): {}", fmt_vec(&pt.position))?;
@@ -73,12 +88,7 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
             writeln!(s, "  ∂{axis}/∂q: {}", fmt_vec(r))?;
         }
     }
-    Ok(Report::text(s))
-}
-
-pub fn round(x: f64, d: i32) -> f64 {
-    let s = 10f64.powi(d);
-    (x * s).round() / s
+    Ok(Report { stdout: s, warnings: p.notes.clone() })
 }
 
 fn fmt_vec(v: &[f64]) -> String {

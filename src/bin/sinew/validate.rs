@@ -1,14 +1,13 @@
 //! `sinew validate`: load and check a problem; print a short summary.
 
-use crate::args::load_problem;
-use crate::inspect::round;
+use crate::args::{load_problem, LoadArgs};
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub fn run(problem: &Path) -> Result<Report> {
-    let p = load_problem(problem)?;
+pub fn run(problem: &Path, loads: &LoadArgs) -> Result<Report> {
+    let p = load_problem(problem, loads)?;
     sinew::run::actuation::check_actuated(&p)?;
     let m = &p.model;
     let mut s = String::new();
@@ -28,11 +27,7 @@ pub fn run(problem: &Path) -> Result<Report> {
         m.muscles.iter().map(|mu| mu.name.as_str()).collect::<Vec<_>>().join(", ")
     )?;
     writeln!(s, "  total mass: {:.5} kg", m.tree.total_mass())?;
-    writeln!(
-        s,
-        "  reference target: {:?} deg",
-        p.reference.target().iter().map(|x| round(x.to_degrees(), 3)).collect::<Vec<_>>()
-    )?;
+    writeln!(s, "  reference target: {}", m.posture_text(&p.reference.target(), 3))?;
     if !p.actuators.is_empty() {
         writeln!(
             s,
@@ -50,5 +45,12 @@ pub fn run(problem: &Path) -> Result<Report> {
         )?;
     }
     writeln!(s, "  resolver: {}", p.resolver.kind)?;
-    Ok(Report::text(s))
+    // Ground reactions (the forces of an ExternalLoads file) are listed; other loads are in the
+    // problem file for all to see.
+    let grf: Vec<&str> =
+        p.loads.items.iter().filter(|l| l.kind.name() == "external_force").map(|l| l.name.as_str()).collect();
+    if !grf.is_empty() {
+        writeln!(s, "  external forces: {} ({})", grf.len(), grf.join(", "))?;
+    }
+    Ok(Report { stdout: s, warnings: p.notes.clone() })
 }
