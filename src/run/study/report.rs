@@ -159,7 +159,7 @@ impl Serialize for Streamed<'_, '_> {
         for i in 0..p.study.total_jobs {
             let item = p.records.record(i).and_then(|r| match r {
                 Some(r) if self.changes => run_change(p.study, p.records.as_ref(), &r).map(|c| c.map(Item::Change)),
-                Some(r) => Ok(Some(Item::Run(r))),
+                Some(r) => Ok(Some(Item::Run(Box::new(r)))),
                 None => Ok(None),
             });
             match item {
@@ -181,7 +181,7 @@ impl Serialize for Streamed<'_, '_> {
 }
 
 enum Item {
-    Run(RunRecord),
+    Run(Box<RunRecord>),
     Change(RunChange),
 }
 
