@@ -1,61 +1,271 @@
-//! Writing result files safely: each file is written to a temporary sibling with a name unique
-//! to this call (process id + a process-wide counter), flushed to disk and renamed into place.
-//! An interrupted or failed write never leaves a half-written file over a good one, two runs
-//! writing into the same folder never share a temporary file, and a failed write removes its
-//! temporary file.
+//! Writing result files safely, one writer for every command and format ([`AtomicFile`],
+//! [`write_atomic`]).
+//!
+//! * **Regular files** (existing or not) are written to a temporary sibling with a name
+//!   unique to this call ([`temporary_sibling`]), flushed to disk and renamed into place. An
+//!   interrupted or failed write never leaves a half-written file over a good one, two runs
+//!   writing into the same folder never share a temporary file, and a failed write removes
+//!   its temporary file; so does a signal ([`super::temporaries`]).
+//! * **Symbolic links** are followed: the file they point at is replaced (beside it, so the
+//!   rename stays on its file system) and the link stays a link.
+//! * **Anything else** — a FIFO, a character or block device such as `/dev/stdout` or
+//!   `/dev/null`, a socket — is written through, in place, as a shell's `>` would: it is
+//!   never replaced by a regular file.
+//! * **Flushing.** The flush to disk (`fsync`) comes before the rename, so that even after a
+//!   power cut a file is either the old one or the whole new one. A program that writes
+//!   several files and then exits can take the flushes off its critical path with
+//!   [`defer_flushes`]: each file's flush and rename then run on a thread of their own while
+//!   the program goes on (the flushes overlap, and a file system commits concurrent flushes
+//!   together), and [`DeferredFlushes::finish`] waits for all of them.
 
 use crate::error::{Result, SinewError};
+use crate::io::temporaries::{sweep_stale_temporaries, try_lock, LiveTemporary};
+pub use crate::io::temporaries::{temporary_sibling, TEMP_MARKER};
+use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
 
-/// Marker in the names of temporary files (`.<name>.tmp<pid>-<counter>`).
-pub const TEMP_MARKER: &str = ".tmp";
+/// Symbolic links followed from an output path before giving up (Linux's `MAXSYMLINKS`).
+const MAX_SYMLINKS: usize = 40;
 
-/// Create `dir` (and parents).
+/// Create `dir` (and parents), and remove the temporaries that dead processes left in it
+/// ([`sweep_stale_temporaries`]): every command calls this for its output folder before it
+/// writes there.
 pub fn ensure_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| SinewError::Io {
         path: dir.to_path_buf(),
         action: "create directory",
         source,
-    })
+    })?;
+    sweep_stale_temporaries(dir);
+    Ok(())
 }
 
-/// A temporary name beside `path` that no other call, in this or another process, uses:
-/// `.<file name>.tmp<pid>-<n>` with `n` from a process-wide counter.
-pub fn temporary_sibling(path: &Path) -> PathBuf {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let mut name = std::ffi::OsString::from(".");
-    name.push(path.file_name().unwrap_or_default());
-    name.push(format!("{TEMP_MARKER}{}-{n}", std::process::id()));
-    path.with_file_name(name)
+/// Where a write to a path lands.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Destination {
+    /// A regular file, existing or not, at this path (symbolic links followed): replaced
+    /// atomically through a temporary sibling.
+    File(PathBuf),
+    /// A file that is not a regular file (FIFO, device, socket; symbolic links followed):
+    /// written through in place.
+    Special(PathBuf),
 }
 
-/// Write `bytes` to `path` atomically: a new temporary sibling ([`temporary_sibling`]) is
-/// written, synced to disk and renamed over `path`. On any failure the temporary file is
-/// removed and `path` is left as it was.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temporary_sibling(path);
-    let written = (|| -> std::io::Result<()> {
-        let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })();
-    if let Err(source) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(SinewError::Io { path: path.to_path_buf(), action: "write", source });
+/// The destination of a write to `path`: symbolic links followed (relative ones from the
+/// link's folder, at most [`MAX_SYMLINKS`]); a missing path or a dangling link's target is a
+/// new regular file; a folder counts as a regular file (replacing it then fails).
+pub fn destination(path: &Path) -> std::io::Result<Destination> {
+    let mut p = path.to_path_buf();
+    for _ in 0..=MAX_SYMLINKS {
+        let md = match std::fs::symlink_metadata(&p) {
+            Ok(md) => md,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Destination::File(p)),
+            Err(e) => return Err(e),
+        };
+        let t = md.file_type();
+        if t.is_symlink() {
+            let link = std::fs::read_link(&p)?;
+            p = match p.parent() {
+                Some(parent) if link.is_relative() => parent.join(link),
+                _ => link,
+            };
+        } else if t.is_file() || t.is_dir() {
+            return Ok(Destination::File(p));
+        } else {
+            return Ok(Destination::Special(p));
+        }
     }
-    std::fs::rename(&tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        SinewError::Io { path: path.to_path_buf(), action: "write", source }
-    })
+    Err(std::io::Error::other(format!("more than {MAX_SYMLINKS} levels of symbolic links")))
+}
+
+/// One output being written: a temporary beside the destination, renamed into place by
+/// [`AtomicFile::commit`] (or the special file itself, written through). Dropped without
+/// commit, it removes its temporary and leaves the destination as it was.
+#[derive(Debug)]
+pub struct AtomicFile {
+    /// The path as given (named in errors).
+    path: PathBuf,
+    /// Where the bytes go: the file written (the temporary, or the special file).
+    file: Option<File>,
+    /// For a regular destination: the temporary, its registration and the destination.
+    replace: Option<Replace>,
+}
+
+#[derive(Debug)]
+struct Replace {
+    tmp: PathBuf,
+    live: LiveTemporary,
+    target: PathBuf,
+}
+
+impl AtomicFile {
+    /// Start writing `path` (see the module docs for where the bytes go).
+    pub fn create(path: &Path) -> Result<AtomicFile> {
+        let io = |source| SinewError::Io { path: path.to_path_buf(), action: "write", source };
+        match destination(path).map_err(io)? {
+            Destination::Special(target) => {
+                let file = std::fs::OpenOptions::new().write(true).open(&target).map_err(io)?;
+                Ok(AtomicFile { path: path.to_path_buf(), file: Some(file), replace: None })
+            }
+            Destination::File(target) => {
+                let tmp = temporary_sibling(&target);
+                let live = LiveTemporary::register(&tmp);
+                let file = std::fs::OpenOptions::new().write(true).create_new(true).open(&tmp).map_err(io)?;
+                // The lock tells a sweep in another process that this temporary is in use.
+                try_lock(&file);
+                Ok(AtomicFile {
+                    path: path.to_path_buf(),
+                    file: Some(file),
+                    replace: Some(Replace { tmp, live, target }),
+                })
+            }
+        }
+    }
+
+    fn io(&self, source: std::io::Error) -> SinewError {
+        SinewError::Io { path: self.path.clone(), action: "write", source }
+    }
+
+    /// The temporary being written (`None` for a special file, written in place).
+    pub fn temporary(&self) -> Option<&Path> {
+        self.replace.as_ref().map(|r| r.tmp.as_path())
+    }
+
+    /// Put the file in place: flush it to disk and rename the temporary over the destination
+    /// (on a thread of its own under [`defer_flushes`]; the error, if any, then comes from
+    /// [`DeferredFlushes::finish`]). A special file has nothing more to do.
+    pub fn commit(mut self) -> Result<()> {
+        let file = self.file.take().expect("an AtomicFile is committed once");
+        let Some(Replace { tmp, live, target }) = self.replace.take() else { return Ok(()) };
+        let path = self.path.clone();
+        let job = move || {
+            let done = file.sync_all().and_then(|()| std::fs::rename(&tmp, &target));
+            drop(file);
+            if done.is_err() {
+                let _ = std::fs::remove_file(&tmp);
+            }
+            drop(live);
+            done.map_err(|source| SinewError::Io { path, action: "write", source })
+        };
+        defer_or_run(job)
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.file.as_mut().expect("an AtomicFile is written before its commit").write(buf)
+    }
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.file.as_mut().expect("an AtomicFile is written before its commit").write_all(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.as_mut().map_or(Ok(()), |f| f.flush())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        drop(self.file.take());
+        if let Some(r) = self.replace.take() {
+            let _ = std::fs::remove_file(&r.tmp);
+        }
+    }
+}
+
+/// Write `bytes` to `path` through one [`AtomicFile`]: a regular file is replaced atomically
+/// (its temporary written, flushed and renamed over it); on any failure the temporary is
+/// removed and `path` is left as it was. A FIFO or device is written through.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes).map_err(|e| f.io(e))?;
+    f.commit()
 }
 
 /// Write a value as pretty JSON, atomically.
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let text = serde_json::to_string_pretty(value).expect("summaries serialise");
     write_atomic(path, (text + "\n").as_bytes())
+}
+
+type FlushJob = std::thread::JoinHandle<Result<()>>;
+
+/// The flushes running under [`defer_flushes`] (`None` when flushes are not deferred).
+static DEFERRED: Mutex<Option<Vec<FlushJob>>> = Mutex::new(None);
+
+fn defer_or_run(job: impl FnOnce() -> Result<()> + Send + 'static) -> Result<()> {
+    let mut pending = DEFERRED.lock().unwrap_or_else(|e| e.into_inner());
+    let Some(list) = pending.as_mut() else {
+        drop(pending);
+        return job();
+    };
+    // `job` is kept when no thread can be made, and then run here.
+    let slot = std::sync::Arc::new(Mutex::new(Some(job)));
+    let theirs = slot.clone();
+    let spawned = std::thread::Builder::new().name("sinew-flush".into()).spawn(move || {
+        let job = theirs.lock().unwrap_or_else(|e| e.into_inner()).take();
+        job.map_or(Ok(()), |j| j())
+    });
+    match spawned {
+        Ok(handle) => {
+            list.push(handle);
+            Ok(())
+        }
+        Err(_) => {
+            drop(pending);
+            let job = slot.lock().unwrap_or_else(|e| e.into_inner()).take();
+            job.map_or(Ok(()), |j| j())
+        }
+    }
+}
+
+/// From now on, [`AtomicFile::commit`] (and so [`write_atomic`]) hands each regular file's
+/// flush and rename to a thread of its own and returns at once; the file appears when its
+/// flush is done. For a program that writes its outputs and exits: it calls
+/// [`DeferredFlushes::finish`] before it reports success (dropping the guard waits too), and
+/// may wait earlier with [`wait_for_flushes`]. Process-wide; a library never calls it.
+pub fn defer_flushes() -> DeferredFlushes {
+    DEFERRED.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert_with(Vec::new);
+    DeferredFlushes(())
+}
+
+/// Wait for the flushes handed off so far under [`defer_flushes`] (deferral stays on; without
+/// it there is nothing to wait for). Returns the seconds waited, or the first error.
+pub fn wait_for_flushes() -> Result<f64> {
+    let clock = Instant::now();
+    let jobs = std::mem::take(DEFERRED.lock().unwrap_or_else(|e| e.into_inner()).as_mut().unwrap_or(&mut Vec::new()));
+    let mut first = Ok(());
+    for j in jobs {
+        let r = j.join().unwrap_or_else(|_| {
+            Err(SinewError::Infeasible { context: "writing outputs".into(), reason: "a flush thread panicked".into() })
+        });
+        if first.is_ok() {
+            first = r;
+        }
+    }
+    first.map(|()| clock.elapsed().as_secs_f64())
+}
+
+/// The guard of [`defer_flushes`].
+#[derive(Debug)]
+pub struct DeferredFlushes(());
+
+impl DeferredFlushes {
+    /// Wait for every flush and end the deferral; the first error, if any.
+    pub fn finish(self) -> Result<()> {
+        let r = wait_for_flushes().map(|_| ());
+        *DEFERRED.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        r
+    }
+}
+
+impl Drop for DeferredFlushes {
+    fn drop(&mut self) {
+        let _ = wait_for_flushes();
+        *DEFERRED.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
 }
 
 #[cfg(test)]

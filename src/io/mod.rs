@@ -1,7 +1,8 @@
 //! The boundary: every file format sinew reads or writes, converted into core types here and
 //! nowhere else — problem files ([`problem`]), OpenSim models ([`osim`]), motions and tables
 //! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), study files
-//! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`]).
+//! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`], their temporaries in
+//! [`temporaries`]).
 
 pub mod atomic;
 pub mod loads;
@@ -11,6 +12,7 @@ pub mod osim;
 pub mod problem;
 pub mod study;
 pub mod table;
+pub mod temporaries;
 
 use crate::error::{Result, SinewError};
 use std::path::Path;

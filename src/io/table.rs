@@ -20,8 +20,10 @@
 //! the row or column and the reason.
 
 use crate::error::{Result, SinewError};
+use crate::io::atomic::AtomicFile;
 use crate::model::TimeSeries;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// A table read from a file: the time column and the named data columns.
@@ -337,13 +339,23 @@ pub fn write_table(
 /// The text [`write_table`] writes.
 pub fn format_table(name: &str, kind: TableKind, labels: &[String], time: &[f64], rows: &[Vec<f64>]) -> String {
     let mut s = String::with_capacity(64 + time.len() * (labels.len() + 1) * 24);
+    format_table_header(&mut s, name, kind, labels, time.len());
+    for (t, row) in time.iter().zip(rows) {
+        format_table_row(&mut s, *t, row.iter().copied());
+    }
+    s
+}
+
+/// The header of a table of `rows` rows, its column labels included (what [`format_table`]
+/// writes before the rows).
+fn format_table_header(s: &mut String, name: &str, kind: TableKind, labels: &[String], rows: usize) {
     let degrees = match kind {
         TableKind::Motion => "yes",
         TableKind::Storage => "no",
     };
     let _ = writeln!(s, "{name}");
     let _ = writeln!(s, "version=1");
-    let _ = writeln!(s, "nRows={}", time.len());
+    let _ = writeln!(s, "nRows={rows}");
     let _ = writeln!(s, "nColumns={}", labels.len() + 1);
     let _ = writeln!(s, "inDegrees={degrees}");
     let _ = writeln!(s, "DataType=double");
@@ -356,15 +368,90 @@ pub fn format_table(name: &str, kind: TableKind, labels: &[String], time: &[f64]
         s.push_str(l);
     }
     s.push('\n');
-    for (t, row) in time.iter().zip(rows) {
-        format_number(&mut s, *t);
-        for v in row {
-            s.push('\t');
-            format_number(&mut s, *v);
-        }
-        s.push('\n');
+}
+
+/// One row of a table: the time, then the values, tab-separated.
+fn format_table_row(s: &mut String, t: f64, values: impl Iterator<Item = f64>) {
+    format_number(s, t);
+    for v in values {
+        s.push('\t');
+        format_number(s, v);
     }
-    s
+    s.push('\n');
+}
+
+/// A table written row by row as it is made (memory does not grow with its length), through
+/// the one output writer ([`AtomicFile`]): the same bytes as [`write_table`]. The header
+/// names the number of rows announced at [`TableStream::create`]; should a different number
+/// of rows arrive, [`TableStream::commit`] writes the table again with the right header.
+pub struct TableStream {
+    path: PathBuf,
+    name: String,
+    kind: TableKind,
+    labels: Vec<String>,
+    planned_rows: usize,
+    rows: usize,
+    header_bytes: u64,
+    out: std::io::BufWriter<AtomicFile>,
+    line: String,
+}
+
+impl TableStream {
+    /// Start writing `path`, a table of (probably) `planned_rows` rows.
+    pub fn create(path: &Path, name: &str, kind: TableKind, labels: &[String], planned_rows: usize) -> Result<Self> {
+        let mut line = String::new();
+        format_table_header(&mut line, name, kind, labels, planned_rows);
+        let mut out = std::io::BufWriter::with_capacity(1 << 16, AtomicFile::create(path)?);
+        out.write_all(line.as_bytes()).map_err(|e| io_error(path, e))?;
+        Ok(TableStream {
+            path: path.to_path_buf(),
+            name: name.to_string(),
+            kind,
+            labels: labels.to_vec(),
+            planned_rows,
+            rows: 0,
+            header_bytes: line.len() as u64,
+            out,
+            line,
+        })
+    }
+
+    /// Append one row (one value per label).
+    pub fn push_row(&mut self, t: f64, values: impl Iterator<Item = f64>) -> Result<()> {
+        self.line.clear();
+        format_table_row(&mut self.line, t, values);
+        self.rows += 1;
+        self.out.write_all(self.line.as_bytes()).map_err(|e| io_error(&self.path, e))
+    }
+
+    /// Put the table in place (see [`AtomicFile::commit`]).
+    pub fn commit(self) -> Result<()> {
+        let path = self.path.clone();
+        let file = self.out.into_inner().map_err(|e| io_error(&path, e.into_error()))?;
+        if self.rows == self.planned_rows {
+            return file.commit();
+        }
+        // Another number of rows than announced: the header again, then the rows written.
+        let Some(tmp) = file.temporary().map(Path::to_path_buf) else { return file.commit() };
+        let mut header = String::new();
+        format_table_header(&mut header, &self.name, self.kind, &self.labels, self.rows);
+        let mut fixed = AtomicFile::create(&path)?;
+        let copied = (|| -> std::io::Result<()> {
+            use std::io::Seek;
+            let mut body = std::fs::File::open(&tmp)?;
+            body.seek(std::io::SeekFrom::Start(self.header_bytes))?;
+            fixed.write_all(header.as_bytes())?;
+            std::io::copy(&mut body, &mut fixed)?;
+            Ok(())
+        })();
+        drop(file);
+        copied.map_err(|e| io_error(&path, e))?;
+        fixed.commit()
+    }
+}
+
+fn io_error(path: &Path, source: std::io::Error) -> SinewError {
+    SinewError::Io { path: path.to_path_buf(), action: "write", source }
 }
 
 /// Append `x` in its shortest decimal form that reads back to the same `f64` (Rust's `{}`),

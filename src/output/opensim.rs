@@ -6,86 +6,109 @@
 
 use crate::error::Result;
 use crate::io::motion::coordinate_columns;
-use crate::io::table::{write_table, TableKind};
+use crate::io::table::{write_table, TableKind, TableStream};
 use crate::model::Model;
 use crate::sim::{Observer, RunInfo, StepRecord};
 use crate::static_opt::along::MotionStaticOpt;
 use std::path::{Path, PathBuf};
 
-/// File names written by [`OpenSimResults::write`].
+/// File names written by [`OpenSimResults`].
 pub const MOTION_FILE: &str = "motion.mot";
 /// Activations of a run.
 pub const ACTIVATION_FILE: &str = "activation.sto";
 /// Muscle forces of a run.
 pub const FORCE_FILE: &str = "force.sto";
 
-/// Collects `q`, activations and forces of every record.
-#[derive(Clone, Debug, Default)]
+/// Streams `q`, activations and forces of every record into `motion.mot`, `activation.sto`
+/// and `force.sto` as the run goes (memory does not grow with the run's length): the files
+/// are opened at the run's start ([`Observer::start`]) and put in place by
+/// [`OpenSimResults::commit`]; dropped without commit, they leave no file behind.
 pub struct OpenSimResults {
     coordinates: Vec<String>,
     /// Per coordinate: rad → deg factor (1 for translations).
     scale: Vec<f64>,
     muscles: Vec<String>,
-    time: Vec<f64>,
-    q: Vec<Vec<f64>>,
-    activation: Vec<Vec<f64>>,
-    force: Vec<Vec<f64>>,
+    dir: PathBuf,
+    name: String,
+    /// The three tables (motion, activation, force) once the run started.
+    tables: Option<[TableStream; 3]>,
+    /// The first error (opening a file at the start), reported at the first record.
+    error: Option<crate::SinewError>,
+    rows: usize,
 }
 
 impl OpenSimResults {
-    /// A recorder for `model` (translations stay in metres in `motion.mot`).
-    pub fn new(model: &Model) -> Self {
+    /// A recorder for `model` writing into `dir`, tables named after `name` (translations
+    /// stay in metres in `motion.mot`).
+    pub fn new(model: &Model, dir: &Path, name: &str) -> Self {
         let cols = coordinate_columns(model);
         OpenSimResults {
             scale: cols.iter().map(|c| if c.translational { 1.0 } else { 1f64.to_degrees() }).collect(),
             coordinates: cols.into_iter().map(|c| c.name).collect(),
             muscles: model.muscles.iter().map(|m| m.name.clone()).collect(),
-            ..OpenSimResults::default()
+            dir: dir.to_path_buf(),
+            name: name.to_string(),
+            tables: None,
+            error: None,
+            rows: 0,
         }
     }
 
     /// Records so far.
     pub fn len(&self) -> usize {
-        self.time.len()
+        self.rows
     }
 
     /// No records yet.
     pub fn is_empty(&self) -> bool {
-        self.time.is_empty()
+        self.rows == 0
     }
 
-    /// Write `motion.mot`, `activation.sto` and `force.sto` into `dir` (atomically each);
-    /// returns the files written.
-    pub fn write(&self, dir: &Path, name: &str) -> Result<Vec<PathBuf>> {
-        let files = [
-            (MOTION_FILE, TableKind::Motion, &self.coordinates, &self.q, format!("{name}_motion")),
-            (ACTIVATION_FILE, TableKind::Storage, &self.muscles, &self.activation, format!("{name}_activation")),
-            (FORCE_FILE, TableKind::Storage, &self.muscles, &self.force, format!("{name}_force")),
-        ];
+    /// Put `motion.mot`, `activation.sto` and `force.sto` in place (atomically each); returns
+    /// the files written.
+    pub fn commit(mut self) -> Result<Vec<PathBuf>> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        let Some(tables) = self.tables.take() else { return Ok(Vec::new()) };
         let mut out = Vec::new();
-        for (file, kind, labels, rows, title) in files {
-            let p = dir.join(file);
-            write_table(&p, &title, kind, labels, &self.time, rows)?;
-            out.push(p);
+        for (t, file) in tables.into_iter().zip([MOTION_FILE, ACTIVATION_FILE, FORCE_FILE]) {
+            t.commit()?;
+            out.push(self.dir.join(file));
         }
         Ok(out)
+    }
+
+    fn open(&self, records: usize) -> Result<[TableStream; 3]> {
+        let name = &self.name;
+        let open = |file: &str, kind, labels: &[String], title: String| {
+            TableStream::create(&self.dir.join(file), &title, kind, labels, records)
+        };
+        Ok([
+            open(MOTION_FILE, TableKind::Motion, &self.coordinates, format!("{name}_motion"))?,
+            open(ACTIVATION_FILE, TableKind::Storage, &self.muscles, format!("{name}_activation"))?,
+            open(FORCE_FILE, TableKind::Storage, &self.muscles, format!("{name}_force"))?,
+        ])
     }
 }
 
 impl Observer for OpenSimResults {
     fn start(&mut self, info: &RunInfo) {
-        let k = info.records.min(1 << 20);
-        self.time.reserve(k);
-        self.q.reserve(k);
-        self.activation.reserve(k);
-        self.force.reserve(k);
+        match self.open(info.records) {
+            Ok(t) => self.tables = Some(t),
+            Err(e) => self.error = Some(e),
+        }
     }
 
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
-        self.time.push(rec.t);
-        self.q.push(rec.q.iter().zip(&self.scale).map(|(q, s)| q * s).collect());
-        self.activation.push(rec.activation.iter().copied().collect());
-        self.force.push(rec.phi.iter().copied().collect());
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        let Some([motion, activation, force]) = self.tables.as_mut() else { return Ok(()) };
+        motion.push_row(rec.t, rec.q.iter().zip(&self.scale).map(|(q, s)| q * s))?;
+        activation.push_row(rec.t, rec.activation.iter().copied())?;
+        force.push_row(rec.t, rec.phi.iter().copied())?;
+        self.rows += 1;
         Ok(())
     }
 }

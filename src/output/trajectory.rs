@@ -3,6 +3,7 @@
 //! memory ([`write_trace_csv`]).
 
 use crate::error::{Result, SinewError};
+use crate::io::atomic::AtomicFile;
 use crate::resolver::ResolveStatus;
 use crate::sim::{Observer, RunInfo, StepRecord, Trace};
 use std::io::Write;
@@ -105,25 +106,20 @@ pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<(
     Ok(())
 }
 
-/// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`): rows go to a
-/// temporary sibling of the target, [`CsvTrace::commit`] moves it into place, and a
+/// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`) through the
+/// one output writer, [`AtomicFile`]: rows go to a temporary sibling of the target (or
+/// straight into a FIFO or device), [`CsvTrace::commit`] moves it into place, and a
 /// `CsvTrace` dropped without commit removes the temporary file.
 pub struct CsvTrace {
     path: PathBuf,
-    tmp: PathBuf,
-    out: Option<std::io::BufWriter<std::fs::File>>,
+    out: Option<std::io::BufWriter<AtomicFile>>,
 }
 
 impl CsvTrace {
     /// Start writing `path` (through a temporary sibling).
     pub fn create(path: &Path) -> Result<CsvTrace> {
-        let tmp = crate::io::atomic::temporary_sibling(path);
-        let file = std::fs::File::create(&tmp).map_err(|source| SinewError::Io {
-            path: tmp.clone(),
-            action: "write",
-            source,
-        })?;
-        Ok(CsvTrace { path: path.to_path_buf(), tmp, out: Some(std::io::BufWriter::new(file)) })
+        let file = AtomicFile::create(path)?;
+        Ok(CsvTrace { path: path.to_path_buf(), out: Some(std::io::BufWriter::new(file)) })
     }
 
     fn io(&self, source: std::io::Error) -> SinewError {
@@ -135,17 +131,7 @@ impl CsvTrace {
     pub fn commit(mut self) -> Result<()> {
         let out = self.out.take().expect("a CsvTrace is committed once");
         let file = out.into_inner().map_err(|e| self.io(e.into_error()))?;
-        file.sync_all().map_err(|e| self.io(e))?;
-        drop(file);
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| self.io(e))
-    }
-}
-
-impl Drop for CsvTrace {
-    fn drop(&mut self) {
-        if self.out.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
+        file.commit()
     }
 }
 

@@ -156,6 +156,30 @@ pub struct Violations {
     pub steps: usize,
 }
 
+/// Where the wall time of one command went (s): `summary.json`'s `wall_split_s`, filled in by
+/// the command line (the parts after the computation are not the library's). The parts add up
+/// to `total`; the flushes to disk run beside the other parts and count only where the command
+/// waited for them.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct WallSplit {
+    /// Reading and checking the inputs and everything else before the computation (for a run:
+    /// the initial state and, with unknown point loads, the nominal run).
+    pub setup: f64,
+    /// The computation: the simulation loop without its recording, or the frames of static
+    /// optimisation.
+    pub compute: f64,
+    /// Recording during the loop: `trajectory.csv` and OpenSim rows, this summary, `so_distance`.
+    pub recording: f64,
+    /// Writing the files after the computation (tables, JSON; handed to the operating system).
+    pub writing: f64,
+    /// Drawing and encoding the figures.
+    pub figures: f64,
+    /// Waiting for the flushes to disk still running when everything else was done.
+    pub flush_wait: f64,
+    /// The command, from its start to this summary.
+    pub total: f64,
+}
+
 /// The summary of one run (`summary.json`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct RunSummary {
@@ -193,6 +217,9 @@ pub struct RunSummary {
     /// times.
     #[serde(default)]
     pub recording_wall_time_s: f64,
+    /// Where the command's wall time went (the command line fills it in; `None` elsewhere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_split_s: Option<WallSplit>,
     /// External loads: work, peak forces, deviation of unknown point loads ([`crate::model::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::report::loads::LoadSummary>,
@@ -490,6 +517,7 @@ impl SummaryBuilder {
             },
             wall_time_s: run.wall_time_s,
             recording_wall_time_s: run.recording_wall_time_s,
+            wall_split_s: None,
             loads: self.loads.finish(),
         }
     }

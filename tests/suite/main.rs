@@ -29,6 +29,9 @@ mod osim_import;
 mod problem_errors;
 mod qp_agreement;
 mod qp_resolver;
+mod reliability;
+#[cfg(feature = "cli")]
+mod reliability_cli;
 mod static_opt;
 #[cfg(feature = "cli")]
 mod study;

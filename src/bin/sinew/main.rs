@@ -177,6 +177,10 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
+    // A signal removes the temporaries of the files being written; their flushes to disk run
+    // beside the command and end before it reports.
+    sinew::io::temporaries::remove_temporaries_on_signal();
+    let flushes = sinew::io::atomic::defer_flushes();
     let r = match cli.command {
         Command::Validate { problem } => validate::run(&problem),
         Command::Inspect { problem, q, qd, deg, json, points } => {
@@ -194,6 +198,11 @@ fn main() -> ExitCode {
         Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, reserves, reserve_weight } => {
             static_opt::run(&problem, &motion, lowpass_hz, out, no_plots, reserves, reserve_weight)
         }
+    };
+    let r = match (r, flushes.finish()) {
+        (Ok(report), Ok(())) => Ok(report),
+        (Err(e), _) => Err(e),
+        (Ok(_), Err(e)) => Err(e.into()),
     };
     let report = match r {
         Ok(report) => report,

@@ -4,34 +4,37 @@ use crate::args::RunArgs;
 use crate::progress::StepBar;
 use crate::report::Report;
 use anyhow::{bail, Result};
-use sinew::io::atomic::{ensure_dir, write_json};
+use sinew::io::atomic::{ensure_dir, wait_for_flushes, write_json};
 use sinew::output::opensim::OpenSimResults;
 use sinew::output::trajectory::CsvTrace;
-use sinew::report::{RunSummary, SummaryBuilder};
+use sinew::report::{RunSummary, SummaryBuilder, WallSplit};
 use sinew::run::simulate::simulate_with;
 use sinew::sim::Decimated;
 use sinew::{Problem, ResolverKind};
 use std::fmt::Write as _;
 use std::path::Path;
+use std::time::Instant;
 
 /// Records kept for the figures of one run (the trace is decimated to about this many).
 const FIGURE_RECORDS: usize = 4000;
 
 pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
+    let clock = Instant::now();
     let p = args.motion.load(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
     ensure_dir(&dir)?;
-    // The run streams trajectory.csv (committed only if the run succeeds), builds the summary
-    // and keeps a thinned trace for the figures: memory does not grow with the run's length.
+    // The run streams trajectory.csv and the OpenSim tables (committed only if the run
+    // succeeds, the trajectory also up to a failure), builds the summary and keeps a thinned
+    // trace for the figures: memory does not grow with the run's length.
     let mut csv = CsvTrace::create(&dir.join("trajectory.csv"))?;
     // Unknown point loads: first the run without them, for the points' undisturbed paths.
     let mut summary =
         SummaryBuilder::new(&p, &o).with_nominal_paths(sinew::run::simulate::nominal_point_paths(&p, &o)?);
     let mut figures = Decimated::new(FIGURE_RECORDS);
     let mut bar = StepBar::new(!quiet);
-    let mut opensim = OpenSimResults::new(&p.model);
+    let mut opensim = OpenSimResults::new(&p.model, &dir, &p.name);
     let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar, &mut opensim)) {
         Ok(run) => run,
         // A run that fails after it started keeps its trajectory up to the failure.
@@ -41,10 +44,11 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
         }
         Err(e) => return Err(e.into()),
     };
+    let computed = clock.elapsed().as_secs_f64();
     csv.commit()?;
-    let summary = summary.finish(&p, &run);
-    write_json(&dir.join("summary.json"), &summary)?;
-    opensim.write(&dir, &p.name)?;
+    opensim.commit()?;
+    let mut summary = summary.finish(&p, &run);
+    let written = clock.elapsed().as_secs_f64();
     let wrote = if args.no_plots {
         format!("wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto to {}\n", dir.display())
     } else {
@@ -57,6 +61,18 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
             dir.display()
         )
     };
+    let drawn = clock.elapsed().as_secs_f64();
+    let flush_wait = wait_for_flushes()?;
+    summary.wall_split_s = Some(WallSplit {
+        setup: computed - run.wall_time_s,
+        compute: run.wall_time_s - run.recording_wall_time_s,
+        recording: run.recording_wall_time_s,
+        writing: written - computed,
+        figures: drawn - written,
+        flush_wait,
+        total: clock.elapsed().as_secs_f64(),
+    });
+    write_json(&dir.join("summary.json"), &summary)?;
     let mut warnings = motion_notes(&p);
     warnings.extend(limit_warnings(&p, &summary, None));
     Ok(Report { stdout: summary_text(&summary) + &wrote, warnings })

@@ -4,7 +4,7 @@ use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
 use sinew::error::FieldError;
-use sinew::io::atomic::{ensure_dir, write_json};
+use sinew::io::atomic::{ensure_dir, wait_for_flushes, write_json};
 use sinew::io::problem::ProblemSource;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -20,6 +20,7 @@ pub fn run(
 ) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
+    let clock = std::time::Instant::now();
     let p = ProblemSource::read(problem)?.with_motion(motion, lowpass_hz).validate()?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
     let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight).or_else(
@@ -30,17 +31,43 @@ pub fn run(
     )?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
+    let started = clock.elapsed().as_secs_f64();
     let so = sinew::static_optimization(&p, &settings)?;
-    sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name)?;
-    let summary = StaticOptSummary::of(&p, m, &so);
+    let computed = clock.elapsed().as_secs_f64();
+    // The figure is drawn while the tables are written.
+    let title = format!("Static optimization activations, {}", p.name);
+    let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
+    let (tables, figure) = std::thread::scope(|s| {
+        let drawn = (!no_plots).then(|| {
+            s.spawn(|| {
+                let r = sinew::output::figures::static_opt_figure(&figure, &title, &so);
+                (r, clock.elapsed().as_secs_f64())
+            })
+        });
+        let tables =
+            sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name).map(|_| clock.elapsed().as_secs_f64());
+        (tables, drawn.map(|h| h.join().expect("the figure thread does not panic")))
+    });
+    let written = tables?;
+    let drawn = match figure {
+        Some((r, at)) => {
+            r?;
+            at
+        }
+        None => written,
+    };
+    let mut summary = StaticOptSummary::of(&p, m, &so);
+    let flush_wait = wait_for_flushes()?;
+    summary.wall_split_s = Some(sinew::report::WallSplit {
+        setup: started,
+        compute: computed - started,
+        recording: 0.0,
+        writing: written - computed,
+        figures: (drawn - written).max(0.0),
+        flush_wait,
+        total: clock.elapsed().as_secs_f64(),
+    });
     write_json(&dir.join("summary.json"), &summary)?;
-    if !no_plots {
-        sinew::output::figures::static_opt_figure(
-            &dir.join(sinew::output::opensim::ACTIVATION_PNG),
-            &format!("Static optimization activations, {}", p.name),
-            &so,
-        )?;
-    }
     let mut s = String::new();
     writeln!(
         s,
