@@ -48,6 +48,15 @@ pub enum SinewError {
         /// Why it failed, with the numbers.
         reason: String,
     },
+    /// The request needs more memory than the machine has (estimated before it starts, or an
+    /// allocation that failed).
+    #[error("{context}: out of memory: {reason}")]
+    OutOfMemory {
+        /// What needed the memory.
+        context: String,
+        /// How much, and what to do instead.
+        reason: String,
+    },
 }
 
 /// Result alias.
@@ -90,3 +99,46 @@ impl std::fmt::Display for FieldError {
 }
 
 impl std::error::Error for FieldError {}
+
+/// The most characters of one piece of input (a table cell, a label) an error message quotes.
+pub const MAX_QUOTED_CHARS: usize = 80;
+/// The most items of a list (columns, names) an error message or note names.
+pub const MAX_LISTED: usize = 10;
+
+/// `text` for an error message: whole up to [`MAX_QUOTED_CHARS`] characters, else its start,
+/// `…` and its length (a 10 MB cell does not make a 10 MB error line).
+pub fn quoted(text: &str) -> std::borrow::Cow<'_, str> {
+    match text.char_indices().nth(MAX_QUOTED_CHARS) {
+        None => std::borrow::Cow::Borrowed(text),
+        Some((end, _)) => std::borrow::Cow::Owned(format!("{}… ({} characters)", &text[..end], text.chars().count())),
+    }
+}
+
+/// Items joined by `, ` for a message: at most [`MAX_LISTED`] of them (each [`quoted`]), then
+/// `… and N more`.
+pub fn listed<S: AsRef<str>>(items: &[S]) -> String {
+    let mut s: Vec<String> = items.iter().take(MAX_LISTED).map(|x| quoted(x.as_ref()).into_owned()).collect();
+    if items.len() > MAX_LISTED {
+        s.push(format!("… and {} more", items.len() - MAX_LISTED));
+    }
+    s.join(", ")
+}
+
+#[cfg(test)]
+mod bounded_tests {
+    use super::*;
+
+    #[test]
+    fn quoted_input_and_lists_are_bounded() {
+        assert_eq!(quoted("abc"), "abc");
+        let long = "x".repeat(10_000_000);
+        let q = quoted(&long);
+        assert!(q.len() < 200 && q.ends_with("(10000000 characters)"), "{q}");
+        // Multi-byte characters are cut at a character boundary.
+        assert!(quoted(&"é".repeat(100)).starts_with(&"é".repeat(MAX_QUOTED_CHARS)));
+        let many: Vec<String> = (0..100_000).map(|i| format!("c{i}")).collect();
+        let l = listed(&many);
+        assert!(l.starts_with("c0, c1,") && l.ends_with("… and 99990 more"), "{l}");
+        assert_eq!(listed(&["a", "b"]), "a, b");
+    }
+}

@@ -11,7 +11,7 @@
 //! cannot be carried out raises `RuntimeError`.
 
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use sinew::report::{summarise, RunSummary};
@@ -28,11 +28,12 @@ use std::time::{Duration, Instant};
 const DICT_PATH: &str = "<dict>";
 
 /// A library error as a Python exception: `Infeasible` (the run cannot be carried out) is a
-/// `RuntimeError`; every other kind (unreadable file, bad JSON, invalid value) is bad input,
+/// `RuntimeError`, `OutOfMemory` (a run too long to keep in memory) a `MemoryError`; every other kind (unreadable file, bad JSON, invalid value) is bad input,
 /// a `ValueError`. The message is the CLI's (file, field, reason).
 fn py_err(e: SinewError) -> PyErr {
     match e {
         SinewError::Infeasible { .. } => PyRuntimeError::new_err(e.to_string()),
+        SinewError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
 }
@@ -165,7 +166,11 @@ impl From<RunError> for PyErr {
 /// One run with the full trace in memory, like `sinew::sim::simulate` (and so the CLI), but
 /// stoppable by Ctrl-C: call without the GIL.
 fn run_interruptible(p: &Problem, o: &SimOptions) -> Result<Simulation, RunError> {
-    let mut obs = Interruptible { recorder: TraceRecorder::default(), last_check: Instant::now(), interrupt: None };
+    // The records, and the arrays `run_dict` copies them into (one f64 per value and column,
+    // the status strings): both are in memory at once.
+    let (n, m) = (p.model.dof(), p.model.n_muscles());
+    let recorder = TraceRecorder::with_extra_bytes_per_record(8 * (7 + 4 * n + 4 * m) + 48);
+    let mut obs = Interruptible { recorder, last_check: Instant::now(), interrupt: None };
     let result = simulate_with(p, o, &mut obs);
     // An interrupt the observer caught wins over however the run ended (a run may end its
     // own way at the record it stopped), and one still pending at the end is raised too.
@@ -323,8 +328,9 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// number of records: one per step plus the final state. The GIL is released during the run,
 /// and Ctrl-C (a notebook's interrupt) stops it with `KeyboardInterrupt`.
 ///
-/// Raises `ValueError` for bad input (the message names file and field) and `RuntimeError`
-/// when the run cannot be carried out.
+/// Raises `ValueError` for bad input (the message names file and field), `RuntimeError`
+/// when the run cannot be carried out and `MemoryError`, before it starts, when its records
+/// would not fit in the memory available.
 #[pyfunction]
 #[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None))]
 #[allow(clippy::too_many_arguments)]

@@ -340,3 +340,20 @@ def test_compare_along_a_motion_equals_the_cli_with_its_static_opt_row(cli, tmp_
     assert "static_opt" in c["table"]
     with pytest.raises(ValueError, match="reference"):
         sinew.compare(ARM26, resolvers=["qp"], t_end=0.1, reference_sto=ARM26_IK)
+
+
+def test_a_run_too_long_to_keep_in_memory_raises_memory_error():
+    """10⁷ records of a 300-muscle shoulder need hundreds of GB: refused before it starts."""
+    p = load_json(SHOULDER)
+    base = p["muscles"]
+    grown = []
+    for j in range(300):
+        mu = copy.deepcopy(base[j % len(base)])
+        mu["name"] = f"{mu['name']}_{j // len(base)}"
+        mu["f_max"] = mu["f_max"] * len(base) / 300
+        grown.append(mu)
+    p["muscles"] = grown
+    start = time.monotonic()
+    with pytest.raises(MemoryError, match="records need about"):
+        sinew.simulate(p, t_end=1e4)
+    assert time.monotonic() - start < 60

@@ -125,10 +125,16 @@ impl Backstepping {
             let x = v.expand(n).ok_or_else(|| {
                 FieldError::new(format!("controller.{name}"), format!("needs one value or {n} values"))
             })?;
-            if let Some(i) = x.iter().position(|g| !(g.is_finite() && *g > 0.0)) {
+            // (A subnormal gain has an infinite reciprocal: every solve would fail.)
+            if let Some(i) = x.iter().position(|g| !crate::math::usable_positive(*g)) {
                 return Err(FieldError::new(
                     format!("controller.{name}[{i}]"),
-                    format!("gains must be positive and finite, got {}", x[i]),
+                    format!(
+                        "gains must be positive and finite, between {:e} and {:e} (their reciprocals and squares must stay finite), got {:e}",
+                        crate::math::MIN_POSITIVE_SETTING,
+                        crate::math::MAX_SETTING,
+                        x[i]
+                    ),
                 ));
             }
             Ok(DVec::from_vec(x))

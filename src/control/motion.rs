@@ -89,7 +89,7 @@ impl Motion {
                 "note: {}: ignored {} column(s) that are not coordinates of the model: {}",
                 self.path.display(),
                 self.ignored.len(),
-                self.ignored.join(", ")
+                crate::error::listed(&self.ignored)
             )
         })
     }

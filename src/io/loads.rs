@@ -172,6 +172,10 @@ impl LoadSpec {
     }
 }
 
+/// The largest number a load accepts (N, N·m, N/m, N·s/m; m for an anchor): larger ones,
+/// finite as they are, make the loads' work and power overflow (and `null` in summary.json).
+const MAX_LOAD_VALUE: f64 = 1e12;
+
 struct Cx<'a> {
     path: &'a Path,
     at: String,
@@ -182,9 +186,22 @@ impl Cx<'_> {
         let field = if field.is_empty() { self.at.clone() } else { format!("{}.{field}", self.at) };
         SinewError::Invalid { path: self.path.to_path_buf(), field, reason: reason.into() }
     }
+    /// A finite number of size at most [`MAX_LOAD_VALUE`].
+    fn number(&self, field: &str, x: f64) -> Result<f64> {
+        if !x.is_finite() {
+            return Err(self.err(field, format!("must be a finite number, got {x}")));
+        }
+        if x.abs() > MAX_LOAD_VALUE {
+            return Err(self.err(
+                field,
+                format!("{x:e} is too large (at most {MAX_LOAD_VALUE:e} in size: larger loads make their work and power overflow)"),
+            ));
+        }
+        Ok(x)
+    }
     fn vec3(&self, field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
-        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(self.err(&format!("{field}[{i}]"), format!("must be a finite number, got {}", v[i])));
+        for (i, x) in v.iter().enumerate() {
+            self.number(&format!("{field}[{i}]"), *x)?;
         }
         Ok(Vector3::from(v))
     }
@@ -201,10 +218,7 @@ impl Cx<'_> {
         let mut m = Matrix3::zeros();
         for (i, r) in rows.iter().enumerate() {
             for (j, x) in r.iter().enumerate() {
-                if !x.is_finite() {
-                    return Err(self.err(&format!("{field}[{i}][{j}]"), format!("must be a finite number, got {x}")));
-                }
-                m[(i, j)] = *x;
+                m[(i, j)] = self.number(&format!("{field}[{i}][{j}]"), *x)?;
             }
         }
         Ok(m)
@@ -217,6 +231,7 @@ impl Cx<'_> {
                 if !(k.is_finite() && *k >= 0.0) {
                     return Err(self.err(field, format!("must be finite and ≥ 0, got {k}")));
                 }
+                self.number(field, *k)?;
                 Ok(Matrix3::identity() * *k)
             }
             MatrixSpec::Rows(rows) => {
@@ -285,10 +300,7 @@ pub fn validate(specs: &[LoadSpec], tree: &Tree, path: &Path) -> Result<(Loads, 
                                 format!("unknown coordinate `{c}` (the model's coordinates: {})", coords.join(", ")),
                             ));
                         };
-                        if !x.is_finite() {
-                            return Err(cx.err(&format!("torque_nm.{c}"), format!("must be a finite number, got {x}")));
-                        }
-                        v[k] = *x;
+                        v[k] = cx.number(&format!("torque_nm.{c}"), *x)?;
                     }
                     LoadKind::JointTorque(TorqueSource::Constant(v))
                 }

@@ -95,8 +95,8 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
             format!(
                 "no column for coordinate(s) {} (the file has: {}; a coordinate's column is its name or \
                  `/jointset/<joint>/<coordinate>/value`)",
-                missing.join(", "),
-                table.labels.join(", ")
+                crate::error::listed(&missing),
+                crate::error::listed(&table.labels)
             ),
         ));
     }
@@ -127,5 +127,34 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
         ignored,
         lowpass,
         in_degrees,
+    ))
+}
+
+/// Largest rotation (rad) a motion read in radians may reach before [`degrees_note`] suspects
+/// degrees: a full turn, which no anatomical coordinate makes.
+pub const FULL_TURN_RAD: f64 = std::f64::consts::TAU;
+
+/// A note when `motion` was read in radians (no `inDegrees=yes`, no `_deg` column) but a
+/// rotational coordinate goes beyond a full turn ([`FULL_TURN_RAD`]): its values are almost
+/// certainly degrees (an elbow at "90 rad"). `coords` says which coordinates are rotations.
+pub fn degrees_note(motion: &Motion, coords: &[CoordinateColumn]) -> Option<String> {
+    if motion.in_degrees {
+        return None;
+    }
+    let suspicious: Vec<(String, f64)> = coords
+        .iter()
+        .zip(&motion.q)
+        .filter(|(c, _)| !c.translational)
+        .filter_map(|(c, q)| {
+            let peak = q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            (peak > FULL_TURN_RAD).then(|| (c.name.clone(), peak))
+        })
+        .collect();
+    let (name, peak) = suspicious.first()?;
+    let names: Vec<&String> = suspicious.iter().map(|(n, _)| n).collect();
+    Some(format!(
+        "warning: {}: rotations are read in radians (the header has no inDegrees=yes), but {} reach more than a full turn ({name} up to {peak:.4} rad): if the file is in degrees, add `inDegrees=yes` to its header (or name CSV columns `<coordinate>_deg`)",
+        motion.path.display(),
+        crate::error::listed(&names)
     ))
 }

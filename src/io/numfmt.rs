@@ -138,6 +138,17 @@ fn decimal_digits(mut v: u64, buf: &mut [u8; 20]) -> &[u8] {
     &buf[k..]
 }
 
+/// `x` for a message: Rust's `{}` (shortest digits) for ordinary sizes, `{:e}` below 1e-5 and
+/// from 1e16 on (a subnormal or a huge value is not printed with hundreds of digits).
+pub fn readable(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// Append `x` as Rust's `{}` writes it (shortest digits, plain decimal notation).
 pub fn push_display(s: &mut String, x: f64) {
     if !x.is_finite() {

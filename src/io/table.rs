@@ -19,7 +19,7 @@
 //! (whichever the label line uses); the `csv` crate splits them. Every error names the file,
 //! the row or column and the reason.
 
-use crate::error::{Result, SinewError};
+use crate::error::{listed, quoted, Result, SinewError};
 use crate::io::atomic::AtomicFile;
 use crate::model::TimeSeries;
 use std::fmt::Write as _;
@@ -143,7 +143,7 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
                 "line {label_line} `{}` holds only numbers, but a header line is required: `t, <joint>, …` \
                  (a time column, then one column per joint; a `_deg` suffix marks a CSV column in degrees, \
                  e.g. `t, shoulder_deg, elbow_deg`, otherwise radians)",
-                labels_all.join(", ")
+                listed(&labels_all)
             ),
         ));
     }
@@ -153,16 +153,18 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
             format!(
                 "line {label_line} has {} column label(s) (`{}`): a time column and at least one data column are needed",
                 labels_all.len(),
-                labels_all.join(", ")
+                listed(&labels_all)
             ),
         ));
     }
+    // (A set: a table may have 10⁵ columns.)
+    let mut seen = std::collections::HashSet::with_capacity(labels_all.len());
     for (k, l) in labels_all.iter().enumerate() {
         if l.is_empty() {
             return Err(bad(format!("line {label_line}"), format!("column label {} is empty", k + 1)));
         }
-        if labels_all[..k].contains(l) {
-            return Err(bad(format!("line {label_line}"), format!("column label `{l}` appears twice")));
+        if !seen.insert(l.as_str()) {
+            return Err(bad(format!("line {label_line}"), format!("column label `{}` appears twice", quoted(l))));
         }
     }
     let ncol = labels_all.len();
@@ -181,19 +183,22 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
         }
         for (c, v) in fields.iter().enumerate() {
             let x: f64 = v.parse().map_err(|_| {
-                bad(format!("row {row_no} (line {line_no}) column {}", labels_all[c]), format!("`{v}` is not a number"))
+                bad(
+                    format!("row {row_no} (line {line_no}) column {}", quoted(&labels_all[c])),
+                    format!("`{}` is not a number", quoted(v)),
+                )
             })?;
             if !x.is_finite() {
                 return Err(bad(
-                    format!("row {row_no} (line {line_no}) column {}", labels_all[c]),
-                    format!("must be finite, got {v}"),
+                    format!("row {row_no} (line {line_no}) column {}", quoted(&labels_all[c])),
+                    format!("must be finite, got {}", quoted(v)),
                 ));
             }
             if c == 0 {
                 if let Some(&last) = time.last() {
                     if x <= last {
                         return Err(bad(
-                            format!("row {row_no} (line {line_no}) column {}", labels_all[0]),
+                            format!("row {row_no} (line {line_no}) column {}", quoted(&labels_all[0])),
                             format!("times must increase strictly: {x} s follows {last} s"),
                         ));
                     }

@@ -136,6 +136,20 @@ fn solve_quasi_triangular_lyapunov(t: &DMat, blocks: &[(usize, usize)], c: &DMat
     Some(x)
 }
 
+/// The smallest positive setting (a gain, weight, stiffness, length or mass) accepted from a
+/// file: its reciprocal and square stay finite and non-zero (`1e-150² = 1e-300`), so no
+/// `1/x` or `x²` of the computations overflows or vanishes (a subnormal gain such as 5e-324
+/// has an infinite reciprocal).
+pub const MIN_POSITIVE_SETTING: f64 = 1e-150;
+/// The largest setting accepted from a file (`1e150² = 1e300` is still finite).
+pub const MAX_SETTING: f64 = 1e150;
+
+/// Whether `x` is a usable positive setting: finite and in
+/// `[MIN_POSITIVE_SETTING, MAX_SETTING]`.
+pub fn usable_positive(x: f64) -> bool {
+    (MIN_POSITIVE_SETTING..=MAX_SETTING).contains(&x)
+}
+
 /// Whether every value of `xs` is finite: `0·x` is `±0` for a finite `x` and NaN for an
 /// infinite or NaN one, so the sum is zero exactly when all are finite (four lanes, which
 /// the compiler keeps in one vector register).

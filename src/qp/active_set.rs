@@ -144,10 +144,20 @@ impl ActiveSetQp {
         &self.plam
     }
 
-    fn ensure_dims(&mut self, m: usize, n: usize) {
+    /// Size the workspaces for `m` variables and `n` rows; `false` when the two dense m × m
+    /// matrices cannot be allocated (then nothing is resized).
+    fn ensure_dims(&mut self, m: usize, n: usize) -> bool {
         if self.m == m && self.n == n && self.u.len() == m {
-            return;
+            return true;
         }
+        let mut h: Vec<f64> = Vec::new();
+        let mut l: Vec<f64> = Vec::new();
+        let Some(mm) = m.checked_mul(m) else { return false };
+        if h.try_reserve_exact(mm).is_err() || l.try_reserve_exact(mm).is_err() {
+            return false;
+        }
+        h.resize(mm, 0.0);
+        l.resize(mm, 0.0);
         self.m = m;
         self.n = n;
         self.have_warm = false;
@@ -158,9 +168,9 @@ impl ActiveSetQp {
         self.u = vec![0.0; m];
         self.pu = vec![0.0; m];
         self.el_u = vec![0.0; m];
-        self.h = vec![0.0; m * m];
+        self.h = h;
         self.g = vec![0.0; m];
-        self.l = vec![0.0; m * m];
+        self.l = l;
         self.rhs = vec![0.0; m];
         self.free = Vec::with_capacity(m);
         self.lam = vec![0.0; n];
@@ -169,6 +179,7 @@ impl ActiveSetQp {
         self.pl = vec![0.0; n];
         self.pd = vec![0.0; n];
         self.plam = vec![0.0; n];
+        true
     }
 
     /// Makes `state` consistent with the bounds (fixed → AtLower, no state at an
@@ -525,7 +536,10 @@ impl BoxEqQpSolver for ActiveSetQp {
             return;
         }
         let (m, n) = (p.m(), p.n());
-        self.ensure_dims(m, n);
+        if !self.ensure_dims(m, n) {
+            *out = QpSolution::failed(p, DVector::zeros(m), "out of memory for the dense m × m matrices", 0);
+            return;
+        }
         let tau = s.feas_threshold(p);
         let rho = s.penalty_for(p);
         let mut iters = 0usize;

@@ -1,8 +1,16 @@
 //! The QP back-end switch: the chosen back end, and for the active set clarabel as its
 //! automatic fallback. Every user of a [`BoxEqQp`] (the resolvers, static optimisation)
-//! solves through [`QpBackends`].
+//! solves through [`QpBackends`]. The default picks its method by size: the dense primal
+//! active set up to [`ACTIVE_SET_MAX_VARIABLES`] variables (its `O(m³)` factorisations are the
+//! fastest there), the dual Newton method on the n multipliers above (`O(m n²)` per step).
 
-use super::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSolution, QpStatus};
+use super::{ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, DualNewtonQp, QpSolution, QpStatus};
+
+/// The most variables (muscles, with reserves) the default back end solves with the dense
+/// active set; larger problems go to the dual Newton method. The crossover of the two on the
+/// shoulder grown to m muscles (`cargo run --release --example bench_qp -- --scaling`) is
+/// near m = 30; every bundled problem (m ≤ 16 with reserves) stays on the active set.
+pub const ACTIVE_SET_MAX_VARIABLES: usize = 32;
 use serde::{Deserialize, Serialize};
 
 /// QP back end. The default is the active set (≈ 1 µs per solve, agreeing with clarabel to
@@ -13,10 +21,13 @@ use serde::{Deserialize, Serialize};
 pub enum QpBackend {
     /// The interior-point solver clarabel (the reference; ≈ 50–150 µs per solve).
     Clarabel,
-    /// sinew's own dense active-set method, warm-started from the previous evaluation;
-    /// falls back to clarabel whenever it reports failure (the default).
+    /// sinew's own methods, warm-started from the previous evaluation: the dense active set
+    /// up to [`ACTIVE_SET_MAX_VARIABLES`] variables, the dual Newton method above; falls
+    /// back to clarabel whenever it reports failure (the default).
     #[default]
     ActiveSet,
+    /// The dual Newton method at every size ([`DualNewtonQp`]), with the clarabel fallback.
+    DualNewton,
 }
 
 /// The two QP back ends behind one call: the chosen one, and for the active set clarabel as
@@ -27,6 +38,7 @@ pub struct QpBackends {
     pub backend: QpBackend,
     clarabel: ClarabelQp,
     active_set: ActiveSetQp,
+    dual: DualNewtonQp,
     /// Solves where the active-set back end failed and clarabel answered instead.
     pub fallbacks: usize,
 }
@@ -41,11 +53,19 @@ impl QpBackends {
     pub fn solve_into(&mut self, qp: &BoxEqQp, settings: &super::QpSettings, sol: &mut QpSolution) {
         match self.backend {
             QpBackend::Clarabel => self.clarabel.solve_into(qp, settings, sol),
-            QpBackend::ActiveSet => {
+            QpBackend::ActiveSet if qp.m() <= ACTIVE_SET_MAX_VARIABLES => {
                 self.active_set.solve_into(qp, settings, sol);
                 if matches!(sol.status, QpStatus::Failed { .. }) {
                     self.fallbacks += 1;
                     self.active_set.reset();
+                    self.clarabel.solve_into(qp, settings, sol);
+                }
+            }
+            QpBackend::ActiveSet | QpBackend::DualNewton => {
+                self.dual.solve_into(qp, settings, sol);
+                if matches!(sol.status, QpStatus::Failed { .. }) {
+                    self.fallbacks += 1;
+                    self.dual.reset();
                     self.clarabel.solve_into(qp, settings, sol);
                 }
             }

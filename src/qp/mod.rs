@@ -3,8 +3,10 @@
 //! Problem class ([`BoxEqQp`]): `min ½uᵀWu − cᵀu  s.t.  Bu = b, lo ≤ u ≤ hi`
 //! with diagonal `W > 0`, small dense `B` (n×m, n = 2..4, m = 6..16).
 //!
-//! Two interchangeable back ends implement [`BoxEqQpSolver`]:
+//! Three interchangeable back ends implement [`BoxEqQpSolver`]:
 //! * [`ActiveSetQp`] — own dense primal active-set / multiplier method (fast, warm-startable);
+//! * [`DualNewtonQp`] — own Newton method on the n-dimensional dual, for many variables
+//!   (static optimisation of hundreds of muscles);
 //! * [`ClarabelQp`] — reference interior-point solver via the `clarabel` crate.
 //!
 //! Both return the exact minimiser when the feasible set is non-empty
@@ -15,8 +17,10 @@ pub mod active_set;
 mod backend;
 pub mod boxqp;
 pub mod clarabel_qp;
+pub mod dual;
 
 pub use active_set::{ActiveSetQp, VarState};
-pub use backend::{QpBackend, QpBackends};
+pub use backend::{QpBackend, QpBackends, ACTIVE_SET_MAX_VARIABLES};
 pub use boxqp::{elastic_kkt_violation, kkt_violation, BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
 pub use clarabel_qp::ClarabelQp;
+pub use dual::DualNewtonQp;

@@ -6,6 +6,35 @@ use crate::qp::QpBackend;
 use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
+/// The first quantity of an inspected state that is not finite, named for an error
+/// (`inspect` refuses to print NaN or ∞: e.g. `--qd 1e200` overflows `c(q, q̇)`): the mass
+/// matrix, Coriolis and gravity torques, muscle lengths, rates, moment arms and their rates.
+pub fn first_non_finite(p: &Problem, d: &crate::model::Dynamics, k: &crate::model::MuscleKinematics) -> Option<String> {
+    let joints = p.model.tree.coordinate_names();
+    let n = joints.len();
+    if let Some(i) = d.mass_matrix.iter().position(|x| !x.is_finite()) {
+        return Some(format!("M(q)[{}, {}] = {}", joints[i % n], joints[i / n], d.mass_matrix[i]));
+    }
+    for (what, v) in [("c(q, q̇)", &d.coriolis), ("g(q)", &d.gravity)] {
+        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+            return Some(format!("{what} of {} = {}", joints[j], v[j]));
+        }
+    }
+    for (i, mu) in p.model.muscles.iter().enumerate() {
+        let row = |m: &crate::math::DMat| m.row(i).iter().copied().find(|x| !x.is_finite());
+        let bad = [
+            ("length", (!k.length[i].is_finite()).then_some(k.length[i])),
+            ("length rate", (!k.length_rate[i].is_finite()).then_some(k.length_rate[i])),
+            ("moment arm", row(&k.moment_arms)),
+            ("moment-arm rate", row(&k.moment_arm_rate)),
+        ];
+        if let Some((what, x)) = bad.into_iter().find_map(|(w, x)| x.map(|x| (w, x))) {
+            return Some(format!("the {what} of {} = {x}", mu.name));
+        }
+    }
+    None
+}
+
 /// One muscle at the inspected state.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct MuscleInspection {

@@ -35,6 +35,21 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
 /// memory but the last record): the initial state by static optimisation at the initial
 /// posture, then [`crate::sim::run_loop`].
 pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Result<Simulation> {
+    if let Some(m) = p.reference.motion() {
+        // The run lasts the motion: a motion shorter than one step is the motion's fault.
+        let lasts = m.duration();
+        if o.t_end_s == lasts && o.dt_s.is_finite() && o.dt_s > lasts {
+            return Err(SinewError::Invalid {
+                path: m.path.clone(),
+                field: "time".into(),
+                reason: format!(
+                    "the motion lasts {lasts} s, less than one step of the run ({} s; a run follows its motion to the end): give a longer motion or a smaller step (`--dt`, or `simulation.dt_s` in {})",
+                    o.dt_s,
+                    p.path.display()
+                ),
+            });
+        }
+    }
     o.validate().map_err(|e| e.within("simulation").in_file(&p.path))?;
     if p.model.n_muscles() == 0 {
         return Err(SinewError::Invalid {

@@ -1,10 +1,12 @@
 //! The simulation: the initial state ([`initial`]), the closed loop's right-hand side with
 //! the plant computed once per evaluation ([`closed_loop`]), the integration loop ([`run`]),
-//! the per-step record ([`trace`]) and the observers that receive it ([`observer`]).
+//! the per-step record ([`trace`]), the observers that receive it ([`observer`]) and the
+//! memory a run kept in memory needs ([`memory`]).
 
 pub mod closed_loop;
 pub mod dopri;
 pub mod initial;
+pub mod memory;
 pub mod observer;
 pub mod run;
 pub mod trace;

@@ -105,18 +105,25 @@ tuple_observer!(A.0, B.1, C.2, D.3);
 tuple_observer!(A.0, B.1, C.2, D.3, E.4);
 
 /// Keeps every record in memory (what [`crate::run::simulate::simulate()`] returns), by default with the
-/// `so_distance` of every record.
+/// `so_distance` of every record. A run whose records would not fit in the memory available
+/// is refused at its start ([`super::memory::check_in_memory_run`]: the first record returns
+/// the error), and a failed allocation of the record list is an error, not an abort.
 #[derive(Debug)]
 pub struct TraceRecorder {
     /// The records so far.
     pub trace: Trace,
     /// Ask for the `so_distance` of every record (default `true`).
     pub so_distance: bool,
+    /// Bytes per record the caller will need besides the records (e.g. the arrays a Python
+    /// caller copies them into), counted in the memory check (default 0).
+    pub extra_bytes_per_record: usize,
+    /// The refusal of [`Observer::start`], returned at the first record.
+    refused: Option<crate::SinewError>,
 }
 
 impl Default for TraceRecorder {
     fn default() -> Self {
-        TraceRecorder { trace: Trace::default(), so_distance: true }
+        TraceRecorder { trace: Trace::default(), so_distance: true, extra_bytes_per_record: 0, refused: None }
     }
 }
 
@@ -126,6 +133,11 @@ impl TraceRecorder {
     pub fn without_so_distance() -> Self {
         TraceRecorder { so_distance: false, ..TraceRecorder::default() }
     }
+
+    /// A recorder whose caller needs `bytes` more per record (counted in the memory check).
+    pub fn with_extra_bytes_per_record(bytes: usize) -> Self {
+        TraceRecorder { extra_bytes_per_record: bytes, ..TraceRecorder::default() }
+    }
 }
 
 impl Observer for TraceRecorder {
@@ -133,14 +145,33 @@ impl Observer for TraceRecorder {
         self.trace.joint_names = info.joint_names.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
-        self.trace.steps.reserve(info.records.min(1 << 20));
+        let (n, m) = (info.joint_names.len(), info.muscle_names.len());
+        let per_record = super::memory::record_bytes(n, m, info.load_columns.len()) + self.extra_bytes_per_record;
+        self.refused = super::memory::check_in_memory_run(&info.problem, info.records, per_record).err();
+        if self.refused.is_none() && self.trace.steps.try_reserve_exact(info.records).is_err() {
+            self.refused = Some(out_of_memory(&info.problem, info.records));
+        }
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
+        if let Some(e) = self.refused.take() {
+            return Err(e);
+        }
+        if self.trace.steps.try_reserve(1).is_err() {
+            return Err(out_of_memory("a run kept in memory", self.trace.steps.len() + 1));
+        }
         self.trace.steps.push(rec.clone());
         Ok(())
     }
     fn wants_so_distance(&self, _index: usize) -> bool {
         self.so_distance
+    }
+}
+
+/// The error of a record list that cannot grow to `records` records.
+fn out_of_memory(what: &str, records: usize) -> crate::SinewError {
+    crate::SinewError::OutOfMemory {
+        context: what.to_string(),
+        reason: format!("cannot allocate the list of {records} records: shorten the run or enlarge the step"),
     }
 }
 

@@ -441,3 +441,105 @@ fn warm_start_along_a_trajectory_matches_cold_solves() {
     println!("trajectory: {polish_only}/2000 warm solves needed only the polish step");
     assert!(polish_only > 1000);
 }
+
+/// The dual Newton back end ([`DualNewtonQp`]) against clarabel on the generator's instances
+/// (active bounds, fixed and free variables, zero columns, rank-deficient `B`, infeasible
+/// right-hand sides), at the sizes of the resolvers (n = 2, 3; m = 6, 8) and at the sizes it
+/// is picked for (n = 3 … 23, m = 40 … 400): the same status, `|Δu| ≤ 1e-6` (or a solution at
+/// least as good as clarabel's), the KKT conditions of a solved problem met to 1e-8, warm and
+/// cold starts; no failure on a feasible problem.
+#[test]
+fn random_agreement_dual_newton_vs_clarabel() {
+    use sinew::qp::DualNewtonQp;
+    let s = QpSettings::default();
+    let mut rng = Rng(0xD0A1);
+    let mut dual = DualNewtonQp::new();
+    let mut clq = ClarabelQp::new();
+    let (mut failed, mut saturated, mut cases, mut max_du, mut max_kkt) = (0, 0, 0, 0.0f64, 0.0f64);
+    let (mut failed_large, mut failed_infeasible) = (0, 0);
+    let mut mismatches = Vec::new();
+    for case in 0..4000 {
+        let (n, m) = if case < 3000 {
+            if case % 2 == 0 {
+                (3, 8)
+            } else {
+                (2, 6)
+            }
+        } else {
+            (3 + rng.below(21), 40 + rng.below(361))
+        };
+        let inst = make_instance(&mut rng, n, m, 0.25);
+        let p = inst.qp();
+        if case % 3 == 0 {
+            dual.reset();
+        }
+        cases += 1;
+        let d = dual.solve(&p, &s);
+        let c = clq.solve(&p, &s);
+        if matches!(c.status, QpStatus::Failed { .. }) {
+            continue;
+        }
+        if matches!(d.status, QpStatus::Failed { .. }) {
+            failed += 1;
+            failed_large += usize::from(m > 32);
+            failed_infeasible += usize::from(c.status == QpStatus::Saturated);
+            continue;
+        }
+        saturated += usize::from(d.status == QpStatus::Saturated);
+        let du = inf_norm(&(&d.u - &c.u)) / inf_norm(&d.u).max(1.0);
+        // (The elastic KKT measure scales with ρ ≈ 1e6: checked for Solved results, as for the
+        // active set; a saturated result agrees with clarabel's through du.)
+        let kkt = if d.status == QpStatus::Solved { kkt_violation(&p, &d.u) } else { 0.0 };
+        // Where clarabel's interior point is the less accurate of the two (hundreds of
+        // variables), the dual Newton answer must be at least as good: no larger objective.
+        let as_good = d.status == QpStatus::Solved && d.objective <= c.objective + 1e-9 * c.objective.abs().max(1.0);
+        if d.status != c.status || (du > 1e-6 && !as_good) || kkt > 1e-8 {
+            mismatches.push(format!(
+                "case {case} (n={n}, m={m}): dual {} vs clarabel {} du={du:e} kkt={kkt:e} res {:e} / {:e}",
+                status_name(&d.status),
+                status_name(&c.status),
+                d.residual,
+                c.residual
+            ));
+        } else {
+            max_du = max_du.max(du);
+            max_kkt = max_kkt.max(kkt);
+        }
+    }
+    println!(
+        "dual Newton over {cases}: {saturated} saturated, {failed} failed ({failed_large} with m > 32, {failed_infeasible} infeasible); max |du| {max_du:e}, max KKT {max_kkt:e}"
+    );
+    for msg in mismatches.iter().take(20) {
+        println!("  MISMATCH {msg}");
+    }
+    assert!(mismatches.is_empty(), "{} mismatches", mismatches.len());
+    // Every feasible problem is solved; on some infeasible ones (rank-deficient `B` with free
+    // variables) the dual Newton method finds no certificate and reports a failure, which
+    // hands the solve to clarabel (QpBackends), as the active set's cycling does.
+    assert_eq!(failed, failed_infeasible, "a feasible problem failed");
+    assert!(failed * 100 <= 3 * cases, "too many dual Newton failures: {failed}");
+    assert!(saturated > cases / 10, "the generator made too few infeasible cases");
+}
+
+/// The default back end keeps the dense active set up to `ACTIVE_SET_MAX_VARIABLES`
+/// variables (bit for bit what it solved before) and takes the dual Newton method above.
+#[test]
+fn the_default_back_end_picks_its_method_by_size() {
+    use sinew::qp::{QpBackend, QpBackends, ACTIVE_SET_MAX_VARIABLES};
+    let s = QpSettings::default();
+    let mut rng = Rng(11);
+    for m in [8, ACTIVE_SET_MAX_VARIABLES, ACTIVE_SET_MAX_VARIABLES + 1, 200] {
+        let inst = make_instance(&mut rng, 3, m, 0.0);
+        let p = inst.qp();
+        let mut auto = QpBackends::new(QpBackend::ActiveSet);
+        let mut sol = ActiveSetQp::new().solve(&p, &s);
+        auto.solve_into(&p, &s, &mut sol);
+        let want = if m <= ACTIVE_SET_MAX_VARIABLES {
+            ActiveSetQp::new().solve(&p, &s)
+        } else {
+            sinew::qp::DualNewtonQp::new().solve(&p, &s)
+        };
+        assert_eq!(sol.status, QpStatus::Solved, "m = {m}");
+        assert_eq!(sol.u.as_slice(), want.u.as_slice(), "m = {m}: the method of its size, bit for bit");
+    }
+}

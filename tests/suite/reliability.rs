@@ -78,3 +78,112 @@ fn a_streamed_table_with_fewer_rows_than_announced_gets_the_right_header() {
         std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     assert_eq!(names, vec!["t.sto".to_string()], "no temporary left");
 }
+
+#[test]
+fn a_run_too_large_for_memory_is_refused_at_its_start_with_a_memory_error() {
+    if sinew::sim::memory::available_bytes().is_none() {
+        eprintln!("skipped: the available memory cannot be read on this system");
+        return;
+    }
+    let p = load("shoulder.json");
+    let mut o = p.sim_options();
+    o.t_end_s = 1.0;
+    // 1001 records of a terabyte each (what a caller says it copies them into).
+    let mut rec = sinew::sim::TraceRecorder::with_extra_bytes_per_record(1 << 40);
+    let clock = std::time::Instant::now();
+    let e = sinew::run::simulate::simulate_with(&p, &o, &mut rec).unwrap_err();
+    assert!(matches!(e, sinew::SinewError::OutOfMemory { .. }), "{e}");
+    assert!(e.to_string().contains("1001 records need about"), "{e}");
+    assert!(rec.trace.steps.is_empty(), "no record was kept");
+    assert!(clock.elapsed().as_secs_f64() < 30.0, "refused before the loop ran");
+}
+
+#[test]
+fn a_spring_on_its_anchor_has_a_defined_zero_force() {
+    // A spring with a rest length from the shoulder axis to a point on that axis: its length
+    // is zero at every posture (d/‖d‖ has no direction). Its force is zero there, so the run
+    // is the run without it.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("planar_arm_curl.json")).unwrap()).unwrap();
+    v["loads"] = serde_json::json!([]);
+    let without = sinew::Problem::from_json_str(&v.to_string(), &problem_path("planar_arm_curl.json")).unwrap();
+    v["loads"] = serde_json::json!([{
+        "kind": "spring_damper", "name": "on_axis", "body": "upper_arm", "point": [0.0, 0.0, 0.0],
+        "anchor": [0.0, 0.0, 0.0], "stiffness_n_m": 100.0, "rest_length_m": 0.1
+    }]);
+    let with = sinew::Problem::from_json_str(&v.to_string(), &problem_path("planar_arm_curl.json")).unwrap();
+    let mut o = with.sim_options();
+    o.t_end_s = 0.05;
+    let a = simulate(&with, &o).expect("the spring at zero length is defined");
+    let b = simulate(&without, &o).unwrap();
+    assert_eq!(a.trace.steps.len(), b.trace.steps.len());
+    for (x, y) in a.trace.steps.iter().zip(&b.trace.steps) {
+        assert!(x.loads.iter().all(|f| f.is_finite()));
+        assert_eq!(x.q, y.q, "a zero force changes nothing");
+    }
+}
+
+#[test]
+fn positive_settings_whose_reciprocal_or_square_overflows_are_refused() {
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("shoulder.json")).unwrap()).unwrap();
+    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+        ("controller.lambda[0]", Box::new(|v| v["controller"]["lambda"] = 5e-324.into())),
+        ("controller.kp[0]", Box::new(|v| v["controller"]["kp"] = 1e200.into())),
+        ("resolver.weights.DELT1", Box::new(|v| v["resolver"]["weights"] = serde_json::json!({"DELT1": 5e-324}))),
+        ("muscles[0].f_max", Box::new(|v| v["muscles"][0]["f_max"] = 1e-320.into())),
+        ("bodies[0].origin[0]", Box::new(|v| v["bodies"][0]["origin"][0] = 1e300.into())),
+        ("bodies[0].mass", Box::new(|v| v["bodies"][0]["mass"] = 1e300.into())),
+        ("bodies[0].mass", Box::new(|v| v["bodies"][0]["mass"] = 5e-324.into())),
+        ("bodies[0].inertia.ixx", Box::new(|v| v["bodies"][0]["inertia"]["ixx"] = 1e300.into())),
+        ("muscles[0].path[0].point[1]", Box::new(|v| v["muscles"][0]["path"][0]["point"][1] = (-1e300).into())),
+    ];
+    for (field, patch) in cases {
+        let mut v = base.clone();
+        patch(&mut v);
+        match sinew::Problem::from_json_str(&v.to_string(), &problem_path("shoulder.json")) {
+            Err(sinew::SinewError::Invalid { field: f, reason, .. }) => {
+                assert_eq!(f, field, "{reason}");
+                assert!(reason.len() < 300, "the value is printed short: {reason}");
+            }
+            other => panic!("{field}: expected a refusal, got {:?}", other.map(|_| ())),
+        }
+    }
+    // A load force that would make its work overflow.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("planar_arm_curl.json")).unwrap()).unwrap();
+    v["loads"] = serde_json::json!([{"kind": "body_force", "name": "push", "body": "forearm", "point": [0.3, 0.0, 0.0], "force_n": [1e300, 0.0, 0.0]}]);
+    match sinew::Problem::from_json_str(&v.to_string(), &problem_path("planar_arm_curl.json")) {
+        Err(sinew::SinewError::Invalid { field, .. }) => assert_eq!(field, "loads[0].force_n[0]"),
+        other => panic!("expected a refusal, got {:?}", other.map(|_| ())),
+    }
+}
+
+#[test]
+fn duplicate_labels_are_found_in_a_table_of_a_hundred_thousand_columns() {
+    let d = scratch("wide");
+    let k = 100_000;
+    let mut header = String::from("time");
+    for i in 0..k {
+        header.push_str(&format!("\tc{i}"));
+    }
+    header.push_str("\tc17");
+    let row: String = std::iter::repeat_n("\t1", k + 1).collect();
+    let text = format!("wide\nendheader\n{header}\n0{row}\n1{row}\n");
+    let path = d.join("wide.sto");
+    std::fs::write(&path, text).unwrap();
+    let clock = std::time::Instant::now();
+    let e = sinew::io::table::read_table(&path).unwrap_err().to_string();
+    assert!(e.contains("`c17` appears twice"), "{e}");
+    // (A quadratic check took 9.6 s here; a set takes milliseconds. Generous for slow machines.)
+    assert!(clock.elapsed().as_secs_f64() < 5.0, "{:?}", clock.elapsed());
+}
+
+#[test]
+fn error_messages_quote_bounded_pieces_of_their_input() {
+    let d = scratch("cells");
+    let huge = "x".repeat(1_000_000);
+    std::fs::write(d.join("cell.csv"), format!("t,a\n0,1\n1,{huge}\n")).unwrap();
+    let e = sinew::io::table::read_table(&d.join("cell.csv")).unwrap_err().to_string();
+    assert!(e.len() < 500 && e.contains("(1000000 characters)"), "{} bytes: {}", e.len(), &e[..200.min(e.len())]);
+}

@@ -192,3 +192,119 @@ fn summaries_split_the_wall_time_of_the_command() {
         assert!(temporaries(&dir).is_empty(), "every deferred flush ended: {:?}", temporaries(&dir));
     }
 }
+
+#[test]
+fn inspect_refuses_a_state_whose_results_are_not_finite() {
+    let p = problem_path("shoulder.json");
+    let out = sinew(&["inspect", p.to_str().unwrap(), "--q", "0.3,0.2,-0.1", "--qd", "1e200,0,0", "--json"]);
+    assert!(!out.status.success(), "exit ≠ 0");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not finite") && err.contains("c(q, q̇)"), "{err}");
+    assert!(out.stdout.is_empty(), "no NaN printed");
+}
+
+#[test]
+fn failed_resolver_evaluations_are_reported() {
+    // One interior-point iteration is never enough: every QP solve of clarabel fails.
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("planar_arm.json")).unwrap()).unwrap();
+    v["resolver"]["qp"] = serde_json::json!({"backend": "clarabel", "solver": {"max_iter": 1}});
+    let d = scratch("failed-evals");
+    let path = d.join("p.json");
+    std::fs::write(&path, v.to_string()).unwrap();
+    let out = sinew(&[
+        "simulate",
+        path.to_str().unwrap(),
+        "--resolver",
+        "qp",
+        "--t-end",
+        "0.01",
+        "--no-plots",
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("resolver evaluations failed"), "rc {:?}: {err}", out.status);
+}
+
+#[test]
+fn a_motion_shorter_than_a_step_is_blamed_on_the_motion_and_degrees_read_as_radians_are_flagged() {
+    let d = scratch("motion");
+    let arm = problem_path("arm26.json");
+    std::fs::write(d.join("short.csv"), "t,r_shoulder_elev,r_elbow_flex\n0,0.1,0.2\n0.0005,0.1,0.2\n").unwrap();
+    let out = sinew(&[
+        "simulate",
+        arm.to_str().unwrap(),
+        "--motion",
+        d.join("short.csv").to_str().unwrap(),
+        "-q",
+        "--out",
+        d.join("a").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("short.csv: field `time`: the motion lasts 0.0005 s"), "{err}");
+    assert!(!err.contains("field `simulation.dt_s`"), "{err}");
+    let mut rows = String::from("t,r_shoulder_elev,r_elbow_flex\n");
+    for i in 0..=100 {
+        rows.push_str(&format!("{},{},{}\n", i as f64 * 0.01, 10.0 + 0.2 * i as f64, 30.0 + 0.6 * i as f64));
+    }
+    std::fs::write(d.join("deg.csv"), rows).unwrap();
+    let mot = d.join("deg.csv");
+    let out = sinew(&[
+        "static-opt",
+        arm.to_str().unwrap(),
+        "--motion",
+        mot.to_str().unwrap(),
+        "--no-plots",
+        "--out",
+        d.join("b").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("reach more than a full turn") && err.contains("inDegrees=yes"), "{err}");
+}
+
+/// The shoulder's problem with its muscles copied to `m` (each copy `F_max / copies`).
+fn grown_shoulder(m: usize, dir: &Path) -> PathBuf {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(problem_path("shoulder.json")).unwrap()).unwrap();
+    let base = v["muscles"].as_array().unwrap().clone();
+    let k = base.len();
+    let muscles: Vec<serde_json::Value> = (0..m)
+        .map(|j| {
+            let mut mu = base[j % k].clone();
+            mu["name"] = format!("{}_{}", base[j % k]["name"].as_str().unwrap(), j / k).into();
+            mu["f_max"] = (mu["f_max"].as_f64().unwrap() * k as f64 / m as f64).into();
+            mu
+        })
+        .collect();
+    v["muscles"] = muscles.into();
+    let path = dir.join(format!("shoulder_{m}.json"));
+    std::fs::write(&path, v.to_string()).unwrap();
+    path
+}
+
+#[test]
+fn problems_of_hundreds_and_twenty_thousand_muscles_run_without_dense_matrices() {
+    let d = scratch("many");
+    for m in [300, 20_000] {
+        let p = grown_shoulder(m, &d);
+        let out = sinew(&[
+            "simulate",
+            p.to_str().unwrap(),
+            "--resolver",
+            "qp",
+            "--t-end",
+            "0.003",
+            "--no-plots",
+            "-q",
+            "--out",
+            d.join(format!("o{m}")).to_str().unwrap(),
+        ]);
+        assert!(out.status.success(), "m = {m}: {:?} {}", out.status, String::from_utf8_lossy(&out.stderr));
+        let out = sinew(&["inspect", p.to_str().unwrap(), "--q", "0.87,0.47,-0.79", "--json"]);
+        assert!(out.status.success(), "m = {m}: {}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["static_opt"]["status"], "solved", "m = {m}");
+    }
+}

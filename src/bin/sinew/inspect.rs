@@ -37,8 +37,24 @@ pub fn run(problem: &Path, q: &[f64], qd: Option<&[f64]>, deg: bool, json: bool,
     };
     let d = p.model.dynamics(&q, &qd);
     let k = p.model.muscle_kinematics(&q, &qd);
+    if let Some(what) = sinew::run::inspect::first_non_finite(&p, &d, &k) {
+        anyhow::bail!(
+            "{}: the state q = {q:?}, q̇ = {qd:?} gives a result that is not finite: {what} (the values overflow; inspect a smaller state)",
+            problem.display()
+        );
+    }
     let coordinates = p.model.tree.coordinate_names();
     let points = points.iter().map(|a| point_arg(&p, &q, &qd, a)).collect::<Result<Vec<_>>>()?;
+    for pt in &points {
+        let values = pt.position.iter().chain(&pt.velocity).chain(pt.jacobian.iter().flatten());
+        if let Some(x) = values.copied().find(|x: &f64| !x.is_finite()) {
+            anyhow::bail!(
+                "point {}:{:?}: a value of its position, velocity or Jacobian is {x} (not finite)",
+                pt.body,
+                pt.point
+            );
+        }
+    }
     if json {
         let mut v = sinew::run::inspect::Inspection::at(&p, &q, &qd);
         v.points = points;

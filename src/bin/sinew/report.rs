@@ -55,5 +55,17 @@ pub fn error_line(e: &anyhow::Error) -> String {
             line.push_str(&c);
         }
     }
-    line
+    bounded_line(line)
+}
+
+/// The most characters of one error line (the messages quote their input in bounded pieces,
+/// [`sinew::error::quoted`]; this is the last guard).
+const MAX_ERROR_LINE_CHARS: usize = 4000;
+
+/// `line`, cut to [`MAX_ERROR_LINE_CHARS`] characters with a note of how much was left out.
+fn bounded_line(line: String) -> String {
+    match line.char_indices().nth(MAX_ERROR_LINE_CHARS) {
+        None => line,
+        Some((end, _)) => format!("{}… ({} more characters)", &line[..end], line[end..].chars().count()),
+    }
 }

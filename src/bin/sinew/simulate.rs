@@ -104,7 +104,8 @@ pub fn summary_text(s: &RunSummary) -> String {
     out + &sinew::output::summary::loads_table(&s.loads)
 }
 
-/// One warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
+/// A warning when resolver evaluations failed (`N of M resolver evaluations failed`), then one
+/// warning line per muscle that broke a limit (a > a_max, F > F_max, F < F_min), naming
 /// each broken limit with its value and the share of the run's time spent beyond it, e.g.
 /// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
 /// the run`. `tag` names the run in a comparison.
@@ -114,6 +115,14 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
         return Vec::new();
     }
     let mut out = Vec::new();
+    let stats = &s.resolver_stats;
+    if stats.failed > 0 {
+        let run = tag.map_or(String::new(), |t| format!(" ({t})"));
+        out.push(format!(
+            "warning: {} of {} resolver evaluations failed{run}: the resolver found no solution there (the `status` column of trajectory.csv says where)",
+            stats.failed, stats.evaluations
+        ));
+    }
     for (i, m) in s.muscles.iter().enumerate() {
         let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
         let broken: Vec<String> = [
@@ -136,7 +145,10 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
     out
 }
 
-/// Notes on a motion reference's ignored columns (stderr).
+/// Notes on a motion reference: its ignored columns, and values that look like degrees read
+/// as radians (stderr).
 pub fn motion_notes(p: &Problem) -> Vec<String> {
-    p.reference.motion().and_then(|m| m.note()).into_iter().collect()
+    let Some(m) = p.reference.motion() else { return Vec::new() };
+    let coords = sinew::io::motion::coordinate_columns(&p.model);
+    m.note().into_iter().chain(sinew::io::motion::degrees_note(m, &coords)).collect()
 }

@@ -38,24 +38,15 @@ pub fn run(
     let title = format!("Static optimization activations, {}", p.name);
     let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
     let (tables, figure) = std::thread::scope(|s| {
-        let drawn = (!no_plots).then(|| {
-            s.spawn(|| {
-                let r = sinew::output::figures::static_opt_figure(&figure, &title, &so);
-                (r, clock.elapsed().as_secs_f64())
-            })
-        });
+        let drawn = (!no_plots).then(|| s.spawn(|| sinew::output::figures::static_opt_figure(&figure, &title, &so)));
         let tables =
             sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name).map(|_| clock.elapsed().as_secs_f64());
         (tables, drawn.map(|h| h.join().expect("the figure thread does not panic")))
     });
+    // The figure's time is what it added after the tables were written.
     let written = tables?;
-    let drawn = match figure {
-        Some((r, at)) => {
-            r?;
-            at
-        }
-        None => written,
-    };
+    figure.transpose()?;
+    let drawn = clock.elapsed().as_secs_f64();
     let mut summary = StaticOptSummary::of(&p, m, &so);
     let flush_wait = wait_for_flushes()?;
     summary.wall_split_s = Some(sinew::report::WallSplit {
@@ -63,7 +54,7 @@ pub fn run(
         compute: computed - started,
         recording: 0.0,
         writing: written - computed,
-        figures: (drawn - written).max(0.0),
+        figures: drawn - written,
         flush_wait,
         total: clock.elapsed().as_secs_f64(),
     });

@@ -6,6 +6,29 @@ use crate::model::ParallelElement;
 use nalgebra::{Matrix3, Vector3};
 use std::path::Path;
 
+/// The largest coordinate of a point, offset or axis, and the largest angle or gravity
+/// component, accepted from a problem file (m, rad, m/s²): a million metres is far beyond any
+/// body, and with masses up to [`MAX_MASS_KG`] every entry of `M(q)` (≈ m·l²) stays finite.
+pub(super) const MAX_COORDINATE: f64 = 1e6;
+/// The largest body mass accepted (kg).
+pub(super) const MAX_MASS_KG: f64 = 1e9;
+/// The largest entry of an inertia tensor accepted (kg·m²): a body of [`MAX_MASS_KG`] at
+/// [`MAX_COORDINATE`] from its joint.
+pub(super) const MAX_INERTIA_KG_M2: f64 = 1e21;
+
+/// Why `x` is not a usable positive setting.
+pub(super) fn positive_reason(x: f64) -> String {
+    if x.is_finite() && x > 0.0 {
+        format!(
+            "must be between {:e} and {:e} (its reciprocal and square must stay finite), got {x:e}",
+            crate::math::MIN_POSITIVE_SETTING,
+            crate::math::MAX_SETTING
+        )
+    } else {
+        format!("must be positive and finite, got {x}")
+    }
+}
+
 pub(super) struct Ctx<'a> {
     pub path: &'a Path,
 }
@@ -21,18 +44,35 @@ impl Ctx<'_> {
             Err(self.err(field, format!("must be a finite number, got {x}")))
         }
     }
+    /// A positive setting whose reciprocal and square stay finite
+    /// ([`crate::math::usable_positive`]).
     pub fn positive(&self, field: &str, x: f64) -> Result<f64> {
-        if x.is_finite() && x > 0.0 {
+        if crate::math::usable_positive(x) {
             Ok(x)
         } else {
-            Err(self.err(field, format!("must be positive and finite, got {x}")))
+            Err(self.err(field, positive_reason(x)))
         }
     }
+    /// A point, offset, axis or angle triple: finite and at most [`MAX_COORDINATE`] in size.
     pub fn vec3(&self, field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
         for (i, x) in v.iter().enumerate() {
-            self.finite(&format!("{field}[{i}]"), *x)?;
+            self.bounded(&format!("{field}[{i}]"), *x, MAX_COORDINATE, "")?;
         }
         Ok(Vector3::from(v))
+    }
+    /// A finite value of size at most `max` (`unit` for the message).
+    pub fn bounded(&self, field: &str, x: f64, max: f64, unit: &str) -> Result<f64> {
+        self.finite(field, x)?;
+        if x.abs() > max {
+            return Err(self.err(
+                field,
+                format!(
+                    "{} is too large (at most {max:e}{unit} in size: larger values make the mass matrix or the forces overflow)",
+                    crate::io::numfmt::readable(x)
+                ),
+            ));
+        }
+        Ok(x)
     }
 }
 

@@ -24,7 +24,7 @@ pub(super) fn per_muscle(
     let ordered = map.iter().filter(|(k, _)| *k == ALL_MUSCLES).chain(map.iter().filter(|(k, _)| *k != ALL_MUSCLES));
     for (name, x) in ordered {
         if !check(*x) {
-            return Err(cx.err(format!("{field}.{name}"), format!("{rule}, got {x}")));
+            return Err(cx.err(format!("{field}.{name}"), format!("{rule}, got {}", crate::io::numfmt::readable(*x))));
         }
         if name == ALL_MUSCLES {
             v.fill(*x);
@@ -55,8 +55,8 @@ pub(super) fn resolver_vectors(
         "resolver.weights",
         &r.weights,
         1.0,
-        |x| x.is_finite() && x > 0.0,
-        "weights must be positive and finite",
+        crate::math::usable_positive,
+        "weights must be positive and finite, between 1e-150 and 1e150 (their reciprocals and squares must stay finite)",
     )?;
     let c = per_muscle(
         cx,

@@ -2,7 +2,9 @@
 //! coordinates (independent ones, the order of `q`, and coupled ones), validated into a
 //! [`Tree`].
 
-use super::checks::{body_fixed_xyz, check_name, names, unit_axis, Ctx};
+use super::checks::{
+    body_fixed_xyz, check_name, names, positive_reason, unit_axis, Ctx, MAX_INERTIA_KG_M2, MAX_MASS_KG,
+};
 use super::schema::{ProblemFile, WrapObjectSpec};
 use crate::error::Result;
 use crate::model::{Body, CoordinateFunction, Joint, JointKind, Tree, GROUND};
@@ -63,11 +65,16 @@ pub(super) fn validate<'f>(cx: &Ctx, file: &'f ProblemFile) -> Result<TreeParts<
                 format!("must be positive (or 0 for a massless frame) and finite, got {}", b.mass),
             ));
         }
+        cx.bounded(&format!("{f}.mass"), b.mass, MAX_MASS_KG, " kg")?;
+        if b.mass > 0.0 && !crate::math::usable_positive(b.mass) {
+            return Err(cx.err(format!("{f}.mass"), positive_reason(b.mass)));
+        }
         let mass = b.mass;
         let com = cx.vec3(&format!("{f}.com"), b.com)?;
         let ii = b.inertia;
         for (k, x) in [ii.ixx, ii.iyy, ii.izz, ii.ixy, ii.ixz, ii.iyz].iter().enumerate() {
-            cx.finite(&format!("{f}.inertia.{}", ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"][k]), *x)?;
+            let field = format!("{f}.inertia.{}", ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"][k]);
+            cx.bounded(&field, *x, MAX_INERTIA_KG_M2, " kg·m²")?;
         }
         let inertia = Matrix3::new(ii.ixx, ii.ixy, ii.ixz, ii.ixy, ii.iyy, ii.iyz, ii.ixz, ii.iyz, ii.izz);
         let eig = inertia.symmetric_eigenvalues();

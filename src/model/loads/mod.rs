@@ -15,7 +15,8 @@
 //!
 //! `x_p`, `ẋ_p = J_p q̇` and `J_p` are the point's world position, velocity and translational
 //! Jacobian ([`crate::model::rigid::Tree::point_jacobian_into`]). With `L₀ = 0` the spring is
-//! `F = −K (x_p − x₀) − D ẋ_p`. A 2 × 2 `B` acts in the world x–y plane (the plane of a planar
+//! `F = −K (x_p − x₀) − D ẋ_p`; with `L₀ > 0` and the point on its anchor (`d = 0`, no
+//! direction) the spring's part is zero. A 2 × 2 `B` acts in the world x–y plane (the plane of a planar
 //! model), e.g. the curl field of Shadmehr & Mussa-Ivaldi (1994),
 //! `B = [[0, 13], [−13, 0]] N·s/m` ([`CURL_FIELD_B_N_S_M`]).
 //!
@@ -208,10 +209,16 @@ impl Load {
             }
             LoadKind::SpringDamper { anchor, stiffness, damping, rest_length_m, .. } => {
                 let d = x - lift::<T>(anchor);
-                // Stretch d − L₀ d/‖d‖ (just d without a rest length).
+                // Stretch d − L₀ d/‖d‖ (just d without a rest length). At zero length
+                // (point on its anchor) d/‖d‖ has no direction: the spring's force there is
+                // defined as zero, the mean over all directions (and its derivative with it).
                 let stretch = if *rest_length_m > 0.0 {
-                    let len = d.dot(&d).sqrt();
-                    d * (T::one() - T::cst(*rest_length_m) / len)
+                    let len2 = d.dot(&d);
+                    if len2.re() > 0.0 {
+                        d * (T::one() - T::cst(*rest_length_m) / len2.sqrt())
+                    } else {
+                        Vec3::zeros()
+                    }
                 } else {
                     d
                 };
