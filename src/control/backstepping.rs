@@ -126,13 +126,12 @@ impl Backstepping {
                 FieldError::new(format!("controller.{name}"), format!("needs one value or {n} values"))
             })?;
             // (A subnormal gain has an infinite reciprocal: every solve would fail.)
-            if let Some(i) = x.iter().position(|g| !crate::math::usable_positive(*g)) {
+            if let Some(i) = x.iter().position(|g| !crate::math::usable_gain(*g)) {
                 return Err(FieldError::new(
                     format!("controller.{name}[{i}]"),
                     format!(
-                        "gains must be positive and finite, between {:e} and {:e} (their reciprocals and squares must stay finite), got {:e}",
+                        "gains must be positive and finite, at least {:e} (their reciprocals must stay finite), got {:e}",
                         crate::math::MIN_POSITIVE_SETTING,
-                        crate::math::MAX_SETTING,
                         x[i]
                     ),
                 ));

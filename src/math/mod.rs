@@ -150,6 +150,13 @@ pub fn usable_positive(x: f64) -> bool {
     (MIN_POSITIVE_SETTING..=MAX_SETTING).contains(&x)
 }
 
+/// Whether `x` is a usable gain or weight: finite and at least [`MIN_POSITIVE_SETTING`] (its
+/// reciprocal stays finite; a huge gain is allowed, and a run it makes overflow stops with an
+/// error naming the quantity).
+pub fn usable_gain(x: f64) -> bool {
+    x.is_finite() && x >= MIN_POSITIVE_SETTING
+}
+
 /// Whether every value of `xs` is finite: `0·x` is `±0` for a finite `x` and NaN for an
 /// infinite or NaN one, so the sum is zero exactly when all are finite (four lanes, which
 /// the compiler keeps in one vector register).

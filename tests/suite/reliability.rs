@@ -129,7 +129,7 @@ fn positive_settings_whose_reciprocal_or_square_overflows_are_refused() {
         serde_json::from_str(&std::fs::read_to_string(problem_path("shoulder.json")).unwrap()).unwrap();
     let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
         ("controller.lambda[0]", Box::new(|v| v["controller"]["lambda"] = 5e-324.into())),
-        ("controller.kp[0]", Box::new(|v| v["controller"]["kp"] = 1e200.into())),
+        ("controller.kp[0]", Box::new(|v| v["controller"]["kp"] = 1e-200.into())),
         ("resolver.weights.DELT1", Box::new(|v| v["resolver"]["weights"] = serde_json::json!({"DELT1": 5e-324}))),
         ("muscles[0].f_max", Box::new(|v| v["muscles"][0]["f_max"] = 1e-320.into())),
         ("bodies[0].origin[0]", Box::new(|v| v["bodies"][0]["origin"][0] = 1e300.into())),

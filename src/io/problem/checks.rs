@@ -120,9 +120,13 @@ pub(super) fn check_parallel(cx: &Ctx, field: &str, pe: &ParallelElement) -> Res
     Ok(())
 }
 
-/// A non-zero finite axis, normalised without overflow (scaled by its largest entry first).
+/// A non-zero finite axis (of any size: a direction), normalised without overflow (scaled by
+/// its largest entry first).
 pub(super) fn unit_axis(cx: &Ctx, field: &str, a: [f64; 3]) -> Result<Vector3<f64>> {
-    let v = cx.vec3(field, a)?;
+    for (i, x) in a.iter().enumerate() {
+        cx.finite(&format!("{field}[{i}]"), *x)?;
+    }
+    let v = Vector3::from(a);
     let scale = v.amax();
     if scale == 0.0 {
         return Err(cx.err(field, "must be a non-zero vector"));

@@ -55,8 +55,8 @@ pub(super) fn resolver_vectors(
         "resolver.weights",
         &r.weights,
         1.0,
-        crate::math::usable_positive,
-        "weights must be positive and finite, between 1e-150 and 1e150 (their reciprocals and squares must stay finite)",
+        crate::math::usable_gain,
+        "weights must be positive and finite, at least 1e-150 (their reciprocals must stay finite)",
     )?;
     let c = per_muscle(
         cx,
