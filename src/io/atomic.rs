@@ -55,7 +55,7 @@ pub enum Destination {
 }
 
 /// The destination of a write to `path`: symbolic links followed (relative ones from the
-/// link's folder, at most [`MAX_SYMLINKS`]); a missing path or a dangling link's target is a
+/// link's folder, at most 40); a missing path or a dangling link's target is a
 /// new regular file; a folder counts as a regular file (replacing it then fails).
 pub fn destination(path: &Path) -> std::io::Result<Destination> {
     let mut p = path.to_path_buf();

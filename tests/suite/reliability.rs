@@ -127,7 +127,8 @@ fn a_spring_on_its_anchor_has_a_defined_zero_force() {
 fn positive_settings_whose_reciprocal_or_square_overflows_are_refused() {
     let base: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(problem_path("shoulder.json")).unwrap()).unwrap();
-    let cases: Vec<(&str, Box<dyn Fn(&mut serde_json::Value)>)> = vec![
+    type Patch = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Patch)> = vec![
         ("controller.lambda[0]", Box::new(|v| v["controller"]["lambda"] = 5e-324.into())),
         ("controller.kp[0]", Box::new(|v| v["controller"]["kp"] = 1e-200.into())),
         ("resolver.weights.DELT1", Box::new(|v| v["resolver"]["weights"] = serde_json::json!({"DELT1": 5e-324}))),
