@@ -349,10 +349,20 @@ fn simulate<'py>(
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
     let (run, summary) = py.detach(|| {
+        let clock = Instant::now();
         let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz)?;
         let o = options(&p, resolver, seed, t_end, dt);
         let run = run_interruptible(&p, &o)?;
-        let summary = summarise(&p, &run);
+        let mut summary = summarise(&p, &run);
+        // As the CLI's summary.json (no files written here).
+        let total = clock.elapsed().as_secs_f64();
+        summary.wall_split_s = Some(sinew::report::WallSplit {
+            setup: total - run.wall_time_s,
+            compute: run.wall_time_s - run.recording_wall_time_s,
+            recording: run.recording_wall_time_s,
+            total,
+            ..Default::default()
+        });
         Ok::<_, RunError>((run, summary))
     })?;
     run_dict(py, &run.trace, &summary)

@@ -24,7 +24,8 @@ ARM26 = PROBLEMS / "arm26.json"
 ARM26_IK = ROOT / "tests" / "data" / "opensim" / "arm26_InverseKinematics.mot"
 
 # Summary fields that measure wall-clock time: they differ between any two runs.
-TIMING = {"wall_time_s", "recording_wall_time_s", "mean_solve_us", "max_solve_us"}
+# (`wall_split_s`: where the command line's time went, in its summary.json only.)
+TIMING = {"wall_time_s", "recording_wall_time_s", "mean_solve_us", "max_solve_us", "wall_split_s"}
 
 
 def without_timing(value, also=frozenset()):
