@@ -106,48 +106,142 @@ pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<(
     Ok(())
 }
 
+/// Records per batch handed to the writer thread of a [`CsvTrace`].
+const BATCH_RECORDS: usize = 256;
+/// Batches on their way to the writer at most (the loop waits when the writer falls behind,
+/// so memory stays bounded).
+const BATCHES_IN_FLIGHT: usize = 4;
+
+/// What the loop sends the writer thread.
+enum ToWriter {
+    Header(String),
+    /// A batch and how many of its records are filled.
+    Rows(Vec<StepRecord>, usize),
+}
+
+type Out = std::io::BufWriter<AtomicFile>;
+
 /// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`) through the
 /// one output writer, [`AtomicFile`]: rows go to a temporary sibling of the target (or
 /// straight into a FIFO or device), [`CsvTrace::commit`] moves it into place, and a
-/// `CsvTrace` dropped without commit removes the temporary file.
+/// `CsvTrace` dropped without commit removes the temporary file. The rows are formatted on a
+/// thread of their own (the loop copies each record into a recycled batch and goes on), the
+/// same bytes as [`write_csv_row`] in order.
 pub struct CsvTrace {
     path: PathBuf,
-    out: Option<std::io::BufWriter<AtomicFile>>,
+    batch: Vec<StepRecord>,
+    filled: usize,
+    to_writer: Option<std::sync::mpsc::SyncSender<ToWriter>>,
+    spare: std::sync::mpsc::Receiver<Vec<StepRecord>>,
+    writer: Option<std::thread::JoinHandle<(Out, std::io::Result<()>)>>,
+    /// The writer's first error, as soon as it happens.
+    error: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
 }
 
 impl CsvTrace {
     /// Start writing `path` (through a temporary sibling).
     pub fn create(path: &Path) -> Result<CsvTrace> {
-        let file = AtomicFile::create(path)?;
-        Ok(CsvTrace { path: path.to_path_buf(), out: Some(std::io::BufWriter::new(file)) })
+        let out = std::io::BufWriter::with_capacity(1 << 16, AtomicFile::create(path)?);
+        let (to_writer, rows) = std::sync::mpsc::sync_channel::<ToWriter>(BATCHES_IN_FLIGHT);
+        let (give_back, spare) = std::sync::mpsc::channel();
+        let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let seen = error.clone();
+        let writer = std::thread::Builder::new()
+            .name("sinew-csv".into())
+            .spawn(move || {
+                let mut out = out;
+                let mut result = Ok(());
+                for msg in rows {
+                    let done = match &msg {
+                        ToWriter::Header(h) => writeln!(out, "{h}"),
+                        ToWriter::Rows(batch, k) => batch[..*k].iter().try_for_each(|r| write_csv_row(&mut out, r)),
+                    };
+                    if let (Err(e), true) = (done, result.is_ok()) {
+                        *seen.lock().unwrap_or_else(|p| p.into_inner()) =
+                            Some(std::io::Error::new(e.kind(), e.to_string()));
+                        result = Err(e);
+                    }
+                    if let ToWriter::Rows(batch, _) = msg {
+                        let _ = give_back.send(batch);
+                    }
+                }
+                (out, result)
+            })
+            .map_err(|source| SinewError::Io { path: path.to_path_buf(), action: "write", source })?;
+        Ok(CsvTrace {
+            path: path.to_path_buf(),
+            batch: Vec::with_capacity(BATCH_RECORDS),
+            filled: 0,
+            to_writer: Some(to_writer),
+            spare,
+            writer: Some(writer),
+            error,
+        })
     }
 
     fn io(&self, source: std::io::Error) -> SinewError {
         SinewError::Io { path: self.path.clone(), action: "write", source }
     }
 
+    /// Hand the filled part of the batch to the writer.
+    fn send_batch(&mut self) {
+        if self.filled == 0 {
+            return;
+        }
+        let next = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH_RECORDS));
+        let batch = std::mem::replace(&mut self.batch, next);
+        let k = std::mem::take(&mut self.filled);
+        if let Some(tx) = &self.to_writer {
+            let _ = tx.send(ToWriter::Rows(batch, k));
+        }
+    }
+
+    /// Wait for the writer to write everything sent; its file and result.
+    fn join(&mut self) -> Option<(Out, std::io::Result<()>)> {
+        self.send_batch();
+        drop(self.to_writer.take());
+        self.writer.take().and_then(|w| w.join().ok())
+    }
+
     /// Flush and move the file into place (also after a failed run: the rows up to the
     /// failure are kept).
     pub fn commit(mut self) -> Result<()> {
-        let out = self.out.take().expect("a CsvTrace is committed once");
+        let Some((out, written)) = self.join() else {
+            return Err(self.io(std::io::Error::other("the trajectory writer thread panicked")));
+        };
+        written.map_err(|e| self.io(e))?;
         let file = out.into_inner().map_err(|e| self.io(e.into_error()))?;
         file.commit()
+    }
+}
+
+impl Drop for CsvTrace {
+    fn drop(&mut self) {
+        // Not committed: the writer ends, and its file (the temporary) is removed.
+        let _ = self.join();
     }
 }
 
 impl Observer for CsvTrace {
     fn start(&mut self, info: &RunInfo) {
         let header = csv_header_with_loads(&info.joint_names, &info.muscle_names, &info.load_columns);
-        if let Some(out) = self.out.as_mut() {
-            // A failure here shows again at the first record.
-            let _ = writeln!(out, "{header}");
+        if let Some(tx) = &self.to_writer {
+            // A failure here shows again at a later record.
+            let _ = tx.send(ToWriter::Header(header));
         }
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
-        let r = match self.out.as_mut() {
-            Some(out) => write_csv_row(out, rec),
-            None => Ok(()),
-        };
-        r.map_err(|e| self.io(e))
+        if let Some(e) = self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            return Err(self.io(e));
+        }
+        match self.batch.get_mut(self.filled) {
+            Some(r) => r.clone_from(rec),
+            None => self.batch.push(rec.clone()),
+        }
+        self.filled += 1;
+        if self.filled == BATCH_RECORDS {
+            self.send_batch();
+        }
+        Ok(())
     }
 }
