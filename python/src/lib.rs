@@ -11,7 +11,7 @@
 //! cannot be carried out raises `RuntimeError`.
 
 use numpy::{PyArray1, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use sinew::io::study::JobFile;
@@ -27,17 +27,18 @@ use sinew::{Problem, ProblemSource, ResolverKind, SinewError};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::RecvTimeoutError;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The name a dict problem (or study) carries in error messages.
 const DICT_PATH: &str = "<dict>";
 
 /// A library error as a Python exception: `Infeasible` (the run cannot be carried out) is a
-/// `RuntimeError`; every other kind (unreadable file, bad JSON, invalid value) is bad input,
+/// `RuntimeError`, `OutOfMemory` (a run too long to keep in memory) a `MemoryError`; every other kind (unreadable file, bad JSON, invalid value) is bad input,
 /// a `ValueError`. The message is the CLI's (file, field, reason).
 fn py_err(e: SinewError) -> PyErr {
     match e {
         SinewError::Infeasible { .. } => PyRuntimeError::new_err(e.to_string()),
+        SinewError::OutOfMemory { .. } => PyMemoryError::new_err(e.to_string()),
         _ => PyValueError::new_err(e.to_string()),
     }
 }
@@ -204,7 +205,11 @@ impl From<RunError> for PyErr {
 /// One run with the full trace in memory, like `sinew::sim::simulate` (and so the CLI),
 /// stopped at the next record once `stop` is set: call inside [`interruptible`].
 fn run_stoppable(p: &Problem, o: &SimOptions, stop: &AtomicBool) -> Result<Simulation, RunError> {
-    let mut obs = Stoppable { recorder: TraceRecorder::default(), stop };
+    // The records, and the arrays `run_dict` copies them into (one f64 per value and column,
+    // the status strings): both are in memory at once.
+    let (n, m) = (p.model.dof(), p.model.n_muscles());
+    let recorder = TraceRecorder::with_extra_bytes_per_record(8 * (7 + 4 * n + 4 * m) + 48);
+    let mut obs = Stoppable { recorder, stop };
     let result = simulate_with(p, o, &mut obs);
     if stop.load(Ordering::Relaxed) {
         return Err(RunError::Stopped);
@@ -400,8 +405,9 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// number of records: one per step plus the final state. The GIL is released during the run,
 /// and Ctrl-C (a notebook's interrupt) stops it with `KeyboardInterrupt`.
 ///
-/// Raises `ValueError` for bad input (the message names file and field) and `RuntimeError`
-/// when the run cannot be carried out.
+/// Raises `ValueError` for bad input (the message names file and field), `RuntimeError`
+/// when the run cannot be carried out and `MemoryError`, before it starts, when its records
+/// would not fit in the memory available.
 #[pyfunction]
 #[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None))]
 #[allow(clippy::too_many_arguments)]
@@ -423,10 +429,20 @@ fn simulate<'py>(
     let motion = motion_arg(motion, lowpass_hz)?;
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
     let (run, summary) = interruptible(py, |stop| {
+        let clock = Instant::now();
         let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))?;
         let o = options(&p, resolver, seed, t_end, dt);
         let run = run_stoppable(&p, &o, stop)?;
-        let summary = summarise(&p, &run);
+        let mut summary = summarise(&p, &run);
+        // As the CLI's summary.json (no files written here).
+        let total = clock.elapsed().as_secs_f64();
+        summary.wall_split_s = Some(sinew::report::WallSplit {
+            setup: total - run.wall_time_s,
+            compute: run.wall_time_s - run.recording_wall_time_s,
+            recording: run.recording_wall_time_s,
+            total,
+            ..Default::default()
+        });
         Ok::<_, RunError>((run, summary))
     })??;
     run_dict(py, &run.trace, &summary)

@@ -3,7 +3,8 @@
 //! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), OpenSim ExternalLoads
 //! ([`external_loads`]), actuator lists ([`actuators`]; OpenSim's actuator files in
 //! [`osim`]), study files
-//! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`]).
+//! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`], their temporaries in
+//! [`temporaries`]).
 
 pub mod actuators;
 pub mod atomic;
@@ -15,6 +16,7 @@ pub mod osim;
 pub mod problem;
 pub mod study;
 pub mod table;
+pub mod temporaries;
 
 use crate::error::{Result, SinewError};
 use std::path::Path;

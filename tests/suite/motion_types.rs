@@ -140,14 +140,24 @@ fn motion_mot_writes_rotations_in_degrees_and_translations_in_metres() {
     let mut rec = sinew::sim::StepRecord::zeros(n, m);
     let q: Vec<f64> = (0..n).map(|j| 0.1 + 0.05 * j as f64).collect();
     rec.q.copy_from_slice(&q);
-    let mut out = sinew::output::opensim::OpenSimResults::new(&p.model);
+    let dir = std::env::temp_dir().join(format!("sinew-motion-types-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut out = sinew::output::opensim::OpenSimResults::new(&p.model, &dir, "g10");
     use sinew::sim::Observer;
+    out.start(&sinew::sim::RunInfo {
+        problem: "g10".into(),
+        resolver: sinew::ResolverKind::Qp,
+        records: 2,
+        joint_names: p.model.tree.coordinate_names(),
+        joint_motion_types: p.model.tree.motion_types().to_vec(),
+        muscle_names: p.model.muscles.iter().map(|m| m.name.clone()).collect(),
+        dt_s: 0.01,
+        load_columns: Vec::new(),
+    });
     out.record(&rec).unwrap();
     rec.t = 0.01;
     out.record(&rec).unwrap();
-    let dir = std::env::temp_dir().join(format!("sinew-motion-types-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    out.write(&dir, "g10").unwrap();
+    out.commit().unwrap();
     let t = sinew::io::table::read_table(&dir.join("motion.mot")).unwrap();
     assert_eq!(t.in_degrees(), Some(true));
     for (j, (name, ty)) in p.model.tree.coordinate_names().iter().zip(p.model.tree.motion_types()).enumerate() {

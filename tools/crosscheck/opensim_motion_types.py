@@ -3,8 +3,8 @@
 
     python3 tools/crosscheck/opensim_motion_types.py [--sinew BIN] MODEL.osim ...
 
-For every model: OpenSim 4.6's `Coordinate::getMotionType` of each independent, unlocked
-coordinate (CoordinateSet order) and sinew's (`sinew inspect MODEL --q 0,... --json`, whose
+For every model: OpenSim 4.6's `Coordinate::getMotionType` of each independent, unlocked,
+unprescribed coordinate (CoordinateSet order) and sinew's (`sinew inspect MODEL --q 0,... --json`, whose
 `motion_types` is left out when every coordinate is rotational) must agree, name for name.
 Prints one line per model; exit status 1 on the first disagreement, naming it.
 """
@@ -25,7 +25,8 @@ def opensim_types(osim, path):
     cs = model.getCoordinateSet()
     for i in range(cs.getSize()):
         c = cs.get(i)
-        if c.isDependent(state) or c.getDefaultLocked():
+        # sinew takes locked and prescribed-by-constant coordinates as fixed (welded).
+        if c.isDependent(state) or c.getDefaultLocked() or c.get_prescribed():
             continue
         out.append((c.getName(), NAMES.get(int(c.getMotionType()), "undefined")))
     return out

@@ -203,6 +203,12 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
+    // A signal removes the temporaries of the files being written; their flushes to disk run
+    // beside the command and end before it reports — except for the studies, which read back
+    // the records they write (a deferred file is renamed into place only when its flush ends).
+    sinew::io::temporaries::remove_temporaries_on_signal();
+    let reads_back = matches!(cli.command, Command::Study { .. } | Command::StudyMerge { .. });
+    let flushes = (!reads_back).then(sinew::io::atomic::defer_flushes);
     let r = match cli.command {
         Command::Validate { problem, loads } => validate::run(&problem, &loads),
         Command::Inspect { problem, q, qd, deg, json, points, t, loads } => inspect::run(
@@ -223,6 +229,11 @@ fn main() -> ExitCode {
             static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight })
         }
         Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
+    };
+    let r = match (r, flushes.map_or(Ok(()), |f| f.finish())) {
+        (Ok(report), Ok(())) => Ok(report),
+        (Err(e), _) => Err(e),
+        (Ok(_), Err(e)) => Err(e.into()),
     };
     let report = match r {
         Ok(report) => report,

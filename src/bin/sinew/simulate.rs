@@ -4,34 +4,37 @@ use crate::args::RunArgs;
 use crate::progress::StepBar;
 use crate::report::Report;
 use anyhow::{bail, Result};
-use sinew::io::atomic::{ensure_dir, write_json};
+use sinew::io::atomic::{ensure_dir, wait_for_flushes, write_json};
 use sinew::output::opensim::OpenSimResults;
 use sinew::output::trajectory::CsvTrace;
-use sinew::report::{RunSummary, SummaryBuilder};
+use sinew::report::{RunSummary, SummaryBuilder, WallSplit};
 use sinew::run::simulate::simulate_with;
 use sinew::sim::Decimated;
 use sinew::{Problem, ResolverKind};
 use std::fmt::Write as _;
 use std::path::Path;
+use std::time::Instant;
 
 /// Records kept for the figures of one run (the trace is decimated to about this many).
 const FIGURE_RECORDS: usize = 4000;
 
 pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet: bool) -> Result<Report> {
+    let clock = Instant::now();
     let p = args.load(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
     ensure_dir(&dir)?;
-    // The run streams trajectory.csv (committed only if the run succeeds), builds the summary
-    // and keeps a thinned trace for the figures: memory does not grow with the run's length.
+    // The run streams trajectory.csv and the OpenSim tables (committed only if the run
+    // succeeds, the trajectory also up to a failure), builds the summary and keeps a thinned
+    // trace for the figures: memory does not grow with the run's length.
     let mut csv = CsvTrace::create(&dir.join("trajectory.csv"))?;
     // Unknown point loads: first the run without them, for the points' undisturbed paths.
     let mut summary =
         SummaryBuilder::new(&p, &o).with_nominal_paths(sinew::run::simulate::nominal_point_paths(&p, &o)?);
     let mut figures = Decimated::new(FIGURE_RECORDS);
     let mut bar = StepBar::new(!quiet);
-    let mut opensim = OpenSimResults::new(&p.model);
+    let mut opensim = OpenSimResults::new(&p.model, &dir, &p.name);
     let run = match simulate_with(&p, &o, &mut (&mut csv, &mut summary, &mut figures, &mut bar, &mut opensim)) {
         Ok(run) => run,
         // A run that fails after it started keeps its trajectory up to the failure.
@@ -41,10 +44,11 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
         }
         Err(e) => return Err(e.into()),
     };
+    let computed = clock.elapsed().as_secs_f64();
     csv.commit()?;
-    let summary = summary.finish(&p, &run);
-    write_json(&dir.join("summary.json"), &summary)?;
-    opensim.write(&dir, &p.name)?;
+    opensim.commit()?;
+    let mut summary = summary.finish(&p, &run);
+    let written = clock.elapsed().as_secs_f64();
     let wrote = if args.no_plots {
         format!("wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto to {}\n", dir.display())
     } else {
@@ -57,6 +61,18 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
             dir.display()
         )
     };
+    let drawn = clock.elapsed().as_secs_f64();
+    let flush_wait = wait_for_flushes()?;
+    summary.wall_split_s = Some(WallSplit {
+        setup: computed - run.wall_time_s,
+        compute: run.wall_time_s - run.recording_wall_time_s,
+        recording: run.recording_wall_time_s,
+        writing: written - computed,
+        figures: drawn - written,
+        flush_wait,
+        total: clock.elapsed().as_secs_f64(),
+    });
+    write_json(&dir.join("summary.json"), &summary)?;
     let mut warnings = motion_notes(&p);
     warnings.extend(limit_warnings(&p, &summary, None));
     Ok(Report { stdout: summary_text(&summary) + &wrote, warnings })
@@ -93,10 +109,11 @@ pub fn summary_text(s: &RunSummary) -> String {
     out + &sinew::output::summary::loads_table(&s.loads)
 }
 
-/// One warning line per muscle that broke a limit (a > a_max, a < a_min, F > F_max,
-/// F < F_min) by more than the summary's one tolerance ([`sinew::report::LIMIT_TOLERANCE`],
-/// the `LIMITS` rows' too), naming each broken limit with its value and the share of the
-/// run's time spent beyond it, e.g.
+/// A warning when resolver evaluations failed (`N of M resolver evaluations failed`), then one
+/// warning line per muscle that broke a limit (a > a_max, a < a_min, F > F_max, F < F_min)
+/// by more than the summary's one tolerance ([`sinew::report::LIMIT_TOLERANCE`], the `LIMITS`
+/// rows' too), naming each broken limit with its value and the share of the run's time spent
+/// beyond it, e.g.
 /// `warning: DELT2: a > a_max (1.00) for 87.3 % of the run; F > F_max (1103.0 N) for 80.1 % of
 /// the run`. `tag` names the run in a comparison.
 pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<String> {
@@ -105,6 +122,14 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
         return Vec::new();
     }
     let mut out = Vec::new();
+    let stats = &s.resolver_stats;
+    if stats.failed > 0 {
+        let run = tag.map_or(String::new(), |t| format!(" ({t})"));
+        out.push(format!(
+            "warning: {} of {} resolver evaluations failed{run}: the resolver found no solution there (the `status` column of trajectory.csv says where)",
+            stats.failed, stats.evaluations
+        ));
+    }
     for (i, m) in s.muscles.iter().enumerate() {
         let (Some(lim), Some(mu)) = (p.limits.get(i), p.model.muscles.get(i)) else { continue };
         let broken: Vec<String> = [
@@ -128,8 +153,14 @@ pub fn limit_warnings(p: &Problem, s: &RunSummary, tag: Option<&str>) -> Vec<Str
     out
 }
 
-/// Notes on a motion reference's ignored columns and on the set-up (an ExternalLoads file's
-/// ignored fields; stderr).
+/// Notes on a motion reference (its ignored columns, values that look like degrees read as
+/// radians) and on the set-up (an ExternalLoads file's ignored fields; stderr).
 pub fn motion_notes(p: &Problem) -> Vec<String> {
-    p.reference.motion().and_then(|m| m.note()).into_iter().chain(p.notes.iter().cloned()).collect()
+    let mut notes = Vec::new();
+    if let Some(m) = p.reference.motion() {
+        let coords = sinew::io::motion::coordinate_columns(&p.model);
+        notes.extend(m.note().into_iter().chain(sinew::io::motion::degrees_note(m, &coords)));
+    }
+    notes.extend(p.notes.iter().cloned());
+    notes
 }

@@ -5,7 +5,7 @@ use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
 use sinew::error::FieldError;
-use sinew::io::atomic::{ensure_dir, write_json};
+use sinew::io::atomic::{ensure_dir, wait_for_flushes, write_json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -21,6 +21,7 @@ pub struct StaticOptArgs {
 pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
+    let clock = std::time::Instant::now();
     let StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight } = a;
     let (motion, lowpass_hz) = (on.motion.as_path(), on.lowpass_hz);
     let p = on.load(problem)?;
@@ -33,17 +34,34 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     )?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
+    let started = clock.elapsed().as_secs_f64();
     let so = sinew::static_optimization(&p, &settings)?;
-    sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name)?;
-    let summary = StaticOptSummary::of(&p, m, &so);
+    let computed = clock.elapsed().as_secs_f64();
+    // The figure is drawn while the tables are written.
+    let title = format!("Static optimization activations, {}", p.name);
+    let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
+    let (tables, figure) = std::thread::scope(|s| {
+        let drawn = (!no_plots).then(|| s.spawn(|| sinew::output::figures::static_opt_figure(&figure, &title, &so)));
+        let tables =
+            sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name).map(|_| clock.elapsed().as_secs_f64());
+        (tables, drawn.map(|h| h.join().expect("the figure thread does not panic")))
+    });
+    // The figure's time is what it added after the tables were written.
+    let written = tables?;
+    figure.transpose()?;
+    let drawn = clock.elapsed().as_secs_f64();
+    let mut summary = StaticOptSummary::of(&p, m, &so);
+    let flush_wait = wait_for_flushes()?;
+    summary.wall_split_s = Some(sinew::report::WallSplit {
+        setup: started,
+        compute: computed - started,
+        recording: 0.0,
+        writing: written - computed,
+        figures: drawn - written,
+        flush_wait,
+        total: clock.elapsed().as_secs_f64(),
+    });
     write_json(&dir.join("summary.json"), &summary)?;
-    if !no_plots {
-        sinew::output::figures::static_opt_figure(
-            &dir.join(sinew::output::opensim::ACTIVATION_PNG),
-            &format!("Static optimization activations, {}", p.name),
-            &so,
-        )?;
-    }
     let mut s = String::new();
     writeln!(
         s,
