@@ -61,3 +61,28 @@ impl StaticOptSummary {
         }
     }
 }
+
+/// The failed frames of `so` in one line (`None` when every frame was solved): how many of
+/// how many, the first (frame, time, reason) and the worst (the largest torque residual),
+/// e.g. `static optimisation failed at 12 of 151 frames: first frame 3 (t = 0.5500 s): …;
+/// worst frame 40 (t = 1.1667 s), torque residual 882.9 N·m`.
+pub fn failure_line(so: &MotionStaticOpt) -> Option<String> {
+    let first = so.failures.first()?;
+    let worst = so.failures.iter().max_by(|a, b| residual_of(so, a).total_cmp(&residual_of(so, b))).unwrap_or(first);
+    Some(format!(
+        "static optimisation failed at {} of {} frames: first frame {} (t = {:.4} s): {}; worst frame {} (t = {:.4} s), torque residual {:.4e} N·m",
+        so.failures.len(),
+        so.time.len(),
+        first.frame,
+        first.time,
+        first.reason,
+        worst.frame,
+        worst.time,
+        residual_of(so, worst)
+    ))
+}
+
+/// The torque residual (N·m) of a failed frame (NaN when the frame has none recorded).
+fn residual_of(so: &MotionStaticOpt, f: &FrameFailure) -> f64 {
+    so.torque_residual.get(f.frame).copied().unwrap_or(f64::NAN)
+}

@@ -12,9 +12,11 @@
 //! * `activation`: `e_i = a_i`, OpenSim's `StaticOptimization` (activation exponent 2,
 //!   `use_muscle_physiology` true), see [OpenSim's definition](#opensims-definition-activation-cost).
 //!
-//! For the `force` cost the bounds are physiological: `lo_i` from `force_min_frac` and
-//! `a_min` (with the family's minimum activation), `hi_i` from `force_max_frac` and the
-//! force the muscle can hold at rest with `a_max` ([`crate::model::HillMuscle::force_cap`]).
+//! For the `force` cost the bounds are physiological: `lo_i` from `force_min_frac` and the
+//! force the muscle holds at rest with `a_min` (with the family's minimum activation; at
+//! `a_min = 0` its passive force, below which the fibre would need a negative activation),
+//! `hi_i` from `force_max_frac` and the force the muscle can hold at rest with `a_max`
+//! ([`crate::model::HillMuscle::force_cap`]).
 //! Both depend on the contractile length `x_i = L_i − S_i`: given (the current state, as the
 //! effort resolver uses it), or consistent with the forces themselves (`S_i = Φ⁻¹(Φ_i)`, a
 //! few fixed-point passes; the tendon stretches by at most a few per cent), as for the
@@ -67,6 +69,43 @@
 //! torque residual.
 
 pub mod along;
+
+/// Bisection steps of [`rest_floor`] (to round-off; this only bounds the loop).
+const REST_FLOOR_ITER: usize = 200;
+
+/// The least tension (N) a muscle of path length `length` holds at rest with activation
+/// `a_min` (at `a_min = 0` its passive force): the root of
+/// `Φ = force_cap(length − Φ⁻¹(Φ), a_min)`, where the contractile length is the one the
+/// tension itself leaves (the tendon stretches with it). The left side grows with `Φ` and the
+/// passive part of the right side falls (a longer tendon leaves a shorter fibre), so the root
+/// is bracketed by `[0, force_cap(length − L_slack, a_min)]` (widened if the active part
+/// rises); bisection returns the upper end, where `Φ ≥ force_cap`.
+fn rest_floor(h: &crate::model::HillMuscle, a_min: f64, length: f64) -> f64 {
+    let g = |phi: f64| phi - h.force_cap(length - h.tendon_length(phi), a_min);
+    let mut hi = h.force_cap(length - h.l_slack, a_min).max(0.0);
+    if hi <= 0.0 {
+        return 0.0;
+    }
+    let mut lo = 0.0;
+    for _ in 0..REST_FLOOR_ITER {
+        if g(hi) >= 0.0 {
+            break;
+        }
+        (lo, hi) = (hi, 2.0 * hi);
+    }
+    for _ in 0..REST_FLOOR_ITER {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if g(mid) >= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
 
 use crate::error::FieldError;
 use crate::math::{DMat, DVec};
@@ -385,7 +424,10 @@ impl StaticOpt {
                 let lim = &p.limits[j];
                 let cap = h.force_cap(x, lim.a_max) / h.f_max;
                 let a_min = lim.a_min.max(h.minimum_activation());
-                let floor = if a_min > 0.0 { h.force_cap(x, a_min) / h.f_max } else { 0.0 };
+                let floor = match p.contractile {
+                    Some(_) => h.force_cap(x, a_min),
+                    None => rest_floor(h, a_min, p.lengths[j]),
+                } / h.f_max;
                 let lo = lim.force_min_frac.max(floor);
                 let hi = cap.min(lim.force_max_frac);
                 if hi < lo {

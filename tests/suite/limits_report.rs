@@ -35,3 +35,154 @@ fn a_muscle_held_on_its_force_floor_is_not_reported_below_it() {
     }
     assert_eq!(s.muscles[corb].time_below_force_min_s, 0.0);
 }
+/// The smallest and largest activation every muscle reaches along arm26's IK motion with
+/// `resolver`, and the share of records below 0.
+fn arm26_motion_activations(resolver: ResolverKind) -> Vec<(String, f64, f64, f64)> {
+    let motion =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
+    let p = source("arm26.json").with_motion(&motion, Some(6.0)).validate().unwrap();
+    let mut o = p.sim_options();
+    o.resolver = resolver;
+    let run = simulate(&p, &o).unwrap();
+    let k = run.trace.steps.len() as f64;
+    p.model
+        .muscles
+        .iter()
+        .enumerate()
+        .map(|(i, mu)| {
+            let a = run.trace.steps.iter().map(|r| r.activation[i]);
+            let lo = a.clone().fold(f64::INFINITY, f64::min);
+            let hi = a.clone().fold(f64::NEG_INFINITY, f64::max);
+            let below = a.filter(|x| *x < 0.0).count() as f64 / k;
+            (mu.name.clone(), lo, hi, below)
+        })
+        .collect()
+}
+
+#[test]
+fn qp_and_effort_keep_arm26_activations_in_the_unit_interval_along_its_motion() {
+    // Before: TRIlong ended at −0.099 under qp (53 % of the run below 0) and −0.011 under
+    // effort; BICshort reached −0.015 under qp.
+    for resolver in [ResolverKind::Qp, ResolverKind::Effort] {
+        for (name, lo, hi, below) in arm26_motion_activations(resolver) {
+            assert!(
+                lo >= -LIMIT_TOLERANCE,
+                "{resolver}: {name} reaches activation {lo} ({:.1} % below 0)",
+                100.0 * below
+            );
+            assert!(hi <= 1.0 + LIMIT_TOLERANCE, "{resolver}: {name} reaches activation {hi}");
+        }
+    }
+}
+
+/// arm26 with every muscle in `family` (that family's OpenSim defaults, and for De Groote a
+/// fibre damping of 0.01, OpenSim's default being none; Millard's default is 0.1).
+fn arm26_in(family: sinew::model::CurveFamily) -> sinew::Problem {
+    let src = source("arm26.json");
+    let mut file = src.file.clone();
+    for m in &mut file.muscles {
+        m.model = Some(family);
+        if family != sinew::model::CurveFamily::Thelen2003 {
+            m.thelen2003 = None;
+        }
+        if family == sinew::model::CurveFamily::DeGroote2016 {
+            m.degroote2016 = Some(sinew::model::curves::DeGroote2016 { fiber_damping: 0.01, ..Default::default() });
+        }
+    }
+    sinew::Problem::from_parsed(&file, &src.path).unwrap()
+}
+
+#[test]
+fn the_tension_windows_floor_is_the_force_at_zero_activation_at_its_end() {
+    use sinew::model::CurveFamily;
+    use sinew::resolver::rate_bounds;
+    let mut rng = sinew::math::SplitMix64::new(29);
+    let h = 5e-3;
+    for family in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
+        let p = arm26_in(family);
+        let (mut binding, mut damped_differs) = (0, 0);
+        for _ in 0..4000 {
+            let i = (rng.uniform() * 6.0) as usize % 6;
+            let (hill, lim) = (&p.model.muscles[i].hill, &p.limits[i]);
+            // A fibre from 0.8 to 1.6 L_opt (passive force up to well above F_min), a tension
+            // from F_min to 30 % F_max, a path moving at up to 0.3 m/s either way.
+            let x = hill.l_opt * (0.8 + 0.8 * rng.uniform());
+            let phi = hill.f_max * (0.01 + 0.29 * rng.uniform());
+            let s = hill.tendon_length(phi);
+            let l_rate = 0.6 * rng.uniform() - 0.3;
+            let b = rate_bounds(hill, lim, s, phi, x, l_rate, h);
+            if b.conflict {
+                continue;
+            }
+            let end = |u: f64| (hill.force(s + h * (l_rate + u)), x - h * u);
+            let (phi_end, x_end) = end(b.lo);
+            let floor = hill.force_at_activation(0.0, x_end, b.lo);
+            assert!(
+                phi_end >= floor - 1e-9 * hill.f_max,
+                "{}: window-end tension {phi_end} N below the force at a = 0, {floor} N",
+                family.name()
+            );
+            assert!(
+                hill.activation(phi_end, x_end, b.lo) >= -1e-6,
+                "{}: negative activation at the window's end",
+                family.name()
+            );
+            // Where the floor binds, the bound is its root: a slower rate breaks it.
+            let (phi_slower, x_slower) = end(b.lo - 1e-6);
+            if phi_slower < hill.force_at_activation(0.0, x_slower, b.lo - 1e-6) && b.lo > b.hi - 1.0 {
+                binding += 1;
+                // The damped families' floor depends on the rate (their damping force).
+                if family != CurveFamily::Thelen2003 {
+                    let at_rest = hill.force_at_activation(0.0, x_end, 0.0);
+                    damped_differs += ((floor - at_rest).abs() > 1e-9 * hill.f_max) as usize;
+                }
+            }
+        }
+        assert!(binding > 100, "{}: the floor binds in {binding} of 4000 states", family.name());
+        if family != CurveFamily::Thelen2003 {
+            assert!(
+                damped_differs * 2 > binding,
+                "{}: damping moves the floor ({damped_differs}/{binding})",
+                family.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_initial_forces_are_not_below_the_passive_force() {
+    // The initial static optimisation's floor is the force at a = 0 at rest: arm26 from each
+    // seed starts with no negative activation, in every family (with De Groote's curves seed
+    // 0 started below TRIlong's passive force, and the QP saturated at t = 0).
+    use sinew::model::CurveFamily;
+    for family in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
+        initial_forces_hold_a_non_negative_activation(&arm26_in(family));
+    }
+}
+
+fn initial_forces_hold_a_non_negative_activation(p: &sinew::Problem) {
+    let mut started = 0;
+    for seed in 0..10 {
+        let q0 = sinew::run::simulate::initial_posture(p, seed).unwrap();
+        // Seed 7's posture (elbow at −9.7°) cannot be held within the limits, before as now.
+        let Ok(init) =
+            sinew::sim::InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, p.static_opt.cost, &p.name)
+        else {
+            continue;
+        };
+        started += 1;
+        let lengths = p.model.muscle_lengths(init.q.as_slice());
+        for (i, mu) in p.model.muscles.iter().enumerate() {
+            let x = lengths[i] - init.s[i];
+            let a = mu.hill.activation(init.phi[i], x, 0.0);
+            // The forces and contractile lengths agree to the fixed-point passes (≈ 1e-8).
+            assert!(
+                a >= -LIMIT_TOLERANCE,
+                "{} seed {seed}: {} starts at activation {a}",
+                mu.hill.family().name(),
+                mu.name
+            );
+        }
+    }
+    assert!(started >= 8, "{started} of 10 seeds start");
+}

@@ -9,6 +9,8 @@ mod alloc_free;
 #[cfg(feature = "cli")]
 mod cli;
 #[cfg(feature = "cli")]
+mod cli_opensim_users;
+#[cfg(feature = "cli")]
 mod closed_loop;
 mod controller_setup;
 mod effort;

@@ -316,8 +316,10 @@ def write_mot(path, coords, times, q_rad):
             fh.write(f"{t:.8f}\t" + "\t".join(f"{math.degrees(x):.12f}" for x in q) + "\n")
 
 
-def run_opensim_so(model_path, motion, t0, t1, lowpass_hz, workdir):
-    """OpenSim's AnalyzeTool + StaticOptimization; returns (times, muscle names, activations, seconds)."""
+def run_opensim_so(model_path, motion, t0, t1, lowpass_hz, workdir, convergence=1e-10, max_iterations=1000):
+    """OpenSim's AnalyzeTool + StaticOptimization (optimizer convergence `convergence` and at
+    most `max_iterations`; OpenSim's defaults are 1e-4 and 100); returns (times, muscle names,
+    activations, seconds)."""
     tool = osim.AnalyzeTool()
     tool.setName("so")
     tool.setModelFilename(model_path)
@@ -332,8 +334,11 @@ def run_opensim_so(model_path, motion, t0, t1, lowpass_hz, workdir):
     so.setUseModelForceSet(True)
     so.setActivationExponent(2.0)
     so.setUseMusclePhysiology(True)
-    so.setConvergenceCriterion(1e-10)
-    so.setMaxIterations(1000)
+    so.setConvergenceCriterion(convergence)
+    # A criterion left at its default is dropped from the printed setup (opensim_gait notes).
+    so.getPropertyByName("optimizer_convergence_criterion").setValueIsDefault(False)
+    so.setMaxIterations(max_iterations)
+    so.getPropertyByName("optimizer_max_iterations").setValueIsDefault(False)
     tool.getAnalysisSet().cloneAndAppend(so)
     # Through a setup file, as the OpenSim GUI and command line run it (the tool then loads
     # the model and builds the states from the coordinates file itself).
@@ -440,12 +445,13 @@ def motion_mode(a):
         motion_t, _, _ = read_sto(a.motion)
         t0, t1 = float(motion_t[0]), float(motion_t[-1])
         t, names, act, seconds = run_opensim_so(os.path.abspath(a.osim), os.path.abspath(a.motion), t0, t1,
-                                                a.lowpass_hz, work)
+                                                a.lowpass_hz, work, a.convergence, a.max_iterations)
         missing = [n for n in s_names if n not in names]
         if missing:
             raise SystemExit(f"{a.sinew_sto}: columns {missing} are not muscles of {a.osim}")
         keep = (ts >= t[0] - 1e-9) & (ts <= t[-1] + 1e-9)
-        print(f"{a.osim} along {a.motion}: OpenSim 4.6 StaticOptimization, {len(t)} frames in {seconds:.2f} s "
+        print(f"{a.osim} along {a.motion}: OpenSim 4.6 StaticOptimization (convergence {a.convergence:g}, "
+              f"at most {a.max_iterations} iterations), {len(t)} frames in {seconds:.2f} s "
               f"({1e3 * seconds / max(len(t), 1):.2f} ms per frame); sinew {a.sinew_sto}: {keep.sum()} frames compared")
         print(f"  {'muscle':<12} {'RMS Δa':>9} {'max |Δa|':>9}")
         worst_rms, worst_da = 0.0, 0.0
@@ -474,6 +480,9 @@ def main():
     ap.add_argument("--timed-motion", help="posture mode: also time OpenSim's StaticOptimization along this .mot")
     ap.add_argument("--timed-step", type=float, default=0.01, help="resampling step of --timed-motion (s)")
     ap.add_argument("--tol", type=float, default=0.03)
+    ap.add_argument("--convergence", type=float, default=1e-10,
+                    help="OpenSim's optimizer convergence criterion (its default is 1e-4; 1e-10 for the exact optimum)")
+    ap.add_argument("--max-iterations", type=int, default=1000, help="OpenSim's optimizer iterations (its default is 100)")
     ap.add_argument("--sinew", default=DEFAULT_SINEW)
     a = ap.parse_args()
     if not (a.timed_step > 0 and math.isfinite(a.timed_step)):

@@ -70,14 +70,17 @@ pub fn run(
         dir.display()
     )?;
     let mut warnings = motion_notes(&p);
-    for f in summary.failures.iter().take(5) {
-        warnings.push(format!("warning: frame {} (t = {:.4} s): {}", f.frame, f.time, f.reason));
-    }
-    if summary.failures.len() > 5 {
-        warnings.push(format!(
-            "warning: … and {} more failed frames (summary.json lists them all)",
-            summary.failures.len() - 5
-        ));
+    // Failed frames: one line (summary.json lists them all); every frame failed is an error,
+    // after the files (which hold the best achievable activations) are written.
+    if let Some(line) = sinew::report::static_opt::failure_line(&so) {
+        if summary.failed_frames == summary.frames {
+            bail!(
+                "{}: {line} (the best achievable activations are in {}; summary.json lists every frame)",
+                p.name,
+                dir.display()
+            );
+        }
+        warnings.push(format!("warning: {line} (summary.json lists them all)"));
     }
     Ok(Report { stdout: s, warnings })
 }

@@ -245,6 +245,29 @@ impl HillMuscle {
         }
     }
 
+    /// The tendon force (N) the muscle produces at activation `a`, contractile length `x` (m)
+    /// and shortening rate `u` (m/s): the force balance `Φ = (a F_max f_L f_V + F_PE) cos α`
+    /// (plus the fibre damping where the family has one), which [`HillMuscle::activation`]
+    /// inverts. At `a = 0` it is what the muscle carries passively, the least tension it can
+    /// have at that length and rate without a negative activation.
+    pub fn force_at_activation(&self, a: f64, x: f64, u: f64) -> f64 {
+        match &self.curves {
+            Curves::Authors(_) => {
+                a * self.f_max * self.force_length(x) * self.force_velocity(u, x) + self.parallel_force(x)
+            }
+            Curves::OpenSim(o) => o.force_at_activation(self, a, x, u),
+        }
+    }
+
+    /// Whether the muscle's force at `a = 0` is zero at every length and rate: no parallel
+    /// element and no fibre damping (the `authors` family without its optional element).
+    pub fn is_slack_when_inactive(&self) -> bool {
+        match &self.curves {
+            Curves::Authors(c) => c.parallel.is_none(),
+            Curves::OpenSim(_) => false,
+        }
+    }
+
     /// The largest tendon force (N) the muscle holds at rest (`u = 0`) at contractile length
     /// `x` with activation `a_max`: `(a_max F_max f_L + F_PE) cos α`.
     pub fn force_cap(&self, x: f64, a_max: f64) -> f64 {

@@ -40,6 +40,12 @@ pub trait Family {
     /// Fibre damping `β`.
     fn fiber_damping(&self) -> f64;
 
+    /// The active force per unit `F_max f_L` at activation `a` and normalised velocity `v`:
+    /// `a f_V(ṽ)` (Thelen: `a f_V(ṽ; a)`, its speed scales with activation).
+    fn active_factor(&self, a: f64, v: f64) -> f64 {
+        a * self.force_velocity(v)
+    }
+
     /// The activation at which the fibre carries normalised active demand `z` (see the module
     /// docs) at normalised velocity `v`, with active force–length factor `f_l`.
     fn activation(&self, z: f64, v: f64, f_l: f64) -> f64 {
@@ -127,6 +133,10 @@ macro_rules! forward_family {
 
 impl Family for Thelen2003 {
     forward_family!(Thelen2003);
+
+    fn active_factor(&self, a: f64, v: f64) -> f64 {
+        a * self.force_velocity_at(v, a)
+    }
 
     fn activation(&self, z: f64, v: f64, _f_l: f64) -> f64 {
         self.activation_for(z, v)
@@ -254,6 +264,18 @@ impl OpenSimCurves {
         let f_l = c.active_force_length(l);
         let z = (phi / cos - m.f_max * c.passive_force_length(l)) / (m.f_max * f_l);
         c.activation(z, -u * cos / m.v_max, f_l)
+    }
+
+    /// The tendon force (N) the fibre produces at activation `a`, contractile length `x` and
+    /// shortening rate `u`: `F_max (a f_L f_V(ṽ) + f_PE + β ṽ) cos α`, the force balance that
+    /// [`OpenSimCurves::activation`] inverts.
+    pub fn force_at_activation(&self, m: &HillMuscle, a: f64, x: f64, u: f64) -> f64 {
+        let (l, cos) = self.fibre(m, x);
+        let c = self.curves();
+        let v = -u * cos / m.v_max;
+        m.f_max
+            * (c.active_factor(a, v) * c.active_force_length(l) + c.passive_force_length(l) + c.fiber_damping() * v)
+            * cos
     }
 
     /// The shortening rate along the line at which [`OpenSimCurves::activation`] equals `a`.
