@@ -340,3 +340,26 @@ def test_compare_along_a_motion_equals_the_cli_with_its_static_opt_row(cli, tmp_
     assert "static_opt" in c["table"]
     with pytest.raises(ValueError, match="reference"):
         sinew.compare(ARM26, resolvers=["qp"], t_end=0.1, reference_sto=ARM26_IK)
+
+
+ARM26_OSIM = ROOT / "tests" / "data" / "opensim" / "arm26.osim"
+
+
+def test_every_entry_point_takes_an_osim_as_the_cli_does(tmp_path):
+    # problems/arm26.json is `sinew import` of arm26.osim: every entry point that takes a problem
+    # gives the same result for the model itself (it used to raise the JSON parser's
+    # "field `.`: expected value at line 1 column 1").
+    so_osim = sinew.static_opt(str(ARM26_OSIM), ARM26_IK, lowpass_hz=6.0)
+    so_json = sinew.static_opt(ARM26, ARM26_IK, lowpass_hz=6.0)
+    assert np.array_equal(so_osim["activation"], so_json["activation"])
+    run_osim = sinew.simulate(ARM26_OSIM, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    run_json = sinew.simulate(ARM26, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    assert np.array_equal(run_osim["activation"], run_json["activation"])
+    c = sinew.compare(str(ARM26_OSIM), resolvers=["qp"], motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    assert [r["summary"]["resolver"] for r in c["results"]] == ["qp"]
+    mine = sinew.inspect(ARM26_OSIM, [0.3, 0.2])
+    assert mine["coordinates"] == ["r_shoulder_elev", "r_elbow_flex"]
+    assert np.array_equal(mine["mass_matrix"], sinew.inspect(ARM26, [0.3, 0.2])["mass_matrix"])
+    study = {"name": "osim-study", "base": str(ARM26_OSIM), "resolver": "qp", "seeds": [0], "t_end_s": 0.05,
+             "variants": [{"name": "baseline"}]}
+    assert sinew.run_study(study, jobs=1)["report"]["complete"]
