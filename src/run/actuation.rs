@@ -22,8 +22,8 @@ pub fn check_actuated(p: &Problem) -> Result<()> {
         reason: format!(
             "the model is under-actuated: {what} can drive {} {} at the default pose (a rank test of the actuation map: \
              the muscles' moment arms and the actuators' generalized-force directions span no generalized force on {}). \
-             Add actuators for {}: an OpenSim actuator file with reserve or residual actuators (`--actuators FILE`), or a \
-             reserve actuator on every coordinate (`--reserves F_OPT`, e.g. `--reserves 100`)",
+             Add actuators for {}: residual or reserve actuators in the problem's `actuators` list (`CoordinateActuator`s, \
+             as in an OpenSim actuator file)",
             if list.len() == 1 { "coordinate" } else { "coordinates" },
             list.join(", "),
             if list.len() == 1 { "it" } else { "them" },

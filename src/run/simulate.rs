@@ -79,7 +79,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let mut initial = InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, p.static_opt.cost, &p.name)?;
+    let mut initial = InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, &p.name)?;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let mut x = DVec::zeros(2 * n + m);
     x.rows_mut(0, n).copy_from(&initial.q);
@@ -96,7 +96,6 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
             Some(qd0),
             Some(psi.as_slice()),
             &p.limits,
-            p.static_opt.cost,
             &p.name,
         )?;
         x.rows_mut(2 * n, m).copy_from(&initial.s);

@@ -70,6 +70,13 @@ impl Default for InitialPosture {
     }
 }
 
+/// The static optimisation cost of the initial state: `force`, whose bounds are the tensions
+/// the compliant muscle holds at rest between `a_min` and `a_max` (the tendon stretched by the
+/// force itself). OpenSim's `activation` cost takes a rigid tendon instead; its forces, put
+/// into the compliant model, can lie below a muscle's passive force (arm26 along its motion:
+/// BICshort at a = −0.047 at t = 0 and BIClong at −5.7 by t = 0.002 s).
+pub const INITIAL_STATE_COST: StaticOptCost = StaticOptCost::Force;
+
 /// The state the simulation starts from.
 #[derive(Clone, Debug)]
 pub struct InitialState {
@@ -139,14 +146,8 @@ pub fn static_optimisation(
 
 impl InitialState {
     /// Rest at `q` with forces from static optimisation (holding `q` against gravity).
-    pub fn at_rest(
-        model: &Model,
-        q: DVec,
-        limits: &[MuscleLimits],
-        cost: StaticOptCost,
-        context: &str,
-    ) -> Result<Self> {
-        Self::at_rest_with_loads(model, q, &crate::model::loads::Loads::default(), limits, cost, context)
+    pub fn at_rest(model: &Model, q: DVec, limits: &[MuscleLimits], context: &str) -> Result<Self> {
+        Self::at_rest_with_loads(model, q, &crate::model::loads::Loads::default(), limits, context)
     }
 
     /// Rest at `q` under external loads: the muscles hold `R(q₀)ᵀ Φ = g(q₀) − τ_ext(0, q₀, 0)`
@@ -157,7 +158,6 @@ impl InitialState {
         q: DVec,
         loads: &crate::model::loads::Loads,
         limits: &[MuscleLimits],
-        cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
         let n = q.len();
@@ -169,27 +169,32 @@ impl InitialState {
         } else {
             None
         };
-        Self::with_torque(model, q, None, torque.as_ref().map(|t| t.as_slice()), limits, cost, context)
+        Self::with_torque(model, q, None, torque.as_ref().map(|t| t.as_slice()), limits, context)
     }
 
     /// At `q` moving at `qd` (`None`: at rest) with forces from static optimisation for the
     /// muscle torque `torque` (N·m; `None`: gravity, holding `q`), as
     /// [`InitialPosture::OnReference`] uses it with `Ψ(0)`.
+    ///
+    /// The forces are those of [`INITIAL_STATE_COST`] whatever the problem's
+    /// `static_opt.cost`: the state must be one the compliant muscles hold with activations
+    /// in `[a_min, a_max]`.
     pub fn with_torque(
         model: &Model,
         q: DVec,
         qd: Option<DVec>,
         torque: Option<&[f64]>,
         limits: &[MuscleLimits],
-        cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
-        let phi = static_optimisation(model, q.as_slice(), torque, limits, cost, context).map_err(|e| match e {
-            SinewError::Infeasible { context: c, reason } => {
-                SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
-            }
-            e => e,
-        })?;
+        let phi = static_optimisation(model, q.as_slice(), torque, limits, INITIAL_STATE_COST, context).map_err(
+            |e| match e {
+                SinewError::Infeasible { context: c, reason } => {
+                    SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
+                }
+                e => e,
+            },
+        )?;
         let s = DVec::from_iterator(
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),

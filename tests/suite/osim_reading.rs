@@ -314,7 +314,7 @@ fn the_gait_model_names_its_undriven_coordinates_until_its_reserve_file_is_added
     let p = validated(imp.problem.clone(), &path);
     let e = sinew::run::actuation::check_actuated(&p).unwrap_err().to_string();
     assert!(e.contains("coordinates pelvis_tilt, pelvis_tx, pelvis_ty, lumbar_extension at the default pose"), "{e}");
-    assert!(e.contains("--actuators") && e.contains("--reserves"), "{e}");
+    assert!(e.contains("`actuators` list"), "{e}");
     let file = read_actuator_file(&data("gait10dof18musc/gait10dof_Reserve_Actuators.xml")).unwrap();
     let names: Vec<&str> = file.actuators.iter().map(|a| a.name()).collect();
     assert_eq!(names.len(), 10, "{names:?}");

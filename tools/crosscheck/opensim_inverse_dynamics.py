@@ -153,6 +153,8 @@ def main():
                     help="RMS difference / peak |tau| without loads: the filter to round-off (default 1e-6)")
     ap.add_argument("--only", nargs="*", help="trial names")
     a = ap.parse_args()
+    # OpenSim's tools run in a scratch directory: the paths given must not depend on the cwd.
+    a.sinew, a.data = os.path.abspath(a.sinew), os.path.abspath(a.data)
     failed = []
     rms_of = {}
     with tempfile.TemporaryDirectory(prefix="sinew-id-") as work:

@@ -8,10 +8,13 @@ use std::path::Path;
 
 pub fn run(problem: &Path, loads: &LoadArgs) -> Result<Report> {
     let p = load_problem(problem, loads)?;
-    sinew::run::actuation::check_actuated(&p)?;
+    // The summary is printed either way: an under-actuated model is read and can be inspected
+    // or inverse-dynamics'd, but it cannot be simulated (exit 1 after the summary).
+    let actuated = sinew::run::actuation::check_actuated(&p);
     let m = &p.model;
     let mut s = String::new();
-    writeln!(s, "{}: ok", problem.display())?;
+    let verdict = if actuated.is_ok() { "ok" } else { "read; it cannot be simulated as it is (the error below)" };
+    writeln!(s, "{}: {verdict}", problem.display())?;
     writeln!(s, "  name: {}", p.name)?;
     writeln!(s, "  degrees of freedom: {} ({})", m.dof(), m.tree.coordinate_names().join(", "))?;
     writeln!(
@@ -51,6 +54,13 @@ pub fn run(problem: &Path, loads: &LoadArgs) -> Result<Report> {
         p.loads.items.iter().filter(|l| l.kind.name() == "external_force").map(|l| l.name.as_str()).collect();
     if !grf.is_empty() {
         writeln!(s, "  external forces: {} ({})", grf.len(), grf.join(", "))?;
+    }
+    if let Err(e) = actuated {
+        print!("{s}");
+        for w in &p.notes {
+            eprintln!("{w}");
+        }
+        return Err(e.into());
     }
     Ok(Report { stdout: s, warnings: p.notes.clone() })
 }
