@@ -8,7 +8,10 @@ The same Rust core as the ``sinew`` command-line tool, called in-process::
     run["summary"]             # the CLI's summary.json as Python data
 
 Functions: :func:`simulate` (also along an OpenSim motion), :func:`compare`, :func:`inspect`,
-:func:`run_study`, :func:`static_opt` (OpenSim-style static optimization along a motion).
+:func:`run_study`, :func:`static_opt` (OpenSim-style static optimization along a motion),
+:func:`inverse_dynamics` (OpenSim-style inverse dynamics along a motion). Wherever a function
+takes ``motion=`` it also takes ``external_loads=`` (an OpenSim ExternalLoads file, e.g. the
+ground reactions of a walk) and ``loads_lowpass_hz=``.
 
 Studies beyond one process: :func:`study_jobs` gives a study's jobs as data, :func:`run_job`
 runs one anywhere the same files are, :func:`merge_records` merges the records (the checks of
@@ -32,6 +35,7 @@ try:
         compare,
         failed_record,
         inspect,
+        inverse_dynamics,
         merge_records,
         read_records,
         run_job,
@@ -57,6 +61,7 @@ __all__ = [
     "compare",
     "failed_record",
     "inspect",
+    "inverse_dynamics",
     "merge_records",
     "read_records",
     "run_job",

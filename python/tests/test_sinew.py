@@ -340,3 +340,71 @@ def test_compare_along_a_motion_equals_the_cli_with_its_static_opt_row(cli, tmp_
     assert "static_opt" in c["table"]
     with pytest.raises(ValueError, match="reference"):
         sinew.compare(ARM26, resolvers=["qp"], t_end=0.1, reference_sto=ARM26_IK)
+
+
+def test_a_run_too_long_to_keep_in_memory_raises_memory_error():
+    """10⁷ records of a 300-muscle shoulder need hundreds of GB: refused before it starts."""
+    p = load_json(SHOULDER)
+    base = p["muscles"]
+    grown = []
+    for j in range(300):
+        mu = copy.deepcopy(base[j % len(base)])
+        mu["name"] = f"{mu['name']}_{j // len(base)}"
+        mu["f_max"] = mu["f_max"] * len(base) / 300
+        grown.append(mu)
+    p["muscles"] = grown
+    start = time.monotonic()
+    with pytest.raises(MemoryError, match="records need about"):
+        sinew.simulate(p, t_end=1e4)
+    assert time.monotonic() - start < 60
+
+
+G10 = ROOT / "tests" / "data" / "opensim" / "gait10dof18musc"
+WALK = dict(lowpass_hz=6.0, external_loads=G10 / "subject01_walk_grf.xml", t_start=0.5, t_end=1.9)
+
+
+def test_inverse_dynamics_with_ground_reactions_equals_the_cli(cli, tmp_path):
+    r = sinew.inverse_dynamics(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", **WALK)
+    cli("inverse-dynamics", G10 / "subject01.osim", "--motion", G10 / "subject01_walk_IK.mot", "--lowpass-hz", 6,
+        "--t-start", 0.5, "--t-end", 1.9, "--external-loads", G10 / "subject01_walk_grf.xml", "--out", tmp_path,
+        "--no-plots")
+    names, rows = read_sto(tmp_path / "inverse_dynamics.sto")
+    assert names[1:] == r["columns"] and names[1:4] == ["pelvis_tilt_moment", "pelvis_tx_force", "pelvis_ty_force"]
+    assert r["generalized_force"].shape == rows[:, 1:].shape == (85, 10)
+    assert np.allclose(r["t"], rows[:, 0], rtol=0, atol=1e-15)
+    assert np.allclose(r["generalized_force"], rows[:, 1:], rtol=1e-12, atol=1e-12)
+    timing = {"mean_us_per_frame"}
+    assert without_timing(r["summary"], timing) == without_timing(load_json(tmp_path / "summary.json"), timing)
+    assert r["summary"]["floating_base"]["body"] == "pelvis"
+
+
+def test_static_opt_balances_the_ground_reactions():
+    bare = sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", lowpass_hz=6.0, t_start=0.5, t_end=1.9)
+    loaded = sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", **WALK)
+    ty = bare["coordinates"].index("pelvis_ty")
+    rms = lambda x: float(np.sqrt(np.mean(x ** 2)))  # noqa: E731
+    # Without the ground the pelvis carries the body weight (728 N RMS); with it the residual (20 N).
+    assert rms(bare["torque"][:, ty]) > 700 and rms(loaded["torque"][:, ty]) < 25
+    with pytest.raises(TypeError, match="external_loads"):
+        sinew.static_opt(ARM26, ARM26_IK, external_loads=3)
+ARM26_OSIM = ROOT / "tests" / "data" / "opensim" / "arm26.osim"
+
+
+def test_every_entry_point_takes_an_osim_as_the_cli_does(tmp_path):
+    # problems/arm26.json is `sinew import` of arm26.osim: every entry point that takes a problem
+    # gives the same result for the model itself (it used to raise the JSON parser's
+    # "field `.`: expected value at line 1 column 1").
+    so_osim = sinew.static_opt(str(ARM26_OSIM), ARM26_IK, lowpass_hz=6.0)
+    so_json = sinew.static_opt(ARM26, ARM26_IK, lowpass_hz=6.0)
+    assert np.array_equal(so_osim["activation"], so_json["activation"])
+    run_osim = sinew.simulate(ARM26_OSIM, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    run_json = sinew.simulate(ARM26, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    assert np.array_equal(run_osim["activation"], run_json["activation"])
+    c = sinew.compare(str(ARM26_OSIM), resolvers=["qp"], motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    assert [r["summary"]["resolver"] for r in c["results"]] == ["qp"]
+    mine = sinew.inspect(ARM26_OSIM, [0.3, 0.2])
+    assert mine["coordinates"] == ["r_shoulder_elev", "r_elbow_flex"]
+    assert np.array_equal(mine["mass_matrix"], sinew.inspect(ARM26, [0.3, 0.2])["mass_matrix"])
+    study = {"name": "osim-study", "base": str(ARM26_OSIM), "resolver": "qp", "seeds": [0], "t_end_s": 0.05,
+             "variants": [{"name": "baseline"}]}
+    assert sinew.run_study(study, jobs=1)["report"]["complete"]

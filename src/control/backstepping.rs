@@ -23,7 +23,7 @@
 
 use super::{ControllerSettings, ReferenceSample};
 use crate::error::FieldError;
-use crate::math::{cholesky_solve_in_place, quadratic_form, solve_lyapunov, DMat, DVec};
+use crate::math::{cholesky_solve_in_place, lyapunov_decoupled_joints, quadratic_form, DMat, DVec};
 use crate::model::{Model, Workspace};
 
 /// What the controller is told of the plant at one instant (computed once per evaluation by
@@ -125,10 +125,15 @@ impl Backstepping {
             let x = v.expand(n).ok_or_else(|| {
                 FieldError::new(format!("controller.{name}"), format!("needs one value or {n} values"))
             })?;
-            if let Some(i) = x.iter().position(|g| !(g.is_finite() && *g > 0.0)) {
+            // (A subnormal gain has an infinite reciprocal: every solve would fail.)
+            if let Some(i) = x.iter().position(|g| !crate::math::usable_gain(*g)) {
                 return Err(FieldError::new(
                     format!("controller.{name}[{i}]"),
-                    format!("gains must be positive and finite, got {}", x[i]),
+                    format!(
+                        "gains must be positive and finite, at least {:e} (their reciprocals must stay finite), got {:e}",
+                        crate::math::MIN_POSITIVE_SETTING,
+                        x[i]
+                    ),
                 ));
             }
             Ok(DVec::from_vec(x))
@@ -144,9 +149,9 @@ impl Backstepping {
             q[(i, i)] = qp[i];
             q[(n + i, n + i)] = qv[i];
         }
-        let a = closed_loop_matrix(&kp, &kd);
-        let p = solve_lyapunov(&a, &q)
-            .ok_or_else(|| FieldError::new("controller", "the Lyapunov equation has no solution"))?;
+        // The gains are diagonal, so `P` has its closed form per joint (exact, and never
+        // fails for positive gains).
+        let p = lyapunov_decoupled_joints(kp.as_slice(), kd.as_slice(), qp.as_slice(), qv.as_slice());
         Ok(Backstepping { kp, kd, q, p, lambda, gamma })
     }
 

@@ -291,7 +291,12 @@ fn actuator(
             if a == b {
                 return Err(cx.err("body_b", format!("is body_a (`{body_a}`): the torques would cancel")));
             }
-            ActuatorKind::Torque { body_a: a, body_b: b, axis: cx.unit("axis", *axis)?, torque_is_global: *torque_is_global }
+            ActuatorKind::Torque {
+                body_a: a,
+                body_b: b,
+                axis: cx.unit("axis", *axis)?,
+                torque_is_global: *torque_is_global,
+            }
         }
     };
     Ok(Actuator { name: name.to_string(), kind, optimal_force, min_control, max_control })

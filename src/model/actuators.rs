@@ -140,8 +140,11 @@ impl Actuator {
                 } else {
                     tree.point_position(f, &tree.body_point(*body, point))
                 };
-                let d: Vec3<T> =
-                    if *force_is_global { lift::<T>(direction) } else { body_rotation(tree, f, *body) * lift::<T>(direction) };
+                let d: Vec3<T> = if *force_is_global {
+                    lift::<T>(direction)
+                } else {
+                    body_rotation(tree, f, *body) * lift::<T>(direction)
+                };
                 // d_c = J_p,cᵀ d̂ = Σ_j f′_j (s_v,j + s_ω,j × (x − o_j)) · d̂ over the joints of c
                 // moving the body ([`Tree::point_jacobian_into`], dotted at once).
                 for (j, joint) in tree.joints.iter().enumerate() {

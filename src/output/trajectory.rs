@@ -3,15 +3,22 @@
 //! memory ([`write_trace_csv`]).
 
 use crate::error::{Result, SinewError};
+use crate::io::atomic::AtomicFile;
+use crate::model::MotionType;
 use crate::resolver::ResolveStatus;
 use crate::sim::{Observer, RunInfo, StepRecord, Trace};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The header of `trajectory.csv` for these coordinate and muscle names, then the
-/// external-load columns.
-pub fn csv_header_with_loads(joint_names: &[String], muscle_names: &[String], load_columns: &[String]) -> String {
-    let mut h = csv_header(joint_names, muscle_names);
+/// The header of `trajectory.csv` for these coordinates (names and motion types) and muscle
+/// names, then the external-load columns.
+pub fn csv_header_with_loads(
+    joint_names: &[String],
+    motion_types: &[MotionType],
+    muscle_names: &[String],
+    load_columns: &[String],
+) -> String {
+    let mut h = csv_header(joint_names, motion_types, muscle_names);
     for c in load_columns {
         h.push(',');
         h.push_str(c);
@@ -23,11 +30,12 @@ pub fn csv_header_with_loads(joint_names: &[String], muscle_names: &[String], lo
 /// [`crate::model::Actuators::column_names`]; none without actuators).
 pub fn csv_header_full(
     joint_names: &[String],
+    motion_types: &[MotionType],
     muscle_names: &[String],
     load_columns: &[String],
     actuator_columns: &[String],
 ) -> String {
-    let mut h = csv_header_with_loads(joint_names, muscle_names, load_columns);
+    let mut h = csv_header_with_loads(joint_names, motion_types, muscle_names, load_columns);
     for c in actuator_columns {
         h.push(',');
         h.push_str(c);
@@ -35,20 +43,37 @@ pub fn csv_header_full(
     h
 }
 
-/// The header of `trajectory.csv` for these coordinate and muscle names.
-pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
+/// The unit suffix and factor of a coordinate's copy for reading by eye: degrees for a
+/// rotational coordinate, millimetres for a translational one; a coupled coordinate has no
+/// copy (its own value is already in `q_<name>_value`).
+fn readable(t: MotionType) -> Option<(&'static str, f64)> {
+    match t {
+        MotionType::Rotational => Some(("deg", 1f64.to_degrees())),
+        MotionType::Translational => Some(("mm", 1e3)),
+        MotionType::Coupled => None,
+    }
+}
+
+/// The header of `trajectory.csv` for these coordinates (names and motion types) and muscle
+/// names. A coordinate's columns carry its unit: `q_<j>_rad`, `qdot_<j>_rad_s`,
+/// `qref_<j>_rad` for a rotational one, `_m`, `_m_s` for a translational one (`_value`,
+/// `_value_s` for a coupled one), then the copies `q_<j>_deg` / `q_<j>_mm`.
+pub fn csv_header(joint_names: &[String], motion_types: &[MotionType], muscle_names: &[String]) -> String {
     let mut h: Vec<String> = vec!["t_s".into()];
-    for j in joint_names {
-        h.push(format!("q_{j}_rad"));
+    let coords = || joint_names.iter().zip(motion_types);
+    for (j, t) in coords() {
+        h.push(format!("q_{j}_{}", t.unit_suffix()));
     }
-    for j in joint_names {
-        h.push(format!("qdot_{j}_rad_s"));
+    for (j, t) in coords() {
+        h.push(format!("qdot_{j}_{}_s", t.unit_suffix()));
     }
-    for j in joint_names {
-        h.push(format!("qref_{j}_rad"));
+    for (j, t) in coords() {
+        h.push(format!("qref_{j}_{}", t.unit_suffix()));
     }
-    for j in joint_names {
-        h.push(format!("q_{j}_deg"));
+    for (j, t) in coords() {
+        if let Some((unit, _)) = readable(*t) {
+            h.push(format!("q_{j}_{unit}"));
+        }
     }
     for (prefix, unit) in [("S", "m"), ("force", "n"), ("u", "m_s"), ("activation", "1")] {
         for m in muscle_names {
@@ -63,10 +88,11 @@ pub fn csv_header(joint_names: &[String], muscle_names: &[String]) -> String {
     h.join(",")
 }
 
-/// Write one record as a `trajectory.csv` row (with its newline) into `out`: time and angles
-/// in degrees as `{:.6}`, every other value as `{:.9e}` but the residual (`{:.3e}`), the
-/// solve time (`{:.2}`) and `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
-pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<()> {
+/// Write one record as a `trajectory.csv` row (with its newline) into `out` for coordinates
+/// of `motion_types`: time and the readable copies (degrees, millimetres) as `{:.6}`, every
+/// other value as `{:.9e}` but the residual (`{:.3e}`), the solve time (`{:.2}`) and
+/// `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
+pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[MotionType]) -> std::io::Result<()> {
     use crate::io::numfmt::{push_fixed, push_sci};
     let extra = r.loads.len() + 2 * r.actuator_force.len();
     let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + extra + 10));
@@ -77,9 +103,11 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
             push_sci(&mut s, *x, 10);
         }
     }
-    for x in r.q.iter() {
-        s.push(b',');
-        push_fixed(&mut s, x.to_degrees(), 6);
+    for (x, t) in r.q.iter().zip(motion_types) {
+        if let Some((_, factor)) = readable(*t) {
+            s.push(b',');
+            push_fixed(&mut s, x * factor, 6);
+        }
     }
     for v in [&r.s, &r.phi, &r.u, &r.activation] {
         for x in v.iter() {
@@ -113,76 +141,167 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord) -> std::io::Result<(
 }
 
 /// Write `trace` as `trajectory.csv`: one row per record, a header naming every column
-/// (angles in rad, with `_deg` copies for reading by eye).
+/// (coordinates in rad or m, with `_deg` / `_mm` copies for reading by eye).
 pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<()> {
-    writeln!(
-        out,
-        "{}",
-        csv_header_full(&trace.joint_names, &trace.muscle_names, &trace.load_columns, &trace.actuator_columns)
-    )?;
+    let types = &trace.joint_motion_types;
+    let header =
+        csv_header_full(&trace.joint_names, types, &trace.muscle_names, &trace.load_columns, &trace.actuator_columns);
+    writeln!(out, "{header}")?;
     for r in &trace.steps {
-        write_csv_row(&mut out, r)?;
+        write_csv_row(&mut out, r, types)?;
     }
     Ok(())
 }
 
-/// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`): rows go to a
-/// temporary sibling of the target, [`CsvTrace::commit`] moves it into place, and a
-/// `CsvTrace` dropped without commit removes the temporary file.
+/// Records per batch handed to the writer thread of a [`CsvTrace`].
+const BATCH_RECORDS: usize = 256;
+/// Batches on their way to the writer at most (the loop waits when the writer falls behind,
+/// so memory stays bounded).
+const BATCHES_IN_FLIGHT: usize = 4;
+
+/// What the loop sends the writer thread.
+enum ToWriter {
+    /// The header line and the coordinates' motion types (the rows' `_deg` columns).
+    Header(String, Vec<MotionType>),
+    /// A batch and how many of its records are filled.
+    Rows(Vec<StepRecord>, usize),
+}
+
+type Out = std::io::BufWriter<AtomicFile>;
+
+/// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`) through the
+/// one output writer, [`AtomicFile`]: rows go to a temporary sibling of the target (or
+/// straight into a FIFO or device), [`CsvTrace::commit`] moves it into place, and a
+/// `CsvTrace` dropped without commit removes the temporary file. The rows are formatted on a
+/// thread of their own (the loop copies each record into a recycled batch and goes on), the
+/// same bytes as [`write_csv_row`] in order.
 pub struct CsvTrace {
     path: PathBuf,
-    tmp: PathBuf,
-    out: Option<std::io::BufWriter<std::fs::File>>,
+    batch: Vec<StepRecord>,
+    filled: usize,
+    to_writer: Option<std::sync::mpsc::SyncSender<ToWriter>>,
+    spare: std::sync::mpsc::Receiver<Vec<StepRecord>>,
+    writer: Option<std::thread::JoinHandle<(Out, std::io::Result<()>)>>,
+    /// The writer's first error, as soon as it happens.
+    error: std::sync::Arc<std::sync::Mutex<Option<std::io::Error>>>,
 }
 
 impl CsvTrace {
     /// Start writing `path` (through a temporary sibling).
     pub fn create(path: &Path) -> Result<CsvTrace> {
-        let tmp = crate::io::atomic::temporary_sibling(path);
-        let file = std::fs::File::create(&tmp).map_err(|source| SinewError::Io {
-            path: tmp.clone(),
-            action: "write",
-            source,
-        })?;
-        Ok(CsvTrace { path: path.to_path_buf(), tmp, out: Some(std::io::BufWriter::new(file)) })
+        let out = std::io::BufWriter::with_capacity(1 << 16, AtomicFile::create(path)?);
+        let (to_writer, rows) = std::sync::mpsc::sync_channel::<ToWriter>(BATCHES_IN_FLIGHT);
+        let (give_back, spare) = std::sync::mpsc::channel();
+        let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let seen = error.clone();
+        let writer = std::thread::Builder::new()
+            .name("sinew-csv".into())
+            .spawn(move || {
+                let mut out = out;
+                let mut result = Ok(());
+                let mut types = Vec::new();
+                for msg in rows {
+                    let done = match &msg {
+                        ToWriter::Header(h, t) => {
+                            types.clone_from(t);
+                            writeln!(out, "{h}")
+                        }
+                        ToWriter::Rows(batch, k) => {
+                            batch[..*k].iter().try_for_each(|r| write_csv_row(&mut out, r, &types))
+                        }
+                    };
+                    if let (Err(e), true) = (done, result.is_ok()) {
+                        *seen.lock().unwrap_or_else(|p| p.into_inner()) =
+                            Some(std::io::Error::new(e.kind(), e.to_string()));
+                        result = Err(e);
+                    }
+                    if let ToWriter::Rows(batch, _) = msg {
+                        let _ = give_back.send(batch);
+                    }
+                }
+                (out, result)
+            })
+            .map_err(|source| SinewError::Io { path: path.to_path_buf(), action: "write", source })?;
+        Ok(CsvTrace {
+            path: path.to_path_buf(),
+            batch: Vec::with_capacity(BATCH_RECORDS),
+            filled: 0,
+            to_writer: Some(to_writer),
+            spare,
+            writer: Some(writer),
+            error,
+        })
     }
 
     fn io(&self, source: std::io::Error) -> SinewError {
         SinewError::Io { path: self.path.clone(), action: "write", source }
     }
 
+    /// Hand the filled part of the batch to the writer.
+    fn send_batch(&mut self) {
+        if self.filled == 0 {
+            return;
+        }
+        let next = self.spare.try_recv().unwrap_or_else(|_| Vec::with_capacity(BATCH_RECORDS));
+        let batch = std::mem::replace(&mut self.batch, next);
+        let k = std::mem::take(&mut self.filled);
+        if let Some(tx) = &self.to_writer {
+            let _ = tx.send(ToWriter::Rows(batch, k));
+        }
+    }
+
+    /// Wait for the writer to write everything sent; its file and result.
+    fn join(&mut self) -> Option<(Out, std::io::Result<()>)> {
+        self.send_batch();
+        drop(self.to_writer.take());
+        self.writer.take().and_then(|w| w.join().ok())
+    }
+
     /// Flush and move the file into place (also after a failed run: the rows up to the
     /// failure are kept).
     pub fn commit(mut self) -> Result<()> {
-        let out = self.out.take().expect("a CsvTrace is committed once");
+        let Some((out, written)) = self.join() else {
+            return Err(self.io(std::io::Error::other("the trajectory writer thread panicked")));
+        };
+        written.map_err(|e| self.io(e))?;
         let file = out.into_inner().map_err(|e| self.io(e.into_error()))?;
-        file.sync_all().map_err(|e| self.io(e))?;
-        drop(file);
-        std::fs::rename(&self.tmp, &self.path).map_err(|e| self.io(e))
+        file.commit()
     }
 }
 
 impl Drop for CsvTrace {
     fn drop(&mut self) {
-        if self.out.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
+        // Not committed: the writer ends, and its file (the temporary) is removed.
+        let _ = self.join();
     }
 }
 
 impl Observer for CsvTrace {
     fn start(&mut self, info: &RunInfo) {
-        let header = csv_header_full(&info.joint_names, &info.muscle_names, &info.load_columns, &info.actuator_columns);
-        if let Some(out) = self.out.as_mut() {
-            // A failure here shows again at the first record.
-            let _ = writeln!(out, "{header}");
+        let header = csv_header_full(
+            &info.joint_names,
+            &info.joint_motion_types,
+            &info.muscle_names,
+            &info.load_columns,
+            &info.actuator_columns,
+        );
+        if let Some(tx) = &self.to_writer {
+            // A failure here shows again at a later record.
+            let _ = tx.send(ToWriter::Header(header, info.joint_motion_types.clone()));
         }
     }
     fn record(&mut self, rec: &StepRecord) -> Result<()> {
-        let r = match self.out.as_mut() {
-            Some(out) => write_csv_row(out, rec),
-            None => Ok(()),
-        };
-        r.map_err(|e| self.io(e))
+        if let Some(e) = self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            return Err(self.io(e));
+        }
+        match self.batch.get_mut(self.filled) {
+            Some(r) => r.clone_from(rec),
+            None => self.batch.push(rec.clone()),
+        }
+        self.filled += 1;
+        if self.filled == BATCH_RECORDS {
+            self.send_batch();
+        }
+        Ok(())
     }
 }

@@ -3,12 +3,14 @@
 //! Everything here is computed from a finished [`Simulation`]; nothing is hard-coded.
 
 pub mod actuators;
+pub mod inverse_dynamics;
 pub mod loads;
 pub mod metabolics;
 pub mod so_distance;
 pub mod static_opt;
 
 use crate::math::DVec;
+use crate::model::MotionType;
 use crate::problem::Problem;
 use crate::sim::{static_optimisation, Observer, SimOptions, Simulation, StepRecord};
 use serde::{Deserialize, Serialize};
@@ -16,22 +18,43 @@ use serde::{Deserialize, Serialize};
 /// Tolerance of the settling criterion (deg): every joint within this of the target, and
 /// staying there (method.md §6).
 pub const SETTLING_TOLERANCE_DEG: f64 = 1.0;
+/// Tolerance of the settling criterion for a translational coordinate (m): 1 mm, which
+/// changes a muscle's length about as much as 1° does at a 5 cm moment arm.
+pub const SETTLING_TOLERANCE_M: f64 = 1e-3;
 /// A muscle counts as slack when its force drops below this fraction of `F_max`.
 pub const SLACK_FORCE_FRAC: f64 = 1e-6;
+/// The one tolerance of every limit check (the per-muscle times, the `violations` step
+/// counts and the warnings they feed): a muscle breaks an activation limit when it is more
+/// than this beyond it, and a force limit when it is more than this times `F_max` beyond
+/// it. A muscle the QP holds on its bound sits there to round-off, not beyond it.
+pub const LIMIT_TOLERANCE: f64 = 1e-6;
 
-/// Tracking metrics.
+/// Tracking metrics. Errors are in each coordinate's display unit ([`MotionType`]): the
+/// `_deg` metrics cover the rotational coordinates (degrees; a coupled coordinate, rare,
+/// counts there in its own value) and the `_m` ones the translational coordinates (metres),
+/// which a model without translations does not have.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Tracking {
-    /// RMS of `q − q_d` over all recorded steps and joints (deg).
+    /// RMS of `q − q_d` over all recorded steps and the rotational joints (deg; 0 without any).
     pub rms_error_deg: f64,
-    /// Largest joint error `|q − q_d|` at `t_end` (deg).
+    /// Largest rotational joint error `|q − q_d|` at `t_end` (deg).
     pub final_error_deg: f64,
-    /// First time after which every joint stays within 1° of the target (s); `null` if never.
+    /// First time after which every joint stays within 1° (1 mm for a translation) of the
+    /// target (s); `null` if never.
     pub settling_time_s: Option<f64>,
-    /// Per-joint error at `t_end` (deg).
+    /// Per-joint error at `t_end` (deg; m for a translational coordinate).
     pub final_error_per_joint_deg: Vec<f64>,
-    /// Largest joint error over the run (deg).
+    /// Largest rotational joint error over the run (deg).
     pub max_error_deg: f64,
+    /// RMS of `q − q_d` over all recorded steps and the translational coordinates (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rms_error_m: Option<f64>,
+    /// Largest translational error at `t_end` (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_error_m: Option<f64>,
+    /// Largest translational error over the run (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_error_m: Option<f64>,
 }
 
 /// Lyapunov metrics.
@@ -106,7 +129,7 @@ pub struct MuscleSummary {
     pub final_activation: f64,
     /// Time with activation outside `[0, 1]` (s).
     pub time_activation_outside_unit_s: f64,
-    /// Time with force below the QP's `Φ_min` (s).
+    /// Time with force below the QP's `Φ_min` (−1e-6 F_max, [`LIMIT_TOLERANCE`]) (s).
     pub time_below_force_min_s: f64,
     /// Time with activation above `a_max` (+1e-6) (s).
     #[serde(default)]
@@ -152,10 +175,34 @@ pub struct Violations {
     pub steps_activation_below_min: usize,
     /// Steps where some muscle has `Φ < Φ_min` (−1e-6 F_max).
     pub steps_force_below_min: usize,
-    /// Steps where some muscle has `Φ > Φ_max`.
+    /// Steps where some muscle has `Φ > Φ_max` (+1e-6 F_max).
     pub steps_force_above_max: usize,
     /// Recorded steps.
     pub steps: usize,
+}
+
+/// Where the wall time of one command went (s): `summary.json`'s `wall_split_s`, filled in by
+/// the command line (the parts after the computation are not the library's). The parts add up
+/// to `total`; the flushes to disk run beside the other parts and count only where the command
+/// waited for them.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct WallSplit {
+    /// Reading and checking the inputs and everything else before the computation (for a run:
+    /// the initial state and, with unknown point loads, the nominal run).
+    pub setup: f64,
+    /// The computation: the simulation loop without its recording, or the frames of static
+    /// optimisation.
+    pub compute: f64,
+    /// Recording during the loop: `trajectory.csv` and OpenSim rows, this summary, `so_distance`.
+    pub recording: f64,
+    /// Writing the files after the computation (tables, JSON; handed to the operating system).
+    pub writing: f64,
+    /// Drawing and encoding the figures.
+    pub figures: f64,
+    /// Waiting for the flushes to disk still running when everything else was done.
+    pub flush_wait: f64,
+    /// The command, from its start to this summary.
+    pub total: f64,
 }
 
 /// The summary of one run (`summary.json`).
@@ -171,10 +218,15 @@ pub struct RunSummary {
     pub dt: f64,
     /// Seed.
     pub seed: u64,
-    /// Initial posture (deg).
+    /// Initial posture (deg; m for a translational coordinate, as in an OpenSim file
+    /// `inDegrees=yes`).
     pub initial_q_deg: Vec<f64>,
-    /// Target posture (deg).
+    /// Target posture (deg; m for a translational coordinate).
     pub target_q_deg: Vec<f64>,
+    /// What each coordinate measures (the units of the per-coordinate values above); left
+    /// out when every coordinate is rotational.
+    #[serde(default, skip_serializing_if = "all_rotational")]
+    pub motion_types: Vec<MotionType>,
     /// Tracking.
     pub tracking: Tracking,
     /// Lyapunov.
@@ -195,6 +247,9 @@ pub struct RunSummary {
     /// times.
     #[serde(default)]
     pub recording_wall_time_s: f64,
+    /// Where the command's wall time went (the command line fills it in; `None` elsewhere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_split_s: Option<WallSplit>,
     /// External loads: work, peak forces, deviation of unknown point loads ([`crate::model::loads`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub loads: Vec<crate::report::loads::LoadSummary>,
@@ -203,6 +258,12 @@ pub struct RunSummary {
     /// actuators.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuators: Option<crate::report::actuators::ActuatorReport>,
+}
+
+/// Whether every coordinate is rotational (an empty list, from a summary that leaves the
+/// types out, counts as all rotational).
+pub fn all_rotational(types: &[MotionType]) -> bool {
+    types.iter().all(|t| *t == MotionType::Rotational)
 }
 
 /// Normalised Shannon entropy of non-negative shares (1 for equal shares).
@@ -263,6 +324,8 @@ struct MuscleAcc {
 #[derive(Clone, Debug)]
 pub struct SummaryBuilder {
     n: usize,
+    /// What each coordinate measures (which errors are degrees, which metres).
+    types: Vec<MotionType>,
     dt: f64,
     target: Vec<f64>,
     f_max: Vec<f64>,
@@ -270,6 +333,8 @@ pub struct SummaryBuilder {
     records: usize,
     sq: f64,
     max_err: f64,
+    sq_m: f64,
+    max_err_m: f64,
     settled_from: Option<f64>,
     v0: Option<f64>,
     vdot_positive: usize,
@@ -288,6 +353,7 @@ impl SummaryBuilder {
         let m = p.model.n_muscles();
         SummaryBuilder {
             n: p.model.dof(),
+            types: p.model.tree.motion_types().to_vec(),
             dt: o.dt_s,
             target: p.reference.target(),
             f_max: p.model.muscles.iter().map(|mu| mu.hill.f_max).collect(),
@@ -295,6 +361,8 @@ impl SummaryBuilder {
             records: 0,
             sq: 0.0,
             max_err: 0.0,
+            sq_m: 0.0,
+            max_err_m: 0.0,
             settled_from: None,
             v0: None,
             vdot_positive: 0,
@@ -324,14 +392,22 @@ impl SummaryBuilder {
     fn add(&mut self, r: &StepRecord) {
         let n = self.n;
         self.records += 1;
-        let mut worst_target: f64 = 0.0;
+        let (mut worst_target, mut worst_target_m): (f64, f64) = (0.0, 0.0);
         for j in 0..n {
-            let e = (r.q[j] - r.q_ref[j]).to_degrees();
-            self.sq += e * e;
-            self.max_err = self.max_err.max(e.abs());
-            worst_target = worst_target.max((r.q[j] - self.target[j]).to_degrees().abs());
+            let t = self.types[j];
+            let e = t.to_display(r.q[j] - r.q_ref[j]);
+            let to_target = t.to_display(r.q[j] - self.target[j]).abs();
+            if t == MotionType::Translational {
+                self.sq_m += e * e;
+                self.max_err_m = self.max_err_m.max(e.abs());
+                worst_target_m = worst_target_m.max(to_target);
+            } else {
+                self.sq += e * e;
+                self.max_err = self.max_err.max(e.abs());
+                worst_target = worst_target.max(to_target);
+            }
         }
-        if worst_target <= SETTLING_TOLERANCE_DEG {
+        if worst_target <= SETTLING_TOLERANCE_DEG && worst_target_m <= SETTLING_TOLERANCE_M {
             self.settled_from.get_or_insert(r.t);
         } else {
             self.settled_from = None;
@@ -347,10 +423,10 @@ impl SummaryBuilder {
         for (i, acc) in self.muscles.iter_mut().enumerate() {
             let (lim, f_max) = (&self.limits[i], self.f_max[i]);
             let (u, phi, a) = (r.u[i], r.phi[i], r.activation[i]);
-            let above_a = a > lim.a_max + 1e-6;
-            let below_a = a < lim.a_min - 1e-6;
-            let below_f = phi < lim.force_min_frac * f_max - 1e-6 * f_max;
-            let above_f = phi > lim.force_max_frac * f_max + 1e-6 * f_max;
+            let above_a = a > lim.a_max + LIMIT_TOLERANCE;
+            let below_a = a < lim.a_min - LIMIT_TOLERANCE;
+            let below_f = phi < (lim.force_min_frac - LIMIT_TOLERANCE) * f_max;
+            let above_f = phi > (lim.force_max_frac + LIMIT_TOLERANCE) * f_max;
             flags[0] |= above_a;
             flags[1] |= below_a;
             flags[2] |= below_f;
@@ -358,7 +434,7 @@ impl SummaryBuilder {
             acc.above_a_max += above_a as usize;
             acc.below_a_min += below_a as usize;
             acc.above_force_max += above_f as usize;
-            acc.below_force_min += (phi < lim.force_min_frac * f_max) as usize;
+            acc.below_force_min += below_f as usize;
             acc.sum_u += u;
             acc.sum_u2 += u * u;
             acc.peak_rate = acc.peak_rate.max(u.abs());
@@ -396,13 +472,20 @@ impl SummaryBuilder {
         let dt = self.dt;
         let last = self.last.as_ref().unwrap_or(&run.last);
         let records = self.records.max(1);
-        let final_err: Vec<f64> = (0..n).map(|j| (last.q[j] - last.q_ref[j]).to_degrees().abs()).collect();
+        let final_err: Vec<f64> = (0..n).map(|j| self.types[j].to_display(last.q[j] - last.q_ref[j]).abs()).collect();
+        let is_t = |j: &usize| self.types[*j] == MotionType::Translational;
+        let n_t = (0..n).filter(is_t).count();
+        let worst =
+            |translational: bool| (0..n).filter(|j| is_t(j) == translational).map(|j| final_err[j]).fold(0.0, f64::max);
         let tracking = Tracking {
-            rms_error_deg: (self.sq / (records * n) as f64).sqrt(),
-            final_error_deg: final_err.iter().cloned().fold(0.0, f64::max),
+            rms_error_deg: if n > n_t { (self.sq / (records * (n - n_t)) as f64).sqrt() } else { 0.0 },
+            final_error_deg: worst(false),
             settling_time_s: self.settled_from,
-            final_error_per_joint_deg: final_err,
             max_error_deg: self.max_err,
+            rms_error_m: (n_t > 0).then(|| (self.sq_m / (records * n_t) as f64).sqrt()),
+            final_error_m: (n_t > 0).then(|| worst(true)),
+            max_error_m: (n_t > 0).then_some(self.max_err_m),
+            final_error_per_joint_deg: final_err,
         };
         let lyapunov = Lyapunov {
             v0: self.v0.unwrap_or(last.v),
@@ -433,8 +516,15 @@ impl SummaryBuilder {
         let arms = p.model.moment_arms(last.q.as_slice());
         let mut torque = arms.tr_mul(&last.phi);
         let so = if p.actuators.is_empty() {
-            static_optimisation(&p.model, last.q.as_slice(), Some(torque.as_slice()), &p.limits, p.static_opt.cost, &p.name)
-                .ok()
+            static_optimisation(
+                &p.model,
+                last.q.as_slice(),
+                Some(torque.as_slice()),
+                &p.limits,
+                p.static_opt.cost,
+                &p.name,
+            )
+            .ok()
         } else {
             let mut map = crate::model::actuators::ActuatorMap::new(n, p.actuators.len());
             map.update(&p.actuators, &p.model.tree, &p.model.tree.frames(last.q.as_slice()));
@@ -498,8 +588,9 @@ impl SummaryBuilder {
             t_end: last.t,
             dt,
             seed: run.options.seed,
-            initial_q_deg: run.initial.q.iter().map(|x| x.to_degrees()).collect(),
-            target_q_deg: self.target.iter().map(|x| x.to_degrees()).collect(),
+            initial_q_deg: run.initial.q.iter().zip(&self.types).map(|(x, t)| t.to_display(*x)).collect(),
+            target_q_deg: self.target.iter().zip(&self.types).map(|(x, t)| t.to_display(*x)).collect(),
+            motion_types: self.types.clone(),
             tracking,
             lyapunov,
             resolver_stats,
@@ -514,6 +605,7 @@ impl SummaryBuilder {
             },
             wall_time_s: run.wall_time_s,
             recording_wall_time_s: run.recording_wall_time_s,
+            wall_split_s: None,
             loads: self.loads.finish(),
             actuators: self.actuators.as_ref().map(|a| a.finish()),
         }

@@ -42,6 +42,9 @@ pub struct StaticOptSummary {
     /// verdict; `None` without actuators.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuators: Option<ActuatorReport>,
+    /// Where the command's wall time went (the command line fills it in; `None` elsewhere).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_split_s: Option<crate::report::WallSplit>,
 }
 
 impl StaticOptSummary {
@@ -67,6 +70,7 @@ impl StaticOptSummary {
                     .collect()
             }),
             actuators: (!problem.actuators.is_empty()).then(|| actuator_report(problem, motion, so)),
+            wall_split_s: None,
         }
     }
 }
@@ -86,4 +90,29 @@ fn actuator_report(problem: &Problem, motion: &Motion, so: &MotionStaticOpt) -> 
         acc.add(&r.q, &so.actuator_force[k], &muscle);
     }
     acc.finish()
+}
+
+/// The failed frames of `so` in one line (`None` when every frame was solved): how many of
+/// how many, the first (frame, time, reason) and the worst (the largest torque residual),
+/// e.g. `static optimisation failed at 12 of 151 frames: first frame 3 (t = 0.5500 s): …;
+/// worst frame 40 (t = 1.1667 s), torque residual 882.9 N·m`.
+pub fn failure_line(so: &MotionStaticOpt) -> Option<String> {
+    let first = so.failures.first()?;
+    let worst = so.failures.iter().max_by(|a, b| residual_of(so, a).total_cmp(&residual_of(so, b))).unwrap_or(first);
+    Some(format!(
+        "static optimisation failed at {} of {} frames: first frame {} (t = {:.4} s): {}; worst frame {} (t = {:.4} s), torque residual {:.4e} N·m",
+        so.failures.len(),
+        so.time.len(),
+        first.frame,
+        first.time,
+        first.reason,
+        worst.frame,
+        worst.time,
+        residual_of(so, worst)
+    ))
+}
+
+/// The torque residual (N·m) of a failed frame (NaN when the frame has none recorded).
+fn residual_of(so: &MotionStaticOpt, f: &FrameFailure) -> f64 {
+    so.torque_residual.get(f.frame).copied().unwrap_or(f64::NAN)
 }

@@ -10,7 +10,7 @@
 //! terms those of [`super::ActuatorRates`], and each actuator's rate is boxed by its control
 //! window over the look-ahead `h`, `(f_min − f)/h ≤ ḟ ≤ (f_max − f)/h` with
 //! `f_min,max = min_control, max_control · F_opt` (like the tension window of a muscle;
-//! [`actuator_boxes_into`]).
+//! `actuator_boxes_into`).
 
 use super::{rate_bounds, ActuatorRates, InnerProblem, Resolution, ResolveStatus, Resolver, ResolverKind};
 use crate::math::{all_finite, DMat, DVec};
@@ -142,8 +142,7 @@ impl Resolver for QpResolver {
 
     fn resolve_into(&mut self, p: &InnerProblem, out: &mut Resolution) {
         let (b_mat, w, c) = problem_parts(p, &mut self.lo, &mut self.hi);
-        let qp =
-            BoxEqQp { w: w.as_slice(), c: c.as_slice(), b_mat, b: p.b.as_slice(), lo: &self.lo, hi: &self.hi };
+        let qp = BoxEqQp { w: w.as_slice(), c: c.as_slice(), b_mat, b: p.b.as_slice(), lo: &self.lo, hi: &self.hi };
         self.qp.solve_into(&qp, &self.settings.solver, &mut self.sol);
         resolution_from(&self.sol, p, out);
     }

@@ -1,10 +1,40 @@
 //! Model quantities at one state (the object `sinew inspect --json` prints, interfaces.md),
 //! built once here for the CLI and the Python package.
 
+use crate::model::MotionType;
 use crate::problem::Problem;
 use crate::qp::QpBackend;
 use crate::static_opt::{FrameProblem, FrameSolution, StaticOpt, StaticOptStatus};
 use serde::{Deserialize, Serialize};
+
+/// The first quantity of an inspected state that is not finite, named for an error
+/// (`inspect` refuses to print NaN or ∞: e.g. `--qd 1e200` overflows `c(q, q̇)`): the mass
+/// matrix, Coriolis and gravity torques, muscle lengths, rates, moment arms and their rates.
+pub fn first_non_finite(p: &Problem, d: &crate::model::Dynamics, k: &crate::model::MuscleKinematics) -> Option<String> {
+    let joints = p.model.tree.coordinate_names();
+    let n = joints.len();
+    if let Some(i) = d.mass_matrix.iter().position(|x| !x.is_finite()) {
+        return Some(format!("M(q)[{}, {}] = {}", joints[i % n], joints[i / n], d.mass_matrix[i]));
+    }
+    for (what, v) in [("c(q, q̇)", &d.coriolis), ("g(q)", &d.gravity)] {
+        if let Some(j) = v.iter().position(|x| !x.is_finite()) {
+            return Some(format!("{what} of {} = {}", joints[j], v[j]));
+        }
+    }
+    for (i, mu) in p.model.muscles.iter().enumerate() {
+        let row = |m: &crate::math::DMat| m.row(i).iter().copied().find(|x| !x.is_finite());
+        let bad = [
+            ("length", (!k.length[i].is_finite()).then_some(k.length[i])),
+            ("length rate", (!k.length_rate[i].is_finite()).then_some(k.length_rate[i])),
+            ("moment arm", row(&k.moment_arms)),
+            ("moment-arm rate", row(&k.moment_arm_rate)),
+        ];
+        if let Some((what, x)) = bad.into_iter().find_map(|(w, x)| x.map(|x| (w, x))) {
+            return Some(format!("the {what} of {} = {x}", mu.name));
+        }
+    }
+    None
+}
 
 /// One muscle at the inspected state.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -95,12 +125,17 @@ impl StaticOptInspection {
 /// Model quantities at `(q, q̇)`: `M(q) q̈ + c(q, q̇) + g(q) = τ`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Inspection {
-    /// Joint angles (rad).
+    /// Joint positions (rad, or m for a translational coordinate).
     pub q: Vec<f64>,
-    /// Joint velocities (rad/s).
+    /// Joint velocities (rad/s, or m/s).
     pub qd: Vec<f64>,
     /// Coordinate names, in the order of `q`.
     pub coordinates: Vec<String>,
+    /// What each coordinate measures (`rotational`: rad; `translational`: m; `coupled`: its
+    /// own value), OpenSim's `Coordinate::getMotionType`; left out when every coordinate is
+    /// rotational.
+    #[serde(default, skip_serializing_if = "crate::report::all_rotational")]
+    pub motion_types: Vec<MotionType>,
     /// Mass matrix `M(q)`, row by row.
     pub mass_matrix: Vec<Vec<f64>>,
     /// `c(q, q̇) = C(q, q̇) q̇` (N·m).
@@ -120,6 +155,56 @@ pub struct Inspection {
     /// Body points asked for (`--point BODY:x,y,z`): position, velocity, Jacobian.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub points: Vec<PointInspection>,
+    /// The problem's external loads at this state and a time (`--t`); absent without loads.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub loads: Vec<LoadInspection>,
+}
+
+/// One external load at the inspected state and time.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct LoadInspection {
+    /// Name.
+    pub name: String,
+    /// Kind (`external_force`, `joint_torque`, …).
+    pub kind: String,
+    /// Known to the controller.
+    pub known: bool,
+    /// The time (s, the run's clock: 0 at a motion's first frame).
+    pub t: f64,
+    /// `τ_ℓ(t, q, q̇)` per coordinate (N·m, or N on a translation).
+    pub generalized_force: Vec<f64>,
+    /// A point load's world force (N), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force: Option<[f64; 3]>,
+    /// A point load's world point (m), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<[f64; 3]>,
+}
+
+impl LoadInspection {
+    /// Every load of `p` at `(t, q, q̇)` (empty without loads).
+    pub fn all(p: &Problem, q: &[f64], qd: &[f64], t: f64) -> Vec<LoadInspection> {
+        if p.loads.is_empty() {
+            return Vec::new();
+        }
+        let tree = &p.model.tree;
+        let mut w = crate::model::loads::LoadWorkspace::new(&p.loads, tree.dof());
+        p.loads.evaluate_into(tree, &tree.frames(q), t, qd, &mut w);
+        p.loads
+            .items
+            .iter()
+            .zip(&w.samples)
+            .map(|(l, s)| LoadInspection {
+                name: l.name.clone(),
+                kind: l.kind.name().into(),
+                known: l.known,
+                t,
+                generalized_force: s.tau.iter().copied().collect(),
+                force: s.point.map(|pf| pf.force.into()),
+                point: s.point.map(|pf| pf.position.into()),
+            })
+            .collect()
+    }
 }
 
 /// One body point at the inspected state ([`crate::model::rigid::Tree::point_kinematics`]).
@@ -180,6 +265,7 @@ impl Inspection {
             q: q.to_vec(),
             qd: qd.to_vec(),
             coordinates: p.model.tree.coordinate_names(),
+            motion_types: p.model.tree.motion_types().to_vec(),
             mass_matrix: (0..d.mass_matrix.nrows()).map(|i| row(&d.mass_matrix, i)).collect(),
             coriolis: d.coriolis.iter().copied().collect(),
             gravity: d.gravity.iter().copied().collect(),
@@ -189,6 +275,7 @@ impl Inspection {
             muscles,
             static_opt,
             points: Vec::new(),
+            loads: Vec::new(),
         }
     }
 

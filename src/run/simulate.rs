@@ -4,7 +4,7 @@
 
 use crate::error::{Result, SinewError};
 use crate::math::{DVec, SplitMix64};
-use crate::model::BodyPoint;
+use crate::model::{BodyPoint, MotionType};
 use crate::problem::Problem;
 use crate::report::so_distance::SoDistance;
 use crate::resolver::make_resolver;
@@ -14,19 +14,28 @@ use crate::sim::{
 };
 use nalgebra::Vector3;
 
-/// The initial posture for a seed (rad).
+/// The initial posture for a seed (rad, or m for a translational coordinate).
 pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
     let n = p.model.dof();
+    let types = p.model.tree.motion_types();
     match &p.initial {
-        InitialPosture::Fixed { q_deg } => Ok(DVec::from_iterator(n, q_deg.iter().map(|x| x.to_radians()))),
+        InitialPosture::Fixed { q_deg } => {
+            Ok(DVec::from_iterator(n, q_deg.iter().zip(types).map(|(x, t)| t.from_display(*x))))
+        }
         InitialPosture::ReferenceStart {} | InitialPosture::OnReference {} => {
             Ok(DVec::from_vec(p.reference.sample(0.0).q))
         }
-        InitialPosture::RandomAroundTarget { spread_deg } => {
+        InitialPosture::RandomAroundTarget { spread_deg, spread_m } => {
             let mut rng = SplitMix64::new(seed);
             let target = p.reference.target();
-            let spread = spread_deg.to_radians();
-            Ok(DVec::from_iterator(n, target.iter().map(|t| t + spread * (2.0 * rng.uniform() - 1.0))))
+            // Rotations (and coupled coordinates, angle-like) by `spread_deg`, translations
+            // by `spread_m`.
+            let spread =
+                |t: &MotionType| if *t == MotionType::Translational { *spread_m } else { spread_deg.to_radians() };
+            Ok(DVec::from_iterator(
+                n,
+                target.iter().zip(types).map(|(x, t)| x + spread(t) * (2.0 * rng.uniform() - 1.0)),
+            ))
         }
     }
 }
@@ -35,6 +44,21 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
 /// memory but the last record): the initial state by static optimisation at the initial
 /// posture, then [`crate::sim::run_loop`].
 pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Result<Simulation> {
+    if let Some(m) = p.reference.motion() {
+        // The run lasts the motion: a motion shorter than one step is the motion's fault.
+        let lasts = m.duration();
+        if o.t_end_s == lasts && o.dt_s.is_finite() && o.dt_s > lasts {
+            return Err(SinewError::Invalid {
+                path: m.path.clone(),
+                field: "time".into(),
+                reason: format!(
+                    "the motion lasts {lasts} s, less than one step of the run ({} s; a run follows its motion to the end): give a longer motion or a smaller step (`--dt`, or `simulation.dt_s` in {})",
+                    o.dt_s,
+                    p.path.display()
+                ),
+            });
+        }
+    }
     o.validate().map_err(|e| e.within("simulation").in_file(&p.path))?;
     if p.model.n_muscles() == 0 && p.actuators.is_empty() {
         return Err(SinewError::Invalid {
@@ -56,15 +80,7 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         });
     }
     let q0 = initial_posture(p, o.seed)?;
-    let mut initial = InitialState::at_rest_with_loads(
-        &p.model,
-        &p.actuators,
-        q0,
-        &p.loads,
-        &p.limits,
-        p.static_opt.cost,
-        &p.name,
-    )?;
+    let mut initial = InitialState::at_rest_with_loads(&p.model, &p.actuators, q0, &p.loads, &p.limits, &p.name)?;
     let cl = p.closed_loop();
     let (n, m, k) = (p.model.dof(), p.model.n_muscles(), p.actuators.len());
     let mut x = cl.state(initial.q.as_slice(), &vec![0.0; n], initial.s.as_slice(), initial.actuator_force.as_slice());
@@ -81,7 +97,6 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
             Some(qd0),
             Some(psi.as_slice()),
             &p.limits,
-            p.static_opt.cost,
             &p.name,
         )?;
         x.rows_mut(2 * n, m).copy_from(&initial.s);

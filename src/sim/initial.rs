@@ -21,19 +21,36 @@ use serde::{Deserialize, Serialize};
 /// Default half-width of the random initial posture around the target (deg), as in the
 /// paper's experiment (±10° per joint).
 pub const DEFAULT_SPREAD_DEG: f64 = 10.0;
+/// Default half-width of the random initial posture of a translational coordinate (m):
+/// ±1 cm changes the length of a muscle spanning it about as much as ±10° does at a 5 cm
+/// moment arm (10° × 0.05 m ≈ 0.9 cm).
+pub const DEFAULT_SPREAD_M: f64 = 0.01;
+
+fn default_spread_m() -> f64 {
+    DEFAULT_SPREAD_M
+}
+
+fn is_default_spread_m(x: &f64) -> bool {
+    *x == DEFAULT_SPREAD_M
+}
 
 /// How the initial posture is chosen (the model always starts at rest).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum InitialPosture {
-    /// Uniformly within `±spread_deg` of the reference's target, per joint, from the seed.
+    /// Uniformly within `±spread_deg` of the reference's target per rotational (or coupled)
+    /// coordinate and within `±spread_m` per translational one, from the seed.
     RandomAroundTarget {
-        /// Half-width (deg).
+        /// Half-width of the rotations (deg).
         spread_deg: f64,
+        /// Half-width of the translations (m; default [`DEFAULT_SPREAD_M`]).
+        #[serde(default = "default_spread_m", skip_serializing_if = "is_default_spread_m")]
+        spread_m: f64,
     },
-    /// A given posture (deg).
+    /// A given posture (deg; m for a translational coordinate, as in an OpenSim file
+    /// `inDegrees=yes`).
     Fixed {
-        /// Joint angles (deg).
+        /// Joint positions (deg; m for a translational coordinate).
         q_deg: Vec<f64>,
     },
     /// The reference's own starting posture `q_d(0)` (written `{"type": "reference_start"}`;
@@ -51,9 +68,16 @@ pub enum InitialPosture {
 
 impl Default for InitialPosture {
     fn default() -> Self {
-        InitialPosture::RandomAroundTarget { spread_deg: DEFAULT_SPREAD_DEG }
+        InitialPosture::RandomAroundTarget { spread_deg: DEFAULT_SPREAD_DEG, spread_m: DEFAULT_SPREAD_M }
     }
 }
+
+/// The static optimisation cost of the initial state: `force`, whose bounds are the tensions
+/// the compliant muscle holds at rest between `a_min` and `a_max` (the tendon stretched by the
+/// force itself). OpenSim's `activation` cost takes a rigid tendon instead; its forces, put
+/// into the compliant model, can lie below a muscle's passive force (arm26 along its motion:
+/// BICshort at a = −0.047 at t = 0 and BIClong at −5.7 by t = 0.002 s).
+pub const INITIAL_STATE_COST: StaticOptCost = StaticOptCost::Force;
 
 /// The state the simulation starts from.
 #[derive(Clone, Debug)]
@@ -123,8 +147,8 @@ pub fn static_optimisation_actuated(
         StaticOptStatus::Infeasible { residual } => Err(SinewError::Infeasible {
             context: format!("{context}: static optimisation"),
             reason: format!(
-                "q = {:?} deg cannot be held within the muscle{} limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
-                round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+                "q = {} cannot be held within the muscle{} limits: the best forces leave a torque error of {residual:.3} N·m (torque {:?} N·m)",
+                model.posture_text(q, 2),
                 if actuators.is_empty() { "" } else { " and actuator" },
                 round(tau, 1000.0),
             ),
@@ -132,9 +156,9 @@ pub fn static_optimisation_actuated(
         StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Err(SinewError::Infeasible {
             context: format!("{context}: static optimisation"),
             reason: format!(
-                "muscle {} cannot even reach its minimum force {force_min_n:.1} N at q = {:?} deg (cap {cap_n:.1} N)",
+                "muscle {} cannot even reach its minimum force {force_min_n:.1} N at q = {} (cap {cap_n:.1} N)",
                 model.muscles[muscle].name,
-                round(&q.iter().map(|x| x.to_degrees()).collect::<Vec<_>>(), 100.0),
+                model.posture_text(q, 2),
             ),
         }),
         StaticOptStatus::Failed(reason) => {
@@ -145,15 +169,9 @@ pub fn static_optimisation_actuated(
 
 impl InitialState {
     /// Rest at `q` with forces from static optimisation (holding `q` against gravity).
-    pub fn at_rest(
-        model: &Model,
-        q: DVec,
-        limits: &[MuscleLimits],
-        cost: StaticOptCost,
-        context: &str,
-    ) -> Result<Self> {
+    pub fn at_rest(model: &Model, q: DVec, limits: &[MuscleLimits], context: &str) -> Result<Self> {
         let none = Actuators::default();
-        Self::at_rest_with_loads(model, &none, q, &crate::model::loads::Loads::default(), limits, cost, context)
+        Self::at_rest_with_loads(model, &none, q, &crate::model::loads::Loads::default(), limits, context)
     }
 
     /// Rest at `q` under external loads, with the actuators `actuators`: the muscles and
@@ -165,7 +183,6 @@ impl InitialState {
         q: DVec,
         loads: &crate::model::loads::Loads,
         limits: &[MuscleLimits],
-        cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
         let n = q.len();
@@ -177,13 +194,16 @@ impl InitialState {
         } else {
             None
         };
-        Self::with_torque(model, actuators, q, None, torque.as_ref().map(|t| t.as_slice()), limits, cost, context)
+        Self::with_torque(model, actuators, q, None, torque.as_ref().map(|t| t.as_slice()), limits, context)
     }
 
     /// At `q` moving at `qd` (`None`: at rest) with forces from static optimisation for the
     /// torque `torque` (N·m; `None`: gravity, holding `q`) over the muscles and the actuators
     /// `actuators`, as [`InitialPosture::OnReference`] uses it with `Ψ(0)`.
-    #[allow(clippy::too_many_arguments)]
+    ///
+    /// The forces are those of [`INITIAL_STATE_COST`] whatever the problem's
+    /// `static_opt.cost`: the state must be one the compliant muscles hold with activations
+    /// in `[a_min, a_max]`.
     pub fn with_torque(
         model: &Model,
         actuators: &Actuators,
@@ -191,18 +211,16 @@ impl InitialState {
         qd: Option<DVec>,
         torque: Option<&[f64]>,
         limits: &[MuscleLimits],
-        cost: StaticOptCost,
         context: &str,
     ) -> Result<Self> {
         let (phi, actuator_force) =
-            static_optimisation_actuated(model, actuators, q.as_slice(), torque, limits, cost, context).map_err(
-                |e| match e {
-                    SinewError::Infeasible { context: c, reason } => {
-                        SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
-                    }
-                    e => e,
-                },
-            )?;
+            static_optimisation_actuated(model, actuators, q.as_slice(), torque, limits, INITIAL_STATE_COST, context)
+                .map_err(|e| match e {
+                SinewError::Infeasible { context: c, reason } => {
+                    SinewError::Infeasible { context: c.replace("static optimisation", "initial posture"), reason }
+                }
+                e => e,
+            })?;
         let s = DVec::from_iterator(
             model.n_muscles(),
             model.muscles.iter().zip(phi.iter()).map(|(mu, f)| mu.hill.tendon_length(*f)),

@@ -1,10 +1,12 @@
 //! The simulation: the initial state ([`initial`]), the closed loop's right-hand side with
 //! the plant computed once per evaluation ([`closed_loop`]), the integration loop ([`run`]),
-//! the per-step record ([`trace`]) and the observers that receive it ([`observer`]).
+//! the per-step record ([`trace`]), the observers that receive it ([`observer`]) and the
+//! memory a run kept in memory needs ([`memory`]).
 
 pub mod closed_loop;
 pub mod dopri;
 pub mod initial;
+pub mod memory;
 pub mod observer;
 pub mod run;
 pub mod trace;
@@ -12,7 +14,9 @@ pub mod trace;
 use crate::error::FieldError;
 use crate::resolver::ResolverKind;
 pub use closed_loop::{ClosedLoop, Evaluation, Plant};
-pub use initial::{static_optimisation, static_optimisation_actuated, InitialPosture, InitialState};
+pub use initial::{
+    static_optimisation, static_optimisation_actuated, InitialPosture, InitialState, INITIAL_STATE_COST,
+};
 pub use observer::{Decimated, Observer, RunInfo, TraceRecorder};
 pub use run::{run_loop, run_loop_adaptive, LoopOutcome, LoopSettings};
 pub use trace::{EvalStats, StepRecord, Trace};

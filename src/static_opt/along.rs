@@ -1,8 +1,10 @@
 //! Static optimisation along a motion, as OpenSim's `StaticOptimization` (opensim.md §2):
 //! at every frame `k` of the (filtered) motion,
 //!
-//! 1. inverse dynamics of the motion, `τ_k = M(q_k) q̈_k + c(q_k, q̇_k) + g(q_k)` (the model's
-//!    Newton–Euler pass; `q̇`, `q̈` from the motion's quintic spline);
+//! 1. inverse dynamics of the motion, `τ_k = M(q_k) q̈_k + c(q_k, q̇_k) + g(q_k) − τ_ext,k` (the
+//!    model's Newton–Euler pass; `q̇`, `q̈` from the motion's quintic spline; `τ_ext` every
+//!    external load at the frame's state and time, ground reactions included: the muscles
+//!    produce what the loads do not);
 //! 2. `minimise Σ aᵢ²  subject to  Σᵢ rᵢⱼ(q_k) Sᵢ aᵢ = τ_k,j,  a_min,i ≤ aᵢ ≤ 1`, `Fᵢ = aᵢ Sᵢ`,
 //!    with the muscle's strength per unit activation `Sᵢ` evaluated with an **inextensible
 //!    tendon** (tendon at slack length, fibre velocity from `L̇(q_k, q̇_k)`), solved by
@@ -19,6 +21,7 @@ use super::{ActuatorColumns, FrameProblem, FrameSolution, StaticOpt, StaticOptSt
 use crate::control::{Motion, ReferenceSample};
 use crate::math::DVec;
 use crate::model::actuators::ActuatorMap;
+use crate::model::loads::{LoadWorkspace, Loads};
 use crate::model::{Actuators, Model, MuscleLimits, Workspace};
 use crate::qp::QpBackend;
 use serde::{Deserialize, Serialize};
@@ -54,7 +57,8 @@ pub struct MotionStaticOpt {
     pub coordinate_names: Vec<String>,
     /// Frame times (s, the motion's own times).
     pub time: Vec<f64>,
-    /// Inverse-dynamics torque per frame (N·m or N per coordinate).
+    /// The torque the muscles (and reserves) produce per frame, inverse dynamics less the
+    /// external loads (N·m or N per coordinate).
     pub torque: Vec<Vec<f64>>,
     /// Muscle forces per frame (N).
     pub force: Vec<Vec<f64>>,
@@ -117,8 +121,11 @@ pub struct FrameSolver<'a> {
     limits: Vec<MuscleLimits>,
     ws: Workspace,
     sample: ReferenceSample,
-    /// The inverse-dynamics torque of the last frame (N·m or N per coordinate).
+    /// The torque the muscles must produce at the last frame, `τ_ID − τ_ext` (N·m or N per
+    /// coordinate).
     pub torque: DVec,
+    /// The external loads and their buffers (none: a motion without loads).
+    loads: Option<(&'a Loads, LoadWorkspace)>,
     solver: StaticOpt,
     actuators: &'a Actuators,
     /// `D(q)` of the actuators at the last frame.
@@ -134,15 +141,23 @@ pub struct FrameSolver<'a> {
 static NO_ACTUATORS: Actuators = Actuators { items: Vec::new() };
 
 impl<'a> FrameSolver<'a> {
-    /// Buffers for `model` (muscles only).
+    /// Buffers for `model` (muscles only, without external loads).
     pub fn new(model: &'a Model, settings: &MotionStaticOptSettings) -> Self {
-        Self::with_actuators(model, &NO_ACTUATORS, settings)
+        Self::with(model, &NO_ACTUATORS, &EMPTY_LOADS, settings)
     }
 
-    /// Buffers for `model` with the actuators `actuators` (their controls are unknowns too).
-    pub fn with_actuators(model: &'a Model, actuators: &'a Actuators, settings: &MotionStaticOptSettings) -> Self {
+    /// Buffers for `model` with the actuators `actuators` (their controls are unknowns too)
+    /// under `loads` (every load acts: the muscles and actuators balance `τ_ID − τ_ext`; a
+    /// load's clock is 0 at the motion's first frame).
+    pub fn with(
+        model: &'a Model,
+        actuators: &'a Actuators,
+        loads: &'a Loads,
+        settings: &MotionStaticOptSettings,
+    ) -> Self {
         let (n, m) = (model.dof(), model.n_muscles());
         FrameSolver {
+            loads: (!loads.is_empty()).then(|| (loads, LoadWorkspace::new(loads, n))),
             model,
             limits: opensim_limits(m),
             ws: Workspace::new(model),
@@ -161,10 +176,15 @@ impl<'a> FrameSolver<'a> {
     pub fn solve(&mut self, motion: &Motion, k: usize) {
         let model = self.model;
         let (n, m) = (model.dof(), model.n_muscles());
-        motion.sample_into(motion.time[k] - motion.time[0], &mut self.sample);
+        motion.sample_at(motion.time[k], &mut self.sample);
         let s = &self.sample;
         // L, R, dL/dt and τ = M q̈ + c + g (Newton–Euler with the motion's acceleration).
         model.static_into(&s.q, &s.qd, &s.qdd, &mut self.ws, &mut self.torque);
+        if let Some((loads, lw)) = &mut self.loads {
+            loads.evaluate_into(&model.tree, self.ws.frames(), motion.time[k] - motion.time[0], &s.qd, lw);
+            self.torque -= &lw.known;
+            self.torque -= &lw.unknown;
+        }
         let actuators = (!self.actuators.is_empty()).then(|| {
             self.map.update(self.actuators, &model.tree, self.ws.frames());
             ActuatorColumns { actuators: self.actuators, map: &self.map.d }
@@ -233,27 +253,23 @@ impl<'a> FrameSolver<'a> {
     }
 }
 
-/// Run static optimisation at every frame of `motion` for `model` (muscles only).
+/// No external loads.
+static EMPTY_LOADS: Loads = Loads { items: Vec::new() };
+
+/// Run static optimisation at every frame of `motion` for `model` (muscles only, without
+/// external loads).
 pub fn static_opt_along(model: &Model, motion: &Motion, settings: &MotionStaticOptSettings) -> MotionStaticOpt {
-    static_opt_along_with(model, &NO_ACTUATORS, motion, settings)
+    static_opt_along_until(model, &NO_ACTUATORS, &EMPTY_LOADS, motion, settings, &|| false)
+        .expect("a run nobody stops finishes")
 }
 
-/// Run static optimisation at every frame of `motion` for `model` with the actuators
-/// `actuators` ([`FrameSolver::with_actuators`]).
-pub fn static_opt_along_with(
-    model: &Model,
-    actuators: &Actuators,
-    motion: &Motion,
-    settings: &MotionStaticOptSettings,
-) -> MotionStaticOpt {
-    static_opt_along_until(model, actuators, motion, settings, &|| false).expect("a run nobody stops finishes")
-}
-
-/// [`static_opt_along_with`], stopped (`None`) when `stop` says so (asked before every frame;
+/// Static optimisation at every frame of `motion` for `model` with `actuators` under `loads`
+/// ([`FrameSolver::with`]), stopped (`None`) when `stop` says so (asked before every frame;
 /// e.g. Ctrl-C in Python).
 pub fn static_opt_along_until(
     model: &Model,
     actuators: &Actuators,
+    loads: &Loads,
     motion: &Motion,
     settings: &MotionStaticOptSettings,
     stop: &dyn Fn() -> bool,
@@ -276,7 +292,7 @@ pub fn static_opt_along_until(
         failures: Vec::new(),
         wall_time_s: 0.0,
     };
-    let mut fs = FrameSolver::with_actuators(model, actuators, settings);
+    let mut fs = FrameSolver::with(model, actuators, loads, settings);
     let clock = Instant::now();
     for k in 0..frames {
         if stop() {

@@ -9,11 +9,17 @@ mod alloc_free;
 #[cfg(feature = "cli")]
 mod cli;
 #[cfg(feature = "cli")]
+mod cli_opensim_users;
+#[cfg(feature = "cli")]
 mod closed_loop;
+mod controller_setup;
 mod effort;
+mod external_loads;
+mod filter_opensim;
 mod hardening;
 mod integrator;
 mod kernels;
+mod limits_report;
 mod loads;
 #[cfg(feature = "cli")]
 mod loads_cli;
@@ -22,6 +28,7 @@ mod model_physics;
 #[cfg(feature = "cli")]
 mod motion;
 mod motion_alloc;
+mod motion_types;
 mod muscle_contract_families;
 mod muscle_curves;
 mod muscle_families;
@@ -32,6 +39,9 @@ mod osim_reading;
 mod problem_errors;
 mod qp_agreement;
 mod qp_resolver;
+mod reliability;
+#[cfg(feature = "cli")]
+mod reliability_cli;
 mod static_opt;
 #[cfg(feature = "cli")]
 mod study;

@@ -7,6 +7,7 @@ use sinew::io::motion::{coordinate_columns, motion_from_table, read_motion, Coor
 use sinew::io::table::{format_table, parse_table, read_table, write_table, TableKind};
 use sinew::math::filter::Lowpass;
 use sinew::math::QuinticSpline;
+use sinew::model::MotionType;
 use sinew::run::simulate::simulate;
 use sinew::static_opt::along::{static_opt_along, MotionStaticOptSettings};
 use sinew::{Problem, ResolverKind, SinewError};
@@ -38,7 +39,8 @@ fn sinew(args: &[&str]) -> std::process::Output {
 }
 
 fn coords(names: &[(&str, bool)]) -> Vec<CoordinateColumn> {
-    names.iter().map(|(n, t)| CoordinateColumn { name: n.to_string(), translational: *t }).collect()
+    let motion = |t: bool| if t { MotionType::Translational } else { MotionType::Rotational };
+    names.iter().map(|(n, t)| CoordinateColumn { name: n.to_string(), motion: motion(*t) }).collect()
 }
 
 fn err_text(e: SinewError) -> String {
@@ -125,8 +127,8 @@ fn opensim3_space_separated_without_in_degrees_is_radians_and_translations_stay_
     let tree =
         Problem::from_file(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/tree_prismatic.json")).unwrap();
     let cols = coordinate_columns(&tree.model);
-    assert!(cols.iter().find(|c| c.name == "lift").unwrap().translational);
-    assert!(cols.iter().filter(|c| c.name != "lift").all(|c| !c.translational));
+    assert!(cols.iter().find(|c| c.name == "lift").unwrap().motion == MotionType::Translational);
+    assert!(cols.iter().filter(|c| c.name != "lift").all(|c| c.motion != MotionType::Translational));
 }
 
 #[test]
@@ -246,11 +248,17 @@ fn the_filter_keeps_constants_and_ramps_and_smooths_noise() {
     let dt = 1.0 / 120.0;
     let c = f.filtfilt(&[1.25; 50], dt);
     assert!(c.iter().all(|v| (v - 1.25).abs() < 1e-12));
-    // Odd-reflection padding and unit DC gain keep a ramp a ramp, ends included.
+    // Odd-reflection padding and unit DC gain keep a ramp a ramp. OpenSim's start of each
+    // pass (its first three outputs are its inputs, issue 38) leaves a start-up transient that
+    // dies out over the padding: a few millionths of the rise at the ends, 1e-8 in the middle.
     let ramp: Vec<f64> = (0..121).map(|k| 0.3 + 2.0 * k as f64 * dt).collect();
     let r = f.filtfilt(&ramp, dt);
-    for (a, b) in r.iter().zip(&ramp) {
-        assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+    let rise = ramp[120] - ramp[0];
+    for (k, (a, b)) in r.iter().zip(&ramp).enumerate() {
+        assert!((a - b).abs() < 1e-5 * rise, "sample {k}: {a} vs {b}");
+        if (40..=75).contains(&k) {
+            assert!((a - b).abs() < 1e-8, "sample {k}: {a} vs {b}");
+        }
     }
     // White noise at 120 Hz loses most of its variance above 6 Hz (passband ≈ 6/60 of it).
     let mut rng = sinew::math::SplitMix64::new(3);
@@ -526,12 +534,15 @@ fn with_reserves(p: &Problem, optimal_force: f64, weight: f64) -> sinew::static_
     let specs =
         sinew::io::actuators::reserve_specs(&p.model.tree.coordinate_names(), optimal_force, Some(weight)).unwrap();
     let actuators = sinew::io::actuators::validate(&specs, &p.model.tree, &[], &p.path).unwrap();
-    sinew::static_opt::along::static_opt_along_with(
+    sinew::static_opt::along::static_opt_along_until(
         &p.model,
         &actuators,
+        &p.loads,
         p.reference.motion().unwrap(),
         &MotionStaticOptSettings::default(),
+        &|| false,
     )
+    .unwrap()
 }
 
 #[test]

@@ -9,6 +9,7 @@ mod args;
 mod compare;
 mod import;
 mod inspect;
+mod inverse_dynamics;
 mod progress;
 mod report;
 mod simulate;
@@ -16,7 +17,7 @@ mod static_opt;
 mod study;
 mod validate;
 
-use args::{parse_shard_arg, ActuatorArgs, MotionArgs, RunArgs};
+use args::{parse_shard_arg, ActuatorArgs, LoadArgs, MotionArgs, RunArgs};
 use clap::{Parser, Subcommand};
 use report::{error_line, write_stderr_line, write_stdout};
 use sinew::ResolverKind;
@@ -49,6 +50,8 @@ enum Command {
         /// Problem file (JSON).
         problem: PathBuf,
         #[command(flatten)]
+        loads: LoadArgs,
+        #[command(flatten)]
         actuators: ActuatorArgs,
     },
     /// Model quantities at one state: M, c, g, muscle lengths and moment arms.
@@ -61,7 +64,8 @@ enum Command {
         /// Joint velocities (rad/s), comma separated; default 0.
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         qd: Option<Vec<f64>>,
-        /// Read --q in degrees and --qd in deg/s instead.
+        /// Read --q in degrees and --qd in deg/s instead (translational coordinates stay in m
+        /// and m/s, as in an OpenSim file `inDegrees=yes`).
         #[arg(long)]
         deg: bool,
         /// Print one JSON object (the interface other tools read).
@@ -71,6 +75,11 @@ enum Command {
         /// translational Jacobian (repeatable).
         #[arg(long = "point", allow_hyphen_values = true)]
         points: Vec<String>,
+        /// The time of the external loads (s, the run's clock: 0 at a motion's first frame).
+        #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+        t: f64,
+        #[command(flatten)]
+        loads: LoadArgs,
         #[command(flatten)]
         actuators: ActuatorArgs,
     },
@@ -126,6 +135,8 @@ enum Command {
         #[command(flatten)]
         motion: MotionArgs,
         #[command(flatten)]
+        loads: LoadArgs,
+        #[command(flatten)]
         actuators: ActuatorArgs,
     },
     /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
@@ -148,12 +159,8 @@ enum Command {
     StaticOpt {
         /// Problem file (JSON) or OpenSim model (.osim).
         problem: PathBuf,
-        /// Motion (.mot/.sto, or CSV with a header), columns matched by coordinate name.
-        #[arg(long)]
-        motion: PathBuf,
-        /// Zero-phase Butterworth low-pass of the motion (cut-off in Hz, e.g. 6).
-        #[arg(long)]
-        lowpass_hz: Option<f64>,
+        #[command(flatten)]
+        on: args::MotionOn,
         /// Output folder (default `out/<problem>-static-opt/`).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -162,6 +169,22 @@ enum Command {
         no_plots: bool,
         #[command(flatten)]
         actuators: ActuatorArgs,
+    },
+    /// Inverse dynamics along a motion, as OpenSim's InverseDynamicsTool: the generalized
+    /// forces τ = M q̈ + c + g − τ_ext (muscles excluded, external loads applied) of the
+    /// (filtered) motion; writes inverse_dynamics.sto (OpenSim's columns and order),
+    /// summary.json (with the floating base's residuals) and a figure.
+    InverseDynamics {
+        /// Problem file (JSON) or OpenSim model (.osim).
+        problem: PathBuf,
+        #[command(flatten)]
+        on: args::MotionOn,
+        /// Output folder (default `out/<problem>-inverse-dynamics/`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Skip the PNG figure.
+        #[arg(long)]
+        no_plots: bool,
     },
     /// Merge the partial results of a sharded study into the full report (same table,
     /// study.json, study.csv and figures as one unsharded run).
@@ -181,24 +204,48 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let quiet = cli.quiet;
+    // A signal removes the temporaries of the files being written; their flushes to disk run
+    // beside the command and end before it reports — except for the studies, which read back
+    // the records they write (a deferred file is renamed into place only when its flush ends).
+    sinew::io::temporaries::remove_temporaries_on_signal();
+    let reads_back = matches!(cli.command, Command::Study { .. } | Command::StudyMerge { .. });
+    let flushes = (!reads_back).then(sinew::io::atomic::defer_flushes);
     let r = match cli.command {
-        Command::Validate { problem, actuators } => validate::run(&problem, &actuators),
-        Command::Inspect { problem, q, qd, deg, json, points, actuators } => {
-            inspect::run(&problem, &actuators, &q, qd.as_deref(), deg, json, &points)
-        }
+        Command::Validate { problem, loads, actuators } => validate::run(&problem, &loads, &actuators),
+        Command::Inspect { problem, q, qd, deg, json, points, t, loads, actuators } => inspect::run(
+            &problem,
+            &inspect::InspectArgs {
+                q: &q,
+                qd: qd.as_deref(),
+                deg,
+                json,
+                points: &points,
+                t,
+                loads: &loads,
+                actuators: &actuators,
+            },
+        ),
         Command::Simulate { problem, resolver, run } => simulate::run(&problem, resolver, &run, quiet),
         Command::Compare { problem, resolvers, reference_sto, run } => {
             compare::run(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
         }
-        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion, actuators } => study::run(
-            &study,
-            study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion, actuators },
-        ),
+        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion, loads, actuators } => {
+            study::run(
+                &study,
+                study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion, loads, actuators },
+            )
+        }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, motion, lowpass_hz, out, no_plots, actuators } => {
-            static_opt::run(&problem, &motion, lowpass_hz, out, no_plots, &actuators)
+        Command::StaticOpt { problem, on, out, no_plots, actuators } => {
+            static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, actuators })
         }
+        Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
+    };
+    let r = match (r, flushes.map_or(Ok(()), |f| f.finish())) {
+        (Ok(report), Ok(())) => Ok(report),
+        (Err(e), _) => Err(e),
+        (Ok(_), Err(e)) => Err(e.into()),
     };
     let mut report = match r {
         Ok(report) => report,

@@ -1,40 +1,60 @@
 //! `sinew static-opt`: static optimisation along a motion, as OpenSim's StaticOptimization.
 
-use crate::args::ActuatorArgs;
+use crate::args::{ActuatorArgs, MotionOn};
 use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
-use sinew::io::atomic::{ensure_dir, write_json};
-use sinew::io::problem::ProblemSource;
+use sinew::io::atomic::{ensure_dir, wait_for_flushes, write_json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-pub fn run(
-    problem: &Path,
-    motion: &Path,
-    lowpass_hz: Option<f64>,
-    out: Option<PathBuf>,
-    no_plots: bool,
-    actuators: &ActuatorArgs,
-) -> Result<Report> {
+/// What `sinew static-opt` was asked for besides the problem.
+pub struct StaticOptArgs {
+    pub motion: MotionOn,
+    pub out: Option<PathBuf>,
+    pub no_plots: bool,
+    pub actuators: ActuatorArgs,
+}
+
+pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
-    let p = actuators.apply(ProblemSource::read(problem)?.with_motion(motion, lowpass_hz))?.validate()?;
+    let clock = std::time::Instant::now();
+    let StaticOptArgs { motion: on, out, no_plots, actuators } = a;
+    let motion = on.motion.as_path();
+    let p = on.load(problem, &actuators)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
     let settings = MotionStaticOptSettings::default();
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
+    let started = clock.elapsed().as_secs_f64();
     let so = sinew::static_optimization(&p, &settings)?;
-    sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name)?;
-    let summary = StaticOptSummary::of(&p, m, &so);
+    let computed = clock.elapsed().as_secs_f64();
+    // The figure is drawn while the tables are written.
+    let title = format!("Static optimization activations, {}", p.name);
+    let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
+    let (tables, figure) = std::thread::scope(|s| {
+        let drawn = (!no_plots).then(|| s.spawn(|| sinew::output::figures::static_opt_figure(&figure, &title, &so)));
+        let tables =
+            sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name).map(|_| clock.elapsed().as_secs_f64());
+        (tables, drawn.map(|h| h.join().expect("the figure thread does not panic")))
+    });
+    // The figure's time is what it added after the tables were written.
+    let written = tables?;
+    figure.transpose()?;
+    let drawn = clock.elapsed().as_secs_f64();
+    let mut summary = StaticOptSummary::of(&p, m, &so);
+    let flush_wait = wait_for_flushes()?;
+    summary.wall_split_s = Some(sinew::report::WallSplit {
+        setup: started,
+        compute: computed - started,
+        recording: 0.0,
+        writing: written - computed,
+        figures: drawn - written,
+        flush_wait,
+        total: clock.elapsed().as_secs_f64(),
+    });
     write_json(&dir.join("summary.json"), &summary)?;
-    if !no_plots {
-        sinew::output::figures::static_opt_figure(
-            &dir.join(sinew::output::opensim::ACTIVATION_PNG),
-            &format!("Static optimization activations, {}", p.name),
-            &so,
-        )?;
-    }
     let mut s = String::new();
     writeln!(
         s,
@@ -42,7 +62,7 @@ pub fn run(
         p.name,
         summary.frames,
         motion.display(),
-        lowpass_hz.map_or(String::new(), |f| format!(" (low-pass {f} Hz)")),
+        on.lowpass_hz.map_or(String::new(), |f| format!(" (low-pass {f} Hz)")),
         summary.mean_us_per_frame,
         summary.failed_frames,
         summary.max_torque_residual_nm
@@ -64,14 +84,21 @@ pub fn run(
     if let Some(report) = &summary.actuators {
         warnings.extend(sinew::report::actuators::warnings(report, None));
     }
-    for f in summary.failures.iter().take(5) {
-        warnings.push(format!("warning: frame {} (t = {:.4} s): {}", f.frame, f.time, f.reason));
-    }
-    if summary.failures.len() > 5 {
-        warnings.push(format!(
-            "warning: … and {} more failed frames (summary.json lists them all)",
-            summary.failures.len() - 5
-        ));
+    // Failed frames: one line (summary.json lists them all); every frame failed is an error,
+    // after the files (which hold the best achievable activations) are written.
+    if let Some(line) = sinew::report::static_opt::failure_line(&so) {
+        if summary.failed_frames == summary.frames {
+            // The motion's notes (e.g. degrees read as radians) often say why: before the error.
+            for w in &warnings {
+                eprintln!("{w}");
+            }
+            bail!(
+                "{}: {line} (the best achievable activations are in {}; summary.json lists every frame)",
+                p.name,
+                dir.display()
+            );
+        }
+        warnings.push(format!("warning: {line} (summary.json lists them all)"));
     }
     Ok(Report { stdout: s, warnings })
 }

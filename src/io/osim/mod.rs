@@ -45,7 +45,7 @@ pub use actuators::{read_actuator_file, ActuatorFile};
 
 use crate::error::{Result, SinewError};
 use crate::io::problem::schema::{
-    BodySpec, InertiaSpec, JointSpec, MuscleDefaults, ProblemFile, WrapObjectSpec, WrapShapeSpec,
+    BodySpec, CoordinateSpec, InertiaSpec, JointSpec, MuscleDefaults, ProblemFile, WrapObjectSpec, WrapShapeSpec,
 };
 use crate::io::problem::ReferenceSpec;
 use crate::model::path::wrap::Quadrant;
@@ -280,8 +280,7 @@ impl<'p> Reader<'p> {
         self.summary.bodies = bodies.iter().map(|b| b.name.clone()).collect();
         self.summary.curve_family = forces.curve_family();
         let description = self.description(model);
-        let target_deg: Vec<f64> =
-            coord_specs.iter().filter(|c| c.coupled.is_none()).map(|c| c.default.unwrap_or(0.0).to_degrees()).collect();
+        let target_deg = default_posture_deg(&coord_specs, &joints);
         Ok(ProblemFile {
             name: sanitize(model_name),
             description,
@@ -304,6 +303,8 @@ impl<'p> Reader<'p> {
             },
             loads: forces.loads,
             actuators: forces.actuators,
+            external_loads: None,
+            external_loads_lowpass_hz: None,
         })
     }
 
@@ -455,6 +456,16 @@ impl<'p> Reader<'p> {
         }
         desc
     }
+}
+
+/// The default posture of the independent coordinates in display units (the `_deg` keys:
+/// degrees for rotational coordinates, metres for translational ones, by OpenSim's motion
+/// types).
+fn default_posture_deg(coords: &[CoordinateSpec], joints: &[JointSpec]) -> Vec<f64> {
+    let independent: Vec<&CoordinateSpec> = coords.iter().filter(|c| c.coupled.is_none()).collect();
+    let names: Vec<String> = independent.iter().map(|c| c.name.clone()).collect();
+    let types = crate::io::problem::motion_types(joints, &names);
+    independent.iter().zip(&types).map(|(c, t)| t.to_display(c.default.unwrap_or(0.0))).collect()
 }
 
 /// Ground's wrap objects ride on a massless frame welded to ground at its origin (sinew

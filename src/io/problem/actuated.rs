@@ -42,7 +42,8 @@ impl ActuatorPatch {
         if let Some(f) = reserves {
             reserve_specs(&[], f, reserve_weight).map_err(PatchError::Reserves)?;
         }
-        let mut patch = ActuatorPatch { replace, reserves: reserves.map(|f| (f, reserve_weight)), ..Default::default() };
+        let mut patch =
+            ActuatorPatch { replace, reserves: reserves.map(|f| (f, reserve_weight)), ..Default::default() };
         for path in files {
             let read = crate::io::osim::read_actuator_file(path).map_err(PatchError::File)?;
             for d in &read.disabled {

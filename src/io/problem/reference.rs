@@ -1,16 +1,17 @@
 //! The reference section of a problem file ([`ReferenceSpec`]) into a [`Reference`]: a step
-//! or minimum-jerk move in degrees, a CSV table, or an OpenSim motion read by
-//! [`crate::io::motion`].
+//! or minimum-jerk move in display units (the `_deg` keys: degrees for rotational coordinates,
+//! metres for translational ones, [`MotionType::from_display`]), a CSV table, or an OpenSim
+//! motion read by [`crate::io::motion`].
 
 use super::checks::Ctx;
 use super::schema::{ProblemFile, ReferenceSpec};
 use crate::control::{Reference, SplineJoint};
 use crate::error::{Result, SinewError};
-use crate::io::motion::read_motion;
+use crate::io::motion::read_motion_in;
 use crate::io::table::{read_table, Table};
 use crate::math::filter::DEFAULT_ORDER;
 use crate::math::{CubicSpline, Lowpass};
-use crate::model::Model;
+use crate::model::{Model, MotionType};
 use std::path::{Path, PathBuf};
 
 /// The reference of a problem file and the files it read: the problem file itself first, then
@@ -31,8 +32,18 @@ pub(super) fn validate(cx: &Ctx, spec: &ReferenceSpec, model: &Model) -> Result<
 pub fn with_motion(file: &ProblemFile, motion: &Path, lowpass_hz: Option<f64>) -> ProblemFile {
     let path = std::path::absolute(motion).unwrap_or_else(|_| motion.to_path_buf());
     let mut f = file.clone();
-    f.reference = ReferenceSpec::Motion { file: path, lowpass_hz, lowpass_order: None };
+    f.reference = ReferenceSpec::Motion { file: path, lowpass_hz, lowpass_order: None, t_start: None, t_end: None };
     f
+}
+
+/// `file` with its motion reference's window set where `t_start` / `t_end` are given (OpenSim's
+/// initial and final time, s); `None` when the reference is not a motion.
+pub fn with_window(file: &ProblemFile, t_start: Option<f64>, t_end: Option<f64>) -> Option<ProblemFile> {
+    let mut f = file.clone();
+    let ReferenceSpec::Motion { t_start: a, t_end: b, .. } = &mut f.reference else { return None };
+    *a = t_start.or(*a);
+    *b = t_end.or(*b);
+    Some(f)
 }
 
 /// The reference of the file form `spec` for `model`; the problem file `problem_path`
@@ -51,7 +62,8 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
             return Err(bad(&format!("{field}[{i}]"), "must be a finite number".into()));
         }
-        Ok(v.iter().map(|x| x.to_radians()).collect())
+        // Display units: degrees for rotational coordinates, metres for translational ones.
+        Ok(v.iter().zip(model.tree.motion_types()).map(|(x, t)| t.from_display(*x)).collect())
     };
     match spec {
         ReferenceSpec::Step { target_deg } => Ok(Reference::Step(check("target_deg", target_deg)?)),
@@ -71,9 +83,9 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
         }
         ReferenceSpec::Table { file } => {
             let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
-            table_reference(&read_table(&path)?, n)
+            table_reference(&read_table(&path)?, model.tree.motion_types())
         }
-        ReferenceSpec::Motion { file, lowpass_hz, lowpass_order } => {
+        ReferenceSpec::Motion { file, lowpass_hz, lowpass_order, t_start, t_end } => {
             let path = problem_path.parent().unwrap_or(Path::new(".")).join(file);
             let lowpass = match (lowpass_hz, lowpass_order) {
                 (None, None) => None,
@@ -86,14 +98,17 @@ fn reference_of(spec: &ReferenceSpec, model: &Model, problem_path: &Path) -> Res
                     Some(f)
                 }
             };
-            Ok(Reference::Motion(Box::new(read_motion(&path, model, lowpass)?)))
+            Ok(Reference::Motion(Box::new(read_motion_in(&path, model, lowpass, (*t_start, *t_end))?)))
         }
     }
 }
 
 /// The samples of a table reference: the time, then one column per joint in model order
-/// (by position); a `_deg` suffix marks a column in degrees, otherwise radians.
-fn table_reference(table: &Table, n: usize) -> Result<Reference> {
+/// (by position), of types `types`; a `_deg` suffix marks a column in display units (degrees
+/// for a rotational coordinate, metres for a translational one), otherwise the model's (rad,
+/// m).
+fn table_reference(table: &Table, types: &[MotionType]) -> Result<Reference> {
+    let n = types.len();
     if table.labels.len() != n {
         return Err(table.error(
             "header",
@@ -104,8 +119,9 @@ fn table_reference(table: &Table, n: usize) -> Result<Reference> {
         .labels
         .iter()
         .zip(&table.columns)
-        .map(|(label, col)| {
-            let scale = if label.ends_with("_deg") { 1f64.to_radians() } else { 1.0 };
+        .zip(types)
+        .map(|((label, col), t)| {
+            let scale = if label.ends_with("_deg") { t.per_display_unit() } else { 1.0 };
             SplineJoint::new(CubicSpline::new(table.time.clone(), col.iter().map(|v| v * scale).collect()))
         })
         .collect();

@@ -60,6 +60,14 @@ pub struct ProblemFile {
     /// `TorqueActuator`; [`crate::model::actuators`]).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub actuators: Vec<crate::io::actuators::ActuatorSpec>,
+    /// An OpenSim ExternalLoads file (ground reactions; relative to the problem file): its
+    /// `ExternalForce`s join `loads` ([`crate::io::external_loads`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external_loads: Option<PathBuf>,
+    /// Low-pass the ExternalLoads' data at this cut-off (Hz) before the splines (default: as
+    /// measured, as OpenSim does); the choice a closed loop needs for a smooth `τ̇_ext`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub external_loads_lowpass_hz: Option<f64>,
 }
 
 /// One joint of the kinematic tree.
@@ -433,8 +441,15 @@ pub enum ReferenceSpec {
         /// Zero-phase Butterworth low-pass cut-off (Hz); none: the samples as they are.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         lowpass_hz: Option<f64>,
-        /// Butterworth order of each filter pass (default 4).
+        /// Butterworth order of each filter pass (default 3, OpenSim's).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         lowpass_order: Option<usize>,
+        /// The window's start (s, the motion's own time; OpenSim's initial time): the first
+        /// frame is the last sample at or before it. Default: the file's first sample.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        t_start: Option<f64>,
+        /// The window's end (s; OpenSim's final time). Default: the file's last sample.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        t_end: Option<f64>,
     },
 }

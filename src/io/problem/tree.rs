@@ -2,10 +2,12 @@
 //! coordinates (independent ones, the order of `q`, and coupled ones), validated into a
 //! [`Tree`].
 
-use super::checks::{body_fixed_xyz, check_name, names, unit_axis, Ctx};
-use super::schema::{ProblemFile, WrapObjectSpec};
+use super::checks::{
+    body_fixed_xyz, check_name, names, positive_reason, unit_axis, Ctx, MAX_INERTIA_KG_M2, MAX_MASS_KG,
+};
+use super::schema::{JointSpec, ProblemFile, WrapObjectSpec};
 use crate::error::Result;
-use crate::model::{Body, CoordinateFunction, Joint, JointKind, Tree, GROUND};
+use crate::model::{Body, CoordinateFunction, Joint, JointKind, MotionType, Tree, GROUND};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::{BTreeMap, HashMap};
 
@@ -63,11 +65,16 @@ pub(super) fn validate<'f>(cx: &Ctx, file: &'f ProblemFile) -> Result<TreeParts<
                 format!("must be positive (or 0 for a massless frame) and finite, got {}", b.mass),
             ));
         }
+        cx.bounded(&format!("{f}.mass"), b.mass, MAX_MASS_KG, " kg")?;
+        if b.mass > 0.0 && !crate::math::usable_positive(b.mass) {
+            return Err(cx.err(format!("{f}.mass"), positive_reason(b.mass)));
+        }
         let mass = b.mass;
         let com = cx.vec3(&format!("{f}.com"), b.com)?;
         let ii = b.inertia;
         for (k, x) in [ii.ixx, ii.iyy, ii.izz, ii.ixy, ii.ixz, ii.iyz].iter().enumerate() {
-            cx.finite(&format!("{f}.inertia.{}", ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"][k]), *x)?;
+            let field = format!("{f}.inertia.{}", ["ixx", "iyy", "izz", "ixy", "ixz", "iyz"][k]);
+            cx.bounded(&field, *x, MAX_INERTIA_KG_M2, " kg·m²")?;
         }
         let inertia = Matrix3::new(ii.ixx, ii.ixy, ii.ixz, ii.ixy, ii.iyy, ii.iyz, ii.ixz, ii.iyz, ii.izz);
         let eig = inertia.symmetric_eigenvalues();
@@ -177,12 +184,37 @@ pub(super) fn validate<'f>(cx: &Ctx, file: &'f ProblemFile) -> Result<TreeParts<
             return Err(cx.err(coords.field_of(name), format!("coordinate `{name}` drives no joint")));
         }
     }
-    let tree = Tree::with_coordinates(joints, bodies, gravity, coords.independent.clone());
+    let motion_types = motion_types(&file.joints, &coords.independent);
+    let tree = Tree::with_coordinates(joints, bodies, gravity, coords.independent.clone(), motion_types);
     let n = tree.dof();
     if n == 0 {
         return Err(cx.err("joints", "needs at least one joint with a coordinate (revolute or prismatic)"));
     }
     Ok(TreeParts { tree, body_index, wrap_objects, coords, known_bodies: known_bodies() })
+}
+
+/// The motion type of each of the `independent` coordinates (OpenSim's rule,
+/// [`MotionType::classify`]) from the axes it drives directly: the joints that name it (or are
+/// named after it) with their own function, not the joints of a coordinate coupled to it.
+/// Functions that do not validate are left out (the tree's validation reports them).
+pub(crate) fn motion_types(joints: &[JointSpec], independent: &[String]) -> Vec<MotionType> {
+    independent
+        .iter()
+        .map(|c| {
+            let axes: Vec<(JointKind, CoordinateFunction)> = joints
+                .iter()
+                .filter(|j| j.kind.has_coordinate() && j.coordinate.as_deref().unwrap_or(&j.name) == c)
+                .filter_map(|j| {
+                    let f = match &j.function {
+                        None => CoordinateFunction::Identity,
+                        Some(spec) => CoordinateFunction::from_spec(spec).ok()?,
+                    };
+                    f.constant_value().is_none().then_some((j.kind, f))
+                })
+                .collect();
+            MotionType::classify(axes.iter().map(|(k, f)| (*k, f)))
+        })
+        .collect()
 }
 
 /// The coordinates of a problem: the independent ones (the order of `q`) and the coupled.
