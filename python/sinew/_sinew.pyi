@@ -125,6 +125,7 @@ class StaticOpt(TypedDict):
     reserve_torque: Optional[FloatArray]  # (F, n) with reserves, else None
     coordinates: List[str]
     muscles: List[str]
+    metabolics: Optional[FloatArray]  # (F, m + 1) W: each muscle, then the total; None if off
     summary: Dict[str, Any]  # the CLI's summary.json
 
 def static_opt(
@@ -137,13 +138,17 @@ def static_opt(
     loads_lowpass_hz: Optional[float] = None,
     t_start: Optional[float] = None,
     t_end: Optional[float] = None,
+    metabolics: Optional[str] = None,
 ) -> StaticOpt:
     """Static optimization along ``motion`` as OpenSim's StaticOptimization (``sinew
     static-opt``), in memory: inverse dynamics of the (low-passed) motion, then min Σ a²
     subject to Σ r F = τ and a_min ≤ a ≤ 1 at every frame. ``reserves`` adds a reserve
     actuator of that optimal force on every coordinate (control² weighted by
     ``reserve_weight``, default 1). The problem's loads and ``external_loads`` act: the
-    muscles balance τ_ID − τ_ext. ``t_start``/``t_end`` are OpenSim's initial and final time."""
+    muscles balance τ_ID − τ_ext. ``t_start``/``t_end`` are OpenSim's initial and final time.
+    ``metabolics`` (``"umberger2010"``, the default, ``"bhargava2004"`` or ``"none"``): each
+    frame's metabolic rates in W (excitation = activation, rigid tendon) as ``metabolics``
+    (F, m + 1: each muscle, then the total with basal) and ``summary["metabolics"]``."""
 
 class InverseDynamics(TypedDict):
     t: FloatArray  # (F,) s, the motion's frames

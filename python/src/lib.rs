@@ -588,8 +588,12 @@ fn inspect<'py>(
 /// `max_j |Σᵢ rᵢⱼ Fᵢ + τ_r,j − τⱼ|` in N·m; `reserve_torque` (F, n) with reserves, else
 /// `None`; `coordinates`, `muscles` (the column orders); `summary` (the CLI's summary.json).
 /// Frames that fail are listed in `summary["failures"]` with their reason.
+/// `metabolics` (`"umberger2010"`, the default, `"bhargava2004"` or `"none"`): the metabolic
+/// rates of every frame (excitation = activation, rigid tendon) as `metabolics` (F, m + 1) in
+/// W (each muscle, then the total with basal) and `summary["metabolics"]`; `None` when
+/// `"none"`, or when the default's parameters are missing (with a `UserWarning`).
 #[pyfunction]
-#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None, external_loads=None, loads_lowpass_hz=None, t_start=None, t_end=None))]
+#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None, external_loads=None, loads_lowpass_hz=None, t_start=None, t_end=None, metabolics=None))]
 #[allow(clippy::too_many_arguments)]
 fn static_opt<'py>(
     py: Python<'py>,
@@ -602,8 +606,11 @@ fn static_opt<'py>(
     loads_lowpass_hz: Option<f64>,
     t_start: Option<f64>,
     t_end: Option<f64>,
+    metabolics: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use sinew::report::static_opt::StaticOptSummary;
+    let request = sinew::report::metabolics::MetabolicsRequest::parse(metabolics, "metabolics")
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let source = Source::from_py(problem, "problem")?;
     let motion = required_motion(motion, lowpass_hz, "static optimization")?;
@@ -611,7 +618,7 @@ fn static_opt<'py>(
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
-    let (so, summary) = interruptible(py, |stop| {
+    let (so, summary, energy, note) = interruptible(py, |stop| {
         let p = problem_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end)).map_err(py_err)?;
         let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
         let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
@@ -623,8 +630,10 @@ fn static_opt<'py>(
         let so = sinew::run::static_opt::static_optimization_until(&p, &settings, &halt)
             .map_err(py_err)?
             .ok_or_else(|| PyRuntimeError::new_err("interrupted"))?;
-        let summary = StaticOptSummary::of(&p, m, &so);
-        Ok::<_, PyErr>((so, summary))
+        let mut summary = StaticOptSummary::of(&p, m, &so);
+        let (energy, note) = request.static_opt(&p.model, m, &so).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        summary.metabolics = energy.as_ref().map(|t| t.summary());
+        Ok::<_, PyErr>((so, summary, energy, note))
     })??;
     let (n, m) = (so.coordinate_names.len(), so.muscle_names.len());
     let d = PyDict::new(py);
@@ -640,6 +649,14 @@ fn static_opt<'py>(
     }
     d.set_item("coordinates", PyList::new(py, &so.coordinate_names)?)?;
     d.set_item("muscles", PyList::new(py, &so.muscle_names)?)?;
+    if let Some(note) = note {
+        let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+        PyErr::warn(py, &category, &std::ffi::CString::new(note).unwrap_or_default(), 1)?;
+    }
+    match &energy {
+        Some(t) => d.set_item("metabolics", rows_array(py, &t.rows(), m + 1)?)?,
+        None => d.set_item("metabolics", py.None())?,
+    }
     d.set_item("summary", to_py(py, &summary)?)?;
     Ok(d)
 }

@@ -3,8 +3,12 @@
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import threading
+import time
+import _thread
 from pathlib import Path
 
 import pytest
@@ -69,3 +73,43 @@ def cli():
 def load_json(path):
     with open(path) as f:
         return json.load(f)
+
+
+def press_ctrl_c_until_stopped(call, limit_s):
+    """Run `call` while Ctrl-C is pressed every 0.5 s, as a user presses it again; it must raise
+    KeyboardInterrupt (never a PanicException, never ignored) within `limit_s`; returns the
+    time it took.
+
+    Python keeps SIGINT ignored when it was started ignoring it (a background job of a
+    non-interactive shell), so a handler is installed, which is what the call is tested
+    against. It raises KeyboardInterrupt for the first press only: a later press lands while
+    the call is unwinding from the first (its worker threads stopping) and would otherwise
+    interrupt pytest itself. A call that swallowed the first press therefore runs on and
+    fails the test."""
+    delivered = []
+
+    def handler(signum, frame):
+        if not delivered:
+            delivered.append(time.monotonic())
+            raise KeyboardInterrupt
+
+    stop = threading.Event()
+
+    def press():
+        while not stop.wait(0.5):
+            _thread.interrupt_main()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    presser = threading.Thread(target=press, daemon=True)
+    start = time.monotonic()
+    presser.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            call()
+    finally:
+        stop.set()
+        presser.join()
+        signal.signal(signal.SIGINT, previous)
+    elapsed = time.monotonic() - start
+    assert elapsed < limit_s, elapsed
+    return elapsed

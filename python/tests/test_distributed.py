@@ -7,15 +7,11 @@ import concurrent.futures
 import json
 import multiprocessing
 import os
-import signal
-import threading
-import time
-import _thread
 
 import pytest
 
 import sinew
-from conftest import ARM26, ROOT, SHOULDER, load_json
+from conftest import ARM26, ROOT, SHOULDER, load_json, press_ctrl_c_until_stopped
 
 ROTATOR_CUFF = ROOT / "problems" / "studies" / "rotator_cuff.json"
 
@@ -192,31 +188,6 @@ def test_dask_local_cluster_runs_the_bundled_study_to_the_clis_report(cli, tmp_p
         mine = tmp_path / "dask" / "runs" / cli_file.name
         assert text_without_wall(mine.read_text()) == text_without_wall(cli_file.read_text()), cli_file.name
     print(f"dask LocalCluster (3 worker processes): {len(on_client['report']['runs'])} jobs, report = CLI's")
-
-
-def press_ctrl_c_until_stopped(call, limit_s):
-    """Run `call` while Ctrl-C is pressed every 0.5 s; it must raise KeyboardInterrupt (never
-    a PanicException, never ignored) within `limit_s`."""
-    stop = threading.Event()
-
-    def press():
-        while not stop.wait(0.5):
-            _thread.interrupt_main()
-
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    presser = threading.Thread(target=press, daemon=True)
-    start = time.monotonic()
-    presser.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            call()
-    finally:
-        stop.set()
-        presser.join()
-        signal.signal(signal.SIGINT, previous)
-    elapsed = time.monotonic() - start
-    assert elapsed < limit_s, elapsed
-    return elapsed
 
 
 def long_study(tmp_path):

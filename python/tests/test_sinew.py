@@ -2,17 +2,15 @@
 
 import copy
 import json
-import signal
 import subprocess
 import threading
 import time
-import _thread
 
 import numpy as np
 import pytest
 
 import sinew
-from conftest import ARM26, ARM26_IK, PLANAR_ARM, ROOT, SHOULDER, cli_command, load_json, without_timing
+from conftest import ARM26, ARM26_IK, PLANAR_ARM, ROOT, SHOULDER, cli_command, load_json, press_ctrl_c_until_stopped, without_timing
 
 T_END = 0.5
 
@@ -243,36 +241,15 @@ def test_the_gil_is_released_during_a_run():
 
 
 def test_ctrl_c_stops_a_run():
-    # Ctrl-C every 0.5 s until the run stops, as a user would press it again (a run that
-    # ignored every one would still fail this test). Python keeps SIGINT ignored when it was
-    # started ignoring it (a background job of a non-interactive shell): this test installs
-    # the interactive handler, which is what it tests against.
-    stop = threading.Event()
-
-    def press():
-        while not stop.wait(0.5):
-            _thread.interrupt_main()
-
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    presser = threading.Thread(target=press, daemon=True)
-    start = time.monotonic()
-    presser.start()
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            # A run of tens of seconds even on a fast idle core, if nothing stopped it: 60 s
-            # simulated with the QP on its reference back end, clarabel (tens of µs a solve),
-            # under RK4 at 1 ms (240 000 solves; the default adaptive integrator takes long
-            # steps once the arm holds its posture).
-            problem = json.loads(SHOULDER.read_text())
-            problem["resolver"] = {"kind": "qp", "qp": {"backend": "clarabel"}}
-            problem["simulation"]["integrator"] = "rk4"
-            problem["simulation"]["dt_s"] = 0.001
-            sinew.simulate(problem, t_end=60.0)
-    finally:
-        stop.set()
-        presser.join()
-        signal.signal(signal.SIGINT, previous)
-    assert time.monotonic() - start < 15.0
+    # A run of tens of seconds even on a fast idle core, if nothing stopped it: 60 s
+    # simulated with the QP on its reference back end, clarabel (tens of µs a solve), under
+    # RK4 at 1 ms (240 000 solves; the default adaptive integrator takes long steps once the
+    # arm holds its posture).
+    problem = json.loads(SHOULDER.read_text())
+    problem["resolver"] = {"kind": "qp", "qp": {"backend": "clarabel"}}
+    problem["simulation"]["integrator"] = "rk4"
+    problem["simulation"]["dt_s"] = 0.001
+    press_ctrl_c_until_stopped(lambda: sinew.simulate(problem, t_end=60.0), 15.0)
 
 
 def test_package_metadata():
@@ -314,6 +291,25 @@ def test_static_opt_equals_the_cli_and_balances_the_torque(cli, tmp_path):
     assert so["torque_residual"].max() <= 1e-6
     assert so["reserve_torque"] is None
     assert so["activation"].min() >= 0.0 and so["activation"].max() <= 1.0
+
+
+def test_static_opt_metabolics_equal_the_clis_table(cli, tmp_path):
+    so = sinew.static_opt(ARM26, ARM26_IK, lowpass_hz=6.0, metabolics="bhargava2004")
+    cli("static-opt", ARM26, "--motion", ARM26_IK, "--lowpass-hz", 6, "--metabolics", "bhargava2004",
+        "--out", tmp_path, "--no-plots")
+    names, rows = read_sto(tmp_path / "metabolics.sto")
+    frames, m = so["activation"].shape
+    assert so["metabolics"].shape == (frames, m + 1)
+    for i, column in enumerate(so["muscles"] + ["total"]):
+        assert np.allclose(so["metabolics"][:, i], rows[:, names.index(column)], rtol=1e-12, atol=0), column
+    e = so["summary"]["metabolics"]
+    assert e["model"] == "bhargava2004"
+    # The total is the muscles plus basal, and basal is positive.
+    assert np.allclose(so["metabolics"][:, -1], so["metabolics"][:, :-1].sum(axis=1) + e["basal_w"], rtol=1e-12)
+    assert e["basal_w"] > 0
+    assert sinew.static_opt(ARM26, ARM26_IK, lowpass_hz=6.0, metabolics="none")["metabolics"] is None
+    with pytest.raises(ValueError, match="metabolics"):
+        sinew.static_opt(ARM26, ARM26_IK, metabolics="margaria1968")
 
 
 def test_static_opt_with_reserves_and_bad_arguments():

@@ -121,6 +121,21 @@ pub const ACTIVATION_STO: &str = "static_optimization_activation.sto";
 pub const FORCE_STO: &str = "static_optimization_force.sto";
 /// The activation figure of `sinew static-opt`.
 pub const ACTIVATION_PNG: &str = "static_optimization_activation.png";
+/// Metabolic rates written by `sinew static-opt` (one column per muscle and `total`, W).
+pub const METABOLICS_STO: &str = "metabolics.sto";
+
+/// Write [`METABOLICS_STO`] of `table` into `dir` (OpenSim's Storage format: time, then each
+/// muscle's metabolic rate and the whole-body total with basal, W); returns the file written.
+pub fn write_metabolics_sto(
+    table: &crate::report::metabolics::MetabolicsTable,
+    dir: &Path,
+    name: &str,
+) -> Result<PathBuf> {
+    let p = dir.join(METABOLICS_STO);
+    let title = format!("{name}_metabolics_{}", table.model);
+    write_table(&p, &title, TableKind::Storage, &table.labels(), &table.time, &table.rows())?;
+    Ok(p)
+}
 
 /// Write `static_optimization_activation.sto` and `static_optimization_force.sto` of `so` into
 /// `dir` (OpenSim's format, muscle names as columns); returns the files written.

@@ -181,3 +181,62 @@ pub fn static_opt_metabolics(
     }
     Ok(table)
 }
+
+/// What a tool is asked to compute (`--metabolics`, Python's `metabolics=`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum MetabolicsRequest {
+    /// Nothing asked: Umberger 2010 with OpenSim's defaults where every muscle has what it
+    /// needs, else nothing (with a note).
+    Default,
+    /// This model, or an error when a muscle lacks what it needs.
+    Named(MetabolicModel),
+    /// No metabolics (`none`).
+    Off,
+}
+
+impl MetabolicsRequest {
+    /// The request a name makes: `umberger2010`, `bhargava2004` or `none` (`None`: the
+    /// default). The error's field is `field`.
+    pub fn parse(name: Option<&str>, field: &str) -> Result<Self, FieldError> {
+        use crate::model::metabolics::{Bhargava2004, Umberger2010};
+        Ok(match name {
+            None => MetabolicsRequest::Default,
+            Some("umberger2010") => MetabolicsRequest::Named(MetabolicModel::Umberger2010(Umberger2010::default())),
+            Some("bhargava2004") => MetabolicsRequest::Named(MetabolicModel::Bhargava2004(Bhargava2004::default())),
+            Some("none") => MetabolicsRequest::Off,
+            Some(other) => {
+                return Err(FieldError::new(
+                    field,
+                    format!("unknown metabolic model `{other}` (umberger2010, bhargava2004 or none)"),
+                ))
+            }
+        })
+    }
+
+    /// The metabolics of static optimisation `so` along `motion` for this request (each
+    /// muscle's own parameters), and a note when the default was skipped. The error names
+    /// what a named model lacks.
+    pub fn static_opt(
+        &self,
+        model: &Model,
+        motion: &Motion,
+        so: &MotionStaticOpt,
+    ) -> Result<(Option<MetabolicsTable>, Option<String>), FieldError> {
+        let none = BTreeMap::new();
+        match self {
+            MetabolicsRequest::Off => Ok((None, None)),
+            MetabolicsRequest::Named(m) => static_opt_metabolics(model, motion, so, m, &none)
+                .map(|t| (Some(t), None))
+                .map_err(|FieldError { field, reason }| FieldError::new(format!("{}: {field}", m.name()), reason)),
+            MetabolicsRequest::Default => {
+                let m = MetabolicModel::default();
+                match static_opt_metabolics(model, motion, so, &m, &none) {
+                    Ok(t) => Ok((Some(t), None)),
+                    Err(FieldError { field, reason }) => {
+                        Ok((None, Some(format!("warning: no metabolics ({}: {field}: {reason})", m.name()))))
+                    }
+                }
+            }
+        }
+    }
+}

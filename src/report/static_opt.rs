@@ -34,6 +34,9 @@ pub struct StaticOptSummary {
     /// With reserves: the largest `|τ_r|` per coordinate (N·m or N), in the coordinates'
     /// order; `None` without reserves.
     pub peak_reserve_torque: Option<Vec<f64>>,
+    /// The metabolic cost along the motion (`--metabolics`; `None` when not computed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metabolics: Option<crate::report::metabolics::MetabolicsSummary>,
     /// Where the command's wall time went (the command line fills it in; `None` elsewhere).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_split_s: Option<crate::report::WallSplit>,
@@ -61,6 +64,7 @@ impl StaticOptSummary {
                     .map(|j| so.reserve_torque.iter().fold(0.0, |a: f64, r| a.max(r[j].abs())))
                     .collect()
             }),
+            metabolics: None,
             wall_split_s: None,
         }
     }

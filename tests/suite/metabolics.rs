@@ -418,3 +418,74 @@ fn rigid_tendon_fibre_carries_the_static_optimisation_force() {
         }
     }
 }
+
+/// `sinew static-opt` of arm26 along its motion into a fresh folder, with `extra` flags.
+fn static_opt_cli(tag: &str, extra: &[&str]) -> (std::process::Output, PathBuf) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("sinew-metabolics-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut args = vec![
+        "static-opt".to_string(),
+        root.join("problems/arm26.json").to_string_lossy().into_owned(),
+        "--motion".into(),
+        root.join("tests/data/opensim/arm26_InverseKinematics.mot").to_string_lossy().into_owned(),
+        "--lowpass-hz".into(),
+        "6".into(),
+        "--no-plots".into(),
+        "--out".into(),
+        dir.to_string_lossy().into_owned(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_sinew")).args(&args).output().unwrap();
+    (out, dir)
+}
+
+#[test]
+fn static_opt_writes_the_metabolics_of_its_frames_and_none_leaves_the_rest_unchanged() {
+    use sinew::report::metabolics::static_opt_metabolics;
+    let (out, dir) = static_opt_cli("default", &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("metabolic power (umberger2010"));
+    // metabolics.sto is the library's table of the same static optimisation, to its digits.
+    let (p, so) = arm26_static_opt();
+    let t = static_opt_metabolics(
+        &p.model,
+        p.reference.motion().unwrap(),
+        &so,
+        &MetabolicModel::default(),
+        &Default::default(),
+    )
+    .unwrap();
+    let table = sinew::io::table::read_table(&dir.join("metabolics.sto")).unwrap();
+    assert_eq!(table.labels, t.labels());
+    assert_eq!(table.time.len(), t.time.len());
+    for (k, want) in t.rows().iter().enumerate() {
+        for (j, w) in want.iter().enumerate() {
+            let got = table.columns[j][k];
+            assert!((got - w).abs() <= 1e-9 * w.abs().max(1.0), "frame {k} column {j}: {got} vs {w}");
+        }
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let mean = summary["metabolics"]["mean_total_w"].as_f64().unwrap();
+    assert!((mean - t.summary().mean_total_w).abs() <= 1e-12 * mean);
+    // `none`: no metabolics.sto, no summary entry, and the same activation table.
+    let (out, bare) = static_opt_cli("none", &["--metabolics", "none"]);
+    assert!(out.status.success());
+    assert!(!bare.join("metabolics.sto").exists());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(bare.join("summary.json")).unwrap()).unwrap();
+    assert!(summary.get("metabolics").is_none());
+    let sto = |d: &PathBuf| std::fs::read(d.join("static_optimization_activation.sto")).unwrap();
+    assert_eq!(sto(&dir), sto(&bare));
+    // Bhargava 2004 is another model: another total.
+    let (out, b) = static_opt_cli("bhargava", &["--metabolics", "bhargava2004"]);
+    assert!(out.status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["metabolics"]["model"], "bhargava2004");
+    assert!((summary["metabolics"]["mean_total_w"].as_f64().unwrap() - mean).abs() > 1e-3);
+    // An unknown model is refused by name before anything runs.
+    let (out, _) = static_opt_cli("bad", &["--metabolics", "margaria"]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("margaria"));
+}

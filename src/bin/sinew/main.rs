@@ -168,6 +168,12 @@ enum Command {
         /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
         #[arg(long, value_name = "W", requires = "reserves")]
         reserve_weight: Option<f64>,
+        /// Metabolic cost along the motion with OpenSim's probe of this model (excitation =
+        /// activation, rigid-tendon fibre states, as OpenSim's static-optimisation-based
+        /// metabolics): metabolics.sto and the totals in summary.json. Default umberger2010
+        /// (skipped with a warning when a muscle lacks what it needs); `none` computes nothing.
+        #[arg(long, value_name = "MODEL", value_parser = ["umberger2010", "bhargava2004", "none"])]
+        metabolics: Option<String>,
     },
     /// Inverse dynamics along a motion, as OpenSim's InverseDynamicsTool: the generalized
     /// forces τ = M q̈ + c + g − τ_ext (muscles excluded, external loads applied) of the
@@ -225,9 +231,10 @@ fn main() -> ExitCode {
         ),
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, on, out, no_plots, reserves, reserve_weight } => {
-            static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight })
-        }
+        Command::StaticOpt { problem, on, out, no_plots, reserves, reserve_weight, metabolics } => static_opt::run(
+            &problem,
+            static_opt::StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight, metabolics },
+        ),
         Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
     };
     let r = match (r, flushes.map_or(Ok(()), |f| f.finish())) {

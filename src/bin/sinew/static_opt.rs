@@ -16,13 +16,16 @@ pub struct StaticOptArgs {
     pub no_plots: bool,
     pub reserves: Option<f64>,
     pub reserve_weight: Option<f64>,
+    /// `--metabolics`: `None` is the default (Umberger 2010 where the muscles allow it).
+    pub metabolics: Option<String>,
 }
 
 pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let clock = std::time::Instant::now();
-    let StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight } = a;
+    let StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight, metabolics } = a;
+    let metabolic = sinew::report::metabolics::MetabolicsRequest::parse(metabolics.as_deref(), "--metabolics")?;
     let (motion, lowpass_hz) = (on.motion.as_path(), on.lowpass_hz);
     let p = on.load(problem)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
@@ -36,14 +39,22 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     ensure_dir(&dir)?;
     let started = clock.elapsed().as_secs_f64();
     let so = sinew::static_optimization(&p, &settings)?;
+    // Metabolic rates of every frame (the default is skipped, with a note, when a muscle
+    // lacks what it needs).
+    let (energy, note) = metabolic.static_opt(&p.model, m, &so)?;
     let computed = clock.elapsed().as_secs_f64();
     // The figure is drawn while the tables are written.
     let title = format!("Static optimization activations, {}", p.name);
     let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
     let (tables, figure) = std::thread::scope(|s| {
         let drawn = (!no_plots).then(|| s.spawn(|| sinew::output::figures::static_opt_figure(&figure, &title, &so)));
-        let tables =
-            sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name).map(|_| clock.elapsed().as_secs_f64());
+        let tables = sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name)
+            .and_then(|_| {
+                energy
+                    .as_ref()
+                    .map_or(Ok(()), |t| sinew::output::opensim::write_metabolics_sto(t, &dir, &p.name).map(|_| ()))
+            })
+            .map(|_| clock.elapsed().as_secs_f64());
         (tables, drawn.map(|h| h.join().expect("the figure thread does not panic")))
     });
     // The figure's time is what it added after the tables were written.
@@ -51,6 +62,7 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     figure.transpose()?;
     let drawn = clock.elapsed().as_secs_f64();
     let mut summary = StaticOptSummary::of(&p, m, &so);
+    summary.metabolics = energy.as_ref().map(|t| t.summary());
     let flush_wait = wait_for_flushes()?;
     summary.wall_split_s = Some(sinew::report::WallSplit {
         setup: started,
@@ -84,13 +96,22 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
             writeln!(s, "{name:<18} {t:>10.4}")?;
         }
     }
+    if let Some(e) = &summary.metabolics {
+        writeln!(
+            s,
+            "metabolic power ({}, excitation = activation): mean {:.1} W ({:.2} W/kg), peak {:.1} W, basal {:.1} W",
+            e.model, e.mean_total_w, e.mean_total_w_per_kg, e.peak_total_w, e.basal_w
+        )?;
+    }
     writeln!(
         s,
-        "wrote static_optimization_activation.sto, static_optimization_force.sto, summary.json{} to {}",
+        "wrote static_optimization_activation.sto, static_optimization_force.sto, {}summary.json{} to {}",
+        if energy.is_some() { "metabolics.sto, " } else { "" },
         if no_plots { "" } else { " and a figure" },
         dir.display()
     )?;
     let mut warnings = motion_notes(&p);
+    warnings.extend(note);
     // Failed frames: one line (summary.json lists them all); every frame failed is an error,
     // after the files (which hold the best achievable activations) are written.
     if let Some(line) = sinew::report::static_opt::failure_line(&so) {
