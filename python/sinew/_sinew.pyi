@@ -121,10 +121,14 @@ class StaticOpt(TypedDict):
     activation: FloatArray  # (F, m)
     force: FloatArray  # (F, m) N
     torque: FloatArray  # (F, n) inverse-dynamics torque, N·m (N for a translation)
-    torque_residual: FloatArray  # (F,) max_j |Σ r F + τ_r − τ|, N·m
-    reserve_torque: Optional[FloatArray]  # (F, n) with reserves, else None
+    torque_residual: FloatArray  # (F,) max_j |Σ r F + D f − τ|, N·m
+    reserve_torque: Optional[FloatArray]  # (F, n) the actuators' generalized force D f, else None
+    actuator_control: Optional[FloatArray]  # (F, k) controls x, None without actuators
+    actuator_force: Optional[FloatArray]  # (F, k) x · optimal_force (N·m or N)
     coordinates: List[str]
     muscles: List[str]
+    actuators: List[str]  # the actuators' names, the columns of actuator_control/_force
+    metabolics: Optional[FloatArray]  # (F, m + 1) W: each muscle, then the total; None if off
     summary: Dict[str, Any]  # the CLI's summary.json
 
 def static_opt(
@@ -137,13 +141,20 @@ def static_opt(
     loads_lowpass_hz: Optional[float] = None,
     t_start: Optional[float] = None,
     t_end: Optional[float] = None,
+    actuators: Optional[Sequence[Union[str, "os.PathLike[str]"]]] = None,
+    metabolics: Optional[str] = None,
 ) -> StaticOpt:
     """Static optimization along ``motion`` as OpenSim's StaticOptimization (``sinew
     static-opt``), in memory: inverse dynamics of the (low-passed) motion, then min Σ a²
-    subject to Σ r F = τ and a_min ≤ a ≤ 1 at every frame. ``reserves`` adds a reserve
+    + Σ x² over activations and actuator controls, subject to Σ r F + D f = τ, a_min ≤ a ≤ 1
+    and the control bounds at every frame. The problem's actuators act, then those of the
+    OpenSim actuator files in ``actuators`` (``--actuators``); ``reserves`` adds a reserve
     actuator of that optimal force on every coordinate (control² weighted by
     ``reserve_weight``, default 1). The problem's loads and ``external_loads`` act: the
-    muscles balance τ_ID − τ_ext. ``t_start``/``t_end`` are OpenSim's initial and final time."""
+    muscles balance τ_ID − τ_ext. ``t_start``/``t_end`` are OpenSim's initial and final time.
+    ``metabolics`` (``"umberger2010"``, the default, ``"bhargava2004"`` or ``"none"``): each
+    frame's metabolic rates in W (excitation = activation, rigid tendon) as ``metabolics``
+    (F, m + 1: each muscle, then the total with basal) and ``summary["metabolics"]``."""
 
 class InverseDynamics(TypedDict):
     t: FloatArray  # (F,) s, the motion's frames

@@ -42,6 +42,9 @@ pub struct StaticOptSummary {
     /// verdict; `None` without actuators.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuators: Option<ActuatorReport>,
+    /// The metabolic cost along the motion (`--metabolics`; `None` when not computed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metabolics: Option<crate::report::metabolics::MetabolicsSummary>,
     /// Where the command's wall time went (the command line fills it in; `None` elsewhere).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wall_split_s: Option<crate::report::WallSplit>,
@@ -70,6 +73,7 @@ impl StaticOptSummary {
                     .collect()
             }),
             actuators: (!problem.actuators.is_empty()).then(|| actuator_report(problem, motion, so)),
+            metabolics: None,
             wall_split_s: None,
         }
     }
