@@ -275,8 +275,12 @@ fn active(id: &Option<String>) -> Option<&str> {
 fn check_covers(table: &Table, site: &SpecSite, ctx: &LoadContext) -> Result<()> {
     let Some((a, b)) = ctx.window else { return Ok(()) };
     let (first, last) = (table.time[0], table.time[table.time.len() - 1]);
-    // Printed times: a frame may lie a rounding error outside the data.
-    let slack = 1e-9 * (1.0 + b.abs());
+    // Printed times: a frame may lie a rounding error outside the data, and OpenSim's filter
+    // puts the frames of a motion whose time step is printed to 8 digits on its own grid (the
+    // walk of gait10dof18musc starts at −5e-7 s): half a data sample outside is within the
+    // data (the spline's end), as OpenSim, which does not check, evaluates it.
+    let sample_s = (last - first) / (table.time.len().max(2) - 1) as f64;
+    let slack = (1e-9 * (1.0 + b.abs())).max(0.5 * sample_s);
     if a < first - slack || b > last + slack {
         return Err(site.err(
             "data_file",

@@ -319,6 +319,20 @@ fn a_data_file_shorter_than_the_motion_is_an_error_naming_both_times() {
 }
 
 #[test]
+fn the_whole_walk_with_its_ground_reactions_loads_although_its_first_frame_is_before_the_data() {
+    // Regression: OpenSim's filter puts the walk's frames on its own grid, the first at
+    // −5e-7 s, half a microsecond before the ground reactions' first sample (0 s); the check
+    // refused the whole walk with its own data ("shorter than the motion's frames").
+    let s = ProblemSource::read(&g10("subject01.osim")).unwrap().with_motion(&g10("subject01_walk_IK.mot"), Some(6.0));
+    let p = s.with_external_loads(Some(&g10("subject01_walk_grf.xml")), None).validate().unwrap();
+    let id = sinew::run::inverse_dynamics::inverse_dynamics(&p).unwrap();
+    let (first, last) = (id.time[0], *id.time.last().unwrap());
+    assert!(first < 0.0 && first > -1e-6, "the first frame {first}");
+    assert!(last < 2.5 && last > 2.5 - 1e-5, "the last frame {last}");
+    assert!(id.generalized_force.iter().flatten().all(|x| x.is_finite()));
+}
+
+#[test]
 fn ignored_and_switched_off_parts_of_a_load_file_are_noted() {
     let x = edited_xml("legacy", |s| {
         s.replace(
