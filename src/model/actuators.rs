@@ -278,10 +278,10 @@ pub fn floating_base(tree: &Tree) -> Option<FloatingBase> {
     })
 }
 
-/// Whether coordinate `c` of `tree` translates (a prismatic joint drives it): its
+/// Whether coordinate `c` of `tree` translates (its OpenSim motion type, [`crate::model::MotionType`]): its
 /// generalized force is in N, else in N·m.
 pub fn translational(tree: &Tree, c: usize) -> bool {
-    tree.joints.iter().any(|j| j.coordinate == Some(c) && j.kind == JointKind::Prismatic)
+    tree.motion_types().get(c) == Some(&crate::model::MotionType::Translational)
 }
 
 impl Actuator {
