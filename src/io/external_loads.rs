@@ -150,15 +150,21 @@ fn locate_data_file(
                     second.display()
                 ));
             }
-            Ok(first)
+            Ok(absolute(first))
         }
-        (false, true) => Ok(second),
+        (false, true) => Ok(absolute(second)),
         (false, false) => Err(SinewError::Invalid {
             path: xml.to_path_buf(),
             field,
             reason: format!("the data file `{name}` is neither at {} nor at {}", first.display(), second.display()),
         }),
     }
+}
+
+/// `p` made absolute: a spec's `data_file` is resolved against the problem's folder, which
+/// must not prefix a path already found relative to the working directory.
+fn absolute(p: PathBuf) -> PathBuf {
+    std::path::absolute(&p).unwrap_or(p)
 }
 
 /// What an `external_force` needs from the rest of the problem.

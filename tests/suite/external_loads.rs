@@ -333,6 +333,24 @@ fn the_whole_walk_with_its_ground_reactions_loads_although_its_first_frame_is_be
 }
 
 #[test]
+fn relative_paths_from_the_working_directory_find_the_loads_data() {
+    // Regression: with every path relative (as the README's commands give them), the data file
+    // found next to the XML was joined to the model's folder a second time ("…/gait10dof18musc/
+    // tests/data/opensim/gait10dof18musc/subject01_walk_grf.mot: cannot read").
+    let dir = tmp_dir("relative");
+    let g = "tests/data/opensim/gait10dof18musc";
+    let o = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["inverse-dynamics", &format!("{g}/subject01.osim"), "--motion", &format!("{g}/subject01_walk_IK.mot")])
+        .args(["--lowpass-hz", "6", "--external-loads", &format!("{g}/subject01_walk_grf.xml"), "--no-plots"])
+        .args(["--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(read_table(&dir.join("inverse_dynamics.sto")).unwrap().time.len(), 151);
+}
+
+#[test]
 fn ignored_and_switched_off_parts_of_a_load_file_are_noted() {
     let x = edited_xml("legacy", |s| {
         s.replace(
