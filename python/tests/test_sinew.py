@@ -383,6 +383,24 @@ def test_static_opt_balances_the_ground_reactions():
     assert rms(bare["torque"][:, ty]) > 700 and rms(loaded["torque"][:, ty]) < 25
     with pytest.raises(TypeError, match="external_loads"):
         sinew.static_opt(ARM26, ARM26_IK, external_loads=3)
+
+
+def test_static_opt_with_an_opensim_actuator_file_equals_the_cli(cli, tmp_path):
+    strong = G10 / "gait10dof18musc_Strong_actuators.xml"
+    so = sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", actuators=[strong], **WALK)
+    cli("static-opt", G10 / "subject01.osim", "--motion", G10 / "subject01_walk_IK.mot", "--lowpass-hz", 6,
+        "--t-start", 0.5, "--t-end", 1.9, "--external-loads", G10 / "subject01_walk_grf.xml", "--actuators", strong,
+        "--out", tmp_path, "--no-plots")
+    assert so["actuators"][:3] == ["FX", "FY", "MZ"] and len(so["actuators"]) == 10
+    assert so["actuator_force"].shape == (85, 10) and not so["summary"]["failures"]
+    assert so["torque_residual"].max() < 1e-9
+    names, rows = read_sto(tmp_path / "static_optimization_activation.sto")
+    for i, name in enumerate(so["actuators"]):
+        assert np.allclose(so["actuator_control"][:, i], rows[:, names.index(name)], rtol=0, atol=1e-9), name
+    timing = {"mean_us_per_frame"}
+    assert without_timing(so["summary"], timing) == without_timing(load_json(tmp_path / "summary.json"), timing)
+    with pytest.raises(ValueError, match="no_such.xml"):
+        sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", actuators=["no_such.xml"], **WALK)
 ARM26_OSIM = ROOT / "tests" / "data" / "opensim" / "arm26.osim"
 
 

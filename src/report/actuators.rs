@@ -146,7 +146,12 @@ impl ActuatorAccumulator {
             .iter()
             .enumerate()
             .map(|(j, a)| {
-                let role = a.role(&self.tree, base.as_ref());
+                // With no muscle force at all (a model driven by its actuators alone, as
+                // OpenSim's double pendulum) a joint's actuator is its motor, not a reserve.
+                let role = match a.role(&self.tree, base.as_ref()) {
+                    ActuatorRole::Reserve if self.muscle_contribution == 0.0 => ActuatorRole::Other,
+                    role => role,
+                };
                 let peak = self.peak[j];
                 let coordinate_peak = match (role, &a.kind) {
                     (ActuatorRole::Reserve, crate::model::ActuatorKind::Coordinate { coordinate }) => {

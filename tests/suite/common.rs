@@ -37,7 +37,9 @@ pub fn rel_err(a: &[f64], b: &[f64], floor: f64) -> f64 {
 /// A random state near the problem's target (±0.35 rad, ±1 rad/s) with forces between 2 %
 /// and 50 % of F_max, evaluated by the closed loop (pinv), so that `b_s`, `b` and the muscle
 /// state form a realistic inner problem.
-pub fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> sinew::sim::Evaluation {
+/// A random `(q, q̇, S)` around the problem's target: q within ±0.35 rad of it, q̇ in ±1 rad/s,
+/// every tendon at 2–50 % of its F_max.
+pub fn random_state(p: &Problem, rng: &mut SplitMix64) -> sinew::math::DVec {
     use sinew::math::DVec;
     let (n, m) = (p.model.dof(), p.model.n_muscles());
     let target = p.reference.target();
@@ -50,9 +52,30 @@ pub fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> sinew::sim::Evalu
         let f = mu.hill.f_max * (0.02 + 0.48 * rng.uniform());
         x[2 * n + i] = mu.hill.tendon_length(f);
     }
+    x
+}
+
+/// The closed loop evaluated (pseudoinverse) at a [`random_state`] and a random time.
+pub fn random_evaluation(p: &Problem, rng: &mut SplitMix64) -> sinew::sim::Evaluation {
+    let x = random_state(p, rng);
     let cl = p.closed_loop();
     let mut pinv = sinew::resolver::Pinv::new(sinew::resolver::PinvSettings::default());
     cl.evaluate(&mut pinv, rng.uniform(), &x)
+}
+
+/// Muscle limits that no test state reaches (activation, force and lengthening at 10⁶).
+pub fn wide_limits(m: usize) -> Vec<sinew::model::MuscleLimits> {
+    vec![
+        sinew::model::MuscleLimits {
+            a_min: 0.0,
+            a_max: 1e6,
+            force_min_frac: 0.0,
+            force_max_frac: 1e6,
+            lengthening_max_per_l_opt: 1e6,
+            lookahead_s: None,
+        };
+        m
+    ]
 }
 
 /// Heap allocations counted per thread, so that tests running in parallel in this binary do

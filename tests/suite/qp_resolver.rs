@@ -54,20 +54,6 @@ fn boxes(p: &Problem, ip: &InnerProblem) -> (Vec<f64>, Vec<f64>) {
         .unzip()
 }
 
-fn wide_limits(m: usize) -> Vec<MuscleLimits> {
-    vec![
-        MuscleLimits {
-            a_min: 0.0,
-            a_max: 1e6,
-            force_min_frac: 0.0,
-            force_max_frac: 1e6,
-            lengthening_max_per_l_opt: 1e6,
-            lookahead_s: None,
-        };
-        m
-    ]
-}
-
 fn rel(a: &DVec, b: &DVec) -> f64 {
     (a - b).amax() / b.amax().max(1e-300)
 }

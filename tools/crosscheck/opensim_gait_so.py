@@ -325,6 +325,8 @@ def main():
     ap.add_argument("--tight-tol", type=float, default=1e-8,
                     help="optimizer_convergence_criterion of the *_tight runs (1e-10 makes Ipopt fail on some frames)")
     a = ap.parse_args()
+    # OpenSim's tools resolve paths from their setup file's folder: every path absolute.
+    a.data = os.path.abspath(a.data)
     out = C.out_dir(a.out, __file__)
     tim = C.Timings()
     g10 = os.path.join(a.data, "gait10dof18musc")

@@ -243,10 +243,9 @@ fn main() -> ExitCode {
         }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, on, out, no_plots, actuators, metabolics } => static_opt::run(
-            &problem,
-            static_opt::StaticOptArgs { motion: on, out, no_plots, actuators, metabolics },
-        ),
+        Command::StaticOpt { problem, on, out, no_plots, actuators, metabolics } => {
+            static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, actuators, metabolics })
+        }
         Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
     };
     let r = match (r, flushes.map_or(Ok(()), |f| f.finish())) {
