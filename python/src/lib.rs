@@ -313,6 +313,17 @@ fn problem_with_motion(
     loads: &LoadsArg,
     window: (Option<f64>, Option<f64>),
 ) -> sinew::Result<Problem> {
+    source_with_motion(source, motion, lowpass_hz, loads, window)?.validate()
+}
+
+/// [`problem_with_motion`] before its validation (for more patches, e.g. actuators).
+fn source_with_motion(
+    source: &Source,
+    motion: Option<&Path>,
+    lowpass_hz: Option<f64>,
+    loads: &LoadsArg,
+    window: (Option<f64>, Option<f64>),
+) -> sinew::Result<ProblemSource> {
     let mut src = source.problem_source()?;
     if let Some(m) = motion {
         src = src.with_motion(m, lowpass_hz);
@@ -325,7 +336,7 @@ fn problem_with_motion(
     {
         src = ProblemSource { file, path: src.path };
     }
-    src.validate()
+    Ok(src)
 }
 
 /// Rows of equal width as a 2-D array, shape `(rows.len(), width)`.
@@ -578,22 +589,27 @@ fn inspect<'py>(
 /// Static optimization along a motion (`sinew static-opt`), in memory (nothing is written).
 ///
 /// As OpenSim's StaticOptimization: at every frame of `motion` (low-passed at `lowpass_hz`
-/// when given), inverse dynamics of the motion, then minimise Σ a² subject to Σᵢ rᵢⱼ Fᵢ = τⱼ
-/// and a_min ≤ a ≤ 1. `reserves` (N·m, or N for a translation) adds a reserve actuator of that
-/// optimal force on every coordinate, its control squared weighted by `reserve_weight`
-/// (default 1).
+/// when given), inverse dynamics of the motion, then minimise Σ a² + Σ x² over the muscles'
+/// activations a and the actuators' controls x subject to Σᵢ rᵢⱼ Fᵢ + (D f)ⱼ = τⱼ, a_min ≤ a ≤ 1
+/// and the control bounds. The actuators are the problem's (an `.osim`'s ForceSet, a problem
+/// file's `actuators`), then those of the OpenSim actuator files in `actuators` (a list of
+/// paths, `--actuators`), then with `reserves` (N·m, or N for a translation) a reserve
+/// actuator `<coordinate>_reserve` of that optimal force on every coordinate, its control
+/// squared weighted by `reserve_weight` (default 1).
 ///
 /// Returns a dict: `t` (F,) in s (the motion's frames); `activation`, `force` (F, m) in 1 and
 /// N; `torque` (F, n) the inverse-dynamics torque in N·m (or N); `torque_residual` (F,)
-/// `max_j |Σᵢ rᵢⱼ Fᵢ + τ_r,j − τⱼ|` in N·m; `reserve_torque` (F, n) with reserves, else
-/// `None`; `coordinates`, `muscles` (the column orders); `summary` (the CLI's summary.json).
-/// Frames that fail are listed in `summary["failures"]` with their reason.
+/// `max_j |Σᵢ rᵢⱼ Fᵢ + (D f)ⱼ − τⱼ|` in N·m; with actuators `reserve_torque` (F, n) their
+/// generalized force D f per coordinate, `actuator_control` and `actuator_force` (F, k) their
+/// controls and actuations x·F_opt, else `None` for each; `coordinates`, `muscles`,
+/// `actuators` (the column orders); `summary` (the CLI's summary.json). Frames that fail are
+/// listed in `summary["failures"]` with their reason.
 /// `metabolics` (`"umberger2010"`, the default, `"bhargava2004"` or `"none"`): the metabolic
 /// rates of every frame (excitation = activation, rigid tendon) as `metabolics` (F, m + 1) in
 /// W (each muscle, then the total with basal) and `summary["metabolics"]`; `None` when
 /// `"none"`, or when the default's parameters are missing (with a `UserWarning`).
 #[pyfunction]
-#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None, external_loads=None, loads_lowpass_hz=None, t_start=None, t_end=None, metabolics=None))]
+#[pyo3(signature = (problem, motion, lowpass_hz=None, reserves=None, reserve_weight=None, external_loads=None, loads_lowpass_hz=None, t_start=None, t_end=None, actuators=None, metabolics=None))]
 #[allow(clippy::too_many_arguments)]
 fn static_opt<'py>(
     py: Python<'py>,
@@ -606,8 +622,10 @@ fn static_opt<'py>(
     loads_lowpass_hz: Option<f64>,
     t_start: Option<f64>,
     t_end: Option<f64>,
+    actuators: Option<Vec<PathBuf>>,
     metabolics: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
+    use sinew::io::problem::{ActuatorPatch, PatchError};
     use sinew::report::static_opt::StaticOptSummary;
     let request = sinew::report::metabolics::MetabolicsRequest::parse(metabolics, "metabolics")
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -618,16 +636,22 @@ fn static_opt<'py>(
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
-    let (so, summary, energy, note) = interruptible(py, |stop| {
-        let p = problem_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end)).map_err(py_err)?;
-        let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
-        let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight)
-            .map_err(|sinew::error::FieldError { field, reason }| {
+    let patch =
+        ActuatorPatch::read(&actuators.unwrap_or_default(), false, reserves, reserve_weight).map_err(|e| match e {
+            PatchError::File(e) => py_err(e),
+            PatchError::Reserves(sinew::error::FieldError { field, reason }) => {
                 let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
                 PyValueError::new_err(format!("{arg}: {reason} ({field})"))
-            })?;
+            }
+        })?;
+    let (so, summary, energy, note) = interruptible(py, |stop| {
+        let p = source_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end))
+            .and_then(|s| s.with_actuators(&patch))
+            .and_then(|s| s.validate())
+            .map_err(py_err)?;
+        let m = p.reference.motion().ok_or_else(|| PyValueError::new_err("motion: not a motion reference"))?;
         let halt = || stop.load(Ordering::Relaxed);
-        let so = sinew::run::static_opt::static_optimization_until(&p, &settings, &halt)
+        let so = sinew::run::static_opt::static_optimization_until(&p, &MotionStaticOptSettings::default(), &halt)
             .map_err(py_err)?
             .ok_or_else(|| PyRuntimeError::new_err("interrupted"))?;
         let mut summary = StaticOptSummary::of(&p, m, &so);
@@ -635,20 +659,27 @@ fn static_opt<'py>(
         summary.metabolics = energy.as_ref().map(|t| t.summary());
         Ok::<_, PyErr>((so, summary, energy, note))
     })??;
-    let (n, m) = (so.coordinate_names.len(), so.muscle_names.len());
+    let (n, m, k) = (so.coordinate_names.len(), so.muscle_names.len(), so.actuator_names.len());
     let d = PyDict::new(py);
     d.set_item("t", PyArray1::from_vec(py, so.time.clone()))?;
     d.set_item("activation", rows_array(py, &so.activation, m)?)?;
     d.set_item("force", rows_array(py, &so.force, m)?)?;
     d.set_item("torque", rows_array(py, &so.torque, n)?)?;
     d.set_item("torque_residual", PyArray1::from_vec(py, so.torque_residual.clone()))?;
-    if so.reserve_torque.is_empty() {
-        d.set_item("reserve_torque", py.None())?;
-    } else {
-        d.set_item("reserve_torque", rows_array(py, &so.reserve_torque, n)?)?;
+    for (key, rows, width) in [
+        ("reserve_torque", &so.actuator_torque, n),
+        ("actuator_control", &so.actuator_control, k),
+        ("actuator_force", &so.actuator_force, k),
+    ] {
+        if k == 0 {
+            d.set_item(key, py.None())?;
+        } else {
+            d.set_item(key, rows_array(py, rows, width)?)?;
+        }
     }
     d.set_item("coordinates", PyList::new(py, &so.coordinate_names)?)?;
     d.set_item("muscles", PyList::new(py, &so.muscle_names)?)?;
+    d.set_item("actuators", PyList::new(py, &so.actuator_names)?)?;
     if let Some(note) = note {
         let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
         PyErr::warn(py, &category, &std::ffi::CString::new(note).unwrap_or_default(), 1)?;

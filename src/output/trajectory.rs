@@ -26,6 +26,23 @@ pub fn csv_header_with_loads(
     h
 }
 
+/// [`csv_header_with_loads`], then the actuator columns (the actuations, then their rates;
+/// [`crate::model::Actuators::column_names`]; none without actuators).
+pub fn csv_header_full(
+    joint_names: &[String],
+    motion_types: &[MotionType],
+    muscle_names: &[String],
+    load_columns: &[String],
+    actuator_columns: &[String],
+) -> String {
+    let mut h = csv_header_with_loads(joint_names, motion_types, muscle_names, load_columns);
+    for c in actuator_columns {
+        h.push(',');
+        h.push_str(c);
+    }
+    h
+}
+
 /// The unit suffix and factor of a coordinate's copy for reading by eye: degrees for a
 /// rotational coordinate, millimetres for a translational one; a coupled coordinate has no
 /// copy (its own value is already in `q_<name>_value`).
@@ -77,7 +94,8 @@ pub fn csv_header(joint_names: &[String], motion_types: &[MotionType], muscle_na
 /// `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
 pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[MotionType]) -> std::io::Result<()> {
     use crate::io::numfmt::{push_fixed, push_sci};
-    let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + r.loads.len() + 10));
+    let extra = r.loads.len() + 2 * r.actuator_force.len();
+    let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + extra + 10));
     push_fixed(&mut s, r.t, 6);
     for v in [&r.q, &r.qd, &r.q_ref] {
         for x in v.iter() {
@@ -114,7 +132,7 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[Moti
     push_fixed(&mut s, r.solve_us, 2);
     s.push(b',');
     push_sci(&mut s, r.so_distance, 7);
-    for x in &r.loads {
+    for x in r.loads.iter().chain(r.actuator_force.iter()).chain(r.actuator_rate.iter()) {
         s.push(b',');
         push_sci(&mut s, *x, 10);
     }
@@ -126,7 +144,9 @@ pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[Moti
 /// (coordinates in rad or m, with `_deg` / `_mm` copies for reading by eye).
 pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<()> {
     let types = &trace.joint_motion_types;
-    writeln!(out, "{}", csv_header_with_loads(&trace.joint_names, types, &trace.muscle_names, &trace.load_columns))?;
+    let header =
+        csv_header_full(&trace.joint_names, types, &trace.muscle_names, &trace.load_columns, &trace.actuator_columns);
+    writeln!(out, "{header}")?;
     for r in &trace.steps {
         write_csv_row(&mut out, r, types)?;
     }
@@ -258,8 +278,13 @@ impl Drop for CsvTrace {
 
 impl Observer for CsvTrace {
     fn start(&mut self, info: &RunInfo) {
-        let header =
-            csv_header_with_loads(&info.joint_names, &info.joint_motion_types, &info.muscle_names, &info.load_columns);
+        let header = csv_header_full(
+            &info.joint_names,
+            &info.joint_motion_types,
+            &info.muscle_names,
+            &info.load_columns,
+            &info.actuator_columns,
+        );
         if let Some(tx) = &self.to_writer {
             // A failure here shows again at a later record.
             let _ = tx.send(ToWriter::Header(header, info.joint_motion_types.clone()));

@@ -5,9 +5,10 @@ use crate::error::{Result, SinewError};
 use crate::problem::Problem;
 use crate::static_opt::along::{static_opt_along_until, MotionStaticOpt, MotionStaticOptSettings};
 
-/// Static optimisation at every frame of `p`'s motion reference under the problem's loads
-/// (its `loads` and ExternalLoads: the muscles balance `τ_ID − τ_ext`); an error when the
-/// problem's reference is not a motion.
+/// Static optimisation at every frame of `p`'s motion reference, with its muscles and its
+/// actuators (residuals, reserves), under the problem's loads (its `loads` and ExternalLoads:
+/// the muscles and actuators balance `τ_ID − τ_ext`); an error when the problem's reference is
+/// not a motion.
 pub fn static_optimization(p: &Problem, settings: &MotionStaticOptSettings) -> Result<MotionStaticOpt> {
     Ok(static_optimization_until(p, settings, &|| false)?.expect("a run nobody stops finishes"))
 }
@@ -25,6 +26,5 @@ pub fn static_optimization_until(
             reason: "is not a motion: static optimisation runs along a measured motion (give one with --motion)".into(),
         });
     };
-    settings.validate(p.model.dof())?;
-    Ok(static_opt_along_until(&p.model, &p.loads, m, settings, stop))
+    Ok(static_opt_along_until(&p.model, &p.actuators, &p.loads, m, settings, stop))
 }

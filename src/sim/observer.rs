@@ -27,6 +27,12 @@ pub struct RunInfo {
     pub dt_s: f64,
     /// The `load_<name>_…` columns of [`StepRecord::loads`] (empty without loads).
     pub load_columns: Vec<String>,
+    /// The actuators' names (empty without actuators).
+    pub actuator_names: Vec<String>,
+    /// Their optimal forces `F_opt` (N·m or N): a record's control is `f / F_opt`.
+    pub actuator_optimal_force: Vec<f64>,
+    /// Their `trajectory.csv` columns, after the loads' ([`crate::model::Actuators::column_names`]).
+    pub actuator_columns: Vec<String>,
 }
 
 /// Receives the records of a run as they are made.
@@ -148,8 +154,13 @@ impl Observer for TraceRecorder {
         self.trace.joint_motion_types = info.joint_motion_types.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
+        self.trace.actuator_columns = info.actuator_columns.clone();
         let (n, m) = (info.joint_names.len(), info.muscle_names.len());
-        let per_record = super::memory::record_bytes(n, m, info.load_columns.len()) + self.extra_bytes_per_record;
+        // With actuators a record also holds their actuations and rates (the actuator
+        // columns) and the muscles' generalized force (n).
+        let actuated = if info.actuator_columns.is_empty() { 0 } else { info.actuator_columns.len() + n };
+        let per_record =
+            super::memory::record_bytes(n, m, info.load_columns.len() + actuated) + self.extra_bytes_per_record;
         self.refused = super::memory::check_in_memory_run(&info.problem, info.records, per_record).err();
         if self.refused.is_none() && self.trace.steps.try_reserve_exact(info.records).is_err() {
             self.refused = Some(out_of_memory(&info.problem, info.records));
@@ -219,6 +230,7 @@ impl Observer for Decimated {
         self.trace.joint_motion_types = info.joint_motion_types.clone();
         self.trace.muscle_names = info.muscle_names.clone();
         self.trace.load_columns = info.load_columns.clone();
+        self.trace.actuator_columns = info.actuator_columns.clone();
         self.every = info.records.div_ceil(self.max_records - 1).max(1);
         self.records = info.records;
     }

@@ -165,7 +165,9 @@ fn initial_forces_hold_a_non_negative_activation(p: &sinew::Problem) {
     for seed in 0..10 {
         let q0 = sinew::run::simulate::initial_posture(p, seed).unwrap();
         // Seed 7's posture (elbow at −9.7°) cannot be held within the limits, before as now.
-        let Ok(init) = sinew::sim::InitialState::at_rest_with_loads(&p.model, q0, &p.loads, &p.limits, &p.name) else {
+        let Ok(init) =
+            sinew::sim::InitialState::at_rest_with_loads(&p.model, &p.actuators, q0, &p.loads, &p.limits, &p.name)
+        else {
             continue;
         };
         started += 1;

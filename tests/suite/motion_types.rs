@@ -153,6 +153,9 @@ fn motion_mot_writes_rotations_in_degrees_and_translations_in_metres() {
         muscle_names: p.model.muscles.iter().map(|m| m.name.clone()).collect(),
         dt_s: 0.01,
         load_columns: Vec::new(),
+        actuator_names: Vec::new(),
+        actuator_optimal_force: Vec::new(),
+        actuator_columns: Vec::new(),
     });
     out.record(&rec).unwrap();
     rec.t = 0.01;
@@ -265,7 +268,13 @@ fn tracking_errors_of_translations_are_in_metres() {
     let zeros = sinew::math::DVec::zeros;
     let run = sinew::sim::Simulation {
         options: p.sim_options(),
-        initial: sinew::sim::InitialState { q: rec.q.clone(), qd: zeros(n), phi: zeros(m), s: zeros(m) },
+        initial: sinew::sim::InitialState {
+            q: rec.q.clone(),
+            qd: zeros(n),
+            phi: zeros(m),
+            s: zeros(m),
+            actuator_force: zeros(0),
+        },
         trace: sinew::sim::Trace { steps: vec![rec.clone(), rec.clone()], ..Default::default() },
         stats: Default::default(),
         last: rec,
@@ -292,16 +301,23 @@ fn a_walk_without_ground_reactions_needs_reserves_of_about_body_weight() {
         .with_motion(&mot, Some(6.0))
         .validate()
         .unwrap();
-    let settings =
-        sinew::static_opt::along::MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), Some(1000.0), None)
-            .unwrap();
-    let so = sinew::static_optimization(&p, &settings).unwrap();
+    let specs = sinew::io::actuators::reserve_specs(&p.model.tree.coordinate_names(), 1000.0, None).unwrap();
+    let actuators = sinew::io::actuators::validate(&specs, &p.model.tree, &[], &p.path).unwrap();
+    let so = sinew::static_opt::along::static_opt_along_until(
+        &p.model,
+        &actuators,
+        &p.loads,
+        p.reference.motion().unwrap(),
+        &sinew::static_opt::along::MotionStaticOptSettings::default(),
+        &|| false,
+    )
+    .unwrap();
     assert!(so.failures.is_empty(), "{} failed frames", so.failures.len());
     let weight_n = p.model.tree.total_mass() * 9.80665;
     let names = &so.coordinate_names;
     let ty = names.iter().position(|n| n == "pelvis_ty").unwrap();
-    let peak = |j: usize| so.reserve_torque.iter().map(|r| r[j].abs()).fold(0.0, f64::max);
-    let mean_ty = so.reserve_torque.iter().map(|r| r[ty]).sum::<f64>() / so.reserve_torque.len() as f64;
+    let peak = |j: usize| so.actuator_torque.iter().map(|r| r[j].abs()).fold(0.0, f64::max);
+    let mean_ty = so.actuator_torque.iter().map(|r| r[ty]).sum::<f64>() / so.actuator_torque.len() as f64;
     assert!(
         (mean_ty / weight_n - 1.0).abs() < 0.1,
         "mean vertical reserve {mean_ty:.1} N, body weight {weight_n:.1} N"

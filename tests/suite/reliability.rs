@@ -35,6 +35,9 @@ fn opensim_results_stream_their_rows_and_write_the_same_tables() {
         muscle_names: run.trace.muscle_names.clone(),
         dt_s: o.dt_s,
         load_columns: Vec::new(),
+        actuator_names: Vec::new(),
+        actuator_optimal_force: Vec::new(),
+        actuator_columns: Vec::new(),
     });
     obs.record(&steps[0]).unwrap();
     // Streaming: no allocation per record (the rows go to the files, not into memory).

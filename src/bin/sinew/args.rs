@@ -1,7 +1,7 @@
 //! Flags shared by several commands, and the argument parsers.
 
 use anyhow::{bail, Result};
-use sinew::io::problem::ProblemSource;
+use sinew::io::problem::{ActuatorPatch, PatchError, ProblemSource};
 use sinew::model::MotionType;
 use sinew::sim::SimOptions;
 use sinew::Problem;
@@ -48,6 +48,56 @@ pub struct RunArgs {
     pub motion: MotionArgs,
     #[command(flatten)]
     pub loads: LoadArgs,
+    #[command(flatten)]
+    pub actuators: ActuatorArgs,
+}
+
+/// `--actuators FILE.xml` (repeatable) `[--replace-actuators] [--reserves F_OPT
+/// [--reserve-weight W]]`: actuators other than muscles (residuals, reserves) beside the
+/// problem's own, as OpenSim's tools take `force_set_files`.
+#[derive(clap::Args, Clone, Default)]
+pub struct ActuatorArgs {
+    /// OpenSim actuator file (a ForceSet of CoordinateActuator, PointActuator, TorqueActuator,
+    /// e.g. residual and reserve actuators): appended to the model's actuators (repeatable).
+    #[arg(long = "actuators", value_name = "FILE.xml")]
+    pub files: Vec<PathBuf>,
+    /// Replace the model's own actuators by the files' (OpenSim's `replace_force_set`, but
+    /// muscles and passive forces stay).
+    #[arg(long)]
+    pub replace_actuators: bool,
+    /// Add a reserve actuator `<coordinate>_reserve` on every coordinate with this optimal
+    /// force (N·m per unit control; N for a translation), as OpenSim's reserve
+    /// CoordinateActuators (unbounded controls); 0 adds none.
+    #[arg(long, value_name = "F_OPT", allow_hyphen_values = true)]
+    pub reserves: Option<f64>,
+    /// Weight of each reserve's control squared in the cost (default 1, OpenSim's): the same
+    /// as a reserve of optimal force F_OPT/√W.
+    #[arg(long, value_name = "W", requires = "reserves", allow_hyphen_values = true)]
+    pub reserve_weight: Option<f64>,
+}
+
+impl ActuatorArgs {
+    /// The actuators to patch in (files read; bad reserve values name their flag).
+    pub fn patch(&self) -> Result<ActuatorPatch> {
+        match ActuatorPatch::read(&self.files, self.replace_actuators, self.reserves, self.reserve_weight) {
+            Ok(patch) => {
+                for n in &patch.notes {
+                    crate::report::note(format!("note: {n}"));
+                }
+                Ok(patch)
+            }
+            Err(PatchError::File(e)) => Err(e.into()),
+            Err(PatchError::Reserves(e)) => {
+                let flag = if e.field.contains("weight") { "--reserve-weight" } else { "--reserves" };
+                bail!("{flag}: {}", e.reason)
+            }
+        }
+    }
+
+    /// The source with the actuators patched in ([`ProblemSource::with_actuators`]).
+    pub fn apply(&self, source: ProblemSource) -> Result<ProblemSource> {
+        Ok(source.with_actuators(&self.patch()?)?)
+    }
 }
 
 /// `--external-loads FILE.xml [--loads-lowpass-hz F]`: OpenSim's ExternalLoads (ground
@@ -110,8 +160,8 @@ impl MotionArgs {
 }
 
 impl RunArgs {
-    /// The problem at `path` with the motion, the ExternalLoads and (along a motion) the window
-    /// applied, validated once.
+    /// The problem at `path` with the motion, the ExternalLoads, (along a motion) the window and
+    /// the actuators applied, validated once.
     pub fn load(&self, path: &Path) -> Result<Problem> {
         let source = self.loads.apply(self.motion.apply(ProblemSource::read(path)?));
         let on_motion = matches!(source.file.reference, sinew::io::problem::ReferenceSpec::Motion { .. });
@@ -119,7 +169,7 @@ impl RunArgs {
         if !on_motion && self.t_start.is_some() {
             bail!("--t-start: applies to a motion (give one with --motion)");
         }
-        Ok(source.validate()?)
+        Ok(self.actuators.apply(source)?.validate()?)
     }
 
     pub fn options(&self, p: &Problem) -> SimOptions {
@@ -156,9 +206,9 @@ pub fn vector_arg(name: &str, v: &[f64], types: &[MotionType], deg: bool) -> Res
 }
 
 /// A problem file, or an OpenSim model converted in memory (`.osim`), with the ExternalLoads
-/// of `loads` applied.
-pub fn load_problem(path: &Path, loads: &LoadArgs) -> Result<Problem> {
-    Ok(loads.apply(ProblemSource::read(path)?).validate()?)
+/// of `loads` and the actuators of `actuators` applied.
+pub fn load_problem(path: &Path, loads: &LoadArgs, actuators: &ActuatorArgs) -> Result<Problem> {
+    Ok(actuators.apply(loads.apply(ProblemSource::read(path)?))?.validate()?)
 }
 
 /// `--motion FILE [--lowpass-hz F] [--t-start S] [--t-end S] [--external-loads FILE.xml]`: what
@@ -183,9 +233,11 @@ pub struct MotionOn {
 }
 
 impl MotionOn {
-    /// The problem at `problem` along this motion, validated once.
-    pub fn load(&self, problem: &Path) -> Result<Problem> {
+    /// The problem at `problem` along this motion with the actuators of `actuators`
+    /// (static-opt's; inverse dynamics takes none), validated once.
+    pub fn load(&self, problem: &Path, actuators: &ActuatorArgs) -> Result<Problem> {
         let source = ProblemSource::read(problem)?.with_motion(&self.motion, self.lowpass_hz);
-        Ok(with_window(self.loads.apply(source), self.t_start, self.t_end)?.validate()?)
+        let source = with_window(self.loads.apply(source), self.t_start, self.t_end)?;
+        Ok(actuators.apply(source)?.validate()?)
     }
 }

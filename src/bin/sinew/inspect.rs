@@ -1,6 +1,6 @@
 //! `sinew inspect`: M(q), c(q, q̇), g(q), muscle lengths and moment arms at one state.
 
-use crate::args::{load_problem, vector_arg, LoadArgs};
+use crate::args::{load_problem, vector_arg, ActuatorArgs, LoadArgs};
 use crate::report::Report;
 use anyhow::Result;
 use sinew::model::MotionType;
@@ -38,11 +38,12 @@ pub struct InspectArgs<'a> {
     /// The time of the loads (s, the run's clock).
     pub t: f64,
     pub loads: &'a LoadArgs,
+    pub actuators: &'a ActuatorArgs,
 }
 
 pub fn run(problem: &Path, a: &InspectArgs) -> Result<Report> {
-    let InspectArgs { q, qd, deg, json, points, t, loads } = *a;
-    let p = load_problem(problem, loads)?;
+    let InspectArgs { q, qd, deg, json, points, t, loads, actuators } = *a;
+    let p = load_problem(problem, loads, actuators)?;
     let n = p.model.dof();
     let types = p.model.tree.motion_types();
     let q = vector_arg("q", q, types, deg)?;

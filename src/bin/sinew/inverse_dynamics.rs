@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 pub fn run(problem: &Path, on: &MotionOn, out: Option<PathBuf>, no_plots: bool) -> Result<Report> {
-    let p = on.load(problem)?;
+    let p = on.load(problem, &crate::args::ActuatorArgs::default())?;
     let Some(m) = p.reference.motion() else { anyhow::bail!("{}: not a motion", on.motion.display()) };
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-inverse-dynamics", p.name)));
     ensure_dir(&dir)?;

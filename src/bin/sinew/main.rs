@@ -17,7 +17,7 @@ mod static_opt;
 mod study;
 mod validate;
 
-use args::{parse_shard_arg, LoadArgs, MotionArgs, RunArgs};
+use args::{parse_shard_arg, ActuatorArgs, LoadArgs, MotionArgs, RunArgs};
 use clap::{Parser, Subcommand};
 use report::{error_line, write_stderr_line, write_stdout};
 use sinew::ResolverKind;
@@ -51,6 +51,8 @@ enum Command {
         problem: PathBuf,
         #[command(flatten)]
         loads: LoadArgs,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Model quantities at one state: M, c, g, muscle lengths and moment arms.
     Inspect {
@@ -78,6 +80,8 @@ enum Command {
         t: f64,
         #[command(flatten)]
         loads: LoadArgs,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Run one closed-loop simulation; write trajectory.csv, summary.json and plots.
     Simulate {
@@ -132,6 +136,8 @@ enum Command {
         motion: MotionArgs,
         #[command(flatten)]
         loads: LoadArgs,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
     },
     /// Convert an OpenSim 4 model (.osim) into a sinew problem file; print what was imported
     /// and what was skipped.
@@ -161,13 +167,8 @@ enum Command {
         /// Skip the PNG figure.
         #[arg(long)]
         no_plots: bool,
-        /// Add a reserve actuator on every coordinate with this optimal force (N·m per unit
-        /// control; N for a translation), as OpenSim's reserve CoordinateActuators.
-        #[arg(long, value_name = "F_OPT")]
-        reserves: Option<f64>,
-        /// Weight of each reserve's control squared in the cost (default 1, OpenSim's).
-        #[arg(long, value_name = "W", requires = "reserves")]
-        reserve_weight: Option<f64>,
+        #[command(flatten)]
+        actuators: ActuatorArgs,
         /// Metabolic cost along the motion with OpenSim's probe of this model (excitation =
         /// activation, rigid-tendon fibre states, as OpenSim's static-optimisation-based
         /// metabolics): metabolics.sto and the totals in summary.json. Default umberger2010
@@ -216,25 +217,35 @@ fn main() -> ExitCode {
     let reads_back = matches!(cli.command, Command::Study { .. } | Command::StudyMerge { .. });
     let flushes = (!reads_back).then(sinew::io::atomic::defer_flushes);
     let r = match cli.command {
-        Command::Validate { problem, loads } => validate::run(&problem, &loads),
-        Command::Inspect { problem, q, qd, deg, json, points, t, loads } => inspect::run(
+        Command::Validate { problem, loads, actuators } => validate::run(&problem, &loads, &actuators),
+        Command::Inspect { problem, q, qd, deg, json, points, t, loads, actuators } => inspect::run(
             &problem,
-            &inspect::InspectArgs { q: &q, qd: qd.as_deref(), deg, json, points: &points, t, loads: &loads },
+            &inspect::InspectArgs {
+                q: &q,
+                qd: qd.as_deref(),
+                deg,
+                json,
+                points: &points,
+                t,
+                loads: &loads,
+                actuators: &actuators,
+            },
         ),
         Command::Simulate { problem, resolver, run } => simulate::run(&problem, resolver, &run, quiet),
         Command::Compare { problem, resolvers, reference_sto, run } => {
             compare::run(&problem, &resolvers, reference_sto.as_deref(), &run, quiet)
         }
-        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion, loads } => study::run(
-            &study,
-            study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion, loads },
-        ),
+        Command::Study { study, out, jobs, shard, resume, retry_failed, no_plots, motion, loads, actuators } => {
+            study::run(
+                &study,
+                study::StudyArgs { out, jobs, shard, resume, retry_failed, no_plots, quiet, motion, loads, actuators },
+            )
+        }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, on, out, no_plots, reserves, reserve_weight, metabolics } => static_opt::run(
-            &problem,
-            static_opt::StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight, metabolics },
-        ),
+        Command::StaticOpt { problem, on, out, no_plots, actuators, metabolics } => {
+            static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, actuators, metabolics })
+        }
         Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
     };
     let r = match (r, flushes.map_or(Ok(()), |f| f.finish())) {
@@ -242,7 +253,7 @@ fn main() -> ExitCode {
         (Err(e), _) => Err(e),
         (Ok(_), Err(e)) => Err(e.into()),
     };
-    let report = match r {
+    let mut report = match r {
         Ok(report) => report,
         Err(e) => {
             write_stderr_line(&format!("error: {}", error_line(&e)));
@@ -259,6 +270,7 @@ fn main() -> ExitCode {
         write_stderr_line(&format!("error: {e}"));
         return ExitCode::FAILURE;
     }
+    report.warnings.extend(report::take_notes());
     for w in &report.warnings {
         write_stderr_line(w);
     }

@@ -75,6 +75,9 @@ pub fn run(problem: &Path, resolver: Option<ResolverKind>, args: &RunArgs, quiet
     write_json(&dir.join("summary.json"), &summary)?;
     let mut warnings = motion_notes(&p);
     warnings.extend(limit_warnings(&p, &summary, None));
+    if let Some(a) = &summary.actuators {
+        warnings.extend(sinew::report::actuators::warnings(a, None));
+    }
     Ok(Report { stdout: summary_text(&summary) + &wrote, warnings })
 }
 
@@ -106,7 +109,11 @@ pub fn summary_text(s: &RunSummary) -> String {
             m.name, m.final_force_n, m.final_force_frac, m.final_activation, m.final_activation_share, m.effort_share
         );
     }
-    out + &sinew::output::summary::loads_table(&s.loads)
+    out += &sinew::output::summary::loads_table(&s.loads);
+    if let Some(a) = &s.actuators {
+        out += &sinew::output::summary::actuators_table(a);
+    }
+    out
 }
 
 /// A warning when resolver evaluations failed (`N of M resolver evaluations failed`), then one

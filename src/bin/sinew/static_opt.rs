@@ -1,10 +1,9 @@
 //! `sinew static-opt`: static optimisation along a motion, as OpenSim's StaticOptimization.
 
-use crate::args::MotionOn;
+use crate::args::{ActuatorArgs, MotionOn};
 use crate::report::Report;
 use crate::simulate::motion_notes;
 use anyhow::{bail, Result};
-use sinew::error::FieldError;
 use sinew::io::atomic::{ensure_dir, wait_for_flushes, write_json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -14,8 +13,7 @@ pub struct StaticOptArgs {
     pub motion: MotionOn,
     pub out: Option<PathBuf>,
     pub no_plots: bool,
-    pub reserves: Option<f64>,
-    pub reserve_weight: Option<f64>,
+    pub actuators: ActuatorArgs,
     /// `--metabolics`: `None` is the default (Umberger 2010 where the muscles allow it).
     pub metabolics: Option<String>,
 }
@@ -24,17 +22,12 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let clock = std::time::Instant::now();
-    let StaticOptArgs { motion: on, out, no_plots, reserves, reserve_weight, metabolics } = a;
+    let StaticOptArgs { motion: on, out, no_plots, actuators, metabolics } = a;
     let metabolic = sinew::report::metabolics::MetabolicsRequest::parse(metabolics.as_deref(), "--metabolics")?;
-    let (motion, lowpass_hz) = (on.motion.as_path(), on.lowpass_hz);
-    let p = on.load(problem)?;
+    let motion = on.motion.as_path();
+    let p = on.load(problem, &actuators)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
-    let settings = MotionStaticOptSettings::with_uniform_reserves(p.model.dof(), reserves, reserve_weight).or_else(
-        |FieldError { field, reason }| {
-            let flag = if field.contains("weight") { "--reserve-weight" } else { "--reserves" };
-            bail!("{flag}: {reason} ({field})")
-        },
-    )?;
+    let settings = MotionStaticOptSettings::default();
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
     let started = clock.elapsed().as_secs_f64();
@@ -81,7 +74,7 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
         p.name,
         summary.frames,
         motion.display(),
-        lowpass_hz.map_or(String::new(), |f| format!(" (low-pass {f} Hz)")),
+        on.lowpass_hz.map_or(String::new(), |f| format!(" (low-pass {f} Hz)")),
         summary.mean_us_per_frame,
         summary.failed_frames,
         summary.max_torque_residual_nm
@@ -90,11 +83,8 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     for (name, a) in summary.muscles.iter().zip(&summary.peak_activation) {
         writeln!(s, "{name:<18} {a:>10.4}")?;
     }
-    if let Some(peaks) = &summary.peak_reserve_torque {
-        writeln!(s, "{:<18} {:>10}", "reserve", "peak |τ_r|")?;
-        for (name, t) in so.coordinate_names.iter().zip(peaks) {
-            writeln!(s, "{name:<18} {t:>10.4}")?;
-        }
+    if let Some(report) = &summary.actuators {
+        s += &sinew::output::summary::actuators_table(report);
     }
     if let Some(e) = &summary.metabolics {
         writeln!(
@@ -111,6 +101,9 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
         dir.display()
     )?;
     let mut warnings = motion_notes(&p);
+    if let Some(report) = &summary.actuators {
+        warnings.extend(sinew::report::actuators::warnings(report, None));
+    }
     warnings.extend(note);
     // Failed frames: one line (summary.json lists them all); every frame failed is an error,
     // after the files (which hold the best achievable activations) are written.

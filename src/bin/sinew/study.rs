@@ -1,6 +1,6 @@
 //! `sinew study` and `sinew study-merge`: what-if studies, whole or in shards.
 
-use crate::args::{LoadArgs, MotionArgs};
+use crate::args::{ActuatorArgs, LoadArgs, MotionArgs};
 use crate::progress::{JobsBar, StudyBar};
 use crate::report::Report;
 use anyhow::Result;
@@ -17,20 +17,25 @@ pub struct StudyArgs {
     pub quiet: bool,
     pub motion: MotionArgs,
     pub loads: LoadArgs,
+    pub actuators: ActuatorArgs,
 }
 
 pub fn run(path: &Path, a: StudyArgs) -> Result<Report> {
     use sinew::output::study::{table, write_report};
     use sinew::run::study::{part_file_name, run_study_stored, RunConfig, Study};
+    // The base problem's ExternalLoads and actuators are patched in as its reference is (a
+    // study with them runs here; its jobs cannot be sent to workers, which rebuild the base
+    // from its file).
+    let patch = a.actuators.patch()?;
     let (xml, hz) = (a.loads.external_loads.as_deref(), a.loads.loads_lowpass_hz);
-    let study = match (&a.motion.motion, xml.is_some() || hz.is_some()) {
+    let study = match (&a.motion.motion, xml.is_some() || hz.is_some() || !patch.is_empty()) {
         (None, false) => Study::from_file(path)?,
         (m, _) => Study::from_file_with(path, |base| {
             let f = match m {
                 Some(m) => sinew::io::problem::with_motion(&base, m, a.motion.lowpass_hz),
                 None => base,
             };
-            sinew::io::problem::with_external_loads(&f, xml, hz)
+            patch.apply(sinew::io::problem::with_external_loads(&f, xml, hz), path)
         })?,
     };
     let dir = a.out.unwrap_or_else(|| PathBuf::from("out").join(&study.definition.name));

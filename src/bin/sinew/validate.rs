@@ -1,13 +1,13 @@
 //! `sinew validate`: load and check a problem; print a short summary.
 
-use crate::args::{load_problem, LoadArgs};
+use crate::args::{load_problem, ActuatorArgs, LoadArgs};
 use crate::report::Report;
 use anyhow::Result;
 use std::fmt::Write as _;
 use std::path::Path;
 
-pub fn run(problem: &Path, loads: &LoadArgs) -> Result<Report> {
-    let p = load_problem(problem, loads)?;
+pub fn run(problem: &Path, loads: &LoadArgs, actuators: &ActuatorArgs) -> Result<Report> {
+    let p = load_problem(problem, loads, actuators)?;
     // The summary is printed either way: an under-actuated model is read and can be inspected
     // or inverse-dynamics'd, but it cannot be simulated (exit 1 after the summary).
     let actuated = sinew::run::actuation::check_actuated(&p);
