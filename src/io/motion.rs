@@ -28,6 +28,10 @@ use std::path::Path;
 /// resamples them as OpenSim does; a larger gap is a missing stretch of the motion.
 pub const UNIFORM_TIME_TOL: f64 = 0.1;
 
+/// A low-passed motion's times may be uneven (the filter resamples them, as OpenSim's
+/// `Storage::lowpassIIR`), but a step more than this many times the median step is a gap.
+pub const MAX_STEP_RATIO: f64 = 1.5;
+
 /// One coordinate of the model as a motion column: its name and its motion type (which
 /// decides whether a file in degrees is converted).
 #[derive(Clone, Debug, PartialEq)]
@@ -125,16 +129,37 @@ pub fn motion_in_window(
     let n = table.time.len();
     let t0 = table.time[0];
     let h = table.duration() / (n - 1) as f64;
-    for (k, t) in table.time.iter().enumerate() {
-        let dev = (t - (t0 + k as f64 * h)).abs();
-        if dev > UNIFORM_TIME_TOL * h {
+    if lowpass.is_some() {
+        // The filter resamples uneven times as OpenSim's does (at the smallest step: the
+        // variable steps of an RRA or CMC result); only a gap, a step well beyond the typical
+        // one, is an error.
+        let mut steps: Vec<f64> = table.time.windows(2).map(|w| w[1] - w[0]).collect();
+        let (k, largest) =
+            steps.iter().copied().enumerate().fold((0, 0.0), |a, (k, d)| if d > a.1 { (k, d) } else { a });
+        steps.sort_by(f64::total_cmp);
+        let typical = steps[steps.len() / 2];
+        if largest > MAX_STEP_RATIO * typical {
             return Err(table.error(
-                format!("row {} column time", k + 1),
+                format!("row {} column time", k + 2),
                 format!(
-                    "a motion needs uniformly spaced times (up to printing jitter): {t} s is {dev:.3e} s off the grid \
-                     t₀ + k·{h:.6} s (a gap in the motion? resample it first)"
+                    "a gap in the motion: {largest:.6} s since the row before, {:.1} times its typical step {typical:.6} s",
+                    largest / typical
                 ),
             ));
+        }
+    } else {
+        for (k, t) in table.time.iter().enumerate() {
+            let dev = (t - (t0 + k as f64 * h)).abs();
+            if dev > UNIFORM_TIME_TOL * h {
+                return Err(table.error(
+                    format!("row {} column time", k + 1),
+                    format!(
+                        "a motion needs uniformly spaced times (up to printing jitter): {t} s is {dev:.3e} s off the grid \
+                         t₀ + k·{h:.6} s (a gap in the motion? resample it first, or low-pass it (`lowpass_hz`, \
+                         `--lowpass-hz`), which resamples uneven times as OpenSim's tools do)"
+                    ),
+                ));
+            }
         }
     }
     if let Some(f) = &lowpass {

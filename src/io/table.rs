@@ -40,7 +40,14 @@ pub struct Table {
     pub time: Vec<f64>,
     /// One vector per label, each as long as `time`.
     pub columns: Vec<Vec<f64>>,
+    /// Rows left out because they repeat the row before them (the same time, every value within
+    /// [`REPEATED_ROW_TOLERANCE`]: OpenSim's RRA and CMC write a run's last state twice).
+    pub repeated_rows: usize,
 }
+
+/// A row at the time of the row before it whose every value agrees with that row's within this
+/// (relative, and absolute below 1) is a repeat, left out ([`Table::repeated_rows`]).
+pub const REPEATED_ROW_TOLERANCE: f64 = 1e-9;
 
 /// The field separator of a table, taken from its label line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -172,6 +179,8 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
     let mut time = Vec::new();
     let mut columns = vec![Vec::new(); ncol - 1];
     let mut rows = RowSplitter::new(&body[1..], sep, path);
+    let mut repeated_rows = 0;
+    let mut values = Vec::with_capacity(ncol);
     for (row, &(line_no, line)) in body.iter().skip(1).enumerate() {
         let row_no = row + 1;
         let fields = rows.next(line, line_no)?;
@@ -181,6 +190,7 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
                 format!("has {} values, the label line has {ncol} columns", fields.len()),
             ));
         }
+        values.clear();
         for (c, v) in fields.iter().enumerate() {
             let x: f64 = v.parse().map_err(|_| {
                 bad(
@@ -194,29 +204,41 @@ pub fn parse_table(text: &str, path: &Path) -> Result<Table> {
                     format!("must be finite, got {}", quoted(v)),
                 ));
             }
-            if c == 0 {
-                if let Some(&last) = time.last() {
-                    if x <= last {
-                        return Err(bad(
-                            format!("row {row_no} (line {line_no}) column {}", quoted(&labels_all[0])),
-                            format!("times must increase strictly: {x} s follows {last} s"),
-                        ));
-                    }
-                }
-                time.push(x);
-            } else {
-                columns[c - 1].push(x);
+            values.push(x);
+        }
+        if let Some(&last) = time.last() {
+            // OpenSim's tools (RRA, CMC) write a run's last state twice (gait10dof18musc's
+            // RRA kinematics: the two agree to 1e-10°): a row at the time of the one before it
+            // that repeats it to print precision is dropped; any other time that does not
+            // increase is an error.
+            let same = |a: f64, b: f64| (a - b).abs() <= REPEATED_ROW_TOLERANCE * a.abs().max(b.abs()).max(1.0);
+            let repeat = values[0] == last
+                && columns.iter().zip(&values[1..]).all(|(col, x)| col.last().is_some_and(|y| same(*x, *y)));
+            if repeat {
+                repeated_rows += 1;
+                continue;
             }
+            if values[0] <= last {
+                return Err(bad(
+                    format!("row {row_no} (line {line_no}) column {}", quoted(&labels_all[0])),
+                    format!("times must increase strictly: {} s follows {last} s", values[0]),
+                ));
+            }
+        }
+        time.push(values[0]);
+        for (col, x) in columns.iter_mut().zip(&values[1..]) {
+            col.push(*x);
         }
     }
     if time.len() < 2 {
         return Err(bad("rows".into(), format!("needs at least two rows of numbers, found {}", time.len())));
     }
-    let table = Table { path: path.to_path_buf(), header, labels, time, columns };
+    let table = Table { path: path.to_path_buf(), header, labels, time, columns, repeated_rows };
     if let Some(v) = table.header_value("nRows") {
+        let rows = table.time.len() + repeated_rows;
         match v.parse::<usize>() {
-            Ok(k) if k == table.time.len() => {}
-            Ok(k) => return Err(table.error("nRows", format!("says {k} rows, the table has {}", table.time.len()))),
+            Ok(k) if k == rows => {}
+            Ok(k) => return Err(table.error("nRows", format!("says {k} rows, the table has {rows}"))),
             Err(_) => return Err(table.error("nRows", format!("`{v}` is not a row count"))),
         }
     }

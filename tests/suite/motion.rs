@@ -4,6 +4,7 @@
 
 use crate::common::*;
 use sinew::io::motion::{coordinate_columns, motion_from_table, read_motion, CoordinateColumn};
+use sinew::io::problem::ProblemSource;
 use sinew::io::table::{format_table, parse_table, read_table, write_table, TableKind};
 use sinew::math::filter::Lowpass;
 use sinew::math::QuinticSpline;
@@ -152,6 +153,28 @@ fn rows_split_alike_padded_quoted_or_space_separated() {
 }
 
 #[test]
+fn an_rra_result_with_uneven_times_and_a_repeated_last_row_reads_low_passed() {
+    // gait10dof18musc's RRA kinematics (CMC's desired kinematics): the integrator's own steps
+    // (1 ms, and 19 µs … 1 ms around its events) and the last state written twice. Low-passed,
+    // it is resampled as OpenSim's filter does; without the filter the error says so.
+    let g = data("gait10dof18musc/subject_adjusted_Kinematics_q.sto");
+    let t = read_table(&g).unwrap();
+    assert_eq!((t.time.len(), t.repeated_rows), (2536, 1));
+    let osim = data("gait10dof18musc/subject01.osim");
+    let p = ProblemSource::read(&osim).unwrap().with_motion(&g, Some(6.0)).validate().unwrap();
+    let m = p.reference.motion().unwrap();
+    let n = p.model.dof();
+    let mut s =
+        sinew::control::ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    m.sample_into(1.0, &mut s);
+    assert!(s.q.iter().chain(&s.qd).chain(&s.qdd).all(|x| x.is_finite()));
+    // pelvis_ty near 1 m, knee flexion in radians (about −5° … −65° in the file).
+    assert!((s.q[2] - 1.0).abs() < 0.1 && s.q.iter().all(|x| x.abs() < 1.5), "{:?}", s.q);
+    let e = err_text(ProblemSource::read(&osim).unwrap().with_motion(&g, None).validate().unwrap_err());
+    assert!(e.contains("uniformly spaced") && e.contains("--lowpass-hz"), "{e}");
+}
+
+#[test]
 fn bad_motions_are_errors_naming_the_file_and_the_place() {
     let c = coords(&[("r_shoulder_elev", false), ("r_elbow_flex", false)]);
     let head = "m\ninDegrees=yes\nendheader\n";
@@ -162,6 +185,20 @@ fn bad_motions_are_errors_naming_the_file_and_the_place() {
     // Time not increasing: the row is named.
     let e = err_text(parse_table(&format!("{head}time\ta\n0\t1\n0.1\t2\n0.1\t3\n"), Path::new("b.mot")).unwrap_err());
     assert!(e.contains("b.mot") && e.contains("row 3") && e.contains("increase"), "{e}");
+    // A row that repeats the one before it to print precision (OpenSim's RRA writes its last
+    // state twice: gait10dof18musc's subject_adjusted_Kinematics_q.sto, 1e-10° apart) is left
+    // out and counted; nRows counts it. 1e-6 apart it is an error.
+    let t = parse_table(
+        "m\nnRows=4\nendheader\ntime\ta\n0\t1\n0.1\t2\n0.2\t-15.8144892103\n0.2\t-15.8144892102\n",
+        Path::new("r.mot"),
+    )
+    .unwrap();
+    let e = err_text(
+        parse_table(&format!("{head}time\ta\n0\t1\n0.1\t2\n0.1\t2.000001\n"), Path::new("s.mot")).unwrap_err(),
+    );
+    assert!(e.contains("s.mot") && e.contains("row 3") && e.contains("increase"), "{e}");
+    let t = sinew::io::table::Table { columns: vec![t.columns[0].iter().map(|x| x.round()).collect()], ..t };
+    assert_eq!((t.time, t.columns, t.repeated_rows), (vec![0.0, 0.1, 0.2], vec![vec![1.0, 2.0, -16.0]], 1));
     // A field that is not a number, and a short row.
     let e = err_text(parse_table(&format!("{head}time\ta\n0\t1\n0.1\tx\n"), Path::new("c.mot")).unwrap_err());
     assert!(e.contains("c.mot") && e.contains("row 2") && e.contains("column a") && e.contains("`x`"), "{e}");
