@@ -152,7 +152,7 @@ pub fn static_opt_metabolics(
     let probe = MetabolicsProbe::for_model(settings, model, parameters)?;
     let (n, m, frames) = (model.dof(), model.n_muscles(), so.time.len());
     assert!(
-        so.muscle_names.len() == m && frames == motion.time.len(),
+        so.muscle_names.len() == m && frames <= motion.time.len(),
         "a static optimisation of this model and motion"
     );
     let mut ws = Workspace::new(model);
@@ -171,7 +171,7 @@ pub fn static_opt_metabolics(
     };
     for k in 0..frames {
         // The frame's q, q̇ and geometry exactly as static optimisation's FrameSolver::solve.
-        motion.sample_into(motion.time[k] - motion.time[0], &mut sample);
+        motion.sample_into(so.time[k] - motion.time[0], &mut sample);
         model.muscle_geometry_into(&sample.q, &sample.qd, &mut ws);
         frame_states(model, so, k, &ws, &mut states);
         probe.evaluate_into(&states, &mut rates);

@@ -28,18 +28,38 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// Settings of static optimisation along a motion (the cost is OpenSim's, Σ a² + Σ x²).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MotionStaticOptSettings {
     /// The QP back end (default the warm-started active set, with clarabel as fallback).
     pub backend: QpBackend,
+    /// Solve every `step_interval`-th frame of the motion from its first, and its last
+    /// (OpenSim's StaticOptimization `step_interval`, whose tool ends on its final time;
+    /// default 1, every frame; ≥ 1).
+    pub step_interval: usize,
+}
+
+impl Default for MotionStaticOptSettings {
+    fn default() -> Self {
+        MotionStaticOptSettings { backend: QpBackend::default(), step_interval: 1 }
+    }
+}
+
+impl MotionStaticOptSettings {
+    /// `step_interval` must be at least 1.
+    pub fn validate(&self) -> Result<(), crate::error::FieldError> {
+        if self.step_interval == 0 {
+            return Err(crate::error::FieldError::new("step_interval", "must be at least 1 (1 solves every frame)"));
+        }
+        Ok(())
+    }
 }
 
 /// A frame whose torque the muscles could not produce within their bounds (or whose solve
 /// failed): the forces written for it are the best the solver found.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FrameFailure {
-    /// Frame index (0-based).
+    /// The motion's frame index (0-based; with a `step_interval` every n-th frame is solved).
     pub frame: usize,
     /// Time (s).
     pub time: f64,
@@ -275,12 +295,17 @@ pub fn static_opt_along_until(
     stop: &dyn Fn() -> bool,
 ) -> Option<MotionStaticOpt> {
     let (n, m, na) = (model.dof(), model.n_muscles(), actuators.len());
-    let frames = motion.time.len();
+    // Every n-th frame from the first, and the last (OpenSim's tool ends on its final time).
+    let mut picked: Vec<usize> = (0..motion.time.len()).step_by(settings.step_interval.max(1)).collect();
+    if picked.last() != Some(&(motion.time.len() - 1)) {
+        picked.push(motion.time.len() - 1);
+    }
+    let frames = picked.len();
     let per_actuator = |len: usize| if na > 0 { vec![vec![0.0; len]; frames] } else { Vec::new() };
     let mut out = MotionStaticOpt {
         muscle_names: model.muscles.iter().map(|mu| mu.name.clone()).collect(),
         coordinate_names: motion.coordinates.clone(),
-        time: motion.time.clone(),
+        time: picked.iter().map(|&k| motion.time[k]).collect(),
         torque: vec![vec![0.0; n]; frames],
         force: vec![vec![0.0; m]; frames],
         activation: vec![vec![0.0; m]; frames],
@@ -294,19 +319,19 @@ pub fn static_opt_along_until(
     };
     let mut fs = FrameSolver::with(model, actuators, loads, settings);
     let clock = Instant::now();
-    for k in 0..frames {
+    for (r, &k) in picked.iter().enumerate() {
         if stop() {
             return None;
         }
         fs.solve(motion, k);
-        out.torque[k].copy_from_slice(fs.torque.as_slice());
-        out.force[k].copy_from_slice(fs.solution.force.as_slice());
-        out.activation[k].copy_from_slice(fs.solution.activation.as_slice());
-        out.torque_residual[k] = fs.torque_residual;
-        if let Some(row) = out.actuator_control.get_mut(k) {
+        out.torque[r].copy_from_slice(fs.torque.as_slice());
+        out.force[r].copy_from_slice(fs.solution.force.as_slice());
+        out.activation[r].copy_from_slice(fs.solution.activation.as_slice());
+        out.torque_residual[r] = fs.torque_residual;
+        if let Some(row) = out.actuator_control.get_mut(r) {
             row.copy_from_slice(fs.solution.actuator_control.as_slice());
-            out.actuator_force[k].copy_from_slice(fs.solution.actuator_force.as_slice());
-            out.actuator_torque[k].copy_from_slice(fs.solution.actuator_torque.as_slice());
+            out.actuator_force[r].copy_from_slice(fs.solution.actuator_force.as_slice());
+            out.actuator_torque[r].copy_from_slice(fs.solution.actuator_torque.as_slice());
         }
         if let Some(reason) = fs.failure() {
             out.failures.push(FrameFailure { frame: k, time: motion.time[k], reason });

@@ -7,6 +7,7 @@ mod common;
 
 mod actuators;
 mod alloc_free;
+mod ankle_spring;
 #[cfg(feature = "cli")]
 mod cli;
 #[cfg(feature = "cli")]

@@ -380,3 +380,25 @@ fn thelen_shoulder_closed_loop_tracks_seeds_0_to_9() {
         assert!(last < 0.05, "seed {seed}: final error {last}°");
     }
 }
+
+#[test]
+fn a_step_interval_solves_every_nth_frame_and_the_last_as_opensim() {
+    use sinew::static_opt::along::MotionStaticOptSettings;
+    let ik =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/arm26_InverseKinematics.mot");
+    let p = crate::common::source("arm26.json").with_motion(&ik, Some(6.0)).validate().unwrap();
+    let all = sinew::static_optimization(&p, &MotionStaticOptSettings::default()).unwrap();
+    let every7 = MotionStaticOptSettings { step_interval: 7, ..Default::default() };
+    let some = sinew::static_optimization(&p, &every7).unwrap();
+    let n = all.time.len();
+    let picked: Vec<usize> = (0..n).step_by(7).chain((!(n - 1).is_multiple_of(7)).then_some(n - 1)).collect();
+    assert_eq!(some.time.len(), picked.len());
+    for (r, &k) in picked.iter().enumerate() {
+        assert_eq!(some.time[r], all.time[k]);
+        for (a, b) in some.activation[r].iter().zip(&all.activation[k]) {
+            assert!((a - b).abs() < 1e-8, "frame {k}: {a} vs {b}");
+        }
+    }
+    let zero = MotionStaticOptSettings { step_interval: 0, ..Default::default() };
+    assert!(zero.validate().unwrap_err().to_string().contains("step_interval"));
+}

@@ -175,6 +175,10 @@ enum Command {
         /// (skipped with a warning when a muscle lacks what it needs); `none` computes nothing.
         #[arg(long, value_name = "MODEL", value_parser = ["umberger2010", "bhargava2004", "none"])]
         metabolics: Option<String>,
+        /// Solve every N-th frame from the first (OpenSim's StaticOptimization
+        /// `step_interval`; default 1, every frame).
+        #[arg(long, value_name = "N", default_value_t = 1)]
+        step_interval: usize,
     },
     /// Inverse dynamics along a motion, as OpenSim's InverseDynamicsTool: the generalized
     /// forces τ = M q̈ + c + g − τ_ext (muscles excluded, external loads applied) of the
@@ -243,9 +247,10 @@ fn main() -> ExitCode {
         }
         Command::StudyMerge { parts, out, no_plots } => study::merge(&parts, out, no_plots),
         Command::Import { model, out, skip_unsupported } => import::run(&model, &out, skip_unsupported),
-        Command::StaticOpt { problem, on, out, no_plots, actuators, metabolics } => {
-            static_opt::run(&problem, static_opt::StaticOptArgs { motion: on, out, no_plots, actuators, metabolics })
-        }
+        Command::StaticOpt { problem, on, out, no_plots, actuators, metabolics, step_interval } => static_opt::run(
+            &problem,
+            static_opt::StaticOptArgs { motion: on, out, no_plots, actuators, metabolics, step_interval },
+        ),
         Command::InverseDynamics { problem, on, out, no_plots } => inverse_dynamics::run(&problem, &on, out, no_plots),
     };
     let r = match (r, flushes.map_or(Ok(()), |f| f.finish())) {

@@ -16,18 +16,21 @@ pub struct StaticOptArgs {
     pub actuators: ActuatorArgs,
     /// `--metabolics`: `None` is the default (Umberger 2010 where the muscles allow it).
     pub metabolics: Option<String>,
+    /// `--step-interval`: every N-th frame.
+    pub step_interval: usize,
 }
 
 pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     use sinew::report::static_opt::StaticOptSummary;
     use sinew::static_opt::along::MotionStaticOptSettings;
     let clock = std::time::Instant::now();
-    let StaticOptArgs { motion: on, out, no_plots, actuators, metabolics } = a;
+    let StaticOptArgs { motion: on, out, no_plots, actuators, metabolics, step_interval } = a;
     let metabolic = sinew::report::metabolics::MetabolicsRequest::parse(metabolics.as_deref(), "--metabolics")?;
     let motion = on.motion.as_path();
     let p = on.load(problem, &actuators)?;
     let Some(m) = p.reference.motion() else { bail!("{}: not a motion", motion.display()) };
-    let settings = MotionStaticOptSettings::default();
+    let settings = MotionStaticOptSettings { step_interval, ..MotionStaticOptSettings::default() };
+    settings.validate().map_err(|e| anyhow::anyhow!("--step-interval: {}", e.reason))?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
     let started = clock.elapsed().as_secs_f64();
