@@ -155,7 +155,13 @@ pub struct FrameSolver<'a> {
     /// `max_j |Σᵢ rᵢⱼ Fᵢ + (D f)_j − τⱼ|` of the last frame (N·m), from the moment arms
     /// directly.
     pub torque_residual: f64,
+    /// Per coordinate, what the last frame's muscles and actuators left of `τ`:
+    /// `τⱼ − Σᵢ rᵢⱼ Fᵢ − (D f)_j` (N·m or N).
+    pub unmet: DVec,
 }
+
+/// How many coordinates a failed frame's message names (the largest unmet torques).
+pub const UNMET_LISTED: usize = 3;
 
 /// No actuators.
 static NO_ACTUATORS: Actuators = Actuators { items: Vec::new() };
@@ -188,6 +194,7 @@ impl<'a> FrameSolver<'a> {
             map: ActuatorMap::new(n, actuators.len()),
             solution: FrameSolution::new(m),
             torque_residual: 0.0,
+            unmet: DVec::zeros(n),
         }
     }
 
@@ -226,6 +233,7 @@ impl<'a> FrameSolver<'a> {
             for i in 0..m {
                 t += self.ws.kin.moment_arms[(i, j)] * self.solution.force[i];
             }
+            self.unmet[j] = self.torque[j] - t;
             worst = worst.max((t - self.torque[j]).abs());
         }
         self.torque_residual = worst;
@@ -252,17 +260,52 @@ impl<'a> FrameSolver<'a> {
         }
     }
 
+    /// The coordinates whose torque the last frame left unmet (beyond 10⁻⁶ relative), the
+    /// largest first (at most [`UNMET_LISTED`]), with what was left and what was asked.
+    fn unmet_coordinates(&self) -> String {
+        let names = self.model.tree.coordinate_names();
+        let unit = |j: usize| if crate::model::actuators::translational(&self.model.tree, j) { "N" } else { "N·m" };
+        let mut short: Vec<usize> =
+            (0..self.unmet.len()).filter(|&j| self.unmet[j].abs() > 1e-6 * (1.0 + self.torque[j].abs())).collect();
+        short.sort_by(|&a, &b| self.unmet[b].abs().total_cmp(&self.unmet[a].abs()));
+        let listed: Vec<String> = short
+            .iter()
+            .take(UNMET_LISTED)
+            .map(|&j| format!("{}: {:.2} of {:.2} {} unmet", names[j], self.unmet[j], self.torque[j], unit(j)))
+            .collect();
+        let more = short.len().saturating_sub(UNMET_LISTED);
+        if more > 0 {
+            format!("{} and {more} more", listed.join(", "))
+        } else {
+            listed.join(", ")
+        }
+    }
+
+    /// The coordinate with the largest unmet torque.
+    fn worst_coordinate(&self) -> String {
+        let j = (0..self.unmet.len()).max_by(|&a, &b| self.unmet[a].abs().total_cmp(&self.unmet[b].abs())).unwrap_or(0);
+        self.model.tree.coordinate_names().get(j).cloned().unwrap_or_default()
+    }
+
     /// Why the last frame failed, if it did.
     pub fn failure(&self) -> Option<String> {
         match &self.solution.status {
             StaticOptStatus::Solved => None,
             StaticOptStatus::Infeasible { residual } if self.actuators.is_empty() => Some(format!(
-                "the muscles cannot produce the inverse-dynamics torque at full activation: torque error {residual:.4} N·m"
+                "the muscles cannot produce the inverse-dynamics torque at full activation: torque error {residual:.4} N·m \
+                 ({}; at full activation: {}); add a residual or reserve actuator on {} (`--reserves`, or a CoordinateActuator in an \
+                 `--actuators` file) or strengthen its muscles",
+                self.unmet_coordinates(),
+                self.at_bounds(),
+                self.worst_coordinate()
             )),
             StaticOptStatus::Infeasible { residual } => Some(format!(
                 "the muscles and actuators cannot produce the inverse-dynamics torque within their bounds: torque error \
-                 {residual:.4} N·m (at a bound: {})",
-                self.at_bounds()
+                 {residual:.4} N·m ({}; at a bound: {}); widen those actuators' controls, raise their optimal force or \
+                 add a reserve on {}",
+                self.unmet_coordinates(),
+                self.at_bounds(),
+                self.worst_coordinate()
             )),
             StaticOptStatus::Unbounded { muscle, force_min_n, cap_n } => Some(format!(
                 "muscle {} cannot reach its minimum force {force_min_n:.2} N (strength {cap_n:.2} N)",

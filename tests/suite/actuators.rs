@@ -307,3 +307,52 @@ fn gait10dof18musc_walk_with_the_strong_actuators_and_ground_reactions_is_opensi
     println!("largest |sinew − OpenSim| {:.2e} ({})", worst.0, worst.1);
     assert!(worst.0 < 5e-4, "largest difference {:.2e} ({})", worst.0, worst.1);
 }
+
+#[test]
+fn a_frame_that_cannot_be_met_names_the_coordinates_and_the_actuators_at_their_bounds() {
+    // Issue 34 item 1, OpenSim's "too weak" diagnosis in words a user can act on.
+    let g = |f: &str| data(&format!("gait10dof18musc/{f}"));
+    let walk = |patch: &ActuatorPatch| {
+        let s = ProblemSource::read(&g("subject01.osim")).unwrap().with_motion(&g("subject01_walk_IK.mot"), Some(6.0));
+        let s = ProblemSource {
+            file: sinew::io::problem::with_window(&s.file, Some(0.5), Some(1.9)).unwrap(),
+            path: s.path,
+        };
+        let p = s.with_external_loads(Some(&g("subject01_walk_grf.xml")), None).with_actuators(patch).unwrap();
+        sinew::static_optimization(&p.validate().unwrap(), &MotionStaticOptSettings::default()).unwrap()
+    };
+    // Muscles alone: nothing moves the pelvis and nothing crosses the lumbar joint.
+    let bare = walk(&ActuatorPatch::read(&[], false, None, None).unwrap());
+    assert_eq!(bare.failures.len(), 85);
+    let why = &bare.failures[0].reason;
+    assert!(
+        why.contains("pelvis_tx") && why.contains("unmet") && why.contains("residual or reserve actuator on"),
+        "{why}"
+    );
+    // Residuals on the pelvis and a lumbar reserve held within ±1 N·m: the lumbar torque is
+    // unmet and its reserve named at its bound.
+    let dir = tmp_dir("weak");
+    let xml = dir.join("weak_lumbar.xml");
+    let ca = |name: &str, coordinate: &str, f: f64, bound: &str| {
+        format!(
+            "<CoordinateActuator name=\"{name}\"><coordinate>{coordinate}</coordinate><optimal_force>{f}</optimal_force>\
+             <min_control>-{bound}</min_control><max_control>{bound}</max_control></CoordinateActuator>"
+        )
+    };
+    let body: String = [
+        ca("tilt", "pelvis_tilt", 1000.0, "Inf"),
+        ca("tx", "pelvis_tx", 1000.0, "Inf"),
+        ca("ty", "pelvis_ty", 1000.0, "Inf"),
+        ca("lumbar_weak", "lumbar_extension", 1.0, "1"),
+    ]
+    .concat();
+    std::fs::write(&xml, format!("<OpenSimDocument Version=\"40000\"><ForceSet name=\"weak\"><objects>{body}</objects></ForceSet></OpenSimDocument>")).unwrap();
+    let weak = walk(&ActuatorPatch::read(&[xml], false, None, None).unwrap());
+    let f = weak
+        .failures
+        .iter()
+        .find(|f| f.reason.contains("lumbar_extension"))
+        .expect("a frame short on the lumbar joint");
+    assert!(f.reason.contains("at a bound: ") && f.reason.contains("lumbar_weak"), "{}", f.reason);
+    assert!(f.reason.contains("N·m unmet"), "{}", f.reason);
+}
