@@ -109,6 +109,58 @@ fn motion_table(r: &ReportParts) -> Option<String> {
     Some(s)
 }
 
+/// With actuators (residuals, reserves): per variant the muscles' share of the generalized
+/// forces and each actuator's share and largest peak, the mean share over the seeds that
+/// completed, and how many runs broke OpenSim's best-practice limit.
+fn actuators_table(r: &ReportParts) -> Option<String> {
+    use std::collections::BTreeMap;
+    // Per variant: (runs, Σ muscles' share, per actuator (Σ share, max peak, runs beyond the limit)).
+    type Sums = (usize, f64, Vec<(f64, f64, usize)>);
+    let mut names: Vec<(String, String)> = Vec::new();
+    let mut sums: BTreeMap<String, Sums> = BTreeMap::new();
+    r.for_each_run(|run, _| {
+        let Some(a) = run.results().and_then(|d| d.actuators.as_ref()) else { return Ok(()) };
+        if names.is_empty() {
+            names = a.actuators.iter().map(|x| (x.name.clone(), x.unit.clone())).collect();
+        }
+        let e = sums.entry(run.variant.clone()).or_insert_with(|| (0, 0.0, vec![(0.0, 0.0, 0); names.len()]));
+        e.0 += 1;
+        e.1 += a.muscles_torque_share;
+        for (slot, x) in e.2.iter_mut().zip(&a.actuators) {
+            slot.0 += x.torque_share;
+            slot.1 = slot.1.max(x.peak);
+            slot.2 += usize::from(x.verdict == Some(crate::report::actuators::Verdict::Exceeds));
+        }
+        Ok(())
+    })
+    .ok()?;
+    if sums.is_empty() {
+        return None;
+    }
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "
+actuators: share of Σ|generalized forces| in %, mean over the seeds that completed (largest peak; runs \
+         beyond OpenSim's best-practice limit)\n"
+    );
+    let mut head = vec!["variant".to_string(), "muscles".into()];
+    head.extend(names.iter().map(|(n, _)| n.clone()));
+    let mut rows = vec![head];
+    for v in r.variants {
+        let Some((runs, muscles, per)) = sums.get(&v.name) else { continue };
+        let k = *runs as f64;
+        let mut row = vec![v.name.clone(), pct(muscles / k)];
+        row.extend(per.iter().zip(&names).map(|((share, peak, beyond), (_, unit))| {
+            let flag = if *beyond > 0 { format!("; {beyond}/{runs} beyond") } else { String::new() };
+            format!("{} ({peak:.3} {unit}{flag})", pct(share / k))
+        }));
+        rows.push(row);
+    }
+    aligned(&mut s, &rows);
+    Some(s)
+}
+
 /// The table: variants as rows, per muscle the final activation share (%) with its seed
 /// spread and its change against the baseline (percentage points), and the muscles that take
 /// over load. A variant is compared with the baseline over the seeds where both completed; a
@@ -174,6 +226,9 @@ pub fn table(r: &impl ReportView) -> String {
     }
     aligned(&mut s, &rows);
     if let Some(t) = motion_table(&r) {
+        s.push_str(&t);
+    }
+    if let Some(t) = actuators_table(&r) {
         s.push_str(&t);
     }
     let fewer: Vec<&VariantReport> =

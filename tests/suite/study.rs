@@ -463,3 +463,35 @@ fn the_bundled_study_loads() {
     assert_eq!(study.base.resolver.qp.backend, QpBackend::ActiveSet);
     assert_eq!(study.options.t_end_s, 5.0);
 }
+
+#[test]
+fn a_study_with_reserves_reports_the_actuators_shares_beside_the_muscles_and_shards_agree() {
+    // Issue 32 item 4: `--reserves` (any `--actuators` file) on a study; the report's actuator
+    // table: the muscles' share of the generalized forces and each reserve's share and peak.
+    let root = tmp_dir("actuators");
+    let path = write_study(&root, "reserves", SMALL);
+    let sinew = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_sinew")).args(args).output().unwrap();
+    let p = path.to_str().unwrap();
+    let (full, res, merged) = (root.join("full"), root.join("results"), root.join("merged"));
+    let out = sinew(&["study", p, "--reserves", "2", "--out", full.to_str().unwrap(), "--jobs", "2", "--no-plots"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let full_stdout = String::from_utf8(out.stdout).unwrap();
+    let block =
+        |s: &str| s.split("\nactuators:").nth(1).map(|b| b.split("\n\n").take(2).collect::<Vec<_>>().join("\n\n"));
+    let table = block(&full_stdout).unwrap_or_else(|| panic!("no actuator table: {full_stdout}"));
+    for name in ["muscles", "flexion_reserve", "internal_rotation_reserve", "adduction_reserve", "weak SUPSP"] {
+        assert!(table.contains(name), "{name} missing: {table}");
+    }
+    for k in 0..2 {
+        let shard = format!("{k}/2");
+        let out = sinew(&["study", p, "--reserves", "2", "--shard", &shard, "--out", res.to_str().unwrap()]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    let out = sinew(&["study-merge", res.to_str().unwrap(), "--out", merged.to_str().unwrap(), "--no-plots"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(Some(table), block(&String::from_utf8(out.stdout).unwrap()));
+    // A study without actuators has no such table.
+    let plain = sinew(&["study", p, "--out", root.join("plain").to_str().unwrap(), "--no-plots"]);
+    assert!(!String::from_utf8(plain.stdout).unwrap().contains("\nactuators:"));
+    let _ = std::fs::remove_dir_all(&root);
+}

@@ -85,6 +85,7 @@ fn done(h: &StudyHeader, index: usize, share_a: f64) -> RunRecord {
             failed_evaluations: 0,
             muscles: vec![values("A", share_a, 100.0 * share_a), values("B", 1.0 - share_a, 100.0 * (1.0 - share_a))],
             loads: vec![],
+            actuators: None,
         }),
         wall_time_s: 0.25,
     }

@@ -157,6 +157,7 @@ pub(crate) fn run_variant(
             tracking: s.tracking,
             distribution: s.distribution,
             loads: s.loads,
+            actuators: s.actuators,
         }))
     }));
     if stopped {

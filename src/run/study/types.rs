@@ -91,9 +91,14 @@ pub struct RunResults {
     pub muscles: Vec<MuscleValues>,
     /// Per external load: work, peak forces ([`crate::report::loads::LoadSummary`]; empty without).
     pub loads: Vec<crate::report::loads::LoadSummary>,
+    /// The actuators' report (peak, RMS, share of the generalized forces, residual/reserve
+    /// verdicts; `None` without actuators).
+    pub actuators: Option<crate::report::actuators::ActuatorReport>,
 }
 
 /// How a run ended.
+// One record per job, never in a hot loop: the completed variant's size does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunOutcome {
     /// The run completed.
@@ -169,6 +174,8 @@ struct RecordFile {
     muscles: Vec<MuscleValues>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     loads: Vec<crate::report::loads::LoadSummary>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    actuators: Option<crate::report::actuators::ActuatorReport>,
     wall_time_s: f64,
 }
 
@@ -188,6 +195,7 @@ impl From<RunRecord> for RecordFile {
             failed_evaluations: None,
             muscles: vec![],
             loads: vec![],
+            actuators: None,
             wall_time_s: r.wall_time_s,
         };
         match r.outcome {
@@ -200,6 +208,7 @@ impl From<RunRecord> for RecordFile {
                 f.failed_evaluations = Some(d.failed_evaluations);
                 f.muscles = d.muscles;
                 f.loads = d.loads;
+                f.actuators = d.actuators;
             }
             RunOutcome::Failed { reason } => f.reason = Some(reason),
         }
@@ -223,6 +232,7 @@ impl TryFrom<RecordFile> for RunRecord {
                 failed_evaluations: f.failed_evaluations.ok_or_else(|| missing("failed_evaluations"))?,
                 muscles: f.muscles,
                 loads: f.loads,
+                actuators: f.actuators,
             })
         } else {
             RunOutcome::Failed { reason: f.reason.ok_or("`ok` is false but `reason` is missing")? }
