@@ -73,6 +73,7 @@ def simulate(
     lowpass_hz: Optional[float] = None,
     external_loads: Optional[Union[str, "os.PathLike[str]"]] = None,
     loads_lowpass_hz: Optional[float] = None,
+    actuators: Optional[Sequence[Union[str, "os.PathLike[str]"]]] = None,
 ) -> Run:
     """Run one closed-loop simulation (``sinew simulate``).
 
@@ -101,6 +102,7 @@ def compare(
     reference_sto: Optional[Union[str, "os.PathLike[str]"]] = None,
     external_loads: Optional[Union[str, "os.PathLike[str]"]] = None,
     loads_lowpass_hz: Optional[float] = None,
+    actuators: Optional[Sequence[Union[str, "os.PathLike[str]"]]] = None,
 ) -> Comparison:
     """Run each resolver (default ``["pinv", "qp"]``) on the same problem and seed
     (``sinew compare``): compare.json's ``problem``, ``runs`` and ``activation_rows`` (on a

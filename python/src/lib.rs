@@ -316,6 +316,15 @@ fn problem_with_motion(
     source_with_motion(source, motion, lowpass_hz, loads, window)?.validate()
 }
 
+/// The OpenSim actuator files of `actuators=` (`--actuators`), appended to the problem's own.
+fn actuator_files(actuators: Option<Vec<PathBuf>>) -> PyResult<sinew::io::problem::ActuatorPatch> {
+    use sinew::io::problem::{ActuatorPatch, PatchError};
+    ActuatorPatch::read(&actuators.unwrap_or_default(), false, None, None).map_err(|e| match e {
+        PatchError::File(e) => py_err(e),
+        PatchError::Reserves(e) => PyValueError::new_err(e.to_string()),
+    })
+}
+
 /// [`problem_with_motion`] before its validation (for more patches, e.g. actuators).
 fn source_with_motion(
     source: &Source,
@@ -407,7 +416,8 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// seed 0, 5 s, 1 ms). `motion` (an OpenSim `.mot`/`.sto`, or CSV with a header; columns
 /// matched by coordinate name) replaces the problem's reference, low-passed at `lowpass_hz`
 /// (zero-phase Butterworth) when given; the run then lasts the motion unless `t_end` says
-/// otherwise (`sinew simulate --motion FILE --lowpass-hz F`).
+/// otherwise (`sinew simulate --motion FILE --lowpass-hz F`). `actuators` (a list of OpenSim
+/// actuator files, `--actuators`) appends residual and reserve actuators to the problem's.
 ///
 /// Returns a dict: `t` (N,), `q`, `qd`, `q_ref` (N, n) in rad and rad/s; `tendon_length`,
 /// `force`, `activation`, `u` (N, m) in m, N, 1 and m/s; `V`, `Vdot_design`, `Vdot_actual`,
@@ -420,7 +430,7 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// when the run cannot be carried out and `MemoryError`, before it starts, when its records
 /// would not fit in the memory available.
 #[pyfunction]
-#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None))]
+#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None, actuators=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -433,15 +443,19 @@ fn simulate<'py>(
     lowpass_hz: Option<f64>,
     external_loads: Option<&Bound<'py, PyAny>>,
     loads_lowpass_hz: Option<f64>,
+    actuators: Option<Vec<PathBuf>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let resolver = resolver.map(|r| resolver_kind("resolver", r)).transpose()?;
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
+    let patch = actuator_files(actuators)?;
     let (run, summary) = interruptible(py, |stop| {
         let clock = Instant::now();
-        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))?;
+        let p = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
+            .and_then(|s| s.with_actuators(&patch))
+            .and_then(|s| s.validate())?;
         let o = options(&p, resolver, seed, t_end, dt);
         let run = run_stoppable(&p, &o, stop)?;
         let mut summary = summarise(&p, &run);
@@ -469,7 +483,7 @@ fn simulate<'py>(
 /// `seed`, `t_end` and `dt` override the problem file's settings; `motion` and `lowpass_hz`
 /// are as in `simulate` (`sinew compare --motion FILE --lowpass-hz F --reference-sto STO`).
 #[pyfunction]
-#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, reference_sto=None, external_loads=None, loads_lowpass_hz=None))]
+#[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, reference_sto=None, external_loads=None, loads_lowpass_hz=None, actuators=None))]
 #[allow(clippy::too_many_arguments)]
 fn compare<'py>(
     py: Python<'py>,
@@ -483,6 +497,7 @@ fn compare<'py>(
     reference_sto: Option<PathBuf>,
     external_loads: Option<&Bound<'py, PyAny>>,
     loads_lowpass_hz: Option<f64>,
+    actuators: Option<Vec<PathBuf>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let kinds: Vec<ResolverKind> = match resolvers {
@@ -495,9 +510,12 @@ fn compare<'py>(
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
+    let patch = actuator_files(actuators)?;
     // As `sinew::run::compare::compare`, one interruptible run per resolver.
     let (comparison, sims) = interruptible(py, |stop| {
-        let p = problem_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))?;
+        let p = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
+            .and_then(|s| s.with_actuators(&patch))
+            .and_then(|s| s.validate())?;
         let mut runs = Vec::new();
         let mut sims = Vec::new();
         for &kind in &kinds {

@@ -385,6 +385,21 @@ def test_static_opt_balances_the_ground_reactions():
         sinew.static_opt(ARM26, ARM26_IK, external_loads=3)
 
 
+def test_simulate_and_compare_take_actuator_files_as_the_cli(cli, tmp_path):
+    xml = tmp_path / "flexion_reserve.xml"
+    xml.write_text('<OpenSimDocument Version="40000"><ForceSet name="r"><objects><CoordinateActuator name="help">'
+                   "<coordinate>flexion</coordinate><optimal_force>2</optimal_force></CoordinateActuator>"
+                   "</objects></ForceSet></OpenSimDocument>")
+    run = sinew.simulate(SHOULDER, t_end=0.2, actuators=[xml])
+    cli("simulate", SHOULDER, "--t-end", 0.2, "--actuators", xml, "--out", tmp_path / "sim", "--no-plots")
+    assert [a["name"] for a in run["summary"]["actuators"]["actuators"]] == ["help"]
+    assert without_timing(run["summary"]) == without_timing(load_json(tmp_path / "sim" / "summary.json"))
+    c = sinew.compare(SHOULDER, resolvers=["pinv", "qp"], t_end=0.2, actuators=[xml])
+    assert all(r["actuators"]["actuators"][0]["name"] == "help" for r in c["runs"])
+    with pytest.raises(ValueError, match="no_such.xml"):
+        sinew.simulate(SHOULDER, t_end=0.2, actuators=["no_such.xml"])
+
+
 def test_static_opt_with_an_opensim_actuator_file_equals_the_cli(cli, tmp_path):
     strong = G10 / "gait10dof18musc_Strong_actuators.xml"
     so = sinew.static_opt(G10 / "subject01.osim", G10 / "subject01_walk_IK.mot", actuators=[strong], **WALK)

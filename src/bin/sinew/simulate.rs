@@ -97,11 +97,13 @@ pub fn summary_text(s: &RunSummary) -> String {
         s.resolver_stats.evaluations, s.resolver_stats.mean_solve_us, s.resolver_stats.saturated, s.wall_time_s,
         s.wall_time_s - s.recording_wall_time_s, s.recording_wall_time_s
     );
-    let _ = writeln!(
-        out,
-        "{:<18} {:>10} {:>10} {:>11} {:>10} {:>10}",
-        "muscle", "force (N)", "F/F_max", "activation", "act share", "effort"
-    );
+    if !s.muscles.is_empty() {
+        let _ = writeln!(
+            out,
+            "{:<18} {:>10} {:>10} {:>11} {:>10} {:>10}",
+            "muscle", "force (N)", "F/F_max", "activation", "act share", "effort"
+        );
+    }
     for m in &s.muscles {
         let _ = writeln!(
             out,
