@@ -256,18 +256,24 @@ fn seed_arg(seed: Option<&Bound<'_, PyAny>>) -> PyResult<Option<u64>> {
     }
 }
 
+/// An optional path argument `name` (`None` or Python's `None`: absent); anything else that is
+/// not a `str` or `os.PathLike` is a `TypeError` naming the argument.
+fn optional_path(arg: Option<&Bound<'_, PyAny>>, name: &str) -> PyResult<Option<PathBuf>> {
+    match arg {
+        Some(x) if !x.is_none() => Ok(Some(x.extract::<PathBuf>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "{name}: expected a path (str or os.PathLike), got {}",
+                x.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+            ))
+        })?)),
+        _ => Ok(None),
+    }
+}
+
 /// The `motion` argument (a path, or `None`) and its `lowpass_hz` (`ValueError` naming the
 /// argument otherwise).
 fn motion_arg(motion: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyResult<Option<PathBuf>> {
-    let path = match motion {
-        Some(m) if !m.is_none() => Some(m.extract::<PathBuf>().map_err(|_| {
-            PyTypeError::new_err(format!(
-                "motion: expected a path (str or os.PathLike), got {}",
-                m.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
-            ))
-        })?),
-        _ => None,
-    };
+    let path = optional_path(motion, "motion")?;
     if path.is_none() && lowpass_hz.is_some() {
         return Err(PyValueError::new_err("lowpass_hz: applies to a motion; pass motion= too"));
     }
@@ -290,16 +296,7 @@ struct LoadsArg {
 
 impl LoadsArg {
     fn from_py(external_loads: Option<&Bound<'_, PyAny>>, lowpass_hz: Option<f64>) -> PyResult<LoadsArg> {
-        let xml = match external_loads {
-            Some(x) if !x.is_none() => Some(x.extract::<PathBuf>().map_err(|_| {
-                PyTypeError::new_err(format!(
-                    "external_loads: expected a path (str or os.PathLike), got {}",
-                    x.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
-                ))
-            })?),
-            _ => None,
-        };
-        Ok(LoadsArg { xml, lowpass_hz })
+        Ok(LoadsArg { xml: optional_path(external_loads, "external_loads")?, lowpass_hz })
     }
 }
 
@@ -316,12 +313,20 @@ fn problem_with_motion(
     source_with_motion(source, motion, lowpass_hz, loads, window)?.validate()
 }
 
-/// The OpenSim actuator files of `actuators=` (`--actuators`), appended to the problem's own.
-fn actuator_files(actuators: Option<Vec<PathBuf>>) -> PyResult<sinew::io::problem::ActuatorPatch> {
+/// The OpenSim actuator files of `actuators=` (`--actuators`), appended to the problem's own,
+/// and the `reserves=` shorthand (bad values name their argument).
+fn actuator_patch(
+    actuators: Option<Vec<PathBuf>>,
+    reserves: Option<f64>,
+    reserve_weight: Option<f64>,
+) -> PyResult<sinew::io::problem::ActuatorPatch> {
     use sinew::io::problem::{ActuatorPatch, PatchError};
-    ActuatorPatch::read(&actuators.unwrap_or_default(), false, None, None).map_err(|e| match e {
+    ActuatorPatch::read(&actuators.unwrap_or_default(), false, reserves, reserve_weight).map_err(|e| match e {
         PatchError::File(e) => py_err(e),
-        PatchError::Reserves(e) => PyValueError::new_err(e.to_string()),
+        PatchError::Reserves(sinew::error::FieldError { field, reason }) => {
+            let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
+            PyValueError::new_err(format!("{arg}: {reason} ({field})"))
+        }
     })
 }
 
@@ -450,7 +455,7 @@ fn simulate<'py>(
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
-    let patch = actuator_files(actuators)?;
+    let patch = actuator_patch(actuators, None, None)?;
     let (run, summary) = interruptible(py, |stop| {
         let clock = Instant::now();
         let p = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
@@ -510,7 +515,7 @@ fn compare<'py>(
     let seed = seed_arg(seed)?;
     let motion = motion_arg(motion, lowpass_hz)?;
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
-    let patch = actuator_files(actuators)?;
+    let patch = actuator_patch(actuators, None, None)?;
     // As `sinew::run::compare::compare`, one interruptible run per resolver.
     let (comparison, sims) = interruptible(py, |stop| {
         let p = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
@@ -643,7 +648,6 @@ fn static_opt<'py>(
     actuators: Option<Vec<PathBuf>>,
     metabolics: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    use sinew::io::problem::{ActuatorPatch, PatchError};
     use sinew::report::static_opt::StaticOptSummary;
     let request = sinew::report::metabolics::MetabolicsRequest::parse(metabolics, "metabolics")
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -654,14 +658,7 @@ fn static_opt<'py>(
         return Err(PyValueError::new_err("reserve_weight: applies to reserves; pass reserves= too"));
     }
     let loads = LoadsArg::from_py(external_loads, loads_lowpass_hz)?;
-    let patch =
-        ActuatorPatch::read(&actuators.unwrap_or_default(), false, reserves, reserve_weight).map_err(|e| match e {
-            PatchError::File(e) => py_err(e),
-            PatchError::Reserves(sinew::error::FieldError { field, reason }) => {
-                let arg = if field.contains("weight") { "reserve_weight" } else { "reserves" };
-                PyValueError::new_err(format!("{arg}: {reason} ({field})"))
-            }
-        })?;
+    let patch = actuator_patch(actuators, reserves, reserve_weight)?;
     let (so, summary, energy, note) = interruptible(py, |stop| {
         let p = source_with_motion(&source, Some(&motion), lowpass_hz, &loads, (t_start, t_end))
             .and_then(|s| s.with_actuators(&patch))
