@@ -421,8 +421,12 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// seed 0, 5 s, 1 ms). `motion` (an OpenSim `.mot`/`.sto`, or CSV with a header; columns
 /// matched by coordinate name) replaces the problem's reference, low-passed at `lowpass_hz`
 /// (zero-phase Butterworth) when given; the run then lasts the motion unless `t_end` says
-/// otherwise (`sinew simulate --motion FILE --lowpass-hz F`). `actuators` (a list of OpenSim
-/// actuator files, `--actuators`) appends residual and reserve actuators to the problem's.
+/// otherwise (`sinew simulate --motion FILE --lowpass-hz F`); `t_start` and `t_end` are then
+/// OpenSim's initial and final time in the motion's clock (`--t-start`, `--t-end`). As the CLI,
+/// a closed loop along a motion is prepared for it where nothing is chosen (the filters of the
+/// motion and its loads; for an `.osim`, tracking gains and tolerances), listed in the
+/// summary's `closed_loop`. `actuators` (a list of OpenSim actuator files, `--actuators`)
+/// appends residual and reserve actuators to the problem's.
 ///
 /// Returns a dict: `t` (N,), `q`, `qd`, `q_ref` (N, n) in rad and rad/s; `tendon_length`,
 /// `force`, `activation`, `u` (N, m) in m, N, 1 and m/s; `V`, `Vdot_design`, `Vdot_actual`,
@@ -435,7 +439,7 @@ fn run_dict<'py>(py: Python<'py>, trace: &Trace, summary: &RunSummary) -> PyResu
 /// when the run cannot be carried out and `MemoryError`, before it starts, when its records
 /// would not fit in the memory available.
 #[pyfunction]
-#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None, actuators=None, metabolics=None))]
+#[pyo3(signature = (problem, resolver=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, external_loads=None, loads_lowpass_hz=None, actuators=None, metabolics=None, t_start=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -450,6 +454,7 @@ fn simulate<'py>(
     loads_lowpass_hz: Option<f64>,
     actuators: Option<Vec<PathBuf>>,
     metabolics: Option<&str>,
+    t_start: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let source = Source::from_py(problem, "problem")?;
     let request = sinew::report::metabolics::MetabolicsRequest::parse(metabolics, "metabolics")
@@ -461,12 +466,16 @@ fn simulate<'py>(
     let patch = actuator_patch(actuators, None, None)?;
     let (run, summary) = interruptible(py, |stop| {
         let clock = Instant::now();
-        let p = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
-            .and_then(|s| s.with_actuators(&patch))
-            .and_then(|s| s.validate())?;
+        // Prepared for a closed loop along its motion as `sinew simulate` does.
+        let (source, closed_loop) =
+            source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (t_start, t_end))
+                .and_then(|s| s.with_actuators(&patch))?
+                .for_closed_loop();
+        let p = source.validate()?;
         let o = options(&p, resolver, seed, t_end, dt);
         let run = run_stoppable(&p, &o, stop)?;
         let mut summary = summarise(&p, &run);
+        summary.closed_loop = closed_loop.reported();
         // The run's metabolic cost, as `sinew simulate` computes it record by record.
         let (energy, _) = request.run(&p.model).map_err(|e| {
             RunError::Sinew(SinewError::Invalid { path: p.path.clone(), field: e.field, reason: e.reason })
@@ -500,7 +509,8 @@ fn simulate<'py>(
 /// `reference_sto` table with their RMS differences per muscle), `table` (the tables the CLI
 /// prints) and `results` (one dict per resolver, as `simulate` returns, with the arrays).
 /// `seed`, `t_end` and `dt` override the problem file's settings; `motion` and `lowpass_hz`
-/// are as in `simulate` (`sinew compare --motion FILE --lowpass-hz F --reference-sto STO`).
+/// are as in `simulate` (`sinew compare --motion FILE --lowpass-hz F --reference-sto STO`),
+/// the closed loop prepared along the motion as there (each summary's `closed_loop`).
 #[pyfunction]
 #[pyo3(signature = (problem, resolvers=None, seed=None, t_end=None, dt=None, motion=None, lowpass_hz=None, reference_sto=None, external_loads=None, loads_lowpass_hz=None, actuators=None))]
 #[allow(clippy::too_many_arguments)]
@@ -532,14 +542,18 @@ fn compare<'py>(
     let patch = actuator_patch(actuators, None, None)?;
     // As `sinew::run::compare::compare`, one interruptible run per resolver.
     let (comparison, sims) = interruptible(py, |stop| {
-        let p = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
-            .and_then(|s| s.with_actuators(&patch))
-            .and_then(|s| s.validate())?;
+        // Prepared for a closed loop along its motion as `sinew compare` does.
+        let (source, closed_loop) = source_with_motion(&source, motion.as_deref(), lowpass_hz, &loads, (None, t_end))
+            .and_then(|s| s.with_actuators(&patch))?
+            .for_closed_loop();
+        let p = source.validate()?;
         let mut runs = Vec::new();
         let mut sims = Vec::new();
         for &kind in &kinds {
             let sim = run_stoppable(&p, &options(&p, Some(kind), seed, t_end, dt), stop)?;
-            runs.push(summarise(&p, &sim));
+            let mut summary = summarise(&p, &sim);
+            summary.closed_loop = closed_loop.reported();
+            runs.push(summary);
             sims.push(sim);
         }
         // On a motion, the static-optimization row and the `reference_sto` table.

@@ -455,7 +455,17 @@ def test_every_entry_point_takes_an_osim_as_the_cli_does(tmp_path):
     so_json = sinew.static_opt(ARM26, ARM26_IK, lowpass_hz=6.0)
     assert np.array_equal(so_osim["activation"], so_json["activation"])
     run_osim = sinew.simulate(ARM26_OSIM, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
-    run_json = sinew.simulate(ARM26, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
+    # Along a motion a model without a problem file gets the closed loop's tracking gains,
+    # tolerances and guard band (listed in the summary); the problem file with those is the same run.
+    chosen = {c["setting"]: c["value"] for c in run_osim["summary"]["closed_loop"]["choices"]}
+    problem = load_json(ARM26)
+    lam = problem["controller"]["lambda"]
+    problem["controller"].update(kp=chosen["controller.kp"], kd=chosen["controller.kd"],
+                                 gamma=chosen["controller.gamma / controller.lambda"] * lam)
+    problem["simulation"]["adaptive"].update(rtol=chosen["simulation.adaptive.rtol"], atol=chosen["simulation.adaptive.atol"],
+                                             atol_velocity=chosen["simulation.adaptive.atol_velocity"])
+    problem["resolver"]["limits"]["window_margin"] = chosen["resolver.limits.window_margin"]
+    run_json = sinew.simulate(problem, resolver="qp", motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
     assert np.array_equal(run_osim["activation"], run_json["activation"])
     c = sinew.compare(str(ARM26_OSIM), resolvers=["qp"], motion=ARM26_IK, lowpass_hz=6.0, t_end=0.1)
     assert [r["summary"]["resolver"] for r in c["results"]] == ["qp"]
@@ -465,3 +475,28 @@ def test_every_entry_point_takes_an_osim_as_the_cli_does(tmp_path):
     study = {"name": "osim-study", "base": str(ARM26_OSIM), "resolver": "qp", "seeds": [0], "t_end_s": 0.05,
              "variants": [{"name": "baseline"}]}
     assert sinew.run_study(study, jobs=1)["report"]["complete"]
+
+
+def test_simulate_tracks_a_walk_as_the_cli(cli, tmp_path):
+    # CMC's job (issue 35): gait10dof18musc along its RRA kinematics with the ground reactions
+    # and the pipeline's reserves; the closed loop's choices are made and listed as the CLI's.
+    walk = dict(motion=G10 / "subject_adjusted_Kinematics_q.sto", external_loads=G10 / "subject01_walk_grf.xml",
+                actuators=[G10 / "gait10dof_Reserve_Actuators.xml"], t_start=0.6, t_end=1.2)
+    run = sinew.simulate(G10 / "subject01.osim", resolver="qp", metabolics="none", **walk)
+    cli("simulate", G10 / "subject01.osim", "--resolver", "qp", "--metabolics", "none", "--motion", walk["motion"],
+        "--external-loads", walk["external_loads"], "--actuators", walk["actuators"][0], "--t-start", 0.6,
+        "--t-end", 1.2, "--out", tmp_path, "--no-plots")
+    s = run["summary"]
+    assert without_timing(s) == without_timing(load_json(tmp_path / "summary.json"))
+    chosen = {c["setting"]: c["value"] for c in s["closed_loop"]["choices"]}
+    assert chosen["reference.lowpass_hz"] == 6.0 and chosen["external_loads_lowpass_hz"] == 6.0
+    assert max(s["tracking"]["rms_error_per_coordinate"]) < 0.05
+    assert run["activation"].min() >= 0.0 and run["activation"].max() <= 1.0 + 1e-9
+
+
+def test_compare_along_a_motion_prepares_the_closed_loop_as_the_cli(cli, tmp_path):
+    c = sinew.compare(ARM26_OSIM, resolvers=["qp"], motion=ARM26_IK, t_end=0.2)
+    cli("compare", ARM26_OSIM, "--resolvers", "qp", "--motion", ARM26_IK, "--t-end", 0.2, "--out", tmp_path, "--no-plots")
+    assert without_timing(c["runs"]) == without_timing(load_json(tmp_path / "compare.json")["runs"])
+    chosen = {x["setting"] for x in c["runs"][0]["closed_loop"]["choices"]}
+    assert {"reference.lowpass_hz", "controller.kp"} <= chosen

@@ -7,8 +7,16 @@
 //!   padding is kept.
 //!
 //! A natural quintic spline per coordinate through the whole (padded) table
-//! ([`QuinticSpline`]) gives `q_d`, `q̇_d`, `q̈_d` and `q⃛_d`, all continuous, and the
-//! **frames** are the table's times from the last one at or before the window's start to the
+//! ([`QuinticSpline`]) gives `q_d`, `q̇_d`, `q̈_d` and `q⃛_d`, all continuous. When the filter
+//! resampled uneven times much finer than the file's own rate (an RRA or CMC result holds the
+//! integrator's steps: 19 µs among 1 ms ones, so 50 rows per file row), the spline's knots are
+//! every `k`-th row, `k = ⌊h_median / Δt_min⌋` ([`knot_stride`]), with both ends kept: the
+//! low-passed signal is resolved at the file's median step `h_median` already. On the RRA
+//! walk the two splines agree in value to 2e-15 rad and in acceleration to 1.3e-5 (relative):
+//! the filter's round-off at 52 kHz, which a spline through every row turns into noise in
+//! `q̈` and more in `q⃛` (the closed loop needed 2.4 times the evaluations), and fitting 50
+//! times the knots took a second (tests/suite/motion.rs). The frames stay the filtered
+//! table's rows: the **frames** are the table's times from the last one at or before the window's start to the
 //! last one at or before its end (OpenSim's `Storage::findIndex`): with a filter the first
 //! frame can lie just before the requested start (OpenSim's InverseDynamicsTool and
 //! StaticOptimization evaluate there too). Reading a motion file and matching its columns to
@@ -56,6 +64,8 @@ pub struct Motion {
     /// and last sample).
     pub window: (f64, f64),
     splines: Vec<QuinticSpline>,
+    /// Rows of the (filtered) table per spline knot ([`knot_stride`]).
+    stride: usize,
 }
 
 impl Motion {
@@ -65,18 +75,27 @@ impl Motion {
     pub fn new(samples: MotionSamples, lowpass: Option<Lowpass>, window: Option<(f64, f64)>) -> Motion {
         let MotionSamples { path, coordinates, time, q, ignored, in_degrees } = samples;
         let window = window.unwrap_or((time[0], time[time.len() - 1]));
-        let (grid, table) = match &lowpass {
+        let (grid, table, stride) = match &lowpass {
             Some(f) => {
+                let median_step_s = median_step(&time);
                 let t = f.filter_table(&time, &q);
-                (t.time, t.columns)
+                (t.time, t.columns, knot_stride(median_step_s, t.dt_s))
             }
-            None => (time, q),
+            None => (time, q, 1),
         };
-        let splines: Vec<QuinticSpline> = table.iter().map(|c| QuinticSpline::through(grid.clone(), c)).collect();
+        let knots = knot_rows(grid.len(), stride);
+        let knot_times: Vec<f64> = knots.iter().map(|&r| grid[r]).collect();
+        let splines: Vec<QuinticSpline> = table
+            .iter()
+            .map(|c| {
+                let y: Vec<f64> = knots.iter().map(|&r| c[r]).collect();
+                QuinticSpline::through(knot_times.clone(), &y)
+            })
+            .collect();
         let (first, last) = (find_index(&grid, window.0), find_index(&grid, window.1));
         let frames = grid[first..=last].to_vec();
         let q = table.iter().map(|c| c[first..=last].to_vec()).collect();
-        Motion { path, coordinates, time: frames, q, ignored, lowpass, in_degrees, window, splines }
+        Motion { path, coordinates, time: frames, q, ignored, lowpass, in_degrees, window, splines, stride }
     }
 
     /// First and last frame time (s).
@@ -112,6 +131,19 @@ impl Motion {
         }
     }
 
+    /// The frames at the spline's knot spacing: every `k`-th frame from the first, and the last
+    /// (all of them unless the filter resampled uneven times, module docs). A scan of the
+    /// reference for events between frames (e.g. [`crate::report::path_switches`]) need look
+    /// no finer: the spline is one polynomial between knots.
+    pub fn knot_frames(&self) -> Vec<f64> {
+        knot_rows(self.time.len(), self.stride).into_iter().map(|r| self.time[r]).collect()
+    }
+
+    /// Coordinate `i`'s `q_d` at the motion's own time `t` (rad or m).
+    pub fn coordinate_at(&self, i: usize, t: f64) -> f64 {
+        self.splines[i].eval(t)[0]
+    }
+
     /// The last frame (rad or m).
     pub fn last(&self) -> Vec<f64> {
         self.q.iter().map(|c| *c.last().unwrap_or(&0.0)).collect()
@@ -128,6 +160,36 @@ impl Motion {
             )
         })
     }
+}
+
+/// The spline's knot stride for a table at `step_s` (its smallest step) from a file whose median
+/// step is `median_step_s`: `⌊median/step⌋`, at least 1 (module docs).
+pub fn knot_stride(median_step_s: f64, step_s: f64) -> usize {
+    let k = (median_step_s / step_s).floor();
+    if k.is_finite() && k >= 1.0 {
+        k as usize
+    } else {
+        1
+    }
+}
+
+/// Rows `0, k, 2k, …` of a table of `len` rows, and always its last.
+fn knot_rows(len: usize, stride: usize) -> Vec<usize> {
+    let mut rows: Vec<usize> = (0..len).step_by(stride.max(1)).collect();
+    if len > 0 && rows.last() != Some(&(len - 1)) {
+        rows.push(len - 1);
+    }
+    rows
+}
+
+/// The median step between consecutive times (s; infinite for fewer than two).
+fn median_step(t: &[f64]) -> f64 {
+    let mut d: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return f64::INFINITY;
+    }
+    let mid = d.len() / 2;
+    *d.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
 /// OpenSim's `Storage::findIndex`: the last index whose time is at or before `t` (0 if none).

@@ -130,7 +130,7 @@ impl Lowpass {
     pub fn filtfilt(&self, x: &[f64], dt_s: f64) -> Vec<f64> {
         let pad = x.len() / 2;
         let mut y = pad_odd(x, pad);
-        self.passes(&mut y, dt_s);
+        self.passes(&mut [y.as_mut_slice()], dt_s);
         y[pad..pad + x.len()].to_vec()
     }
 
@@ -148,24 +148,23 @@ impl Lowpass {
             let rows = ((t1 - t0) / dt).floor() as usize + 1;
             let new: Vec<f64> = (0..rows).map(|k| t0 + k as f64 * dt).collect();
             for c in cols.iter_mut() {
-                let s = QuinticSpline::through(grid.clone(), c);
-                *c = new.iter().map(|t| s.eval(*t)[0]).collect();
+                *c = QuinticSpline::through(grid.clone(), c).values_at_sorted(&new);
             }
             grid = new;
         }
-        for c in cols.iter_mut() {
-            self.passes(c, dt);
-        }
+        let mut views: Vec<&mut [f64]> = cols.iter_mut().map(|c| c.as_mut_slice()).collect();
+        self.passes(&mut views, dt);
         FilteredTable { time: grid, columns: cols, dt_s: dt }
     }
 
-    /// Forward pass, reverse, forward pass, reverse, in place (OpenSim's `Signal::LowpassIIR`).
-    fn passes(&self, y: &mut [f64], dt_s: f64) {
+    /// Forward pass, reverse, forward pass, reverse, in place, of every column (OpenSim's
+    /// `Signal::LowpassIIR` on each).
+    fn passes(&self, columns: &mut [&mut [f64]], dt_s: f64) {
         let sections = self.sections(dt_s);
-        pass(&sections, y);
-        y.reverse();
-        pass(&sections, y);
-        y.reverse();
+        pass(&sections, columns);
+        columns.iter_mut().for_each(|c| c.reverse());
+        pass(&sections, columns);
+        columns.iter_mut().for_each(|c| c.reverse());
     }
 }
 
@@ -197,25 +196,21 @@ fn min_step(t: &[f64]) -> f64 {
     t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min)
 }
 
-/// One pass of the cascade over `y`, in place, started in the state whose first `N` outputs
-/// equal the first `N` inputs (OpenSim's start, see the module docs). Signals of at most `N`
-/// samples are left as they are.
-fn pass(sections: &[Section], y: &mut [f64]) {
+/// One pass of the cascade over each of `columns`, in place, each started in the state whose
+/// first `N` outputs equal its first `N` inputs (OpenSim's start, see the module docs). The
+/// columns run side by side, sample by sample: each recursion is a chain of dependent
+/// multiply–adds, and independent chains interleaved keep the processor busy. Signals of at
+/// most `N` samples are left as they are.
+fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
     let order: usize = sections.iter().map(Section::order).sum();
-    if y.len() <= order {
-        return;
-    }
     // Outputs of the first `order` samples as an affine function of the initial state:
-    // y = free + O s.
+    // y = free + O s, with `O` the same for every column.
     let run = |state: &[f64], input: &[f64], out: &mut [f64]| {
         let mut st = state.to_vec();
         for (k, x) in input.iter().enumerate() {
             out[k] = step(sections, &mut st, *x);
         }
     };
-    let head = &y[..order];
-    let mut free = vec![0.0; order];
-    run(&vec![0.0; order], head, &mut free);
     let mut o = nalgebra::DMatrix::<f64>::zeros(order, order);
     let zero_input = vec![0.0; order];
     let mut col = vec![0.0; order];
@@ -227,13 +222,30 @@ fn pass(sections: &[Section], y: &mut [f64]) {
             o[(i, j)] = col[i];
         }
     }
-    let rhs = nalgebra::DVector::from_iterator(order, head.iter().zip(&free).map(|(x, f)| x - f));
-    let mut state: Vec<f64> = match o.lu().solve(&rhs) {
-        Some(s) => s.iter().copied().collect(),
-        None => vec![0.0; order],
-    };
-    for v in y.iter_mut() {
-        *v = step(sections, &mut state, *v);
+    let lu = o.lu();
+    let zero_state = vec![0.0; order];
+    let mut free = vec![0.0; order];
+    let mut states: Vec<Vec<f64>> = Vec::with_capacity(columns.len());
+    for y in columns.iter() {
+        if y.len() <= order {
+            states.push(Vec::new());
+            continue;
+        }
+        let head = &y[..order];
+        run(&zero_state, head, &mut free);
+        let rhs = nalgebra::DVector::from_iterator(order, head.iter().zip(&free).map(|(x, f)| x - f));
+        states.push(match lu.solve(&rhs) {
+            Some(s) => s.iter().copied().collect(),
+            None => vec![0.0; order],
+        });
+    }
+    let len = columns.iter().map(|c| c.len()).max().unwrap_or(0);
+    for k in 0..len {
+        for (y, state) in columns.iter_mut().zip(states.iter_mut()) {
+            if y.len() > order && k < y.len() {
+                y[k] = step(sections, state, y[k]);
+            }
+        }
     }
 }
 

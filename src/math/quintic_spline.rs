@@ -147,6 +147,24 @@ impl QuinticSpline {
         ]
     }
 
+    /// Values at `times` (sorted ascending, inside the samples' span), found by walking the
+    /// intervals forward instead of a search per time: `O(len + times)`.
+    pub fn values_at_sorted(&self, times: &[f64]) -> Vec<f64> {
+        let mut k = 0;
+        let last = self.c.len().saturating_sub(1);
+        times
+            .iter()
+            .map(|&t| {
+                while k < last && self.t[k + 1] <= t {
+                    k += 1;
+                }
+                let [y0, d0, a2, c3, c4, c5] = self.c[k];
+                let x = t - self.t[k];
+                y0 + x * (d0 + x * (a2 + x * (c3 + x * (c4 + x * c5))))
+            })
+            .collect()
+    }
+
     fn value_at_end(&self, last: bool) -> f64 {
         if !last || self.t.len() == 1 {
             return self.c[0][0];
@@ -192,6 +210,18 @@ mod tests {
         assert!(s.eval_inside(a)[3].abs() < 1e-8 && s.eval_inside(b)[3].abs() < 1e-8);
         for (x, v) in t.iter().zip(&y) {
             assert!((s.eval(*x)[0] - v).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn values_at_sorted_times_are_the_searched_values() {
+        let t: Vec<f64> = (0..40).map(|k| k as f64 * 0.05 + 0.01 * ((k * 7) % 3) as f64).collect();
+        let y: Vec<f64> = t.iter().map(|x| (2.0 * x).sin()).collect();
+        let s = QuinticSpline::through(t.clone(), &y);
+        let (a, b) = s.span();
+        let at: Vec<f64> = (0..=997).map(|k| a + (b - a) * k as f64 / 997.0).chain([b, b]).collect();
+        for (x, v) in at.iter().zip(s.values_at_sorted(&at)) {
+            assert_eq!(v, s.eval(*x)[0], "{x}");
         }
     }
 }

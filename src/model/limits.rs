@@ -45,7 +45,22 @@ pub struct MuscleLimits {
     /// the integrator and its step). Global only (a per-muscle value in
     /// `resolver.muscle_limits` is not allowed).
     pub lookahead_s: Option<f64>,
+    /// Guard band of the tension window (dimensionless, default 0): its edges ask for
+    /// `[Φ_min + m F_max, Φ_max − m F_max]` and its activation floor for `a_min + m` at the
+    /// window's end ([`crate::resolver::bounds`]). The window is a prediction at constant `u`
+    /// and `dL/dt`; on a fast motion (a walk: a knee flexing into swing lengthens the vasti ever
+    /// faster) a muscle riding an edge passes it by the change within the look-ahead, and
+    /// the band absorbs that. Global only, like `lookahead_s`.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub window_margin: f64,
 }
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// Largest accepted [`MuscleLimits::window_margin`]: a tenth of the activation range.
+pub const MAX_WINDOW_MARGIN: f64 = 0.1;
 
 impl Default for MuscleLimits {
     fn default() -> Self {
@@ -56,6 +71,7 @@ impl Default for MuscleLimits {
             force_max_frac: 1.0,
             lengthening_max_per_l_opt: DEFAULT_LENGTHENING_MAX_PER_L_OPT,
             lookahead_s: None,
+            window_margin: 0.0,
         }
     }
 }
@@ -92,6 +108,7 @@ impl LimitsPatch {
             force_max_frac: self.force_max_frac.unwrap_or(base.force_max_frac),
             lengthening_max_per_l_opt: self.lengthening_max_per_l_opt.unwrap_or(base.lengthening_max_per_l_opt),
             lookahead_s: base.lookahead_s,
+            window_margin: base.window_margin,
         }
     }
 
@@ -156,6 +173,12 @@ impl MuscleLimits {
             if !(h.is_finite() && h > 0.0) {
                 return Err(FieldError::new("lookahead_s", format!("must be positive and finite, got {h}")));
             }
+        }
+        if !(self.window_margin.is_finite() && (0.0..=MAX_WINDOW_MARGIN).contains(&self.window_margin)) {
+            return Err(FieldError::new(
+                "window_margin",
+                format!("must be in [0, {MAX_WINDOW_MARGIN}], got {}", self.window_margin),
+            ));
         }
         Ok(())
     }

@@ -108,6 +108,19 @@ pub fn run_figures(
     let tag = tag.as_str();
     // One job per figure; they share nothing but the trace, so with the `parallel` feature
     // they render and encode on all cores.
+    // With OpenSim's activation cost, the activations against static optimisation's at the same records (the
+    // figure a gait researcher compares a CMC run with).
+    let so_trace = trace.steps.iter().any(|r| !r.so_activation.is_empty()).then(|| {
+        let mut so = trace.clone();
+        for r in so.steps.iter_mut() {
+            if r.so_activation.len() == r.activation.len() {
+                r.activation.copy_from(&r.so_activation);
+            } else {
+                r.activation.fill(f64::NAN);
+            }
+        }
+        so
+    });
     type Job<'a> = Box<dyn Fn() -> Result<PathBuf, PlotError> + Send + Sync + 'a>;
     let mut jobs: Vec<Job> = Vec::new();
     jobs.push(Box::new(move || {
@@ -176,6 +189,16 @@ pub fn run_figures(
         jobs.push(Box::new(move || {
             let p = dir.join(file);
             muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &[(resolver, trace)], f, limits)?;
+            Ok(p)
+        }));
+    }
+    if let Some(so) = &so_trace {
+        jobs.push(Box::new(move || {
+            let p = dir.join("activations_vs_static_opt.png");
+            let runs = [(resolver, trace), ("static optimisation", so)];
+            let title =
+                format!("Activations (solid) against static optimisation's at the same states (dashed) ({tag})");
+            muscle_figure_with_limits(&p, &title, "activation", &runs, |r, i| r.activation[i], &[])?;
             Ok(p)
         }));
     }

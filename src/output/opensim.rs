@@ -19,9 +19,11 @@ pub const MOTION_FILE: &str = "motion.mot";
 pub const ACTIVATION_FILE: &str = "activation.sto";
 /// Muscle forces of a run.
 pub const FORCE_FILE: &str = "force.sto";
+/// Tracking errors of a run: `q_d − q` per coordinate in rad or m, OpenSim CMC's `pErr.sto`.
+pub const TRACKING_ERROR_FILE: &str = "pErr.sto";
 
-/// Streams `q`, activations and forces of every record into `motion.mot`, `activation.sto`
-/// and `force.sto` as the run goes (memory does not grow with the run's length): the files
+/// Streams `q`, activations, forces and tracking errors of every record into `motion.mot`,
+/// `activation.sto`, `force.sto` and `pErr.sto` as the run goes (memory does not grow with the run's length): the files
 /// are opened at the run's start ([`Observer::start`]) and put in place by
 /// [`OpenSimResults::commit`]; dropped without commit, they leave no file behind.
 pub struct OpenSimResults {
@@ -35,8 +37,8 @@ pub struct OpenSimResults {
     optimal_force: Vec<f64>,
     dir: PathBuf,
     name: String,
-    /// The three tables (motion, activation, force) once the run started.
-    tables: Option<[TableStream; 3]>,
+    /// The four tables (motion, activation, force, tracking error) once the run started.
+    tables: Option<[TableStream; 4]>,
     /// The first error (opening a file at the start), reported at the first record.
     error: Option<crate::SinewError>,
     rows: usize,
@@ -71,7 +73,7 @@ impl OpenSimResults {
         self.rows == 0
     }
 
-    /// Put `motion.mot`, `activation.sto` and `force.sto` in place (atomically each); returns
+    /// Put `motion.mot`, `activation.sto`, `force.sto` and `pErr.sto` in place (atomically each); returns
     /// the files written.
     pub fn commit(mut self) -> Result<Vec<PathBuf>> {
         if let Some(e) = self.error.take() {
@@ -79,14 +81,14 @@ impl OpenSimResults {
         }
         let Some(tables) = self.tables.take() else { return Ok(Vec::new()) };
         let mut out = Vec::new();
-        for (t, file) in tables.into_iter().zip([MOTION_FILE, ACTIVATION_FILE, FORCE_FILE]) {
+        for (t, file) in tables.into_iter().zip([MOTION_FILE, ACTIVATION_FILE, FORCE_FILE, TRACKING_ERROR_FILE]) {
             t.commit()?;
             out.push(self.dir.join(file));
         }
         Ok(out)
     }
 
-    fn open(&self, records: usize) -> Result<[TableStream; 3]> {
+    fn open(&self, records: usize) -> Result<[TableStream; 4]> {
         let name = &self.name;
         let open = |file: &str, kind, labels: &[String], title: String| {
             TableStream::create(&self.dir.join(file), &title, kind, labels, records)
@@ -95,6 +97,7 @@ impl OpenSimResults {
             open(MOTION_FILE, TableKind::Motion, &self.coordinates, format!("{name}_motion"))?,
             open(ACTIVATION_FILE, TableKind::Storage, &self.muscles, format!("{name}_activation"))?,
             open(FORCE_FILE, TableKind::Storage, &self.muscles, format!("{name}_force"))?,
+            open(TRACKING_ERROR_FILE, TableKind::Storage, &self.coordinates, format!("{name}_pErr"))?,
         ])
     }
 }
@@ -115,11 +118,12 @@ impl Observer for OpenSimResults {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let Some([motion, activation, force]) = self.tables.as_mut() else { return Ok(()) };
+        let Some([motion, activation, force, p_err]) = self.tables.as_mut() else { return Ok(()) };
         motion.push_row(rec.t, rec.q.iter().zip(&self.scale).map(|(q, s)| q * s))?;
         let controls = rec.actuator_force.iter().zip(&self.optimal_force).map(|(f, o)| f / o);
         activation.push_row(rec.t, rec.activation.iter().copied().chain(controls))?;
         force.push_row(rec.t, rec.phi.iter().chain(rec.actuator_force.iter()).copied())?;
+        p_err.push_row(rec.t, rec.q_ref.iter().zip(rec.q.iter()).map(|(d, q)| d - q))?;
         self.rows += 1;
         Ok(())
     }

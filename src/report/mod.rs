@@ -57,6 +57,17 @@ pub struct Tracking {
     /// Largest translational error over the run (m).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_error_m: Option<f64>,
+    /// Per coordinate (model order, named by `coordinates`): the RMS of `q − q_d` over the
+    /// recorded steps, in the coordinate's display unit (deg; m for a translation), as
+    /// OpenSim's CMC `pErr` per column.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rms_error_per_coordinate: Vec<f64>,
+    /// Per coordinate: the largest `|q − q_d|` over the run (deg; m for a translation).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub max_error_per_coordinate: Vec<f64>,
+    /// The coordinates' names, in the order of the per-coordinate lists.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub coordinates: Vec<String>,
 }
 
 /// Lyapunov metrics.
@@ -265,6 +276,11 @@ pub struct RunSummary {
     /// when not computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub metabolics: Option<crate::report::metabolics::MetabolicsSummary>,
+    /// What the run chose for a closed loop along a motion because the user did not
+    /// ([`crate::io::problem::ClosedLoopPreparation`]: the filters, and for a model without a
+    /// problem file the tracking gains and tolerances); absent when nothing was chosen.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<crate::io::problem::ClosedLoopPreparation>,
     /// Along a motion: where a conditional path point joins or leaves its muscle's path
     /// ([`crate::report::path_switches`]): the path length jumps there, and `V` with it.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -344,6 +360,8 @@ pub struct SummaryBuilder {
     records: usize,
     sq: f64,
     max_err: f64,
+    sq_per: Vec<f64>,
+    max_per: Vec<f64>,
     sq_m: f64,
     max_err_m: f64,
     settled_from: Option<f64>,
@@ -372,6 +390,8 @@ impl SummaryBuilder {
             records: 0,
             sq: 0.0,
             max_err: 0.0,
+            sq_per: vec![0.0; p.model.dof()],
+            max_per: vec![0.0; p.model.dof()],
             sq_m: 0.0,
             max_err_m: 0.0,
             settled_from: None,
@@ -408,6 +428,8 @@ impl SummaryBuilder {
             let t = self.types[j];
             let e = t.to_display(r.q[j] - r.q_ref[j]);
             let to_target = t.to_display(r.q[j] - self.target[j]).abs();
+            self.sq_per[j] += e * e;
+            self.max_per[j] = self.max_per[j].max(e.abs());
             if t == MotionType::Translational {
                 self.sq_m += e * e;
                 self.max_err_m = self.max_err_m.max(e.abs());
@@ -497,6 +519,9 @@ impl SummaryBuilder {
             final_error_m: (n_t > 0).then(|| worst(true)),
             max_error_m: (n_t > 0).then_some(self.max_err_m),
             final_error_per_joint_deg: final_err,
+            rms_error_per_coordinate: self.sq_per.iter().map(|s| (s / records as f64).sqrt()).collect(),
+            max_error_per_coordinate: self.max_per.clone(),
+            coordinates: p.model.tree.coordinate_names(),
         };
         let lyapunov = Lyapunov {
             v0: self.v0.unwrap_or(last.v),
@@ -620,6 +645,7 @@ impl SummaryBuilder {
             loads: self.loads.finish(),
             actuators: self.actuators.as_ref().map(|a| a.finish()),
             metabolics: None,
+            closed_loop: None,
             path_switches: p
                 .reference
                 .motion()

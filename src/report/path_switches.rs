@@ -6,7 +6,7 @@
 //! jumps at that instant (it then decays at the design rate again). The certificate holds
 //! between switches, not across them; this module finds them so that the run can say so.
 
-use crate::control::{Motion, ReferenceSample};
+use crate::control::Motion;
 use crate::model::{Model, PointKind};
 use serde::{Deserialize, Serialize};
 
@@ -30,27 +30,31 @@ pub struct PathSwitch {
 /// Every switch of a conditional path point of `model` along `motion` (the motion's spline
 /// between its frames), in time order.
 pub fn path_switches(model: &Model, motion: &Motion) -> Vec<PathSwitch> {
-    let n = model.dof();
     let names = model.tree.coordinate_names();
-    let mut s = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
-    let mut active_at = |t: f64, point: &crate::model::PathPoint| {
-        motion.sample_at(t, &mut s);
-        point.is_active(&s.q)
+    // Only the point's own coordinate decides whether it is on the path.
+    let mut q = vec![0.0; model.dof()];
+    let mut active_at = |t: f64, point: &crate::model::PathPoint, coordinate: Option<usize>| {
+        if let Some(c) = coordinate {
+            q[c] = motion.coordinate_at(c, t);
+        }
+        point.is_active(&q)
     };
     let mut out = Vec::new();
     let t0 = motion.time.first().copied().unwrap_or(0.0);
+    let frames = motion.knot_frames();
     for mu in &model.muscles {
         let Some(points) = mu.geometry.points() else { continue };
         for p in points {
             let PointKind::Conditional { coordinate, .. } = &p.kind else { continue };
-            let mut before = motion.time.first().map(|&t| active_at(t, p));
-            for w in motion.time.windows(2) {
-                let now = active_at(w[1], p);
+            let c = *coordinate;
+            let mut before = frames.first().map(|&t| active_at(t, p, c));
+            for w in frames.windows(2) {
+                let now = active_at(w[1], p, c);
                 if before != Some(now) {
                     let (mut lo, mut hi) = (w[0], w[1]);
                     for _ in 0..SWITCH_BISECTIONS {
                         let mid = 0.5 * (lo + hi);
-                        if active_at(mid, p) == now {
+                        if active_at(mid, p, c) == now {
                             hi = mid;
                         } else {
                             lo = mid;

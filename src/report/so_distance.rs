@@ -139,6 +139,9 @@ impl<O: Observer> Observer for SoDistance<'_, O> {
         let d = self.of_record(rec);
         self.rec.clone_from(rec);
         self.rec.so_distance = d;
+        if d.is_finite() && self.cost == StaticOptCost::Activation {
+            self.rec.so_activation.clone_from(self.solver.activation());
+        }
         self.inner.record(&self.rec)
     }
 

@@ -129,11 +129,13 @@ pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f
         hi: SHORTENING_MARGIN * hill.max_shortening_rate(x),
         conflict: false,
     };
-    let s_lo = hill.tendon_length(lim.force_min(hill));
-    let s_hi = hill.tendon_length(lim.force_max(hill));
+    let band = lim.window_margin * hill.f_max;
+    let (f_lo, f_hi) = (lim.force_min(hill), lim.force_max(hill));
+    let s_lo = hill.tendon_length(if f_hi - f_lo > 4.0 * band { f_lo + band } else { f_lo });
+    let s_hi = hill.tendon_length(if f_hi - f_lo > 4.0 * band { f_hi - band } else { f_hi });
     intersect(&mut b, (s_lo - s) / h - l_rate, (s_hi - s) / h - l_rate);
     if lim.a_min > 0.0 || !hill.is_slack_when_inactive() {
-        let floor = activation_floor_rate(hill, lim.a_min, s, x, l_rate, h, b.lo, b.hi);
+        let floor = activation_floor_rate(hill, lim.a_min + lim.window_margin, s, x, l_rate, h, b.lo, b.hi);
         intersect(&mut b, floor, f64::INFINITY);
     }
     let z = hill.normalised_active_force(phi, x);

@@ -9,10 +9,11 @@ use crate::sim::StepRecord;
 /// and alignment, rounded up).
 const ALLOCATION_OVERHEAD_BYTES: usize = 16;
 
-/// Bytes one in-memory record of a run takes: the struct, its eight vectors (four of `n`
-/// coordinates, four of `m` muscles, the load columns) and their allocations.
+/// Bytes one in-memory record of a run takes: the struct, its nine vectors (three of `n`
+/// coordinates, five of `m` muscles with static optimisation's activations, the load columns)
+/// and their allocations.
 pub fn record_bytes(n: usize, m: usize, load_columns: usize) -> usize {
-    std::mem::size_of::<StepRecord>() + 8 * (3 * n + 4 * m + load_columns) + 8 * ALLOCATION_OVERHEAD_BYTES
+    std::mem::size_of::<StepRecord>() + 8 * (3 * n + 5 * m + load_columns) + 9 * ALLOCATION_OVERHEAD_BYTES
 }
 
 /// Bytes this process may still allocate: the smaller of the system's available memory

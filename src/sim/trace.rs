@@ -48,6 +48,10 @@ pub struct StepRecord {
     /// posture, torque `RᵀΦ` and contractile lengths (NaN when that is infeasible, and on the
     /// records nobody asked it for: [`crate::report::so_distance::SoDistance`] computes it).
     pub so_distance: f64,
+    /// The activations static optimisation gives at that record (its `activation` cost, at
+    /// rest as OpenSim's), where [`crate::report::so_distance::SoDistance`] computed them;
+    /// empty elsewhere.
+    pub so_activation: DVec,
     /// External loads, one value per `load_<name>_…` column ([`crate::model::loads::Loads::column_names`]).
     pub loads: Vec<f64>,
     /// The actuators' actuations `f` (N·m or N; empty without actuators).
@@ -81,6 +85,7 @@ impl StepRecord {
             residual: 0.0,
             solve_us: 0.0,
             so_distance: 0.0,
+            so_activation: DVec::zeros(0),
             loads: Vec::new(),
             actuator_force: DVec::zeros(0),
             actuator_rate: DVec::zeros(0),

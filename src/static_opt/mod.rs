@@ -442,6 +442,12 @@ impl StaticOpt {
         StaticOpt { qp: QpBackends::new(backend), ..StaticOpt::default() }
     }
 
+    /// The activations of the last [`StaticOpt::solve`] with the `activation` cost (empty
+    /// before one).
+    pub fn activation(&self) -> &DVec {
+        &self.frame.activation
+    }
+
     /// The actuations `x_j F_opt,j` (N·m or N) of the last [`StaticOpt::solve`], one per
     /// actuator of its problem (empty without actuators).
     pub fn actuator_force(&self) -> &DVec {

@@ -642,3 +642,64 @@ fn a_run_that_stops_being_finite_fails_and_keeps_its_trajectory_up_to_then() {
     assert!(csv.lines().count() >= 2 && csv.starts_with("t_s,"), "header and at least one row");
     assert!(!out_dir.join("summary.json").exists(), "no summary for a failed run");
 }
+
+#[test]
+fn simulate_with_opensims_activation_cost_draws_the_activations_against_static_optimisation() {
+    // arm26 imported from OpenSim (its static optimisation: OpenSim's Σa²) along its IK motion:
+    // the run's activations beside static optimisation's at the same records.
+    let dir = tmp_dir("vs-static-opt");
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim");
+    let out = sinew(&[
+        "simulate",
+        data.join("arm26.osim").to_str().unwrap(),
+        "--motion",
+        data.join("arm26_InverseKinematics.mot").to_str().unwrap(),
+        "--t-end",
+        "0.3",
+        "--resolver",
+        "effort",
+        "--metabolics",
+        "none",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let bytes = std::fs::read(dir.join("activations_vs_static_opt.png")).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() > 10_000);
+    // The shoulder's own cost (Σ(F/F_max)²) has no activations of static optimisation to draw.
+    let dir = tmp_dir("no-vs-static-opt");
+    let p = problem_path("shoulder.json");
+    let out = sinew(&["simulate", p.to_str().unwrap(), "--t-end", "0.05", "-q", "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success());
+    assert!(dir.join("activations.png").exists() && !dir.join("activations_vs_static_opt.png").exists());
+}
+
+#[test]
+fn compare_along_a_motion_lists_what_the_closed_loop_chose_in_every_run() {
+    let dir = tmp_dir("compare-closed-loop");
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim");
+    let out = sinew(&[
+        "compare",
+        data.join("arm26.osim").to_str().unwrap(),
+        "--motion",
+        data.join("arm26_InverseKinematics.mot").to_str().unwrap(),
+        "--t-end",
+        "0.2",
+        "--resolvers",
+        "pinv,qp",
+        "--no-plots",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("compare.json")).unwrap()).unwrap();
+    let runs = c["runs"].as_array().unwrap();
+    assert!(runs.len() >= 2);
+    for r in runs.iter().filter(|r| r["resolver"] != "static_opt") {
+        let choices = r["closed_loop"]["choices"].as_array().expect("closed_loop.choices");
+        assert!(choices.iter().any(|x| x["setting"] == "reference.lowpass_hz" && x["value"] == 6.0), "{choices:?}");
+    }
+}

@@ -73,6 +73,7 @@ pub fn wide_limits(m: usize) -> Vec<sinew::model::MuscleLimits> {
             force_max_frac: 1e6,
             lengthening_max_per_l_opt: 1e6,
             lookahead_s: None,
+            window_margin: 0.0,
         };
         m
     ]

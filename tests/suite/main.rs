@@ -57,4 +57,5 @@ mod study_exo;
 mod study_hardening;
 mod study_jobs;
 mod tree;
+mod walk_closed_loop;
 mod wrapping;

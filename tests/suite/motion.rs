@@ -681,3 +681,44 @@ fn static_opt_cli_writes_reserve_columns_and_rejects_bad_reserves() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("--reserves") && e.contains("≥ 0"), "{e}");
 }
+
+#[test]
+fn a_resampled_motion_is_splined_at_its_files_rate_as_through_every_filtered_row() {
+    // The RRA kinematics, low-passed at 6 Hz, are resampled at their smallest step (19 µs) as
+    // OpenSim does: 50 times the file's rows. The spline through every row at the file's own
+    // step is the spline through all of them in value to round-off; in acceleration they
+    // differ by the filter's round-off at 52 kHz, which the spline through every row turns
+    // into noise (and its jerk into more: the closed loop took 2.4 times the evaluations).
+    let g = data("gait10dof18musc/subject_adjusted_Kinematics_q.sto");
+    let osim = data("gait10dof18musc/subject01.osim");
+    let p = ProblemSource::read(&osim).unwrap().with_motion(&g, Some(6.0)).validate().unwrap();
+    let m = p.reference.motion().unwrap();
+    let t = read_table(&g).unwrap();
+    let columns: Vec<Vec<f64>> = m
+        .coordinates
+        .iter()
+        .map(|c| {
+            let k = t.labels.iter().position(|l| l == c).unwrap();
+            let rotational = p.model.tree.motion_types()[m.coordinates.iter().position(|x| x == c).unwrap()]
+                == MotionType::Rotational;
+            t.columns[k].iter().map(|v| if rotational { v.to_radians() } else { *v }).collect()
+        })
+        .collect();
+    let f = Lowpass::new(6.0).filter_table(&t.time, &columns);
+    assert!(f.time.len() > 50 * t.time.len(), "resampled at the smallest step: {} rows", f.time.len());
+    let n = p.model.dof();
+    let mut s =
+        sinew::control::ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    let (mut dq, mut dqdd) = (0.0_f64, 0.0_f64);
+    for (j, c) in f.columns.iter().enumerate() {
+        let full = QuinticSpline::through(f.time.clone(), c);
+        for k in 0..400 {
+            let time = 0.5 + 1.5 * k as f64 / 400.0;
+            m.sample_at(time, &mut s);
+            let e = full.eval(time);
+            dq = dq.max((s.q[j] - e[0]).abs());
+            dqdd = dqdd.max((s.qdd[j] - e[2]).abs() / (1.0 + e[2].abs()));
+        }
+    }
+    assert!(dq < 1e-12 && dqdd < 1e-4, "value {dq} rad, acceleration {dqdd} (relative)");
+}

@@ -171,6 +171,7 @@ fn qp_respects_every_bound_and_meets_the_equation_whenever_feasible() {
                 force_max_frac: 0.6,
                 lengthening_max_per_l_opt: 2.0,
                 lookahead_s: None,
+                window_margin: 0.0,
             };
             let limits = vec![lim; m];
             let w = DVec::from_fn(m, |_, _| 0.5 + rng.uniform());
@@ -278,6 +279,7 @@ fn active_set_back_end_agrees_with_clarabel_on_model_states() {
                 force_max_frac: 0.6,
                 lengthening_max_per_l_opt: 2.0,
                 lookahead_s: None,
+                window_margin: 0.0,
             };
             let limits = vec![lim; m];
             let w = DVec::from_fn(m, |_, _| 0.5 + rng.uniform());

@@ -5,7 +5,7 @@
 
 use crate::common::*;
 use sinew::io::table::{format_table, TableKind};
-use sinew::output::opensim::{OpenSimResults, ACTIVATION_FILE, FORCE_FILE, MOTION_FILE};
+use sinew::output::opensim::{OpenSimResults, ACTIVATION_FILE, FORCE_FILE, MOTION_FILE, TRACKING_ERROR_FILE};
 use sinew::run::simulate::simulate;
 use sinew::sim::{Observer, RunInfo};
 use std::path::PathBuf;
@@ -49,18 +49,21 @@ fn opensim_results_stream_their_rows_and_write_the_same_tables() {
     assert!(used <= 3 * (steps.len() / 300 + 1), "{used} allocations for {} records", steps.len() - 1);
     assert_eq!(obs.len(), steps.len());
     let files = obs.commit().unwrap();
-    assert_eq!(files.len(), 3);
+    assert_eq!(files.len(), 4);
     // Byte for byte what the in-memory table writer gives.
     let time: Vec<f64> = steps.iter().map(|r| r.t).collect();
     let q: Vec<Vec<f64>> = steps.iter().map(|r| r.q.iter().map(|x| x.to_degrees()).collect()).collect();
     let a: Vec<Vec<f64>> = steps.iter().map(|r| r.activation.iter().copied().collect()).collect();
     let f: Vec<Vec<f64>> = steps.iter().map(|r| r.phi.iter().copied().collect()).collect();
+    // pErr.sto: desired minus actual, rad (OpenSim CMC's).
+    let e: Vec<Vec<f64>> = steps.iter().map(|r| r.q_ref.iter().zip(r.q.iter()).map(|(d, q)| d - q).collect()).collect();
     let joints = &run.trace.joint_names;
     let muscles = &run.trace.muscle_names;
     for (file, kind, labels, rows, title) in [
         (MOTION_FILE, TableKind::Motion, joints, &q, "motion"),
         (ACTIVATION_FILE, TableKind::Storage, muscles, &a, "activation"),
         (FORCE_FILE, TableKind::Storage, muscles, &f, "force"),
+        (TRACKING_ERROR_FILE, TableKind::Storage, joints, &e, "pErr"),
     ] {
         let want = format_table(&format!("{}_{title}", p.name), kind, labels, &time, rows);
         assert_eq!(std::fs::read_to_string(d.join(file)).unwrap(), want, "{file}");

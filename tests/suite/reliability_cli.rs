@@ -108,10 +108,10 @@ fn interrupt_leaves_no_temporary(signal: &str) {
         .spawn()
         .unwrap();
     let start = Instant::now();
-    while temporaries(&d).len() < 5 && start.elapsed() < Duration::from_secs(30) {
+    while temporaries(&d).len() < 6 && start.elapsed() < Duration::from_secs(30) {
         std::thread::sleep(Duration::from_millis(20));
     }
-    assert_eq!(temporaries(&d).len(), 5, "the run writes trajectory.csv, three OpenSim files and metabolics.sto");
+    assert_eq!(temporaries(&d).len(), 6, "the run writes trajectory.csv, four OpenSim files and metabolics.sto");
     let st = Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
     assert!(st.success());
     let status = child.wait().unwrap();

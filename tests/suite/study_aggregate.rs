@@ -75,6 +75,9 @@ fn done(h: &StudyHeader, index: usize, share_a: f64) -> RunRecord {
                 rms_error_m: None,
                 final_error_m: None,
                 max_error_m: None,
+                rms_error_per_coordinate: Vec::new(),
+                max_error_per_coordinate: Vec::new(),
+                coordinates: Vec::new(),
             },
             distribution: Distribution {
                 activation_share_entropy: 0.9,

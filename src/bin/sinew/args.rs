@@ -1,7 +1,7 @@
 //! Flags shared by several commands, and the argument parsers.
 
 use anyhow::{bail, Result};
-use sinew::io::problem::{ActuatorPatch, PatchError, ProblemSource};
+use sinew::io::problem::{ActuatorPatch, ClosedLoopPreparation, PatchError, ProblemSource};
 use sinew::model::MotionType;
 use sinew::sim::SimOptions;
 use sinew::Problem;
@@ -161,15 +161,17 @@ impl MotionArgs {
 
 impl RunArgs {
     /// The problem at `path` with the motion, the ExternalLoads, (along a motion) the window and
-    /// the actuators applied, validated once.
-    pub fn load(&self, path: &Path) -> Result<Problem> {
+    /// the actuators applied, prepared for a closed loop along its motion
+    /// ([`ProblemSource::for_closed_loop`]: what it chose is returned), validated once.
+    pub fn load(&self, path: &Path) -> Result<(Problem, ClosedLoopPreparation)> {
         let source = self.loads.apply(self.motion.apply(ProblemSource::read(path)?));
         let on_motion = matches!(source.file.reference, sinew::io::problem::ReferenceSpec::Motion { .. });
         let source = if on_motion { with_window(source, self.t_start, self.t_end)? } else { source };
         if !on_motion && self.t_start.is_some() {
             bail!("--t-start: applies to a motion (give one with --motion)");
         }
-        Ok(self.actuators.apply(source)?.validate()?)
+        let (source, prep) = self.actuators.apply(source)?.for_closed_loop();
+        Ok((source.validate()?, prep))
     }
 
     pub fn options(&self, p: &Problem) -> SimOptions {

@@ -17,7 +17,7 @@ pub fn run(
     args: &RunArgs,
     quiet: bool,
 ) -> Result<Report> {
-    let p = args.load(problem)?;
+    let (p, closed_loop) = args.load(problem)?;
     if resolvers.is_empty() {
         bail!("--resolvers: name at least one resolver");
     }
@@ -38,6 +38,10 @@ pub fn run(
         bar.done_one();
     }
     bar.finish();
+    // Each run's summary lists what the closed loop chose, as `simulate`'s does.
+    for s in runs.comparison.runs.iter_mut() {
+        s.closed_loop = closed_loop.reported();
+    }
     let tables = sinew::run::compare::motion_activation_tables(&p, reference_sto)?;
     sinew::run::compare::add_activation_rows(&mut runs, &tables);
     let wrote = if args.no_plots {

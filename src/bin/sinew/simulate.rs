@@ -27,7 +27,7 @@ pub fn run(
 ) -> Result<Report> {
     let clock = Instant::now();
     let request = sinew::report::metabolics::MetabolicsRequest::parse(metabolics, "--metabolics")?;
-    let p = args.load(problem)?;
+    let (p, closed_loop) = args.load(problem)?;
     let mut o = args.options(&p);
     o.resolver = resolver.unwrap_or(o.resolver);
     let dir = args.out_dir(format!("{}-{}", p.name, o.resolver));
@@ -60,10 +60,11 @@ pub fn run(
     let energy = energy.map(|e| e.commit()).transpose()?;
     let mut summary = summary.finish(&p, &run);
     summary.metabolics = energy;
+    summary.closed_loop = closed_loop.reported();
     let written = clock.elapsed().as_secs_f64();
     let wrote = if args.no_plots {
         format!(
-            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto{} to {}\n",
+            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} to {}\n",
             if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             dir.display()
         )
@@ -72,7 +73,7 @@ pub fn run(
         let trace = figures.into_trace();
         let files = sinew::output::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
         format!(
-            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto{} and {} figures to {}\n",
+            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} and {} figures to {}\n",
             if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             files.len(),
             dir.display()

@@ -12,6 +12,7 @@ mod muscles;
 mod reference;
 pub mod schema;
 mod settings;
+mod tracking;
 mod tree;
 
 use crate::control::Backstepping;
@@ -26,6 +27,7 @@ use checks::{check_path_component, Ctx};
 pub use reference::{with_motion, with_window};
 pub use schema::{ProblemFile, ReferenceSpec};
 use std::path::{Path, PathBuf};
+pub use tracking::{ClosedLoopChoice, ClosedLoopPreparation};
 pub(crate) use tree::motion_types;
 
 /// Largest accepted half-width of the random initial posture (deg): a full turn either way.

@@ -38,28 +38,26 @@ const B5: [f64; 6] = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0];
 /// Binomial coefficients C(4, i).
 const B4: [f64; 5] = [1.0, 4.0, 6.0, 4.0, 1.0];
 
+/// `[1, x, x², x³, x⁴, x⁵]`.
+#[inline]
+fn powers(x: f64) -> [f64; 6] {
+    let x2 = x * x;
+    let x3 = x2 * x;
+    [1.0, x, x2, x3, x2 * x2, x3 * x2]
+}
+
 /// Bernstein form of a quintic with control values `p` at `u`.
+#[inline]
 fn bernstein(p: &[f64; 6], u: f64) -> f64 {
-    let v = 1.0 - u;
-    let mut acc = 0.0;
-    let mut ui = 1.0;
-    for i in 0..6 {
-        acc += B5[i] * ui * v.powi(5 - i as i32) * p[i];
-        ui *= u;
-    }
-    acc
+    let (up, vp) = (powers(u), powers(1.0 - u));
+    (0..6).map(|i| B5[i] * up[i] * vp[5 - i] * p[i]).sum()
 }
 
 /// `d/du` of [`bernstein`]: `5 Σ C(4,i) (1−u)^{4−i} uⁱ (p_{i+1} − p_i)`.
+#[inline]
 fn bernstein_du(p: &[f64; 6], u: f64) -> f64 {
-    let v = 1.0 - u;
-    let mut acc = 0.0;
-    let mut ui = 1.0;
-    for i in 0..5 {
-        acc += B4[i] * ui * v.powi(4 - i as i32) * (p[i + 1] - p[i]);
-        ui *= u;
-    }
-    5.0 * acc
+    let (up, vp) = (powers(u), powers(1.0 - u));
+    5.0 * (0..5).map(|i| B4[i] * up[i] * vp[4 - i] * (p[i + 1] - p[i])).sum::<f64>()
 }
 
 /// The `u ∈ [0, 1]` at which the non-decreasing quintic with control values `p` equals

@@ -210,6 +210,11 @@ impl DeGroote2016 {
         D1 * D2 / (D2 * v + D3).hypot(1.0)
     }
 
+    /// `(f_V(ṽ), df_V/dṽ)`.
+    pub fn force_velocity_value_slope(&self, v: f64) -> (f64, f64) {
+        (self.force_velocity(v), self.force_velocity_slope(v))
+    }
+
     /// Inverse of [`Self::force_velocity`]: `ṽ = (sinh((f_V − d₄)/d₁) − d₃)/d₂`, defined for
     /// every `f_V` (±∞ only on overflow, far outside the muscle's range).
     pub fn force_velocity_inverse(&self, fv: f64) -> f64 {

@@ -575,6 +575,11 @@ impl Millard2012 {
         self.force_velocity.slope(v)
     }
 
+    /// `(f_V(ṽ), df_V/dṽ)` at one inversion of the Bézier parameter.
+    pub fn force_velocity_value_slope(&self, v: f64) -> (f64, f64) {
+        self.force_velocity.value_slope(v)
+    }
+
     /// Inverse of [`Self::force_velocity`]: the `ṽ` at which the multiplier is `fv`. Inside
     /// `[0, f_E]` the Bézier curve is inverted exactly (equal to OpenSim's
     /// `ForceVelocityInverseCurve`); beyond, the linear continuation is inverted, or — when the

@@ -290,6 +290,11 @@ impl Thelen2003 {
         self.force_velocity_slope_at(v, 1.0)
     }
 
+    /// `(f_V(ṽ), df_V/dṽ)`.
+    pub fn force_velocity_value_slope(&self, v: f64) -> (f64, f64) {
+        (self.force_velocity(v), self.force_velocity_slope(v))
+    }
+
     /// [`Self::force_velocity_inverse_at`] at full activation.
     pub fn force_velocity_inverse(&self, fv: f64) -> f64 {
         self.force_velocity_inverse_at(fv, 1.0)

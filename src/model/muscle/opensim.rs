@@ -31,6 +31,8 @@ pub trait Family {
     fn passive_force_length(&self, l: f64) -> f64;
     /// `f_V(ṽ)` (Thelen: at full activation).
     fn force_velocity(&self, v: f64) -> f64;
+    /// `(f_V(ṽ), df_V/dṽ)` (Thelen: at full activation).
+    fn force_velocity_value_slope(&self, v: f64) -> (f64, f64);
     /// `f_V⁻¹` (Thelen: at full activation).
     fn force_velocity_inverse(&self, fv: f64) -> f64;
     /// OpenSim's `minimum_activation`.
@@ -63,36 +65,40 @@ pub trait Family {
         if k == 0.0 || !v0.is_finite() {
             return v0;
         }
-        let g = |v: f64| a * self.force_velocity(v) + k * v - z;
-        // Bracket the root, then bisect (the curve is only C¹, so plain bisection is robust).
-        let (mut lo, mut hi) = (v0.clamp(-1.0, 1.0) - 1.0, v0.clamp(-1.0, 1.0) + 1.0);
-        let mut width = 2.0;
-        for _ in 0..MAX_ITER {
-            if g(lo) <= 0.0 {
-                break;
-            }
-            width *= 2.0;
-            lo -= width;
+        // The bracket from one evaluation: `f_V` is non-decreasing, so `g(v) ≤ g(v₀) − k(v₀ − v)`
+        // below `v₀` and `g(v) ≥ g(v₀) + k(v − v₀)` above it: the root lies between `v₀` and
+        // `v₀ − g(v₀)/k`. Then Newton's method kept inside the shrinking bracket, with a
+        // bisection step whenever Newton would leave it (`g` is C¹ and strictly increasing,
+        // `g′ = a f_V′ + k ≥ k > 0`).
+        let g0 = a * self.force_velocity(v0) + k * v0 - z;
+        if g0 == 0.0 {
+            return v0;
         }
+        let far = v0 - g0 / k;
+        let (mut lo, mut hi) = if g0 > 0.0 { (far, v0) } else { (v0, far) };
+        let mut v = v0;
         for _ in 0..MAX_ITER {
-            if g(hi) >= 0.0 {
-                break;
+            let (f, df) = self.force_velocity_value_slope(v);
+            let gv = a * f + k * v - z;
+            if gv == 0.0 {
+                return v;
             }
-            width *= 2.0;
-            hi += width;
-        }
-        for _ in 0..MAX_ITER {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
-                break;
-            }
-            if g(mid) < 0.0 {
-                lo = mid;
+            if gv < 0.0 {
+                lo = v;
             } else {
-                hi = mid;
+                hi = v;
+            }
+            let mut next = v - gv / (a * df + k);
+            if !(next > lo && next < hi) {
+                next = 0.5 * (lo + hi);
+            }
+            let step = (next - v).abs();
+            v = next;
+            if step <= 4.0 * f64::EPSILON * v.abs().max(1.0) || hi - lo <= 4.0 * f64::EPSILON * v.abs().max(1.0) {
+                break;
             }
         }
-        0.5 * (lo + hi)
+        v
     }
 }
 
@@ -115,6 +121,9 @@ macro_rules! forward_family {
         }
         fn force_velocity(&self, v: f64) -> f64 {
             <$t>::force_velocity(self, v)
+        }
+        fn force_velocity_value_slope(&self, v: f64) -> (f64, f64) {
+            <$t>::force_velocity_value_slope(self, v)
         }
         fn force_velocity_inverse(&self, fv: f64) -> f64 {
             <$t>::force_velocity_inverse(self, fv)

@@ -243,6 +243,9 @@ pub(crate) fn run_static_opt_variant(p: &Problem) -> RunOutcome {
                     rms_error_m: None,
                     final_error_m: None,
                     max_error_m: None,
+                    rms_error_per_coordinate: Vec::new(),
+                    max_error_per_coordinate: Vec::new(),
+                    coordinates: Vec::new(),
                 },
                 distribution: crate::report::Distribution {
                     activation_share_entropy: crate::report::normalised_entropy(&shares),
