@@ -23,7 +23,7 @@
 //! the model's coordinates is the boundary's ([`crate::io::motion`]).
 
 use super::ReferenceSample;
-use crate::math::{Lowpass, QuinticSpline};
+use crate::math::{Lowpass, QuinticFit, QuinticSpline};
 use std::path::PathBuf;
 
 /// The samples of a motion file in the model's coordinates (rad or m), before filtering.
@@ -85,11 +85,13 @@ impl Motion {
         };
         let knots = knot_rows(grid.len(), stride);
         let knot_times: Vec<f64> = knots.iter().map(|&r| grid[r]).collect();
+        // Every coordinate's spline through the same knots: one factorisation for all.
+        let fit = QuinticFit::new(knot_times);
         let splines: Vec<QuinticSpline> = table
             .iter()
             .map(|c| {
                 let y: Vec<f64> = knots.iter().map(|&r| c[r]).collect();
-                QuinticSpline::through(knot_times.clone(), &y)
+                fit.spline(&y)
             })
             .collect();
         let (first, last) = (find_index(&grid, window.0), find_index(&grid, window.1));

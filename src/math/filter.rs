@@ -38,12 +38,12 @@
 //! `f64::EPSILON`, as for any file whose times are printed to a few decimals — the padded
 //! table is first resampled at the smallest step `Δt_min` from its first time,
 //! `t₀ + k Δt_min` for `k = 0 … ⌊(t_end − t₀)/Δt_min⌋`, through the natural quintic
-//! interpolating spline of each column ([`QuinticSpline`], OpenSim's `resample(Δt_min, 5)`), and
+//! interpolating spline of each column ([`QuinticSpline`](super::QuinticSpline), OpenSim's `resample(Δt_min, 5)`), and
 //! filtered at that step. So the filtered table's rows, and the frames OpenSim's tools
 //! evaluate, lie on that grid (a 60 Hz file printed to 8 decimals drifts by ~1e-6 s over
 //! 5 s).
 
-use super::QuinticSpline;
+use super::QuinticFit;
 use crate::error::FieldError;
 use serde::{Deserialize, Serialize};
 
@@ -139,21 +139,49 @@ impl Lowpass {
     /// padding kept (module docs). `time` strictly increasing, every column as long.
     pub fn filter_table(&self, time: &[f64], columns: &[Vec<f64>]) -> FilteredTable {
         let pad = time.len() / 2;
-        let mut grid = pad_odd(time, pad);
-        let mut cols: Vec<Vec<f64>> = columns.iter().map(|c| pad_odd(c, pad)).collect();
-        let dt = min_step(&grid);
-        let len = grid.len();
-        if len > 1 && (grid[len - 1] - grid[0]) / (len - 1) as f64 - dt > f64::EPSILON {
-            let (t0, t1) = (grid[0], grid[len - 1]);
+        let padded = pad_odd(time, pad);
+        let dt = min_step(&padded);
+        let len = padded.len();
+        let uneven = len > 1 && (padded[len - 1] - padded[0]) / (len - 1) as f64 - dt > f64::EPSILON;
+        // Uneven times: every column's spline through the padded times (one factorisation for
+        // all), evaluated on the uniform grid.
+        let (grid, fit) = if uneven {
+            let (t0, t1) = (padded[0], padded[len - 1]);
             let rows = ((t1 - t0) / dt).floor() as usize + 1;
             let new: Vec<f64> = (0..rows).map(|k| t0 + k as f64 * dt).collect();
-            for c in cols.iter_mut() {
-                *c = QuinticSpline::through(grid.clone(), c).values_at_sorted(&new);
-            }
-            grid = new;
-        }
-        let mut views: Vec<&mut [f64]> = cols.iter_mut().map(|c| c.as_mut_slice()).collect();
-        self.passes(&mut views, dt);
+            (new, Some(QuinticFit::new(padded)))
+        } else {
+            (padded, None)
+        };
+        // Each column is independent: the columns are split between threads for a long table
+        // (the result is the same bit for bit whatever the split).
+        let work = |chunk: &[Vec<f64>]| -> Vec<Vec<f64>> {
+            let mut cols: Vec<Vec<f64>> = chunk
+                .iter()
+                .map(|c| {
+                    let y = pad_odd(c, pad);
+                    match &fit {
+                        Some(f) => f.spline(&y).values_at_sorted(&grid),
+                        None => y,
+                    }
+                })
+                .collect();
+            let mut views: Vec<&mut [f64]> = cols.iter_mut().map(|c| c.as_mut_slice()).collect();
+            self.passes(&mut views, dt);
+            cols
+        };
+        let threads = worker_threads(grid.len() * columns.len(), columns.len());
+        let cols: Vec<Vec<f64>> = if threads <= 1 {
+            work(columns)
+        } else {
+            let per = columns.len().div_ceil(threads);
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = columns.chunks(per).map(|chunk| scope.spawn(|| work(chunk))).collect();
+                // A worker that panicked re-raises its panic here, as the same work on this
+                // thread would.
+                handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+            })
+        };
         FilteredTable { time: grid, columns: cols, dt_s: dt }
     }
 
@@ -191,6 +219,19 @@ pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
     y
 }
 
+/// Samples (rows × columns) below which a table is filtered on the calling thread: a thread
+/// costs tens of microseconds, a sample a few nanoseconds.
+const PARALLEL_SAMPLES: usize = 200_000;
+
+/// Threads to filter `samples` values in `columns` columns with: one for a small table, else
+/// as many as the machine offers (at most one per column).
+fn worker_threads(samples: usize, columns: usize) -> usize {
+    if samples < PARALLEL_SAMPLES {
+        return 1;
+    }
+    std::thread::available_parallelism().map_or(1, |n| n.get()).min(columns).max(1)
+}
+
 /// The smallest step between consecutive times (`f64::INFINITY` for fewer than two).
 fn min_step(t: &[f64]) -> f64 {
     t.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min)
@@ -198,9 +239,9 @@ fn min_step(t: &[f64]) -> f64 {
 
 /// One pass of the cascade over each of `columns`, in place, each started in the state whose
 /// first `N` outputs equal its first `N` inputs (OpenSim's start, see the module docs). The
-/// columns run side by side, sample by sample: each recursion is a chain of dependent
-/// multiply–adds, and independent chains interleaved keep the processor busy. Signals of at
-/// most `N` samples are left as they are.
+/// columns run side by side: each recursion is a chain of dependent multiply–adds, and
+/// independent chains interleaved keep the processor busy. Signals of at most `N` samples are
+/// left as they are.
 fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
     let order: usize = sections.iter().map(Section::order).sum();
     // Outputs of the first `order` samples as an affine function of the initial state:
@@ -239,12 +280,78 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
             None => vec![0.0; order],
         });
     }
-    let len = columns.iter().map(|c| c.len()).max().unwrap_or(0);
-    for k in 0..len {
-        for (y, state) in columns.iter_mut().zip(states.iter_mut()) {
-            if y.len() > order && k < y.len() {
-                y[k] = step(sections, state, y[k]);
+    // The cascade section by section over whole columns (each section's outputs are the next
+    // one's inputs, so this is the sample-by-sample cascade to the bit), LANES columns of one
+    // length side by side with their delays in registers.
+    let mut live: Vec<(&mut [f64], &mut Vec<f64>)> = columns
+        .iter_mut()
+        .zip(states.iter_mut())
+        .filter(|(y, _)| y.len() > order)
+        .map(|(y, s)| (&mut **y, s))
+        .collect();
+    live.sort_by_key(|(y, _)| y.len());
+    let mut offset = 0;
+    for s in sections {
+        let mut rest = &mut live[..];
+        while !rest.is_empty() {
+            let len = rest[0].0.len();
+            let same = rest.iter().take(LANES).take_while(|(y, _)| y.len() == len).count();
+            let (group, tail) = rest.split_at_mut(if same == LANES { LANES } else { 1 });
+            if group.len() == LANES {
+                section_lanes::<LANES>(s, offset, group);
+            } else {
+                section_lanes::<1>(s, offset, group);
             }
+            rest = tail;
+        }
+        offset += s.order();
+    }
+}
+
+/// Columns filtered side by side by one section ([`section_lanes`]).
+const LANES: usize = 4;
+
+/// Section `s` over `W` columns of one length, in place, each with its delays at
+/// `state[offset..]` (updated): the recursion of [`step`] for that section.
+fn section_lanes<const W: usize>(s: &Section, offset: usize, group: &mut [(&mut [f64], &mut Vec<f64>)]) {
+    let [b0, b1, b2] = s.b;
+    let [a1, a2] = s.a;
+    let second = s.order() == 2;
+    let mut z0 = [0.0; W];
+    let mut z1 = [0.0; W];
+    let mut ys: [&mut [f64]; W] = std::array::from_fn(|_| &mut [][..]);
+    for (c, (y, state)) in group.iter_mut().enumerate() {
+        z0[c] = state[offset];
+        if second {
+            z1[c] = state[offset + 1];
+        }
+        ys[c] = &mut **y;
+    }
+    let len = ys[0].len();
+    if second {
+        for i in 0..len {
+            for c in 0..W {
+                let x = ys[c][i];
+                let out = b0 * x + z0[c];
+                z0[c] = b1 * x - a1 * out + z1[c];
+                z1[c] = b2 * x - a2 * out;
+                ys[c][i] = out;
+            }
+        }
+    } else {
+        for i in 0..len {
+            for c in 0..W {
+                let x = ys[c][i];
+                let out = b0 * x + z0[c];
+                z0[c] = b1 * x - a1 * out;
+                ys[c][i] = out;
+            }
+        }
+    }
+    for (c, (_, state)) in group.iter_mut().enumerate() {
+        state[offset] = z0[c];
+        if second {
+            state[offset + 1] = z1[c];
         }
     }
 }

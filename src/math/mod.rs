@@ -16,7 +16,7 @@ mod rng;
 pub use cubic_spline::CubicSpline;
 pub use dual::{Dual, Scalar};
 pub use filter::Lowpass;
-pub use quintic_spline::QuinticSpline;
+pub use quintic_spline::{QuinticFit, QuinticSpline};
 pub use rng::SplitMix64;
 
 /// Dense column vector of `f64` (joint or muscle space).

@@ -54,64 +54,7 @@ impl QuinticSpline {
     /// The spline through `y_k` at the strictly increasing times `t` (as many as `y`, at
     /// least one).
     pub fn through(t: Vec<f64>, y: &[f64]) -> Self {
-        let n = t.len();
-        assert!(n == y.len() && n >= 1, "QuinticSpline: {} times for {} samples", n, y.len());
-        if n == 1 {
-            return QuinticSpline { t, c: vec![[y[0], 0.0, 0.0, 0.0, 0.0, 0.0]] };
-        }
-        if n == 2 {
-            let slope = (y[1] - y[0]) / (t[1] - t[0]);
-            return QuinticSpline { t, c: vec![[y[0], slope, 0.0, 0.0, 0.0, 0.0]] };
-        }
-        // Rows 2k and 2k + 1: p‴ and p⁗ at knot k; unknowns 2k = d_k, 2k + 1 = s_k. Each row is
-        // scaled by the neighbouring intervals' h² (h³) so that its coefficients are O(1/h).
-        let mut a = BandedLu::zeros(2 * n, 3, 3);
-        let mut b = vec![0.0; 2 * n];
-        for k in 0..n {
-            for (order, row) in [(0usize, 2 * k), (1, 2 * k + 1)] {
-                // (interval, which end, sign): the right end of the interval before the knot
-                // minus the left end of the interval after it.
-                let mut parts: Vec<(usize, usize, f64)> = Vec::with_capacity(2);
-                if k > 0 {
-                    parts.push((k - 1, 2 + order, 1.0));
-                }
-                if k + 1 < n {
-                    parts.push((k, order, -1.0));
-                }
-                let hs: f64 = parts.iter().map(|&(i, _, _)| t[i + 1] - t[i]).sum::<f64>() / parts.len() as f64;
-                let scale = hs.powi(2 + order as i32);
-                for (i, end, sign) in parts {
-                    let e = end_derivatives(t[i + 1] - t[i])[end];
-                    let w = sign * scale;
-                    b[row] -= w * e[0] * (y[i + 1] - y[i]);
-                    for (col, coef) in [(2 * i, e[1]), (2 * i + 2, e[2]), (2 * i + 1, e[3]), (2 * i + 3, e[4])] {
-                        a.add(row, col, w * coef);
-                    }
-                }
-            }
-        }
-        let solved = a.factor();
-        debug_assert!(solved, "the natural quintic spline's system is regular for 3 or more knots");
-        a.solve(&mut b);
-        let c = (0..n - 1)
-            .map(|k| {
-                let h = t[k + 1] - t[k];
-                let (d0, s0, d1, s1) = (b[2 * k], b[2 * k + 1], b[2 * k + 2], b[2 * k + 3]);
-                let delta = y[k + 1] - y[k] - d0 * h - 0.5 * s0 * h * h;
-                let e = d1 - d0 - s0 * h;
-                let f = s1 - s0;
-                let (h2, h3) = (h * h, h * h * h);
-                [
-                    y[k],
-                    d0,
-                    0.5 * s0,
-                    10.0 * delta / h3 - 4.0 * e / h2 + f / (2.0 * h),
-                    -15.0 * delta / (h3 * h) + 7.0 * e / h3 - f / h2,
-                    6.0 * delta / (h3 * h2) - 3.0 * e / (h3 * h) + f / (2.0 * h3),
-                ]
-            })
-            .collect();
-        QuinticSpline { t, c }
+        QuinticFit::new(t).spline(y)
     }
 
     /// First and last sample times (s).
@@ -170,6 +113,109 @@ impl QuinticSpline {
             return self.c[0][0];
         }
         self.eval_inside(self.span().1)[0]
+    }
+}
+
+/// The natural quintic spline's system at fixed times, factored once, for the splines of many
+/// columns sampled at the same times (a motion table's coordinates): [`QuinticFit::spline`]
+/// costs one banded solve per column instead of a factorisation.
+#[derive(Clone, Debug)]
+pub struct QuinticFit {
+    t: Vec<f64>,
+    /// The factored system (three or more knots).
+    lu: Option<BandedLu>,
+    /// Per row of the system, its right-hand side as `Σ −coef · (y_{i+1} − y_i)` over the
+    /// (at most two) intervals `i` meeting at the row's knot.
+    rhs: Vec<[(usize, f64); 2]>,
+    /// How many of each row's two terms are used.
+    rhs_len: Vec<u8>,
+}
+
+impl QuinticFit {
+    /// The system for the strictly increasing times `t` (at least one).
+    pub fn new(t: Vec<f64>) -> Self {
+        let n = t.len();
+        assert!(n >= 1, "QuinticFit: no times");
+        if n < 3 {
+            return QuinticFit { t, lu: None, rhs: Vec::new(), rhs_len: Vec::new() };
+        }
+        // Rows 2k and 2k + 1: p‴ and p⁗ at knot k; unknowns 2k = d_k, 2k + 1 = s_k. Each row is
+        // scaled by the neighbouring intervals' h² (h³) so that its coefficients are O(1/h).
+        let mut a = BandedLu::zeros(2 * n, 3, 3);
+        let mut rhs = vec![[(0usize, 0.0); 2]; 2 * n];
+        let mut rhs_len = vec![0u8; 2 * n];
+        for k in 0..n {
+            for (order, row) in [(0usize, 2 * k), (1, 2 * k + 1)] {
+                // (interval, which end, sign): the right end of the interval before the knot
+                // minus the left end of the interval after it.
+                let mut parts: [(usize, usize, f64); 2] = [(0, 0, 0.0); 2];
+                let mut len = 0;
+                if k > 0 {
+                    parts[len] = (k - 1, 2 + order, 1.0);
+                    len += 1;
+                }
+                if k + 1 < n {
+                    parts[len] = (k, order, -1.0);
+                    len += 1;
+                }
+                let parts = &parts[..len];
+                let hs: f64 = parts.iter().map(|&(i, _, _)| t[i + 1] - t[i]).sum::<f64>() / len as f64;
+                let scale = hs.powi(2 + order as i32);
+                for (j, &(i, end, sign)) in parts.iter().enumerate() {
+                    let e = end_derivatives(t[i + 1] - t[i])[end];
+                    let w = sign * scale;
+                    rhs[row][j] = (i, w * e[0]);
+                    for (col, coef) in [(2 * i, e[1]), (2 * i + 2, e[2]), (2 * i + 1, e[3]), (2 * i + 3, e[4])] {
+                        a.add(row, col, w * coef);
+                    }
+                }
+                rhs_len[row] = len as u8;
+            }
+        }
+        let solved = a.factor();
+        debug_assert!(solved, "the natural quintic spline's system is regular for 3 or more knots");
+        QuinticFit { t, lu: Some(a), rhs, rhs_len }
+    }
+
+    /// The spline through `y_k` at this fit's times (as many values as times).
+    pub fn spline(&self, y: &[f64]) -> QuinticSpline {
+        let t = &self.t;
+        let n = t.len();
+        assert!(n == y.len(), "QuinticSpline: {} times for {} samples", n, y.len());
+        let Some(lu) = &self.lu else {
+            let c = if n == 1 {
+                vec![[y[0], 0.0, 0.0, 0.0, 0.0, 0.0]]
+            } else {
+                vec![[y[0], (y[1] - y[0]) / (t[1] - t[0]), 0.0, 0.0, 0.0, 0.0]]
+            };
+            return QuinticSpline { t: t.clone(), c };
+        };
+        let mut b = vec![0.0; 2 * n];
+        for (row, (terms, &len)) in self.rhs.iter().zip(&self.rhs_len).enumerate() {
+            for &(i, coef) in &terms[..len as usize] {
+                b[row] -= coef * (y[i + 1] - y[i]);
+            }
+        }
+        lu.solve(&mut b);
+        let c = (0..n - 1)
+            .map(|k| {
+                let h = t[k + 1] - t[k];
+                let (d0, s0, d1, s1) = (b[2 * k], b[2 * k + 1], b[2 * k + 2], b[2 * k + 3]);
+                let delta = y[k + 1] - y[k] - d0 * h - 0.5 * s0 * h * h;
+                let e = d1 - d0 - s0 * h;
+                let f = s1 - s0;
+                let (h2, h3) = (h * h, h * h * h);
+                [
+                    y[k],
+                    d0,
+                    0.5 * s0,
+                    10.0 * delta / h3 - 4.0 * e / h2 + f / (2.0 * h),
+                    -15.0 * delta / (h3 * h) + 7.0 * e / h3 - f / h2,
+                    6.0 * delta / (h3 * h2) - 3.0 * e / (h3 * h) + f / (2.0 * h3),
+                ]
+            })
+            .collect();
+        QuinticSpline { t: t.clone(), c }
     }
 }
 

@@ -129,3 +129,31 @@ fn printed_times_that_jitter_are_taken_as_they_are() {
         assert!((q - (2.0 * std::f64::consts::PI * t).sin()).abs() < 2e-3, "{t}: {q}");
     }
 }
+
+#[test]
+fn columns_filtered_together_equal_each_filtered_alone_bit_for_bit() {
+    // Uneven times (a 1 kHz table with one short step, as an RRA result): the filter resamples
+    // ~5.4 s of padded table at the 1e-4 s step, 54,000 rows × 9 columns, which the filter
+    // splits between threads and runs four columns side by side. Each column's result must
+    // not depend on its company.
+    let mut time: Vec<f64> = (0..2700).map(|k| k as f64 * 1e-3).collect();
+    time.insert(1001, 1.0001);
+    let columns: Vec<Vec<f64>> = (0..9)
+        .map(|c| time.iter().map(|t| (c as f64 + 1.0) * (3.0 * t + 0.2 * c as f64).sin() + 0.1 * t * t).collect())
+        .collect();
+    let f = Lowpass::new(6.0);
+    let together = f.filter_table(&time, &columns);
+    assert!(together.time.len() > 50_000, "{} rows", together.time.len());
+    for (c, col) in columns.iter().enumerate() {
+        let alone = f.filter_table(&time, std::slice::from_ref(col));
+        assert_eq!(alone.time, together.time);
+        assert!(
+            alone.columns[0].iter().zip(&together.columns[c]).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "column {c} differs when filtered with the others"
+        );
+    }
+    // And a smooth column keeps its shape away from the ends.
+    let k = together.time.iter().position(|t| *t >= 1.5).unwrap();
+    let expect = 1.0 * (3.0f64 * 1.5).sin() + 0.1 * 1.5 * 1.5;
+    assert!((together.columns[0][k] - expect).abs() < 1e-3, "{} vs {expect}", together.columns[0][k]);
+}

@@ -24,13 +24,36 @@ pub fn scale_curviness(curviness: f64) -> f64 {
     0.1 + 0.8 * curviness
 }
 
-/// One quintic Bézier segment: six control points.
+/// One quintic Bézier segment: six control points, and `x(u)`, `y(u)` tabulated at
+/// `u = k/TABLE_INTERVALS` for the start of each inversion (the Newton solve of `u(x)`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QuinticBezier {
     /// x coordinates of the control points.
     pub x: [f64; 6],
     /// y coordinates of the control points.
     pub y: [f64; 6],
+    x_table: Table,
+    y_table: Table,
+}
+
+/// Intervals of the table that starts an inversion `u(x)`: Newton then starts inside an
+/// interval of width `1/16` at the chord's estimate, a few iterations from round-off.
+const TABLE_INTERVALS: usize = 16;
+
+/// A quintic's values at `u = k/TABLE_INTERVALS`, `k = 0 … TABLE_INTERVALS`.
+type Table = [f64; TABLE_INTERVALS + 1];
+
+/// The values of the quintic with control values `p` at the table's `u`.
+fn table(p: &[f64; 6]) -> Table {
+    std::array::from_fn(|k| {
+        if k == 0 {
+            p[0]
+        } else if k == TABLE_INTERVALS {
+            p[5]
+        } else {
+            bernstein(p, k as f64 / TABLE_INTERVALS as f64)
+        }
+    })
 }
 
 /// Binomial coefficients C(5, i).
@@ -60,18 +83,23 @@ fn bernstein_du(p: &[f64; 6], u: f64) -> f64 {
     5.0 * (0..5).map(|i| B4[i] * up[i] * vp[4 - i] * (p[i + 1] - p[i])).sum::<f64>()
 }
 
-/// The `u ∈ [0, 1]` at which the non-decreasing quintic with control values `p` equals
-/// `target` (clamped to the segment's range): Newton's method kept inside a shrinking
-/// bracket, with a bisection step whenever Newton would leave it.
-fn solve_u(p: &[f64; 6], target: f64) -> f64 {
+/// The `u ∈ [0, 1]` at which the non-decreasing quintic with control values `p` (tabulated in
+/// `tab`, [`table`]) equals `target` (clamped to the segment's range): Newton's method kept
+/// inside a shrinking bracket, with a bisection step whenever Newton would leave it, started
+/// in the table's interval holding the target at the chord's estimate.
+fn solve_u(p: &[f64; 6], tab: &Table, target: f64) -> f64 {
     if target <= p[0] {
         return 0.0;
     }
     if target >= p[5] {
         return 1.0;
     }
-    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
-    let mut u = ((target - p[0]) / (p[5] - p[0])).clamp(0.0, 1.0);
+    // The interval k with tab[k] ≤ target < tab[k + 1] (the quintic is non-decreasing).
+    let k = tab[1..TABLE_INTERVALS].partition_point(|&v| v <= target);
+    let w = 1.0 / TABLE_INTERVALS as f64;
+    let (mut lo, mut hi) = (k as f64 * w, (k + 1) as f64 * w);
+    let span = tab[k + 1] - tab[k];
+    let mut u = if span > 0.0 { lo + w * ((target - tab[k]) / span).clamp(0.0, 1.0) } else { 0.5 * (lo + hi) };
     for _ in 0..MAX_ITER {
         let f = bernstein(p, u) - target;
         if f == 0.0 {
@@ -96,6 +124,11 @@ fn solve_u(p: &[f64; 6], target: f64) -> f64 {
 }
 
 impl QuinticBezier {
+    /// The segment with control points `(x_i, y_i)` (x and y non-decreasing along it).
+    pub fn from_points(x: [f64; 6], y: [f64; 6]) -> Self {
+        QuinticBezier { x, y, x_table: table(&x), y_table: table(&y) }
+    }
+
     /// The corner segment from `(x0, y0)` with slope `dydx0` to `(x1, y1)` with slope `dydx1`
     /// and corner parameter `c` (already scaled, see [`scale_curviness`]); OpenSim's
     /// `SegmentedQuinticBezierToolkit::calcQuinticBezierCornerControlPoints`.
@@ -117,23 +150,23 @@ impl QuinticBezier {
         }
         let (mx0, my0) = (x0 + c * (xc - x0), y0 + c * (yc - y0));
         let (mx1, my1) = (x1 + c * (xc - x1), y1 + c * (yc - y1));
-        Ok(QuinticBezier { x: [x0, mx0, mx0, mx1, mx1, x1], y: [y0, my0, my0, my1, my1, y1] })
+        Ok(QuinticBezier::from_points([x0, mx0, mx0, mx1, mx1, x1], [y0, my0, my0, my1, my1, y1]))
     }
 
     /// The same segment with x and y exchanged (the inverse curve).
     pub fn swapped(&self) -> Self {
-        QuinticBezier { x: self.y, y: self.x }
+        QuinticBezier { x: self.y, y: self.x, x_table: self.y_table, y_table: self.x_table }
     }
 
     /// `(y, dy/dx)` at the point of the segment whose abscissa is `x` (within the segment).
     fn value_slope(&self, x: f64) -> (f64, f64) {
-        let u = solve_u(&self.x, x);
+        let u = solve_u(&self.x, &self.x_table, x);
         (bernstein(&self.y, u), bernstein_du(&self.y, u) / bernstein_du(&self.x, u))
     }
 
     /// The abscissa of the point whose ordinate is `y` (y non-decreasing along the segment).
     fn x_at_y(&self, y: f64) -> f64 {
-        bernstein(&self.x, solve_u(&self.y, y))
+        bernstein(&self.x, solve_u(&self.y, &self.y_table, y))
     }
 }
 
