@@ -8,6 +8,7 @@ use crate::model::{BodyPoint, MotionType};
 use crate::problem::Problem;
 use crate::report::so_distance::SoDistance;
 use crate::resolver::make_resolver;
+use crate::sim::beside::observe_beside;
 use crate::sim::{
     run_loop_adaptive, InitialPosture, InitialState, LoopSettings, Observer, SimOptions, Simulation, StepRecord, Trace,
     TraceRecorder,
@@ -42,8 +43,9 @@ pub fn initial_posture(p: &Problem, seed: u64) -> Result<DVec> {
 
 /// Simulate `p` with options `o`, reporting every record to `obs` (nothing is kept in
 /// memory but the last record): the initial state by static optimisation at the initial
-/// posture, then [`crate::sim::run_loop`].
-pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Result<Simulation> {
+/// posture, then [`crate::sim::run_loop`], with `obs` on a thread beside the loop
+/// ([`crate::sim::beside`]: every record in order; its first error ends the run).
+pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut (dyn Observer + Send)) -> Result<Simulation> {
     if let Some(m) = p.reference.motion() {
         // The run lasts the motion: a motion shorter than one step is the motion's fault.
         let lasts = m.duration();
@@ -104,17 +106,23 @@ pub fn simulate_with(p: &Problem, o: &SimOptions, obs: &mut dyn Observer) -> Res
         resolver = make_resolver(o.resolver, &p.resolver);
     }
     let settings = LoopSettings { t_end_s: o.t_end_s, dt_s: o.dt_s, integrator: o.integrator };
-    // The `so_distance` the observers ask for, computed in front of them.
-    let mut obs = SoDistance::new(&p.model, &p.limits, p.static_opt.cost, obs).with_actuators(&p.actuators);
-    let out = run_loop_adaptive(cl, resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, &mut obs)?;
+    // The observers on a thread beside the loop, with the `so_distance` they ask for computed
+    // in front of them there.
+    let wants_records = obs.wants_records();
+    let (model, limits, cost, actuators) = (&p.model, &p.limits[..], p.static_opt.cost, &p.actuators);
+    let make = move || SoDistance::new(model, limits, cost, obs).with_actuators(actuators);
+    let (out, waited) = observe_beside(wants_records, make, |front| {
+        run_loop_adaptive(cl, resolver.as_mut(), &x, &settings, &o.adaptive, &p.name, front)
+    })?;
+    let waited_s = waited.as_secs_f64();
     Ok(Simulation {
         options: o.clone(),
         initial,
         trace: Trace { stats: out.stats.clone(), ..Trace::default() },
         stats: out.stats,
         last: out.last,
-        wall_time_s: out.wall_time_s,
-        recording_wall_time_s: out.recording_wall_time_s,
+        wall_time_s: out.wall_time_s + waited_s,
+        recording_wall_time_s: out.recording_wall_time_s + waited_s,
     })
 }
 

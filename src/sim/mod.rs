@@ -3,6 +3,7 @@
 //! the per-step record ([`trace`]), the observers that receive it ([`observer`]) and the
 //! memory a run kept in memory needs ([`memory`]).
 
+pub mod beside;
 pub mod closed_loop;
 pub mod dopri;
 pub mod initial;
@@ -290,7 +291,9 @@ pub struct Simulation {
     pub last: StepRecord,
     /// Wall time of the integration loop (s), the observers included.
     pub wall_time_s: f64,
-    /// Of `wall_time_s`, the time spent on the observers' behalf (s): their `record` calls
-    /// (writing files, building summaries) and the `so_distance` they ask for.
+    /// Of `wall_time_s`, the time the loop spent on the observers' behalf (s): handing the
+    /// records over to the observers' thread ([`beside`]; on one core, their `record` calls:
+    /// writing files, building summaries, the `so_distance` they ask for) and waiting for them
+    /// to finish after the last step.
     pub recording_wall_time_s: f64,
 }

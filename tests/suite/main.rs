@@ -36,6 +36,7 @@ mod muscle_contract_families;
 mod muscle_curves;
 mod muscle_families;
 mod numfmt;
+mod observe_beside;
 mod osim_elements;
 mod osim_import;
 mod osim_reading;

@@ -43,6 +43,12 @@ const TABLE_INTERVALS: usize = 16;
 /// A quintic's values at `u = k/TABLE_INTERVALS`, `k = 0 … TABLE_INTERVALS`.
 type Table = [f64; TABLE_INTERVALS + 1];
 
+/// A `u` whose value is within this many `ε` (times the segment's largest end value) of the
+/// target is the inverse: the quintic's own evaluation is no more accurate, so where it is
+/// flat (a toe region starting with zero slope) Newton's last, linearly converging, steps
+/// would only move `u` within what its value cannot tell apart.
+const RESIDUAL_EPS: f64 = 2.0;
+
 /// The values of the quintic with control values `p` at the table's `u`.
 fn table(p: &[f64; 6]) -> Table {
     std::array::from_fn(|k| {
@@ -86,7 +92,8 @@ fn bernstein_du(p: &[f64; 6], u: f64) -> f64 {
 /// The `u ∈ [0, 1]` at which the non-decreasing quintic with control values `p` (tabulated in
 /// `tab`, [`table`]) equals `target` (clamped to the segment's range): Newton's method kept
 /// inside a shrinking bracket, with a bisection step whenever Newton would leave it, started
-/// in the table's interval holding the target at the chord's estimate.
+/// in the table's interval holding the target at the chord's estimate, and ended when the
+/// value is the target to the quintic's resolution ([`RESIDUAL_EPS`]) or the step is round-off.
 fn solve_u(p: &[f64; 6], tab: &Table, target: f64) -> f64 {
     if target <= p[0] {
         return 0.0;
@@ -100,9 +107,10 @@ fn solve_u(p: &[f64; 6], tab: &Table, target: f64) -> f64 {
     let (mut lo, mut hi) = (k as f64 * w, (k + 1) as f64 * w);
     let span = tab[k + 1] - tab[k];
     let mut u = if span > 0.0 { lo + w * ((target - tab[k]) / span).clamp(0.0, 1.0) } else { 0.5 * (lo + hi) };
+    let resolution = RESIDUAL_EPS * f64::EPSILON * p[0].abs().max(p[5].abs());
     for _ in 0..MAX_ITER {
         let f = bernstein(p, u) - target;
-        if f == 0.0 {
+        if f.abs() <= resolution {
             return u;
         }
         if f < 0.0 {
