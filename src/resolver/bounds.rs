@@ -77,11 +77,13 @@ pub const FLOOR_FORCE_TOL: f64 = 1e-9;
 fn activation_floor_rate(hill: &HillMuscle, a_min: f64, s: f64, x: f64, l_rate: f64, h: f64, lo: f64, hi: f64) -> f64 {
     let floor = |u: f64| hill.force_at_activation(a_min, x - h * u, u);
     let g = |u: f64| hill.force(s + h * (l_rate + u)) - floor(u);
-    let (mut a, mut ga) = (lo, g(lo));
+    // G(lo), keeping the floor at lo for the bracket below.
+    let floor_lo = floor(lo);
+    let (mut a, mut ga) = (lo, hill.force(s + h * (l_rate + lo)) - floor_lo);
     if ga >= 0.0 || ga.is_nan() {
         return lo;
     }
-    let c = (hill.tendon_length(floor(lo)) - s) / h - l_rate;
+    let c = (hill.tendon_length(floor_lo) - s) / h - l_rate;
     let (mut b, mut gb) = if c > lo && c < hi { (c, g(c)) } else { (hi, g(hi)) };
     // NaN counts as not reached.
     let reached = |gv: f64| gv >= 0.0;
