@@ -248,9 +248,8 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
     // y = free + O s, with `O` the same for every column.
     let run = |state: &[f64], input: &[f64], out: &mut [f64]| {
         let mut st = state.to_vec();
-        for (k, x) in input.iter().enumerate() {
-            out[k] = step(sections, &mut st, *x);
-        }
+        out.copy_from_slice(input);
+        cascade(sections, &mut [(out, &mut st)]);
     };
     let mut o = nalgebra::DMatrix::<f64>::zeros(order, order);
     let zero_input = vec![0.0; order];
@@ -290,9 +289,15 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
         .map(|(y, s)| (&mut **y, s))
         .collect();
     live.sort_by_key(|(y, _)| y.len());
+    cascade(sections, &mut live);
+}
+
+/// The cascade of `sections` over each column, in place, from its delays (updated), section by
+/// section over whole columns, columns of one length `LANES` at a time (sorted by length).
+fn cascade(sections: &[Section], columns: &mut [(&mut [f64], &mut Vec<f64>)]) {
     let mut offset = 0;
     for s in sections {
-        let mut rest = &mut live[..];
+        let mut rest = &mut columns[..];
         while !rest.is_empty() {
             let len = rest[0].0.len();
             let same = rest.iter().take(LANES).take_while(|(y, _)| y.len() == len).count();
@@ -312,7 +317,8 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
 const LANES: usize = 4;
 
 /// Section `s` over `W` columns of one length, in place, each with its delays at
-/// `state[offset..]` (updated): the recursion of [`step`] for that section.
+/// `state[offset..]` (updated), in transposed direct form II:
+/// `y = b₀x + z₀`, `z₀ ← b₁x − a₁y + z₁`, `z₁ ← b₂x − a₂y` (first order: `z₀ ← b₁x − a₁y`).
 fn section_lanes<const W: usize>(s: &Section, offset: usize, group: &mut [(&mut [f64], &mut Vec<f64>)]) {
     let [b0, b1, b2] = s.b;
     let [a1, a2] = s.a;
@@ -354,27 +360,6 @@ fn section_lanes<const W: usize>(s: &Section, offset: usize, group: &mut [(&mut 
             state[offset + 1] = z1[c];
         }
     }
-}
-
-/// One sample through the cascade (transposed direct form II): `state` holds each section's
-/// delays (two for a second-order section, one for a first-order one), in order.
-fn step(sections: &[Section], state: &mut [f64], x: f64) -> f64 {
-    let mut v = x;
-    let mut k = 0;
-    for s in sections {
-        let [b0, b1, b2] = s.b;
-        let [a1, a2] = s.a;
-        let out = b0 * v + state[k];
-        if s.order() == 2 {
-            state[k] = b1 * v - a1 * out + state[k + 1];
-            state[k + 1] = b2 * v - a2 * out;
-        } else {
-            state[k] = b1 * v - a1 * out;
-        }
-        k += s.order();
-        v = out;
-    }
-    v
 }
 
 /// One section `H(z) = (b₀ + b₁z⁻¹ + b₂z⁻²)/(1 + a₁z⁻¹ + a₂z⁻²)` (first order: `b₂ = a₂ = 0`).
