@@ -718,7 +718,7 @@ fn static_opt<'py>(
             .map_err(py_err)?
             .ok_or_else(|| PyRuntimeError::new_err("interrupted"))?;
         let mut summary = StaticOptSummary::of(&p, m, &so);
-        let (energy, note) = request.static_opt(&p.model, m, &so).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let (energy, note) = request.static_opt(&p.model, &so).map_err(|e| PyValueError::new_err(e.to_string()))?;
         summary.metabolics = energy.as_ref().map(|t| t.summary());
         let reactions = requests
             .as_deref()

@@ -14,7 +14,6 @@
 //! ([`MetabolicsTable::labels`], [`MetabolicsTable::rows`]), and its summary
 //! ([`MetabolicsSummary`]: time-averaged power, W and W/kg).
 
-use crate::control::{Motion, ReferenceSample};
 use crate::error::FieldError;
 use crate::model::metabolics::{MetabolicModel, MetabolicsProbe, MuscleParameters, MuscleRates, MuscleState};
 use crate::model::{Model, Workspace};
@@ -115,12 +114,13 @@ impl MetabolicsTable {
     }
 }
 
-/// The muscle states of frame `k` of `so` (see the module docs) into `out`, after the
-/// geometry of that frame is in `ws`.
-fn frame_states(model: &Model, so: &MotionStaticOpt, k: usize, ws: &Workspace, out: &mut [MuscleState]) {
+/// The muscle states of frame `k` of `so` (see the module docs) into `out`, from the path
+/// lengths and rates of that frame's geometry pass.
+fn frame_states(model: &Model, so: &MotionStaticOpt, k: usize, out: &mut [MuscleState]) {
+    let (length, rate) = (&so.muscle_length_m[k], &so.muscle_length_rate_m_s[k]);
     for (i, (mu, x)) in model.muscles.iter().zip(out.iter_mut()).enumerate() {
         let h = &mu.hill;
-        let fibre = rigid_tendon_fibre(h, ws.kin.length[i], ws.kin.length_rate[i]);
+        let fibre = rigid_tendon_fibre(h, length[i], rate[i]);
         let a = so.activation[k][i];
         let active = fibre.active_force_n(h, a);
         *x = MuscleState {
@@ -135,28 +135,23 @@ fn frame_states(model: &Model, so: &MotionStaticOpt, k: usize, ws: &Workspace, o
     }
 }
 
-/// Each frame's metabolic rates of static optimisation `so` of `model` along `motion` (the
-/// run of [`crate::static_opt::along::static_opt_along`]), with metabolic model `settings`
-/// and per-muscle `parameters` (see [`MetabolicsProbe::for_model`]). The error is the
-/// probe's: invalid settings or parameters, or a muscle without what the model needs.
+/// Each frame's metabolic rates of static optimisation `so` of `model` (the run of
+/// [`crate::static_opt::along::static_opt_along`], whose path lengths and rates it reuses),
+/// with metabolic model `settings` and per-muscle `parameters` (see
+/// [`MetabolicsProbe::for_model`]). The error is the probe's: invalid settings or parameters,
+/// or a muscle without what the model needs.
 ///
 /// # Panics
-/// If `so` is not a run of `model` along `motion` (frames or muscles differ).
+/// If `so` is not a run of `model` (its muscles differ).
 pub fn static_opt_metabolics(
     model: &Model,
-    motion: &Motion,
     so: &MotionStaticOpt,
     settings: &MetabolicModel,
     parameters: &BTreeMap<String, MuscleParameters>,
 ) -> Result<MetabolicsTable, FieldError> {
     let probe = MetabolicsProbe::for_model(settings, model, parameters)?;
-    let (n, m, frames) = (model.dof(), model.n_muscles(), so.time.len());
-    assert!(
-        so.muscle_names.len() == m && frames <= motion.time.len(),
-        "a static optimisation of this model and motion"
-    );
-    let mut ws = Workspace::new(model);
-    let mut sample = ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    let (m, frames) = (model.n_muscles(), so.time.len());
+    assert!(so.muscle_names.len() == m, "a static optimisation of this model");
     let mut states = vec![MuscleState::default(); m];
     let mut rates = probe.rates();
     let mut table = MetabolicsTable {
@@ -170,10 +165,7 @@ pub fn static_opt_metabolics(
         muscle_mass_kg: probe.muscle_masses_kg(),
     };
     for k in 0..frames {
-        // The frame's q, q̇ and geometry exactly as static optimisation's FrameSolver::solve.
-        motion.sample_into(so.time[k] - motion.time[0], &mut sample);
-        model.muscle_geometry_into(&sample.q, &sample.qd, &mut ws);
-        frame_states(model, so, k, &ws, &mut states);
+        frame_states(model, so, k, &mut states);
         probe.evaluate_into(&states, &mut rates);
         table.muscles.push(rates.muscles.clone());
         table.basal_w.push(rates.basal_w);
@@ -213,24 +205,23 @@ impl MetabolicsRequest {
         })
     }
 
-    /// The metabolics of static optimisation `so` along `motion` for this request (each
-    /// muscle's own parameters), and a note when the default was skipped. The error names
-    /// what a named model lacks.
+    /// The metabolics of static optimisation `so` for this request (each muscle's own
+    /// parameters), and a note when the default was skipped. The error names what a named
+    /// model lacks.
     pub fn static_opt(
         &self,
         model: &Model,
-        motion: &Motion,
         so: &MotionStaticOpt,
     ) -> Result<(Option<MetabolicsTable>, Option<String>), FieldError> {
         let none = BTreeMap::new();
         match self {
             MetabolicsRequest::Off => Ok((None, None)),
-            MetabolicsRequest::Named(m) => static_opt_metabolics(model, motion, so, m, &none)
+            MetabolicsRequest::Named(m) => static_opt_metabolics(model, so, m, &none)
                 .map(|t| (Some(t), None))
                 .map_err(|FieldError { field, reason }| FieldError::new(format!("{}: {field}", m.name()), reason)),
             MetabolicsRequest::Default => {
                 let m = MetabolicModel::default();
-                match static_opt_metabolics(model, motion, so, &m, &none) {
+                match static_opt_metabolics(model, so, &m, &none) {
                     Ok(t) => Ok((Some(t), None)),
                     Err(FieldError { field, reason }) => {
                         Ok((None, Some(format!("warning: no metabolics ({}: {field}: {reason})", m.name()))))

@@ -97,6 +97,10 @@ pub struct MotionStaticOpt {
     /// Their generalized force `D(q) f` per frame and coordinate (N·m or N); empty without
     /// actuators.
     pub actuator_torque: Vec<Vec<f64>>,
+    /// Each muscle's path length `L` per frame (m), from the frame's geometry pass.
+    pub muscle_length_m: Vec<Vec<f64>>,
+    /// Each muscle's path lengthening rate `L̇` per frame (m/s), from the same pass.
+    pub muscle_length_rate_m_s: Vec<Vec<f64>>,
     /// The frames that failed.
     pub failures: Vec<FrameFailure>,
     /// Wall time of the frame loop (s).
@@ -368,6 +372,8 @@ pub fn static_opt_along_until(
         actuator_control: per_actuator(na),
         actuator_force: per_actuator(na),
         actuator_torque: per_actuator(n),
+        muscle_length_m: vec![vec![0.0; m]; frames],
+        muscle_length_rate_m_s: vec![vec![0.0; m]; frames],
         failures: Vec::new(),
         wall_time_s: 0.0,
     };
@@ -382,6 +388,8 @@ pub fn static_opt_along_until(
         out.force[r].copy_from_slice(fs.solution.force.as_slice());
         out.activation[r].copy_from_slice(fs.solution.activation.as_slice());
         out.torque_residual[r] = fs.torque_residual;
+        out.muscle_length_m[r].copy_from_slice(fs.ws.kin.length.as_slice());
+        out.muscle_length_rate_m_s[r].copy_from_slice(fs.ws.kin.length_rate.as_slice());
         if let Some(row) = out.actuator_control.get_mut(r) {
             row.copy_from_slice(fs.solution.actuator_control.as_slice());
             out.actuator_force[r].copy_from_slice(fs.solution.actuator_force.as_slice());

@@ -324,8 +324,20 @@ fn static_opt_metabolics_along_arm26s_motion() {
     use std::collections::BTreeMap;
     let (p, so) = arm26_static_opt();
     let motion = p.reference.motion().unwrap();
+    // The path lengths and rates the static optimisation keeps (and the metabolics reuse) are
+    // a fresh pass of its geometry at each frame's q and q̇, to the bit.
+    let n = p.model.dof();
+    let mut sample =
+        sinew::control::ReferenceSample { q: vec![0.0; n], qd: vec![0.0; n], qdd: vec![0.0; n], qddd: vec![0.0; n] };
+    let mut ws = sinew::model::Workspace::new(&p.model);
+    for (k, &t) in so.time.iter().enumerate() {
+        motion.sample_into(t - motion.time[0], &mut sample);
+        p.model.muscle_geometry_into(&sample.q, &sample.qd, &mut ws);
+        assert_eq!(so.muscle_length_m[k], ws.kin.length.as_slice(), "frame {k}");
+        assert_eq!(so.muscle_length_rate_m_s[k], ws.kin.length_rate.as_slice(), "frame {k}");
+    }
     let none = BTreeMap::new();
-    let t = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::default(), &none).unwrap();
+    let t = static_opt_metabolics(&p.model, &so, &MetabolicModel::default(), &none).unwrap();
     let m = p.model.n_muscles();
     assert_eq!(t.model, "umberger2010");
     assert_eq!(t.labels().len(), m + 1);
@@ -365,24 +377,24 @@ fn static_opt_metabolics_along_arm26s_motion() {
 
     // Basal off: the total is the muscles' sum; Bhargava 2004 runs the same way.
     let off = MetabolicModel::Umberger2010(Umberger2010 { basal_rate_on: false, ..Umberger2010::default() });
-    let t0 = static_opt_metabolics(&p.model, motion, &so, &off, &none).unwrap();
+    let t0 = static_opt_metabolics(&p.model, &so, &off, &none).unwrap();
     for (k, row) in t0.rows().iter().enumerate() {
         assert!((row[m] - (rows[k][m] - t.basal_w[k])).abs() <= 1e-9, "frame {k}");
     }
-    let b = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::Bhargava2004(Bhargava2004::default()), &none)
-        .unwrap();
+    let b =
+        static_opt_metabolics(&p.model, &so, &MetabolicModel::Bhargava2004(Bhargava2004::default()), &none).unwrap();
     assert!(b.total_w.iter().all(|v| *v > b.basal_w[0]));
 
     // Per-muscle parameters by name (and `*`): a slow-twitch BRA costs less heat.
     let mut slow = BTreeMap::new();
     slow.insert("BRA".to_string(), MuscleParameters { ratio_slow_twitch_fibers: 0.9, ..MuscleParameters::default() });
-    let ts = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::default(), &slow).unwrap();
+    let ts = static_opt_metabolics(&p.model, &so, &MetabolicModel::default(), &slow).unwrap();
     let heat = |t: &sinew::report::metabolics::MetabolicsTable| {
         t.muscles.iter().map(|ms| ms[bra].activation_maintenance_w).sum::<f64>()
     };
     assert!(heat(&ts) < heat(&t));
     slow.insert("biceps".to_string(), MuscleParameters::default());
-    let e = static_opt_metabolics(&p.model, motion, &so, &MetabolicModel::default(), &slow).unwrap_err();
+    let e = static_opt_metabolics(&p.model, &so, &MetabolicModel::default(), &slow).unwrap_err();
     assert_eq!(e.field, "parameters.biceps");
 }
 
@@ -448,14 +460,7 @@ fn static_opt_writes_the_metabolics_of_its_frames_and_none_leaves_the_rest_uncha
     assert!(String::from_utf8_lossy(&out.stdout).contains("metabolic power (umberger2010"));
     // metabolics.sto is the library's table of the same static optimisation, to its digits.
     let (p, so) = arm26_static_opt();
-    let t = static_opt_metabolics(
-        &p.model,
-        p.reference.motion().unwrap(),
-        &so,
-        &MetabolicModel::default(),
-        &Default::default(),
-    )
-    .unwrap();
+    let t = static_opt_metabolics(&p.model, &so, &MetabolicModel::default(), &Default::default()).unwrap();
     let table = sinew::io::table::read_table(&dir.join("metabolics.sto")).unwrap();
     assert_eq!(table.labels, t.labels());
     assert_eq!(table.time.len(), t.time.len());

@@ -25,7 +25,7 @@ fn variant<'a>(r: &'a StudyReport, name: &str) -> &'a VariantReport {
 fn direct_metabolic_w(model: &str) -> f64 {
     let p = g10_walk(model);
     let so = sinew::static_optimization(&p, &MotionStaticOptSettings::default()).unwrap();
-    let (t, _) = MetabolicsRequest::Default.static_opt(&p.model, p.reference.motion().unwrap(), &so).unwrap();
+    let (t, _) = MetabolicsRequest::Default.static_opt(&p.model, &so).unwrap();
     t.unwrap().summary().mean_total_w
 }
 

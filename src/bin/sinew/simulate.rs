@@ -39,7 +39,9 @@ pub fn run(
     // Unknown point loads: first the run without them, for the points' undisturbed paths.
     let mut summary =
         SummaryBuilder::new(&p, &o).with_nominal_paths(sinew::run::simulate::nominal_point_paths(&p, &o)?);
-    let mut figures = Decimated::new(FIGURE_RECORDS);
+    // The figures' thinned trace and the `so_distance` it asks for; without figures only the
+    // first and the last record.
+    let mut figures = Decimated::new(if args.no_plots { 2 } else { FIGURE_RECORDS });
     let mut bar = StepBar::new(!quiet);
     let mut opensim = OpenSimResults::new(&p.model, &dir, &p.name);
     let (energy, energy_note) = request.run(&p.model)?;
@@ -62,13 +64,7 @@ pub fn run(
     summary.metabolics = energy;
     summary.closed_loop = closed_loop.reported();
     let written = clock.elapsed().as_secs_f64();
-    let wrote = if args.no_plots {
-        format!(
-            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} to {}\n",
-            if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
-            dir.display()
-        )
-    } else {
+    let wrote = if !args.no_plots {
         let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
         let trace = figures.into_trace();
         let files = sinew::output::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
@@ -76,6 +72,12 @@ pub fn run(
             "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} and {} figures to {}\n",
             if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             files.len(),
+            dir.display()
+        )
+    } else {
+        format!(
+            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} to {}\n",
+            if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             dir.display()
         )
     };

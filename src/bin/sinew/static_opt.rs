@@ -52,7 +52,7 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
         .transpose()?;
     // Metabolic rates of every frame (the default is skipped, with a note, when a muscle
     // lacks what it needs).
-    let (energy, note) = metabolic.static_opt(&p.model, m, &so)?;
+    let (energy, note) = metabolic.static_opt(&p.model, &so)?;
     let computed = clock.elapsed().as_secs_f64();
     // The figure is drawn while the tables are written.
     let title = format!("Static optimization activations, {}", p.name);

@@ -194,7 +194,7 @@ pub(crate) fn run_static_opt_variant(p: &Problem) -> RunOutcome {
             )
             .map_err(|e| e.to_string())?;
             let (energy, _) = crate::report::metabolics::MetabolicsRequest::Default
-                .static_opt(&p.model, motion, &so)
+                .static_opt(&p.model, &so)
                 .map_err(|e| format!("{}: {}", e.field, e.reason))?;
             let summary = crate::report::static_opt::StaticOptSummary::of(p, motion, &so);
             let (frames, m) = (so.time.len(), p.model.n_muscles());
