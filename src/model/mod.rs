@@ -300,6 +300,16 @@ impl Model {
         }
     }
 
+    /// The muscle lengths `L(q)` alone into `ws.kin.length` (the joint frames into
+    /// `ws.frames`): the lengths of [`Model::muscle_geometry_into`], bit for bit, without the
+    /// moment arms (`ws.kin`'s other fields are left as they were).
+    pub fn muscle_lengths_into(&self, q: &[f64], ws: &mut Workspace) {
+        self.tree.frames_into(q, &mut ws.frames);
+        for (i, mu) in self.muscles.iter().enumerate() {
+            ws.kin.length[i] = mu.geometry.length(q, &ws.frames, &mut ws.path_real);
+        }
+    }
+
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual
     /// frames of the last [`Model::evaluate_into`] (whose tangent is `q̇`).
     #[allow(clippy::too_many_arguments)]

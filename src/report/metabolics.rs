@@ -285,7 +285,6 @@ pub struct RunMetabolics<'a> {
     name: &'static str,
     taus: Vec<(f64, f64)>,
     ws: Workspace,
-    zero: Vec<f64>,
     window: Vec<RunSample>,
     states: Vec<MuscleState>,
     rates: crate::model::metabolics::MetabolicRates,
@@ -312,7 +311,6 @@ impl<'a> RunMetabolics<'a> {
             name: settings.name(),
             taus: model.muscles.iter().map(|mu| activation_time_constants_s(mu.hill.family())).collect(),
             ws: Workspace::new(model),
-            zero: vec![0.0; model.dof()],
             window: Vec::with_capacity(3),
             states: vec![MuscleState::default(); m],
             rates,
@@ -384,7 +382,7 @@ impl<'a> RunMetabolics<'a> {
     fn evaluate(&mut self, k: usize, lo: usize, hi: usize) -> f64 {
         let (s, a, b) = (&self.window[k], &self.window[lo], &self.window[hi]);
         let dt = b.t - a.t;
-        self.model.muscle_geometry_into(&s.q, &self.zero, &mut self.ws);
+        self.model.muscle_lengths_into(&s.q, &mut self.ws);
         for (i, (mu, x)) in self.model.muscles.iter().zip(self.states.iter_mut()).enumerate() {
             let h = &mu.hill;
             let act = s.activation[i].clamp(0.0, 1.0);

@@ -434,6 +434,17 @@ def time_along(a, model_path, coords, work):
     print(f"OpenSim 4.6 StaticOptimization of this model along {a.timed_motion} every {a.timed_step * 1e3:g} ms: "
           f"{len(t)} frames in {seconds:.3f} s ({1e3 * seconds / max(len(t), 1):.3f} ms per frame, "
           f"{seconds / span:.3f} s per s of motion)")
+    end_to_end(a, seconds)
+
+
+def end_to_end(a, opensim_seconds):
+    """With `--sinew-seconds`: the whole sinew process (timed by the caller) against OpenSim's
+    tool run alone (`AnalyzeTool.run()`: without the interpreter, `import opensim` and the
+    model's loading, so the ratio is a lower bound of the end-to-end one)."""
+    if a.sinew_seconds is None:
+        return
+    print(f"end to end: {a.sinew_label or 'sinew'} whole process {a.sinew_seconds:.4f} s; "
+          f"OpenSim AnalyzeTool.run() {opensim_seconds:.3f} s: {opensim_seconds / a.sinew_seconds:.0f}x")
 
 
 def motion_mode(a):
@@ -462,6 +473,7 @@ def motion_mode(a):
             worst_rms, worst_da = max(worst_rms, rms), max(worst_da, mx)
             print(f"  {n:<12} {rms:>9.4f} {mx:>9.4f}")
         print(f"max |Δa| = {worst_da:.3e}, worst RMS = {worst_rms:.3e} (tol {a.tol} on the RMS per muscle)")
+        end_to_end(a, seconds)
         return 1 if worst_rms > a.tol else 0
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -479,6 +491,10 @@ def main():
     ap.add_argument("--lowpass-hz", type=float, help="low-pass the motion as OpenSim's AnalyzeTool does (motion mode)")
     ap.add_argument("--timed-motion", help="posture mode: also time OpenSim's StaticOptimization along this .mot")
     ap.add_argument("--timed-step", type=float, default=0.01, help="resampling step of --timed-motion (s)")
+    ap.add_argument("--sinew-seconds", type=float,
+                    help="the whole sinew process that made the compared files (s, timed by the caller): "
+                         "prints its ratio to OpenSim's tool run")
+    ap.add_argument("--sinew-label", help="what --sinew-seconds timed (for the printed line)")
     ap.add_argument("--tol", type=float, default=0.03)
     ap.add_argument("--convergence", type=float, default=1e-10,
                     help="OpenSim's optimizer convergence criterion (its default is 1e-4; 1e-10 for the exact optimum)")
@@ -487,6 +503,8 @@ def main():
     a = ap.parse_args()
     if not (a.timed_step > 0 and math.isfinite(a.timed_step)):
         raise SystemExit(f"--timed-step: must be positive and finite, got {a.timed_step}")
+    if a.sinew_seconds is not None and not (a.sinew_seconds > 0 and math.isfinite(a.sinew_seconds)):
+        raise SystemExit(f"--sinew-seconds: must be positive and finite, got {a.sinew_seconds}")
     osim.Logger.setLevelString("error")
     if a.osim or a.motion:
         if a.timed_motion:

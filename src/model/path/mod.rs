@@ -222,6 +222,24 @@ impl Geometry {
         walk(&scratch.nodes, |node, w| accumulate_point(tree, q, f, points, node, w, arms))
     }
 
+    /// Length `L(q)` (m) alone at the configuration whose frames are `f`: the number
+    /// [`Geometry::length_and_arms`] returns, bit for bit, without the moment arms.
+    pub fn length(&self, q: &[f64], f: &Frames<f64>, scratch: &mut PathScratch<f64>) -> f64 {
+        match self {
+            Geometry::ConstantArms { length_at_zero, moment_arms } => {
+                let mut l = *length_at_zero;
+                for (j, r) in moment_arms.iter().enumerate() {
+                    l -= *r * q[j];
+                }
+                l
+            }
+            Geometry::Path(_) | Geometry::Wrapped { .. } => {
+                self.nodes_into(q, f, scratch);
+                walk(&scratch.nodes, |_, _| {})
+            }
+        }
+    }
+
     /// The forces a unit tension applies along the path at the frames `f` of `q`: at every
     /// node `k` (a path or tangent point at `x_k` on its frame) the force `−w_k = ê_out − ê_in`
     /// (N per N of tension; each straight segment pulls its two ends toward each other, a
