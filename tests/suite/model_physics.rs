@@ -222,3 +222,22 @@ fn straight_muscle_arm_equals_axis_component_of_d_cross_f() {
         }
     }
 }
+
+/// The path lengths alone (`muscle_lengths_into`, what the run's metabolics evaluate) are the
+/// lengths of the full geometry pass to the bit, over wrapped (arm26: cylinders and
+/// ellipsoids), conditional and moving points (leg6dof9musc) and constant-arm muscles.
+#[test]
+fn lengths_alone_equal_the_full_geometry_pass() {
+    for name in ["arm26.json", "leg6dof9musc.json", "shoulder.json", "planar_arm.json"] {
+        let p = load(name);
+        let n = p.model.dof();
+        let (mut full, mut alone) = (sinew::model::Workspace::new(&p.model), sinew::model::Workspace::new(&p.model));
+        let mut rng = SplitMix64::new(7);
+        for _ in 0..STATES {
+            let q = random_vectors(&mut rng, n, 1.5);
+            p.model.muscle_geometry_into(&q, &vec![0.0; n], &mut full);
+            p.model.muscle_lengths_into(&q, &mut alone);
+            assert_eq!(full.kin.length.as_slice(), alone.kin.length.as_slice(), "{name} at q = {q:?}");
+        }
+    }
+}

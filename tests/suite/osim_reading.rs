@@ -502,3 +502,41 @@ fn joints_and_path_points_on_a_body_s_offset_frames_place_as_opensim_does() {
     assert_eq!(origins(&a), origins(&b));
     assert_ne!(origins(&a), origins(&import(&dp).problem));
 }
+
+/// The rest of OpenSim's model collection (`tests/data/opensim/collection`, issue 31) imports
+/// and validates with its coordinates and muscles, and the actuation test names exactly the
+/// coordinates no muscle drives (floating bases, the free ball, the muscle-less arms); the CI
+/// job compares each with OpenSim 4.6 (M, c, g, lengths, moment arms). The wrist's deprecated
+/// muscle class is refused by name, with the way to drop it.
+#[test]
+fn the_rest_of_opensims_collection_imports_and_names_what_no_muscle_drives() {
+    let pelvis = "pelvis_tilt, pelvis_list, pelvis_rotation, pelvis_tx, pelvis_ty, pelvis_tz";
+    let arms = "arm_flex_r, arm_add_r, arm_rot_r, elbow_flex_r, pro_sup_r, arm_flex_l, arm_add_l, arm_rot_l, \
+                elbow_flex_l, pro_sup_l";
+    let cases: [(&str, usize, usize, Option<String>); 8] = [
+        ("gait2354_simbody", 23, 54, Some(format!("{pelvis}, mtp_angle_r, mtp_angle_l"))),
+        ("Hamner2010", 29, 92, Some(format!("{pelvis}, {arms}"))),
+        ("SoccerKickingModel", 10, 9, Some("turn, ball_rx, ball_ry, ball_rz, ball_tx, ball_ty, ball_tz".into())),
+        ("DynamicJumperModel", 19, 54, Some(pelvis.into())),
+        ("ToyLandingModel", 15, 70, Some("pelvis_ty, pelvis_tz".into())),
+        ("ToyKneeLigment_4.0", 6, 9, Some("pelvis_tx, pelvis_ty, pelvis_tz".into())),
+        ("leg39", 6, 9, Some("pelvis_tx, pelvis_ty, pelvis_tz".into())),
+        ("Tug_of_War_Millard", 1, 2, None),
+    ];
+    for (name, dof, muscles, undriven) in cases {
+        let path = data(&format!("collection/{name}.osim"));
+        let imp = import_file(&path, &ImportOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let p = validated(imp.problem, &path);
+        assert_eq!((p.model.dof(), p.model.n_muscles()), (dof, muscles), "{name}");
+        match (sinew::run::actuation::check_actuated(&p), undriven) {
+            (Ok(()), None) => {}
+            (Err(e), Some(list)) => {
+                let e = e.to_string();
+                assert!(e.contains(&format!("coordinates {list} at the default pose")), "{name}: {e}");
+            }
+            (r, u) => panic!("{name}: {r:?}, expected undriven {u:?}"),
+        }
+    }
+    let e = import_file(&data("collection/wrist.osim"), &ImportOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("Schutte1993Muscle_Deprecated[FCR]") && e.contains("--skip-unsupported"), "{e}");
+}
