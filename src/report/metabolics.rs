@@ -233,7 +233,8 @@ impl MetabolicsRequest {
 }
 
 /// OpenSim's first-order activation dynamics time constants (activation, deactivation; s)
-/// of a muscle family's defaults: `Thelen2003Muscle` 15 ms / 50 ms,
+/// of a muscle family's defaults: `Thelen2003Muscle` 15 ms / 50 ms, `Schutte1993Muscle_Deprecated`
+/// 11 ms / 68 ms (its own dynamics at full excitation and at rest),
 /// `DeGrooteFregly2016Muscle` 15 ms / 60 ms, and `MuscleFirstOrderActivationDynamicModel`'s
 /// 10 ms / 40 ms (`Millard2012EquilibriumMuscle`; also taken for the authors' family).
 pub fn activation_time_constants_s(family: crate::model::CurveFamily) -> (f64, f64) {
@@ -241,6 +242,8 @@ pub fn activation_time_constants_s(family: crate::model::CurveFamily) -> (f64, f
     match family {
         CurveFamily::Thelen2003 => (0.015, 0.050),
         CurveFamily::DeGroote2016 => (0.015, 0.060),
+        // Schutte's own dynamics at OpenSim's default constants (its curves' docs).
+        CurveFamily::Schutte1993 => crate::model::curves::Schutte1993Params::default().activation_time_constants_s(),
         _ => (0.010, 0.040),
     }
 }

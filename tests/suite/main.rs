@@ -48,6 +48,7 @@ mod reliability;
 #[cfg(feature = "cli")]
 mod reliability_cli;
 mod run_metabolics;
+mod schutte1993;
 mod static_opt;
 mod static_opt_options;
 #[cfg(feature = "cli")]

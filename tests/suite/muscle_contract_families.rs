@@ -25,7 +25,12 @@ fn families() -> Vec<HillMuscle> {
         muscle(OpenSimFamily::DeGroote2016(DeGroote2016 { fiber_damping: 0.05, ..DeGroote2016::default() }), 15.0),
         muscle(OpenSimFamily::Millard2012(Box::default()), 27.0),
         muscle(OpenSimFamily::Millard2012(Box::default()), 0.0),
+        muscle(OpenSimFamily::Schutte1993(Box::new(schutte_curves())), 3.1),
     ]
+}
+
+fn schutte_curves() -> sinew::model::curves::Schutte1993 {
+    sinew::model::curves::Schutte1993::new(&sinew::model::curves::Schutte1993Params::default()).unwrap()
 }
 
 /// The fibre force along the line `F_max (a f_L f_V(ṽ; a) + f_PE + β ṽ) cos α` computed from
@@ -45,6 +50,9 @@ fn tendon_force_from_fibre(m: &HillMuscle, x: f64, u: f64, a: f64) -> f64 {
             (d.active_force_length(l), d.passive_force_length(l), d.force_velocity(v), d.fiber_damping)
         }
         OpenSimFamily::Millard2012(c) => {
+            (c.active_force_length(l), c.passive_force_length(l), c.force_velocity(v), c.fiber_damping())
+        }
+        OpenSimFamily::Schutte1993(c) => {
             (c.active_force_length(l), c.passive_force_length(l), c.force_velocity(v), c.fiber_damping())
         }
     };
@@ -82,7 +90,9 @@ fn tendon_and_pennation_follow_the_contract() {
         // cos α at the optimal fibre length is cos α_opt.
         let x_opt = m.l_opt * o.pennation_rad.cos();
         assert!((m.cos_pennation(x_opt) - o.pennation_rad.cos()).abs() < 1e-14);
-        assert!((m.force_length(x_opt) - 1.0).abs() < 1e-12);
+        // There f_L is 1 (Schutte's: its own spline's value at l̃ = 1, 0.98 for OpenSim's default).
+        let peak = if m.family() == CurveFamily::Schutte1993 { schutte_curves().active_force_length(1.0) } else { 1.0 };
+        assert!((m.force_length(x_opt) - peak).abs() < 1e-12);
         for k in 1..=100 {
             let s = m.l_slack * (1.0 + 0.0008 * k as f64);
             assert!((m.tendon_length(m.force(s)) - s).abs() < 1e-12 * s);

@@ -506,14 +506,15 @@ fn joints_and_path_points_on_a_body_s_offset_frames_place_as_opensim_does() {
 /// The rest of OpenSim's model collection (`tests/data/opensim/collection`, issue 31) imports
 /// and validates with its coordinates and muscles, and the actuation test names exactly the
 /// coordinates no muscle drives (floating bases, the free ball, the muscle-less arms); the CI
-/// job compares each with OpenSim 4.6 (M, c, g, lengths, moment arms). The wrist's deprecated
-/// muscle class is refused by name, with the way to drop it.
+/// job compares each with OpenSim 4.6 (M, c, g, lengths, moment arms). The wrist's muscles are
+/// `Schutte1993Muscle_Deprecated` (`tests/suite/schutte1993.rs`).
 #[test]
 fn the_rest_of_opensims_collection_imports_and_names_what_no_muscle_drives() {
     let pelvis = "pelvis_tilt, pelvis_list, pelvis_rotation, pelvis_tx, pelvis_ty, pelvis_tz";
     let arms = "arm_flex_r, arm_add_r, arm_rot_r, elbow_flex_r, pro_sup_r, arm_flex_l, arm_add_l, arm_rot_l, \
                 elbow_flex_l, pro_sup_l";
-    let cases: [(&str, usize, usize, Option<String>); 8] = [
+    let cases: [(&str, usize, usize, Option<String>); 9] = [
+        ("wrist", 10, 25, None),
         ("gait2354_simbody", 23, 54, Some(format!("{pelvis}, mtp_angle_r, mtp_angle_l"))),
         ("Hamner2010", 29, 92, Some(format!("{pelvis}, {arms}"))),
         ("SoccerKickingModel", 10, 9, Some("turn, ball_rx, ball_ry, ball_rz, ball_tx, ball_ty, ball_tz".into())),
@@ -537,6 +538,4 @@ fn the_rest_of_opensims_collection_imports_and_names_what_no_muscle_drives() {
             (r, u) => panic!("{name}: {r:?}, expected undriven {u:?}"),
         }
     }
-    let e = import_file(&data("collection/wrist.osim"), &ImportOptions::default()).unwrap_err().to_string();
-    assert!(e.contains("Schutte1993Muscle_Deprecated[FCR]") && e.contains("--skip-unsupported"), "{e}");
 }

@@ -253,6 +253,7 @@ FAMILY_PARAMS = {
                                                   "passive_fiber_strain_at_one_norm_force",
                                                   "active_force_width_scale", "fiber_damping"]),
     "millard2012": ("Millard2012EquilibriumMuscle", ["fiber_damping", "minimum_activation"]),
+    "schutte1993": ("Schutte1993Muscle_Deprecated", ["time_scale", "activation1", "activation2", "damping"]),
 }
 THELEN_FIELDS = {"FmaxTendonStrain": "fmax_tendon_strain", "FmaxMuscleStrain": "fmax_muscle_strain",
                  "KshapeActive": "kshape_active", "KshapePassive": "kshape_passive", "Af": "af", "Flen": "flen"}
@@ -269,6 +270,10 @@ def check_families(prob, osm):
         cls, props = FAMILY_PARAMS[family]
         if m.getConcreteClassName() != cls:
             raise SystemExit(f"{spec['name']}: OpenSim class {m.getConcreteClassName()} imported as `{family}`")
+        if family == "schutte1993":
+            # The class has no Python binding: its properties by name.
+            worst = max(worst, check_schutte(spec, m, props), key=lambda w: (w[0], w[1] is not None))
+            continue
         mm = getattr(osim, cls).safeDownCast(m)
         for prop in props:
             ref = getattr(mm, "get_" + prop)()
@@ -281,6 +286,31 @@ def check_families(prob, osm):
             mine = spec[family]["active_force_length"]["minimum_value"]
             if abs(mine - ref) > worst[0]:
                 worst = (abs(mine - ref), f"{spec['name']} ActiveForceLengthCurve minimum_value")
+    return worst
+
+
+def check_schutte(spec, m, props):
+    """A Schutte1993Muscle_Deprecated's constants and curves (by property name, as the class
+    has no Python binding) against the imported ones: each constant, and each curve's OpenSim
+    value at every imported knot against the knot's value (a passive curve the file leaves out
+    is OpenSim's exponential in both)."""
+    worst = (0.0, None)
+    mine_all = spec["schutte1993"]
+    for prop in props:
+        ref = osim.PropertyHelper.getValueDouble(m.getPropertyByName(prop))
+        err = abs(mine_all[prop] - ref) / max(abs(ref), 1e-12)
+        if err > worst[0] or worst[1] is None:
+            worst = (err, f"{spec['name']} {prop}: sinew {mine_all[prop]} OpenSim {ref}")
+    for curve in ["tendon_force_length_curve", "active_force_length_curve", "passive_force_length_curve"]:
+        knots = mine_all.get(curve)
+        if knots is None:
+            continue
+        f = osim.Function.safeDownCast(m.getPropertyByName(curve).getValueAsObject())
+        for x, y in zip(knots["x"], knots["y"]):
+            # Normalised forces: relative to their scale 1 near zero (OpenSim leaves 1e-19 there).
+            err = abs(f.calcValue(osim.Vector(1, float(x))) - y) / max(abs(y), 1.0)
+            if err > worst[0]:
+                worst = (err, f"{spec['name']} {curve} at knot {x}")
     return worst
 
 

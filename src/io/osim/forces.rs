@@ -13,7 +13,8 @@ use crate::model::CurveFamily;
 use std::collections::BTreeMap;
 
 /// The muscle classes converted.
-const MUSCLES: [&str; 3] = ["Thelen2003Muscle", "Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle"];
+const MUSCLES: [&str; 4] =
+    ["Thelen2003Muscle", "Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle", "Schutte1993Muscle_Deprecated"];
 
 /// What the force set became.
 pub(super) struct Forces {
@@ -37,6 +38,7 @@ impl Forces {
                 let family = match k.as_str() {
                     "Thelen2003Muscle" => CurveFamily::Thelen2003,
                     "DeGrooteFregly2016Muscle" => CurveFamily::DeGroote2016,
+                    "Schutte1993Muscle_Deprecated" => CurveFamily::Schutte1993,
                     _ => CurveFamily::Millard2012,
                 };
                 format!("{} ({v} {k})", family.name())

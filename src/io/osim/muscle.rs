@@ -8,7 +8,8 @@ use crate::error::{FieldError, Result};
 use crate::io::problem::schema::{
     BodySpec, ConditionalSpec, MovingAxisSpec, MovingSpec, MuscleSpec, PathPointSpec, PathWrapSpec,
 };
-use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
+use crate::model::curves::schutte1993::Knots;
+use crate::model::curves::{DeGroote2016, Millard2012Params, Schutte1993Params, Thelen2003};
 use crate::model::{CurveFamily, FunctionSpec};
 use std::collections::HashMap;
 
@@ -19,6 +20,7 @@ pub(super) struct Family {
     pub thelen2003: Option<Thelen2003>,
     pub degroote2016: Option<DeGroote2016>,
     pub millard2012: Option<Millard2012Params>,
+    pub schutte1993: Option<Schutte1993Params>,
 }
 
 impl Reader<'_> {
@@ -164,13 +166,15 @@ impl Reader<'_> {
             f_max,
             l_opt,
             l_slack,
-            v_max: Some(vmax * l_opt),
+            // A Schutte muscle's velocity scale is its time_scale's (the family's docs).
+            v_max: (family.model != CurveFamily::Schutte1993).then_some(vmax * l_opt),
             pennation_deg: Some(penn.to_degrees()),
             strain_at_f_max: None,
             parallel_element: None,
             thelen2003: family.thelen2003,
             degroote2016: family.degroote2016,
             millard2012: family.millard2012,
+            schutte1993: family.schutte1993,
             path: Some(path),
             wraps,
             wrapping: None,
@@ -187,6 +191,22 @@ impl Reader<'_> {
             *into = self.number(n, tag, None)?;
         }
         Ok(())
+    }
+
+    /// The knots of Schutte curve `curve` of muscle `m` (a `SimmSpline` or
+    /// `NaturalCubicSpline` element with that name, or a property element of that name
+    /// holding one), `None` when the file leaves it out.
+    fn schutte_curve(&self, m: Node, curve: &str) -> Result<Option<Knots>> {
+        let named = m.elements().find(|e| name(*e) == curve && e.tag().ends_with("Spline"));
+        let node = match named.or_else(|| child(m, curve).and_then(|c| c.elements().next())) {
+            Some(n) => n,
+            None => return Ok(None),
+        };
+        if !matches!(node.tag(), "SimmSpline" | "NaturalCubicSpline") {
+            return Err(self.err(node, format!("{curve}: a `{}` is not supported (a SimmSpline is)", node.tag())));
+        }
+        let (x, y) = (self.numbers(node, "x", None)?, self.numbers(node, "y", None)?);
+        Ok(Some(Knots { x, y }))
     }
 
     /// `<tag>` of `n` as a number when present.
@@ -206,8 +226,41 @@ impl Reader<'_> {
     /// `minimum_value` and the force–velocity slopes at `±V_max` become 0 (each recorded in
     /// the description when it changes a value from the file).
     pub(super) fn family(&mut self, m: Node, class: &str) -> Result<Family> {
-        let mut f = Family { model: CurveFamily::Authors, thelen2003: None, degroote2016: None, millard2012: None };
+        let mut f = Family {
+            model: CurveFamily::Authors,
+            thelen2003: None,
+            degroote2016: None,
+            millard2012: None,
+            schutte1993: None,
+        };
         match class {
+            "Schutte1993Muscle_Deprecated" => {
+                let mut p = Schutte1993Params::default();
+                for (tag, v) in [
+                    ("time_scale", &mut p.time_scale),
+                    ("activation1", &mut p.activation1),
+                    ("activation2", &mut p.activation2),
+                    ("damping", &mut p.damping),
+                ] {
+                    self.set_number(m, tag, v)?;
+                }
+                // Each curve is a `SimmSpline` named after its property; a passive curve the
+                // file leaves out is OpenSim's exponential.
+                for (curve, into) in [
+                    ("tendon_force_length_curve", &mut p.tendon_force_length_curve),
+                    ("active_force_length_curve", &mut p.active_force_length_curve),
+                ] {
+                    if let Some(k) = self.schutte_curve(m, curve)? {
+                        *into = k;
+                    }
+                }
+                p.passive_force_length_curve = self.schutte_curve(m, "passive_force_length_curve")?;
+                p.validate().map_err(|FieldError { field, reason: why }| {
+                    self.err(m, format!("{class} parameter {field} {why}"))
+                })?;
+                f.model = CurveFamily::Schutte1993;
+                f.schutte1993 = Some(p);
+            }
             "Thelen2003Muscle" => {
                 let mut p = Thelen2003::default();
                 for (tag, v) in [

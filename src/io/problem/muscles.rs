@@ -7,7 +7,7 @@ use super::schema::{MuscleDefaults, MuscleSpec, ProblemFile, WrapObjectSpec};
 use super::tree::TreeParts;
 use crate::error::FieldError;
 use crate::error::Result;
-use crate::model::curves::Millard2012;
+use crate::model::curves::{Millard2012, Schutte1993};
 use crate::model::{
     AuthorsCurves, CoordinateFunction, CurveFamily, Curves, Geometry, HillMuscle, Muscle, OpenSimCurves, OpenSimFamily,
     PathPoint, PointKind, Tree, GROUND,
@@ -51,6 +51,7 @@ fn validate_defaults(cx: &Ctx, d: &MuscleDefaults) -> Result<()> {
     d.thelen2003.validate().map_err(|e| e.within("muscle_defaults.thelen2003").in_file(cx.path))?;
     d.degroote2016.validate().map_err(|e| e.within("muscle_defaults.degroote2016").in_file(cx.path))?;
     d.millard2012.validate().map_err(|e| e.within("muscle_defaults.millard2012").in_file(cx.path))?;
+    d.schutte1993.validate().map_err(|e| e.within("muscle_defaults.schutte1993").in_file(cx.path))?;
     Ok(())
 }
 
@@ -75,6 +76,7 @@ fn hill_muscle(cx: &Ctx, d: &MuscleDefaults, ms: &MuscleSpec, f: &str) -> Result
         ("thelen2003", ms.thelen2003.is_some(), CurveFamily::Thelen2003),
         ("degroote2016", ms.degroote2016.is_some(), CurveFamily::DeGroote2016),
         ("millard2012", ms.millard2012.is_some(), CurveFamily::Millard2012),
+        ("schutte1993", ms.schutte1993.is_some(), CurveFamily::Schutte1993),
     ];
     for (key, set, fam) in given {
         if set && fam != family {
@@ -116,6 +118,11 @@ fn hill_muscle(cx: &Ctx, d: &MuscleDefaults, ms: &MuscleSpec, f: &str) -> Result
             let m = Millard2012::new(&p).map_err(|e| family_err(&format!("{f}.millard2012"), e))?;
             opensim(OpenSimFamily::Millard2012(Box::new(m)))
         }
+        CurveFamily::Schutte1993 => {
+            let p = ms.schutte1993.as_ref().unwrap_or(&d.schutte1993);
+            let m = Schutte1993::new(p).map_err(|e| family_err(&format!("{f}.schutte1993"), e))?;
+            opensim(OpenSimFamily::Schutte1993(Box::new(m)))
+        }
         CurveFamily::Authors => Curves::Authors(AuthorsCurves {
             strain_at_f_max: match ms.strain_at_f_max {
                 Some(v) => cx.positive(&format!("{f}.strain_at_f_max"), v)?,
@@ -131,9 +138,19 @@ fn hill_muscle(cx: &Ctx, d: &MuscleDefaults, ms: &MuscleSpec, f: &str) -> Result
         f_max: cx.positive(&format!("{f}.f_max"), ms.f_max)?,
         l_opt,
         l_slack: cx.positive(&format!("{f}.l_slack"), ms.l_slack)?,
-        v_max: match ms.v_max {
-            Some(v) => cx.positive(&format!("{f}.v_max"), v)?,
-            None => d.v_max_per_l_opt * l_opt,
+        v_max: match (&curves, ms.v_max) {
+            // Schutte normalises velocity by `L_opt/time_scale` (see the family's docs).
+            (Curves::OpenSim(OpenSimCurves { family: OpenSimFamily::Schutte1993(s), .. }), v) => {
+                if v.is_some() {
+                    return Err(cx.err(
+                        format!("{f}.v_max"),
+                        "a `schutte1993` muscle's maximum velocity is l_opt / schutte1993.time_scale; leave v_max out",
+                    ));
+                }
+                l_opt / s.params.time_scale
+            }
+            (_, Some(v)) => cx.positive(&format!("{f}.v_max"), v)?,
+            (_, None) => d.v_max_per_l_opt * l_opt,
         },
         curves,
     };

@@ -3,7 +3,7 @@
 //! The README's "Problem format" section documents every field with its unit.
 
 use crate::control::ControllerSettings;
-use crate::model::curves::{DeGroote2016, Millard2012Params, Thelen2003};
+use crate::model::curves::{DeGroote2016, Millard2012Params, Schutte1993Params, Thelen2003};
 use crate::model::path::wrap::Quadrant;
 use crate::model::{CurveFamily, FunctionSpec, JointKind, ParallelElement};
 use crate::resolver::ResolverSettings;
@@ -304,6 +304,10 @@ pub struct MuscleDefaults {
     /// Curve parameters of `millard2012` muscles (OpenSim 4.6 `Millard2012EquilibriumMuscle`
     /// defaults; curve groups may be keyed by OpenSim's class names).
     pub millard2012: Millard2012Params,
+    /// Curve parameters of `schutte1993` muscles (OpenSim 4.6
+    /// `Schutte1993Muscle_Deprecated` defaults; written only when changed).
+    #[serde(skip_serializing_if = "Schutte1993Params::is_default")]
+    pub schutte1993: Schutte1993Params,
 }
 
 impl Default for MuscleDefaults {
@@ -320,6 +324,7 @@ impl Default for MuscleDefaults {
             thelen2003: Thelen2003::default(),
             degroote2016: DeGroote2016::default(),
             millard2012: Millard2012Params::default(),
+            schutte1993: Schutte1993Params::default(),
         }
     }
 }
@@ -419,6 +424,10 @@ pub struct MuscleSpec {
     /// This muscle's `millard2012` parameters, replacing `muscle_defaults.millard2012`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub millard2012: Option<Millard2012Params>,
+    /// This muscle's `schutte1993` parameters (its curves), replacing
+    /// `muscle_defaults.schutte1993`; its `V_max` is `l_opt/time_scale`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schutte1993: Option<Schutte1993Params>,
     /// Override of the series-element strain at F_max.
     #[serde(default)]
     pub strain_at_f_max: Option<f64>,

@@ -1,13 +1,17 @@
 //! OpenSim's muscle curve families, as pure functions of normalised quantities.
 //!
-//! Three families, each equal to OpenSim 4.6's own curve functions (cross-checked by
-//! `tools/crosscheck/opensim_curves.py` at hundreds of points per curve):
+//! Four families, each equal to OpenSim 4.6's own curve functions (the first three
+//! cross-checked by `tools/crosscheck/opensim_curves.py` at hundreds of points per curve;
+//! Schutte's curves are the muscle's `SimmSpline`s, checked against OpenSim's properties by
+//! `opensim_model.py`, and its velocity relation is OpenSim's `calcFiberVelocity`,
+//! `tests/suite/schutte1993.rs`):
 //!
 //! | family | paper | OpenSim class | file |
 //! |---|---|---|---|
 //! | [`Thelen2003`] | Thelen, *J. Biomech. Eng.* 125:70–77 (2003) | `Thelen2003Muscle` | [`thelen2003`] |
 //! | [`DeGroote2016`] | De Groote et al., *Ann. Biomed. Eng.* 44:2922–2936 (2016) | `DeGrooteFregly2016Muscle` | [`degroote2016`] |
 //! | [`Millard2012`] | Millard et al., *J. Biomech. Eng.* 135:021005 (2013) | `Millard2012EquilibriumMuscle` | [`millard2012`] (on [`bezier`]) |
+//! | [`Schutte1993`] | Schutte et al., *IEEE Trans. Rehab. Eng.* 1:109–125 (1993) | `Schutte1993Muscle_Deprecated` | [`schutte1993`] (the muscle's own splines) |
 //!
 //! The authors' curves of model-shoulder.md stay in [`crate::model::muscle`].
 //!
@@ -35,10 +39,12 @@
 pub mod bezier;
 pub mod degroote2016;
 pub mod millard2012;
+pub mod schutte1993;
 pub mod thelen2003;
 
 pub use degroote2016::DeGroote2016;
 pub use millard2012::{Millard2012, Millard2012Params};
+pub use schutte1993::{Schutte1993, Schutte1993Params};
 pub use thelen2003::Thelen2003;
 
 /// The geometry of a pennated fibre at one length (constant-thickness model).

@@ -46,6 +46,9 @@ pub enum CurveFamily {
     /// OpenSim's `Millard2012EquilibriumMuscle` curves with pennation and fibre damping
     /// ([`crate::model::curves::millard2012`]).
     Millard2012,
+    /// OpenSim's `Schutte1993Muscle_Deprecated`: the muscle's own spline curves, a damped
+    /// Hill force–velocity relation, pennation ([`crate::model::curves::schutte1993`]).
+    Schutte1993,
 }
 
 impl CurveFamily {
@@ -56,6 +59,7 @@ impl CurveFamily {
             CurveFamily::Thelen2003 => "thelen2003",
             CurveFamily::DeGroote2016 => "degroote2016",
             CurveFamily::Millard2012 => "millard2012",
+            CurveFamily::Schutte1993 => "schutte1993",
         }
     }
 }
@@ -94,6 +98,7 @@ impl HillMuscle {
                 OpenSimFamily::Thelen2003(_) => CurveFamily::Thelen2003,
                 OpenSimFamily::DeGroote2016(_) => CurveFamily::DeGroote2016,
                 OpenSimFamily::Millard2012(_) => CurveFamily::Millard2012,
+                OpenSimFamily::Schutte1993(_) => CurveFamily::Schutte1993,
             },
         }
     }

@@ -11,7 +11,7 @@
 //!   `a` solves `a f_V(ṽ; a) = z` ([`Thelen2003::activation_for`]).
 
 use super::HillMuscle;
-use crate::model::curves::{DeGroote2016, Millard2012, Thelen2003};
+use crate::model::curves::{DeGroote2016, Millard2012, Schutte1993, Thelen2003};
 use serde::Serialize;
 
 /// Newton/bisection iterations for the damped velocity (terminates the loop; a few suffice).
@@ -167,6 +167,19 @@ impl Family for Millard2012 {
     forward_family!(Millard2012);
 }
 
+impl Family for Schutte1993 {
+    forward_family!(Schutte1993);
+
+    /// The damped balance's root in closed form (OpenSim's `calcFiberVelocity`: it is a
+    /// quadratic on each branch), where the default's bracket needs a finite `f_V⁻¹`.
+    fn velocity_at_activation(&self, z: f64, a: f64, f_l: f64) -> f64 {
+        if a <= 0.0 {
+            return f64::NEG_INFINITY;
+        }
+        self.damped_velocity(a, f_l, z * f_l)
+    }
+}
+
 /// One OpenSim family with its parameters.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum OpenSimFamily {
@@ -179,6 +192,9 @@ pub enum OpenSimFamily {
     /// Millard 2012 ([`crate::model::curves::millard2012`]).
     #[serde(rename = "millard2012")]
     Millard2012(Box<Millard2012>),
+    /// Schutte 1993 ([`crate::model::curves::schutte1993`]).
+    #[serde(rename = "schutte1993")]
+    Schutte1993(Box<Schutte1993>),
 }
 
 /// The curves of a muscle of an OpenSim family: the family and the pennation at `L_opt`.
@@ -197,6 +213,7 @@ impl OpenSimCurves {
             OpenSimFamily::Thelen2003(c) => c,
             OpenSimFamily::DeGroote2016(c) => c,
             OpenSimFamily::Millard2012(c) => c.as_ref(),
+            OpenSimFamily::Schutte1993(c) => c.as_ref(),
         }
     }
 
