@@ -513,8 +513,9 @@ fn the_rest_of_opensims_collection_imports_and_names_what_no_muscle_drives() {
     let pelvis = "pelvis_tilt, pelvis_list, pelvis_rotation, pelvis_tx, pelvis_ty, pelvis_tz";
     let arms = "arm_flex_r, arm_add_r, arm_rot_r, elbow_flex_r, pro_sup_r, arm_flex_l, arm_add_l, arm_rot_l, \
                 elbow_flex_l, pro_sup_l";
-    let cases: [(&str, usize, usize, Option<String>); 9] = [
+    let cases: [(&str, usize, usize, Option<String>); 10] = [
         ("wrist", 10, 25, None),
+        ("gait2392_millard2012muscle", 23, 92, Some(pelvis.into())),
         ("gait2354_simbody", 23, 54, Some(format!("{pelvis}, mtp_angle_r, mtp_angle_l"))),
         ("Hamner2010", 29, 92, Some(format!("{pelvis}, {arms}"))),
         ("SoccerKickingModel", 10, 9, Some("turn, ball_rx, ball_ry, ball_rz, ball_tx, ball_ty, ball_tz".into())),
