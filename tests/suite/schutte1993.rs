@@ -145,3 +145,49 @@ fn the_wrist_model_imports_with_each_muscles_own_curves() {
     let q = sinew::Problem::from_parsed(&again, &path).unwrap();
     assert_eq!(q.model.muscles[3].hill, p.model.muscles[3].hill);
 }
+
+/// sinew's wrist muscles against OpenSim 4.6's own `Schutte1993Muscle_Deprecated` at 200
+/// random muscle states (`tests/data/opensim/collection/wrist_schutte_reference.json`, written
+/// by `tools/crosscheck/opensim_schutte.py`): at each state's fibre length and muscle length, the
+/// tendon force, and the fibre velocity at which the fibre carries it at the state's
+/// activation. OpenSim clamps the velocity-dependent fibre force at 0 where the passive fibre
+/// pulls harder than the tendon (a slack tendon); the contract's force balance has no such
+/// clamp, so those states are left out of the velocity (and counted).
+#[test]
+fn the_wrist_muscles_are_opensims_at_recorded_states() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/opensim/collection");
+    let path = dir.join("wrist.osim");
+    let imp = import_file(&path, &ImportOptions::default()).unwrap();
+    let p = sinew::Problem::from_parsed(&imp.problem, &path).unwrap();
+    let text = std::fs::read_to_string(dir.join("wrist_schutte_reference.json")).unwrap();
+    let reference: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let records = reference["records"].as_array().unwrap();
+    assert_eq!(records.len(), 200);
+    let (mut compared, mut clamped, mut worst_force, mut worst_velocity) = (0, 0, 0.0_f64, 0.0_f64);
+    for r in records {
+        let get = |k: &str| r[k].as_f64().unwrap();
+        let name = r["muscle"].as_str().unwrap();
+        let h = &p.model.muscles[p.model.muscle_index(name).unwrap()].hill;
+        let sinew::model::Curves::OpenSim(o) = &h.curves else { panic!("{name}") };
+        let (a, l_m, length) = (get("activation"), get("fiber_length_m"), get("muscle_length_m"));
+        // The fibre's projection on the line and the tendon, at constant fibre height.
+        let height = h.l_opt * o.pennation_rad.sin();
+        let x = (l_m * l_m - height * height).sqrt();
+        let phi = h.force(length - x);
+        let f_ref = get("tendon_force_n");
+        worst_force = worst_force.max((phi - f_ref).abs() / f_ref.abs().max(1e-3 * h.f_max));
+        let cos = x / l_m;
+        if phi / cos < h.parallel_force(x) {
+            clamped += 1;
+            continue;
+        }
+        // u along the line; the fibre lengthens at v_M = −u cos α.
+        let v = -h.rate_at_activation(phi, x, a) * cos;
+        let v_ref = get("fiber_velocity_m_s");
+        worst_velocity = worst_velocity.max((v - v_ref).abs() / v_ref.abs().max(1e-3 * h.v_max));
+        compared += 1;
+    }
+    assert!(worst_force <= 1e-9, "tendon force: worst relative difference {worst_force:e}");
+    assert!(worst_velocity <= 1e-9, "fibre velocity: worst relative difference {worst_velocity:e}");
+    assert!(compared >= 150, "{compared} velocities compared, {clamped} states with OpenSim's clamp");
+}
