@@ -64,7 +64,13 @@ pub fn run(
     summary.metabolics = energy;
     summary.closed_loop = closed_loop.reported();
     let written = clock.elapsed().as_secs_f64();
-    let wrote = if !args.no_plots {
+    let wrote = if args.no_plots {
+        format!(
+            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} to {}\n",
+            if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
+            dir.display()
+        )
+    } else {
         let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
         let trace = figures.into_trace();
         let files = sinew::output::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
@@ -72,12 +78,6 @@ pub fn run(
             "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} and {} figures to {}\n",
             if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             files.len(),
-            dir.display()
-        )
-    } else {
-        format!(
-            "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} to {}\n",
-            if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             dir.display()
         )
     };

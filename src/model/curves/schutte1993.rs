@@ -141,41 +141,29 @@ impl Schutte1993Params {
     /// Positive finite `time_scale`, finite non-negative `damping` and activation constants,
     /// valid knots; `Err(FieldError)` names the first bad field.
     pub fn validate(&self) -> Result<(), FieldError> {
-        for (field, v, ok) in [
-            ("time_scale", self.time_scale, self.time_scale > 0.0),
-            ("activation1", self.activation1, self.activation1 >= 0.0),
-            ("activation2", self.activation2, self.activation2 > 0.0),
-            ("damping", self.damping, self.damping >= 0.0),
+        Schutte1993::new(self).map(|_| ())
+    }
+
+    /// The constants' checks of [`Schutte1993Params::validate`].
+    fn check_constants(&self) -> Result<(), FieldError> {
+        for (field, v, ok, bound) in [
+            ("time_scale", self.time_scale, self.time_scale > 0.0, "> 0"),
+            ("activation1", self.activation1, self.activation1 >= 0.0, "≥ 0"),
+            ("activation2", self.activation2, self.activation2 > 0.0, "> 0"),
+            ("damping", self.damping, self.damping >= 0.0, "≥ 0"),
         ] {
             if !(v.is_finite() && ok) {
-                return Err(FieldError::new(field, format!("must be a finite number {}, got {v}", bound(field))));
-            }
-        }
-        let curves = [
-            ("tendon_force_length_curve", Some(&self.tendon_force_length_curve)),
-            ("active_force_length_curve", Some(&self.active_force_length_curve)),
-            ("passive_force_length_curve", self.passive_force_length_curve.as_ref()),
-        ];
-        for (field, k) in curves {
-            if let Some(k) = k {
-                spline(k).map_err(|why| FieldError::new(field, why))?;
+                return Err(FieldError::new(field, format!("must be a finite number {bound}, got {v}")));
             }
         }
         Ok(())
     }
 }
 
-/// What [`Schutte1993Params::validate`] asks of `field`.
-fn bound(field: &str) -> &'static str {
-    match field {
-        "time_scale" | "activation2" => "> 0",
-        _ => "≥ 0",
-    }
-}
-
-/// The `SimmSpline` through `k`.
-fn spline(k: &Knots) -> Result<CoordinateFunction, String> {
+/// The `SimmSpline` through `k`; the error names `field` (the knots' checks).
+fn spline(field: &str, k: &Knots) -> Result<CoordinateFunction, FieldError> {
     CoordinateFunction::from_spec(&FunctionSpec::SimmSpline { x: k.x.clone(), y: k.y.clone() })
+        .map_err(|why| FieldError::new(field, why))
 }
 
 /// The curves of one Schutte 1993 muscle, ready to evaluate.
@@ -195,18 +183,17 @@ impl Serialize for Schutte1993 {
 }
 
 impl Schutte1993 {
-    /// The curves of `p` (validated here).
+    /// The curves of `p`; the error names the first bad constant or curve.
     pub fn new(p: &Schutte1993Params) -> Result<Self, FieldError> {
-        p.validate()?;
-        let built = |field: &str, k: &Knots| spline(k).map_err(|why| FieldError::new(field, why));
+        p.check_constants()?;
         Ok(Schutte1993 {
             params: p.clone(),
-            tendon: built("tendon_force_length_curve", &p.tendon_force_length_curve)?,
-            active: built("active_force_length_curve", &p.active_force_length_curve)?,
+            tendon: spline("tendon_force_length_curve", &p.tendon_force_length_curve)?,
+            active: spline("active_force_length_curve", &p.active_force_length_curve)?,
             passive: p
                 .passive_force_length_curve
                 .as_ref()
-                .map(|k| built("passive_force_length_curve", k))
+                .map(|k| spline("passive_force_length_curve", k))
                 .transpose()?,
         })
     }
@@ -229,9 +216,9 @@ impl Schutte1993 {
         }
     }
 
-    /// The smallest `ε ≥ 0` with `f̃_T(ε) = force` (0 for `force ≤ 0`; the spline's end for a
-    /// force beyond its range): the first knot interval whose end reaches `force`, then Newton's
-    /// method kept inside it.
+    /// The smallest `ε ≥ 0` with `f̃_T(ε) = force` (0 for `force ≤ 0`; the spline's linear
+    /// continuation beyond its last knot): the first knot interval whose end value (the spline
+    /// passes through its knots) reaches `force`, then Newton's method kept inside it.
     pub fn tendon_strain(&self, force: f64) -> f64 {
         if force.is_nan() {
             return f64::NAN;
@@ -242,8 +229,8 @@ impl Schutte1993 {
         let k = &self.params.tendon_force_length_curve;
         let mut lo = 0.0;
         let mut hi = None;
-        for &x in k.x.iter().filter(|&&x| x > 0.0) {
-            if self.tendon.value(x) >= force {
+        for (&x, &y) in k.x.iter().zip(&k.y).filter(|(&x, _)| x > 0.0) {
+            if y >= force {
                 hi = Some(x);
                 break;
             }
