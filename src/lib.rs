@@ -35,6 +35,15 @@
 //! * run metrics: [`report`]; runs: [`run`] (simulate, compare, static-opt, inspect,
 //!   studies, the actuation test); outputs: [`output`] (trajectory CSV, OpenSim files, tables, figures).
 //!
+//! ## The public API
+//! The crate root re-exports what a user needs: [`Problem`] (from a problem file or, through
+//! [`import_file`], an OpenSim model), the entry points ([`simulate`], [`compare`],
+//! [`static_optimization`], [`inverse_dynamics`], [`joint_reactions_of_static_opt`],
+//! [`run_study`]), their settings ([`SimOptions`], [`ResolverKind`], [`MotionStaticOptSettings`],
+//! [`StudyFile`]) and their results ([`Simulation`], [`Comparison`], [`MotionStaticOpt`],
+//! [`InverseDynamics`], [`StudyReport`], [`RunSummary`]). The modules stay public for the types
+//! those items name; their helpers, scratch buffers and numerical kernels are `pub(crate)`.
+//!
 //! ```
 //! use sinew::{simulate, Problem};
 //! let p = Problem::from_file(concat!(env!("CARGO_MANIFEST_DIR"), "/problems/planar_arm.json")).unwrap();
@@ -70,18 +79,35 @@ pub mod run;
 // L7 outputs
 pub mod output;
 
+// The public API. The crate root names what a user needs: loading a problem (a JSON problem
+// file or an OpenSim model), the entry points of every command, their settings and their
+// results. The modules stay public for the types those items name (a model's muscles, a
+// trace's records, a writer's options); their helpers, scratch buffers and numerical kernels
+// are `pub(crate)`.
+
+// Loading a problem.
 pub use error::{Result, SinewError};
+pub use io::osim::{import_file, Import, ImportOptions};
 pub use io::problem::ProblemSource;
-pub use io::study::{StudyFile, VariantSpec};
 pub use model::Model;
 pub use problem::Problem;
-pub use report::{summarise, RunSummary};
-pub use resolver::ResolverKind;
-pub use run::compare::{compare, Comparison};
+// Entry points.
+pub use run::compare::{compare, Comparison, ComparisonRuns};
+pub use run::inverse_dynamics::inverse_dynamics;
+pub use run::joint_reaction::{joint_reactions_from_table, joint_reactions_of_static_opt};
 pub use run::simulate::{simulate, simulate_with};
 pub use run::static_opt::static_optimization;
 pub use run::study::{run_study, RunConfig, Study, StudyReport};
-pub use sim::{SimOptions, Simulation};
+// Settings.
+pub use io::study::{StudyFile, VariantSpec};
+pub use resolver::ResolverKind;
+pub use sim::{Observer, SimOptions};
+pub use static_opt::along::MotionStaticOptSettings;
+// Results.
+pub use dynamics::InverseDynamics;
+pub use report::{summarise, RunSummary};
+pub use sim::{Simulation, StepRecord, Trace};
+pub use static_opt::along::MotionStaticOpt;
 
 /// The README's code blocks, compiled and run as doctests.
 #[cfg(doctest)]

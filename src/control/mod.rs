@@ -5,9 +5,11 @@ pub mod backstepping;
 pub mod motion;
 pub mod reference;
 
-pub use backstepping::{Backstepping, ControlOutput, PlantState};
+pub(crate) use backstepping::ControlOutput;
+pub use backstepping::{Backstepping, PlantState};
 pub use motion::Motion;
-pub use reference::{Reference, ReferenceSample, SplineJoint};
+pub use reference::ReferenceSample;
+pub(crate) use reference::{Reference, SplineJoint};
 
 use serde::{Deserialize, Serialize};
 

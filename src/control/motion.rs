@@ -10,7 +10,7 @@
 //! ([`QuinticSpline`]) gives `q_d`, `q̇_d`, `q̈_d` and `q⃛_d`, all continuous. When the filter
 //! resampled uneven times much finer than the file's own rate (an RRA or CMC result holds the
 //! integrator's steps: 19 µs among 1 ms ones, so 50 rows per file row), the spline's knots are
-//! every `k`-th row, `k = ⌊h_median / Δt_min⌋` ([`knot_stride`]), with both ends kept: the
+//! every `k`-th row, `k = ⌊h_median / Δt_min⌋` (`knot_stride`), with both ends kept: the
 //! low-passed signal is resolved at the file's median step `h_median` already. On the RRA
 //! walk the two splines agree in value to 2e-15 rad and in acceleration to 1.3e-5 (relative):
 //! the filter's round-off at 52 kHz, which a spline through every row turns into noise in
@@ -166,7 +166,7 @@ impl Motion {
 
 /// The spline's knot stride for a table at `step_s` (its smallest step) from a file whose median
 /// step is `median_step_s`: `⌊median/step⌋`, at least 1 (module docs).
-pub fn knot_stride(median_step_s: f64, step_s: f64) -> usize {
+pub(crate) fn knot_stride(median_step_s: f64, step_s: f64) -> usize {
     let k = (median_step_s / step_s).floor();
     if k.is_finite() && k >= 1.0 {
         k as usize
@@ -195,6 +195,6 @@ fn median_step(t: &[f64]) -> f64 {
 }
 
 /// OpenSim's `Storage::findIndex`: the last index whose time is at or before `t` (0 if none).
-pub fn find_index(time: &[f64], t: f64) -> usize {
+pub(crate) fn find_index(time: &[f64], t: f64) -> usize {
     time.partition_point(|x| *x <= t).saturating_sub(1)
 }

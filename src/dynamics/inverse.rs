@@ -12,7 +12,7 @@
 //! residual force and moment that RRA exists to reduce: zero for dynamics consistent with the
 //! measured ground reactions.
 //!
-//! The frame loop reuses every buffer ([`InverseDynamicsSolver`]): one Newton–Euler pass and
+//! The frame loop reuses every buffer (`InverseDynamicsSolver`): one Newton–Euler pass and
 //! one evaluation of the loads per frame, no allocation.
 
 use crate::control::{Motion, ReferenceSample};
@@ -49,7 +49,7 @@ impl InverseDynamics {
 
 /// The per-frame work of inverse dynamics, with every buffer it needs: after construction
 /// [`InverseDynamicsSolver::solve`] does not allocate.
-pub struct InverseDynamicsSolver<'a> {
+pub(crate) struct InverseDynamicsSolver<'a> {
     model: &'a Model,
     loads: &'a Loads,
     frames: Frames<f64>,
@@ -92,7 +92,7 @@ impl<'a> InverseDynamicsSolver<'a> {
 }
 
 /// Inverse dynamics at every frame of `motion` for `model` under `loads`.
-pub fn inverse_dynamics_along(model: &Model, loads: &Loads, motion: &Motion) -> InverseDynamics {
+pub(crate) fn inverse_dynamics_along(model: &Model, loads: &Loads, motion: &Motion) -> InverseDynamics {
     let frames = motion.time.len();
     let mut out = InverseDynamics {
         coordinates: motion.coordinates.clone(),

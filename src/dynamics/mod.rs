@@ -4,5 +4,7 @@
 pub mod inverse;
 pub mod reactions;
 
-pub use inverse::{inverse_dynamics_along, InverseDynamics, InverseDynamicsSolver};
-pub use reactions::{joint_reactions_along, ActuationRows, JointReactions, ReactionRequest, ReactionSolver};
+pub(crate) use inverse::inverse_dynamics_along;
+pub use inverse::InverseDynamics;
+pub(crate) use reactions::JointReactions;
+pub use reactions::{ReactionRequest, ReactionSolver};

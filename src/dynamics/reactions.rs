@@ -156,7 +156,7 @@ impl ReactionRequest {
 }
 
 /// Every column label of `requests` (nine each, [`REACTION_COMPONENTS`]).
-pub fn reaction_labels(requests: &[ReactionRequest], model: &Model) -> Vec<String> {
+pub(crate) fn reaction_labels(requests: &[ReactionRequest], model: &Model) -> Vec<String> {
     requests
         .iter()
         .flat_map(|r| {
@@ -169,7 +169,7 @@ pub fn reaction_labels(requests: &[ReactionRequest], model: &Model) -> Vec<Strin
 /// The actuation of every muscle and actuator at some times (from a static optimisation, a
 /// closed-loop run or a table).
 #[derive(Clone, Debug, PartialEq)]
-pub struct ActuationRows {
+pub(crate) struct ActuationRows {
     /// Times (s, the motion's own).
     pub time: Vec<f64>,
     /// Muscle tendon forces per row (N), in the model's muscle order.
@@ -178,10 +178,10 @@ pub struct ActuationRows {
     pub actuator: Vec<Vec<f64>>,
 }
 
-/// Joint reactions at the rows of an [`ActuationRows`].
+/// Joint reactions at the rows of an `ActuationRows`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointReactions {
-    /// Column labels, nine per request ([`reaction_labels`]).
+    /// Column labels, nine per request (`reaction_labels`).
     pub labels: Vec<String>,
     /// Times (s).
     pub time: Vec<f64>,
@@ -388,7 +388,7 @@ impl<'a> ReactionSolver<'a> {
 /// at the rows' times; the loads' clock 0 at the motion's first frame), for `model` with
 /// `actuators` under `loads`. An error names the first time at which forward dynamics is
 /// undefined.
-pub fn joint_reactions_along(
+pub(crate) fn joint_reactions_along(
     model: &Model,
     actuators: &Actuators,
     loads: &Loads,

@@ -227,7 +227,13 @@ pub fn validate(specs: &[ActuatorSpec], tree: &Tree, muscles: &[String], path: &
 /// Check the actuators `specs[from..]` that came from the OpenSim actuator file `path` (after
 /// the problem's own, `specs[..from]`) as [`validate`] does, the errors naming that file and
 /// each actuator's XML element (`ForceSet/objects/CoordinateActuator[FX].coordinate`).
-pub fn check_appended(specs: &[ActuatorSpec], from: usize, tree: &Tree, muscles: &[String], path: &Path) -> Result<()> {
+pub(crate) fn check_appended(
+    specs: &[ActuatorSpec],
+    from: usize,
+    tree: &Tree,
+    muscles: &[String],
+    path: &Path,
+) -> Result<()> {
     let coords = tree.coordinate_names();
     for (i, spec) in specs.iter().enumerate().skip(from) {
         let cx = Cx { path, at: label(spec, i, true), xml: true };

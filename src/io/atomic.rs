@@ -1,8 +1,8 @@
-//! Writing result files safely, one writer for every command and format ([`AtomicFile`],
+//! Writing result files safely, one writer for every command and format (`AtomicFile`,
 //! [`write_atomic`]).
 //!
 //! * **Regular files** (existing or not) are written to a temporary sibling with a name
-//!   unique to this call ([`temporary_sibling`]), flushed to disk and renamed into place. An
+//!   unique to this call (`temporary_sibling`), flushed to disk and renamed into place. An
 //!   interrupted or failed write never leaves a half-written file over a good one, two runs
 //!   writing into the same folder never share a temporary file, and a failed write removes
 //!   its temporary file; so does a signal ([`super::temporaries`]).
@@ -19,8 +19,9 @@
 //!   together), and [`DeferredFlushes::finish`] waits for all of them.
 
 use crate::error::{Result, SinewError};
+pub(crate) use crate::io::temporaries::temporary_sibling;
+pub use crate::io::temporaries::TEMP_MARKER;
 use crate::io::temporaries::{sweep_stale_temporaries, try_lock, LiveTemporary};
-pub use crate::io::temporaries::{temporary_sibling, TEMP_MARKER};
 use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -31,7 +32,7 @@ use std::time::Instant;
 const MAX_SYMLINKS: usize = 40;
 
 /// Create `dir` (and parents), and remove the temporaries that dead processes left in it
-/// ([`sweep_stale_temporaries`]): every command calls this for its output folder before it
+/// (`sweep_stale_temporaries`): every command calls this for its output folder before it
 /// writes there.
 pub fn ensure_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| SinewError::Io {
@@ -45,7 +46,7 @@ pub fn ensure_dir(dir: &Path) -> Result<()> {
 
 /// Where a write to a path lands.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Destination {
+pub(crate) enum Destination {
     /// A regular file, existing or not, at this path (symbolic links followed): replaced
     /// atomically through a temporary sibling.
     File(PathBuf),
@@ -57,7 +58,7 @@ pub enum Destination {
 /// The destination of a write to `path`: symbolic links followed (relative ones from the
 /// link's folder, at most 40); a missing path or a dangling link's target is a
 /// new regular file; a folder counts as a regular file (replacing it then fails).
-pub fn destination(path: &Path) -> std::io::Result<Destination> {
+pub(crate) fn destination(path: &Path) -> std::io::Result<Destination> {
     let mut p = path.to_path_buf();
     for _ in 0..=MAX_SYMLINKS {
         let md = match std::fs::symlink_metadata(&p) {
@@ -85,7 +86,7 @@ pub fn destination(path: &Path) -> std::io::Result<Destination> {
 /// [`AtomicFile::commit`] (or the special file itself, written through). Dropped without
 /// commit, it removes its temporary and leaves the destination as it was.
 #[derive(Debug)]
-pub struct AtomicFile {
+pub(crate) struct AtomicFile {
     /// The path as given (named in errors).
     path: PathBuf,
     /// Where the bytes go: the file written (the temporary, or the special file).
@@ -171,7 +172,7 @@ impl Drop for AtomicFile {
     }
 }
 
-/// Write `bytes` to `path` through one [`AtomicFile`]: a regular file is replaced atomically
+/// Write `bytes` to `path` through one `AtomicFile`: a regular file is replaced atomically
 /// (its temporary written, flushed and renamed over it); on any failure the temporary is
 /// removed and `path` is left as it was. A FIFO or device is written through.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -180,7 +181,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// [`write_atomic`] of what `write` writes (buffered), for files too large to build in memory
 /// first. An error of `write` leaves `path` as it was.
-pub fn write_atomic_with(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+pub(crate) fn write_atomic_with(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     let f = AtomicFile::create(path)?;
     let mut w = std::io::BufWriter::new(f);
     if let Err(e) = write(&mut w).and_then(|()| w.flush()) {
@@ -232,7 +233,7 @@ fn defer_or_run(job: impl FnOnce() -> Result<()> + Send + 'static) -> Result<()>
     }
 }
 
-/// From now on, [`AtomicFile::commit`] (and so [`write_atomic`]) hands each regular file's
+/// From now on, `AtomicFile::commit` (and so [`write_atomic`]) hands each regular file's
 /// flush and rename to a thread of its own and returns at once; the file appears when its
 /// flush is done. For a program that writes its outputs and exits: it calls
 /// [`DeferredFlushes::finish`] before it reports success (dropping the guard waits too), and

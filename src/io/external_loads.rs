@@ -49,7 +49,7 @@ pub struct ExternalLoadsFile {
 
 /// Where a spec came from: the file and the field (or XML element) prefix errors name.
 #[derive(Clone, Copy, Debug)]
-pub struct SpecSite<'a> {
+pub(crate) struct SpecSite<'a> {
     /// The file (a problem file or an ExternalLoads XML).
     pub path: &'a Path,
     /// The field or element, e.g. `loads[2]` or `ExternalLoads/objects/ExternalForce[right]`.
@@ -177,7 +177,7 @@ pub struct LoadContext {
 }
 
 /// The fields of an `external_force` spec, borrowed.
-pub struct ExternalForceFields<'a> {
+pub(crate) struct ExternalForceFields<'a> {
     /// `applied_to_body`.
     pub body: &'a str,
     /// `force_expressed_in_body`.
@@ -194,7 +194,7 @@ pub struct ExternalForceFields<'a> {
 
 /// The data tables read so far (two forces of one ExternalLoads share its file).
 #[derive(Debug, Default)]
-pub struct DataTables {
+pub(crate) struct DataTables {
     tables: Vec<Table>,
     /// Every file read, in order.
     pub files: Vec<PathBuf>,
@@ -217,7 +217,7 @@ impl DataTables {
 
 /// Validate an `external_force` against `tree` into its core form; `dir` anchors a relative
 /// data file.
-pub fn validate_external_force(
+pub(crate) fn validate_external_force(
     spec: &ExternalForceFields,
     tree: &Tree,
     site: &SpecSite,

@@ -1,7 +1,7 @@
 //! The `loads` list of a problem file (serde types) and its validation into [`Loads`].
 //! Every error names the file, the field (`loads[i].stiffness_n_m`, …) and the reason.
 
-pub use super::external_loads::LoadContext;
+pub(crate) use super::external_loads::LoadContext;
 use super::external_loads::{validate_external_force, DataTables, ExternalForceFields, ExternalLoadsFile, SpecSite};
 use super::table::read_named_columns;
 use crate::error::{Result, SinewError};
@@ -345,7 +345,7 @@ pub fn validate(specs: &[LoadSpec], tree: &Tree, path: &Path, ctx: &LoadContext)
 /// The forces of an ExternalLoads file (read by
 /// [`crate::io::external_loads::read_external_loads`]) validated and appended to `loads`, each
 /// low-passed at `lowpass_hz` if given; errors name the XML element. Returns the data files read.
-pub fn validate_external(
+pub(crate) fn validate_external(
     file: &ExternalLoadsFile,
     tree: &Tree,
     ctx: &LoadContext,

@@ -34,7 +34,10 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Re
 
 /// Nothing but white space may follow a JSON value (e.g. a merge-conflict marker): the
 /// error names `path`.
-pub fn end_of_json<'de, R: serde_json::de::Read<'de>>(de: &mut serde_json::Deserializer<R>, path: &Path) -> Result<()> {
+pub(crate) fn end_of_json<'de, R: serde_json::de::Read<'de>>(
+    de: &mut serde_json::Deserializer<R>,
+    path: &Path,
+) -> Result<()> {
     de.end().map_err(|e| SinewError::Parse {
         path: path.to_path_buf(),
         field: ".".into(),
@@ -51,6 +54,6 @@ pub(crate) fn coordinate_index(coords: &[String], name: &str) -> std::result::Re
 }
 
 /// Read a file to a string.
-pub fn read_text(path: &Path) -> Result<String> {
+pub(crate) fn read_text(path: &Path) -> Result<String> {
     std::fs::read_to_string(path).map_err(|source| SinewError::Io { path: path.to_path_buf(), action: "read", source })
 }

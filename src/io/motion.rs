@@ -60,7 +60,7 @@ pub fn read_motion(path: &Path, model: &Model, lowpass: Option<Lowpass>) -> Resu
 
 /// [`read_motion`] with the frames inside the window `(t_start, t_end)` (s, the motion's own
 /// times; each defaults to the file's first or last sample).
-pub fn read_motion_in(path: &Path, model: &Model, lowpass: Option<Lowpass>, window: Window) -> Result<Motion> {
+pub(crate) fn read_motion_in(path: &Path, model: &Model, lowpass: Option<Lowpass>, window: Window) -> Result<Motion> {
     let table = read_table(path)?;
     motion_in_window(&table, &coordinate_columns(model), lowpass, window)
 }
@@ -72,7 +72,7 @@ pub fn motion_from_table(table: &Table, coords: &[CoordinateColumn], lowpass: Op
 }
 
 /// OpenSim's initial and final time (s), each defaulting to the file's first or last sample.
-pub type Window = (Option<f64>, Option<f64>);
+pub(crate) type Window = (Option<f64>, Option<f64>);
 
 /// [`motion_from_table`] with the frames inside the window (it must lie inside the file's
 /// times and start before it ends).

@@ -349,7 +349,7 @@ pub enum TableKind {
 /// Write a table in OpenSim's format (`name`, `version=1`, `nRows`, `nColumns`, `inDegrees`,
 /// `DataType=double`, `endheader`, tab-separated labels and rows), atomically. `labels`
 /// excludes the time column; `rows[k]` holds one value per label at `time[k]`. Values are
-/// written in their shortest exact decimal form ([`format_number`]), so [`read_table`] gives
+/// written in their shortest exact decimal form (`format_number`), so [`read_table`] gives
 /// them back bit for bit.
 pub fn write_table(
     path: &Path,
@@ -408,7 +408,7 @@ fn format_table_row(s: &mut String, t: f64, values: impl Iterator<Item = f64>) {
 }
 
 /// A table written row by row as it is made (memory does not grow with its length), through
-/// the one output writer ([`AtomicFile`]): the same bytes as [`write_table`]. The header
+/// the one output writer (`AtomicFile`): the same bytes as [`write_table`]. The header
 /// names the number of rows announced at [`TableStream::create`]; should a different number
 /// of rows arrive, [`TableStream::commit`] writes the table again with the right header.
 pub struct TableStream {
@@ -451,7 +451,7 @@ impl TableStream {
         self.out.write_all(self.line.as_bytes()).map_err(|e| io_error(&self.path, e))
     }
 
-    /// Put the table in place (see [`AtomicFile::commit`]).
+    /// Put the table in place (see `AtomicFile::commit`).
     pub fn commit(self) -> Result<()> {
         let path = self.path.clone();
         let file = self.out.into_inner().map_err(|e| io_error(&path, e.into_error()))?;
@@ -484,7 +484,7 @@ fn io_error(path: &Path, source: std::io::Error) -> SinewError {
 /// Append `x` in its shortest decimal form that reads back to the same `f64` (Rust's `{}`),
 /// switching to exponent form (`1.5e-9`) outside `[1e-6, 1e15)` so that no number is written
 /// with hundreds of digits.
-pub fn format_number(s: &mut String, x: f64) {
+pub(crate) fn format_number(s: &mut String, x: f64) {
     let a = x.abs();
     if a == 0.0 || (1e-6..1e15).contains(&a) {
         crate::io::numfmt::push_display(s, x);
@@ -495,7 +495,7 @@ pub fn format_number(s: &mut String, x: f64) {
 
 /// The columns of one table: sample times (s) and named columns of samples.
 #[derive(Clone, Debug, PartialEq)]
-pub struct NamedTable {
+pub(crate) struct NamedTable {
     /// Sample times (s), strictly increasing.
     pub time: Vec<f64>,
     /// `(name, samples)` in file order (the time column excluded).
@@ -516,7 +516,7 @@ impl NamedTable {
 
 /// Read a table of named columns (a load table) through [`read_table`]: the first column is
 /// time (s). Errors name the file, the row and column, and the reason.
-pub fn read_named_columns(path: &Path) -> Result<NamedTable> {
+pub(crate) fn read_named_columns(path: &Path) -> Result<NamedTable> {
     let t = read_table(path)?;
     Ok(NamedTable { time: t.time, columns: t.labels.into_iter().zip(t.columns).collect() })
 }
@@ -525,7 +525,7 @@ pub fn read_named_columns(path: &Path) -> Result<NamedTable> {
 /// are ignored): the times and one column per name, in the order of `names`. Every name must
 /// have a column; the error names the missing ones (`what` says what they hold, e.g.
 /// `activation`).
-pub fn read_named_columns_of(path: &Path, names: &[String], what: &str) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
+pub(crate) fn read_named_columns_of(path: &Path, names: &[String], what: &str) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
     let t = read_table(path)?;
     let missing: Vec<&str> = names.iter().filter(|m| t.column(m).is_none()).map(|m| m.as_str()).collect();
     if !missing.is_empty() {

@@ -4,15 +4,15 @@
 //!
 //! * **Names.** `.<file name>.tmp<pid>-<n>` beside the target, `n` from a process-wide
 //!   counter: no two calls, in this or another process, share one.
-//! * **Live temporaries.** Each one is registered ([`LiveTemporary`]) from just before it is
+//! * **Live temporaries.** Each one is registered (`LiveTemporary`) from just before it is
 //!   created until it is renamed into place or removed. The registry is a fixed table of
 //!   slots with the paths stored inline, so that a signal handler can walk it without
-//!   allocating or locking ([`remove_live_temporaries`] is async-signal-safe).
+//!   allocating or locking (`remove_live_temporaries` is async-signal-safe).
 //! * **Signals.** [`remove_temporaries_on_signal`] installs handlers for SIGINT, SIGTERM and
 //!   SIGHUP that remove every live temporary and then let the signal take its default course
 //!   (the process ends with the signal's status, 130 for Ctrl-C).
 //! * **Leftovers.** A process killed outright (SIGKILL, a power cut) leaves its temporaries.
-//!   [`sweep_stale_temporaries`] removes those in a folder whose writer is gone: the process
+//!   `sweep_stale_temporaries` removes those in a folder whose writer is gone: the process
 //!   id in the name is not alive on this machine *and* nobody holds the file's lock (a writer
 //!   holds an advisory lock on its temporary until it is renamed, which also protects the
 //!   temporaries of a live writer on another machine sharing the folder).
@@ -25,7 +25,7 @@ pub const TEMP_MARKER: &str = ".tmp";
 
 /// A temporary name beside `path` that no other call, in this or another process, uses:
 /// `.<file name>.tmp<pid>-<n>` with `n` from a process-wide counter.
-pub fn temporary_sibling(path: &Path) -> PathBuf {
+pub(crate) fn temporary_sibling(path: &Path) -> PathBuf {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let mut name = std::ffi::OsString::from(".");
@@ -35,7 +35,7 @@ pub fn temporary_sibling(path: &Path) -> PathBuf {
 }
 
 /// The process id in a temporary's file name (`.<name>.tmp<pid>-<n>`), if it is one.
-pub fn temporary_owner(file_name: &str) -> Option<u32> {
+pub(crate) fn temporary_owner(file_name: &str) -> Option<u32> {
     let rest = file_name.strip_prefix('.')?;
     let (_, tail) = rest.rsplit_once(TEMP_MARKER)?;
     let (pid, n) = tail.split_once('-')?;
@@ -75,7 +75,7 @@ static TABLE: [Slot; SLOTS] =
 /// A registered temporary: removed by [`remove_live_temporaries`] (a signal) while this lives;
 /// dropping it unregisters the path (after the file was renamed into place or removed).
 #[derive(Debug)]
-pub struct LiveTemporary {
+pub(crate) struct LiveTemporary {
     slot: Option<usize>,
 }
 
@@ -111,7 +111,7 @@ impl Drop for LiveTemporary {
 
 /// Remove every registered temporary (async-signal-safe: no allocation, no lock; `unlink`
 /// only). Returns how many were removed.
-pub fn remove_live_temporaries() -> usize {
+pub(crate) fn remove_live_temporaries() -> usize {
     remove_live_under(b"")
 }
 
@@ -141,7 +141,7 @@ pub fn remove_temporaries_on_signal() {
 /// Take the advisory lock a writer holds on its temporary (`flock`, exclusive); `false` when
 /// another open file holds it. Writers call it on their new temporary; the sweep on a
 /// candidate.
-pub fn try_lock(file: &std::fs::File) -> bool {
+pub(crate) fn try_lock(file: &std::fs::File) -> bool {
     sys::try_lock(file)
 }
 
@@ -225,7 +225,7 @@ mod sys {
 /// Remove the temporaries in `dir` left by processes that are gone (see the module docs):
 /// the name's process id is not alive here and the file's lock is free. Errors are ignored
 /// (a folder that cannot be read has nothing to sweep); returns the files removed.
-pub fn sweep_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
+pub(crate) fn sweep_stale_temporaries(dir: &Path) -> Vec<PathBuf> {
     let own = std::process::id();
     let mut removed = Vec::new();
     let Ok(entries) = std::fs::read_dir(dir) else { return removed };

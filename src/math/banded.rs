@@ -5,7 +5,7 @@
 
 /// An LU factorisation `P A = L U` of a banded matrix, kept for many right-hand sides.
 #[derive(Clone, Debug, PartialEq)]
-pub struct BandedLu {
+pub(crate) struct BandedLu {
     n: usize,
     kl: usize,
     ku: usize,
@@ -28,6 +28,7 @@ impl BandedLu {
         self.kl + self.ku + i - j + j * self.rows
     }
 
+    #[cfg(test)]
     /// Set `A(i, j)` (inside the band: `j ≤ i + ku`, `i ≤ j + kl`).
     pub fn set(&mut self, i: usize, j: usize, v: f64) {
         debug_assert!(j <= i + self.ku && i <= j + self.kl, "({i}, {j}) is outside the band");

@@ -209,7 +209,7 @@ pub struct FilteredTable {
 
 /// `x` extended by `pad` samples at each end by odd reflection about its end values (OpenSim's
 /// `Signal::Pad`): `2x₀ − x_k` before, `2x_{L−1} − x_{L−1−k}` after.
-pub fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
+pub(crate) fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
     let len = x.len();
     let pad = pad.min(len.saturating_sub(1));
     let mut y = Vec::with_capacity(len + 2 * pad);

@@ -2,21 +2,23 @@
 //! first-order dual number for exact time derivatives.
 //!
 //! sinew fixes the float type once (`f64`) instead of being generic over it; the only
-//! generic code is the kinematics/dynamics kernel, which is written over [`Scalar`] so that
+//! generic code is the kinematics/dynamics kernel, which is written over `Scalar` so that
 //! the same routine evaluated on [`Dual`] numbers returns a value *and* its exact time
 //! derivative along a given direction (forward-mode automatic differentiation).
 
-pub mod banded;
+pub(crate) mod banded;
 mod cubic_spline;
 mod dual;
 pub mod filter;
 mod quintic_spline;
 mod rng;
 
-pub use cubic_spline::CubicSpline;
-pub use dual::{Dual, Scalar};
+pub(crate) use cubic_spline::CubicSpline;
+pub use dual::Dual;
+pub(crate) use dual::Scalar;
 pub use filter::Lowpass;
-pub use quintic_spline::{QuinticFit, QuinticSpline};
+pub(crate) use quintic_spline::QuinticFit;
+pub use quintic_spline::QuinticSpline;
 pub use rng::SplitMix64;
 
 /// Dense column vector of `f64` (joint or muscle space).
@@ -24,9 +26,9 @@ pub type DVec = nalgebra::DVector<f64>;
 /// Dense matrix of `f64`.
 pub type DMat = nalgebra::DMatrix<f64>;
 /// 3-vector over any [`Scalar`].
-pub type Vec3<T> = nalgebra::Vector3<T>;
+pub(crate) type Vec3<T> = nalgebra::Vector3<T>;
 /// 3×3 matrix over any [`Scalar`].
-pub type Mat3<T> = nalgebra::Matrix3<T>;
+pub(crate) type Mat3<T> = nalgebra::Matrix3<T>;
 
 /// Degrees → radians.
 pub fn deg(x_deg: f64) -> f64 {
@@ -45,8 +47,9 @@ pub fn deg(x_deg: f64) -> f64 {
 /// for positive gains), as `P` must be for a stable `A`. No eigen-decomposition is involved,
 /// so the repeated defective eigenvalue of `kp = kd²/4` (critical damping, e.g. the default
 /// `kp = kd = 4`: `−2` of multiplicity `2n`), which stalls a Schur iteration, is no harder
-/// than any other gain. [`solve_lyapunov`] is the general path for a full `A` or `Q`.
-pub fn lyapunov_decoupled_joints(kp: &[f64], kd: &[f64], q_p: &[f64], q_v: &[f64]) -> DMat {
+/// than any other gain. The tests check it against a dense Bartels–Stewart solve
+/// (`solve_lyapunov`, test builds only: no gain setting needs the general path).
+pub(crate) fn lyapunov_decoupled_joints(kp: &[f64], kd: &[f64], q_p: &[f64], q_v: &[f64]) -> DMat {
     let n = kp.len();
     assert!(kd.len() == n && q_p.len() == n && q_v.len() == n, "lyapunov_decoupled_joints: one entry per joint");
     let mut p = DMat::zeros(2 * n, 2 * n);
@@ -62,12 +65,13 @@ pub fn lyapunov_decoupled_joints(kp: &[f64], kd: &[f64], q_p: &[f64], q_v: &[f64
     p
 }
 
+#[cfg(test)]
 /// Solve the continuous Lyapunov equation `Aᵀ P + P A = −Q` for `P` in O(n³) by the
 /// Bartels–Stewart method: the real Schur form `A = U T Uᵀ` (T quasi-upper-triangular with 1×1
 /// and 2×2 diagonal blocks) turns the equation into `Tᵀ X + X T = −Uᵀ Q U`, solved block by
 /// block by substitution, and `P = U X Uᵀ`. Returns `None` when there is no unique solution
 /// (A has eigenvalues with λ_i + λ_j = 0) or the Schur form does not converge.
-pub fn solve_lyapunov(a: &DMat, q: &DMat) -> Option<DMat> {
+pub(crate) fn solve_lyapunov(a: &DMat, q: &DMat) -> Option<DMat> {
     let n = a.nrows();
     assert!(a.is_square() && q.shape() == (n, n), "solve_lyapunov: A and Q must be n × n");
     if n == 0 {
@@ -88,9 +92,11 @@ pub fn solve_lyapunov(a: &DMat, q: &DMat) -> Option<DMat> {
     Some((&p + p.transpose()) * 0.5)
 }
 
+#[cfg(test)]
 /// Iteration budget of the Schur decomposition, per row of A.
 const SCHUR_MAX_ITERATIONS_PER_ROW: usize = 100;
 
+#[cfg(test)]
 /// The diagonal blocks `(start, size)` of a real Schur form `t` (size 1, or 2 for a pair of
 /// complex eigenvalues); `None` if `t` is not quasi-triangular.
 fn schur_blocks(t: &DMat) -> Option<Vec<(usize, usize)>> {
@@ -109,6 +115,7 @@ fn schur_blocks(t: &DMat) -> Option<Vec<(usize, usize)>> {
     Some(blocks)
 }
 
+#[cfg(test)]
 /// Solve `Tᵀ X + X T = C` for quasi-upper-triangular `T` with diagonal blocks `blocks`.
 ///
 /// For blocks `i, j`: `T_iiᵀ X_ij + X_ij T_jj = C_ij − Σ_{k<i} T_kiᵀ X_kj − Σ_{l<j} X_il T_lj`,
@@ -176,21 +183,21 @@ pub const MAX_SETTING: f64 = 1e150;
 
 /// Whether `x` is a usable positive setting: finite and in
 /// `[MIN_POSITIVE_SETTING, MAX_SETTING]`.
-pub fn usable_positive(x: f64) -> bool {
+pub(crate) fn usable_positive(x: f64) -> bool {
     (MIN_POSITIVE_SETTING..=MAX_SETTING).contains(&x)
 }
 
 /// Whether `x` is a usable gain or weight: finite and at least [`MIN_POSITIVE_SETTING`] (its
 /// reciprocal stays finite; a huge gain is allowed, and a run it makes overflow stops with an
 /// error naming the quantity).
-pub fn usable_gain(x: f64) -> bool {
+pub(crate) fn usable_gain(x: f64) -> bool {
     x.is_finite() && x >= MIN_POSITIVE_SETTING
 }
 
 /// Whether every value of `xs` is finite: `0·x` is `±0` for a finite `x` and NaN for an
 /// infinite or NaN one, so the sum is zero exactly when all are finite (four lanes, which
 /// the compiler keeps in one vector register).
-pub fn all_finite(xs: &[f64]) -> bool {
+pub(crate) fn all_finite(xs: &[f64]) -> bool {
     let mut acc = [0.0f64; 4];
     let chunks = xs.chunks_exact(4);
     let mut rest = 0.0;
@@ -206,7 +213,7 @@ pub fn all_finite(xs: &[f64]) -> bool {
 }
 
 /// `xᵀ A x` without allocating.
-pub fn quadratic_form(a: &DMat, x: &DVec) -> f64 {
+pub(crate) fn quadratic_form(a: &DMat, x: &DVec) -> f64 {
     let mut s = 0.0;
     for j in 0..a.ncols() {
         let col: f64 = (0..a.nrows()).map(|i| x[i] * a[(i, j)]).sum();
@@ -240,7 +247,7 @@ pub(crate) use with_dim;
 
 /// Cholesky factor `A = L Lᵀ` of a symmetric positive definite `a` into `l` (lower triangle;
 /// no allocation). Returns `false` if `a` is not positive definite.
-pub fn cholesky_into(a: &DMat, l: &mut DMat) -> bool {
+pub(crate) fn cholesky_into(a: &DMat, l: &mut DMat) -> bool {
     with_dim!(a.nrows(), d => cholesky_in(d, a.as_slice(), l.as_mut_slice()))
 }
 
@@ -272,7 +279,7 @@ fn cholesky_in<D: nalgebra::Dim>(nd: D, a: &[f64], l: &mut [f64]) -> bool {
 }
 
 /// Solve `L Lᵀ x = b` in place (`b` becomes `x`) with the factor of [`cholesky_into`].
-pub fn cholesky_solve_in_place(l: &DMat, b: &mut DVec) {
+pub(crate) fn cholesky_solve_in_place(l: &DMat, b: &mut DVec) {
     with_dim!(l.nrows(), d => cholesky_solve_in(d, l.as_slice(), b.as_mut_slice()))
 }
 
@@ -300,6 +307,31 @@ fn cholesky_solve_in<D: nalgebra::Dim>(nd: D, l: &[f64], b: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The factor and solve at every size from 1 to 9 (compile-time kernels for n ≤ 6, the
+    /// run-time one above: `with_dim`) against nalgebra's, and an indefinite matrix refused.
+    #[test]
+    fn cholesky_matches_nalgebra_at_every_size() {
+        let mut rng = SplitMix64::new(7);
+        let mut random = |k: usize| -> Vec<f64> { (0..k).map(|_| 2.0 * rng.uniform() - 1.0).collect() };
+        for n in 1..=9 {
+            for _ in 0..20 {
+                let a = DMat::from_vec(n, n, random(n * n));
+                let a = &a * a.transpose() + DMat::identity(n, n) * n as f64;
+                let mut l = DMat::from_element(n, n, f64::NAN);
+                assert!(cholesky_into(&a, &mut l), "n = {n}: SPD matrix refused");
+                let expect = a.clone().cholesky().expect("SPD").l();
+                assert!((&l - &expect).amax() <= 1e-13 * expect.amax(), "n = {n}: factor {l} against {expect}");
+                let b = DVec::from_vec(random(n));
+                let mut x = b.clone();
+                cholesky_solve_in_place(&l, &mut x);
+                assert!((&a * &x - &b).amax() <= 1e-12, "n = {n}: residual of the solve");
+            }
+            let mut bad = DMat::identity(n, n);
+            bad[(n - 1, n - 1)] = -1.0;
+            assert!(!cholesky_into(&bad, &mut DMat::zeros(n, n)), "n = {n}: indefinite matrix accepted");
+        }
+    }
 
     #[test]
     fn cholesky_matches_nalgebra() {

@@ -120,7 +120,7 @@ impl QuinticSpline {
 /// columns sampled at the same times (a motion table's coordinates): [`QuinticFit::spline`]
 /// costs one banded solve per column instead of a factorisation.
 #[derive(Clone, Debug)]
-pub struct QuinticFit {
+pub(crate) struct QuinticFit {
     t: Vec<f64>,
     /// The factored system (three or more knots).
     lu: Option<BandedLu>,

@@ -376,7 +376,7 @@ const LENGTH_STEP: f64 = 1e-6;
 /// them look driven. E.g. a floating base (pelvis translations and rotations) that only
 /// muscles span between bodies: the path lengths do not change when the whole body moves, so
 /// every pelvis coordinate is named.
-pub fn undriven_coordinates(model: &super::Model, actuators: &Actuators, q: &[f64]) -> Vec<usize> {
+pub(crate) fn undriven_coordinates(model: &super::Model, actuators: &Actuators, q: &[f64]) -> Vec<usize> {
     let n = model.dof();
     let mut cols: Vec<crate::math::DVec> = vec![crate::math::DVec::zeros(n); model.n_muscles()];
     let mut ws = super::Workspace::new(model);

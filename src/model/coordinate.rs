@@ -136,7 +136,7 @@ impl MotionType {
 /// [`MotionType::to_display`]) as text: `[a, b] deg` when every coordinate is rotational (the
 /// form of an all-rotational model), otherwise each value with its unit,
 /// `[1.147 deg, 0.058 m]`. Values are rounded to `decimals`.
-pub fn display_values(values: &[f64], types: &[MotionType], decimals: i32) -> String {
+pub(crate) fn display_values(values: &[f64], types: &[MotionType], decimals: i32) -> String {
     let scale = 10f64.powi(decimals);
     let shown: Vec<f64> = values.iter().map(|v| (v * scale).round() / scale).collect();
     if types.iter().all(|t| *t == MotionType::Rotational) {

@@ -20,16 +20,27 @@ pub mod path;
 pub mod rigid;
 
 use crate::math::{DMat, DVec, Dual};
-pub use actuators::{Actuator, ActuatorKind, Actuators};
-pub use coordinate::{display_values, MotionType};
-pub use function::{CoordinateFunction, FunctionSpec};
-pub use joint_frames::{JointFrames, Placement};
-pub use limits::{LimitsPatch, MuscleLimits};
-pub use loads::{Load, LoadKind, LoadWorkspace, Loads, TimeSeries, Wrench};
-pub use muscle::{AuthorsCurves, CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily, ParallelElement};
-pub use path::wrap::{PathWrap, Quadrant, WrapShape, Wrapping};
-pub use path::{Geometry, PathPoint, PointKind};
-pub use rigid::{Body, BodyPoint, Joint, JointKind, PointKinematics, Tree};
+pub use actuators::ActuatorKind;
+pub use actuators::{Actuator, Actuators};
+pub(crate) use coordinate::display_values;
+pub use coordinate::MotionType;
+pub use function::CoordinateFunction;
+pub use function::FunctionSpec;
+pub use joint_frames::JointFrames;
+pub use joint_frames::Placement;
+pub use limits::LimitsPatch;
+pub use limits::MuscleLimits;
+pub use loads::{Load, LoadKind, LoadWorkspace, Loads};
+pub use loads::{TimeSeries, Wrench};
+pub use muscle::AuthorsCurves;
+pub use muscle::ParallelElement;
+pub use muscle::{CurveFamily, Curves, HillMuscle, OpenSimCurves, OpenSimFamily};
+pub use path::wrap::Quadrant;
+pub use path::wrap::{PathWrap, WrapShape, Wrapping};
+pub use path::PointKind;
+pub use path::{Geometry, PathPoint};
+pub use rigid::{Body, Joint, JointKind};
+pub use rigid::{BodyPoint, PointKinematics, Tree};
 
 /// Name reserved for the fixed world body in muscle paths and load points.
 pub const GROUND: &str = "ground";
@@ -174,7 +185,7 @@ impl Model {
 
     /// A posture `q` (model units) as text in display units, rounded to `decimals`:
     /// `[a, b] deg` for an all-rotational model, each value with its unit otherwise
-    /// ([`display_values`]).
+    /// (`display_values`).
     pub fn posture_text(&self, q: &[f64], decimals: i32) -> String {
         let types = self.tree.motion_types();
         let shown: Vec<f64> = q.iter().zip(types).map(|(x, t)| t.to_display(*x)).collect();

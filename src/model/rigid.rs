@@ -29,7 +29,7 @@
 //! (both orders when `i ≠ j`). [`Frames`] holds `f′` and `f″` of every joint at the
 //! configuration, so every kernel reads them from one place.
 //!
-//! The kernels are generic over [`Scalar`], so evaluating them on dual numbers gives exact
+//! The kernels are generic over `Scalar`, so evaluating them on dual numbers gives exact
 //! time derivatives.
 
 use super::coordinate::MotionType;

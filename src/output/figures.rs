@@ -30,7 +30,7 @@ fn series(trace: &Trace, label: String, style: LineStyle, f: impl Fn(&crate::sim
 
 /// A muscle quantity over time, one line per (run, muscle), grouped in panels of muscle pairs.
 /// `runs` pairs a label (e.g. the resolver) with its trace; a single run gets plain labels.
-pub fn muscle_figure(
+pub(crate) fn muscle_figure(
     path: &Path,
     title: &str,
     y_label: &str,
@@ -44,7 +44,7 @@ pub fn muscle_figure(
 /// `limits[i]` (`a_max`), in the muscle's colour and labelled `<muscle> a_max = <value>`; when
 /// the muscles of a panel share one limit, one grey line `a_max = <value>`. No lines when
 /// `limits` is empty; non-finite entries are skipped.
-pub fn muscle_figure_with_limits(
+pub(crate) fn muscle_figure_with_limits(
     path: &Path,
     title: &str,
     y_label: &str,
@@ -221,7 +221,7 @@ pub fn run_figures(
 
 /// `loads.png`: the machine's generalized forces per coordinate, the power it delivers and,
 /// for point loads, the world force components (one line per `load_<name>_…` column).
-pub fn load_figure(path: &Path, title: &str, trace: &Trace) -> Result<(), PlotError> {
+pub(crate) fn load_figure(path: &Path, title: &str, trace: &Trace) -> Result<(), PlotError> {
     let groups: [(&str, &str, &[&str]); 3] = [
         ("Generalized force", "N·m", &["_nm"]),
         ("Power delivered by the machine", "W", &["_power_w"]),

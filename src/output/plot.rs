@@ -43,7 +43,7 @@ pub enum LineStyle {
 
 /// Figure-wide drawing options of [`line_panels_with`].
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct LineOptions {
+pub(crate) struct LineOptions {
     /// Draw a marker at every data point of the data series (not of [`LineStyle::Limit`]
     /// lines), e.g. to show the grid points of a sweep. Default: off.
     pub markers: bool,
@@ -52,7 +52,7 @@ pub struct LineOptions {
 /// One sub-plot: its own title, y-axis label and lines; the k-th data series gets colour `k`
 /// of the palette ([`LineStyle::Limit`] lines are not counted).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Panel {
+pub(crate) struct Panel {
     /// Title drawn above the panel.
     pub title: String,
     /// Label of the y axis.
@@ -296,14 +296,20 @@ fn log_ticks(r: &Range<f64>) -> (Vec<f64>, Vec<f64>) {
 /// on `log_y` panels) are skipped, breaking the line there. `columns == 0` is
 /// treated as 1. Returns a [`PlotError`] if the file cannot be written. The same as
 /// [`line_panels_with`] with the default [`LineOptions`] (no markers).
-pub fn line_panels(path: &Path, title: &str, x_label: &str, panels: &[Panel], columns: usize) -> Result<(), PlotError> {
+pub(crate) fn line_panels(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    columns: usize,
+) -> Result<(), PlotError> {
     line_panels_with(path, title, x_label, panels, columns, &LineOptions::default())
 }
 
 /// [`line_panels`] with drawing options, e.g. `LineOptions { markers: true }` for a marker at
 /// every data point. Each panel carries its own title ([`Panel::title`]); `title` is the
 /// figure's.
-pub fn line_panels_with(
+pub(crate) fn line_panels_with(
     path: &Path,
     title: &str,
     x_label: &str,
@@ -568,7 +574,7 @@ fn best_legend_corner(
 /// Member `k` gets colour `k` of the built-in palette. Non-finite values are
 /// left out (no bar). A length mismatch between a member's values and
 /// `categories` is reported as a [`PlotError`], as is any write failure.
-pub fn grouped_bars(
+pub(crate) fn grouped_bars(
     path: &Path,
     title: &str,
     y_label: &str,

@@ -489,7 +489,7 @@ fn rows_of<'a>(muscles: &'a [String], run: &'a RunRecord, change: Option<&'a Run
 /// swept value, one line per muscle, one panel per grid and group of four muscles, each panel
 /// titled with its muscles). Returns the files written.
 #[cfg(feature = "plots")]
-pub fn write_plots(dir: &Path, r: &impl ReportView) -> Result<Vec<PathBuf>> {
+pub(crate) fn write_plots(dir: &Path, r: &impl ReportView) -> Result<Vec<PathBuf>> {
     let r = r.parts();
     use crate::output::plot::{grouped_bars, line_panels, LineStyle, Panel, PlotError, Series};
     let plot_err =

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 /// The header of `trajectory.csv` for these coordinates (names and motion types) and muscle
 /// names, then the external-load columns.
-pub fn csv_header_with_loads(
+pub(crate) fn csv_header_with_loads(
     joint_names: &[String],
     motion_types: &[MotionType],
     muscle_names: &[String],
@@ -28,7 +28,7 @@ pub fn csv_header_with_loads(
 
 /// [`csv_header_with_loads`], then the actuator columns (the actuations, then their rates;
 /// [`crate::model::Actuators::column_names`]; none without actuators).
-pub fn csv_header_full(
+pub(crate) fn csv_header_full(
     joint_names: &[String],
     motion_types: &[MotionType],
     muscle_names: &[String],
@@ -92,7 +92,7 @@ pub fn csv_header(joint_names: &[String], motion_types: &[MotionType], muscle_na
 /// of `motion_types`: time and the readable copies (degrees, millimetres) as `{:.6}`, every
 /// other value as `{:.9e}` but the residual (`{:.3e}`), the solve time (`{:.2}`) and
 /// `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
-pub fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[MotionType]) -> std::io::Result<()> {
+pub(crate) fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[MotionType]) -> std::io::Result<()> {
     use crate::io::numfmt::{push_fixed, push_sci};
     let extra = r.loads.len() + 2 * r.actuator_force.len();
     let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + extra + 10));
@@ -170,11 +170,11 @@ enum ToWriter {
 type Out = std::io::BufWriter<AtomicFile>;
 
 /// Streams `trajectory.csv` as the run goes (memory does not grow with `t_end`) through the
-/// one output writer, [`AtomicFile`]: rows go to a temporary sibling of the target (or
+/// one output writer, `AtomicFile`: rows go to a temporary sibling of the target (or
 /// straight into a FIFO or device), [`CsvTrace::commit`] moves it into place, and a
 /// `CsvTrace` dropped without commit removes the temporary file. The rows are formatted on a
 /// thread of their own (the loop copies each record into a recycled batch and goes on), the
-/// same bytes as [`write_csv_row`] in order.
+/// same bytes as `write_csv_row` in order.
 pub struct CsvTrace {
     path: PathBuf,
     batch: Vec<StepRecord>,

@@ -49,7 +49,7 @@ pub struct Problem {
     pub loads: Loads,
     /// Actuators other than muscles (empty: muscles only): residuals and reserves in static
     /// optimisation and in the closed loop (their actuations are states); the actuation test
-    /// ([`crate::model::actuators::undriven_coordinates`]) counts them.
+    /// (`model::actuators::undriven_coordinates`) counts them.
     pub actuators: Actuators,
     /// The model's default pose (rad or m, in the order of `q`): each coordinate's `default`
     /// (0 when the file gives none).

@@ -246,7 +246,7 @@ impl QpSettings {
 }
 
 /// A back end: interchangeable solvers for [`BoxEqQp`] with the semantics
-/// described in the [module documentation](self).
+/// described in the [module documentation](crate::qp).
 pub trait BoxEqQpSolver {
     /// Solves `p` with settings `s`. Never panics on valid or invalid data;
     /// invalid data yields `QpStatus::Failed`.

@@ -15,11 +15,11 @@
 
 pub mod active_set;
 mod backend;
-pub mod boxqp;
-pub mod clarabel_qp;
+pub(crate) mod boxqp;
+pub(crate) mod clarabel_qp;
 pub mod dual;
 
-pub use active_set::{ActiveSetQp, VarState};
+pub use active_set::ActiveSetQp;
 pub use backend::{QpBackend, QpBackends, ACTIVE_SET_MAX_VARIABLES};
 pub use boxqp::{elastic_kkt_violation, kkt_violation, BoxEqQp, BoxEqQpSolver, QpSettings, QpSolution, QpStatus};
 pub use clarabel_qp::ClarabelQp;

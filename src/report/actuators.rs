@@ -84,7 +84,7 @@ pub struct ActuatorReport {
 /// Builds the [`ActuatorReport`] sample by sample (records of a run, frames of a motion):
 /// running sums only.
 #[derive(Clone, Debug)]
-pub struct ActuatorAccumulator {
+pub(crate) struct ActuatorAccumulator {
     tree: Tree,
     actuators: Actuators,
     map: ActuatorMap,

@@ -39,7 +39,7 @@ pub struct LoadSummary {
 
 /// Builds the [`LoadSummary`]s from the records of a run.
 #[derive(Clone, Debug, Default)]
-pub struct LoadAccumulator {
+pub(crate) struct LoadAccumulator {
     n: usize,
     dt: f64,
     layout: Vec<(usize, usize, Option<usize>)>,

@@ -289,12 +289,12 @@ pub struct RunSummary {
 
 /// Whether every coordinate is rotational (an empty list, from a summary that leaves the
 /// types out, counts as all rotational).
-pub fn all_rotational(types: &[MotionType]) -> bool {
+pub(crate) fn all_rotational(types: &[MotionType]) -> bool {
     types.iter().all(|t| *t == MotionType::Rotational)
 }
 
 /// Normalised Shannon entropy of non-negative shares (1 for equal shares).
-pub fn normalised_entropy(shares: &[f64]) -> f64 {
+pub(crate) fn normalised_entropy(shares: &[f64]) -> f64 {
     let n = shares.len();
     if n < 2 {
         return 1.0;
@@ -304,7 +304,7 @@ pub fn normalised_entropy(shares: &[f64]) -> f64 {
 }
 
 /// Gini coefficient of non-negative values (0 = equal).
-pub fn gini(values: &[f64]) -> f64 {
+pub(crate) fn gini(values: &[f64]) -> f64 {
     let n = values.len() as f64;
     let sum: f64 = values.iter().sum();
     if n < 2.0 || sum <= 0.0 {

@@ -1,5 +1,5 @@
 //! The actuation test a controller needs: every coordinate must be drivable by some muscle or
-//! actuator ([`crate::model::actuators::undriven_coordinates`] at the model's default pose).
+//! actuator (`model::actuators::undriven_coordinates` at the model's default pose).
 //! `validate` and the runs that need the controller (simulate, compare, studies) call it;
 //! import, inspect and static optimisation do not need it.
 

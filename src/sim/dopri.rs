@@ -96,7 +96,7 @@ pub fn stage_state(x: &DVec, k: &[DVec; 7], h: f64, i: usize, out: &mut DVec) {
 /// `‖err‖ = sqrt(mean_i (errᵢ / (atolᵢ + rtol·max(|x₀ᵢ|, |x₁ᵢ|)))²)` with
 /// `err = h Σ eᵢ kᵢ` (accepted when ≤ 1); `atol` holds one absolute tolerance per state
 /// component.
-pub fn error_norm(x0: &DVec, x1: &DVec, k: &[DVec; 7], h: f64, rtol: f64, atol: &[f64]) -> f64 {
+pub(crate) fn error_norm(x0: &DVec, x1: &DVec, k: &[DVec; 7], h: f64, rtol: f64, atol: &[f64]) -> f64 {
     let n = x0.len();
     let mut sum = 0.0;
     for r in 0..n {

@@ -111,7 +111,7 @@ pub fn static_optimisation(
 
 /// [`static_optimisation`] with the actuators `actuators` (their controls join the
 /// unknowns): the muscle forces (N) and the actuations `x F_opt` (N·m or N).
-pub fn static_optimisation_actuated(
+pub(crate) fn static_optimisation_actuated(
     model: &Model,
     actuators: &Actuators,
     q: &[f64],

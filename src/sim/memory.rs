@@ -12,7 +12,7 @@ const ALLOCATION_OVERHEAD_BYTES: usize = 16;
 /// Bytes one in-memory record of a run takes: the struct, its nine vectors (three of `n`
 /// coordinates, five of `m` muscles with static optimisation's activations, the load columns)
 /// and their allocations.
-pub fn record_bytes(n: usize, m: usize, load_columns: usize) -> usize {
+pub(crate) fn record_bytes(n: usize, m: usize, load_columns: usize) -> usize {
     std::mem::size_of::<StepRecord>() + 8 * (3 * n + 5 * m + load_columns) + 9 * ALLOCATION_OVERHEAD_BYTES
 }
 
@@ -48,7 +48,7 @@ pub const AVAILABLE_SHARE: f64 = 0.5;
 /// Refuse a run of `records` records of `per_record` bytes each when they need more than
 /// [`AVAILABLE_SHARE`] of the memory available ([`available_bytes`]); `Ok` when the memory
 /// cannot be known.
-pub fn check_in_memory_run(problem: &str, records: usize, per_record: usize) -> Result<(), SinewError> {
+pub(crate) fn check_in_memory_run(problem: &str, records: usize, per_record: usize) -> Result<(), SinewError> {
     let need = (records as u64).saturating_mul(per_record as u64);
     let Some(have) = available_bytes() else { return Ok(()) };
     if need as f64 <= AVAILABLE_SHARE * have as f64 {
@@ -65,7 +65,7 @@ pub fn check_in_memory_run(problem: &str, records: usize, per_record: usize) -> 
 }
 
 /// `bytes` for a message, in GB (10⁹ bytes).
-pub fn gigabytes(bytes: u64) -> String {
+pub(crate) fn gigabytes(bytes: u64) -> String {
     format!("{:.2} GB", bytes as f64 / 1e9)
 }
 

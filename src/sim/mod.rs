@@ -15,12 +15,13 @@ pub mod trace;
 use crate::error::FieldError;
 use crate::resolver::ResolverKind;
 pub use closed_loop::{ClosedLoop, Evaluation, Plant};
-pub use initial::{
-    static_optimisation, static_optimisation_actuated, InitialPosture, InitialState, INITIAL_STATE_COST,
-};
+pub(crate) use initial::static_optimisation_actuated;
+pub use initial::{static_optimisation, InitialPosture, InitialState, INITIAL_STATE_COST};
 pub use observer::{Decimated, Observer, RunInfo, TraceRecorder};
-pub use run::{run_loop, run_loop_adaptive, LoopOutcome, LoopSettings};
-pub use trace::{EvalStats, StepRecord, Trace};
+pub(crate) use run::run_loop_adaptive;
+pub use run::{run_loop, LoopSettings};
+pub(crate) use trace::EvalStats;
+pub use trace::{StepRecord, Trace};
 
 use serde::{Deserialize, Serialize};
 
@@ -202,7 +203,7 @@ pub const MAX_STEPS: f64 = 1e7;
 
 /// Check a duration and step: both positive and finite, `dt ≤ t_end`, and at most
 /// [`MAX_STEPS`] steps. Errors name the field (`t_end_s` or `dt_s`) and give the reason.
-pub fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), FieldError> {
+pub(crate) fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), FieldError> {
     if !(dt_s.is_finite() && dt_s > 0.0) {
         return Err(FieldError::new("dt_s", format!("must be positive and finite, got {dt_s}")));
     }
@@ -226,13 +227,13 @@ pub fn check_duration(t_end_s: f64, dt_s: f64) -> Result<(), FieldError> {
 
 /// The one rule of a run's duration, step and error control: [`check_duration`] and
 /// [`AdaptiveSettings::validate`] (its fields under `adaptive.`).
-pub fn check_run(t_end_s: f64, dt_s: f64, adaptive: &AdaptiveSettings) -> Result<(), FieldError> {
+pub(crate) fn check_run(t_end_s: f64, dt_s: f64, adaptive: &AdaptiveSettings) -> Result<(), FieldError> {
     check_duration(t_end_s, dt_s)?;
     adaptive.validate().map_err(|e| e.within("adaptive"))
 }
 
 impl SimulationSettings {
-    /// Check the duration, step and error control ([`check_run`]).
+    /// Check the duration, step and error control (`check_run`).
     pub fn validate(&self) -> Result<(), FieldError> {
         check_run(self.t_end_s, self.dt_s, &self.adaptive)
     }
@@ -268,7 +269,7 @@ pub struct SimOptions {
 }
 
 impl SimOptions {
-    /// Check the duration, step and error control ([`check_run`]).
+    /// Check the duration, step and error control (`check_run`).
     pub fn validate(&self) -> Result<(), FieldError> {
         check_run(self.t_end_s, self.dt_s, &self.adaptive)
     }

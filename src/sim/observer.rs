@@ -138,7 +138,7 @@ tuple_observer!(A.0, B.1, C.2, D.3, E.4, F.5);
 
 /// Keeps every record in memory (what [`crate::run::simulate::simulate()`] returns), by default with the
 /// `so_distance` of every record. A run whose records would not fit in the memory available
-/// is refused at its start ([`super::memory::check_in_memory_run`]: the first record returns
+/// is refused at its start (`memory::check_in_memory_run`: the first record returns
 /// the error), and a failed allocation of the record list is an error, not an abort.
 #[derive(Debug)]
 pub struct TraceRecorder {

@@ -320,7 +320,7 @@ fn interpolate_record(
 /// errors. Refuses runs longer than [`super::MAX_STEPS`] before starting; a state or output
 /// that stops being finite ends the run with an error naming the first such quantity and
 /// the time (the observers have seen every record before it). `dopri5` runs with the
-/// default [`AdaptiveSettings`]; [`run_loop_adaptive`] takes them.
+/// default [`AdaptiveSettings`]; `run_loop_adaptive` takes them.
 pub fn run_loop(
     cl: ClosedLoop,
     resolver: &mut dyn Resolver,
@@ -334,7 +334,7 @@ pub fn run_loop(
 
 /// [`run_loop`] with the error control `adaptive` of `dopri5` (unused by the fixed-step
 /// integrators).
-pub fn run_loop_adaptive(
+pub(crate) fn run_loop_adaptive(
     cl: ClosedLoop,
     resolver: &mut dyn Resolver,
     x0: &DVec,

@@ -126,7 +126,7 @@ impl MotionStaticOpt {
 
 /// The limits OpenSim's static optimisation uses: `a ∈ [minimum activation, 1]` (the
 /// family's floor is applied by the solver), no force limits beyond those.
-pub fn opensim_limits(m: usize) -> Vec<MuscleLimits> {
+pub(crate) fn opensim_limits(m: usize) -> Vec<MuscleLimits> {
     vec![
         MuscleLimits {
             a_min: 0.0,
@@ -327,7 +327,7 @@ impl<'a> FrameSolver<'a> {
 
 /// The frames an analysis with OpenSim's `step_interval` visits among `frames`: every n-th
 /// from the first, and the last (OpenSim's tools end on their final time).
-pub fn picked_frames(frames: usize, step_interval: usize) -> Vec<usize> {
+pub(crate) fn picked_frames(frames: usize, step_interval: usize) -> Vec<usize> {
     let mut picked: Vec<usize> = (0..frames).step_by(step_interval.max(1)).collect();
     if frames > 0 && picked.last() != Some(&(frames - 1)) {
         picked.push(frames - 1);

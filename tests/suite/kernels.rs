@@ -1,41 +1,12 @@
-//! The small dense kernels that run on a compile-time size for n ≤ 6 and on a run-time size
-//! above (`sinew::math::with_dim`), at every size from 1 to 9: the Cholesky factor and solve
-//! against nalgebra's, and the active set's reduced solve ("polish") through unconstrained and
-//! boxed QPs against the weighted-pseudoinverse formula and clarabel.
+//! The active set's reduced solve ("polish"), which runs on a compile-time size for n ≤ 6 and on
+//! a run-time size above, at every size from 1 to 9: through unconstrained and boxed QPs against
+//! the weighted-pseudoinverse formula and clarabel. (The Cholesky kernels' own test at every
+//! size is a unit test in `src/math`.)
 
 use crate::common::*;
 use nalgebra::{DMatrix, DVector};
 use sinew::math::SplitMix64;
-use sinew::math::{cholesky_into, cholesky_solve_in_place, DMat, DVec};
 use sinew::qp::{kkt_violation, ActiveSetQp, BoxEqQp, BoxEqQpSolver, ClarabelQp, QpSettings, QpStatus};
-
-/// A random `n × n` symmetric positive definite matrix `A Aᵀ + n I`.
-fn spd(rng: &mut SplitMix64, n: usize) -> DMat {
-    let a = DMat::from_vec(n, n, random_vectors(rng, n * n, 1.0));
-    &a * a.transpose() + DMat::identity(n, n) * n as f64
-}
-
-#[test]
-fn cholesky_matches_nalgebra_at_every_size() {
-    let mut rng = SplitMix64::new(7);
-    for n in 1..=9 {
-        for _ in 0..20 {
-            let a = spd(&mut rng, n);
-            let mut l = DMat::from_element(n, n, f64::NAN);
-            assert!(cholesky_into(&a, &mut l), "n = {n}: SPD matrix refused");
-            let expect = a.clone().cholesky().expect("SPD").l();
-            assert!((&l - &expect).amax() <= 1e-13 * expect.amax(), "n = {n}: factor {l} against {expect}");
-            let b = DVec::from_vec(random_vectors(&mut rng, n, 1.0));
-            let mut x = b.clone();
-            cholesky_solve_in_place(&l, &mut x);
-            assert!((&a * &x - &b).amax() <= 1e-12, "n = {n}: residual of the solve");
-        }
-        // Not positive definite: the last pivot is negative.
-        let mut bad = DMat::identity(n, n);
-        bad[(n - 1, n - 1)] = -1.0;
-        assert!(!cholesky_into(&bad, &mut DMat::zeros(n, n)), "n = {n}: indefinite matrix accepted");
-    }
-}
 
 #[test]
 fn the_active_sets_reduced_solve_is_right_at_every_size() {

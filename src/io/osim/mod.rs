@@ -41,7 +41,7 @@ mod joints;
 mod muscle;
 pub mod xml;
 
-pub use actuators::{read_actuator_file, ActuatorFile};
+pub use actuators::read_actuator_file;
 
 use crate::error::{Result, SinewError};
 use crate::io::problem::schema::{

@@ -19,7 +19,7 @@ pub const MAX_DEPTH: usize = 256;
 
 /// A parsed XML document: the elements in document order.
 #[derive(Debug)]
-pub struct Document {
+pub(crate) struct Document {
     nodes: Vec<NodeData>,
 }
 
@@ -37,7 +37,7 @@ struct NodeData {
 
 /// Why a text is not the XML OpenSim reads, and where.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct XmlError {
+pub(crate) struct XmlError {
     /// 1-based line.
     pub line: usize,
     /// What is wrong.
@@ -50,7 +50,7 @@ impl std::fmt::Display for XmlError {
     }
 }
 
-/// One element of a [`Document`].
+/// One element of a `Document`.
 #[derive(Clone, Copy, Debug)]
 pub struct Node<'d> {
     doc: &'d Document,
@@ -363,7 +363,7 @@ impl<'a> Parser<'a> {
 }
 
 /// The path of an element below `<Model>`: each step `Tag` or `Tag[name]`.
-pub fn path_of(n: Node) -> String {
+pub(crate) fn path_of(n: Node) -> String {
     let mut steps = Vec::new();
     let mut cur = Some(n);
     while let Some(e) = cur {

@@ -136,7 +136,7 @@ pub(super) fn unit_axis(cx: &Ctx, field: &str, a: [f64; 3]) -> Result<Vector3<f6
 
 /// Rotation matrix of body-fixed X-Y-Z rotations (rad): `R = Rx(a) Ry(b) Rz(c)`, as OpenSim's
 /// frame `orientation`.
-pub fn body_fixed_xyz(o: Vector3<f64>) -> Matrix3<f64> {
+pub(crate) fn body_fixed_xyz(o: Vector3<f64>) -> Matrix3<f64> {
     let r = |axis: Vector3<f64>, t: f64| {
         *nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(axis), t).matrix()
     };

@@ -22,12 +22,12 @@ use crate::model::Model;
 use crate::problem::Problem;
 use crate::sim::InitialPosture;
 pub use actuated::{ActuatorPatch, PatchError};
-pub use checks::body_fixed_xyz;
+pub(crate) use checks::body_fixed_xyz;
 use checks::{check_path_component, Ctx};
 pub use reference::{with_motion, with_window};
 pub use schema::{ProblemFile, ReferenceSpec};
 use std::path::{Path, PathBuf};
-pub use tracking::{ClosedLoopChoice, ClosedLoopPreparation};
+pub use tracking::ClosedLoopPreparation;
 pub(crate) use tree::motion_types;
 
 /// Largest accepted half-width of the random initial posture (deg): a full turn either way.

@@ -20,14 +20,14 @@ const MAX_ITER: usize = 100;
 
 /// OpenSim's map from a user curviness in [0, 1] to the corner parameter:
 /// `c = 0.1 + 0.8 curviness` (`SmoothSegmentedFunctionFactory::scaleCurviness`).
-pub fn scale_curviness(curviness: f64) -> f64 {
+pub(crate) fn scale_curviness(curviness: f64) -> f64 {
     0.1 + 0.8 * curviness
 }
 
 /// One quintic Bézier segment: six control points, and `x(u)`, `y(u)` tabulated at
 /// `u = k/TABLE_INTERVALS` for the start of each inversion (the Newton solve of `u(x)`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct QuinticBezier {
+pub(crate) struct QuinticBezier {
     /// x coordinates of the control points.
     pub x: [f64; 6],
     /// y coordinates of the control points.
@@ -161,11 +161,6 @@ impl QuinticBezier {
         Ok(QuinticBezier::from_points([x0, mx0, mx0, mx1, mx1, x1], [y0, my0, my0, my1, my1, y1]))
     }
 
-    /// The same segment with x and y exchanged (the inverse curve).
-    pub fn swapped(&self) -> Self {
-        QuinticBezier { x: self.y, y: self.x, x_table: self.y_table, y_table: self.x_table }
-    }
-
     /// `(y, dy/dx)` at the point of the segment whose abscissa is `x` (within the segment).
     fn value_slope(&self, x: f64) -> (f64, f64) {
         let u = solve_u(&self.x, &self.x_table, x);
@@ -181,7 +176,7 @@ impl QuinticBezier {
 /// A C¹ curve of `N` quintic Bézier segments joined end to end, continued linearly beyond
 /// its domain `[x_start, x_end]` with its end slopes (OpenSim's `SmoothSegmentedFunction`).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SegmentedCurve<const N: usize> {
+pub(crate) struct SegmentedCurve<const N: usize> {
     /// The segments, in increasing x.
     pub segments: [QuinticBezier; N],
     /// Left end of the domain and the value and slope there.

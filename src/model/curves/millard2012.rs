@@ -1,4 +1,4 @@
-//! Millard 2012: curves made of quintic Bézier corners ([`super::bezier`]), built from a few
+//! Millard 2012: curves made of quintic Bézier corners (`bezier`), built from a few
 //! physiological parameters exactly as OpenSim 4.6's `SmoothSegmentedFunctionFactory` builds
 //! them for `Millard2012EquilibriumMuscle`.
 //!
@@ -8,7 +8,7 @@
 //! [`Millard2012Params`] holds the parameters (OpenSim's property names, grouped by
 //! OpenSim's curve classes); [`Millard2012`] holds the control points built from them once,
 //! and evaluates. With `c = 0.1 + 0.8 curviness` and `corner(P₀, s₀, P₁, s₁)` the corner
-//! segment of [`super::bezier::QuinticBezier::corner`]:
+//! segment of `bezier::QuinticBezier::corner`:
 //!
 //! ## Tendon (`TendonForceLengthCurve`, `createTendonForceLengthCurve`)
 //! In `x = 1 + ε`: linear of slope `k_iso` through `(1 + ε₀, 1)` above the toe end

@@ -10,7 +10,7 @@
 //! |---|---|---|---|
 //! | [`Thelen2003`] | Thelen, *J. Biomech. Eng.* 125:70–77 (2003) | `Thelen2003Muscle` | [`thelen2003`] |
 //! | [`DeGroote2016`] | De Groote et al., *Ann. Biomed. Eng.* 44:2922–2936 (2016) | `DeGrooteFregly2016Muscle` | [`degroote2016`] |
-//! | [`Millard2012`] | Millard et al., *J. Biomech. Eng.* 135:021005 (2013) | `Millard2012EquilibriumMuscle` | [`millard2012`] (on [`bezier`]) |
+//! | [`Millard2012`] | Millard et al., *J. Biomech. Eng.* 135:021005 (2013) | `Millard2012EquilibriumMuscle` | [`millard2012`] (on `bezier`) |
 //! | [`Schutte1993`] | Schutte et al., *IEEE Trans. Rehab. Eng.* 1:109–125 (1993) | `Schutte1993Muscle_Deprecated` | [`schutte1993`] (the muscle's own splines) |
 //!
 //! The authors' curves of model-shoulder.md stay in [`crate::model::muscle`].
@@ -36,7 +36,7 @@
 //! The fibre height `h = L_opt sin α_opt` is constant, so `sin α = h / L_M`,
 //! `cos α = √(L_M² − h²)/L_M` and `L_MT = L_T + L_M cos α`. See [`pennation`].
 
-pub mod bezier;
+pub(crate) mod bezier;
 pub mod degroote2016;
 pub mod millard2012;
 pub mod schutte1993;

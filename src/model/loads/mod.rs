@@ -29,7 +29,7 @@
 //! `q(t)` are those of the unloaded model. **Unknown** loads act on the plant only.
 //!
 //! Every load is evaluated by one generic function ([`Load::generalized_force_into`]) over
-//! [`Scalar`]: on `f64` for the plant, on [`Dual`] for `τ̇_ext`.
+//! `Scalar`: on `f64` for the plant, on [`Dual`] for `τ̇_ext`.
 
 mod series;
 

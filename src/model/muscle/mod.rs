@@ -24,7 +24,8 @@
 pub mod authors;
 pub mod opensim;
 
-pub use authors::{AuthorsCurves, ParallelElement};
+pub use authors::AuthorsCurves;
+pub use authors::ParallelElement;
 pub use opensim::{OpenSimCurves, OpenSimFamily};
 use serde::{Deserialize, Serialize};
 

@@ -33,7 +33,7 @@ impl<T: Scalar> Default for WrapScratch<T> {
 /// (OpenSim's iteration, see the module docs); with [`Wrapping::Opensim`] the tangent
 /// points carry OpenSim's cached positions ([`PathNode::seen`]). `nodes` holds the active
 /// path points in order; allocates only while `nodes` and `scratch` grow.
-pub fn apply_wraps<T: Scalar>(
+pub(crate) fn apply_wraps<T: Scalar>(
     wraps: &[PathWrap],
     points: &[PathPoint],
     wrapping: Wrapping,

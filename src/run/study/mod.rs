@@ -21,14 +21,14 @@
 //!   a worker elsewhere runs without the study ([`run_study_job`]); its record is the study's
 //!   own, byte for byte but the wall clock;
 //! * records where they are (`store.rs`): a [`RecordStore`] gives records by job index from
-//!   memory, a `runs/` folder ([`RunsDir`]) or a merge's [`SpillFile`];
+//!   memory, a `runs/` folder (`RunsDir`) or a merge's `SpillFile`;
 //! * aggregation (`aggregate.rs`): [`summarise`] reads a store one record at a time into the
 //!   per-variant report (memory independent of the number of jobs); [`aggregate`] turns records
 //!   in memory into the [`StudyReport`] (pure: no simulation, no files);
 //! * reports (`report.rs`): a [`StoredReport`] (summary + store) and a [`StudyReport`] (all in
-//!   memory) are both a [`ReportView`], which the writers take ([`ReportJson`] is `study.json`);
-//! * shards and merge (`shard.rs`): [`PartFile`] (written from a store, read one job at a
-//!   time), [`merge_parts`], and [`Merger`] / [`merge_records`] for records gathered from
+//!   memory) are both a `ReportView`, which the writers take (`ReportJson` is `study.json`);
+//! * shards and merge (`shard.rs`): the part file (written from a store, read one job at a
+//!   time), [`merge_parts`], and `Merger` / [`merge_records`] for records gathered from
 //!   workers;
 //! * the shared data (`types.rs`): records, the header, the report;
 //! * output ([`crate::output::study`]): the table, the CSV, the figures and `write_report`.
@@ -64,20 +64,19 @@ mod shard;
 mod store;
 mod types;
 
-pub use aggregate::{aggregate, check_header, check_record, run_change, summarise, ReportSummary};
+pub use aggregate::{aggregate, check_header, check_record, run_change, summarise};
 pub use job::{failed_record, run_study_job, run_study_job_until, StudyJob};
-pub use report::{ReportJson, ReportParts, ReportView, StoredReport, REPORT_RUNS_MAX_JOBS};
+pub(crate) use report::{ReportJson, ReportParts, ReportView};
+pub use report::{StoredReport, REPORT_RUNS_MAX_JOBS};
 pub use run::{
-    canonical_record, existing_records, run_file_name, run_file_name_of, run_job, run_job_until, run_study,
-    run_study_stored, run_study_with, write_run_record, RunConfig, RunStop, StudyObserver,
+    canonical_record, existing_records, run_file_name, run_job, run_study, run_study_stored, run_study_with,
+    write_run_record, RunConfig, StudyObserver,
 };
-pub use setup::{base_fingerprint, BaseOverride, Job, Study, Variant};
-pub use shard::{
-    merge_parts, merge_parts_stored, merge_records, parse_shard, part_file_name, read_part, read_part_with, Merger,
-    PartFile, PartMeta, PART_FORMAT,
-};
-pub use store::{MemoryRecords, RecordStore, RunsDir, SortedRecords, SpillFile};
+pub use setup::{base_fingerprint, Job, Study, Variant};
+pub use shard::{merge_parts, merge_parts_stored, merge_records, parse_shard, part_file_name, PART_FORMAT};
+pub use store::RecordStore;
 pub use types::{
-    Execution, MotionShare, MuscleValues, RunChange, RunOutcome, RunRecord, RunResults, Spread, StudyHeader,
-    StudyReport, TakeOver, VariantInfo, VariantMuscle, VariantReport, TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
+    MuscleValues, RunOutcome, RunRecord, RunResults, StudyHeader, StudyReport, VariantInfo, VariantReport,
+    TAKE_OVER_MAX, TAKE_OVER_MIN_FRAC,
 };
+pub(crate) use types::{RunChange, Spread, VariantMuscle};

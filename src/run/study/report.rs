@@ -127,7 +127,7 @@ pub const REPORT_RUNS_MAX_JOBS: usize = 1000;
 /// `variants`, `runs`, `run_changes` (up to [`REPORT_RUNS_MAX_JOBS`] jobs; above, instead,
 /// `runs_listed: false`), `wall_time_s`, the runs read one at a time. A record that cannot
 /// be read ends the serialisation with its error, kept in `error`.
-pub struct ReportJson<'a> {
+pub(crate) struct ReportJson<'a> {
     /// The report.
     pub parts: &'a ReportParts<'a>,
     /// The first read error.
@@ -205,7 +205,7 @@ impl Serialize for ReportJson<'_> {
 }
 
 impl Serialize for StudyReport {
-    /// As `study.json` ([`ReportJson`]).
+    /// As `study.json` (`ReportJson`).
     fn serialize<S: Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
         let parts = self.parts();
         ReportJson::new(&parts).serialize(s)

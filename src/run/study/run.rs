@@ -275,7 +275,7 @@ pub fn run_job(study: &Study, job: &Job) -> RunRecord {
 }
 
 /// [`run_job`], stopped early when `stop` says so.
-pub fn run_job_until(
+pub(crate) fn run_job_until(
     study: &Study,
     job: &Job,
     stop: &(dyn Fn() -> bool + Sync),
@@ -381,7 +381,7 @@ pub fn run_file_name(job: &Job, variant: &str) -> String {
 }
 
 /// File name of the record of job `index` (`variant`, `seed`) in `DIR/runs/`.
-pub fn run_file_name_of(index: usize, variant: &str, seed: u64) -> String {
+pub(crate) fn run_file_name_of(index: usize, variant: &str, seed: u64) -> String {
     format!("{index:04}-{}-seed-{seed}.json", slug(variant))
 }
 

@@ -1,4 +1,4 @@
-//! Shards and merge: the part file `study-part-K-of-N.json` ([`PartFile`]; written from a
+//! Shards and merge: the part file `study-part-K-of-N.json` (written from a
 //! record store and read one job at a time, so neither holds a part in memory) and
 //! [`merge_parts`], which checks every part and joins them into the report one full run
 //! gives. [`Merger`] is the merge itself (also of records gathered from workers,
@@ -11,29 +11,13 @@ use super::types::{RunRecord, StudyHeader, StudyReport};
 use crate::error::{Result, SinewError};
 use serde::de::{DeserializeSeed, Error as _, MapAccess, SeqAccess, Visitor};
 use serde::ser::{Error as _, SerializeSeq, SerializeStruct};
-use serde::{Deserialize, Serialize, Serializer};
+use serde::{Serialize, Serializer};
 use std::cell::RefCell;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
 /// The `format` of part files.
 pub const PART_FORMAT: &str = "sinew-study-part";
-
-/// A part file: the records of one shard's jobs with the study's header.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PartFile {
-    /// Always [`PART_FORMAT`].
-    pub format: String,
-    /// `(K, N)`: shard K (0-based) of N.
-    pub shard: (usize, usize),
-    /// Wall time of the shard (s) — a wall-clock field.
-    pub wall_time_s: f64,
-    /// The study.
-    pub header: StudyHeader,
-    /// The shard's jobs, in job order.
-    pub jobs: Vec<RunRecord>,
-}
 
 /// Parse `K/N` (0-based `K < N`), as in `--shard $SLURM_ARRAY_TASK_ID/4`.
 pub fn parse_shard(s: &str) -> std::result::Result<(usize, usize), String> {
@@ -54,29 +38,13 @@ pub fn part_file_name(k: usize, n: usize) -> String {
 
 /// What a part file says besides its jobs.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PartMeta {
+pub(crate) struct PartMeta {
     /// `(K, N)`.
     pub shard: (usize, usize),
     /// Wall time of the shard (s).
     pub wall_time_s: f64,
     /// The study.
     pub header: StudyHeader,
-}
-
-/// Read and check one part file: an error names the file and the field.
-pub fn read_part(path: &Path) -> Result<PartFile> {
-    let mut jobs = Vec::new();
-    let meta = read_part_with(path, &mut |_| Ok(()), &mut |_, j| {
-        jobs.push(j);
-        Ok(())
-    })?;
-    Ok(PartFile {
-        format: PART_FORMAT.to_string(),
-        shard: meta.shard,
-        wall_time_s: meta.wall_time_s,
-        header: meta.header,
-        jobs,
-    })
 }
 
 /// The checks of a part file as it is read, and the callbacks (errors are kept here, the
@@ -202,7 +170,7 @@ impl<'de> Visitor<'de> for &mut PartReader<'_> {
 /// Read part file `path` one job at a time: `on_header` sees the checked header first, then
 /// `on_job` each job (its position and the record, checked against the header and the
 /// shard). Errors name the file and the field; memory holds one job at a time.
-pub fn read_part_with(
+pub(crate) fn read_part_with(
     path: &Path,
     on_header: &mut dyn FnMut(&StudyHeader) -> Result<()>,
     on_job: &mut dyn FnMut(usize, RunRecord) -> Result<()>,
@@ -345,7 +313,7 @@ fn listed(missing: &[usize]) -> String {
 
 /// A merge in progress: checked records of one study, each job once, spilled to disk as they
 /// come (memory: a few bytes per job).
-pub struct Merger {
+pub(crate) struct Merger {
     header: StudyHeader,
     spill: SpillFile,
     /// Per job: the source it came from (`u32::MAX`: none yet).

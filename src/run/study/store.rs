@@ -9,7 +9,7 @@ use super::types::{RunRecord, StudyHeader};
 use crate::error::{Result, SinewError};
 use crate::io::parse_json;
 use std::io::{Read, Seek, SeekFrom, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Mutex;
 
 /// Random access to the records of one study, by job index.
@@ -20,7 +20,7 @@ pub trait RecordStore: Sync {
 
 /// Records in memory, by job index.
 #[derive(Clone, Debug, Default)]
-pub struct MemoryRecords(pub Vec<Option<RunRecord>>);
+pub(crate) struct MemoryRecords(pub Vec<Option<RunRecord>>);
 
 impl MemoryRecords {
     /// `total` slots; each record goes to its index (out-of-range indices are dropped; of two
@@ -44,7 +44,7 @@ impl RecordStore for MemoryRecords {
 }
 
 /// Records sorted by job index (a report's `runs`), searched by index.
-pub struct SortedRecords<'a>(pub &'a [RunRecord]);
+pub(crate) struct SortedRecords<'a>(pub &'a [RunRecord]);
 
 impl RecordStore for SortedRecords<'_> {
     fn record(&self, index: usize) -> Result<Option<RunRecord>> {
@@ -54,7 +54,7 @@ impl RecordStore for SortedRecords<'_> {
 
 /// The `runs/` folder of a study run: one file per job ([`super::run_file_name`]), read and
 /// checked against the header on every access; optionally only one shard's jobs.
-pub struct RunsDir {
+pub(crate) struct RunsDir {
     /// The folder (`DIR/runs`).
     pub dir: PathBuf,
     /// The study's header (names the files, checks the records).
@@ -91,7 +91,7 @@ impl RecordStore for RunsDir {
 /// Records spilled to a temporary file as they are read (each job's canonical JSON text),
 /// with their offsets: a merge reads every part once and then has random access by index.
 /// The file is removed when the store is dropped.
-pub struct SpillFile {
+pub(crate) struct SpillFile {
     path: PathBuf,
     file: Mutex<std::fs::File>,
     /// Per job: (offset, length) of its text.
@@ -128,11 +128,6 @@ impl SpillFile {
         self.at[r.index] = Some((self.end, text.len() as u32));
         self.end += text.len() as u64;
         Ok(())
-    }
-
-    /// The file (for messages).
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 }
 

@@ -23,7 +23,7 @@ pub(crate) mod nan_as_null {
     }
 }
 
-/// The final state of one muscle: in one run, or (in a [`super::RunChange`] and as a
+/// The final state of one muscle: in one run, or (in a `RunChange` and as a
 /// variant's `delta`) its change against the baseline.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -466,7 +466,7 @@ pub struct Execution {
     pub threads: usize,
 }
 
-/// The report of a study (`study.json`; serialised as [`super::ReportJson`]).
+/// The report of a study (`study.json`; serialised as `ReportJson`).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 pub struct StudyReport {
     /// The study.
@@ -508,7 +508,7 @@ impl StudyReport {
     pub fn run_change(&self, variant: &str, seed: u64) -> Option<&RunChange> {
         self.run_changes.iter().find(|r| r.variant == variant && r.seed == seed)
     }
-    /// A copy with every wall-clock field set to zero and no [`Execution`] counts (to compare
+    /// A copy with every wall-clock field set to zero and no `Execution` counts (to compare
     /// the results of two reports).
     pub fn without_wall_clock(&self) -> StudyReport {
         let mut r = self.clone();
