@@ -36,10 +36,10 @@
 use crate::math::DVec;
 
 /// Nodes `cᵢ` (stage times as fractions of the step).
-pub const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+pub(crate) const C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
 
 /// Coupling coefficients `aᵢⱼ` (row `i` holds the `i` coefficients of stage `i + 1`).
-pub const A: [&[f64]; 7] = [
+pub(crate) const A: [&[f64]; 7] = [
     &[],
     &[1.0 / 5.0],
     &[3.0 / 40.0, 9.0 / 40.0],
@@ -49,11 +49,13 @@ pub const A: [&[f64]; 7] = [
     &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
 ];
 
-/// Weights `bᵢ` of the 5th-order solution (equal to the last row of [`A`]).
-pub const B: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
+/// Weights `bᵢ` of the 5th-order solution: the last row of [`A`] (first same as last), which is
+/// what the step uses; the tests check the two agree.
+#[cfg(test)]
+const B: [f64; 7] = [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0];
 
 /// Error weights `eᵢ = bᵢ − b̂ᵢ` (5th- minus 4th-order weights).
-pub const E: [f64; 7] = [
+pub(crate) const E: [f64; 7] = [
     35.0 / 384.0 - 5179.0 / 57600.0,
     0.0,
     500.0 / 1113.0 - 7571.0 / 16695.0,
@@ -64,7 +66,7 @@ pub const E: [f64; 7] = [
 ];
 
 /// Dense-output weights `dᵢ` of Shampine's continuous extension.
-pub const D: [f64; 7] = [
+pub(crate) const D: [f64; 7] = [
     -12715105075.0 / 11282082432.0,
     0.0,
     87487479700.0 / 32700410799.0,
@@ -75,16 +77,16 @@ pub const D: [f64; 7] = [
 ];
 
 /// Order of the error estimate plus one: the exponent of the step-size rule is `−1/ORDER`.
-pub const ORDER: f64 = 5.0;
+pub(crate) const ORDER: f64 = 5.0;
 /// Safety factor of the step-size rule.
-pub const SAFETY: f64 = 0.9;
+pub(crate) const SAFETY: f64 = 0.9;
 /// Largest growth of the step from one step to the next.
-pub const MAX_GROWTH: f64 = 5.0;
+pub(crate) const MAX_GROWTH: f64 = 5.0;
 /// Largest shrink of the step after a rejection.
-pub const MAX_SHRINK: f64 = 0.2;
+pub(crate) const MAX_SHRINK: f64 = 0.2;
 
 /// `out = x + h Σⱼ<i aᵢⱼ kⱼ`: the argument of stage `i` (1..=6).
-pub fn stage_state(x: &DVec, k: &[DVec; 7], h: f64, i: usize, out: &mut DVec) {
+pub(crate) fn stage_state(x: &DVec, k: &[DVec; 7], h: f64, i: usize, out: &mut DVec) {
     out.copy_from(x);
     for (j, a) in A[i].iter().enumerate() {
         if *a != 0.0 {
@@ -115,13 +117,13 @@ pub(crate) fn error_norm(x0: &DVec, x1: &DVec, k: &[DVec; 7], h: f64, rtol: f64,
 
 /// Exponent `β` of the previous error in the step-size rule (Gustafsson's PI control, the
 /// value Hairer's DOPRI5 code recommends for this pair: 0.04).
-pub const PI_BETA: f64 = 0.04;
+pub(crate) const PI_BETA: f64 = 0.04;
 
 /// Factor by which the step is multiplied after a step with error norm `err`, the previous
 /// accepted step having had `err_prev`: `0.9·err^(−1/5 + 0.75β)·err_prev^β` within
 /// `[0.2, 5]` (within `[0.2, 1]` right after a rejection). The `β` term (PI control) damps the
 /// step-size oscillation an explicit method shows at the edge of its stability region.
-pub fn step_factor(err: f64, err_prev: f64, after_rejection: bool) -> f64 {
+pub(crate) fn step_factor(err: f64, err_prev: f64, after_rejection: bool) -> f64 {
     let max = if after_rejection { 1.0 } else { MAX_GROWTH };
     if !err.is_finite() {
         return MAX_SHRINK;
@@ -133,7 +135,7 @@ pub fn step_factor(err: f64, err_prev: f64, after_rejection: bool) -> f64 {
 
 /// The coefficients `r₁ … r₅` of the dense output of one accepted step.
 #[derive(Clone, Debug)]
-pub struct DenseStep {
+pub(crate) struct DenseStep {
     /// `r₁ … r₅` (see the module docs).
     pub r: [DVec; 5],
 }
@@ -171,5 +173,107 @@ impl DenseStep {
         for i in 0..out.len() {
             out[i] = r1[i] + theta * (r2[i] + t1 * (r3[i] + theta * (r4[i] + t1 * r5[i])));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `ẋ = f(t, x)` of the damped oscillator `ẍ + 2ζω ẋ + ω² x = 0` (ω = 3, ζ = 0.1).
+    fn oscillator(x: &DVec, out: &mut DVec) {
+        let (w, z) = (3.0, 0.1);
+        out[0] = x[1];
+        out[1] = -2.0 * z * w * x[1] - w * w * x[0];
+    }
+
+    /// Its exact solution from `x(0) = (1, 0)`.
+    fn exact(t: f64) -> [f64; 2] {
+        let (w, z) = (3.0f64, 0.1f64);
+        let wd = w * (1.0 - z * z).sqrt();
+        let a = z * w / wd;
+        let e = (-z * w * t).exp();
+        let x = e * ((wd * t).cos() + a * (wd * t).sin());
+        let v =
+            e * (-(z * w) * ((wd * t).cos() + a * (wd * t).sin()) + (-wd * (wd * t).sin() + a * wd * (wd * t).cos()));
+        [x, v]
+    }
+
+    /// One Dormand–Prince step of `h` from `x` at `t = 0` with the module's tableau; returns
+    /// `(x₁, error estimate, dense output)`.
+    fn one_step(x: &DVec, h: f64) -> (DVec, DVec, DenseStep) {
+        let mut k: [DVec; 7] = std::array::from_fn(|_| DVec::zeros(2));
+        oscillator(x, &mut k[0]);
+        let mut xi = DVec::zeros(2);
+        for i in 1..7 {
+            stage_state(x, &k, h, i, &mut xi);
+            let mut ki = DVec::zeros(2);
+            oscillator(&xi, &mut ki);
+            k[i] = ki;
+        }
+        let mut err = DVec::zeros(2);
+        for (j, e) in E.iter().enumerate() {
+            err.axpy(h * e, &k[j], 1.0);
+        }
+        let mut dense = DenseStep::new(2);
+        dense.fill(x, &xi, &k, h);
+        (xi, err, dense)
+    }
+
+    #[test]
+    fn the_pair_and_its_dense_output_have_their_orders() {
+        let x0 = DVec::from_vec(vec![1.0, 0.0]);
+        // Consistency of the tableau: the rows of A sum to the nodes, the weights to 1.
+        for (i, row) in A.iter().enumerate() {
+            assert!((row.iter().sum::<f64>() - C[i]).abs() < 1e-14, "row {i}");
+        }
+        assert!((B.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+        assert!(A[6].iter().zip(&B).all(|(a, b)| a == b), "first same as last: A's last row is B");
+        assert!(E.iter().sum::<f64>().abs() < 1e-14);
+        let mut local = Vec::new();
+        let mut estimate = Vec::new();
+        let mut dense_err = Vec::new();
+        for h in [0.1, 0.05, 0.025] {
+            let (x1, err, dense) = one_step(&x0, h);
+            let e = exact(h);
+            local.push(((x1[0] - e[0]).powi(2) + (x1[1] - e[1]).powi(2)).sqrt());
+            estimate.push(err.norm());
+            // Dense output: exact at both ends, accurate inside.
+            let mut xd = DVec::zeros(2);
+            dense.at(0.0, &mut xd);
+            assert!((&xd - &x0).amax() < 1e-15);
+            dense.at(1.0, &mut xd);
+            assert!((&xd - &x1).amax() < 1e-15);
+            let mut worst: f64 = 0.0;
+            for s in 1..10 {
+                let theta = s as f64 / 10.0;
+                dense.at(theta, &mut xd);
+                let e = exact(theta * h);
+                worst = worst.max((xd[0] - e[0]).abs().max((xd[1] - e[1]).abs()));
+            }
+            dense_err.push(worst);
+        }
+        // Local error of the 5th-order solution O(h⁶): halving h divides it by ~64; the
+        // estimate (4th-order) O(h⁵): by ~32; the dense output (4th order) O(h⁵): by ~32.
+        for w in local.windows(2) {
+            let r = w[0] / w[1];
+            assert!(r > 45.0 && r < 90.0, "local error ratio {r} ({local:?})");
+        }
+        for (name, v) in [("estimate", &estimate), ("dense output", &dense_err)] {
+            for w in v.windows(2) {
+                let r = w[0] / w[1];
+                assert!(r > 22.0 && r < 45.0, "{name} ratio {r} ({v:?})");
+            }
+        }
+    }
+
+    #[test]
+    fn step_factor_grows_shrinks_and_is_bounded() {
+        assert!(step_factor(1e-12, 1e-4, false) <= MAX_GROWTH + 1e-12);
+        assert!(step_factor(1e-12, 1e-4, true) <= 1.0);
+        assert!(step_factor(1e6, 1.0, false) >= MAX_SHRINK);
+        assert!(step_factor(2.0, 1.0, false) < 1.0);
+        assert!(step_factor(0.01, 0.01, false) > 1.0);
+        assert_eq!(step_factor(f64::INFINITY, 1.0, false), MAX_SHRINK);
     }
 }

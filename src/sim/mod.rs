@@ -5,7 +5,7 @@
 
 pub mod beside;
 pub mod closed_loop;
-pub mod dopri;
+pub(crate) mod dopri;
 pub mod initial;
 pub mod memory;
 pub mod observer;
