@@ -1,5 +1,5 @@
 //! The loop (method.md §5): fixed-step RK4 / Euler, and the error-controlled Dormand–Prince
-//! 5(4) pair ([`super::dopri`]) whose records stay on the `dt_s` grid through its dense
+//! 5(4) pair (`dopri`) whose records stay on the `dt_s` grid through its dense
 //! output; every record goes to the observers ([`super::Observer`]).
 
 use super::closed_loop::{ClosedLoop, Evaluation};
