@@ -25,7 +25,7 @@ pub enum PerJoint {
 
 impl PerJoint {
     /// The values for `n` joints; `None` if a list has the wrong length.
-    pub fn expand(&self, n: usize) -> Option<Vec<f64>> {
+    pub(crate) fn expand(&self, n: usize) -> Option<Vec<f64>> {
         match self {
             PerJoint::Uniform(x) => Some(vec![*x; n]),
             PerJoint::Each(v) if v.len() == n => Some(v.clone()),

@@ -101,7 +101,7 @@ impl Motion {
     }
 
     /// First and last frame time (s).
-    pub fn span(&self) -> (f64, f64) {
+    pub(crate) fn span(&self) -> (f64, f64) {
         (self.time[0], *self.time.last().unwrap_or(&self.time[0]))
     }
 
@@ -112,7 +112,7 @@ impl Motion {
     }
 
     /// The length of the window (s): how long a run along the motion lasts.
-    pub fn window_length(&self) -> f64 {
+    pub(crate) fn window_length(&self) -> f64 {
         self.window.1 - self.window.0
     }
 
@@ -137,12 +137,12 @@ impl Motion {
     /// (all of them unless the filter resampled uneven times, module docs). A scan of the
     /// reference for events between frames (e.g. [`crate::report::path_switches`]) need look
     /// no finer: the spline is one polynomial between knots.
-    pub fn knot_frames(&self) -> Vec<f64> {
+    pub(crate) fn knot_frames(&self) -> Vec<f64> {
         knot_rows(self.time.len(), self.stride).into_iter().map(|r| self.time[r]).collect()
     }
 
     /// Coordinate `i`'s `q_d` at the motion's own time `t` (rad or m).
-    pub fn coordinate_at(&self, i: usize, t: f64) -> f64 {
+    pub(crate) fn coordinate_at(&self, i: usize, t: f64) -> f64 {
         self.splines[i].eval(t)[0]
     }
 

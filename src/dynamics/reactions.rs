@@ -10,10 +10,10 @@
 //!    `q̈ = M(q)⁻¹ (Rᵀ F_m + D(q) f + τ_ext(t, q, q̇) − c(q, q̇) − g(q))`,
 //!    which is the motion's own `q̈` wherever the forces meet it (a solved static-optimisation
 //!    frame); [`JointReactions::acceleration_gap`] says how far they are from it otherwise.
-//! 2. **Newton–Euler from the leaves to the root** ([`Tree::inverse_dynamics_applied_into`])
+//! 2. **Newton–Euler from the leaves to the root** (`Tree::inverse_dynamics_applied_into`)
 //!    with every body force: gravity, each muscle's tension along its path (each path and
-//!    tangent point pulled toward its neighbours, [`crate::model::Geometry::tension_forces_into`]),
-//!    point and torque actuators, external loads ([`crate::model::Load::body_wrench`]). What a
+//!    tangent point pulled toward its neighbours, `model::Geometry::tension_forces_into`),
+//!    point and torque actuators, external loads (`model::Load::body_wrench`). What a
 //!    joint passes to the subtree it carries, `W = Σ_subtree (inertial − applied)`, is the
 //!    reaction on its child body. Forces that act on coordinates rather than bodies
 //!    (coordinate actuators — reserves —, coordinate limit forces, a moving path point's
@@ -202,7 +202,7 @@ impl JointReactions {
 
     /// Per reaction (in request order): its label root and its force magnitude `|F|` per row
     /// (N).
-    pub fn force_magnitudes(&self) -> Vec<(String, Vec<f64>)> {
+    pub(crate) fn force_magnitudes(&self) -> Vec<(String, Vec<f64>)> {
         let w = REACTION_COMPONENTS.len();
         (0..self.labels.len() / w)
             .map(|k| {

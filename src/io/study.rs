@@ -71,7 +71,7 @@ pub enum StudyMethod {
 
 impl StudyMethod {
     /// The default.
-    pub fn is_simulate(&self) -> bool {
+    pub(crate) fn is_simulate(&self) -> bool {
         *self == StudyMethod::Simulate
     }
 }
@@ -107,7 +107,7 @@ pub enum Seeds {
 impl Seeds {
     /// The seeds in order, or why there are none (the field, relative to `seeds`, and the
     /// reason): an empty list, a count of 0 or above [`MAX_STUDY_JOBS`], or seeds past 2⁶⁴−1.
-    pub fn expand(&self) -> Result<Vec<u64>, crate::error::FieldError> {
+    pub(crate) fn expand(&self) -> Result<Vec<u64>, crate::error::FieldError> {
         use crate::error::FieldError;
         match self {
             Seeds::List(v) if v.is_empty() => Err(FieldError::new("", "give at least one seed")),
@@ -385,7 +385,7 @@ pub struct StudyRunSettings {
 
 impl StudyFile {
     /// The settings this study applies to its base problem.
-    pub fn run_settings(&self) -> StudyRunSettings {
+    pub(crate) fn run_settings(&self) -> StudyRunSettings {
         StudyRunSettings {
             resolver: self.resolver,
             qp_backend: self.qp_backend,

@@ -81,7 +81,7 @@ pub(crate) struct LiveTemporary {
 
 impl LiveTemporary {
     /// Register `path` (before creating the file).
-    pub fn register(path: &Path) -> LiveTemporary {
+    pub(crate) fn register(path: &Path) -> LiveTemporary {
         let Some(bytes) = sys::path_bytes(path) else { return LiveTemporary { slot: None } };
         if bytes.len() >= PATH_BYTES || bytes.contains(&0) {
             return LiveTemporary { slot: None };
@@ -151,13 +151,13 @@ pub(crate) fn try_lock(file: &std::fs::File) -> bool {
 mod sys {
     use std::path::Path;
 
-    pub fn path_bytes(path: &Path) -> Option<&[u8]> {
+    pub(crate) fn path_bytes(path: &Path) -> Option<&[u8]> {
         use std::os::unix::ffi::OsStrExt;
         Some(path.as_os_str().as_bytes())
     }
 
     /// `unlink` of a NUL-terminated path; whether it removed a file.
-    pub fn unlink(path: &[u8]) -> bool {
+    pub(crate) fn unlink(path: &[u8]) -> bool {
         // SAFETY: `path` is NUL-terminated (the slot invariant).
         unsafe { libc::unlink(path.as_ptr().cast()) == 0 }
     }
@@ -172,7 +172,7 @@ mod sys {
         }
     }
 
-    pub fn install_handlers() {
+    pub(crate) fn install_handlers() {
         for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
             // SAFETY: installing a handler that only calls async-signal-safe functions.
             unsafe {
@@ -187,7 +187,7 @@ mod sys {
 
     /// Whether process `pid` is alive on this machine (`kill(pid, 0)`: it exists, or exists
     /// and belongs to someone else).
-    pub fn process_alive(pid: u32) -> bool {
+    pub(crate) fn process_alive(pid: u32) -> bool {
         let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
         if pid <= 0 {
             return false;
@@ -197,7 +197,7 @@ mod sys {
         rc == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
     }
 
-    pub fn try_lock(file: &std::fs::File) -> bool {
+    pub(crate) fn try_lock(file: &std::fs::File) -> bool {
         use std::os::fd::AsRawFd;
         // SAFETY: flock on a file descriptor we own.
         unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) == 0 }
@@ -207,17 +207,17 @@ mod sys {
 #[cfg(not(unix))]
 mod sys {
     use std::path::Path;
-    pub fn path_bytes(_: &Path) -> Option<&[u8]> {
+    pub(crate) fn path_bytes(_: &Path) -> Option<&[u8]> {
         None
     }
-    pub fn unlink(_: &[u8]) -> bool {
+    pub(crate) fn unlink(_: &[u8]) -> bool {
         false
     }
-    pub fn install_handlers() {}
-    pub fn process_alive(_: u32) -> bool {
+    pub(crate) fn install_handlers() {}
+    pub(crate) fn process_alive(_: u32) -> bool {
         true
     }
-    pub fn try_lock(_: &std::fs::File) -> bool {
+    pub(crate) fn try_lock(_: &std::fs::File) -> bool {
         true
     }
 }

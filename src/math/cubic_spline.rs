@@ -55,12 +55,12 @@ impl CubicSpline {
     }
 
     /// The last sample `y_{N−1}`.
-    pub fn last_value(&self) -> f64 {
+    pub(crate) fn last_value(&self) -> f64 {
         *self.y.last().unwrap_or(&0.0)
     }
 
     /// The first and last knot (s).
-    pub fn span(&self) -> (f64, f64) {
+    pub(crate) fn span(&self) -> (f64, f64) {
         (self.t[0], self.t[self.t.len() - 1])
     }
 

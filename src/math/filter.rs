@@ -87,7 +87,7 @@ impl Lowpass {
     }
 
     /// [`Lowpass::validate`], and the cut-off below half the sampling rate `1/dt_s`.
-    pub fn validate_for(&self, dt_s: f64) -> std::result::Result<(), FieldError> {
+    pub(crate) fn validate_for(&self, dt_s: f64) -> std::result::Result<(), FieldError> {
         self.validate()?;
         let nyquist = 0.5 / dt_s;
         if self.cutoff_hz >= nyquist {

@@ -58,7 +58,7 @@ impl QuinticSpline {
     }
 
     /// First and last sample times (s).
-    pub fn span(&self) -> (f64, f64) {
+    pub(crate) fn span(&self) -> (f64, f64) {
         (self.t[0], self.t[self.t.len() - 1])
     }
 
@@ -75,7 +75,7 @@ impl QuinticSpline {
 
     /// Value and three derivatives at `t` by the polynomial of the interval holding `t`
     /// (the first or last one outside the samples).
-    pub fn eval_inside(&self, t: f64) -> [f64; 4] {
+    pub(crate) fn eval_inside(&self, t: f64) -> [f64; 4] {
         let k = match self.t.partition_point(|&tk| tk <= t) {
             0 => 0,
             p => (p - 1).min(self.c.len() - 1),
@@ -92,7 +92,7 @@ impl QuinticSpline {
 
     /// Values at `times` (sorted ascending, inside the samples' span), found by walking the
     /// intervals forward instead of a search per time: `O(len + times)`.
-    pub fn values_at_sorted(&self, times: &[f64]) -> Vec<f64> {
+    pub(crate) fn values_at_sorted(&self, times: &[f64]) -> Vec<f64> {
         let mut k = 0;
         let last = self.c.len().saturating_sub(1);
         times

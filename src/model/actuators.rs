@@ -107,7 +107,7 @@ impl Actuators {
     /// The `trajectory.csv` columns of the actuators of a model with tree `tree` (none without
     /// actuators): the actuation of each, `actuator_<name>_n` (a force) or `…_nm` (a moment),
     /// then the rate of each, `actuator_rate_<name>_n_s` or `…_nm_s`.
-    pub fn column_names(&self, tree: &Tree) -> Vec<String> {
+    pub(crate) fn column_names(&self, tree: &Tree) -> Vec<String> {
         let unit = |a: &Actuator| if a.unit(tree) == "N" { "n" } else { "nm" };
         let force = self.items.iter().map(|a| format!("actuator_{}_{}", a.name, unit(a)));
         let rate = self.items.iter().map(|a| format!("actuator_rate_{}_{}_s", a.name, unit(a)));
@@ -190,7 +190,7 @@ impl Actuator {
     /// force `a d̂` at its point, a torque actuator's `+a â` on body A and `−a â` on body B (a
     /// body that is ground receives nothing); none for a coordinate actuator, whose
     /// generalized force acts on its coordinate alone.
-    pub fn body_wrenches(&self, tree: &Tree, f: &Frames<f64>, a: f64) -> [Option<Wrench<f64>>; 2] {
+    pub(crate) fn body_wrenches(&self, tree: &Tree, f: &Frames<f64>, a: f64) -> [Option<Wrench<f64>>; 2] {
         let zero = Vector3::zeros();
         let on = |b: usize, force: Vector3<f64>, point: Vector3<f64>, torque: Vector3<f64>| {
             Some(Wrench { frame: tree.bodies[b].joint, force, point, torque, velocity: zero })
@@ -209,13 +209,13 @@ impl Actuator {
     }
 
     /// The actuation at control `x`: `x · optimal_force` (N·m or N).
-    pub fn force_at(&self, control: f64) -> f64 {
+    pub(crate) fn force_at(&self, control: f64) -> f64 {
         control * self.optimal_force
     }
 
     /// The force window `[min_control, max_control] · optimal_force` (N·m or N; may be
     /// infinite).
-    pub fn force_bounds(&self) -> (f64, f64) {
+    pub(crate) fn force_bounds(&self) -> (f64, f64) {
         (self.min_control * self.optimal_force, self.max_control * self.optimal_force)
     }
 }
@@ -246,7 +246,7 @@ impl ActuatorMap {
     }
 
     /// `D(q)` at the frames `f` of `q` (`d_rate` left as it was).
-    pub fn update(&mut self, actuators: &Actuators, tree: &Tree, f: &Frames<f64>) {
+    pub(crate) fn update(&mut self, actuators: &Actuators, tree: &Tree, f: &Frames<f64>) {
         for (j, a) in actuators.items.iter().enumerate() {
             a.direction_into(tree, f, &mut self.col);
             self.d.column_mut(j).copy_from_slice(&self.col);
@@ -255,7 +255,7 @@ impl ActuatorMap {
 
     /// `D(q)` and `Ḋ` at the dual frames `f` of `q` (tangent `q̇`): the real and tangent
     /// parts of one evaluation (the real part equals [`ActuatorMap::update`]'s bit for bit).
-    pub fn update_with_rate(&mut self, actuators: &Actuators, tree: &Tree, f: &Frames<Dual>) {
+    pub(crate) fn update_with_rate(&mut self, actuators: &Actuators, tree: &Tree, f: &Frames<Dual>) {
         for (j, a) in actuators.items.iter().enumerate() {
             a.direction_into(tree, f, &mut self.col_dual);
             for (i, x) in self.col_dual.iter().enumerate() {

@@ -80,7 +80,7 @@ impl MotionType {
 
     /// Model units per display unit: `π/180` for a rotational coordinate (display in
     /// degrees), 1 otherwise (metres, or a coupled coordinate's own value).
-    pub fn per_display_unit(self) -> f64 {
+    pub(crate) fn per_display_unit(self) -> f64 {
         match self {
             MotionType::Rotational => 1f64.to_radians(),
             MotionType::Translational | MotionType::Coupled => 1.0,
@@ -98,7 +98,7 @@ impl MotionType {
 
     /// A value in the model's units in display units (the inverse of
     /// [`MotionType::from_display`]).
-    pub fn to_display(self, x: f64) -> f64 {
+    pub(crate) fn to_display(self, x: f64) -> f64 {
         match self {
             MotionType::Rotational => x.to_degrees(),
             MotionType::Translational | MotionType::Coupled => x,
@@ -106,7 +106,7 @@ impl MotionType {
     }
 
     /// The display unit: `deg`, `m`, or empty for a coupled coordinate's own value.
-    pub fn display_unit(self) -> &'static str {
+    pub(crate) fn display_unit(self) -> &'static str {
         match self {
             MotionType::Rotational => "deg",
             MotionType::Translational => "m",
@@ -116,19 +116,12 @@ impl MotionType {
 
     /// The model's unit as a column-name suffix: `rad`, `m`, or `value` for a coupled
     /// coordinate's own value.
-    pub fn unit_suffix(self) -> &'static str {
+    pub(crate) fn unit_suffix(self) -> &'static str {
         match self {
             MotionType::Rotational => "rad",
             MotionType::Translational => "m",
             MotionType::Coupled => "value",
         }
-    }
-
-    /// Whether errors and spreads of this coordinate are angles (rotational and coupled: a
-    /// coupled coordinate's value is an angle-like parameter of its splines) rather than
-    /// lengths (translational).
-    pub fn is_angle_like(self) -> bool {
-        !matches!(self, MotionType::Translational)
     }
 }
 

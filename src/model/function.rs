@@ -314,7 +314,7 @@ impl CubicSpline {
 
 impl CoordinateFunction {
     /// Validate a spec and precompute its coefficients; the error says what is wrong.
-    pub fn from_spec(spec: &FunctionSpec) -> Result<CoordinateFunction, String> {
+    pub(crate) fn from_spec(spec: &FunctionSpec) -> Result<CoordinateFunction, String> {
         let finite = |what: &str, v: f64| {
             if v.is_finite() {
                 Ok(v)
@@ -363,7 +363,7 @@ impl CoordinateFunction {
     }
 
     /// `outer ∘ inner`, simplified when either is the identity.
-    pub fn compose(outer: CoordinateFunction, inner: CoordinateFunction) -> CoordinateFunction {
+    pub(crate) fn compose(outer: CoordinateFunction, inner: CoordinateFunction) -> CoordinateFunction {
         match (outer, inner) {
             (CoordinateFunction::Identity, i) => i,
             (o, CoordinateFunction::Identity) => o,
@@ -371,20 +371,11 @@ impl CoordinateFunction {
         }
     }
 
-    /// Whether `f(x) = x`.
-    pub fn is_identity(&self) -> bool {
-        match self {
-            CoordinateFunction::Identity => true,
-            CoordinateFunction::Linear { slope, intercept } => *slope == 1.0 && *intercept == 0.0,
-            _ => false,
-        }
-    }
-
     /// Whether `f(x) = ±x + c` as a linear function (the identity included): what makes an
     /// axis a pure rotation or translation of its coordinate in OpenSim's motion types
     /// ([`crate::model::MotionType::classify`]). A scaled or polynomial form of the same line
     /// does not count, as in OpenSim, which looks at the function's class.
-    pub fn is_unit_slope_linear(&self) -> bool {
+    pub(crate) fn is_unit_slope_linear(&self) -> bool {
         match self {
             CoordinateFunction::Identity => true,
             CoordinateFunction::Linear { slope, .. } => *slope == 1.0 || *slope == -1.0,
@@ -393,7 +384,7 @@ impl CoordinateFunction {
     }
 
     /// The value if the function is constant.
-    pub fn constant_value(&self) -> Option<f64> {
+    pub(crate) fn constant_value(&self) -> Option<f64> {
         match self {
             CoordinateFunction::Constant(v) => Some(*v),
             CoordinateFunction::Linear { slope, intercept } if *slope == 0.0 => Some(*intercept),
@@ -410,7 +401,7 @@ impl CoordinateFunction {
     }
 
     /// `[f, f′, f″, f‴]` at `x`.
-    pub fn derivs(&self, x: f64) -> [f64; 4] {
+    pub(crate) fn derivs(&self, x: f64) -> [f64; 4] {
         match self {
             CoordinateFunction::Identity => [x, 1.0, 0.0, 0.0],
             CoordinateFunction::Linear { slope, intercept } => [slope * x + intercept, *slope, 0.0, 0.0],

@@ -62,7 +62,7 @@ impl JointFrames {
     /// One joint per tree joint, for a model without named joints: joint `j` holds its own
     /// frame (and the body on it, if exactly one), its frame M is the joint frame itself and
     /// F its placement in the parent frame (M and F coincide when the joint's value is zero).
-    pub fn of_tree(tree: &Tree) -> Vec<JointFrames> {
+    pub(crate) fn of_tree(tree: &Tree) -> Vec<JointFrames> {
         let body_on = |j: usize| {
             let mut on = tree.bodies.iter().filter(|b| b.joint == j);
             match (on.next(), on.next()) {

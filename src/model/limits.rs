@@ -113,7 +113,7 @@ impl LimitsPatch {
     }
 
     /// `self` with every field given in `over` replaced by `over`'s.
-    pub fn overlay(&self, over: &LimitsPatch) -> LimitsPatch {
+    pub(crate) fn overlay(&self, over: &LimitsPatch) -> LimitsPatch {
         LimitsPatch {
             a_min: over.a_min.or(self.a_min),
             a_max: over.a_max.or(self.a_max),

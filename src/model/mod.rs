@@ -82,7 +82,7 @@ impl Workspace {
     }
 
     /// The dual joint frames of the last [`Model::evaluate_into`] (tangent `q̇`).
-    pub fn frames_dual(&self) -> &rigid::Frames<Dual> {
+    pub(crate) fn frames_dual(&self) -> &rigid::Frames<Dual> {
         &self.frames_dual
     }
 
@@ -217,24 +217,6 @@ impl Model {
         Dynamics { mass_matrix, coriolis: DVec::from_vec(c), gravity: DVec::from_vec(g) }
     }
 
-    /// Inverse dynamics `Ψ = M(q) a + c(q, q̇) + g(q)` (N·m) and its exact total time
-    /// derivative `Ψ̇` along `(q̇, q̈, ȧ)` (forward-mode dual numbers).
-    pub fn inverse_dynamics_with_rate(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-        qdd: &[f64],
-        a: &[f64],
-        a_rate: &[f64],
-    ) -> (DVec, DVec) {
-        let mut ws = Workspace::new(self);
-        self.evaluate_into(q, qd, &mut ws);
-        let n = self.dof();
-        let (mut psi, mut psi_rate) = (DVec::zeros(n), DVec::zeros(n));
-        self.psi_into(&mut ws, qd, qdd, a, a_rate, &mut psi, &mut psi_rate);
-        (psi, psi_rate)
-    }
-
     /// Muscle lengths `L(q)` (m).
     pub fn muscle_lengths(&self, q: &[f64]) -> DVec {
         self.muscle_kinematics(q, &vec![0.0; self.dof()]).length
@@ -264,7 +246,7 @@ impl Model {
 
     /// The muscle part of [`Model::evaluate_into`]: the dual joint frames (tangent `q̇`) and their
     /// real parts, `L`, `R`, `dL/dt` and `dR/dt` into `ws.kin` — the same numbers, bit for bit.
-    pub fn muscle_geometry_dual_into(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
+    pub(crate) fn muscle_geometry_dual_into(&self, q: &[f64], qd: &[f64], ws: &mut Workspace) {
         let n = self.dof();
         for i in 0..n {
             ws.qq[i] = Dual::new(q[i], qd[i]);
@@ -324,7 +306,7 @@ impl Model {
     /// `Ψ = M a + c + g` and its exact time derivative `Ψ̇` along `(q̇, q̈, ȧ)`, using the dual
     /// frames of the last [`Model::evaluate_into`] (whose tangent is `q̇`).
     #[allow(clippy::too_many_arguments)]
-    pub fn psi_into(
+    pub(crate) fn psi_into(
         &self,
         ws: &mut Workspace,
         qd: &[f64],

@@ -73,7 +73,7 @@ impl JointKind {
     }
 
     /// Whether the joint has a coordinate.
-    pub fn has_coordinate(self) -> bool {
+    pub(crate) fn has_coordinate(self) -> bool {
         !matches!(self, JointKind::Fixed)
     }
 
@@ -129,7 +129,7 @@ pub struct Body {
 
 impl Body {
     /// A point given in the body frame, in its joint's frame (m).
-    pub fn to_joint_frame(&self, p: &Vector3<f64>) -> Vector3<f64> {
+    pub(crate) fn to_joint_frame(&self, p: &Vector3<f64>) -> Vector3<f64> {
         match &self.rotation {
             None => self.origin + p,
             Some(r) => self.origin + r * p,
@@ -180,7 +180,7 @@ impl<T: Scalar> Default for Frames<T> {
 
 impl Frames<Dual> {
     /// The real parts, into `out`.
-    pub fn real_into(&self, out: &mut Frames<f64>) {
+    pub(crate) fn real_into(&self, out: &mut Frames<f64>) {
         out.rot.clear();
         out.origin.clear();
         out.axis.clear();
@@ -196,7 +196,7 @@ impl Frames<Dual> {
     }
 }
 
-/// Reused buffers of [`Tree::inverse_dynamics_into`].
+/// Reused buffers of `Tree::inverse_dynamics_into`.
 #[derive(Clone, Debug)]
 pub struct RneaScratch<T: Scalar> {
     w: Vec<Vec3<T>>,
@@ -216,12 +216,12 @@ impl<T: Scalar> RneaScratch<T> {
     /// After [`Tree::inverse_dynamics_applied_into`]: the force (N) and the moment about its
     /// origin (N·m) that joint `j` passes to frame `j` and everything it carries (world
     /// coordinates).
-    pub fn transmitted(&self, j: usize) -> (Vec3<T>, Vec3<T>) {
+    pub(crate) fn transmitted(&self, j: usize) -> (Vec3<T>, Vec3<T>) {
         (self.force[j], self.moment[j])
     }
 }
 
-/// Reused buffers of [`Tree::mass_matrix_into`].
+/// Reused buffers of `Tree::mass_matrix_into`.
 #[derive(Clone, Debug, Default)]
 pub struct CrbaScratch {
     mass: Vec<f64>,
@@ -295,7 +295,7 @@ impl Tree {
     /// coordinate's motion type (`motion_types`, one per coordinate: classified from the axes
     /// of its own joint, which the joints alone no longer tell apart from a coupled
     /// coordinate's).
-    pub fn with_coordinates(
+    pub(crate) fn with_coordinates(
         joints: Vec<Joint>,
         bodies: Vec<Body>,
         gravity: Vector3<f64>,
@@ -371,7 +371,7 @@ impl Tree {
     }
 
     /// [`Tree::frames`] into reused buffers (no allocation once they have grown to size).
-    pub fn frames_into<T: Scalar>(&self, q: &[T], f: &mut Frames<T>) {
+    pub(crate) fn frames_into<T: Scalar>(&self, q: &[T], f: &mut Frames<T>) {
         f.rot.clear();
         f.origin.clear();
         f.axis.clear();
@@ -426,7 +426,7 @@ impl Tree {
 
     /// Newton–Euler into reused buffers: writes `τ` into `tau` (length n). Moments are taken
     /// about each frame's origin, all vectors in world coordinates.
-    pub fn inverse_dynamics_into<T: Scalar>(
+    pub(crate) fn inverse_dynamics_into<T: Scalar>(
         &self,
         f: &Frames<T>,
         qd: &[T],
@@ -443,7 +443,7 @@ impl Tree {
     /// must supply. Afterwards [`RneaScratch::transmitted`] holds, per frame `j`, the force and
     /// moment (about `o_j`) that joint `j` passes from its parent to everything it carries.
     #[allow(clippy::too_many_arguments)]
-    pub fn inverse_dynamics_applied_into<T: Scalar>(
+    pub(crate) fn inverse_dynamics_applied_into<T: Scalar>(
         &self,
         f: &Frames<T>,
         qd: &[T],
@@ -531,7 +531,7 @@ impl Tree {
     /// unit `q̈_i` needs the force `F = m_C (s_v,i + s_ω,i × (c_C − o_i))` and the moment
     /// `I_C s_ω,i` about its COM `c_C`, so `M_ji = s_ω,jᵀ (I_C s_ω,i + (c_C − o_j) × F) + s_v,jᵀ F`
     /// for every joint `j` on the path from `i` to ground (zero elsewhere).
-    pub fn mass_matrix_into(&self, f: &Frames<f64>, s: &mut CrbaScratch, m: &mut crate::math::DMat) {
+    pub(crate) fn mass_matrix_into(&self, f: &Frames<f64>, s: &mut CrbaScratch, m: &mut crate::math::DMat) {
         let nj = self.joints.len();
         s.mass.clear();
         s.first.clear();
@@ -677,7 +677,13 @@ impl Tree {
     /// `∂x_p/∂q_c = Σ_j f′_j (s_v,j + s_ω,j × (x_p − o_j))` over the joints `j` driven by `c`
     /// on the path from ground to the point's frame (the motion subspaces of the module docs).
     /// On dual frames (tangent `q̇`) the tangent part is `dJ_p/dt`.
-    pub fn point_jacobian_into<T: Scalar>(&self, f: &Frames<T>, p: &BodyPoint, x: &Vec3<T>, jac: &mut [Vec3<T>]) {
+    pub(crate) fn point_jacobian_into<T: Scalar>(
+        &self,
+        f: &Frames<T>,
+        p: &BodyPoint,
+        x: &Vec3<T>,
+        jac: &mut [Vec3<T>],
+    ) {
         for col in jac.iter_mut() {
             *col = Vec3::zeros();
         }
@@ -695,7 +701,7 @@ impl Tree {
     /// n): `∂ω/∂q̇_c = Σ_j f′_j s_ω,j` over the joints `j` driven by `c` on the path from ground
     /// to the frame. A pure torque `T` (world frame) on a body of that frame does the
     /// generalized work `τ_c = (∂ω/∂q̇_c) · T`.
-    pub fn angular_jacobian_into<T: Scalar>(&self, f: &Frames<T>, frame: usize, jac: &mut [Vec3<T>]) {
+    pub(crate) fn angular_jacobian_into<T: Scalar>(&self, f: &Frames<T>, frame: usize, jac: &mut [Vec3<T>]) {
         for col in jac.iter_mut() {
             *col = Vec3::zeros();
         }
@@ -712,7 +718,7 @@ impl Tree {
     /// the number of bodies between it and ground — then in the order of `q`. Simbody numbers
     /// its mobilized bodies level by level from ground, so a walking model lists the pelvis,
     /// then both hips and the lumbar joint, then both knees, and so on.
-    pub fn multibody_order(&self) -> Vec<usize> {
+    pub(crate) fn multibody_order(&self) -> Vec<usize> {
         let depth = self.coordinate_depths();
         let mut order: Vec<usize> = (0..self.dof()).collect();
         order.sort_by_key(|c| (depth[*c], *c));
@@ -721,7 +727,7 @@ impl Tree {
 
     /// Per coordinate, the number of body-carrying frames above the first joint it drives
     /// (0: the joint hangs from ground).
-    pub fn coordinate_depths(&self) -> Vec<usize> {
+    pub(crate) fn coordinate_depths(&self) -> Vec<usize> {
         let carries_body: Vec<bool> =
             (0..self.joints.len()).map(|f| self.bodies.iter().any(|b| b.joint == f)).collect();
         (0..self.dof())

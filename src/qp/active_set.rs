@@ -129,15 +129,6 @@ impl ActiveSetQp {
         self.u.iter_mut().for_each(|x| *x = 0.0);
     }
 
-    /// Working set of the last `Solved`/`Saturated` result (empty before the first solve).
-    pub fn working_set(&self) -> &[VarState] {
-        if self.have_warm {
-            &self.warm
-        } else {
-            &[]
-        }
-    }
-
     /// Equality multipliers λ of the last `Solved` result obtained by polishing
     /// (`W u − c − Bᵀλ − μ_lo + μ_hi = 0`). Only meaningful after such a result.
     pub fn multipliers(&self) -> &[f64] {

@@ -239,7 +239,7 @@ impl QpSettings {
     }
 
     /// Absolute feasibility threshold `τ = feas_tol · max(1, ‖b‖₂)`.
-    pub fn feas_threshold(&self, p: &BoxEqQp) -> f64 {
+    pub(crate) fn feas_threshold(&self, p: &BoxEqQp) -> f64 {
         let bn = p.b.iter().map(|x| x * x).sum::<f64>().sqrt();
         self.feas_tol * bn.max(1.0)
     }

@@ -329,7 +329,7 @@ impl<'a> RunMetabolics<'a> {
     }
 
     /// The metabolic model's name.
-    pub fn model_name(&self) -> &'static str {
+    pub(crate) fn model_name(&self) -> &'static str {
         self.name
     }
 

@@ -117,11 +117,6 @@ impl EffortResolver {
             infeasible: 0,
         }
     }
-
-    /// The static-optimisation forces `Φ*` of the last evaluation (N).
-    pub fn target_forces(&self) -> &DVec {
-        &self.phi_target
-    }
 }
 
 impl Resolver for EffortResolver {

@@ -54,7 +54,7 @@ impl ResolverKind {
 
     /// Whether the resolver honours recruitment terms `c` (the QP resolvers do; the
     /// pseudoinverse has no linear term, so recruitment under it is rejected).
-    pub fn supports_recruitment(self) -> bool {
+    pub(crate) fn supports_recruitment(self) -> bool {
         !matches!(self, ResolverKind::Pinv)
     }
 
@@ -255,7 +255,7 @@ impl Resolution {
     }
 
     /// Split the solution `uf = (u, ḟ)` of the whole problem into `u` and `ḟ`.
-    pub fn set_rates(&mut self, uf: &[f64]) {
+    pub(crate) fn set_rates(&mut self, uf: &[f64]) {
         let m = self.u.len();
         self.u.copy_from_slice(&uf[..m]);
         self.f_rate.copy_from_slice(&uf[m..]);

@@ -128,11 +128,6 @@ impl QpResolver {
     pub fn fallbacks(&self) -> usize {
         self.qp.fallbacks
     }
-
-    /// The box bounds of the last evaluation (m/s; then N·m/s or N/s per actuator).
-    pub fn last_bounds(&self) -> (&[f64], &[f64]) {
-        (&self.lo, &self.hi)
-    }
 }
 
 impl Resolver for QpResolver {

@@ -45,7 +45,7 @@ pub struct ActivationTable {
 
 impl ActivationTable {
     /// Static optimisation along a motion as a row.
-    pub fn from_static_opt(so: &crate::static_opt::along::MotionStaticOpt) -> Self {
+    pub(crate) fn from_static_opt(so: &crate::static_opt::along::MotionStaticOpt) -> Self {
         let t0 = so.time[0];
         ActivationTable {
             label: "static_opt".into(),
@@ -147,7 +147,7 @@ pub struct RmsDifference {
 }
 
 /// The activation tables a comparison on a motion adds beside the closed-loop runs: static
-/// optimisation along the problem's motion reference ([`ActivationTable::from_static_opt`],
+/// optimisation along the problem's motion reference (`ActivationTable::from_static_opt`,
 /// labelled `static_opt`), then the external table `reference_sto` if given (e.g. OpenSim's
 /// `_StaticOptimization_activation.sto`, columns by muscle name, its time measured from the
 /// motion's first frame). Without a motion reference there is no common time base: no

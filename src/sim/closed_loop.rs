@@ -204,7 +204,7 @@ impl ClosedLoop<'_> {
     }
 
     /// The actuations `f` of `x` (N·m or N; empty without actuators).
-    pub fn actuator_forces<'x>(&self, x: &'x DVec) -> &'x [f64] {
+    pub(crate) fn actuator_forces<'x>(&self, x: &'x DVec) -> &'x [f64] {
         let (n, m) = (self.model.dof(), self.model.n_muscles());
         &x.as_slice()[2 * n + m..]
     }
@@ -365,7 +365,7 @@ impl Evaluation {
     /// The activations `a = HillMuscle::activation(Φ, L − S, u)` of this evaluation's forces,
     /// contractile lengths and resolved rates, into `out` (computed for records only: the
     /// dynamics do not need them).
-    pub fn activations_into(&self, model: &Model, out: &mut DVec) {
+    pub(crate) fn activations_into(&self, model: &Model, out: &mut DVec) {
         for (i, mu) in model.muscles.iter().enumerate() {
             out[i] = mu.hill.activation(self.muscles.phi[i], self.muscles.l_ce[i], self.resolution.u[i]);
         }

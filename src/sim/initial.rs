@@ -204,7 +204,7 @@ impl InitialState {
     /// The forces are those of [`INITIAL_STATE_COST`] whatever the problem's
     /// `static_opt.cost`: the state must be one the compliant muscles hold with activations
     /// in `[a_min, a_max]`.
-    pub fn with_torque(
+    pub(crate) fn with_torque(
         model: &Model,
         actuators: &Actuators,
         q: DVec,

@@ -31,7 +31,7 @@ pub struct RunInfo {
     pub actuator_names: Vec<String>,
     /// Their optimal forces `F_opt` (N·m or N): a record's control is `f / F_opt`.
     pub actuator_optimal_force: Vec<f64>,
-    /// Their `trajectory.csv` columns, after the loads' ([`crate::model::Actuators::column_names`]).
+    /// Their `trajectory.csv` columns, after the loads' (`model::Actuators::column_names`).
     pub actuator_columns: Vec<String>,
 }
 

@@ -52,7 +52,7 @@ pub struct StepRecord {
     /// rest as OpenSim's), where [`crate::report::so_distance::SoDistance`] computed them;
     /// empty elsewhere.
     pub so_activation: DVec,
-    /// External loads, one value per `load_<name>_…` column ([`crate::model::loads::Loads::column_names`]).
+    /// External loads, one value per `load_<name>_…` column (`model::loads::Loads::column_names`).
     pub loads: Vec<f64>,
     /// The actuators' actuations `f` (N·m or N; empty without actuators).
     pub actuator_force: DVec,
@@ -161,7 +161,7 @@ pub struct Trace {
     pub muscle_names: Vec<String>,
     /// External-load columns (CSV headers, after the others).
     pub load_columns: Vec<String>,
-    /// Actuator columns (CSV headers, after the loads'; [`crate::model::Actuators::column_names`]).
+    /// Actuator columns (CSV headers, after the loads'; `model::Actuators::column_names`).
     pub actuator_columns: Vec<String>,
     /// One record per step plus the final state.
     pub steps: Vec<StepRecord>,

@@ -119,7 +119,7 @@ impl MotionStaticOpt {
     }
 
     /// Activations as a time series of one muscle.
-    pub fn activation_of(&self, muscle: usize) -> Vec<f64> {
+    pub(crate) fn activation_of(&self, muscle: usize) -> Vec<f64> {
         self.activation.iter().map(|row| row[muscle]).collect()
     }
 }

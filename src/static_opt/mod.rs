@@ -16,7 +16,7 @@
 //! force the muscle holds at rest with `a_min` (with the family's minimum activation; at
 //! `a_min = 0` its passive force, below which the fibre would need a negative activation),
 //! `hi_i` from `force_max_frac` and the force the muscle can hold at rest with `a_max`
-//! ([`crate::model::HillMuscle::force_cap`]).
+//! (`model::HillMuscle::force_cap`).
 //! Both depend on the contractile length `x_i = L_i − S_i`: given (the current state, as the
 //! effort resolver uses it), or consistent with the forces themselves (`S_i = Φ⁻¹(Φ_i)`, a
 //! few fixed-point passes; the tendon stretches by at most a few per cent), as for the
@@ -244,7 +244,7 @@ pub fn rigid_tendon_strength(h: &HillMuscle, length_m: f64, length_rate_m_s: f64
 /// reads of the muscle at a frame.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RigidTendonFibre {
-    /// Fibre length `L_M` (m) at `x = L − L_slack` ([`HillMuscle::fibre_length`]).
+    /// Fibre length `L_M` (m) at `x = L − L_slack` (`HillMuscle::fibre_length`).
     pub fibre_length_m: f64,
     /// Fibre velocity `v_M = L̇ cos α` (m/s, negative when shortening).
     pub fibre_velocity_m_per_s: f64,

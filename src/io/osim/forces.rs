@@ -27,7 +27,7 @@ pub(super) struct Forces {
 
 impl Forces {
     /// The curve families of the muscles, for the summary and the description.
-    pub fn curve_family(&self) -> String {
+    pub(crate) fn curve_family(&self) -> String {
         if self.muscles.is_empty() {
             return "none (no muscles)".into();
         }

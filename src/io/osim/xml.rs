@@ -66,11 +66,11 @@ impl<'d> Node<'d> {
         &self.data().tag
     }
     /// Whether the element is called `tag`.
-    pub fn has_tag(&self, tag: &str) -> bool {
+    pub(crate) fn has_tag(&self, tag: &str) -> bool {
         self.data().tag == tag
     }
     /// The value of attribute `name`.
-    pub fn attribute(&self, name: &str) -> Option<&'d str> {
+    pub(crate) fn attribute(&self, name: &str) -> Option<&'d str> {
         self.data().attributes.iter().find(|(k, _)| k == name).map(|(_, v)| v.as_str())
     }
     /// The element's own text (untrimmed).

@@ -54,7 +54,7 @@ impl Ctx<'_> {
         }
     }
     /// A point, offset, axis or angle triple: finite and at most [`MAX_COORDINATE`] in size.
-    pub fn vec3(&self, field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
+    pub(crate) fn vec3(&self, field: &str, v: [f64; 3]) -> Result<Vector3<f64>> {
         for (i, x) in v.iter().enumerate() {
             self.bounded(&format!("{field}[{i}]"), *x, MAX_COORDINATE, "")?;
         }

@@ -133,7 +133,7 @@ fn solve_u(p: &[f64; 6], tab: &Table, target: f64) -> f64 {
 
 impl QuinticBezier {
     /// The segment with control points `(x_i, y_i)` (x and y non-decreasing along it).
-    pub fn from_points(x: [f64; 6], y: [f64; 6]) -> Self {
+    pub(crate) fn from_points(x: [f64; 6], y: [f64; 6]) -> Self {
         QuinticBezier { x, y, x_table: table(&x), y_table: table(&y) }
     }
 
@@ -143,7 +143,7 @@ impl QuinticBezier {
     ///
     /// Errors when the two tangents do not form a C-shaped corner (the intersection must be
     /// nearer to each end than the ends are to each other), as OpenSim does.
-    pub fn corner(x0: f64, y0: f64, dydx0: f64, x1: f64, y1: f64, dydx1: f64, c: f64) -> Result<Self, String> {
+    pub(crate) fn corner(x0: f64, y0: f64, dydx0: f64, x1: f64, y1: f64, dydx1: f64, c: f64) -> Result<Self, String> {
         let xc = if (dydx0 - dydx1).abs() > ROOT_EPS {
             (y1 - y0 - x1 * dydx1 + x0 * dydx0) / (dydx0 - dydx1)
         } else {
@@ -198,7 +198,7 @@ impl<const N: usize> SegmentedCurve<N> {
     }
 
     /// `(y, dy/dx)` at `x`.
-    pub fn value_slope(&self, x: f64) -> (f64, f64) {
+    pub(crate) fn value_slope(&self, x: f64) -> (f64, f64) {
         let (x0, y0, s0) = self.start;
         let (x1, y1, s1) = self.end;
         if x < x0 {
@@ -223,7 +223,7 @@ impl<const N: usize> SegmentedCurve<N> {
     /// The `x` at which the curve equals `y`, for a curve whose y is non-decreasing.
     /// Beyond the ends the linear continuation is inverted; where an end slope is zero (the
     /// continuation is flat and no `x` reaches `y`) the end's `x` is returned.
-    pub fn solve_x(&self, y: f64) -> f64 {
+    pub(crate) fn solve_x(&self, y: f64) -> f64 {
         let (x0, y0, s0) = self.start;
         let (x1, y1, s1) = self.end;
         if y < y0 {

@@ -129,7 +129,7 @@ impl DeGroote2016 {
     }
 
     /// Tendon exponential stiffness `k_T = ln((1 + c₃)/c₁)/(1 + ε₀ − c₂)`.
-    pub fn k_t(&self) -> f64 {
+    pub(crate) fn k_t(&self) -> f64 {
         ((1.0 + C3) / C1).ln() / (1.0 + self.tendon_strain_at_one_norm_force - C2)
     }
 

@@ -126,7 +126,7 @@ impl Default for Schutte1993Params {
 
 impl Schutte1993Params {
     /// Whether these are OpenSim's defaults.
-    pub fn is_default(&self) -> bool {
+    pub(crate) fn is_default(&self) -> bool {
         *self == Self::default()
     }
 
@@ -320,7 +320,7 @@ impl Schutte1993 {
     /// less the passive one, per `F_max`), at activation `a > 0` and active factor `f_l`: the
     /// root of OpenSim's `calcFiberVelocity` on each branch (`ṽ² + b ṽ + c = 0`), taken in the
     /// form without cancellation; `f_V⁻¹(f_vd/(a f_L))` without damping.
-    pub fn damped_velocity(&self, a: f64, f_l: f64, f_vd: f64) -> f64 {
+    pub(crate) fn damped_velocity(&self, a: f64, f_l: f64, f_vd: f64) -> f64 {
         let d = self.params.damping;
         let active = a * f_l;
         if d == 0.0 || active.is_nan() || active <= 0.0 {

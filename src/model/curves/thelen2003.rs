@@ -210,7 +210,7 @@ impl Thelen2003 {
 
     /// The maximum-velocity scale `s(a) = 0.25 + 0.75 a`, with `a` clamped to
     /// `[minimum_activation, 1]`.
-    pub fn velocity_scale(&self, activation: f64) -> f64 {
+    pub(crate) fn velocity_scale(&self, activation: f64) -> f64 {
         let a = activation.max(self.minimum_activation).min(1.0);
         VELOCITY_SCALE_BASE + VELOCITY_SCALE_ACTIVATION * a
     }
@@ -307,7 +307,7 @@ impl Thelen2003 {
     /// is unique. Below `minimum_activation` and above 1 the velocity scale is clamped, so
     /// there `a = z/f_V(v; a_end)`; that value is returned when it lies beyond the end (and
     /// `z/f_V(v; 1)` when nothing brackets a root).
-    pub fn activation_for(&self, z: f64, v: f64) -> f64 {
+    pub(crate) fn activation_for(&self, z: f64, v: f64) -> f64 {
         let (a_lo, a_hi) = (self.minimum_activation, 1.0);
         let g = |a: f64| a * self.force_velocity_at(v, a) - z;
         let (g_lo, g_hi) = (g(a_lo), g(a_hi));

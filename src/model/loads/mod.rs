@@ -16,7 +16,7 @@
 //! | `external_force` | OpenSim's `ExternalForce`: a tabulated force at a tabulated point and a free torque on a body ([`ExternalForce`]) | `J_xᵀ F + J_ωᵀ T` |
 //!
 //! `x_p`, `ẋ_p = J_p q̇` and `J_p` are the point's world position, velocity and translational
-//! Jacobian ([`crate::model::rigid::Tree::point_jacobian_into`]). With `L₀ = 0` the spring is
+//! Jacobian (`model::rigid::Tree::point_jacobian_into`). With `L₀ = 0` the spring is
 //! `F = −K (x_p − x₀) − D ẋ_p`; with `L₀ > 0` and the point on its anchor (`d = 0`, no
 //! direction) the spring's part is zero. A 2 × 2 `B` acts in the world x–y plane (the plane of a planar
 //! model), e.g. the curl field of Shadmehr & Mussa-Ivaldi (1994),
@@ -308,7 +308,7 @@ impl Load {
 
     /// Whether the load has a world force and a point to record (`…_fx_n`, `…_x_m` columns):
     /// the point loads and an `external_force`.
-    pub fn has_point_columns(&self) -> bool {
+    pub(crate) fn has_point_columns(&self) -> bool {
         self.point().is_some() || matches!(self.kind, LoadKind::ExternalForce(_))
     }
 
@@ -365,7 +365,7 @@ impl Load {
     /// the point's velocity; `None` for a load that acts on coordinates (a joint drive, a
     /// coordinate limit, gravity assistance). Leaves the point's translational Jacobian in
     /// `s.jac` and the body's angular Jacobian in `s.ang` (zero for a point load).
-    pub fn body_wrench<T: Scalar>(
+    pub(crate) fn body_wrench<T: Scalar>(
         &self,
         tree: &Tree,
         f: &Frames<T>,
@@ -505,12 +505,12 @@ impl Loads {
     }
 
     /// Whether some load is known to the controller.
-    pub fn any_known(&self) -> bool {
+    pub(crate) fn any_known(&self) -> bool {
         self.items.iter().any(|l| l.known)
     }
 
     /// Whether some load is unknown to the controller.
-    pub fn any_unknown(&self) -> bool {
+    pub(crate) fn any_unknown(&self) -> bool {
         self.items.iter().any(|l| !l.known)
     }
 
@@ -564,7 +564,7 @@ impl Loads {
     /// The `trajectory.csv` columns of the loads (see [`Loads::write_values`]): per load
     /// `load_<name>_<coordinate>_nm` for every coordinate, `load_<name>_power_w`, and for a
     /// point load `…_fx_n, _fy_n, _fz_n` (world force), `…_x_m, _y_m, _z_m` (point).
-    pub fn column_names(&self, coordinates: &[String]) -> Vec<String> {
+    pub(crate) fn column_names(&self, coordinates: &[String]) -> Vec<String> {
         let mut h = Vec::new();
         for l in &self.items {
             let name = &l.name;
@@ -582,7 +582,7 @@ impl Loads {
     }
 
     /// The values of [`Loads::column_names`] from the samples in `w`, into `out` (cleared).
-    pub fn write_values(&self, w: &LoadWorkspace, out: &mut Vec<f64>) {
+    pub(crate) fn write_values(&self, w: &LoadWorkspace, out: &mut Vec<f64>) {
         out.clear();
         for s in &w.samples {
             out.extend(s.tau.iter());
@@ -594,7 +594,7 @@ impl Loads {
         }
     }
 
-    /// Where each load's values start in [`Loads::write_values`] and whether it has point
+    /// Where each load's values start in `Loads::write_values` and whether it has point
     /// columns: `(offset of the first generalized force, offset of power, offset of F_x if a
     /// point load)`.
     pub fn layout(&self, n: usize) -> Vec<(usize, usize, Option<usize>)> {

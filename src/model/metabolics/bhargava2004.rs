@@ -193,7 +193,7 @@ impl Bhargava2004 {
     }
 
     /// The rates of muscle `m` at state `x` (W), by part (see the module docs).
-    pub fn muscle_rates(&self, m: &Muscle, x: &MuscleState) -> MuscleRates {
+    pub(crate) fn muscle_rates(&self, m: &Muscle, x: &MuscleState) -> MuscleRates {
         let k = self.muscle_effort_scaling_factor;
         let a = k * x.activation;
         let u = k * x.excitation;

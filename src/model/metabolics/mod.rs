@@ -139,7 +139,7 @@ pub struct MuscleProperties {
 
 impl MuscleProperties {
     /// The properties of a Hill muscle: all three present (`V_max = v_max / L_opt`).
-    pub fn of_hill(h: &crate::model::HillMuscle) -> Self {
+    pub(crate) fn of_hill(h: &crate::model::HillMuscle) -> Self {
         MuscleProperties {
             f_max_n: Some(h.f_max),
             l_opt_m: Some(h.l_opt),

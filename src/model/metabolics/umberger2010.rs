@@ -153,7 +153,7 @@ impl Umberger2010 {
     }
 
     /// The rates of muscle `m` at state `x` (W), by part (see the module docs).
-    pub fn muscle_rates(&self, m: &Muscle, x: &MuscleState) -> MuscleRates {
+    pub(crate) fn muscle_rates(&self, m: &Muscle, x: &MuscleState) -> MuscleRates {
         let k = self.muscle_effort_scaling_factor;
         let a = k * x.activation;
         let u = k * x.excitation;

@@ -158,7 +158,7 @@ impl HillMuscle {
     /// Fibre length `L_M` (m) at contractile length `x` along the line: `x` without
     /// pennation, `√(x² + h²)` at constant thickness `h = L_opt sin α_opt` for OpenSim's
     /// families.
-    pub fn fibre_length(&self, x: f64) -> f64 {
+    pub(crate) fn fibre_length(&self, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(_) => x,
             Curves::OpenSim(o) => o.fibre_length(self, x),
@@ -167,7 +167,7 @@ impl HillMuscle {
 
     /// Fibre damping `β` (OpenSim's `fiber_damping`: a passive force `β ṽ F_max` along the
     /// fibre, `ṽ = v_M / V_max`); 0 for the families without it.
-    pub fn fibre_damping(&self) -> f64 {
+    pub(crate) fn fibre_damping(&self) -> f64 {
         match &self.curves {
             Curves::Authors(_) => 0.0,
             Curves::OpenSim(o) => o.curves().fiber_damping(),
@@ -195,20 +195,12 @@ impl HillMuscle {
 
     /// Inverse force–velocity: the shortening rate `u` (m/s) at which `f_V = g` at
     /// contractile length `x`; for `authors` `+∞` beyond the shortening branch and `−∞` at or
-    /// above the eccentric plateau ([`HillMuscle::max_eccentric_factor`]); for OpenSim's
+    /// above the eccentric plateau (`HillMuscle::max_eccentric_factor`); for OpenSim's
     /// families the inverse of each family's extended curve (see [`crate::model::curves`]).
     pub fn force_velocity_inverse(&self, g: f64, x: f64) -> f64 {
         match &self.curves {
             Curves::Authors(c) => c.force_velocity_inverse(self, g),
             Curves::OpenSim(o) => o.force_velocity_inverse(self, g, x),
-        }
-    }
-
-    /// The plateau `f_V → g_max` of fast lengthening (dimensionless, > 1).
-    pub fn max_eccentric_factor(&self) -> f64 {
-        match &self.curves {
-            Curves::Authors(c) => c.fv_g_max,
-            Curves::OpenSim(o) => o.curves().max_eccentric_multiplier(),
         }
     }
 
@@ -263,7 +255,7 @@ impl HillMuscle {
     /// [`HillMuscle::rate_at_activation`] for a caller that already holds
     /// `z` = [`HillMuscle::normalised_active_force`]`(phi, x)` (the rate bounds need both):
     /// the same value, without computing `z` again for `authors` (`g⁻¹(z/a)`).
-    pub fn rate_at_activation_given_z(&self, phi: f64, x: f64, z: f64, a: f64) -> f64 {
+    pub(crate) fn rate_at_activation_given_z(&self, phi: f64, x: f64, z: f64, a: f64) -> f64 {
         match &self.curves {
             Curves::Authors(_) => self.force_velocity_inverse(z / a, x),
             Curves::OpenSim(o) => o.rate_at_activation(self, phi, x, a),
@@ -286,7 +278,7 @@ impl HillMuscle {
 
     /// Whether the muscle's force at `a = 0` is zero at every length and rate: no parallel
     /// element and no fibre damping (the `authors` family without its optional element).
-    pub fn is_slack_when_inactive(&self) -> bool {
+    pub(crate) fn is_slack_when_inactive(&self) -> bool {
         match &self.curves {
             Curves::Authors(c) => c.parallel.is_none(),
             Curves::OpenSim(_) => false,
@@ -295,7 +287,7 @@ impl HillMuscle {
 
     /// The largest tendon force (N) the muscle holds at rest (`u = 0`) at contractile length
     /// `x` with activation `a_max`: `(a_max F_max f_L + F_PE) cos α`.
-    pub fn force_cap(&self, x: f64, a_max: f64) -> f64 {
+    pub(crate) fn force_cap(&self, x: f64, a_max: f64) -> f64 {
         (a_max * self.f_max * self.force_length(x) + self.parallel_force(x)) * self.cos_pennation(x)
     }
 

@@ -8,7 +8,7 @@
 //! * force balance `Φ = F_max (a f_L f_V + f_PE + β ṽ) cos α` (`β` the family's fibre
 //!   damping), so with `z = (Φ/cos α − F_PE)/(F_max f_L)`: `a = (z − β ṽ/f_L)/f_V(ṽ)`.
 //!   For Thelen 2003 `f_V` also depends on `a` (its speed scales with `0.25 + 0.75 a`), and
-//!   `a` solves `a f_V(ṽ; a) = z` ([`Thelen2003::activation_for`]).
+//!   `a` solves `a f_V(ṽ; a) = z` (`Thelen2003::activation_for`).
 
 use super::HillMuscle;
 use crate::model::curves::{DeGroote2016, Millard2012, Schutte1993, Thelen2003};
@@ -228,7 +228,7 @@ impl OpenSimCurves {
     }
 
     /// Fibre length `L_M = √(x² + h²)` (m) at contractile length `x` along the line.
-    pub fn fibre_length(&self, m: &HillMuscle, x: f64) -> f64 {
+    pub(crate) fn fibre_length(&self, m: &HillMuscle, x: f64) -> f64 {
         x.hypot(m.l_opt * self.pennation_rad.sin())
     }
 

@@ -83,7 +83,7 @@ impl PathPoint {
     }
 
     /// Whether the point is on the path at `q`.
-    pub fn is_active<T: Scalar>(&self, q: &[T]) -> bool {
+    pub(crate) fn is_active<T: Scalar>(&self, q: &[T]) -> bool {
         match &self.kind {
             PointKind::Conditional { coordinate, function, lo, hi } => {
                 let x = function.value(coordinate.map_or(0.0, |c| q[c].re()));
@@ -94,7 +94,7 @@ impl PathPoint {
     }
 
     /// Local coordinates in the carrying frame at `q` (on dual numbers, with their rate).
-    pub fn local_at<T: Scalar>(&self, q: &[T]) -> Vec3<T> {
+    pub(crate) fn local_at<T: Scalar>(&self, q: &[T]) -> Vec3<T> {
         match &self.kind {
             PointKind::Moving { axes, origin, rotation } => {
                 let l = local_moving(axes, q);
@@ -169,7 +169,7 @@ impl<T: Scalar> PathNode<T> {
     }
 }
 
-/// Reused buffers of [`Geometry::length_and_arms`].
+/// Reused buffers of `Geometry::length_and_arms`.
 #[derive(Clone, Debug)]
 pub struct PathScratch<T: Scalar> {
     /// The evaluated path of the last call.
@@ -196,7 +196,7 @@ impl Geometry {
     /// Length `L(q)` (m) and moment arms `R_j` (m; see the module docs) at the configuration whose
     /// frames are `f`. Generic so that dual numbers yield `dL/dt` and `dR/dt`. Allocates
     /// only while `scratch` grows.
-    pub fn length_and_arms<T: Scalar>(
+    pub(crate) fn length_and_arms<T: Scalar>(
         &self,
         tree: &Tree,
         q: &[T],
@@ -223,7 +223,7 @@ impl Geometry {
     }
 
     /// Length `L(q)` (m) alone at the configuration whose frames are `f`: the number
-    /// [`Geometry::length_and_arms`] returns, bit for bit, without the moment arms.
+    /// `Geometry::length_and_arms` returns, bit for bit, without the moment arms.
     pub fn length(&self, q: &[f64], f: &Frames<f64>, scratch: &mut PathScratch<f64>) -> f64 {
         match self {
             Geometry::ConstantArms { length_at_zero, moment_arms } => {
@@ -248,7 +248,7 @@ impl Geometry {
     /// relative to its body acts on its coordinates instead (the rest of `R`, outside
     /// these forces). Returns `false` (and `out` empty) for a constant-moment-arm muscle, which
     /// has no path.
-    pub fn tension_forces_into(
+    pub(crate) fn tension_forces_into(
         &self,
         q: &[f64],
         f: &Frames<f64>,

@@ -66,7 +66,7 @@ pub struct ReportParts<'a> {
 impl ReportParts<'_> {
     /// Call `f` with every run present, in job order, and its change against the baseline
     /// run of the same seed (when both completed).
-    pub fn for_each_run(&self, mut f: impl FnMut(&RunRecord, Option<&RunChange>) -> Result<()>) -> Result<()> {
+    pub(crate) fn for_each_run(&self, mut f: impl FnMut(&RunRecord, Option<&RunChange>) -> Result<()>) -> Result<()> {
         for i in 0..self.study.total_jobs {
             if let Some(r) = self.records.record(i)? {
                 let c = run_change(self.study, self.records.as_ref(), &r)?;
@@ -140,7 +140,7 @@ impl<'a> ReportJson<'a> {
         ReportJson { parts, error: RefCell::new(None) }
     }
     /// The error that stopped serialisation, if any.
-    pub fn take_error(&self) -> Option<SinewError> {
+    pub(crate) fn take_error(&self) -> Option<SinewError> {
         self.error.borrow_mut().take()
     }
 }

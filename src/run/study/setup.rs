@@ -47,7 +47,7 @@ pub struct Variant {
 
 impl Variant {
     /// Whether the variant's settings differ from the base problem's.
-    pub fn is_modified(&self) -> bool {
+    pub(crate) fn is_modified(&self) -> bool {
         !self.modified_muscles.is_empty() || !self.modified_loads.is_empty()
     }
 }

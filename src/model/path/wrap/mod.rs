@@ -269,7 +269,7 @@ impl PathWrap {
 
     /// What the obstacle does with the segment `p1 → p2` (obstacle frame, m), on a path whose
     /// only obstacle this is when `single`.
-    pub fn wrap_line<T: Scalar>(
+    pub(crate) fn wrap_line<T: Scalar>(
         &self,
         p1: &Vec3<T>,
         p2: &Vec3<T>,
