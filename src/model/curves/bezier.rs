@@ -24,24 +24,23 @@ pub fn scale_curviness(curviness: f64) -> f64 {
     0.1 + 0.8 * curviness
 }
 
-/// One quintic Bézier segment: six control points, and `x(u)`, `y(u)` tabulated at
-/// `u = k/TABLE_INTERVALS` for the start of each inversion (the Newton solve of `u(x)`).
+/// One quintic Bézier segment: six control points, and for each coordinate what its inversion
+/// starts from (its values at `u = k/16` and a cubic Hermite estimate of the inverse on each
+/// interval between them).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QuinticBezier {
     /// x coordinates of the control points.
     pub x: [f64; 6],
     /// y coordinates of the control points.
     pub y: [f64; 6],
-    x_table: Table,
-    y_table: Table,
+    x_inverse: Inverse,
+    y_inverse: Inverse,
 }
 
 /// Intervals of the table that starts an inversion `u(x)`: Newton then starts inside an
-/// interval of width `1/16` at the chord's estimate, a few iterations from round-off.
+/// interval of width `1/16` at the cubic Hermite estimate of the inverse ([`Inverse`]), one
+/// step from round-off.
 const TABLE_INTERVALS: usize = 16;
-
-/// A quintic's values at `u = k/TABLE_INTERVALS`, `k = 0 … TABLE_INTERVALS`.
-type Table = [f64; TABLE_INTERVALS + 1];
 
 /// A `u` whose value is within this many `ε` (times the segment's largest end value) of the
 /// target is the inverse: the quintic's own evaluation is no more accurate, so where it is
@@ -49,23 +48,77 @@ type Table = [f64; TABLE_INTERVALS + 1];
 /// would only move `u` within what its value cannot tell apart.
 const RESIDUAL_EPS: f64 = 2.0;
 
-/// The values of the quintic with control values `p` at the table's `u`.
-fn table(p: &[f64; 6]) -> Table {
-    std::array::from_fn(|k| {
-        if k == 0 {
-            p[0]
-        } else if k == TABLE_INTERVALS {
-            p[5]
-        } else {
-            bernstein(p, k as f64 / TABLE_INTERVALS as f64)
-        }
-    })
+/// The largest slope `dU/dt` of the normalised inverse `U(t)` on a table interval that the
+/// initial estimate uses: 3, the Fritsch–Carlson bound below which a cubic Hermite
+/// interpolant of monotone data is monotone (Fritsch & Carlson, *Monotone piecewise cubic
+/// interpolation*, SIAM J. Numer. Anal. 17:238, 1980). Where the quintic is nearly flat
+/// (`p′ → 0`, the inverse's slope unbounded) the estimate is capped there and Newton's bracket
+/// does the rest.
+const HERMITE_MAX_SLOPE: f64 = 3.0;
+
+/// The largest Newton step `s` (in `u`) taken without evaluating its end: with `|s| ≤ 10⁻⁶`
+/// the cubic term of the residual, `|x‴| |s|³/6 ≤ 480 max|p| · 10⁻¹⁸/6 ≈ 8·10⁻¹⁷ max|p|`
+/// (`|x‴| ≤ 60 · 8 max|p|`, eight times the largest control value bounding a third
+/// difference), is below half the residual test's resolution ([`RESIDUAL_EPS`]).
+const STEP_ACCEPT: f64 = 1e-6;
+
+/// What inverting one coordinate `p(u)` of a segment (non-decreasing in `u`) starts from: its
+/// values at `u_k = k/TABLE_INTERVALS` and, on each interval, the cubic Hermite interpolant of
+/// the inverse `u(p)` through the interval's ends with slopes `1/p′(u_k)`, in the normalised
+/// `t = (p − p_k)/(p_{k+1} − p_k)` and `U = (u − u_k)/Δu`:
+/// `U(t) = t²(3 − 2t) + t(1 − t)² m₀ − t²(1 − t) m₁ = c₁t + c₂t² + c₃t³` with
+/// `m = (p_{k+1} − p_k)/(Δu p′)` at each end (capped at [`HERMITE_MAX_SLOPE`]),
+/// `c₁ = m₀`, `c₂ = 3 − 2m₀ − m₁`, `c₃ = m₀ + m₁ − 2`. Its error is `O(Δu⁴)` where `p′` stays
+/// away from zero (OpenSim also starts its Newton solve from an interpolant of `u(x)`,
+/// `SegmentedQuinticBezierToolkit::calcU` with `calcNumIntBezierYfcnX`'s spline).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Inverse {
+    /// `p(u_k)`, `k = 0 … TABLE_INTERVALS`.
+    knots: [f64; TABLE_INTERVALS + 1],
+    /// Per interval `[1/(p_{k+1} − p_k), c₁, c₂, c₃]` (`0` for an empty interval).
+    cubic: [[f64; 4]; TABLE_INTERVALS],
+    /// The residual test's resolution `RESIDUAL_EPS · ε · max(|p₀|, |p₅|)`.
+    resolution: f64,
+}
+
+impl Inverse {
+    /// The table of the quintic with control values `p`.
+    fn new(p: &[f64; 6]) -> Self {
+        let w = 1.0 / TABLE_INTERVALS as f64;
+        let knots: [f64; TABLE_INTERVALS + 1] = std::array::from_fn(|k| match k {
+            0 => p[0],
+            TABLE_INTERVALS => p[5],
+            _ => dot6(&basis(k as f64 * w).value, p),
+        });
+        let slopes: [f64; TABLE_INTERVALS + 1] = std::array::from_fn(|k| dot_du(&basis(k as f64 * w).slope, p));
+        let cubic = std::array::from_fn(|k| {
+            let span = knots[k + 1] - knots[k];
+            if span.is_nan() || span <= 0.0 {
+                return [0.0; 4];
+            }
+            let m = |d: f64| if d > 0.0 { (span / (w * d)).min(HERMITE_MAX_SLOPE) } else { HERMITE_MAX_SLOPE };
+            let (m0, m1) = (m(slopes[k]), m(slopes[k + 1]));
+            [1.0 / span, m0, 3.0 - 2.0 * m0 - m1, m0 + m1 - 2.0]
+        });
+        Inverse { knots, cubic, resolution: RESIDUAL_EPS * f64::EPSILON * p[0].abs().max(p[5].abs()) }
+    }
+
+    /// The first estimate of `u` where the quintic is `target`, on the table's interval `k`.
+    #[inline]
+    fn initial_u(&self, k: usize, target: f64) -> f64 {
+        let w = 1.0 / TABLE_INTERVALS as f64;
+        let [r, c1, c2, c3] = self.cubic[k];
+        let t = ((target - self.knots[k]) * r).clamp(0.0, 1.0);
+        (k as f64 + (t * (c1 + t * (c2 + t * c3))).clamp(0.0, 1.0)) * w
+    }
 }
 
 /// Binomial coefficients C(5, i).
 const B5: [f64; 6] = [1.0, 5.0, 10.0, 10.0, 5.0, 1.0];
 /// Binomial coefficients C(4, i).
 const B4: [f64; 5] = [1.0, 4.0, 6.0, 4.0, 1.0];
+/// Binomial coefficients C(3, i).
+const B3: [f64; 4] = [1.0, 3.0, 3.0, 1.0];
 
 /// `[1, x, x², x³, x⁴, x⁵]`.
 #[inline]
@@ -75,66 +128,108 @@ fn powers(x: f64) -> [f64; 6] {
     [1.0, x, x2, x3, x2 * x2, x3 * x2]
 }
 
-/// Bernstein form of a quintic with control values `p` at `u`.
-#[inline]
-fn bernstein(p: &[f64; 6], u: f64) -> f64 {
-    let (up, vp) = (powers(u), powers(1.0 - u));
-    (0..6).map(|i| B5[i] * up[i] * vp[5 - i] * p[i]).sum()
+/// The Bernstein polynomials at one `u`, from one set of powers: `C(5,i) uⁱ (1−u)^{5−i}` (the
+/// value's weights, [`dot6`]), `C(4,i) uⁱ (1−u)^{4−i}` (the slope's, [`dot_du`]) and
+/// `C(3,i) uⁱ (1−u)^{3−i}` (the second derivative's, [`dot_d2`]).
+#[derive(Clone, Copy, Debug)]
+struct Basis {
+    value: [f64; 6],
+    slope: [f64; 5],
+    curvature: [f64; 4],
 }
 
-/// `d/du` of [`bernstein`]: `5 Σ C(4,i) (1−u)^{4−i} uⁱ (p_{i+1} − p_i)`.
+/// [`Basis`] at `u`.
 #[inline]
-fn bernstein_du(p: &[f64; 6], u: f64) -> f64 {
+fn basis(u: f64) -> Basis {
     let (up, vp) = (powers(u), powers(1.0 - u));
-    5.0 * (0..5).map(|i| B4[i] * up[i] * vp[4 - i] * (p[i + 1] - p[i])).sum::<f64>()
+    Basis {
+        value: std::array::from_fn(|i| B5[i] * up[i] * vp[5 - i]),
+        slope: std::array::from_fn(|i| B4[i] * up[i] * vp[4 - i]),
+        curvature: std::array::from_fn(|i| B3[i] * up[i] * vp[3 - i]),
+    }
 }
 
-/// The `u ∈ [0, 1]` at which the non-decreasing quintic with control values `p` (tabulated in
-/// `tab`, [`table`]) equals `target` (clamped to the segment's range): Newton's method kept
-/// inside a shrinking bracket, with a bisection step whenever Newton would leave it, started
-/// in the table's interval holding the target at the chord's estimate, and ended when the
-/// value is the target to the quintic's resolution ([`RESIDUAL_EPS`]) or the step is round-off.
-fn solve_u(p: &[f64; 6], tab: &Table, target: f64) -> f64 {
+/// The quintic with control values `p` at the `u` of the weights `w`,
+/// `Σ C(5,i) (1−u)^{5−i} uⁱ p_i` (summed in pairs: a shorter chain of dependent additions).
+#[inline]
+fn dot6(w: &[f64; 6], p: &[f64; 6]) -> f64 {
+    (w[0] * p[0] + w[1] * p[1]) + (w[2] * p[2] + w[3] * p[3]) + (w[4] * p[4] + w[5] * p[5])
+}
+
+/// Its `d/du` at the `u` of the slope weights `w`: `5 Σ C(4,i) (1−u)^{4−i} uⁱ (p_{i+1} − p_i)`.
+#[inline]
+fn dot_du(w: &[f64; 5], p: &[f64; 6]) -> f64 {
+    let t: [f64; 5] = std::array::from_fn(|i| w[i] * (p[i + 1] - p[i]));
+    5.0 * (((t[0] + t[1]) + (t[2] + t[3])) + t[4])
+}
+
+/// Its `d²/du²` at the `u` of the curvature weights `w`:
+/// `20 Σ C(3,i) (1−u)^{3−i} uⁱ (p_{i+2} − 2p_{i+1} + p_i)`.
+#[inline]
+fn dot_d2(w: &[f64; 4], p: &[f64; 6]) -> f64 {
+    let t: [f64; 4] = std::array::from_fn(|i| w[i] * (p[i + 2] - 2.0 * p[i + 1] + p[i]));
+    20.0 * ((t[0] + t[1]) + (t[2] + t[3]))
+}
+
+/// The Bernstein basis at the `u ∈ [0, 1]` where the non-decreasing quintic with control
+/// values `p` (its table `inv`) equals `target` (clamped to the segment's range): Newton's
+/// method kept inside a shrinking bracket, with a bisection step whenever Newton would leave
+/// it, started in the table's interval holding the target at the Hermite estimate
+/// ([`Inverse`]). It ends when the value is the target to the quintic's resolution `r`
+/// ([`RESIDUAL_EPS`]), when Newton's step is round-off, or after a Newton step `s` whose end
+/// needs no test: Newton cancels the residual's linear term, so
+/// `x(u + s) − target = x″(u) s²/2 + O(s³)`, and `|x″| s² ≤ r` with `|s| ≤` [`STEP_ACCEPT`]
+/// keeps it within `r`.
+fn solve_u(p: &[f64; 6], inv: &Inverse, target: f64) -> Basis {
     if target <= p[0] {
-        return 0.0;
+        return basis(0.0);
     }
     if target >= p[5] {
-        return 1.0;
+        return basis(1.0);
     }
-    // The interval k with tab[k] ≤ target < tab[k + 1] (the quintic is non-decreasing).
-    let k = tab[1..TABLE_INTERVALS].partition_point(|&v| v <= target);
+    // The interval k with knots[k] ≤ target < knots[k + 1] (the quintic is non-decreasing).
+    let k = inv.knots[1..TABLE_INTERVALS].partition_point(|&v| v <= target);
     let w = 1.0 / TABLE_INTERVALS as f64;
     let (mut lo, mut hi) = (k as f64 * w, (k + 1) as f64 * w);
-    let span = tab[k + 1] - tab[k];
-    let mut u = if span > 0.0 { lo + w * ((target - tab[k]) / span).clamp(0.0, 1.0) } else { 0.5 * (lo + hi) };
-    let resolution = RESIDUAL_EPS * f64::EPSILON * p[0].abs().max(p[5].abs());
+    let mut u = inv.initial_u(k, target);
+    let r = inv.resolution;
     for _ in 0..MAX_ITER {
-        let f = bernstein(p, u) - target;
-        if f.abs() <= resolution {
-            return u;
+        let b = basis(u);
+        let f = dot6(&b.value, p) - target;
+        if f.abs() <= r {
+            return b;
         }
         if f < 0.0 {
             lo = u;
         } else {
             hi = u;
         }
-        let mut next = u - f / bernstein_du(p, u);
-        if !(next > lo && next < hi) {
-            next = 0.5 * (lo + hi);
+        let newton = u - f / dot_du(&b.slope, p);
+        let s = newton - u;
+        if s.abs() <= 4.0 * f64::EPSILON {
+            // Newton's step is round-off: `u` is the inverse (a bisection step from here would
+            // only walk back to it).
+            return b;
         }
-        let step = (next - u).abs();
-        u = next;
-        if step <= 4.0 * f64::EPSILON || hi - lo <= 4.0 * f64::EPSILON {
+        if newton > lo && newton < hi {
+            if s.abs() <= STEP_ACCEPT && dot_d2(&b.curvature, p).abs() * s * s <= r {
+                return basis(newton);
+            }
+            u = newton;
+        } else {
+            u = 0.5 * (lo + hi);
+        }
+        if hi - lo <= 4.0 * f64::EPSILON {
             break;
         }
     }
-    u
+    basis(u)
 }
 
 impl QuinticBezier {
     /// The segment with control points `(x_i, y_i)` (x and y non-decreasing along it).
     pub fn from_points(x: [f64; 6], y: [f64; 6]) -> Self {
-        QuinticBezier { x, y, x_table: table(&x), y_table: table(&y) }
+        QuinticBezier { x, y, x_inverse: Inverse::new(&x), y_inverse: Inverse::new(&y) }
     }
 
     /// The corner segment from `(x0, y0)` with slope `dydx0` to `(x1, y1)` with slope `dydx1`
@@ -163,18 +258,24 @@ impl QuinticBezier {
 
     /// The same segment with x and y exchanged (the inverse curve).
     pub fn swapped(&self) -> Self {
-        QuinticBezier { x: self.y, y: self.x, x_table: self.y_table, y_table: self.x_table }
+        QuinticBezier { x: self.y, y: self.x, x_inverse: self.y_inverse, y_inverse: self.x_inverse }
     }
 
-    /// `(y, dy/dx)` at the point of the segment whose abscissa is `x` (within the segment).
+    /// `(y, dy/dx)` at the point of the segment whose abscissa is `x` (within the segment):
+    /// `dy/dx = y′(u)/x′(u)`.
     fn value_slope(&self, x: f64) -> (f64, f64) {
-        let u = solve_u(&self.x, &self.x_table, x);
-        (bernstein(&self.y, u), bernstein_du(&self.y, u) / bernstein_du(&self.x, u))
+        let b = solve_u(&self.x, &self.x_inverse, x);
+        (dot6(&b.value, &self.y), dot_du(&b.slope, &self.y) / dot_du(&b.slope, &self.x))
+    }
+
+    /// `y` at the point of the segment whose abscissa is `x` (within the segment).
+    fn value(&self, x: f64) -> f64 {
+        dot6(&solve_u(&self.x, &self.x_inverse, x).value, &self.y)
     }
 
     /// The abscissa of the point whose ordinate is `y` (y non-decreasing along the segment).
     fn x_at_y(&self, y: f64) -> f64 {
-        bernstein(&self.x, solve_u(&self.y, &self.y_table, y))
+        dot6(&solve_u(&self.y, &self.y_inverse, y).value, &self.x)
     }
 }
 
@@ -217,7 +318,15 @@ impl<const N: usize> SegmentedCurve<N> {
 
     /// `y(x)`.
     pub fn value(&self, x: f64) -> f64 {
-        self.value_slope(x).0
+        let (x0, y0, s0) = self.start;
+        let (x1, y1, s1) = self.end;
+        if x < x0 {
+            linear(y0, s0, x - x0)
+        } else if x > x1 {
+            linear(y1, s1, x - x1)
+        } else {
+            self.segment(x).value(x)
+        }
     }
 
     /// `dy/dx` at `x`.

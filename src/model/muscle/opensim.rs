@@ -69,8 +69,11 @@ pub trait Family {
         // below `v₀` and `g(v) ≥ g(v₀) + k(v − v₀)` above it: the root lies between `v₀` and
         // `v₀ − g(v₀)/k`. Then Newton's method kept inside the shrinking bracket, with a
         // bisection step whenever Newton would leave it (`g` is C¹ and strictly increasing,
-        // `g′ = a f_V′ + k ≥ k > 0`).
-        let g0 = a * self.force_velocity(v0) + k * v0 - z;
+        // `g′ = a f_V′ + k ≥ k > 0`), ended when Newton's step is round-off (a bisection step
+        // from a converged `v` would only walk back to it) or the bracket is. The evaluation
+        // at `v₀` gives the bracket and the first Newton step.
+        let (mut f, mut df) = self.force_velocity_value_slope(v0);
+        let g0 = a * f + k * v0 - z;
         if g0 == 0.0 {
             return v0;
         }
@@ -78,7 +81,6 @@ pub trait Family {
         let (mut lo, mut hi) = if g0 > 0.0 { (far, v0) } else { (v0, far) };
         let mut v = v0;
         for _ in 0..MAX_ITER {
-            let (f, df) = self.force_velocity_value_slope(v);
             let gv = a * f + k * v - z;
             if gv == 0.0 {
                 return v;
@@ -88,15 +90,16 @@ pub trait Family {
             } else {
                 hi = v;
             }
-            let mut next = v - gv / (a * df + k);
-            if !(next > lo && next < hi) {
-                next = 0.5 * (lo + hi);
+            let tol = 4.0 * f64::EPSILON * v.abs().max(1.0);
+            let newton = v - gv / (a * df + k);
+            if (newton - v).abs() <= tol {
+                return newton;
             }
-            let step = (next - v).abs();
-            v = next;
-            if step <= 4.0 * f64::EPSILON * v.abs().max(1.0) || hi - lo <= 4.0 * f64::EPSILON * v.abs().max(1.0) {
+            v = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+            if hi - lo <= tol {
                 break;
             }
+            (f, df) = self.force_velocity_value_slope(v);
         }
         v
     }
