@@ -124,8 +124,10 @@ impl Motion {
 
     /// `q_d` and three derivatives at the motion's own time `t` (s), e.g. a frame's.
     pub fn sample_at(&self, t: f64, out: &mut ReferenceSample) {
+        // Every coordinate's spline has the same knots (one fit, [`Motion::new`]): one search.
+        let k = self.splines.first().map_or(0, |sp| sp.interval(t));
         for (i, sp) in self.splines.iter().enumerate() {
-            let [q, qd, qdd, qddd] = sp.eval(t);
+            let [q, qd, qdd, qddd] = sp.eval_in(k, t);
             out.q[i] = q;
             out.qd[i] = qd;
             out.qdd[i] = qdd;

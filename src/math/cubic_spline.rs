@@ -67,11 +67,26 @@ impl CubicSpline {
     /// Value and three derivatives of the cubic of the segment holding `x` (the first or
     /// last segment for `x` outside the knots); needs at least two knots.
     pub fn segment(&self, x: f64) -> [f64; 4] {
-        let n = self.t.len();
-        let k = match self.t.partition_point(|&tk| tk <= x) {
+        self.segment_at(self.interval(x), x)
+    }
+
+    /// The segment [`CubicSpline::segment`] evaluates at `x`: the last `k ≤ n − 2` with
+    /// `t_k ≤ x` (0 before the first knot).
+    pub fn interval(&self, x: f64) -> usize {
+        match self.t.partition_point(|&tk| tk <= x) {
             0 => 0,
-            p => (p - 1).min(n - 2),
-        };
+            p => (p - 1).min(self.t.len() - 2),
+        }
+    }
+
+    /// Whether `t_k ≤ x < t_{k+1}`: then `k` is [`CubicSpline::interval`]`(x)` and `x` lies
+    /// inside the knots (a spline on the same knots as another can take its search's result).
+    pub fn holds(&self, k: usize, x: f64) -> bool {
+        k + 1 < self.t.len() && self.t[k] <= x && x < self.t[k + 1]
+    }
+
+    /// [`CubicSpline::segment`] on the segment `k` (`k ≤ n − 2`).
+    pub fn segment_at(&self, k: usize, x: f64) -> [f64; 4] {
         let h = self.t[k + 1] - self.t[k];
         let (a, b) = ((self.t[k + 1] - x) / h, (x - self.t[k]) / h);
         let (m0, m1, y0, y1) = (self.m[k], self.m[k + 1], self.y[k], self.y[k + 1]);

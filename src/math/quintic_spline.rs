@@ -76,10 +76,31 @@ impl QuinticSpline {
     /// Value and three derivatives at `t` by the polynomial of the interval holding `t`
     /// (the first or last one outside the samples).
     pub fn eval_inside(&self, t: f64) -> [f64; 4] {
-        let k = match self.t.partition_point(|&tk| tk <= t) {
+        self.eval_on(self.interval(t), t)
+    }
+
+    /// The interval [`QuinticSpline::eval_inside`] evaluates at `t`: the last `k` with
+    /// `t_k ≤ t` (0 before the first sample, the last interval from the last sample on).
+    pub fn interval(&self, t: f64) -> usize {
+        match self.t.partition_point(|&tk| tk <= t) {
             0 => 0,
             p => (p - 1).min(self.c.len() - 1),
-        };
+        }
+    }
+
+    /// [`QuinticSpline::eval`] with the interval `k` = [`QuinticSpline::interval`]`(t)` already
+    /// found (splines on the same samples share it).
+    pub fn eval_in(&self, k: usize, t: f64) -> [f64; 4] {
+        let (a, b) = self.span();
+        if t < a || t > b || self.t.len() == 1 {
+            let v = self.value_at_end(t > b);
+            return [v, 0.0, 0.0, 0.0];
+        }
+        self.eval_on(k, t)
+    }
+
+    /// Value and three derivatives at `t` by the polynomial of interval `k`.
+    fn eval_on(&self, k: usize, t: f64) -> [f64; 4] {
         let [y0, d0, a2, c3, c4, c5] = self.c[k];
         let x = t - self.t[k];
         [

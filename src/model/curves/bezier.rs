@@ -190,9 +190,11 @@ fn solve_u(p: &[f64; 6], inv: &Inverse, target: f64) -> Basis {
     // The interval k with knots[k] ≤ target < knots[k + 1] (the quintic is non-decreasing).
     let k = inv.knots[1..TABLE_INTERVALS].partition_point(|&v| v <= target);
     let w = 1.0 / TABLE_INTERVALS as f64;
-    let (mut lo, mut hi) = (k as f64 * w, (k + 1) as f64 * w);
-    let mut u = inv.initial_u(k, target);
-    let r = inv.resolution;
+    newton_u(p, target, (k as f64 * w, (k + 1) as f64 * w), inv.initial_u(k, target), inv.resolution)
+}
+
+/// The Newton iteration of [`solve_u`] from `u` in the bracket `(lo, hi)`, with resolution `r`.
+fn newton_u(p: &[f64; 6], target: f64, (mut lo, mut hi): (f64, f64), mut u: f64, r: f64) -> Basis {
     for _ in 0..MAX_ITER {
         let b = basis(u);
         let f = dot6(&b.value, p) - target;
@@ -277,6 +279,37 @@ impl QuinticBezier {
     fn x_at_y(&self, y: f64) -> f64 {
         dot6(&solve_u(&self.y, &self.y_inverse, y).value, &self.x)
     }
+
+    /// The abscissa of the point where `a y + k x = z` (`a ≥ 0`, `k > 0`; x and y
+    /// non-decreasing along the segment, so the combination is too): the combination is the
+    /// quintic with control values `a yᵢ + k xᵢ`, inverted as [`solve_u`] inverts a coordinate,
+    /// from the chord on the table interval holding `z` (the tables' combination).
+    fn x_where_combination(&self, a: f64, k: f64, z: f64) -> f64 {
+        let p: [f64; 6] = std::array::from_fn(|i| a * self.y[i] + k * self.x[i]);
+        if z <= p[0] {
+            return self.x[0];
+        }
+        if z >= p[5] {
+            return self.x[5];
+        }
+        let knot = |j: usize| a * self.y_inverse.knots[j] + k * self.x_inverse.knots[j];
+        // knot(lo) ≤ z < knot(hi), halved down to one interval.
+        let (mut lo, mut hi) = (0, TABLE_INTERVALS);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if knot(mid) <= z {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let w = 1.0 / TABLE_INTERVALS as f64;
+        let (k0, k1) = (knot(lo), knot(hi));
+        let t = if k1 > k0 { ((z - k0) / (k1 - k0)).clamp(0.0, 1.0) } else { 0.5 };
+        let r = RESIDUAL_EPS * f64::EPSILON * p[0].abs().max(p[5].abs());
+        let b = newton_u(&p, z, (lo as f64 * w, hi as f64 * w), (lo as f64 + t) * w, r);
+        dot6(&b.value, &self.x)
+    }
 }
 
 /// A C¹ curve of `N` quintic Bézier segments joined end to end, continued linearly beyond
@@ -356,6 +389,28 @@ impl<const N: usize> SegmentedCurve<N> {
             let seg = self.segments.iter().find(|s| y <= s.y[5]).unwrap_or(&self.segments[N - 1]);
             seg.x_at_y(y)
         }
+    }
+}
+
+impl<const N: usize> SegmentedCurve<N> {
+    /// The `x` at which `a y(x) + k x = z`, for a curve whose x and y are non-decreasing, with
+    /// `a ≥ 0` and `k > 0` finite: the one root of a strictly increasing function (slope at
+    /// least `k`). Beyond the ends the linear continuation `y = y_e + s_e (x − x_e)` gives it in
+    /// closed form, `x = x_e − (a y_e + k x_e − z)/(a s_e + k)`; inside, the segment where the
+    /// combination reaches `z` is inverted once ([`QuinticBezier`]'s combination).
+    pub fn solve_combination(&self, a: f64, k: f64, z: f64) -> f64 {
+        let (x0, y0, s0) = self.start;
+        let (x1, y1, s1) = self.end;
+        let h0 = a * y0 + k * x0 - z;
+        if h0 >= 0.0 {
+            return x0 - h0 / (a * s0 + k);
+        }
+        let h1 = a * y1 + k * x1 - z;
+        if h1 <= 0.0 {
+            return x1 - h1 / (a * s1 + k);
+        }
+        let seg = self.segments.iter().find(|s| a * s.y[5] + k * s.x[5] >= z).unwrap_or(&self.segments[N - 1]);
+        seg.x_where_combination(a, k, z)
     }
 }
 

@@ -589,6 +589,14 @@ impl Millard2012 {
         self.force_velocity.solve_x(fv)
     }
 
+    /// The normalised velocity `ṽ` at which `a f_V(ṽ) + k ṽ = z` (activation `a ≥ 0`, damping
+    /// per unit active force–length factor `k > 0` finite): the damped force balance solved in
+    /// one inversion of the Bézier curve's combination `a y + k x`
+    /// ([`SegmentedCurve::solve_combination`]).
+    pub fn damped_force_velocity_inverse(&self, a: f64, k: f64, z: f64) -> f64 {
+        self.force_velocity.solve_combination(a, k, z)
+    }
+
     /// Lowest activation (OpenSim `minimum_activation`).
     pub fn minimum_activation(&self) -> f64 {
         self.params.minimum_activation

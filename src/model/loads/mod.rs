@@ -125,7 +125,10 @@ impl ExternalForce {
     /// The world force, torque and point at `(t, q)` (frames `f`).
     fn world<T: Scalar>(&self, tree: &Tree, f: &Frames<T>, t: T) -> (Vec3<T>, Vec3<T>, Vec3<T>) {
         let td = t + T::cst(self.time_offset_s);
-        let sample = |c: &[TimeSeries; 3]| Vec3::new(c[0].eval(td), c[1].eval(td), c[2].eval(td));
+        let sample = |c: &[TimeSeries; 3]| {
+            let [a, b, d] = TimeSeries::eval3(c, td);
+            Vec3::new(a, b, d)
+        };
         let (re, _) = Self::frame(tree, f, self.force_frame);
         let force = self.force.as_deref().map_or(Vec3::zeros(), |c| re * sample(c));
         let torque = self.torque.as_deref().map_or(Vec3::zeros(), |c| re * sample(c));

@@ -24,4 +24,24 @@ impl TimeSeries {
         let [y, dy, _, _] = if x >= t0 && x < t1 { self.0.segment(x) } else { self.0.eval(x) };
         t.lift(y, dy)
     }
+
+    /// The three series of a vector at `t` ([`TimeSeries::eval`] of each), with one search for
+    /// the segment when they share their sample times (as a table's columns do): the others
+    /// take it where it holds their `t` (the segment their own search would find).
+    pub fn eval3<T: Scalar>(c: &[TimeSeries; 3], t: T) -> [T; 3] {
+        let x = t.re();
+        let (t0, t1) = c[0].0.span();
+        if !(x >= t0 && x < t1) {
+            return [c[0].eval(t), c[1].eval(t), c[2].eval(t)];
+        }
+        let k = c[0].0.interval(x);
+        std::array::from_fn(|i| {
+            if c[i].0.holds(k, x) {
+                let [y, dy, _, _] = c[i].0.segment_at(k, x);
+                t.lift(y, dy)
+            } else {
+                c[i].eval(t)
+            }
+        })
+    }
 }

@@ -57,52 +57,57 @@ pub trait Family {
     /// The normalised velocity at which [`Family::activation`] equals `a` (> 0): the root of
     /// `a f_V(ṽ) + (β/f_L) ṽ = z`, strictly increasing in `ṽ`.
     fn velocity_at_activation(&self, z: f64, a: f64, f_l: f64) -> f64 {
-        if a <= 0.0 {
-            return f64::NEG_INFINITY;
-        }
-        let k = self.fiber_damping() / f_l;
-        let v0 = self.force_velocity_inverse(z / a);
-        if k == 0.0 || !v0.is_finite() {
-            return v0;
-        }
-        // The bracket from one evaluation: `f_V` is non-decreasing, so `g(v) ≤ g(v₀) − k(v₀ − v)`
-        // below `v₀` and `g(v) ≥ g(v₀) + k(v − v₀)` above it: the root lies between `v₀` and
-        // `v₀ − g(v₀)/k`. Then Newton's method kept inside the shrinking bracket, with a
-        // bisection step whenever Newton would leave it (`g` is C¹ and strictly increasing,
-        // `g′ = a f_V′ + k ≥ k > 0`), ended when Newton's step is round-off (a bisection step
-        // from a converged `v` would only walk back to it) or the bracket is. The evaluation
-        // at `v₀` gives the bracket and the first Newton step.
-        let (mut f, mut df) = self.force_velocity_value_slope(v0);
-        let g0 = a * f + k * v0 - z;
-        if g0 == 0.0 {
-            return v0;
-        }
-        let far = v0 - g0 / k;
-        let (mut lo, mut hi) = if g0 > 0.0 { (far, v0) } else { (v0, far) };
-        let mut v = v0;
-        for _ in 0..MAX_ITER {
-            let gv = a * f + k * v - z;
-            if gv == 0.0 {
-                return v;
-            }
-            if gv < 0.0 {
-                lo = v;
-            } else {
-                hi = v;
-            }
-            let tol = 4.0 * f64::EPSILON * v.abs().max(1.0);
-            let newton = v - gv / (a * df + k);
-            if (newton - v).abs() <= tol {
-                return newton;
-            }
-            v = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-            if hi - lo <= tol {
-                break;
-            }
-            (f, df) = self.force_velocity_value_slope(v);
-        }
-        v
+        damped_velocity(self, z, a, f_l)
     }
+}
+
+/// [`Family::velocity_at_activation`] by Newton's method on `f_V` (the default, for any family).
+fn damped_velocity<F: Family + ?Sized>(c: &F, z: f64, a: f64, f_l: f64) -> f64 {
+    if a <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    let k = c.fiber_damping() / f_l;
+    let v0 = c.force_velocity_inverse(z / a);
+    if k == 0.0 || !v0.is_finite() {
+        return v0;
+    }
+    // The bracket from one evaluation: `f_V` is non-decreasing, so `g(v) ≤ g(v₀) − k(v₀ − v)`
+    // below `v₀` and `g(v) ≥ g(v₀) + k(v − v₀)` above it: the root lies between `v₀` and
+    // `v₀ − g(v₀)/k`. Then Newton's method kept inside the shrinking bracket, with a
+    // bisection step whenever Newton would leave it (`g` is C¹ and strictly increasing,
+    // `g′ = a f_V′ + k ≥ k > 0`), ended when Newton's step is round-off (a bisection step
+    // from a converged `v` would only walk back to it) or the bracket is. The evaluation
+    // at `v₀` gives the bracket and the first Newton step.
+    let (mut f, mut df) = c.force_velocity_value_slope(v0);
+    let g0 = a * f + k * v0 - z;
+    if g0 == 0.0 {
+        return v0;
+    }
+    let far = v0 - g0 / k;
+    let (mut lo, mut hi) = if g0 > 0.0 { (far, v0) } else { (v0, far) };
+    let mut v = v0;
+    for _ in 0..MAX_ITER {
+        let gv = a * f + k * v - z;
+        if gv == 0.0 {
+            return v;
+        }
+        if gv < 0.0 {
+            lo = v;
+        } else {
+            hi = v;
+        }
+        let tol = 4.0 * f64::EPSILON * v.abs().max(1.0);
+        let newton = v - gv / (a * df + k);
+        if (newton - v).abs() <= tol {
+            return newton;
+        }
+        v = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if hi - lo <= tol {
+            break;
+        }
+        (f, df) = c.force_velocity_value_slope(v);
+    }
+    v
 }
 
 macro_rules! forward_family {
@@ -168,6 +173,18 @@ impl Family for DeGroote2016 {
 
 impl Family for Millard2012 {
     forward_family!(Millard2012);
+
+    /// The damped balance's root in one inversion of the force–velocity curve's combination
+    /// ([`Millard2012::damped_force_velocity_inverse`]); the default's Newton iteration where
+    /// the damping or the inputs are not finite positive numbers.
+    fn velocity_at_activation(&self, z: f64, a: f64, f_l: f64) -> f64 {
+        let k = self.fiber_damping() / f_l;
+        if a > 0.0 && a.is_finite() && k > 0.0 && k.is_finite() && z.is_finite() {
+            self.damped_force_velocity_inverse(a, k, z)
+        } else {
+            damped_velocity(self, z, a, f_l)
+        }
+    }
 }
 
 impl Family for Schutte1993 {
