@@ -57,29 +57,40 @@ pub fn run(
         Err(e) => return Err(e.into()),
     };
     let computed = clock.elapsed().as_secs_f64();
-    csv.commit()?;
-    opensim.commit()?;
-    let energy = energy.map(|e| e.commit()).transpose()?;
-    let mut summary = summary.finish(&p, &run);
-    summary.metabolics = energy;
-    summary.closed_loop = closed_loop.reported();
-    let written = clock.elapsed().as_secs_f64();
-    let wrote = if args.no_plots {
-        format!(
+    // The figures render on a thread beside the commits of the tables and the summary's
+    // finish (they share nothing but the finished run's thinned trace).
+    let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
+    let (dir_ref, name, resolver_name) = (&dir, p.name.as_str(), o.resolver.name());
+    let (mut summary, files, written) = std::thread::scope(|scope| -> Result<_> {
+        let drawing = (!args.no_plots).then(|| {
+            let trace = figures.into_trace();
+            scope.spawn(move || sinew::output::figures::run_figures(dir_ref, name, resolver_name, &trace, &a_max))
+        });
+        csv.commit()?;
+        opensim.commit()?;
+        let energy = energy.map(|e| e.commit()).transpose()?;
+        let mut summary = summary.finish(&p, &run);
+        summary.metabolics = energy;
+        summary.closed_loop = closed_loop.reported();
+        let written = clock.elapsed().as_secs_f64();
+        let files = match drawing {
+            Some(h) => Some(h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))?),
+            None => None,
+        };
+        Ok((summary, files, written))
+    })?;
+    let wrote = match &files {
+        None => format!(
             "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} to {}\n",
             if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             dir.display()
-        )
-    } else {
-        let a_max: Vec<f64> = p.limits.iter().map(|l| l.a_max).collect();
-        let trace = figures.into_trace();
-        let files = sinew::output::figures::run_figures(&dir, &p.name, o.resolver.name(), &trace, &a_max)?;
-        format!(
+        ),
+        Some(files) => format!(
             "wrote trajectory.csv, summary.json, motion.mot, activation.sto, force.sto, pErr.sto{} and {} figures to {}\n",
             if summary.metabolics.is_some() { ", metabolics.sto" } else { "" },
             files.len(),
             dir.display()
-        )
+        ),
     };
     let drawn = clock.elapsed().as_secs_f64();
     let flush_wait = wait_for_flushes()?;
