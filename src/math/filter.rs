@@ -293,7 +293,8 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
 }
 
 /// The cascade of `sections` over each column, in place, from its delays (updated), section by
-/// section over whole columns, columns of one length `LANES` at a time (sorted by length).
+/// section over whole columns, columns of one length `LANES` at a time, then two at a time
+/// (sorted by length; each column's arithmetic is the same whatever its group).
 fn cascade(sections: &[Section], columns: &mut [(&mut [f64], &mut Vec<f64>)]) {
     let mut offset = 0;
     for s in sections {
@@ -301,11 +302,19 @@ fn cascade(sections: &[Section], columns: &mut [(&mut [f64], &mut Vec<f64>)]) {
         while !rest.is_empty() {
             let len = rest[0].0.len();
             let same = rest.iter().take(LANES).take_while(|(y, _)| y.len() == len).count();
-            let (group, tail) = rest.split_at_mut(if same == LANES { LANES } else { 1 });
-            if group.len() == LANES {
-                section_lanes::<LANES>(s, offset, group);
+            // LANES at a time, then pairs: a column alone runs at the recursion's latency.
+            let width = if same == LANES {
+                LANES
+            } else if same >= 2 {
+                2
             } else {
-                section_lanes::<1>(s, offset, group);
+                1
+            };
+            let (group, tail) = rest.split_at_mut(width);
+            match width {
+                LANES => section_lanes::<LANES>(s, offset, group),
+                2 => section_lanes::<2>(s, offset, group),
+                _ => section_lanes::<1>(s, offset, group),
             }
             rest = tail;
         }
