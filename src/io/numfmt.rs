@@ -155,14 +155,26 @@ pub fn push_display(s: &mut String, x: f64) {
         let _ = write!(s, "{x}");
         return;
     }
-    let mut buf = ryu::Buffer::new();
-    let text = buf.format_finite(x);
     if (1e-5..1e16).contains(&x.abs()) {
-        // Ryū's own plain notation here (`1234.5`, `0.00012`), but `1234.0` is `1234`.
-        s.push_str(text.strip_suffix(".0").unwrap_or(text));
+        // Ryū's own plain notation here (`1234.5`, `0.00012`), but `1234.0` is `1234`;
+        // written into an array of ASCII zeros, so that the whole array is valid text and
+        // is appended with a copy of fixed size ([`push_prefix`]).
+        let mut out = [b'0'; 24];
+        // SAFETY: Ryū writes at most 24 bytes (the size of its own `ryu::Buffer`), into
+        // `out`, which holds 24.
+        let mut len = unsafe { ryu::raw::format64(x, out.as_mut_ptr()) }.min(out.len());
+        if len >= 2 && out[len - 2..len] == *b".0" {
+            len -= 2;
+        }
+        if let Ok(text) = std::str::from_utf8(&out) {
+            let end = s.len() + len;
+            s.push_str(text);
+            s.truncate(end);
+        }
         return;
     }
-    let d = Shortest::parse(text.as_bytes());
+    let mut buf = ryu::Buffer::new();
+    let d = Shortest::parse(buf.format_finite(x).as_bytes());
     if d.negative {
         s.push('-');
     }
@@ -310,7 +322,17 @@ pub fn push_sci(s: &mut Vec<u8>, x: f64, digits: usize) {
         out[len] = c;
         len += 1;
     }
-    s.extend_from_slice(&out[..len]);
+    push_prefix(s, &out, len);
+}
+
+/// Append the first `len` bytes of `out`: the whole fixed-size array is copied (a few
+/// register moves, no call to `memcpy` for a length known only at run time) and the
+/// surplus cut off again.
+#[inline(always)]
+fn push_prefix(s: &mut Vec<u8>, out: &[u8; 24], len: usize) {
+    let end = s.len() + len;
+    s.extend_from_slice(out);
+    s.truncate(end);
 }
 
 /// The `k` digits of `{:.(k−1)e}` rounded from Ryū's shortest digits (see the module docs)
@@ -387,5 +409,5 @@ pub fn push_fixed(s: &mut Vec<u8>, x: f64, places: usize) {
         write_digits(fr, &mut out[len..len + places]);
         len += places;
     }
-    s.extend_from_slice(&out[..len]);
+    push_prefix(s, &out, len);
 }
