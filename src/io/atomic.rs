@@ -17,6 +17,12 @@
 //!   [`defer_flushes`]: each file's flush and rename then run on a thread of their own while
 //!   the program goes on (the flushes overlap, and a file system commits concurrent flushes
 //!   together), and [`DeferredFlushes::finish`] waits for all of them.
+//! * **Early flushes.** Under [`defer_flushes`], a file written in many pieces (a table
+//!   streamed during a run) is also flushed to disk while it grows: every
+//!   [`EARLY_FLUSH_BYTES`] written, a thread of its own flushes what is there so far (one such
+//!   flush at a time per file). The flush before the rename then has only the rest to write:
+//!   on a virtual disk whose flush costs ~2 ms per MB, the run's computation hides most of it.
+//!   The early flushes are extra; the flush before the rename is always made.
 
 use crate::error::{Result, SinewError};
 use crate::io::temporaries::{sweep_stale_temporaries, try_lock, LiveTemporary};
@@ -29,6 +35,10 @@ use std::time::Instant;
 
 /// Symbolic links followed from an output path before giving up (Linux's `MAXSYMLINKS`).
 const MAX_SYMLINKS: usize = 40;
+
+/// Bytes (1 MiB) written to a file under [`defer_flushes`] between two of its early flushes
+/// (see the module docs).
+pub const EARLY_FLUSH_BYTES: u64 = 1 << 20;
 
 /// Create `dir` (and parents), and remove the temporaries that dead processes left in it
 /// ([`sweep_stale_temporaries`]): every command calls this for its output folder before it
@@ -92,6 +102,11 @@ pub struct AtomicFile {
     file: Option<File>,
     /// For a regular destination: the temporary, its registration and the destination.
     replace: Option<Replace>,
+    /// Bytes written so far, and at the start of the running or last early flush.
+    written: u64,
+    flushed_at: u64,
+    /// The running early flush, if any (see the module docs).
+    early: Option<std::thread::JoinHandle<()>>,
 }
 
 #[derive(Debug)]
@@ -108,7 +123,14 @@ impl AtomicFile {
         match destination(path).map_err(io)? {
             Destination::Special(target) => {
                 let file = std::fs::OpenOptions::new().write(true).open(&target).map_err(io)?;
-                Ok(AtomicFile { path: path.to_path_buf(), file: Some(file), replace: None })
+                Ok(AtomicFile {
+                    path: path.to_path_buf(),
+                    file: Some(file),
+                    replace: None,
+                    written: 0,
+                    flushed_at: 0,
+                    early: None,
+                })
             }
             Destination::File(target) => {
                 let tmp = temporary_sibling(&target);
@@ -120,6 +142,9 @@ impl AtomicFile {
                     path: path.to_path_buf(),
                     file: Some(file),
                     replace: Some(Replace { tmp, live, target }),
+                    written: 0,
+                    flushed_at: 0,
+                    early: None,
                 })
             }
         }
@@ -137,7 +162,12 @@ impl AtomicFile {
         let file = self.file.take().expect("an AtomicFile is committed once");
         let Some(Replace { tmp, live, target }) = self.replace.take() else { return Ok(()) };
         let path = self.path.clone();
+        let early = self.early.take();
         let job = move || {
+            // The early flush's outcome does not matter: this flush covers the whole file.
+            if let Some(e) = early {
+                let _ = e.join();
+            }
             let done = file.sync_all().and_then(|()| std::fs::rename(&tmp, &target));
             drop(file);
             if done.is_err() {
@@ -150,12 +180,36 @@ impl AtomicFile {
     }
 }
 
+impl AtomicFile {
+    /// After `n` more bytes were written: start an early flush of the temporary when
+    /// [`EARLY_FLUSH_BYTES`] were written since the last one began, flushes are deferred and
+    /// no early flush of this file is running (see the module docs).
+    fn wrote(&mut self, n: usize) {
+        self.written += n as u64;
+        if self.written - self.flushed_at < EARLY_FLUSH_BYTES || self.replace.is_none() || !flushes_deferred() {
+            return;
+        }
+        if self.early.as_ref().is_some_and(|e| !e.is_finished()) {
+            return;
+        }
+        let Some(Ok(file)) = self.file.as_ref().map(File::try_clone) else { return };
+        self.flushed_at = self.written;
+        // The previous early flush is done; without a thread, no early flush.
+        self.early =
+            std::thread::Builder::new().name("sinew-early-flush".into()).spawn(move || drop(file.sync_data())).ok();
+    }
+}
+
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.file.as_mut().expect("an AtomicFile is written before its commit").write(buf)
+        let n = self.file.as_mut().expect("an AtomicFile is written before its commit").write(buf)?;
+        self.wrote(n);
+        Ok(n)
     }
     fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
-        self.file.as_mut().expect("an AtomicFile is written before its commit").write_all(buf)
+        self.file.as_mut().expect("an AtomicFile is written before its commit").write_all(buf)?;
+        self.wrote(buf.len());
+        Ok(())
     }
     fn flush(&mut self) -> std::io::Result<()> {
         self.file.as_mut().map_or(Ok(()), |f| f.flush())
@@ -165,6 +219,9 @@ impl Write for AtomicFile {
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         drop(self.file.take());
+        if let Some(e) = self.early.take() {
+            let _ = e.join();
+        }
         if let Some(r) = self.replace.take() {
             let _ = std::fs::remove_file(&r.tmp);
         }
@@ -205,6 +262,11 @@ type FlushJob = std::thread::JoinHandle<Result<()>>;
 
 /// The flushes running under [`defer_flushes`] (`None` when flushes are not deferred).
 static DEFERRED: Mutex<Option<Vec<FlushJob>>> = Mutex::new(None);
+
+/// Whether [`defer_flushes`] is on.
+fn flushes_deferred() -> bool {
+    DEFERRED.lock().unwrap_or_else(|e| e.into_inner()).is_some()
+}
 
 fn defer_or_run(job: impl FnOnce() -> Result<()> + Send + 'static) -> Result<()> {
     let mut pending = DEFERRED.lock().unwrap_or_else(|e| e.into_inner());
