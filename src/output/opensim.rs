@@ -37,8 +37,9 @@ pub struct OpenSimResults {
     optimal_force: Vec<f64>,
     dir: PathBuf,
     name: String,
-    /// The four tables (motion, activation, force, tracking error) once the run started.
-    tables: Option<[TableStream; 4]>,
+    /// The four tables (motion, activation, force, tracking error) once the run started,
+    /// written on a thread of their own.
+    tables: Option<TablesBeside>,
     /// The first error (opening a file at the start), reported at the first record.
     error: Option<crate::SinewError>,
     rows: usize,
@@ -81,24 +82,27 @@ impl OpenSimResults {
         }
         let Some(tables) = self.tables.take() else { return Ok(Vec::new()) };
         let mut out = Vec::new();
-        for (t, file) in tables.into_iter().zip([MOTION_FILE, ACTIVATION_FILE, FORCE_FILE, TRACKING_ERROR_FILE]) {
+        for (t, file) in
+            tables.finish()?.into_iter().zip([MOTION_FILE, ACTIVATION_FILE, FORCE_FILE, TRACKING_ERROR_FILE])
+        {
             t.commit()?;
             out.push(self.dir.join(file));
         }
         Ok(out)
     }
 
-    fn open(&self, records: usize) -> Result<[TableStream; 4]> {
+    fn open(&self, records: usize) -> Result<TablesBeside> {
         let name = &self.name;
         let open = |file: &str, kind, labels: &[String], title: String| {
             TableStream::create(&self.dir.join(file), &title, kind, labels, records)
         };
-        Ok([
+        let tables = vec![
             open(MOTION_FILE, TableKind::Motion, &self.coordinates, format!("{name}_motion"))?,
             open(ACTIVATION_FILE, TableKind::Storage, &self.muscles, format!("{name}_activation"))?,
             open(FORCE_FILE, TableKind::Storage, &self.muscles, format!("{name}_force"))?,
             open(TRACKING_ERROR_FILE, TableKind::Storage, &self.coordinates, format!("{name}_pErr"))?,
-        ])
+        ];
+        TablesBeside::new(tables, &self.dir.join(MOTION_FILE))
     }
 }
 
@@ -118,14 +122,22 @@ impl Observer for OpenSimResults {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let Some([motion, activation, force, p_err]) = self.tables.as_mut() else { return Ok(()) };
-        motion.push_row(rec.t, rec.q.iter().zip(&self.scale).map(|(q, s)| q * s))?;
+        let Some(tables) = self.tables.as_mut() else { return Ok(()) };
+        tables.push_row(0, rec.t, rec.q.iter().zip(&self.scale).map(|(q, s)| q * s))?;
         let controls = rec.actuator_force.iter().zip(&self.optimal_force).map(|(f, o)| f / o);
-        activation.push_row(rec.t, rec.activation.iter().copied().chain(controls))?;
-        force.push_row(rec.t, rec.phi.iter().chain(rec.actuator_force.iter()).copied())?;
-        p_err.push_row(rec.t, rec.q_ref.iter().zip(rec.q.iter()).map(|(d, q)| d - q))?;
+        tables.push_row(1, rec.t, rec.activation.iter().copied().chain(controls))?;
+        tables.push_row(2, rec.t, rec.phi.iter().chain(rec.actuator_force.iter()).copied())?;
+        tables.push_row(3, rec.t, rec.q_ref.iter().zip(rec.q.iter()).map(|(d, q)| d - q))?;
+        tables.record_done();
         self.rows += 1;
         Ok(())
+    }
+
+    /// The run's last record came: the tables' thread gets the last rows and ends.
+    fn finish(&mut self) {
+        if let Some(t) = self.tables.as_mut() {
+            t.close();
+        }
     }
 }
 
@@ -183,7 +195,8 @@ pub struct MetabolicsStream<'a> {
     metabolics: crate::report::metabolics::RunMetabolics<'a>,
     path: PathBuf,
     title: String,
-    table: Option<TableStream>,
+    /// The table once the run started, written on a thread of its own.
+    table: Option<TablesBeside>,
     error: Option<crate::SinewError>,
 }
 
@@ -200,14 +213,17 @@ impl<'a> MetabolicsStream<'a> {
             return Err(e);
         }
         if let Some(t) = self.table.take() {
-            t.commit()?;
+            for table in t.finish()? {
+                table.commit()?;
+            }
         }
         Ok(self.metabolics.summary())
     }
 
     fn write(&mut self, t: Option<f64>) -> Result<()> {
         if let (Some(t), Some(table)) = (t, self.table.as_mut()) {
-            table.push_row(t, self.metabolics.row())?;
+            table.push_row(0, t, self.metabolics.row())?;
+            table.record_done();
         }
         Ok(())
     }
@@ -217,7 +233,8 @@ impl Observer for MetabolicsStream<'_> {
     fn start(&mut self, info: &RunInfo) {
         let mut labels = self.metabolics.muscle_names();
         labels.push(crate::report::metabolics::TOTAL_COLUMN.to_string());
-        match TableStream::create(&self.path, &self.title, TableKind::Storage, &labels, info.records) {
+        let table = TableStream::create(&self.path, &self.title, TableKind::Storage, &labels, info.records);
+        match table.and_then(|t| TablesBeside::new(vec![t], &self.path)) {
             Ok(t) => self.table = Some(t),
             Err(e) => self.error = Some(e),
         }
@@ -242,5 +259,148 @@ impl Observer for MetabolicsStream<'_> {
         if let Err(e) = self.write(t) {
             self.error.get_or_insert(e);
         }
+        if let Some(t) = self.table.as_mut() {
+            t.close();
+        }
     }
+}
+
+/// Records per batch handed to the thread of a [`TablesBeside`].
+const BATCH_RECORDS: usize = 256;
+/// Batches on their way to that thread at most (the caller waits when it falls behind).
+const BATCHES_IN_FLIGHT: usize = 4;
+
+/// Rows of a batch: which table, and where its time and values start in the numbers.
+type BatchRows = Vec<(usize, usize, usize)>;
+
+/// Tables formatted and written on a thread of their own, in the order their rows were
+/// pushed (the same bytes as [`TableStream::push_row`] on the caller's thread): the rows
+/// are collected as numbers in batches, and the thread turns them into text. The thread's
+/// first error comes back at the next [`TablesBeside::push_row`] or at the commit.
+struct TablesBeside {
+    numbers: Vec<f64>,
+    rows: BatchRows,
+    records: usize,
+    to_writer: Option<std::sync::mpsc::SyncSender<(Vec<f64>, BatchRows)>>,
+    spare: std::sync::mpsc::Receiver<(Vec<f64>, BatchRows)>,
+    writer: Option<std::thread::JoinHandle<Vec<TableStream>>>,
+    error: std::sync::Arc<std::sync::Mutex<Option<crate::SinewError>>>,
+}
+
+impl TablesBeside {
+    /// Hand `tables` (the first one named in errors) to a thread of their own.
+    fn new(tables: Vec<TableStream>, first: &Path) -> Result<Self> {
+        let (to_writer, batches) = std::sync::mpsc::sync_channel::<(Vec<f64>, BatchRows)>(BATCHES_IN_FLIGHT);
+        let (give_back, spare) = std::sync::mpsc::channel();
+        let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let seen = error.clone();
+        let writer = std::thread::Builder::new()
+            .name("sinew-tables".into())
+            .spawn(move || {
+                let mut tables = tables;
+                let mut failed = false;
+                for (numbers, rows) in batches {
+                    if !failed {
+                        if let Err(e) = write_rows(&mut tables, &numbers, &rows) {
+                            failed = true;
+                            *seen.lock().unwrap_or_else(|p| p.into_inner()) = Some(e);
+                        }
+                    }
+                    let _ = give_back.send((numbers, rows));
+                }
+                tables
+            })
+            .map_err(|source| crate::SinewError::Io { path: first.to_path_buf(), action: "write", source })?;
+        Ok(TablesBeside {
+            numbers: Vec::new(),
+            rows: Vec::new(),
+            records: 0,
+            to_writer: Some(to_writer),
+            spare,
+            writer: Some(writer),
+            error,
+        })
+    }
+
+    /// Append a row of table `k`; every [`BATCH_RECORDS`] calls of [`TablesBeside::record_done`]
+    /// the batch goes to the thread.
+    fn push_row(&mut self, k: usize, t: f64, values: impl Iterator<Item = f64>) -> Result<()> {
+        if let Some(e) = self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            return Err(e);
+        }
+        let start = self.numbers.len();
+        self.numbers.push(t);
+        self.numbers.extend(values);
+        self.rows.push((k, start, self.numbers.len()));
+        Ok(())
+    }
+
+    /// One record's rows are pushed.
+    fn record_done(&mut self) {
+        self.records += 1;
+        if self.records == 1 {
+            // A batch's room, from its first record: no allocation per record.
+            self.numbers.reserve(BATCH_RECORDS * self.numbers.len());
+            self.rows.reserve(BATCH_RECORDS * self.rows.len());
+        }
+        if self.records == BATCH_RECORDS {
+            self.send();
+        }
+    }
+
+    fn send(&mut self) {
+        self.records = 0;
+        if self.rows.is_empty() {
+            return;
+        }
+        let (mut numbers, mut rows) = self
+            .spare
+            .try_recv()
+            .unwrap_or_else(|_| (Vec::with_capacity(self.numbers.len()), Vec::with_capacity(self.rows.len())));
+        numbers.clear();
+        rows.clear();
+        let batch = (std::mem::replace(&mut self.numbers, numbers), std::mem::replace(&mut self.rows, rows));
+        if let Some(tx) = &self.to_writer {
+            let _ = tx.send(batch);
+        }
+    }
+
+    /// No more rows: the thread gets the last ones and ends.
+    fn close(&mut self) {
+        self.send();
+        drop(self.to_writer.take());
+    }
+
+    /// Wait for the thread to write every row; the tables, or the first error.
+    fn finish(mut self) -> Result<Vec<TableStream>> {
+        self.close();
+        let Some(writer) = self.writer.take() else { return Ok(Vec::new()) };
+        let tables = writer.join().map_err(|_| crate::SinewError::Infeasible {
+            context: "writing tables".into(),
+            reason: "the table writer thread panicked".into(),
+        })?;
+        match self.error.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            Some(e) => Err(e),
+            None => Ok(tables),
+        }
+    }
+}
+
+impl Drop for TablesBeside {
+    fn drop(&mut self) {
+        // Not finished: the thread ends, and the tables' temporaries are removed before this
+        // returns.
+        drop(self.to_writer.take());
+        if let Some(w) = self.writer.take() {
+            let _ = w.join();
+        }
+    }
+}
+
+/// Write the rows of a batch into their tables.
+fn write_rows(tables: &mut [TableStream], numbers: &[f64], rows: &[(usize, usize, usize)]) -> Result<()> {
+    for &(k, a, b) in rows {
+        tables[k].push_row(numbers[a], numbers[a + 1..b].iter().copied())?;
+    }
+    Ok(())
 }

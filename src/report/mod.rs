@@ -208,9 +208,11 @@ pub struct WallSplit {
     pub compute: f64,
     /// Recording during the loop: `trajectory.csv` and OpenSim rows, this summary, `so_distance`.
     pub recording: f64,
-    /// Writing the files after the computation (tables, JSON; handed to the operating system).
+    /// Writing the files after the computation (tables, JSON; handed to the operating system),
+    /// and for a run waiting for the threads that format its streamed files to finish.
     pub writing: f64,
-    /// Drawing and encoding the figures.
+    /// Drawing and encoding the figures: the time they added after the files were written
+    /// (`static-opt` draws half of its figure beside the writing, on a thread of its own).
     pub figures: f64,
     /// Waiting for the flushes to disk still running when everything else was done.
     pub flush_wait: f64,
