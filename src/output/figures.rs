@@ -2,7 +2,7 @@
 //! per-muscle rates, forces and activations (muscles in pairs, as in the paper's figures).
 
 use crate::model::MotionType;
-use crate::output::plot::{line_panels, LineStyle, Panel, PlotError, Series};
+use crate::output::plot::{line_panels, line_panels_split, Canvas, LineStyle, Panel, PlotError, Series};
 use crate::sim::Trace;
 use std::path::{Path, PathBuf};
 
@@ -52,9 +52,19 @@ pub fn muscle_figure_with_limits(
     f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
     limits: &[f64],
 ) -> Result<(), PlotError> {
+    line_panels(path, title, "time (s)", &muscle_panels(y_label, runs, f, limits), GRID_COLUMNS)
+}
+
+/// The panels of [`muscle_figure_with_limits`].
+fn muscle_panels(
+    y_label: &str,
+    runs: &[(&str, &Trace)],
+    f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
+    limits: &[f64],
+) -> Vec<Panel> {
     let names = &runs[0].1.muscle_names;
     let (t0, t1) = time_span(runs);
-    let panels: Vec<Panel> = names
+    names
         .chunks(MUSCLES_PER_PANEL)
         .enumerate()
         .map(|(c, chunk)| {
@@ -83,8 +93,7 @@ pub fn muscle_figure_with_limits(
             }
             Panel { title: chunk.join(" and "), y_label: y_label.to_string(), series: ss, log_y: false }
         })
-        .collect();
-    line_panels(path, title, "time (s)", &panels, GRID_COLUMNS)
+        .collect()
 }
 
 /// First and last recorded time over all runs (0..1 when there are none).
@@ -257,9 +266,33 @@ pub fn static_opt_figure(
     title: &str,
     so: &crate::static_opt::along::MotionStaticOpt,
 ) -> crate::Result<()> {
+    static_opt_figure_split(path, title, so, None, || Ok::<(), ()>(())).1
+}
+
+/// The buffers of [`static_opt_figure_split`]'s figure for `muscles` muscles, made ahead of
+/// time ([`Canvas::for_panels`]).
+pub fn static_opt_canvas(muscles: usize) -> Canvas {
+    Canvas::for_panels(muscles.div_ceil(MUSCLES_PER_PANEL), GRID_COLUMNS)
+}
+
+/// [`static_opt_figure`] drawn by two threads, with `beside` run first on the calling
+/// thread ([`line_panels_split`]: no figure is written when `beside` fails); the same
+/// pixels. Returns `beside`'s result and the figure's.
+pub fn static_opt_figure_split<T, E>(
+    path: &Path,
+    title: &str,
+    so: &crate::static_opt::along::MotionStaticOpt,
+    canvas: Option<Canvas>,
+    beside: impl FnOnce() -> Result<T, E>,
+) -> (Result<T, E>, crate::Result<()>) {
     let trace =
         crate::run::compare::ActivationTable::from_static_opt(so).to_trace(&so.coordinate_names, &so.muscle_names);
-    muscle_figure(path, title, "activation", &[("static_opt", &trace)], |r, i| r.activation[i]).map_err(|e| {
-        crate::SinewError::Io { path: e.path.clone(), action: "plot", source: std::io::Error::other(e.reason) }
-    })
+    let panels = muscle_panels("activation", &[("static_opt", &trace)], |r, i| r.activation[i], &[]);
+    let (done, drawn) = line_panels_split(path, title, "time (s)", &panels, GRID_COLUMNS, canvas, beside);
+    let drawn = drawn.map_err(|e| crate::SinewError::Io {
+        path: e.path.clone(),
+        action: "plot",
+        source: std::io::Error::other(e.reason),
+    });
+    (done, drawn)
 }

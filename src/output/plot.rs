@@ -157,24 +157,19 @@ where
     F: FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), Msg>,
 {
     let fail = |reason: String| PlotError { path: path.to_path_buf(), reason };
-    let missing_parent = path.parent().filter(|p| !p.as_os_str().is_empty() && !p.is_dir());
-    if let Some(parent) = missing_parent {
-        return Err(fail(format!("parent directory {} does not exist", parent.display())));
-    }
+    check_parent(path)?;
     ensure_font().map_err(fail)?;
-    let (width, height) = (width.clamp(64, MAX_DIM), height.clamp(64, MAX_DIM));
+    let (width, height) = clamped(width, height);
     // The white background: the buffer starts white (no fill pass over the whole image).
     let mut buf = vec![255u8; width as usize * height as usize * 3];
-    let drawn = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-        draw(root.clone())?;
-        root.present().map_err(err("finish drawing"))
-    }));
-    match drawn {
-        Ok(r) => r.map_err(fail)?,
-        Err(_) => return Err(fail("plotting backend panicked".to_string())),
-    }
-    let bytes = encode_png(width, height, &buf).map_err(fail)?;
+    draw_on(&mut buf, (width, height), draw).map_err(fail)?;
+    encode_and_write(path, width, height, &buf)
+}
+
+/// Encode the RGB buffer `buf` as PNG and write it to `path` atomically.
+fn encode_and_write(path: &Path, width: u32, height: u32, buf: &[u8]) -> Result<(), PlotError> {
+    let fail = |reason: String| PlotError { path: path.to_path_buf(), reason };
+    let bytes = encode_png(width, height, buf).map_err(fail)?;
     crate::io::atomic::write_atomic(path, &bytes).map_err(|e| match e {
         crate::SinewError::Io { source, .. } => fail(source.to_string()),
         other => fail(other.to_string()),
@@ -311,33 +306,241 @@ pub fn line_panels_with(
     columns: usize,
     options: &LineOptions,
 ) -> Result<(), PlotError> {
-    let n = panels.len();
-    let cols = columns.clamp(1, n.max(1));
-    let rows = n.div_ceil(cols).max(1);
-    let width = CELL_W.saturating_mul(cols as u32);
-    let height = CELL_H.saturating_mul(rows as u32).saturating_add(FIG_TITLE_H);
-    render_png(path, width, height, |root| {
-        let (head, body) = root.split_vertically(FIG_TITLE_H);
-        if !title.is_empty() {
-            let style = font(FIG_TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center));
-            head.draw_text(title, &style, (width as i32 / 2, FIG_TITLE_H as i32 / 2 + 2))
-                .map_err(err("figure title"))?;
-        }
-        if panels.is_empty() {
-            return body
-                .draw_text(
-                    "(no panels)",
-                    &font(AXIS_LABEL_SIZE).pos(Pos::new(HPos::Center, VPos::Center)),
-                    (width as i32 / 2, (height - FIG_TITLE_H) as i32 / 2),
-                )
-                .map_err(err("empty figure"));
-        }
-        let cells = body.split_evenly((rows, cols));
-        for (panel, cell) in panels.iter().zip(cells.iter()) {
-            draw_line_panel(cell, panel, x_label, options)?;
-        }
-        Ok(())
+    let layout = Layout::of(panels.len(), columns);
+    render_png(path, layout.width, layout.height, |root| {
+        draw_line_figure(&root, &layout, title, x_label, panels, options, Part::Whole).map(|_| ())
     })
+}
+
+/// The grid of a figure of line panels: `rows × cols` cells of `CELL_W × CELL_H` px under a
+/// title band of `FIG_TITLE_H` px (the size before [`render_png`]'s clamp).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Layout {
+    cols: usize,
+    rows: usize,
+    width: u32,
+    height: u32,
+}
+
+impl Layout {
+    fn of(n: usize, columns: usize) -> Layout {
+        let cols = columns.clamp(1, n.max(1));
+        let rows = n.div_ceil(cols).max(1);
+        let width = CELL_W.saturating_mul(cols as u32);
+        let height = CELL_H.saturating_mul(rows as u32).saturating_add(FIG_TITLE_H);
+        Layout { cols, rows, width, height }
+    }
+}
+
+/// Which part of a figure one drawing pass draws ([`line_panels_split`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Part {
+    /// Everything.
+    Whole,
+    /// The title and the panels of the first `n` rows.
+    Top(usize),
+    /// The panels from row `n` on.
+    Bottom(usize),
+}
+
+/// Draw `part` of the figure of `panels` in `layout` on `root`; returns the first pixel row
+/// of the part's cells (the whole figure: 0).
+fn draw_line_figure<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    layout: &Layout,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    options: &LineOptions,
+    part: Part,
+) -> Result<i32, Msg> {
+    let (width, height) = (layout.width, layout.height);
+    let (head, body) = root.split_vertically(FIG_TITLE_H);
+    if !title.is_empty() && !matches!(part, Part::Bottom(_)) {
+        let style = font(FIG_TITLE_SIZE).pos(Pos::new(HPos::Center, VPos::Center));
+        head.draw_text(title, &style, (width as i32 / 2, FIG_TITLE_H as i32 / 2 + 2)).map_err(err("figure title"))?;
+    }
+    if panels.is_empty() {
+        return body
+            .draw_text(
+                "(no panels)",
+                &font(AXIS_LABEL_SIZE).pos(Pos::new(HPos::Center, VPos::Center)),
+                (width as i32 / 2, (height - FIG_TITLE_H) as i32 / 2),
+            )
+            .map(|_| 0)
+            .map_err(err("empty figure"));
+    }
+    let cells = body.split_evenly((layout.rows, layout.cols));
+    let (first, last) = match part {
+        Part::Whole => (0, panels.len()),
+        Part::Top(rows) => (0, (rows * layout.cols).min(panels.len())),
+        Part::Bottom(rows) => ((rows * layout.cols).min(panels.len()), panels.len()),
+    };
+    for (panel, cell) in panels.iter().zip(cells.iter()).take(last).skip(first) {
+        draw_line_panel(cell, panel, x_label, options)?;
+    }
+    Ok(match part {
+        Part::Whole => 0,
+        Part::Top(rows) | Part::Bottom(rows) => {
+            cells.get(rows * layout.cols).map_or(height as i32, |c| c.get_pixel_range().1.start)
+        }
+    })
+}
+
+/// The RGB pixel buffers of a figure of [`line_panels_split`], made ahead of time (e.g. on a
+/// thread while the figure's data are computed): the bundled font is parsed and the buffers'
+/// memory is touched, so that drawing starts at once. The top pass's buffer is the whole
+/// figure, white; the bottom pass's is white from the first pixel row of its panels on and
+/// black (zero, memory never touched) above.
+#[derive(Debug)]
+pub struct Canvas {
+    width: u32,
+    height: u32,
+    /// Panel rows of the top pass.
+    split: usize,
+    /// First byte of the bottom pass's pixel rows.
+    cut: usize,
+    top: Vec<u8>,
+    bottom: Vec<u8>,
+}
+
+impl Canvas {
+    /// The canvas of a figure of `n` panels in `columns` columns (see [`line_panels`]).
+    pub fn for_panels(n: usize, columns: usize) -> Canvas {
+        let layout = Layout::of(n, columns);
+        let (width, height) = clamped(layout.width, layout.height);
+        // The font's error, if any, comes again when the figure is drawn.
+        let _ = ensure_font();
+        let bytes = width as usize * height as usize * 3;
+        let mut top = vec![255u8; bytes];
+        let split = layout.rows / 2;
+        // The first pixel row of the bottom panels, from the layout on the top buffer (nothing
+        // is drawn).
+        let row = if (width, height) == (layout.width, layout.height) && n > 0 {
+            let root = BitMapBackend::with_buffer(&mut top, (width, height)).into_drawing_area();
+            let (_, body) = root.split_vertically(FIG_TITLE_H);
+            let cells = body.split_evenly((layout.rows, layout.cols));
+            cells.get(split * layout.cols).map_or(height as i32, |c| c.get_pixel_range().1.start)
+        } else {
+            0
+        };
+        let cut = row.clamp(0, height as i32) as usize * width as usize * 3;
+        let mut bottom = vec![0u8; bytes];
+        bottom[cut..].fill(255);
+        Canvas { width, height, split, cut, top, bottom }
+    }
+}
+
+/// Pixel rows on each side of the cut between the passes of [`line_panels_split`] checked
+/// for drawing of the other pass (a panel draws within its cell; a line or a glyph at its
+/// edge would overhang by a few pixels at most).
+const CHECKED_ROWS: usize = 64;
+
+/// Whether every byte of `b` is `v` (in blocks, without a branch per byte).
+fn all_bytes(b: &[u8], v: u8) -> bool {
+    b.chunks(1 << 12).all(|c| c.iter().fold(0u8, |acc, &x| acc | (x ^ v)) == 0)
+}
+
+/// The figure's size as drawn: at least 64 px, at most `MAX_DIM`, each way.
+fn clamped(width: u32, height: u32) -> (u32, u32) {
+    (width.clamp(64, MAX_DIM), height.clamp(64, MAX_DIM))
+}
+
+/// [`line_panels`] drawn by two threads, with `beside` (other work of the caller, e.g.
+/// writing tables) run first on the calling thread: a thread of its own draws the title and
+/// the panels of the top half of the rows, the calling thread runs `beside` and then draws
+/// the rest on a second buffer; the bottom rows are copied over and the figure is encoded and
+/// written, unless `beside` failed (then no file is written). The pixels are those of
+/// [`line_panels`]: each pass must have drawn only in its own rows (the other buffer's rows
+/// are checked to be still white), else the bottom panels are drawn again over the top ones,
+/// in [`line_panels`]'s order. `canvas` (from [`Canvas::for_panels`] with the same
+/// `panels.len()` and `columns`) saves making the buffers here. Returns `beside`'s result and
+/// the figure's.
+///
+/// The bottom pass's buffer is black above its rows: a pass that drew there in anything but
+/// black would show, and so would the top pass's drawing in any colour but white below its
+/// rows (64 rows on each side of the cut are checked). Neither happens (a panel
+/// draws within its cell: caption, axes and legend inside); tests compare the two ways of
+/// drawing.
+pub fn line_panels_split<T, E>(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[Panel],
+    columns: usize,
+    canvas: Option<Canvas>,
+    beside: impl FnOnce() -> Result<T, E>,
+) -> (Result<T, E>, Result<(), PlotError>) {
+    let layout = Layout::of(panels.len(), columns);
+    let (width, height) = clamped(layout.width, layout.height);
+    let fail = |reason: String| PlotError { path: path.to_path_buf(), reason };
+    let canvas = canvas.filter(|c| (c.width, c.height) == (width, height));
+    if layout.rows < 2 || (width, height) != (layout.width, layout.height) {
+        let done = beside();
+        let drawn = if done.is_ok() { line_panels(path, title, x_label, panels, columns) } else { Ok(()) };
+        return (done, drawn);
+    }
+    if let Err(e) = check_parent(path).and_then(|()| ensure_font().map_err(fail)) {
+        return (beside(), Err(e));
+    }
+    let Canvas { split, cut, mut top, mut bottom, .. } =
+        canvas.unwrap_or_else(|| Canvas::for_panels(panels.len(), columns));
+    let options = LineOptions::default();
+    let pass = |buf: &mut Vec<u8>, part: Part| {
+        draw_on(buf, (width, height), |root| draw_line_figure(&root, &layout, title, x_label, panels, &options, part))
+    };
+    let (done, drawn_top, drawn_bottom) = std::thread::scope(|s| {
+        let top_pass = s.spawn(|| pass(&mut top, Part::Top(split)));
+        let done = beside();
+        let drawn_bottom = if done.is_ok() { pass(&mut bottom, Part::Bottom(split)) } else { Ok(0) };
+        let drawn_top = top_pass.join().unwrap_or_else(|_| Err("plotting backend panicked".to_string()));
+        (done, drawn_top, drawn_bottom)
+    });
+    if done.is_err() {
+        return (done, Ok(()));
+    }
+    let result = (|| {
+        let row = drawn_top.map_err(fail)?;
+        drawn_bottom.map_err(fail)?;
+        let same_cut = row.clamp(0, height as i32) as usize * width as usize * 3 == cut;
+        // The rows next to the cut, where a pass that strayed would show.
+        let near = CHECKED_ROWS * width as usize * 3;
+        let (below, above) = (&top[cut..(cut + near).min(top.len())], &bottom[cut.saturating_sub(near)..cut]);
+        if same_cut && all_bytes(below, 255) && all_bytes(above, 0) {
+            top[cut..].copy_from_slice(&bottom[cut..]);
+        } else {
+            // A pass drew beyond its rows: the bottom panels again, over the top ones.
+            pass(&mut top, Part::Bottom(split)).map_err(fail)?;
+        }
+        encode_and_write(path, width, height, &top)
+    })();
+    (done, result)
+}
+
+/// The check of [`render_png`] on the output location: its folder exists.
+fn check_parent(path: &Path) -> Result<(), PlotError> {
+    let missing_parent = path.parent().filter(|p| !p.as_os_str().is_empty() && !p.is_dir());
+    match missing_parent {
+        Some(parent) => Err(PlotError {
+            path: path.to_path_buf(),
+            reason: format!("parent directory {} does not exist", parent.display()),
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Draw with `draw` on the RGB buffer `buf` of `size`; a panic of the backend is an error.
+fn draw_on<F, R>(buf: &mut [u8], size: (u32, u32), draw: F) -> Result<R, Msg>
+where
+    F: FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<R, Msg>,
+{
+    let drawn = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
+        let r = draw(root.clone())?;
+        root.present().map_err(err("finish drawing"))?;
+        Ok(r)
+    }));
+    drawn.unwrap_or_else(|_| Err("plotting backend panicked".to_string()))
 }
 
 /// Contiguous runs of drawable points of one series.
@@ -743,6 +946,49 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
             .collect();
         assert!(left.is_empty());
+    }
+
+    fn pixels(path: &Path) -> Vec<u8> {
+        let mut reader = png::Decoder::new(std::fs::File::open(path).unwrap()).read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        buf.truncate(info.buffer_size());
+        buf
+    }
+
+    #[test]
+    fn figures_drawn_by_two_threads_have_the_pixels_of_one() {
+        let dir = std::env::temp_dir().join(format!("sinew-plot-split-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let wide = |k: usize| Panel {
+            title: format!("panel {k}"),
+            y_label: "activation".into(),
+            series: vec![
+                Series {
+                    label: format!("muscle {k} with a long name"),
+                    points: (0..200).map(|i| (i as f64 * 0.01, (i as f64 * 0.05 + k as f64).sin())).collect(),
+                    style: LineStyle::Solid,
+                },
+                Series { label: "other".into(), points: vec![(0.0, 1.0), (2.0, -1.0)], style: LineStyle::Dashed },
+            ],
+            log_y: false,
+        };
+        for (n, columns) in [(3, 2), (4, 2), (5, 2), (2, 1), (7, 3), (1, 1)] {
+            let panels: Vec<Panel> = (0..n).map(wide).collect();
+            let (one, two) = (dir.join(format!("one{n}.png")), dir.join(format!("two{n}.png")));
+            line_panels(&one, "A title", "time (s)", &panels, columns).unwrap();
+            let canvas = (n % 2 == 1).then(|| Canvas::for_panels(n, columns));
+            let (done, drawn) =
+                line_panels_split(&two, "A title", "time (s)", &panels, columns, canvas, || Ok::<_, ()>(n));
+            assert_eq!(done, Ok(n));
+            drawn.unwrap();
+            assert!(pixels(&one) == pixels(&two), "{n} panels in {columns} columns");
+        }
+        // A failure beside: no figure.
+        let none = dir.join("none.png");
+        let (done, drawn) = line_panels_split(&none, "t", "x", &[wide(0), wide(1)], 1, None, || Err::<(), _>("no"));
+        assert_eq!((done, drawn), (Err("no"), Ok(())));
+        assert!(!none.exists());
     }
 
     #[test]

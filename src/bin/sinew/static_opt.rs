@@ -37,6 +37,12 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     settings.validate().map_err(|e| anyhow::anyhow!("--{}: {}", e.field.replace('_', "-"), e.reason))?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{}-static-opt", p.name)));
     ensure_dir(&dir)?;
+    // The figure's buffers are made (and the font parsed) on a thread while the frames are
+    // solved.
+    let canvas = (!no_plots).then(|| {
+        let muscles = p.model.muscles.len();
+        std::thread::spawn(move || sinew::output::figures::static_opt_canvas(muscles))
+    });
     let started = clock.elapsed().as_secs_f64();
     let requests = joint_reactions
         .as_deref()
@@ -46,50 +52,47 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
         })
         .transpose()?;
     let so = sinew::static_optimization(&p, &settings)?;
-    let reactions = requests
-        .as_deref()
-        .map(|r| sinew::run::joint_reaction::joint_reactions_of_static_opt(&p, &so, r))
-        .transpose()?;
-    // Metabolic rates of every frame (the default is skipped, with a note, when a muscle
-    // lacks what it needs).
-    let (energy, note) = metabolic.static_opt(&p.model, &so)?;
-    let computed = clock.elapsed().as_secs_f64();
-    // The figure is drawn while the tables are written.
-    let title = format!("Static optimization activations, {}", p.name);
-    let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
-    let (tables, figure) = std::thread::scope(|s| {
-        let drawn = (!no_plots).then(|| {
-            s.spawn(|| {
-                sinew::output::figures::static_opt_figure(&figure, &title, &so)?;
-                reactions.as_ref().map_or(Ok(()), |r| {
-                    sinew::output::joint_reactions::figure(
-                        &dir.join(sinew::output::joint_reactions::JOINT_REACTION_PNG),
-                        &format!("Joint reactions, {}", p.name),
-                        r,
-                    )
-                })
-            })
-        });
-        let tables = sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name)
-            .and_then(|_| {
-                energy
-                    .as_ref()
-                    .map_or(Ok(()), |t| sinew::output::opensim::write_metabolics_sto(t, &dir, &p.name).map(|_| ()))
-            })
-            .and_then(|_| {
-                reactions.as_ref().map_or(Ok(()), |r| {
-                    sinew::output::joint_reactions::write_sto(
-                        &dir.join(sinew::output::joint_reactions::JOINT_REACTION_STO),
-                        r,
-                    )
-                })
-            })
-            .map(|_| clock.elapsed().as_secs_f64());
-        (tables, drawn.map(|h| h.join().expect("the figure thread does not panic")))
-    });
-    // The figure's time is what it added after the tables were written.
-    let written = tables?;
-    figure.transpose()?;
+    // From here the figure's top half is drawn on a thread of its own while the rest is
+    // computed and the tables are written; then this thread draws the bottom half.
+    let rest = || -> Result<_> {
+        let reactions = requests
+            .as_deref()
+            .map(|r| sinew::run::joint_reaction::joint_reactions_of_static_opt(&p, &so, r))
+            .transpose()?;
+        // Metabolic rates of every frame (the default is skipped, with a note, when a muscle
+        // lacks what it needs).
+        let (energy, note) = metabolic.static_opt(&p.model, &so)?;
+        let computed = clock.elapsed().as_secs_f64();
+        sinew::output::opensim::write_static_opt_tables(&so, &dir, &p.name)?;
+        if let Some(t) = &energy {
+            sinew::output::opensim::write_metabolics_sto(t, &dir, &p.name)?;
+        }
+        if let Some(r) = &reactions {
+            sinew::output::joint_reactions::write_sto(
+                &dir.join(sinew::output::joint_reactions::JOINT_REACTION_STO),
+                r,
+            )?;
+        }
+        Ok((reactions, energy, note, computed, clock.elapsed().as_secs_f64()))
+    };
+    let (done, figure) = if no_plots {
+        (rest(), Ok(()))
+    } else {
+        let title = format!("Static optimization activations, {}", p.name);
+        let figure = dir.join(sinew::output::opensim::ACTIVATION_PNG);
+        let canvas = canvas.and_then(|h| h.join().ok());
+        sinew::output::figures::static_opt_figure_split(&figure, &title, &so, canvas, rest)
+    };
+    let (reactions, energy, note, computed, written) = done?;
+    figure?;
+    if let (false, Some(r)) = (no_plots, &reactions) {
+        sinew::output::joint_reactions::figure(
+            &dir.join(sinew::output::joint_reactions::JOINT_REACTION_PNG),
+            &format!("Joint reactions, {}", p.name),
+            r,
+        )?;
+    }
+    // The figures' time is what they added after the tables were written.
     let drawn = clock.elapsed().as_secs_f64();
     let mut summary = StaticOptSummary::of(&p, m, &so);
     summary.metabolics = energy.as_ref().map(|t| t.summary());
