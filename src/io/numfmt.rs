@@ -166,11 +166,12 @@ pub fn push_display(s: &mut String, x: f64) {
         if len >= 2 && out[len - 2..len] == *b".0" {
             len -= 2;
         }
-        if let Ok(text) = std::str::from_utf8(&out) {
-            let end = s.len() + len;
-            s.push_str(text);
-            s.truncate(end);
-        }
+        // SAFETY: `out` holds ASCII only (Ryū's sign, digits, point and exponent, then the
+        // zeros it started with), so the string stays valid UTF-8.
+        let bytes = unsafe { s.as_mut_vec() };
+        let end = bytes.len() + len;
+        bytes.extend_from_slice(&out);
+        bytes.truncate(end);
         return;
     }
     let mut buf = ryu::Buffer::new();
@@ -241,9 +242,10 @@ const MIDPOINT_MARGIN: f64 = 1e-4;
 /// reach or the scaled value lies too near a rounding midpoint to decide.
 fn sci_scaled(a: f64, k: usize) -> Option<(u64, i32)> {
     let (lo, hi) = (POW10[k - 1], POW10[k]);
-    // Decimal exponent from the binary one (log₁₀ 2 ≈ 0.30103), corrected below.
+    // Decimal exponent from the binary one, ⌊b · log₁₀ 2⌋ as `b · 78913 / 2¹⁸` (an arithmetic
+    // shift floors; no libm call), corrected below.
     let b = ((a.to_bits() >> 52) & 0x7ff) as i32 - 1023;
-    let mut e = (f64::from(b) * std::f64::consts::LOG10_2).floor() as i32;
+    let mut e = (b * 78913) >> 18;
     for _ in 0..3 {
         let shift = k as i32 - 1 - e;
         let y = match shift {
