@@ -36,9 +36,9 @@ use std::time::Instant;
 /// Symbolic links followed from an output path before giving up (Linux's `MAXSYMLINKS`).
 const MAX_SYMLINKS: usize = 40;
 
-/// Bytes (1 MiB) written to a file under [`defer_flushes`] between two of its early flushes
-/// (see the module docs).
-pub const EARLY_FLUSH_BYTES: u64 = 1 << 20;
+/// Bytes (256 KiB) written to a file under [`defer_flushes`] between two of its early
+/// flushes (see the module docs).
+pub const EARLY_FLUSH_BYTES: u64 = 1 << 18;
 
 /// Create `dir` (and parents), and remove the temporaries that dead processes left in it
 /// ([`sweep_stale_temporaries`]): every command calls this for its output folder before it
