@@ -390,8 +390,9 @@ fn draw_line_figure<DB: DrawingBackend>(
 /// The RGB pixel buffers of a figure of [`line_panels_split`], made ahead of time (e.g. on a
 /// thread while the figure's data are computed): the bundled font is parsed and the buffers'
 /// memory is touched, so that drawing starts at once. The top pass's buffer is the whole
-/// figure, white; the bottom pass's is white from the first pixel row of its panels on and
-/// black (zero, memory never touched) above.
+/// figure, white; the bottom pass's is black (zero, memory not touched yet): it is made white
+/// from the first pixel row of its panels on when that pass starts (the calling thread has
+/// time to spare then, the thread making the canvas may not).
 #[derive(Debug)]
 pub struct Canvas {
     width: u32,
@@ -425,9 +426,7 @@ impl Canvas {
             0
         };
         let cut = row.clamp(0, height as i32) as usize * width as usize * 3;
-        let mut bottom = vec![0u8; bytes];
-        bottom[cut..].fill(255);
-        Canvas { width, height, split, cut, top, bottom }
+        Canvas { width, height, split, cut, top, bottom: vec![0u8; bytes] }
     }
 }
 
@@ -492,7 +491,12 @@ pub fn line_panels_split<T, E>(
     let (done, drawn_top, drawn_bottom) = std::thread::scope(|s| {
         let top_pass = s.spawn(|| pass(&mut top, Part::Top(split)));
         let done = beside();
-        let drawn_bottom = if done.is_ok() { pass(&mut bottom, Part::Bottom(split)) } else { Ok(0) };
+        let drawn_bottom = if done.is_ok() {
+            bottom[cut..].fill(255);
+            pass(&mut bottom, Part::Bottom(split))
+        } else {
+            Ok(0)
+        };
         let drawn_top = top_pass.join().unwrap_or_else(|_| Err("plotting backend panicked".to_string()));
         (done, drawn_top, drawn_bottom)
     });
