@@ -155,14 +155,27 @@ pub fn push_display(s: &mut String, x: f64) {
         let _ = write!(s, "{x}");
         return;
     }
-    let mut buf = ryu::Buffer::new();
-    let text = buf.format_finite(x);
     if (1e-5..1e16).contains(&x.abs()) {
-        // Ryū's own plain notation here (`1234.5`, `0.00012`), but `1234.0` is `1234`.
-        s.push_str(text.strip_suffix(".0").unwrap_or(text));
+        // Ryū's own plain notation here (`1234.5`, `0.00012`), but `1234.0` is `1234`;
+        // written into an array of ASCII zeros, so that the whole array is valid text and
+        // is appended with a copy of fixed size ([`push_prefix`]).
+        let mut out = [b'0'; 24];
+        // SAFETY: Ryū writes at most 24 bytes (the size of its own `ryu::Buffer`), into
+        // `out`, which holds 24.
+        let mut len = unsafe { ryu::raw::format64(x, out.as_mut_ptr()) }.min(out.len());
+        if len >= 2 && out[len - 2..len] == *b".0" {
+            len -= 2;
+        }
+        // SAFETY: `out` holds ASCII only (Ryū's sign, digits, point and exponent, then the
+        // zeros it started with), so the string stays valid UTF-8.
+        let bytes = unsafe { s.as_mut_vec() };
+        let end = bytes.len() + len;
+        bytes.extend_from_slice(&out);
+        bytes.truncate(end);
         return;
     }
-    let d = Shortest::parse(text.as_bytes());
+    let mut buf = ryu::Buffer::new();
+    let d = Shortest::parse(buf.format_finite(x).as_bytes());
     if d.negative {
         s.push('-');
     }
@@ -229,9 +242,10 @@ const MIDPOINT_MARGIN: f64 = 1e-4;
 /// reach or the scaled value lies too near a rounding midpoint to decide.
 fn sci_scaled(a: f64, k: usize) -> Option<(u64, i32)> {
     let (lo, hi) = (POW10[k - 1], POW10[k]);
-    // Decimal exponent from the binary one (log₁₀ 2 ≈ 0.30103), corrected below.
+    // Decimal exponent from the binary one, ⌊b · log₁₀ 2⌋ as `b · 78913 / 2¹⁸` (an arithmetic
+    // shift floors; no libm call), corrected below.
     let b = ((a.to_bits() >> 52) & 0x7ff) as i32 - 1023;
-    let mut e = (f64::from(b) * std::f64::consts::LOG10_2).floor() as i32;
+    let mut e = (b * 78913) >> 18;
     for _ in 0..3 {
         let shift = k as i32 - 1 - e;
         let y = match shift {
@@ -310,7 +324,17 @@ pub fn push_sci(s: &mut Vec<u8>, x: f64, digits: usize) {
         out[len] = c;
         len += 1;
     }
-    s.extend_from_slice(&out[..len]);
+    push_prefix(s, &out, len);
+}
+
+/// Append the first `len` bytes of `out`: the whole fixed-size array is copied (a few
+/// register moves, no call to `memcpy` for a length known only at run time) and the
+/// surplus cut off again.
+#[inline(always)]
+fn push_prefix(s: &mut Vec<u8>, out: &[u8; 24], len: usize) {
+    let end = s.len() + len;
+    s.extend_from_slice(out);
+    s.truncate(end);
 }
 
 /// The `k` digits of `{:.(k−1)e}` rounded from Ryū's shortest digits (see the module docs)
@@ -387,5 +411,5 @@ pub fn push_fixed(s: &mut Vec<u8>, x: f64, places: usize) {
         write_digits(fr, &mut out[len..len + places]);
         len += places;
     }
-    s.extend_from_slice(&out[..len]);
+    push_prefix(s, &out, len);
 }
