@@ -3,7 +3,7 @@
 //! (`.mot`/`.sto`/CSV, [`table`], [`motion`]), load lists ([`loads`]), OpenSim ExternalLoads
 //! ([`external_loads`]), actuator lists ([`actuators`]; OpenSim's actuator files in
 //! [`osim`]), study files
-//! ([`study`]), number formatting ([`numfmt`]) and atomic writes ([`atomic`], their temporaries in
+//! ([`study`]), number formatting (`numfmt`) and atomic writes ([`atomic`], their temporaries in
 //! [`temporaries`]).
 
 pub mod actuators;
@@ -11,7 +11,7 @@ pub mod atomic;
 pub mod external_loads;
 pub mod loads;
 pub mod motion;
-pub mod numfmt;
+pub(crate) mod numfmt;
 pub mod osim;
 pub mod problem;
 pub mod study;

@@ -276,7 +276,7 @@ pub fn static_opt_canvas(muscles: usize) -> Canvas {
 }
 
 /// [`static_opt_figure`] drawn by two threads, with `beside` run first on the calling
-/// thread ([`line_panels_split`]: no figure is written when `beside` fails); the same
+/// thread (`line_panels_split`: no figure is written when `beside` fails); the same
 /// pixels. Returns `beside`'s result and the figure's.
 pub fn static_opt_figure_split<T, E>(
     path: &Path,

@@ -393,7 +393,7 @@ fn draw_line_figure<DB: DrawingBackend>(
     })
 }
 
-/// The RGB pixel buffers of a figure of [`line_panels_split`], made ahead of time (e.g. on a
+/// The RGB pixel buffers of a figure of `line_panels_split`, made ahead of time (e.g. on a
 /// thread while the figure's data are computed): the bundled font is parsed and the buffers'
 /// memory is touched, so that drawing starts at once. The top pass's buffer is the whole
 /// figure, white; the bottom pass's is black (zero, memory not touched yet): it is made white
@@ -412,7 +412,7 @@ pub struct Canvas {
 }
 
 impl Canvas {
-    /// The canvas of a figure of `n` panels in `columns` columns (see [`line_panels`]).
+    /// The canvas of a figure of `n` panels in `columns` columns (see `line_panels`).
     pub fn for_panels(n: usize, columns: usize) -> Canvas {
         let layout = Layout::of(n, columns);
         let (width, height) = clamped(layout.width, layout.height);
@@ -467,7 +467,7 @@ fn clamped(width: u32, height: u32) -> (u32, u32) {
 /// rows (64 rows on each side of the cut are checked). Neither happens (a panel
 /// draws within its cell: caption, axes and legend inside); tests compare the two ways of
 /// drawing.
-pub fn line_panels_split<T, E>(
+pub(crate) fn line_panels_split<T, E>(
     path: &Path,
     title: &str,
     x_label: &str,

@@ -35,7 +35,6 @@ mod motion_types;
 mod muscle_contract_families;
 mod muscle_curves;
 mod muscle_families;
-mod numfmt;
 mod observe_beside;
 mod osim_elements;
 mod osim_import;
