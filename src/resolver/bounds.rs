@@ -10,7 +10,8 @@
 //!   rate `u`). Below that floor the fibre would need a negative activation (OpenSim's
 //!   passive fibre cannot be pushed below its passive force). The floor grows as `u` falls
 //!   (a longer fibre, more damping) while the tension falls, so it bounds `u` from below at
-//!   the one root of a monotone function, found by bracketing;
+//!   the one root of a monotone function, found by bracketing ([`rate_bounds_provisional`]
+//!   gives the box with the bracket's upper end in its place, for the QP resolvers);
 //! * **activation bounds** `a_min ≤ a ≤ a_max` with `a = z/g(u)`,
 //!   `z = (Φ − F_PE)/(F_max f_L(L_CE))` and `g` strictly decreasing:
 //!   `a ≤ a_max ⇔ u ≤ g⁻¹(z/a_max)`, `a ≥ a_min ⇔ u ≥ g⁻¹(z/a_min)` (open when
@@ -54,7 +55,7 @@ fn intersect(b: &mut RateBox, lo: f64, hi: f64) {
 }
 
 /// Bracketing iterations of the tension window's activation floor (Illinois regula falsi
-/// from a bracket that is already tight; two or three suffice, this only bounds the loop).
+/// from a bracket that is already tight; three or four suffice, this only bounds the loop).
 const FLOOR_MAX_ITER: usize = 60;
 
 /// Where the floor's root is accepted: the window's end tension exceeds the floor by at most
@@ -62,59 +63,130 @@ const FLOOR_MAX_ITER: usize = 60;
 /// reports' tolerance, [`crate::report::LIMIT_TOLERANCE`]).
 pub const FLOOR_FORCE_TOL: f64 = 1e-9;
 
-/// The least rate `u` in `[lo, hi]` at which the tension at the window's end is at least the
-/// force at activation `a_min` there: the root of the increasing
-/// `G(u) = Φ(S + h(dL/dt + u)) − F_a(a_min, x − h u, u)`. `lo` when `G(lo) ≥ 0` (the floor does
-/// not bind), `+∞` when `G(hi) < 0` (no rate in the box reaches it: the box collapses onto
-/// `hi` and the muscle is reported conflicting), otherwise a rate where
-/// `0 ≤ G ≤ FLOOR_FORCE_TOL F_max`.
-///
-/// The bracket starts tight: the rate `c` whose window-end tension equals the floor at `lo`
-/// has `G(c) ≥ 0` (the floor only falls as `u` grows), and lies within the floor's change
-/// over `[lo, c]` of the root, which is small (the passive fibre is much softer than the
-/// tendon, and the damping small): regula falsi on `[lo, c]` then converges in a few steps.
-#[allow(clippy::too_many_arguments)]
-fn activation_floor_rate(hill: &HillMuscle, a_min: f64, s: f64, x: f64, l_rate: f64, h: f64, lo: f64, hi: f64) -> f64 {
-    let floor = |u: f64| hill.force_at_activation(a_min, x - h * u, u);
-    let g = |u: f64| hill.force(s + h * (l_rate + u)) - floor(u);
-    // G(lo), keeping the floor at lo for the bracket below.
-    let floor_lo = floor(lo);
-    let (mut a, mut ga) = (lo, hill.force(s + h * (l_rate + lo)) - floor_lo);
-    if ga >= 0.0 || ga.is_nan() {
-        return lo;
+/// The tension window's activation floor for one muscle: `G(u) = Φ(S + h(dL/dt + u)) −
+/// F_a(a_min, x − h u, u)`, increasing in `u` (module docs).
+struct Floor<'a> {
+    hill: &'a HillMuscle,
+    a_min: f64,
+    s: f64,
+    x: f64,
+    l_rate: f64,
+    h: f64,
+}
+
+impl Floor<'_> {
+    /// `F_a(a_min, x − h u, u)` (N).
+    fn floor(&self, u: f64) -> f64 {
+        self.hill.force_at_activation(self.a_min, self.x - self.h * u, u)
     }
-    let c = (hill.tendon_length(floor_lo) - s) / h - l_rate;
-    let (mut b, mut gb) = if c > lo && c < hi { (c, g(c)) } else { (hi, g(hi)) };
+
+    /// The window-end tension at rate `u` (N).
+    fn tension(&self, u: f64) -> f64 {
+        self.hill.force(self.s + self.h * (self.l_rate + u))
+    }
+
+    /// `G(u)` and the floor it subtracts (N).
+    fn g_floor(&self, u: f64) -> (f64, f64) {
+        let f = self.floor(u);
+        (self.tension(u) - f, f)
+    }
+
+    /// The rate whose window-end tension is `phi` (m/s).
+    fn rate_for(&self, phi: f64) -> f64 {
+        (self.hill.tendon_length(phi) - self.s) / self.h - self.l_rate
+    }
+}
+
+/// Where the floor's root lies in `[lo, hi]`: the first steps of [`activation_floor_rate`].
+enum FloorStart {
+    /// The root: `lo` when `G(lo) ≥ 0` (the floor does not bind), `+∞` when `G(hi) < 0`.
+    Root(f64),
+    /// `G(a) < 0 ≤ G(b)` with the floor at `b`: the root lies in `(a, b]`.
+    Bracket { a: f64, ga: f64, b: f64, gb: f64, floor_b: f64 },
+}
+
+/// The bracket of the floor's root. It starts tight: the rate `c` whose window-end tension
+/// equals the floor at `lo` has `G(c) ≥ 0` (the floor only falls as `u` grows).
+fn floor_start(fl: &Floor, lo: f64, hi: f64) -> FloorStart {
+    let floor_lo = fl.floor(lo);
+    let ga = fl.tension(lo) - floor_lo;
+    if ga >= 0.0 || ga.is_nan() {
+        return FloorStart::Root(lo);
+    }
+    let c = fl.rate_for(floor_lo);
+    let mut b = if c > lo && c < hi { c } else { hi };
+    let (mut gb, mut floor_b) = fl.g_floor(b);
     // NaN counts as not reached.
     let reached = |gv: f64| gv >= 0.0;
     if !reached(gb) && b < hi {
-        (b, gb) = (hi, g(hi));
+        b = hi;
+        (gb, floor_b) = fl.g_floor(hi);
     }
     if !reached(gb) || !b.is_finite() {
-        return f64::INFINITY;
+        return FloorStart::Root(f64::INFINITY);
     }
-    let tol = FLOOR_FORCE_TOL * hill.f_max;
+    FloorStart::Bracket { a: lo, ga, b, gb, floor_b }
+}
+
+/// The least rate `u` in `[lo, hi]` at which the tension at the window's end is at least the
+/// force at activation `a_min` there: the root of the increasing `G` ([`Floor`]). `lo` when
+/// `G(lo) ≥ 0` (the floor does not bind), `+∞` when `G(hi) < 0` (no rate in the box reaches
+/// it: the box collapses onto `hi` and the muscle is reported conflicting), otherwise a rate
+/// where `0 ≤ G ≤ FLOOR_FORCE_TOL F_max`.
+///
+/// From the bracket `(lo, c]` of [`floor_start`], one step of `T(u) = rate_for(floor(u))`
+/// from `c` gives its other end: `T` maps a rate where `G ≥ 0` to one where `G ≤ 0` (the
+/// floor falls as `u` grows while the tension rises) and contracts towards the root. Then
+/// Illinois regula falsi on `G − tol/2`, halving the weight of an end that stays twice, until
+/// a rate with `0 ≤ G ≤ tol` is met: aiming at the middle of the accepted band lets the
+/// iterates reach it from either side (regula falsi approaches a root from one side, and the
+/// side of `G < 0` is not accepted).
+fn activation_floor_rate(fl: &Floor, lo: f64, hi: f64) -> f64 {
+    let (mut a, mut ga, mut b, mut gb, floor_b) = match floor_start(fl, lo, hi) {
+        FloorStart::Root(r) => return r,
+        FloorStart::Bracket { a, ga, b, gb, floor_b } => (a, ga, b, gb, floor_b),
+    };
+    let tol = FLOOR_FORCE_TOL * fl.hill.f_max;
+    let accepted = |gv: f64| (0.0..=tol).contains(&gv);
+    if accepted(gb) {
+        return b;
+    }
+    let d = fl.rate_for(floor_b);
+    if d > a && d < b {
+        let (gd, _) = fl.g_floor(d);
+        if accepted(gd) {
+            return d;
+        } else if gd >= 0.0 {
+            (b, gb) = (d, gd);
+        } else if !gd.is_nan() {
+            (a, ga) = (d, gd);
+        }
+    }
+    let target = 0.5 * tol;
+    let (mut ha, mut hb) = (ga - target, gb - target);
     let mut side = 0;
     for _ in 0..FLOOR_MAX_ITER {
-        if gb <= tol || b - a <= 4.0 * f64::EPSILON * (a.abs() + b.abs()) {
+        if b - a <= 4.0 * f64::EPSILON * (a.abs() + b.abs()) {
             break;
         }
-        // Illinois: regula falsi, halving the weight of an end that stays twice.
-        let mut m = b - gb * (b - a) / (gb - ga);
+        let mut m = b - hb * (b - a) / (hb - ha);
         if !(m > a && m < b) {
             m = 0.5 * (a + b);
         }
-        let gm = g(m);
+        let (gm, _) = fl.g_floor(m);
+        if accepted(gm) {
+            return m;
+        }
         if gm >= 0.0 {
-            (b, gb) = (m, gm);
+            (b, hb) = (m, gm - target);
             if side == 1 {
-                ga *= 0.5;
+                ha *= 0.5;
             }
             side = 1;
         } else {
-            (a, ga) = (m, gm);
+            (a, ha) = (m, gm - target);
             if side == -1 {
-                gb *= 0.5;
+                hb *= 0.5;
             }
             side = -1;
         }
@@ -122,10 +194,52 @@ fn activation_floor_rate(hill: &HillMuscle, a_min: f64, s: f64, x: f64, l_rate: 
     b
 }
 
+/// How [`rate_bounds_provisional`] left a box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BoxKind {
+    /// The box of [`rate_bounds`].
+    Exact,
+    /// The same upper bound; the lower bound is the floor bracket's upper end, at or above
+    /// the exact bound (the box is inside the exact one). A solution off this lower bound is
+    /// a solution with the exact box too.
+    ProvisionalFloor,
+}
+
 /// The box `[lo, hi]` on `u` for one muscle with tendon length `s` (m), force `phi` (N),
 /// contractile length `x = L − S` (m) and path-length rate `l_rate` (m/s), over look-ahead
 /// `h` (s).
 pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f64, l_rate: f64, h: f64) -> RateBox {
+    rate_bounds_with(hill, lim, s, phi, x, l_rate, h, true).0
+}
+
+/// [`rate_bounds`], except where the activation floor would be the box's lower bound: the
+/// floor's root is not searched and the box's lower bound is the upper end of its bracket
+/// ([`BoxKind::ProvisionalFloor`]). A QP over such boxes has the exact boxes' solution when
+/// no provisional lower bound is active at its solution (the exact box only adds points away
+/// from an inactive bound of a convex problem); where one is, [`rate_bounds`] gives the box.
+pub fn rate_bounds_provisional(
+    hill: &HillMuscle,
+    lim: &MuscleLimits,
+    s: f64,
+    phi: f64,
+    x: f64,
+    l_rate: f64,
+    h: f64,
+) -> (RateBox, BoxKind) {
+    rate_bounds_with(hill, lim, s, phi, x, l_rate, h, false)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn rate_bounds_with(
+    hill: &HillMuscle,
+    lim: &MuscleLimits,
+    s: f64,
+    phi: f64,
+    x: f64,
+    l_rate: f64,
+    h: f64,
+    exact: bool,
+) -> (RateBox, BoxKind) {
     let mut b = RateBox {
         lo: -lim.lengthening_max_per_l_opt * hill.l_opt,
         hi: SHORTENING_MARGIN * hill.max_shortening_rate(x),
@@ -136,8 +250,20 @@ pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f
     let s_lo = hill.tendon_length(if f_hi - f_lo > 4.0 * band { f_lo + band } else { f_lo });
     let s_hi = hill.tendon_length(if f_hi - f_lo > 4.0 * band { f_hi - band } else { f_hi });
     intersect(&mut b, (s_lo - s) / h - l_rate, (s_hi - s) / h - l_rate);
+    let mut provisional = None;
     if lim.a_min > 0.0 || !hill.is_slack_when_inactive() {
-        let floor = activation_floor_rate(hill, lim.a_min + lim.window_margin, s, x, l_rate, h, b.lo, b.hi);
+        let fl = Floor { hill, a_min: lim.a_min + lim.window_margin, s, x, l_rate, h };
+        let floor = if exact {
+            activation_floor_rate(&fl, b.lo, b.hi)
+        } else {
+            match floor_start(&fl, b.lo, b.hi) {
+                FloorStart::Root(r) => r,
+                FloorStart::Bracket { b: end, .. } => {
+                    provisional = Some(end);
+                    end
+                }
+            }
+        };
         intersect(&mut b, floor, f64::INFINITY);
     }
     let z = hill.normalised_active_force(phi, x);
@@ -145,7 +271,17 @@ pub fn rate_bounds(hill: &HillMuscle, lim: &MuscleLimits, s: f64, phi: f64, x: f
         let hi_a = hill.rate_at_activation_given_z(phi, x, z, lim.a_max);
         let lo_a =
             if lim.a_min > 0.0 { hill.rate_at_activation_given_z(phi, x, z, lim.a_min) } else { f64::NEG_INFINITY };
+        if let Some(end) = provisional {
+            // Below the bracket's end the exact box may or may not conflict with the
+            // activation box, and above the tension window it conflicts either way.
+            if !(hi_a >= end && lo_a <= b.hi) {
+                return rate_bounds_with(hill, lim, s, phi, x, l_rate, h, true);
+            }
+            if lo_a >= end {
+                provisional = None;
+            }
+        }
         intersect(&mut b, lo_a, hi_a);
     }
-    b
+    (b, if provisional.is_some() { BoxKind::ProvisionalFloor } else { BoxKind::Exact })
 }

@@ -32,12 +32,12 @@
 //! forces) as closely as the constraint allows, i.e. it is the QP resolver with its objective
 //! centred on `u = −dL/dt` instead of `u = 0`.
 
-use super::qp::{problem_parts, resolution_from, QpSettings};
+use super::qp::{problem_parts, resolution_from, QpBoxes, QpSettings};
 use super::{InnerProblem, Resolution, Resolver, ResolverKind};
 use crate::error::FieldError;
 use crate::math::DVec;
 use crate::qp::QpBackends;
-use crate::qp::{BoxEqQp, QpSolution, QpStatus};
+use crate::qp::{QpSolution, QpStatus};
 use crate::static_opt::{ActuatorColumns, StaticOpt, StaticOptProblem, StaticOptStatus};
 use serde::{Deserialize, Serialize};
 
@@ -85,8 +85,7 @@ pub struct EffortResolver {
     /// The actuations of the target (N·m or N; empty without actuators).
     f_target: DVec,
     have_target: bool,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
+    boxes: QpBoxes,
     c: Vec<f64>,
     /// Evaluations whose static optimisation was infeasible (the previous target was kept).
     infeasible: usize,
@@ -111,8 +110,7 @@ impl EffortResolver {
             phi_new: DVec::zeros(0),
             f_target: DVec::zeros(0),
             have_target: false,
-            lo: Vec::new(),
-            hi: Vec::new(),
+            boxes: QpBoxes::default(),
             c: Vec::new(),
             infeasible: 0,
         }
@@ -175,9 +173,8 @@ impl Resolver for EffortResolver {
                 self.c.push(a.recruitment[m + j] + a.weights[m + j] * pull);
             }
         }
-        let (b_mat, w, _) = problem_parts(p, &mut self.lo, &mut self.hi);
-        let qp = BoxEqQp { w: w.as_slice(), c: &self.c, b_mat, b: p.b.as_slice(), lo: &self.lo, hi: &self.hi };
-        self.inner.solve_into(&qp, &self.qp_settings.solver, &mut self.sol);
+        let (b_mat, w, _) = problem_parts(p);
+        self.boxes.solve(&mut self.inner, &self.qp_settings.solver, p, (b_mat, w.as_slice(), &self.c), &mut self.sol);
         resolution_from(&self.sol, p, out);
     }
 }

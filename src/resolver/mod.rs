@@ -22,7 +22,7 @@ pub mod effort;
 pub mod pinv;
 pub mod qp;
 
-pub use bounds::rate_bounds;
+pub use bounds::{rate_bounds, rate_bounds_provisional, BoxKind};
 pub use effort::{EffortResolver, EffortSettings};
 pub use pinv::{Pinv, PinvSettings};
 pub use qp::{QpResolver, QpSettings};

@@ -186,3 +186,93 @@ fn initial_forces_hold_a_non_negative_activation(p: &sinew::Problem) {
     }
     assert!(started >= 8, "{started} of 10 seeds start");
 }
+
+#[test]
+fn the_qp_over_provisional_floors_solves_the_qp_over_the_exact_boxes() {
+    // The QP resolvers leave the activation floor's root unsearched where it would be the
+    // lower bound (the bound is then the upper end of its bracket) and search it only for the
+    // muscles whose provisional bound the solution meets. The answer must be the QP over the
+    // exact boxes: its KKT conditions hold there, including where the exact lower bound is
+    // below the provisional one and active at the solution.
+    use sinew::model::{CurveFamily, MuscleLimits};
+    use sinew::resolver::{rate_bounds, rate_bounds_provisional, BoxKind, InnerProblem, QpResolver, Resolver};
+    for family in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
+        let p = arm26_in(family);
+        let m = p.model.n_muscles();
+        let mut rng = sinew::math::SplitMix64::new(35);
+        let mut qp = QpResolver::new(Default::default());
+        let (mut solved, mut provisional, mut refined_active) = (0, 0, 0);
+        for trial in 0..400 {
+            let ev = random_evaluation(&p, &mut rng);
+            let lim = MuscleLimits {
+                a_min: 0.05 * rng.uniform(),
+                a_max: 0.3 + 0.7 * rng.uniform(),
+                force_min_frac: 0.01,
+                force_max_frac: 0.6,
+                lengthening_max_per_l_opt: 2.0 + 8.0 * rng.uniform(),
+                lookahead_s: None,
+                window_margin: 0.002 * rng.uniform(),
+            };
+            let limits = vec![lim.clone(); m];
+            let w = sinew::math::DVec::from_fn(m, |_, _| 0.5 + rng.uniform());
+            let c = sinew::math::DVec::zeros(m);
+            let h = 0.002 + 0.05 * rng.uniform();
+            let ip = InnerProblem {
+                model: &p.model,
+                b_s: &ev.b_s,
+                b: &ev.b,
+                muscles: &ev.muscles,
+                weights: &w,
+                recruitment: &c,
+                limits: &limits,
+                lookahead_s: h,
+                kinematics: &ev.model.kin,
+                torque: &ev.tau,
+                static_opt_cost: Default::default(),
+                actuators: None,
+            };
+            let st = &ev.muscles;
+            let (mut lo, mut hi, mut lo_provisional) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+            for (i, mu) in p.model.muscles.iter().enumerate() {
+                let args = (st.s[i], st.phi[i], st.l_ce[i], st.length_rate[i]);
+                let exact = rate_bounds(&mu.hill, &lim, args.0, args.1, args.2, args.3, h);
+                let (prov, kind) = rate_bounds_provisional(&mu.hill, &lim, args.0, args.1, args.2, args.3, h);
+                // The provisional box lies inside the exact one, with the same upper bound.
+                assert_eq!(prov.hi, exact.hi, "{} trial {trial}: upper bounds differ", family.name());
+                match kind {
+                    BoxKind::Exact => assert_eq!(prov, exact, "{} trial {trial}", family.name()),
+                    BoxKind::ProvisionalFloor => {
+                        assert!(prov.lo >= exact.lo, "{} trial {trial}: provisional below exact", family.name());
+                        provisional += 1;
+                    }
+                }
+                (lo[i], hi[i], lo_provisional[i]) = (exact.lo, exact.hi, prov.lo);
+            }
+            let sol = qp.resolve(&ip);
+            if sol.status != sinew::resolver::ResolveStatus::Solved {
+                continue;
+            }
+            solved += 1;
+            let exact_qp = sinew::qp::BoxEqQp {
+                w: w.as_slice(),
+                c: c.as_slice(),
+                b_mat: &ev.b_s,
+                b: ev.b.as_slice(),
+                lo: &lo,
+                hi: &hi,
+            };
+            let kkt = sinew::qp::kkt_violation(&exact_qp, &sol.u);
+            assert!(kkt < 1e-9, "{} trial {trial}: KKT violation {kkt:e} over the exact boxes", family.name());
+            refined_active += (0..m)
+                .filter(|&i| lo_provisional[i] > lo[i] + 1e-9 && (sol.u[i] - lo[i]).abs() <= 1e-9 * (1.0 + lo[i].abs()))
+                .count();
+        }
+        println!(
+            "{}: {solved} solved, {provisional} provisional floors, {refined_active} met and searched",
+            family.name()
+        );
+        assert!(solved > 100, "{}: {solved} of 400 solved", family.name());
+        assert!(provisional > 100, "{}: {provisional} provisional floors", family.name());
+        assert!(refined_active > 10, "{}: the exact floor is active in {refined_active} solutions", family.name());
+    }
+}
