@@ -5,7 +5,11 @@
 //! formatting (`{:.9e}`, exact Grisu with a Dragon4 fallback) cost more than the simulation
 //! itself. Here the shortest decimal digits that read back to the same value come from
 //! [Ryū](https://crates.io/crates/ryu) (Adams, *Ryū: fast float-to-string conversion*,
-//! PLDI 2018):
+//! PLDI 2018) and, in [`push_display`]'s plain notation (`[1e-5, 1e16)`, every `.sto`/`.mot`
+//! value of a run), from [Żmij](https://crates.io/crates/zmij) (Zverovich's Schubfach-based
+//! algorithm, about half of Ryū's instructions), whose text there is Ryū's byte for byte:
+//! both write the shortest digits, the closer of two, the even one at an exact tie
+//! (`plain_notation_is_ryus_text` checks 3 million values):
 //!
 //! * [`push_display`] and [`push_lower_exp`] write those digits as `{}` and `{:e}` lay them
 //!   out. Both are the shortest decimals that read back to `x`; where two such decimals are
@@ -156,22 +160,11 @@ pub(crate) fn push_display(s: &mut String, x: f64) {
         return;
     }
     if (1e-5..1e16).contains(&x.abs()) {
-        // Ryū's own plain notation here (`1234.5`, `0.00012`), but `1234.0` is `1234`;
-        // written into an array of ASCII zeros, so that the whole array is valid text and
-        // is appended with a copy of fixed size ([`push_prefix`]).
-        let mut out = [b'0'; 24];
-        // SAFETY: Ryū writes at most 24 bytes (the size of its own `ryu::Buffer`), into
-        // `out`, which holds 24.
-        let mut len = unsafe { ryu::raw::format64(x, out.as_mut_ptr()) }.min(out.len());
-        if len >= 2 && out[len - 2..len] == *b".0" {
-            len -= 2;
-        }
-        // SAFETY: `out` holds ASCII only (Ryū's sign, digits, point and exponent, then the
-        // zeros it started with), so the string stays valid UTF-8.
-        let bytes = unsafe { s.as_mut_vec() };
-        let end = bytes.len() + len;
-        bytes.extend_from_slice(&out);
-        bytes.truncate(end);
+        // Żmij's own plain notation here (`1234.5`, `0.00012`; the same text as Ryū's, see
+        // the module docs), but `1234.0` is `1234`.
+        let mut buf = zmij::Buffer::new();
+        let text = buf.format_finite(x);
+        push_short(s, text.strip_suffix(".0").unwrap_or(text));
         return;
     }
     let mut buf = ryu::Buffer::new();
@@ -199,6 +192,29 @@ pub(crate) fn push_display(s: &mut String, x: f64) {
         s.extend(std::iter::repeat_n('0', (-d.exp - 1) as usize));
         push_digits(s, digits);
     }
+}
+
+/// Append `text` to `s` with copies of fixed size (a few register moves: no call to `memcpy`
+/// for a length known only at run time, which costs as much as formatting a number) when it
+/// is 8 to 24 bytes long, as a number's text is.
+#[inline(always)]
+fn push_short(s: &mut String, text: &str) {
+    let b = text.as_bytes();
+    let n = b.len();
+    if !(8..=24).contains(&n) {
+        s.push_str(text);
+        return;
+    }
+    // The first 8 (or 16) bytes and the last 8, overlapping where the text is shorter.
+    let mut out = [b'0'; 24];
+    out[..8].copy_from_slice(&b[..8]);
+    if n > 16 {
+        out[8..16].copy_from_slice(&b[8..16]);
+    }
+    out[n - 8..n].copy_from_slice(&b[n - 8..]);
+    // SAFETY: the first `n` bytes of `out` are those of `text`, which is valid UTF-8; the
+    // rest (ASCII zeros) is cut off again, so the string stays valid UTF-8.
+    push_prefix(unsafe { s.as_mut_vec() }, &out, n);
 }
 
 /// Append `x` as Rust's `{:e}` writes it (shortest digits, `d.ddde-7`).
@@ -237,6 +253,10 @@ const POW10: [f64; 23] = [
 /// scaled value below `10¹⁰` is within `10¹⁰ · 2⁻⁵³ ≈ 1.1e-6` of the exact one.
 const MIDPOINT_MARGIN: f64 = 1e-4;
 
+/// Exact powers of ten `10⁰ … 10¹⁰` as integers.
+const POW10_INT: [u64; 11] =
+    [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000, 100_000_000, 1_000_000_000, 10_000_000_000];
+
 /// `(d, e)` with `|x| ≈ d · 10^(e+1−k)`, `d` the `k` digits `{:.(k−1)e}` writes, from one
 /// exact scaling by a power of ten; `None` when the decimal exponent is out of the table's
 /// reach or the scaled value lies too near a rounding midpoint to decide.
@@ -268,63 +288,102 @@ fn sci_scaled(a: f64, k: usize) -> Option<(u64, i32)> {
             return None;
         }
         let d = int + u64::from(frac > 0.5);
-        return Some(if d == hi as u64 { (lo as u64, e + 1) } else { (d, e) });
+        return Some(if d == POW10_INT[k] { (POW10_INT[k - 1], e + 1) } else { (d, e) });
     }
     None
+}
+
+/// The ten decimal digits of `v < 10¹⁰`, zero-padded on the left: one division of the
+/// 64-bit value, then two digits at a time from 32-bit parts whose divisions do not wait for
+/// each other (what [`write_digits`] writes into ten bytes, in fewer steps).
+#[inline(always)]
+fn ten_digits(v: u64) -> [u8; 10] {
+    let hi = (v / 100_000_000) as usize % 100;
+    let lo = (v % 100_000_000) as u32;
+    let (a, b) = (lo / 10_000, lo % 10_000);
+    let mut out = [b'0'; 10];
+    for (i, p) in
+        [hi, (a / 100) as usize, (a % 100) as usize, (b / 100) as usize, (b % 100) as usize].into_iter().enumerate()
+    {
+        out[2 * i] = PAIRS[2 * p];
+        out[2 * i + 1] = PAIRS[2 * p + 1];
+    }
+    out
 }
 
 /// Append `x` with `digits` significant digits as Rust's `{:.(digits−1)e}` writes it
 /// (`push_sci(s, x, 10)` is `{:.9e}`: `d.ddddddddde-7`), as ASCII bytes.
 pub(crate) fn push_sci(s: &mut Vec<u8>, x: f64, digits: usize) {
     let k = digits;
+    if x.is_nan() {
+        // As the standard library writes it, whatever the precision (`so_distance` of the
+        // records nobody asked it for).
+        s.extend_from_slice(b"NaN");
+        return;
+    }
     if !(1..=MAX_SCI_DIGITS).contains(&k) || !x.is_finite() || (x != 0.0 && x.abs() < f64::MIN_POSITIVE) {
         // Subnormal values: too few bits for the digit arguments of the module docs.
         let _ = write!(s, "{x:.*e}", k.saturating_sub(1));
         return;
     }
-    let mut digits = [b'0'; MAX_SCI_DIGITS];
-    let exp = match if x == 0.0 { Some((0, 0)) } else { sci_scaled(x.abs(), k) } {
-        Some((d, e)) => {
-            write_digits(d, &mut digits[..k]);
-            e
-        }
-        None => match sci_from_shortest(x, k, &mut digits) {
-            Some(e) => e,
-            None => {
-                let _ = write!(s, "{x:.*e}", k - 1);
-                return;
-            }
-        },
-    };
+    // The text is laid out in `out` from index 1 (a minus sign goes at index 0): the `k`
+    // digits are written at 2..2 + k, then the first one moves in front of the point.
     // `-d.ddddddddde-308` fits in 17 bytes.
     let mut out = [b'0'; 24];
-    let mut len = 0;
-    if x.is_sign_negative() {
-        out[0] = b'-';
-        len = 1;
-    }
-    out[len] = digits[0];
-    len += 1;
-    if k > 1 {
-        out[len] = b'.';
-        len += 1;
-        for &c in &digits[1..k] {
-            out[len] = c;
-            len += 1;
+    let exp = match if x == 0.0 { Some((0, 0)) } else { sci_scaled(x.abs(), k) } {
+        Some((d, e)) => {
+            if k == MAX_SCI_DIGITS {
+                out[2..2 + MAX_SCI_DIGITS].copy_from_slice(&ten_digits(d));
+            } else {
+                write_digits(d, &mut out[2..2 + k]);
+            }
+            e
         }
-    }
+        None => {
+            let mut digits = [b'0'; MAX_SCI_DIGITS];
+            match sci_from_shortest(x, k, &mut digits) {
+                Some(e) => {
+                    out[2..2 + k].copy_from_slice(&digits[..k]);
+                    e
+                }
+                None => {
+                    let _ = write!(s, "{x:.*e}", k - 1);
+                    return;
+                }
+            }
+        }
+    };
+    out[1] = out[2];
+    let mut len = if k > 1 {
+        out[2] = b'.';
+        2 + k
+    } else {
+        2
+    };
     out[len] = b'e';
     len += 1;
-    if exp < 0 {
-        out[len] = b'-';
+    out[len] = b'-';
+    len += usize::from(exp < 0);
+    let e = exp.unsigned_abs() as usize;
+    if e >= 100 {
+        out[len] = b'0' + (e / 100) as u8;
         len += 1;
     }
-    let mut buf = [b'0'; 20];
-    for &c in decimal_digits(u64::from(exp.unsigned_abs()), &mut buf) {
-        out[len] = c;
+    if e >= 10 {
+        let p = 2 * (e % 100);
+        out[len] = PAIRS[p];
+        out[len + 1] = PAIRS[p + 1];
+        len += 2;
+    } else {
+        out[len] = b'0' + e as u8;
         len += 1;
     }
-    push_prefix(s, &out, len);
+    out[0] = b'-';
+    let start = usize::from(!x.is_sign_negative());
+    // A copy of fixed size from `start` (a few register moves), the surplus cut off again.
+    let end = s.len() + len - start;
+    s.extend_from_slice(&out[start..start + 23]);
+    s.truncate(end);
 }
 
 /// Append the first `len` bytes of `out`: the whole fixed-size array is copied (a few
@@ -501,6 +560,45 @@ mod tests {
         // Ties need a value with an exact decimal form one digit longer than its shortest one
         // (large values with few fractional bits); every other comparison was exact.
         assert!(ties < 20_000, "{ties} ties");
+    }
+
+    /// Ryū's text of `x`, `1234.0` written `1234` (what `push_display` wrote with Ryū).
+    fn ryu_display(x: f64) -> String {
+        let mut b = ryu::Buffer::new();
+        let t = b.format_finite(x);
+        t.strip_suffix(".0").unwrap_or(t).to_string()
+    }
+
+    #[test]
+    fn plain_notation_is_ryus_text() {
+        // `push_display` takes Żmij's digits within [1e-5, 1e16): the same text as Ryū's
+        // (both the shortest digits, the closer of two, the even one at an exact tie), so the
+        // tables stay byte for byte what they were.
+        let mut rng = SplitMix64::new(29);
+        let mut s = String::new();
+        let mut check = |x: f64| {
+            if (1e-5..1e16).contains(&x.abs()) {
+                s.clear();
+                push_display(&mut s, x);
+                assert_eq!(s, ryu_display(x), "{x:e} ({:#x})", x.to_bits());
+            }
+        };
+        for _ in 0..1_000_000 {
+            // Every mantissa and sign at every binary exponent of the range.
+            let e = 1023 - 17 + rng.next_u64() % (17 + 54);
+            check(f64::from_bits((rng.next_u64() & 0x800f_ffff_ffff_ffff) | (e << 52)));
+            // Short decimals and values on a millisecond grid.
+            let d = rng.next_u64() % 100_000_000_000;
+            check(d as f64 * 10f64.powi((rng.next_u64() % 26) as i32 - 15));
+            check((rng.next_u64() % 10_000_000) as f64 * 1e-3);
+        }
+        // The last one is the exact tie `-2146982844103310.25` of the standard library's test.
+        for x in
+            [1e-5, 1e16 - 2.0, 0.1, 0.3, 0.30000000000000004, 5e-5, 123456.0, f64::from_bits(0xc31e_82ad_970b_ea39)]
+        {
+            check(x);
+            check(-x);
+        }
     }
 
     #[test]

@@ -91,28 +91,36 @@ pub fn csv_header(joint_names: &[String], motion_types: &[MotionType], muscle_na
 /// Write one record as a `trajectory.csv` row (with its newline) into `out` for coordinates
 /// of `motion_types`: time and the readable copies (degrees, millimetres) as `{:.6}`, every
 /// other value as `{:.9e}` but the residual (`{:.3e}`), the solve time (`{:.2}`) and
-/// `so_distance` (`{:.6e}`), through [`crate::io::numfmt`].
-pub(crate) fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types: &[MotionType]) -> std::io::Result<()> {
+/// `so_distance` (`{:.6e}`), through [`crate::io::numfmt`]. The row is made in `line` (a
+/// buffer reused from row to row: no allocation per row).
+pub(crate) fn write_csv_row<W: Write>(
+    out: &mut W,
+    line: &mut Vec<u8>,
+    r: &StepRecord,
+    motion_types: &[MotionType],
+) -> std::io::Result<()> {
     use crate::io::numfmt::{push_fixed, push_sci};
     let extra = r.loads.len() + 2 * r.actuator_force.len();
-    let mut s: Vec<u8> = Vec::with_capacity(24 * (4 * r.q.len() + 4 * r.s.len() + extra + 10));
-    push_fixed(&mut s, r.t, 6);
+    let s = line;
+    s.clear();
+    s.reserve(24 * (4 * r.q.len() + 4 * r.s.len() + extra + 10));
+    push_fixed(s, r.t, 6);
     for v in [&r.q, &r.qd, &r.q_ref] {
         for x in v.iter() {
             s.push(b',');
-            push_sci(&mut s, *x, 10);
+            push_sci(s, *x, 10);
         }
     }
     for (x, t) in r.q.iter().zip(motion_types) {
         if let Some((_, factor)) = readable(*t) {
             s.push(b',');
-            push_fixed(&mut s, x * factor, 6);
+            push_fixed(s, x * factor, 6);
         }
     }
     for v in [&r.s, &r.phi, &r.u, &r.activation] {
         for x in v.iter() {
             s.push(b',');
-            push_sci(&mut s, *x, 10);
+            push_sci(s, *x, 10);
         }
     }
     let status = match &r.status {
@@ -122,22 +130,22 @@ pub(crate) fn write_csv_row<W: Write>(out: &mut W, r: &StepRecord, motion_types:
     };
     for x in [r.v, r.v_rate_design, r.v_rate_actual, r.zeta_rate_error] {
         s.push(b',');
-        push_sci(&mut s, x, 10);
+        push_sci(s, x, 10);
     }
     s.push(b',');
     s.extend_from_slice(status.as_bytes());
     s.push(b',');
-    push_sci(&mut s, r.residual, 4);
+    push_sci(s, r.residual, 4);
     s.push(b',');
-    push_fixed(&mut s, r.solve_us, 2);
+    push_fixed(s, r.solve_us, 2);
     s.push(b',');
-    push_sci(&mut s, r.so_distance, 7);
+    push_sci(s, r.so_distance, 7);
     for x in r.loads.iter().chain(r.actuator_force.iter()).chain(r.actuator_rate.iter()) {
         s.push(b',');
-        push_sci(&mut s, *x, 10);
+        push_sci(s, *x, 10);
     }
     s.push(b'\n');
-    out.write_all(&s)
+    out.write_all(s)
 }
 
 /// Write `trace` as `trajectory.csv`: one row per record, a header naming every column
@@ -147,8 +155,9 @@ pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<(
     let header =
         csv_header_full(&trace.joint_names, types, &trace.muscle_names, &trace.load_columns, &trace.actuator_columns);
     writeln!(out, "{header}")?;
+    let mut line = Vec::new();
     for r in &trace.steps {
-        write_csv_row(&mut out, r, types)?;
+        write_csv_row(&mut out, &mut line, r, types)?;
     }
     Ok(())
 }
@@ -259,6 +268,7 @@ impl CsvTrace {
                 let mut out = out;
                 let mut result = Ok(());
                 let mut types = Vec::new();
+                let mut line = Vec::new();
                 for msg in rows {
                     let done = match &msg {
                         ToWriter::Header(h, t) => {
@@ -266,7 +276,7 @@ impl CsvTrace {
                             writeln!(out, "{h}")
                         }
                         ToWriter::Rows(batch, k) => {
-                            batch[..*k].iter().try_for_each(|r| write_csv_row(&mut out, r, &types))
+                            batch[..*k].iter().try_for_each(|r| write_csv_row(&mut out, &mut line, r, &types))
                         }
                     };
                     if let (Err(e), true) = (done, result.is_ok()) {
