@@ -162,65 +162,6 @@ pub fn write_trace_csv<W: Write>(trace: &Trace, mut out: W) -> std::io::Result<(
     Ok(())
 }
 
-/// `dst` becomes a copy of `src`, into `dst`'s own vectors where their lengths match (a
-/// recycled record of the same run: no allocation; `StepRecord`'s derived `clone_from`
-/// allocates every vector anew). Every field is named, so a new one cannot be forgotten.
-fn copy_record(dst: &mut StepRecord, src: &StepRecord) {
-    fn copy_vec(d: &mut crate::math::DVec, s: &crate::math::DVec) {
-        if d.len() == s.len() {
-            d.copy_from(s);
-        } else {
-            d.clone_from(s);
-        }
-    }
-    let StepRecord {
-        index,
-        evaluated,
-        t,
-        q,
-        qd,
-        q_ref,
-        s,
-        phi,
-        u,
-        activation,
-        v,
-        v_rate_design,
-        v_rate_actual,
-        zeta_rate_error,
-        status,
-        residual,
-        solve_us,
-        so_distance,
-        so_activation,
-        loads,
-        actuator_force,
-        actuator_rate,
-        muscle_torque,
-    } = src;
-    (dst.index, dst.evaluated, dst.t) = (*index, *evaluated, *t);
-    for (d, s) in [
-        (&mut dst.q, q),
-        (&mut dst.qd, qd),
-        (&mut dst.q_ref, q_ref),
-        (&mut dst.s, s),
-        (&mut dst.phi, phi),
-        (&mut dst.u, u),
-        (&mut dst.activation, activation),
-        (&mut dst.so_activation, so_activation),
-        (&mut dst.actuator_force, actuator_force),
-        (&mut dst.actuator_rate, actuator_rate),
-        (&mut dst.muscle_torque, muscle_torque),
-    ] {
-        copy_vec(d, s);
-    }
-    (dst.v, dst.v_rate_design, dst.v_rate_actual, dst.zeta_rate_error) =
-        (*v, *v_rate_design, *v_rate_actual, *zeta_rate_error);
-    dst.status.clone_from(status);
-    (dst.residual, dst.solve_us, dst.so_distance) = (*residual, *solve_us, *so_distance);
-    dst.loads.clone_from(loads);
-}
-
 /// Records per batch handed to the writer thread of a [`CsvTrace`].
 const BATCH_RECORDS: usize = 256;
 /// Batches on their way to the writer at most (the loop waits when the writer falls behind,
@@ -371,7 +312,7 @@ impl Observer for CsvTrace {
             return Err(self.io(e));
         }
         match self.batch.get_mut(self.filled) {
-            Some(r) => copy_record(r, rec),
+            Some(r) => r.clone_from(rec),
             None => self.batch.push(rec.clone()),
         }
         self.filled += 1;

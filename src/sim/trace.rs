@@ -5,8 +5,9 @@ use crate::math::DVec;
 use crate::resolver::ResolveStatus;
 
 /// What is recorded at the start of each step (the first right-hand-side evaluation), and
-/// once more at `t_end`.
-#[derive(Clone, Debug)]
+/// once more at `t_end`. `clone_from` copies into the record's own vectors where their
+/// lengths match (a recycled record of the same run: no allocation).
+#[derive(Debug)]
 pub struct StepRecord {
     /// Record number (0 at `t = 0`, one per `dt_s`).
     pub index: usize,
@@ -61,6 +62,76 @@ pub struct StepRecord {
     /// With actuators, the muscles' generalized force `RᵀΦ` (N·m or N per coordinate; empty
     /// without actuators): the reports' shares.
     pub muscle_torque: DVec,
+}
+
+impl Clone for StepRecord {
+    fn clone(&self) -> Self {
+        let mut r = StepRecord::zeros(0, 0);
+        r.clone_from(self);
+        r
+    }
+
+    /// `self` becomes a copy of `source`, into `self`'s own vectors where their lengths match
+    /// (the records handed from the loop to its observers, the summary's and the figures'
+    /// last record: no allocation per record; a derived `clone_from` allocates every vector
+    /// anew). Every field is named, so a new one cannot be forgotten.
+    fn clone_from(&mut self, source: &Self) {
+        fn copy_vec(d: &mut DVec, s: &DVec) {
+            if d.len() == s.len() {
+                d.copy_from(s);
+            } else {
+                *d = s.clone();
+            }
+        }
+        let StepRecord {
+            index,
+            evaluated,
+            t,
+            q,
+            qd,
+            q_ref,
+            s,
+            phi,
+            u,
+            activation,
+            v,
+            v_rate_design,
+            v_rate_actual,
+            zeta_rate_error,
+            status,
+            residual,
+            solve_us,
+            so_distance,
+            so_activation,
+            loads,
+            actuator_force,
+            actuator_rate,
+            muscle_torque,
+        } = source;
+        (self.index, self.evaluated, self.t) = (*index, *evaluated, *t);
+        for (d, s) in [
+            (&mut self.q, q),
+            (&mut self.qd, qd),
+            (&mut self.q_ref, q_ref),
+            (&mut self.s, s),
+            (&mut self.phi, phi),
+            (&mut self.u, u),
+            (&mut self.activation, activation),
+            (&mut self.so_activation, so_activation),
+            (&mut self.actuator_force, actuator_force),
+            (&mut self.actuator_rate, actuator_rate),
+            (&mut self.muscle_torque, muscle_torque),
+        ] {
+            copy_vec(d, s);
+        }
+        (self.v, self.v_rate_design, self.v_rate_actual, self.zeta_rate_error) =
+            (*v, *v_rate_design, *v_rate_actual, *zeta_rate_error);
+        if self.status != *status {
+            self.status.clone_from(status);
+        }
+        (self.residual, self.solve_us, self.so_distance) = (*residual, *solve_us, *so_distance);
+        self.loads.clone_from(loads);
+    }
 }
 
 impl StepRecord {
