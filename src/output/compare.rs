@@ -5,7 +5,7 @@
 use crate::error::Result;
 use crate::model::{display_values, MotionType};
 #[cfg(feature = "plots")]
-use crate::output::figures::muscle_figure;
+use crate::output::figures::{muscle_figure, ACTIVATION_RANGE};
 #[cfg(feature = "plots")]
 use crate::output::plot::{grouped_bars, PlotError};
 use crate::report::RunSummary;
@@ -181,19 +181,20 @@ pub fn write_outputs(dir: &Path, runs: &ComparisonRuns) -> Result<Vec<PathBuf>> 
     let mut with_tables = labelled.clone();
     with_tables.extend(runs.tables.iter().zip(&table_traces).map(|(t, tr)| (t.label.as_str(), tr)));
     let p = dir.join("compare_activations.png");
-    muscle_figure(
-        &p,
-        &format!("Estimated activations per muscle, {} (solid: first resolver)", runs.comparison.problem),
-        "activation",
-        &with_tables,
-        |r, i| r.activation[i],
-    )
-    .map_err(plot_err)?;
-    files.push(p);
+    files.extend(
+        muscle_figure(
+            &p,
+            &format!("Estimated activations per muscle, {} (solid: first resolver)", runs.comparison.problem),
+            "activation",
+            &with_tables,
+            |r, i| r.activation[i],
+            Some(ACTIVATION_RANGE),
+        )
+        .map_err(plot_err)?,
+    );
     let p = dir.join("compare_forces.png");
-    muscle_figure(&p, &format!("Muscle forces, {}", runs.comparison.problem), "force (N)", &labelled, |r, i| r.phi[i])
-        .map_err(plot_err)?;
-    files.push(p);
+    let title = format!("Muscle forces, {}", runs.comparison.problem);
+    files.extend(muscle_figure(&p, &title, "force (N)", &labelled, |r, i| r.phi[i], None).map_err(plot_err)?);
     // The drift of the rate-level resolvers and the convergence of `effort`, side by side.
     let p = dir.join("compare_so_distance.png");
     let series: Vec<crate::output::plot::Series> = labelled

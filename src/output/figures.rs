@@ -13,6 +13,21 @@ const GRID_COLUMNS: usize = 2;
 /// Largest number of points drawn per line (traces are decimated for plotting only).
 const MAX_POINTS: usize = 2000;
 
+/// Panels per page of a muscle figure (six rows of two): a figure of more panels is written
+/// as pages `<name>.png`, `<name>_2.png`, … so that no page is taller than about 2300 px
+/// (a 92-muscle model's figure was one 1200 × 8094 px image).
+const PANELS_PER_PAGE: usize = 12;
+/// Lines per actuator panel (a model with dozens of reserves gets several panels).
+const ACTUATORS_PER_PANEL: usize = 8;
+/// The physiological range of an activation: an activation figure's lines are drawn within
+/// it, and a series that leaves it by more than [`OFF_SCALE_TOL`] is pinned at its edge with
+/// its extremes in the legend (a pseudoinverse run's activations of 10 would otherwise set
+/// the axis and flatten every physiological curve).
+pub(crate) const ACTIVATION_RANGE: (f64, f64) = (0.0, 1.0);
+/// How far past [`ACTIVATION_RANGE`] a series may go before it is pinned (round-off and the
+/// limits' own tolerance stay on scale).
+const OFF_SCALE_TOL: f64 = 1e-3;
+
 fn stride(len: usize) -> usize {
     len.div_ceil(MAX_POINTS).max(1)
 }
@@ -28,16 +43,20 @@ fn series(trace: &Trace, label: String, style: LineStyle, f: impl Fn(&crate::sim
     Series { label, points: pts, style }
 }
 
-/// A muscle quantity over time, one line per (run, muscle), grouped in panels of muscle pairs.
-/// `runs` pairs a label (e.g. the resolver) with its trace; a single run gets plain labels.
+/// A muscle quantity over time, one line per (run, muscle), in panels of two muscles
+/// ([`muscle_groups`]), written to `path` and, for many muscles, further pages
+/// ([`PANELS_PER_PAGE`]); returns the files written. `runs` pairs a label (e.g. the resolver)
+/// with its trace; a single run gets plain labels. `range`: the y-range the lines are pinned
+/// to ([`pin_to_range`]).
 pub(crate) fn muscle_figure(
     path: &Path,
     title: &str,
     y_label: &str,
     runs: &[(&str, &Trace)],
     f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
-) -> Result<(), PlotError> {
-    muscle_figure_with_limits(path, title, y_label, runs, f, &[])
+    range: Option<(f64, f64)>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    muscle_figure_with_limits(path, title, y_label, runs, f, &[], range)
 }
 
 /// [`muscle_figure`] with a dashed horizontal line per muscle at its activation limit
@@ -51,8 +70,147 @@ pub(crate) fn muscle_figure_with_limits(
     runs: &[(&str, &Trace)],
     f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
     limits: &[f64],
-) -> Result<(), PlotError> {
-    line_panels(path, title, "time (s)", &muscle_panels(y_label, runs, f, limits), GRID_COLUMNS)
+    range: Option<(f64, f64)>,
+) -> Result<Vec<PathBuf>, PlotError> {
+    paged_line_panels(path, title, &muscle_panels(y_label, runs, f, limits, range))
+}
+
+/// The file of page `k` (0-based) of a figure at `path`: `path` itself, then
+/// `<stem>_<k + 1>.<ext>`.
+pub(crate) fn page_path(path: &Path, k: usize) -> PathBuf {
+    if k == 0 {
+        return path.to_path_buf();
+    }
+    let stem = path.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let ext = path.extension().map_or_else(String::new, |e| format!(".{}", e.to_string_lossy()));
+    path.with_file_name(format!("{stem}_{}{ext}", k + 1))
+}
+
+/// `title` on page `k` of `pages`.
+fn page_title(title: &str, k: usize, pages: usize) -> String {
+    if pages > 1 {
+        format!("{title} (page {} of {pages})", k + 1)
+    } else {
+        title.to_string()
+    }
+}
+
+/// Line panels over time in [`GRID_COLUMNS`] columns, [`PANELS_PER_PAGE`] to a page; the
+/// files written.
+fn paged_line_panels(path: &Path, title: &str, panels: &[Panel]) -> Result<Vec<PathBuf>, PlotError> {
+    write_pages(path, title, panels, 0)
+}
+
+/// Pages `from …` of [`paged_line_panels`]; the files written.
+fn write_pages(path: &Path, title: &str, panels: &[Panel], from: usize) -> Result<Vec<PathBuf>, PlotError> {
+    let pages = panels.len().div_ceil(PANELS_PER_PAGE).max(1);
+    let mut files = Vec::with_capacity(pages);
+    for k in from..pages {
+        let page = &panels[(k * PANELS_PER_PAGE).min(panels.len())..((k + 1) * PANELS_PER_PAGE).min(panels.len())];
+        let p = page_path(path, k);
+        line_panels(&p, &page_title(title, k, pages), "time (s)", page, GRID_COLUMNS)?;
+        files.push(p);
+    }
+    Ok(files)
+}
+
+/// Which side of the body a muscle's name says it is on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Right,
+    Left,
+}
+
+/// A muscle's name without its side and the side, when it names one: OpenSim's `_r` / `_l`
+/// suffix (either case) or an `r_` / `l_` prefix.
+fn side_stem(name: &str) -> Option<(&str, Side)> {
+    let side = |c: u8| match c.to_ascii_lowercase() {
+        b'r' => Some(Side::Right),
+        b'l' => Some(Side::Left),
+        _ => None,
+    };
+    let b = name.as_bytes();
+    if b.len() > 2 && b[b.len() - 2] == b'_' {
+        if let Some(s) = side(b[b.len() - 1]) {
+            return Some((&name[..name.len() - 2], s));
+        }
+    }
+    if b.len() > 2 && b[1] == b'_' {
+        if let Some(s) = side(b[0]) {
+            return Some((&name[2..], s));
+        }
+    }
+    None
+}
+
+/// The muscles of each panel of a muscle figure, in order: a muscle named for one side with
+/// its namesake on the other side (`soleus_r` with `soleus_l`: one function, both legs),
+/// the rest two by two in file order (the paper's pairs on a one-sided model). Panels come
+/// in the order of their first muscle.
+pub(crate) fn muscle_groups(names: &[String]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    // Stem (lower case) → its panel, while that panel holds one side only.
+    let mut open: std::collections::HashMap<String, (usize, Side)> = std::collections::HashMap::new();
+    for (i, name) in names.iter().enumerate() {
+        if let Some((stem, side)) = side_stem(name) {
+            let key = stem.to_ascii_lowercase();
+            if let Some(&(g, other)) = open.get(&key) {
+                if other != side {
+                    groups[g].push(i);
+                    open.remove(&key);
+                    continue;
+                }
+            }
+            open.insert(key, (groups.len(), side));
+        }
+        groups.push(vec![i]);
+    }
+    // The muscles left alone, two by two in order.
+    let mut out: Vec<Vec<usize>> = Vec::with_capacity(groups.len());
+    let mut filling: Option<usize> = None;
+    for g in groups {
+        if g.len() > 1 {
+            out.push(g);
+            continue;
+        }
+        match filling {
+            Some(k) if out[k].len() < MUSCLES_PER_PANEL => out[k].extend(g),
+            _ => {
+                filling = Some(out.len());
+                out.push(g);
+            }
+        }
+    }
+    out
+}
+
+/// Pin `series` to `[lo, hi]` when it leaves that range by more than [`OFF_SCALE_TOL`]:
+/// every value beyond is drawn on the edge, and the label gives the series' extremes.
+pub(crate) fn pin_to_range(series: &mut Series, (lo, hi): (f64, f64)) {
+    let finite = || series.points.iter().map(|p| p.1).filter(|y| y.is_finite());
+    let (min, max) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    let tol = OFF_SCALE_TOL * (hi - lo);
+    if min >= lo - tol && max <= hi + tol {
+        return;
+    }
+    for p in series.points.iter_mut() {
+        if p.1.is_finite() {
+            p.1 = p.1.clamp(lo, hi);
+        }
+    }
+    series.label = format!("{} (off scale: {} to {})", series.label, fmt_extreme(min), fmt_extreme(max));
+}
+
+/// An extreme for a legend: three significant digits.
+fn fmt_extreme(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    if v.abs() < 1e-3 {
+        return format!("{v:.2e}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
 }
 
 /// The panels of [`muscle_figure_with_limits`].
@@ -61,39 +219,86 @@ fn muscle_panels(
     runs: &[(&str, &Trace)],
     f: impl Fn(&crate::sim::StepRecord, usize) -> f64 + Copy,
     limits: &[f64],
+    range: Option<(f64, f64)>,
 ) -> Vec<Panel> {
     let names = &runs[0].1.muscle_names;
     let (t0, t1) = time_span(runs);
-    names
-        .chunks(MUSCLES_PER_PANEL)
-        .enumerate()
-        .map(|(c, chunk)| {
+    muscle_groups(names)
+        .into_iter()
+        .map(|group| {
             let mut ss = Vec::new();
             let limit_line =
                 |label: String, lim: f64| Series { label, points: vec![(t0, lim), (t1, lim)], style: LineStyle::Limit };
             // The panel's limits: one grey line when they are all equal, else one per muscle
             // in its colour (a limit line takes the colour of the series before it).
-            let first = c * MUSCLES_PER_PANEL;
             let lims: Vec<f64> =
-                (first..first + chunk.len()).filter_map(|i| limits.get(i).copied()).filter(|l| l.is_finite()).collect();
-            let shared = lims.len() == chunk.len() && lims.windows(2).all(|w| w[0] == w[1]);
+                group.iter().filter_map(|&i| limits.get(i).copied()).filter(|l| l.is_finite()).collect();
+            let shared = lims.len() == group.len() && lims.windows(2).all(|w| w[0] == w[1]);
             if let (true, Some(&lim)) = (shared, lims.first()) {
                 ss.push(limit_line(format!("a_max = {lim}"), lim));
             }
-            for (k, name) in chunk.iter().enumerate() {
-                let i = first + k;
+            for &i in &group {
+                let name = &names[i];
                 for (ri, (label, tr)) in runs.iter().enumerate() {
                     let l = if runs.len() == 1 { name.clone() } else { format!("{name} ({label})") };
                     let style = if ri == 0 { LineStyle::Solid } else { LineStyle::Dashed };
-                    ss.push(series(tr, l, style, move |r| f(r, i)));
+                    let mut line = series(tr, l, style, move |r| f(r, i));
+                    if let Some(range) = range {
+                        pin_to_range(&mut line, range);
+                    }
+                    ss.push(line);
                 }
                 if let Some(&lim) = limits.get(i).filter(|l| l.is_finite() && !shared) {
                     ss.push(limit_line(format!("{name} a_max = {lim}"), lim));
                 }
             }
-            Panel { title: chunk.join(" and "), y_label: y_label.to_string(), series: ss, log_y: false }
+            let title: Vec<&str> = group.iter().map(|&i| names[i].as_str()).collect();
+            Panel { title: title.join(" and "), y_label: y_label.to_string(), series: ss, log_y: false }
         })
         .collect()
+}
+
+/// Panels of the actuators' values over time, [`ACTUATORS_PER_PANEL`] lines to a panel:
+/// `groups` pairs a panel title and unit with the actuators' `(name, values over time)`.
+fn actuator_panels(groups: Vec<(String, String, Vec<Series>)>) -> Vec<Panel> {
+    let mut panels = Vec::new();
+    for (title, unit, lines) in groups {
+        // As many panels as the cap needs, the lines shared evenly between them.
+        let parts = lines.len().div_ceil(ACTUATORS_PER_PANEL);
+        let per = lines.len().div_ceil(parts.max(1));
+        let mut lines = lines.into_iter();
+        for k in 0..parts {
+            let chunk: Vec<Series> = lines.by_ref().take(per).collect();
+            let title = if parts > 1 { format!("{title} ({} of {parts})", k + 1) } else { title.clone() };
+            panels.push(Panel { title, y_label: unit.clone(), series: chunk, log_y: false });
+        }
+    }
+    panels
+}
+
+/// The actuators of a run (the trace's `actuator_<name>_<unit>` columns): their forces, one
+/// panel group per unit (N, N·m).
+fn run_actuator_panels(trace: &Trace) -> Vec<Panel> {
+    let k = trace.actuator_columns.len() / 2;
+    let units = [("_n", "Actuator forces", "force (N)"), ("_nm", "Actuator moments", "moment (N·m)")];
+    let groups = units
+        .iter()
+        .map(|(suffix, title, unit)| {
+            let lines: Vec<Series> = trace.actuator_columns[..k]
+                .iter()
+                .enumerate()
+                .filter_map(|(j, c)| {
+                    let name = c.strip_prefix("actuator_")?.strip_suffix(suffix)?;
+                    Some(series(trace, name.to_string(), LineStyle::Solid, move |r| {
+                        r.actuator_force.get(j).copied().unwrap_or(f64::NAN)
+                    }))
+                })
+                .collect();
+            (title.to_string(), unit.to_string(), lines)
+        })
+        .filter(|g| !g.2.is_empty())
+        .collect();
+    actuator_panels(groups)
 }
 
 /// First and last recorded time over all runs (0..1 when there are none).
@@ -130,7 +335,7 @@ pub fn run_figures(
         }
         so
     });
-    type Job<'a> = Box<dyn Fn() -> Result<PathBuf, PlotError> + Send + Sync + 'a>;
+    type Job<'a> = Box<dyn Fn() -> Result<Vec<PathBuf>, PlotError> + Send + Sync + 'a>;
     let mut jobs: Vec<Job> = Vec::new();
     jobs.push(Box::new(move || {
         let panels: Vec<Panel> = trace
@@ -158,7 +363,7 @@ pub fn run_figures(
             .collect();
         let p = dir.join("tracking.png");
         line_panels(&p, &format!("Position tracking ({tag})"), "time (s)", &panels, 1)?;
-        Ok(p)
+        Ok(vec![p])
     }));
     jobs.push(Box::new(move || {
         let panels = vec![
@@ -180,25 +385,32 @@ pub fn run_figures(
         ];
         let p = dir.join("lyapunov.png");
         line_panels(&p, &format!("Lyapunov function and its derivative ({tag})"), "time (s)", &panels, 1)?;
-        Ok(p)
+        Ok(vec![p])
     }));
     type Quantity = fn(&crate::sim::StepRecord, usize) -> f64;
-    let figures: [(&str, &str, &str, Quantity, &[f64]); 3] = [
-        ("rates.png", "CE shortening rates u (the paper's 'activations')", "u (m/s)", |r, i| r.u[i], &[]),
-        ("forces.png", "Muscle forces", "force (N)", |r, i| r.phi[i], &[]),
+    type Figure<'a> = (&'a str, &'a str, &'a str, Quantity, &'a [f64], Option<(f64, f64)>);
+    let figures: [Figure; 3] = [
+        ("rates.png", "CE shortening rates u (the paper's 'activations')", "u (m/s)", |r, i| r.u[i], &[], None),
+        ("forces.png", "Muscle forces", "force (N)", |r, i| r.phi[i], &[], None),
         (
             "activations.png",
             "Estimated neural activations a (dashed: a_max)",
             "activation",
             |r, i| r.activation[i],
             a_max,
+            Some(ACTIVATION_RANGE),
         ),
     ];
-    for (file, title, unit, f, limits) in figures {
+    for (file, title, unit, f, limits, range) in figures {
         jobs.push(Box::new(move || {
             let p = dir.join(file);
-            muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &[(resolver, trace)], f, limits)?;
-            Ok(p)
+            muscle_figure_with_limits(&p, &format!("{title} ({tag})"), unit, &[(resolver, trace)], f, limits, range)
+        }));
+    }
+    if !trace.actuator_columns.is_empty() {
+        jobs.push(Box::new(move || {
+            let p = dir.join("actuators.png");
+            paged_line_panels(&p, &format!("Residual and reserve actuators ({tag})"), &run_actuator_panels(trace))
         }));
     }
     if let Some(so) = &so_trace {
@@ -207,15 +419,14 @@ pub fn run_figures(
             let runs = [(resolver, trace), ("static optimisation", so)];
             let title =
                 format!("Activations (solid) against static optimisation's at the same states (dashed) ({tag})");
-            muscle_figure_with_limits(&p, &title, "activation", &runs, |r, i| r.activation[i], &[])?;
-            Ok(p)
+            muscle_figure(&p, &title, "activation", &runs, |r, i| r.activation[i], Some(ACTIVATION_RANGE))
         }));
     }
     if !trace.load_columns.is_empty() {
         jobs.push(Box::new(move || {
             let p = dir.join("loads.png");
             load_figure(&p, &format!("External loads ({tag})"), trace)?;
-            Ok(p)
+            Ok(vec![p])
         }));
     }
     #[cfg(feature = "parallel")]
@@ -225,7 +436,11 @@ pub fn run_figures(
     };
     #[cfg(not(feature = "parallel"))]
     let done: Vec<_> = jobs.iter().map(|job| job()).collect();
-    done.into_iter().collect()
+    let mut files = Vec::new();
+    for d in done {
+        files.extend(d?);
+    }
+    Ok(files)
 }
 
 /// `loads.png`: the machine's generalized forces per coordinate, the power it delivers and,
@@ -260,7 +475,8 @@ pub(crate) fn load_figure(path: &Path, title: &str, trace: &Trace) -> Result<(),
     line_panels(path, title, "time (s)", &panels, 1)
 }
 
-/// The figure of activations over time (muscles in pairs), written to `path`.
+/// The figure of activations over time (muscles in pairs, `muscle_groups`, then the
+/// actuators' controls), written to `path` and, for many muscles, further pages.
 pub fn static_opt_figure(
     path: &Path,
     title: &str,
@@ -269,15 +485,56 @@ pub fn static_opt_figure(
     static_opt_figure_split(path, title, so, None, || Ok::<(), ()>(())).1
 }
 
-/// The buffers of [`static_opt_figure_split`]'s figure for `muscles` muscles, made ahead of
-/// time ([`Canvas::for_panels`]).
-pub fn static_opt_canvas(muscles: usize) -> Canvas {
-    Canvas::for_panels(muscles.div_ceil(MUSCLES_PER_PANEL), GRID_COLUMNS)
+/// The panels of the static-optimisation figure: the muscles' activations (pinned to
+/// [`ACTIVATION_RANGE`]), then the actuators' controls `f / F_opt`.
+fn static_opt_panels(so: &crate::static_opt::along::MotionStaticOpt) -> Vec<Panel> {
+    let trace =
+        crate::run::compare::ActivationTable::from_static_opt(so).to_trace(&so.coordinate_names, &so.muscle_names);
+    let mut panels =
+        muscle_panels("activation", &[("static_opt", &trace)], |r, i| r.activation[i], &[], Some(ACTIVATION_RANGE));
+    // On the muscles' time base (from the first frame), frame by frame.
+    let (k, t0) = (stride(so.time.len()), so.time.first().copied().unwrap_or(0.0));
+    let lines: Vec<Series> = so
+        .actuator_names
+        .iter()
+        .enumerate()
+        .map(|(j, name)| Series {
+            label: name.clone(),
+            points: so
+                .time
+                .iter()
+                .zip(&so.actuator_control)
+                .step_by(k)
+                .map(|(t, x)| (t - t0, x.get(j).copied().unwrap_or(f64::NAN)))
+                .collect(),
+            style: LineStyle::Solid,
+        })
+        .collect();
+    if !lines.is_empty() {
+        panels.extend(actuator_panels(vec![(
+            "Actuator controls".to_string(),
+            "control (f / F_opt)".to_string(),
+            lines,
+        )]));
+    }
+    panels
 }
 
-/// [`static_opt_figure`] drawn by two threads, with `beside` run first on the calling
-/// thread (`line_panels_split`: no figure is written when `beside` fails); the same
-/// pixels. Returns `beside`'s result and the figure's.
+/// The number of panels on the first page of [`static_opt_figure`] for a model with
+/// `muscles` (names) and `actuators`.
+fn static_opt_first_page(muscles: &[String], actuators: usize) -> usize {
+    (muscle_groups(muscles).len() + actuators.div_ceil(ACTUATORS_PER_PANEL)).min(PANELS_PER_PAGE)
+}
+
+/// The buffers of [`static_opt_figure_split`]'s first page for a model with `muscles`
+/// (names) and `actuators`, made ahead of time ([`Canvas::for_panels`]).
+pub fn static_opt_canvas(muscles: &[String], actuators: usize) -> Canvas {
+    Canvas::for_panels(static_opt_first_page(muscles, actuators), GRID_COLUMNS)
+}
+
+/// [`static_opt_figure`] with its first page drawn by two threads, with `beside` run first on
+/// the calling thread (`line_panels_split`: no figure is written when `beside` fails); the
+/// same pixels. Further pages are drawn after. Returns `beside`'s result and the figure's.
 pub fn static_opt_figure_split<T, E>(
     path: &Path,
     title: &str,
@@ -285,14 +542,104 @@ pub fn static_opt_figure_split<T, E>(
     canvas: Option<Canvas>,
     beside: impl FnOnce() -> Result<T, E>,
 ) -> (Result<T, E>, crate::Result<()>) {
-    let trace =
-        crate::run::compare::ActivationTable::from_static_opt(so).to_trace(&so.coordinate_names, &so.muscle_names);
-    let panels = muscle_panels("activation", &[("static_opt", &trace)], |r, i| r.activation[i], &[]);
-    let (done, drawn) = line_panels_split(path, title, "time (s)", &panels, GRID_COLUMNS, canvas, beside);
+    let panels = static_opt_panels(so);
+    let pages = panels.len().div_ceil(PANELS_PER_PAGE).max(1);
+    let first = &panels[..panels.len().min(PANELS_PER_PAGE)];
+    let (done, mut drawn) =
+        line_panels_split(path, &page_title(title, 0, pages), "time (s)", first, GRID_COLUMNS, canvas, beside);
+    if done.is_ok() && drawn.is_ok() && pages > 1 {
+        drawn = write_pages(path, title, &panels, 1).map(|_| ());
+    }
     let drawn = drawn.map_err(|e| crate::SinewError::Io {
         path: e.path.clone(),
         action: "plot",
         source: std::io::Error::other(e.reason),
     });
     (done, drawn)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn named(groups: Vec<Vec<usize>>, n: &[String]) -> Vec<Vec<String>> {
+        groups.into_iter().map(|g| g.into_iter().map(|i| n[i].clone()).collect()).collect()
+    }
+
+    #[test]
+    fn muscles_on_both_sides_are_drawn_with_their_namesake() {
+        // gait10dof18musc's order: the right leg's nine, then the left leg's.
+        let stems =
+            ["hamstrings", "bifemsh", "glut_max", "iliopsoas", "rect_fem", "vasti", "gastroc", "soleus", "tib_ant"];
+        let n: Vec<String> = ["_r", "_l"].iter().flat_map(|s| stems.iter().map(move |m| format!("{m}{s}"))).collect();
+        let g = named(muscle_groups(&n), &n);
+        assert_eq!(g.len(), 9);
+        for (panel, stem) in g.iter().zip(stems) {
+            assert_eq!(panel, &vec![format!("{stem}_r"), format!("{stem}_l")]);
+        }
+        // Prefixes and capitals name a side too; the sides may come in any order.
+        let n = names(&["R_soleus", "l_gastroc", "L_soleus", "r_gastroc"]);
+        assert_eq!(
+            named(muscle_groups(&n), &n),
+            vec![names(&["R_soleus", "L_soleus"]), names(&["l_gastroc", "r_gastroc"])]
+        );
+    }
+
+    #[test]
+    fn muscles_without_a_namesake_pair_up_in_file_order() {
+        // arm26: no sides, the paper's pairs in file order.
+        let n = names(&["TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA"]);
+        assert_eq!(
+            named(muscle_groups(&n), &n),
+            vec![names(&["TRIlong", "TRIlat"]), names(&["TRImed", "BIClong"]), names(&["BICshort", "BRA"])]
+        );
+        // A one-legged model (leg6dof9musc's `_r` only), and a lone muscle among pairs.
+        let n = names(&["hamstrings_r", "bifemsh_r", "glut_max_r", "soleus_r", "soleus_l", "lumbar"]);
+        assert_eq!(
+            named(muscle_groups(&n), &n),
+            vec![
+                names(&["hamstrings_r", "bifemsh_r"]),
+                names(&["glut_max_r", "lumbar"]),
+                names(&["soleus_r", "soleus_l"])
+            ]
+        );
+        // "bar_" and "a_r_b" are not sides.
+        assert_eq!(side_stem("bar_"), None);
+        assert_eq!(side_stem("sar_t"), None);
+        assert_eq!(side_stem("x_r"), Some(("x", Side::Right)));
+    }
+
+    #[test]
+    fn off_scale_activations_are_pinned_and_their_extremes_named() {
+        let line = |ys: &[f64]| Series {
+            label: "m".into(),
+            points: ys.iter().enumerate().map(|(k, y)| (k as f64, *y)).collect(),
+            style: LineStyle::Solid,
+        };
+        // Round-off past the range is left alone.
+        let mut s = line(&[-1e-6, 0.5, 1.0 + 1e-6]);
+        pin_to_range(&mut s, ACTIVATION_RANGE);
+        assert_eq!(s.label, "m");
+        assert_eq!(s.points[0].1, -1e-6);
+        // A pseudoinverse's 11.8 is drawn on the edge, and the legend says how far it went.
+        let mut s = line(&[-0.25, 0.5, 11.8, f64::NAN]);
+        pin_to_range(&mut s, ACTIVATION_RANGE);
+        let ys: Vec<f64> = s.points.iter().map(|p| p.1).collect();
+        assert_eq!(&ys[..3], &[0.0, 0.5, 1.0]);
+        assert!(ys[3].is_nan());
+        assert_eq!(s.label, "m (off scale: -0.250 to 11.8)");
+    }
+
+    #[test]
+    fn pages_after_the_first_are_numbered() {
+        let p = Path::new("/x/activations.png");
+        assert_eq!(page_path(p, 0), p);
+        assert_eq!(page_path(p, 1), Path::new("/x/activations_2.png"));
+        assert_eq!(page_title("T", 2, 4), "T (page 3 of 4)");
+        assert_eq!(page_title("T", 0, 1), "T");
+    }
 }

@@ -170,3 +170,79 @@ fn the_comparison_header_rounds_the_target_as_the_start() {
         assert!(decimals <= 2, "{header}");
     }
 }
+
+/// Width and height of a PNG file (its IHDR chunk).
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(b.starts_with(b"\x89PNG\r\n\x1a\n") && &b[12..16] == b"IHDR", "{}: not a PNG", path.display());
+    let be = |k: usize| u32::from_be_bytes([b[k], b[k + 1], b[k + 2], b[k + 3]]);
+    (be(16), be(20))
+}
+
+#[test]
+fn a_92_muscle_static_opt_figure_comes_in_pages_with_its_actuators() {
+    // Item 8: gait2392's 92 muscles were one 1200 × 8094 px figure. Now the 46 right/left
+    // pairs and the residuals' panel make four pages of at most twelve panels.
+    let dir = tmp_dir("so-pages");
+    let out = sinew(&[
+        "static-opt",
+        &data("gait2392/subject01_simbody_adjusted.osim"),
+        "--motion",
+        &data("gait2392/subject01_walk1_Kinematics.sto"),
+        "--lowpass-hz",
+        "6",
+        "--t-start",
+        "0.6",
+        "--t-end",
+        "0.7",
+        "--external-loads",
+        &data("gait2392/foot_floor_loads.xml"),
+        "--actuators",
+        &data("gait2392/gait2392_SO_weak_Residual_Actuators.xml"),
+        "--metabolics",
+        "none",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let page = |k: usize| {
+        let suffix = if k == 1 { String::new() } else { format!("_{k}") };
+        dir.join(format!("static_optimization_activation{suffix}.png"))
+    };
+    for k in 1..=4 {
+        let (w, h) = png_size(&page(k));
+        assert_eq!(w, 1200, "page {k}");
+        assert!(h <= 2400, "page {k} is {h} px tall");
+    }
+    assert!(!page(5).exists(), "a fifth page");
+}
+
+#[test]
+fn a_walks_run_draws_its_residuals_and_reserves() {
+    // Item 8: the actuators were not drawn. A short window of gait10dof18musc's walk.
+    let dir = tmp_dir("walk-actuators");
+    let out = sinew(&[
+        "simulate",
+        &data("gait10dof18musc/subject01.osim"),
+        "--motion",
+        &data("gait10dof18musc/subject_adjusted_Kinematics_q.sto"),
+        "--external-loads",
+        &data("gait10dof18musc/subject01_walk_grf.xml"),
+        "--actuators",
+        &data("gait10dof18musc/gait10dof_Reserve_Actuators.xml"),
+        "--t-start",
+        "0.6",
+        "--t-end",
+        "0.7",
+        "--metabolics",
+        "none",
+        "-q",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let (w, h) = png_size(&dir.join("actuators.png"));
+    // Two panels side by side: the residual forces (N) and the moments (N·m).
+    assert!(w == 1200 && h < 600, "{w} × {h}");
+}

@@ -40,8 +40,9 @@ pub fn run(problem: &Path, a: StaticOptArgs) -> Result<Report> {
     // The figure's buffers are made (and the font parsed) on a thread while the frames are
     // solved.
     let canvas = (!no_plots).then(|| {
-        let muscles = p.model.muscles.len();
-        std::thread::spawn(move || sinew::output::figures::static_opt_canvas(muscles))
+        let muscles: Vec<String> = p.model.muscles.iter().map(|m| m.name.clone()).collect();
+        let actuators = p.actuators.items.len();
+        std::thread::spawn(move || sinew::output::figures::static_opt_canvas(&muscles, actuators))
     });
     let started = clock.elapsed().as_secs_f64();
     let requests = joint_reactions
