@@ -32,6 +32,13 @@ use serde::{Deserialize, Serialize};
 /// exact box's (the active-set back end returns an active bound exactly).
 const ON_PROVISIONAL_BOUND: f64 = 1e-6;
 
+/// The fraction of a box above its lower bound within which a solution makes the next
+/// evaluation's box exact at once (a solution that close is likely to meet a provisional
+/// bound next time, and a second solve costs more than the exact box). On the walk
+/// (gait10dof18musc, 0.6–1.9 s) 0.1 executes fewer instructions than 0.03 or 0.3, and fewer
+/// than the lower bound alone: qp 1.616 → 1.573 G, effort 1.914 → 1.805 G (callgrind).
+const NEAR_LOWER_BOUND: f64 = 0.1;
+
 /// The boxes of every unknown of a QP resolver (the muscles' physiological boxes, then the
 /// actuators'), with the muscles' activation floors left provisional where they would be the
 /// lower bound ([`rate_bounds_provisional`]) and made exact only for the muscles whose
@@ -44,9 +51,10 @@ pub(crate) struct QpBoxes {
     hi: Vec<f64>,
     /// Which muscle boxes are provisional.
     kinds: Vec<BoxKind>,
-    /// The muscles whose `u` was on its lower bound at the last solution: their boxes are
-    /// made exact at once (the lower bound stays met from one evaluation to the next, and a
-    /// provisional box there would cost a second solve). This saves work and changes no
+    /// The muscles whose `u` was on or near its lower bound at the last solution
+    /// ([`NEAR_LOWER_BOUND`]): their boxes are made exact at once (the lower bound stays met
+    /// from one evaluation to the next, and a provisional box there would cost a second
+    /// solve). This saves work and changes no
     /// result beyond round-off (the back end reaches the same solution by another path).
     eager: Vec<bool>,
 }
@@ -90,6 +98,14 @@ impl QpBoxes {
         !(u.get(i).is_some_and(|&ui| ui - lo > ON_PROVISIONAL_BOUND * scale))
     }
 
+    /// Whether `u` (of unknown `i`) is on its lower bound or within [`NEAR_LOWER_BOUND`] of
+    /// its box above it.
+    fn near_lower_bound(&self, i: usize, u: &[f64]) -> bool {
+        let (lo, hi) = (self.lo[i], self.hi[i]);
+        let near = NEAR_LOWER_BOUND * (hi - lo).max(0.0);
+        self.on_lower_bound(i, u) || u.get(i).is_some_and(|&ui| ui - lo <= near)
+    }
+
     /// Make exact ([`rate_bounds`]) the provisional box of every muscle whose `u` is on its
     /// lower bound; whether any was.
     fn refine_where_met(&mut self, p: &InnerProblem, u: &[f64]) -> bool {
@@ -124,7 +140,7 @@ impl QpBoxes {
             qp.solve_into(&problem, settings, sol);
             if !self.refine_where_met(p, sol.u.as_slice()) {
                 for i in 0..self.eager.len() {
-                    self.eager[i] = self.on_lower_bound(i, sol.u.as_slice());
+                    self.eager[i] = self.near_lower_bound(i, sol.u.as_slice());
                 }
                 return;
             }
