@@ -77,7 +77,7 @@ pub(crate) fn muscle_figure_with_limits(
 
 /// The file of page `k` (0-based) of a figure at `path`: `path` itself, then
 /// `<stem>_<k + 1>.<ext>`.
-pub(crate) fn page_path(path: &Path, k: usize) -> PathBuf {
+fn page_path(path: &Path, k: usize) -> PathBuf {
     if k == 0 {
         return path.to_path_buf();
     }
@@ -147,7 +147,7 @@ fn side_stem(name: &str) -> Option<(&str, Side)> {
 /// its namesake on the other side (`soleus_r` with `soleus_l`: one function, both legs),
 /// the rest two by two in file order (the paper's pairs on a one-sided model). Panels come
 /// in the order of their first muscle.
-pub(crate) fn muscle_groups(names: &[String]) -> Vec<Vec<usize>> {
+fn muscle_groups(names: &[String]) -> Vec<Vec<usize>> {
     let mut groups: Vec<Vec<usize>> = Vec::new();
     // Stem (lower case) → its panel, while that panel holds one side only.
     let mut open: std::collections::HashMap<String, (usize, Side)> = std::collections::HashMap::new();
@@ -186,7 +186,7 @@ pub(crate) fn muscle_groups(names: &[String]) -> Vec<Vec<usize>> {
 
 /// Pin `series` to `[lo, hi]` when it leaves that range by more than [`OFF_SCALE_TOL`]:
 /// every value beyond is drawn on the edge, and the label gives the series' extremes.
-pub(crate) fn pin_to_range(series: &mut Series, (lo, hi): (f64, f64)) {
+fn pin_to_range(series: &mut Series, (lo, hi): (f64, f64)) {
     let finite = || series.points.iter().map(|p| p.1).filter(|y| y.is_finite());
     let (min, max) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
     let tol = OFF_SCALE_TOL * (hi - lo);

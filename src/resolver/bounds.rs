@@ -65,6 +65,7 @@ pub const FLOOR_FORCE_TOL: f64 = 1e-9;
 
 /// The tension window's activation floor for one muscle: `G(u) = Φ(S + h(dL/dt + u)) −
 /// F_a(a_min, x − h u, u)`, increasing in `u` (module docs).
+#[derive(Clone, Copy)]
 struct Floor<'a> {
     hill: &'a HillMuscle,
     a_min: f64,
@@ -98,6 +99,7 @@ impl Floor<'_> {
 }
 
 /// Where the floor's root lies in `[lo, hi]`: the first steps of [`activation_floor_rate`].
+#[derive(Clone, Copy)]
 enum FloorStart {
     /// The root: `lo` when `G(lo) ≥ 0` (the floor does not bind), `+∞` when `G(hi) < 0`.
     Root(f64),
@@ -129,7 +131,8 @@ fn floor_start(fl: &Floor, lo: f64, hi: f64) -> FloorStart {
 }
 
 /// The least rate `u` in `[lo, hi]` at which the tension at the window's end is at least the
-/// force at activation `a_min` there: the root of the increasing `G` ([`Floor`]). `lo` when
+/// force at activation `a_min` there, from its bracket `start` ([`floor_start`]): the root of
+/// the increasing `G` ([`Floor`]). `lo` when
 /// `G(lo) ≥ 0` (the floor does not bind), `+∞` when `G(hi) < 0` (no rate in the box reaches
 /// it: the box collapses onto `hi` and the muscle is reported conflicting), otherwise a rate
 /// where `0 ≤ G ≤ FLOOR_FORCE_TOL F_max`.
@@ -141,8 +144,8 @@ fn floor_start(fl: &Floor, lo: f64, hi: f64) -> FloorStart {
 /// a rate with `0 ≤ G ≤ tol` is met: aiming at the middle of the accepted band lets the
 /// iterates reach it from either side (regula falsi approaches a root from one side, and the
 /// side of `G < 0` is not accepted).
-fn activation_floor_rate(fl: &Floor, lo: f64, hi: f64) -> f64 {
-    let (mut a, mut ga, mut b, mut gb, floor_b) = match floor_start(fl, lo, hi) {
+fn activation_floor_rate(fl: &Floor, start: FloorStart) -> f64 {
+    let (mut a, mut ga, mut b, mut gb, floor_b) = match start {
         FloorStart::Root(r) => return r,
         FloorStart::Bracket { a, ga, b, gb, floor_b } => (a, ga, b, gb, floor_b),
     };
@@ -250,19 +253,18 @@ fn rate_bounds_with(
     let s_lo = hill.tendon_length(if f_hi - f_lo > 4.0 * band { f_lo + band } else { f_lo });
     let s_hi = hill.tendon_length(if f_hi - f_lo > 4.0 * band { f_hi - band } else { f_hi });
     intersect(&mut b, (s_lo - s) / h - l_rate, (s_hi - s) / h - l_rate);
+    // A provisional floor: the bracket's end in the box, and what the exact floor needs (the
+    // floor, its bracket and the box before it).
     let mut provisional = None;
     if lim.a_min > 0.0 || !hill.is_slack_when_inactive() {
         let fl = Floor { hill, a_min: lim.a_min + lim.window_margin, s, x, l_rate, h };
-        let floor = if exact {
-            activation_floor_rate(&fl, b.lo, b.hi)
-        } else {
-            match floor_start(&fl, b.lo, b.hi) {
-                FloorStart::Root(r) => r,
-                FloorStart::Bracket { b: end, .. } => {
-                    provisional = Some(end);
-                    end
-                }
+        let start = floor_start(&fl, b.lo, b.hi);
+        let floor = match (exact, start) {
+            (false, FloorStart::Bracket { b: end, .. }) => {
+                provisional = Some((end, fl, start, b));
+                end
             }
+            _ => activation_floor_rate(&fl, start),
         };
         intersect(&mut b, floor, f64::INFINITY);
     }
@@ -271,13 +273,16 @@ fn rate_bounds_with(
         let hi_a = hill.rate_at_activation_given_z(phi, x, z, lim.a_max);
         let lo_a =
             if lim.a_min > 0.0 { hill.rate_at_activation_given_z(phi, x, z, lim.a_min) } else { f64::NEG_INFINITY };
-        if let Some(end) = provisional {
-            // Below the bracket's end the exact box may or may not conflict with the
-            // activation box, and above the tension window it conflicts either way.
+        if let Some((end, fl, start, before)) = provisional {
             if !(hi_a >= end && lo_a <= b.hi) {
-                return rate_bounds_with(hill, lim, s, phi, x, l_rate, h, true);
-            }
-            if lo_a >= end {
+                // Below the bracket's end the exact box may or may not conflict with the
+                // activation box, and above the tension window it conflicts either way: the
+                // exact floor decides.
+                b = before;
+                intersect(&mut b, activation_floor_rate(&fl, start), f64::INFINITY);
+                provisional = None;
+            } else if lo_a >= end {
+                // The activation bound is the lower bound either way.
                 provisional = None;
             }
         }

@@ -54,8 +54,8 @@ pub(crate) struct QpBoxes {
     /// The muscles whose `u` was on or near its lower bound at the last solution
     /// ([`NEAR_LOWER_BOUND`]): their boxes are made exact at once (the lower bound stays met
     /// from one evaluation to the next, and a provisional box there would cost a second
-    /// solve). This saves work and changes no
-    /// result beyond round-off (the back end reaches the same solution by another path).
+    /// solve). This saves work and changes no result beyond round-off (the back end reaches
+    /// the same solution by another path).
     eager: Vec<bool>,
 }
 

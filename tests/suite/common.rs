@@ -7,6 +7,32 @@ use sinew::math::SplitMix64;
 use sinew::Problem;
 use std::path::PathBuf;
 
+/// The inner problem of evaluation `ev` of `p`: muscles only, weights `w`, recruitment `c`,
+/// `limits`, look-ahead `h` (s), the default static-optimisation cost.
+pub fn inner<'a>(
+    p: &'a Problem,
+    ev: &'a sinew::sim::Evaluation,
+    w: &'a sinew::math::DVec,
+    c: &'a sinew::math::DVec,
+    limits: &'a [sinew::model::MuscleLimits],
+    h: f64,
+) -> sinew::resolver::InnerProblem<'a> {
+    sinew::resolver::InnerProblem {
+        model: &p.model,
+        b_s: &ev.b_s,
+        b: &ev.b,
+        muscles: &ev.muscles,
+        weights: w,
+        recruitment: c,
+        limits,
+        lookahead_s: h,
+        kinematics: &ev.model.kin,
+        torque: &ev.tau,
+        static_opt_cost: Default::default(),
+        actuators: None,
+    }
+}
+
 /// Path of a bundled problem file.
 pub fn problem_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("problems").join(name)

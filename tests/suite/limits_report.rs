@@ -195,7 +195,7 @@ fn the_qp_over_provisional_floors_solves_the_qp_over_the_exact_boxes() {
     // exact boxes: its KKT conditions hold there, including where the exact lower bound is
     // below the provisional one and active at the solution.
     use sinew::model::{CurveFamily, MuscleLimits};
-    use sinew::resolver::{rate_bounds, rate_bounds_provisional, BoxKind, InnerProblem, QpResolver, Resolver};
+    use sinew::resolver::{rate_bounds, rate_bounds_provisional, BoxKind, QpResolver, Resolver};
     for family in [CurveFamily::Thelen2003, CurveFamily::DeGroote2016, CurveFamily::Millard2012] {
         let p = arm26_in(family);
         let m = p.model.n_muscles();
@@ -217,20 +217,7 @@ fn the_qp_over_provisional_floors_solves_the_qp_over_the_exact_boxes() {
             let w = sinew::math::DVec::from_fn(m, |_, _| 0.5 + rng.uniform());
             let c = sinew::math::DVec::zeros(m);
             let h = 0.002 + 0.05 * rng.uniform();
-            let ip = InnerProblem {
-                model: &p.model,
-                b_s: &ev.b_s,
-                b: &ev.b,
-                muscles: &ev.muscles,
-                weights: &w,
-                recruitment: &c,
-                limits: &limits,
-                lookahead_s: h,
-                kinematics: &ev.model.kin,
-                torque: &ev.tau,
-                static_opt_cost: Default::default(),
-                actuators: None,
-            };
+            let ip = inner(&p, &ev, &w, &c, &limits, h);
             let st = &ev.muscles;
             let (mut lo, mut hi, mut lo_provisional) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
             for (i, mu) in p.model.muscles.iter().enumerate() {

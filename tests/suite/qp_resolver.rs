@@ -13,32 +13,8 @@ use sinew::resolver::{
     rate_bounds, InnerProblem, Pinv, PinvSettings, QpResolver, QpSettings, ResolveStatus, Resolver, ResolverKind,
 };
 use sinew::run::simulate::simulate;
-use sinew::sim::{Evaluation, Integrator};
+use sinew::sim::Integrator;
 use sinew::Problem;
-
-fn inner<'a>(
-    p: &'a Problem,
-    ev: &'a Evaluation,
-    w: &'a DVec,
-    c: &'a DVec,
-    limits: &'a [MuscleLimits],
-    h: f64,
-) -> InnerProblem<'a> {
-    InnerProblem {
-        model: &p.model,
-        b_s: &ev.b_s,
-        b: &ev.b,
-        muscles: &ev.muscles,
-        weights: w,
-        recruitment: c,
-        limits,
-        lookahead_s: h,
-        kinematics: &ev.model.kin,
-        torque: &ev.tau,
-        static_opt_cost: Default::default(),
-        actuators: None,
-    }
-}
 
 fn boxes(p: &Problem, ip: &InnerProblem) -> (Vec<f64>, Vec<f64>) {
     let st = ip.muscles;

@@ -10,7 +10,7 @@ use sinew::output::study::csv;
 use sinew::output::study::table;
 use sinew::qp::QpBackend;
 use sinew::qp::QpSettings as SolverSettings;
-use sinew::resolver::{InnerProblem, QpResolver, QpSettings, ResolveStatus, Resolver};
+use sinew::resolver::{QpResolver, QpSettings, ResolveStatus, Resolver};
 use sinew::run::study::{merge_parts, run_study, RunConfig, Study};
 use sinew::SinewError;
 use std::path::{Path, PathBuf};
@@ -192,20 +192,7 @@ fn raising_a_weight_never_raises_the_rate_and_recruitment_never_lowers_it() {
                 solver: SolverSettings { penalty: Some(1e6 * 20.0 / bf2), ..Default::default() },
             };
             let solve = |w: &DVec, c: &DVec| {
-                let ip = InnerProblem {
-                    model: &p.model,
-                    b_s: &ev.b_s,
-                    b: &ev.b,
-                    muscles: &ev.muscles,
-                    weights: w,
-                    recruitment: c,
-                    limits: &limits,
-                    lookahead_s: 0.002,
-                    kinematics: &ev.model.kin,
-                    torque: &ev.tau,
-                    static_opt_cost: Default::default(),
-                    actuators: None,
-                };
+                let ip = inner(&p, &ev, w, c, &limits, 0.002);
                 QpResolver::new(settings.clone()).resolve(&ip)
             };
             let i = trial % m;
