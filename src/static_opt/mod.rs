@@ -282,13 +282,14 @@ pub fn rigid_tendon_fibre(h: &HillMuscle, length_m: f64, length_rate_m_s: f64) -
             passive_force_n: 0.0,
         };
     }
-    let v = length_rate_m_s * h.cos_pennation(x);
+    let [fibre_length_m, cos, force_length, force_velocity, parallel_n] = h.fibre_at(x, length_rate_m_s);
+    let v = length_rate_m_s * cos;
     RigidTendonFibre {
-        fibre_length_m: h.fibre_length(x),
+        fibre_length_m,
         fibre_velocity_m_per_s: v,
-        force_length: h.force_length(x),
-        force_velocity: h.force_velocity(-length_rate_m_s, x),
-        passive_force_n: h.parallel_force(x) + h.fibre_damping() * v / h.v_max * h.f_max,
+        force_length,
+        force_velocity,
+        passive_force_n: parallel_n + h.fibre_damping() * v / h.v_max * h.f_max,
     }
 }
 

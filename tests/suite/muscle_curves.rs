@@ -61,3 +61,13 @@ fn every_bundled_muscle_has_consistent_curves() {
         }
     }
 }
+
+/// Thelen's toe constants are the bits the library's `exp`/`exp_m1` give for `k_toe` (the
+/// curves used to compute them at every evaluation; a different constant would move every
+/// Thelen tendon force).
+#[test]
+fn thelen_toe_constants_are_the_exponentials_of_k_toe() {
+    use sinew::model::curves::thelen2003::{EXPM1_K_TOE, EXP_K_TOE, K_TOE};
+    assert_eq!(EXP_K_TOE.to_bits(), K_TOE.exp().to_bits());
+    assert_eq!(EXPM1_K_TOE.to_bits(), K_TOE.exp_m1().to_bits());
+}

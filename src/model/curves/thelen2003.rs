@@ -45,6 +45,14 @@ use serde::{Deserialize, Serialize};
 pub const K_TOE: f64 = 3.0;
 /// Normalised tendon force at the end of the toe region `F_toe` (Thelen 2003 Eq. 3).
 pub const F_TOE: f64 = 0.33;
+
+/// `e^{k_toe}` (`k_toe` = [`K_TOE`] = 3), correctly rounded: the toe-strain formula's
+/// `e³`, a constant the curves would otherwise recompute at every evaluation
+/// (`K_TOE.exp()` gives these bits; tests/suite/muscle_curves.rs).
+pub const EXP_K_TOE: f64 = 20.085536923187668;
+/// `e^{k_toe} − 1`, correctly rounded: the toe region's normaliser (`K_TOE.exp_m1()`).
+pub const EXPM1_K_TOE: f64 = 19.085536923187668;
+
 /// Activation-independent part of the maximum-velocity scale `s(a) = 0.25 + 0.75 a`
 /// (Thelen 2003 Eq. 6; `Thelen2003Muscle::calcdlceN`).
 pub const VELOCITY_SCALE_BASE: f64 = 0.25;
@@ -135,7 +143,7 @@ impl Thelen2003 {
     /// `k_lin = 0.67/(ε₀ − ε_toe)`.
     fn toe(&self) -> (f64, f64) {
         let e0 = self.fmax_tendon_strain;
-        let e3 = K_TOE.exp();
+        let e3 = EXP_K_TOE;
         let e_toe = 99.0 * e0 * e3 / (166.0 * e3 - 67.0);
         (e_toe, (1.0 - F_TOE) / (e0 - e_toe))
     }
@@ -146,7 +154,7 @@ impl Thelen2003 {
         if strain > e_toe {
             k_lin * (strain - e_toe) + F_TOE
         } else if strain > 0.0 {
-            F_TOE / K_TOE.exp_m1() * (K_TOE * strain / e_toe).exp_m1()
+            F_TOE / EXPM1_K_TOE * (K_TOE * strain / e_toe).exp_m1()
         } else {
             0.0
         }
@@ -158,7 +166,7 @@ impl Thelen2003 {
         if strain > e_toe {
             k_lin
         } else if strain > 0.0 {
-            F_TOE / K_TOE.exp_m1() * (K_TOE / e_toe) * (K_TOE * strain / e_toe).exp()
+            F_TOE / EXPM1_K_TOE * (K_TOE / e_toe) * (K_TOE * strain / e_toe).exp()
         } else {
             0.0
         }
@@ -171,7 +179,7 @@ impl Thelen2003 {
         if force > F_TOE {
             e_toe + (force - F_TOE) / k_lin
         } else if force > 0.0 {
-            e_toe / K_TOE * (force * K_TOE.exp_m1() / F_TOE).ln_1p()
+            e_toe / K_TOE * (force * EXPM1_K_TOE / F_TOE).ln_1p()
         } else {
             0.0
         }

@@ -174,6 +174,20 @@ impl HillMuscle {
         }
     }
 
+    /// The fibre at contractile length `x` (m) lengthening along the line at `x_rate` (m/s),
+    /// each quantity computed once: `[L_M (m), cos α, f_L, f_V at u = −ẋ, F_PE (N)]`, the
+    /// values [`HillMuscle::fibre_length`], [`HillMuscle::cos_pennation`],
+    /// [`HillMuscle::force_length`], [`HillMuscle::force_velocity`] and
+    /// [`HillMuscle::parallel_force`] give one by one.
+    pub(crate) fn fibre_at(&self, x: f64, x_rate: f64) -> [f64; 5] {
+        match &self.curves {
+            Curves::Authors(c) => {
+                [x, 1.0, c.force_length(self, x), c.force_velocity(self, -x_rate), c.parallel_force(self, x)]
+            }
+            Curves::OpenSim(o) => o.fibre_at(self, x, x_rate),
+        }
+    }
+
     /// `cos α` of the fibre at contractile length `x` (1 without pennation).
     pub fn cos_pennation(&self, x: f64) -> f64 {
         match &self.curves {

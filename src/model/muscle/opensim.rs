@@ -282,6 +282,23 @@ impl OpenSimCurves {
         m.f_max * self.curves().passive_force_length(self.fibre(m, x).0)
     }
 
+    /// The rigid-tendon fibre at contractile length `x` (m) lengthening at `x_rate` (m/s):
+    /// `(L_M, cos α, f_L(l̃), f_V(ṽ), F_PE(l̃))` with `ṽ = ẋ cos α / V_max`, from one
+    /// `(l̃, cos α)` (each value as [`OpenSimCurves::fibre_length`], `force_length`,
+    /// `force_velocity` at `u = −ẋ` and `parallel_force` give it, to the bit).
+    pub(crate) fn fibre_at(&self, m: &HillMuscle, x: f64, x_rate: f64) -> [f64; 5] {
+        let l_m = self.fibre_length(m, x);
+        let (l, cos) = if l_m > 0.0 { (l_m / m.l_opt, (x / l_m).clamp(0.0, 1.0)) } else { (0.0, 1.0) };
+        let c = self.curves();
+        [
+            l_m,
+            cos,
+            c.active_force_length(l),
+            c.force_velocity(x_rate * cos / m.v_max),
+            m.f_max * c.passive_force_length(l),
+        ]
+    }
+
     /// `cos α` at contractile length `x`.
     pub fn cos_pennation(&self, m: &HillMuscle, x: f64) -> f64 {
         self.fibre(m, x).1
