@@ -243,9 +243,11 @@ fn rate_bounds_with(
     h: f64,
     exact: bool,
 ) -> (RateBox, BoxKind) {
+    // The fibre's f_L, cos α and F_PE at x, once for every bound below that is at x.
+    let demand = hill.active_demand(phi, x);
     let mut b = RateBox {
         lo: -lim.lengthening_max_per_l_opt * hill.l_opt,
-        hi: SHORTENING_MARGIN * hill.max_shortening_rate(x),
+        hi: SHORTENING_MARGIN * hill.max_shortening_rate_given(&demand),
         conflict: false,
     };
     let band = lim.window_margin * hill.f_max;
@@ -268,11 +270,10 @@ fn rate_bounds_with(
         };
         intersect(&mut b, floor, f64::INFINITY);
     }
-    let z = hill.normalised_active_force(phi, x);
-    if z > 0.0 {
-        let hi_a = hill.rate_at_activation_given_z(phi, x, z, lim.a_max);
+    if demand.z > 0.0 {
+        let hi_a = hill.rate_at_activation_given(&demand, x, lim.a_max);
         let lo_a =
-            if lim.a_min > 0.0 { hill.rate_at_activation_given_z(phi, x, z, lim.a_min) } else { f64::NEG_INFINITY };
+            if lim.a_min > 0.0 { hill.rate_at_activation_given(&demand, x, lim.a_min) } else { f64::NEG_INFINITY };
         if let Some((end, fl, start, before)) = provisional {
             if !(hi_a >= end && lo_a <= b.hi) {
                 // Below the bracket's end the exact box may or may not conflict with the

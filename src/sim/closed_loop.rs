@@ -255,8 +255,7 @@ impl ClosedLoop<'_> {
         let ms = &mut ev.muscles;
         for (i, mu) in model.muscles.iter().enumerate() {
             ms.s[i] = s[i];
-            ms.phi[i] = mu.hill.force(s[i]);
-            ms.phi_slope[i] = mu.hill.force_slope(s[i]);
+            (ms.phi[i], ms.phi_slope[i]) = mu.hill.force_and_slope(s[i]);
             ms.l_ce[i] = kin.length[i] - s[i];
             ms.length_rate[i] = kin.length_rate[i];
         }

@@ -180,3 +180,26 @@ fn problem_files_select_families_per_muscle() {
         "muscles[0].strain_at_f_max",
     );
 }
+
+/// The tendon force with its slope from one curve evaluation (the closed loop's; one
+/// inversion of Millard's curve) is, bit for bit, what `force` and `force_slope` give: every
+/// family, from slack to well past `F_max`.
+#[test]
+fn tendon_force_and_slope_together_equal_each_alone() {
+    let mut all = families();
+    all.push(HillMuscle {
+        f_max: 800.0,
+        l_opt: 0.09,
+        l_slack: 0.2,
+        v_max: 0.9,
+        curves: Curves::Authors(sinew::model::AuthorsCurves::default()),
+    });
+    for m in &all {
+        for k in 0..=120 {
+            let s = m.l_slack * (0.98 + 0.1 * k as f64 / 120.0);
+            let (f, df) = m.force_and_slope(s);
+            assert_eq!(f.to_bits(), m.force(s).to_bits(), "{:?} Φ at {s}", m.family());
+            assert_eq!(df.to_bits(), m.force_slope(s).to_bits(), "{:?} Φ′ at {s}", m.family());
+        }
+    }
+}

@@ -538,6 +538,12 @@ impl Millard2012 {
         self.tendon.slope(1.0 + strain)
     }
 
+    /// `(f̃_T(ε), df̃_T/dε)` from one inversion of the curve: the values of
+    /// [`Self::tendon_force`] and [`Self::tendon_force_slope`].
+    pub fn tendon_force_value_slope(&self, strain: f64) -> (f64, f64) {
+        self.tendon.value_slope(1.0 + strain)
+    }
+
     /// Inverse of [`Self::tendon_force`]: the strain at which the normalised tendon force is
     /// `force`, by Newton/bisection on the Bézier parameter (converged to machine precision);
     /// `0` (slack) for `force ≤ 0`.

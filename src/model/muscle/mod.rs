@@ -90,6 +90,17 @@ pub struct HillMuscle {
     pub curves: Curves,
 }
 
+/// What the activation bounds of one muscle state need of its fibre
+/// ([`HillMuscle::active_demand`]): the isometric-normalised active force `z`, the active
+/// force–length factor `f_L` and `cos α` at the state's contractile length.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ActiveDemand {
+    /// `z = (Φ/cos α − F_PE)/(F_max f_L)`.
+    pub(crate) z: f64,
+    f_l: f64,
+    cos: f64,
+}
+
 impl HillMuscle {
     /// The family.
     pub fn family(&self) -> CurveFamily {
@@ -125,6 +136,15 @@ impl HillMuscle {
         match &self.curves {
             Curves::Authors(c) => c.tendon_force_slope(self, s),
             Curves::OpenSim(o) => o.tendon_force_slope(self, s),
+        }
+    }
+
+    /// `(Φ(S), Φ′(S))` (N, N/m): [`HillMuscle::force`] and [`HillMuscle::force_slope`] at
+    /// tendon length `s` (m) together (one curve inversion for Millard's tendon).
+    pub fn force_and_slope(&self, s: f64) -> (f64, f64) {
+        match &self.curves {
+            Curves::Authors(c) => (c.tendon_force(self, s), c.tendon_force_slope(self, s)),
+            Curves::OpenSim(o) => o.tendon_force_and_slope(self, s),
         }
     }
 
@@ -238,7 +258,18 @@ impl HillMuscle {
     /// The isometric-normalised force `z = (Φ/cos α − F_PE)/(F_max f_L)` at contractile
     /// length `x`, so that `a = z / f_V(u)`.
     pub fn normalised_active_force(&self, phi: f64, x: f64) -> f64 {
-        (phi / self.cos_pennation(x) - self.parallel_force(x)) / (self.f_max * self.force_length(x))
+        self.active_demand(phi, x).z
+    }
+
+    /// The fibre's share of tendon force `phi` (N) at contractile length `x` (m), computed
+    /// once for the several activation bounds at that state (the rate bounds): `z` as
+    /// [`HillMuscle::normalised_active_force`], with the `f_L` and `cos α` it was made of.
+    pub(crate) fn active_demand(&self, phi: f64, x: f64) -> ActiveDemand {
+        let (f_l, cos, f_pe) = match &self.curves {
+            Curves::Authors(c) => (c.force_length(self, x), 1.0, c.parallel_force(self, x)),
+            Curves::OpenSim(o) => o.fibre_forces(self, x),
+        };
+        ActiveDemand { z: (phi / cos - f_pe) / (self.f_max * f_l), f_l, cos }
     }
 
     /// The activation needed to produce tendon force `phi` (N) at contractile length `x` (m)
@@ -266,13 +297,22 @@ impl HillMuscle {
         }
     }
 
-    /// [`HillMuscle::rate_at_activation`] for a caller that already holds
-    /// `z` = [`HillMuscle::normalised_active_force`]`(phi, x)` (the rate bounds need both):
-    /// the same value, without computing `z` again for `authors` (`g⁻¹(z/a)`).
-    pub(crate) fn rate_at_activation_given_z(&self, phi: f64, x: f64, z: f64, a: f64) -> f64 {
+    /// [`HillMuscle::rate_at_activation`] from the state's [`ActiveDemand`] at contractile
+    /// length `x` (the rate bounds need it at two activations): the same value, without
+    /// evaluating the force–length curves again.
+    pub(crate) fn rate_at_activation_given(&self, d: &ActiveDemand, x: f64, a: f64) -> f64 {
         match &self.curves {
-            Curves::Authors(_) => self.force_velocity_inverse(z / a, x),
-            Curves::OpenSim(o) => o.rate_at_activation(self, phi, x, a),
+            Curves::Authors(_) => self.force_velocity_inverse(d.z / a, x),
+            Curves::OpenSim(o) => o.rate_at_activation_from(self, d.z, d.f_l, d.cos, a),
+        }
+    }
+
+    /// [`HillMuscle::max_shortening_rate`] from the `cos α` of an [`ActiveDemand`] at the same
+    /// contractile length.
+    pub(crate) fn max_shortening_rate_given(&self, d: &ActiveDemand) -> f64 {
+        match &self.curves {
+            Curves::Authors(_) => self.v_max,
+            Curves::OpenSim(_) => self.v_max / d.cos,
         }
     }
 
@@ -310,5 +350,66 @@ impl HillMuscle {
     /// at the same strain).
     pub fn with_capacity(&self, s: f64) -> HillMuscle {
         HillMuscle { f_max: self.f_max * s, ..self.clone() }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::curves::{DeGroote2016, Thelen2003};
+
+    /// One muscle of each family (authors with its parallel element, OpenSim's pennated).
+    fn muscles() -> Vec<HillMuscle> {
+        let opensim = |family, deg: f64| HillMuscle {
+            f_max: 1000.0,
+            l_opt: 0.1,
+            l_slack: 0.12,
+            v_max: 1.0,
+            curves: Curves::OpenSim(OpenSimCurves { family, pennation_rad: deg.to_radians() }),
+        };
+        vec![
+            HillMuscle {
+                f_max: 800.0,
+                l_opt: 0.09,
+                l_slack: 0.05,
+                v_max: 0.9,
+                curves: Curves::Authors(AuthorsCurves {
+                    parallel: Some(ParallelElement::default()),
+                    ..AuthorsCurves::default()
+                }),
+            },
+            opensim(OpenSimFamily::Thelen2003(Thelen2003::default()), 22.0),
+            opensim(OpenSimFamily::DeGroote2016(DeGroote2016 { fiber_damping: 0.05, ..DeGroote2016::default() }), 15.0),
+            opensim(OpenSimFamily::Millard2012(Box::default()), 27.0),
+        ]
+    }
+
+    /// The rate bounds' and the metabolics' fused accessors give, bit for bit, what the
+    /// one-quantity methods give (they are an evaluation order, not another formula).
+    #[test]
+    fn fused_fibre_accessors_equal_the_single_quantities() {
+        let bits = |v: f64| v.to_bits();
+        for m in muscles() {
+            for k in 0..=40 {
+                let x = m.l_opt * (0.3 + 1.4 * k as f64 / 40.0);
+                for phi in [0.0, 0.3 * m.f_max, 0.9 * m.f_max] {
+                    let d = m.active_demand(phi, x);
+                    assert_eq!(bits(d.z), bits(m.normalised_active_force(phi, x)));
+                    assert_eq!(bits(m.max_shortening_rate_given(&d)), bits(m.max_shortening_rate(x)));
+                    for a in [0.02, 0.5, 1.0] {
+                        let (fused, alone) = (m.rate_at_activation_given(&d, x, a), m.rate_at_activation(phi, x, a));
+                        assert!(bits(fused) == bits(alone) || fused.is_nan() && alone.is_nan(), "{x} {phi} {a}");
+                    }
+                }
+                for x_rate in [-0.5 * m.v_max, 0.0, 0.2 * m.v_max] {
+                    let [l_m, cos, f_l, f_v, f_pe] = m.fibre_at(x, x_rate);
+                    assert_eq!(bits(l_m), bits(m.fibre_length(x)));
+                    assert_eq!(bits(cos), bits(m.cos_pennation(x)));
+                    assert_eq!(bits(f_l), bits(m.force_length(x)));
+                    assert_eq!(bits(f_v), bits(m.force_velocity(-x_rate, x)));
+                    assert_eq!(bits(f_pe), bits(m.parallel_force(x)));
+                }
+            }
+        }
     }
 }

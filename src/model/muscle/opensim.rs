@@ -23,6 +23,11 @@ pub trait Family {
     fn tendon_force(&self, strain: f64) -> f64;
     /// `df̃_T/dε`.
     fn tendon_force_slope(&self, strain: f64) -> f64;
+    /// `(f̃_T(ε), df̃_T/dε)`, the values of the two methods above (a family whose curve is
+    /// inverted to be evaluated does the inversion once).
+    fn tendon_force_value_slope(&self, strain: f64) -> (f64, f64) {
+        (self.tendon_force(strain), self.tendon_force_slope(strain))
+    }
     /// `ε(f̃_T)`.
     fn tendon_strain(&self, force: f64) -> f64;
     /// `f_L(l̃)`.
@@ -174,6 +179,10 @@ impl Family for DeGroote2016 {
 impl Family for Millard2012 {
     forward_family!(Millard2012);
 
+    fn tendon_force_value_slope(&self, strain: f64) -> (f64, f64) {
+        Millard2012::tendon_force_value_slope(self, strain)
+    }
+
     /// The damped balance's root in one inversion of the force–velocity curve's combination
     /// (`Millard2012::damped_force_velocity_inverse`); the default's Newton iteration where
     /// the damping or the inputs are not finite positive numbers.
@@ -267,6 +276,13 @@ impl OpenSimCurves {
         m.f_max / m.l_slack * self.curves().tendon_force_slope(Self::strain(m, s))
     }
 
+    /// `(Φ(S), Φ′(S))` (N, N/m): the values of [`OpenSimCurves::tendon_force`] and
+    /// [`OpenSimCurves::tendon_force_slope`] from one curve evaluation.
+    pub fn tendon_force_and_slope(&self, m: &HillMuscle, s: f64) -> (f64, f64) {
+        let (f, df) = self.curves().tendon_force_value_slope(Self::strain(m, s));
+        (m.f_max * f, m.f_max / m.l_slack * df)
+    }
+
     /// `S = L_slack (1 + ε(Φ/F_max))` (m), `Φ` clamped at 0.
     pub fn tendon_length(&self, m: &HillMuscle, phi: f64) -> f64 {
         m.l_slack * (1.0 + self.curves().tendon_strain(phi.max(0.0) / m.f_max))
@@ -347,10 +363,21 @@ impl OpenSimCurves {
 
     /// The shortening rate along the line at which [`OpenSimCurves::activation`] equals `a`.
     pub fn rate_at_activation(&self, m: &HillMuscle, phi: f64, x: f64, a: f64) -> f64 {
+        let (f_l, cos, f_pe) = self.fibre_forces(m, x);
+        let z = (phi / cos - f_pe) / (m.f_max * f_l);
+        self.rate_at_activation_from(m, z, f_l, cos, a)
+    }
+
+    /// [`OpenSimCurves::rate_at_activation`] from the normalised active force `z`, `f_L` and
+    /// `cos α` of the state: `u = −V_max ṽ(z, a, f_L)/cos α`.
+    pub(crate) fn rate_at_activation_from(&self, m: &HillMuscle, z: f64, f_l: f64, cos: f64, a: f64) -> f64 {
+        -self.curves().velocity_at_activation(z, a, f_l) * m.v_max / cos
+    }
+
+    /// `(f_L(l̃), cos α, F_PE(l̃) (N))` at contractile length `x` (m), from one `(l̃, cos α)`.
+    pub(crate) fn fibre_forces(&self, m: &HillMuscle, x: f64) -> (f64, f64, f64) {
         let (l, cos) = self.fibre(m, x);
         let c = self.curves();
-        let f_l = c.active_force_length(l);
-        let z = (phi / cos - m.f_max * c.passive_force_length(l)) / (m.f_max * f_l);
-        -c.velocity_at_activation(z, a, f_l) * m.v_max / cos
+        (c.active_force_length(l), cos, m.f_max * c.passive_force_length(l))
     }
 }
