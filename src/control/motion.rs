@@ -23,6 +23,7 @@
 //! the model's coordinates is the boundary's ([`crate::io::motion`]).
 
 use super::ReferenceSample;
+use crate::math::filter::TableGrid;
 use crate::math::{Lowpass, QuinticFit, QuinticSpline};
 use std::path::PathBuf;
 
@@ -75,28 +76,43 @@ impl Motion {
     pub fn new(samples: MotionSamples, lowpass: Option<Lowpass>, window: Option<(f64, f64)>) -> Motion {
         let MotionSamples { path, coordinates, time, q, ignored, in_degrees } = samples;
         let window = window.unwrap_or((time[0], time[time.len() - 1]));
-        let (grid, table, stride) = match &lowpass {
-            Some(f) => {
-                let median_step_s = median_step(&time);
-                let t = f.filter_table(&time, &q);
-                (t.time, t.columns, knot_stride(median_step_s, t.dt_s))
-            }
-            None => (time, q, 1),
-        };
-        let knots = knot_rows(grid.len(), stride);
-        let knot_times: Vec<f64> = knots.iter().map(|&r| grid[r]).collect();
         // Every coordinate's spline through the same knots: one factorisation for all.
-        let fit = QuinticFit::new(knot_times);
-        let splines: Vec<QuinticSpline> = table
-            .iter()
-            .map(|c| {
-                let y: Vec<f64> = knots.iter().map(|&r| c[r]).collect();
-                fit.spline(&y)
-            })
-            .collect();
+        let through_knots = |fit: &QuinticFit, knots: &[usize], c: &[f64]| {
+            let y: Vec<f64> = knots.iter().map(|&r| c[r]).collect();
+            fit.spline(&y)
+        };
+        let (grid, table, splines, stride) = match &lowpass {
+            Some(f) => {
+                // The knots' system is factored beside the resampling spline's, and each
+                // coordinate's knot spline fitted where its column was filtered.
+                let median_step_s = median_step(&time);
+                let (grid, (stride, knots, fit)) = TableGrid::with(&time, |grid_s, dt_s| {
+                    let stride = knot_stride(median_step_s, dt_s);
+                    let knots = knot_rows(grid_s.len(), stride);
+                    let fit = QuinticFit::new(knots.iter().map(|&r| grid_s[r]).collect());
+                    (stride, knots, fit)
+                });
+                let columns: Vec<&[f64]> = q.iter().map(Vec::as_slice).collect();
+                let filtered = f.filter_columns_then(&grid, &columns, |c| through_knots(&fit, &knots, c));
+                let (table, splines) = filtered.into_iter().unzip();
+                (grid.into_time(), table, splines, stride)
+            }
+            None => {
+                let knots = knot_rows(time.len(), 1);
+                let fit = QuinticFit::new(knots.iter().map(|&r| time[r]).collect());
+                let splines = q.iter().map(|c| through_knots(&fit, &knots, c)).collect();
+                (time, q, splines, 1)
+            }
+        };
+        // The frames and their samples: the table's rows `first ..= last`, kept in place.
         let (first, last) = (find_index(&grid, window.0), find_index(&grid, window.1));
-        let frames = grid[first..=last].to_vec();
-        let q = table.iter().map(|c| c[first..=last].to_vec()).collect();
+        let rows = |mut v: Vec<f64>| {
+            v.truncate(last + 1);
+            v.drain(..first);
+            v
+        };
+        let frames = rows(grid);
+        let q = table.into_iter().map(rows).collect();
         Motion { path, coordinates, time: frames, q, ignored, lowpass, in_degrees, window, splines, stride }
     }
 

@@ -27,6 +27,7 @@ use super::loads::LoadSpec;
 use super::osim::xml::{child, elements, name, path_of, text, Document};
 use super::table::{read_table, Table};
 use crate::error::{Result, SinewError};
+use crate::math::filter::TableGrid;
 use crate::math::Lowpass;
 use crate::model::loads::{DataFrame, ExternalForce, LoadKind, TimeSeries};
 use crate::model::Tree;
@@ -192,26 +193,42 @@ pub(crate) struct ExternalForceFields<'a> {
     pub lowpass_hz: Option<f64>,
 }
 
-/// The data tables read so far (two forces of one ExternalLoads share its file).
+/// The data tables read so far (two forces of one ExternalLoads share its file), each with
+/// the grid its columns are low-passed on, set up once.
 #[derive(Debug, Default)]
 pub(crate) struct DataTables {
     tables: Vec<Table>,
+    /// Per table, its filter grid once a force low-passed some of its columns.
+    grids: Vec<Option<TableGrid>>,
     /// Every file read, in order.
     pub files: Vec<PathBuf>,
 }
 
 impl DataTables {
-    /// The table at `path`, read once.
-    fn get(&mut self, path: &Path) -> Result<&Table> {
-        let k = match self.tables.iter().position(|t| t.path == path) {
-            Some(k) => k,
-            None => {
-                self.tables.push(read_table(path)?);
-                self.files.push(path.to_path_buf());
-                self.tables.len() - 1
+    /// The index of the table at `path`, read once.
+    fn index(&mut self, path: &Path) -> Result<usize> {
+        if let Some(k) = self.tables.iter().position(|t| t.path == path) {
+            return Ok(k);
+        }
+        self.tables.push(read_table(path)?);
+        self.grids.push(None);
+        self.files.push(path.to_path_buf());
+        Ok(self.tables.len() - 1)
+    }
+
+    /// Columns `cols` of table `k` as they are, or low-passed by `lowpass` on the table's grid
+    /// (one resampling set-up for all the columns of all the forces on the table), with
+    /// their times.
+    fn series(&mut self, k: usize, cols: &[usize], lowpass: Option<&Lowpass>) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let table = &self.tables[k];
+        match lowpass {
+            None => (table.time.clone(), cols.iter().map(|&c| table.columns[c].clone()).collect()),
+            Some(f) => {
+                let grid = self.grids[k].get_or_insert_with(|| TableGrid::new(&table.time));
+                let raw: Vec<&[f64]> = cols.iter().map(|&c| table.columns[c].as_slice()).collect();
+                (grid.time().to_vec(), f.filter_columns(grid, &raw))
             }
-        };
-        Ok(&self.tables[k])
+        }
     }
 }
 
@@ -249,18 +266,30 @@ pub(crate) fn validate_external_force(
     if pi.is_some() && fi.is_none() {
         return Err(site.err("point_identifier", "a point is given without a force"));
     }
-    let table = tables.get(&dir.join(spec.data_file))?;
+    let k = tables.index(&dir.join(spec.data_file))?;
+    let table = &tables.tables[k];
     check_covers(table, site, ctx)?;
     let lowpass = spec.lowpass_hz.map(Lowpass::new);
     if let Some(f) = &lowpass {
         f.validate_for(min_step(&table.time)).map_err(|e| e.in_file(site.path))?;
     }
-    let part = |field: &str, id: Option<&str>| -> Result<Option<Box<[TimeSeries; 3]>>> {
-        id.map(|id| columns(table, site, field, id, lowpass.as_ref())).transpose()
+    // Each part's three columns (the first part that selects the wrong number is the error),
+    // then all of them filtered together.
+    let parts = [("force_identifier", fi), ("point_identifier", pi), ("torque_identifier", ti)];
+    let mut hits: Vec<[usize; 3]> = Vec::with_capacity(parts.len());
+    for (field, id) in parts {
+        if let Some(id) = id {
+            hits.push(columns(table, site, field, id)?);
+        }
+    }
+    let (time, cols) = tables.series(k, hits.as_flattened(), lowpass.as_ref());
+    let mut series = cols.into_iter().map(|c| TimeSeries::new(time.clone(), c));
+    let mut part = |id: Option<&str>| -> Option<Box<[TimeSeries; 3]>> {
+        id.map(|_| Box::new(std::array::from_fn(|_| series.next().expect("three series per part"))))
     };
-    let force = part("force_identifier", fi)?;
-    let point = part("point_identifier", pi)?;
-    let torque = part("torque_identifier", ti)?;
+    let force = part(fi);
+    let point = part(pi);
+    let torque = part(ti);
     Ok(LoadKind::ExternalForce(Box::new(ExternalForce {
         body,
         force_frame,
@@ -299,41 +328,27 @@ fn check_covers(table: &Table, site: &SpecSite, ctx: &LoadContext) -> Result<()>
     Ok(())
 }
 
-/// The three columns whose labels start with `id`, in file order (OpenSim's prefix rule),
-/// as splines (after the optional low-pass).
-fn columns(
-    table: &Table,
-    site: &SpecSite,
-    field: &str,
-    id: &str,
-    lowpass: Option<&Lowpass>,
-) -> Result<Box<[TimeSeries; 3]>> {
+/// The three columns whose labels start with `id`, in file order (OpenSim's prefix rule).
+fn columns(table: &Table, site: &SpecSite, field: &str, id: &str) -> Result<[usize; 3]> {
     let hits: Vec<usize> = (0..table.labels.len()).filter(|k| table.labels[*k].starts_with(id)).collect();
-    if hits.len() != 3 {
-        let found = if hits.is_empty() {
-            "none".to_string()
-        } else {
-            hits.iter().map(|k| table.labels[*k].as_str()).collect::<Vec<_>>().join(", ")
-        };
-        return Err(site.err(
-            field,
-            format!(
-                "`{id}` must select exactly 3 columns of {} by prefix (as OpenSim's ExternalForce), found {}: {found}",
-                table.path.display(),
-                hits.len()
-            ),
-        ));
-    }
-    let (time, cols): (Vec<f64>, Vec<Vec<f64>>) = match lowpass {
-        None => (table.time.clone(), hits.iter().map(|k| table.columns[*k].clone()).collect()),
-        Some(f) => {
-            let raw: Vec<Vec<f64>> = hits.iter().map(|k| table.columns[*k].clone()).collect();
-            let t = f.filter_table(&table.time, &raw);
-            (t.time, t.columns)
+    match hits[..] {
+        [a, b, c] => Ok([a, b, c]),
+        _ => {
+            let found = if hits.is_empty() {
+                "none".to_string()
+            } else {
+                hits.iter().map(|k| table.labels[*k].as_str()).collect::<Vec<_>>().join(", ")
+            };
+            Err(site.err(
+                field,
+                format!(
+                    "`{id}` must select exactly 3 columns of {} by prefix (as OpenSim's ExternalForce), found {}: {found}",
+                    table.path.display(),
+                    hits.len()
+                ),
+            ))
         }
-    };
-    let series = |c: &Vec<f64>| TimeSeries::new(time.clone(), c.clone());
-    Ok(Box::new([series(&cols[0]), series(&cols[1]), series(&cols[2])]))
+    }
 }
 
 /// The smallest step between consecutive times (s).

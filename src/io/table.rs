@@ -289,10 +289,17 @@ fn split_error(path: &Path, line_no: usize, e: csv::Error) -> SinewError {
 
 /// Split one line into trimmed fields with the `csv` crate.
 fn split_line(line: &str, sep: Separator, path: &Path, line_no: usize) -> Result<Vec<String>> {
-    let (text, delimiter) = line_text(line, sep);
     let mut record = csv::StringRecord::new();
-    match csv_reader(text.as_bytes(), delimiter).read_record(&mut record) {
-        Ok(_) => Ok(record.iter().map(str::to_string).collect()),
+    split_into(line, sep, path, line_no, &mut record)?;
+    Ok(record.iter().map(str::to_string).collect())
+}
+
+/// [`split_line`] into `record` (cleared first), whose buffers the next line reuses.
+fn split_into(line: &str, sep: Separator, path: &Path, line_no: usize, record: &mut csv::StringRecord) -> Result<()> {
+    let (text, delimiter) = line_text(line, sep);
+    record.clear();
+    match csv_reader(text.as_bytes(), delimiter).read_record(record) {
+        Ok(_) => Ok(()),
         Err(e) => Err(split_error(path, line_no, e)),
     }
 }
@@ -325,15 +332,19 @@ impl<'a> RowSplitter<'a> {
         RowSplitter { reader, record: csv::StringRecord::new(), sep, path }
     }
 
-    /// The fields of the next row, `line` (line `line_no` of the file).
-    fn next(&mut self, line: &str, line_no: usize) -> Result<Vec<String>> {
-        let Some(reader) = self.reader.as_mut() else { return split_line(line, self.sep, self.path, line_no) };
-        match reader.read_record(&mut self.record) {
-            Ok(true) => Ok(self.record.iter().map(str::to_string).collect()),
-            // Every row is one record; should the reader end early, the line is split alone.
-            Ok(false) => split_line(line, self.sep, self.path, line_no),
-            Err(e) => Err(split_error(self.path, line_no, e)),
+    /// The fields of the next row, `line` (line `line_no` of the file), in one record whose
+    /// buffers every row reuses (no string per field).
+    fn next(&mut self, line: &str, line_no: usize) -> Result<&csv::StringRecord> {
+        if let Some(reader) = self.reader.as_mut() {
+            match reader.read_record(&mut self.record) {
+                Ok(true) => return Ok(&self.record),
+                // Every row is one record; should the reader end early, the line is split alone.
+                Ok(false) => {}
+                Err(e) => return Err(split_error(self.path, line_no, e)),
+            }
         }
+        split_into(line, self.sep, self.path, line_no, &mut self.record)?;
+        Ok(&self.record)
     }
 }
 
@@ -536,4 +547,23 @@ pub(crate) fn read_named_columns_of(path: &Path, names: &[String], what: &str) -
     }
     let columns = names.iter().map(|m| t.columns[t.column(m).unwrap_or(0)].clone()).collect();
     Ok((t.time, columns))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_split_line_by_line_read_as_the_rows_split_by_one_reader() {
+        // A quote or a carriage return in a row makes every row split alone (`split_into`, one
+        // record reused); the numbers are those of the table without them.
+        let plain = "t,a,b\n0,1.5,-2\n0.5, 3 ,4e-3\n1,5,6\n";
+        let quoted = "t,a,b\r\n0,\"1.5\",-2\r\n0.5, 3 ,4e-3\r\n1,5,6\r\n";
+        let (p, q) =
+            (parse_table(plain, Path::new("p.csv")).unwrap(), parse_table(quoted, Path::new("q.csv")).unwrap());
+        assert_eq!(p.labels, q.labels);
+        assert_eq!(p.time, q.time);
+        assert_eq!(p.columns, q.columns);
+        assert_eq!(p.columns, vec![vec![1.5, 3.0, 5.0], vec![-2.0, 4e-3, 6.0]]);
+    }
 }

@@ -138,61 +138,136 @@ impl Lowpass {
     /// (and, for uneven times, resampled) times and every column filtered on them, the
     /// padding kept (module docs). `time` strictly increasing, every column as long.
     pub fn filter_table(&self, time: &[f64], columns: &[Vec<f64>]) -> FilteredTable {
-        let pad = time.len() / 2;
-        let padded = pad_odd(time, pad);
-        let dt = min_step(&padded);
-        let len = padded.len();
-        let uneven = len > 1 && (padded[len - 1] - padded[0]) / (len - 1) as f64 - dt > f64::EPSILON;
-        // Uneven times: every column's spline through the padded times (one factorisation for
-        // all), evaluated on the uniform grid.
-        let (grid, fit) = if uneven {
-            let (t0, t1) = (padded[0], padded[len - 1]);
-            let rows = ((t1 - t0) / dt).floor() as usize + 1;
-            let new: Vec<f64> = (0..rows).map(|k| t0 + k as f64 * dt).collect();
-            (new, Some(QuinticFit::new(padded)))
-        } else {
-            (padded, None)
-        };
+        let grid = TableGrid::new(time);
+        let views: Vec<&[f64]> = columns.iter().map(Vec::as_slice).collect();
+        let columns = self.filter_columns(&grid, &views);
+        FilteredTable { time: grid.time, columns, dt_s: grid.dt_s }
+    }
+
+    /// The columns of a table whose times gave `grid`, each filtered on the grid's times as
+    /// [`Lowpass::filter_table`] filters it (the same bits, whichever columns are filtered
+    /// together): several calls on one grid share its resampling set-up.
+    pub(crate) fn filter_columns(&self, grid: &TableGrid, columns: &[&[f64]]) -> Vec<Vec<f64>> {
+        self.filter_columns_then(grid, columns, |_| ()).into_iter().map(|(c, ())| c).collect()
+    }
+
+    /// [`Lowpass::filter_columns`], and `then` of each filtered column, computed where the
+    /// column was filtered (on the worker threads of a long table).
+    pub(crate) fn filter_columns_then<T: Send>(
+        &self,
+        grid: &TableGrid,
+        columns: &[&[f64]],
+        then: impl Fn(&[f64]) -> T + Sync,
+    ) -> Vec<(Vec<f64>, T)> {
         // Each column is independent: the columns are split between threads for a long table
         // (the result is the same bit for bit whatever the split).
-        let work = |chunk: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        let work = |chunk: &[&[f64]]| -> Vec<(Vec<f64>, T)> {
             let mut cols: Vec<Vec<f64>> = chunk
                 .iter()
                 .map(|c| {
-                    let y = pad_odd(c, pad);
-                    match &fit {
-                        Some(f) => f.spline(&y).values_at_sorted(&grid),
+                    let y = pad_odd(c, grid.pad);
+                    match &grid.fit {
+                        Some(f) => f.spline(&y).values_at_sorted(&grid.time),
                         None => y,
                     }
                 })
                 .collect();
             let mut views: Vec<&mut [f64]> = cols.iter_mut().map(|c| c.as_mut_slice()).collect();
-            self.passes(&mut views, dt);
-            cols
+            self.passes(&mut views, grid.dt_s);
+            cols.into_iter()
+                .map(|c| {
+                    let t = then(&c);
+                    (c, t)
+                })
+                .collect()
         };
-        let threads = worker_threads(grid.len() * columns.len(), columns.len());
-        let cols: Vec<Vec<f64>> = if threads <= 1 {
-            work(columns)
-        } else {
-            let per = columns.len().div_ceil(threads);
-            std::thread::scope(|scope| {
-                let handles: Vec<_> = columns.chunks(per).map(|chunk| scope.spawn(|| work(chunk))).collect();
-                // A worker that panicked re-raises its panic here, as the same work on this
-                // thread would.
-                handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
-            })
-        };
-        FilteredTable { time: grid, columns: cols, dt_s: dt }
+        // Resampling costs a spline fit per column besides the grid's samples.
+        let input_rows = if grid.fit.is_some() { columns.first().map_or(0, |c| c.len()) } else { 0 };
+        let work_samples = (grid.time.len() + FIT_SAMPLES_PER_ROW * input_rows) * columns.len();
+        let threads = worker_threads(work_samples, columns.len());
+        if threads <= 1 {
+            return work(columns);
+        }
+        let per = columns.len().div_ceil(threads);
+        std::thread::scope(|scope| {
+            let handles: Vec<_> = columns.chunks(per).map(|chunk| scope.spawn(|| work(chunk))).collect();
+            // A worker that panicked re-raises its panic here, as the same work on this
+            // thread would.
+            handles.into_iter().flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))).collect()
+        })
     }
 
-    /// Forward pass, reverse, forward pass, reverse, in place, of every column (OpenSim's
-    /// `Signal::LowpassIIR` on each).
+    /// Forward pass, then the backward pass over the forward one's output read from its last
+    /// sample to its first, in place, of every column (OpenSim's `Signal::LowpassIIR` on each,
+    /// which reverses the signal, runs the same forward pass and reverses it back: the same
+    /// arithmetic on the same samples in the same order).
     fn passes(&self, columns: &mut [&mut [f64]], dt_s: f64) {
         let sections = self.sections(dt_s);
-        pass(&sections, columns);
-        columns.iter_mut().for_each(|c| c.reverse());
-        pass(&sections, columns);
-        columns.iter_mut().for_each(|c| c.reverse());
+        pass::<false>(&sections, columns);
+        pass::<true>(&sections, columns);
+    }
+}
+
+/// The times a table is filtered on ([`Lowpass::filter_table`]) and what resampling its
+/// columns onto them needs: OpenSim's padding of `time` by `len/2` samples and, for uneven
+/// times, the uniform grid at the smallest padded step with the natural quintic spline's
+/// system on the padded times, factored once for every column (module docs).
+#[derive(Clone, Debug)]
+pub(crate) struct TableGrid {
+    /// Samples of padding at each end.
+    pad: usize,
+    /// The padded, possibly resampled, times (s).
+    time: Vec<f64>,
+    /// The spline system on the padded times when they are uneven.
+    fit: Option<QuinticFit>,
+    /// The grid's step (s): the smallest step of the padded times.
+    dt_s: f64,
+}
+
+impl TableGrid {
+    /// The grid of a table at the strictly increasing times `time`.
+    pub(crate) fn new(time: &[f64]) -> TableGrid {
+        Self::with(time, |_, _| ()).0
+    }
+
+    /// [`TableGrid::new`], and `side` of the grid's times and step (s), computed beside the
+    /// factorisation of the resampling spline's system (on a second thread for a long grid:
+    /// the two need nothing of each other).
+    pub(crate) fn with<R: Send>(time: &[f64], side: impl FnOnce(&[f64], f64) -> R + Send) -> (TableGrid, R) {
+        let pad = time.len() / 2;
+        let padded = pad_odd(time, pad);
+        let dt_s = min_step(&padded);
+        let len = padded.len();
+        let uneven = len > 1 && (padded[len - 1] - padded[0]) / (len - 1) as f64 - dt_s > f64::EPSILON;
+        if !uneven {
+            let r = side(&padded, dt_s);
+            return (TableGrid { pad, time: padded, fit: None, dt_s }, r);
+        }
+        // Uneven times: every column's spline through the padded times (one factorisation
+        // for all), evaluated on the uniform grid `t₀ + k Δt_min`.
+        let (t0, t1) = (padded[0], padded[len - 1]);
+        let rows = ((t1 - t0) / dt_s).floor() as usize + 1;
+        let time: Vec<f64> = (0..rows).map(|k| t0 + k as f64 * dt_s).collect();
+        let (fit, r) = if worker_threads(rows, 2) > 1 {
+            std::thread::scope(|scope| {
+                let beside = scope.spawn(|| side(&time, dt_s));
+                let fit = QuinticFit::new(padded);
+                (fit, beside.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            })
+        } else {
+            (QuinticFit::new(padded), side(&time, dt_s))
+        };
+        (TableGrid { pad, time, fit: Some(fit), dt_s }, r)
+    }
+
+    /// The grid's times (s), given up.
+    pub(crate) fn into_time(self) -> Vec<f64> {
+        self.time
+    }
+
+    /// The times the columns are filtered at (s).
+    pub(crate) fn time(&self) -> &[f64] {
+        &self.time
     }
 }
 
@@ -223,6 +298,11 @@ pub(crate) fn pad_odd(x: &[f64], pad: usize) -> Vec<f64> {
 /// costs tens of microseconds, a sample a few nanoseconds.
 const PARALLEL_SAMPLES: usize = 200_000;
 
+/// What a resampled column's spline fit costs per input row, in samples of the filter (the
+/// banded solve and the coefficients of an interval take about ten times a filtered sample):
+/// the 3 000 padded rows of a 600 Hz force plate record filter on two threads.
+const FIT_SAMPLES_PER_ROW: usize = 10;
+
 /// Threads to filter `samples` values in `columns` columns with: one for a small table, else
 /// as many as the machine offers (at most one per column).
 fn worker_threads(samples: usize, columns: usize) -> usize {
@@ -238,18 +318,19 @@ fn min_step(t: &[f64]) -> f64 {
 }
 
 /// One pass of the cascade over each of `columns`, in place, each started in the state whose
-/// first `N` outputs equal its first `N` inputs (OpenSim's start, see the module docs). The
-/// columns run side by side: each recursion is a chain of dependent multiply–adds, and
-/// independent chains interleaved keep the processor busy. Signals of at most `N` samples are
-/// left as they are.
-fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
+/// first `N` outputs equal its first `N` inputs (OpenSim's start, see the module docs); with
+/// `BACK` the pass reads each column from its last sample to its first (the pass over the
+/// reversed column, written back in place, without the copies). The columns run side by side:
+/// each recursion is a chain of dependent multiply–adds, and independent chains interleaved
+/// keep the processor busy. Signals of at most `N` samples are left as they are.
+fn pass<const BACK: bool>(sections: &[Section], columns: &mut [&mut [f64]]) {
     let order: usize = sections.iter().map(Section::order).sum();
     // Outputs of the first `order` samples as an affine function of the initial state:
     // y = free + O s, with `O` the same for every column.
     let run = |state: &[f64], input: &[f64], out: &mut [f64]| {
         let mut st = state.to_vec();
         out.copy_from_slice(input);
-        cascade(sections, &mut [(out, &mut st)]);
+        cascade::<false>(sections, &mut [(out, &mut st)]);
     };
     let mut o = nalgebra::DMatrix::<f64>::zeros(order, order);
     let zero_input = vec![0.0; order];
@@ -265,14 +346,20 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
     let lu = o.lu();
     let zero_state = vec![0.0; order];
     let mut free = vec![0.0; order];
+    let mut head = vec![0.0; order];
     let mut states: Vec<Vec<f64>> = Vec::with_capacity(columns.len());
     for y in columns.iter() {
         if y.len() <= order {
             states.push(Vec::new());
             continue;
         }
-        let head = &y[..order];
-        run(&zero_state, head, &mut free);
+        // The pass's first `order` samples: the column's last ones, last first, going back.
+        if BACK {
+            head.iter_mut().zip(y.iter().rev()).for_each(|(h, x)| *h = *x);
+        } else {
+            head.copy_from_slice(&y[..order]);
+        }
+        run(&zero_state, &head, &mut free);
         let rhs = nalgebra::DVector::from_iterator(order, head.iter().zip(&free).map(|(x, f)| x - f));
         states.push(match lu.solve(&rhs) {
             Some(s) => s.iter().copied().collect(),
@@ -280,8 +367,8 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
         });
     }
     // The cascade section by section over whole columns (each section's outputs are the next
-    // one's inputs, so this is the sample-by-sample cascade to the bit), LANES columns of one
-    // length side by side with their delays in registers.
+    // one's inputs, so this is the sample-by-sample cascade to the bit), columns of one length
+    // side by side with their delays in registers.
     let mut live: Vec<(&mut [f64], &mut Vec<f64>)> = columns
         .iter_mut()
         .zip(states.iter_mut())
@@ -289,32 +376,32 @@ fn pass(sections: &[Section], columns: &mut [&mut [f64]]) {
         .map(|(y, s)| (&mut **y, s))
         .collect();
     live.sort_by_key(|(y, _)| y.len());
-    cascade(sections, &mut live);
+    cascade::<BACK>(sections, &mut live);
 }
 
-/// The cascade of `sections` over each column, in place, from its delays (updated), section by
-/// section over whole columns, columns of one length `LANES` at a time, then two at a time
-/// (sorted by length; each column's arithmetic is the same whatever its group).
-fn cascade(sections: &[Section], columns: &mut [(&mut [f64], &mut Vec<f64>)]) {
+/// The cascade of `sections` over each column, in place (from its last sample back to its
+/// first with `BACK`), from its delays (updated), section by section over whole columns. The
+/// columns, sorted by length, run in groups of one length of at most [`MAX_LANES`], as even
+/// as their number allows (9 columns as 5 and 4: a column alone runs at the recursion's
+/// latency); each column's arithmetic is the same whatever its group.
+fn cascade<const BACK: bool>(sections: &[Section], columns: &mut [(&mut [f64], &mut Vec<f64>)]) {
     let mut offset = 0;
     for s in sections {
         let mut rest = &mut columns[..];
         while !rest.is_empty() {
             let len = rest[0].0.len();
-            let same = rest.iter().take(LANES).take_while(|(y, _)| y.len() == len).count();
-            // LANES at a time, then pairs: a column alone runs at the recursion's latency.
-            let width = if same == LANES {
-                LANES
-            } else if same >= 2 {
-                2
-            } else {
-                1
-            };
+            let same = rest.iter().take_while(|(y, _)| y.len() == len).count();
+            let width = same.div_ceil(same.div_ceil(MAX_LANES));
             let (group, tail) = rest.split_at_mut(width);
             match width {
-                LANES => section_lanes::<LANES>(s, offset, group),
-                2 => section_lanes::<2>(s, offset, group),
-                _ => section_lanes::<1>(s, offset, group),
+                1 => section_lanes::<1, BACK>(s, offset, group),
+                2 => section_lanes::<2, BACK>(s, offset, group),
+                3 => section_lanes::<3, BACK>(s, offset, group),
+                4 => section_lanes::<4, BACK>(s, offset, group),
+                5 => section_lanes::<5, BACK>(s, offset, group),
+                6 => section_lanes::<6, BACK>(s, offset, group),
+                7 => section_lanes::<7, BACK>(s, offset, group),
+                _ => section_lanes::<MAX_LANES, BACK>(s, offset, group),
             }
             rest = tail;
         }
@@ -322,13 +409,17 @@ fn cascade(sections: &[Section], columns: &mut [(&mut [f64], &mut Vec<f64>)]) {
     }
 }
 
-/// Columns filtered side by side by one section ([`section_lanes`]).
-const LANES: usize = 4;
+/// Most columns filtered side by side by one section ([`section_lanes`]).
+const MAX_LANES: usize = 8;
 
-/// Section `s` over `W` columns of one length, in place, each with its delays at
-/// `state[offset..]` (updated), in transposed direct form II:
+/// Section `s` over `W` columns of one length, in place (from the last sample back with
+/// `BACK`), each with its delays at `state[offset..]` (updated), in transposed direct form II:
 /// `y = b₀x + z₀`, `z₀ ← b₁x − a₁y + z₁`, `z₁ ← b₂x − a₂y` (first order: `z₀ ← b₁x − a₁y`).
-fn section_lanes<const W: usize>(s: &Section, offset: usize, group: &mut [(&mut [f64], &mut Vec<f64>)]) {
+fn section_lanes<const W: usize, const BACK: bool>(
+    s: &Section,
+    offset: usize,
+    group: &mut [(&mut [f64], &mut Vec<f64>)],
+) {
     let [b0, b1, b2] = s.b;
     let [a1, a2] = s.a;
     let second = s.order() == 2;
@@ -343,8 +434,11 @@ fn section_lanes<const W: usize>(s: &Section, offset: usize, group: &mut [(&mut 
         ys[c] = &mut **y;
     }
     let len = ys[0].len();
+    assert!(ys.iter().all(|y| y.len() == len), "section_lanes: columns of different lengths");
+    let at = |j: usize| if BACK { len - 1 - j } else { j };
     if second {
-        for i in 0..len {
+        for j in 0..len {
+            let i = at(j);
             for c in 0..W {
                 let x = ys[c][i];
                 let out = b0 * x + z0[c];
@@ -354,7 +448,8 @@ fn section_lanes<const W: usize>(s: &Section, offset: usize, group: &mut [(&mut 
             }
         }
     } else {
-        for i in 0..len {
+        for j in 0..len {
+            let i = at(j);
             for c in 0..W {
                 let x = ys[c][i];
                 let out = b0 * x + z0[c];
@@ -415,5 +510,79 @@ mod tests {
             assert!((g(0.0) - 1.0).abs() < 1e-12, "order {order}");
             assert!((g(6.0) - std::f64::consts::FRAC_1_SQRT_2).abs() < 1e-12, "order {order}: {}", g(6.0));
         }
+    }
+
+    /// Signals with OpenSim-like content: a slow sine, a faster one and a step, per column.
+    fn signal(k: usize, len: usize) -> Vec<f64> {
+        (0..len)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                (3.0 + k as f64 * 0.7 * t).sin()
+                    + 0.1 * (40.0 * t + k as f64).cos()
+                    + if i > len / 3 { 0.2 } else { 0.0 }
+            })
+            .collect()
+    }
+
+    /// The forward–backward passes as OpenSim composes them: a column alone, forward, a
+    /// reversed copy, forward again, reversed back.
+    fn one_column_reversed(sections: &[Section], x: &[f64]) -> Vec<f64> {
+        let mut y = x.to_vec();
+        pass::<false>(sections, &mut [y.as_mut_slice()]);
+        y.reverse();
+        pass::<false>(sections, &mut [y.as_mut_slice()]);
+        y.reverse();
+        y
+    }
+
+    #[test]
+    fn columns_side_by_side_and_the_backward_pass_in_place_give_the_bits_of_one_column_reversed() {
+        for order in [1, 3, 4] {
+            let f = Lowpass { cutoff_hz: 6.0, order };
+            let dt = 1e-3;
+            let sections = f.sections(dt);
+            // Every group width up to 8 and beyond (9 = 5 + 4, 17 = 6 + 6 + 5), columns of two
+            // lengths, and columns too short to filter.
+            for count in 1..=17 {
+                let lens: Vec<usize> =
+                    (0..count).map(|k| if k % 3 == 2 { 250 } else { 400 }).chain([order, 1]).collect();
+                let cols: Vec<Vec<f64>> = lens.iter().enumerate().map(|(k, &n)| signal(k, n)).collect();
+                let mut together = cols.clone();
+                let mut views: Vec<&mut [f64]> = together.iter_mut().map(|c| c.as_mut_slice()).collect();
+                f.passes(&mut views, dt);
+                for (k, (x, y)) in cols.iter().zip(&together).enumerate() {
+                    let alone = one_column_reversed(&sections, x);
+                    assert!(
+                        alone.iter().zip(y).all(|(a, b)| a.to_bits() == b.to_bits()),
+                        "order {order}, {count} columns, column {k}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn columns_filtered_on_a_shared_grid_are_the_table_filters_columns() {
+        // Uneven times (resampled), and a grid long enough for the worker threads.
+        let time: Vec<f64> = (0..600).map(|k| k as f64 * 1e-3 + if k % 7 == 3 { 4e-4 } else { 0.0 }).collect();
+        let cols: Vec<Vec<f64>> = (0..5).map(|k| signal(k, time.len())).collect();
+        let f = Lowpass::new(6.0);
+        let table = f.filter_table(&time, &cols);
+        let grid = TableGrid::new(&time);
+        assert_eq!(grid.time(), &table.time[..]);
+        assert_eq!(grid.dt_s, table.dt_s);
+        let same =
+            |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        for (lo, hi) in [(0, 2), (2, 5), (4, 5)] {
+            let views: Vec<&[f64]> = cols[lo..hi].iter().map(Vec::as_slice).collect();
+            let got = f.filter_columns_then(&grid, &views, |c| c.iter().sum::<f64>());
+            for (k, (c, total)) in got.iter().enumerate() {
+                assert!(same(c, &table.columns[lo + k]), "column {}", lo + k);
+                assert_eq!(*total, c.iter().sum::<f64>());
+            }
+        }
+        let (beside, n) = TableGrid::with(&time, |t, dt| (t.len(), dt));
+        assert_eq!(n, (table.time.len(), table.dt_s));
+        assert_eq!(beside.time(), &table.time[..]);
     }
 }

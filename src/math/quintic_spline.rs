@@ -111,22 +111,37 @@ impl QuinticSpline {
         ]
     }
 
-    /// Values at `times` (sorted ascending, inside the samples' span), found by walking the
-    /// intervals forward instead of a search per time: `O(len + times)`.
+    /// Values at `times` (sorted ascending, inside the samples' span), interval by interval:
+    /// the run of times inside `[t_k, t_{k+1})` (from the last interval on, every time left)
+    /// is found by a scan from the end of the run before (not a binary search, whose probes
+    /// over a long grid each miss the cache), then evaluated with interval `k`'s
+    /// coefficients, `O(intervals + times)`. The points of a run are independent Horner
+    /// chains over the same six coefficients, which the compiler vectorises; each point's
+    /// arithmetic is [`QuinticSpline::eval`]'s value, `y₀ + x(d₀ + x(s₀/2 + x(c₃ + x(c₄ +
+    /// x c₅))))` with `x = t − t_k`, so the values are the same to the bit.
     pub(crate) fn values_at_sorted(&self, times: &[f64]) -> Vec<f64> {
-        let mut k = 0;
+        let mut out = Vec::with_capacity(times.len());
         let last = self.c.len().saturating_sub(1);
-        times
-            .iter()
-            .map(|&t| {
-                while k < last && self.t[k + 1] <= t {
-                    k += 1;
-                }
-                let [y0, d0, a2, c3, c4, c5] = self.c[k];
-                let x = t - self.t[k];
+        let mut rest = times;
+        for (k, &[y0, d0, a2, c3, c4, c5]) in self.c.iter().enumerate() {
+            if rest.is_empty() {
+                break;
+            }
+            let n = if k < last {
+                let next = self.t[k + 1];
+                rest.iter().position(|&t| t >= next).unwrap_or(rest.len())
+            } else {
+                rest.len()
+            };
+            let (run, tail) = rest.split_at(n);
+            let tk = self.t[k];
+            out.extend(run.iter().map(|&t| {
+                let x = t - tk;
                 y0 + x * (d0 + x * (a2 + x * (c3 + x * (c4 + x * c5))))
-            })
-            .collect()
+            }));
+            rest = tail;
+        }
+        out
     }
 
     fn value_at_end(&self, last: bool) -> f64 {
@@ -290,5 +305,40 @@ mod tests {
         for (x, v) in at.iter().zip(s.values_at_sorted(&at)) {
             assert_eq!(v, s.eval(*x)[0], "{x}");
         }
+    }
+
+    #[test]
+    fn values_at_sorted_times_interval_by_interval_are_the_walked_values_to_the_bit() {
+        // Uneven knots; times before the first knot, on knots, between and past the last.
+        let t: Vec<f64> = (0..30).map(|k| k as f64 * 0.01 + 0.003 * ((k * 5) % 4) as f64).collect();
+        let y: Vec<f64> = t.iter().map(|x| (7.0 * x).cos() + x * x).collect();
+        let s = QuinticSpline::through(t.clone(), &y);
+        let (a, b) = s.span();
+        let mut at: Vec<f64> = (0..2000).map(|k| a - 0.01 + (b - a + 0.02) * k as f64 / 1999.0).collect();
+        at.extend_from_slice(&t);
+        at.sort_by(f64::total_cmp);
+        // The interval walk the evaluation replaced: the last `k` with `t_k ≤ t`, at most the
+        // last interval.
+        let last = s.c.len() - 1;
+        let mut k = 0;
+        let walked: Vec<f64> = at
+            .iter()
+            .map(|&x| {
+                while k < last && s.t[k + 1] <= x {
+                    k += 1;
+                }
+                let [y0, d0, a2, c3, c4, c5] = s.c[k];
+                let h = x - s.t[k];
+                y0 + h * (d0 + h * (a2 + h * (c3 + h * (c4 + h * c5))))
+            })
+            .collect();
+        let got = s.values_at_sorted(&at);
+        assert_eq!(got.len(), at.len());
+        for ((x, u), v) in at.iter().zip(&walked).zip(&got) {
+            assert_eq!(u.to_bits(), v.to_bits(), "{x}");
+        }
+        // One sample: a constant.
+        let one = QuinticSpline::through(vec![0.5], &[2.0]);
+        assert_eq!(one.values_at_sorted(&[0.5, 0.5]), vec![2.0, 2.0]);
     }
 }
