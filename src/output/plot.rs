@@ -6,16 +6,20 @@
 //! Nothing here panics on bad data: non-finite values are skipped, degenerate
 //! ranges are widened, and every failure is reported as a [`PlotError`].
 
+use std::collections::HashMap;
 use std::fmt;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock};
 
 use plotters::coord::ranged1d::{AsRangedCoord, DefaultFormatting, KeyPointHint, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
+use plotters_backend::{BackendColor, BackendCoord, BackendTextStyle, DrawingErrorKind};
+// `plotters_backend::BackendStyle` is named in full: imported, its `stroke_width` would clash
+// with that of plotters' `Color` on the figures' colours.
 
 /// One line in a panel.
 #[derive(Clone, Debug, PartialEq)]
@@ -141,6 +145,342 @@ fn font(size: f64) -> TextStyle<'static> {
 }
 
 // ---------------------------------------------------------------------------
+// The backend
+
+/// The backend the figures draw on: `inner` (plotters' bitmap backend) with two shortcuts
+/// for what dominated the figures' drawing time, each drawing exactly the pixels of
+/// plotters' own code:
+///
+/// - a polygon (plotters draws every line wider than a pixel as the polygon of its outline)
+///   is filled by [`fill_polygon`], plotters' sweep without its allocations and sorts per
+///   pixel column;
+/// - a text is rasterised once per process and text style ([`TEXT_CACHE`]): a tick label,
+///   an axis label or a muscle's name recurs in every panel and figure; the cached pixels
+///   are those plotters' renderer gives, placed as plotters places them.
+///
+/// Everything else is `inner`'s (or, where `inner` takes plotters' default, as a circle or a
+/// path, that default, drawing through these).
+pub(crate) struct Quick<DB> {
+    inner: DB,
+}
+
+impl<DB: DrawingBackend> Quick<DB> {
+    /// `inner` with the shortcuts.
+    pub(crate) fn new(inner: DB) -> Quick<DB> {
+        Quick { inner }
+    }
+}
+
+/// The pixels of one text as plotters' font renderer draws it at (0, 0) (before the anchor
+/// and the rotation are applied), with its layout box.
+struct RenderedText {
+    layout: ((i32, i32), (i32, i32)),
+    pixels: Vec<(i32, i32, BackendColor)>,
+}
+
+/// What a text's pixels depend on: the text, the font family, style and size, the colour.
+#[derive(Clone, PartialEq, Eq, Hash)]
+struct TextKey {
+    text: String,
+    family: String,
+    style: String,
+    size: u64,
+    rgba: (u8, u8, u8, u64),
+}
+
+/// Texts rendered in this process ([`Quick`]); emptied when it holds [`TEXT_CACHE_LEN`]
+/// texts, so that a long-lived process drawing many figures keeps a bounded set.
+static TEXT_CACHE: OnceLock<Mutex<HashMap<TextKey, Arc<RenderedText>>>> = OnceLock::new();
+/// Most texts kept in [`TEXT_CACHE`].
+const TEXT_CACHE_LEN: usize = 4096;
+
+impl<DB: DrawingBackend> Quick<DB> {
+    /// The pixels of `text` in `style`, from [`TEXT_CACHE`] or rendered (and kept).
+    fn rendered<S: BackendTextStyle>(
+        text: &str,
+        style: &S,
+    ) -> Result<Arc<RenderedText>, DrawingErrorKind<DB::ErrorType>> {
+        let c = style.color();
+        let key = TextKey {
+            text: text.to_string(),
+            family: style.family().as_str().to_string(),
+            style: style.style().as_str().to_string(),
+            size: style.size().to_bits(),
+            rgba: (c.rgb.0, c.rgb.1, c.rgb.2, c.alpha.to_bits()),
+        };
+        let cache = TEXT_CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(r) = cache.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return Ok(r);
+        }
+        let r = Arc::new(render_text(text, style)?);
+        if let Ok(mut m) = cache.lock() {
+            if m.len() >= TEXT_CACHE_LEN {
+                m.clear();
+            }
+            m.insert(key, Arc::clone(&r));
+        }
+        Ok(r)
+    }
+}
+
+/// `text` in `style` rendered by plotters' font renderer at (0, 0): [`RenderedText`].
+fn render_text<S: BackendTextStyle, E: std::error::Error + Send + Sync>(
+    text: &str,
+    style: &S,
+) -> Result<RenderedText, DrawingErrorKind<E>> {
+    let font_error = |e: S::FontError| DrawingErrorKind::FontError(Box::new(e));
+    let layout = style.layout_box(text).map_err(font_error)?;
+    let mut pixels = Vec::new();
+    let drawn = style
+        .draw(text, (0, 0), |x, y, c| {
+            pixels.push((x, y, c));
+            Ok::<(), std::convert::Infallible>(())
+        })
+        .map_err(font_error)?;
+    if let Err(never) = drawn {
+        match never {}
+    }
+    Ok(RenderedText { layout, pixels })
+}
+
+impl<DB: DrawingBackend> DrawingBackend for Quick<DB> {
+    type ErrorType = DB::ErrorType;
+
+    fn get_size(&self) -> (u32, u32) {
+        self.inner.get_size()
+    }
+
+    fn ensure_prepared(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        self.inner.ensure_prepared()
+    }
+
+    fn present(&mut self) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        self.inner.present()
+    }
+
+    fn draw_pixel(
+        &mut self,
+        point: BackendCoord,
+        color: BackendColor,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        self.inner.draw_pixel(point, color)
+    }
+
+    fn draw_line<S: plotters_backend::BackendStyle>(
+        &mut self,
+        from: BackendCoord,
+        to: BackendCoord,
+        style: &S,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        self.inner.draw_line(from, to, style)
+    }
+
+    fn draw_rect<S: plotters_backend::BackendStyle>(
+        &mut self,
+        upper_left: BackendCoord,
+        bottom_right: BackendCoord,
+        style: &S,
+        fill: bool,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        self.inner.draw_rect(upper_left, bottom_right, style, fill)
+    }
+
+    fn fill_polygon<S: plotters_backend::BackendStyle, I: IntoIterator<Item = BackendCoord>>(
+        &mut self,
+        vert: I,
+        style: &S,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        let vertices: Vec<BackendCoord> = vert.into_iter().collect();
+        fill_polygon(&mut self.inner, &vertices, style)
+    }
+
+    /// plotters' `draw_text` on the pixels of [`TEXT_CACHE`].
+    fn draw_text<S: BackendTextStyle>(
+        &mut self,
+        text: &str,
+        style: &S,
+        pos: BackendCoord,
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        if style.color().alpha == 0.0 {
+            return Ok(());
+        }
+        let r = Self::rendered(text, style)?;
+        let ((min_x, min_y), (max_x, max_y)) = r.layout;
+        let (width, height) = (max_x - min_x, max_y - min_y);
+        let dx = match style.anchor().h_pos {
+            HPos::Left => 0,
+            HPos::Right => -width,
+            HPos::Center => -width / 2,
+        };
+        let dy = match style.anchor().v_pos {
+            VPos::Top => 0,
+            VPos::Center => -height / 2,
+            VPos::Bottom => -height,
+        };
+        let trans = style.transform();
+        let (w, h) = self.get_size();
+        for &(x, y, color) in &r.pixels {
+            let (x, y) = trans.transform(x + dx - min_x, y + dy - min_y);
+            let (x, y) = (pos.0 + x, pos.1 + y);
+            if x >= 0 && x < w as i32 && y >= 0 && y < h as i32 {
+                self.inner.draw_pixel((x, y), color)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn blit_bitmap(
+        &mut self,
+        pos: BackendCoord,
+        (iw, ih): (u32, u32),
+        src: &[u8],
+    ) -> Result<(), DrawingErrorKind<Self::ErrorType>> {
+        self.inner.blit_bitmap(pos, (iw, ih), src)
+    }
+}
+
+/// An edge of [`fill_polygon`]'s sweep: plotters' `Edge` (`rasterizer::polygon`), with its
+/// position on the current sweep line computed once per line rather than at every comparison.
+#[derive(Clone, Copy, Debug)]
+struct Edge {
+    epoch: u32,
+    total_epoch: u32,
+    slave_begin: i32,
+    slave_end: i32,
+    /// `slave_pos()` at the current epoch.
+    pos: f64,
+}
+
+impl Edge {
+    /// The edge from `from` to `to` swept along x (`None` when it is vertical).
+    fn horizontal_sweep(mut from: BackendCoord, mut to: BackendCoord) -> Option<Edge> {
+        if from.0 == to.0 {
+            return None;
+        }
+        if from.0 > to.0 {
+            std::mem::swap(&mut from, &mut to);
+        }
+        let mut e =
+            Edge { epoch: 0, total_epoch: (to.0 - from.0) as u32, slave_begin: from.1, slave_end: to.1, pos: 0.0 };
+        e.pos = e.slave_pos();
+        Some(e)
+    }
+
+    /// The edge swept along y.
+    fn vertical_sweep(from: BackendCoord, to: BackendCoord) -> Option<Edge> {
+        Edge::horizontal_sweep((from.1, from.0), (to.1, to.0))
+    }
+
+    fn master_pos(&self) -> i32 {
+        (self.total_epoch - self.epoch) as i32
+    }
+
+    /// plotters' formula, operation for operation (the pixels depend on its rounding).
+    fn slave_pos(&self) -> f64 {
+        f64::from(self.slave_begin)
+            + (i64::from(self.slave_end - self.slave_begin) * i64::from(self.epoch)) as f64
+                / f64::from(self.total_epoch)
+    }
+}
+
+/// plotters' polygon fill (`plotters_backend::rasterizer::fill_polygon`, 0.3.7): the same
+/// calls of `back` in the same order, so the same pixels. plotters allocates a new list of
+/// active edges and sorts it (computing each edge's position at every comparison) on every
+/// sweep line: with a 1300-point line's outline that was 17 % of the walk's figures. Here the
+/// list is kept, each position is computed once per line, and the list (stable-sorted by
+/// position, as plotters' `sort` does) is re-sorted by insertion: it is nearly sorted from one
+/// line to the next.
+fn fill_polygon<DB: DrawingBackend, S: plotters_backend::BackendStyle>(
+    back: &mut DB,
+    vertices: &[BackendCoord],
+    style: &S,
+) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+    let Some(((x0, x1), (y0, y1))) = vertices.iter().fold(None, |res: Option<((i32, i32), (i32, i32))>, &(x, y)| {
+        Some(res.map_or(((x, x), (y, y)), |((a, b), (c, d))| ((a.min(x), b.max(x)), (c.min(y), d.max(y)))))
+    }) else {
+        return Ok(());
+    };
+    // All the points on one vertical or horizontal line.
+    if x0 == x1 || y0 == y1 {
+        return back.draw_line((x0, y0), (x1, y1), style);
+    }
+    let horizontal = x1 - x0 > y1 - y0;
+    let mut edges: Vec<(BackendCoord, BackendCoord)> = vertices.windows(2).map(|w| (w[0], w[1])).collect();
+    edges.push((vertices[vertices.len() - 1], vertices[0]));
+    edges.sort_by_key(|&((xa, ya), (xb, yb))| if horizontal { xa.min(xb) } else { ya.min(yb) });
+    for e in edges.iter_mut() {
+        let swap = if horizontal { e.0 .0 > e.1 .0 } else { e.0 .1 > e.1 .1 };
+        if swap {
+            std::mem::swap(&mut e.0, &mut e.1);
+        }
+    }
+    let (low, high) = if horizontal { (x0, x1) } else { (y0, y1) };
+    let color = style.color();
+    let mut idx = 0;
+    let mut active: Vec<Edge> = Vec::new();
+    for sweep in low..=high {
+        active.retain_mut(|e| {
+            let keep = e.master_pos() > 0;
+            if keep {
+                e.epoch += 1;
+                e.pos = e.slave_pos();
+            }
+            keep
+        });
+        while let Some(&(from, to)) = edges.get(idx) {
+            if (if horizontal { from.0 } else { from.1 }) > sweep {
+                break;
+            }
+            let edge = if horizontal { Edge::horizontal_sweep(from, to) } else { Edge::vertical_sweep(from, to) };
+            active.extend(edge);
+            idx += 1;
+        }
+        // Stable insertion sort by position.
+        for i in 1..active.len() {
+            let mut j = i;
+            while j > 0 && active[j - 1].pos > active[j].pos {
+                active.swap(j - 1, j);
+                j -= 1;
+            }
+        }
+        let (mut first, mut second): (Option<usize>, Option<usize>) = (None, None);
+        for i in 0..active.len() {
+            if first.is_none() {
+                first = Some(i);
+            } else if second.is_none() {
+                second = Some(i);
+            }
+            let (Some(ia), Some(ib)) = (first, second) else { continue };
+            let (a, b) = (active[ia], active[ib]);
+            if a.master_pos() == 0 && b.master_pos() != 0 {
+                (first, second) = (Some(ib), None);
+                continue;
+            }
+            if a.master_pos() != 0 && b.master_pos() == 0 {
+                second = None;
+                continue;
+            }
+            let (from, to) = (a.pos, b.pos);
+            if a.master_pos() == 0 && b.master_pos() == 0 && to - from > 1.0 {
+                (first, second) = (None, None);
+                continue;
+            }
+            if horizontal {
+                back.draw_line((sweep, from.ceil() as i32), (sweep, to.floor() as i32), &color)?;
+                back.draw_pixel((sweep, from.floor() as i32), color.mix(from.ceil() - from))?;
+                back.draw_pixel((sweep, to.ceil() as i32), color.mix(to - to.floor()))?;
+            } else {
+                back.draw_line((from.ceil() as i32, sweep), (to.floor() as i32, sweep), &color)?;
+                back.draw_pixel((from.floor() as i32, sweep), color.mix(from.ceil() - from))?;
+                back.draw_pixel((to.ceil() as i32, sweep), color.mix(to.floor() - to))?;
+            }
+            (first, second) = (None, None);
+        }
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------
 // Shared plumbing
 
 type Msg = String;
@@ -149,12 +489,15 @@ fn err<E: fmt::Debug>(what: &str) -> impl FnOnce(E) -> Msg + '_ {
     move |e| format!("{what}: {e:?}")
 }
 
+/// The drawing area of a figure: an RGB buffer behind [`Quick`].
+type Root<'a> = DrawingArea<Quick<BitMapBackend<'a>>, plotters::coord::Shift>;
+
 /// Checks the output location, renders into an RGB buffer, encodes it as PNG in memory and
 /// writes the file atomically ([`crate::io::atomic::write_atomic`]): a reader never sees a partly
 /// written figure, and a failed write leaves no temporary file.
 fn render_png<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
 where
-    F: FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<(), Msg>,
+    F: FnOnce(Root<'_>) -> Result<(), Msg>,
 {
     let fail = |reason: String| PlotError { path: path.to_path_buf(), reason };
     check_parent(path)?;
@@ -179,18 +522,106 @@ fn encode_and_write(path: &Path, width: u32, height: u32, buf: &[u8]) -> Result<
 /// PNG bytes (8-bit RGB) of an image `width × height` given row by row in `rgb`: fast
 /// deflate with the Paeth filter, which on these figures (flat backgrounds, thin lines, text)
 /// compresses 2.3× better than the Sub filter at the same speed (1.3 ms for 1200 × 744).
+/// The bytes are those of the `png` crate's `write_image_data` with these settings; the rows
+/// are filtered here ([`paeth_zlib`]), for less than half its filter's time.
 fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, String> {
-    let mut out = Vec::with_capacity(rgb.len() / 8);
-    let mut enc = png::Encoder::new(&mut out, width, height);
+    let row = width as usize * 3;
+    if rgb.len() != row * height as usize || row == 0 {
+        return Err(format!("PNG data: {} bytes for {width} × {height} RGB pixels", rgb.len()));
+    }
+    let idat = paeth_zlib(rgb, row).map_err(|e| format!("PNG data: {e}"))?;
+    let mut out = Vec::with_capacity(idat.len() + 64);
+    let mut writer = png_encoder(&mut out, width, height).write_header().map_err(|e| format!("PNG header: {e}"))?;
+    // As `write_image_data` splits the stream.
+    for part in idat.chunks((u32::MAX >> 1) as usize) {
+        writer.write_chunk(png::chunk::IDAT, part).map_err(|e| format!("PNG data: {e}"))?;
+    }
+    writer.finish().map_err(|e| format!("PNG finish: {e}"))?;
+    Ok(out)
+}
+
+/// The `png` encoder of the figures' settings (8-bit RGB, fast deflate, Paeth on every row)
+/// writing to `w`.
+fn png_encoder<W: std::io::Write>(w: W, width: u32, height: u32) -> png::Encoder<'static, W> {
+    let mut enc = png::Encoder::new(w, width, height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     enc.set_compression(png::Compression::Fast);
     enc.set_filter(png::FilterType::Paeth);
     enc.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
-    let mut writer = enc.write_header().map_err(|e| format!("PNG header: {e}"))?;
-    writer.write_image_data(rgb).map_err(|e| format!("PNG data: {e}"))?;
-    writer.finish().map_err(|e| format!("PNG finish: {e}"))?;
-    Ok(out)
+    enc
+}
+
+/// The PNG filter type byte of Paeth.
+const PAETH: u8 = 4;
+
+/// The zlib stream of the rows of `rgb` (`row` bytes each) filtered by Paeth, as the `png`
+/// crate (0.17) makes it with `Compression::Fast`: fdeflate fed one filtered row (with its
+/// filter byte) at a time, or the rows stored unfiltered when that is smaller.
+fn paeth_zlib(rgb: &[u8], row: usize) -> std::io::Result<Vec<u8>> {
+    let rows = rgb.len() / row;
+    let mut z = fdeflate::Compressor::new(std::io::Cursor::new(Vec::with_capacity(rgb.len() / 16)))?;
+    let zeros = vec![0u8; row];
+    let mut line = vec![0u8; row + 1];
+    line[0] = PAETH;
+    let mut prev: &[u8] = &zeros;
+    for cur in rgb.chunks_exact(row) {
+        paeth_row(prev, cur, &mut line[1..]);
+        z.write_data(&line)?;
+        prev = cur;
+    }
+    let compressed = z.finish()?.into_inner();
+    if compressed.len() <= fdeflate::StoredOnlyCompressor::<()>::compressed_size((row + 1) * rows) {
+        return Ok(compressed);
+    }
+    let mut stored = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
+    for cur in rgb.chunks_exact(row) {
+        stored.write_data(&[0])?;
+        stored.write_data(cur)?;
+    }
+    Ok(stored.finish()?.into_inner())
+}
+
+/// Paeth-filter the RGB row `cur` under `prev` into `out`. A block of bytes equal to those
+/// above it, as are the three bytes before it (a flat background, a vertical line: most of a
+/// figure), filters to zeros without the predictor: with `x = b` and `a = c` the predictor
+/// is `b` (or `a`, equal to it then).
+fn paeth_row(prev: &[u8], cur: &[u8], out: &mut [u8]) {
+    const BPP: usize = 3;
+    const BLOCK: usize = 32;
+    let n = cur.len();
+    for k in 0..BPP.min(n) {
+        out[k] = cur[k].wrapping_sub(paeth(0, prev[k], 0));
+    }
+    let mut i = BPP;
+    while i < n {
+        let end = (i + BLOCK).min(n);
+        if cur[i - BPP..end] == prev[i - BPP..end] {
+            out[i..end].fill(0);
+        } else {
+            let (a, b, c) = (&cur[i - BPP..end - BPP], &prev[i..end], &prev[i - BPP..end - BPP]);
+            for ((((o, &x), &a), &b), &c) in out[i..end].iter_mut().zip(&cur[i..end]).zip(a).zip(b).zip(c) {
+                *o = x.wrapping_sub(paeth(a, b, c));
+            }
+        }
+        i = end;
+    }
+}
+
+/// The Paeth predictor of a byte from the bytes left (`a`), above (`b`) and above left
+/// (`c`), in unsigned bytes (FPNGE's form, as the `png` crate computes it).
+#[inline(always)]
+fn paeth(a: u8, b: u8, c: u8) -> u8 {
+    let pa = b.max(c) - c.min(b);
+    let pb = a.max(c) - c.min(a);
+    let pc = if (a < c) == (c < b) { pa.max(pb) - pa.min(pb) } else { 255 };
+    if pa <= pb && pa <= pc {
+        a
+    } else if pb <= pc {
+        b
+    } else {
+        c
+    }
 }
 
 /// Short, readable tick label; values within `span * 1e-9` of zero print as 0.
@@ -542,10 +973,10 @@ fn check_parent(path: &Path) -> Result<(), PlotError> {
 /// Draw with `draw` on the RGB buffer `buf` of `size`; a panic of the backend is an error.
 fn draw_on<F, R>(buf: &mut [u8], size: (u32, u32), draw: F) -> Result<R, Msg>
 where
-    F: FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> Result<R, Msg>,
+    F: FnOnce(Root<'_>) -> Result<R, Msg>,
 {
     let drawn = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let root = BitMapBackend::with_buffer(buf, size).into_drawing_area();
+        let root = Quick::new(BitMapBackend::with_buffer(buf, size)).into_drawing_area();
         let r = draw(root.clone())?;
         root.present().map_err(err("finish drawing"))?;
         Ok(r)
@@ -710,6 +1141,10 @@ where
     Ok(())
 }
 
+/// The step (a fraction of the plot's width and height) at which [`best_legend_corner`]
+/// samples a line between its points.
+const LEGEND_STEP: f64 = 0.02;
+
 /// Picks the plot corner whose legend-sized box covers the fewest data samples.
 fn best_legend_corner(
     series_runs: &[Vec<Vec<(f64, f64)>>],
@@ -751,12 +1186,18 @@ fn best_legend_corner(
         for &pt in run {
             let q = norm(pt);
             if let Some(p) = prev {
-                // Subdivide long segments so sparse lines are still seen.
-                let len = (q.0 - p.0).hypot(q.1 - p.1);
-                let steps = if len.is_finite() { (len / 0.02).ceil().min(200.0) as usize } else { 1 };
-                for i in 1..steps {
-                    let t = i as f64 / steps as f64;
-                    count((p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1)));
+                // Subdivide long segments so sparse lines are still seen. A dense line's
+                // segments are shorter than a step (nothing to add): told apart without the
+                // square root.
+                let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+                let short = dx * dx + dy * dy < LEGEND_STEP * LEGEND_STEP * 0.999;
+                if !short {
+                    let len = dx.hypot(dy);
+                    let steps = if len.is_finite() { (len / LEGEND_STEP).ceil().min(200.0) as usize } else { 1 };
+                    for i in 1..steps {
+                        let t = i as f64 / steps as f64;
+                        count((p.0 + t * dx, p.1 + t * dy));
+                    }
                 }
             }
             count(q);
@@ -999,6 +1440,134 @@ mod tests {
         let (done, drawn) = line_panels_split(&none, "t", "x", &[wide(0), wide(1)], 1, None, || Err::<(), _>("no"));
         assert_eq!((done, drawn), (Err("no"), Ok(())));
         assert!(!none.exists());
+    }
+
+    /// The RGB pixels of `panels` drawn by `draw_line_figure` on plotters' bitmap backend,
+    /// with [`Quick`]'s shortcuts or without.
+    fn drawn(panels: &[Panel], columns: usize, quick: bool) -> Vec<u8> {
+        ensure_font().unwrap();
+        let layout = Layout::of(panels.len(), columns);
+        let mut buf = vec![255u8; layout.width as usize * layout.height as usize * 3];
+        let size = (layout.width, layout.height);
+        let options = LineOptions::default();
+        let (title, x_label) = ("A title", "time (s)");
+        if quick {
+            draw_on(&mut buf, size, |root| {
+                draw_line_figure(&root, &layout, title, x_label, panels, &options, Part::Whole)
+            })
+            .unwrap();
+        } else {
+            let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+            draw_line_figure(&root, &layout, title, x_label, panels, &options, Part::Whole).unwrap();
+            root.present().unwrap();
+        }
+        buf
+    }
+
+    #[test]
+    fn the_quick_backend_draws_the_pixels_of_plotters() {
+        // A dense, jagged line (several points to a pixel column, as a 1300-record trace), a
+        // dashed one, a steep one, a log panel, limits: every polygon and text of a figure.
+        let jagged = |k: usize| Panel {
+            title: format!("muscle_{k}_r and muscle_{k}_l"),
+            y_label: "activation".into(),
+            series: vec![
+                Series { label: "a_max = 1".into(), points: vec![(0.0, 1.0), (1.3, 1.0)], style: LineStyle::Limit },
+                Series {
+                    label: format!("muscle_{k}_r"),
+                    points: (0..1300)
+                        .map(|i| {
+                            let t = i as f64 * 1e-3;
+                            (t, 0.5 + 0.45 * (t * (7.0 + k as f64)).sin() + 0.01 * ((i * 7919) % 13) as f64)
+                        })
+                        .collect(),
+                    style: LineStyle::Solid,
+                },
+                Series {
+                    label: format!("muscle_{k}_l"),
+                    points: (0..1300).map(|i| (i as f64 * 1e-3, ((i / 100) % 2) as f64)).collect(),
+                    style: LineStyle::Dashed,
+                },
+            ],
+            log_y: k == 2,
+        };
+        let panels: Vec<Panel> = (0..3).map(jagged).collect();
+        let plain = drawn(&panels, 2, false);
+        // Twice: the texts are rendered the first time and come from the cache the second.
+        for pass in 0..2 {
+            assert!(drawn(&panels, 2, true) == plain, "pass {pass}");
+        }
+    }
+
+    #[test]
+    fn polygons_are_filled_as_plotters_fills_them() {
+        // Outlines of thick lines of every direction and density, and plain polygons, on both
+        // sweeps (wide and tall).
+        let (w, h) = (160u32, 120u32);
+        let mut shapes: Vec<Vec<BackendCoord>> = vec![
+            vec![(10, 10), (150, 12), (80, 110)],
+            vec![(20, 5), (25, 115), (30, 6), (35, 110)],
+            vec![(5, 60), (155, 60), (155, 61), (5, 61)],
+        ];
+        for (k, step) in [(1usize, 1i32), (3, 2), (7, 1)] {
+            let line: Vec<BackendCoord> = (0..140)
+                .map(|i| (10 + i / step, 60 + ((i as f64 * 0.05 * k as f64).sin() * 50.0) as i32 + (i * 31 % 3)))
+                .collect();
+            shapes.push(plotters_backend::rasterizer::polygonize(&line, 2));
+            let tall: Vec<BackendCoord> = line.iter().map(|&(x, y)| (y + 20, x)).collect();
+            shapes.push(plotters_backend::rasterizer::polygonize(&tall, 3));
+        }
+        let colour = BackendColor { alpha: 1.0, rgb: (31, 119, 180) };
+        for (n, shape) in shapes.iter().enumerate() {
+            let (mut a, mut b) = (vec![255u8; (w * h * 3) as usize], vec![255u8; (w * h * 3) as usize]);
+            {
+                let mut plain = BitMapBackend::with_buffer(&mut a, (w, h));
+                plotters_backend::rasterizer::fill_polygon(&mut plain, shape, &colour).unwrap();
+            }
+            {
+                let mut quick = BitMapBackend::with_buffer(&mut b, (w, h));
+                fill_polygon(&mut quick, shape, &colour).unwrap();
+            }
+            assert!(a.iter().any(|&v| v != 255), "shape {n} draws");
+            assert!(a == b, "shape {n}");
+        }
+    }
+
+    /// PNG bytes of `rgb` from the `png` crate alone.
+    fn png_crate_bytes(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
+        let mut out = Vec::new();
+        let mut writer = png_encoder(&mut out, width, height).write_header().unwrap();
+        writer.write_image_data(rgb).unwrap();
+        writer.finish().unwrap();
+        out
+    }
+
+    #[test]
+    fn figures_are_encoded_as_the_png_crate_encodes_them() {
+        // A figure (flat areas, lines, text), noise (stored, not deflated) and odd widths.
+        let panels = [panel(LineStyle::Dashed), panel(LineStyle::Limit)];
+        let layout = Layout::of(panels.len(), 1);
+        let figure = drawn(&panels, 1, true);
+        let mut seed = 12345u32;
+        let mut noise = |n: usize| -> Vec<u8> {
+            (0..n)
+                .map(|_| {
+                    seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12345);
+                    (seed >> 16) as u8
+                })
+                .collect()
+        };
+        let striped: Vec<u8> = (0..67 * 5 * 3).map(|i| if (i / 3) % 67 < 40 { 255 } else { (i % 7) as u8 }).collect();
+        let cases = [
+            (layout.width, layout.height, figure),
+            (64, 64, noise(64 * 64 * 3)),
+            (67, 5, striped),
+            (1, 3, vec![9, 200, 3, 9, 200, 3, 0, 0, 1]),
+        ];
+        for (w, h, rgb) in &cases {
+            assert!(encode_png(*w, *h, rgb).unwrap() == png_crate_bytes(*w, *h, rgb), "{w} × {h}");
+        }
+        assert!(encode_png(2, 2, &[0; 11]).is_err());
     }
 
     #[test]
