@@ -339,6 +339,32 @@ impl<DB: DrawingBackend> DrawingBackend for Quick<DB> {
     }
 }
 
+/// `edges` stable-sorted by `key`, a sweep line in `low ..= high` (as `sort_by_key` sorts
+/// them), by counting: a thick line's outline has thousands of edges on a few hundred lines.
+/// A span of lines much longer than the edges are many is sorted by `sort_by_key`.
+fn sorted_by_line<T: Copy>(mut edges: Vec<T>, key: impl Fn(&T) -> i32, low: i32, high: i32) -> Vec<T> {
+    let span = (i64::from(high) - i64::from(low) + 1) as usize;
+    if edges.len() < 2 || span > 4 * edges.len() + 4096 {
+        edges.sort_by_key(key);
+        return edges;
+    }
+    // starts[k]: the first slot of line `low + k` in the sorted edges.
+    let mut starts = vec![0usize; span + 1];
+    for e in &edges {
+        starts[(key(e) - low) as usize + 1] += 1;
+    }
+    for k in 1..=span {
+        starts[k] += starts[k - 1];
+    }
+    let mut sorted = edges.clone();
+    for e in edges {
+        let k = (key(&e) - low) as usize;
+        sorted[starts[k]] = e;
+        starts[k] += 1;
+    }
+    sorted
+}
+
 /// An edge of [`fill_polygon`]'s sweep: plotters' `Edge` (`rasterizer::polygon`), with its
 /// position on the current sweep line computed once per line rather than at every comparison.
 #[derive(Clone, Copy, Debug)]
@@ -389,7 +415,7 @@ impl Edge {
 /// sweep line: with a 1300-point line's outline that was 17 % of the walk's figures. Here the
 /// list is kept, each position is computed once per line, and the list (stable-sorted by
 /// position, as plotters' `sort` does) is re-sorted by insertion: it is nearly sorted from one
-/// line to the next.
+/// line to the next; the edges are sorted by counting ([`sorted_by_line`]).
 fn fill_polygon<DB: DrawingBackend, S: plotters_backend::BackendStyle>(
     back: &mut DB,
     vertices: &[BackendCoord],
@@ -407,14 +433,15 @@ fn fill_polygon<DB: DrawingBackend, S: plotters_backend::BackendStyle>(
     let horizontal = x1 - x0 > y1 - y0;
     let mut edges: Vec<(BackendCoord, BackendCoord)> = vertices.windows(2).map(|w| (w[0], w[1])).collect();
     edges.push((vertices[vertices.len() - 1], vertices[0]));
-    edges.sort_by_key(|&((xa, ya), (xb, yb))| if horizontal { xa.min(xb) } else { ya.min(yb) });
+    let key = |&((xa, ya), (xb, yb)): &(BackendCoord, BackendCoord)| if horizontal { xa.min(xb) } else { ya.min(yb) };
+    let (low, high) = if horizontal { (x0, x1) } else { (y0, y1) };
+    let mut edges = sorted_by_line(edges, key, low, high);
     for e in edges.iter_mut() {
         let swap = if horizontal { e.0 .0 > e.1 .0 } else { e.0 .1 > e.1 .1 };
         if swap {
             std::mem::swap(&mut e.0, &mut e.1);
         }
     }
-    let (low, high) = if horizontal { (x0, x1) } else { (y0, y1) };
     let color = style.color();
     let mut idx = 0;
     let mut active: Vec<Edge> = Vec::new();
@@ -511,8 +538,19 @@ where
 
 /// Encode the RGB buffer `buf` as PNG and write it to `path` atomically.
 fn encode_and_write(path: &Path, width: u32, height: u32, buf: &[u8]) -> Result<(), PlotError> {
+    encode_fed_and_write(path, width, height, buf, None)
+}
+
+/// [`encode_and_write`] with the first rows already fed to `fed` ([`encode_png`]).
+fn encode_fed_and_write(
+    path: &Path,
+    width: u32,
+    height: u32,
+    buf: &[u8],
+    fed: Option<PaethStream>,
+) -> Result<(), PlotError> {
     let fail = |reason: String| PlotError { path: path.to_path_buf(), reason };
-    let bytes = encode_png(width, height, buf).map_err(fail)?;
+    let bytes = encode_png(width, height, buf, fed).map_err(fail)?;
     crate::io::atomic::write_atomic(path, &bytes).map_err(|e| match e {
         crate::SinewError::Io { source, .. } => fail(source.to_string()),
         other => fail(other.to_string()),
@@ -523,13 +561,19 @@ fn encode_and_write(path: &Path, width: u32, height: u32, buf: &[u8]) -> Result<
 /// deflate with the Paeth filter, which on these figures (flat backgrounds, thin lines, text)
 /// compresses 2.3× better than the Sub filter at the same speed (1.3 ms for 1200 × 744).
 /// The bytes are those of the `png` crate's `write_image_data` with these settings; the rows
-/// are filtered here ([`paeth_zlib`]), for less than half its filter's time.
-fn encode_png(width: u32, height: u32, rgb: &[u8]) -> Result<Vec<u8>, String> {
+/// are filtered here ([`PaethStream`]), for less than half its filter's time.
+/// The rows of `fed` (a stream of rows of this image's width, fed its first rows), if any,
+/// are already filtered and compressed.
+fn encode_png(width: u32, height: u32, rgb: &[u8], fed: Option<PaethStream>) -> Result<Vec<u8>, String> {
     let row = width as usize * 3;
     if rgb.len() != row * height as usize || row == 0 {
         return Err(format!("PNG data: {} bytes for {width} × {height} RGB pixels", rgb.len()));
     }
-    let idat = paeth_zlib(rgb, row).map_err(|e| format!("PNG data: {e}"))?;
+    let stream = match fed.filter(|f| f.row == row) {
+        Some(f) => f,
+        None => PaethStream::new(row, rgb.len()).map_err(|e| format!("PNG data: {e}"))?,
+    };
+    let idat = stream.finish(rgb).map_err(|e| format!("PNG data: {e}"))?;
     let mut out = Vec::with_capacity(idat.len() + 64);
     let mut writer = png_encoder(&mut out, width, height).write_header().map_err(|e| format!("PNG header: {e}"))?;
     // As `write_image_data` splits the stream.
@@ -557,29 +601,56 @@ const PAETH: u8 = 4;
 
 /// The zlib stream of the rows of `rgb` (`row` bytes each) filtered by Paeth, as the `png`
 /// crate (0.17) makes it with `Compression::Fast`: fdeflate fed one filtered row (with its
-/// filter byte) at a time, or the rows stored unfiltered when that is smaller.
-fn paeth_zlib(rgb: &[u8], row: usize) -> std::io::Result<Vec<u8>> {
-    let rows = rgb.len() / row;
-    let mut z = fdeflate::Compressor::new(std::io::Cursor::new(Vec::with_capacity(rgb.len() / 16)))?;
-    let zeros = vec![0u8; row];
-    let mut line = vec![0u8; row + 1];
-    line[0] = PAETH;
-    let mut prev: &[u8] = &zeros;
-    for cur in rgb.chunks_exact(row) {
-        paeth_row(prev, cur, &mut line[1..]);
-        z.write_data(&line)?;
-        prev = cur;
+/// filter byte) at a time, or the rows stored unfiltered when that is smaller. Fed in steps
+/// ([`PaethStream::feed`]), e.g. the rows of a figure's top half as soon as they are drawn.
+struct PaethStream {
+    z: fdeflate::Compressor<std::io::Cursor<Vec<u8>>>,
+    /// The filter byte and a filtered row.
+    line: Vec<u8>,
+    /// The row above the first row (zeros).
+    zeros: Vec<u8>,
+    row: usize,
+    /// Rows fed so far.
+    done: usize,
+}
+
+impl PaethStream {
+    /// A stream of rows of `row` bytes, for an image of about `bytes` bytes.
+    fn new(row: usize, bytes: usize) -> std::io::Result<PaethStream> {
+        let z = fdeflate::Compressor::new(std::io::Cursor::new(Vec::with_capacity(bytes / 16)))?;
+        let mut line = vec![0u8; row + 1];
+        line[0] = PAETH;
+        Ok(PaethStream { z, line, zeros: vec![0u8; row], row, done: 0 })
     }
-    let compressed = z.finish()?.into_inner();
-    if compressed.len() <= fdeflate::StoredOnlyCompressor::<()>::compressed_size((row + 1) * rows) {
-        return Ok(compressed);
+
+    /// Feed the rows of `rgb` after those fed so far, up to row `to` (exclusive); the rows
+    /// fed before must be those of `rgb`.
+    fn feed(&mut self, rgb: &[u8], to: usize) -> std::io::Result<()> {
+        let row = self.row;
+        for r in self.done..to {
+            let prev = if r == 0 { &self.zeros[..] } else { &rgb[(r - 1) * row..r * row] };
+            paeth_row(prev, &rgb[r * row..(r + 1) * row], &mut self.line[1..]);
+            self.z.write_data(&self.line)?;
+        }
+        self.done = self.done.max(to);
+        Ok(())
     }
-    let mut stored = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
-    for cur in rgb.chunks_exact(row) {
-        stored.write_data(&[0])?;
-        stored.write_data(cur)?;
+
+    /// The zlib stream of the image `rgb`, its remaining rows fed first.
+    fn finish(mut self, rgb: &[u8]) -> std::io::Result<Vec<u8>> {
+        let rows = rgb.len() / self.row;
+        self.feed(rgb, rows)?;
+        let compressed = self.z.finish()?.into_inner();
+        if compressed.len() <= fdeflate::StoredOnlyCompressor::<()>::compressed_size((self.row + 1) * rows) {
+            return Ok(compressed);
+        }
+        let mut stored = fdeflate::StoredOnlyCompressor::new(std::io::Cursor::new(Vec::new()))?;
+        for cur in rgb.chunks_exact(self.row) {
+            stored.write_data(&[0])?;
+            stored.write_data(cur)?;
+        }
+        Ok(stored.finish()?.into_inner())
     }
-    Ok(stored.finish()?.into_inner())
 }
 
 /// Paeth-filter the RGB row `cur` under `prev` into `out`. A block of bytes equal to those
@@ -925,8 +996,18 @@ pub(crate) fn line_panels_split<T, E>(
     let pass = |buf: &mut Vec<u8>, part: Part| {
         draw_on(buf, (width, height), |root| draw_line_figure(&root, &layout, title, x_label, panels, &options, part))
     };
-    let (done, drawn_top, drawn_bottom) = std::thread::scope(|s| {
-        let top_pass = s.spawn(|| pass(&mut top, Part::Top(split)));
+    let (done, drawn_top, drawn_bottom, fed) = std::thread::scope(|s| {
+        // The top pass's rows above the cut are the figure's unless a pass strayed (then
+        // the figure is encoded anew): this thread filters and compresses them meanwhile.
+        let top_pass = s.spawn(|| {
+            let drawn = pass(&mut top, Part::Top(split));
+            let row = width as usize * 3;
+            let fed = drawn.is_ok().then(|| PaethStream::new(row, top.len()).ok()).flatten().and_then(|mut f| {
+                f.feed(&top, cut / row).ok()?;
+                Some(f)
+            });
+            (drawn, fed)
+        });
         let done = beside();
         let drawn_bottom = if done.is_ok() {
             bottom[cut..].fill(255);
@@ -934,8 +1015,8 @@ pub(crate) fn line_panels_split<T, E>(
         } else {
             Ok(0)
         };
-        let drawn_top = top_pass.join().unwrap_or_else(|_| Err("plotting backend panicked".to_string()));
-        (done, drawn_top, drawn_bottom)
+        let (drawn_top, fed) = top_pass.join().unwrap_or_else(|_| (Err("plotting backend panicked".to_string()), None));
+        (done, drawn_top, drawn_bottom, fed)
     });
     if done.is_err() {
         return (done, Ok(()));
@@ -949,11 +1030,12 @@ pub(crate) fn line_panels_split<T, E>(
         let (below, above) = (&top[cut..(cut + near).min(top.len())], &bottom[cut.saturating_sub(near)..cut]);
         if same_cut && all_bytes(below, 255) && all_bytes(above, 0) {
             top[cut..].copy_from_slice(&bottom[cut..]);
+            encode_fed_and_write(path, width, height, &top, fed)
         } else {
             // A pass drew beyond its rows: the bottom panels again, over the top ones.
             pass(&mut top, Part::Bottom(split)).map_err(fail)?;
+            encode_and_write(path, width, height, &top)
         }
-        encode_and_write(path, width, height, &top)
     })();
     (done, result)
 }
@@ -1434,6 +1516,8 @@ mod tests {
             assert_eq!(done, Ok(n));
             drawn.unwrap();
             assert!(pixels(&one) == pixels(&two), "{n} panels in {columns} columns");
+            // The top half's rows compressed on its thread: the same file.
+            assert!(std::fs::read(&one).unwrap() == std::fs::read(&two).unwrap(), "{n} panels, bytes");
         }
         // A failure beside: no figure.
         let none = dir.join("none.png");
@@ -1533,6 +1617,19 @@ mod tests {
         }
     }
 
+    #[test]
+    fn edges_are_sorted_by_line_as_sort_by_key_sorts_them() {
+        // Ties in order of first appearance (stable); keys of a short span (counted) and of
+        // a long one (sorted).
+        for (n, spread) in [(3000usize, 400i32), (50, 1_000_000), (1, 5)] {
+            let edges: Vec<(i32, usize)> = (0..n).map(|i| (((i * 7919) % 613) as i32 * spread / 613 - 7, i)).collect();
+            let (low, high) = (edges.iter().map(|e| e.0).min().unwrap(), edges.iter().map(|e| e.0).max().unwrap());
+            let mut expected = edges.clone();
+            expected.sort_by_key(|e| e.0);
+            assert_eq!(sorted_by_line(edges, |e| e.0, low, high), expected, "{n} edges over {spread}");
+        }
+    }
+
     /// PNG bytes of `rgb` from the `png` crate alone.
     fn png_crate_bytes(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
         let mut out = Vec::new();
@@ -1565,9 +1662,15 @@ mod tests {
             (1, 3, vec![9, 200, 3, 9, 200, 3, 0, 0, 1]),
         ];
         for (w, h, rgb) in &cases {
-            assert!(encode_png(*w, *h, rgb).unwrap() == png_crate_bytes(*w, *h, rgb), "{w} × {h}");
+            let expected = png_crate_bytes(*w, *h, rgb);
+            assert!(encode_png(*w, *h, rgb, None).unwrap() == expected, "{w} × {h}");
+            // The first rows fed ahead (as the top pass of a split figure does).
+            let row = *w as usize * 3;
+            let mut fed = PaethStream::new(row, rgb.len()).unwrap();
+            fed.feed(rgb, *h as usize / 2).unwrap();
+            assert!(encode_png(*w, *h, rgb, Some(fed)).unwrap() == expected, "{w} × {h}, fed");
         }
-        assert!(encode_png(2, 2, &[0; 11]).is_err());
+        assert!(encode_png(2, 2, &[0; 11], None).is_err());
     }
 
     #[test]
